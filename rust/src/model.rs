@@ -1,0 +1,405 @@
+//! The paper's dynamical model of the friction-driven tripedal robot.
+//!
+//! State `z = [x, y, vx, vy, xi, omega]` (m, m, m/s, m/s, rad, rad/s) in the world frame, z up,
+//! angles counter-clockwise. `(x, y)` is the centre of mass. Limb `i` (0-based here, 1-based in
+//! the paper) is hinged at body angle `beta_i = i * 120 deg`; its angle `phi_i` is measured CCW
+//! from the radial direction, so the contact point is
+//! `r_i = x + Rot(xi) h_i + l e(xi + beta_i + phi_i)` with `h_i = R e(beta_i) - c` the hinge in
+//! the body frame relative to the centre of mass (`c` the centre-of-mass offset, zero on the
+//! paper's robot) and `e(a) = (cos a, sin a)`.
+//!
+//! Forces: regularised Coulomb friction `F_i = -mu_i N_i v_i / sqrt(|v_i|^2 + eps^2)`, normal
+//! forces from the paper's 3x3 balance (vertical force, no torque about the centre of mass),
+//! quadratic wind drag `1/2 rho C_d A_d |u| u` with `u = v_wind - v_body`.
+//! Equations of motion: `M xdd = sum F_i + F_wind`, `J xidd = sum (r_i - x) x F_i`.
+
+use crate::error::{require_finite, require_non_negative, require_positive, InvalidParameter};
+use std::f64::consts::{FRAC_PI_2, PI};
+
+/// Number of limbs.
+pub const N_LIMBS: usize = 3;
+/// Dimension of the state vector.
+pub const STATE_DIM: usize = 6;
+/// The state `[x, y, vx, vy, xi, omega]` (m, m, m/s, m/s, rad, rad/s).
+pub type State = [f64; STATE_DIM];
+/// Body angles of the hinges `beta_i` [rad], shape (3,).
+pub const HINGE_ANGLES: [f64; N_LIMBS] = [0.0, 2.0 * PI / 3.0, 4.0 * PI / 3.0];
+
+/// Physical parameters of the robot (SI units). Defaults are the paper's robot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Robot {
+    /// Total mass `M` [kg]. Default 0.888.
+    pub mass: f64,
+    /// Rotational inertia `J` about the vertical axis through the centre of mass [kg m^2].
+    /// Default 1.0e-3: the 0.8 kg central structure as a uniform disc of radius `R`
+    /// (`0.5 * 0.8 * 0.05^2`); the 88 g of limbs are neglected, as in the paper.
+    pub inertia: f64,
+    /// Hinge radius `R` [m]. Default 0.05.
+    pub hinge_radius: f64,
+    /// Limb length `l` [m]. Default 0.075.
+    pub limb_length: f64,
+    /// Kinetic friction coefficient of each contact `mu_i` [-], shape (3,). Default 0.85 each.
+    pub mu: [f64; N_LIMBS],
+    /// Friction regularisation speed `eps` [m/s]. Default 1e-4. Below `|v| ~ eps` the friction
+    /// force grows linearly with slip speed (slope `mu N / eps`), so a smaller `eps` is closer to
+    /// Coulomb's law but makes the equations stiffer.
+    pub friction_eps: f64,
+    /// Gravitational acceleration `g` [m/s^2]. Default 9.81.
+    pub gravity: f64,
+    /// Offset of the centre of mass from the geometric centre, body frame [m], shape (2,).
+    /// Default (0, 0).
+    pub com_offset: [f64; 2],
+}
+
+impl Default for Robot {
+    fn default() -> Self {
+        Self {
+            mass: 0.888,
+            inertia: 1.0e-3,
+            hinge_radius: 0.05,
+            limb_length: 0.075,
+            mu: [0.85; N_LIMBS],
+            friction_eps: 1e-4,
+            gravity: 9.81,
+            com_offset: [0.0, 0.0],
+        }
+    }
+}
+
+impl Robot {
+    /// Checks every field; the error names the first field out of range.
+    pub fn validate(&self) -> Result<(), InvalidParameter> {
+        require_positive("mass", self.mass, "kg")?;
+        require_positive("inertia", self.inertia, "kg m^2")?;
+        require_positive("hinge_radius", self.hinge_radius, "m")?;
+        require_positive("limb_length", self.limb_length, "m")?;
+        for (i, &mu) in self.mu.iter().enumerate() {
+            require_non_negative(&format!("mu[{i}]"), mu, "-")?;
+        }
+        require_positive("friction_eps", self.friction_eps, "m/s")?;
+        require_positive("gravity", self.gravity, "m/s^2")?;
+        for (i, &c) in self.com_offset.iter().enumerate() {
+            require_finite(&format!("com_offset[{i}]"), c, "m")?;
+        }
+        let offset = self.com_offset[0].hypot(self.com_offset[1]);
+        if offset >= self.hinge_radius {
+            return Err(InvalidParameter::new(
+                "com_offset",
+                format!("{offset} m from the centre"),
+                "less than hinge_radius from the geometric centre",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Hinge positions relative to the centre of mass in the body frame [m], shape (3, 2).
+    #[inline]
+    pub fn hinges_body(&self) -> [[f64; 2]; N_LIMBS] {
+        let mut h = [[0.0; 2]; N_LIMBS];
+        for (hi, beta) in h.iter_mut().zip(HINGE_ANGLES) {
+            *hi = [
+                self.hinge_radius * beta.cos() - self.com_offset[0],
+                self.hinge_radius * beta.sin() - self.com_offset[1],
+            ];
+        }
+        h
+    }
+}
+
+/// Sinusoidal actuation `phi_i(t) = offset_i + a_i sin(2 pi f t + psi_i)` (radians inside).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Gait {
+    /// Amplitudes `a_i` [rad], shape (3,). `|a_i| + |offset_i| <= pi/2` (the servo's reach).
+    pub amplitudes: [f64; N_LIMBS],
+    /// Actuation frequency `f` [Hz]. The paper uses 1.
+    pub frequency: f64,
+    /// Phases `psi_i` [rad], shape (3,).
+    pub phases: [f64; N_LIMBS],
+    /// Constant angle offsets (servo trim errors) [rad], shape (3,). Zero on a perfect robot.
+    pub offsets: [f64; N_LIMBS],
+}
+
+impl Gait {
+    /// A gait with zero phases and offsets; amplitudes [rad], frequency [Hz].
+    pub fn new(amplitudes: [f64; N_LIMBS], frequency: f64) -> Self {
+        Self {
+            amplitudes,
+            frequency,
+            phases: [0.0; N_LIMBS],
+            offsets: [0.0; N_LIMBS],
+        }
+    }
+
+    /// Checks every field; the error names the first field out of range.
+    pub fn validate(&self) -> Result<(), InvalidParameter> {
+        require_positive("frequency", self.frequency, "Hz")?;
+        for i in 0..N_LIMBS {
+            require_finite(&format!("phases[{i}]"), self.phases[i], "rad")?;
+            require_finite(&format!("offsets[{i}]"), self.offsets[i], "rad")?;
+            let a = self.amplitudes[i];
+            let reach = a.abs() + self.offsets[i].abs();
+            if !(a.is_finite() && reach <= FRAC_PI_2 + 1e-12) {
+                return Err(InvalidParameter::new(
+                    format!("amplitudes_deg[{i}]"),
+                    format!("{} deg", a.to_degrees()),
+                    "a finite amplitude with |amplitude| + |offset| <= 90 deg (the servo's reach)",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Limb angles and rates at time `t` [s]: `(phi [rad], phidot [rad/s])`, each shape (3,).
+    #[inline]
+    pub fn angles(&self, t: f64) -> ([f64; N_LIMBS], [f64; N_LIMBS]) {
+        let w = 2.0 * PI * self.frequency;
+        let mut phi = [0.0; N_LIMBS];
+        let mut phidot = [0.0; N_LIMBS];
+        for i in 0..N_LIMBS {
+            let (s, c) = (w * t + self.phases[i]).sin_cos();
+            phi[i] = self.offsets[i] + self.amplitudes[i] * s;
+            phidot[i] = self.amplitudes[i] * w * c;
+        }
+        (phi, phidot)
+    }
+}
+
+/// Wind acting on the body: `w(t, p) = (velocity + gust(t)) * max(0, 1 + gradient . p)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Wind {
+    /// Mean wind velocity at the world origin [m/s], shape (2,).
+    pub velocity: [f64; 2],
+    /// Air density `rho` [kg/m^3]. Default 1.204.
+    pub density: f64,
+    /// Drag coefficient `C_d` [-]. Default 1.
+    pub drag_coefficient: f64,
+    /// Frontal area `A_d` [m^2]. Default 0.02.
+    pub area: f64,
+    /// Relative change of wind speed per metre of position [1/m], shape (2,). Default (0, 0).
+    pub gradient: [f64; 2],
+    /// Sample times of the gust table [s], shape (n,), strictly increasing (may be empty).
+    pub gust_times: Vec<f64>,
+    /// Gust velocity added to `velocity` at each sample time [m/s], shape (n, 2); linear in
+    /// between, held constant outside the table.
+    pub gust_velocity: Vec<[f64; 2]>,
+}
+
+impl Default for Wind {
+    fn default() -> Self {
+        Self {
+            velocity: [0.0, 0.0],
+            density: 1.204,
+            drag_coefficient: 1.0,
+            area: 0.02,
+            gradient: [0.0, 0.0],
+            gust_times: Vec::new(),
+            gust_velocity: Vec::new(),
+        }
+    }
+}
+
+impl Wind {
+    /// Uniform wind of `speed` [m/s] blowing towards `direction` [rad, CCW from +x].
+    pub fn uniform(speed: f64, direction: f64) -> Self {
+        Self {
+            velocity: [speed * direction.cos(), speed * direction.sin()],
+            ..Self::default()
+        }
+    }
+
+    /// Checks every field; the error names the first field out of range.
+    pub fn validate(&self) -> Result<(), InvalidParameter> {
+        require_finite("wind.velocity[0]", self.velocity[0], "m/s")?;
+        require_finite("wind.velocity[1]", self.velocity[1], "m/s")?;
+        require_non_negative("wind.density", self.density, "kg/m^3")?;
+        require_non_negative("wind.drag_coefficient", self.drag_coefficient, "-")?;
+        require_non_negative("wind.area", self.area, "m^2")?;
+        require_finite("wind.gradient[0]", self.gradient[0], "1/m")?;
+        require_finite("wind.gradient[1]", self.gradient[1], "1/m")?;
+        if self.gust_times.len() != self.gust_velocity.len() {
+            return Err(InvalidParameter::new(
+                "wind.gust_velocity",
+                format!("{} rows", self.gust_velocity.len()),
+                format!("one row per gust time ({})", self.gust_times.len()),
+            ));
+        }
+        for (k, t) in self.gust_times.iter().enumerate() {
+            require_finite("wind.gust_times", *t, "s")?;
+            if k > 0 && *t <= self.gust_times[k - 1] {
+                return Err(InvalidParameter::new(
+                    "wind.gust_times",
+                    format!("{t} after {}", self.gust_times[k - 1]),
+                    "strictly increasing times [s]",
+                ));
+            }
+        }
+        for g in &self.gust_velocity {
+            require_finite("wind.gust_velocity", g[0], "m/s")?;
+            require_finite("wind.gust_velocity", g[1], "m/s")?;
+        }
+        Ok(())
+    }
+
+    /// Wind velocity at time `t` [s] and position `p` [m]: [m/s], shape (2,).
+    #[inline]
+    pub fn velocity_at(&self, t: f64, p: [f64; 2]) -> [f64; 2] {
+        let gust = self.gust(t);
+        let scale = (1.0 + self.gradient[0] * p[0] + self.gradient[1] * p[1]).max(0.0);
+        [
+            (self.velocity[0] + gust[0]) * scale,
+            (self.velocity[1] + gust[1]) * scale,
+        ]
+    }
+
+    fn gust(&self, t: f64) -> [f64; 2] {
+        let times = &self.gust_times;
+        match times.len() {
+            0 => [0.0, 0.0],
+            _ if t <= times[0] => self.gust_velocity[0],
+            n if t >= times[n - 1] => self.gust_velocity[n - 1],
+            _ => {
+                let k = times.partition_point(|&s| s <= t);
+                let (t0, t1) = (times[k - 1], times[k]);
+                let (g0, g1) = (self.gust_velocity[k - 1], self.gust_velocity[k]);
+                let w = (t - t0) / (t1 - t0);
+                [g0[0] + w * (g1[0] - g0[0]), g0[1] + w * (g1[1] - g0[1])]
+            }
+        }
+    }
+
+    /// Drag force on a body moving at `v_body` [m/s] at time `t` and position `p`: [N], (2,).
+    #[inline]
+    pub fn force(&self, t: f64, p: [f64; 2], v_body: [f64; 2]) -> [f64; 2] {
+        let w = self.velocity_at(t, p);
+        let u = [w[0] - v_body[0], w[1] - v_body[1]];
+        let k = 0.5 * self.density * self.drag_coefficient * self.area * u[0].hypot(u[1]);
+        [k * u[0], k * u[1]]
+    }
+}
+
+/// Contact geometry at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contacts {
+    /// Contact points relative to the centre of mass `r_i - x` [m], shape (3, 2).
+    pub offset: [[f64; 2]; N_LIMBS],
+    /// Contact velocities relative to the centre-of-mass velocity `rdot_i - v` [m/s], (3, 2).
+    pub relative_velocity: [[f64; 2]; N_LIMBS],
+}
+
+/// Contact kinematics for heading `xi` [rad], yaw rate `omega` [rad/s] at time `t` [s].
+#[inline]
+pub fn contacts(robot: &Robot, gait: &Gait, t: f64, xi: f64, omega: f64) -> Contacts {
+    let (phi, phidot) = gait.angles(t);
+    let hinges = robot.hinges_body();
+    let (s, c) = xi.sin_cos();
+    let l = robot.limb_length;
+    let mut offset = [[0.0; 2]; N_LIMBS];
+    let mut relative_velocity = [[0.0; 2]; N_LIMBS];
+    for i in 0..N_LIMBS {
+        let h = [
+            c * hinges[i][0] - s * hinges[i][1],
+            s * hinges[i][0] + c * hinges[i][1],
+        ];
+        let (sl, cl) = (xi + HINGE_ANGLES[i] + phi[i]).sin_cos();
+        let limb = [l * cl, l * sl];
+        offset[i] = [h[0] + limb[0], h[1] + limb[1]];
+        let limb_rate = omega + phidot[i];
+        relative_velocity[i] = [
+            -omega * h[1] - limb_rate * limb[1],
+            omega * h[0] + limb_rate * limb[0],
+        ];
+    }
+    Contacts {
+        offset,
+        relative_velocity,
+    }
+}
+
+/// Twice the signed area of the contact triangle: the determinant of the paper's 3x3 system
+/// [m^2]. Zero when the contacts are collinear and the normal forces are undetermined.
+#[inline]
+pub fn contact_determinant(offset: &[[f64; 2]; N_LIMBS]) -> f64 {
+    let cross = |a: [f64; 2], b: [f64; 2]| a[0] * b[1] - a[1] * b[0];
+    cross(offset[0], offset[1]) + cross(offset[1], offset[2]) + cross(offset[2], offset[0])
+}
+
+/// Normal forces `N_i` [N], shape (3,), from the paper's system
+/// `[1 1 1; dx_1 dx_2 dx_3; dy_1 dy_2 dy_3] N = [M g, 0, 0]` with `d_i = r_i - x`,
+/// solved in closed form (Cramer's rule): `N_i = M g (d_j x d_k) / det`, `(i, j, k)` cyclic,
+/// i.e. `M g` times the barycentric coordinates of the centre of mass in the contact triangle.
+/// Returns non-finite values when the system is singular; see [`contact_determinant`].
+#[inline]
+pub fn normal_forces(robot: &Robot, offset: &[[f64; 2]; N_LIMBS]) -> [f64; N_LIMBS] {
+    let cross = |a: [f64; 2], b: [f64; 2]| a[0] * b[1] - a[1] * b[0];
+    let weight_over_det = robot.mass * robot.gravity / contact_determinant(offset);
+    [
+        weight_over_det * cross(offset[1], offset[2]),
+        weight_over_det * cross(offset[2], offset[0]),
+        weight_over_det * cross(offset[0], offset[1]),
+    ]
+}
+
+/// Everything the equations of motion need about one run: robot, gait and optional wind.
+#[derive(Clone, Debug)]
+pub struct Dynamics<'a> {
+    pub robot: &'a Robot,
+    pub gait: &'a Gait,
+    pub wind: Option<&'a Wind>,
+}
+
+impl Dynamics<'_> {
+    /// Friction forces `F_i` [N], shape (3, 2), and normal forces `N_i` [N], shape (3,), at
+    /// time `t` [s] in state `z`, with the contact geometry they were computed from.
+    #[inline]
+    pub fn contact_forces(
+        &self,
+        t: f64,
+        z: &State,
+    ) -> ([[f64; 2]; N_LIMBS], [f64; N_LIMBS], Contacts) {
+        let geometry = contacts(self.robot, self.gait, t, z[4], z[5]);
+        let normal = normal_forces(self.robot, &geometry.offset);
+        let eps2 = self.robot.friction_eps * self.robot.friction_eps;
+        let mut friction = [[0.0; 2]; N_LIMBS];
+        for i in 0..N_LIMBS {
+            let rv = geometry.relative_velocity[i];
+            let v = [z[2] + rv[0], z[3] + rv[1]];
+            let k = -self.robot.mu[i] * normal[i] / (v[0] * v[0] + v[1] * v[1] + eps2).sqrt();
+            friction[i] = [k * v[0], k * v[1]];
+        }
+        (friction, normal, geometry)
+    }
+
+    /// Time derivative of the state, `dz/dt`, at time `t` [s].
+    #[inline]
+    pub fn derivative(&self, t: f64, z: &State) -> State {
+        let (friction, _, geometry) = self.contact_forces(t, z);
+        let mut force = [0.0, 0.0];
+        let mut torque = 0.0;
+        for i in 0..N_LIMBS {
+            let (d, f) = (geometry.offset[i], friction[i]);
+            force[0] += f[0];
+            force[1] += f[1];
+            torque += d[0] * f[1] - d[1] * f[0];
+        }
+        if let Some(wind) = self.wind {
+            let drag = wind.force(t, [z[0], z[1]], [z[2], z[3]]);
+            force[0] += drag[0];
+            force[1] += drag[1];
+        }
+        [
+            z[2],
+            z[3],
+            force[0] / self.robot.mass,
+            force[1] / self.robot.mass,
+            z[5],
+            torque / self.robot.inertia,
+        ]
+    }
+}
+
+impl crate::ode::OdeSystem<STATE_DIM> for Dynamics<'_> {
+    #[inline]
+    fn rhs(&self, t: f64, y: &State) -> State {
+        self.derivative(t, y)
+    }
+}

@@ -1,0 +1,269 @@
+//! Runs of the model: one problem, or a batch in parallel (rayon).
+
+use crate::error::{require_finite, require_positive, InvalidParameter};
+use crate::model::{contact_determinant, Dynamics, Gait, Robot, State, Wind, N_LIMBS, STATE_DIM};
+use crate::ode::{integrate, Control, DenseStep, SolverOptions, Stats, Termination};
+use rayon::prelude::*;
+
+/// One simulation: robot, gait, optional wind, initial state, end time and output times.
+#[derive(Clone, Debug)]
+pub struct Problem {
+    pub robot: Robot,
+    pub gait: Gait,
+    pub wind: Option<Wind>,
+    /// Initial state `[x, y, vx, vy, xi, omega]` at `t = 0`. Default zeros.
+    pub state0: State,
+    /// End time [s], > 0.
+    pub t_end: f64,
+    /// Output times [s], non-decreasing, within `[0, t_end]`; `None` outputs every accepted step.
+    pub t_eval: Option<Vec<f64>>,
+}
+
+impl Problem {
+    /// A problem from rest at the origin with outputs at every step.
+    pub fn new(robot: Robot, gait: Gait, t_end: f64) -> Self {
+        Self {
+            robot,
+            gait,
+            wind: None,
+            state0: [0.0; STATE_DIM],
+            t_end,
+            t_eval: None,
+        }
+    }
+
+    /// Checks every input; the error names the first one out of range.
+    pub fn validate(&self) -> Result<(), InvalidParameter> {
+        self.robot.validate()?;
+        self.gait.validate()?;
+        if let Some(w) = &self.wind {
+            w.validate()?;
+        }
+        for (i, &z) in self.state0.iter().enumerate() {
+            require_finite(&format!("state0[{i}]"), z, "SI")?;
+        }
+        require_positive("t_end", self.t_end, "s")?;
+        if let Some(te) = &self.t_eval {
+            for (k, &t) in te.iter().enumerate() {
+                if !(t.is_finite() && (0.0..=self.t_end).contains(&t)) {
+                    return Err(InvalidParameter::new(
+                        format!("t_eval[{k}]"),
+                        t,
+                        format!("a time within [0, t_end] = [0, {}] [s]", self.t_end),
+                    ));
+                }
+                if k > 0 && t < te[k - 1] {
+                    return Err(InvalidParameter::new(
+                        format!("t_eval[{k}]"),
+                        format!("{t} after {}", te[k - 1]),
+                        "non-decreasing times [s]",
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// How a simulation ended. The integer codes are the Python `status`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Status {
+    /// Reached `t_end` (0).
+    Success = 0,
+    /// The step size fell below `min_step` (-1).
+    StepTooSmall = -1,
+    /// `max_steps` were used up (-2).
+    MaxSteps = -2,
+    /// A normal force became negative: the robot would tip (-3).
+    Tipped = -3,
+    /// The contacts became collinear: the normal-force system is singular (-4).
+    SingularNormalForces = -4,
+    /// The state became NaN or infinite (-5).
+    NonFinite = -5,
+}
+
+/// A simulated trajectory. Row `k` of every array belongs to time `t[k]`.
+#[derive(Clone, Debug)]
+pub struct Trajectory {
+    /// Output times [s], shape (n,).
+    pub t: Vec<f64>,
+    /// States `[x, y, vx, vy, xi, omega]`, shape (n, 6).
+    pub state: Vec<State>,
+    /// Normal forces `N_i` [N], shape (n, 3).
+    pub normal_forces: Vec<[f64; N_LIMBS]>,
+    /// Contact points `r_i` in the world frame [m], shape (n, 3, 2).
+    pub contacts: Vec<[[f64; 2]; N_LIMBS]>,
+    /// Work counters.
+    pub stats: Stats,
+    pub status: Status,
+    /// A sentence on how the run ended.
+    pub message: String,
+    /// Time the integration reached [s] (`t_end` on success).
+    pub t_final: f64,
+}
+
+/// Normal-force level below which a contact counts as lifted [N per N of weight].
+const TIP_TOLERANCE: f64 = 1e-9;
+
+struct Recorder<'a> {
+    dynamics: Dynamics<'a>,
+    t_eval: Option<&'a [f64]>,
+    next: usize,
+    traj: Trajectory,
+}
+
+impl Recorder<'_> {
+    fn push(&mut self, t: f64, z: State) {
+        let (_, normal, geometry) = self.dynamics.contact_forces(t, &z);
+        let mut contacts = [[0.0; 2]; N_LIMBS];
+        for i in 0..N_LIMBS {
+            contacts[i] = [z[0] + geometry.offset[i][0], z[1] + geometry.offset[i][1]];
+        }
+        self.traj.t.push(t);
+        self.traj.state.push(z);
+        self.traj.normal_forces.push(normal);
+        self.traj.contacts.push(contacts);
+    }
+
+    /// Records output points of the step; returns a stop status if the step ended badly.
+    fn observe<S: DenseStep<STATE_DIM>>(&mut self, step: &S) -> Control {
+        let (t_new, z) = (step.t_new(), *step.y_new());
+        if let Some(status) = self.check(t_new, &z, step.t_old()) {
+            self.traj.status = status.0;
+            self.traj.message = status.1;
+            return Control::Stop;
+        }
+        match self.t_eval {
+            Some(te) => {
+                while self.next < te.len() && te[self.next] <= t_new {
+                    let t = te[self.next];
+                    let y = if t == t_new { z } else { step.interpolate(t) };
+                    self.push(t, y);
+                    self.next += 1;
+                }
+            }
+            None => self.push(t_new, z),
+        }
+        Control::Continue
+    }
+
+    fn check(&self, t: f64, z: &State, t_old: f64) -> Option<(Status, String)> {
+        if z.iter().any(|v| !v.is_finite()) {
+            return Some((
+                Status::NonFinite,
+                format!("the state became non-finite between t = {t_old:.6} s and t = {t:.6} s"),
+            ));
+        }
+        let geometry =
+            crate::model::contacts(self.dynamics.robot, self.dynamics.gait, t, z[4], z[5]);
+        let det = contact_determinant(&geometry.offset);
+        if det.abs() < 1e-12 {
+            return Some((
+                Status::SingularNormalForces,
+                format!(
+                    "the contacts became collinear (singular normal-force system) at t = {t:.6} s"
+                ),
+            ));
+        }
+        let normal = crate::model::normal_forces(self.dynamics.robot, &geometry.offset);
+        let weight = self.dynamics.robot.mass * self.dynamics.robot.gravity;
+        for (i, &n) in normal.iter().enumerate() {
+            if n < -TIP_TOLERANCE * weight {
+                return Some((
+                    Status::Tipped,
+                    format!(
+                        "limb {} normal force became negative ({n:.4} N) between t = {t_old:.6} s and t = {t:.6} s: the robot would tip",
+                        i + 1
+                    ),
+                ));
+            }
+        }
+        None
+    }
+}
+
+/// Simulates one problem with Dormand–Prince 5(4). Inputs are validated first.
+pub fn simulate(
+    problem: &Problem,
+    options: &SolverOptions,
+) -> Result<Trajectory, InvalidParameter> {
+    problem.validate()?;
+    options.validate()?;
+    Ok(run(problem, options))
+}
+
+/// Simulates every problem in parallel. Every input is validated before any work starts; the
+/// error carries the index of the first invalid problem.
+pub fn simulate_batch(
+    problems: &[Problem],
+    options: &SolverOptions,
+) -> Result<Vec<Trajectory>, (usize, InvalidParameter)> {
+    options.validate().map_err(|e| (0, e))?;
+    for (k, p) in problems.iter().enumerate() {
+        p.validate().map_err(|e| (k, e))?;
+    }
+    Ok(problems.par_iter().map(|p| run(p, options)).collect())
+}
+
+fn run(problem: &Problem, options: &SolverOptions) -> Trajectory {
+    let dynamics = Dynamics {
+        robot: &problem.robot,
+        gait: &problem.gait,
+        wind: problem.wind.as_ref(),
+    };
+    let mut rec = Recorder {
+        dynamics: dynamics.clone(),
+        t_eval: problem.t_eval.as_deref(),
+        next: 0,
+        traj: Trajectory {
+            t: Vec::new(),
+            state: Vec::new(),
+            normal_forces: Vec::new(),
+            contacts: Vec::new(),
+            stats: Stats::default(),
+            status: Status::Success,
+            message: String::new(),
+            t_final: 0.0,
+        },
+    };
+    if let Some(status) = rec.check(0.0, &problem.state0, 0.0) {
+        rec.traj.status = status.0;
+        rec.traj.message = status.1;
+        return rec.traj;
+    }
+    match rec.t_eval {
+        Some(te) => {
+            while rec.next < te.len() && te[rec.next] <= 0.0 {
+                rec.push(0.0, problem.state0);
+                rec.next += 1;
+            }
+        }
+        None => rec.push(0.0, problem.state0),
+    }
+    let outcome = integrate(
+        &dynamics,
+        0.0,
+        problem.state0,
+        problem.t_end,
+        options,
+        |step| rec.observe(step),
+    );
+    let mut traj = rec.traj;
+    traj.stats = outcome.stats;
+    traj.t_final = outcome.t;
+    match outcome.termination {
+        Termination::Finished => {
+            traj.message = format!("reached t_end = {} s", problem.t_end);
+        }
+        Termination::Stopped { .. } => {}
+        Termination::StepTooSmall { t, h } => {
+            traj.status = Status::StepTooSmall;
+            traj.message = format!("step size {h:.3e} s fell below min_step at t = {t:.6} s");
+        }
+        Termination::MaxSteps { t, steps } => {
+            traj.status = Status::MaxSteps;
+            traj.message = format!("max_steps = {steps} step attempts used up at t = {t:.6} s");
+        }
+    }
+    traj
+}
