@@ -1,4 +1,5 @@
-"""The plant interface: what a controller may ask of a robot, simulated or real.
+"""The plant interface: what a controller may ask of a robot, simulated or real, and the
+simulated robot :class:`SimulatedPlant` with its :class:`Imperfections`.
 
 A plant executes one command (three limb amplitudes, run for the plant's command period) and
 reports what its camera saw meanwhile. The controller sees nothing else, so the same controller
@@ -7,8 +8,14 @@ code runs against the simulated robot and the hardware.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Protocol, Sequence
+from typing import Optional, Protocol, Sequence
+
+import numpy as np
+
+from .model import Gait, InvalidParameterError, Robot, SolverOptions, simulate
+from .turbulence import WindField
 
 
 @dataclass(frozen=True)
@@ -42,3 +49,226 @@ class Plant(Protocol):
     def close(self) -> None:
         """Releases the plant's resources (ports, threads)."""
         ...
+
+
+class PlantError(RuntimeError):
+    """A plant that cannot go on (integration failure, robot out of the camera's view, lost
+    device). :func:`tripedal.control.follow_path` ends the run and keeps what was measured."""
+
+
+#: Pixy2 colour-connected-components frame [px] (width, height).
+PIXY_FRAME_PX = (316, 208)
+#: The authors' camera scale [m per px]: 1 / (263/32 px per inch x 39.37 inch per m).
+PIXY_M_PER_PX = 1.0 / (263.0 / 32.0 * 39.37)
+
+
+@dataclass(frozen=True)
+class Imperfections:
+    """What makes the simulated robot differ from the model the gait map was built on.
+
+    Each is drawn once per plant (per seed) unless said otherwise; a magnitude of 0 (or False)
+    switches it off, and the random draws do not depend on which are on.
+
+    ``amplitude_gain_sd`` [-]: per-limb amplitude gain ``1 + sd z`` (default 0.05);
+    ``amplitude_offset_sd_deg`` [deg]: per-limb zero offset of the servo (default 1.5);
+    ``com_offset_sd_m`` [m]: each body-frame component of the centre of mass relative to the
+    geometric centre (default 0.003; it enters the normal-force balance);
+    ``mu_spread`` [-]: per-limb friction ``mu (1 + spread z)`` (default 0.1);
+    ``servo_lag_s`` [s]: first-order servo lag time constant, per limb ``tau (1 + 0.3 z)``
+    (default 0.03): the amplitude is attenuated by ``1/sqrt(1 + (w tau)^2)`` and delayed by
+    ``atan(w tau)``, ``w = 2 pi f``;
+    ``camera_noise_px`` [px]: standard deviation of each marker coordinate, every frame
+    (default 0.3); ``quantise_pixels``: round the markers to the Pixy2 pixel grid (default True);
+    ``command_latency``: periods between a command and its execution (default 1; the robot idles
+    for the first period).
+    """
+
+    amplitude_gain_sd: float = 0.05
+    amplitude_offset_sd_deg: float = 1.5
+    com_offset_sd_m: float = 0.003
+    mu_spread: float = 0.1
+    servo_lag_s: float = 0.03
+    camera_noise_px: float = 0.3
+    quantise_pixels: bool = True
+    command_latency: int = 1
+
+    def __post_init__(self) -> None:
+        for name in ("amplitude_gain_sd", "amplitude_offset_sd_deg", "com_offset_sd_m", "mu_spread", "servo_lag_s", "camera_noise_px"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise InvalidParameterError(f"imperfection {name} = {v!r} is not allowed: a finite number >= 0")
+        if isinstance(self.command_latency, bool) or not isinstance(self.command_latency, int) or self.command_latency < 0:
+            raise InvalidParameterError(f"imperfection command_latency = {self.command_latency!r} is not allowed: an integer >= 0 [periods]")
+
+    @classmethod
+    def none(cls) -> "Imperfections":
+        """A perfect robot and camera: the model itself, no latency."""
+        return cls(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0)
+
+
+@dataclass(frozen=True)
+class DrawnImperfections:
+    """One plant's drawn imperfections: per-limb ``gains`` [-], ``offsets_deg`` [deg],
+    ``lag_s`` [s] and ``mu`` [-], shape (3,) each, and ``com_offset`` [m], shape (2,)."""
+
+    gains: tuple[float, float, float]
+    offsets_deg: tuple[float, float, float]
+    lag_s: tuple[float, float, float]
+    mu: tuple[float, float, float]
+    com_offset: tuple[float, float]
+
+
+class SimulatedPlant:
+    """The simulated robot behind a Pixy2-like camera; implements :class:`Plant`.
+
+    Each command runs ``cycles_per_command`` actuation cycles at ``frequency`` [Hz] with
+    ``tripedal.simulate`` from the previous end state (the actuation phase restarts at every
+    command, as in the firmware). The camera sees the marker centroid (the geometric centre,
+    which is ``Rot(xi) com_offset`` from the centre of mass) and the lead limb's hinge marker,
+    ``camera_rate`` [Hz] times per second (default 60); the heading is the bearing from the
+    centroid to that marker. ``frame_origin`` [m], shape (2,): the world position of pixel
+    (0, 0); the frame spans 316 x 208 px of ``PIXY_M_PER_PX``; leaving it raises PlantError.
+
+    ``robot`` is the nominal robot (default the paper's); ``wind`` a :class:`WindField` or None;
+    ``imperfections`` default :class:`Imperfections` (``Imperfections.none()`` for a perfect
+    plant); ``seed`` seeds the robot's imperfections, the turbulence and the camera noise with
+    independent streams (the same seed gives the same robot under every controller and wind);
+    ``start_pose`` (x [m], y [m], xi [rad]) of the geometric centre; ``options`` the solver's.
+    """
+
+    def __init__(
+        self,
+        robot: Optional[Robot] = None,
+        wind: Optional[WindField] = None,
+        imperfections: Optional[Imperfections] = None,
+        seed: int = 0,
+        *,
+        cycles_per_command: int = 1,
+        frequency: float = 1.0,
+        camera_rate: float = 60.0,
+        start_pose: Sequence[float] = (0.0, 0.0, 0.0),
+        frame_origin: Sequence[float] = (-0.25, -0.20),
+        options: Optional[SolverOptions] = None,
+    ) -> None:
+        self.robot_nominal = robot if robot is not None else Robot()
+        self.imperfections = imperfections if imperfections is not None else Imperfections()
+        if isinstance(cycles_per_command, bool) or not isinstance(cycles_per_command, int) or cycles_per_command < 1:
+            raise InvalidParameterError(f"cycles_per_command = {cycles_per_command!r} is not allowed: an integer >= 1")
+        if not (math.isfinite(frequency) and frequency > 0):
+            raise InvalidParameterError(f"frequency = {frequency!r} is not allowed: a finite number > 0 [Hz]")
+        self.cycles_per_command = cycles_per_command
+        self.frequency = float(frequency)
+        self.command_period = cycles_per_command / self.frequency
+        self._n_frames = int(round(camera_rate * self.command_period))
+        if not (math.isfinite(camera_rate) and camera_rate > 0 and self._n_frames >= 1):
+            raise InvalidParameterError(f"camera_rate = {camera_rate!r} is not allowed: a finite rate [Hz] with at least one frame per command ({self.command_period} s)")
+        self.camera_rate = float(camera_rate)
+        pose = np.asarray(start_pose, dtype=float).reshape(-1)
+        if pose.shape != (3,) or not np.isfinite(pose).all():
+            raise InvalidParameterError(f"start_pose = {start_pose!r} is not allowed: three finite numbers x [m], y [m], xi [rad]")
+        origin = np.asarray(frame_origin, dtype=float).reshape(-1)
+        if origin.shape != (2,) or not np.isfinite(origin).all():
+            raise InvalidParameterError(f"frame_origin = {frame_origin!r} is not allowed: two finite numbers [m]")
+        self.frame_origin = origin
+        self.options = options
+        self.seed = int(seed)
+        robot_rng, wind_rng, camera_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(self.seed).spawn(3))
+        self.drawn = self._draw(robot_rng)
+        self.robot = self.robot_nominal.replace(mu=self.drawn.mu, com_offset=self.drawn.com_offset)
+        self.wind_field = wind
+        self._wind = wind.process(wind_rng) if wind is not None else None
+        self._camera_rng = camera_rng
+        x, y, xi = pose
+        cx, cy = self._com_from_centre(x, y, xi)
+        self._state = np.array([cx, cy, 0.0, 0.0, xi, 0.0])
+        self._t = 0.0
+        self._queue: list[tuple[float, float, float]] = [(0.0, 0.0, 0.0)] * self.imperfections.command_latency
+        self._truth_t: list[np.ndarray] = [np.zeros(1)]
+        self._truth_state: list[np.ndarray] = [self._state.reshape(1, 6).copy()]
+        self.executed: list[tuple[float, float, float]] = []
+
+    def _draw(self, rng: np.random.Generator) -> DrawnImperfections:
+        imp = self.imperfections
+        z_gain, z_off, z_lag, z_mu = (rng.standard_normal(3) for _ in range(4))
+        z_com = rng.standard_normal(2)
+        mu0 = np.asarray(self.robot_nominal.mu_per_limb)
+        mu = np.maximum(mu0 * (1.0 + imp.mu_spread * z_mu), 0.05 * mu0)
+        lag = np.maximum(imp.servo_lag_s * (1.0 + 0.3 * z_lag), 0.0)
+        com = np.asarray(self.robot_nominal.com_offset) + imp.com_offset_sd_m * z_com
+        return DrawnImperfections(
+            gains=tuple(1.0 + imp.amplitude_gain_sd * z_gain),  # type: ignore[arg-type]
+            offsets_deg=tuple(imp.amplitude_offset_sd_deg * z_off),  # type: ignore[arg-type]
+            lag_s=tuple(lag),  # type: ignore[arg-type]
+            mu=tuple(mu),  # type: ignore[arg-type]
+            com_offset=(float(com[0]), float(com[1])),
+        )
+
+    def _com_from_centre(self, x: float, y: float, xi: float) -> tuple[float, float]:
+        ox, oy = self.robot.com_offset
+        c, s = math.cos(xi), math.sin(xi)
+        return x + c * ox - s * oy, y + s * ox + c * oy
+
+    def gait(self, amplitudes_deg: Sequence[float]) -> Gait:
+        """The gait the servos actually run for commanded ``amplitudes_deg`` [deg], shape (3,)."""
+        w = 2.0 * math.pi * self.frequency
+        d = self.drawn
+        amps = tuple(float(a) * g / math.sqrt(1.0 + (w * tau) ** 2) for a, g, tau in zip(amplitudes_deg, d.gains, d.lag_s))
+        phases = tuple(-math.degrees(math.atan(w * tau)) for tau in d.lag_s)
+        return Gait(amplitudes_deg=amps, frequency=self.frequency, phases_deg=phases, offsets_deg=d.offsets_deg)  # type: ignore[arg-type]
+
+    def _camera(self, t: np.ndarray, states: np.ndarray) -> list[CameraSample]:
+        imp = self.imperfections
+        xi = states[:, 4]
+        ox, oy = self.robot.com_offset
+        c, s = np.cos(xi), np.sin(xi)
+        centre = states[:, 0:2] - np.column_stack([c * ox - s * oy, s * ox + c * oy])
+        lead = centre + self.robot.hinge_radius * np.column_stack([c, s])
+        markers = []
+        for p in (centre, lead):
+            px = (p - self.frame_origin) / PIXY_M_PER_PX + imp.camera_noise_px * self._camera_rng.standard_normal(p.shape)
+            if imp.quantise_pixels:
+                px = np.floor(px) + 0.5
+            outside = (px < 0).any(axis=1) | (px[:, 0] >= PIXY_FRAME_PX[0]) | (px[:, 1] >= PIXY_FRAME_PX[1])
+            if outside.any():
+                k = int(np.argmax(outside))
+                raise PlantError(f"the robot left the camera's view at t = {t[k]:.3f} s (at x = {p[k, 0]:.3f} m, y = {p[k, 1]:.3f} m)")
+            markers.append(px * PIXY_M_PER_PX + self.frame_origin)
+        mc, ml = markers
+        heading = np.arctan2(ml[:, 1] - mc[:, 1], ml[:, 0] - mc[:, 0])
+        # Unwrap against the true heading so xi stays continuous over many turns.
+        heading = heading + 2 * np.pi * np.round((xi - heading) / (2 * np.pi))
+        return [CameraSample(float(tk), float(x), float(y), float(h)) for tk, (x, y), h in zip(t, mc, heading)]
+
+    def observe(self) -> CameraSample:
+        return self._camera(np.array([self._t]), self._state.reshape(1, 6))[0]
+
+    def execute(self, amplitudes_deg: Sequence[float]) -> list[CameraSample]:
+        """Runs one command period. With a command latency the amplitudes run that many periods
+        later, and the queued older command runs now (zeros at first: the robot idles)."""
+        commanded = tuple(float(a) for a in amplitudes_deg)
+        if len(commanded) != 3 or not all(math.isfinite(a) for a in commanded):
+            raise InvalidParameterError(f"amplitudes_deg = {amplitudes_deg!r} is not allowed: three finite numbers [deg]")
+        self._queue.append(commanded)  # type: ignore[arg-type]
+        running = self._queue.pop(0)
+        gait = self.gait(running)
+        T = self.command_period
+        t_local = np.arange(1, self._n_frames + 1) * (T / self._n_frames)
+        wind = self._wind.wind(self._t, T) if self._wind is not None else None
+        traj = simulate(self.robot, gait, T, t_eval=t_local, state0=self._state, wind=wind, options=self.options)
+        if not traj.success:
+            raise PlantError(f"simulation of the command at t = {self._t:.3f} s failed (status {traj.status}): {traj.message}")
+        self.executed.append(running)
+        t_global = self._t + traj.t
+        self._truth_t.append(t_global)
+        self._truth_state.append(traj.state)
+        self._state = traj.state[-1].copy()
+        self._t += T
+        return self._camera(t_global, traj.state)
+
+    @property
+    def truth(self) -> tuple[np.ndarray, np.ndarray]:
+        """The simulated truth: times [s], shape (n,), and states, shape (n, 6) (centre of mass)."""
+        return np.concatenate(self._truth_t), np.vstack(self._truth_state)
+
+    def close(self) -> None:
+        """Nothing to release."""

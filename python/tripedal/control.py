@@ -1,0 +1,400 @@
+"""Closed-loop path following: the paper's PI controller and the loop that drives a plant.
+
+Once per command period the controller reads the latest camera pose and computes
+
+* ``theta_D`` [deg]: bearing from the measured position to the current target, minus the
+  measured heading ``xi`` (body frame, 0 = limb 1, CCW), wrapped to [0, 360);
+* ``e`` [m]: signed perpendicular distance from the measured position to the line through the
+  previous target and the current one (for the first target: the line from the start position).
+  **Sign convention:** ``e > 0`` when the robot is to the *right* of the directed line, so the
+  paper's ``+`` sign steers back: a robot left of the line (``e < 0``) steers right;
+* ``theta_PI = theta_D + Kp e + Ki I``, ``I = Ts sum_{j<=k} e[j]`` [m s] (``Ts`` = command period),
+  with ``Kp`` [deg/cm] and ``Ki`` [deg/(cm s)] (the paper: 15 and 1);
+* the three limb amplitudes [deg] from gait selection (Table II zones and the inverse of
+  ``M_avg``), an injected callable ``select(theta_deg) -> (a1, a2, a3)``.
+
+Choices the paper leaves open (documented defaults of :class:`Controller`):
+
+* At a target switch the integral is reset to zero (``integral_at_switch="reset"``): the error
+  is then measured against a different line, and a world-frame disturbance such as wind needs a
+  different correction on every side of the path. ``"keep"`` carries it over.
+* Anti-windup: the sum is clamped so that ``|Ki I| <= integral_limit_deg`` (default 30 deg).
+* The whole correction ``Kp e + Ki I`` is clamped to ``+-max_correction_deg`` (default 90 deg),
+  so the robot never turns its back on the target: at the bound it crawls straight at the line.
+
+The basic position update of the paper is the same loop with ``Kp = Ki = 0``
+(:meth:`Controller.basic`). :func:`follow_path` only uses ``Plant.observe``, ``Plant.execute``
+and ``Plant.command_period``, so it drives the simulated robot and the hardware alike.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path as FilePath
+from typing import Callable, Optional, Sequence, Union
+
+import numpy as np
+
+from .model import InvalidParameterError
+from .paths import Path
+from .plant import CameraSample, Plant, PlantError
+
+__all__ = [
+    "Selector",
+    "Controller",
+    "ControlStep",
+    "CommandRecord",
+    "FollowResult",
+    "follow_path",
+    "line_error",
+    "path_distance",
+    "default_selector",
+]
+
+#: Gait selection: desired direction [deg, body frame] -> limb amplitudes [deg], shape (3,).
+Selector = Callable[[float], tuple[float, float, float]]
+
+_M_PER_CM = 0.01
+
+
+def default_selector() -> Selector:
+    """The shipped gait selection, ``tripedal.gaits.select_amplitudes`` with the default map."""
+    from .gaits import select_amplitudes
+
+    return select_amplitudes
+
+
+def line_error(position: Sequence[float], line_start: Sequence[float], line_end: Sequence[float]) -> float:
+    """Signed perpendicular distance [m] from ``position`` to the line from ``line_start`` to
+    ``line_end`` (all [m], shape (2,)): positive to the right of the direction of travel."""
+    px, py = float(position[0]) - float(line_start[0]), float(position[1]) - float(line_start[1])
+    dx, dy = float(line_end[0]) - float(line_start[0]), float(line_end[1]) - float(line_start[1])
+    norm = math.hypot(dx, dy)
+    if norm == 0.0:
+        return 0.0
+    return (px * dy - py * dx) / norm
+
+
+def path_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """Distance [m] from each of ``points`` [m], shape (n, 2), to the nearest point of the
+    polyline through ``polyline`` [m], shape (m, 2), m >= 2; shape (n,)."""
+    p = np.asarray(points, dtype=float).reshape(-1, 1, 2)
+    a, b = polyline[:-1].reshape(1, -1, 2), polyline[1:].reshape(1, -1, 2)
+    ab = b - a
+    denom = np.maximum((ab**2).sum(axis=2), 1e-300)
+    u = np.clip(((p - a) * ab).sum(axis=2) / denom, 0.0, 1.0)
+    d = p - (a + u[..., None] * ab)
+    return np.sqrt((d**2).sum(axis=2)).min(axis=1)
+
+
+def _wrap_deg(angle: float) -> float:
+    return angle % 360.0
+
+
+@dataclass(frozen=True)
+class ControlStep:
+    """One controller decision. ``theta_d_deg`` desired direction (body frame) [deg];
+    ``error_m`` signed line error [m]; ``integral_m_s`` the clamped ``Ts sum e`` [m s];
+    ``correction_deg`` the clamped ``Kp e + Ki I`` [deg]; ``theta_pi_deg`` = ``theta_D +
+    correction`` wrapped to [0, 360) [deg]; ``amplitudes_deg`` [deg], shape (3,)."""
+
+    theta_d_deg: float
+    error_m: float
+    integral_m_s: float
+    correction_deg: float
+    theta_pi_deg: float
+    amplitudes_deg: tuple[float, float, float]
+
+
+@dataclass
+class Controller:
+    """The paper's PI path controller (stateful: it holds the integral).
+
+    ``kp_deg_per_cm`` [deg/cm] >= 0, default 15; ``ki_deg_per_cm`` [deg/(cm s)] >= 0, default 1;
+    ``integral_limit_deg`` [deg] >= 0, anti-windup bound on ``|Ki I|``, default 30;
+    ``max_correction_deg`` [deg] in [0, 180], bound on ``|Kp e + Ki I|``, default 90;
+    ``integral_at_switch`` ``"reset"`` (default) or ``"keep"``: what the integral does when the
+    target changes; ``select``: gait selection, default :func:`default_selector`.
+    """
+
+    kp_deg_per_cm: float = 15.0
+    ki_deg_per_cm: float = 1.0
+    integral_limit_deg: float = 30.0
+    max_correction_deg: float = 90.0
+    integral_at_switch: str = "reset"
+    select: Optional[Selector] = None
+    _integral: float = field(default=0.0, init=False, repr=False)
+    _segment: Optional[int] = field(default=None, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        for name in ("kp_deg_per_cm", "ki_deg_per_cm", "integral_limit_deg"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v >= 0):
+                raise InvalidParameterError(f"{name} = {v!r} is not allowed: a finite number >= 0")
+            setattr(self, name, v)
+        self.max_correction_deg = float(self.max_correction_deg)
+        if not (0.0 <= self.max_correction_deg <= 180.0):
+            raise InvalidParameterError(f"max_correction_deg = {self.max_correction_deg!r} is not allowed: 0 to 180 deg")
+        if self.integral_at_switch not in ("reset", "keep"):
+            raise InvalidParameterError(f"integral_at_switch = {self.integral_at_switch!r} is not allowed: 'reset' or 'keep'")
+        if self.select is None:
+            self.select = default_selector()
+
+    @classmethod
+    def basic(cls, select: Optional[Selector] = None) -> "Controller":
+        """The paper's basic position update: steer at the target, no error compensation."""
+        return cls(kp_deg_per_cm=0.0, ki_deg_per_cm=0.0, select=select)
+
+    @classmethod
+    def pi(cls, kp_deg_per_cm: float = 15.0, ki_deg_per_cm: float = 1.0, select: Optional[Selector] = None, **settings: object) -> "Controller":
+        """The paper's PI controller (15 deg/cm, 1 deg/(cm s)); ``settings`` are the other fields."""
+        return cls(kp_deg_per_cm=kp_deg_per_cm, ki_deg_per_cm=ki_deg_per_cm, select=select, **settings)  # type: ignore[arg-type]
+
+    @property
+    def is_basic(self) -> bool:
+        return self.kp_deg_per_cm == 0.0 and self.ki_deg_per_cm == 0.0
+
+    @property
+    def integral_m_s(self) -> float:
+        """The current integral ``Ts sum e`` [m s]."""
+        return self._integral
+
+    def reset(self) -> None:
+        """Forgets the integral and the current segment (call before a new run)."""
+        self._integral = 0.0
+        self._segment = None
+
+    def amplitudes(self, theta_deg: float) -> tuple[float, float, float]:
+        """Gait selection for ``theta_deg`` [deg, body frame], checked: three finite amplitudes
+        within the servo's +-90 deg, else InvalidParameterError naming the direction."""
+        assert self.select is not None
+        try:
+            a = tuple(float(v) for v in self.select(theta_deg))
+        except InvalidParameterError as e:
+            raise InvalidParameterError(f"gait selection cannot reach commanded direction {theta_deg:.2f} deg: {e}") from None
+        if len(a) != 3 or not all(math.isfinite(v) and abs(v) <= 90.0 for v in a):
+            raise InvalidParameterError(f"gait selection for commanded direction {theta_deg:.2f} deg returned {a!r}: allowed are three finite amplitudes within +-90 deg")
+        return a  # type: ignore[return-value]
+
+    def check_directions(self, step_deg: float = 1.0) -> None:
+        """Raises InvalidParameterError unless gait selection reaches every direction on a
+        ``step_deg`` [deg] grid over [0, 360)."""
+        for theta in np.arange(0.0, 360.0, step_deg):
+            self.amplitudes(float(theta))
+
+    def step(self, pose: CameraSample, line_start: Sequence[float], target: Sequence[float], segment: int, period: float) -> ControlStep:
+        """One decision from the measured ``pose`` towards ``target`` [m], shape (2,), on the
+        segment that starts at ``line_start`` [m]; ``segment`` is the target's index (a change
+        is a target switch) and ``period`` [s] the command period ``Ts``."""
+        bearing = math.degrees(math.atan2(float(target[1]) - pose.y, float(target[0]) - pose.x))
+        theta_d = _wrap_deg(bearing - math.degrees(pose.xi))
+        e = line_error((pose.x, pose.y), line_start, target)
+        if self._segment is not None and segment != self._segment and self.integral_at_switch == "reset":
+            self._integral = 0.0
+        self._segment = segment
+        self._integral += e * period
+        if self.ki_deg_per_cm > 0:
+            bound = self.integral_limit_deg / self.ki_deg_per_cm * _M_PER_CM
+            self._integral = min(max(self._integral, -bound), bound)
+        correction = (self.kp_deg_per_cm * e + self.ki_deg_per_cm * self._integral) / _M_PER_CM
+        correction = min(max(correction, -self.max_correction_deg), self.max_correction_deg)
+        theta_pi = _wrap_deg(theta_d + correction)
+        return ControlStep(theta_d, e, self._integral, correction, theta_pi, self.amplitudes(theta_pi))
+
+
+@dataclass(frozen=True)
+class CommandRecord:
+    """One command as the loop issued it: ``index`` k; the measured pose it was based on
+    (``t`` [s], ``x``, ``y`` [m], ``xi`` [rad]); the ``target_index`` and ``target`` [m], shape
+    (2,); and the controller's ``step``."""
+
+    index: int
+    t: float
+    x: float
+    y: float
+    xi: float
+    target_index: int
+    target: tuple[float, float]
+    step: ControlStep
+
+
+_LOG_HEADER = [
+    "command", "t_s", "x_m", "y_m", "xi_deg", "target_index", "target_x_m", "target_y_m",
+    "theta_d_deg", "error_m", "integral_m_s", "correction_deg", "theta_pi_deg", "a1_deg", "a2_deg", "a3_deg",
+]
+
+
+@dataclass(frozen=True)
+class FollowResult:
+    """A path-following run.
+
+    ``status``: ``"completed"`` (every target reached), ``"max_commands"`` (the command limit ran
+    out), ``"plant_error"`` (the plant failed; ``message`` says how) or ``"interrupted"``
+    (Ctrl-C). ``samples`` (n, 4): every camera sample, columns t [s], x, y [m], xi [rad];
+    ``sample_target`` (n,): the index of the target being approached at each sample;
+    ``errors_m`` (n,): each sample's signed distance to its segment's line [m] (the controller's
+    ``e``); ``path_errors_m`` (n,): each sample's distance to the nominal path [m] (the polyline
+    from the start through every target; unlike ``errors_m`` it does not jump at corners);
+    ``reached_s`` (m,): the time each reached target was reached [s]; ``commands``: one record
+    per command. Metrics over the samples up to completion (all of them if not completed):
+    ``delta_m`` = sum |e| [m] (the paper's Delta; it scales with the camera rate),
+    ``mean_error_m`` and ``max_error_m`` [m]; ``completion_s`` = time from the first sample to
+    reaching the last target [s] (nan if not completed)."""
+
+    status: str
+    message: str
+    path: Path
+    start: tuple[float, float]
+    reach_radius: float
+    samples: np.ndarray
+    sample_target: np.ndarray
+    errors_m: np.ndarray
+    path_errors_m: np.ndarray
+    reached_s: np.ndarray
+    commands: list[CommandRecord]
+    delta_m: float
+    mean_error_m: float
+    max_error_m: float
+    completion_s: float
+
+    @property
+    def completed(self) -> bool:
+        return self.status == "completed"
+
+    @property
+    def n_commands(self) -> int:
+        return len(self.commands)
+
+    @property
+    def position(self) -> np.ndarray:
+        """Measured positions [m], shape (n, 2)."""
+        return self.samples[:, 1:3]
+
+    def nominal(self) -> np.ndarray:
+        """The nominal path [m], shape (len(path) + 1, 2): the start, then the targets."""
+        return np.vstack([np.asarray(self.start).reshape(1, 2), self.path.targets])
+
+    def write_csv(self, file: Union[str, FilePath]) -> FilePath:
+        """Writes the per-command log (one row per command, SI units, angles in degrees)."""
+        file = FilePath(file)
+        with file.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(_LOG_HEADER)
+            for c in self.commands:
+                s = c.step
+                w.writerow([c.index, f"{c.t:.4f}", f"{c.x:.6f}", f"{c.y:.6f}", f"{math.degrees(c.xi):.3f}", c.target_index,
+                            f"{c.target[0]:.6f}", f"{c.target[1]:.6f}", f"{s.theta_d_deg:.3f}", f"{s.error_m:.6f}",
+                            f"{s.integral_m_s:.6f}", f"{s.correction_deg:.3f}", f"{s.theta_pi_deg:.3f}",
+                            *(f"{a:.3f}" for a in s.amplitudes_deg)])
+        return file
+
+
+def follow_path(
+    plant: Plant,
+    path: Path,
+    controller: Controller,
+    *,
+    max_commands: int = 200,
+    reach_radius: float = 0.015,
+    on_command: Optional[Callable[[CommandRecord], None]] = None,
+    on_sample: Optional[Callable[[CameraSample], None]] = None,
+) -> FollowResult:
+    """Drives ``plant`` along ``path`` with ``controller`` until the last target is reached or
+    ``max_commands`` commands have run.
+
+    A target counts as reached at the first camera sample within ``reach_radius`` [m] (default
+    1.5 cm, as in the authors' code); the controller switches to the next target at the next
+    command. ``on_sample`` sees every camera sample as it arrives (including the initial
+    ``observe()``), ``on_command`` every command just before the plant executes it. A
+    :class:`~tripedal.plant.PlantError` or Ctrl-C ends the run early with everything measured so
+    far in the result.
+    """
+    if not isinstance(path, Path):
+        raise InvalidParameterError(f"path must be a tripedal.paths.Path, not {type(path).__name__}")
+    if isinstance(max_commands, bool) or not isinstance(max_commands, (int, np.integer)) or max_commands < 1:
+        raise InvalidParameterError(f"max_commands = {max_commands!r} is not allowed: an integer >= 1")
+    reach_radius = float(reach_radius)
+    if not (math.isfinite(reach_radius) and reach_radius > 0):
+        raise InvalidParameterError(f"reach_radius = {reach_radius!r} is not allowed: a finite number > 0 [m]")
+    period = float(plant.command_period)
+    if not (math.isfinite(period) and period > 0):
+        raise InvalidParameterError(f"plant.command_period = {period!r} is not allowed: a finite number > 0 [s]")
+    controller.check_directions()
+    controller.reset()
+
+    targets = path.targets
+    samples: list[CameraSample] = []
+    sample_target: list[int] = []
+    errors: list[float] = []
+    reached: list[float] = []
+    commands: list[CommandRecord] = []
+    i = 0  # index of the target being approached
+    line: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.0, 0.0))
+
+    def take(s: CameraSample) -> None:
+        # Reach is tested on every sample; the error is measured against the segment in force
+        # (after the last target, against the last segment).
+        nonlocal i, line
+        while i < len(targets) and math.hypot(s.x - targets[i][0], s.y - targets[i][1]) <= reach_radius:
+            reached.append(s.t)
+            if i + 1 < len(targets):
+                line = (line[1], (float(targets[i + 1][0]), float(targets[i + 1][1])))
+            i += 1
+        samples.append(s)
+        sample_target.append(i)
+        errors.append(line_error((s.x, s.y), line[0], line[1]))
+        if on_sample is not None:
+            on_sample(s)
+
+    status, message = "max_commands", f"the last target was not reached within {max_commands} commands"
+    try:
+        first = plant.observe()
+        line = ((first.x, first.y), (float(targets[0][0]), float(targets[0][1])))
+        take(first)
+        for k in range(max_commands):
+            if i >= len(targets):
+                break
+            pose = samples[-1]
+            target = line[1]
+            step = controller.step(pose, line[0], target, i, period)
+            record = CommandRecord(k, pose.t, pose.x, pose.y, pose.xi, i, target, step)
+            commands.append(record)
+            if on_command is not None:
+                on_command(record)
+            for s in plant.execute(step.amplitudes_deg):
+                take(s)
+    except PlantError as e:
+        status, message = "plant_error", str(e)
+    except KeyboardInterrupt:
+        status, message = "interrupted", "interrupted by the user"
+    if not samples:
+        raise PlantError(f"the plant gave no camera sample: {message}")
+    if i >= len(targets):
+        status, message = "completed", f"reached all {len(targets)} targets"
+    table = np.array([[s.t, s.x, s.y, s.xi] for s in samples], dtype=float).reshape(-1, 4)
+    err = np.asarray(errors, dtype=float)
+    n_metric = len(samples)
+    if status == "completed":
+        n_metric = int(np.searchsorted(table[:, 0], reached[-1], side="right"))
+    nominal = np.vstack([table[0:1, 1:3], targets])
+    path_err = path_distance(table[:, 1:3], nominal)
+    used = path_err[:n_metric]
+    return FollowResult(
+        status=status,
+        message=message,
+        path=path,
+        start=(float(table[0, 1]), float(table[0, 2])),
+        reach_radius=reach_radius,
+        samples=table,
+        sample_target=np.asarray(sample_target, dtype=int),
+        errors_m=err,
+        path_errors_m=path_err,
+        reached_s=np.asarray(reached, dtype=float),
+        commands=commands,
+        delta_m=float(used.sum()),
+        mean_error_m=float(used.mean()),
+        max_error_m=float(used.max()),
+        completion_s=float(reached[-1] - table[0, 0]) if status == "completed" else math.nan,
+    )

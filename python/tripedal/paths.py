@@ -1,0 +1,199 @@
+"""Paths to follow: target points in the camera's world frame [m].
+
+A path is a sequence of targets; the robot starts wherever it stands, heads for the first target,
+and switches to the next target once it is within the reach radius. The first segment is the
+line from the start position to the first target, so every builder here places its path
+relative to a start at the origin.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path as FilePath
+from typing import Sequence, Union
+
+import numpy as np
+
+from .model import InvalidParameterError
+
+__all__ = ["Path", "rectangle", "polyline", "load_csv", "sine", "text", "LETTERS", "path_from_spec"]
+
+
+@dataclass(frozen=True)
+class Path:
+    """Target points ``targets`` [m], shape (n, 2), n >= 1, visited in order; ``name`` labels
+    figures and logs. Points must be finite and no two consecutive points may coincide."""
+
+    targets: np.ndarray
+    name: str = "path"
+
+    def __post_init__(self) -> None:
+        try:
+            arr = np.array(self.targets, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidParameterError(f"path {self.name!r}: targets must be numbers, shape (n, 2) [m]") from None
+        if arr.ndim != 2 or arr.shape[1] != 2:
+            raise InvalidParameterError(f"path {self.name!r}: targets have shape {arr.shape}: allowed is (n, 2) [m]")
+        if arr.shape[0] < 1:
+            raise InvalidParameterError(f"path {self.name!r}: has no targets: allowed is at least one target")
+        bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
+        if bad.size:
+            raise InvalidParameterError(f"path {self.name!r}: target {bad[0]} = {arr[bad[0]].tolist()} is not finite")
+        same = np.flatnonzero((np.diff(arr, axis=0) == 0).all(axis=1))
+        if same.size:
+            k = int(same[0])
+            raise InvalidParameterError(f"path {self.name!r}: targets {k} and {k + 1} are the same point {arr[k].tolist()}: consecutive targets must differ")
+        arr.setflags(write=False)
+        object.__setattr__(self, "targets", arr)
+
+    def __len__(self) -> int:
+        return int(self.targets.shape[0])
+
+    def length(self, start: Sequence[float] = (0.0, 0.0)) -> float:
+        """Length [m] of the polyline from ``start`` [m], shape (2,), through all targets."""
+        pts = np.vstack([np.asarray(start, dtype=float).reshape(1, 2), self.targets])
+        return float(np.hypot(*np.diff(pts, axis=0).T).sum())
+
+    def translated(self, offset: Sequence[float]) -> "Path":
+        """The same path shifted by ``offset`` [m], shape (2,)."""
+        return Path(self.targets + np.asarray(offset, dtype=float).reshape(1, 2), self.name)
+
+
+def _positive(name: str, value: float) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value > 0):
+        raise InvalidParameterError(f"{name} = {value!r} is not allowed: a finite number > 0")
+    return value
+
+
+def rectangle(width: float = 0.08, height: float = 0.05) -> Path:
+    """The paper's rectangle of 4 targets, counter-clockwise from a start at the origin:
+    ``(w, 0), (w, h), (0, h), (0, 0)`` with ``width`` and ``height`` [m].
+
+    The paper does not give its size; the default 8 cm x 5 cm makes the nominal completion
+    time at the measured ~1.4 cm per cycle (minus the 1.5 cm reach radius at each corner)
+    about the paper's 16 s without flow.
+    """
+    w, h = _positive("width", width), _positive("height", height)
+    return Path(np.array([[w, 0.0], [w, h], [0.0, h], [0.0, 0.0]]), name=f"rectangle {100 * w:g} x {100 * h:g} cm")
+
+
+def polyline(points: Sequence[Sequence[float]], name: str = "polyline") -> Path:
+    """Any polyline of targets [m], shape (n, 2)."""
+    return Path(np.asarray(points, dtype=float) if np.size(points) else np.zeros((0, 2)), name=name)
+
+
+def load_csv(file: Union[str, FilePath]) -> Path:
+    """Reads targets from a CSV file: one ``x,y`` pair [m] per line; blank lines, ``#`` comments
+    and one non-numeric header line at the top are skipped."""
+    file = FilePath(file)
+    try:
+        text = file.read_text()
+    except OSError as e:
+        raise InvalidParameterError(f"path file {str(file)!r}: cannot be read ({e.strerror})") from None
+    points: list[tuple[float, float]] = []
+    first = True
+    for number, raw in enumerate(text.splitlines(), start=1):
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        header_allowed, first = first, False
+        fields = [f.strip() for f in line.replace(";", ",").split(",")]
+        try:
+            values = [float(f) for f in fields]
+        except ValueError:
+            if header_allowed:
+                continue  # a header such as "x_m,y_m"
+            raise InvalidParameterError(f"path file {str(file)!r} line {number}: {raw.strip()!r} is not two numbers x,y [m]") from None
+        if len(values) != 2:
+            raise InvalidParameterError(f"path file {str(file)!r} line {number}: {raw.strip()!r} has {len(values)} fields: allowed is two (x,y [m])")
+        if not all(math.isfinite(v) for v in values):
+            raise InvalidParameterError(f"path file {str(file)!r} line {number}: {raw.strip()!r} is not finite")
+        points.append((values[0], values[1]))
+    if not points:
+        raise InvalidParameterError(f"path file {str(file)!r}: has no targets: allowed is at least one x,y line [m]")
+    return Path(np.array(points), name=file.stem)
+
+
+def sine(length: float = 0.30, amplitude: float = 0.03, wavelength: float = 0.15, spacing: float = 0.02) -> Path:
+    """Targets on ``y = amplitude sin(2 pi x / wavelength)`` every ``spacing`` in x, from
+    ``x = spacing`` to ``x = length`` (all [m]); the start at the origin is on the curve."""
+    length, wavelength, spacing = _positive("length", length), _positive("wavelength", wavelength), _positive("spacing", spacing)
+    amplitude = float(amplitude)
+    if not math.isfinite(amplitude):
+        raise InvalidParameterError(f"amplitude = {amplitude!r} is not allowed: a finite number [m]")
+    if spacing > length:
+        raise InvalidParameterError(f"spacing = {spacing} m is not allowed: at most length = {length} m")
+    x = np.arange(1, int(math.floor(length / spacing + 1e-9)) + 1) * spacing
+    return Path(np.column_stack([x, amplitude * np.sin(2 * np.pi * x / wavelength)]), name="sine")
+
+
+#: Single-stroke glyphs in a cell 0.6 wide and 1 high (lower-left corner at the origin),
+#: drawn in the order a robot that cannot lift a pen would crawl them.
+LETTERS: dict[str, tuple[tuple[float, float], ...]] = {
+    "C": ((0.6, 0.9), (0.5, 1.0), (0.1, 1.0), (0.0, 0.9), (0.0, 0.1), (0.1, 0.0), (0.5, 0.0), (0.6, 0.1)),
+    "I": ((0.3, 0.0), (0.3, 1.0)),
+    "J": ((0.6, 1.0), (0.6, 0.1), (0.5, 0.0), (0.1, 0.0), (0.0, 0.1), (0.0, 0.3)),
+    "L": ((0.0, 1.0), (0.0, 0.0), (0.6, 0.0)),
+    "M": ((0.0, 0.0), (0.0, 1.0), (0.3, 0.5), (0.6, 1.0), (0.6, 0.0)),
+    "N": ((0.0, 0.0), (0.0, 1.0), (0.6, 0.0), (0.6, 1.0)),
+    "O": ((0.3, 1.0), (0.0, 0.8), (0.0, 0.2), (0.3, 0.0), (0.6, 0.2), (0.6, 0.8), (0.3, 1.0)),
+    "S": ((0.6, 0.9), (0.5, 1.0), (0.1, 1.0), (0.0, 0.9), (0.0, 0.6), (0.1, 0.5), (0.5, 0.5), (0.6, 0.4), (0.6, 0.1), (0.5, 0.0), (0.1, 0.0), (0.0, 0.1)),
+    "U": ((0.0, 1.0), (0.0, 0.15), (0.15, 0.0), (0.45, 0.0), (0.6, 0.15), (0.6, 1.0)),
+    "V": ((0.0, 1.0), (0.3, 0.0), (0.6, 1.0)),
+    "W": ((0.0, 1.0), (0.15, 0.0), (0.3, 0.6), (0.45, 0.0), (0.6, 1.0)),
+    "Z": ((0.0, 1.0), (0.6, 1.0), (0.0, 0.0), (0.6, 0.0)),
+}
+
+
+def text(word: str = "USC", height: float = 0.15, letter_gap: float = 0.3) -> Path:
+    """``word`` spelled with :data:`LETTERS` (case-insensitive; spaces leave a letter-wide gap),
+    letters ``height`` [m] high, ``letter_gap`` (fraction of ``height``) apart. The robot
+    crawls from its start at the origin to the first stroke, and between letters it crawls
+    straight from one letter's end to the next one's start (it cannot lift a pen)."""
+    height = _positive("height", height)
+    gap = float(letter_gap)
+    if not (math.isfinite(gap) and gap >= 0):
+        raise InvalidParameterError(f"letter_gap = {letter_gap!r} is not allowed: a finite number >= 0")
+    if not word or not word.strip():
+        raise InvalidParameterError("text word is empty: allowed is at least one letter")
+    unknown = sorted({c for c in word.upper() if c != " " and c not in LETTERS})
+    if unknown:
+        raise InvalidParameterError(f"text {word!r}: letters {''.join(unknown)!r} are not in the library: allowed are {''.join(sorted(LETTERS))} and space")
+    points: list[tuple[float, float]] = []
+    x0 = 0.0
+    for c in word.upper():
+        if c != " ":
+            for gx, gy in LETTERS[c]:
+                p = ((x0 + gx) * height, gy * height)
+                if not points or p != points[-1]:
+                    points.append(p)
+        x0 += 0.6 + gap
+    if points[0] == (0.0, 0.0):
+        points = points[1:]  # the start already stands there
+    return Path(np.array(points), name=f"text {word!r}")
+
+
+def path_from_spec(spec: str) -> Path:
+    """A path from a command-line spec: ``rectangle`` or ``rectangle:W,H`` [m], ``sine`` or
+    ``sine:LENGTH,AMPLITUDE,WAVELENGTH`` [m], ``text:WORD`` (letters 15 cm high), or the name of
+    a CSV file of ``x,y`` lines [m]."""
+    kind, _, arg = spec.partition(":")
+    try:
+        numbers = [float(v) for v in arg.split(",")] if arg and kind in ("rectangle", "sine") else []
+    except ValueError:
+        raise InvalidParameterError(f"path {spec!r}: {arg!r} is not a comma-separated list of numbers [m]") from None
+    if kind == "rectangle":
+        if numbers and len(numbers) != 2:
+            raise InvalidParameterError(f"path {spec!r}: allowed is rectangle:WIDTH,HEIGHT [m]")
+        return rectangle(*numbers)
+    if kind == "sine":
+        if numbers and len(numbers) != 3:
+            raise InvalidParameterError(f"path {spec!r}: allowed is sine:LENGTH,AMPLITUDE,WAVELENGTH [m]")
+        return sine(*numbers)
+    if kind == "text":
+        return text(arg)
+    if spec.lower().endswith(".csv"):
+        return load_csv(spec)
+    raise InvalidParameterError(f"path {spec!r} is not allowed: rectangle[:W,H], sine[:L,A,WL], text:WORD or a .csv file")
