@@ -16,6 +16,8 @@ from .model import (
     simulate,
     simulate_batch,
 )
+from .gaits import amplitudes_for, omnidirectional, rotation, select_amplitudes, select_gait, translation, zone_for
+from .gait_map import GaitMap, build_gait_map, default_gait_map
 
 __version__ = "0.1.0"
 
@@ -30,5 +32,15 @@ __all__ = [
     "Wind",
     "simulate",
     "simulate_batch",
+    "GaitMap",
+    "amplitudes_for",
+    "build_gait_map",
+    "default_gait_map",
+    "omnidirectional",
+    "rotation",
+    "select_amplitudes",
+    "select_gait",
+    "translation",
+    "zone_for",
     "__version__",
 ]

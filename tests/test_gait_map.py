@@ -1,0 +1,121 @@
+"""Gait maps: building, inverting, saving, the shipped default, bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tripedal as tp
+from tripedal.gait_map import GaitMap, build_gait_map, default_gait_map, default_map_path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def small_map() -> GaitMap:
+    return build_gait_map(mus=(0.33, 0.87), alphas_deg=[0.0, 10.0, 20.0, 30.0], n_cycles=3, transient_cycles=1, progress=False)
+
+
+def test_map_shapes_and_symmetry_endpoints(small_map: GaitMap) -> None:
+    gm = small_map
+    assert gm.theta_deg.shape == (2, 4) and gm.theta_avg_deg.shape == (4,)
+    assert gm.cycle_theta_deg.shape == gm.step_length_m.shape == gm.heading_change_deg.shape == (2, 4, 3)
+    # alpha = 0 is the translation gait: straight at limb 1, no turn.
+    assert np.all(np.abs(gm.theta_deg[:, 0]) < 1e-6) and np.all(np.abs(gm.heading_change_deg[:, 0]) < 1e-6)
+    # alpha = 30 makes limbs 1 and 2 equal: by symmetry the direction is close to 60 deg.
+    assert np.all(np.abs(gm.theta_deg[:, -1] - 60.0) < 1.0)
+    assert np.all(np.diff(gm.theta_avg_deg) > 0.0)
+    np.testing.assert_allclose(gm.theta_avg_deg, gm.theta_deg.mean(axis=0))
+    # steady after the transient: the averaged cycles agree closely
+    assert np.ptp(gm.cycle_theta_deg[..., 1:], axis=-1).max() < 0.1
+    assert np.all(gm.step_length_m[..., 1:] > 0.01)  # > 1 cm per cycle
+
+
+def test_inverse_and_forward_interpolation_agree(small_map: GaitMap) -> None:
+    gm = small_map
+    alphas = np.array([0.0, 5.0, 17.5, 30.0])
+    np.testing.assert_allclose(gm.alpha_for(gm.theta_for(alphas)), alphas, atol=1e-9)
+    assert float(gm.alpha_for(gm.theta_avg_deg[2])) == pytest.approx(20.0)
+    with pytest.raises(tp.InvalidParameterError, match="covers"):
+        gm.alpha_for(65.0)
+    with pytest.raises(tp.InvalidParameterError, match="covers"):
+        gm.theta_for(31.0)
+    assert float(gm.alpha_for(60.0, clip=True)) == 30.0  # saturates inside the zone's range
+    with pytest.raises(tp.InvalidParameterError, match="clipping"):
+        gm.alpha_for(61.0, clip=True)
+
+
+def test_non_monotone_map_refuses_to_invert_beyond_the_turn(small_map: GaitMap) -> None:
+    theta = np.array([0.0, 20.0, 15.0, 40.0])
+    gm = dataclasses.replace(small_map, theta_avg_deg=theta)
+    assert float(gm.alpha_for(10.0)) == pytest.approx(5.0)
+    with pytest.raises(tp.InvalidParameterError, match="not monotone"):
+        gm.alpha_for(30.0)
+
+
+def test_save_load_round_trip_is_lossless(small_map: GaitMap, tmp_path: Path) -> None:
+    path = small_map.save(tmp_path / "m.npz")
+    loaded = GaitMap.load(path)
+    assert loaded.equals(small_map)
+    assert loaded.robot == small_map.robot
+    with np.load(path) as data:
+        meta = json.loads(str(data["__meta__"][()]))
+    assert meta["tripedal_version"] == tp.__version__ and meta["format"].startswith("tripedal.GaitMap")
+
+
+def test_corrupt_and_foreign_files_are_rejected(tmp_path: Path) -> None:
+    garbage = tmp_path / "garbage.npz"
+    garbage.write_bytes(b"not a zip file")
+    with pytest.raises(tp.InvalidParameterError, match="corrupt"):
+        GaitMap.load(garbage)
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, x=np.arange(3))
+    with pytest.raises(tp.InvalidParameterError, match="corrupt|not a tripedal"):
+        GaitMap.load(foreign)
+    other = tmp_path / "other.npz"
+    np.savez(other, __meta__=np.array(json.dumps({"format": "something/else"})))
+    with pytest.raises(tp.InvalidParameterError, match="something/else"):
+        GaitMap.load(other)
+    with pytest.raises(tp.InvalidParameterError, match="does not exist"):
+        GaitMap.load(tmp_path / "missing.npz")
+    with pytest.raises(tp.InvalidParameterError, match=".npz"):
+        default_gait_map().save(tmp_path / "m.json")
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(alphas_deg=[]), "alphas_deg is empty"),
+        (dict(alphas_deg=[0.0, np.nan]), "finite"),
+        (dict(alphas_deg=[0.0, 95.0]), "90 deg"),
+        (dict(mus=[]), "mus is empty"),
+        (dict(mus=[0.5, np.inf]), "finite"),
+        (dict(mus=[0.0]), "> 0"),
+        (dict(n_cycles=3, transient_cycles=3), "transient_cycles < n_cycles"),
+        (dict(n_cycles=0), "n_cycles"),
+        (dict(transient_cycles=-1), "transient_cycles"),
+    ],
+)
+def test_bad_input_is_rejected_before_any_run(kwargs: dict, match: str) -> None:
+    with pytest.raises(tp.InvalidParameterError, match=match):
+        build_gait_map(**kwargs)
+
+
+def test_shipped_map_equals_a_fresh_build_of_some_of_its_runs() -> None:
+    shipped = default_gait_map()
+    assert default_map_path().is_file()
+    opts = tp.SolverOptions(**shipped.options)
+    picks = [0, 17]  # alpha 0 and 17 deg at mu 0.59: 2 runs of the shipped 10 cycles
+    fresh = build_gait_map(
+        shipped.robot, mus=shipped.mus[1:2], alphas_deg=shipped.alphas_deg[picks], n_cycles=shipped.n_cycles,
+        transient_cycles=shipped.transient_cycles, options=opts, progress=False,
+    )
+    assert np.array_equal(fresh.cycle_theta_deg[0], shipped.cycle_theta_deg[1, picks])
+    assert np.array_equal(fresh.step_length_m[0], shipped.step_length_m[1, picks])
+    assert np.array_equal(fresh.theta_deg[0], shipped.theta_deg[1, picks])
+    assert shipped.robot == tp.Robot() and shipped.mus.tolist() == [0.33, 0.59, 0.87]
+    assert shipped.alphas_deg.tolist() == list(range(31)) and (shipped.n_cycles, shipped.transient_cycles) == (10, 2)
