@@ -31,10 +31,20 @@ if TYPE_CHECKING:
 
 __all__ = [
     "GaitMap",
+    "MonteCarloGaitMap",
+    "Distribution",
+    "Normal",
+    "Uniform",
+    "Uncertainty",
+    "FrictionEstimate",
+    "AccuracyReport",
     "GaitMapBuildError",
     "build_gait_map",
+    "build_monte_carlo_map",
     "default_gait_map",
     "default_map_path",
+    "estimate_mu",
+    "omnidirectional_accuracy",
     "DEFAULT_MAP_FILE",
 ]
 
@@ -451,3 +461,393 @@ def default_map_path() -> Path:
 def default_gait_map() -> GaitMap:
     """The shipped default map (paper's robot, mus 0.33/0.59/0.87, alpha 0..30 deg), loaded once."""
     return GaitMap.load(default_map_path())
+
+
+# --------------------------------------------------------------------------------------------
+# Monte-Carlo builds
+
+
+class Distribution(Protocol):
+    """Anything that draws ``size`` independent values from a NumPy Generator."""
+
+    def sample(self, rng: np.random.Generator, size: int) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class Normal:
+    """Normal distribution, ``mean`` and standard deviation ``std`` in the parameter's unit."""
+
+    mean: float
+    std: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.mean) and math.isfinite(self.std) and self.std >= 0.0):
+            raise InvalidParameterError(f"Normal(mean={self.mean}, std={self.std}) is not allowed: finite mean, std >= 0")
+
+    def sample(self, rng: np.random.Generator, size: int) -> np.ndarray:
+        return rng.normal(self.mean, self.std, size)
+
+
+@dataclass(frozen=True)
+class Uniform:
+    """Uniform distribution on [low, high] in the parameter's unit."""
+
+    low: float
+    high: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.low) and math.isfinite(self.high) and self.low <= self.high):
+            raise InvalidParameterError(f"Uniform(low={self.low}, high={self.high}) is not allowed: finite, low <= high")
+
+    def sample(self, rng: np.random.Generator, size: int) -> np.ndarray:
+        return rng.uniform(self.low, self.high, size)
+
+
+#: Robot fields a Monte-Carlo build can vary, in the order they are drawn.
+UNCERTAIN_FIELDS = ("mu", "mass", "inertia", "limb_length", "hinge_radius")
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """Distributions of uncertain parameters; None keeps the nominal robot's value.
+
+    ``mu`` [-] (one value for all three contacts), ``mass`` [kg], ``inertia`` [kg m^2],
+    ``limb_length`` [m], ``hinge_radius`` [m]; ``amplitude_error_deg`` [deg]: an additive
+    error drawn independently for each limb and added to its commanded amplitude. The default
+    is the paper's sandpaper friction, mu = 0.85 +- 0.043 (taken as one standard deviation).
+    """
+
+    mu: Optional[Distribution] = Normal(0.85, 0.043)
+    mass: Optional[Distribution] = None
+    inertia: Optional[Distribution] = None
+    limb_length: Optional[Distribution] = None
+    hinge_radius: Optional[Distribution] = None
+    amplitude_error_deg: Optional[Distribution] = None
+
+    def describe(self) -> dict[str, Any]:
+        """A JSON-able description (distribution name and parameters per field)."""
+        return {
+            f.name: None if getattr(self, f.name) is None else {"type": type(getattr(self, f.name)).__name__, **_to_jsonable(getattr(self, f.name))}
+            for f in dataclasses.fields(self)
+        }
+
+
+def _draw(uncertainty: Uncertainty, robot: Robot, seed: Any, n_samples: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Parameters of every sample, each from its own child of ``SeedSequence(seed)``, so sample
+    ``i`` is the same whatever the chunking or worker count. Returns {field: (n,)} and the
+    amplitude errors (n, 3) [deg]."""
+    children = np.random.SeedSequence(seed).spawn(n_samples)
+    values = {name: np.full(n_samples, getattr(robot, name), dtype=float) for name in UNCERTAIN_FIELDS if name != "mu"}
+    values["mu"] = np.array([np.mean(robot.mu_per_limb)] * n_samples)
+    errors = np.zeros((n_samples, 3))
+    for i, child in enumerate(children):
+        rng = np.random.default_rng(child)
+        for name in UNCERTAIN_FIELDS:
+            dist = getattr(uncertainty, name)
+            if dist is not None:
+                values[name][i] = float(dist.sample(rng, 1)[0])
+        if uncertainty.amplitude_error_deg is not None:
+            errors[i] = uncertainty.amplitude_error_deg.sample(rng, 3)
+    return values, errors
+
+
+@dataclass(frozen=True, eq=False)
+class MonteCarloGaitMap:
+    """A Monte-Carlo gait map: M for ``n_samples`` robots drawn from an :class:`Uncertainty`.
+
+    ``alphas_deg`` (n_alpha,) [deg]; ``theta_samples_deg`` (n_samples, n_alpha) [deg] (NaN
+    where a run failed, see ``status`` (n_samples, n_alpha)); ``theta_mean_deg`` (n_alpha,)
+    [deg], the mean map over successful samples; ``percentiles`` (n_p,) [%] and
+    ``theta_percentiles_deg`` (n_p, n_alpha) [deg]; ``step_length_m`` (n_samples, n_alpha) [m]
+    mean step after the transient; the drawn parameters ``sample_mu``, ``sample_mass``
+    [kg], ``sample_inertia`` [kg m^2], ``sample_limb_length`` [m], ``sample_hinge_radius`` [m],
+    each (n_samples,), and ``sample_amplitude_error_deg`` (n_samples, 3) [deg]. Settings:
+    nominal ``robot``, ``seed``, ``uncertainty`` (described), cycles, amplitude, frequency, options.
+    """
+
+    alphas_deg: np.ndarray
+    theta_samples_deg: np.ndarray
+    theta_mean_deg: np.ndarray
+    percentiles: np.ndarray
+    theta_percentiles_deg: np.ndarray
+    step_length_m: np.ndarray
+    status: np.ndarray
+    sample_mu: np.ndarray
+    sample_mass: np.ndarray
+    sample_inertia: np.ndarray
+    sample_limb_length: np.ndarray
+    sample_hinge_radius: np.ndarray
+    sample_amplitude_error_deg: np.ndarray
+    robot: Robot
+    seed: Any
+    uncertainty: dict[str, Any]
+    n_cycles: int
+    transient_cycles: int
+    amplitude_deg: float = 30.0
+    frequency: float = 1.0
+    options: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.theta_samples_deg.shape[0])
+
+    @property
+    def n_failed(self) -> int:
+        """Runs that did not finish (their theta is NaN)."""
+        return int(np.count_nonzero(self.status))
+
+    def band(self, low: float, high: float) -> tuple[np.ndarray, np.ndarray]:
+        """The band between percentiles ``low`` and ``high`` [%] of theta [deg], each (n_alpha,)."""
+        lo, hi = np.nanpercentile(self.theta_samples_deg, [low, high], axis=0)
+        return lo, hi
+
+    def equals(self, other: "MonteCarloGaitMap") -> bool:
+        """True if every array and setting is identical (bit for bit)."""
+        return _equal(self, other)
+
+    def save(self, path: PathLike) -> Path:
+        """Writes the map to ``path`` (.npz plus JSON metadata)."""
+        return _save(self, path)
+
+    @classmethod
+    def load(cls, path: PathLike) -> "MonteCarloGaitMap":
+        """Reads a file written by :meth:`save`; a corrupt or foreign file raises InvalidParameterError."""
+        values = _load(cls, path)
+        for k in ("n_cycles", "transient_cycles"):
+            values[k] = int(values[k])
+        return cls(**values)
+
+    def plot(self, ax: Optional["Axes"] = None, color: str = "C3", label: Optional[str] = None) -> "Axes":
+        """Draws the mean map and the band between the outermost percentiles: theta [deg] vs alpha [deg]."""
+        from .plotting import new_axes
+
+        ax = ax or new_axes(figsize=(5.5, 4.5))
+        p = self.percentiles
+        lo, hi = self.theta_percentiles_deg[0], self.theta_percentiles_deg[-1]
+        name = label or f"mu {self.uncertainty.get('mu')}"
+        ax.fill_between(self.alphas_deg, lo, hi, color=color, alpha=0.25, lw=0, label=f"{p[0]:g}-{p[-1]:g} % band, {name}")
+        ax.plot(self.alphas_deg, self.theta_mean_deg, color=color, lw=1.8, label=f"mean of {self.n_samples} samples, {name}")
+        ax.set_xlabel("alpha [deg]")
+        ax.set_ylabel("theta [deg]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="small")
+        return ax
+
+
+def build_monte_carlo_map(
+    n_samples: int,
+    seed: Any,
+    uncertainty: Uncertainty = Uncertainty(),
+    robot: Robot = Robot(),
+    alphas_deg: Any = np.arange(0, 31),
+    n_cycles: int = 10,
+    transient_cycles: int = 2,
+    percentiles: Sequence[float] = (2.5, 50.0, 97.5),
+    options: Optional[SolverOptions] = None,
+    progress: Optional[bool] = None,
+    executor: Optional[Executor] = None,
+    amplitude_deg: float = 30.0,
+    frequency: float = 1.0,
+    chunk_size: Optional[int] = None,
+) -> MonteCarloGaitMap:
+    """Builds ``n_samples`` gait maps for robots drawn from ``uncertainty`` around ``robot``.
+
+    ``seed``: anything ``numpy.random.SeedSequence`` accepts; sample ``i`` draws from child
+    ``i``, so the result depends only on (seed, n_samples, uncertainty), never on
+    ``executor``, ``chunk_size`` or the number of workers. Every sample runs every alpha
+    (n_samples x n_alpha simulations). Invalid drawn parameters (e.g. a negative mu) raise
+    before any run. Failed runs give NaN and a non-zero ``status``; statistics skip them.
+    Other arguments as in :func:`build_gait_map`.
+    """
+    if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 1:
+        raise InvalidParameterError(f"n_samples = {n_samples!r} is not allowed: an integer >= 1")
+    alphas = _angles("alphas_deg", alphas_deg)
+    n_cycles, transient_cycles = _cycles(n_cycles, transient_cycles)
+    pct = np.asarray(percentiles, dtype=float).reshape(-1)
+    if pct.size == 0 or not np.all(np.isfinite(pct)) or np.any(pct < 0) or np.any(pct > 100) or np.any(np.diff(pct) <= 0):
+        raise InvalidParameterError(f"percentiles = {pct.tolist()} is not allowed: increasing values in [0, 100] [%]")
+    values, errors = _draw(uncertainty, robot, seed, int(n_samples))
+    robots = []
+    for i in range(int(n_samples)):
+        try:
+            robots.append(robot.replace(**{name: float(values[name][i]) for name in UNCERTAIN_FIELDS}))
+        except ValueError as e:
+            raise InvalidParameterError(f"Monte-Carlo sample {i} has invalid parameters: {e}") from None
+    gaits = []
+    for i in range(int(n_samples)):
+        for a in alphas:
+            base = omnidirectional(float(a), amplitude_deg=amplitude_deg, frequency=frequency).amplitudes_deg
+            amps = tuple(float(b + e) for b, e in zip(base, errors[i]))
+            try:
+                gaits.append(Gait(amps, frequency=frequency))  # type: ignore[arg-type]
+            except ValueError as e:
+                raise InvalidParameterError(f"Monte-Carlo sample {i}, alpha {a} deg: {e}") from None
+    run_robots = [r for r in robots for _ in alphas]
+    states, status, _ = _run_cycles(run_robots, gaits, n_cycles, options, progress, executor, chunk_size, "Monte-Carlo map")
+    shape = (int(n_samples), len(alphas))
+    theta, step, _ = (m.reshape(shape + (n_cycles,)) for m in _cycle_measures(states))
+    status = status.reshape(shape)
+    samples = _circular_mean_deg(theta[..., transient_cycles:])
+    samples[status != 0] = np.nan
+    steps = np.mean(step[..., transient_cycles:], axis=-1)
+    steps[status != 0] = np.nan
+    with np.errstate(all="ignore"):
+        mean = np.nanmean(samples, axis=0) if np.any(status == 0) else np.full(len(alphas), np.nan)
+        bands = np.nanpercentile(samples, pct, axis=0) if np.any(status == 0) else np.full((pct.size, len(alphas)), np.nan)
+    return MonteCarloGaitMap(
+        alphas_deg=alphas,
+        theta_samples_deg=samples,
+        theta_mean_deg=mean,
+        percentiles=pct,
+        theta_percentiles_deg=bands,
+        step_length_m=steps,
+        status=status,
+        sample_mu=values["mu"],
+        sample_mass=values["mass"],
+        sample_inertia=values["inertia"],
+        sample_limb_length=values["limb_length"],
+        sample_hinge_radius=values["hinge_radius"],
+        sample_amplitude_error_deg=errors,
+        robot=robot,
+        seed=_to_jsonable(seed),
+        uncertainty=uncertainty.describe(),
+        n_cycles=n_cycles,
+        transient_cycles=transient_cycles,
+        amplitude_deg=float(amplitude_deg),
+        frequency=float(frequency),
+        options=_options_dict(options),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# friction estimation (the inverse problem)
+
+
+@dataclass(frozen=True)
+class FrictionEstimate:
+    """Least-squares mu from observed (alpha, theta) pairs.
+
+    ``mu`` [-] and its standard uncertainty ``mu_std`` [-] (linearised: theta noise over the
+    sensitivity d theta / d mu; inf if theta does not depend on mu there); ``theta_std_deg``
+    [deg], the noise used (given, or the residual standard deviation); ``residual_rms_deg``
+    [deg]; ``mu_grid`` (m,) and ``sse_deg2`` (m,) [deg^2], the misfit curve; ``at_bound``:
+    the minimum sits at the edge of the map's mus (the true mu may lie outside).
+    """
+
+    mu: float
+    mu_std: float
+    theta_std_deg: float
+    residual_rms_deg: float
+    n_points: int
+    at_bound: bool
+    mu_grid: np.ndarray
+    sse_deg2: np.ndarray
+
+
+def estimate_mu(
+    alphas_deg: Any, thetas_deg: Any, gait_map: GaitMap, theta_std_deg: Optional[float] = None, grid_points: int = 2001
+) -> FrictionEstimate:
+    """Estimates mu by fitting observed directions against the per-mu maps of ``gait_map``.
+
+    ``alphas_deg``, ``thetas_deg`` [deg], shape (n,): observed alpha and direction (body frame,
+    same definition as the map). ``gait_map`` needs at least 2 mus (a polynomial of degree
+    min(n_mu - 1, 3) in mu is fitted to each observation's model direction). ``theta_std_deg``
+    [deg]: measurement noise; None estimates it from the residuals (needs n >= 2).
+    """
+    a = _angles("alphas_deg", alphas_deg)
+    t = np.asarray(thetas_deg, dtype=float).reshape(-1)
+    if t.shape != a.shape or not np.all(np.isfinite(t)):
+        raise InvalidParameterError(f"thetas_deg has {t.size} values: allowed is {a.size} finite angles [deg], one per alpha")
+    if len(gait_map.mus) < 2:
+        raise InvalidParameterError(f"gait_map has {len(gait_map.mus)} mu: allowed is a map built at >= 2 mus")
+    if theta_std_deg is None and a.size < 2:
+        raise InvalidParameterError("one observation cannot estimate its own noise: give theta_std_deg or >= 2 pairs")
+    if theta_std_deg is not None and not (math.isfinite(theta_std_deg) and theta_std_deg > 0):
+        raise InvalidParameterError(f"theta_std_deg = {theta_std_deg!r} is not allowed: a finite value > 0 [deg]")
+    lo_a, hi_a = gait_map.alphas_deg[0], gait_map.alphas_deg[-1]
+    if np.any(a < lo_a) or np.any(a > hi_a):
+        raise InvalidParameterError(f"alphas_deg = {a.tolist()} is not allowed: the map covers [{lo_a}, {hi_a}] deg")
+    model = np.array([np.interp(a, gait_map.alphas_deg, row) for row in gait_map.theta_deg])  # (n_mu, n)
+    deg = min(len(gait_map.mus) - 1, 3)
+    coef = np.polynomial.polynomial.polyfit(gait_map.mus, model, deg)  # (deg + 1, n)
+    grid = np.linspace(gait_map.mus.min(), gait_map.mus.max(), int(grid_points))
+    pred = np.polynomial.polynomial.polyval(grid, coef)  # (n, m)
+    sse = np.sum((pred - t[:, None]) ** 2, axis=0)
+    k = int(np.argmin(sse))
+    mu = float(grid[k])
+    slope = np.polynomial.polynomial.polyval(mu, np.polynomial.polynomial.polyder(coef))  # (n,) [deg per unit mu]
+    rms = math.sqrt(sse[k] / a.size)
+    noise = float(theta_std_deg) if theta_std_deg is not None else math.sqrt(sse[k] / (a.size - 1))
+    sens = math.sqrt(float(np.sum(slope**2)))
+    return FrictionEstimate(
+        mu=mu,
+        mu_std=noise / sens if sens > 0 else math.inf,
+        theta_std_deg=noise,
+        residual_rms_deg=rms,
+        n_points=int(a.size),
+        at_bound=k in (0, len(grid) - 1),
+        mu_grid=grid,
+        sse_deg2=sse,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# omnidirectional accuracy
+
+
+@dataclass(frozen=True)
+class AccuracyReport:
+    """Commanded versus achieved direction of the omnidirectional gait (body frame).
+
+    ``theta_command_deg``, ``theta_achieved_deg``, ``error_deg`` (achieved - command, wrapped
+    into (-180, 180]) [deg], ``step_length_m`` [m] (mean step after the transient), each (n,);
+    ``amplitudes_deg`` (n, 3) [deg], the selected gaits; ``mean_abs_error_deg`` and
+    ``max_abs_error_deg`` [deg].
+    """
+
+    theta_command_deg: np.ndarray
+    theta_achieved_deg: np.ndarray
+    error_deg: np.ndarray
+    step_length_m: np.ndarray
+    amplitudes_deg: np.ndarray
+    mean_abs_error_deg: float
+    max_abs_error_deg: float
+
+
+def omnidirectional_accuracy(
+    gait_map: Optional[GaitMap] = None,
+    thetas_deg: Any = np.arange(0.0, 360.0, 5.0),
+    robot: Robot = Robot(),
+    n_cycles: int = 10,
+    transient_cycles: int = 2,
+    options: Optional[SolverOptions] = None,
+    progress: Optional[bool] = None,
+    executor: Optional[Executor] = None,
+) -> AccuracyReport:
+    """Commands each ``thetas_deg`` [deg] through zone selection and M_avg of ``gait_map``
+    (default: the shipped map), simulates ``robot`` from rest, and measures the achieved
+    direction exactly as the map defines it (cycles after ``transient_cycles``)."""
+    from .gaits import select_amplitudes
+
+    gm = gait_map or default_gait_map()
+    cmd = np.asarray(thetas_deg, dtype=float).reshape(-1)
+    if cmd.size == 0 or not np.all(np.isfinite(cmd)):
+        raise InvalidParameterError(f"thetas_deg = {cmd.tolist()} is not allowed: at least one finite angle [deg]")
+    n_cycles, transient_cycles = _cycles(n_cycles, transient_cycles)
+    amps = np.array([select_amplitudes(float(c), gm) for c in cmd])
+    gaits = [Gait(tuple(row), frequency=gm.frequency) for row in amps]  # type: ignore[arg-type]
+    states, status, _ = _run_cycles([robot] * len(gaits), gaits, n_cycles, options, progress, executor, None, "accuracy sweep")
+    if np.any(status != 0):
+        raise GaitMapBuildError(f"runs failed at theta_deg = {cmd[status != 0].tolist()}", status)
+    theta, step, _ = _cycle_measures(states)
+    achieved = _circular_mean_deg(theta[:, transient_cycles:])
+    err = (achieved - cmd + 180.0) % 360.0 - 180.0
+    return AccuracyReport(
+        theta_command_deg=cmd,
+        theta_achieved_deg=achieved,
+        error_deg=err,
+        step_length_m=np.mean(step[:, transient_cycles:], axis=1),
+        amplitudes_deg=amps,
+        mean_abs_error_deg=float(np.mean(np.abs(err))),
+        max_abs_error_deg=float(np.max(np.abs(err))),
+    )
