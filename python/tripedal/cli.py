@@ -94,6 +94,77 @@ def cmd_simulate(a: argparse.Namespace) -> int:
     return 0 if traj.success else 1
 
 
+def parse_alphas(text: str) -> list[float]:
+    """``"0:30:1"`` (start:stop:step, stop included) or ``"0,10,20"`` [deg]."""
+    if ":" in text:
+        try:
+            parts = [float(v) for v in text.split(":")]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not start:stop[:step] in degrees") from None
+        if len(parts) not in (2, 3) or (len(parts) == 3 and parts[2] <= 0):
+            raise argparse.ArgumentTypeError(f"{text!r}: allowed is start:stop[:step] with step > 0")
+        start, stop, step = parts[0], parts[1], parts[2] if len(parts) == 3 else 1.0
+        return [float(v) for v in np.arange(start, stop + step / 2, step)]
+    return parse_floats(text)
+
+
+def cmd_gait_map(a: argparse.Namespace) -> int:
+    from contextlib import ExitStack
+
+    from .gait_map import Normal, Uncertainty, build_gait_map, build_monte_carlo_map, process_pool
+
+    robot = Robot(friction_eps=a.eps)
+    options = SolverOptions(rtol=a.rtol, atol=a.atol)
+    common = dict(alphas_deg=a.alphas, n_cycles=a.cycles, transient_cycles=a.transient, options=options)
+    with ExitStack() as stack:
+        executor = stack.enter_context(process_pool(a.workers)) if a.workers else None
+        if a.monte_carlo:
+            maps = []
+            for mu in a.mu:
+                unc = Uncertainty(mu=Normal(mu, a.mu_std), amplitude_error_deg=Normal(0.0, a.amplitude_std) if a.amplitude_std else None)
+                maps.append(build_monte_carlo_map(a.monte_carlo, a.seed, unc, robot=robot, executor=executor, **common))  # type: ignore[arg-type]
+        else:
+            gm = build_gait_map(robot, mus=a.mu, executor=executor, **common)  # type: ignore[arg-type]
+    if a.monte_carlo:
+        print(f"Monte-Carlo gait map: {a.monte_carlo} samples per mu, seed {a.seed}, mu std {a.mu_std}, amplitude std {a.amplitude_std} deg")
+        lo, hi = maps[0].percentiles[0], maps[0].percentiles[-1]
+        print(f"{'alpha [deg]':>11}" + "".join(f" | {'mu=' + format(mu, 'g') + ' mean':>14} {f'{lo:g}%':>8} {f'{hi:g}%':>8}" for mu in a.mu) + "   (theta [deg])")
+        for j, alpha in enumerate(maps[0].alphas_deg):
+            print(f"{alpha:>11.2f}" + "".join(f" | {m.theta_mean_deg[j]:>14.3f} {m.theta_percentiles_deg[0, j]:>8.3f} {m.theta_percentiles_deg[-1, j]:>8.3f}" for m in maps))
+        failed = sum(m.n_failed for m in maps)
+        if failed:
+            print(f"{failed} runs failed and were left out")
+        if a.out:
+            if len(maps) > 1:
+                for mu, m in zip(a.mu, maps):
+                    path = Path(a.out).with_name(f"{Path(a.out).stem}_mu{mu:g}.npz")
+                    print(f"wrote {m.save(path)}")
+            else:
+                print(f"wrote {maps[0].save(a.out)}")
+        if a.plot:
+            from .plotting import new_axes, save
+
+            ax = new_axes(figsize=(5.5, 4.5))
+            for i, m in enumerate(maps):
+                m.plot(ax, color=f"C{i}", label=f"mu {a.mu[i]:g} +- {a.mu_std:g}")
+            save(ax, a.plot)
+            print(f"wrote {a.plot}")
+        return 0
+    print(f"gait map [alpha, 30, -30] deg, {a.cycles} cycles ({a.transient} transient), rtol {a.rtol}, atol {a.atol}, eps {a.eps} m/s")
+    print(f"{'alpha [deg]':>11}" + "".join(f" {'theta mu=' + format(m, 'g'):>14}" for m in gm.mus) + f" {'M_avg [deg]':>12}")
+    for j, alpha in enumerate(gm.alphas_deg):
+        print(f"{alpha:>11.2f}" + "".join(f" {gm.theta_deg[i, j]:>14.3f}" for i in range(len(gm.mus))) + f" {gm.theta_avg_deg[j]:>12.3f}")
+    print(f"{int(gm.nfev.sum())} right-hand sides over {gm.nfev.size} runs")
+    if a.out:
+        print(f"wrote {gm.save(a.out)}")
+    if a.plot:
+        from .plotting import save
+
+        save(gm.plot(), a.plot)
+        print(f"wrote {a.plot}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tripedal", description="Simulate, design gaits for, and drive a friction-driven tripedal robot.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -112,6 +183,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="write a PNG of the path to this file")
     add_robot_arguments(p)
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("gait-map", help="build the gait map M (theta vs alpha per mu, and M_avg) and print it")
+    p.add_argument("--mu", type=parse_floats, default=[0.33, 0.59, 0.87], help="friction coefficients [-] (default 0.33,0.59,0.87)")
+    p.add_argument("--alphas", type=parse_alphas, default=parse_alphas("0:30:1"), help="alpha amplitudes [deg]: start:stop[:step] or a,b,c (default 0:30:1)")
+    p.add_argument("--cycles", type=int, default=10, help="cycles per run (default 10)")
+    p.add_argument("--transient", type=int, default=2, help="first cycles left out of the average (default 2)")
+    p.add_argument("--monte-carlo", type=int, default=0, metavar="N", help="N Monte-Carlo samples per mu (default 0: plain map)")
+    p.add_argument("--seed", type=int, default=0, help="Monte-Carlo seed (default 0)")
+    p.add_argument("--mu-std", type=float, default=0.043, help="Monte-Carlo standard deviation of mu [-] (default 0.043)")
+    p.add_argument("--amplitude-std", type=float, default=0.0, help="Monte-Carlo per-limb amplitude error std [deg] (default 0)")
+    p.add_argument("--workers", type=int, default=0, help="spread chunks over this many single-threaded processes (default 0: all cores in-process)")
+    p.add_argument("--rtol", type=float, default=1e-6, help="relative tolerance (default 1e-6)")
+    p.add_argument("--atol", type=float, default=1e-9, help="absolute tolerance (default 1e-9)")
+    p.add_argument("--eps", type=float, default=Robot().friction_eps, help="friction regularisation speed [m/s] (default %(default)s)")
+    p.add_argument("--out", help="write the map to this .npz file")
+    p.add_argument("--plot", help="write Fig. 4 (or the Monte-Carlo band) to this PNG")
+    p.set_defaults(func=cmd_gait_map)
     return parser
 
 

@@ -45,6 +45,7 @@ __all__ = [
     "default_map_path",
     "estimate_mu",
     "omnidirectional_accuracy",
+    "process_pool",
     "DEFAULT_MAP_FILE",
 ]
 
@@ -851,3 +852,22 @@ def omnidirectional_accuracy(
         mean_abs_error_deg=float(np.mean(np.abs(err))),
         max_abs_error_deg=float(np.max(np.abs(err))),
     )
+
+
+# --------------------------------------------------------------------------------------------
+# local scale-out
+
+
+def _one_rayon_thread() -> None:
+    os.environ["RAYON_NUM_THREADS"] = "1"  # read when the worker's first batch builds its pool
+
+
+def process_pool(workers: int) -> Executor:
+    """An executor of ``workers`` spawned processes, each running its Rust batches on one thread
+    (so ``workers`` is the number of cores used). Close it with ``shutdown()`` or ``with``."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise InvalidParameterError(f"workers = {workers!r} is not allowed: an integer >= 1")
+    return ProcessPoolExecutor(int(workers), mp_context=multiprocessing.get_context("spawn"), initializer=_one_rayon_thread)
