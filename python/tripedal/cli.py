@@ -165,6 +165,69 @@ def cmd_gait_map(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_follow(a: argparse.Namespace) -> int:
+    from .control import Controller, follow_path
+    from .paths import path_from_spec
+    from .plant import Imperfections, SimulatedPlant
+    from .turbulence import WindField
+
+    path = path_from_spec(a.path)
+    wind = None
+    if a.wind_speed:
+        wind = WindField(speed=a.wind_speed, direction_deg=a.wind_dir, gradient_per_m=a.wind_gradient, intensity=a.turbulence, direction_sd_deg=a.turbulence_dir)
+    imperfections = Imperfections.none() if a.perfect else Imperfections(command_latency=a.latency)
+    plant = SimulatedPlant(robot_from_args(a), wind, imperfections, a.seed, cycles_per_command=a.cycles_per_command, camera_rate=a.camera_rate)
+    controller = Controller.basic() if a.controller == "basic" else Controller.pi(a.kp, a.ki)
+    print(f"following {path.name} ({len(path)} targets) with the {a.controller} controller, seed {a.seed}"
+          + (f", wind {a.wind_speed} m/s towards {a.wind_dir} deg" if wind else ", no wind"))
+    result = follow_path(plant, path, controller, max_commands=a.max_commands, reach_radius=a.reach_radius)
+    print(f"status {result.status}: {result.message}; {result.n_commands} commands")
+    print(f"Delta = {result.delta_m:.3f} m over {len(result.samples)} camera samples at {a.camera_rate:g} Hz; "
+          f"mean |e| = {1000 * result.mean_error_m:.2f} mm, max |e| = {1000 * result.max_error_m:.2f} mm; T_c = {result.completion_s:.2f} s")
+    if a.out:
+        result.write_csv(a.out)
+        print(f"wrote {a.out}")
+    if a.plot:
+        from .plotting import new_axes, save
+
+        ax = new_axes()
+        nominal = 100 * result.nominal()
+        frames = 100 * result.position
+        per_command = frames[:: max(1, int(round(a.camera_rate * plant.command_period)))]
+        ax.plot(frames[:, 0], frames[:, 1], color="C3", lw=0.5, alpha=0.5, label="every camera frame")
+        ax.plot(per_command[:, 0], per_command[:, 1], "o-", color="C3", ms=2.5, lw=1.5, label="once per command")
+        ax.plot(nominal[:, 0], nominal[:, 1], "k--", lw=1.2, label="nominal path")
+        ax.set_xlabel("x [cm]")
+        ax.set_ylabel("y [cm]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="small")
+        ax.set_title(f"{path.name}, {a.controller}: Delta = {result.delta_m:.2f} m, {result.status}")
+        save(ax, a.plot)
+        print(f"wrote {a.plot}")
+    return 0 if result.completed else 1
+
+
+def cmd_reproduce(a: argparse.Namespace) -> int:
+    from .experiments import ReproduceSettings, reproduce
+    from .plant import Imperfections
+
+    imperfections = Imperfections.none() if a.perfect else Imperfections(command_latency=a.latency)
+    settings = ReproduceSettings(seeds=a.seeds, first_seed=a.first_seed, workers=a.workers, wind=a.wind, max_commands=a.max_commands,
+                                 cycles_per_command=a.cycles_per_command, imperfections=imperfections)
+    print(f"running 2 controllers x 3 flows x {a.seeds} seeds on {a.workers} threads ...", flush=True)
+    result = reproduce(settings)
+    print(result.table())
+    print(f"{len(result.runs)} runs in {result.elapsed_s:.1f} s")
+    if a.json:
+        result.write_json(a.json)
+        print(f"wrote {a.json}")
+    if a.figure:
+        result.figure(a.figure)
+        print(f"wrote {a.figure}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tripedal", description="Simulate, design gaits for, and drive a friction-driven tripedal robot.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -200,6 +263,41 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="write the map to this .npz file")
     p.add_argument("--plot", help="write Fig. 4 (or the Monte-Carlo band) to this PNG")
     p.set_defaults(func=cmd_gait_map)
+
+    p = sub.add_parser("follow", help="follow a path once with the simulated robot and the basic or PI controller")
+    p.add_argument("--path", default="rectangle", help="rectangle[:W,H], sine[:L,A,WL], text:WORD (all [m]) or a CSV file of x,y [m] (default rectangle)")
+    p.add_argument("--controller", choices=("basic", "pi"), default="pi", help="basic position update or PI (default pi)")
+    p.add_argument("--kp", type=float, default=15.0, help="proportional gain [deg/cm] (default 15)")
+    p.add_argument("--ki", type=float, default=1.0, help="integral gain [deg/(cm s)] (default 1)")
+    p.add_argument("--wind-speed", type=float, default=0.0, help="wind speed at the origin [m/s] (default 0)")
+    p.add_argument("--wind-dir", type=float, default=0.0, help="direction the wind blows towards [deg from +x] (default 0)")
+    p.add_argument("--wind-gradient", type=float, default=0.0, help="relative change of wind speed per metre downstream [1/m] (default 0)")
+    p.add_argument("--turbulence", type=float, default=0.0, help="turbulence intensity, sd of speed / mean [-] (default 0)")
+    p.add_argument("--turbulence-dir", type=float, default=0.0, help="sd of the wind direction [deg] (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="plant seed: imperfections, turbulence, camera noise (default 0)")
+    p.add_argument("--perfect", action="store_true", help="switch every imperfection off")
+    p.add_argument("--latency", type=int, default=0, help="command latency [periods] (default 0)")
+    p.add_argument("--cycles-per-command", type=int, default=1, help="actuation cycles per command (default 1)")
+    p.add_argument("--camera-rate", type=float, default=60.0, help="camera frame rate [Hz] (default 60)")
+    p.add_argument("--max-commands", type=int, default=200, help="give up after this many commands (default 200)")
+    p.add_argument("--reach-radius", type=float, default=0.015, help="target reach radius [m] (default 0.015)")
+    p.add_argument("--out", help="write the per-command log to this CSV file")
+    p.add_argument("--plot", help="write a PNG of the path to this file")
+    add_robot_arguments(p)
+    p.set_defaults(func=cmd_follow)
+
+    p = sub.add_parser("reproduce", help="the paper's 2 x 3 path-following experiment: Table III and Fig. 5")
+    p.add_argument("--seeds", type=int, default=10, help="number of plant seeds (default 10)")
+    p.add_argument("--first-seed", type=int, default=0, help="first plant seed (default 0)")
+    p.add_argument("--workers", type=int, default=2, help="threads running simulations (default 2)")
+    p.add_argument("--wind", choices=("measured", "uniform"), default="measured", help="measured: 6.4 -> 4.5 m/s gradient plus turbulence; uniform: the paper's 5.5 m/s (default measured)")
+    p.add_argument("--perfect", action="store_true", help="switch every plant imperfection off")
+    p.add_argument("--latency", type=int, default=0, help="command latency [periods] (default 0)")
+    p.add_argument("--cycles-per-command", type=int, default=1, help="actuation cycles per command (default 1)")
+    p.add_argument("--max-commands", type=int, default=80, help="commands per run before it counts as failed (default 80)")
+    p.add_argument("--figure", help="write Fig. 5 (2 x 3 panels) to this PNG")
+    p.add_argument("--json", help="write the results to this JSON file")
+    p.set_defaults(func=cmd_reproduce)
     return parser
 
 

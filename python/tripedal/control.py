@@ -19,8 +19,9 @@ Choices the paper leaves open (documented defaults of :class:`Controller`):
   is then measured against a different line, and a world-frame disturbance such as wind needs a
   different correction on every side of the path. ``"keep"`` carries it over.
 * Anti-windup: the sum is clamped so that ``|Ki I| <= integral_limit_deg`` (default 30 deg).
-* The whole correction ``Kp e + Ki I`` is clamped to ``+-max_correction_deg`` (default 90 deg),
-  so the robot never turns its back on the target: at the bound it crawls straight at the line.
+* The whole correction ``Kp e + Ki I`` is clamped to ``+-max_correction_deg`` (default 60 deg),
+  so the robot always keeps at least half its speed towards the target (a larger bound, such as
+  90 deg, lets a robot pushed far off the line by wind crawl along the line away from it).
 
 The basic position update of the paper is the same loop with ``Kp = Ki = 0``
 (:meth:`Controller.basic`). :func:`follow_path` only uses ``Plant.observe``, ``Plant.execute``
@@ -33,13 +34,16 @@ import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
-from typing import Callable, Optional, Sequence, Union
+from typing import TYPE_CHECKING, Callable, Optional, Sequence, Union
 
 import numpy as np
 
 from .model import InvalidParameterError
 from .paths import Path
 from .plant import CameraSample, Plant, PlantError
+
+if TYPE_CHECKING:
+    from .gait_map import GaitMap
 
 __all__ = [
     "Selector",
@@ -51,6 +55,7 @@ __all__ = [
     "line_error",
     "path_distance",
     "default_selector",
+    "map_selector",
 ]
 
 #: Gait selection: desired direction [deg, body frame] -> limb amplitudes [deg], shape (3,).
@@ -59,11 +64,29 @@ Selector = Callable[[float], tuple[float, float, float]]
 _M_PER_CM = 0.01
 
 
-def default_selector() -> Selector:
-    """The shipped gait selection, ``tripedal.gaits.select_amplitudes`` with the default map."""
+def map_selector(gait_map: Optional["GaitMap"] = None, tolerance_deg: float = 1.0) -> Selector:
+    """Gait selection ``tripedal.gaits.select_amplitudes`` with ``gait_map`` (default the
+    shipped map), checked first: the map's M_avg must rise monotonically from 0 to within
+    ``tolerance_deg`` [deg] of 60 deg, the edge of a zone, else no gait reaches the directions
+    in between and InvalidParameterError says which."""
+    from .gait_map import default_gait_map
     from .gaits import select_amplitudes
 
-    return select_amplitudes
+    gm = gait_map if gait_map is not None else default_gait_map()
+    th = np.asarray(gm.theta_avg_deg, dtype=float)
+    rising = np.diff(th) > 0.0
+    top = float(th[len(th) - 1 if rising.all() else int(np.argmin(rising))])
+    if abs(float(th[0])) > tolerance_deg or top < 60.0 - tolerance_deg:
+        raise InvalidParameterError(
+            f"gait map reaches directions {float(th[0]):.2f} to {top:.2f} deg from the alpha-limb: a commanded direction "
+            f"needs 0 to 60 deg (within {tolerance_deg} deg), so gaits between {top:.2f} and 60 deg in every zone cannot be selected"
+        )
+    return lambda theta_deg: select_amplitudes(theta_deg, gm)
+
+
+def default_selector() -> Selector:
+    """The shipped gait selection: Table II zones and the inverse of the default M_avg."""
+    return map_selector()
 
 
 def line_error(position: Sequence[float], line_start: Sequence[float], line_end: Sequence[float]) -> float:
@@ -114,7 +137,7 @@ class Controller:
 
     ``kp_deg_per_cm`` [deg/cm] >= 0, default 15; ``ki_deg_per_cm`` [deg/(cm s)] >= 0, default 1;
     ``integral_limit_deg`` [deg] >= 0, anti-windup bound on ``|Ki I|``, default 30;
-    ``max_correction_deg`` [deg] in [0, 180], bound on ``|Kp e + Ki I|``, default 90;
+    ``max_correction_deg`` [deg] in [0, 180], bound on ``|Kp e + Ki I|``, default 60;
     ``integral_at_switch`` ``"reset"`` (default) or ``"keep"``: what the integral does when the
     target changes; ``select``: gait selection, default :func:`default_selector`.
     """
@@ -122,7 +145,7 @@ class Controller:
     kp_deg_per_cm: float = 15.0
     ki_deg_per_cm: float = 1.0
     integral_limit_deg: float = 30.0
-    max_correction_deg: float = 90.0
+    max_correction_deg: float = 60.0
     integral_at_switch: str = "reset"
     select: Optional[Selector] = None
     _integral: float = field(default=0.0, init=False, repr=False)

@@ -73,24 +73,26 @@ class Imperfections:
     ``amplitude_offset_sd_deg`` [deg]: per-limb zero offset of the servo (default 1.5);
     ``com_offset_sd_m`` [m]: each body-frame component of the centre of mass relative to the
     geometric centre (default 0.003; it enters the normal-force balance);
-    ``mu_spread`` [-]: per-limb friction ``mu (1 + spread z)`` (default 0.1);
+    ``mu_spread`` [-]: per-limb friction ``mu (1 + spread z)`` (default 0.02; the gaits are very
+    sensitive to it: at 0.1 some seeds' robots stall in some zones);
     ``servo_lag_s`` [s]: first-order servo lag time constant, per limb ``tau (1 + 0.3 z)``
     (default 0.03): the amplitude is attenuated by ``1/sqrt(1 + (w tau)^2)`` and delayed by
     ``atan(w tau)``, ``w = 2 pi f``;
     ``camera_noise_px`` [px]: standard deviation of each marker coordinate, every frame
     (default 0.3); ``quantise_pixels``: round the markers to the Pixy2 pixel grid (default True);
-    ``command_latency``: periods between a command and its execution (default 1; the robot idles
-    for the first period).
+    ``command_latency``: periods between a command and its execution (default 0; 1 models the
+    firmware finishing its current command first, and the robot then idles for the first
+    period; with it, the paper's PI gains go unstable in 5.5 m/s wind in this model).
     """
 
     amplitude_gain_sd: float = 0.05
     amplitude_offset_sd_deg: float = 1.5
     com_offset_sd_m: float = 0.003
-    mu_spread: float = 0.1
+    mu_spread: float = 0.02
     servo_lag_s: float = 0.03
     camera_noise_px: float = 0.3
     quantise_pixels: bool = True
-    command_latency: int = 1
+    command_latency: int = 0
 
     def __post_init__(self) -> None:
         for name in ("amplitude_gain_sd", "amplitude_offset_sd_deg", "com_offset_sd_m", "mu_spread", "servo_lag_s", "camera_noise_px"):

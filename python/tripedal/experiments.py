@@ -1,0 +1,353 @@
+"""The paper's path-following experiment (Fig. 5, Table III) reproduced on the simulated robot.
+
+2 controllers (the basic position update and PI) x 3 flows (none, towards 0 deg and towards
+25 deg) on the rectangle, each over several plant seeds. A seed fixes the robot's drawn
+imperfections, the turbulence and the camera noise, so basic and PI meet the same robot and
+the same gusts (paired comparison). Runs go to a thread pool: the Rust simulator releases the
+GIL, so ``workers`` threads keep that many cores busy.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path as FilePath
+from typing import Any, Callable, Optional, Union
+
+import numpy as np
+
+from .control import Controller, FollowResult, Selector, default_selector, follow_path
+from .model import InvalidParameterError, Robot, SolverOptions
+from .paths import Path, rectangle
+from .plant import Imperfections, SimulatedPlant
+from .turbulence import PAPER_WIND_SPEED, WindField
+
+__all__ = [
+    "CONDITIONS",
+    "CONTROLLERS",
+    "PAPER_TABLE_III",
+    "PAPER_REDUCTION_PCT",
+    "ReproduceSettings",
+    "RunSummary",
+    "Reproduction",
+    "reproduce",
+    "wind_for",
+]
+
+#: Flow conditions: name -> wind direction [deg] (None: no flow).
+CONDITIONS: dict[str, Optional[float]] = {"no_flow": None, "flow_0deg": 0.0, "flow_25deg": 25.0}
+CONTROLLERS = ("basic", "pi")
+_CONDITION_TITLES = {"no_flow": "no flow", "flow_0deg": "0 deg flow", "flow_25deg": "25 deg flow"}
+
+#: Table III of the paper (experiments): Delta [m] and T_c [s].
+PAPER_TABLE_III: dict[str, dict[str, dict[str, float]]] = {
+    "no_flow": {"basic": {"delta_m": 3.39, "completion_s": 16.0}, "pi": {"delta_m": 1.81, "completion_s": 18.0}},
+    "flow_0deg": {"basic": {"delta_m": 8.12, "completion_s": 39.0}, "pi": {"delta_m": 2.81, "completion_s": 26.0}},
+    "flow_25deg": {"basic": {"delta_m": 5.34, "completion_s": 21.0}, "pi": {"delta_m": 2.73, "completion_s": 36.0}},
+}
+#: The paper's reduction of Delta by PI [%], as it states them (46, 65, 49).
+PAPER_REDUCTION_PCT = {c: round(100 * (1 - v["pi"]["delta_m"] / v["basic"]["delta_m"])) for c, v in PAPER_TABLE_III.items()}
+
+
+@dataclass(frozen=True)
+class ReproduceSettings:
+    """Settings of :func:`reproduce` (defaults in brackets).
+
+    ``seeds`` plant seeds ``first_seed .. first_seed + seeds - 1`` [10, from 0]; ``workers``
+    threads [2]; ``wind``: ``"measured"`` (the experiment's flow: 6.4 -> 4.5 m/s across a 1 m
+    table plus turbulence, see :meth:`WindField.measured`) or ``"uniform"`` (the paper's
+    simulated 5.5 m/s) ["measured"]; ``rectangle_m`` (width, height) [m] [(0.08, 0.05)];
+    ``max_commands`` per run [80]; ``reach_radius_m`` [0.015]; ``cycles_per_command`` [1];
+    ``camera_rate_hz`` [60]; ``kp_deg_per_cm`` [15], ``ki_deg_per_cm`` [1],
+    ``integral_limit_deg`` [30], ``max_correction_deg`` [60] and ``integral_at_switch``
+    ["reset"] of the PI runs (see :class:`~tripedal.control.Controller`);
+    ``imperfections`` [:class:`Imperfections` defaults]; ``robot`` [the paper's]; ``options``
+    the solver's [None: the simulator's defaults].
+    """
+
+    seeds: int = 10
+    first_seed: int = 0
+    workers: int = 2
+    wind: str = "measured"
+    rectangle_m: tuple[float, float] = (0.08, 0.05)
+    max_commands: int = 80
+    reach_radius_m: float = 0.015
+    cycles_per_command: int = 1
+    camera_rate_hz: float = 60.0
+    kp_deg_per_cm: float = 15.0
+    ki_deg_per_cm: float = 1.0
+    integral_limit_deg: float = 30.0
+    max_correction_deg: float = 60.0
+    integral_at_switch: str = "reset"
+    imperfections: Imperfections = field(default_factory=Imperfections)
+    robot: Robot = field(default_factory=Robot)
+    options: Optional[SolverOptions] = None
+
+    def __post_init__(self) -> None:
+        for name in ("seeds", "workers", "max_commands", "cycles_per_command"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise InvalidParameterError(f"{name} = {v!r} is not allowed: an integer >= 1")
+        if isinstance(self.first_seed, bool) or not isinstance(self.first_seed, int) or self.first_seed < 0:
+            raise InvalidParameterError(f"first_seed = {self.first_seed!r} is not allowed: an integer >= 0")
+        if self.wind not in ("measured", "uniform"):
+            raise InvalidParameterError(f"wind = {self.wind!r} is not allowed: 'measured' or 'uniform'")
+        rectangle(*self.rectangle_m)
+        if not (math.isfinite(self.reach_radius_m) and self.reach_radius_m > 0):
+            raise InvalidParameterError(f"reach_radius_m = {self.reach_radius_m!r} is not allowed: a finite number > 0 [m]")
+        Controller(self.kp_deg_per_cm, self.ki_deg_per_cm, self.integral_limit_deg, self.max_correction_deg, self.integral_at_switch, select=_no_selection)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready settings (SI units, as the field names say)."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in ("imperfections", "robot", "options")}
+        d["rectangle_m"] = list(self.rectangle_m)
+        d["imperfections"] = dataclasses.asdict(self.imperfections)
+        d["robot"] = dataclasses.asdict(self.robot)
+        d["options"] = None if self.options is None else dataclasses.asdict(self.options)
+        d["wind_fields"] = {c: None if wf is None else dataclasses.asdict(wf) for c, wf in ((c, wind_for(c, self.wind)) for c in CONDITIONS)}
+        return _jsonable(d)
+
+
+def _no_selection(theta_deg: float) -> tuple[float, float, float]:
+    return (0.0, 0.0, 0.0)
+
+
+def wind_for(condition: str, kind: str = "measured") -> Optional[WindField]:
+    """The wind field of a flow ``condition`` (see :data:`CONDITIONS`); ``kind`` as in
+    :class:`ReproduceSettings`."""
+    if condition not in CONDITIONS:
+        raise InvalidParameterError(f"condition {condition!r} is not allowed: one of {', '.join(CONDITIONS)}")
+    direction = CONDITIONS[condition]
+    if direction is None:
+        return None
+    return WindField.measured(direction) if kind == "measured" else WindField.uniform(direction, PAPER_WIND_SPEED)
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """One run of the experiment: its ``condition``, ``controller`` ("basic"/"pi") and ``seed``,
+    the metrics of :class:`~tripedal.control.FollowResult` (SI), its ``status`` and
+    ``n_commands``, and the measured track ``samples`` (n, 4): t [s], x, y [m], xi [rad]."""
+
+    condition: str
+    controller: str
+    seed: int
+    delta_m: float
+    mean_error_m: float
+    max_error_m: float
+    completion_s: float
+    completed: bool
+    status: str
+    n_commands: int
+    samples: np.ndarray
+
+    @classmethod
+    def of(cls, condition: str, controller: str, seed: int, r: FollowResult) -> "RunSummary":
+        return cls(condition, controller, seed, r.delta_m, r.mean_error_m, r.max_error_m, r.completion_s, r.completed, r.status, r.n_commands, r.samples)
+
+
+def run_one(settings: ReproduceSettings, condition: str, controller: str, seed: int, select: Selector) -> RunSummary:
+    """One run of the experiment (deterministic in its arguments)."""
+    plant = SimulatedPlant(
+        settings.robot,
+        wind_for(condition, settings.wind),
+        settings.imperfections,
+        seed,
+        cycles_per_command=settings.cycles_per_command,
+        camera_rate=settings.camera_rate_hz,
+        options=settings.options,
+    )
+    if controller == "basic":
+        ctl = Controller.basic(select)
+    else:
+        ctl = Controller.pi(
+            settings.kp_deg_per_cm,
+            settings.ki_deg_per_cm,
+            select=select,
+            integral_limit_deg=settings.integral_limit_deg,
+            max_correction_deg=settings.max_correction_deg,
+            integral_at_switch=settings.integral_at_switch,
+        )
+    result = follow_path(plant, rectangle(*settings.rectangle_m), ctl, max_commands=settings.max_commands, reach_radius=settings.reach_radius_m)
+    return RunSummary.of(condition, controller, seed, result)
+
+
+def _stats(values: list[float]) -> tuple[float, float]:
+    arr = np.asarray([v for v in values if math.isfinite(v)], dtype=float)
+    if arr.size == 0:
+        return math.nan, math.nan
+    return float(arr.mean()), float(arr.std(ddof=1)) if arr.size > 1 else 0.0
+
+
+@dataclass
+class Reproduction:
+    """The experiment's outcome: ``settings``, every run (``runs``) and the wall time
+    ``elapsed_s`` [s]."""
+
+    settings: ReproduceSettings
+    runs: list[RunSummary]
+    elapsed_s: float
+
+    def select(self, condition: str, controller: str) -> list[RunSummary]:
+        return [r for r in self.runs if r.condition == condition and r.controller == controller]
+
+    def summary(self, condition: str, controller: str) -> dict[str, Any]:
+        """Means over seeds (and standard deviations, ``_sd``) of one cell. Completion time
+        is averaged over the completed runs; Delta and the errors over all."""
+        runs = self.select(condition, controller)
+        out: dict[str, Any] = {}
+        for key in ("delta_m", "mean_error_m", "max_error_m", "completion_s"):
+            mean, sd = _stats([getattr(r, key) for r in runs])
+            out[key], out[key + "_sd"] = mean, sd
+        out["completed"] = all(r.completed for r in runs)
+        out["completed_runs"] = sum(r.completed for r in runs)
+        out["runs"] = len(runs)
+        return out
+
+    def reduction_pct(self, condition: str) -> float:
+        """Reduction of the mean Delta by PI [%]."""
+        b, p = self.summary(condition, "basic")["delta_m"], self.summary(condition, "pi")["delta_m"]
+        return 100.0 * (1.0 - p / b)
+
+    def paired_reduction_pct(self, condition: str) -> tuple[float, float]:
+        """Mean and standard deviation over seeds of each seed's own reduction of Delta [%]."""
+        b = {r.seed: r.delta_m for r in self.select(condition, "basic")}
+        p = {r.seed: r.delta_m for r in self.select(condition, "pi")}
+        return _stats([100.0 * (1.0 - p[s] / b[s]) for s in b if s in p])
+
+    def to_json(self) -> dict[str, Any]:
+        """The issue's schema: settings, seeds, per condition and controller the means over
+        seeds (plus ``_sd`` spreads, run counts and PI's reduction), and the paper's figures."""
+        conditions: dict[str, Any] = {}
+        for c in CONDITIONS:
+            conditions[c] = {k: self.summary(c, k) for k in CONTROLLERS}
+            conditions[c]["reduction_pct"] = self.reduction_pct(c)
+        paper = {c: {**{k: dict(v) for k, v in cells.items()}, "reduction_pct": PAPER_REDUCTION_PCT[c]} for c, cells in PAPER_TABLE_III.items()}
+        return _jsonable({
+            "settings": self.settings.as_dict(),
+            "seeds": self.settings.seeds,
+            "conditions": conditions,
+            "paper": paper,
+            "elapsed_s": self.elapsed_s,
+        })
+
+    def write_json(self, file: Union[str, FilePath]) -> FilePath:
+        file = FilePath(file)
+        file.write_text(json.dumps(self.to_json(), indent=2) + "\n")
+        return file
+
+    def table(self) -> str:
+        """Table III as the simulation finds it (mean +- sd over seeds) beside the paper's."""
+        s = self.settings
+        lines = [
+            f"Table III, simulated: {s.seeds} seeds, {s.wind} wind, rectangle {100 * s.rectangle_m[0]:g} x {100 * s.rectangle_m[1]:g} cm, "
+            f"camera {s.camera_rate_hz:g} Hz, reach {100 * s.reach_radius_m:g} cm; Delta [m], T_c [s], mean |e| [mm]",
+            f"{'':10}{'':8}{'Delta sim':>16}{'paper':>7}{'T_c sim':>16}{'paper':>7}{'mean|e| sim':>14}{'done':>7}",
+        ]
+        for c in CONDITIONS:
+            for k in CONTROLLERS:
+                m, p = self.summary(c, k), PAPER_TABLE_III[c][k]
+                delta = f"{m['delta_m']:.2f} +- {m['delta_m_sd']:.2f}"
+                tc = f"{m['completion_s']:.1f} +- {m['completion_s_sd']:.1f}"
+                err = f"{1000 * m['mean_error_m']:.2f}"
+                lines.append(f"{_CONDITION_TITLES[c]:10}{'No PI' if k == 'basic' else 'With PI':8}{delta:>16}{p['delta_m']:>7.2f}{tc:>16}{p['completion_s']:>7.0f}{err:>14}{m['completed_runs']:>4}/{m['runs']:<2}")
+        lines.append("Reduction of Delta by PI [%]  (of the means; per-seed mean +- sd)   paper")
+        for c in CONDITIONS:
+            pm, ps = self.paired_reduction_pct(c)
+            lines.append(f"  {_CONDITION_TITLES[c]:12}{self.reduction_pct(c):8.0f}  ({pm:5.0f} +- {ps:3.0f}){'':22}{PAPER_REDUCTION_PCT[c]:>4}")
+        return "\n".join(lines)
+
+    def _frames_per_command(self) -> int:
+        s = self.settings
+        return max(1, int(round(s.camera_rate_hz * s.cycles_per_command)))
+
+    def figure(self, file: Union[str, FilePath], highlight_seed: Optional[int] = None) -> FilePath:
+        """Fig. 5: 2 x 3 panels (rows: no PI, with PI; columns: no flow, 0 deg, 25 deg flow)
+        of the measured poses at the command boundaries of every seed (one also at every camera
+        frame, which shows the back-and-forth within each cycle) against the nominal rectangle."""
+        from .plotting import _pyplot
+
+        plt = _pyplot()
+        seed = self.settings.first_seed if highlight_seed is None else highlight_seed
+        fig, axes = plt.subplots(2, 3, figsize=(12.0, 7.2), sharex=True, sharey=True)
+        nominal = np.vstack([[0.0, 0.0], rectangle(*self.settings.rectangle_m).targets])
+        for row, k in enumerate(CONTROLLERS):
+            for col, c in enumerate(CONDITIONS):
+                ax = axes[row, col]
+                for r in self.select(c, k):
+                    cycles = 100 * r.samples[:: self._frames_per_command(), 1:3]
+                    if r.seed == seed:
+                        xy = 100 * r.samples[:, 1:3]
+                        ax.plot(xy[:, 0], xy[:, 1], color="C3", lw=0.6, alpha=0.45, zorder=3, label=f"seed {seed}, every frame")
+                        ax.plot(cycles[:, 0], cycles[:, 1], "o-", color="C3", lw=1.6, ms=2.5, zorder=4, label=f"seed {seed}, per command")
+                    else:
+                        ax.plot(cycles[:, 0], cycles[:, 1], color="C0", lw=0.8, alpha=0.5, zorder=2)
+                ax.plot(100 * nominal[:, 0], 100 * nominal[:, 1], "k--", lw=1.2, zorder=5, label="nominal path")
+                for tx, ty in 100 * nominal[1:]:
+                    ax.add_patch(plt.Circle((tx, ty), 100 * self.settings.reach_radius_m, fill=False, color="0.5", lw=0.6, zorder=1))
+                direction = CONDITIONS[c]
+                if direction is not None:
+                    d = math.radians(direction)
+                    ax.annotate("", xy=(-2.0 + 3 * math.cos(d), 9.0 + 3 * math.sin(d)), xytext=(-2.0, 9.0), arrowprops={"arrowstyle": "->", "color": "C2", "lw": 1.5})
+                    ax.text(-2.0, 9.6, "wind", color="C2", fontsize="small")
+                m = self.summary(c, k)
+                ax.set_title(f"({'abcdef'[3 * row + col]}) {'no PI' if k == 'basic' else 'PI'}, {_CONDITION_TITLES[c]}: Delta = {m['delta_m']:.2f} m", fontsize="medium")
+                ax.set_aspect("equal", adjustable="box")
+                ax.grid(True, alpha=0.3)
+                if row == 1:
+                    ax.set_xlabel("x [cm]")
+                if col == 0:
+                    ax.set_ylabel("y [cm]")
+        everything = np.vstack([nominal] + [r.samples[:, 1:3] for r in self.runs])
+        lo, hi = 100 * everything.min(axis=0) - 1.5, 100 * everything.max(axis=0) + 1.5
+        axes[0, 0].set_xlim(lo[0], hi[0])
+        axes[0, 0].set_ylim(min(lo[1], -3.0), max(hi[1], 11.0))
+        axes[0, 0].legend(loc="lower right", fontsize="small")
+        fig.suptitle(f"Simulated path following, {self.settings.seeds} seeds ({self.settings.wind} wind): camera poses once per command (blue: other seeds)")
+        fig.tight_layout()
+        file = FilePath(file)
+        fig.savefig(file, dpi=150)
+        plt.close(fig)
+        return file
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        return None if not math.isfinite(float(value)) else float(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    return value
+
+
+def reproduce(
+    settings: Optional[ReproduceSettings] = None,
+    *,
+    select: Optional[Selector] = None,
+    on_run: Optional[Callable[[RunSummary], None]] = None,
+) -> Reproduction:
+    """Runs the 2 x 3 experiment over ``settings.seeds`` seeds on ``settings.workers`` threads;
+    ``select`` is the gait selection (default the shipped map), ``on_run`` sees each finished
+    run (in submission order). The result does not depend on the number of workers."""
+    settings = settings or ReproduceSettings()
+    select = select or default_selector()
+    jobs = [(c, k, s) for s in range(settings.first_seed, settings.first_seed + settings.seeds) for c in CONDITIONS for k in CONTROLLERS]
+    t0 = time.perf_counter()
+    runs: list[RunSummary] = []
+    with ThreadPoolExecutor(max_workers=settings.workers) as pool:
+        futures = [pool.submit(run_one, settings, c, k, s, select) for c, k, s in jobs]
+        for f in futures:
+            r = f.result()
+            runs.append(r)
+            if on_run is not None:
+                on_run(r)
+    return Reproduction(settings, runs, time.perf_counter() - t0)
