@@ -49,8 +49,9 @@ PAPER_TABLE_III: dict[str, dict[str, dict[str, float]]] = {
     "flow_0deg": {"basic": {"delta_m": 8.12, "completion_s": 39.0}, "pi": {"delta_m": 2.81, "completion_s": 26.0}},
     "flow_25deg": {"basic": {"delta_m": 5.34, "completion_s": 21.0}, "pi": {"delta_m": 2.73, "completion_s": 36.0}},
 }
-#: The paper's reduction of Delta by PI [%], as it states them (46, 65, 49).
-PAPER_REDUCTION_PCT = {c: round(100 * (1 - v["pi"]["delta_m"] / v["basic"]["delta_m"])) for c, v in PAPER_TABLE_III.items()}
+#: The paper's reduction of Delta by PI [%] as the issue quotes it (Table III itself gives 46.6,
+#: 65.4 and 48.9 %).
+PAPER_REDUCTION_PCT = {"no_flow": 46, "flow_0deg": 65, "flow_25deg": 49}
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,72 @@
+"""The 2 x 3 reproduction: PI against basic, determinism, the JSON schema, table and figure.
+
+One small reproduction (2 seeds, 12 runs on 2 threads) is shared by all tests of this module.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path as FilePath
+
+import numpy as np
+import pytest
+
+from tripedal import InvalidParameterError
+from tripedal.control import default_selector
+from tripedal.experiments import CONDITIONS, PAPER_REDUCTION_PCT, PAPER_TABLE_III, Reproduction, ReproduceSettings, reproduce, run_one
+
+SETTINGS = ReproduceSettings(seeds=2, workers=2, max_commands=60)
+
+
+@pytest.fixture(scope="module")
+def result() -> Reproduction:
+    return reproduce(SETTINGS)
+
+
+@pytest.mark.parametrize("condition", list(CONDITIONS))
+def test_pi_beats_basic_on_delta_in_every_flow(result: Reproduction, condition: str) -> None:
+    basic, pi = result.summary(condition, "basic"), result.summary(condition, "pi")
+    assert basic["runs"] == pi["runs"] == 2
+    assert pi["delta_m"] < basic["delta_m"]
+    assert pi["mean_error_m"] < basic["mean_error_m"]
+
+
+def test_runs_are_deterministic_per_seed_whatever_the_thread_count(result: Reproduction) -> None:
+    again = run_one(SETTINGS, "flow_25deg", "pi", 1, default_selector())
+    (before,) = [r for r in result.runs if (r.condition, r.controller, r.seed) == ("flow_25deg", "pi", 1)]
+    np.testing.assert_array_equal(again.samples, before.samples)
+    assert again.delta_m == before.delta_m
+
+
+def test_json_follows_the_issue_schema(result: Reproduction, tmp_path: FilePath) -> None:
+    data = json.loads(result.write_json(tmp_path / "r.json").read_text())
+    assert set(data) >= {"settings", "seeds", "conditions", "paper"}
+    assert data["seeds"] == 2 and data["settings"]["seeds"] == 2
+    assert set(data["conditions"]) == set(CONDITIONS) == set(data["paper"])
+    for c, cell in data["conditions"].items():
+        for k in ("basic", "pi"):
+            m = cell[k]
+            assert isinstance(m["delta_m"], float) and isinstance(m["mean_error_m"], float)
+            assert isinstance(m["completed"], bool)
+            assert m["completion_s"] is None or isinstance(m["completion_s"], float)
+            assert m["delta_m"] == pytest.approx(np.mean([r.delta_m for r in result.select(c, k)]))
+            assert data["paper"][c][k] == PAPER_TABLE_III[c][k]
+    assert [data["paper"][c]["reduction_pct"] for c in CONDITIONS] == [46, 65, 49] == list(PAPER_REDUCTION_PCT.values())
+
+
+def test_table_sets_the_simulation_beside_the_paper(result: Reproduction) -> None:
+    table = result.table()
+    for value in ("3.39", "8.12", "5.34", "1.81", "2.81", "2.73"):
+        assert value in table
+    assert f"{result.summary('no_flow', 'pi')['delta_m']:.2f}" in table
+
+
+def test_figure_is_written(result: Reproduction, tmp_path: FilePath) -> None:
+    out = result.figure(tmp_path / "fig5.png")
+    assert out.stat().st_size > 20_000
+
+
+@pytest.mark.parametrize("kwargs, words", [({"seeds": 0}, "seeds"), ({"wind": "gale"}, "wind"), ({"kp_deg_per_cm": -1.0}, "kp_deg_per_cm"), ({"rectangle_m": (0.0, 0.05)}, "width")])
+def test_bad_settings(kwargs: dict, words: str) -> None:
+    with pytest.raises(InvalidParameterError, match=words):
+        ReproduceSettings(**kwargs)
