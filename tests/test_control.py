@@ -139,6 +139,8 @@ def test_follow_reaches_every_target_and_reports_callbacks() -> None:
     assert r.completion_s == pytest.approx(r.reached_s[-1])
     used = r.path_errors_m[r.samples[:, 0] <= r.reached_s[-1]]
     assert r.delta_m == pytest.approx(used.sum()) and r.max_error_m == pytest.approx(used.max())
+    # Once-per-command error: the poses the commands were based on, one every 4 frames here.
+    assert r.command_mean_error_m == pytest.approx(r.path_errors_m[0 : 4 * r.n_commands : 4].mean())
 
 
 def test_pi_cancels_a_steady_drift_that_the_basic_loop_does_not() -> None:

@@ -19,6 +19,12 @@ from .model import (
 from .gaits import amplitudes_for, omnidirectional, rotation, select_amplitudes, select_gait, translation, zone_for
 from .gait_map import GaitMap, build_gait_map, default_gait_map
 
+# Path following (issue 4).
+from .plant import CameraSample, Imperfections, Plant, PlantError, SimulatedPlant
+from .turbulence import WindField
+from .control import Controller, FollowResult, follow_path
+from .experiments import ReproduceSettings, reproduce
+
 __version__ = "0.1.0"
 
 __all__ = [
@@ -42,5 +48,16 @@ __all__ = [
     "select_gait",
     "translation",
     "zone_for",
+    "CameraSample",
+    "Controller",
+    "FollowResult",
+    "Imperfections",
+    "Plant",
+    "PlantError",
+    "ReproduceSettings",
+    "SimulatedPlant",
+    "WindField",
+    "follow_path",
+    "reproduce",
     "__version__",
 ]

@@ -264,7 +264,9 @@ class FollowResult:
     per command. Metrics over the samples up to completion (all of them if not completed):
     ``delta_m`` = sum |e| [m] (the paper's Delta; it scales with the camera rate),
     ``mean_error_m`` and ``max_error_m`` [m]; ``completion_s`` = time from the first sample to
-    reaching the last target [s] (nan if not completed)."""
+    reaching the last target [s] (nan if not completed); ``command_mean_error_m`` = mean
+    ``path_errors_m`` of the poses the commands were based on [m] (once per command, so free of
+    the body's back-and-forth within a cycle that the camera-rate metrics include)."""
 
     status: str
     message: str
@@ -281,6 +283,7 @@ class FollowResult:
     mean_error_m: float
     max_error_m: float
     completion_s: float
+    command_mean_error_m: float
 
     @property
     def completed(self) -> bool:
@@ -353,6 +356,7 @@ def follow_path(
     errors: list[float] = []
     reached: list[float] = []
     commands: list[CommandRecord] = []
+    decided_at: list[int] = []  # index of the sample each command was based on
     i = 0  # index of the target being approached
     line: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.0, 0.0))
 
@@ -382,6 +386,7 @@ def follow_path(
             pose = samples[-1]
             target = line[1]
             step = controller.step(pose, line[0], target, i, period)
+            decided_at.append(len(samples) - 1)
             record = CommandRecord(k, pose.t, pose.x, pose.y, pose.xi, i, target, step)
             commands.append(record)
             if on_command is not None:
@@ -420,4 +425,5 @@ def follow_path(
         mean_error_m=float(used.mean()),
         max_error_m=float(used.max()),
         completion_s=float(reached[-1] - table[0, 0]) if status == "completed" else math.nan,
+        command_mean_error_m=float(path_err[decided_at].mean()) if decided_at else math.nan,
     )

@@ -141,6 +141,7 @@ class RunSummary:
     mean_error_m: float
     max_error_m: float
     completion_s: float
+    command_mean_error_m: float
     completed: bool
     status: str
     n_commands: int
@@ -148,7 +149,8 @@ class RunSummary:
 
     @classmethod
     def of(cls, condition: str, controller: str, seed: int, r: FollowResult) -> "RunSummary":
-        return cls(condition, controller, seed, r.delta_m, r.mean_error_m, r.max_error_m, r.completion_s, r.completed, r.status, r.n_commands, r.samples)
+        return cls(condition, controller, seed, r.delta_m, r.mean_error_m, r.max_error_m, r.completion_s, r.command_mean_error_m,
+                   r.completed, r.status, r.n_commands, r.samples)
 
 
 def run_one(settings: ReproduceSettings, condition: str, controller: str, seed: int, select: Selector) -> RunSummary:
@@ -201,7 +203,7 @@ class Reproduction:
         is averaged over the completed runs; Delta and the errors over all."""
         runs = self.select(condition, controller)
         out: dict[str, Any] = {}
-        for key in ("delta_m", "mean_error_m", "max_error_m", "completion_s"):
+        for key in ("delta_m", "mean_error_m", "max_error_m", "completion_s", "command_mean_error_m"):
             mean, sd = _stats([getattr(r, key) for r in runs])
             out[key], out[key + "_sd"] = mean, sd
         out["completed"] = all(r.completed for r in runs)
@@ -222,17 +224,25 @@ class Reproduction:
 
     def to_json(self) -> dict[str, Any]:
         """The issue's schema: settings, seeds, per condition and controller the means over
-        seeds (plus ``_sd`` spreads, run counts and PI's reduction), and the paper's figures."""
+        seeds (plus ``_sd`` spreads, run counts and PI's reduction), the paper's figures, and
+        each run's metrics and status under ``runs``."""
         conditions: dict[str, Any] = {}
         for c in CONDITIONS:
             conditions[c] = {k: self.summary(c, k) for k in CONTROLLERS}
             conditions[c]["reduction_pct"] = self.reduction_pct(c)
         paper = {c: {**{k: dict(v) for k, v in cells.items()}, "reduction_pct": PAPER_REDUCTION_PCT[c]} for c, cells in PAPER_TABLE_III.items()}
+        runs = [
+            {"condition": r.condition, "controller": r.controller, "seed": r.seed, "delta_m": r.delta_m, "mean_error_m": r.mean_error_m,
+             "max_error_m": r.max_error_m, "completion_s": r.completion_s, "command_mean_error_m": r.command_mean_error_m,
+             "status": r.status, "n_commands": r.n_commands}
+            for r in self.runs
+        ]
         return _jsonable({
             "settings": self.settings.as_dict(),
             "seeds": self.settings.seeds,
             "conditions": conditions,
             "paper": paper,
+            "runs": runs,
             "elapsed_s": self.elapsed_s,
         })
 
@@ -246,20 +256,23 @@ class Reproduction:
         s = self.settings
         lines = [
             f"Table III, simulated: {s.seeds} seeds, {s.wind} wind, rectangle {100 * s.rectangle_m[0]:g} x {100 * s.rectangle_m[1]:g} cm, "
-            f"camera {s.camera_rate_hz:g} Hz, reach {100 * s.reach_radius_m:g} cm; Delta [m], T_c [s], mean |e| [mm]",
-            f"{'':10}{'':8}{'Delta sim':>16}{'paper':>7}{'T_c sim':>16}{'paper':>7}{'mean|e| sim':>14}{'done':>7}",
+            f"camera {s.camera_rate_hz:g} Hz, reach {100 * s.reach_radius_m:g} cm; Delta [m], T_c [s], mean |e| [mm] at every frame and once per command",
+            f"{'':12}{'':8}{'Delta sim':>16}{'paper':>7}{'T_c sim':>14}{'paper':>7}{'|e| frame':>11}{'|e| cmd':>9}{'done':>7}",
         ]
         for c in CONDITIONS:
             for k in CONTROLLERS:
                 m, p = self.summary(c, k), PAPER_TABLE_III[c][k]
                 delta = f"{m['delta_m']:.2f} +- {m['delta_m_sd']:.2f}"
                 tc = f"{m['completion_s']:.1f} +- {m['completion_s_sd']:.1f}"
-                err = f"{1000 * m['mean_error_m']:.2f}"
-                lines.append(f"{_CONDITION_TITLES[c]:10}{'No PI' if k == 'basic' else 'With PI':8}{delta:>16}{p['delta_m']:>7.2f}{tc:>16}{p['completion_s']:>7.0f}{err:>14}{m['completed_runs']:>4}/{m['runs']:<2}")
-        lines.append("Reduction of Delta by PI [%]  (of the means; per-seed mean +- sd)   paper")
+                lines.append(
+                    f"{_CONDITION_TITLES[c]:12}{'No PI' if k == 'basic' else 'With PI':8}{delta:>16}{p['delta_m']:>7.2f}{tc:>14}{p['completion_s']:>7.0f}"
+                    f"{1000 * m['mean_error_m']:>11.2f}{1000 * m['command_mean_error_m']:>9.2f}{m['completed_runs']:>4}/{m['runs']:<2}"
+                )
+        lines.append("Reduction by PI [%]   Delta: of the means (per-seed mean +- sd)   |e| once per command   paper")
         for c in CONDITIONS:
             pm, ps = self.paired_reduction_pct(c)
-            lines.append(f"  {_CONDITION_TITLES[c]:12}{self.reduction_pct(c):8.0f}  ({pm:5.0f} +- {ps:3.0f}){'':22}{PAPER_REDUCTION_PCT[c]:>4}")
+            b, p = self.summary(c, "basic")["command_mean_error_m"], self.summary(c, "pi")["command_mean_error_m"]
+            lines.append(f"  {_CONDITION_TITLES[c]:12}{self.reduction_pct(c):14.0f} ({pm:5.0f} +- {ps:3.0f}){100 * (1 - p / b):24.0f}{PAPER_REDUCTION_PCT[c]:>11}")
         return "\n".join(lines)
 
     def _frames_per_command(self) -> int:
@@ -294,7 +307,7 @@ class Reproduction:
                 if direction is not None:
                     d = math.radians(direction)
                     ax.annotate("", xy=(-2.0 + 3 * math.cos(d), 9.0 + 3 * math.sin(d)), xytext=(-2.0, 9.0), arrowprops={"arrowstyle": "->", "color": "C2", "lw": 1.5})
-                    ax.text(-2.0, 9.6, "wind", color="C2", fontsize="small")
+                    ax.text(-2.0, 9.0, "wind ", color="C2", fontsize="small", ha="right", va="center")
                 m = self.summary(c, k)
                 ax.set_title(f"({'abcdef'[3 * row + col]}) {'no PI' if k == 'basic' else 'PI'}, {_CONDITION_TITLES[c]}: Delta = {m['delta_m']:.2f} m", fontsize="medium")
                 ax.set_aspect("equal", adjustable="box")

@@ -72,7 +72,8 @@ class Imperfections:
     ``amplitude_gain_sd`` [-]: per-limb amplitude gain ``1 + sd z`` (default 0.05);
     ``amplitude_offset_sd_deg`` [deg]: per-limb zero offset of the servo (default 1.5);
     ``com_offset_sd_m`` [m]: each body-frame component of the centre of mass relative to the
-    geometric centre (default 0.003; it enters the normal-force balance);
+    geometric centre (default 0.002; it enters the normal-force balance; an offset of about 7 mm
+    towards one limb stalls the gaits that move away from it);
     ``mu_spread`` [-]: per-limb friction ``mu (1 + spread z)`` (default 0.02; the gaits are very
     sensitive to it: at 0.1 some seeds' robots stall in some zones);
     ``servo_lag_s`` [s]: first-order servo lag time constant, per limb ``tau (1 + 0.3 z)``
@@ -87,7 +88,7 @@ class Imperfections:
 
     amplitude_gain_sd: float = 0.05
     amplitude_offset_sd_deg: float = 1.5
-    com_offset_sd_m: float = 0.003
+    com_offset_sd_m: float = 0.002
     mu_spread: float = 0.02
     servo_lag_s: float = 0.03
     camera_noise_px: float = 0.3
