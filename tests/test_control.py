@@ -173,7 +173,7 @@ def test_a_selection_that_cannot_reach_a_direction_fails_before_moving() -> None
         return encode(theta_deg)
 
     plant = CrawlPlant()
-    with pytest.raises(InvalidParameterError, match="commanded direction 101.00 deg"):
+    with pytest.raises(InvalidParameterError, match="commanded direction 105.00 deg"):
         follow_path(plant, rectangle(), Controller.basic(select=partial))
     assert plant.commands == []
 

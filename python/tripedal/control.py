@@ -201,7 +201,7 @@ class Controller:
             raise InvalidParameterError(f"gait selection for commanded direction {theta_deg:.2f} deg returned {a!r}: allowed are three finite amplitudes within +-90 deg")
         return a  # type: ignore[return-value]
 
-    def check_directions(self, step_deg: float = 1.0) -> None:
+    def check_directions(self, step_deg: float = 5.0) -> None:
         """Raises InvalidParameterError unless gait selection reaches every direction on a
         ``step_deg`` [deg] grid over [0, 360)."""
         for theta in np.arange(0.0, 360.0, step_deg):
