@@ -403,3 +403,124 @@ impl crate::ode::OdeSystem<STATE_DIM> for Dynamics<'_> {
         self.derivative(t, y)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix3, Vector3};
+
+    fn lu_normal_forces(robot: &Robot, d: &[[f64; 2]; N_LIMBS]) -> [f64; N_LIMBS] {
+        let a = Matrix3::new(
+            1.0, 1.0, 1.0, d[0][0], d[1][0], d[2][0], d[0][1], d[1][1], d[2][1],
+        );
+        let b = Vector3::new(robot.mass * robot.gravity, 0.0, 0.0);
+        let n = a.lu().solve(&b).expect("regular");
+        [n[0], n[1], n[2]]
+    }
+
+    #[test]
+    fn closed_form_normal_forces_match_lu_solve_and_balance() {
+        let robot = Robot {
+            com_offset: [0.01, -0.007],
+            ..Robot::default()
+        };
+        let mut gait = Gait::new([0.3, -0.5, 0.9], 1.0);
+        gait.phases = [0.0, 1.0, 2.0];
+        for k in 0..100 {
+            let t = k as f64 * 0.0137;
+            let xi = k as f64 * 0.31;
+            let c = contacts(&robot, &gait, t, xi, 0.2);
+            let n = normal_forces(&robot, &c.offset);
+            let lu = lu_normal_forces(&robot, &c.offset);
+            let weight = robot.mass * robot.gravity;
+            let mut torque = [0.0, 0.0];
+            for i in 0..N_LIMBS {
+                assert!((n[i] - lu[i]).abs() < 1e-12 * weight, "{n:?} {lu:?}");
+                torque[0] += n[i] * c.offset[i][0];
+                torque[1] += n[i] * c.offset[i][1];
+            }
+            assert!((n.iter().sum::<f64>() - weight).abs() < 1e-12 * weight);
+            assert!(torque[0].abs() < 1e-12 && torque[1].abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn straight_limbs_share_the_weight_equally() {
+        let robot = Robot::default();
+        let c = contacts(&robot, &Gait::new([0.0; 3], 1.0), 0.0, 0.7, 0.0);
+        for n in normal_forces(&robot, &c.offset) {
+            assert!((n - robot.mass * robot.gravity / 3.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn contact_velocity_is_the_time_derivative_of_contact_position() {
+        let robot = Robot {
+            com_offset: [0.004, 0.002],
+            ..Robot::default()
+        };
+        let mut gait = Gait::new([0.4, -0.2, 0.5], 1.3);
+        gait.phases = [0.1, 0.2, 0.3];
+        let (t, xi, omega, h) = (0.21, 0.8, 1.7, 1e-6);
+        let at = |s: f64| contacts(&robot, &gait, t + s, xi + omega * s, omega).offset;
+        let (plus, minus) = (at(h), at(-h));
+        let c = contacts(&robot, &gait, t, xi, omega);
+        for i in 0..N_LIMBS {
+            for j in 0..2 {
+                let fd = (plus[i][j] - minus[i][j]) / (2.0 * h);
+                assert!(
+                    (fd - c.relative_velocity[i][j]).abs() < 1e-7,
+                    "limb {i} axis {j}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn friction_opposes_slip_with_magnitude_mu_n() {
+        let robot = Robot::default();
+        let gait = Gait::new([0.0; 3], 1.0);
+        let d = Dynamics {
+            robot: &robot,
+            gait: &gait,
+            wind: None,
+        };
+        let z = [0.0, 0.0, 0.3, -0.4, 0.0, 0.0];
+        let (f, n, _) = d.contact_forces(0.0, &z);
+        for i in 0..N_LIMBS {
+            let mag = f[i][0].hypot(f[i][1]);
+            assert!((mag - robot.mu[i] * n[i]).abs() < 1e-6 * mag);
+            assert!(f[i][0] * z[2] + f[i][1] * z[3] < 0.0);
+        }
+    }
+
+    #[test]
+    fn validation_names_the_parameter() {
+        let bad = Robot {
+            mass: -1.0,
+            ..Robot::default()
+        };
+        assert_eq!(bad.validate().unwrap_err().name, "mass");
+        let bad = Gait::new([0.0, 1.6, 0.0], 1.0);
+        assert_eq!(bad.validate().unwrap_err().name, "amplitudes_deg[1]");
+        let bad = Wind {
+            density: f64::NAN,
+            ..Wind::default()
+        };
+        assert_eq!(bad.validate().unwrap_err().name, "wind.density");
+    }
+
+    #[test]
+    fn wind_gusts_interpolate_and_gradient_scales() {
+        let w = Wind {
+            velocity: [1.0, 0.0],
+            gradient: [0.5, 0.0],
+            gust_times: vec![0.0, 2.0],
+            gust_velocity: vec![[0.0, 0.0], [2.0, 4.0]],
+            ..Wind::default()
+        };
+        assert_eq!(w.velocity_at(1.0, [0.0, 0.0]), [2.0, 2.0]);
+        assert_eq!(w.velocity_at(5.0, [0.0, 0.0]), [3.0, 4.0]);
+        assert_eq!(w.velocity_at(-1.0, [2.0, 0.0]), [2.0, 0.0]);
+    }
+}

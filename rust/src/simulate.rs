@@ -267,3 +267,61 @@ fn run(problem: &Problem, options: &SolverOptions) -> Trajectory {
     }
     traj
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixtures;
+
+    fn tight() -> SolverOptions {
+        SolverOptions {
+            rtol: 1e-8,
+            atol: 1e-10,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn translation_gait_reference_steps() {
+        let mut p = fixtures::translation(3);
+        p.t_eval = Some(fixtures::cycle_times(3, 1.0));
+        let traj = simulate(&p, &tight()).unwrap();
+        assert_eq!(traj.status, Status::Success);
+        let x: Vec<f64> = traj.state.iter().map(|z| z[0]).collect();
+        assert!((x[1] - x[0] - 0.00617).abs() < 5e-5, "{x:?}");
+        assert!((x[3] - x[2] - 0.01398).abs() < 5e-5, "{x:?}");
+        assert!(traj
+            .state
+            .iter()
+            .all(|z| z[1].abs() < 1e-9 && z[4].abs() < 1e-9));
+    }
+
+    #[test]
+    fn rotation_gait_turns_clockwise() {
+        let mut p = fixtures::rotation(2);
+        p.t_eval = Some(fixtures::cycle_times(2, 1.0));
+        let traj = simulate(&p, &tight()).unwrap();
+        let turn = (traj.state[2][4] - traj.state[1][4]).to_degrees();
+        assert!((turn + 45.19).abs() < 0.1, "{turn}");
+    }
+
+    #[test]
+    fn batch_matches_serial_runs() {
+        let problems: Vec<_> = (0..6)
+            .map(|k| fixtures::omnidirectional(5.0 * k as f64, 1))
+            .collect();
+        let batch = simulate_batch(&problems, &SolverOptions::default()).unwrap();
+        for (p, b) in problems.iter().zip(&batch) {
+            let s = simulate(p, &SolverOptions::default()).unwrap();
+            assert_eq!(s.state.last(), b.state.last());
+        }
+    }
+
+    #[test]
+    fn invalid_problem_is_rejected_with_its_index() {
+        let mut problems = vec![fixtures::translation(1), fixtures::translation(1)];
+        problems[1].t_end = -1.0;
+        let (k, e) = simulate_batch(&problems, &SolverOptions::default()).unwrap_err();
+        assert_eq!((k, e.name.as_str()), (1, "t_end"));
+    }
+}

@@ -1,0 +1,71 @@
+"""An independent implementation of the paper's equations for SciPy's solve_ivp.
+
+Written with complex numbers for the planar vectors and numpy's general 3x3 solve for the normal
+forces, so it shares no code or formulation details with the Rust core beyond the paper itself.
+Used by the tests and by benches/bench_scipy.py.
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+
+@dataclass
+class ReferenceModel:
+    mass: float = 0.888
+    inertia: float = 1.0e-3
+    hinge_radius: float = 0.05
+    limb_length: float = 0.075
+    mu: float = 0.85
+    eps: float = 1e-4
+    gravity: float = 9.81
+    amplitudes_deg: tuple = (0.0, 30.0, -30.0)
+    phases_deg: tuple = (0.0, 0.0, 0.0)
+    frequency: float = 1.0
+    wind_velocity: Optional[complex] = None  # None: no aerodynamic drag at all
+    wind_factor: float = 0.5 * 1.204 * 1.0 * 0.02  # 1/2 rho C_d A_d
+
+    def rhs(self, t: float, z: np.ndarray) -> np.ndarray:
+        v = complex(z[2], z[3])
+        xi, omega = z[4], z[5]
+        w = 2.0 * math.pi * self.frequency
+        offsets = []
+        velocities = []
+        for i in range(3):
+            beta = 2.0 * math.pi * i / 3.0
+            a = math.radians(self.amplitudes_deg[i])
+            psi = math.radians(self.phases_deg[i])
+            phi = a * math.sin(w * t + psi)
+            phidot = a * w * math.cos(w * t + psi)
+            hinge = self.hinge_radius * cmath.exp(1j * (xi + beta))
+            limb = self.limb_length * cmath.exp(1j * (xi + beta + phi))
+            offsets.append(hinge + limb)
+            velocities.append(v + 1j * (omega * hinge + (omega + phidot) * limb))
+        a_mat = np.array([[1.0, 1.0, 1.0], [d.real for d in offsets], [d.imag for d in offsets]])
+        normal = np.linalg.solve(a_mat, np.array([self.mass * self.gravity, 0.0, 0.0]))
+        force = 0j
+        torque = 0.0
+        for d, vel, n in zip(offsets, velocities, normal):
+            f = -self.mu * n * vel / math.sqrt(abs(vel) ** 2 + self.eps**2)
+            force += f
+            torque += (d.conjugate() * f).imag
+        if self.wind_velocity is not None:
+            u = self.wind_velocity - v
+            force += self.wind_factor * abs(u) * u
+        return np.array([z[2], z[3], force.real / self.mass, force.imag / self.mass, omega, torque / self.inertia])
+
+    def normal_forces(self, t: float, z: np.ndarray) -> np.ndarray:
+        xi = z[4]
+        w = 2.0 * math.pi * self.frequency
+        offsets = []
+        for i in range(3):
+            beta = 2.0 * math.pi * i / 3.0
+            phi = math.radians(self.amplitudes_deg[i]) * math.sin(w * t + math.radians(self.phases_deg[i]))
+            offsets.append(self.hinge_radius * cmath.exp(1j * (xi + beta)) + self.limb_length * cmath.exp(1j * (xi + beta + phi)))
+        a_mat = np.array([[1.0, 1.0, 1.0], [d.real for d in offsets], [d.imag for d in offsets]])
+        return np.linalg.solve(a_mat, np.array([self.mass * self.gravity, 0.0, 0.0]))
