@@ -1,0 +1,76 @@
+"""Type stubs of the Rust extension ``tripedal._core`` (built from rust/src/py.rs).
+
+Inputs are the plain dicts that the facade in ``tripedal.model`` builds; SI units, radians.
+"""
+
+from typing import Optional, Sequence, TypedDict
+
+import numpy as np
+import numpy.typing as npt
+
+class InvalidParameterError(ValueError):
+    """An input outside its allowed range; the message names it and what is allowed."""
+
+class RobotDict(TypedDict):
+    mass: float  # [kg]
+    inertia: float  # [kg m^2]
+    hinge_radius: float  # [m]
+    limb_length: float  # [m]
+    mu: tuple[float, float, float]  # [-], per limb
+    friction_eps: float  # [m/s]
+    gravity: float  # [m/s^2]
+    com_offset: tuple[float, float]  # [m], body frame
+
+class GaitDict(TypedDict):
+    amplitudes: tuple[float, float, float]  # [rad]
+    frequency: float  # [Hz]
+    phases: tuple[float, float, float]  # [rad]
+    offsets: tuple[float, float, float]  # [rad]
+
+class WindDict(TypedDict):
+    velocity: tuple[float, float]  # [m/s]
+    density: float  # [kg/m^3]
+    drag_coefficient: float  # [-]
+    area: float  # [m^2]
+    gradient: tuple[float, float]  # [1/m]
+    gust_times: Sequence[float]  # [s], (n,)
+    gust_velocity: Sequence[tuple[float, float]]  # [m/s], (n, 2)
+
+class ProblemDict(TypedDict):
+    robot: RobotDict
+    gait: GaitDict
+    wind: Optional[WindDict]
+    state0: tuple[float, float, float, float, float, float]
+    t_end: float  # [s]
+    t_eval: Optional[npt.NDArray[np.float64]]  # [s], (n,)
+
+class OptionsDict(TypedDict):
+    rtol: float
+    atol: float
+    first_step: Optional[float]  # [s]
+    max_step: float  # [s]
+    min_step: float  # [s]
+    max_steps: int
+
+class TrajectoryDict(TypedDict):
+    t: npt.NDArray[np.float64]  # (n,)
+    state: npt.NDArray[np.float64]  # (n, 6)
+    normal_forces: npt.NDArray[np.float64]  # (n, 3)
+    contacts: npt.NDArray[np.float64]  # (n, 3, 2)
+    nfev: int
+    njev: int
+    nlu: int
+    naccept: int
+    nreject: int
+    status: int
+    message: str
+    t_final: float
+
+def check_robot(robot: RobotDict) -> None: ...
+def check_gait(gait: GaitDict) -> None: ...
+def check_wind(wind: WindDict) -> None: ...
+def check_options(options: OptionsDict) -> None: ...
+def derivative(problem: ProblemDict, t: float, z: Sequence[float]) -> tuple[list[float], list[float]]:
+    """dz/dt, shape (6,), and normal forces [N], shape (3,)."""
+def simulate_many(problems: Sequence[ProblemDict], options: OptionsDict) -> list[TrajectoryDict]:
+    """Runs every problem in parallel with the GIL released."""
