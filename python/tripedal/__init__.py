@@ -17,7 +17,18 @@ from .model import (
     simulate_batch,
 )
 from .gaits import amplitudes_for, omnidirectional, rotation, select_amplitudes, select_gait, translation, zone_for
-from .gait_map import GaitMap, build_gait_map, default_gait_map
+from .gait_map import (
+    GaitMap,
+    MonteCarloGaitMap,
+    Normal,
+    Uncertainty,
+    Uniform,
+    build_gait_map,
+    build_monte_carlo_map,
+    default_gait_map,
+    estimate_mu,
+    omnidirectional_accuracy,
+)
 
 __version__ = "0.1.0"
 
@@ -33,9 +44,16 @@ __all__ = [
     "simulate",
     "simulate_batch",
     "GaitMap",
+    "MonteCarloGaitMap",
+    "Normal",
+    "Uncertainty",
+    "Uniform",
     "amplitudes_for",
     "build_gait_map",
+    "build_monte_carlo_map",
     "default_gait_map",
+    "estimate_mu",
+    "omnidirectional_accuracy",
     "omnidirectional",
     "rotation",
     "select_amplitudes",
