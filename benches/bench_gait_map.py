@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -53,13 +54,19 @@ def bench_mc(repeat: int, n_samples: int, alphas: list[float]) -> None:
 
 
 def bench_scaling(repeat: int) -> None:
+    # Child CPU time shows how busy the cores were: on a loaded machine the wall-time ratio
+    # understates the scaling, and "cores busy" says so.
     results = {}
     for threads in (1, 2):
         env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         out = subprocess.run([sys.executable, __file__, "--only", "map", "--repeat", str(repeat), "--quiet-child"], env=env, check=True, capture_output=True, text=True).stdout
-        results[threads] = float(out.strip().splitlines()[-1])
-        print(f"default map on {threads} thread(s): median {results[threads]:.2f} s")
-    print(f"speed-up 1 -> 2 cores: {results[1] / results[2]:.2f}x (target >= 1.8x)")
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        wall, total = (float(v) for v in out.strip().splitlines()[-1].split())
+        cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+        results[threads] = wall
+        print(f"default map on {threads} thread(s): median {wall:.2f} s; CPU {cpu / repeat:.1f} s per map, cores busy {cpu / total:.2f} of {threads}")
+    print(f"speed-up 1 -> 2 cores: {results[1] / results[2]:.2f}x (target >= 1.8x); load average now {os.getloadavg()[0]:.1f}")
 
 
 def bench_steps() -> None:
@@ -85,7 +92,8 @@ def main() -> None:
     p.add_argument("--quiet-child", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.quiet_child:
-        print(timed(lambda: build_gait_map(progress=False), a.repeat)[0])
+        med, times = timed(lambda: build_gait_map(progress=False), a.repeat)
+        print(med, sum(times))
         return
     print(f"tripedal {tp.__version__}, {os.cpu_count()} cores, solver {tp.SolverOptions()}")
     sections = a.only.split(",")

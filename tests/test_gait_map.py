@@ -258,3 +258,12 @@ def test_cli_monte_carlo_and_bad_input(tmp_path: Path, capsys: pytest.CaptureFix
     assert "transient_cycles" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         cli.main(["gait-map", "--alphas", "a:b"])
+
+
+def test_progress_bar_on_request_and_off_with_false(capsys: pytest.CaptureFixture[str]) -> None:
+    args = dict(mus=(0.85,), alphas_deg=[10.0], n_cycles=2, transient_cycles=1)
+    build_gait_map(progress=True, **args)
+    assert "gait map" in capsys.readouterr().err
+    build_gait_map(progress=False, **args)
+    build_gait_map(**args)  # default: only after 2 s, and this build is shorter
+    assert capsys.readouterr().err == ""
