@@ -16,6 +16,19 @@ from .model import (
     simulate,
     simulate_batch,
 )
+from .gaits import amplitudes_for, omnidirectional, rotation, select_amplitudes, select_gait, translation, zone_for
+from .gait_map import (
+    GaitMap,
+    MonteCarloGaitMap,
+    Normal,
+    Uncertainty,
+    Uniform,
+    build_gait_map,
+    build_monte_carlo_map,
+    default_gait_map,
+    estimate_mu,
+    omnidirectional_accuracy,
+)
 
 __version__ = "0.1.0"
 
@@ -30,5 +43,22 @@ __all__ = [
     "Wind",
     "simulate",
     "simulate_batch",
+    "GaitMap",
+    "MonteCarloGaitMap",
+    "Normal",
+    "Uncertainty",
+    "Uniform",
+    "amplitudes_for",
+    "build_gait_map",
+    "build_monte_carlo_map",
+    "default_gait_map",
+    "estimate_mu",
+    "omnidirectional_accuracy",
+    "omnidirectional",
+    "rotation",
+    "select_amplitudes",
+    "select_gait",
+    "translation",
+    "zone_for",
     "__version__",
 ]
