@@ -13,6 +13,7 @@
 //! quadratic wind drag `1/2 rho C_d A_d |u| u` with `u = v_wind - v_body`.
 //! Equations of motion: `M xdd = sum F_i + F_wind`, `J xidd = sum (r_i - x) x F_i`.
 
+use crate::dual::{Dual, Scalar};
 use crate::error::{require_finite, require_non_negative, require_positive, InvalidParameter};
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -152,13 +153,19 @@ impl Gait {
     /// Limb angles and rates at time `t` [s]: `(phi [rad], phidot [rad/s])`, each shape (3,).
     #[inline]
     pub fn angles(&self, t: f64) -> ([f64; N_LIMBS], [f64; N_LIMBS]) {
+        self.angles_of(t)
+    }
+
+    /// [`Gait::angles`] over any [`Scalar`] (for derivatives with respect to `t`).
+    #[inline(always)]
+    pub fn angles_of<S: Scalar>(&self, t: S) -> ([S; N_LIMBS], [S; N_LIMBS]) {
         let w = 2.0 * PI * self.frequency;
-        let mut phi = [0.0; N_LIMBS];
-        let mut phidot = [0.0; N_LIMBS];
+        let mut phi = [S::cst(0.0); N_LIMBS];
+        let mut phidot = [S::cst(0.0); N_LIMBS];
         for i in 0..N_LIMBS {
-            let (s, c) = (w * t + self.phases[i]).sin_cos();
-            phi[i] = self.offsets[i] + self.amplitudes[i] * s;
-            phidot[i] = self.amplitudes[i] * w * c;
+            let (s, c) = (t * w + self.phases[i]).sin_cos();
+            phi[i] = s * self.amplitudes[i] + self.offsets[i];
+            phidot[i] = c * (self.amplitudes[i] * w);
         }
         (phi, phidot)
     }
@@ -243,26 +250,36 @@ impl Wind {
     /// Wind velocity at time `t` [s] and position `p` [m]: [m/s], shape (2,).
     #[inline]
     pub fn velocity_at(&self, t: f64, p: [f64; 2]) -> [f64; 2] {
+        self.velocity_of(t, p)
+    }
+
+    /// [`Wind::velocity_at`] over any [`Scalar`].
+    #[inline]
+    pub fn velocity_of<S: Scalar>(&self, t: S, p: [S; 2]) -> [S; 2] {
         let gust = self.gust(t);
-        let scale = (1.0 + self.gradient[0] * p[0] + self.gradient[1] * p[1]).max(0.0);
+        let scale = p[0] * self.gradient[0] + 1.0 + p[1] * self.gradient[1];
+        // max(0, scale) without a branch on derivatives: below zero it is the constant 0.
+        let scale = if scale.value() > 0.0 { scale } else { S::cst(0.0) };
         [
-            (self.velocity[0] + gust[0]) * scale,
-            (self.velocity[1] + gust[1]) * scale,
+            (gust[0] + self.velocity[0]) * scale,
+            (gust[1] + self.velocity[1]) * scale,
         ]
     }
 
-    fn gust(&self, t: f64) -> [f64; 2] {
+    fn gust<S: Scalar>(&self, t: S) -> [S; 2] {
         let times = &self.gust_times;
+        let tv = t.value();
+        let held = |g: [f64; 2]| [S::cst(g[0]), S::cst(g[1])];
         match times.len() {
-            0 => [0.0, 0.0],
-            _ if t <= times[0] => self.gust_velocity[0],
-            n if t >= times[n - 1] => self.gust_velocity[n - 1],
+            0 => held([0.0, 0.0]),
+            _ if tv <= times[0] => held(self.gust_velocity[0]),
+            n if tv >= times[n - 1] => held(self.gust_velocity[n - 1]),
             _ => {
-                let k = times.partition_point(|&s| s <= t);
+                let k = times.partition_point(|&s| s <= tv);
                 let (t0, t1) = (times[k - 1], times[k]);
                 let (g0, g1) = (self.gust_velocity[k - 1], self.gust_velocity[k]);
                 let w = (t - t0) / (t1 - t0);
-                [g0[0] + w * (g1[0] - g0[0]), g0[1] + w * (g1[1] - g0[1])]
+                [w * (g1[0] - g0[0]) + g0[0], w * (g1[1] - g0[1]) + g0[1]]
             }
         }
     }
@@ -270,42 +287,55 @@ impl Wind {
     /// Drag force on a body moving at `v_body` [m/s] at time `t` and position `p`: [N], (2,).
     #[inline]
     pub fn force(&self, t: f64, p: [f64; 2], v_body: [f64; 2]) -> [f64; 2] {
-        let w = self.velocity_at(t, p);
+        self.force_of(t, p, v_body)
+    }
+
+    /// [`Wind::force`] over any [`Scalar`].
+    #[inline]
+    pub fn force_of<S: Scalar>(&self, t: S, p: [S; 2], v_body: [S; 2]) -> [S; 2] {
+        let w = self.velocity_of(t, p);
         let u = [w[0] - v_body[0], w[1] - v_body[1]];
-        let k = 0.5 * self.density * self.drag_coefficient * self.area * u[0].hypot(u[1]);
+        let k = u[0].hypot(u[1]) * (0.5 * self.density * self.drag_coefficient * self.area);
         [k * u[0], k * u[1]]
     }
 }
 
-/// Contact geometry at one instant.
+/// Contact geometry at one instant (over `f64` unless differentiated).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Contacts {
+pub struct Contacts<S = f64> {
     /// Contact points relative to the centre of mass `r_i - x` [m], shape (3, 2).
-    pub offset: [[f64; 2]; N_LIMBS],
+    pub offset: [[S; 2]; N_LIMBS],
     /// Contact velocities relative to the centre-of-mass velocity `rdot_i - v` [m/s], (3, 2).
-    pub relative_velocity: [[f64; 2]; N_LIMBS],
+    pub relative_velocity: [[S; 2]; N_LIMBS],
 }
 
 /// Contact kinematics for heading `xi` [rad], yaw rate `omega` [rad/s] at time `t` [s].
 #[inline]
 pub fn contacts(robot: &Robot, gait: &Gait, t: f64, xi: f64, omega: f64) -> Contacts {
-    let (phi, phidot) = gait.angles(t);
+    contacts_of(robot, gait, t, xi, omega)
+}
+
+/// [`contacts`] over any [`Scalar`].
+#[inline(always)]
+pub fn contacts_of<S: Scalar>(robot: &Robot, gait: &Gait, t: S, xi: S, omega: S) -> Contacts<S> {
+    let (phi, phidot) = gait.angles_of(t);
     let hinges = robot.hinges_body();
     let (s, c) = xi.sin_cos();
     let l = robot.limb_length;
-    let mut offset = [[0.0; 2]; N_LIMBS];
-    let mut relative_velocity = [[0.0; 2]; N_LIMBS];
+    let zero = S::cst(0.0);
+    let mut offset = [[zero; 2]; N_LIMBS];
+    let mut relative_velocity = [[zero; 2]; N_LIMBS];
     for i in 0..N_LIMBS {
         let h = [
             c * hinges[i][0] - s * hinges[i][1],
             s * hinges[i][0] + c * hinges[i][1],
         ];
         let (sl, cl) = (xi + HINGE_ANGLES[i] + phi[i]).sin_cos();
-        let limb = [l * cl, l * sl];
+        let limb = [cl * l, sl * l];
         offset[i] = [h[0] + limb[0], h[1] + limb[1]];
         let limb_rate = omega + phidot[i];
         relative_velocity[i] = [
-            -omega * h[1] - limb_rate * limb[1],
+            -(omega * h[1]) - limb_rate * limb[1],
             omega * h[0] + limb_rate * limb[0],
         ];
     }
@@ -315,11 +345,20 @@ pub fn contacts(robot: &Robot, gait: &Gait, t: f64, xi: f64, omega: f64) -> Cont
     }
 }
 
+#[inline(always)]
+fn cross<S: Scalar>(a: [S; 2], b: [S; 2]) -> S {
+    a[0] * b[1] - a[1] * b[0]
+}
+
 /// Twice the signed area of the contact triangle: the determinant of the paper's 3x3 system
 /// [m^2]. Zero when the contacts are collinear and the normal forces are undetermined.
 #[inline]
 pub fn contact_determinant(offset: &[[f64; 2]; N_LIMBS]) -> f64 {
-    let cross = |a: [f64; 2], b: [f64; 2]| a[0] * b[1] - a[1] * b[0];
+    contact_determinant_of(offset)
+}
+
+#[inline(always)]
+fn contact_determinant_of<S: Scalar>(offset: &[[S; 2]; N_LIMBS]) -> S {
     cross(offset[0], offset[1]) + cross(offset[1], offset[2]) + cross(offset[2], offset[0])
 }
 
@@ -330,14 +369,22 @@ pub fn contact_determinant(offset: &[[f64; 2]; N_LIMBS]) -> f64 {
 /// Returns non-finite values when the system is singular; see [`contact_determinant`].
 #[inline]
 pub fn normal_forces(robot: &Robot, offset: &[[f64; 2]; N_LIMBS]) -> [f64; N_LIMBS] {
-    let cross = |a: [f64; 2], b: [f64; 2]| a[0] * b[1] - a[1] * b[0];
-    let weight_over_det = robot.mass * robot.gravity / contact_determinant(offset);
+    normal_forces_of(robot, offset)
+}
+
+/// [`normal_forces`] over any [`Scalar`].
+#[inline(always)]
+pub fn normal_forces_of<S: Scalar>(robot: &Robot, offset: &[[S; 2]; N_LIMBS]) -> [S; N_LIMBS] {
+    let weight_over_det = S::cst(robot.mass * robot.gravity) / contact_determinant_of(offset);
     [
         weight_over_det * cross(offset[1], offset[2]),
         weight_over_det * cross(offset[2], offset[0]),
         weight_over_det * cross(offset[0], offset[1]),
     ]
 }
+
+/// The 6x6 Jacobian `df/dz` of the equations of motion, row-major: `[i][k] = d f_i / d z_k`.
+pub type Jacobian = [[f64; STATE_DIM]; STATE_DIM];
 
 /// Everything the equations of motion need about one run: robot, gait and optional wind.
 #[derive(Clone, Debug)]
@@ -356,14 +403,24 @@ impl Dynamics<'_> {
         t: f64,
         z: &State,
     ) -> ([[f64; 2]; N_LIMBS], [f64; N_LIMBS], Contacts) {
-        let geometry = contacts(self.robot, self.gait, t, z[4], z[5]);
-        let normal = normal_forces(self.robot, &geometry.offset);
+        self.contact_forces_of(t, z)
+    }
+
+    /// [`Dynamics::contact_forces`] over any [`Scalar`].
+    #[inline(always)]
+    pub fn contact_forces_of<S: Scalar>(
+        &self,
+        t: S,
+        z: &[S; STATE_DIM],
+    ) -> ([[S; 2]; N_LIMBS], [S; N_LIMBS], Contacts<S>) {
+        let geometry = contacts_of(self.robot, self.gait, t, z[4], z[5]);
+        let normal = normal_forces_of(self.robot, &geometry.offset);
         let eps2 = self.robot.friction_eps * self.robot.friction_eps;
-        let mut friction = [[0.0; 2]; N_LIMBS];
+        let mut friction = [[S::cst(0.0); 2]; N_LIMBS];
         for i in 0..N_LIMBS {
             let rv = geometry.relative_velocity[i];
             let v = [z[2] + rv[0], z[3] + rv[1]];
-            let k = -self.robot.mu[i] * normal[i] / (v[0] * v[0] + v[1] * v[1] + eps2).sqrt();
+            let k = -(normal[i] * self.robot.mu[i]) / (v[0] * v[0] + v[1] * v[1] + eps2).sqrt();
             friction[i] = [k * v[0], k * v[1]];
         }
         (friction, normal, geometry)
@@ -372,19 +429,25 @@ impl Dynamics<'_> {
     /// Time derivative of the state, `dz/dt`, at time `t` [s].
     #[inline]
     pub fn derivative(&self, t: f64, z: &State) -> State {
-        let (friction, _, geometry) = self.contact_forces(t, z);
-        let mut force = [0.0, 0.0];
-        let mut torque = 0.0;
+        self.derivative_of(t, z)
+    }
+
+    /// [`Dynamics::derivative`] over any [`Scalar`].
+    #[inline(always)]
+    pub fn derivative_of<S: Scalar>(&self, t: S, z: &[S; STATE_DIM]) -> [S; STATE_DIM] {
+        let (friction, _, geometry) = self.contact_forces_of(t, z);
+        let mut force = [S::cst(0.0); 2];
+        let mut torque = S::cst(0.0);
         for i in 0..N_LIMBS {
             let (d, f) = (geometry.offset[i], friction[i]);
-            force[0] += f[0];
-            force[1] += f[1];
-            torque += d[0] * f[1] - d[1] * f[0];
+            force[0] = force[0] + f[0];
+            force[1] = force[1] + f[1];
+            torque = torque + (d[0] * f[1] - d[1] * f[0]);
         }
         if let Some(wind) = self.wind {
-            let drag = wind.force(t, [z[0], z[1]], [z[2], z[3]]);
-            force[0] += drag[0];
-            force[1] += drag[1];
+            let drag = wind.force_of(t, [z[0], z[1]], [z[2], z[3]]);
+            force[0] = force[0] + drag[0];
+            force[1] = force[1] + drag[1];
         }
         [
             z[2],
@@ -395,11 +458,108 @@ impl Dynamics<'_> {
             torque / self.robot.inertia,
         ]
     }
+
+    /// `dz/dt`, its exact Jacobian `df/dz` (row-major) and `df/dt` (the gait makes the system
+    /// non-autonomous) at time `t` [s], from one forward-mode dual-number evaluation.
+    pub fn jacobian(&self, t: f64, z: &State) -> (State, Jacobian, State) {
+        const D: usize = STATE_DIM + 1;
+        let zd: [Dual<D>; STATE_DIM] = std::array::from_fn(|k| Dual::variable(z[k], k));
+        let f = self.derivative_of(Dual::variable(t, STATE_DIM), &zd);
+        let mut value = [0.0; STATE_DIM];
+        let mut jac = [[0.0; STATE_DIM]; STATE_DIM];
+        let mut dfdt = [0.0; STATE_DIM];
+        for i in 0..STATE_DIM {
+            value[i] = f[i].v;
+            jac[i].copy_from_slice(&f[i].d[..STATE_DIM]);
+            dfdt[i] = f[i].d[STATE_DIM];
+        }
+        (value, jac, dfdt)
+    }
 }
 
 impl crate::ode::OdeSystem<STATE_DIM> for Dynamics<'_> {
     #[inline]
     fn rhs(&self, t: f64, y: &State) -> State {
         self.derivative(t, y)
+    }
+}
+
+impl crate::rosenbrock::JacobianSystem<STATE_DIM> for Dynamics<'_> {
+    #[inline]
+    fn jacobian(&self, t: f64, y: &State) -> (State, Jacobian, State) {
+        Dynamics::jacobian(self, t, y)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check_against_differences(d: &Dynamics, t: f64, z: &State) {
+        let (f, jac, dfdt) = d.jacobian(t, z);
+        assert_eq!(f, d.derivative(t, z), "value part equals the f64 path");
+        let scale = f.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        for k in 0..=STATE_DIM {
+            // Central differences with a step relative to the variable's size.
+            let base = if k < STATE_DIM { z[k] } else { t };
+            let h = 1e-7 * (1.0 + base.abs());
+            let eval = |delta: f64| {
+                let mut zz = *z;
+                let mut tt = t;
+                if k < STATE_DIM {
+                    zz[k] += delta;
+                } else {
+                    tt += delta;
+                }
+                d.derivative(tt, &zz)
+            };
+            let (fp, fm) = (eval(h), eval(-h));
+            for i in 0..STATE_DIM {
+                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                let exact = if k < STATE_DIM { jac[i][k] } else { dfdt[i] };
+                let tol = 1e-6 * (scale + exact.abs() + fd.abs());
+                assert!(
+                    (exact - fd).abs() < tol,
+                    "d f{i} / d var{k}: dual {exact} vs difference {fd}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn jacobian_matches_central_differences_while_slipping() {
+        let robot = Robot {
+            friction_eps: 1e-2,
+            com_offset: [0.004, -0.003],
+            ..Robot::default()
+        };
+        let mut gait = Gait::new([0.2, 0.5, -0.5], 1.0);
+        gait.phases = [0.0, 0.4, 1.1];
+        let mut wind = Wind::uniform(3.0, 0.7);
+        wind.gradient = [0.5, -0.2];
+        wind.gust_times = vec![0.0, 1.0];
+        wind.gust_velocity = vec![[0.0, 0.0], [1.0, -2.0]];
+        let d = Dynamics {
+            robot: &robot,
+            gait: &gait,
+            wind: Some(&wind),
+        };
+        check_against_differences(&d, 0.37, &[0.01, -0.02, 0.03, 0.01, 0.3, 0.5]);
+    }
+
+    #[test]
+    fn jacobian_matches_central_differences_near_sticking() {
+        // Small slip speeds against eps: the steep part of the friction law.
+        let robot = Robot {
+            friction_eps: 1e-3,
+            ..Robot::default()
+        };
+        let gait = Gait::new([0.17, 0.52, -0.52], 1.0);
+        let d = Dynamics {
+            robot: &robot,
+            gait: &gait,
+            wind: None,
+        };
+        check_against_differences(&d, 0.0, &[0.0, 0.0, 1e-4, -2e-4, 0.1, 1e-3]);
     }
 }
