@@ -9,7 +9,7 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from .model import Gait, IntegrationError, InvalidParameterError, Robot, SolverOptions, Trajectory, Wind, simulate
+from .model import METHODS, Gait, IntegrationError, InvalidParameterError, Robot, SolverOptions, Trajectory, Wind, simulate
 
 
 def parse_floats(text: str, n: Optional[int] = None) -> list[float]:
@@ -70,12 +70,13 @@ def cmd_simulate(a: argparse.Namespace) -> int:
     robot = robot_from_args(a)
     gait = Gait(amplitudes_deg=a.amplitudes, frequency=a.frequency, phases_deg=a.phases)
     wind = Wind(speed=a.wind_speed, direction_deg=a.wind_dir) if a.wind_speed else None
-    options = SolverOptions(rtol=a.rtol, atol=a.atol)
+    options = SolverOptions(method=a.method, rtol=a.rtol, atol=a.atol)
     t_end = a.cycles * gait.period
     t_eval = np.linspace(0.0, t_end, a.cycles * a.samples_per_cycle + 1)
     traj = simulate(robot, gait, t_end, t_eval=t_eval, wind=wind, options=options)
     print(f"gait a = {list(gait.amplitudes_deg)} deg, phases = {list(gait.phases_deg)} deg, f = {gait.frequency} Hz, mu = {robot.mu}, eps = {robot.friction_eps} m/s")
-    print(f"status {traj.status}: {traj.message}; nfev = {traj.nfev}, steps = {traj.naccept} accepted + {traj.nreject} rejected")
+    print(f"method {options.method}, status {traj.status}: {traj.message}")
+    print(f"nfev = {traj.nfev}, njev = {traj.njev}, nlu = {traj.nlu}, steps = {traj.naccept} accepted + {traj.nreject} rejected")
     print(f"{'cycle':>5} {'step [cm]':>10} {'direction [deg]':>16} {'turn [deg]':>11}")
     for k, step, direction, turn in cycle_table(traj, gait.period):
         print(f"{k:>5d} {100 * step:>10.4f} {direction:>16.3f} {turn:>11.3f}")
@@ -108,6 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--wind-dir", type=float, default=0.0, help="direction the wind blows towards [deg from +x] (default 0)")
     p.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance (default 1e-8)")
     p.add_argument("--atol", type=float, default=1e-10, help="absolute tolerance (default 1e-10)")
+    p.add_argument("--method", choices=METHODS, default="auto", help="integrator: auto (rk45, switching to rodas5p when stiff), rk45 (the paper's ode45) or rodas5p (default auto)")
     p.add_argument("--out", help="write the trajectory to this .csv or .npz file")
     p.add_argument("--plot", help="write a PNG of the path to this file")
     add_robot_arguments(p)

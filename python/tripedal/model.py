@@ -26,10 +26,12 @@ __all__ = [
     "simulate",
     "simulate_batch",
     "STATE_COLUMNS",
+    "METHODS",
 ]
 
 InvalidParameterError = _core.InvalidParameterError
 STATE_COLUMNS = ("x", "y", "vx", "vy", "xi", "omega")
+METHODS = ("auto", "rk45", "rodas5p")
 
 Triple = tuple[float, float, float]
 
@@ -199,12 +201,20 @@ class Wind:
 class SolverOptions:
     """Integrator settings.
 
+    method: "auto" (default), "rk45" or "rodas5p".
+      "rk45" is Dormand–Prince 5(4), the paper's ode45: explicit, so while a foot sticks its step
+      is held near ``friction_eps`` times a friction time (about 1e-5 s at eps 1e-4 m/s) whatever
+      the tolerance. "rodas5p" is an L-stable order-5 Rosenbrock method with the exact Jacobian:
+      its step follows accuracy, so small ``friction_eps`` stays cheap. "auto" starts with rk45
+      and switches to rodas5p for the rest of the run when Hairer's stiffness test (dopri5's)
+      fires; the message of the trajectory says when it switched.
     rtol: relative tolerance [-], default 1e-6. atol: absolute tolerance [state units], default
     1e-9. first_step [s]: None chooses it automatically. max_step [s]: default inf.
     min_step [s]: the run fails below it, default 1e-12. max_steps: most step attempts, default
     20,000,000.
     """
 
+    method: str = "auto"
     rtol: float = 1e-6
     atol: float = 1e-9
     first_step: Optional[float] = None
@@ -219,7 +229,10 @@ class SolverOptions:
         return dataclasses.replace(self, **changes)
 
     def _as_core(self) -> dict[str, Any]:
+        if not isinstance(self.method, str):
+            raise InvalidParameterError(f"method = {self.method!r} is not allowed: one of {METHODS}")
         return {
+            "method": self.method,
             "rtol": float(self.rtol),
             "atol": float(self.atol),
             "first_step": None if self.first_step is None else float(self.first_step),

@@ -162,8 +162,13 @@ impl Gait {
         let w = 2.0 * PI * self.frequency;
         let mut phi = [S::cst(0.0); N_LIMBS];
         let mut phidot = [S::cst(0.0); N_LIMBS];
+        let mut sc = (t * w + self.phases[0]).sin_cos();
         for i in 0..N_LIMBS {
-            let (s, c) = (t * w + self.phases[i]).sin_cos();
+            // Most gaits share one phase: reuse the sine (bit-identical, saves two sin_cos).
+            if i > 0 && self.phases[i] != self.phases[i - 1] {
+                sc = (t * w + self.phases[i]).sin_cos();
+            }
+            let (s, c) = sc;
             phi[i] = s * self.amplitudes[i] + self.offsets[i];
             phidot[i] = c * (self.amplitudes[i] * w);
         }
@@ -462,16 +467,35 @@ impl Dynamics<'_> {
     /// `dz/dt`, its exact Jacobian `df/dz` (row-major) and `df/dt` (the gait makes the system
     /// non-autonomous) at time `t` [s], from one forward-mode dual-number evaluation.
     pub fn jacobian(&self, t: f64, z: &State) -> (State, Jacobian, State) {
-        const D: usize = STATE_DIM + 1;
-        let zd: [Dual<D>; STATE_DIM] = std::array::from_fn(|k| Dual::variable(z[k], k));
-        let f = self.derivative_of(Dual::variable(t, STATE_DIM), &zd);
+        // Positions enter only through a wind gradient; without one, 5 directions suffice.
+        if self.wind.is_some_and(|w| w.gradient != [0.0, 0.0]) {
+            self.jacobian_seeded::<7>(t, z, [Some(0), Some(1), Some(2), Some(3), Some(4), Some(5), Some(6)])
+        } else {
+            self.jacobian_seeded::<5>(t, z, [None, None, Some(0), Some(1), Some(2), Some(3), Some(4)])
+        }
+    }
+
+    /// `seed[k]`: the dual direction of state `k` (`k = 6`: of `t`), `None` for a constant.
+    fn jacobian_seeded<const D: usize>(
+        &self,
+        t: f64,
+        z: &State,
+        seed: [Option<usize>; STATE_DIM + 1],
+    ) -> (State, Jacobian, State) {
+        let var = |v: f64, k: usize| seed[k].map_or(Dual::cst(v), |d| Dual::<D>::variable(v, d));
+        let zd: [Dual<D>; STATE_DIM] = std::array::from_fn(|k| var(z[k], k));
+        let f = self.derivative_of(var(t, STATE_DIM), &zd);
         let mut value = [0.0; STATE_DIM];
         let mut jac = [[0.0; STATE_DIM]; STATE_DIM];
         let mut dfdt = [0.0; STATE_DIM];
         for i in 0..STATE_DIM {
             value[i] = f[i].v;
-            jac[i].copy_from_slice(&f[i].d[..STATE_DIM]);
-            dfdt[i] = f[i].d[STATE_DIM];
+            for k in 0..STATE_DIM {
+                if let Some(d) = seed[k] {
+                    jac[i][k] = f[i].d[d];
+                }
+            }
+            dfdt[i] = seed[STATE_DIM].map_or(0.0, |d| f[i].d[d]);
         }
         (value, jac, dfdt)
     }
@@ -545,6 +569,19 @@ mod tests {
             wind: Some(&wind),
         };
         check_against_differences(&d, 0.37, &[0.01, -0.02, 0.03, 0.01, 0.3, 0.5]);
+    }
+
+    #[test]
+    fn shared_phase_shortcut_matches_separate_evaluation() {
+        let mut gait = Gait::new([0.2, 0.5, -0.5], 1.3);
+        gait.phases = [0.4, 0.4, 0.4];
+        let (phi, phidot) = gait.angles(0.77);
+        let w = 2.0 * PI * 1.3;
+        for i in 0..N_LIMBS {
+            let arg = w * 0.77 + 0.4;
+            assert_eq!(phi[i], gait.amplitudes[i] * arg.sin());
+            assert_eq!(phidot[i], gait.amplitudes[i] * w * arg.cos());
+        }
     }
 
     #[test]

@@ -14,9 +14,51 @@ pub trait OdeSystem<const N: usize> {
     fn rhs(&self, t: f64, y: &[f64; N]) -> [f64; N];
 }
 
+/// Which integrator [`crate::simulate`] uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Method {
+    /// Dormand–Prince 5(4) (MATLAB's `ode45`, the paper's solver): explicit, so limited by
+    /// stability to steps of order `eps` times a friction time while a foot sticks.
+    Rk45,
+    /// Rodas5P ([`crate::rosenbrock`]): L-stable, exact Jacobian; its step follows accuracy.
+    Rodas5P,
+    /// Starts with Dormand–Prince and switches to Rodas5P for the rest of the run once Hairer's
+    /// stiffness test (the one of `dopri5`, [`StiffnessTest`]) finds the explicit steps held
+    /// at the stability boundary; non-stiff runs stay explicit. The default.
+    #[default]
+    Auto,
+}
+
+impl Method {
+    /// The name used by the Python API and the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Rk45 => "rk45",
+            Method::Rodas5P => "rodas5p",
+            Method::Auto => "auto",
+        }
+    }
+
+    /// Parses `"rk45"`, `"rodas5p"` or `"auto"` (case-insensitive).
+    pub fn from_name(name: &str) -> Result<Self, InvalidParameter> {
+        match name.to_ascii_lowercase().as_str() {
+            "rk45" => Ok(Method::Rk45),
+            "rodas5p" => Ok(Method::Rodas5P),
+            "auto" => Ok(Method::Auto),
+            _ => Err(InvalidParameter::new(
+                "method",
+                format!("{name:?}"),
+                "one of \"auto\", \"rk45\", \"rodas5p\"",
+            )),
+        }
+    }
+}
+
 /// Integrator settings. Units follow the state's units; times are seconds.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SolverOptions {
+    /// Integrator used by [`crate::simulate`]. Default [`Method::Auto`].
+    pub method: Method,
     /// Relative tolerance [-]. Default 1e-6.
     pub rtol: f64,
     /// Absolute tolerance [state units]. Default 1e-9.
@@ -35,6 +77,7 @@ pub struct SolverOptions {
 impl Default for SolverOptions {
     fn default() -> Self {
         Self {
+            method: Method::Auto,
             rtol: 1e-6,
             atol: 1e-9,
             first_step: None,
@@ -239,6 +282,54 @@ pub struct DopriStep<const N: usize> {
     y_old: [f64; N],
     y_new: [f64; N],
     k: [[f64; N]; 7],
+}
+
+impl<const N: usize> DopriStep<N> {
+    /// Hairer's estimate of `h |lambda|` for the dominant eigenvalue, from the last two stages
+    /// (both at `t + h`): `h |f(y7) - f(y6)| / |y7 - y6|`. Dormand–Prince is stable for
+    /// `h |lambda| <~ 3.3`, so values near that mean the step is limited by stability.
+    pub fn stiffness(&self) -> f64 {
+        let mut num = 0.0;
+        let mut den = 0.0;
+        let k = &self.k;
+        for i in 0..N {
+            let y6 = self.y_old[i]
+                + self.h * (A61 * k[0][i] + A62 * k[1][i] + A63 * k[2][i] + A64 * k[3][i] + A65 * k[4][i]);
+            let dk = k[6][i] - k[5][i];
+            let dy = self.y_new[i] - y6;
+            num += dk * dk;
+            den += dy * dy;
+        }
+        if den > 0.0 {
+            self.h * (num / den).sqrt()
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Hairer's stiffness detection of `dopri5`: stiff once 15 accepted steps had
+/// `h |lambda| > 3.25` without 6 consecutive non-stiff steps in between.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StiffnessTest {
+    stiff_steps: u32,
+    non_stiff_steps: u32,
+}
+
+impl StiffnessTest {
+    /// Feeds one accepted step; returns true when the problem is judged stiff.
+    pub fn update<const N: usize>(&mut self, step: &DopriStep<N>) -> bool {
+        if step.stiffness() > 3.25 {
+            self.non_stiff_steps = 0;
+            self.stiff_steps += 1;
+        } else {
+            self.non_stiff_steps += 1;
+            if self.non_stiff_steps == 6 {
+                self.stiff_steps = 0;
+            }
+        }
+        self.stiff_steps >= 15
+    }
 }
 
 impl<const N: usize> DenseStep<N> for DopriStep<N> {
@@ -552,6 +643,45 @@ mod tests {
             },
         );
         assert!(matches!(out.termination, Termination::Stopped { t } if t > 1.0 && t < 3.0));
+    }
+
+    #[test]
+    fn stiffness_test_fires_on_stiff_and_not_on_smooth_problems() {
+        /// y' = lambda (y - cos t) - sin t: y = cos t, stiff for large |lambda|.
+        struct Stiff(f64);
+        impl OdeSystem<1> for Stiff {
+            fn rhs(&self, t: f64, y: &[f64; 1]) -> [f64; 1] {
+                [self.0 * (y[0] - t.cos()) - t.sin()]
+            }
+        }
+        let detect = |system: &dyn Fn(f64, &[f64; 1]) -> [f64; 1]| {
+            struct Wrap<'a>(&'a dyn Fn(f64, &[f64; 1]) -> [f64; 1]);
+            impl OdeSystem<1> for Wrap<'_> {
+                fn rhs(&self, t: f64, y: &[f64; 1]) -> [f64; 1] {
+                    (self.0)(t, y)
+                }
+            }
+            let mut test = StiffnessTest::default();
+            let mut fired = false;
+            integrate(&Wrap(system), 0.0, [1.0], 20.0, &opts(1e-6, 1e-9), |s| {
+                fired |= test.update(s);
+                Control::Continue
+            });
+            fired
+        };
+        assert!(detect(&|t, y| Stiff(-1e4).rhs(t, y)));
+        assert!(!detect(&|t, y| Stiff(-0.1).rhs(t, y)));
+        assert!(!detect(&|t, y| Rational.rhs(t, y)));
+    }
+
+    #[test]
+    fn method_names_round_trip_and_bad_names_are_rejected() {
+        for m in [Method::Rk45, Method::Rodas5P, Method::Auto] {
+            assert_eq!(Method::from_name(m.name()), Ok(m));
+        }
+        let e = Method::from_name("lsoda").unwrap_err();
+        assert_eq!(e.name, "method");
+        assert!(e.allowed.contains("rodas5p"));
     }
 
     #[test]

@@ -5,7 +5,7 @@
 
 use crate::error::InvalidParameter;
 use crate::model::{Dynamics, Gait, Robot, Wind, STATE_DIM};
-use crate::ode::SolverOptions;
+use crate::ode::{Method, SolverOptions};
 use crate::simulate::{simulate_batch, Problem, Trajectory};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyReadonlyArray1};
@@ -69,7 +69,9 @@ fn wind_from(d: &Bound<'_, PyDict>) -> PyResult<Wind> {
 }
 
 fn options_from(d: &Bound<'_, PyDict>) -> PyResult<SolverOptions> {
+    let method: String = get(d, "method")?;
     let options = SolverOptions {
+        method: Method::from_name(&method).map_err(invalid)?,
         rtol: get(d, "rtol")?,
         atol: get(d, "atol")?,
         first_step: get(d, "first_step")?,

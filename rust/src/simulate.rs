@@ -2,7 +2,11 @@
 
 use crate::error::{require_finite, require_positive, InvalidParameter};
 use crate::model::{contact_determinant, Dynamics, Gait, Robot, State, Wind, N_LIMBS, STATE_DIM};
-use crate::ode::{integrate, Control, DenseStep, SolverOptions, Stats, Termination};
+use crate::ode::{
+    integrate, Control, DenseStep, Method, Outcome, SolverOptions, Stats, StiffnessTest,
+    Termination,
+};
+use crate::rosenbrock;
 use rayon::prelude::*;
 
 /// One simulation: robot, gait, optional wind, initial state, end time and output times.
@@ -182,7 +186,8 @@ impl Recorder<'_> {
     }
 }
 
-/// Simulates one problem with Dormand–Prince 5(4). Inputs are validated first.
+/// Simulates one problem with the integrator `options.method` picks. Inputs are validated
+/// first.
 pub fn simulate(
     problem: &Problem,
     options: &SolverOptions,
@@ -240,14 +245,50 @@ fn run(problem: &Problem, options: &SolverOptions) -> Trajectory {
         }
         None => rec.push(0.0, problem.state0),
     }
-    let outcome = integrate(
-        &dynamics,
-        0.0,
-        problem.state0,
-        problem.t_end,
-        options,
-        |step| rec.observe(step),
-    );
+    let (t0, z0, t_end) = (0.0, problem.state0, problem.t_end);
+    let mut switched_at = None;
+    let outcome = match options.method {
+        Method::Rk45 => integrate(&dynamics, t0, z0, t_end, options, |s| rec.observe(s)),
+        Method::Rodas5P => {
+            rosenbrock::integrate(&dynamics, t0, z0, t_end, options, |s| rec.observe(s))
+        }
+        Method::Auto => {
+            let mut test = StiffnessTest::default();
+            let mut stiff = false;
+            let explicit = integrate(&dynamics, t0, z0, t_end, options, |s| {
+                let control = rec.observe(s);
+                if control == Control::Continue && test.update(s) {
+                    stiff = true;
+                    return Control::Stop;
+                }
+                control
+            });
+            if stiff {
+                switched_at = Some(explicit.t);
+            }
+            if stiff && explicit.t < t_end {
+                let implicit = rosenbrock::integrate(
+                    &dynamics,
+                    explicit.t,
+                    explicit.y,
+                    t_end,
+                    options,
+                    |s| rec.observe(s),
+                );
+                Outcome {
+                    stats: add(explicit.stats, implicit.stats),
+                    ..implicit
+                }
+            } else if stiff {
+                Outcome {
+                    termination: Termination::Finished,
+                    ..explicit
+                }
+            } else {
+                explicit
+            }
+        }
+    };
     let mut traj = rec.traj;
     traj.stats = outcome.stats;
     traj.t_final = outcome.t;
@@ -265,5 +306,18 @@ fn run(problem: &Problem, options: &SolverOptions) -> Trajectory {
             traj.message = format!("max_steps = {steps} step attempts used up at t = {t:.6} s");
         }
     }
+    if let Some(t) = switched_at {
+        traj.message += &format!(" (auto: stiff, switched from rk45 to rodas5p at t = {t:.6} s)");
+    }
     traj
+}
+
+fn add(a: Stats, b: Stats) -> Stats {
+    Stats {
+        nfev: a.nfev + b.nfev,
+        njev: a.njev + b.njev,
+        nlu: a.nlu + b.nlu,
+        naccept: a.naccept + b.naccept,
+        nreject: a.nreject + b.nreject,
+    }
 }
