@@ -66,7 +66,7 @@ def main() -> None:
         print(f"{method:>8} rtol {rtol:g}: {wall:7.3f} s, total nfev {runs[0][2]}")
     ref = results[("rk45", 1e-8)]
     for key, ang in results.items():
-        print(f"max |angle - rk45 rtol 1e-8| for {key[0]} rtol {key[1]:g}: {np.abs(ang - ref).max():.4f} deg")
+        print(f"max |angle - rk45 rtol 1e-8| for {key[0]} rtol {key[1]:g}: {np.abs(ang - ref).max():.1e} deg")
 
 
 if __name__ == "__main__":

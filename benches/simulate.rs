@@ -1,12 +1,18 @@
-//! Criterion benches: one right-hand side, one 10-cycle run, a batch of 100 runs.
+//! Criterion benches: one right-hand side and its dual-number Jacobian, 10-cycle runs with each
+//! method (eps 1e-4 and 1e-6), a batch of 100 runs.
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use tripedal::fixtures;
 use tripedal::model::Dynamics;
-use tripedal::ode::SolverOptions;
+use tripedal::ode::{Method, SolverOptions};
 use tripedal::simulate::{simulate, simulate_batch};
 
 fn tight() -> SolverOptions {
+    tight_with(Method::Rk45)
+}
+
+fn tight_with(method: Method) -> SolverOptions {
     SolverOptions {
+        method,
         rtol: 1e-8,
         atol: 1e-10,
         ..Default::default()
@@ -24,6 +30,9 @@ fn rhs(c: &mut Criterion) {
     c.bench_function("rhs", |b| {
         b.iter(|| d.derivative(black_box(0.37), black_box(&z)))
     });
+    c.bench_function("jacobian", |b| {
+        b.iter(|| d.jacobian(black_box(0.37), black_box(&z)))
+    });
 }
 
 fn ten_cycles(c: &mut Criterion) {
@@ -34,6 +43,15 @@ fn ten_cycles(c: &mut Criterion) {
     g.bench_function("rk45_10_cycles", |b| {
         b.iter(|| simulate(black_box(&p), &tight()).unwrap())
     });
+    for eps in [1e-4, 1e-6] {
+        let mut p = fixtures::omnidirectional_eps(10.0, eps, 10);
+        p.t_eval = Some(fixtures::cycle_times(10, 1.0));
+        for m in [Method::Rodas5P, Method::Auto] {
+            g.bench_function(format!("{}_10_cycles_eps_{eps:e}", m.name()), |b| {
+                b.iter(|| simulate(black_box(&p), &tight_with(m)).unwrap())
+            });
+        }
+    }
     g.finish();
 }
 
@@ -45,7 +63,10 @@ fn batch(c: &mut Criterion) {
             p
         })
         .collect();
-    let opts = SolverOptions::default();
+    let opts = SolverOptions {
+        method: Method::Rk45,
+        ..Default::default()
+    };
     let mut g = c.benchmark_group("batch");
     g.sample_size(10);
     g.bench_function("rk45_batch_100x2_cycles", |b| {

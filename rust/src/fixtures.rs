@@ -33,6 +33,13 @@ pub fn omnidirectional(alpha_deg: f64, cycles: usize) -> Problem {
     )
 }
 
+/// [`omnidirectional`] with friction regularisation `eps` [m/s]: the stiff regime for small eps.
+pub fn omnidirectional_eps(alpha_deg: f64, eps: f64, cycles: usize) -> Problem {
+    let mut p = omnidirectional(alpha_deg, cycles);
+    p.robot.friction_eps = eps;
+    p
+}
+
 /// Output times at every cycle boundary `0, 1/f, ..., cycles/f` [s].
 pub fn cycle_times(cycles: usize, frequency: f64) -> Vec<f64> {
     (0..=cycles).map(|k| k as f64 / frequency).collect()

@@ -264,7 +264,11 @@ impl Wind {
         let gust = self.gust(t);
         let scale = p[0] * self.gradient[0] + 1.0 + p[1] * self.gradient[1];
         // max(0, scale) without a branch on derivatives: below zero it is the constant 0.
-        let scale = if scale.value() > 0.0 { scale } else { S::cst(0.0) };
+        let scale = if scale.value() > 0.0 {
+            scale
+        } else {
+            S::cst(0.0)
+        };
         [
             (gust[0] + self.velocity[0]) * scale,
             (gust[1] + self.velocity[1]) * scale,
@@ -469,9 +473,25 @@ impl Dynamics<'_> {
     pub fn jacobian(&self, t: f64, z: &State) -> (State, Jacobian, State) {
         // Positions enter only through a wind gradient; without one, 5 directions suffice.
         if self.wind.is_some_and(|w| w.gradient != [0.0, 0.0]) {
-            self.jacobian_seeded::<7>(t, z, [Some(0), Some(1), Some(2), Some(3), Some(4), Some(5), Some(6)])
+            self.jacobian_seeded::<7>(
+                t,
+                z,
+                [
+                    Some(0),
+                    Some(1),
+                    Some(2),
+                    Some(3),
+                    Some(4),
+                    Some(5),
+                    Some(6),
+                ],
+            )
         } else {
-            self.jacobian_seeded::<5>(t, z, [None, None, Some(0), Some(1), Some(2), Some(3), Some(4)])
+            self.jacobian_seeded::<5>(
+                t,
+                z,
+                [None, None, Some(0), Some(1), Some(2), Some(3), Some(4)],
+            )
         }
     }
 

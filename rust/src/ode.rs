@@ -294,7 +294,12 @@ impl<const N: usize> DopriStep<N> {
         let k = &self.k;
         for i in 0..N {
             let y6 = self.y_old[i]
-                + self.h * (A61 * k[0][i] + A62 * k[1][i] + A63 * k[2][i] + A64 * k[3][i] + A65 * k[4][i]);
+                + self.h
+                    * (A61 * k[0][i]
+                        + A62 * k[1][i]
+                        + A63 * k[2][i]
+                        + A64 * k[3][i]
+                        + A65 * k[4][i]);
             let dk = k[6][i] - k[5][i];
             let dy = self.y_new[i] - y6;
             num += dk * dk;

@@ -267,14 +267,10 @@ fn run(problem: &Problem, options: &SolverOptions) -> Trajectory {
                 switched_at = Some(explicit.t);
             }
             if stiff && explicit.t < t_end {
-                let implicit = rosenbrock::integrate(
-                    &dynamics,
-                    explicit.t,
-                    explicit.y,
-                    t_end,
-                    options,
-                    |s| rec.observe(s),
-                );
+                let implicit =
+                    rosenbrock::integrate(&dynamics, explicit.t, explicit.y, t_end, options, |s| {
+                        rec.observe(s)
+                    });
                 Outcome {
                     stats: add(explicit.stats, implicit.stats),
                     ..implicit
