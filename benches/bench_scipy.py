@@ -1,7 +1,7 @@
 """tripedal's Rust RK45 against SciPy's solve_ivp(method="RK45") on the same problem.
 
-Both integrate the paper's model (SciPy with the independent reference implementation of
-tests/reference_model.py) for the omnidirectional gait [10, 30, -30] deg at 1 Hz from rest with
+Both integrate the paper's model (SciPy with the plain-float Python right-hand side
+``make_rhs`` of tests/reference_model.py, the fastest one would write without compiling) for the omnidirectional gait [10, 30, -30] deg at 1 Hz from rest with
 identical tolerances, and report wall time (median of --repeats runs), nfev, end position and
 the ratios. SciPy needs millions of Python right-hand sides at eps = 1e-4: it runs once.
 
@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from reference_model import ReferenceModel  # noqa: E402
+from reference_model import make_rhs  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
 import tripedal  # noqa: E402
@@ -40,9 +40,7 @@ def main() -> None:
     t_end = float(a.cycles)
     robot = tripedal.Robot(friction_eps=a.eps)
     gait = tripedal.Gait(amplitudes)
-    options = tripedal.SolverOptions(rtol=a.rtol, atol=a.atol)
-    if "method" in tripedal.SolverOptions.__dataclass_fields__:
-        options = options.replace(method="rk45")
+    options = tripedal.SolverOptions(rtol=a.rtol, atol=a.atol, method="rk45")
 
     times = []
     for _ in range(a.repeats):
@@ -51,9 +49,9 @@ def main() -> None:
         times.append(time.perf_counter() - t0)
     rust_t = statistics.median(times)
 
-    ref = ReferenceModel(amplitudes_deg=amplitudes, eps=a.eps)
+    rhs = make_rhs(amplitudes, eps=a.eps)
     t0 = time.perf_counter()
-    sol = solve_ivp(ref.rhs, (0.0, t_end), np.zeros(6), method="RK45", rtol=a.rtol, atol=a.atol, t_eval=[t_end])
+    sol = solve_ivp(rhs, (0.0, t_end), np.zeros(6), method="RK45", rtol=a.rtol, atol=a.atol, t_eval=[t_end])
     scipy_t = time.perf_counter() - t0
 
     print(f"problem: gait {amplitudes} deg, 1 Hz, {a.cycles} cycles, eps {a.eps} m/s, rtol {a.rtol}, atol {a.atol}")

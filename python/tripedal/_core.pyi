@@ -51,6 +51,7 @@ class OptionsDict(TypedDict):
     max_step: float  # [s]
     min_step: float  # [s]
     max_steps: int
+    method: str  # "rk45", "rodas5p" or "auto"
 
 class TrajectoryDict(TypedDict):
     t: npt.NDArray[np.float64]  # (n,)
