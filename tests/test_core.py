@@ -99,7 +99,7 @@ def test_scipy_rk45_reference_at_large_eps_agrees_and_nfev_is_close():
     ref = ReferenceModel(amplitudes_deg=(10.0, 30.0, -30.0), eps=1e-2)
     t_eval = np.linspace(0.0, 2.0, 21)
     sol = solve_ivp(ref.rhs, (0.0, 2.0), np.zeros(6), method="RK45", t_eval=t_eval, rtol=1e-8, atol=1e-10)
-    traj = simulate(Robot(friction_eps=1e-2), Gait((10, 30, -30)), 2.0, t_eval=t_eval, **TIGHT)
+    traj = simulate(Robot(friction_eps=1e-2), Gait((10, 30, -30)), 2.0, t_eval=t_eval, options=SolverOptions(method="rk45", **TIGHT))
     assert np.max(np.abs(traj.state[:, :2] - sol.y[:2].T)) < 1e-6
     assert traj.nfev == pytest.approx(sol.nfev, rel=0.15)
 
@@ -169,7 +169,7 @@ def test_batch_equals_individual_runs():
 
 
 def test_failure_keeps_partial_trajectory():
-    traj = simulate(Robot(), Gait((0, 30, -30)), 5.0, t_eval=np.linspace(0, 5, 51), options=SolverOptions(max_steps=20_000))
+    traj = simulate(Robot(), Gait((0, 30, -30)), 5.0, t_eval=np.linspace(0, 5, 51), options=SolverOptions(method="rk45", max_steps=20_000))
     assert traj.status == -2 and not traj.success
     assert "max_steps" in traj.message
     assert 0 < len(traj.t) < 51 and traj.t[-1] <= traj.t_final

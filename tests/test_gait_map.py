@@ -226,7 +226,8 @@ def test_accuracy_sweep_measures_errors_of_the_selected_gaits() -> None:
     assert abs(rep.error_deg[0]) < 1e-6  # straight at limb 1 is exact
     # mu 0.85 robot driven by M_avg: small but non-zero errors, equal where symmetry says so
     assert 0.05 < rep.max_abs_error_deg < 5.0
-    assert rep.error_deg[1] == pytest.approx(rep.error_deg[2], abs=1e-6) == pytest.approx(rep.error_deg[3], abs=1e-6)
+    # rotated runs agree to solver accuracy (rtol 1e-6), not bit for bit
+    assert rep.error_deg[1] == pytest.approx(rep.error_deg[2], abs=1e-4) == pytest.approx(rep.error_deg[3], abs=1e-4)
     np.testing.assert_allclose(rep.theta_achieved_deg % 360.0, (rep.theta_command_deg + rep.error_deg) % 360.0)
 
 

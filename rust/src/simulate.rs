@@ -108,6 +108,8 @@ pub struct Trajectory {
 
 /// Normal-force level below which a contact counts as lifted [N per N of weight].
 const TIP_TOLERANCE: f64 = 1e-9;
+/// Fewest normal-force checks per actuation cycle within long steps.
+const CHECKS_PER_CYCLE: f64 = 64.0;
 
 struct Recorder<'a> {
     dynamics: Dynamics<'a>,
@@ -131,10 +133,18 @@ impl Recorder<'_> {
 
     /// Records output points of the step; returns a stop status if the step ended badly.
     fn observe<S: DenseStep<STATE_DIM>>(&mut self, step: &S) -> Control {
-        let (t_new, z) = (step.t_new(), *step.y_new());
-        if let Some(status) = self.check(t_new, &z, step.t_old()) {
-            self.traj.status = status.0;
-            self.traj.message = status.1;
+        let (t_old, t_new, z) = (step.t_old(), step.t_new(), *step.y_new());
+        // The contact geometry moves with the gait: a long step is also checked inside, at
+        // least every 1/CHECKS_PER_CYCLE of a cycle, so a brief lift-off is not stepped over.
+        let interior =
+            ((t_new - t_old) * self.dynamics.gait.frequency * CHECKS_PER_CYCLE).ceil() as usize;
+        let failure = (1..interior)
+            .map(|j| t_old + (t_new - t_old) * j as f64 / interior as f64)
+            .find_map(|t| self.check(t, &step.interpolate(t), t_old))
+            .or_else(|| self.check(t_new, &z, t_old));
+        if let Some((status, message)) = failure {
+            self.traj.status = status;
+            self.traj.message = message;
             return Control::Stop;
         }
         match self.t_eval {
