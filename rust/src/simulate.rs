@@ -2,7 +2,11 @@
 
 use crate::error::{require_finite, require_positive, InvalidParameter};
 use crate::model::{contact_determinant, Dynamics, Gait, Robot, State, Wind, N_LIMBS, STATE_DIM};
-use crate::ode::{integrate, Control, DenseStep, SolverOptions, Stats, Termination};
+use crate::ode::{
+    integrate, Control, DenseStep, Method, Outcome, SolverOptions, Stats, StiffnessTest,
+    Termination,
+};
+use crate::rosenbrock;
 use rayon::prelude::*;
 
 /// One simulation: robot, gait, optional wind, initial state, end time and output times.
@@ -104,6 +108,8 @@ pub struct Trajectory {
 
 /// Normal-force level below which a contact counts as lifted [N per N of weight].
 const TIP_TOLERANCE: f64 = 1e-9;
+/// Fewest normal-force checks per actuation cycle within long steps.
+const CHECKS_PER_CYCLE: f64 = 64.0;
 
 struct Recorder<'a> {
     dynamics: Dynamics<'a>,
@@ -127,10 +133,18 @@ impl Recorder<'_> {
 
     /// Records output points of the step; returns a stop status if the step ended badly.
     fn observe<S: DenseStep<STATE_DIM>>(&mut self, step: &S) -> Control {
-        let (t_new, z) = (step.t_new(), *step.y_new());
-        if let Some(status) = self.check(t_new, &z, step.t_old()) {
-            self.traj.status = status.0;
-            self.traj.message = status.1;
+        let (t_old, t_new, z) = (step.t_old(), step.t_new(), *step.y_new());
+        // The contact geometry moves with the gait: a long step is also checked inside, at
+        // least every 1/CHECKS_PER_CYCLE of a cycle, so a brief lift-off is not stepped over.
+        let interior =
+            ((t_new - t_old) * self.dynamics.gait.frequency * CHECKS_PER_CYCLE).ceil() as usize;
+        let failure = (1..interior)
+            .map(|j| t_old + (t_new - t_old) * j as f64 / interior as f64)
+            .find_map(|t| self.check(t, &step.interpolate(t), t_old))
+            .or_else(|| self.check(t_new, &z, t_old));
+        if let Some((status, message)) = failure {
+            self.traj.status = status;
+            self.traj.message = message;
             return Control::Stop;
         }
         match self.t_eval {
@@ -182,7 +196,8 @@ impl Recorder<'_> {
     }
 }
 
-/// Simulates one problem with Dormand–Prince 5(4). Inputs are validated first.
+/// Simulates one problem with the integrator `options.method` picks. Inputs are validated
+/// first.
 pub fn simulate(
     problem: &Problem,
     options: &SolverOptions,
@@ -240,14 +255,46 @@ fn run(problem: &Problem, options: &SolverOptions) -> Trajectory {
         }
         None => rec.push(0.0, problem.state0),
     }
-    let outcome = integrate(
-        &dynamics,
-        0.0,
-        problem.state0,
-        problem.t_end,
-        options,
-        |step| rec.observe(step),
-    );
+    let (t0, z0, t_end) = (0.0, problem.state0, problem.t_end);
+    let mut switched_at = None;
+    let outcome = match options.method {
+        Method::Rk45 => integrate(&dynamics, t0, z0, t_end, options, |s| rec.observe(s)),
+        Method::Rodas5P => {
+            rosenbrock::integrate(&dynamics, t0, z0, t_end, options, |s| rec.observe(s))
+        }
+        Method::Auto => {
+            let mut test = StiffnessTest::default();
+            let mut stiff = false;
+            let explicit = integrate(&dynamics, t0, z0, t_end, options, |s| {
+                let control = rec.observe(s);
+                if control == Control::Continue && test.update(s) {
+                    stiff = true;
+                    return Control::Stop;
+                }
+                control
+            });
+            if stiff {
+                switched_at = Some(explicit.t);
+            }
+            if stiff && explicit.t < t_end {
+                let implicit =
+                    rosenbrock::integrate(&dynamics, explicit.t, explicit.y, t_end, options, |s| {
+                        rec.observe(s)
+                    });
+                Outcome {
+                    stats: add(explicit.stats, implicit.stats),
+                    ..implicit
+                }
+            } else if stiff {
+                Outcome {
+                    termination: Termination::Finished,
+                    ..explicit
+                }
+            } else {
+                explicit
+            }
+        }
+    };
     let mut traj = rec.traj;
     traj.stats = outcome.stats;
     traj.t_final = outcome.t;
@@ -265,5 +312,76 @@ fn run(problem: &Problem, options: &SolverOptions) -> Trajectory {
             traj.message = format!("max_steps = {steps} step attempts used up at t = {t:.6} s");
         }
     }
+    if let Some(t) = switched_at {
+        traj.message += &format!(" (auto: stiff, switched from rk45 to rodas5p at t = {t:.6} s)");
+    }
     traj
+}
+
+fn add(a: Stats, b: Stats) -> Stats {
+    Stats {
+        nfev: a.nfev + b.nfev,
+        njev: a.njev + b.njev,
+        nlu: a.nlu + b.nlu,
+        naccept: a.naccept + b.naccept,
+        nreject: a.nreject + b.nreject,
+    }
+}
+
+#[cfg(test)]
+mod run_tests {
+    use super::*;
+    use crate::fixtures;
+
+    fn tight() -> SolverOptions {
+        SolverOptions {
+            rtol: 1e-8,
+            atol: 1e-10,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn translation_gait_reference_steps() {
+        let mut p = fixtures::translation(3);
+        p.t_eval = Some(fixtures::cycle_times(3, 1.0));
+        let traj = simulate(&p, &tight()).unwrap();
+        assert_eq!(traj.status, Status::Success);
+        let x: Vec<f64> = traj.state.iter().map(|z| z[0]).collect();
+        assert!((x[1] - x[0] - 0.00617).abs() < 5e-5, "{x:?}");
+        assert!((x[3] - x[2] - 0.01398).abs() < 5e-5, "{x:?}");
+        assert!(traj
+            .state
+            .iter()
+            .all(|z| z[1].abs() < 1e-9 && z[4].abs() < 1e-9));
+    }
+
+    #[test]
+    fn rotation_gait_turns_clockwise() {
+        let mut p = fixtures::rotation(2);
+        p.t_eval = Some(fixtures::cycle_times(2, 1.0));
+        let traj = simulate(&p, &tight()).unwrap();
+        let turn = (traj.state[2][4] - traj.state[1][4]).to_degrees();
+        assert!((turn + 45.19).abs() < 0.1, "{turn}");
+    }
+
+    #[test]
+    fn batch_matches_serial_runs() {
+        let problems: Vec<_> = (0..6)
+            .map(|k| fixtures::omnidirectional(5.0 * k as f64, 1))
+            .collect();
+        let batch = simulate_batch(&problems, &SolverOptions::default()).unwrap();
+        for (p, b) in problems.iter().zip(&batch) {
+            let s = simulate(p, &SolverOptions::default()).unwrap();
+            assert_eq!(s.state.last(), b.state.last());
+        }
+    }
+
+    #[test]
+    fn invalid_problem_is_rejected_with_its_index() {
+        let mut problems = vec![fixtures::translation(1), fixtures::translation(1)];
+        problems[1].t_end = -1.0;
+        let (k, e) = simulate_batch(&problems, &SolverOptions::default()).unwrap_err();
+        assert_eq!((k, e.name.as_str()), (1, "t_end"));
+    }
 }
