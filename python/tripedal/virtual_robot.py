@@ -1,0 +1,439 @@
+"""A virtual robot: two pseudo-terminals that speak the authors' motor-board and camera-board
+protocols byte for byte, backed by the simulator.
+
+Open the two slave paths with any serial program (or ``tripedal run``) as if they were the two
+Arduinos. Opening a port resets that board, as the Arduino's DTR auto-reset does: a pty carries
+no DTR line, so the board watches for the slave being opened (the master stops reporting
+``POLLHUP``). After ``boot_delay`` the motor board prints ``0`` and the camera board
+``calibration is N``. Each 3-byte command runs ``cycles_per_command`` cycles in the simulator
+(from the pose where the previous command left the robot) and ends with ``0``; each byte ``0``
+to the camera board answers with the markers of the current frame (signature, x, y per block,
+integers, pixel noise, occasional missing and extra blocks). ``speed`` runs everything that many
+times faster than real time. Faults (:class:`VirtualFaults`) can be injected for tests.
+
+POSIX only (``pty``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import pty
+import select
+import threading
+import time
+import tty
+from dataclasses import dataclass, field
+from typing import Callable, Optional, Protocol
+
+import numpy as np
+
+from .hardware import DEFAULT_METRES_PER_PX
+from .model import Gait, InvalidParameterError, Robot, SolverOptions, simulate
+
+__all__ = ["VirtualFaults", "VirtualRobotSettings", "Physics", "SimulatorPhysics", "VirtualRobot"]
+
+
+@dataclass(frozen=True)
+class VirtualFaults:
+    """Faults to inject; commands are counted from 1 since the virtual robot started.
+
+    ``motor_silent`` / ``camera_silent``: that board never prints its boot line nor answers.
+    ``ready_lost_at``: command after which the motor board hangs (no ready line, ever).
+    ``reboot_at``: command during which the motor board resets (a quarter into it) and prints its
+    boot line again. ``vanish_at``: command halfway through which the ``vanish_port`` ("motor" or
+    "camera") disappears, as if unplugged. Per camera frame: ``empty_rate`` (no blocks at all),
+    ``garbage_rate`` (stray text, a lone ``\\r``, a partial line mixed in), ``jump_rate`` (one
+    marker displaced by 15-40 px), probabilities in [0, 1].
+    """
+
+    motor_silent: bool = False
+    camera_silent: bool = False
+    ready_lost_at: Optional[int] = None
+    reboot_at: Optional[int] = None
+    vanish_at: Optional[int] = None
+    vanish_port: str = "motor"
+    empty_rate: float = 0.0
+    garbage_rate: float = 0.0
+    jump_rate: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.vanish_port not in ("motor", "camera"):
+            raise InvalidParameterError(f"VirtualFaults.vanish_port = {self.vanish_port!r} is not allowed: 'motor' or 'camera'")
+        for name in ("empty_rate", "garbage_rate", "jump_rate"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise InvalidParameterError(f"VirtualFaults.{name} = {getattr(self, name)!r} is not allowed: a probability in [0, 1]")
+        for name in ("ready_lost_at", "reboot_at", "vanish_at"):
+            value = getattr(self, name)
+            if value is not None and (not isinstance(value, int) or value < 1):
+                raise InvalidParameterError(f"VirtualFaults.{name} = {value!r} is not allowed: None or a command number >= 1")
+
+
+@dataclass(frozen=True)
+class VirtualRobotSettings:
+    """The virtual set-up. ``speed``: times faster than real time (default 1). ``start``: initial
+    pose x [m], y [m], xi [rad] in the camera's flipped, scaled frame (default (0.30, 0.20, 0),
+    inside the 0.98 m x 0.64 m view). ``boot_delay`` [s] (0.5): from open to boot line.
+    ``cycles_per_command`` (2) at ``frequency`` [Hz] (1). ``noise_px`` [px] (0.5): standard
+    deviation of each marker coordinate before rounding to whole pixels. ``missing_rate`` (0.02):
+    chance each marker is not seen in a frame; ``extra_rate`` (0.02): chance a frame has one or
+    two spurious small blocks. ``calibration_px`` (263): what the camera prints at boot.
+    ``metres_per_px``, ``y_flip_px``: the camera geometry (as :class:`tripedal.hardware.HardwareSettings`).
+    ``hinge_radius`` [m] (0.05): the markers sit over the hinges. ``seed``: noise seed (None: random).
+    """
+
+    speed: float = 1.0
+    start: tuple[float, float, float] = (0.30, 0.20, 0.0)
+    boot_delay: float = 0.5
+    cycles_per_command: int = 2
+    frequency: float = 1.0
+    noise_px: float = 0.5
+    missing_rate: float = 0.02
+    extra_rate: float = 0.02
+    calibration_px: int = 263
+    metres_per_px: float = DEFAULT_METRES_PER_PX
+    y_flip_px: float = 160.0
+    hinge_radius: float = 0.05
+    seed: Optional[int] = None
+    faults: VirtualFaults = field(default_factory=VirtualFaults)
+
+    def __post_init__(self) -> None:
+        for name in ("speed", "frequency", "metres_per_px", "hinge_radius"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise InvalidParameterError(f"VirtualRobotSettings.{name} = {value!r} is not allowed: a finite number > 0")
+        if not (math.isfinite(self.boot_delay) and self.boot_delay >= 0) or not (math.isfinite(self.noise_px) and self.noise_px >= 0):
+            raise InvalidParameterError(f"VirtualRobotSettings: boot_delay = {self.boot_delay!r} and noise_px = {self.noise_px!r} must be finite and >= 0")
+        for name in ("missing_rate", "extra_rate"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise InvalidParameterError(f"VirtualRobotSettings.{name} = {getattr(self, name)!r} is not allowed: a probability in [0, 1]")
+        if not (isinstance(self.cycles_per_command, int) and self.cycles_per_command >= 1):
+            raise InvalidParameterError(f"VirtualRobotSettings.cycles_per_command = {self.cycles_per_command!r} is not allowed: an integer >= 1")
+        if len(self.start) != 3 or not all(math.isfinite(v) for v in self.start):
+            raise InvalidParameterError(f"VirtualRobotSettings.start = {self.start!r} is not allowed: three finite numbers x [m], y [m], xi [rad]")
+
+    @property
+    def command_duration(self) -> float:
+        """One command [s, robot time]."""
+        return self.cycles_per_command / self.frequency
+
+
+class Physics(Protocol):
+    """What moves the virtual robot."""
+
+    def command(self, state: np.ndarray, amplitudes_deg: tuple[int, int, int], duration: float) -> tuple[np.ndarray, np.ndarray]:
+        """One command from ``state`` (6,) (x, y, vx, vy, xi, omega; SI): times [s] from 0,
+        shape (n,), and states, shape (n, 6); the table may run past ``duration`` (coasting)."""
+        ...
+
+
+@dataclass(frozen=True)
+class SimulatorPhysics:
+    """The simulator: ``phi_i = a_i sin(2 pi f t)`` for ``duration``, then ``settle`` [s] (0.1)
+    with the limbs still, during which the body coasts to rest (about 1.6 mm after the paper's
+    translation gait). ``robot`` defaults to the paper's robot with ``friction_eps`` 1e-3 m/s
+    (ten times faster to integrate than 1e-4, paths within a few per cent).
+    ``samples_per_second`` (100): table resolution."""
+
+    robot: Robot = field(default_factory=lambda: Robot(friction_eps=1e-3))
+    frequency: float = 1.0
+    settle: float = 0.1
+    samples_per_second: int = 100
+    options: SolverOptions = field(default_factory=SolverOptions)
+
+    def command(self, state: np.ndarray, amplitudes_deg: tuple[int, int, int], duration: float) -> tuple[np.ndarray, np.ndarray]:
+        n = max(2, int(round(duration * self.samples_per_second)) + 1)
+        move = simulate(self.robot, Gait(amplitudes_deg=amplitudes_deg, frequency=self.frequency), duration, t_eval=np.linspace(0.0, duration, n), state0=state, options=self.options).raise_for_status()
+        m = max(2, int(round(self.settle * self.samples_per_second)) + 1)
+        rest = simulate(self.robot, Gait(amplitudes_deg=(0.0, 0.0, 0.0)), self.settle, t_eval=np.linspace(0.0, self.settle, m), state0=move.state[-1], options=self.options).raise_for_status()
+        return np.concatenate([move.t, duration + rest.t[1:]]), np.concatenate([move.state, rest.state[1:]])
+
+
+def _open_pty() -> tuple[int, str]:
+    """A pty master fd and its slave's path; the slave is raw and closed so that the master
+    reports POLLHUP until a client opens the slave."""
+    master, slave = pty.openpty()
+    path = os.ttyname(slave)
+    tty.setraw(slave)
+    os.close(slave)
+    return master, path
+
+
+class _Port:
+    """One emulated board's end of a pty."""
+
+    def __init__(self) -> None:
+        self.fd, self.path = _open_pty()
+        self.connected = False
+        self.gone = False
+        self._poll = select.poll()
+        self._poll.register(self.fd, select.POLLIN | select.POLLHUP)
+
+    def check(self) -> tuple[bool, bytes]:
+        """(connected now, bytes received)."""
+        if self.gone:
+            return False, b""
+        events = dict(self._poll.poll(0)).get(self.fd, 0)
+        if events & select.POLLHUP:
+            return False, b""
+        data = b""
+        if events & select.POLLIN:
+            try:
+                data = os.read(self.fd, 4096)
+            except OSError:
+                return False, b""
+        return True, data
+
+    def write(self, data: bytes) -> None:
+        if self.connected and not self.gone:
+            try:
+                os.write(self.fd, data)
+            except OSError:
+                pass  # the client closed the port meanwhile; a real board's output is lost too
+
+    def vanish(self) -> None:
+        if not self.gone:
+            self.gone = True
+            os.close(self.fd)
+
+
+class VirtualRobot:
+    """Both virtual boards, served by background threads (:meth:`start`, or
+    :meth:`serve_forever` to block until Ctrl-C). ``motor_port`` and ``camera_port`` are the slave paths.
+
+    ``commands`` lists the amplitudes received, ``frames`` counts frames served, ``boots``
+    counts motor-board boots; :meth:`pose` is the true pose (x [m], y [m], xi [rad]).
+    """
+
+    def __init__(self, settings: VirtualRobotSettings = VirtualRobotSettings(), physics: Optional[Physics] = None) -> None:
+        self.settings = settings
+        self.physics: Physics = physics or SimulatorPhysics(frequency=settings.frequency)
+        self._rng = np.random.default_rng(settings.seed)
+        self._motor = _Port()
+        self._camera = _Port()
+        self.motor_port = self._motor.path
+        self.camera_port = self._camera.path
+        self.commands: list[tuple[int, int, int]] = []
+        self.frames = 0
+        self.boots = 0
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self._camera_vanish = threading.Event()
+        x, y, xi = settings.start
+        self._table_t = np.array([0.0])
+        self._table_s = np.array([[x, y, 0.0, 0.0, xi, 0.0]])
+        self._table_start = time.monotonic()  # wall time at which the table's t = 0
+        self._motor_boot_at: Optional[float] = None
+        self._camera_boot_at: Optional[float] = None
+        self._motor_booted = False
+        self._camera_booted = False
+        self._motor_rx = bytearray()
+        self._busy_until: Optional[float] = None
+        self._hung = False
+        self._fault_at: Optional[tuple[float, str]] = None
+        #: Exception that stopped the serving thread, if any.
+        self.error: Optional[BaseException] = None
+
+    # -- state --
+
+    def _state_at(self, wall: float) -> np.ndarray:
+        tau = (wall - self._table_start) * self.settings.speed
+        t, s = self._table_t, self._table_s
+        if tau >= t[-1]:
+            return s[-1].copy()
+        return np.array([np.interp(tau, t, s[:, c]) for c in range(6)])
+
+    def pose(self) -> tuple[float, float, float]:
+        """The true pose now: x [m], y [m], xi [rad]."""
+        with self._lock:
+            s = self._state_at(time.monotonic())
+        return float(s[0]), float(s[1]), float(s[4])
+
+    # -- motor board --
+
+    def _reset_motor(self, now: float) -> None:
+        """Power-on or DTR reset: motion stops where it is (the body coasts), buffer lost."""
+        state = self._state_at(now)
+        if self._busy_until is not None:  # limbs stop (their snap back to centre is not modelled)
+            t, s = self.physics.command(state, (0, 0, 0), 0.1)
+            with self._lock:
+                self._table_t, self._table_s, self._table_start = t, s, now
+        self._busy_until = None
+        self._hung = False
+        self._fault_at = None
+        self._motor_rx.clear()
+        self._motor_booted = False
+        self._motor_boot_at = None if self.settings.faults.motor_silent else now + self.settings.boot_delay / self.settings.speed
+
+    def _start_command(self, data: bytes, now: float) -> None:
+        amplitudes = (data[0] - 60, data[1] - 60, data[2] - 60)
+        self.commands.append(amplitudes)
+        k = len(self.commands)
+        s = self.settings
+        duration = s.command_duration
+        if data[0] == 0:  # the firmware's "do not move"
+            amplitudes = (0, 0, 0)
+        state = self._state_at(now)  # velocities carried: the body may still be coasting
+        t, table = self.physics.command(state, amplitudes, duration)
+        with self._lock:
+            self._table_t, self._table_s, self._table_start = t, table, now
+        self._busy_until = now + duration / s.speed
+        f = s.faults
+        if f.ready_lost_at == k:
+            self._hung = True
+        if f.reboot_at == k:
+            self._fault_at = (now + 0.25 * duration / s.speed, "reboot")
+        elif f.vanish_at == k:
+            self._fault_at = (now + 0.5 * duration / s.speed, "vanish")
+
+    def _serve_motor(self, now: float) -> None:
+        port = self._motor
+        connected, data = port.check()
+        if connected and not port.connected:
+            port.connected = True
+            self._reset_motor(now)
+        port.connected = connected
+        if not connected:
+            return
+        if self._fault_at is not None and now >= self._fault_at[0]:
+            kind = self._fault_at[1]
+            self._fault_at = None
+            if kind == "reboot":
+                self._reset_motor(now)
+            elif self.settings.faults.vanish_port == "motor":
+                port.vanish()
+                return
+            else:
+                self._camera_vanish.set()  # the camera thread owns its fd
+        if self._motor_boot_at is not None and now >= self._motor_boot_at:
+            self._motor_boot_at = None
+            self._motor_booted = True
+            self.boots += 1
+            port.write(b"0\r\n")
+        if not self._motor_booted:
+            return  # the bootloader drops what arrives while it runs
+        self._motor_rx.extend(data)
+        if self._busy_until is not None:
+            if now < self._busy_until or self._hung:
+                return
+            self._busy_until = None
+            port.write(b"0\r\n")
+        if len(self._motor_rx) >= 3:
+            command = bytes(self._motor_rx[:3])
+            del self._motor_rx[:3]
+            self._start_command(command, now)
+
+    # -- camera board --
+
+    def _frame_lines(self, now: float) -> bytes:
+        s = self.settings
+        f = s.faults
+        rng = self._rng
+        with self._lock:
+            state = self._state_at(now)
+        x, y, xi = state[0], state[1], state[4]
+        if rng.random() < f.empty_rate:
+            blocks: list[tuple[int, float, float]] = []
+        else:
+            blocks = []
+            for k in range(3):
+                if rng.random() < s.missing_rate:
+                    continue
+                angle = xi + 2.0 * math.pi * k / 3.0
+                mx = x + s.hinge_radius * math.cos(angle)
+                my = y + s.hinge_radius * math.sin(angle)
+                blocks.append((2 if k == 0 else 1, mx / s.metres_per_px, s.y_flip_px - my / s.metres_per_px))
+            if blocks and rng.random() < f.jump_rate:
+                i = int(rng.integers(len(blocks)))
+                r, a = rng.uniform(15.0, 40.0), rng.uniform(0.0, 2.0 * math.pi)
+                sig, bx, by = blocks[i]
+                blocks[i] = (sig, bx + r * math.cos(a), by + r * math.sin(a))
+            if rng.random() < s.extra_rate:
+                for _ in range(int(rng.integers(1, 3))):
+                    blocks.append((int(rng.integers(1, 4)), rng.uniform(0, 315), rng.uniform(0, 207)))
+        rng.shuffle(blocks)  # type: ignore[arg-type]
+        lines: list[bytes] = []
+        for sig, bx, by in blocks:
+            px = int(round(bx + rng.normal(0.0, s.noise_px)))
+            py = int(round(by + rng.normal(0.0, s.noise_px)))
+            if 0 <= px <= 315 and 0 <= py <= 207:  # outside the sensor: not seen
+                lines += [b"%d\r\n" % sig, b"%d\r\n" % px, b"%d\r\n" % py]
+        if rng.random() < f.garbage_rate:
+            junk = [b"Error: no blocks\r\n", b"\r\n", b"1x7\r\n", b"\r\r\n"]
+            lines.insert(int(rng.integers(len(lines) + 1)), junk[int(rng.integers(len(junk)))])
+            if rng.random() < 0.5:
+                lines.append(b"14")  # a partial line: the rest never comes
+        return b"".join(lines)
+
+    def _serve_camera(self, now: float) -> None:
+        port = self._camera
+        if self._camera_vanish.is_set():
+            port.vanish()
+        connected, data = port.check()
+        if connected and not port.connected:
+            self._camera_booted = False
+            self._camera_boot_at = None if self.settings.faults.camera_silent else now + self.settings.boot_delay / self.settings.speed
+        port.connected = connected
+        if not connected:
+            return
+        if self._camera_boot_at is not None and now >= self._camera_boot_at:
+            self._camera_boot_at = None
+            self._camera_booted = True
+            port.write(b"calibration is %d\r\n" % self.settings.calibration_px)
+        if not self._camera_booted:
+            return
+        for _ in range(data.count(b"0")):
+            self.frames += 1
+            port.write(self._frame_lines(now))
+
+    # -- serving --
+
+    def _loop(self, serve: Callable[[float], None]) -> None:
+        try:
+            while not self._stop.is_set():
+                serve(time.monotonic())
+                time.sleep(0.0005)
+        except BaseException as e:  # kept for the owner; the other board stops too
+            self.error = e
+            self._stop.set()
+
+    def start(self) -> "VirtualRobot":
+        """Serves both boards in daemon threads (one per board, so that the motor board's
+        simulation never delays a camera frame); returns self."""
+        if self._threads:
+            raise RuntimeError("the virtual robot is already running")
+        self._threads = [
+            threading.Thread(target=self._loop, args=(serve,), name=f"virtual-{name}-board", daemon=True)
+            for name, serve in (("motor", self._serve_motor), ("camera", self._serve_camera))
+        ]
+        for thread in self._threads:
+            thread.start()
+        return self
+
+    def serve_forever(self) -> None:
+        """Serves until :meth:`stop` or KeyboardInterrupt; then removes both ports. Re-raises
+        an error that stopped a board."""
+        self.start()
+        try:
+            while not self._stop.wait(0.2):
+                pass
+        finally:
+            self.stop()
+        if self.error is not None:
+            raise self.error
+
+    def stop(self) -> None:
+        """Stops serving and removes both ports (idempotent)."""
+        self._stop.set()
+        for thread in self._threads:
+            thread.join(timeout=5.0)
+        self._threads = []
+        self._motor.vanish()
+        self._camera.vanish()
+
+    def __enter__(self) -> "VirtualRobot":
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
