@@ -40,8 +40,8 @@ class VirtualFaults:
 
     ``motor_silent`` / ``camera_silent``: that board never prints its boot line nor answers.
     ``ready_lost_at``: command after which the motor board hangs (no ready line, ever).
-    ``reboot_at``: command during which the motor board resets (a quarter into it) and prints its
-    boot line again. ``vanish_at``: command halfway through which the ``vanish_port`` ("motor" or
+    ``reboot_at``: command during which the motor board resets and prints its
+    boot line again (a tenth into it). ``vanish_at``: command halfway through which the ``vanish_port`` ("motor" or
     "camera") disappears, as if unplugged. Per camera frame: ``empty_rate`` (no blocks at all),
     ``garbage_rate`` (stray text, a lone ``\\r``, a partial line mixed in), ``jump_rate`` (one
     marker displaced by 15-40 px), probabilities in [0, 1].
@@ -173,8 +173,9 @@ class _Port:
         """(connected now, bytes received)."""
         if self.gone:
             return False, b""
-        events = dict(self._poll.poll(0)).get(self.fd, 0)
+        events = dict(self._poll.poll(1)).get(self.fd, 0)  # wakes at once on data or hang-up
         if events & select.POLLHUP:
+            time.sleep(0.001)  # POLLHUP stays set while nobody has the port open
             return False, b""
         data = b""
         if events & select.POLLIN:
@@ -283,7 +284,7 @@ class VirtualRobot:
         if f.ready_lost_at == k:
             self._hung = True
         if f.reboot_at == k:
-            self._fault_at = (now + 0.25 * duration / s.speed, "reboot")
+            self._fault_at = (now + 0.1 * duration / s.speed, "reboot")
         elif f.vanish_at == k:
             self._fault_at = (now + 0.5 * duration / s.speed, "vanish")
 
@@ -393,7 +394,6 @@ class VirtualRobot:
         try:
             while not self._stop.is_set():
                 serve(time.monotonic())
-                time.sleep(0.0005)
         except BaseException as e:  # kept for the owner; the other board stops too
             self.error = e
             self._stop.set()

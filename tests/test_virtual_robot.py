@@ -1,0 +1,155 @@
+"""The virtual robot against the real drivers over pyserial on ptys: protocol details, and every
+fault of the hardware issue, each ending or recovering as documented with the log intact."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import pytest
+import serial
+
+from tripedal.hardware import (
+    BoardNotAnswering,
+    HardwarePlant,
+    HardwareSettings,
+    NoValidPose,
+    PortLost,
+    ReadyTimeout,
+    RunLog,
+)
+from tripedal.virtual_robot import VirtualFaults, VirtualRobot, VirtualRobotSettings
+
+pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")
+
+SPEED = 25.0
+HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=0.5, ready_margin=0.3, pose_timeout=0.3)
+GAIT = (0.0, 30.0, -30.0)
+
+
+@contextmanager
+def virtual(faults: VirtualFaults = VirtualFaults(), **settings: object) -> Iterator[VirtualRobot]:
+    opts = {"speed": SPEED, "seed": 7, "faults": faults, **settings}
+    with VirtualRobot(VirtualRobotSettings(**opts)) as vr:  # type: ignore[arg-type]
+        yield vr
+    assert vr.error is None, vr.error
+
+
+def rows(path: Path) -> list[dict[str, str]]:
+    return list(csv.DictReader(path.open()))
+
+
+def test_reset_on_open_boot_lines_and_byte_10_as_data() -> None:
+    with virtual() as vr:
+        for _ in range(2):  # every open resets the board: a fresh boot line each time
+            with serial.serial_for_url(vr.motor_port, baudrate=115200, timeout=1.0) as motor:
+                assert motor.readline() == b"0\r\n"
+                motor.write(bytes([10, 60, 60]))  # limb 1 at -50 deg: byte 10 is no line end
+                assert motor.readline() == b"0\r\n"  # ready after the 2 cycles
+            time.sleep(0.05)  # a pty shows no DTR: the board sees a reopen only after it saw the close
+        assert vr.boots == 2 and vr.commands == [(-50, 0, 0), (-50, 0, 0)]
+        with serial.serial_for_url(vr.camera_port, baudrate=115200, timeout=1.0) as camera:
+            assert camera.readline() == b"calibration is 263\r\n"
+            camera.write(b"0")
+            lines = [camera.readline() for _ in range(9)]
+        assert all(line.endswith(b"\r\n") and line[:-2].isdigit() for line in lines)
+
+
+def test_plant_measures_the_true_motion_and_logs_every_sample(tmp_path: Path) -> None:
+    with virtual() as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant:
+        start = plant.observe()
+        for _ in range(2):
+            samples = plant.execute(GAIT)
+        true = vr.pose()
+    end = samples[-1]
+    # the translation gait moves along +x (about 2 x 2 cm); the camera agrees with the truth to ~pixel noise
+    assert end.x - start.x > 0.03 and abs(end.y - start.y) < 0.01
+    assert math.hypot(end.x - true[0], end.y - true[1]) < 0.004
+    assert [s.t for s in samples] == sorted(s.t for s in samples) and len(samples) >= 3
+    kinds = [r["kind"] for r in rows(tmp_path / "run.csv")]
+    assert kinds.count("command") == 2 and kinds.count("ready") == 2 and kinds.count("sample") >= 6
+    assert vr.commands == [(0, 30, -30)] * 2
+
+
+@pytest.mark.parametrize("board", ["motor", "camera"])
+def test_board_not_answering_after_open(board: str, tmp_path: Path) -> None:
+    with virtual(VirtualFaults(**{f"{board}_silent": True})) as vr, RunLog(tmp_path / "run.csv") as log:
+        t = time.monotonic()
+        with pytest.raises(BoardNotAnswering, match=f"{board} board on .* no boot line .* 0.5 s"):
+            HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log)
+        assert time.monotonic() - t < 2 * HOST.boot_timeout + 0.5
+        # both ports were released: they open exclusively again
+        for path in (vr.motor_port, vr.camera_port):
+            serial.serial_for_url(path, exclusive=True).close()
+    assert "no boot line" in rows(tmp_path / "run.csv")[-1]["message"]
+
+
+def test_ready_line_never_arriving_ends_with_a_clear_message(tmp_path: Path) -> None:
+    with virtual(VirtualFaults(ready_lost_at=2)) as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant:
+        plant.execute(GAIT)
+        t = time.monotonic()
+        with pytest.raises(ReadyTimeout, match="no ready line .* command 2"):
+            plant.execute(GAIT)
+        assert time.monotonic() - t < HOST.command_duration / SPEED + HOST.ready_margin + 0.3
+        logged = rows(tmp_path / "run.csv")  # before the log is closed
+    kinds = [r["kind"] for r in logged]
+    assert kinds.count("command") == 2 and kinds.count("ready") == 1
+    assert any(r["kind"] == "sample" and r["command"] == "2" for r in logged)  # measured while it hung
+
+
+def test_bad_frames_are_rejected_or_repaired_and_the_run_carries_on(tmp_path: Path) -> None:
+    faults = VirtualFaults(empty_rate=0.15, garbage_rate=0.3, jump_rate=0.15)
+    with virtual(faults, missing_rate=0.1, extra_rate=0.4) as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant:
+        for _ in range(4):
+            end = plant.execute(GAIT)[-1]
+            true = vr.pose()
+            assert math.hypot(end.x - true[0], end.y - true[1]) < 0.005  # never a wrong pose
+        stats = plant.stats
+    logged = rows(tmp_path / "run.csv")
+    rejected_blocks = {int(r["blocks"]) for r in logged if r["kind"] == "rejected"}
+    accepted_blocks = {int(r["blocks"]) for r in logged if r["kind"] == "sample"}
+    assert {0, 2} <= rejected_blocks  # empty frames and a missing marker
+    assert 3 in rejected_blocks  # a jumped marker breaks the triangle
+    assert max(accepted_blocks) >= 4  # extra blocks: the robot's triangle is picked out
+    c = stats.camera_lines
+    assert c.non_numeric > 0 and c.partial > 0 and c.blank > 0 and stats.rejected > 0
+
+
+def test_camera_never_seeing_the_robot_ends_with_no_valid_pose(tmp_path: Path) -> None:
+    with virtual(VirtualFaults(empty_rate=1.0)) as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant:
+        with pytest.raises(NoValidPose, match="no frame showed the robot's three markers"):
+            plant.execute(GAIT)
+        logged = rows(tmp_path / "run.csv")
+    assert [r["kind"] for r in logged].count("rejected") >= 3 and any(r["kind"] == "ready" for r in logged)
+
+
+@pytest.mark.parametrize("port", ["motor", "camera"])
+def test_port_vanishing_mid_run(port: str, tmp_path: Path) -> None:
+    with virtual(VirtualFaults(vanish_at=2, vanish_port=port)) as vr, RunLog(tmp_path / "run.csv") as log:
+        plant = HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log)
+        plant.execute(GAIT)
+        with pytest.raises(PortLost, match=f"{port} board port .* unplugged"):
+            plant.execute(GAIT)
+        plant.close()
+        plant.close()  # idempotent, even with a vanished port
+        logged = rows(tmp_path / "run.csv")
+    assert [r["kind"] for r in logged].count("command") == 2
+    assert any(r["kind"] == "sample" and r["command"] == "2" for r in logged)
+
+
+def test_motor_board_rebooting_mid_run_is_detected_and_the_run_recovers(tmp_path: Path) -> None:
+    events: list[str] = []
+    with virtual(VirtualFaults(reboot_at=2)) as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log, on_event=events.append) as plant:
+        plant.execute(GAIT)
+        after_reboot = plant.execute(GAIT)[-1]
+        assert plant.stats.motor_reboots == 1 and vr.boots == 2
+        end = plant.execute(GAIT)[-1]  # the board takes commands again
+        true = vr.pose()
+    assert any("rebooted during command 2" in e for e in events)
+    assert end.x - after_reboot.x > 0.015 and math.hypot(end.x - true[0], end.y - true[1]) < 0.004
+    assert any("rebooted" in r["message"] for r in rows(tmp_path / "run.csv") if r["kind"] == "event")
