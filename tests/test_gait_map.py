@@ -1,0 +1,260 @@
+"""Gait maps: building, inverting, saving, the shipped default, bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tripedal as tp
+from tripedal.gait_map import GaitMap, build_gait_map, default_gait_map, default_map_path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def small_map() -> GaitMap:
+    return build_gait_map(mus=(0.33, 0.87), alphas_deg=[0.0, 10.0, 20.0, 30.0], n_cycles=3, transient_cycles=1, progress=False)
+
+
+def test_map_shapes_and_symmetry_endpoints(small_map: GaitMap) -> None:
+    gm = small_map
+    assert gm.theta_deg.shape == (2, 4) and gm.theta_avg_deg.shape == (4,)
+    assert gm.cycle_theta_deg.shape == gm.step_length_m.shape == gm.heading_change_deg.shape == (2, 4, 3)
+    # alpha = 0 is the translation gait: straight at limb 1, no turn.
+    assert np.all(np.abs(gm.theta_deg[:, 0]) < 1e-6) and np.all(np.abs(gm.heading_change_deg[:, 0]) < 1e-6)
+    # alpha = 30 makes limbs 1 and 2 equal: by symmetry the direction is close to 60 deg.
+    assert np.all(np.abs(gm.theta_deg[:, -1] - 60.0) < 1.0)
+    assert np.all(np.diff(gm.theta_avg_deg) > 0.0)
+    np.testing.assert_allclose(gm.theta_avg_deg, gm.theta_deg.mean(axis=0))
+    # steady after the transient: the averaged cycles agree closely
+    assert np.ptp(gm.cycle_theta_deg[..., 1:], axis=-1).max() < 0.1
+    assert np.all(gm.step_length_m[..., 1:] > 0.01)  # > 1 cm per cycle
+
+
+def test_inverse_and_forward_interpolation_agree(small_map: GaitMap) -> None:
+    gm = small_map
+    alphas = np.array([0.0, 5.0, 17.5, 30.0])
+    np.testing.assert_allclose(gm.alpha_for(gm.theta_for(alphas)), alphas, atol=1e-9)
+    assert float(gm.alpha_for(gm.theta_avg_deg[2])) == pytest.approx(20.0)
+    with pytest.raises(tp.InvalidParameterError, match="covers"):
+        gm.alpha_for(65.0)
+    with pytest.raises(tp.InvalidParameterError, match="covers"):
+        gm.theta_for(31.0)
+    assert float(gm.alpha_for(60.0, clip=True)) == 30.0  # saturates inside the zone's range
+    with pytest.raises(tp.InvalidParameterError, match="clipping"):
+        gm.alpha_for(61.0, clip=True)
+
+
+def test_non_monotone_map_refuses_to_invert_beyond_the_turn(small_map: GaitMap) -> None:
+    theta = np.array([0.0, 20.0, 15.0, 40.0])
+    gm = dataclasses.replace(small_map, theta_avg_deg=theta)
+    assert float(gm.alpha_for(10.0)) == pytest.approx(5.0)
+    with pytest.raises(tp.InvalidParameterError, match="not monotone"):
+        gm.alpha_for(30.0)
+
+
+def test_save_load_round_trip_is_lossless(small_map: GaitMap, tmp_path: Path) -> None:
+    path = small_map.save(tmp_path / "m.npz")
+    loaded = GaitMap.load(path)
+    assert loaded.equals(small_map)
+    assert loaded.robot == small_map.robot
+    with np.load(path) as data:
+        meta = json.loads(str(data["__meta__"][()]))
+    assert meta["tripedal_version"] == tp.__version__ and meta["format"].startswith("tripedal.GaitMap")
+
+
+def test_corrupt_and_foreign_files_are_rejected(tmp_path: Path) -> None:
+    garbage = tmp_path / "garbage.npz"
+    garbage.write_bytes(b"not a zip file")
+    with pytest.raises(tp.InvalidParameterError, match="corrupt"):
+        GaitMap.load(garbage)
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, x=np.arange(3))
+    with pytest.raises(tp.InvalidParameterError, match="corrupt|not a tripedal"):
+        GaitMap.load(foreign)
+    other = tmp_path / "other.npz"
+    np.savez(other, __meta__=np.array(json.dumps({"format": "something/else"})))
+    with pytest.raises(tp.InvalidParameterError, match="something/else"):
+        GaitMap.load(other)
+    with pytest.raises(tp.InvalidParameterError, match="does not exist"):
+        GaitMap.load(tmp_path / "missing.npz")
+    with pytest.raises(tp.InvalidParameterError, match=".npz"):
+        default_gait_map().save(tmp_path / "m.json")
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(alphas_deg=[]), "alphas_deg is empty"),
+        (dict(alphas_deg=[0.0, np.nan]), "finite"),
+        (dict(alphas_deg=[0.0, 95.0]), "90 deg"),
+        (dict(mus=[]), "mus is empty"),
+        (dict(mus=[0.5, np.inf]), "finite"),
+        (dict(mus=[0.0]), "> 0"),
+        (dict(n_cycles=3, transient_cycles=3), "transient_cycles < n_cycles"),
+        (dict(n_cycles=0), "n_cycles"),
+        (dict(transient_cycles=-1), "transient_cycles"),
+    ],
+)
+def test_bad_input_is_rejected_before_any_run(kwargs: dict, match: str) -> None:
+    with pytest.raises(tp.InvalidParameterError, match=match):
+        build_gait_map(**kwargs)
+
+
+def test_shipped_map_equals_a_fresh_build_of_some_of_its_runs() -> None:
+    shipped = default_gait_map()
+    assert default_map_path().is_file()
+    opts = tp.SolverOptions(**shipped.options)
+    picks = [0, 17]  # alpha 0 and 17 deg at mu 0.59: 2 runs of the shipped 10 cycles
+    fresh = build_gait_map(
+        shipped.robot, mus=shipped.mus[1:2], alphas_deg=shipped.alphas_deg[picks], n_cycles=shipped.n_cycles,
+        transient_cycles=shipped.transient_cycles, options=opts, progress=False,
+    )
+    assert np.array_equal(fresh.cycle_theta_deg[0], shipped.cycle_theta_deg[1, picks])
+    assert np.array_equal(fresh.step_length_m[0], shipped.step_length_m[1, picks])
+    assert np.array_equal(fresh.theta_deg[0], shipped.theta_deg[1, picks])
+    assert shipped.robot == tp.Robot() and shipped.mus.tolist() == [0.33, 0.59, 0.87]
+    assert shipped.alphas_deg.tolist() == list(range(31)) and (shipped.n_cycles, shipped.transient_cycles) == (10, 2)
+
+
+# ---------------------------------------------------------------- Monte Carlo, executors
+
+from concurrent.futures import ThreadPoolExecutor  # noqa: E402
+
+from tripedal.gait_map import (  # noqa: E402
+    MonteCarloGaitMap,
+    Normal,
+    Uncertainty,
+    Uniform,
+    _draw,
+    build_monte_carlo_map,
+    estimate_mu,
+    omnidirectional_accuracy,
+)
+
+MC_UNCERTAINTY = Uncertainty(
+    mu=Normal(0.85, 0.043), mass=Normal(0.888, 0.01), inertia=Uniform(0.9e-3, 1.1e-3),
+    limb_length=Normal(0.075, 0.001), hinge_radius=Normal(0.05, 0.001), amplitude_error_deg=Normal(0.0, 0.5),
+)
+MC_ARGS = dict(alphas_deg=[0.0, 20.0], n_cycles=3, transient_cycles=1, progress=False)
+
+
+@pytest.fixture(scope="module")
+def mc_map() -> MonteCarloGaitMap:
+    return build_monte_carlo_map(6, seed=2024, uncertainty=MC_UNCERTAINTY, **MC_ARGS)
+
+
+def test_monte_carlo_draws_every_parameter_and_summarises(mc_map: MonteCarloGaitMap) -> None:
+    m = mc_map
+    assert m.theta_samples_deg.shape == (6, 2) and m.theta_percentiles_deg.shape == (3, 2)
+    for arr in (m.sample_mu, m.sample_mass, m.sample_inertia, m.sample_limb_length, m.sample_hinge_radius):
+        assert arr.shape == (6,) and np.ptp(arr) > 0.0  # each one varied
+    assert m.sample_amplitude_error_deg.shape == (6, 3) and np.ptp(m.sample_amplitude_error_deg) > 0.0
+    assert m.n_failed == 0
+    # amplitude errors break the symmetry: alpha = 0 no longer goes exactly straight
+    assert np.ptp(m.theta_samples_deg[:, 0]) > 0.01
+    np.testing.assert_allclose(m.theta_mean_deg, m.theta_samples_deg.mean(axis=0))
+    lo, hi = m.band(2.5, 97.5)
+    np.testing.assert_allclose([lo, hi], m.theta_percentiles_deg[[0, 2]])
+    assert np.all(lo <= m.theta_mean_deg) and np.all(m.theta_mean_deg <= hi)
+
+
+def test_monte_carlo_is_reproducible_and_independent_of_chunking_and_workers(mc_map: MonteCarloGaitMap) -> None:
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        spread = build_monte_carlo_map(6, seed=2024, uncertainty=MC_UNCERTAINTY, executor=pool, chunk_size=1, **MC_ARGS)
+    assert spread.equals(mc_map)
+    more = build_monte_carlo_map(7, seed=2024, uncertainty=MC_UNCERTAINTY, chunk_size=5, **MC_ARGS)
+    assert np.array_equal(more.theta_samples_deg[:6], mc_map.theta_samples_deg)  # sample i never depends on n
+    other, _ = _draw(MC_UNCERTAINTY, tp.Robot(), 7, 6)
+    assert not np.array_equal(other["mu"], mc_map.sample_mu)
+
+
+def test_monte_carlo_save_load_and_bad_input(mc_map: MonteCarloGaitMap, tmp_path: Path) -> None:
+    assert MonteCarloGaitMap.load(mc_map.save(tmp_path / "mc.npz")).equals(mc_map)
+    with pytest.raises(tp.InvalidParameterError, match="holds"):
+        GaitMap.load(tmp_path / "mc.npz")
+    with pytest.raises(tp.InvalidParameterError, match="n_samples"):
+        build_monte_carlo_map(0, seed=1, **MC_ARGS)
+    with pytest.raises(tp.InvalidParameterError, match="sample 0"):
+        build_monte_carlo_map(2, seed=1, uncertainty=Uncertainty(mu=Normal(-1.0, 0.0)), **MC_ARGS)
+    with pytest.raises(tp.InvalidParameterError, match="percentiles"):
+        build_monte_carlo_map(2, seed=1, percentiles=(50.0, 10.0), **MC_ARGS)
+    with pytest.raises(tp.InvalidParameterError, match="std"):
+        Normal(0.85, -0.1)
+
+
+def test_dask_local_cluster_matches_the_local_build_bit_for_bit(small_map: GaitMap) -> None:
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client:
+            remote = build_gait_map(
+                mus=(0.33, 0.87), alphas_deg=[0.0, 10.0, 20.0, 30.0], n_cycles=3, transient_cycles=1,
+                progress=False, executor=client.get_executor(), chunk_size=3,
+            )
+    assert remote.equals(small_map)
+
+
+# ---------------------------------------------------------------- friction, accuracy
+
+
+@pytest.fixture(scope="module")
+def mu_map() -> GaitMap:
+    return build_gait_map(mus=(0.5, 0.65, 0.8, 0.95), alphas_deg=[5.0, 10.0, 15.0, 20.0], n_cycles=3, transient_cycles=1, progress=False)
+
+
+def test_friction_estimate_recovers_mu_from_simulated_observations(mu_map: GaitMap) -> None:
+    truth = build_gait_map(mus=(0.72,), alphas_deg=mu_map.alphas_deg, n_cycles=3, transient_cycles=1, progress=False)
+    est = estimate_mu(truth.alphas_deg, truth.theta_deg[0], mu_map)
+    assert est.mu == pytest.approx(0.72, abs=0.03) and not est.at_bound
+    assert 0.0 < est.mu_std < 0.05
+    noisy = estimate_mu(truth.alphas_deg, truth.theta_deg[0], mu_map, theta_std_deg=1.0)
+    assert noisy.mu == est.mu and noisy.mu_std > est.mu_std  # more noise, wider uncertainty
+    with pytest.raises(tp.InvalidParameterError, match="one per alpha"):
+        estimate_mu([5.0, 10.0], [1.0], mu_map)
+    with pytest.raises(tp.InvalidParameterError, match=">= 2 mus"):
+        estimate_mu([5.0, 10.0], [1.0, 2.0], truth)
+    with pytest.raises(tp.InvalidParameterError, match="theta_std_deg"):
+        estimate_mu([5.0], [10.0], mu_map)
+
+
+def test_accuracy_sweep_measures_errors_of_the_selected_gaits() -> None:
+    rep = omnidirectional_accuracy(thetas_deg=[0.0, 25.0, 145.0, 265.0], n_cycles=3, transient_cycles=1, progress=False)
+    assert abs(rep.error_deg[0]) < 1e-6  # straight at limb 1 is exact
+    # mu 0.85 robot driven by M_avg: small but non-zero errors, equal where symmetry says so
+    assert 0.05 < rep.max_abs_error_deg < 5.0
+    assert rep.error_deg[1] == pytest.approx(rep.error_deg[2], abs=1e-6) == pytest.approx(rep.error_deg[3], abs=1e-6)
+    np.testing.assert_allclose(rep.theta_achieved_deg % 360.0, (rep.theta_command_deg + rep.error_deg) % 360.0)
+
+
+# ---------------------------------------------------------------- CLI
+
+from tripedal import cli  # noqa: E402
+
+
+def test_cli_builds_prints_saves_and_plots(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out, png = tmp_path / "map.npz", tmp_path / "map.png"
+    code = cli.main(["gait-map", "--mu", "0.33,0.87", "--alphas", "0:30:15", "--cycles", "2", "--transient", "1", "--out", str(out), "--plot", str(png)])
+    text = capsys.readouterr().out
+    assert code == 0 and "M_avg [deg]" in text and "theta mu=0.33" in text
+    loaded = GaitMap.load(out)
+    assert loaded.alphas_deg.tolist() == [0.0, 15.0, 30.0] and loaded.mus.tolist() == [0.33, 0.87]
+    row = next(line for line in text.splitlines() if line.strip().startswith("15.00")).split()
+    assert float(row[-1]) == pytest.approx(loaded.theta_avg_deg[1], abs=1e-3)
+    assert png.stat().st_size > 1000
+
+
+def test_cli_monte_carlo_and_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "mc.npz"
+    code = cli.main(["gait-map", "--mu", "0.85", "--alphas", "0,20", "--cycles", "2", "--transient", "1", "--monte-carlo", "2", "--seed", "5", "--out", str(out)])
+    assert code == 0 and "97.5%" in capsys.readouterr().out
+    assert MonteCarloGaitMap.load(out).n_samples == 2
+    assert cli.main(["gait-map", "--alphas", "0,95"]) == 2
+    assert "90 deg" in capsys.readouterr().err
+    assert cli.main(["gait-map", "--cycles", "2", "--transient", "2"]) == 2
+    assert "transient_cycles" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.main(["gait-map", "--alphas", "a:b"])
