@@ -67,8 +67,8 @@ def test_plant_measures_the_true_motion_and_logs_every_sample(tmp_path: Path) ->
             samples = plant.execute(GAIT)
         true = vr.pose()
     end = samples[-1]
-    # the translation gait moves along +x (about 2 x 2 cm); the camera agrees with the truth to ~pixel noise
-    assert end.x - start.x > 0.03 and abs(end.y - start.y) < 0.01
+    # the translation gait moves along +x (1-2 cm per command with the imperfections); the camera agrees with the truth to ~pixel noise
+    assert end.x - start.x > 0.02 and abs(end.y - start.y) < 0.01
     assert math.hypot(end.x - true[0], end.y - true[1]) < 0.004
     assert [s.t for s in samples] == sorted(s.t for s in samples) and len(samples) >= 3
     kinds = [r["kind"] for r in rows(tmp_path / "run.csv")]
@@ -151,5 +151,5 @@ def test_motor_board_rebooting_mid_run_is_detected_and_the_run_recovers(tmp_path
         end = plant.execute(GAIT)[-1]  # the board takes commands again
         true = vr.pose()
     assert any("rebooted during command 2" in e for e in events)
-    assert end.x - after_reboot.x > 0.015 and math.hypot(end.x - true[0], end.y - true[1]) < 0.004
+    assert end.x - after_reboot.x > 0.008 and math.hypot(end.x - true[0], end.y - true[1]) < 0.004
     assert any("rebooted" in r["message"] for r in rows(tmp_path / "run.csv") if r["kind"] == "event")

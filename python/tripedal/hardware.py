@@ -29,7 +29,7 @@ from typing import IO, Any, Callable, Optional, Sequence, Union
 import serial
 
 from .model import InvalidParameterError
-from .plant import CameraSample
+from .plant import CameraSample, PlantError
 
 try:  # termios raises its own error type (not OSError) when a pty vanishes
     import termios
@@ -145,8 +145,10 @@ class HardwareSettings:
 # --- errors ---------------------------------------------------------------------------------
 
 
-class HardwareError(RuntimeError):
-    """A fault of the boards or the link; the message names the port and what to check."""
+class HardwareError(PlantError):
+    """A fault of the boards or the link; the message names the port and what to check. A
+    :class:`~tripedal.plant.PlantError`, so :func:`tripedal.control.follow_path` ends the run
+    with it and keeps everything measured."""
 
 
 class BoardNotAnswering(HardwareError):

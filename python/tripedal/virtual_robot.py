@@ -29,7 +29,8 @@ from typing import Callable, Optional, Protocol
 import numpy as np
 
 from .hardware import DEFAULT_METRES_PER_PX
-from .model import Gait, InvalidParameterError, Robot, SolverOptions, simulate
+from .model import InvalidParameterError, Robot, SolverOptions, simulate
+from .plant import Imperfections, SimulatedPlant
 
 __all__ = ["VirtualFaults", "VirtualRobotSettings", "Physics", "SimulatorPhysics", "VirtualRobot"]
 
@@ -79,7 +80,8 @@ class VirtualRobotSettings:
     chance each marker is not seen in a frame; ``extra_rate`` (0.02): chance a frame has one or
     two spurious small blocks. ``calibration_px`` (263): what the camera prints at boot.
     ``metres_per_px``, ``y_flip_px``: the camera geometry (as :class:`tripedal.hardware.HardwareSettings`).
-    ``hinge_radius`` [m] (0.05): the markers sit over the hinges. ``seed``: noise seed (None: random).
+    ``hinge_radius`` [m] (0.05): the markers sit over the hinges. ``seed``: seeds the pixel noise and the
+    robot's drawn imperfections (None: random).
     """
 
     speed: float = 1.0
@@ -119,34 +121,73 @@ class VirtualRobotSettings:
 
 
 class Physics(Protocol):
-    """What moves the virtual robot."""
+    """What moves the virtual robot. States are the centre of mass (x, y, vx, vy, xi, omega; SI)."""
 
     def command(self, state: np.ndarray, amplitudes_deg: tuple[int, int, int], duration: float) -> tuple[np.ndarray, np.ndarray]:
-        """One command from ``state`` (6,) (x, y, vx, vy, xi, omega; SI): times [s] from 0,
-        shape (n,), and states, shape (n, 6); the table may run past ``duration`` (coasting)."""
+        """One command from ``state`` (6,): times [s] from 0, shape (n,), and states, shape
+        (n, 6); the table may run past ``duration`` (coasting)."""
+        ...
+
+    def centre(self, state: np.ndarray) -> tuple[float, float]:
+        """The geometric centre (where the markers' centroid is) [m] of a state (6,)."""
+        ...
+
+    def state_at_centre(self, x: float, y: float, xi: float) -> np.ndarray:
+        """The state (6,) at rest with geometric centre (x, y) [m] and heading xi [rad]."""
         ...
 
 
-@dataclass(frozen=True)
 class SimulatorPhysics:
-    """The simulator: ``phi_i = a_i sin(2 pi f t)`` for ``duration``, then ``settle`` [s] (0.1)
-    with the limbs still, during which the body coasts to rest (about 1.6 mm after the paper's
-    translation gait). ``robot`` defaults to the paper's robot with ``friction_eps`` 1e-3 m/s
-    (ten times faster to integrate than 1e-4, paths within a few per cent).
-    ``samples_per_second`` (100): table resolution."""
+    """The simulator with the closed-loop issue's plant imperfections
+    (:class:`tripedal.plant.Imperfections`, drawn once from ``seed`` by a
+    :class:`tripedal.plant.SimulatedPlant`: per-limb servo gain, zero offset and lag, per-limb
+    friction, centre-of-mass offset). The camera-side imperfections and the command latency of
+    that class are not used: the virtual camera makes its own pixel noise, and latency is real.
 
-    robot: Robot = field(default_factory=lambda: Robot(friction_eps=1e-3))
-    frequency: float = 1.0
-    settle: float = 0.1
-    samples_per_second: int = 100
-    options: SolverOptions = field(default_factory=SolverOptions)
+    Each command runs the servos' actual gait for ``duration``, then ``settle`` [s] (0.1) with
+    the limbs still, while the body coasts to rest (about 1.6 mm after the translation gait).
+    ``robot`` defaults to the paper's robot with ``friction_eps`` 1e-3 m/s (about 7 times
+    faster to integrate than 1e-4; steps within a few per cent). ``samples_per_second`` (100):
+    resolution of the pose table the camera interpolates.
+    """
+
+    def __init__(
+        self,
+        robot: Optional[Robot] = None,
+        imperfections: Optional[Imperfections] = None,
+        seed: int = 0,
+        *,
+        frequency: float = 1.0,
+        settle: float = 0.1,
+        samples_per_second: int = 100,
+        options: Optional[SolverOptions] = None,
+    ) -> None:
+        self.plant = SimulatedPlant(robot if robot is not None else Robot(friction_eps=1e-3), imperfections=imperfections, seed=seed, frequency=frequency)
+        self.robot = self.plant.robot
+        self.settle = settle
+        self.samples_per_second = samples_per_second
+        self.options = options
 
     def command(self, state: np.ndarray, amplitudes_deg: tuple[int, int, int], duration: float) -> tuple[np.ndarray, np.ndarray]:
         n = max(2, int(round(duration * self.samples_per_second)) + 1)
-        move = simulate(self.robot, Gait(amplitudes_deg=amplitudes_deg, frequency=self.frequency), duration, t_eval=np.linspace(0.0, duration, n), state0=state, options=self.options).raise_for_status()
+        move = simulate(self.robot, self.plant.gait(amplitudes_deg), duration, t_eval=np.linspace(0.0, duration, n), state0=state, options=self.options).raise_for_status()
         m = max(2, int(round(self.settle * self.samples_per_second)) + 1)
-        rest = simulate(self.robot, Gait(amplitudes_deg=(0.0, 0.0, 0.0)), self.settle, t_eval=np.linspace(0.0, self.settle, m), state0=move.state[-1], options=self.options).raise_for_status()
+        still = self.plant.gait((0.0, 0.0, 0.0))  # servos hold their (offset) zero
+        rest = simulate(self.robot, still, self.settle, t_eval=np.linspace(0.0, self.settle, m), state0=move.state[-1], options=self.options).raise_for_status()
         return np.concatenate([move.t, duration + rest.t[1:]]), np.concatenate([move.state, rest.state[1:]])
+
+    def _offset(self, xi: float) -> tuple[float, float]:
+        ox, oy = self.robot.com_offset
+        c, s = math.cos(xi), math.sin(xi)
+        return c * ox - s * oy, s * ox + c * oy
+
+    def centre(self, state: np.ndarray) -> tuple[float, float]:
+        dx, dy = self._offset(float(state[4]))
+        return float(state[0]) - dx, float(state[1]) - dy
+
+    def state_at_centre(self, x: float, y: float, xi: float) -> np.ndarray:
+        dx, dy = self._offset(xi)
+        return np.array([x + dx, y + dy, 0.0, 0.0, xi, 0.0])
 
 
 def _open_pty() -> tuple[int, str]:
@@ -208,8 +249,8 @@ class VirtualRobot:
 
     def __init__(self, settings: VirtualRobotSettings = VirtualRobotSettings(), physics: Optional[Physics] = None) -> None:
         self.settings = settings
-        self.physics: Physics = physics or SimulatorPhysics(frequency=settings.frequency)
         self._rng = np.random.default_rng(settings.seed)
+        self.physics: Physics = physics or SimulatorPhysics(seed=int(self._rng.integers(2**31)), frequency=settings.frequency)
         self._motor = _Port()
         self._camera = _Port()
         self.motor_port = self._motor.path
@@ -221,9 +262,8 @@ class VirtualRobot:
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
         self._camera_vanish = threading.Event()
-        x, y, xi = settings.start
         self._table_t = np.array([0.0])
-        self._table_s = np.array([[x, y, 0.0, 0.0, xi, 0.0]])
+        self._table_s = self.physics.state_at_centre(*settings.start).reshape(1, 6)
         self._table_start = time.monotonic()  # wall time at which the table's t = 0
         self._motor_boot_at: Optional[float] = None
         self._camera_boot_at: Optional[float] = None
@@ -246,10 +286,10 @@ class VirtualRobot:
         return np.array([np.interp(tau, t, s[:, c]) for c in range(6)])
 
     def pose(self) -> tuple[float, float, float]:
-        """The true pose now: x [m], y [m], xi [rad]."""
+        """The true pose now: geometric centre x, y [m] (what the markers show) and xi [rad]."""
         with self._lock:
             s = self._state_at(time.monotonic())
-        return float(s[0]), float(s[1]), float(s[4])
+        return (*self.physics.centre(s), float(s[4]))
 
     # -- motor board --
 
@@ -333,7 +373,7 @@ class VirtualRobot:
         rng = self._rng
         with self._lock:
             state = self._state_at(now)
-        x, y, xi = state[0], state[1], state[4]
+        (x, y), xi = self.physics.centre(state), float(state[4])
         if rng.random() < f.empty_rate:
             blocks: list[tuple[int, float, float]] = []
         else:
