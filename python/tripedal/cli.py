@@ -165,6 +165,132 @@ def cmd_gait_map(a: argparse.Namespace) -> int:
     return 0
 
 
+def parse_waypoints(text: str) -> list[tuple[float, float]]:
+    """``"x,y;x,y;..."`` [m] into points."""
+    points = []
+    for part in text.split(";"):
+        if part.strip():
+            x, y = parse_floats(part, 2)
+            points.append((x, y))
+    if not points:
+        raise argparse.ArgumentTypeError(f"{text!r} has no waypoints: allowed is 'x,y;x,y;...' [m]")
+    return points
+
+
+def cmd_run(a: argparse.Namespace) -> int:
+    import time
+
+    from .control import CommandRecord, Controller, follow_path
+    from .hardware import HardwareError, HardwarePlant, HardwareSettings, RunLog
+    from .paths import path_from_spec, polyline
+    from .plant import CameraSample
+
+    if a.max_cycles < 1:
+        raise InvalidParameterError(f"--max-cycles {a.max_cycles}: allowed is an integer >= 1")
+    settings = HardwareSettings(limit_deg=a.limit_deg, boot_timeout=a.boot_timeout, frame_gap=a.frame_gap, speed=a.speed)
+    controller = Controller.pi() if a.controller == "pi" else Controller.basic()
+    controller.check_directions()  # gait selection problems surface before the ports open
+    relative = None if a.waypoints else path_from_spec(a.path)
+    log_path = Path(a.log) if a.log else Path(f"tripedal-run-{time.strftime('%Y%m%d-%H%M%S')}.csv")
+    with RunLog(log_path) as log:
+        print(f"logging every sample and command to {log_path}", flush=True)
+        try:
+            plant = HardwarePlant(a.motor_port, a.camera_port, settings, log=log, on_event=lambda m: print(m, flush=True))
+        except HardwareError as e:
+            print(f"tripedal run: {e}", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            print("tripedal run: interrupted while the boards booted; ports closed", file=sys.stderr)
+            return 130
+        try:
+            try:
+                start = plant.observe()
+            except HardwareError as e:
+                log.write("event", t_s=plant.now(), message=f"error: {e}")
+                print(f"tripedal run: {e}", file=sys.stderr)
+                return 1
+            except KeyboardInterrupt:
+                return 130
+            path = polyline(a.waypoints, name="waypoints") if relative is None else relative.translated((start.x, start.y))
+            print(f"start at x = {start.x:.4f} m, y = {start.y:.4f} m, xi = {np.degrees(start.xi):.1f} deg; {path.name}: {len(path.targets)} targets", flush=True)
+            for i, (tx, ty) in enumerate(path.targets):
+                log.write("target", target=i + 1, target_x_m=float(tx), target_y_m=float(ty))
+            reached = [0]
+
+            def on_sample(sample: CameraSample) -> None:
+                # the loop's own reach test, repeated here to log and print each target as it is reached
+                while reached[0] < len(path.targets) and np.hypot(*(path.targets[reached[0]] - (sample.x, sample.y))) <= a.reach_radius:
+                    reached[0] += 1
+                    log.write("event", t_s=sample.t, target=reached[0], message=f"reached target {reached[0]}")
+                    print(f"reached target {reached[0]} of {len(path.targets)} at t = {sample.t:.1f} s", flush=True)
+
+            def on_command(c: CommandRecord) -> None:
+                s = c.step
+                log.write("control", t_s=c.t, command=c.index + 1, x_m=c.x, y_m=c.y, xi_rad=c.xi, target=c.target_index + 1, target_x_m=c.target[0], target_y_m=c.target[1],
+                          error_m=s.error_m, a1_deg=s.amplitudes_deg[0], a2_deg=s.amplitudes_deg[1], a3_deg=s.amplitudes_deg[2],
+                          message=f"theta_D {s.theta_d_deg:.1f} deg, correction {s.correction_deg:.1f} deg, theta_PI {s.theta_pi_deg:.1f} deg")
+                distance = float(np.hypot(c.target[0] - c.x, c.target[1] - c.y))
+                print(f"command {c.index + 1:>3}: t = {c.t:6.1f} s, target {c.target_index + 1} at {100 * distance:5.1f} cm, "
+                      f"e = {100 * s.error_m:+5.2f} cm, a = ({', '.join(f'{v:+.0f}' for v in s.amplitudes_deg)}) deg", flush=True)
+
+            result = follow_path(plant, path, controller, max_commands=a.max_cycles, reach_radius=a.reach_radius, on_command=on_command, on_sample=on_sample)
+            log.write("event", t_s=plant.now(), message=f"{result.status}: {result.message}")
+        finally:
+            plant.close()  # stops sending; both ports closed (a command already sent finishes on the board)
+    print(f"{result.status}: {result.message}; {result.n_commands} commands, {len(result.samples)} samples, "
+          f"{plant.stats.rejected} of {plant.stats.frames} frames rejected, mean path error {100 * result.mean_error_m:.2f} cm; log {log_path}",
+          file=sys.stdout if result.completed else sys.stderr)
+    if result.completed:
+        return 0
+    return 130 if result.status == "interrupted" else 1
+
+
+def parse_fault(text: str) -> tuple[str, str]:
+    name, sep, value = text.partition("=")
+    if not sep:
+        raise argparse.ArgumentTypeError(f"{text!r}: allowed is NAME=VALUE, e.g. reboot_at=3")
+    return name.strip(), value.strip()
+
+
+def cmd_virtual_robot(a: argparse.Namespace) -> int:
+    import dataclasses
+
+    from .plant import Imperfections
+    from .virtual_robot import SimulatorPhysics, VirtualFaults, VirtualRobot, VirtualRobotSettings
+
+    kinds = {f.name: f.type for f in dataclasses.fields(VirtualFaults)}
+    faults: dict[str, object] = {}
+    for name, value in a.fault:
+        if name not in kinds:
+            raise InvalidParameterError(f"--fault {name}: allowed names are {', '.join(kinds)}")
+        kind = str(kinds[name])
+        try:
+            faults[name] = value.lower() in ("1", "true", "yes") if "bool" in kind else value if name == "vanish_port" else float(value) if "rate" in name else int(value)
+        except ValueError:
+            raise InvalidParameterError(f"--fault {name}={value}: not a valid {kind}") from None
+    x, y, xi_deg = a.start
+    settings = VirtualRobotSettings(speed=a.speed, start=(x, y, np.radians(xi_deg)), noise_px=a.noise_px, missing_rate=a.missing_rate, extra_rate=a.extra_rate, seed=a.seed, faults=VirtualFaults(**faults))  # type: ignore[arg-type]
+    physics = SimulatorPhysics(Robot(friction_eps=a.eps, mu=a.mu), imperfections=Imperfections.none() if a.perfect else None, seed=a.seed if a.seed is not None else 0)
+    robot = VirtualRobot(settings, physics)
+    print(f"motor board:  {robot.motor_port}")
+    print(f"camera board: {robot.camera_port}")
+    print(f"running {a.speed:g}x real time; Ctrl-C stops", flush=True)
+    try:
+        robot.serve_forever()
+    except KeyboardInterrupt:
+        pass
+    print(f"stopped after {len(robot.commands)} commands and {robot.frames} frames")
+    return 0
+
+
+def cmd_plot_run(a: argparse.Namespace) -> int:
+    from .hardware import plot_run
+
+    out = Path(a.out) if a.out else Path(a.log).with_suffix(".png")
+    print(f"wrote {plot_run(a.log, out)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tripedal", description="Simulate, design gaits for, and drive a friction-driven tripedal robot.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -200,6 +326,41 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="write the map to this .npz file")
     p.add_argument("--plot", help="write Fig. 4 (or the Monte-Carlo band) to this PNG")
     p.set_defaults(func=cmd_gait_map)
+
+    p = sub.add_parser("run", help="drive the real robot (or the virtual one) along a path with the closed-loop controller")
+    p.add_argument("--motor-port", required=True, help="motor board: device path or pyserial URL (e.g. /dev/ttyACM0)")
+    p.add_argument("--camera-port", required=True, help="camera board: device path or pyserial URL (e.g. /dev/ttyACM1)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--path", default="rectangle", help="path relative to the robot's start: rectangle[:W,H], sine[:L,A,WL], text:WORD or a .csv of x,y [m] (default rectangle, 8 x 5 cm)")
+    g.add_argument("--waypoints", type=parse_waypoints, help="targets 'x,y;x,y;...' [m] in the camera's flipped, scaled frame")
+    p.add_argument("--controller", choices=("pi", "basic"), default="pi", help="pi: the paper's PI (15 deg/cm, 1 deg/(cm s)); basic: position update only (default pi)")
+    p.add_argument("--max-cycles", type=int, default=100, help="most closed-loop cycles, i.e. commands of 2 actuation cycles each (default 100)")
+    p.add_argument("--reach-radius", type=float, default=0.015, help="a target is reached within this distance [m] (default 0.015)")
+    p.add_argument("--log", help="CSV log, one row per sample, command and event, flushed per row (default tripedal-run-DATE-TIME.csv)")
+    p.add_argument("--limit-deg", type=float, default=30.0, help="amplitudes are clamped to +-this [deg] (default 30)")
+    p.add_argument("--boot-timeout", type=float, default=5.0, help="longest wait for each board's boot line after opening [s] (default 5)")
+    p.add_argument("--frame-gap", type=float, default=0.05, help="silence that ends a camera frame [s] (default 0.05)")
+    p.add_argument("--speed", type=float, default=1.0, help="the boards run this many times faster than real time (only a virtual robot does; default 1)")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("virtual-robot", help="emulate both boards on two pseudo-terminals, backed by the simulator, until Ctrl-C")
+    p.add_argument("--speed", type=float, default=1.0, help="times faster than real time (default 1)")
+    p.add_argument("--seed", type=int, help="seed of the pixel noise and the robot's imperfections (default random)")
+    p.add_argument("--start", type=triple, default=[0.30, 0.20, 0.0], help="initial pose x [m], y [m], xi [deg] in the camera frame (default 0.30,0.20,0)")
+    p.add_argument("--noise-px", type=float, default=0.5, help="marker pixel noise, standard deviation [px] (default 0.5)")
+    p.add_argument("--missing-rate", type=float, default=0.02, help="chance a marker is missing from a frame (default 0.02)")
+    p.add_argument("--extra-rate", type=float, default=0.02, help="chance a frame has 1-2 spurious blocks (default 0.02)")
+    p.add_argument("--mu", type=float, default=Robot().mu, help="friction coefficient [-] (default %(default)s)")
+    p.add_argument("--eps", type=float, default=1e-3, help="friction regularisation speed [m/s] (default 1e-3)")
+    p.add_argument("--perfect", action="store_true", help="no servo, friction or centre-of-mass imperfections")
+    p.add_argument("--fault", type=parse_fault, action="append", default=[], metavar="NAME=VALUE",
+                   help="inject a fault (repeatable): motor_silent, camera_silent, ready_lost_at, reboot_at, vanish_at, vanish_port, empty_rate, garbage_rate, jump_rate")
+    p.set_defaults(func=cmd_virtual_robot)
+
+    p = sub.add_parser("plot-run", help="plot a run log: measured path against the targets, and the path error over time")
+    p.add_argument("log", help="the CSV log of tripedal run")
+    p.add_argument("--out", help="PNG to write (default: the log's name with .png)")
+    p.set_defaults(func=cmd_plot_run)
     return parser
 
 

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import IO, Any, Callable, Optional, Sequence, Union
 
+import numpy as np
 import serial
 
 from .model import InvalidParameterError
@@ -54,6 +55,9 @@ __all__ = [
     "MotorBoard",
     "CameraBoard",
     "RunLog",
+    "RunRecord",
+    "read_run_log",
+    "plot_run",
     "LOG_COLUMNS",
     "HardwarePlant",
 ]
@@ -543,8 +547,11 @@ class CameraBoard:
 #: Columns of the run log. ``kind`` is one of: ``target`` (a waypoint: index, target_x/y),
 #: ``sample`` (a valid pose: t, x, y, xi, blocks, residual), ``rejected`` (a frame without a
 #: valid pose: t, blocks, message), ``command`` (amplitudes sent: t, a1..a3, command index),
-#: ``ready`` (ready line: t, command index), ``event`` (boot, reboot, reached, error, stop: message).
-LOG_COLUMNS = ("kind", "wall_s", "t_s", "command", "x_m", "y_m", "xi_rad", "a1_deg", "a2_deg", "a3_deg", "blocks", "residual_m", "target", "target_x_m", "target_y_m", "message")
+#: ``ready`` (ready line: t, command index), ``event`` (boot, reboot, reached, error, stop: message),
+#: ``control`` (a controller decision: the pose it used, target, signed line error, the
+#: unrounded amplitudes). ``tripedal run`` writes ``target``, ``control`` and its own events.
+LOG_COLUMNS = ("kind", "wall_s", "t_s", "command", "x_m", "y_m", "xi_rad", "a1_deg", "a2_deg", "a3_deg", "blocks", "residual_m", "target", "target_x_m", "target_y_m", "error_m", "message")
+LOG_KINDS = ("target", "sample", "rejected", "command", "ready", "event", "control")
 
 
 class RunLog:
@@ -578,6 +585,115 @@ class RunLog:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """A run log read back. ``samples`` (n, 4): t [s], x, y [m], xi [rad] of every valid pose;
+    ``targets`` (m, 2) [m]; ``commands`` (k, 4): t [s] and the amplitudes sent a1..a3 [deg];
+    ``rejected_t`` (r,) [s]: times of rejected frames; ``events``: (t [s], message) pairs;
+    ``reached_t`` (j,) [s]: times of the ``reached target`` events; ``command_ends`` (k,):
+    index into ``samples`` of the first sample after each ready line (the pose at rest)."""
+
+    samples: np.ndarray
+    targets: np.ndarray
+    commands: np.ndarray
+    rejected_t: np.ndarray
+    events: list[tuple[float, str]]
+    reached_t: np.ndarray
+    command_ends: np.ndarray
+
+
+def read_run_log(path: Union[str, Path]) -> RunRecord:
+    """Reads a :class:`RunLog` CSV; a missing file, missing columns, an unknown row kind or a
+    bad number raises InvalidParameterError naming the file and the line."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise InvalidParameterError(f"run log {str(path)!r} cannot be read: {e.strerror}") from None
+    reader = csv.DictReader(text.splitlines())
+    missing = [c for c in ("kind", "t_s", "x_m", "y_m", "xi_rad", "a1_deg", "a2_deg", "a3_deg", "target_x_m", "target_y_m", "message") if c not in (reader.fieldnames or ())]
+    if missing:
+        raise InvalidParameterError(f"run log {str(path)!r} is not a tripedal run log: columns {', '.join(missing)} are missing")
+    samples, targets, commands, rejected, events, reached, ends = [], [], [], [], [], [], []
+    after_ready = False
+
+    def num(row: dict[str, str], key: str, line: int) -> float:
+        try:
+            return float(row[key])
+        except (TypeError, ValueError):
+            raise InvalidParameterError(f"run log {str(path)!r} line {line}: {key} = {row.get(key)!r} is not a number") from None
+
+    for line, row in enumerate(reader, start=2):
+        kind = row["kind"]
+        if kind not in LOG_KINDS:
+            raise InvalidParameterError(f"run log {str(path)!r} line {line}: kind {kind!r} is not one of {', '.join(LOG_KINDS)}")
+        if kind == "sample":
+            if after_ready:
+                ends.append(len(samples))
+                after_ready = False
+            samples.append([num(row, k, line) for k in ("t_s", "x_m", "y_m", "xi_rad")])
+        elif kind == "ready":
+            after_ready = True
+        elif kind == "target":
+            targets.append([num(row, k, line) for k in ("target_x_m", "target_y_m")])
+        elif kind == "command":
+            commands.append([num(row, k, line) for k in ("t_s", "a1_deg", "a2_deg", "a3_deg")])
+        elif kind == "rejected":
+            rejected.append(num(row, "t_s", line))
+        elif kind == "event":
+            t = num(row, "t_s", line)
+            events.append((t, row["message"] or ""))
+            if (row["message"] or "").startswith("reached target"):
+                reached.append(t)
+    return RunRecord(np.array(samples).reshape(-1, 4), np.array(targets).reshape(-1, 2), np.array(commands).reshape(-1, 4), np.array(rejected), events, np.array(reached), np.array(ends, dtype=int))
+
+
+def plot_run(log_path: Union[str, Path], out: Union[str, Path]) -> Path:
+    """Writes a PNG of a run log: the measured path against the targets (left) and the path
+    error over time (right), the distance [cm] of each sample from the nominal path (the
+    polyline from the first sample through every target). Returns the PNG's path."""
+    from .control import path_distance
+    from .plotting import new_axes, save
+
+    run = read_run_log(log_path)
+    if len(run.samples) == 0:
+        raise InvalidParameterError(f"run log {str(log_path)!r} has no camera samples to plot")
+    ax = new_axes(figsize=(11.0, 4.8))
+    fig = ax.figure
+    grid = fig.add_gridspec(1, 2, width_ratios=(1.0, 1.2))
+    ax.set_subplotspec(grid[0])
+    ax_err = fig.add_subplot(grid[1])
+    xy = run.samples[:, 1:3]
+    ax.plot(xy[:, 0], xy[:, 1], ".-", ms=2, lw=0.5, color="C0", alpha=0.4, label="every sample (limbs moving)")
+    ends = np.concatenate([[0], run.command_ends])
+    ax.plot(xy[ends, 0], xy[ends, 1], "o-", ms=3.5, lw=1.2, color="C0", label="pose after each command")
+    ax.plot(xy[0, 0], xy[0, 1], "o", color="C2", label="start")
+    if len(run.targets):
+        nominal = np.vstack([xy[:1], run.targets])
+        ax.plot(nominal[:, 0], nominal[:, 1], "--", color="0.5", lw=1.0, label="nominal path")
+        ax.plot(run.targets[:, 0], run.targets[:, 1], "s", color="C3", label="targets")
+        for i, (tx, ty) in enumerate(run.targets):
+            ax.annotate(str(i + 1), (tx, ty), textcoords="offset points", xytext=(5, 5), fontsize="small", color="C3")
+        err = path_distance(xy, nominal)
+        ax_err.plot(run.samples[:, 0], 100 * err, lw=0.6, color="C0", alpha=0.5, label="every sample")
+        ax_err.plot(run.samples[ends, 0], 100 * err[ends], "o-", ms=3, lw=1.2, color="C0", label="after each command")
+        for k, t in enumerate(run.reached_t):
+            ax_err.axvline(t, color="C3", lw=0.8, ls=":", label="target reached" if k == 0 else None)
+        ax_err.set_title(f"distance to the nominal path: mean {100 * err.mean():.2f} cm, max {100 * err.max():.2f} cm ({len(err)} samples)", fontsize="medium")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+    ax.set_title(f"{len(run.commands)} commands, {len(run.rejected_t)} frames rejected", fontsize="medium")
+    ax_err.set_xlabel("t [s]")
+    ax_err.set_ylabel("path error [cm]")
+    ax_err.grid(True, alpha=0.3)
+    if len(run.targets):
+        ax_err.legend(loc="best", fontsize="small")
+    return save(ax, out)
 
 
 # --- the plant --------------------------------------------------------------------------------

@@ -293,10 +293,10 @@ class VirtualRobot:
 
     # -- motor board --
 
-    def _reset_motor(self, now: float) -> None:
+    def _reset_motor(self, now: float, stop_motion: bool = True) -> None:
         """Power-on or DTR reset: motion stops where it is (the body coasts), buffer lost."""
         state = self._state_at(now)
-        if self._busy_until is not None:  # limbs stop (their snap back to centre is not modelled)
+        if stop_motion and self._busy_until is not None:  # limbs stop (their snap back to centre is not modelled)
             t, s = self.physics.command(state, (0, 0, 0), 0.1)
             with self._lock:
                 self._table_t, self._table_s, self._table_start = t, s, now
@@ -315,16 +315,19 @@ class VirtualRobot:
         duration = s.command_duration
         if data[0] == 0:  # the firmware's "do not move"
             amplitudes = (0, 0, 0)
+        f = s.faults
+        # a reboot a tenth into the command stops the limbs there: simulate only that part, which
+        # also keeps the (fast) reset on time when the full simulation would lag real time
+        moving = 0.1 * duration if f.reboot_at == k else duration
         state = self._state_at(now)  # velocities carried: the body may still be coasting
-        t, table = self.physics.command(state, amplitudes, duration)
+        t, table = self.physics.command(state, amplitudes, moving)
         with self._lock:
             self._table_t, self._table_s, self._table_start = t, table, now
         self._busy_until = now + duration / s.speed
-        f = s.faults
         if f.ready_lost_at == k:
             self._hung = True
         if f.reboot_at == k:
-            self._fault_at = (now + 0.1 * duration / s.speed, "reboot")
+            self._fault_at = (now + moving / s.speed, "reboot")
         elif f.vanish_at == k:
             self._fault_at = (now + 0.5 * duration / s.speed, "vanish")
 
@@ -341,7 +344,7 @@ class VirtualRobot:
             kind = self._fault_at[1]
             self._fault_at = None
             if kind == "reboot":
-                self._reset_motor(now)
+                self._reset_motor(now, stop_motion=False)  # the table already stops there
             elif self.settings.faults.vanish_port == "motor":
                 port.vanish()
                 return

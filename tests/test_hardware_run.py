@@ -1,0 +1,113 @@
+"""`tripedal run`, `tripedal plot-run` and `tripedal virtual-robot` end to end: the closed-loop
+controller of tripedal.control, unchanged, drives the virtual robot through real pyserial."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import serial
+
+from tripedal import cli
+from tripedal.hardware import read_run_log
+from tripedal.virtual_robot import VirtualFaults, VirtualRobot, VirtualRobotSettings
+
+pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")
+
+SPEED = 25
+
+
+def run_args(vr: VirtualRobot, log: Path, *extra: str) -> list[str]:
+    return ["run", "--motor-port", vr.motor_port, "--camera-port", vr.camera_port, "--speed", str(SPEED), "--frame-gap", "0.02", "--boot-timeout", "0.5", "--log", str(log), *extra]
+
+
+def test_run_reaches_every_target_of_a_rectangle_and_plot_run_draws_it(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    log = tmp_path / "run.csv"
+    with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=3)) as vr:
+        rc = cli.main(run_args(vr, log, "--path", "rectangle:0.06,0.04", "--max-cycles", "40"))
+        n_commands = len(vr.commands)
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert "completed: reached all 4 targets" in out
+    run = read_run_log(log)
+    assert len(run.targets) == 4 and len(run.reached_t) == 4
+    assert len(run.commands) == n_commands  # every command the board received is in the log
+    # sent amplitudes are whole degrees within the +-30 deg limit
+    amplitudes = run.commands[:, 1:]
+    assert (amplitudes == amplitudes.round()).all() and abs(amplitudes).max() <= 30
+    png = tmp_path / "run.png"
+    assert cli.main(["plot-run", str(log), "--out", str(png)]) == 0
+    assert png.stat().st_size > 10_000
+
+
+def test_run_with_waypoints_and_the_basic_controller(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=4, start=(0.30, 0.20, 0.0))) as vr:
+        rc = cli.main(run_args(vr, tmp_path / "run.csv", "--waypoints", "0.33,0.20;0.33,0.23", "--controller", "basic", "--max-cycles", "20"))
+    assert rc == 0, capsys.readouterr().out
+    assert read_run_log(tmp_path / "run.csv").targets.tolist() == [[0.33, 0.20], [0.33, 0.23]]
+
+
+def test_run_without_an_answering_board_exits_1_with_the_reason(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with VirtualRobot(VirtualRobotSettings(speed=SPEED, faults=VirtualFaults(motor_silent=True))) as vr:
+        rc = cli.main(run_args(vr, tmp_path / "run.csv"))
+    assert rc == 1
+    assert "motor board on" in capsys.readouterr().err
+    assert "no boot line" in list(csv.DictReader((tmp_path / "run.csv").open()))[-1]["message"]
+
+
+def test_run_running_out_of_commands_exits_1_and_keeps_the_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=5)) as vr:
+        rc = cli.main(run_args(vr, tmp_path / "run.csv", "--max-cycles", "2"))
+    assert rc == 1 and "max_commands" in capsys.readouterr().err
+    assert len(read_run_log(tmp_path / "run.csv").commands) == 2
+
+
+def test_ctrl_c_stops_sending_and_closes_both_ports(tmp_path: Path) -> None:
+    log = tmp_path / "run.csv"
+    with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=6)) as vr:
+        proc = subprocess.Popen([sys.executable, "-m", "tripedal.cli", *run_args(vr, log, "--path", "rectangle:0.3,0.2")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 30
+        while len(vr.commands) < 2 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=10)
+        sent = len(vr.commands)
+        time.sleep(0.3)  # longer than 2 commands at this speed: nothing more arrives
+        assert len(vr.commands) == sent >= 2
+        for port in (vr.motor_port, vr.camera_port):  # released: they lock exclusively again
+            serial.serial_for_url(port, exclusive=True).close()
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
+    rows = list(csv.DictReader(log.open()))
+    assert rows[-1]["kind"] == "event" and rows[-1]["message"].startswith("interrupted")
+
+
+def test_plot_run_rejects_a_file_that_is_not_a_run_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.csv"
+    bad.write_text("a,b\n1,2\n")
+    assert cli.main(["plot-run", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "bad.csv" in err and "columns" in err and "missing" in err
+    garbled = tmp_path / "garbled.csv"
+    garbled.write_text("kind,t_s,x_m,y_m,xi_rad,a1_deg,a2_deg,a3_deg,target_x_m,target_y_m,message\nsample,0.1,oops,0,0,,,,,,\n")
+    assert cli.main(["plot-run", str(garbled)]) == 2
+    assert "line 2" in capsys.readouterr().err
+
+
+def test_virtual_robot_command_prints_both_ports_and_stops_on_ctrl_c() -> None:
+    proc = subprocess.Popen([sys.executable, "-m", "tripedal.cli", "virtual-robot", "--speed", "20", "--seed", "1"], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout is not None
+    motor = proc.stdout.readline().split()[-1]
+    camera = proc.stdout.readline().split()[-1]
+    assert motor.startswith("/dev/") and camera.startswith("/dev/")
+    with serial.serial_for_url(camera, baudrate=115200, timeout=5) as port:
+        assert port.readline().startswith(b"calibration is")
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=10)
+    assert proc.returncode == 0 and "stopped after" in out
