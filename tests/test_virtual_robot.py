@@ -4,6 +4,7 @@ fault of the hardware issue, each ending or recovering as documented with the lo
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 import os
 import time
@@ -144,7 +145,10 @@ def test_port_vanishing_mid_run(port: str, tmp_path: Path) -> None:
 
 def test_motor_board_rebooting_mid_run_is_detected_and_the_run_recovers(tmp_path: Path) -> None:
     events: list[str] = []
-    with virtual(VirtualFaults(reboot_at=2)) as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log, on_event=events.append) as plant:
+    # reboots are told apart from ready lines by timing: run slower so that CPU load cannot blur it
+    speed = 5.0
+    host = dataclasses.replace(HOST, speed=speed)
+    with virtual(VirtualFaults(reboot_at=2), speed=speed) as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, host, log=log, on_event=events.append) as plant:
         plant.execute(GAIT)
         after_reboot = plant.execute(GAIT)[-1]
         assert plant.stats.motor_reboots == 1 and vr.boots == 2
