@@ -18,6 +18,7 @@ from .model import (
 )
 from .gaits import amplitudes_for, omnidirectional, rotation, select_amplitudes, select_gait, translation, zone_for
 from .gait_map import GaitMap, build_gait_map, default_gait_map
+from .hardware import HardwareError, HardwarePlant, HardwareSettings
 
 __version__ = "0.1.0"
 
@@ -33,6 +34,9 @@ __all__ = [
     "simulate",
     "simulate_batch",
     "GaitMap",
+    "HardwareError",
+    "HardwarePlant",
+    "HardwareSettings",
     "amplitudes_for",
     "build_gait_map",
     "default_gait_map",

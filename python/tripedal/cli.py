@@ -234,6 +234,9 @@ def cmd_run(a: argparse.Namespace) -> int:
                       f"e = {100 * s.error_m:+5.2f} cm, a = ({', '.join(f'{v:+.0f}' for v in s.amplitudes_deg)}) deg", flush=True)
 
             result = follow_path(plant, path, controller, max_commands=a.max_cycles, reach_radius=a.reach_radius, on_command=on_command, on_sample=on_sample)
+            st = plant.stats
+            log.write("event", t_s=plant.now(), message=f"counters: {st.commands} commands, {st.frames} frames ({st.rejected} rejected), {st.motor_reboots} motor reboots, "
+                      f"motor lines {st.motor_lines.as_dict()}, camera lines {st.camera_lines.as_dict()}")
             log.write("event", t_s=plant.now(), message=f"{result.status}: {result.message}")
         finally:
             plant.close()  # stops sending; both ports closed (a command already sent finishes on the board)
@@ -254,6 +257,7 @@ def parse_fault(text: str) -> tuple[str, str]:
 
 def cmd_virtual_robot(a: argparse.Namespace) -> int:
     import dataclasses
+    import signal
 
     from .plant import Imperfections
     from .virtual_robot import SimulatorPhysics, VirtualFaults, VirtualRobot, VirtualRobotSettings
@@ -272,6 +276,11 @@ def cmd_virtual_robot(a: argparse.Namespace) -> int:
     settings = VirtualRobotSettings(speed=a.speed, start=(x, y, np.radians(xi_deg)), noise_px=a.noise_px, missing_rate=a.missing_rate, extra_rate=a.extra_rate, seed=a.seed, faults=VirtualFaults(**faults))  # type: ignore[arg-type]
     physics = SimulatorPhysics(Robot(friction_eps=a.eps, mu=a.mu), imperfections=Imperfections.none() if a.perfect else None, seed=a.seed if a.seed is not None else 0)
     robot = VirtualRobot(settings, physics)
+
+    def terminate(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt  # SIGTERM stops as cleanly as Ctrl-C
+
+    signal.signal(signal.SIGTERM, terminate)
     print(f"motor board:  {robot.motor_port}")
     print(f"camera board: {robot.camera_port}")
     print(f"running {a.speed:g}x real time; Ctrl-C stops", flush=True)

@@ -593,7 +593,7 @@ class RunRecord:
     ``targets`` (m, 2) [m]; ``commands`` (k, 4): t [s] and the amplitudes sent a1..a3 [deg];
     ``rejected_t`` (r,) [s]: times of rejected frames; ``events``: (t [s], message) pairs;
     ``reached_t`` (j,) [s]: times of the ``reached target`` events; ``command_ends`` (k,):
-    index into ``samples`` of the first sample after each ready line (the pose at rest)."""
+    index into ``samples`` of the first sample taken after each ready line (the pose at rest)."""
 
     samples: np.ndarray
     targets: np.ndarray
@@ -616,8 +616,7 @@ def read_run_log(path: Union[str, Path]) -> RunRecord:
     missing = [c for c in ("kind", "t_s", "x_m", "y_m", "xi_rad", "a1_deg", "a2_deg", "a3_deg", "target_x_m", "target_y_m", "message") if c not in (reader.fieldnames or ())]
     if missing:
         raise InvalidParameterError(f"run log {str(path)!r} is not a tripedal run log: columns {', '.join(missing)} are missing")
-    samples, targets, commands, rejected, events, reached, ends = [], [], [], [], [], [], []
-    after_ready = False
+    samples, targets, commands, rejected, events, reached, readies = [], [], [], [], [], [], []
 
     def num(row: dict[str, str], key: str, line: int) -> float:
         try:
@@ -630,12 +629,9 @@ def read_run_log(path: Union[str, Path]) -> RunRecord:
         if kind not in LOG_KINDS:
             raise InvalidParameterError(f"run log {str(path)!r} line {line}: kind {kind!r} is not one of {', '.join(LOG_KINDS)}")
         if kind == "sample":
-            if after_ready:
-                ends.append(len(samples))
-                after_ready = False
             samples.append([num(row, k, line) for k in ("t_s", "x_m", "y_m", "xi_rad")])
         elif kind == "ready":
-            after_ready = True
+            readies.append(num(row, "t_s", line))
         elif kind == "target":
             targets.append([num(row, k, line) for k in ("target_x_m", "target_y_m")])
         elif kind == "command":
@@ -647,7 +643,11 @@ def read_run_log(path: Union[str, Path]) -> RunRecord:
             events.append((t, row["message"] or ""))
             if (row["message"] or "").startswith("reached target"):
                 reached.append(t)
-    return RunRecord(np.array(samples).reshape(-1, 4), np.array(targets).reshape(-1, 2), np.array(commands).reshape(-1, 4), np.array(rejected), events, np.array(reached), np.array(ends, dtype=int))
+    table = np.array(samples).reshape(-1, 4)
+    # a frame requested before the ready line is logged after it: go by the frames' times
+    ends = np.searchsorted(table[:, 0], readies, side="left") if len(table) else np.zeros(0)
+    ends = np.unique(ends[ends < len(table)]).astype(int)
+    return RunRecord(table, np.array(targets).reshape(-1, 2), np.array(commands).reshape(-1, 4), np.array(rejected), events, np.array(reached), ends)
 
 
 def plot_run(log_path: Union[str, Path], out: Union[str, Path]) -> Path:
@@ -681,12 +681,12 @@ def plot_run(log_path: Union[str, Path], out: Union[str, Path]) -> Path:
         ax_err.plot(run.samples[ends, 0], 100 * err[ends], "o-", ms=3, lw=1.2, color="C0", label="after each command")
         for k, t in enumerate(run.reached_t):
             ax_err.axvline(t, color="C3", lw=0.8, ls=":", label="target reached" if k == 0 else None)
-        ax_err.set_title(f"distance to the nominal path: mean {100 * err.mean():.2f} cm, max {100 * err.max():.2f} cm ({len(err)} samples)", fontsize="medium")
+        ax_err.set_title(f"path error: mean {100 * err.mean():.2f} cm, max {100 * err.max():.2f} cm ({len(err)} samples)", fontsize="medium")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, fontsize="small")
     ax.set_title(f"{len(run.commands)} commands, {len(run.rejected_t)} frames rejected", fontsize="medium")
     ax_err.set_xlabel("t [s]")
     ax_err.set_ylabel("path error [cm]")
