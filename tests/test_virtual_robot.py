@@ -90,6 +90,14 @@ def test_board_not_answering_after_open(board: str, tmp_path: Path) -> None:
     assert "no boot line" in rows(tmp_path / "run.csv")[-1]["message"]
 
 
+def test_ports_are_exclusive_while_the_plant_holds_them() -> None:
+    from tripedal.hardware import HardwareError, MotorBoard
+
+    with virtual() as vr, HardwarePlant(vr.motor_port, vr.camera_port, HOST):
+        with pytest.raises(HardwareError, match="cannot open the motor board port .* no other program"):
+            MotorBoard(vr.motor_port, HOST)
+
+
 def test_ready_line_never_arriving_ends_with_a_clear_message(tmp_path: Path) -> None:
     with virtual(VirtualFaults(ready_lost_at=2)) as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant:
         plant.execute(GAIT)
