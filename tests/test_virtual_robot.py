@@ -24,7 +24,8 @@ from tripedal.hardware import (
     ReadyTimeout,
     RunLog,
 )
-from tripedal.virtual_robot import VirtualFaults, VirtualRobot, VirtualRobotSettings
+from tripedal.plant import Imperfections
+from tripedal.virtual_robot import SimulatorPhysics, VirtualFaults, VirtualRobot, VirtualRobotSettings
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")
 
@@ -34,9 +35,12 @@ GAIT = (0.0, 30.0, -30.0)
 
 
 @contextmanager
-def virtual(faults: VirtualFaults = VirtualFaults(), **settings: object) -> Iterator[VirtualRobot]:
+def virtual(faults: VirtualFaults = VirtualFaults(), perfect: bool = False, **settings: object) -> Iterator[VirtualRobot]:
+    """A running virtual robot; ``perfect`` drops the drawn imperfections so that step lengths
+    are the model's (about 2 cm per command for GAIT)."""
     opts = {"speed": SPEED, "seed": 7, "faults": faults, **settings}
-    with VirtualRobot(VirtualRobotSettings(**opts)) as vr:  # type: ignore[arg-type]
+    physics = SimulatorPhysics(imperfections=Imperfections.none()) if perfect else None
+    with VirtualRobot(VirtualRobotSettings(**opts), physics) as vr:  # type: ignore[arg-type]
         yield vr
     assert vr.error is None, vr.error
 
@@ -62,14 +66,14 @@ def test_reset_on_open_boot_lines_and_byte_10_as_data() -> None:
 
 
 def test_plant_measures_the_true_motion_and_logs_every_sample(tmp_path: Path) -> None:
-    with virtual() as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant:
+    with virtual(perfect=True) as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant:
         start = plant.observe()
         for _ in range(2):
             samples = plant.execute(GAIT)
         true = vr.pose()
     end = samples[-1]
-    # the translation gait moves along +x (1-2 cm per command with the imperfections); the camera agrees with the truth to ~pixel noise
-    assert end.x - start.x > 0.02 and abs(end.y - start.y) < 0.01
+    # the translation gait moves along +x (about 2 cm per command); the camera agrees with the truth to ~pixel noise
+    assert end.x - start.x > 0.03 and abs(end.y - start.y) < 0.005
     assert math.hypot(end.x - true[0], end.y - true[1]) < 0.004
     assert [s.t for s in samples] == sorted(s.t for s in samples) and len(samples) >= 3
     kinds = [r["kind"] for r in rows(tmp_path / "run.csv")]
@@ -156,12 +160,12 @@ def test_motor_board_rebooting_mid_run_is_detected_and_the_run_recovers(tmp_path
     # reboots are told apart from ready lines by timing: run slower so that CPU load cannot blur it
     speed = 5.0
     host = dataclasses.replace(HOST, speed=speed)
-    with virtual(VirtualFaults(reboot_at=2), speed=speed) as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, host, log=log, on_event=events.append) as plant:
+    with virtual(VirtualFaults(reboot_at=2), perfect=True, speed=speed) as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, host, log=log, on_event=events.append) as plant:
         plant.execute(GAIT)
         after_reboot = plant.execute(GAIT)[-1]
         assert plant.stats.motor_reboots == 1 and vr.boots == 2
         end = plant.execute(GAIT)[-1]  # the board takes commands again
         true = vr.pose()
     assert any("rebooted during command 2" in e for e in events)
-    assert end.x - after_reboot.x > 0.008 and math.hypot(end.x - true[0], end.y - true[1]) < 0.004
+    assert end.x - after_reboot.x > 0.015 and math.hypot(end.x - true[0], end.y - true[1]) < 0.004
     assert any("rebooted" in r["message"] for r in rows(tmp_path / "run.csv") if r["kind"] == "event")
