@@ -38,6 +38,7 @@ def blocks_for(x: float, y: float, xi: float, *, settings: HardwareSettings = S,
 def test_command_bytes_are_amplitude_plus_60_rounded_and_clamped() -> None:
     assert encode_command((0, 30, -30)) == bytes([60, 90, 30])
     assert quantise_amplitudes((12.4, 12.6, -45.0)) == (12, 13, -30)
+    assert quantise_amplitudes((0.5, -0.5, 2.5)) == (1, -1, 3)  # halves away from zero
     # byte 10 (a = -50) is ordinary data when the limit allows it
     assert encode_command((-50, 0, 0), limit_deg=55) == bytes([10, 60, 60])
 

@@ -101,7 +101,7 @@ def test_plot_run_rejects_a_file_that_is_not_a_run_log(tmp_path: Path, capsys: p
 
 
 def test_virtual_robot_command_prints_both_ports_and_stops_on_ctrl_c() -> None:
-    proc = subprocess.Popen([sys.executable, "-m", "tripedal.cli", "virtual-robot", "--speed", "20", "--seed", "1"], stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([sys.executable, "-m", "tripedal.cli", "virtual-robot", "--speed", "20", "--seed", "1", "--fault", "reboot_at=3", "--fault", "garbage_rate=0.5"], stdout=subprocess.PIPE, text=True)
     assert proc.stdout is not None
     motor = proc.stdout.readline().split()[-1]
     camera = proc.stdout.readline().split()[-1]
@@ -111,3 +111,8 @@ def test_virtual_robot_command_prints_both_ports_and_stops_on_ctrl_c() -> None:
     proc.send_signal(signal.SIGINT)
     out, _ = proc.communicate(timeout=10)
     assert proc.returncode == 0 and "stopped after" in out
+
+
+def test_virtual_robot_command_rejects_unknown_faults(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["virtual-robot", "--fault", "gremlins=1"]) == 2
+    assert "allowed names are motor_silent" in capsys.readouterr().err

@@ -210,6 +210,7 @@ def cmd_run(a: argparse.Namespace) -> int:
                 print(f"tripedal run: {e}", file=sys.stderr)
                 return 1
             except KeyboardInterrupt:
+                log.write("event", t_s=plant.now(), message="interrupted by the user before the first command")
                 return 130
             path = polyline(a.waypoints, name="waypoints") if relative is None else relative.translated((start.x, start.y))
             print(f"start at x = {start.x:.4f} m, y = {start.y:.4f} m, xi = {np.degrees(start.xi):.1f} deg; {path.name}: {len(path.targets)} targets", flush=True)

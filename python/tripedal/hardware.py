@@ -48,6 +48,7 @@ __all__ = [
     "NoValidPose",
     "LineCounters",
     "Block",
+    "Frame",
     "PoseEstimate",
     "estimate_pose",
     "encode_command",
@@ -60,6 +61,7 @@ __all__ = [
     "plot_run",
     "LOG_COLUMNS",
     "HardwarePlant",
+    "HardwareStats",
 ]
 
 #: Pixels per metre of the authors' set-up: 263 px between calibration blocks 32 in apart.
@@ -238,6 +240,13 @@ class _LineReader:
             self._lines.append(text)
         return True
 
+    def skip(self, line: str) -> None:
+        """Counts a line the protocol has no place for: stray text or an unexpected number."""
+        if _parse_int(line) is None:
+            self.counters.non_numeric += 1
+        else:
+            self.counters.unexpected += 1
+
     def pop(self) -> Optional[str]:
         """The oldest complete, non-blank line (without line end), or None."""
         return self._lines.popleft() if self._lines else None
@@ -295,7 +304,8 @@ def _sleep_briefly() -> None:
 
 def quantise_amplitudes(amplitudes_deg: Sequence[float], limit_deg: float = 30.0) -> tuple[int, int, int]:
     """What the motor board runs for ``amplitudes_deg`` [deg], shape (3,): each rounded to whole
-    degrees and clamped to ``[-limit_deg, limit_deg]``. Non-finite values raise."""
+    degrees (halves away from zero, as MATLAB's ``round``) and clamped to ``[-limit_deg,
+    limit_deg]``. Non-finite values raise. A simulation can apply it to see the same quantisation."""
     try:
         values = [float(a) for a in amplitudes_deg]
     except (TypeError, ValueError):
@@ -303,7 +313,7 @@ def quantise_amplitudes(amplitudes_deg: Sequence[float], limit_deg: float = 30.0
     if len(values) != 3 or not all(math.isfinite(v) for v in values):
         raise InvalidParameterError(f"amplitudes_deg = {amplitudes_deg!r} is not allowed: three finite numbers [deg]")
     lim = math.floor(limit_deg)
-    return tuple(max(-lim, min(lim, int(round(v)))) for v in values)  # type: ignore[return-value]
+    return tuple(max(-lim, min(lim, int(math.copysign(math.floor(abs(v) + 0.5), v)))) for v in values)  # type: ignore[return-value]
 
 
 def encode_command(amplitudes_deg: Sequence[float], limit_deg: float = 30.0) -> bytes:
@@ -338,8 +348,7 @@ class MotorBoard:
                 if line == "0":
                     self.ready = True
                     return time.monotonic() - start
-                self.reader.counters.non_numeric += _parse_int(line) is None
-                self.reader.counters.unexpected += _parse_int(line) is not None
+                self.reader.skip(line)
         raise BoardNotAnswering(
             f"motor board on {self.url} printed no boot line ('0') within {self.settings.boot_timeout:g} s of opening the port: "
             "check the USB cable and port name, that the motor firmware is flashed, and that the board resets on open (DTR)"
@@ -351,7 +360,7 @@ class MotorBoard:
         if not self.ready:
             raise HardwareError(f"motor board on {self.url}: a command was sent before its ready line (a bug in the caller)")
         self.reader.discard_input()
-        self.reader.write(bytes(a + 60 for a in amplitudes))
+        self.reader.write(encode_command(amplitudes, self.settings.limit_deg))
         self.ready = False
         return amplitudes
 
@@ -362,10 +371,7 @@ class MotorBoard:
             if line == "0":
                 self.ready = True
                 return True
-            if _parse_int(line) is None:
-                self.reader.counters.non_numeric += 1
-            else:
-                self.reader.counters.unexpected += 1
+            self.reader.skip(line)
         return False
 
     def close(self) -> None:
@@ -479,8 +485,7 @@ class CameraBoard:
             while (line := self.reader.pop()) is not None:
                 if self._boot_line(line):
                     return time.monotonic() - start
-                self.reader.counters.non_numeric += _parse_int(line) is None
-                self.reader.counters.unexpected += _parse_int(line) is not None
+                self.reader.skip(line)
         raise BoardNotAnswering(
             f"camera board on {self.url} printed no boot line ('calibration is N') within {self.settings.boot_timeout:g} s of opening the port: "
             "check the USB cable and port name, that the camera firmware is flashed, and the Pixy2 cable"
