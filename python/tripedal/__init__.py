@@ -36,6 +36,9 @@ from .turbulence import WindField
 from .control import Controller, FollowResult, follow_path
 from .experiments import ReproduceSettings, reproduce
 
+# Hardware (issue 5).
+from .hardware import HardwareError, HardwarePlant, HardwareSettings
+
 __version__ = "0.1.0"
 
 __all__ = [
@@ -54,6 +57,9 @@ __all__ = [
     "Normal",
     "Uncertainty",
     "Uniform",
+    "HardwareError",
+    "HardwarePlant",
+    "HardwareSettings",
     "amplitudes_for",
     "build_gait_map",
     "build_monte_carlo_map",
