@@ -77,7 +77,7 @@ def bench_steps() -> None:
         print(f"{'rtol':>8} {'atol':>8} {'accepted':>10} {'rejected':>10} {'nfev':>10} {'theta [deg]':>12}")
         for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
             atol = rtol * 1e-3
-            tr = tp.simulate(robot, gait, 10.0, t_eval=np.arange(11.0), options=tp.SolverOptions(rtol=rtol, atol=atol)).raise_for_status()
+            tr = tp.simulate(robot, gait, 10.0, t_eval=np.arange(11.0), options=tp.SolverOptions(method="rk45", rtol=rtol, atol=atol)).raise_for_status()
             d = tr.state[-1, :2] - tr.state[-2, :2]
             theta = np.degrees(np.arctan2(d[1], d[0]) - tr.state[-2, 4])
             print(f"{rtol:>8.0e} {atol:>8.0e} {tr.naccept:>10d} {tr.nreject:>10d} {tr.nfev:>10d} {theta:>12.4f}")

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from reference_model import make_rhs  # noqa: E402
+from reference_model import ReferenceModel, make_rhs  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
 import tripedal  # noqa: E402
@@ -34,6 +34,7 @@ def main() -> None:
     ap.add_argument("--atol", type=float, default=1e-10)
     ap.add_argument("--eps", type=float, default=1e-4)
     ap.add_argument("--batch", type=int, default=100, help="runs in the batch-scaling measurement")
+    ap.add_argument("--numpy-rhs", action="store_true", help="give SciPy the numpy-style reference right-hand side (np.linalg.solve per call) instead of the plain-float one")
     a = ap.parse_args()
 
     amplitudes = (10.0, 30.0, -30.0)
@@ -49,7 +50,7 @@ def main() -> None:
         times.append(time.perf_counter() - t0)
     rust_t = statistics.median(times)
 
-    rhs = make_rhs(amplitudes, eps=a.eps)
+    rhs = ReferenceModel(amplitudes_deg=amplitudes, eps=a.eps).rhs if a.numpy_rhs else make_rhs(amplitudes, eps=a.eps)
     t0 = time.perf_counter()
     sol = solve_ivp(rhs, (0.0, t_end), np.zeros(6), method="RK45", rtol=a.rtol, atol=a.atol, t_eval=[t_end])
     scipy_t = time.perf_counter() - t0
@@ -58,7 +59,8 @@ def main() -> None:
     print(f"machine: {os.cpu_count()} cores; tripedal median of {a.repeats} runs, SciPy one run")
     print(f"{'solver':<22} {'wall [s]':>10} {'nfev':>10} {'x_end [m]':>14} {'y_end [m]':>14}")
     print(f"{'tripedal RK45 (Rust)':<22} {rust_t:>10.4f} {traj.nfev:>10d} {traj.state[-1, 0]:>14.9f} {traj.state[-1, 1]:>14.9f}")
-    print(f"{'SciPy RK45':<22} {scipy_t:>10.4f} {sol.nfev:>10d} {sol.y[0, -1]:>14.9f} {sol.y[1, -1]:>14.9f}")
+    scipy_name = "SciPy RK45 (numpy f)" if a.numpy_rhs else "SciPy RK45"
+    print(f"{scipy_name:<22} {scipy_t:>10.4f} {sol.nfev:>10d} {sol.y[0, -1]:>14.9f} {sol.y[1, -1]:>14.9f}")
     print(f"speed-up: {scipy_t / rust_t:.0f}x; nfev ratio (tripedal / SciPy): {traj.nfev / sol.nfev:.3f}; "
           f"end-position difference: {np.hypot(traj.state[-1, 0] - sol.y[0, -1], traj.state[-1, 1] - sol.y[1, -1]):.2e} m")
 

@@ -241,6 +241,8 @@ def _load(cls: type, path: PathLike) -> dict[str, Any]:
             f"map file {path} is corrupt: fields {sorted(set(values) ^ names)} are missing or unexpected"
         )
     values["robot"] = _robot_from(values["robot"])
+    for k in ("n_cycles", "transient_cycles"):
+        values[k] = int(values[k])
     return values
 
 
@@ -339,10 +341,7 @@ class GaitMap:
     @classmethod
     def load(cls, path: PathLike) -> "GaitMap":
         """Reads a map written by :meth:`save`; a corrupt or foreign file raises InvalidParameterError."""
-        values = _load(cls, path)
-        for k in ("n_cycles", "transient_cycles"):
-            values[k] = int(values[k])
-        return cls(**values)
+        return cls(**_load(cls, path))
 
     def equals(self, other: "GaitMap") -> bool:
         """True if every array and setting is identical (bit for bit)."""
@@ -613,10 +612,7 @@ class MonteCarloGaitMap:
     @classmethod
     def load(cls, path: PathLike) -> "MonteCarloGaitMap":
         """Reads a file written by :meth:`save`; a corrupt or foreign file raises InvalidParameterError."""
-        values = _load(cls, path)
-        for k in ("n_cycles", "transient_cycles"):
-            values[k] = int(values[k])
-        return cls(**values)
+        return cls(**_load(cls, path))
 
     def plot(self, ax: Optional["Axes"] = None, color: str = "C3", label: Optional[str] = None) -> "Axes":
         """Draws the mean map and the band between the outermost percentiles: theta [deg] vs alpha [deg]."""

@@ -275,6 +275,33 @@ pub fn initial_step<const N: usize, S: OdeSystem<N>>(
         .min(options.max_step)
 }
 
+/// The guards every adaptive loop runs before an attempt: the end reached, the step budget used
+/// up, the step too small. Otherwise the step to try [s] (clipped to `max_step`, and stretched
+/// or shrunk to land on `t_end`) and whether it is the last.
+pub(crate) fn next_attempt(
+    t: f64,
+    h: f64,
+    t_end: f64,
+    attempts: u64,
+    options: &SolverOptions,
+) -> Result<(f64, bool), Termination> {
+    if t >= t_end {
+        return Err(Termination::Finished);
+    }
+    if attempts >= options.max_steps {
+        return Err(Termination::MaxSteps { t, steps: attempts });
+    }
+    if h < options.min_step.max(16.0 * f64::EPSILON * t.abs()) {
+        return Err(Termination::StepTooSmall { t, h });
+    }
+    let h = h.min(options.max_step);
+    if t + h * 1.0001 >= t_end {
+        Ok((t_end - t, true))
+    } else {
+        Ok((h, false))
+    }
+}
+
 /// An accepted Dormand–Prince step with its stages, for dense output.
 pub struct DopriStep<const N: usize> {
     t_old: f64,
@@ -413,36 +440,18 @@ where
     let mut attempts: u64 = 0;
 
     loop {
-        if t >= t_end {
-            return Outcome {
-                termination: Termination::Finished,
-                stats,
-                t,
-                y,
-            };
-        }
-        if attempts >= options.max_steps {
-            return Outcome {
-                termination: Termination::MaxSteps { t, steps: attempts },
-                stats,
-                t,
-                y,
-            };
-        }
-        let min_h = options.min_step.max(16.0 * f64::EPSILON * t.abs());
-        if h < min_h {
-            return Outcome {
-                termination: Termination::StepTooSmall { t, h },
-                stats,
-                t,
-                y,
-            };
-        }
-        h = h.min(options.max_step);
-        let last = t + h * 1.0001 >= t_end;
-        if last {
-            h = t_end - t;
-        }
+        let last;
+        (h, last) = match next_attempt(t, h, t_end, attempts, options) {
+            Ok(attempt) => attempt,
+            Err(termination) => {
+                return Outcome {
+                    termination,
+                    stats,
+                    t,
+                    y,
+                }
+            }
+        };
         attempts += 1;
 
         let k1 = f;

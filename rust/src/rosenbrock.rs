@@ -24,8 +24,8 @@
 //! (Gustafsson's predictive controller), in the same mixed RMS norm as [`crate::ode`].
 
 use crate::ode::{
-    error_norm, initial_step, Control, DenseStep, OdeSystem, Outcome, SolverOptions, Stats,
-    Termination,
+    error_norm, initial_step, next_attempt, Control, DenseStep, OdeSystem, Outcome, SolverOptions,
+    Stats, Termination,
 };
 use nalgebra::{Const, DimMin, SMatrix, SVector};
 
@@ -322,36 +322,18 @@ where
     let mut attempts: u64 = 0;
 
     loop {
-        if t >= t_end {
-            return Outcome {
-                termination: Termination::Finished,
-                stats,
-                t,
-                y,
-            };
-        }
-        if attempts >= options.max_steps {
-            return Outcome {
-                termination: Termination::MaxSteps { t, steps: attempts },
-                stats,
-                t,
-                y,
-            };
-        }
-        let min_h = options.min_step.max(16.0 * f64::EPSILON * t.abs());
-        if h < min_h {
-            return Outcome {
-                termination: Termination::StepTooSmall { t, h },
-                stats,
-                t,
-                y,
-            };
-        }
-        h = h.min(options.max_step);
-        let last = t + h * 1.0001 >= t_end;
-        if last {
-            h = t_end - t;
-        }
+        let last;
+        (h, last) = match next_attempt(t, h, t_end, attempts, options) {
+            Ok(attempt) => attempt,
+            Err(termination) => {
+                return Outcome {
+                    termination,
+                    stats,
+                    t,
+                    y,
+                }
+            }
+        };
         attempts += 1;
 
         // W = I / (h gamma) - J, factorised once for all stages.
