@@ -251,6 +251,24 @@ class _LineReader:
         """The oldest complete, non-blank line (without line end), or None."""
         return self._lines.popleft() if self._lines else None
 
+    def take(self, accept: Callable[[str], bool]) -> bool:
+        """Pops complete lines until one is accepted (True); the others are skipped and counted."""
+        while (line := self.pop()) is not None:
+            if accept(line):
+                return True
+            self.skip(line)
+        return False
+
+    def wait_for(self, accept: Callable[[str], bool], timeout: float) -> Optional[float]:
+        """Reads until a line is accepted: the wall time it took [s], or None after ``timeout`` [s]."""
+        start = time.monotonic()
+        while time.monotonic() < start + timeout:
+            if not self.pump():
+                _sleep_briefly()
+            if self.take(accept):
+                return time.monotonic() - start
+        return None
+
     def end_partial(self) -> None:
         """Drops an unterminated fragment (counted) so the next line starts clean."""
         if self._buf:
@@ -279,6 +297,11 @@ class _LineReader:
             self.port.close()
         except _PORT_ERRORS:
             pass  # already gone; nothing left to release
+
+
+def _is_ready_line(line: str) -> bool:
+    """The motor board's boot and ready line (Arduino ``println(0)``)."""
+    return line == "0"
 
 
 def _parse_int(text: str) -> Optional[int]:
@@ -339,16 +362,10 @@ class MotorBoard:
 
     def wait_boot(self) -> float:
         """Waits for the boot line ``0``; returns the wall time it took [s]."""
-        start = time.monotonic()
-        deadline = start + self.settings.boot_timeout
-        while time.monotonic() < deadline:
-            if not self.reader.pump():
-                _sleep_briefly()
-            while (line := self.reader.pop()) is not None:
-                if line == "0":
-                    self.ready = True
-                    return time.monotonic() - start
-                self.reader.skip(line)
+        elapsed = self.reader.wait_for(_is_ready_line, self.settings.boot_timeout)
+        if elapsed is not None:
+            self.ready = True
+            return elapsed
         raise BoardNotAnswering(
             f"motor board on {self.url} printed no boot line ('0') within {self.settings.boot_timeout:g} s of opening the port: "
             "check the USB cable and port name, that the motor firmware is flashed, and that the board resets on open (DTR)"
@@ -367,11 +384,9 @@ class MotorBoard:
     def poll_ready(self) -> bool:
         """Reads what has arrived; True once the ready line ``0`` is in."""
         self.reader.pump()
-        while (line := self.reader.pop()) is not None:
-            if line == "0":
-                self.ready = True
-                return True
-            self.reader.skip(line)
+        if self.reader.take(_is_ready_line):
+            self.ready = True
+            return True
         return False
 
     def close(self) -> None:
@@ -477,15 +492,9 @@ class CameraBoard:
 
     def wait_boot(self) -> float:
         """Waits for ``calibration is N``; returns the wall time it took [s]."""
-        start = time.monotonic()
-        deadline = start + self.settings.boot_timeout
-        while time.monotonic() < deadline:
-            if not self.reader.pump():
-                _sleep_briefly()
-            while (line := self.reader.pop()) is not None:
-                if self._boot_line(line):
-                    return time.monotonic() - start
-                self.reader.skip(line)
+        elapsed = self.reader.wait_for(self._boot_line, self.settings.boot_timeout)
+        if elapsed is not None:
+            return elapsed
         raise BoardNotAnswering(
             f"camera board on {self.url} printed no boot line ('calibration is N') within {self.settings.boot_timeout:g} s of opening the port: "
             "check the USB cable and port name, that the camera firmware is flashed, and the Pixy2 cable"
