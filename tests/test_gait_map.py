@@ -228,7 +228,9 @@ def test_accuracy_sweep_measures_errors_of_the_selected_gaits() -> None:
     assert 0.05 < rep.max_abs_error_deg < 5.0
     # rotated runs agree to solver accuracy (rtol 1e-6), not bit for bit
     assert rep.error_deg[1] == pytest.approx(rep.error_deg[2], abs=1e-4) == pytest.approx(rep.error_deg[3], abs=1e-4)
-    np.testing.assert_allclose(rep.theta_achieved_deg % 360.0, (rep.theta_command_deg + rep.error_deg) % 360.0)
+    # achieved = command + error as angles (compared across the 0/360 wrap)
+    gap = (rep.theta_achieved_deg - rep.theta_command_deg - rep.error_deg + 180.0) % 360.0 - 180.0
+    np.testing.assert_allclose(gap, 0.0, atol=1e-9)
 
 
 # ---------------------------------------------------------------- CLI

@@ -25,6 +25,9 @@ pub const STATE_DIM: usize = 6;
 pub type State = [f64; STATE_DIM];
 /// Body angles of the hinges `beta_i` [rad], shape (3,).
 pub const HINGE_ANGLES: [f64; N_LIMBS] = [0.0, 2.0 * PI / 3.0, 4.0 * PI / 3.0];
+/// `cos(beta_i)` and `sin(beta_i)`, exact to the last bit, so the hot path needs no trigonometry.
+const HINGE_COS: [f64; N_LIMBS] = [1.0, -0.5, -0.5];
+const HINGE_SIN: [f64; N_LIMBS] = [0.0, 0.866_025_403_784_438_6, -0.866_025_403_784_438_6];
 
 /// Physical parameters of the robot (SI units). Defaults are the paper's robot.
 #[derive(Clone, Debug, PartialEq)]
@@ -97,10 +100,10 @@ impl Robot {
     #[inline]
     pub fn hinges_body(&self) -> [[f64; 2]; N_LIMBS] {
         let mut h = [[0.0; 2]; N_LIMBS];
-        for (hi, beta) in h.iter_mut().zip(HINGE_ANGLES) {
+        for (i, hi) in h.iter_mut().enumerate() {
             *hi = [
-                self.hinge_radius * beta.cos() - self.com_offset[0],
-                self.hinge_radius * beta.sin() - self.com_offset[1],
+                self.hinge_radius * HINGE_COS[i] - self.com_offset[0],
+                self.hinge_radius * HINGE_SIN[i] - self.com_offset[1],
             ];
         }
         h
