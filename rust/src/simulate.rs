@@ -277,8 +277,14 @@ fn run(problem: &Problem, options: &SolverOptions) -> Trajectory {
                 switched_at = Some(explicit.t);
             }
             if stiff && explicit.t < t_end {
+                // One step budget for the whole run, not one per method.
+                let used = explicit.stats.naccept + explicit.stats.nreject;
+                let rest = SolverOptions {
+                    max_steps: options.max_steps.saturating_sub(used).max(1),
+                    ..options.clone()
+                };
                 let implicit =
-                    rosenbrock::integrate(&dynamics, explicit.t, explicit.y, t_end, options, |s| {
+                    rosenbrock::integrate(&dynamics, explicit.t, explicit.y, t_end, &rest, |s| {
                         rec.observe(s)
                     });
                 Outcome {
@@ -375,6 +381,26 @@ mod run_tests {
             let s = simulate(p, &SolverOptions::default()).unwrap();
             assert_eq!(s.state.last(), b.state.last());
         }
+    }
+
+    #[test]
+    fn auto_shares_one_step_budget_between_its_methods() {
+        let mut p = fixtures::translation(3);
+        p.t_eval = Some(fixtures::cycle_times(3, 1.0));
+        let full = simulate(&p, &SolverOptions::default()).unwrap();
+        assert!(full.message.contains("switched"), "{}", full.message);
+        let budget = (full.stats.naccept + full.stats.nreject) / 2;
+        let options = SolverOptions {
+            max_steps: budget,
+            ..Default::default()
+        };
+        let cut = simulate(&p, &options).unwrap();
+        assert_eq!(cut.status, Status::MaxSteps, "{}", cut.message);
+        assert!(
+            cut.stats.naccept + cut.stats.nreject <= budget,
+            "{:?}",
+            cut.stats
+        );
     }
 
     #[test]
