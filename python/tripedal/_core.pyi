@@ -8,9 +8,6 @@ from typing import Optional, Sequence, TypedDict
 import numpy as np
 import numpy.typing as npt
 
-class InvalidParameterError(ValueError):
-    """An input outside its allowed range; the message names it and what is allowed."""
-
 class RobotDict(TypedDict):
     mass: float  # [kg]
     inertia: float  # [kg m^2]

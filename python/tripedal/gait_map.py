@@ -24,7 +24,8 @@ from typing import TYPE_CHECKING, Any, Optional, Protocol, Sequence, Union
 import numpy as np
 
 from .gaits import omnidirectional
-from .model import Gait, InvalidParameterError, Robot, SolverOptions, simulate_batch
+from .exceptions import GaitMapBuildError, InvalidParameterError
+from .model import Gait, Robot, SolverOptions, simulate_batch
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -54,14 +55,6 @@ DEFAULT_MAP_FILE = "default_gait_map.npz"
 _FORMAT = {"GaitMap": "tripedal.GaitMap/1", "MonteCarloGaitMap": "tripedal.MonteCarloGaitMap/1"}
 
 PathLike = Union[str, Path]
-
-
-class GaitMapBuildError(RuntimeError):
-    """Some simulations of a map build failed; ``status`` holds every run's status, shape as the map."""
-
-    def __init__(self, message: str, status: np.ndarray) -> None:
-        super().__init__(message)
-        self.status = status
 
 
 # --------------------------------------------------------------------------------------------

@@ -29,8 +29,8 @@ from typing import IO, Any, Callable, Optional, Sequence, Union
 import numpy as np
 import serial
 
-from .model import InvalidParameterError
-from .plant import CameraSample, PlantError
+from .exceptions import BoardNotAnswering, HardwareError, InvalidParameterError, NoValidPose, PortLost, ReadyTimeout
+from .plant import CameraSample
 
 try:  # termios raises its own error type (not OSError) when a pty vanishes
     import termios
@@ -146,31 +146,6 @@ class HardwareSettings:
     def command_duration(self) -> float:
         """One command in robot time [s]: ``cycles_per_command / frequency``."""
         return self.cycles_per_command / self.frequency
-
-
-# --- errors ---------------------------------------------------------------------------------
-
-
-class HardwareError(PlantError):
-    """A fault of the boards or the link; the message names the port and what to check. A
-    :class:`~tripedal.plant.PlantError`, so :func:`tripedal.control.follow_path` ends the run
-    with it and keeps everything measured."""
-
-
-class BoardNotAnswering(HardwareError):
-    """A board printed no boot line within ``boot_timeout`` after its port was opened."""
-
-
-class ReadyTimeout(HardwareError):
-    """The motor board printed no ready line within a command's duration plus ``ready_margin``."""
-
-
-class PortLost(HardwareError):
-    """A port failed mid-run (cable unplugged, board powered off, device node gone)."""
-
-
-class NoValidPose(HardwareError):
-    """The camera delivered no frame consistent with the robot's markers within ``pose_timeout``."""
 
 
 # --- line reading -----------------------------------------------------------------------------

@@ -14,6 +14,7 @@ from typing import Any, Optional, Sequence, Union
 import numpy as np
 
 from . import _core
+from .exceptions import IntegrationError, InvalidParameterError
 
 __all__ = [
     "Robot",
@@ -29,19 +30,10 @@ __all__ = [
     "METHODS",
 ]
 
-InvalidParameterError = _core.InvalidParameterError
 STATE_COLUMNS = ("x", "y", "vx", "vy", "xi", "omega")
 METHODS = ("auto", "rk45", "rodas5p")
 
 Triple = tuple[float, float, float]
-
-
-class IntegrationError(RuntimeError):
-    """A simulation that did not reach ``t_end``; ``trajectory`` holds what was computed."""
-
-    def __init__(self, trajectory: "Trajectory") -> None:
-        super().__init__(f"simulation failed (status {trajectory.status}): {trajectory.message}")
-        self.trajectory = trajectory
 
 
 def _triple(name: str, value: Any) -> Triple:

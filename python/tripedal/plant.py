@@ -14,7 +14,8 @@ from typing import Optional, Protocol, Sequence
 
 import numpy as np
 
-from .model import Gait, InvalidParameterError, Robot, SolverOptions, simulate
+from .exceptions import InvalidParameterError, PlantError
+from .model import Gait, Robot, SolverOptions, simulate
 from .turbulence import WindField
 
 
@@ -49,11 +50,6 @@ class Plant(Protocol):
     def close(self) -> None:
         """Releases the plant's resources (ports, threads)."""
         ...
-
-
-class PlantError(RuntimeError):
-    """A plant that cannot go on (integration failure, robot out of the camera's view, lost
-    device). :func:`tripedal.control.follow_path` ends the run and keeps what was measured."""
 
 
 #: Pixy2 colour-connected-components frame [px] (width, height).

@@ -31,6 +31,7 @@ const HINGE_SIN: [f64; N_LIMBS] = [0.0, 0.866_025_403_784_438_6, -0.866_025_403_
 
 /// Physical parameters of the robot (SI units). Defaults are the paper's robot.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "python", derive(pyo3::FromPyObject), pyo3(from_item_all))]
 pub struct Robot {
     /// Total mass `M` [kg]. Default 0.888.
     pub mass: f64,
@@ -112,6 +113,7 @@ impl Robot {
 
 /// Sinusoidal actuation `phi_i(t) = offset_i + a_i sin(2 pi f t + psi_i)` (radians inside).
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "python", derive(pyo3::FromPyObject), pyo3(from_item_all))]
 pub struct Gait {
     /// Amplitudes `a_i` [rad], shape (3,). `|a_i| + |offset_i| <= pi/2` (the servo's reach).
     pub amplitudes: [f64; N_LIMBS],
@@ -181,6 +183,7 @@ impl Gait {
 
 /// Wind acting on the body: `w(t, p) = (velocity + gust(t)) * max(0, 1 + gradient . p)`.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "python", derive(pyo3::FromPyObject), pyo3(from_item_all))]
 pub struct Wind {
     /// Mean wind velocity at the world origin [m/s], shape (2,).
     pub velocity: [f64; 2],

@@ -56,6 +56,7 @@ impl Method {
 
 /// Integrator settings. Units follow the state's units; times are seconds.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "python", derive(pyo3::FromPyObject), pyo3(from_item_all))]
 pub struct SolverOptions {
     /// Integrator used by [`crate::simulate`]. Default [`Method::Auto`].
     pub method: Method,

@@ -8,98 +8,70 @@ use crate::model::{Dynamics, Gait, Robot, Wind, STATE_DIM};
 use crate::ode::{Method, SolverOptions};
 use crate::simulate::{simulate_batch, Problem, Trajectory};
 use numpy::ndarray::{Array1, Array2, Array3};
-use numpy::{IntoPyArray, PyReadonlyArray1};
-use pyo3::exceptions::{PyKeyError, PyValueError};
+use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-pyo3::create_exception!(
-    _core,
-    InvalidParameterError,
-    PyValueError,
-    "An input outside its allowed range."
-);
+// The exception is the Python class `tripedal.exceptions.InvalidParameterError`, so it pickles
+// (and comes back from process pools and dask workers) with its `name`, `value`, `allowed`.
+pyo3::import_exception!(tripedal.exceptions, InvalidParameterError);
 
 fn invalid(e: InvalidParameter) -> PyErr {
-    InvalidParameterError::new_err(e.to_string())
+    let message = e.to_string();
+    InvalidParameterError::new_err((message, e.name, e.value, e.allowed))
 }
 
-fn get<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<T> {
-    match d.get_item(key)? {
-        Some(v) => v.extract::<T>().map_err(|e| {
-            let e: PyErr = e.into();
-            PyValueError::new_err(format!("{key}: {e}"))
-        }),
-        None => Err(PyKeyError::new_err(format!("missing key {key:?}"))),
+impl<'a, 'py> FromPyObject<'a, 'py> for Method {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let name: String = obj.extract()?;
+        Method::from_name(&name).map_err(invalid)
     }
 }
 
-fn robot_from(d: &Bound<'_, PyDict>) -> PyResult<Robot> {
-    Ok(Robot {
-        mass: get(d, "mass")?,
-        inertia: get(d, "inertia")?,
-        hinge_radius: get(d, "hinge_radius")?,
-        limb_length: get(d, "limb_length")?,
-        mu: get(d, "mu")?,
-        friction_eps: get(d, "friction_eps")?,
-        gravity: get(d, "gravity")?,
-        com_offset: get(d, "com_offset")?,
+/// Extracts a dict the facade built; a malformed one (missing key, wrong type) is an
+/// `InvalidParameterError` naming the dict and what went wrong, never a bare `KeyError`.
+fn extract<'py, T>(obj: &Bound<'py, PyAny>, name: &str, allowed: &str) -> PyResult<T>
+where
+    for<'a> T: FromPyObject<'a, 'py, Error = PyErr>,
+{
+    let py = obj.py();
+    obj.extract::<T>().map_err(|e| {
+        // A field's own check (the method name) already raised the right error: pass it on.
+        let mut cause = Some(e.clone_ref(py));
+        while let Some(c) = cause {
+            if c.is_instance_of::<InvalidParameterError>(py) {
+                return c;
+            }
+            cause = c.cause(py);
+        }
+        let reason = e.value(py).to_string();
+        invalid(InvalidParameter::new(
+            name,
+            format!(
+                "a malformed {} ({reason})",
+                obj.get_type()
+                    .name()
+                    .map(|n| n.to_string())
+                    .unwrap_or_default()
+            ),
+            allowed,
+        ))
     })
 }
 
-fn gait_from(d: &Bound<'_, PyDict>) -> PyResult<Gait> {
-    Ok(Gait {
-        amplitudes: get(d, "amplitudes")?,
-        frequency: get(d, "frequency")?,
-        phases: get(d, "phases")?,
-        offsets: get(d, "offsets")?,
-    })
-}
+const PROBLEM_KEYS: &str =
+    "a dict with keys robot, gait, wind, state0, t_end, t_eval (see tripedal/_core.pyi)";
+const OPTIONS_KEYS: &str = "a dict with keys method, rtol, atol, first_step, max_step, min_step, max_steps (see tripedal/_core.pyi)";
 
-fn wind_from(d: &Bound<'_, PyDict>) -> PyResult<Wind> {
-    Ok(Wind {
-        velocity: get(d, "velocity")?,
-        density: get(d, "density")?,
-        drag_coefficient: get(d, "drag_coefficient")?,
-        area: get(d, "area")?,
-        gradient: get(d, "gradient")?,
-        gust_times: get(d, "gust_times")?,
-        gust_velocity: get(d, "gust_velocity")?,
-    })
-}
-
-fn options_from(d: &Bound<'_, PyDict>) -> PyResult<SolverOptions> {
-    let method: String = get(d, "method")?;
-    let options = SolverOptions {
-        method: Method::from_name(&method).map_err(invalid)?,
-        rtol: get(d, "rtol")?,
-        atol: get(d, "atol")?,
-        first_step: get(d, "first_step")?,
-        max_step: get(d, "max_step")?,
-        min_step: get(d, "min_step")?,
-        max_steps: get(d, "max_steps")?,
-    };
+fn options_from(d: &Bound<'_, PyAny>) -> PyResult<SolverOptions> {
+    let options: SolverOptions = extract(d, "options", OPTIONS_KEYS)?;
     options.validate().map_err(invalid)?;
     Ok(options)
 }
 
-fn problem_from(d: &Bound<'_, PyDict>) -> PyResult<Problem> {
-    let wind = match d.get_item("wind")? {
-        Some(w) if !w.is_none() => Some(wind_from(w.cast::<PyDict>()?)?),
-        _ => None,
-    };
-    let t_eval = match d.get_item("t_eval")? {
-        Some(t) if !t.is_none() => Some(t.extract::<PyReadonlyArray1<f64>>()?.as_slice()?.to_vec()),
-        _ => None,
-    };
-    Ok(Problem {
-        robot: robot_from(&get(d, "robot")?)?,
-        gait: gait_from(&get(d, "gait")?)?,
-        wind,
-        state0: get(d, "state0")?,
-        t_end: get(d, "t_end")?,
-        t_eval,
-    })
+fn problem_from(d: &Bound<'_, PyAny>) -> PyResult<Problem> {
+    extract(d, "problem", PROBLEM_KEYS)
 }
 
 fn trajectory_to_dict<'py>(py: Python<'py>, traj: Trajectory) -> PyResult<Bound<'py, PyDict>> {
@@ -131,36 +103,52 @@ fn trajectory_to_dict<'py>(py: Python<'py>, traj: Trajectory) -> PyResult<Bound<
 
 /// Raises `InvalidParameterError` if the robot dict is out of range.
 #[pyfunction]
-fn check_robot(robot: &Bound<'_, PyDict>) -> PyResult<()> {
-    robot_from(robot)?.validate().map_err(invalid)
+fn check_robot(robot: &Bound<'_, PyAny>) -> PyResult<()> {
+    let robot: Robot = extract(
+        robot,
+        "robot",
+        "a dict with the fields of RobotDict (tripedal/_core.pyi)",
+    )?;
+    robot.validate().map_err(invalid)
 }
 
 /// Raises `InvalidParameterError` if the gait dict is out of range.
 #[pyfunction]
-fn check_gait(gait: &Bound<'_, PyDict>) -> PyResult<()> {
-    gait_from(gait)?.validate().map_err(invalid)
+fn check_gait(gait: &Bound<'_, PyAny>) -> PyResult<()> {
+    let gait: Gait = extract(
+        gait,
+        "gait",
+        "a dict with the fields of GaitDict (tripedal/_core.pyi)",
+    )?;
+    gait.validate().map_err(invalid)
 }
 
 /// Raises `InvalidParameterError` if the wind dict is out of range.
 #[pyfunction]
-fn check_wind(wind: &Bound<'_, PyDict>) -> PyResult<()> {
-    wind_from(wind)?.validate().map_err(invalid)
+fn check_wind(wind: &Bound<'_, PyAny>) -> PyResult<()> {
+    let wind: Wind = extract(
+        wind,
+        "wind",
+        "a dict with the fields of WindDict (tripedal/_core.pyi)",
+    )?;
+    wind.validate().map_err(invalid)
 }
 
 /// Raises `InvalidParameterError` if the solver-options dict is out of range.
 #[pyfunction]
-fn check_options(options: &Bound<'_, PyDict>) -> PyResult<()> {
+fn check_options(options: &Bound<'_, PyAny>) -> PyResult<()> {
     options_from(options).map(|_| ())
 }
 
 /// `dz/dt` (shape (6,)) and normal forces [N] (shape (3,)) of `problem` at time `t` [s], state `z`.
 #[pyfunction]
 fn derivative(
-    problem: &Bound<'_, PyDict>,
+    problem: &Bound<'_, PyAny>,
     t: f64,
     z: [f64; STATE_DIM],
 ) -> PyResult<([f64; STATE_DIM], [f64; 3])> {
     let p = problem_from(problem)?;
+    p.validate().map_err(invalid)?;
     let d = Dynamics {
         robot: &p.robot,
         gait: &p.gait,
@@ -175,8 +163,8 @@ fn derivative(
 #[pyfunction]
 fn simulate_many<'py>(
     py: Python<'py>,
-    problems: Vec<Bound<'py, PyDict>>,
-    options: &Bound<'py, PyDict>,
+    problems: Vec<Bound<'py, PyAny>>,
+    options: &Bound<'py, PyAny>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
     let options = options_from(options)?;
     let parsed = problems
@@ -190,7 +178,8 @@ fn simulate_many<'py>(
         } else {
             String::new()
         };
-        InvalidParameterError::new_err(format!("{prefix}{e}"))
+        let message = format!("{prefix}{e}");
+        InvalidParameterError::new_err((message, e.name, e.value, e.allowed))
     })?;
     trajectories
         .into_iter()
@@ -200,10 +189,6 @@ fn simulate_many<'py>(
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add(
-        "InvalidParameterError",
-        m.py().get_type::<InvalidParameterError>(),
-    )?;
     m.add_function(wrap_pyfunction!(check_robot, m)?)?;
     m.add_function(wrap_pyfunction!(check_gait, m)?)?;
     m.add_function(wrap_pyfunction!(check_wind, m)?)?;

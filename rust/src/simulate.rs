@@ -11,6 +11,7 @@ use rayon::prelude::*;
 
 /// One simulation: robot, gait, optional wind, initial state, end time and output times.
 #[derive(Clone, Debug)]
+#[cfg_attr(feature = "python", derive(pyo3::FromPyObject), pyo3(from_item_all))]
 pub struct Problem {
     pub robot: Robot,
     pub gait: Gait,
