@@ -39,8 +39,10 @@ def timed(fn: Callable[[], object], repeat: int) -> tuple[float, list[float]]:
 
 def bench_map(repeat: int) -> float:
     med, times = timed(lambda: build_gait_map(progress=False), repeat)
-    print(f"default map: 93 runs x 10 cycles: median {med:.2f} s (runs {', '.join(f'{t:.2f}' for t in times)}), "
-          f"{93 / med:.1f} simulations/s, {930 / med:.1f} cycles/s; target < 10 s: {'met' if med < 10 else 'NOT met'}")
+    print(
+        f"default map: 93 runs x 10 cycles: median {med:.2f} s (runs {', '.join(f'{t:.2f}' for t in times)}), "
+        f"{93 / med:.1f} simulations/s, {930 / med:.1f} cycles/s; target < 10 s: {'met' if med < 10 else 'NOT met'}"
+    )
     return med
 
 
@@ -48,9 +50,11 @@ def bench_mc(repeat: int, n_samples: int, alphas: list[float]) -> None:
     unc = Uncertainty(mu=Normal(0.85, 0.043), amplitude_error_deg=Normal(0.0, 0.5))
     n = n_samples * len(alphas)
     med, times = timed(lambda: build_monte_carlo_map(n_samples, 1, unc, alphas_deg=alphas, progress=False), repeat)
-    print(f"Monte-Carlo: {n_samples} samples x {len(alphas)} alphas = {n} simulations x 10 cycles: median {med:.1f} s "
-          f"(runs {', '.join(f'{t:.1f}' for t in times)}), {n / med:.1f} simulations/s; "
-          f"1000 simulations would take {1000 * med / n:.1f} s, target < 120 s: {'met' if 1000 * med / n < 120 else 'NOT met'}")
+    print(
+        f"Monte-Carlo: {n_samples} samples x {len(alphas)} alphas = {n} simulations x 10 cycles: median {med:.1f} s "
+        f"(runs {', '.join(f'{t:.1f}' for t in times)}), {n / med:.1f} simulations/s; "
+        f"1000 simulations would take {1000 * med / n:.1f} s, target < 120 s: {'met' if 1000 * med / n < 120 else 'NOT met'}"
+    )
 
 
 def bench_scaling(repeat: int) -> None:
@@ -60,7 +64,9 @@ def bench_scaling(repeat: int) -> None:
     for threads in (1, 2):
         env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        out = subprocess.run([sys.executable, __file__, "--only", "map", "--repeat", str(repeat), "--quiet-child"], env=env, check=True, capture_output=True, text=True).stdout
+        out = subprocess.run(
+            [sys.executable, __file__, "--only", "map", "--repeat", str(repeat), "--quiet-child"], env=env, check=True, capture_output=True, text=True
+        ).stdout
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         wall, total = (float(v) for v in out.strip().splitlines()[-1].split())
         cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
@@ -77,7 +83,9 @@ def bench_steps() -> None:
         print(f"{'rtol':>8} {'atol':>8} {'accepted':>10} {'rejected':>10} {'nfev':>10} {'theta [deg]':>12}")
         for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
             atol = rtol * 1e-3
-            tr = tp.simulate(robot, gait, 10.0, t_eval=np.arange(11.0), options=tp.SolverOptions(method="rk45", rtol=rtol, atol=atol)).raise_for_status()
+            tr = tp.simulate(
+                robot, gait, 10.0, t_eval=np.arange(11.0), options=tp.SolverOptions(method="rk45", rtol=rtol, atol=atol)
+            ).raise_for_status()
             d = tr.state[-1, :2] - tr.state[-2, :2]
             theta = np.degrees(np.arctan2(d[1], d[0]) - tr.state[-2, 4])
             print(f"{rtol:>8.0e} {atol:>8.0e} {tr.naccept:>10d} {tr.nreject:>10d} {tr.nfev:>10d} {theta:>12.4f}")

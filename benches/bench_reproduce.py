@@ -33,8 +33,10 @@ def main() -> None:
             times.append(time.perf_counter() - t0)
             commands = sum(run.n_commands for run in r.runs)
         medians[workers] = statistics.median(times)
-        print(f"workers {workers}: median {medians[workers]:.2f} s of {[round(t, 2) for t in times]}; "
-              f"{commands} commands, {1000 * medians[workers] / commands:.2f} ms per command (wall)")
+        print(
+            f"workers {workers}: median {medians[workers]:.2f} s of {[round(t, 2) for t in times]}; "
+            f"{commands} commands, {1000 * medians[workers] / commands:.2f} ms per command (wall)"
+        )
     print(f"speed-up 2 vs 1 thread: {medians[1] / medians[2]:.2f}x")
     per_seed = medians[2] / a.seeds
     print(f"default job (10 seeds, 2 threads): ~{10 * per_seed:.1f} s, target {TARGET_S:.0f} s -> ratio {10 * per_seed / TARGET_S:.2f}")

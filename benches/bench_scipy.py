@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from reference_model import ReferenceModel, make_rhs  # noqa: E402
-from scipy.integrate import solve_ivp  # noqa: E402
+from scipy.integrate import solve_ivp
 
-import tripedal  # noqa: E402
+import tripedal
+from reference_model import ReferenceModel, make_rhs
 
 
 def main() -> None:
@@ -34,7 +34,11 @@ def main() -> None:
     ap.add_argument("--atol", type=float, default=1e-10)
     ap.add_argument("--eps", type=float, default=1e-4)
     ap.add_argument("--batch", type=int, default=100, help="runs in the batch-scaling measurement")
-    ap.add_argument("--numpy-rhs", action="store_true", help="give SciPy the numpy-style reference right-hand side (np.linalg.solve per call) instead of the plain-float one")
+    ap.add_argument(
+        "--numpy-rhs",
+        action="store_true",
+        help="give SciPy the numpy-style reference right-hand side (np.linalg.solve per call) instead of the plain-float one",
+    )
     a = ap.parse_args()
 
     amplitudes = (10.0, 30.0, -30.0)
@@ -61,8 +65,10 @@ def main() -> None:
     print(f"{'tripedal RK45 (Rust)':<22} {rust_t:>10.4f} {traj.nfev:>10d} {traj.state[-1, 0]:>14.9f} {traj.state[-1, 1]:>14.9f}")
     scipy_name = "SciPy RK45 (numpy f)" if a.numpy_rhs else "SciPy RK45"
     print(f"{scipy_name:<22} {scipy_t:>10.4f} {sol.nfev:>10d} {sol.y[0, -1]:>14.9f} {sol.y[1, -1]:>14.9f}")
-    print(f"speed-up: {scipy_t / rust_t:.0f}x; nfev ratio (tripedal / SciPy): {traj.nfev / sol.nfev:.3f}; "
-          f"end-position difference: {np.hypot(traj.state[-1, 0] - sol.y[0, -1], traj.state[-1, 1] - sol.y[1, -1]):.2e} m")
+    print(
+        f"speed-up: {scipy_t / rust_t:.0f}x; nfev ratio (tripedal / SciPy): {traj.nfev / sol.nfev:.3f}; "
+        f"end-position difference: {np.hypot(traj.state[-1, 0] - sol.y[0, -1], traj.state[-1, 1] - sol.y[1, -1]):.2e} m"
+    )
 
     gaits = [tripedal.Gait((float(k % 31), 30.0, -30.0)) for k in range(a.batch)]
     one = tripedal.simulate_batch(robot, gaits[:2], 2.0, t_eval=[2.0], options=options)  # warm-up
@@ -74,8 +80,10 @@ def main() -> None:
     t0 = time.perf_counter()
     tripedal.simulate_batch(robot, gaits, 2.0, t_eval=[2.0], options=options)
     parallel = time.perf_counter() - t0
-    print(f"batch of {a.batch} x 2 cycles: one at a time {serial:.3f} s, simulate_batch {parallel:.3f} s "
-          f"({serial / parallel:.2f}x on {os.cpu_count()} cores)")
+    print(
+        f"batch of {a.batch} x 2 cycles: one at a time {serial:.3f} s, simulate_batch {parallel:.3f} s "
+        f"({serial / parallel:.2f}x on {os.cpu_count()} cores)"
+    )
 
 
 if __name__ == "__main__":

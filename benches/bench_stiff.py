@@ -29,7 +29,7 @@ import numpy as np
 import tripedal as tp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-from reference_model import make_rhs  # noqa: E402
+from reference_model import make_rhs
 
 AMPLITUDES = (10.0, 30.0, -30.0)
 T_END = 10.0
@@ -117,7 +117,9 @@ def numbalsoda_solver(eps: float) -> Optional[Callable[[float, float], np.ndarra
 
 def print_table(rows: list[dict[str, Any]], reference: np.ndarray, base: str) -> None:
     base_wall = next((r["wall"] for r in rows if r["name"] == base), None)
-    print(f"{'integrator':<22} {'wall [ms]':>10} {'nfev':>10} {'njev':>7} {'x_end [m]':>13} {'y_end [m]':>13} {'|err| [m]':>9} {'vs ' + base:>22}  note")
+    print(
+        f"{'integrator':<22} {'wall [ms]':>10} {'nfev':>10} {'njev':>7} {'x_end [m]':>13} {'y_end [m]':>13} {'|err| [m]':>9} {'vs ' + base:>22}  note"
+    )
     for r in rows:
         end = r["end"]
         pos = f"{end[0]:13.9f} {end[1]:13.9f} {np.hypot(*(end - reference)):9.1e}" if end is not None else f"{'-':>13} {'-':>13} {'-':>9}"
@@ -130,21 +132,37 @@ def print_table(rows: list[dict[str, Any]], reference: np.ndarray, base: str) ->
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeats", type=int, default=5, help="timed runs per row; the median is printed (default 5)")
-    parser.add_argument("--scipy-rk45-span", type=float, default=1.0, help="seconds SciPy RK45 integrates at eps 1e-4 (default 1, time scaled to 10 s; 10 runs it fully)")
+    parser.add_argument(
+        "--scipy-rk45-span",
+        type=float,
+        default=1.0,
+        help="seconds SciPy RK45 integrates at eps 1e-4 (default 1, time scaled to 10 s; 10 runs it fully)",
+    )
     parser.add_argument("--quick", action="store_true", help="eps 1e-4 only, no SciPy RK45")
     a = parser.parse_args()
     print(f"gait {AMPLITUDES} deg, 1 Hz, mu 0.85, {T_END:g} s from rest, rtol {RTOL:g}, atol {ATOL:g}; medians of {a.repeats} runs")
     nbsolve_by_eps = {}
     summary = []
     for eps in (1e-4,) if a.quick else (1e-4, 1e-5, 1e-6):
-        ref = tp.simulate(tp.Robot(friction_eps=eps), tp.Gait(AMPLITUDES), T_END, t_eval=[T_END], options=tp.SolverOptions(method="rodas5p", rtol=1e-12, atol=1e-14)).state[-1, :2]
+        ref = tp.simulate(
+            tp.Robot(friction_eps=eps), tp.Gait(AMPLITUDES), T_END, t_eval=[T_END], options=tp.SolverOptions(method="rodas5p", rtol=1e-12, atol=1e-14)
+        ).state[-1, :2]
         print(f"\n== eps = {eps:g} m/s (reference end position: rodas5p at rtol 1e-12: {ref[0]:.10f}, {ref[1]:.10f} m)")
         rows = [tripedal_row(m, eps, a.repeats) for m in ("rodas5p", "auto")]
         rows.append(tripedal_row("rk45", eps, 1 if eps < 1e-4 else a.repeats))
         nbsolve = numbalsoda_solver(eps)
         nbsolve_by_eps[eps] = nbsolve
         if nbsolve is None:
-            rows.append(dict(name="numbalsoda LSODA", wall=math.nan, nfev=None, njev=None, end=None, note="skipped: numba/numbalsoda not installed (pip install numba numbalsoda)"))
+            rows.append(
+                dict(
+                    name="numbalsoda LSODA",
+                    wall=math.nan,
+                    nfev=None,
+                    njev=None,
+                    end=None,
+                    note="skipped: numba/numbalsoda not installed (pip install numba numbalsoda)",
+                )
+            )
         else:
             wall, end = median_time(lambda: nbsolve(RTOL, ATOL), a.repeats)
             rows.append(dict(name="numbalsoda LSODA", wall=wall, nfev=None, njev=None, end=end[:2], note="numba cfunc rhs; counters not exposed"))
@@ -159,10 +177,14 @@ def main() -> None:
         base = summary[0][1]
         print("\n== rodas5p cost scaling with eps (rtol 1e-8)")
         for eps, row in summary:
-            print(f"eps {eps:g}: {1e3 * row['wall']:.2f} ms, nfev {row['nfev']}, njev {row['njev']} -> {row['wall'] / base['wall']:.2f}x time, {row['nfev'] / base['nfev']:.2f}x nfev of eps 1e-4")
+            print(
+                f"eps {eps:g}: {1e3 * row['wall']:.2f} ms, nfev {row['nfev']}, njev {row['njev']} -> {row['wall'] / base['wall']:.2f}x time, {row['nfev'] / base['nfev']:.2f}x nfev of eps 1e-4"
+            )
 
     eps = 1e-4
-    ref = tp.simulate(tp.Robot(friction_eps=eps), tp.Gait(AMPLITUDES), T_END, t_eval=[T_END], options=tp.SolverOptions(method="rodas5p", rtol=1e-12, atol=1e-14)).state[-1, :2]
+    ref = tp.simulate(
+        tp.Robot(friction_eps=eps), tp.Gait(AMPLITUDES), T_END, t_eval=[T_END], options=tp.SolverOptions(method="rodas5p", rtol=1e-12, atol=1e-14)
+    ).state[-1, :2]
     print(f"\n== work-precision at eps {eps:g} (equal accuracy): end-position error [m] and median wall time [ms]")
     print(f"{'rtol (atol = rtol/100)':>22} {'rodas5p err':>12} {'rodas5p ms':>11} {'numbalsoda err':>15} {'numbalsoda ms':>14}")
     for rtol in (1e-5, 1e-6, 1e-7, 1e-8, 1e-9):

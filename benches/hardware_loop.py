@@ -51,7 +51,21 @@ def physics_per_command(n: int = 10) -> list[float]:
 def host_overhead(speed: float = 5.0) -> list[float]:
     with tempfile.TemporaryDirectory() as tmp, VirtualRobot(VirtualRobotSettings(speed=speed, seed=3)) as vr:
         log = Path(tmp) / "run.csv"
-        cli.main(["run", "--motor-port", vr.motor_port, "--camera-port", vr.camera_port, "--speed", str(speed), "--log", str(log), "--path", "rectangle:0.06,0.04"])
+        cli.main(
+            [
+                "run",
+                "--motor-port",
+                vr.motor_port,
+                "--camera-port",
+                vr.camera_port,
+                "--speed",
+                str(speed),
+                "--log",
+                str(log),
+                "--path",
+                "rectangle:0.06,0.04",
+            ]
+        )
         rows = list(csv.DictReader(log.open()))
     out, ready_wall = [], None
     for r in rows:

@@ -36,8 +36,10 @@ def plot_monte_carlo(path: str, n_samples: int) -> None:
         t0 = time.perf_counter()
         unc = Uncertainty(mu=Normal(mu, std), amplitude_error_deg=Normal(0.0, 0.5))
         mc = build_monte_carlo_map(n_samples, 0, unc, alphas_deg=np.arange(0, 31, 2), options=OPTIONS)
-        print(f"Monte-Carlo mu {mu} +- {std}: {n_samples} x 16 runs in {time.perf_counter() - t0:.1f} s, "
-              f"widest 2.5-97.5 % band {np.max(np.ptp(mc.theta_percentiles_deg[[0, -1]], axis=0)):.2f} deg")
+        print(
+            f"Monte-Carlo mu {mu} +- {std}: {n_samples} x 16 runs in {time.perf_counter() - t0:.1f} s, "
+            f"widest 2.5-97.5 % band {np.max(np.ptp(mc.theta_percentiles_deg[[0, -1]], axis=0)):.2f} deg"
+        )
         mc.plot(ax, color=f"C{3 * i}", label=f"mu {mu} +- {std}")
     ax.set_title(f"Monte-Carlo gait map, amplitude error 0.5 deg, {n_samples} samples")
     save(ax, path)

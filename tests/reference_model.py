@@ -7,13 +7,13 @@
   side one would write in Python; the benchmarks give it to SciPy so speed ratios are fair.
 """
 
-
 from __future__ import annotations
 
 import cmath
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Callable, Optional, Sequence
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -72,6 +72,7 @@ class ReferenceModel:
             offsets.append(self.hinge_radius * cmath.exp(1j * (xi + beta)) + self.limb_length * cmath.exp(1j * (xi + beta + phi)))
         a_mat = np.array([[1.0, 1.0, 1.0], [d.real for d in offsets], [d.imag for d in offsets]])
         return np.linalg.solve(a_mat, np.array([self.mass * self.gravity, 0.0, 0.0]))
+
 
 RHS = Callable[[float, Sequence[float]], list[float]]
 

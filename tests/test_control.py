@@ -7,7 +7,7 @@ commanded direction), so they test the loop and the control law, not the robot's
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import pytest
@@ -160,7 +160,9 @@ def test_the_command_limit_and_a_failing_plant_end_the_run_keeping_the_samples()
     assert len(r.samples) == 1 + 2 * 4
 
 
-@pytest.mark.parametrize("kwargs, words", [({"reach_radius": -0.01}, "reach_radius"), ({"reach_radius": 0.0}, "reach_radius"), ({"max_commands": 0}, "max_commands")])
+@pytest.mark.parametrize(
+    "kwargs, words", [({"reach_radius": -0.01}, "reach_radius"), ({"reach_radius": 0.0}, "reach_radius"), ({"max_commands": 0}, "max_commands")]
+)
 def test_bad_loop_settings(kwargs: dict, words: str) -> None:
     with pytest.raises(InvalidParameterError, match=words):
         follow_path(CrawlPlant(), rectangle(), Controller.basic(select=encode), **kwargs)

@@ -9,12 +9,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from reference_model import ReferenceModel
 from scipy.integrate import solve_ivp
 
 import tripedal
-from tripedal import Gait, Robot, SolverOptions, Wind, simulate, simulate_batch
-from tripedal import _core
+from reference_model import ReferenceModel
+from tripedal import Gait, Robot, SolverOptions, Wind, _core, simulate, simulate_batch
 
 TIGHT = dict(rtol=1e-8, atol=1e-10)
 

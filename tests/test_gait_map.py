@@ -111,8 +111,13 @@ def test_shipped_map_equals_a_fresh_build_of_some_of_its_runs() -> None:
     opts = tp.SolverOptions(**shipped.options)
     picks = [0, 17]  # alpha 0 and 17 deg at mu 0.59: 2 runs of the shipped 10 cycles
     fresh = build_gait_map(
-        shipped.robot, mus=shipped.mus[1:2], alphas_deg=shipped.alphas_deg[picks], n_cycles=shipped.n_cycles,
-        transient_cycles=shipped.transient_cycles, options=opts, progress=False,
+        shipped.robot,
+        mus=shipped.mus[1:2],
+        alphas_deg=shipped.alphas_deg[picks],
+        n_cycles=shipped.n_cycles,
+        transient_cycles=shipped.transient_cycles,
+        options=opts,
+        progress=False,
     )
     assert np.array_equal(fresh.cycle_theta_deg[0], shipped.cycle_theta_deg[1, picks])
     assert np.array_equal(fresh.step_length_m[0], shipped.step_length_m[1, picks])
@@ -137,8 +142,12 @@ from tripedal.gait_map import (  # noqa: E402
 )
 
 MC_UNCERTAINTY = Uncertainty(
-    mu=Normal(0.85, 0.043), mass=Normal(0.888, 0.01), inertia=Uniform(0.9e-3, 1.1e-3),
-    limb_length=Normal(0.075, 0.001), hinge_radius=Normal(0.05, 0.001), amplitude_error_deg=Normal(0.0, 0.5),
+    mu=Normal(0.85, 0.043),
+    mass=Normal(0.888, 0.01),
+    inertia=Uniform(0.9e-3, 1.1e-3),
+    limb_length=Normal(0.075, 0.001),
+    hinge_radius=Normal(0.05, 0.001),
+    amplitude_error_deg=Normal(0.0, 0.5),
 )
 MC_ARGS = dict(alphas_deg=[0.0, 20.0], n_cycles=3, transient_cycles=1, progress=False)
 
@@ -192,8 +201,13 @@ def test_dask_local_cluster_matches_the_local_build_bit_for_bit(small_map: GaitM
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
         with distributed.Client(cluster) as client:
             remote = build_gait_map(
-                mus=(0.33, 0.87), alphas_deg=[0.0, 10.0, 20.0, 30.0], n_cycles=3, transient_cycles=1,
-                progress=False, executor=client.get_executor(), chunk_size=3,
+                mus=(0.33, 0.87),
+                alphas_deg=[0.0, 10.0, 20.0, 30.0],
+                n_cycles=3,
+                transient_cycles=1,
+                progress=False,
+                executor=client.get_executor(),
+                chunk_size=3,
             )
     assert remote.equals(small_map)
 
@@ -240,7 +254,9 @@ from tripedal import cli  # noqa: E402
 
 def test_cli_builds_prints_saves_and_plots(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out, png = tmp_path / "map.npz", tmp_path / "map.png"
-    code = cli.main(["gait-map", "--mu", "0.33,0.87", "--alphas", "0:30:15", "--cycles", "2", "--transient", "1", "--out", str(out), "--plot", str(png)])
+    code = cli.main(
+        ["gait-map", "--mu", "0.33,0.87", "--alphas", "0:30:15", "--cycles", "2", "--transient", "1", "--out", str(out), "--plot", str(png)]
+    )
     text = capsys.readouterr().out
     assert code == 0 and "M_avg [deg]" in text and "theta mu=0.33" in text
     loaded = GaitMap.load(out)
@@ -252,7 +268,9 @@ def test_cli_builds_prints_saves_and_plots(tmp_path: Path, capsys: pytest.Captur
 
 def test_cli_monte_carlo_and_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "mc.npz"
-    code = cli.main(["gait-map", "--mu", "0.85", "--alphas", "0,20", "--cycles", "2", "--transient", "1", "--monte-carlo", "2", "--seed", "5", "--out", str(out)])
+    code = cli.main(
+        ["gait-map", "--mu", "0.85", "--alphas", "0,20", "--cycles", "2", "--transient", "1", "--monte-carlo", "2", "--seed", "5", "--out", str(out)]
+    )
     assert code == 0 and "97.5%" in capsys.readouterr().out
     assert MonteCarloGaitMap.load(out).n_samples == 2
     assert cli.main(["gait-map", "--alphas", "0,95"]) == 2

@@ -49,7 +49,10 @@ def test_bad_amplitudes_raise_before_sending(bad: object) -> None:
         quantise_amplitudes(bad)  # type: ignore[arg-type]
 
 
-@pytest.mark.parametrize("change", [{"limit_deg": 60}, {"speed": 0}, {"frame_gap": float("nan")}, {"reboot_fraction": 1.0}, {"marker_signature": 2}, {"cycles_per_command": 0}])
+@pytest.mark.parametrize(
+    "change",
+    [{"limit_deg": 60}, {"speed": 0}, {"frame_gap": float("nan")}, {"reboot_fraction": 1.0}, {"marker_signature": 2}, {"cycles_per_command": 0}],
+)
 def test_settings_reject_values_that_break_the_protocol(change: dict) -> None:
     with pytest.raises(InvalidParameterError, match=next(iter(change))):
         HardwareSettings(**change)

@@ -24,7 +24,22 @@ SPEED = 25
 
 
 def run_args(vr: VirtualRobot, log: Path, *extra: str) -> list[str]:
-    return ["run", "--motor-port", vr.motor_port, "--camera-port", vr.camera_port, "--speed", str(SPEED), "--frame-gap", "0.02", "--boot-timeout", "0.5", "--log", str(log), *extra]
+    return [
+        "run",
+        "--motor-port",
+        vr.motor_port,
+        "--camera-port",
+        vr.camera_port,
+        "--speed",
+        str(SPEED),
+        "--frame-gap",
+        "0.02",
+        "--boot-timeout",
+        "0.5",
+        "--log",
+        str(log),
+        *extra,
+    ]
 
 
 def test_run_reaches_every_target_of_a_rectangle_and_plot_run_draws_it(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -71,7 +86,12 @@ def test_run_running_out_of_commands_exits_1_and_keeps_the_log(tmp_path: Path, c
 def test_ctrl_c_stops_sending_and_closes_both_ports(tmp_path: Path) -> None:
     log = tmp_path / "run.csv"
     with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=6)) as vr:
-        proc = subprocess.Popen([sys.executable, "-m", "tripedal.cli", *run_args(vr, log, "--path", "rectangle:0.3,0.2")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "tripedal.cli", *run_args(vr, log, "--path", "rectangle:0.3,0.2")],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         deadline = time.monotonic() + 30
         while len(vr.commands) < 2 and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.01)
@@ -101,7 +121,24 @@ def test_plot_run_rejects_a_file_that_is_not_a_run_log(tmp_path: Path, capsys: p
 
 
 def test_virtual_robot_command_prints_both_ports_and_stops_on_ctrl_c() -> None:
-    proc = subprocess.Popen([sys.executable, "-m", "tripedal.cli", "virtual-robot", "--speed", "20", "--seed", "1", "--fault", "reboot_at=3", "--fault", "garbage_rate=0.5"], stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "tripedal.cli",
+            "virtual-robot",
+            "--speed",
+            "20",
+            "--seed",
+            "1",
+            "--fault",
+            "reboot_at=3",
+            "--fault",
+            "garbage_rate=0.5",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     assert proc.stdout is not None
     motor = proc.stdout.readline().split()[-1]
     camera = proc.stdout.readline().split()[-1]

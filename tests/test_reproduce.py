@@ -13,7 +13,7 @@ import pytest
 
 from tripedal import InvalidParameterError
 from tripedal.control import default_selector
-from tripedal.experiments import CONDITIONS, PAPER_REDUCTION_PCT, PAPER_TABLE_III, Reproduction, ReproduceSettings, reproduce, run_one
+from tripedal.experiments import CONDITIONS, PAPER_REDUCTION_PCT, PAPER_TABLE_III, ReproduceSettings, Reproduction, reproduce, run_one
 
 SETTINGS = ReproduceSettings(seeds=2, workers=2, max_commands=60)
 
@@ -66,7 +66,10 @@ def test_figure_is_written(result: Reproduction, tmp_path: FilePath) -> None:
     assert out.stat().st_size > 20_000
 
 
-@pytest.mark.parametrize("kwargs, words", [({"seeds": 0}, "seeds"), ({"wind": "gale"}, "wind"), ({"kp_deg_per_cm": -1.0}, "kp_deg_per_cm"), ({"rectangle_m": (0.0, 0.05)}, "width")])
+@pytest.mark.parametrize(
+    "kwargs, words",
+    [({"seeds": 0}, "seeds"), ({"wind": "gale"}, "wind"), ({"kp_deg_per_cm": -1.0}, "kp_deg_per_cm"), ({"rectangle_m": (0.0, 0.05)}, "width")],
+)
 def test_bad_settings(kwargs: dict, words: str) -> None:
     with pytest.raises(InvalidParameterError, match=words):
         ReproduceSettings(**kwargs)

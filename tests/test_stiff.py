@@ -13,7 +13,7 @@ import tripedal as tp
 from tripedal.cli import main
 
 sys.path.insert(0, str(Path(__file__).parent))
-from reference_model import make_rhs  # noqa: E402
+from reference_model import make_rhs
 
 TIGHT = dict(rtol=1e-8, atol=1e-10)
 

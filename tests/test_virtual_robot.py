@@ -103,7 +103,11 @@ def test_ports_are_exclusive_while_the_plant_holds_them() -> None:
 
 
 def test_ready_line_never_arriving_ends_with_a_clear_message(tmp_path: Path) -> None:
-    with virtual(VirtualFaults(ready_lost_at=2)) as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant:
+    with (
+        virtual(VirtualFaults(ready_lost_at=2)) as vr,
+        RunLog(tmp_path / "run.csv") as log,
+        HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant,
+    ):
         plant.execute(GAIT)
         t = time.monotonic()
         with pytest.raises(ReadyTimeout, match="no ready line .* command 2"):
@@ -122,7 +126,11 @@ def test_bad_frames_are_rejected_or_repaired_and_the_run_carries_on(tmp_path: Pa
         logged = rows(tmp_path / "run.csv")
         return {int(r["blocks"]) for r in logged if r["kind"] == "rejected"}, {int(r["blocks"]) for r in logged if r["kind"] == "sample"}
 
-    with virtual(faults, missing_rate=0.1, extra_rate=0.4) as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant:
+    with (
+        virtual(faults, missing_rate=0.1, extra_rate=0.4) as vr,
+        RunLog(tmp_path / "run.csv") as log,
+        HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant,
+    ):
         for _ in range(12):  # until every kind of bad frame has come by (the frame count varies with CPU load)
             end = plant.execute(GAIT)[-1]
             true = vr.pose()
@@ -139,7 +147,11 @@ def test_bad_frames_are_rejected_or_repaired_and_the_run_carries_on(tmp_path: Pa
 
 
 def test_camera_never_seeing_the_robot_ends_with_no_valid_pose(tmp_path: Path) -> None:
-    with virtual(VirtualFaults(empty_rate=1.0)) as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant:
+    with (
+        virtual(VirtualFaults(empty_rate=1.0)) as vr,
+        RunLog(tmp_path / "run.csv") as log,
+        HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant,
+    ):
         with pytest.raises(NoValidPose, match="no frame showed the robot's three markers"):
             plant.execute(GAIT)
         logged = rows(tmp_path / "run.csv")
@@ -165,7 +177,11 @@ def test_motor_board_rebooting_mid_run_is_detected_and_the_run_recovers(tmp_path
     # reboots are told apart from ready lines by timing: run slower so that CPU load cannot blur it
     speed = 5.0
     host = dataclasses.replace(HOST, speed=speed)
-    with virtual(VirtualFaults(reboot_at=2), perfect=True, speed=speed) as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, host, log=log, on_event=events.append) as plant:
+    with (
+        virtual(VirtualFaults(reboot_at=2), perfect=True, speed=speed) as vr,
+        RunLog(tmp_path / "run.csv") as log,
+        HardwarePlant(vr.motor_port, vr.camera_port, host, log=log, on_event=events.append) as plant,
+    ):
         plant.execute(GAIT)
         after_reboot = plant.execute(GAIT)[-1]
         assert plant.stats.motor_reboots == 1 and vr.boots == 2

@@ -4,19 +4,8 @@ The model is that of Hermes, McLaughlin, Luhar and Nguyen, "Locomotion and Contr
 Friction-Driven Tripedal Robot". Physics and integration run in Rust (``tripedal._core``).
 """
 
-from .model import (
-    STATE_COLUMNS,
-    Gait,
-    IntegrationError,
-    InvalidParameterError,
-    Robot,
-    SolverOptions,
-    Trajectory,
-    Wind,
-    simulate,
-    simulate_batch,
-)
-from .gaits import amplitudes_for, omnidirectional, rotation, select_amplitudes, select_gait, translation, zone_for
+from .control import Controller, FollowResult, follow_path
+from .experiments import ReproduceSettings, reproduce
 from .gait_map import (
     GaitMap,
     MonteCarloGaitMap,
@@ -29,59 +18,70 @@ from .gait_map import (
     estimate_mu,
     omnidirectional_accuracy,
 )
+from .gaits import amplitudes_for, omnidirectional, rotation, select_amplitudes, select_gait, translation, zone_for
+
+# Hardware (issue 5).
+from .hardware import HardwareError, HardwarePlant, HardwareSettings
+from .model import (
+    STATE_COLUMNS,
+    Gait,
+    IntegrationError,
+    InvalidParameterError,
+    Robot,
+    SolverOptions,
+    Trajectory,
+    Wind,
+    simulate,
+    simulate_batch,
+)
 
 # Path following (issue 4).
 from .plant import CameraSample, Imperfections, Plant, PlantError, SimulatedPlant
 from .turbulence import WindField
-from .control import Controller, FollowResult, follow_path
-from .experiments import ReproduceSettings, reproduce
-
-# Hardware (issue 5).
-from .hardware import HardwareError, HardwarePlant, HardwareSettings
 
 __version__ = "0.1.0"
 
 __all__ = [
     "STATE_COLUMNS",
+    "CameraSample",
+    "Controller",
+    "FollowResult",
     "Gait",
-    "IntegrationError",
-    "InvalidParameterError",
-    "Robot",
-    "SolverOptions",
-    "Trajectory",
-    "Wind",
-    "simulate",
-    "simulate_batch",
     "GaitMap",
-    "MonteCarloGaitMap",
-    "Normal",
-    "Uncertainty",
-    "Uniform",
     "HardwareError",
     "HardwarePlant",
     "HardwareSettings",
+    "Imperfections",
+    "IntegrationError",
+    "InvalidParameterError",
+    "MonteCarloGaitMap",
+    "Normal",
+    "Plant",
+    "PlantError",
+    "ReproduceSettings",
+    "Robot",
+    "SimulatedPlant",
+    "SolverOptions",
+    "Trajectory",
+    "Uncertainty",
+    "Uniform",
+    "Wind",
+    "WindField",
+    "__version__",
     "amplitudes_for",
     "build_gait_map",
     "build_monte_carlo_map",
     "default_gait_map",
     "estimate_mu",
-    "omnidirectional_accuracy",
+    "follow_path",
     "omnidirectional",
+    "omnidirectional_accuracy",
+    "reproduce",
     "rotation",
     "select_amplitudes",
     "select_gait",
+    "simulate",
+    "simulate_batch",
     "translation",
     "zone_for",
-    "CameraSample",
-    "Controller",
-    "FollowResult",
-    "Imperfections",
-    "Plant",
-    "PlantError",
-    "ReproduceSettings",
-    "SimulatedPlant",
-    "WindField",
-    "follow_path",
-    "reproduce",
-    "__version__",
 ]

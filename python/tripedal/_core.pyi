@@ -3,7 +3,8 @@
 Inputs are the plain dicts that the facade in ``tripedal.model`` builds; SI units, radians.
 """
 
-from typing import Optional, Sequence, TypedDict
+from collections.abc import Sequence
+from typing import Optional, TypedDict
 
 import numpy as np
 import numpy.typing as npt
@@ -70,5 +71,6 @@ def check_wind(wind: WindDict) -> None: ...
 def check_options(options: OptionsDict) -> None: ...
 def derivative(problem: ProblemDict, t: float, z: Sequence[float]) -> tuple[list[float], list[float]]:
     """dz/dt, shape (6,), and normal forces [N], shape (3,)."""
+
 def simulate_many(problems: Sequence[ProblemDict], options: OptionsDict) -> list[TrajectoryDict]:
     """Runs every problem in parallel with the GIL released."""

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Callable, Optional, Sequence
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -74,7 +75,9 @@ def cmd_simulate(a: argparse.Namespace) -> int:
     t_end = a.cycles * gait.period
     t_eval = np.linspace(0.0, t_end, a.cycles * a.samples_per_cycle + 1)
     traj = simulate(robot, gait, t_end, t_eval=t_eval, wind=wind, options=options)
-    print(f"gait a = {list(gait.amplitudes_deg)} deg, phases = {list(gait.phases_deg)} deg, f = {gait.frequency} Hz, mu = {robot.mu}, eps = {robot.friction_eps} m/s")
+    print(
+        f"gait a = {list(gait.amplitudes_deg)} deg, phases = {list(gait.phases_deg)} deg, f = {gait.frequency} Hz, mu = {robot.mu}, eps = {robot.friction_eps} m/s"
+    )
     print(f"method {options.method}, status {traj.status}: {traj.message}")
     print(f"nfev = {traj.nfev}, njev = {traj.njev}, nlu = {traj.nlu}, steps = {traj.naccept} accepted + {traj.nreject} rejected")
     print(f"{'cycle':>5} {'step [cm]':>10} {'direction [deg]':>16} {'turn [deg]':>11}")
@@ -129,9 +132,18 @@ def cmd_gait_map(a: argparse.Namespace) -> int:
     if a.monte_carlo:
         print(f"Monte-Carlo gait map: {a.monte_carlo} samples per mu, seed {a.seed}, mu std {a.mu_std}, amplitude std {a.amplitude_std} deg")
         lo, hi = maps[0].percentiles[0], maps[0].percentiles[-1]
-        print(f"{'alpha [deg]':>11}" + "".join(f" | {'mu=' + format(mu, 'g') + ' mean':>14} {f'{lo:g}%':>8} {f'{hi:g}%':>8}" for mu in a.mu) + "   (theta [deg])")
+        print(
+            f"{'alpha [deg]':>11}"
+            + "".join(f" | {'mu=' + format(mu, 'g') + ' mean':>14} {f'{lo:g}%':>8} {f'{hi:g}%':>8}" for mu in a.mu)
+            + "   (theta [deg])"
+        )
         for j, alpha in enumerate(maps[0].alphas_deg):
-            print(f"{alpha:>11.2f}" + "".join(f" | {m.theta_mean_deg[j]:>14.3f} {m.theta_percentiles_deg[0, j]:>8.3f} {m.theta_percentiles_deg[-1, j]:>8.3f}" for m in maps))
+            print(
+                f"{alpha:>11.2f}"
+                + "".join(
+                    f" | {m.theta_mean_deg[j]:>14.3f} {m.theta_percentiles_deg[0, j]:>8.3f} {m.theta_percentiles_deg[-1, j]:>8.3f}" for m in maps
+                )
+            )
         failed = sum(m.n_failed for m in maps)
         if failed:
             print(f"{failed} runs failed and were left out")
@@ -214,7 +226,10 @@ def cmd_run(a: argparse.Namespace) -> int:
                 log.write("event", t_s=plant.now(), message="interrupted by the user before the first command")
                 return 130
             path = polyline(a.waypoints, name="waypoints") if relative is None else relative.translated((start.x, start.y))
-            print(f"start at x = {start.x:.4f} m, y = {start.y:.4f} m, xi = {np.degrees(start.xi):.1f} deg; {path.name}: {len(path.targets)} targets", flush=True)
+            print(
+                f"start at x = {start.x:.4f} m, y = {start.y:.4f} m, xi = {np.degrees(start.xi):.1f} deg; {path.name}: {len(path.targets)} targets",
+                flush=True,
+            )
             for i, (tx, ty) in enumerate(path.targets):
                 log.write("target", target=i + 1, target_x_m=float(tx), target_y_m=float(ty))
             reached = [0]
@@ -228,23 +243,47 @@ def cmd_run(a: argparse.Namespace) -> int:
 
             def on_command(c: CommandRecord) -> None:
                 s = c.step
-                log.write("control", t_s=c.t, command=c.index + 1, x_m=c.x, y_m=c.y, xi_rad=c.xi, target=c.target_index + 1, target_x_m=c.target[0], target_y_m=c.target[1],
-                          error_m=s.error_m, a1_deg=s.amplitudes_deg[0], a2_deg=s.amplitudes_deg[1], a3_deg=s.amplitudes_deg[2],
-                          message=f"theta_D {s.theta_d_deg:.1f} deg, correction {s.correction_deg:.1f} deg, theta_PI {s.theta_pi_deg:.1f} deg")
+                log.write(
+                    "control",
+                    t_s=c.t,
+                    command=c.index + 1,
+                    x_m=c.x,
+                    y_m=c.y,
+                    xi_rad=c.xi,
+                    target=c.target_index + 1,
+                    target_x_m=c.target[0],
+                    target_y_m=c.target[1],
+                    error_m=s.error_m,
+                    a1_deg=s.amplitudes_deg[0],
+                    a2_deg=s.amplitudes_deg[1],
+                    a3_deg=s.amplitudes_deg[2],
+                    message=f"theta_D {s.theta_d_deg:.1f} deg, correction {s.correction_deg:.1f} deg, theta_PI {s.theta_pi_deg:.1f} deg",
+                )
                 distance = float(np.hypot(c.target[0] - c.x, c.target[1] - c.y))
-                print(f"command {c.index + 1:>3}: t = {c.t:6.1f} s, target {c.target_index + 1} at {100 * distance:5.1f} cm, "
-                      f"e = {100 * s.error_m:+5.2f} cm, a = ({', '.join(f'{v:+.0f}' for v in s.amplitudes_deg)}) deg", flush=True)
+                print(
+                    f"command {c.index + 1:>3}: t = {c.t:6.1f} s, target {c.target_index + 1} at {100 * distance:5.1f} cm, "
+                    f"e = {100 * s.error_m:+5.2f} cm, a = ({', '.join(f'{v:+.0f}' for v in s.amplitudes_deg)}) deg",
+                    flush=True,
+                )
 
-            result = follow_path(plant, path, controller, max_commands=a.max_cycles, reach_radius=a.reach_radius, on_command=on_command, on_sample=on_sample)
+            result = follow_path(
+                plant, path, controller, max_commands=a.max_cycles, reach_radius=a.reach_radius, on_command=on_command, on_sample=on_sample
+            )
             st = plant.stats
-            log.write("event", t_s=plant.now(), message=f"counters: {st.commands} commands, {st.frames} frames ({st.rejected} rejected), {st.motor_reboots} motor reboots, "
-                      f"motor lines {st.motor_lines.as_dict()}, camera lines {st.camera_lines.as_dict()}")
+            log.write(
+                "event",
+                t_s=plant.now(),
+                message=f"counters: {st.commands} commands, {st.frames} frames ({st.rejected} rejected), {st.motor_reboots} motor reboots, "
+                f"motor lines {st.motor_lines.as_dict()}, camera lines {st.camera_lines.as_dict()}",
+            )
             log.write("event", t_s=plant.now(), message=f"{result.status}: {result.message}")
         finally:
             plant.close()  # stops sending; both ports closed (a command already sent finishes on the board)
-    print(f"{result.status}: {result.message}; {result.n_commands} commands, {len(result.samples)} samples, "
-          f"{plant.stats.rejected} of {plant.stats.frames} frames rejected, mean path error {100 * result.mean_error_m:.2f} cm; log {log_path}",
-          file=sys.stdout if result.completed else sys.stderr)
+    print(
+        f"{result.status}: {result.message}; {result.n_commands} commands, {len(result.samples)} samples, "
+        f"{plant.stats.rejected} of {plant.stats.frames} frames rejected, mean path error {100 * result.mean_error_m:.2f} cm; log {log_path}",
+        file=sys.stdout if result.completed else sys.stderr,
+    )
     if result.completed:
         return 0
     return 130 if result.status == "interrupted" else 1
@@ -271,12 +310,30 @@ def cmd_virtual_robot(a: argparse.Namespace) -> int:
             raise InvalidParameterError(f"--fault {name}: allowed names are {', '.join(kinds)}")
         kind = str(kinds[name])
         try:
-            faults[name] = value.lower() in ("1", "true", "yes") if "bool" in kind else value if name == "vanish_port" else float(value) if "rate" in name else int(value)
+            faults[name] = (
+                value.lower() in ("1", "true", "yes")
+                if "bool" in kind
+                else value
+                if name == "vanish_port"
+                else float(value)
+                if "rate" in name
+                else int(value)
+            )
         except ValueError:
             raise InvalidParameterError(f"--fault {name}={value}: not a valid {kind}") from None
     x, y, xi_deg = a.start
-    settings = VirtualRobotSettings(speed=a.speed, start=(x, y, np.radians(xi_deg)), noise_px=a.noise_px, missing_rate=a.missing_rate, extra_rate=a.extra_rate, seed=a.seed, faults=VirtualFaults(**faults))  # type: ignore[arg-type]
-    physics = SimulatorPhysics(Robot(friction_eps=a.eps, mu=a.mu), imperfections=Imperfections.none() if a.perfect else None, seed=a.seed if a.seed is not None else 0)
+    settings = VirtualRobotSettings(
+        speed=a.speed,
+        start=(x, y, np.radians(xi_deg)),
+        noise_px=a.noise_px,
+        missing_rate=a.missing_rate,
+        extra_rate=a.extra_rate,
+        seed=a.seed,
+        faults=VirtualFaults(**faults),
+    )  # type: ignore[arg-type]
+    physics = SimulatorPhysics(
+        Robot(friction_eps=a.eps, mu=a.mu), imperfections=Imperfections.none() if a.perfect else None, seed=a.seed if a.seed is not None else 0
+    )
     robot = VirtualRobot(settings, physics)
 
     def terminate(signum: int, frame: object) -> None:
@@ -311,16 +368,22 @@ def cmd_follow(a: argparse.Namespace) -> int:
     path = path_from_spec(a.path)
     wind = None
     if a.wind_speed:
-        wind = WindField(speed=a.wind_speed, direction_deg=a.wind_dir, gradient_per_m=a.wind_gradient, intensity=a.turbulence, direction_sd_deg=a.turbulence_dir)
+        wind = WindField(
+            speed=a.wind_speed, direction_deg=a.wind_dir, gradient_per_m=a.wind_gradient, intensity=a.turbulence, direction_sd_deg=a.turbulence_dir
+        )
     imperfections = Imperfections.none() if a.perfect else Imperfections(command_latency=a.latency)
     plant = SimulatedPlant(robot_from_args(a), wind, imperfections, a.seed, cycles_per_command=a.cycles_per_command, camera_rate=a.camera_rate)
     controller = Controller.basic() if a.controller == "basic" else Controller.pi(a.kp, a.ki)
-    print(f"following {path.name} ({len(path)} targets) with the {a.controller} controller, seed {a.seed}"
-          + (f", wind {a.wind_speed} m/s towards {a.wind_dir} deg" if wind else ", no wind"))
+    print(
+        f"following {path.name} ({len(path)} targets) with the {a.controller} controller, seed {a.seed}"
+        + (f", wind {a.wind_speed} m/s towards {a.wind_dir} deg" if wind else ", no wind")
+    )
     result = follow_path(plant, path, controller, max_commands=a.max_commands, reach_radius=a.reach_radius)
     print(f"status {result.status}: {result.message}; {result.n_commands} commands")
-    print(f"Delta = {result.delta_m:.3f} m over {len(result.samples)} camera samples at {a.camera_rate:g} Hz; "
-          f"mean |e| = {1000 * result.mean_error_m:.2f} mm, max |e| = {1000 * result.max_error_m:.2f} mm; T_c = {result.completion_s:.2f} s")
+    print(
+        f"Delta = {result.delta_m:.3f} m over {len(result.samples)} camera samples at {a.camera_rate:g} Hz; "
+        f"mean |e| = {1000 * result.mean_error_m:.2f} mm, max |e| = {1000 * result.max_error_m:.2f} mm; T_c = {result.completion_s:.2f} s"
+    )
     if a.out:
         result.write_csv(a.out)
         print(f"wrote {a.out}")
@@ -350,8 +413,15 @@ def cmd_reproduce(a: argparse.Namespace) -> int:
     from .plant import Imperfections
 
     imperfections = Imperfections.none() if a.perfect else Imperfections(command_latency=a.latency)
-    settings = ReproduceSettings(seeds=a.seeds, first_seed=a.first_seed, workers=a.workers, wind=a.wind, max_commands=a.max_commands,
-                                 cycles_per_command=a.cycles_per_command, imperfections=imperfections)
+    settings = ReproduceSettings(
+        seeds=a.seeds,
+        first_seed=a.first_seed,
+        workers=a.workers,
+        wind=a.wind,
+        max_commands=a.max_commands,
+        cycles_per_command=a.cycles_per_command,
+        imperfections=imperfections,
+    )
     print(f"running 2 controllers x 3 flows x {a.seeds} seeds on {a.workers} threads ...", flush=True)
     result = reproduce(settings)
     print(result.table())
@@ -379,7 +449,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--wind-dir", type=float, default=0.0, help="direction the wind blows towards [deg from +x] (default 0)")
     p.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance (default 1e-8)")
     p.add_argument("--atol", type=float, default=1e-10, help="absolute tolerance (default 1e-10)")
-    p.add_argument("--method", choices=METHODS, default="auto", help="integrator: auto (rk45, switching to rodas5p when stiff), rk45 (the paper's ode45) or rodas5p (default auto)")
+    p.add_argument(
+        "--method",
+        choices=METHODS,
+        default="auto",
+        help="integrator: auto (rk45, switching to rodas5p when stiff), rk45 (the paper's ode45) or rodas5p (default auto)",
+    )
     p.add_argument("--out", help="write the trajectory to this .csv or .npz file")
     p.add_argument("--plot", help="write a PNG of the path to this file")
     add_robot_arguments(p)
@@ -387,7 +462,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("gait-map", help="build the gait map M (theta vs alpha per mu, and M_avg) and print it")
     p.add_argument("--mu", type=parse_floats, default=[0.33, 0.59, 0.87], help="friction coefficients [-] (default 0.33,0.59,0.87)")
-    p.add_argument("--alphas", type=parse_alphas, default=parse_alphas("0:30:1"), help="alpha amplitudes [deg]: start:stop[:step] or a,b,c (default 0:30:1)")
+    p.add_argument(
+        "--alphas", type=parse_alphas, default=parse_alphas("0:30:1"), help="alpha amplitudes [deg]: start:stop[:step] or a,b,c (default 0:30:1)"
+    )
     p.add_argument("--cycles", type=int, default=10, help="cycles per run (default 10)")
     p.add_argument("--transient", type=int, default=2, help="first cycles left out of the average (default 2)")
     p.add_argument("--monte-carlo", type=int, default=0, metavar="N", help="N Monte-Carlo samples per mu (default 0: plain map)")
@@ -406,30 +483,49 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--motor-port", required=True, help="motor board: device path or pyserial URL (e.g. /dev/ttyACM0)")
     p.add_argument("--camera-port", required=True, help="camera board: device path or pyserial URL (e.g. /dev/ttyACM1)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--path", default="rectangle", help="path relative to the robot's start: rectangle[:W,H], sine[:L,A,WL], text:WORD or a .csv of x,y [m] (default rectangle, 8 x 5 cm)")
+    g.add_argument(
+        "--path",
+        default="rectangle",
+        help="path relative to the robot's start: rectangle[:W,H], sine[:L,A,WL], text:WORD or a .csv of x,y [m] (default rectangle, 8 x 5 cm)",
+    )
     g.add_argument("--waypoints", type=parse_waypoints, help="targets 'x,y;x,y;...' [m] in the camera's flipped, scaled frame")
-    p.add_argument("--controller", choices=("pi", "basic"), default="pi", help="pi: the paper's PI (15 deg/cm, 1 deg/(cm s)); basic: position update only (default pi)")
+    p.add_argument(
+        "--controller",
+        choices=("pi", "basic"),
+        default="pi",
+        help="pi: the paper's PI (15 deg/cm, 1 deg/(cm s)); basic: position update only (default pi)",
+    )
     p.add_argument("--max-cycles", type=int, default=100, help="most closed-loop cycles, i.e. commands of 2 actuation cycles each (default 100)")
     p.add_argument("--reach-radius", type=float, default=0.015, help="a target is reached within this distance [m] (default 0.015)")
     p.add_argument("--log", help="CSV log, one row per sample, command and event, flushed per row (default tripedal-run-DATE-TIME.csv)")
     p.add_argument("--limit-deg", type=float, default=30.0, help="amplitudes are clamped to +-this [deg] (default 30)")
     p.add_argument("--boot-timeout", type=float, default=5.0, help="longest wait for each board's boot line after opening [s] (default 5)")
     p.add_argument("--frame-gap", type=float, default=0.05, help="silence that ends a camera frame [s] (default 0.05)")
-    p.add_argument("--speed", type=float, default=1.0, help="the boards run this many times faster than real time (only a virtual robot does; default 1)")
+    p.add_argument(
+        "--speed", type=float, default=1.0, help="the boards run this many times faster than real time (only a virtual robot does; default 1)"
+    )
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("virtual-robot", help="emulate both boards on two pseudo-terminals, backed by the simulator, until Ctrl-C")
     p.add_argument("--speed", type=float, default=1.0, help="times faster than real time (default 1)")
     p.add_argument("--seed", type=int, help="seed of the pixel noise and the robot's imperfections (default random)")
-    p.add_argument("--start", type=triple, default=[0.30, 0.20, 0.0], help="initial pose x [m], y [m], xi [deg] in the camera frame (default 0.30,0.20,0)")
+    p.add_argument(
+        "--start", type=triple, default=[0.30, 0.20, 0.0], help="initial pose x [m], y [m], xi [deg] in the camera frame (default 0.30,0.20,0)"
+    )
     p.add_argument("--noise-px", type=float, default=0.5, help="marker pixel noise, standard deviation [px] (default 0.5)")
     p.add_argument("--missing-rate", type=float, default=0.02, help="chance a marker is missing from a frame (default 0.02)")
     p.add_argument("--extra-rate", type=float, default=0.02, help="chance a frame has 1-2 spurious blocks (default 0.02)")
     p.add_argument("--mu", type=float, default=Robot().mu, help="friction coefficient [-] (default %(default)s)")
     p.add_argument("--eps", type=float, default=1e-3, help="friction regularisation speed [m/s] (default 1e-3)")
     p.add_argument("--perfect", action="store_true", help="no servo, friction or centre-of-mass imperfections")
-    p.add_argument("--fault", type=parse_fault, action="append", default=[], metavar="NAME=VALUE",
-                   help="inject a fault (repeatable): motor_silent, camera_silent, ready_lost_at, reboot_at, vanish_at, vanish_port, empty_rate, garbage_rate, jump_rate")
+    p.add_argument(
+        "--fault",
+        type=parse_fault,
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="inject a fault (repeatable): motor_silent, camera_silent, ready_lost_at, reboot_at, vanish_at, vanish_port, empty_rate, garbage_rate, jump_rate",
+    )
     p.set_defaults(func=cmd_virtual_robot)
 
     p = sub.add_parser("plot-run", help="plot a run log: measured path against the targets, and the path error over time")
@@ -438,7 +534,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_plot_run)
 
     p = sub.add_parser("follow", help="follow a path once with the simulated robot and the basic or PI controller")
-    p.add_argument("--path", default="rectangle", help="rectangle[:W,H], sine[:L,A,WL], text:WORD (all [m]) or a CSV file of x,y [m] (default rectangle)")
+    p.add_argument(
+        "--path", default="rectangle", help="rectangle[:W,H], sine[:L,A,WL], text:WORD (all [m]) or a CSV file of x,y [m] (default rectangle)"
+    )
     p.add_argument("--controller", choices=("basic", "pi"), default="pi", help="basic position update or PI (default pi)")
     p.add_argument("--kp", type=float, default=15.0, help="proportional gain [deg/cm] (default 15)")
     p.add_argument("--ki", type=float, default=1.0, help="integral gain [deg/(cm s)] (default 1)")
@@ -463,7 +561,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, default=10, help="number of plant seeds (default 10)")
     p.add_argument("--first-seed", type=int, default=0, help="first plant seed (default 0)")
     p.add_argument("--workers", type=int, default=2, help="threads running simulations (default 2)")
-    p.add_argument("--wind", choices=("measured", "uniform"), default="measured", help="measured: 6.4 -> 4.5 m/s gradient plus turbulence; uniform: the paper's 5.5 m/s (default measured)")
+    p.add_argument(
+        "--wind",
+        choices=("measured", "uniform"),
+        default="measured",
+        help="measured: 6.4 -> 4.5 m/s gradient plus turbulence; uniform: the paper's 5.5 m/s (default measured)",
+    )
     p.add_argument("--perfect", action="store_true", help="switch every plant imperfection off")
     p.add_argument("--latency", type=int, default=0, help="command latency [periods] (default 0)")
     p.add_argument("--cycles-per-command", type=int, default=1, help="actuation cycles per command (default 1)")

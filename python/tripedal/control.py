@@ -32,9 +32,10 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
-from typing import TYPE_CHECKING, Callable, Optional, Sequence, Union
+from typing import TYPE_CHECKING, Callable, Optional, Union
 
 import numpy as np
 
@@ -46,16 +47,16 @@ if TYPE_CHECKING:
     from .gait_map import GaitMap
 
 __all__ = [
-    "Selector",
-    "Controller",
-    "ControlStep",
     "CommandRecord",
+    "ControlStep",
+    "Controller",
     "FollowResult",
+    "Selector",
+    "default_selector",
     "follow_path",
     "line_error",
-    "path_distance",
-    "default_selector",
     "map_selector",
+    "path_distance",
 ]
 
 #: Gait selection: desired direction [deg, body frame] -> limb amplitudes [deg], shape (3,).
@@ -64,7 +65,7 @@ Selector = Callable[[float], tuple[float, float, float]]
 _M_PER_CM = 0.01
 
 
-def map_selector(gait_map: Optional["GaitMap"] = None, tolerance_deg: float = 1.0) -> Selector:
+def map_selector(gait_map: Optional[GaitMap] = None, tolerance_deg: float = 1.0) -> Selector:
     """Gait selection ``tripedal.gaits.select_amplitudes`` with ``gait_map`` (default the
     shipped map), checked first: the map's M_avg must rise monotonically from 0 to within
     ``tolerance_deg`` [deg] of 60 deg, the edge of a zone, else no gait reaches the directions
@@ -166,12 +167,12 @@ class Controller:
             self.select = default_selector()
 
     @classmethod
-    def basic(cls, select: Optional[Selector] = None) -> "Controller":
+    def basic(cls, select: Optional[Selector] = None) -> Controller:
         """The paper's basic position update: steer at the target, no error compensation."""
         return cls(kp_deg_per_cm=0.0, ki_deg_per_cm=0.0, select=select)
 
     @classmethod
-    def pi(cls, kp_deg_per_cm: float = 15.0, ki_deg_per_cm: float = 1.0, select: Optional[Selector] = None, **settings: object) -> "Controller":
+    def pi(cls, kp_deg_per_cm: float = 15.0, ki_deg_per_cm: float = 1.0, select: Optional[Selector] = None, **settings: object) -> Controller:
         """The paper's PI controller (15 deg/cm, 1 deg/(cm s)); ``settings`` are the other fields."""
         return cls(kp_deg_per_cm=kp_deg_per_cm, ki_deg_per_cm=ki_deg_per_cm, select=select, **settings)  # type: ignore[arg-type]
 
@@ -198,7 +199,9 @@ class Controller:
         except InvalidParameterError as e:
             raise InvalidParameterError(f"gait selection cannot reach commanded direction {theta_deg:.2f} deg: {e}") from None
         if len(a) != 3 or not all(math.isfinite(v) and abs(v) <= 90.0 for v in a):
-            raise InvalidParameterError(f"gait selection for commanded direction {theta_deg:.2f} deg returned {a!r}: allowed are three finite amplitudes within +-90 deg")
+            raise InvalidParameterError(
+                f"gait selection for commanded direction {theta_deg:.2f} deg returned {a!r}: allowed are three finite amplitudes within +-90 deg"
+            )
         return a  # type: ignore[return-value]
 
     def check_directions(self, step_deg: float = 5.0) -> None:
@@ -244,8 +247,22 @@ class CommandRecord:
 
 
 _LOG_HEADER = [
-    "command", "t_s", "x_m", "y_m", "xi_deg", "target_index", "target_x_m", "target_y_m",
-    "theta_d_deg", "error_m", "integral_m_s", "correction_deg", "theta_pi_deg", "a1_deg", "a2_deg", "a3_deg",
+    "command",
+    "t_s",
+    "x_m",
+    "y_m",
+    "xi_deg",
+    "target_index",
+    "target_x_m",
+    "target_y_m",
+    "theta_d_deg",
+    "error_m",
+    "integral_m_s",
+    "correction_deg",
+    "theta_pi_deg",
+    "a1_deg",
+    "a2_deg",
+    "a3_deg",
 ]
 
 
@@ -310,10 +327,24 @@ class FollowResult:
             w.writerow(_LOG_HEADER)
             for c in self.commands:
                 s = c.step
-                w.writerow([c.index, f"{c.t:.4f}", f"{c.x:.6f}", f"{c.y:.6f}", f"{math.degrees(c.xi):.3f}", c.target_index,
-                            f"{c.target[0]:.6f}", f"{c.target[1]:.6f}", f"{s.theta_d_deg:.3f}", f"{s.error_m:.6f}",
-                            f"{s.integral_m_s:.6f}", f"{s.correction_deg:.3f}", f"{s.theta_pi_deg:.3f}",
-                            *(f"{a:.3f}" for a in s.amplitudes_deg)])
+                w.writerow(
+                    [
+                        c.index,
+                        f"{c.t:.4f}",
+                        f"{c.x:.6f}",
+                        f"{c.y:.6f}",
+                        f"{math.degrees(c.xi):.3f}",
+                        c.target_index,
+                        f"{c.target[0]:.6f}",
+                        f"{c.target[1]:.6f}",
+                        f"{s.theta_d_deg:.3f}",
+                        f"{s.error_m:.6f}",
+                        f"{s.integral_m_s:.6f}",
+                        f"{s.correction_deg:.3f}",
+                        f"{s.theta_pi_deg:.3f}",
+                        *(f"{a:.3f}" for a in s.amplitudes_deg),
+                    ]
+                )
         return file
 
 

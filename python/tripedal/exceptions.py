@@ -15,16 +15,16 @@ from __future__ import annotations
 from typing import Any, Optional
 
 __all__ = [
-    "InvalidParameterError",
-    "DataFileError",
-    "IntegrationError",
-    "GaitMapBuildError",
-    "PlantError",
-    "HardwareError",
     "BoardNotAnswering",
-    "ReadyTimeout",
-    "PortLost",
+    "DataFileError",
+    "GaitMapBuildError",
+    "HardwareError",
+    "IntegrationError",
+    "InvalidParameterError",
     "NoValidPose",
+    "PlantError",
+    "PortLost",
+    "ReadyTimeout",
 ]
 
 
@@ -43,7 +43,7 @@ class InvalidParameterError(ValueError):
         self.allowed = allowed
 
     @classmethod
-    def of(cls, name: str, value: Any, allowed: str) -> "InvalidParameterError":
+    def of(cls, name: str, value: Any, allowed: str) -> InvalidParameterError:
         """The error for parameter ``name`` holding ``value``; ``allowed`` says what is."""
         shown = _short(value)
         return cls(f"{name} = {shown} is not allowed: {allowed}", name, shown, allowed)
@@ -56,7 +56,7 @@ def _short(value: Any, limit: int = 80) -> str:
     """``repr(value)`` cut to ``limit`` characters, so a message never embeds a whole array."""
     try:
         text = value if isinstance(value, str) and not value == "" else repr(value)
-    except Exception:  # noqa: BLE001 - a broken __repr__ must not hide the real error
+    except Exception:
         text = f"<{type(value).__name__}>"
     text = " ".join(text.split())
     return text if len(text) <= limit else text[: limit - 3] + "..."

@@ -22,18 +22,18 @@ import numpy as np
 
 from .control import Controller, FollowResult, Selector, default_selector, follow_path
 from .model import InvalidParameterError, Robot, SolverOptions
-from .paths import Path, rectangle
+from .paths import rectangle
 from .plant import Imperfections, SimulatedPlant
 from .turbulence import PAPER_WIND_SPEED, WindField
 
 __all__ = [
     "CONDITIONS",
     "CONTROLLERS",
-    "PAPER_TABLE_III",
     "PAPER_REDUCTION_PCT",
+    "PAPER_TABLE_III",
     "ReproduceSettings",
-    "RunSummary",
     "Reproduction",
+    "RunSummary",
     "reproduce",
     "wind_for",
 ]
@@ -100,7 +100,9 @@ class ReproduceSettings:
         rectangle(*self.rectangle_m)
         if not (math.isfinite(self.reach_radius_m) and self.reach_radius_m > 0):
             raise InvalidParameterError(f"reach_radius_m = {self.reach_radius_m!r} is not allowed: a finite number > 0 [m]")
-        Controller(self.kp_deg_per_cm, self.ki_deg_per_cm, self.integral_limit_deg, self.max_correction_deg, self.integral_at_switch, select=_no_selection)
+        Controller(
+            self.kp_deg_per_cm, self.ki_deg_per_cm, self.integral_limit_deg, self.max_correction_deg, self.integral_at_switch, select=_no_selection
+        )
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready settings (SI units, as the field names say)."""
@@ -148,9 +150,21 @@ class RunSummary:
     samples: np.ndarray
 
     @classmethod
-    def of(cls, condition: str, controller: str, seed: int, r: FollowResult) -> "RunSummary":
-        return cls(condition, controller, seed, r.delta_m, r.mean_error_m, r.max_error_m, r.completion_s, r.command_mean_error_m,
-                   r.completed, r.status, r.n_commands, r.samples)
+    def of(cls, condition: str, controller: str, seed: int, r: FollowResult) -> RunSummary:
+        return cls(
+            condition,
+            controller,
+            seed,
+            r.delta_m,
+            r.mean_error_m,
+            r.max_error_m,
+            r.completion_s,
+            r.command_mean_error_m,
+            r.completed,
+            r.status,
+            r.n_commands,
+            r.samples,
+        )
 
 
 def run_one(settings: ReproduceSettings, condition: str, controller: str, seed: int, select: Selector) -> RunSummary:
@@ -232,19 +246,30 @@ class Reproduction:
             conditions[c]["reduction_pct"] = self.reduction_pct(c)
         paper = {c: {**{k: dict(v) for k, v in cells.items()}, "reduction_pct": PAPER_REDUCTION_PCT[c]} for c, cells in PAPER_TABLE_III.items()}
         runs = [
-            {"condition": r.condition, "controller": r.controller, "seed": r.seed, "delta_m": r.delta_m, "mean_error_m": r.mean_error_m,
-             "max_error_m": r.max_error_m, "completion_s": r.completion_s, "command_mean_error_m": r.command_mean_error_m,
-             "status": r.status, "n_commands": r.n_commands}
+            {
+                "condition": r.condition,
+                "controller": r.controller,
+                "seed": r.seed,
+                "delta_m": r.delta_m,
+                "mean_error_m": r.mean_error_m,
+                "max_error_m": r.max_error_m,
+                "completion_s": r.completion_s,
+                "command_mean_error_m": r.command_mean_error_m,
+                "status": r.status,
+                "n_commands": r.n_commands,
+            }
             for r in self.runs
         ]
-        return _jsonable({
-            "settings": self.settings.as_dict(),
-            "seeds": self.settings.seeds,
-            "conditions": conditions,
-            "paper": paper,
-            "runs": runs,
-            "elapsed_s": self.elapsed_s,
-        })
+        return _jsonable(
+            {
+                "settings": self.settings.as_dict(),
+                "seeds": self.settings.seeds,
+                "conditions": conditions,
+                "paper": paper,
+                "runs": runs,
+                "elapsed_s": self.elapsed_s,
+            }
+        )
 
     def write_json(self, file: Union[str, FilePath]) -> FilePath:
         file = FilePath(file)
@@ -272,7 +297,9 @@ class Reproduction:
         for c in CONDITIONS:
             pm, ps = self.paired_reduction_pct(c)
             b, p = self.summary(c, "basic")["command_mean_error_m"], self.summary(c, "pi")["command_mean_error_m"]
-            lines.append(f"  {_CONDITION_TITLES[c]:12}{self.reduction_pct(c):14.0f} ({pm:5.0f} +- {ps:3.0f}){100 * (1 - p / b):24.0f}{PAPER_REDUCTION_PCT[c]:>11}")
+            lines.append(
+                f"  {_CONDITION_TITLES[c]:12}{self.reduction_pct(c):14.0f} ({pm:5.0f} +- {ps:3.0f}){100 * (1 - p / b):24.0f}{PAPER_REDUCTION_PCT[c]:>11}"
+            )
         return "\n".join(lines)
 
     def _frames_per_command(self) -> int:
@@ -306,10 +333,18 @@ class Reproduction:
                 direction = CONDITIONS[c]
                 if direction is not None:
                     d = math.radians(direction)
-                    ax.annotate("", xy=(-2.0 + 3 * math.cos(d), 9.0 + 3 * math.sin(d)), xytext=(-2.0, 9.0), arrowprops={"arrowstyle": "->", "color": "C2", "lw": 1.5})
+                    ax.annotate(
+                        "",
+                        xy=(-2.0 + 3 * math.cos(d), 9.0 + 3 * math.sin(d)),
+                        xytext=(-2.0, 9.0),
+                        arrowprops={"arrowstyle": "->", "color": "C2", "lw": 1.5},
+                    )
                     ax.text(-2.0, 9.0, "wind ", color="C2", fontsize="small", ha="right", va="center")
                 m = self.summary(c, k)
-                ax.set_title(f"({'abcdef'[3 * row + col]}) {'no PI' if k == 'basic' else 'PI'}, {_CONDITION_TITLES[c]}: Delta = {m['delta_m']:.2f} m", fontsize="medium")
+                ax.set_title(
+                    f"({'abcdef'[3 * row + col]}) {'no PI' if k == 'basic' else 'PI'}, {_CONDITION_TITLES[c]}: Delta = {m['delta_m']:.2f} m",
+                    fontsize="medium",
+                )
                 ax.set_aspect("equal", adjustable="box")
                 ax.grid(True, alpha=0.3)
                 if row == 1:
@@ -321,7 +356,9 @@ class Reproduction:
         axes[0, 0].set_xlim(lo[0], hi[0])
         axes[0, 0].set_ylim(min(lo[1], -3.0), max(hi[1], 11.0))
         axes[0, 0].legend(loc="lower right", fontsize="small")
-        fig.suptitle(f"Simulated path following, {self.settings.seeds} seeds ({self.settings.wind} wind): camera poses once per command (blue: other seeds)")
+        fig.suptitle(
+            f"Simulated path following, {self.settings.seeds} seeds ({self.settings.wind} wind): camera poses once per command (blue: other seeds)"
+        )
         fig.tight_layout()
         file = FilePath(file)
         fig.savefig(file, dpi=150)

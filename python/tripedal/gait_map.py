@@ -14,32 +14,34 @@ import json
 import math
 import os
 import zipfile
+from collections.abc import Sequence
 from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Optional, Protocol, Sequence, Union
+from typing import TYPE_CHECKING, Any, Optional, Protocol, Union
 
 import numpy as np
 
-from .gaits import omnidirectional
 from .exceptions import GaitMapBuildError, InvalidParameterError
+from .gaits import omnidirectional
 from .model import Gait, Robot, SolverOptions, simulate_batch
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
 __all__ = [
-    "GaitMap",
-    "MonteCarloGaitMap",
-    "Distribution",
-    "Normal",
-    "Uniform",
-    "Uncertainty",
-    "FrictionEstimate",
+    "DEFAULT_MAP_FILE",
     "AccuracyReport",
+    "Distribution",
+    "FrictionEstimate",
+    "GaitMap",
     "GaitMapBuildError",
+    "MonteCarloGaitMap",
+    "Normal",
+    "Uncertainty",
+    "Uniform",
     "build_gait_map",
     "build_monte_carlo_map",
     "default_gait_map",
@@ -47,7 +49,6 @@ __all__ = [
     "estimate_mu",
     "omnidirectional_accuracy",
     "process_pool",
-    "DEFAULT_MAP_FILE",
 ]
 
 #: Name of the shipped default map inside the package's ``data`` folder.
@@ -230,9 +231,7 @@ def _load(cls: type, path: PathLike) -> dict[str, Any]:
     names = {f.name for f in dataclasses.fields(cls)}
     values = {**meta, **arrays}
     if set(values) != names:
-        raise InvalidParameterError(
-            f"map file {path} is corrupt: fields {sorted(set(values) ^ names)} are missing or unexpected"
-        )
+        raise InvalidParameterError(f"map file {path} is corrupt: fields {sorted(set(values) ^ names)} are missing or unexpected")
     values["robot"] = _robot_from(values["robot"])
     for k in ("n_cycles", "transient_cycles"):
         values[k] = int(values[k])
@@ -313,7 +312,7 @@ class GaitMap:
             raise InvalidParameterError(f"theta_deg = {t.tolist()} is not allowed: the map covers [{lo:.4f}, {hi:.4f}] deg")
         return np.interp(t, th[:n_mono], self.alphas_deg[:n_mono])
 
-    def for_mu(self, mu_index: int) -> "GaitMap":
+    def for_mu(self, mu_index: int) -> GaitMap:
         """The single-mu map M for ``mus[mu_index]`` (its M_avg is that mu's curve)."""
         i = int(mu_index)
         return dataclasses.replace(
@@ -332,15 +331,15 @@ class GaitMap:
         return _save(self, path)
 
     @classmethod
-    def load(cls, path: PathLike) -> "GaitMap":
+    def load(cls, path: PathLike) -> GaitMap:
         """Reads a map written by :meth:`save`; a corrupt or foreign file raises InvalidParameterError."""
         return cls(**_load(cls, path))
 
-    def equals(self, other: "GaitMap") -> bool:
+    def equals(self, other: GaitMap) -> bool:
         """True if every array and setting is identical (bit for bit)."""
         return _equal(self, other)
 
-    def plot(self, ax: Optional["Axes"] = None, measured: Optional[PathLike] = None) -> "Axes":
+    def plot(self, ax: Optional[Axes] = None, measured: Optional[PathLike] = None) -> Axes:
         """Draws Fig. 4: theta [deg] versus alpha [deg], one curve per mu and M_avg.
 
         ``measured``: an optional CSV of measured points, columns ``alpha_deg,theta_deg``
@@ -594,7 +593,7 @@ class MonteCarloGaitMap:
         lo, hi = np.nanpercentile(self.theta_samples_deg, [low, high], axis=0)
         return lo, hi
 
-    def equals(self, other: "MonteCarloGaitMap") -> bool:
+    def equals(self, other: MonteCarloGaitMap) -> bool:
         """True if every array and setting is identical (bit for bit)."""
         return _equal(self, other)
 
@@ -603,11 +602,11 @@ class MonteCarloGaitMap:
         return _save(self, path)
 
     @classmethod
-    def load(cls, path: PathLike) -> "MonteCarloGaitMap":
+    def load(cls, path: PathLike) -> MonteCarloGaitMap:
         """Reads a file written by :meth:`save`; a corrupt or foreign file raises InvalidParameterError."""
         return cls(**_load(cls, path))
 
-    def plot(self, ax: Optional["Axes"] = None, color: str = "C3", label: Optional[str] = None) -> "Axes":
+    def plot(self, ax: Optional[Axes] = None, color: str = "C3", label: Optional[str] = None) -> Axes:
         """Draws the mean map and the band between the outermost percentiles: theta [deg] vs alpha [deg]."""
         from .plotting import new_axes
 

@@ -22,14 +22,14 @@ if TYPE_CHECKING:
 
 __all__ = [
     "LIMB_ANGLES_DEG",
-    "zone_for",
     "alpha_limb_for",
     "amplitudes_for",
+    "omnidirectional",
+    "rotation",
     "select_amplitudes",
     "select_gait",
     "translation",
-    "rotation",
-    "omnidirectional",
+    "zone_for",
 ]
 
 Triple = tuple[float, float, float]
@@ -88,7 +88,7 @@ def amplitudes_for(theta_deg: float, alpha_of: Callable[[float], float], amplitu
     return amplitudes[0], amplitudes[1], amplitudes[2]
 
 
-def select_amplitudes(theta_deg: float, gait_map: Optional["GaitMap"] = None) -> Triple:
+def select_amplitudes(theta_deg: float, gait_map: Optional[GaitMap] = None) -> Triple:
     """Limb amplitudes [deg], shape (3,), for direction ``theta_deg`` [deg, body frame].
 
     Zone selection (Table II) plus inversion of the map's M_avg (``gait_map``, default the
@@ -103,7 +103,7 @@ def select_amplitudes(theta_deg: float, gait_map: Optional["GaitMap"] = None) ->
     return amplitudes_for(theta_deg, lambda offset: float(gm.alpha_for(offset, clip=True)), gm.amplitude_deg)
 
 
-def select_gait(theta_deg: float, gait_map: Optional["GaitMap"] = None) -> Gait:
+def select_gait(theta_deg: float, gait_map: Optional[GaitMap] = None) -> Gait:
     """The omnidirectional :class:`Gait` for direction ``theta_deg`` [deg], at the map's frequency."""
     if gait_map is None:
         from .gait_map import default_gait_map

@@ -22,9 +22,10 @@ import itertools
 import math
 import time
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import IO, Any, Callable, Optional, Sequence, Union
+from typing import IO, Any, Callable, Optional, Union
 
 import numpy as np
 import serial
@@ -40,28 +41,28 @@ except ImportError:  # pragma: no cover - Windows
     _PORT_ERRORS = (OSError,)
 
 __all__ = [
-    "HardwareSettings",
-    "HardwareError",
-    "BoardNotAnswering",
-    "ReadyTimeout",
-    "PortLost",
-    "NoValidPose",
-    "LineCounters",
+    "LOG_COLUMNS",
     "Block",
-    "Frame",
-    "PoseEstimate",
-    "estimate_pose",
-    "encode_command",
-    "quantise_amplitudes",
-    "MotorBoard",
+    "BoardNotAnswering",
     "CameraBoard",
+    "Frame",
+    "HardwareError",
+    "HardwarePlant",
+    "HardwareSettings",
+    "HardwareStats",
+    "LineCounters",
+    "MotorBoard",
+    "NoValidPose",
+    "PortLost",
+    "PoseEstimate",
+    "ReadyTimeout",
     "RunLog",
     "RunRecord",
-    "read_run_log",
+    "encode_command",
+    "estimate_pose",
     "plot_run",
-    "LOG_COLUMNS",
-    "HardwarePlant",
-    "HardwareStats",
+    "quantise_amplitudes",
+    "read_run_log",
 ]
 
 #: Pixels per metre of the authors' set-up: 263 px between calibration blocks 32 in apart.
@@ -122,7 +123,17 @@ class HardwareSettings:
     speed: float = 1.0
 
     def __post_init__(self) -> None:
-        positive = ("frequency", "boot_timeout", "frame_gap", "frame_timeout", "pose_timeout", "metres_per_px", "marker_side", "side_tolerance", "speed")
+        positive = (
+            "frequency",
+            "boot_timeout",
+            "frame_gap",
+            "frame_timeout",
+            "pose_timeout",
+            "metres_per_px",
+            "marker_side",
+            "side_tolerance",
+            "speed",
+        )
         for name in positive:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -132,7 +143,9 @@ class HardwareSettings:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise InvalidParameterError(f"HardwareSettings.{name} = {value!r} is not allowed: a finite number >= 0")
         if not (0 < self.limit_deg <= 59):
-            raise InvalidParameterError(f"HardwareSettings.limit_deg = {self.limit_deg!r} is not allowed: 0 < limit_deg <= 59 [deg] (a byte a + 60 must stay in 1..119)")
+            raise InvalidParameterError(
+                f"HardwareSettings.limit_deg = {self.limit_deg!r} is not allowed: 0 < limit_deg <= 59 [deg] (a byte a + 60 must stay in 1..119)"
+            )
         if not (isinstance(self.cycles_per_command, int) and self.cycles_per_command >= 1):
             raise InvalidParameterError(f"HardwareSettings.cycles_per_command = {self.cycles_per_command!r} is not allowed: an integer >= 1")
         if not (0 <= self.reboot_fraction < 1):
@@ -140,7 +153,9 @@ class HardwareSettings:
         if not (isinstance(self.baudrate, int) and self.baudrate > 0):
             raise InvalidParameterError(f"HardwareSettings.baudrate = {self.baudrate!r} is not allowed: a positive integer")
         if self.marker_signature == self.lead_signature:
-            raise InvalidParameterError(f"HardwareSettings.marker_signature = {self.marker_signature!r} is not allowed: it must differ from lead_signature = {self.lead_signature}")
+            raise InvalidParameterError(
+                f"HardwareSettings.marker_signature = {self.marker_signature!r} is not allowed: it must differ from lead_signature = {self.lead_signature}"
+            )
 
     @property
     def command_duration(self) -> float:
@@ -288,9 +303,13 @@ def _parse_int(text: str) -> Optional[int]:
 
 def _open_port(name: str, url: str, settings: HardwareSettings) -> serial.SerialBase:
     try:
-        return serial.serial_for_url(url, baudrate=settings.baudrate, bytesize=8, parity="N", stopbits=1, timeout=0, write_timeout=1.0, exclusive=settings.exclusive)
+        return serial.serial_for_url(
+            url, baudrate=settings.baudrate, bytesize=8, parity="N", stopbits=1, timeout=0, write_timeout=1.0, exclusive=settings.exclusive
+        )
     except (serial.SerialException, ValueError, OSError) as e:
-        raise HardwareError(f"cannot open the {name} port {url!r}: {e} (is the name right, the board plugged in, and no other program using it?)") from e
+        raise HardwareError(
+            f"cannot open the {name} port {url!r}: {e} (is the name right, the board plugged in, and no other program using it?)"
+        ) from e
 
 
 def _sleep_briefly() -> None:
@@ -420,7 +439,9 @@ def estimate_pose(blocks: Sequence[Block], settings: HardwareSettings = Hardware
     lead = [i for i, b in enumerate(blocks) if b.signature == s.lead_signature]
     other = [i for i, b in enumerate(blocks) if b.signature != s.lead_signature and (s.marker_signature is None or b.signature == s.marker_signature)]
     if not lead or len(other) < 2:
-        return PoseEstimate(False, nan, nan, nan, math.inf, (), f"{len(blocks)} blocks: need one with signature {s.lead_signature} and two other markers")
+        return PoseEstimate(
+            False, nan, nan, nan, math.inf, (), f"{len(blocks)} blocks: need one with signature {s.lead_signature} and two other markers"
+        )
     pts = [_to_metres(b, s) for b in blocks]
     best: Optional[tuple[float, int, int, int]] = None
     for i in lead:
@@ -432,7 +453,15 @@ def estimate_pose(blocks: Sequence[Block], settings: HardwareSettings = Hardware
     assert best is not None
     residual, i, j, k = best
     if residual > s.side_tolerance:
-        return PoseEstimate(False, nan, nan, nan, residual, (i, j, k), f"{len(blocks)} blocks: best marker triangle is off by {100 * residual:.1f} cm (tolerance {100 * s.side_tolerance:.1f} cm)")
+        return PoseEstimate(
+            False,
+            nan,
+            nan,
+            nan,
+            residual,
+            (i, j, k),
+            f"{len(blocks)} blocks: best marker triangle is off by {100 * residual:.1f} cm (tolerance {100 * s.side_tolerance:.1f} cm)",
+        )
     cx = (pts[i][0] + pts[j][0] + pts[k][0]) / 3.0
     cy = (pts[i][1] + pts[j][1] + pts[k][1]) / 3.0
     xi = math.atan2(pts[i][1] - cy, pts[i][0] - cx)
@@ -539,7 +568,25 @@ class CameraBoard:
 #: ``ready`` (ready line: t, command index), ``event`` (boot, reboot, reached, error, stop: message),
 #: ``control`` (a controller decision: the pose it used, target, signed line error, the
 #: unrounded amplitudes). ``tripedal run`` writes ``target``, ``control`` and its own events.
-LOG_COLUMNS = ("kind", "wall_s", "t_s", "command", "x_m", "y_m", "xi_rad", "a1_deg", "a2_deg", "a3_deg", "blocks", "residual_m", "target", "target_x_m", "target_y_m", "error_m", "message")
+LOG_COLUMNS = (
+    "kind",
+    "wall_s",
+    "t_s",
+    "command",
+    "x_m",
+    "y_m",
+    "xi_rad",
+    "a1_deg",
+    "a2_deg",
+    "a3_deg",
+    "blocks",
+    "residual_m",
+    "target",
+    "target_x_m",
+    "target_y_m",
+    "error_m",
+    "message",
+)
 LOG_KINDS = ("target", "sample", "rejected", "command", "ready", "event", "control")
 
 
@@ -569,7 +616,7 @@ class RunLog:
         if not self._file.closed:
             self._file.close()
 
-    def __enter__(self) -> "RunLog":
+    def __enter__(self) -> RunLog:
         return self
 
     def __exit__(self, *exc: Any) -> None:
@@ -602,7 +649,11 @@ def read_run_log(path: Union[str, Path]) -> RunRecord:
     except OSError as e:
         raise InvalidParameterError(f"run log {str(path)!r} cannot be read: {e.strerror}") from None
     reader = csv.DictReader(text.splitlines())
-    missing = [c for c in ("kind", "t_s", "x_m", "y_m", "xi_rad", "a1_deg", "a2_deg", "a3_deg", "target_x_m", "target_y_m", "message") if c not in (reader.fieldnames or ())]
+    missing = [
+        c
+        for c in ("kind", "t_s", "x_m", "y_m", "xi_rad", "a1_deg", "a2_deg", "a3_deg", "target_x_m", "target_y_m", "message")
+        if c not in (reader.fieldnames or ())
+    ]
     if missing:
         raise InvalidParameterError(f"run log {str(path)!r} is not a tripedal run log: columns {', '.join(missing)} are missing")
     samples, targets, commands, rejected, events, reached, readies = [], [], [], [], [], [], []
@@ -768,10 +819,26 @@ class HardwarePlant:
         if not pose.valid:
             self.stats.rejected += 1
             if self.log is not None:
-                self.log.write("rejected", t_s=frame.t, command=self.stats.commands, blocks=len(frame.blocks), residual_m=pose.residual if math.isfinite(pose.residual) else None, message=pose.reason)
+                self.log.write(
+                    "rejected",
+                    t_s=frame.t,
+                    command=self.stats.commands,
+                    blocks=len(frame.blocks),
+                    residual_m=pose.residual if math.isfinite(pose.residual) else None,
+                    message=pose.reason,
+                )
             return None
         if self.log is not None:
-            self.log.write("sample", t_s=frame.t, command=self.stats.commands, x_m=pose.x, y_m=pose.y, xi_rad=pose.xi, blocks=len(frame.blocks), residual_m=pose.residual)
+            self.log.write(
+                "sample",
+                t_s=frame.t,
+                command=self.stats.commands,
+                x_m=pose.x,
+                y_m=pose.y,
+                xi_rad=pose.xi,
+                blocks=len(frame.blocks),
+                residual_m=pose.residual,
+            )
         return CameraSample(frame.t, pose.x, pose.y, pose.xi)
 
     def _frame(self) -> Optional[CameraSample]:
@@ -864,7 +931,7 @@ class HardwarePlant:
         self.motor.close()
         self.camera.close()
 
-    def __enter__(self) -> "HardwarePlant":
+    def __enter__(self) -> HardwarePlant:
         return self
 
     def __exit__(self, *exc: Any) -> None:

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Optional, Sequence, Union
+from typing import Any, Optional, Union
 
 import numpy as np
 
@@ -17,17 +18,17 @@ from . import _core
 from .exceptions import IntegrationError, InvalidParameterError
 
 __all__ = [
-    "Robot",
+    "METHODS",
+    "STATE_COLUMNS",
     "Gait",
-    "Wind",
-    "SolverOptions",
-    "Trajectory",
     "IntegrationError",
     "InvalidParameterError",
+    "Robot",
+    "SolverOptions",
+    "Trajectory",
+    "Wind",
     "simulate",
     "simulate_batch",
-    "STATE_COLUMNS",
-    "METHODS",
 ]
 
 STATE_COLUMNS = ("x", "y", "vx", "vy", "xi", "omega")
@@ -85,7 +86,7 @@ class Robot:
             return (float(self.mu),) * 3  # type: ignore[return-value]
         return _triple("mu", self.mu)
 
-    def replace(self, **changes: Any) -> "Robot":
+    def replace(self, **changes: Any) -> Robot:
         """A copy with some fields changed (validated)."""
         return dataclasses.replace(self, **changes)
 
@@ -128,7 +129,7 @@ class Gait:
         """One actuation cycle [s]."""
         return 1.0 / self.frequency
 
-    def replace(self, **changes: Any) -> "Gait":
+    def replace(self, **changes: Any) -> Gait:
         """A copy with some fields changed (validated)."""
         return dataclasses.replace(self, **changes)
 
@@ -217,7 +218,7 @@ class SolverOptions:
     def __post_init__(self) -> None:
         _core.check_options(self._as_core())
 
-    def replace(self, **changes: Any) -> "SolverOptions":
+    def replace(self, **changes: Any) -> SolverOptions:
         return dataclasses.replace(self, **changes)
 
     def _as_core(self) -> dict[str, Any]:
@@ -272,7 +273,7 @@ class Trajectory:
         """Body angle xi [rad], shape (n,)."""
         return self.state[:, 4]
 
-    def raise_for_status(self) -> "Trajectory":
+    def raise_for_status(self) -> Trajectory:
         """Returns self on success, else raises IntegrationError carrying this trajectory."""
         if not self.success:
             raise IntegrationError(self)
@@ -358,7 +359,7 @@ def simulate_batch(
     rtol: Optional[float] = None,
     atol: Optional[float] = None,
     state0: Any = None,
-    wind: Union[None, Wind, Sequence[Optional[Wind]]] = None,
+    wind: Union[Wind, Sequence[Optional[Wind]], None] = None,
     options: Optional[SolverOptions] = None,
 ) -> list[Trajectory]:
     """Simulates many runs in parallel in Rust (all cores, GIL released).
@@ -387,8 +388,6 @@ def simulate_batch(
     s0_l = [None] * n if s0 is None else (list(s0) if s0.ndim == 2 else [s0] * n)
     if len(s0_l) != n:
         raise InvalidParameterError(f"state0 has {len(s0_l)} rows: allowed is 1 or {n}")
-    problems = [
-        _problem(r, g, te, tv, s, w) for r, g, te, tv, s, w in zip(robots_l, gaits_l, t_end_l, t_eval_l, s0_l, winds_l)
-    ]
+    problems = [_problem(r, g, te, tv, s, w) for r, g, te, tv, s, w in zip(robots_l, gaits_l, t_end_l, t_eval_l, s0_l, winds_l)]
     opts = _options(options, rtol, atol)
     return [Trajectory(**raw) for raw in _core.simulate_many(problems, opts._as_core())]

@@ -9,15 +9,16 @@ relative to a start at the origin.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path as FilePath
-from typing import Sequence, Union
+from typing import Union
 
 import numpy as np
 
 from .model import InvalidParameterError
 
-__all__ = ["Path", "rectangle", "polyline", "load_csv", "sine", "text", "LETTERS", "path_from_spec"]
+__all__ = ["LETTERS", "Path", "load_csv", "path_from_spec", "polyline", "rectangle", "sine", "text"]
 
 
 @dataclass(frozen=True)
@@ -43,7 +44,9 @@ class Path:
         same = np.flatnonzero((np.diff(arr, axis=0) == 0).all(axis=1))
         if same.size:
             k = int(same[0])
-            raise InvalidParameterError(f"path {self.name!r}: targets {k} and {k + 1} are the same point {arr[k].tolist()}: consecutive targets must differ")
+            raise InvalidParameterError(
+                f"path {self.name!r}: targets {k} and {k + 1} are the same point {arr[k].tolist()}: consecutive targets must differ"
+            )
         arr.setflags(write=False)
         object.__setattr__(self, "targets", arr)
 
@@ -55,7 +58,7 @@ class Path:
         pts = np.vstack([np.asarray(start, dtype=float).reshape(1, 2), self.targets])
         return float(np.hypot(*np.diff(pts, axis=0).T).sum())
 
-    def translated(self, offset: Sequence[float]) -> "Path":
+    def translated(self, offset: Sequence[float]) -> Path:
         """The same path shifted by ``offset`` [m], shape (2,)."""
         return Path(self.targets + np.asarray(offset, dtype=float).reshape(1, 2), self.name)
 
@@ -139,7 +142,20 @@ LETTERS: dict[str, tuple[tuple[float, float], ...]] = {
     "M": ((0.0, 0.0), (0.0, 1.0), (0.3, 0.5), (0.6, 1.0), (0.6, 0.0)),
     "N": ((0.0, 0.0), (0.0, 1.0), (0.6, 0.0), (0.6, 1.0)),
     "O": ((0.3, 1.0), (0.0, 0.8), (0.0, 0.2), (0.3, 0.0), (0.6, 0.2), (0.6, 0.8), (0.3, 1.0)),
-    "S": ((0.6, 0.9), (0.5, 1.0), (0.1, 1.0), (0.0, 0.9), (0.0, 0.6), (0.1, 0.5), (0.5, 0.5), (0.6, 0.4), (0.6, 0.1), (0.5, 0.0), (0.1, 0.0), (0.0, 0.1)),
+    "S": (
+        (0.6, 0.9),
+        (0.5, 1.0),
+        (0.1, 1.0),
+        (0.0, 0.9),
+        (0.0, 0.6),
+        (0.1, 0.5),
+        (0.5, 0.5),
+        (0.6, 0.4),
+        (0.6, 0.1),
+        (0.5, 0.0),
+        (0.1, 0.0),
+        (0.0, 0.1),
+    ),
     "U": ((0.0, 1.0), (0.0, 0.15), (0.15, 0.0), (0.45, 0.0), (0.6, 0.15), (0.6, 1.0)),
     "V": ((0.0, 1.0), (0.3, 0.0), (0.6, 1.0)),
     "W": ((0.0, 1.0), (0.15, 0.0), (0.3, 0.6), (0.45, 0.0), (0.6, 1.0)),
@@ -160,7 +176,9 @@ def text(word: str = "USC", height: float = 0.15, letter_gap: float = 0.3) -> Pa
         raise InvalidParameterError("text word is empty: allowed is at least one letter")
     unknown = sorted({c for c in word.upper() if c != " " and c not in LETTERS})
     if unknown:
-        raise InvalidParameterError(f"text {word!r}: letters {''.join(unknown)!r} are not in the library: allowed are {''.join(sorted(LETTERS))} and space")
+        raise InvalidParameterError(
+            f"text {word!r}: letters {''.join(unknown)!r} are not in the library: allowed are {''.join(sorted(LETTERS))} and space"
+        )
     points: list[tuple[float, float]] = []
     x0 = 0.0
     for c in word.upper():

@@ -9,8 +9,9 @@ code runs against the simulated robot and the hardware.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Optional, Protocol, Sequence
+from typing import Optional, Protocol
 
 import numpy as np
 
@@ -100,7 +101,7 @@ class Imperfections:
             raise InvalidParameterError(f"imperfection command_latency = {self.command_latency!r} is not allowed: an integer >= 0 [periods]")
 
     @classmethod
-    def none(cls) -> "Imperfections":
+    def none(cls) -> Imperfections:
         """A perfect robot and camera: the model itself, no latency."""
         return cls(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0)
 
@@ -160,7 +161,9 @@ class SimulatedPlant:
         self.command_period = cycles_per_command / self.frequency
         self._n_frames = int(round(camera_rate * self.command_period))
         if not (math.isfinite(camera_rate) and camera_rate > 0 and self._n_frames >= 1):
-            raise InvalidParameterError(f"camera_rate = {camera_rate!r} is not allowed: a finite rate [Hz] with at least one frame per command ({self.command_period} s)")
+            raise InvalidParameterError(
+                f"camera_rate = {camera_rate!r} is not allowed: a finite rate [Hz] with at least one frame per command ({self.command_period} s)"
+            )
         self.camera_rate = float(camera_rate)
         pose = np.asarray(start_pose, dtype=float).reshape(-1)
         if pose.shape != (3,) or not np.isfinite(pose).all():

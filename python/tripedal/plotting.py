@@ -23,14 +23,14 @@ def _pyplot() -> Any:
     return plt
 
 
-def new_axes(*, figsize: tuple[float, float] = (5.0, 5.0)) -> "Axes":
+def new_axes(*, figsize: tuple[float, float] = (5.0, 5.0)) -> Axes:
     """A fresh figure with one axes."""
     plt = _pyplot()
     _, ax = plt.subplots(figsize=figsize)
     return ax
 
 
-def plot_path(traj: "Trajectory", ax: Optional["Axes"] = None, *, label: str = "centre of mass", arrows: int = 10) -> "Axes":
+def plot_path(traj: Trajectory, ax: Optional[Axes] = None, *, label: str = "centre of mass", arrows: int = 10) -> Axes:
     """Draws the path of the centre of mass [m] with heading arrows at ``arrows`` instants."""
     ax = ax or new_axes()
     xy = traj.position
@@ -39,7 +39,18 @@ def plot_path(traj: "Trajectory", ax: Optional["Axes"] = None, *, label: str = "
         idx = np.linspace(0, len(traj.t) - 1, arrows).astype(int)
         scale = max(float(np.ptp(xy[:, 0])), float(np.ptp(xy[:, 1])), 1e-3) * 0.08
         xi = traj.heading[idx]
-        ax.quiver(xy[idx, 0], xy[idx, 1], np.cos(xi) * scale, np.sin(xi) * scale, angles="xy", scale_units="xy", scale=1, width=0.004, color="C3", label="heading (limb 1)")
+        ax.quiver(
+            xy[idx, 0],
+            xy[idx, 1],
+            np.cos(xi) * scale,
+            np.sin(xi) * scale,
+            angles="xy",
+            scale_units="xy",
+            scale=1,
+            width=0.004,
+            color="C3",
+            label="heading (limb 1)",
+        )
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal", adjustable="datalim")
@@ -48,7 +59,7 @@ def plot_path(traj: "Trajectory", ax: Optional["Axes"] = None, *, label: str = "
     return ax
 
 
-def save(ax: "Axes", path: Union[str, Path], *, dpi: int = 150) -> Path:
+def save(ax: Axes, path: Union[str, Path], *, dpi: int = 150) -> Path:
     """Saves the figure of ``ax`` to ``path`` and closes it."""
     plt = _pyplot()
     path = Path(path)

@@ -20,7 +20,7 @@ import numpy as np
 
 from .model import InvalidParameterError, Wind
 
-__all__ = ["WindField", "WindProcess", "PAPER_WIND_SPEED", "FAN_EDGE_SPEED", "FAR_EDGE_SPEED"]
+__all__ = ["FAN_EDGE_SPEED", "FAR_EDGE_SPEED", "PAPER_WIND_SPEED", "WindField", "WindProcess"]
 
 #: The paper's simulated wind speed [m/s] (the mean of the two edges).
 PAPER_WIND_SPEED = 5.5
@@ -63,7 +63,7 @@ class WindField:
                 raise InvalidParameterError(f"wind {name} = {getattr(self, name)!r} is not allowed: a finite number")
 
     @classmethod
-    def uniform(cls, direction_deg: float, speed: float = PAPER_WIND_SPEED) -> "WindField":
+    def uniform(cls, direction_deg: float, speed: float = PAPER_WIND_SPEED) -> WindField:
         """The paper's simulated flow: uniform and steady, 5.5 m/s."""
         return cls(speed=speed, direction_deg=direction_deg)
 
@@ -75,7 +75,7 @@ class WindField:
         intensity: float = 0.15,
         direction_sd_deg: float = 5.0,
         time_scale_s: float = 1.0,
-    ) -> "WindField":
+    ) -> WindField:
         """The experiment's flow as far as the paper measured it: 6.4 m/s at the fan edge and
         4.5 m/s at the far edge, ``table_length`` [m] apart along the flow with the world origin
         midway (so 5.45 m/s there), plus turbulence. The paper gives neither the table size nor
@@ -101,7 +101,7 @@ class WindField:
     def turbulent(self) -> bool:
         return self.speed > 0 and (self.intensity > 0 or self.direction_sd_deg > 0)
 
-    def process(self, rng: np.random.Generator) -> "WindProcess":
+    def process(self, rng: np.random.Generator) -> WindProcess:
         """One realisation of the turbulence, drawn from ``rng``."""
         return WindProcess(self, rng)
 

@@ -32,7 +32,7 @@ from .hardware import DEFAULT_METRES_PER_PX
 from .model import InvalidParameterError, Robot, SolverOptions, simulate
 from .plant import Imperfections, SimulatedPlant
 
-__all__ = ["VirtualFaults", "VirtualRobotSettings", "Physics", "SimulatorPhysics", "VirtualRobot"]
+__all__ = ["Physics", "SimulatorPhysics", "VirtualFaults", "VirtualRobot", "VirtualRobotSettings"]
 
 
 @dataclass(frozen=True)
@@ -105,7 +105,9 @@ class VirtualRobotSettings:
             if not (math.isfinite(value) and value > 0):
                 raise InvalidParameterError(f"VirtualRobotSettings.{name} = {value!r} is not allowed: a finite number > 0")
         if not (math.isfinite(self.boot_delay) and self.boot_delay >= 0) or not (math.isfinite(self.noise_px) and self.noise_px >= 0):
-            raise InvalidParameterError(f"VirtualRobotSettings: boot_delay = {self.boot_delay!r} and noise_px = {self.noise_px!r} must be finite and >= 0")
+            raise InvalidParameterError(
+                f"VirtualRobotSettings: boot_delay = {self.boot_delay!r} and noise_px = {self.noise_px!r} must be finite and >= 0"
+            )
         for name in ("missing_rate", "extra_rate"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise InvalidParameterError(f"VirtualRobotSettings.{name} = {getattr(self, name)!r} is not allowed: a probability in [0, 1]")
@@ -162,7 +164,9 @@ class SimulatorPhysics:
         samples_per_second: int = 100,
         options: Optional[SolverOptions] = None,
     ) -> None:
-        self.plant = SimulatedPlant(robot if robot is not None else Robot(friction_eps=1e-3), imperfections=imperfections, seed=seed, frequency=frequency)
+        self.plant = SimulatedPlant(
+            robot if robot is not None else Robot(friction_eps=1e-3), imperfections=imperfections, seed=seed, frequency=frequency
+        )
         self.robot = self.plant.robot
         self.settle = settle
         self.samples_per_second = samples_per_second
@@ -170,10 +174,14 @@ class SimulatorPhysics:
 
     def command(self, state: np.ndarray, amplitudes_deg: tuple[int, int, int], duration: float) -> tuple[np.ndarray, np.ndarray]:
         n = max(2, int(round(duration * self.samples_per_second)) + 1)
-        move = simulate(self.robot, self.plant.gait(amplitudes_deg), duration, t_eval=np.linspace(0.0, duration, n), state0=state, options=self.options).raise_for_status()
+        move = simulate(
+            self.robot, self.plant.gait(amplitudes_deg), duration, t_eval=np.linspace(0.0, duration, n), state0=state, options=self.options
+        ).raise_for_status()
         m = max(2, int(round(self.settle * self.samples_per_second)) + 1)
         still = self.plant.gait((0.0, 0.0, 0.0))  # servos hold their (offset) zero
-        rest = simulate(self.robot, still, self.settle, t_eval=np.linspace(0.0, self.settle, m), state0=move.state[-1], options=self.options).raise_for_status()
+        rest = simulate(
+            self.robot, still, self.settle, t_eval=np.linspace(0.0, self.settle, m), state0=move.state[-1], options=self.options
+        ).raise_for_status()
         return np.concatenate([move.t, duration + rest.t[1:]]), np.concatenate([move.state, rest.state[1:]])
 
     def _offset(self, xi: float) -> tuple[float, float]:
@@ -441,7 +449,7 @@ class VirtualRobot:
             self.error = e
             self._stop.set()
 
-    def start(self) -> "VirtualRobot":
+    def start(self) -> VirtualRobot:
         """Serves both boards in daemon threads (one per board, so that the motor board's
         simulation never delays a camera frame); returns self."""
         if self._threads:
@@ -475,7 +483,7 @@ class VirtualRobot:
         self._motor.vanish()
         self._camera.vanish()
 
-    def __enter__(self) -> "VirtualRobot":
+    def __enter__(self) -> VirtualRobot:
         return self.start()
 
     def __exit__(self, *exc: object) -> None:
