@@ -3,7 +3,7 @@
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use tripedal::fixtures;
 use tripedal::model::Dynamics;
-use tripedal::ode::{Method, SolverOptions};
+use tripedal::solver::{Method, SolverOptions};
 use tripedal::simulate::{simulate, simulate_batch};
 
 fn tight() -> SolverOptions {
@@ -46,7 +46,7 @@ fn ten_cycles(c: &mut Criterion) {
     for eps in [1e-4, 1e-6] {
         let mut p = fixtures::omnidirectional_eps(10.0, eps, 10);
         p.t_eval = Some(fixtures::cycle_times(10, 1.0));
-        for m in [Method::Rodas5P, Method::Auto] {
+        for m in [Method::Rodas5P, Method::Bdf, Method::Auto] {
             g.bench_function(format!("{}_10_cycles_eps_{eps:e}", m.name()), |b| {
                 b.iter(|| simulate(black_box(&p), &tight_with(m)).unwrap())
             });
@@ -70,7 +70,7 @@ fn batch(c: &mut Criterion) {
     let mut g = c.benchmark_group("batch");
     g.sample_size(10);
     g.bench_function("rk45_batch_100x2_cycles", |b| {
-        b.iter(|| simulate_batch(black_box(&problems), &opts).unwrap())
+        b.iter(|| simulate_batch(black_box(&problems), &opts, None).unwrap())
     });
     g.finish();
 }

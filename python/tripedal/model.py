@@ -32,7 +32,7 @@ __all__ = [
 ]
 
 STATE_COLUMNS = ("x", "y", "vx", "vy", "xi", "omega")
-METHODS = ("auto", "rk45", "rodas5p")
+METHODS = ("auto", "rk45", "rodas5p", "bdf")
 
 Triple = tuple[float, float, float]
 

@@ -527,14 +527,14 @@ impl Dynamics<'_> {
     }
 }
 
-impl crate::ode::OdeSystem<STATE_DIM> for Dynamics<'_> {
+impl crate::solver::OdeSystem<STATE_DIM> for Dynamics<'_> {
     #[inline]
     fn rhs(&self, t: f64, y: &State) -> State {
         self.derivative(t, y)
     }
 }
 
-impl crate::rosenbrock::JacobianSystem<STATE_DIM> for Dynamics<'_> {
+impl crate::solver::JacobianSystem<STATE_DIM> for Dynamics<'_> {
     #[inline]
     fn jacobian(&self, t: f64, y: &State) -> (State, Jacobian, State) {
         Dynamics::jacobian(self, t, y)

@@ -5,12 +5,15 @@
 
 use crate::error::InvalidParameter;
 use crate::model::{Dynamics, Gait, Robot, Wind, STATE_DIM};
-use crate::ode::{Method, SolverOptions};
+use crate::solver::{Method, SolverOptions};
 use crate::simulate::{simulate_batch, Problem, Trajectory};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::time::Duration;
 
 // The exception is the Python class `tripedal.exceptions.InvalidParameterError`, so it pickles
 // (and comes back from process pools and dask workers) with its `name`, `value`, `allowed`.
@@ -158,6 +161,51 @@ fn derivative(
     Ok((d.derivative(t, &z), normal))
 }
 
+/// How often the calling thread looks for Ctrl-C while the work runs.
+const SIGNAL_POLL: Duration = Duration::from_millis(10);
+
+/// Runs `work` on a scoped thread with the GIL released while this (the Python) thread checks
+/// for signals every [`SIGNAL_POLL`]. On Ctrl-C it raises `work`'s cancellation flag, waits for
+/// `work` to wind down (the solver loop polls the flag every few hundred steps) and returns the
+/// `KeyboardInterrupt` — before any result reaches NumPy.
+fn run_interruptible<T: Send>(
+    py: Python<'_>,
+    work: impl FnOnce(&AtomicBool) -> T + Send,
+) -> PyResult<T> {
+    let cancel = AtomicBool::new(false);
+    let mut interrupt: Option<PyErr> = None;
+    let out = py.detach(|| {
+        std::thread::scope(|scope| {
+            let (tx, rx) = mpsc::channel();
+            let cancel = &cancel;
+            let worker = scope.spawn(move || {
+                // The receiver outlives the worker unless the waiting loop panicked.
+                let _ = tx.send(work(cancel));
+            });
+            loop {
+                match rx.recv_timeout(SIGNAL_POLL) {
+                    Ok(value) => return value,
+                    Err(RecvTimeoutError::Timeout) if interrupt.is_none() => {
+                        if let Err(e) = Python::attach(|py| py.check_signals()) {
+                            cancel.store(true, Ordering::Relaxed);
+                            interrupt = Some(e);
+                        }
+                    }
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => match worker.join() {
+                        Err(panic) => std::panic::resume_unwind(panic),
+                        Ok(()) => unreachable!("the worker sends before it ends"),
+                    },
+                }
+            }
+        })
+    });
+    match interrupt {
+        Some(e) => Err(e),
+        None => Ok(out),
+    }
+}
+
 /// Simulates every problem dict in parallel with the GIL released; returns one dict per problem.
 /// All problems are validated before any work starts; the error names the problem's index.
 #[pyfunction]
@@ -171,7 +219,9 @@ fn simulate_many<'py>(
         .iter()
         .map(problem_from)
         .collect::<PyResult<Vec<_>>>()?;
-    let batch = py.detach(|| simulate_batch(&parsed, &options));
+    let batch = run_interruptible(py, |cancel| {
+        simulate_batch(&parsed, &options, Some(cancel))
+    })?;
     let trajectories = batch.map_err(|(k, e)| {
         let prefix = if parsed.len() > 1 {
             format!("problem {k}: ")

@@ -2,12 +2,9 @@
 
 use crate::error::{require_finite, require_positive, InvalidParameter};
 use crate::model::{contact_determinant, Dynamics, Gait, Robot, State, Wind, N_LIMBS, STATE_DIM};
-use crate::ode::{
-    integrate, Control, DenseStep, Method, Outcome, SolverOptions, Stats, StiffnessTest,
-    Termination,
-};
-use crate::rosenbrock;
+use crate::solver::{drive, Control, DenseStep, SolverOptions, Stats, Termination};
 use rayon::prelude::*;
+use std::sync::atomic::AtomicBool;
 
 /// One simulation: robot, gait, optional wind, initial state, end time and output times.
 #[derive(Clone, Debug)]
@@ -85,6 +82,8 @@ pub enum Status {
     SingularNormalForces = -4,
     /// The state became NaN or infinite (-5).
     NonFinite = -5,
+    /// Cancelled from outside (Ctrl-C) (-6).
+    Interrupted = -6,
 }
 
 /// A simulated trajectory. Row `k` of every array belongs to time `t[k]`.
@@ -111,6 +110,8 @@ pub struct Trajectory {
 const TIP_TOLERANCE: f64 = 1e-9;
 /// Fewest normal-force checks per actuation cycle within long steps.
 const CHECKS_PER_CYCLE: f64 = 64.0;
+/// Most interior checks in one step, so that an absurd frequency cannot stall a step.
+const MAX_CHECKS_PER_STEP: f64 = 4096.0;
 
 struct Recorder<'a> {
     dynamics: Dynamics<'a>,
@@ -133,12 +134,13 @@ impl Recorder<'_> {
     }
 
     /// Records output points of the step; returns a stop status if the step ended badly.
-    fn observe<S: DenseStep<STATE_DIM>>(&mut self, step: &S) -> Control {
+    fn observe(&mut self, step: &dyn DenseStep<STATE_DIM>) -> Control {
         let (t_old, t_new, z) = (step.t_old(), step.t_new(), *step.y_new());
         // The contact geometry moves with the gait: a long step is also checked inside, at
         // least every 1/CHECKS_PER_CYCLE of a cycle, so a brief lift-off is not stepped over.
-        let interior =
-            ((t_new - t_old) * self.dynamics.gait.frequency * CHECKS_PER_CYCLE).ceil() as usize;
+        let interior = ((t_new - t_old) * self.dynamics.gait.frequency * CHECKS_PER_CYCLE)
+            .ceil()
+            .min(MAX_CHECKS_PER_STEP) as usize;
         let failure = (1..interior)
             .map(|j| t_old + (t_new - t_old) * j as f64 / interior as f64)
             .find_map(|t| self.check(t, &step.interpolate(t), t_old))
@@ -205,23 +207,29 @@ pub fn simulate(
 ) -> Result<Trajectory, InvalidParameter> {
     problem.validate()?;
     options.validate()?;
-    Ok(run(problem, options))
+    Ok(run(problem, options, None))
 }
 
 /// Simulates every problem in parallel. Every input is validated before any work starts; the
-/// error carries the index of the first invalid problem.
+/// error carries the index of the first invalid problem. When `cancel` is raised (from another
+/// thread), runs still going end with [`Status::Interrupted`] within a few hundred steps and
+/// runs not started yet return at once with that status.
 pub fn simulate_batch(
     problems: &[Problem],
     options: &SolverOptions,
+    cancel: Option<&AtomicBool>,
 ) -> Result<Vec<Trajectory>, (usize, InvalidParameter)> {
     options.validate().map_err(|e| (0, e))?;
     for (k, p) in problems.iter().enumerate() {
         p.validate().map_err(|e| (k, e))?;
     }
-    Ok(problems.par_iter().map(|p| run(p, options)).collect())
+    Ok(problems
+        .par_iter()
+        .map(|p| run(p, options, cancel))
+        .collect())
 }
 
-fn run(problem: &Problem, options: &SolverOptions) -> Trajectory {
+fn run(problem: &Problem, options: &SolverOptions, cancel: Option<&AtomicBool>) -> Trajectory {
     let dynamics = Dynamics {
         robot: &problem.robot,
         gait: &problem.gait,
@@ -256,52 +264,20 @@ fn run(problem: &Problem, options: &SolverOptions) -> Trajectory {
         }
         None => rec.push(0.0, problem.state0),
     }
-    let (t0, z0, t_end) = (0.0, problem.state0, problem.t_end);
-    let mut switched_at = None;
-    let outcome = match options.method {
-        Method::Rk45 => integrate(&dynamics, t0, z0, t_end, options, |s| rec.observe(s)),
-        Method::Rodas5P => {
-            rosenbrock::integrate(&dynamics, t0, z0, t_end, options, |s| rec.observe(s))
-        }
-        Method::Auto => {
-            let mut test = StiffnessTest::default();
-            let mut stiff = false;
-            let explicit = integrate(&dynamics, t0, z0, t_end, options, |s| {
-                let control = rec.observe(s);
-                if control == Control::Continue && test.update(s) {
-                    stiff = true;
-                    return Control::Stop;
-                }
-                control
-            });
-            if stiff {
-                switched_at = Some(explicit.t);
-            }
-            if stiff && explicit.t < t_end {
-                // One step budget for the whole run, not one per method.
-                let used = explicit.stats.naccept + explicit.stats.nreject;
-                let rest = SolverOptions {
-                    max_steps: options.max_steps.saturating_sub(used).max(1),
-                    ..options.clone()
-                };
-                let implicit =
-                    rosenbrock::integrate(&dynamics, explicit.t, explicit.y, t_end, &rest, |s| {
-                        rec.observe(s)
-                    });
-                Outcome {
-                    stats: add(explicit.stats, implicit.stats),
-                    ..implicit
-                }
-            } else if stiff {
-                Outcome {
-                    termination: Termination::Finished,
-                    ..explicit
-                }
-            } else {
-                explicit
-            }
-        }
-    };
+    if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
+        rec.traj.status = Status::Interrupted;
+        rec.traj.message = "interrupted before it started".into();
+        return rec.traj;
+    }
+    let outcome = drive(
+        &dynamics,
+        0.0,
+        problem.state0,
+        problem.t_end,
+        options,
+        cancel,
+        |s| rec.observe(s),
+    );
     let mut traj = rec.traj;
     traj.stats = outcome.stats;
     traj.t_final = outcome.t;
@@ -318,21 +294,18 @@ fn run(problem: &Problem, options: &SolverOptions) -> Trajectory {
             traj.status = Status::MaxSteps;
             traj.message = format!("max_steps = {steps} step attempts used up at t = {t:.6} s");
         }
+        Termination::Interrupted { t } => {
+            traj.status = Status::Interrupted;
+            traj.message = format!("interrupted at t = {t:.6} s");
+        }
     }
-    if let Some(t) = switched_at {
-        traj.message += &format!(" (auto: stiff, switched from rk45 to rodas5p at t = {t:.6} s)");
+    if let Some(t) = outcome.switched_at {
+        traj.message += &format!(
+            " (auto: stiff, switched from rk45 to {} at t = {t:.6} s)",
+            crate::solver::AUTO_STIFF_METHOD.name()
+        );
     }
     traj
-}
-
-fn add(a: Stats, b: Stats) -> Stats {
-    Stats {
-        nfev: a.nfev + b.nfev,
-        njev: a.njev + b.njev,
-        nlu: a.nlu + b.nlu,
-        naccept: a.naccept + b.naccept,
-        nreject: a.nreject + b.nreject,
-    }
 }
 
 #[cfg(test)]
@@ -377,7 +350,7 @@ mod run_tests {
         let problems: Vec<_> = (0..6)
             .map(|k| fixtures::omnidirectional(5.0 * k as f64, 1))
             .collect();
-        let batch = simulate_batch(&problems, &SolverOptions::default()).unwrap();
+        let batch = simulate_batch(&problems, &SolverOptions::default(), None).unwrap();
         for (p, b) in problems.iter().zip(&batch) {
             let s = simulate(p, &SolverOptions::default()).unwrap();
             assert_eq!(s.state.last(), b.state.last());
@@ -408,7 +381,7 @@ mod run_tests {
     fn invalid_problem_is_rejected_with_its_index() {
         let mut problems = vec![fixtures::translation(1), fixtures::translation(1)];
         problems[1].t_end = -1.0;
-        let (k, e) = simulate_batch(&problems, &SolverOptions::default()).unwrap_err();
+        let (k, e) = simulate_batch(&problems, &SolverOptions::default(), None).unwrap_err();
         assert_eq!((k, e.name.as_str()), (1, "t_end"));
     }
 }

@@ -1,0 +1,486 @@
+//! Variable-order BDF/NDF, orders 1..5, in the quasi-constant step-size form of Shampine and
+//! Reichelt's `ode15s` (the form SciPy's `BDF` follows): the solution history is held as the
+//! backward differences `D[0..=order+2]` of the interpolating polynomial on an equally spaced
+//! grid; a change of step size re-expresses that polynomial on the new grid (`D <- (R U)^T D`).
+//!
+//! Each step predicts `y_pred = sum D[0..=order]` and solves the (numerical differentiation
+//! formula's) corrector `y - c f(t_new, y) + psi = 0` with a simplified Newton iteration whose
+//! matrix `I - c J` is factorised once and kept while the step size stays put; the Jacobian `J`
+//! (exact, from dual numbers) is kept across steps and refreshed only when Newton fails to
+//! converge with a stale one. The error estimate is `error_const[order] * (y_new - y_pred)` in
+//! the mixed RMS norm of every method; after `order + 1` steps of equal size the order moves by
+//! at most one towards the largest admissible next step. Dense output is the interpolating
+//! polynomial itself.
+//!
+//! Why it suits the robot: with regularised Coulomb friction the model is stiff while a foot
+//! sticks, but smooth most of the time; a multistep method spends about 1.5 right-hand sides
+//! per step where Rodas5P spends 7 plus a Jacobian and an LU.
+
+use super::{initial_step, DenseStep, JacobianSystem, SolverOptions, Stats, Stepper};
+use nalgebra::{Const, DimMin, SMatrix, SVector, LU};
+
+/// Highest order.
+pub const MAX_ORDER: usize = 5;
+/// Newton iterations per attempt before it counts as not converging.
+const NEWTON_MAX_ITER: usize = 4;
+/// Bounds of the step-size factor per step.
+const MIN_FACTOR: f64 = 0.2;
+const MAX_FACTOR: f64 = 10.0;
+/// Step-size factor after a Newton failure with a fresh Jacobian.
+const NEWTON_FAILURE_FACTOR: f64 = 0.5;
+/// Klopfenstein–Shampine NDF coefficients `kappa_k` (`ode15s`); 0 would give plain BDF.
+const KAPPA: [f64; MAX_ORDER + 1] = [0.0, -0.1850, -1.0 / 9.0, -0.0823, -0.0415, 0.0];
+
+/// `gamma_k = sum_{j=1..k} 1/j`, `alpha_k = (1 - kappa_k) gamma_k` and the error constants
+/// `kappa_k gamma_k + 1/(k+1)`, for `k = 0..=MAX_ORDER`.
+struct Coefficients {
+    gamma: [f64; MAX_ORDER + 1],
+    alpha: [f64; MAX_ORDER + 1],
+    error_const: [f64; MAX_ORDER + 2],
+}
+
+fn coefficients() -> Coefficients {
+    let mut gamma = [0.0; MAX_ORDER + 1];
+    for k in 1..=MAX_ORDER {
+        gamma[k] = gamma[k - 1] + 1.0 / k as f64;
+    }
+    let mut alpha = [0.0; MAX_ORDER + 1];
+    let mut error_const = [0.0; MAX_ORDER + 2];
+    for k in 0..=MAX_ORDER {
+        alpha[k] = (1.0 - KAPPA[k]) * gamma[k];
+        error_const[k] = KAPPA[k] * gamma[k] + 1.0 / (k as f64 + 1.0);
+    }
+    // Order MAX_ORDER + 1 is only looked at to decide against raising the order.
+    error_const[MAX_ORDER + 1] = 1.0 / (MAX_ORDER as f64 + 2.0);
+    Coefficients {
+        gamma,
+        alpha,
+        error_const,
+    }
+}
+
+type Differences<const N: usize> = [[f64; N]; MAX_ORDER + 3];
+
+/// Re-expresses the differences `d[0..=order]` of the interpolating polynomial on a grid of
+/// step `factor * h` instead of `h`.
+fn change_step<const N: usize>(d: &mut Differences<N>, order: usize, factor: f64) {
+    // R(factor) and R(1) (= U) are (order+1) x (order+1): R[i][j] = prod_{r<=i} M[r][j] with
+    // M[0][j] = 1 and M[r][j] = (r - 1 - factor j) / r.
+    let r_matrix = |factor: f64| {
+        let mut r = [[0.0; MAX_ORDER + 1]; MAX_ORDER + 1];
+        for j in 0..=order {
+            r[0][j] = 1.0;
+        }
+        for i in 1..=order {
+            for j in 0..=order {
+                let m = if j == 0 {
+                    0.0
+                } else {
+                    (i as f64 - 1.0 - factor * j as f64) / i as f64
+                };
+                r[i][j] = r[i - 1][j] * m;
+            }
+        }
+        r
+    };
+    let r = r_matrix(factor);
+    let u = r_matrix(1.0);
+    let mut ru = [[0.0; MAX_ORDER + 1]; MAX_ORDER + 1];
+    for i in 0..=order {
+        for j in 0..=order {
+            let mut s = 0.0;
+            for k in 0..=order {
+                s += r[i][k] * u[k][j];
+            }
+            ru[i][j] = s;
+        }
+    }
+    let mut out = [[0.0; N]; MAX_ORDER + 1];
+    for (i, row) in out.iter_mut().enumerate().take(order + 1) {
+        for k in 0..=order {
+            let c = ru[k][i];
+            for n in 0..N {
+                row[n] += c * d[k][n];
+            }
+        }
+    }
+    d[..=order].copy_from_slice(&out[..=order]);
+}
+
+#[inline]
+fn rms_scaled<const N: usize>(v: &[f64; N], scale: &[f64; N]) -> f64 {
+    let mut s = 0.0;
+    for i in 0..N {
+        let r = v[i] / scale[i];
+        s += r * r;
+    }
+    (s / N as f64).sqrt()
+}
+
+/// An accepted BDF step: the interpolating polynomial through the new point.
+pub struct BdfStep<const N: usize> {
+    t_old: f64,
+    t_new: f64,
+    h: f64,
+    order: usize,
+    y_new: [f64; N],
+    d: [[f64; N]; MAX_ORDER + 1],
+}
+
+impl<const N: usize> DenseStep<N> for BdfStep<N> {
+    fn t_old(&self) -> f64 {
+        self.t_old
+    }
+    fn t_new(&self) -> f64 {
+        self.t_new
+    }
+    fn y_new(&self) -> &[f64; N] {
+        &self.y_new
+    }
+    fn interpolate(&self, t: f64) -> [f64; N] {
+        // y(t) = D0 + sum_j D_j prod_{m<j} (t - t_new + m h) / ((m + 1) h).
+        let mut y = self.d[0];
+        let mut p = 1.0;
+        for j in 1..=self.order {
+            let m = (j - 1) as f64;
+            p *= (t - (self.t_new - m * self.h)) / ((m + 1.0) * self.h);
+            for (yi, di) in y.iter_mut().zip(&self.d[j]) {
+                *yi += di * p;
+            }
+        }
+        y
+    }
+}
+
+/// The BDF stepper. Counters: one right-hand side per Newton iteration, a Jacobian when Newton
+/// fails with a stale one, an LU when the step size (or the Jacobian) changed.
+pub struct Bdf<const N: usize>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    coefficients: Coefficients,
+    t: f64,
+    y: [f64; N],
+    /// The step [s] the differences are expressed in.
+    h: f64,
+    /// The next step the method proposes [s].
+    h_proposed: f64,
+    order: usize,
+    equal_steps: usize,
+    d: Differences<N>,
+    jac: [[f64; N]; N],
+    /// `J` was evaluated during this step's attempts (so a Newton failure is real).
+    jac_fresh: bool,
+    lu: Option<LU<f64, Const<N>, Const<N>>>,
+    /// The `c` of the factorised `I - c J`.
+    lu_c: f64,
+    /// After a rejection on the error estimate the factorisation is kept for the smaller step
+    /// (Newton converges with a slightly stale matrix; `ode15s` does the same).
+    keep_lu: bool,
+    newton_tol: f64,
+    // The last attempt.
+    newton_failed: bool,
+    safety: f64,
+    candidate: BdfStep<N>,
+    d_new: Differences<N>,
+}
+
+impl<const N: usize> Bdf<N>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    /// Starts at `(t0, y0)` at order 1: one Jacobian, plus one right-hand side for the initial
+    /// step guess.
+    pub fn new<S: JacobianSystem<N>>(
+        system: &S,
+        t0: f64,
+        y0: [f64; N],
+        t_end: f64,
+        options: &SolverOptions,
+        stats: &mut Stats,
+    ) -> Self {
+        let (f0, jac, _) = system.jacobian(t0, &y0);
+        stats.njev += 1;
+        let h = match options.first_step {
+            Some(h) => h.min(t_end - t0),
+            None => initial_step(system, t0, &y0, &f0, t_end - t0, 1, options, stats),
+        };
+        let mut d = [[0.0; N]; MAX_ORDER + 3];
+        d[0] = y0;
+        for i in 0..N {
+            d[1][i] = f0[i] * h;
+        }
+        let rtol = options.rtol;
+        Self {
+            coefficients: coefficients(),
+            t: t0,
+            y: y0,
+            h,
+            h_proposed: h,
+            order: 1,
+            equal_steps: 0,
+            d,
+            jac,
+            jac_fresh: true,
+            lu: None,
+            lu_c: 0.0,
+            keep_lu: false,
+            newton_tol: (10.0 * f64::EPSILON / rtol).max(0.03f64.min(rtol.sqrt())),
+            newton_failed: false,
+            safety: 0.9,
+            candidate: BdfStep {
+                t_old: t0,
+                t_new: t0,
+                h,
+                order: 1,
+                y_new: y0,
+                d: [[0.0; N]; MAX_ORDER + 1],
+            },
+            d_new: d,
+        }
+    }
+
+    /// The current order (1..=5).
+    pub fn order(&self) -> usize {
+        self.order
+    }
+
+    fn factorise(&mut self, c: f64, stats: &mut Stats) {
+        let jac = &self.jac;
+        let m = SMatrix::<f64, N, N>::from_fn(|i, k| {
+            if i == k {
+                1.0 - c * jac[i][k]
+            } else {
+                -c * jac[i][k]
+            }
+        });
+        self.lu = Some(m.lu());
+        self.lu_c = c;
+        stats.nlu += 1;
+    }
+
+    /// Simplified Newton on `y - c f(t, y) + psi = 0` from `y_pred`; `Some((y, y - y_pred,
+    /// iterations))` when it converged.
+    #[allow(clippy::too_many_arguments)]
+    fn newton<S: JacobianSystem<N>>(
+        &self,
+        system: &S,
+        t_new: f64,
+        y_pred: &[f64; N],
+        c: f64,
+        psi: &[f64; N],
+        scale: &[f64; N],
+        stats: &mut Stats,
+    ) -> Option<([f64; N], [f64; N], usize)> {
+        let lu = self.lu.as_ref()?;
+        let mut y = *y_pred;
+        let mut d = [0.0; N];
+        let mut dy_norm_old: Option<f64> = None;
+        for k in 0..NEWTON_MAX_ITER {
+            let f = system.rhs(t_new, &y);
+            stats.nfev += 1;
+            if f.iter().any(|v| !v.is_finite()) {
+                return None;
+            }
+            let mut dy = SVector::<f64, N>::from_fn(|i, _| c * f[i] - psi[i] - d[i]);
+            if !lu.solve_mut(&mut dy) {
+                return None;
+            }
+            let dy: [f64; N] = std::array::from_fn(|i| dy[i]);
+            let dy_norm = rms_scaled(&dy, scale);
+            let rate = dy_norm_old.map(|old| dy_norm / old);
+            if let Some(rate) = rate {
+                let remaining = (NEWTON_MAX_ITER - k) as i32;
+                if rate >= 1.0 || rate.powi(remaining) / (1.0 - rate) * dy_norm > self.newton_tol {
+                    return None;
+                }
+            }
+            for i in 0..N {
+                y[i] += dy[i];
+                d[i] += dy[i];
+            }
+            let converged = dy_norm == 0.0
+                || rate.is_some_and(|rate| rate / (1.0 - rate) * dy_norm < self.newton_tol);
+            if converged {
+                return Some((y, d, k + 1));
+            }
+            dy_norm_old = Some(dy_norm);
+        }
+        None
+    }
+}
+
+impl<const N: usize> Stepper<N> for Bdf<N>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    fn t(&self) -> f64 {
+        self.t
+    }
+    fn y(&self) -> &[f64; N] {
+        &self.y
+    }
+    fn proposed_step(&self) -> f64 {
+        self.h_proposed
+    }
+
+    fn attempt<S: JacobianSystem<N>>(
+        &mut self,
+        system: &S,
+        h: f64,
+        t_new: f64,
+        options: &SolverOptions,
+        stats: &mut Stats,
+    ) -> f64 {
+        if h != self.h {
+            change_step(&mut self.d, self.order, h / self.h);
+            self.h = h;
+            self.equal_steps = 0;
+        }
+        self.newton_failed = false;
+        let order = self.order;
+        let (alpha, gamma) = (self.coefficients.alpha, self.coefficients.gamma);
+
+        let mut y_pred = [0.0; N];
+        for row in &self.d[..=order] {
+            for i in 0..N {
+                y_pred[i] += row[i];
+            }
+        }
+        let scale: [f64; N] = std::array::from_fn(|i| options.atol + options.rtol * y_pred[i].abs());
+        let mut psi = [0.0; N];
+        for j in 1..=order {
+            for i in 0..N {
+                psi[i] += self.d[j][i] * gamma[j];
+            }
+        }
+        for p in psi.iter_mut() {
+            *p /= alpha[order];
+        }
+        let c = h / alpha[order];
+        if c != self.lu_c {
+            if self.keep_lu {
+                // Reused for the smaller step and the equal steps after it, as in ode15s.
+                self.lu_c = c;
+            } else {
+                self.lu = None;
+            }
+        }
+        self.keep_lu = false;
+
+        let solution = loop {
+            if self.lu.is_none() {
+                self.factorise(c, stats);
+            }
+            match self.newton(system, t_new, &y_pred, c, &psi, &scale, stats) {
+                Some(solution) => break Some(solution),
+                None if self.jac_fresh => break None,
+                None => {
+                    self.jac = system.jacobian(t_new, &y_pred).1;
+                    stats.njev += 1;
+                    self.jac_fresh = true;
+                    self.lu = None;
+                }
+            }
+        };
+        let Some((y_new, correction, iterations)) = solution else {
+            self.newton_failed = true;
+            self.lu = None;
+            return f64::INFINITY;
+        };
+
+        self.safety = 0.9 * (2 * NEWTON_MAX_ITER + 1) as f64
+            / (2 * NEWTON_MAX_ITER + iterations) as f64;
+        let error_const = self.coefficients.error_const[order];
+        let error: [f64; N] = std::array::from_fn(|i| error_const * correction[i]);
+        let err = super::error_norm(&error, &self.y, &y_new, options.rtol, options.atol);
+        if !(err <= 1.0) {
+            return if err.is_nan() { f64::INFINITY } else { err };
+        }
+        // The differences of the polynomial through the new point:
+        // D^{j+1} y_n = D^j y_n - D^j y_{n-1}, with the correction = D^{order+1} y_n.
+        let mut d = self.d;
+        for i in 0..N {
+            d[order + 2][i] = correction[i] - d[order + 1][i];
+            d[order + 1][i] = correction[i];
+        }
+        for j in (0..=order).rev() {
+            for i in 0..N {
+                d[j][i] += d[j + 1][i];
+            }
+        }
+        self.candidate = BdfStep {
+            t_old: self.t,
+            t_new,
+            h,
+            order,
+            y_new,
+            d: std::array::from_fn(|j| d[j]),
+        };
+        self.d_new = d;
+        err
+    }
+
+    fn candidate(&self) -> &dyn DenseStep<N> {
+        &self.candidate
+    }
+
+    fn accept<S: JacobianSystem<N>>(
+        &mut self,
+        _system: &S,
+        err: f64,
+        options: &SolverOptions,
+        _stats: &mut Stats,
+    ) {
+        self.t = self.candidate.t_new;
+        self.y = self.candidate.y_new;
+        self.d = self.d_new;
+        self.jac_fresh = false;
+        self.equal_steps += 1;
+        self.h_proposed = self.h;
+        let order = self.order;
+        if self.equal_steps < order + 1 {
+            return;
+        }
+        let ec = &self.coefficients.error_const;
+        let scale: [f64; N] =
+            std::array::from_fn(|i| options.atol + options.rtol * self.y[i].abs());
+        let err_lower = if order > 1 {
+            let e: [f64; N] = std::array::from_fn(|i| ec[order - 1] * self.d[order][i]);
+            rms_scaled(&e, &scale)
+        } else {
+            f64::INFINITY
+        };
+        let err_higher = if order < MAX_ORDER {
+            let e: [f64; N] = std::array::from_fn(|i| ec[order + 1] * self.d[order + 2][i]);
+            rms_scaled(&e, &scale)
+        } else {
+            f64::INFINITY
+        };
+        // The admissible step factor at orders order-1, order, order+1.
+        let factors = [
+            err_lower.powf(-1.0 / order as f64),
+            err.powf(-1.0 / (order as f64 + 1.0)),
+            err_higher.powf(-1.0 / (order as f64 + 2.0)),
+        ];
+        let mut best = 1;
+        for k in [0, 2] {
+            if factors[k] > factors[best] {
+                best = k;
+            }
+        }
+        self.order = order + best - 1;
+        let factor = (self.safety * factors[best]).min(MAX_FACTOR);
+        self.h_proposed = self.h * factor;
+    }
+
+    fn reject(&mut self, err: f64) {
+        let factor = if self.newton_failed {
+            NEWTON_FAILURE_FACTOR
+        } else {
+            self.keep_lu = true;
+            (self.safety * err.powf(-1.0 / (self.order as f64 + 1.0))).max(MIN_FACTOR)
+        };
+        self.h_proposed = self.h * factor;
+    }
+}
