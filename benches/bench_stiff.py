@@ -148,7 +148,7 @@ def main() -> None:
             tp.Robot(friction_eps=eps), tp.Gait(AMPLITUDES), T_END, t_eval=[T_END], options=tp.SolverOptions(method="rodas5p", rtol=1e-12, atol=1e-14)
         ).state[-1, :2]
         print(f"\n== eps = {eps:g} m/s (reference end position: rodas5p at rtol 1e-12: {ref[0]:.10f}, {ref[1]:.10f} m)")
-        rows = [tripedal_row(m, eps, a.repeats) for m in ("rodas5p", "auto")]
+        rows = [tripedal_row(m, eps, a.repeats) for m in ("bdf", "rodas5p", "auto")]
         rows.append(tripedal_row("rk45", eps, 1 if eps < 1e-4 else a.repeats))
         nbsolve = numbalsoda_solver(eps)
         nbsolve_by_eps[eps] = nbsolve

@@ -21,11 +21,7 @@ fn tight_with(method: Method) -> SolverOptions {
 
 fn rhs(c: &mut Criterion) {
     let p = fixtures::omnidirectional(10.0, 10);
-    let d = Dynamics {
-        robot: &p.robot,
-        gait: &p.gait,
-        wind: None,
-    };
+    let d = Dynamics::new(&p.robot, &p.gait, None);
     let z = [0.01, -0.02, 0.003, 0.001, 0.3, 0.05];
     c.bench_function("rhs", |b| {
         b.iter(|| d.derivative(black_box(0.37), black_box(&z)))

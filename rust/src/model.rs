@@ -15,6 +15,7 @@
 
 use crate::dual::{Dual, Scalar};
 use crate::error::{require_finite, require_non_negative, require_positive, InvalidParameter};
+use std::cell::Cell;
 use std::f64::consts::{FRAC_PI_2, PI};
 
 /// Number of limbs.
@@ -333,7 +334,33 @@ pub fn contacts(robot: &Robot, gait: &Gait, t: f64, xi: f64, omega: f64) -> Cont
 /// [`contacts`] over any [`Scalar`].
 #[inline(always)]
 pub fn contacts_of<S: Scalar>(robot: &Robot, gait: &Gait, t: S, xi: S, omega: S) -> Contacts<S> {
-    let (phi, phidot) = gait.angles_of(t);
+    contacts_in(robot, &limb_frame_of(gait, t), xi, omega)
+}
+
+/// What the contact kinematics needs from the gait at one instant; it depends on time only, so
+/// the Newton iterations of an implicit step (all at one time) compute it once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LimbFrame<S = f64> {
+    /// Limb directions in the body frame `e(beta_i + phi_i)` [-], shape (3, 2).
+    pub direction: [[S; 2]; N_LIMBS],
+    /// Limb rates `phidot_i` [rad/s], shape (3,).
+    pub rate: [S; N_LIMBS],
+}
+
+/// The [`LimbFrame`] of `gait` at time `t` [s].
+#[inline(always)]
+pub fn limb_frame_of<S: Scalar>(gait: &Gait, t: S) -> LimbFrame<S> {
+    let (phi, rate) = gait.angles_of(t);
+    let direction = std::array::from_fn(|i| {
+        let (s, c) = (phi[i] + HINGE_ANGLES[i]).sin_cos();
+        [c, s]
+    });
+    LimbFrame { direction, rate }
+}
+
+/// Contact kinematics from the limb frame, heading `xi` [rad] and yaw rate `omega` [rad/s].
+#[inline(always)]
+pub fn contacts_in<S: Scalar>(robot: &Robot, frame: &LimbFrame<S>, xi: S, omega: S) -> Contacts<S> {
     let hinges = robot.hinges_body();
     let (s, c) = xi.sin_cos();
     let l = robot.limb_length;
@@ -345,10 +372,10 @@ pub fn contacts_of<S: Scalar>(robot: &Robot, gait: &Gait, t: S, xi: S, omega: S)
             c * hinges[i][0] - s * hinges[i][1],
             s * hinges[i][0] + c * hinges[i][1],
         ];
-        let (sl, cl) = (xi + HINGE_ANGLES[i] + phi[i]).sin_cos();
-        let limb = [cl * l, sl * l];
+        let u = frame.direction[i];
+        let limb = [(c * u[0] - s * u[1]) * l, (s * u[0] + c * u[1]) * l];
         offset[i] = [h[0] + limb[0], h[1] + limb[1]];
-        let limb_rate = omega + phidot[i];
+        let limb_rate = omega + frame.rate[i];
         relative_velocity[i] = [
             -(omega * h[1]) - limb_rate * limb[1],
             omega * h[0] + limb_rate * limb[0],
@@ -407,9 +434,44 @@ pub struct Dynamics<'a> {
     pub robot: &'a Robot,
     pub gait: &'a Gait,
     pub wind: Option<&'a Wind>,
+    /// The limb frame at the last time evaluated (NaN: none yet).
+    frame: Cell<(f64, LimbFrame)>,
+}
+
+impl<'a> Dynamics<'a> {
+    pub fn new(robot: &'a Robot, gait: &'a Gait, wind: Option<&'a Wind>) -> Self {
+        let none = LimbFrame {
+            direction: [[0.0; 2]; N_LIMBS],
+            rate: [0.0; N_LIMBS],
+        };
+        Self {
+            robot,
+            gait,
+            wind,
+            frame: Cell::new((f64::NAN, none)),
+        }
+    }
 }
 
 impl Dynamics<'_> {
+    /// The limb frame at `t` [s], from the cache when `t` is the last time asked for.
+    #[inline]
+    fn frame_at(&self, t: f64) -> LimbFrame {
+        let (t_cached, frame) = self.frame.get();
+        if t_cached == t {
+            return frame;
+        }
+        let frame = limb_frame_of(self.gait, t);
+        self.frame.set((t, frame));
+        frame
+    }
+
+    /// Contact geometry at time `t` [s] in state `z`.
+    #[inline]
+    pub fn contacts(&self, t: f64, z: &State) -> Contacts {
+        contacts_in(self.robot, &self.frame_at(t), z[4], z[5])
+    }
+
     /// Friction forces `F_i` [N], shape (3, 2), and normal forces `N_i` [N], shape (3,), at
     /// time `t` [s] in state `z`, with the contact geometry they were computed from.
     #[inline]
@@ -418,17 +480,17 @@ impl Dynamics<'_> {
         t: f64,
         z: &State,
     ) -> ([[f64; 2]; N_LIMBS], [f64; N_LIMBS], Contacts) {
-        self.contact_forces_of(t, z)
+        self.forces_in(&self.frame_at(t), z)
     }
 
-    /// [`Dynamics::contact_forces`] over any [`Scalar`].
+    /// [`Dynamics::contact_forces`] from a limb frame, over any [`Scalar`].
     #[inline(always)]
-    pub fn contact_forces_of<S: Scalar>(
+    fn forces_in<S: Scalar>(
         &self,
-        t: S,
+        frame: &LimbFrame<S>,
         z: &[S; STATE_DIM],
     ) -> ([[S; 2]; N_LIMBS], [S; N_LIMBS], Contacts<S>) {
-        let geometry = contacts_of(self.robot, self.gait, t, z[4], z[5]);
+        let geometry = contacts_in(self.robot, frame, z[4], z[5]);
         let normal = normal_forces_of(self.robot, &geometry.offset);
         let eps2 = self.robot.friction_eps * self.robot.friction_eps;
         let mut friction = [[S::cst(0.0); 2]; N_LIMBS];
@@ -444,13 +506,23 @@ impl Dynamics<'_> {
     /// Time derivative of the state, `dz/dt`, at time `t` [s].
     #[inline]
     pub fn derivative(&self, t: f64, z: &State) -> State {
-        self.derivative_of(t, z)
+        self.derivative_in(&self.frame_at(t), t, z)
     }
 
     /// [`Dynamics::derivative`] over any [`Scalar`].
     #[inline(always)]
     pub fn derivative_of<S: Scalar>(&self, t: S, z: &[S; STATE_DIM]) -> [S; STATE_DIM] {
-        let (friction, _, geometry) = self.contact_forces_of(t, z);
+        self.derivative_in(&limb_frame_of(self.gait, t), t, z)
+    }
+
+    #[inline(always)]
+    fn derivative_in<S: Scalar>(
+        &self,
+        frame: &LimbFrame<S>,
+        t: S,
+        z: &[S; STATE_DIM],
+    ) -> [S; STATE_DIM] {
+        let (friction, _, geometry) = self.forces_in(frame, z);
         let mut force = [S::cst(0.0); 2];
         let mut torque = S::cst(0.0);
         for i in 0..N_LIMBS {
@@ -589,11 +661,7 @@ mod tests {
         wind.gradient = [0.5, -0.2];
         wind.gust_times = vec![0.0, 1.0];
         wind.gust_velocity = vec![[0.0, 0.0], [1.0, -2.0]];
-        let d = Dynamics {
-            robot: &robot,
-            gait: &gait,
-            wind: Some(&wind),
-        };
+        let d = Dynamics::new(&robot, &gait, Some(&wind));
         check_against_differences(&d, 0.37, &[0.01, -0.02, 0.03, 0.01, 0.3, 0.5]);
     }
 
@@ -618,11 +686,7 @@ mod tests {
             ..Robot::default()
         };
         let gait = Gait::new([0.17, 0.52, -0.52], 1.0);
-        let d = Dynamics {
-            robot: &robot,
-            gait: &gait,
-            wind: None,
-        };
+        let d = Dynamics::new(&robot, &gait, None);
         check_against_differences(&d, 0.0, &[0.0, 0.0, 1e-4, -2e-4, 0.1, 1e-3]);
     }
 }
@@ -703,11 +767,7 @@ mod physics_tests {
     fn friction_opposes_slip_with_magnitude_mu_n() {
         let robot = Robot::default();
         let gait = Gait::new([0.0; 3], 1.0);
-        let d = Dynamics {
-            robot: &robot,
-            gait: &gait,
-            wind: None,
-        };
+        let d = Dynamics::new(&robot, &gait, None);
         let z = [0.0, 0.0, 0.3, -0.4, 0.0, 0.0];
         let (f, n, _) = d.contact_forces(0.0, &z);
         for i in 0..N_LIMBS {

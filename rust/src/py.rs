@@ -152,11 +152,7 @@ fn derivative(
 ) -> PyResult<([f64; STATE_DIM], [f64; 3])> {
     let p = problem_from(problem)?;
     p.validate().map_err(invalid)?;
-    let d = Dynamics {
-        robot: &p.robot,
-        gait: &p.gait,
-        wind: p.wind.as_ref(),
-    };
+    let d = Dynamics::new(&p.robot, &p.gait, p.wind.as_ref());
     let (_, normal, _) = d.contact_forces(t, &z);
     Ok((d.derivative(t, &z), normal))
 }

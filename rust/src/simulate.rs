@@ -114,7 +114,8 @@ const CHECKS_PER_CYCLE: f64 = 64.0;
 const MAX_CHECKS_PER_STEP: f64 = 4096.0;
 
 struct Recorder<'a> {
-    dynamics: Dynamics<'a>,
+    /// Shared with the integrator, so the check at a step's end reuses its limb frame.
+    dynamics: &'a Dynamics<'a>,
     t_eval: Option<&'a [f64]>,
     next: usize,
     traj: Trajectory,
@@ -171,8 +172,7 @@ impl Recorder<'_> {
                 format!("the state became non-finite between t = {t_old:.6} s and t = {t:.6} s"),
             ));
         }
-        let geometry =
-            crate::model::contacts(self.dynamics.robot, self.dynamics.gait, t, z[4], z[5]);
+        let geometry = self.dynamics.contacts(t, z);
         let det = contact_determinant(&geometry.offset);
         if det.abs() < 1e-12 {
             return Some((
@@ -230,13 +230,9 @@ pub fn simulate_batch(
 }
 
 fn run(problem: &Problem, options: &SolverOptions, cancel: Option<&AtomicBool>) -> Trajectory {
-    let dynamics = Dynamics {
-        robot: &problem.robot,
-        gait: &problem.gait,
-        wind: problem.wind.as_ref(),
-    };
+    let dynamics = Dynamics::new(&problem.robot, &problem.gait, problem.wind.as_ref());
     let mut rec = Recorder {
-        dynamics: dynamics.clone(),
+        dynamics: &dynamics,
         t_eval: problem.t_eval.as_deref(),
         next: 0,
         traj: Trajectory {

@@ -16,11 +16,12 @@
 //! sticks, but smooth most of the time; a multistep method spends about 1.5 right-hand sides
 //! per step where Rodas5P spends 7 plus a Jacobian and an LU.
 
-use super::{initial_step, DenseStep, JacobianSystem, SolverOptions, Stats, Stepper};
-use nalgebra::{Const, DimMin, SMatrix, SVector, LU};
+use super::{initial_step, DenseStep, JacobianSystem, SmallLu, SolverOptions, Stats, Stepper};
 
 /// Highest order.
 pub const MAX_ORDER: usize = 5;
+/// Newton converged when its remaining error is below this fraction of the error tolerance.
+const NEWTON_TOL: f64 = 0.03;
 /// Newton iterations per attempt before it counts as not converging.
 const NEWTON_MAX_ITER: usize = 4;
 /// Bounds of the step-size factor per step.
@@ -61,38 +62,36 @@ fn coefficients() -> Coefficients {
 
 type Differences<const N: usize> = [[f64; N]; MAX_ORDER + 3];
 
+type Square = [[f64; MAX_ORDER + 1]; MAX_ORDER + 1];
+
+/// `R(factor)` of order `order`: `R[i][j] = prod_{r<=i} M[r][j]`, `M[0][j] = 1`,
+/// `M[r][j] = (r - 1 - factor j) / r`.
+fn r_matrix(order: usize, factor: f64) -> Square {
+    let mut r = [[0.0; MAX_ORDER + 1]; MAX_ORDER + 1];
+    for j in 0..=order {
+        r[0][j] = 1.0;
+    }
+    for i in 1..=order {
+        for j in 1..=order {
+            r[i][j] = r[i - 1][j] * ((i as f64 - 1.0 - factor * j as f64) / i as f64);
+        }
+    }
+    r
+}
+
 /// Re-expresses the differences `d[0..=order]` of the interpolating polynomial on a grid of
-/// step `factor * h` instead of `h`.
-fn change_step<const N: usize>(d: &mut Differences<N>, order: usize, factor: f64) {
-    // R(factor) and R(1) (= U) are (order+1) x (order+1): R[i][j] = prod_{r<=i} M[r][j] with
-    // M[0][j] = 1 and M[r][j] = (r - 1 - factor j) / r.
-    let r_matrix = |factor: f64| {
-        let mut r = [[0.0; MAX_ORDER + 1]; MAX_ORDER + 1];
-        for j in 0..=order {
-            r[0][j] = 1.0;
-        }
-        for i in 1..=order {
-            for j in 0..=order {
-                let m = if j == 0 {
-                    0.0
-                } else {
-                    (i as f64 - 1.0 - factor * j as f64) / i as f64
-                };
-                r[i][j] = r[i - 1][j] * m;
-            }
-        }
-        r
-    };
-    let r = r_matrix(factor);
-    let u = r_matrix(1.0);
+/// step `factor * h` instead of `h`: `D <- (R(factor) U)^T D`, `U = R(1)`.
+fn change_step<const N: usize>(d: &mut Differences<N>, order: usize, factor: f64, u: &Square) {
+    let r = r_matrix(order, factor);
     let mut ru = [[0.0; MAX_ORDER + 1]; MAX_ORDER + 1];
     for i in 0..=order {
-        for j in 0..=order {
-            let mut s = 0.0;
-            for k in 0..=order {
-                s += r[i][k] * u[k][j];
+        for k in 0..=order {
+            let rik = r[i][k];
+            if rik != 0.0 {
+                for j in 0..=order {
+                    ru[i][j] += rik * u[k][j];
+                }
             }
-            ru[i][j] = s;
         }
     }
     let mut out = [[0.0; N]; MAX_ORDER + 1];
@@ -117,47 +116,19 @@ fn rms_scaled<const N: usize>(v: &[f64; N], scale: &[f64; N]) -> f64 {
     (s / N as f64).sqrt()
 }
 
-/// An accepted BDF step: the interpolating polynomial through the new point.
-pub struct BdfStep<const N: usize> {
+/// The last attempt's candidate (its polynomial is the stepper's second difference buffer).
+#[derive(Clone, Copy)]
+struct Candidate<const N: usize> {
     t_old: f64,
     t_new: f64,
     h: f64,
     order: usize,
     y_new: [f64; N],
-    d: [[f64; N]; MAX_ORDER + 1],
-}
-
-impl<const N: usize> DenseStep<N> for BdfStep<N> {
-    fn t_old(&self) -> f64 {
-        self.t_old
-    }
-    fn t_new(&self) -> f64 {
-        self.t_new
-    }
-    fn y_new(&self) -> &[f64; N] {
-        &self.y_new
-    }
-    fn interpolate(&self, t: f64) -> [f64; N] {
-        // y(t) = D0 + sum_j D_j prod_{m<j} (t - t_new + m h) / ((m + 1) h).
-        let mut y = self.d[0];
-        let mut p = 1.0;
-        for j in 1..=self.order {
-            let m = (j - 1) as f64;
-            p *= (t - (self.t_new - m * self.h)) / ((m + 1.0) * self.h);
-            for (yi, di) in y.iter_mut().zip(&self.d[j]) {
-                *yi += di * p;
-            }
-        }
-        y
-    }
 }
 
 /// The BDF stepper. Counters: one right-hand side per Newton iteration, a Jacobian when Newton
 /// fails with a stale one, an LU when the step size (or the Jacobian) changed.
-pub struct Bdf<const N: usize>
-where
-    Const<N>: DimMin<Const<N>, Output = Const<N>>,
-{
+pub struct Bdf<const N: usize> {
     coefficients: Coefficients,
     t: f64,
     y: [f64; N],
@@ -171,7 +142,7 @@ where
     jac: [[f64; N]; N],
     /// `J` was evaluated during this step's attempts (so a Newton failure is real).
     jac_fresh: bool,
-    lu: Option<LU<f64, Const<N>, Const<N>>>,
+    lu: Option<SmallLu<N>>,
     /// The `c` of the factorised `I - c J`.
     lu_c: f64,
     /// After a rejection on the error estimate the factorisation is kept for the smaller step
@@ -181,14 +152,14 @@ where
     // The last attempt.
     newton_failed: bool,
     safety: f64,
-    candidate: BdfStep<N>,
+    candidate: Candidate<N>,
+    /// The differences through the candidate point, computed by `attempt`.
     d_new: Differences<N>,
+    /// `U` of [`change_step`] for each order (it depends on the order only).
+    u: [Square; MAX_ORDER + 1],
 }
 
-impl<const N: usize> Bdf<N>
-where
-    Const<N>: DimMin<Const<N>, Output = Const<N>>,
-{
+impl<const N: usize> Bdf<N> {
     /// Starts at `(t0, y0)` at order 1: one Jacobian, plus one right-hand side for the initial
     /// step guess.
     pub fn new<S: JacobianSystem<N>>(
@@ -210,7 +181,6 @@ where
         for i in 0..N {
             d[1][i] = f0[i] * h;
         }
-        let rtol = options.rtol;
         Self {
             coefficients: coefficients(),
             t: t0,
@@ -225,18 +195,18 @@ where
             lu: None,
             lu_c: 0.0,
             keep_lu: false,
-            newton_tol: (10.0 * f64::EPSILON / rtol).max(0.03f64.min(rtol.sqrt())),
+            newton_tol: NEWTON_TOL,
             newton_failed: false,
             safety: 0.9,
-            candidate: BdfStep {
+            candidate: Candidate {
                 t_old: t0,
                 t_new: t0,
                 h,
                 order: 1,
                 y_new: y0,
-                d: [[0.0; N]; MAX_ORDER + 1],
             },
             d_new: d,
+            u: std::array::from_fn(|order| r_matrix(order, 1.0)),
         }
     }
 
@@ -247,14 +217,10 @@ where
 
     fn factorise(&mut self, c: f64, stats: &mut Stats) {
         let jac = &self.jac;
-        let m = SMatrix::<f64, N, N>::from_fn(|i, k| {
-            if i == k {
-                1.0 - c * jac[i][k]
-            } else {
-                -c * jac[i][k]
-            }
+        let m: [[f64; N]; N] = std::array::from_fn(|i| {
+            std::array::from_fn(|k| f64::from(u8::from(i == k)) - c * jac[i][k])
         });
-        self.lu = Some(m.lu());
+        self.lu = SmallLu::new(m);
         self.lu_c = c;
         stats.nlu += 1;
     }
@@ -282,11 +248,8 @@ where
             if f.iter().any(|v| !v.is_finite()) {
                 return None;
             }
-            let mut dy = SVector::<f64, N>::from_fn(|i, _| c * f[i] - psi[i] - d[i]);
-            if !lu.solve_mut(&mut dy) {
-                return None;
-            }
-            let dy: [f64; N] = std::array::from_fn(|i| dy[i]);
+            let rhs: [f64; N] = std::array::from_fn(|i| c * f[i] - psi[i] - d[i]);
+            let dy = lu.solve(&rhs);
             let dy_norm = rms_scaled(&dy, scale);
             let rate = dy_norm_old.map(|old| dy_norm / old);
             if let Some(rate) = rate {
@@ -310,10 +273,35 @@ where
     }
 }
 
-impl<const N: usize> Stepper<N> for Bdf<N>
-where
-    Const<N>: DimMin<Const<N>, Output = Const<N>>,
-{
+/// The candidate of the last attempt: the interpolating polynomial through the new point.
+impl<const N: usize> DenseStep<N> for Bdf<N> {
+    fn t_old(&self) -> f64 {
+        self.candidate.t_old
+    }
+    fn t_new(&self) -> f64 {
+        self.candidate.t_new
+    }
+    fn y_new(&self) -> &[f64; N] {
+        &self.candidate.y_new
+    }
+    fn interpolate(&self, t: f64) -> [f64; N] {
+        // y(t) = D0 + sum_j D_j prod_{m<j} (t - t_new + m h) / ((m + 1) h).
+        let Candidate { t_new, h, order, .. } = self.candidate;
+        let d = &self.d_new;
+        let mut y = d[0];
+        let mut p = 1.0;
+        for (j, dj) in d.iter().enumerate().take(order + 1).skip(1) {
+            let m = (j - 1) as f64;
+            p *= (t - (t_new - m * h)) / ((m + 1.0) * h);
+            for (yi, di) in y.iter_mut().zip(dj) {
+                *yi += di * p;
+            }
+        }
+        y
+    }
+}
+
+impl<const N: usize> Stepper<N> for Bdf<N> {
     fn t(&self) -> f64 {
         self.t
     }
@@ -333,7 +321,7 @@ where
         stats: &mut Stats,
     ) -> f64 {
         if h != self.h {
-            change_step(&mut self.d, self.order, h / self.h);
+            change_step(&mut self.d, self.order, h / self.h, &self.u[self.order]);
             self.h = h;
             self.equal_steps = 0;
         }
@@ -399,30 +387,31 @@ where
         }
         // The differences of the polynomial through the new point:
         // D^{j+1} y_n = D^j y_n - D^j y_{n-1}, with the correction = D^{order+1} y_n.
-        let mut d = self.d;
+        let (d, d_new) = (&self.d, &mut self.d_new);
         for i in 0..N {
-            d[order + 2][i] = correction[i] - d[order + 1][i];
-            d[order + 1][i] = correction[i];
+            d_new[order + 2][i] = correction[i] - d[order + 1][i];
+            d_new[order + 1][i] = correction[i];
         }
         for j in (0..=order).rev() {
             for i in 0..N {
-                d[j][i] += d[j + 1][i];
+                d_new[j][i] = d[j][i] + d_new[j + 1][i];
             }
         }
-        self.candidate = BdfStep {
+        if order + 3 < d.len() {
+            d_new[order + 3..].copy_from_slice(&d[order + 3..]);
+        }
+        self.candidate = Candidate {
             t_old: self.t,
             t_new,
             h,
             order,
             y_new,
-            d: std::array::from_fn(|j| d[j]),
         };
-        self.d_new = d;
         err
     }
 
     fn candidate(&self) -> &dyn DenseStep<N> {
-        &self.candidate
+        self
     }
 
     fn accept<S: JacobianSystem<N>>(
@@ -434,7 +423,7 @@ where
     ) {
         self.t = self.candidate.t_new;
         self.y = self.candidate.y_new;
-        self.d = self.d_new;
+        std::mem::swap(&mut self.d, &mut self.d_new);
         self.jac_fresh = false;
         self.equal_steps += 1;
         self.h_proposed = self.h;

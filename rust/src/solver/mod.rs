@@ -286,6 +286,70 @@ pub fn initial_step<const N: usize, S: OdeSystem<N>>(
     }
 }
 
+/// LU factorisation with partial pivoting of a small dense matrix held on the stack; for the
+/// 6x6 Newton matrices of [`bdf`] it is several times faster than a general routine.
+#[derive(Clone, Debug)]
+pub struct SmallLu<const N: usize> {
+    /// Unit lower factor below the diagonal, upper factor on and above it (rows permuted).
+    lu: [[f64; N]; N],
+    /// `1 / U[i][i]`.
+    inv_diag: [f64; N],
+    /// Row `i` of the factors is row `perm[i]` of the matrix.
+    perm: [usize; N],
+}
+
+impl<const N: usize> SmallLu<N> {
+    /// Factorises `a`; `None` when a pivot is zero or not finite.
+    pub fn new(mut a: [[f64; N]; N]) -> Option<Self> {
+        let mut perm: [usize; N] = std::array::from_fn(|i| i);
+        let mut inv_diag = [0.0; N];
+        for k in 0..N {
+            let mut p = k;
+            for i in k + 1..N {
+                if a[i][k].abs() > a[p][k].abs() {
+                    p = i;
+                }
+            }
+            if !(a[p][k].abs() > 0.0 && a[p][k].is_finite()) {
+                return None;
+            }
+            a.swap(k, p);
+            perm.swap(k, p);
+            inv_diag[k] = 1.0 / a[k][k];
+            for i in k + 1..N {
+                let l = a[i][k] * inv_diag[k];
+                a[i][k] = l;
+                for j in k + 1..N {
+                    a[i][j] -= l * a[k][j];
+                }
+            }
+        }
+        Some(Self {
+            lu: a,
+            inv_diag,
+            perm,
+        })
+    }
+
+    /// The solution `x` of `A x = b`.
+    #[inline]
+    pub fn solve(&self, b: &[f64; N]) -> [f64; N] {
+        let mut x: [f64; N] = std::array::from_fn(|i| b[self.perm[i]]);
+        for i in 0..N {
+            for j in 0..i {
+                x[i] -= self.lu[i][j] * x[j];
+            }
+        }
+        for i in (0..N).rev() {
+            for j in i + 1..N {
+                x[i] -= self.lu[i][j] * x[j];
+            }
+            x[i] *= self.inv_diag[i];
+        }
+        x
+    }
+}
+
 /// Step-size control of the one-step methods: `h_new = h * clamp(safety * err^-1/(q+1) ...)`,
 /// with Hairer's PI stabilisation (Dormand–Prince) or Gustafsson's predictive controller
 /// (Rodas5P), and the same rejection rule for both.
