@@ -42,7 +42,7 @@ impl Scalar for f64 {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        f64::sin_cos(self)
+        sin_cos(self)
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
@@ -51,6 +51,49 @@ impl Scalar for f64 {
     #[inline(always)]
     fn hypot(self, other: Self) -> Self {
         f64::hypot(self, other)
+    }
+}
+
+// fdlibm's kernel polynomials for sin and cos on [-pi/4, pi/4] and its three-part pi/2
+// (33 significant bits each, so q * PIO2_k is exact for |q| < 2^20).
+const S1: f64 = -1.666_666_666_666_663_2e-1;
+const S2: f64 = 8.333_333_333_322_49e-3;
+const S3: f64 = -1.984_126_982_985_795e-4;
+const S4: f64 = 2.755_731_370_707_006_8e-6;
+const S5: f64 = -2.505_076_025_340_686_3e-8;
+const S6: f64 = 1.589_690_995_211_55e-10;
+const C1: f64 = 4.166_666_666_666_66e-2;
+const C2: f64 = -1.388_888_888_887_411e-3;
+const C3: f64 = 2.480_158_728_947_673e-5;
+const C4: f64 = -2.755_731_435_139_066_3e-7;
+const C5: f64 = 2.087_572_321_298_175e-9;
+const C6: f64 = -1.135_964_755_778_819_5e-11;
+const PIO2_1: f64 = 1.570_796_326_734_125_6;
+const PIO2_2: f64 = 6.077_100_506_303_966e-11;
+const PIO2_3: f64 = 2.022_266_248_711_166_5e-21;
+const ROUNDING: f64 = 6_755_399_441_055_744.0;
+/// Beyond this |x| the three-part reduction loses accuracy: use the library routine.
+const FAST_RANGE: f64 = 1.0e5;
+
+/// `(sin x, cos x)` to within a few ulp: Cody–Waite reduction by pi/2 and fdlibm's kernel
+/// polynomials, about four times cheaper than the C library's `sincos`, which the right-hand
+/// side calls five times. Falls back to the library outside `|x| < 1e5` (and for NaN).
+#[inline(always)]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    if !(x.abs() < FAST_RANGE) {
+        return x.sin_cos();
+    }
+    // Round to nearest by the 1.5 * 2^52 trick: f64::round is a library call on baseline x86-64.
+    let q = (x * std::f64::consts::FRAC_2_PI + ROUNDING) - ROUNDING;
+    let r = ((x - q * PIO2_1) - q * PIO2_2) - q * PIO2_3;
+    let z = r * r;
+    let s = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
+    let c = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+    match (q as i64).rem_euclid(4) {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
     }
 }
 
@@ -180,7 +223,7 @@ impl<const D: usize> Scalar for Dual<D> {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        let (s, c) = self.v.sin_cos();
+        let (s, c) = sin_cos(self.v);
         (Self::scale(s, c, &self.d), Self::scale(c, -s, &self.d))
     }
     #[inline(always)]
@@ -217,6 +260,28 @@ mod tests {
         let fy = (f(x, y + h) - f(x, y - h)) / (2.0 * h);
         assert!((d.d[0] - fx).abs() < 1e-8, "{} vs {fx}", d.d[0]);
         assert!((d.d[1] - fy).abs() < 1e-8, "{} vs {fy}", d.d[1]);
+    }
+
+    #[test]
+    fn fast_sin_cos_matches_the_library_to_a_few_ulp() {
+        let mut worst: f64 = 0.0;
+        let mut x = -2.0e4;
+        while x < 2.0e4 {
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            worst = worst.max((s - s0).abs()).max((c - c0).abs());
+            x += 0.37;
+        }
+        for k in -1000..1000 {
+            // Near multiples of pi/2, where the reduction matters most.
+            let x = k as f64 * std::f64::consts::FRAC_PI_2 + 1e-9 * k as f64;
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            worst = worst.max((s - s0).abs()).max((c - c0).abs());
+        }
+        assert!(worst < 4.0 * f64::EPSILON, "worst absolute error {worst:e}");
+        assert_eq!(sin_cos(1e300), 1e300f64.sin_cos());
+        assert!(sin_cos(f64::NAN).0.is_nan());
     }
 
     #[test]

@@ -434,8 +434,9 @@ pub struct Dynamics<'a> {
     pub robot: &'a Robot,
     pub gait: &'a Gait,
     pub wind: Option<&'a Wind>,
-    /// The limb frame at the last time evaluated (NaN: none yet).
-    frame: Cell<(f64, LimbFrame)>,
+    /// The last time the limb frame was evaluated at (NaN: none yet) and that frame.
+    frame_time: Cell<f64>,
+    frame: Cell<LimbFrame>,
 }
 
 impl<'a> Dynamics<'a> {
@@ -448,7 +449,8 @@ impl<'a> Dynamics<'a> {
             robot,
             gait,
             wind,
-            frame: Cell::new((f64::NAN, none)),
+            frame_time: Cell::new(f64::NAN),
+            frame: Cell::new(none),
         }
     }
 }
@@ -457,12 +459,12 @@ impl Dynamics<'_> {
     /// The limb frame at `t` [s], from the cache when `t` is the last time asked for.
     #[inline]
     fn frame_at(&self, t: f64) -> LimbFrame {
-        let (t_cached, frame) = self.frame.get();
-        if t_cached == t {
-            return frame;
+        if self.frame_time.get() == t {
+            return self.frame.get();
         }
         let frame = limb_frame_of(self.gait, t);
-        self.frame.set((t, frame));
+        self.frame_time.set(t);
+        self.frame.set(frame);
         frame
     }
 
