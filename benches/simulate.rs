@@ -3,8 +3,8 @@
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use tripedal::fixtures;
 use tripedal::model::Dynamics;
-use tripedal::solver::{Method, SolverOptions};
 use tripedal::simulate::{simulate, simulate_batch};
+use tripedal::solver::{Method, SolverOptions};
 
 fn tight() -> SolverOptions {
     tight_with(Method::Rk45)

@@ -14,6 +14,7 @@ from scipy.integrate import solve_ivp
 import tripedal
 from reference_model import ReferenceModel
 from tripedal import Gait, Robot, SolverOptions, Wind, _core, simulate, simulate_batch
+from tripedal.model import METHODS
 
 TIGHT = dict(rtol=1e-8, atol=1e-10)
 
@@ -147,13 +148,18 @@ def test_wind_pushes_downwind_and_contacts_are_consistent():
     assert np.all(hinge_to_contact <= robot.hinge_radius + robot.limb_length + 1e-12)
 
 
-def test_dense_output_matches_step_output():
-    dense = simulate(Robot(), Gait((10, 30, -30)), 1.0, t_eval=np.linspace(0, 1, 11), **TIGHT)
-    steps = simulate(Robot(), Gait((10, 30, -30)), 1.0, **TIGHT)
+@pytest.mark.parametrize("method", METHODS)
+def test_dense_output_is_as_accurate_as_the_steps(method: str) -> None:
+    """Output times cost no extra steps, and the continuous extension between steps agrees with
+    a tight reference as well as the step ends do."""
+    t_eval = np.linspace(0, 1, 11)
+    options = SolverOptions(method=method, rtol=1e-8, atol=1e-10)
+    dense = simulate(Robot(), Gait((10, 30, -30)), 1.0, t_eval=t_eval, options=options)
+    steps = simulate(Robot(), Gait((10, 30, -30)), 1.0, options=options)
     assert steps.t[0] == 0.0 and steps.t[-1] == 1.0 and len(steps.t) == steps.naccept + 1
     assert dense.nfev == steps.nfev
-    interp = np.array([np.interp(dense.t, steps.t, steps.state[:, j]) for j in range(2)]).T
-    assert np.allclose(dense.state[:, :2], interp, atol=2e-7)  # linear interpolation of ~1e-4 s steps
+    reference = simulate(Robot(), Gait((10, 30, -30)), 1.0, t_eval=t_eval, options=SolverOptions(method="rodas5p", rtol=1e-12, atol=1e-14))
+    assert np.abs(dense.state[:, :2] - reference.state[:, :2]).max() < 2e-8
 
 
 def test_batch_equals_individual_runs():

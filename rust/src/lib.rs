@@ -11,6 +11,11 @@
 //!
 //! The crate has no Python types; the bindings live in `py.rs` behind the `python` feature.
 
+// Index loops over the small fixed arrays of the model read like its equations.
+#![allow(clippy::needless_range_loop)]
+// `!(x < bound)` is deliberate throughout: it is also true for NaN, which must fail the check.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod dual;
 pub mod error;
 #[cfg(any(test, feature = "fixtures"))]
@@ -24,5 +29,5 @@ mod py;
 
 pub use error::InvalidParameter;
 pub use model::{Gait, Robot, Wind};
-pub use solver::{Method, SolverOptions, Stats};
 pub use simulate::{simulate, simulate_batch, Problem, Status, Trajectory};
+pub use solver::{Method, SolverOptions, Stats};

@@ -5,8 +5,8 @@
 
 use crate::error::InvalidParameter;
 use crate::model::{Dynamics, Gait, Robot, Wind, STATE_DIM};
-use crate::solver::{Method, SolverOptions};
 use crate::simulate::{simulate_batch, Problem, Trajectory};
+use crate::solver::{Method, SolverOptions};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
@@ -101,6 +101,7 @@ fn trajectory_to_dict<'py>(py: Python<'py>, traj: Trajectory) -> PyResult<Bound<
     out.set_item("status", traj.status as i32)?;
     out.set_item("message", traj.message)?;
     out.set_item("t_final", traj.t_final)?;
+    out.set_item("steady_cycles", traj.steady_cycles)?;
     Ok(out)
 }
 
@@ -215,9 +216,7 @@ fn simulate_many<'py>(
         .iter()
         .map(problem_from)
         .collect::<PyResult<Vec<_>>>()?;
-    let batch = run_interruptible(py, |cancel| {
-        simulate_batch(&parsed, &options, Some(cancel))
-    })?;
+    let batch = run_interruptible(py, |cancel| simulate_batch(&parsed, &options, Some(cancel)))?;
     let trajectories = batch.map_err(|(k, e)| {
         let prefix = if parsed.len() > 1 {
             format!("problem {k}: ")

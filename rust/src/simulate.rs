@@ -19,6 +19,85 @@ pub struct Problem {
     pub t_end: f64,
     /// Output times [s], non-decreasing, within `[0, t_end]`; `None` outputs every accepted step.
     pub t_eval: Option<Vec<f64>>,
+    /// End the run early once its motion per actuation cycle repeats. Default `None`.
+    #[cfg_attr(feature = "python", pyo3(default))]
+    pub steady_state: Option<SteadyState>,
+}
+
+/// Periodic steady state: from the second cycle on, the gait's motion per cycle, seen in the
+/// body frame at the cycle's start, repeats. A run with this setting ends with
+/// [`Status::Success`] at the first cycle boundary `k / f` (`k >= min_cycles`) where the
+/// per-cycle displacement (body frame) and heading change both differ from the previous
+/// cycle's by at most the tolerances; the trajectory then says how many cycles it simulated,
+/// and every later cycle repeats the last one.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "python", derive(pyo3::FromPyObject), pyo3(from_item_all))]
+pub struct SteadyState {
+    /// Largest change of the per-cycle displacement between consecutive cycles [m], > 0.
+    pub distance_tol: f64,
+    /// Largest change of the per-cycle heading change between consecutive cycles [rad], > 0.
+    pub angle_tol: f64,
+    /// Fewest cycles simulated before the run may end, >= 2.
+    pub min_cycles: u32,
+}
+
+impl SteadyState {
+    /// Checks every field; the error names the first field out of range.
+    pub fn validate(&self) -> Result<(), InvalidParameter> {
+        require_positive("steady_state.distance_tol", self.distance_tol, "m")?;
+        require_positive("steady_state.angle_tol", self.angle_tol, "rad")?;
+        if self.min_cycles < 2 {
+            return Err(InvalidParameter::new(
+                "steady_state.min_cycles",
+                self.min_cycles,
+                "an integer >= 2 (two cycles to compare)",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The steady-state test's memory: the last cycle boundary and the last cycle's motion.
+struct SteadyTracker {
+    settings: SteadyState,
+    period: f64,
+    /// Index of the next cycle boundary.
+    next: u32,
+    last_boundary: State,
+    /// Body-frame displacement [m] and heading change [rad] of the last cycle.
+    last_motion: Option<([f64; 2], f64)>,
+}
+
+impl SteadyTracker {
+    /// Feeds the accepted step; the index of the cycle boundary where the motion repeats.
+    fn update(&mut self, step: &dyn DenseStep<STATE_DIM>) -> Option<u32> {
+        loop {
+            let t_k = self.next as f64 * self.period;
+            if t_k > step.t_new() {
+                return None;
+            }
+            let z = if t_k == step.t_new() {
+                *step.y_new()
+            } else {
+                step.interpolate(t_k)
+            };
+            let prev = self.last_boundary;
+            let (s, c) = prev[4].sin_cos();
+            let (dx, dy) = (z[0] - prev[0], z[1] - prev[1]);
+            let motion = ([c * dx + s * dy, -s * dx + c * dy], z[4] - prev[4]);
+            let repeats = self.last_motion.is_some_and(|(d, turn)| {
+                (d[0] - motion.0[0]).hypot(d[1] - motion.0[1]) <= self.settings.distance_tol
+                    && (turn - motion.1).abs() <= self.settings.angle_tol
+            });
+            self.last_boundary = z;
+            self.last_motion = Some(motion);
+            let k = self.next;
+            self.next += 1;
+            if repeats && k >= self.settings.min_cycles {
+                return Some(k);
+            }
+        }
+    }
 }
 
 impl Problem {
@@ -31,6 +110,7 @@ impl Problem {
             state0: [0.0; STATE_DIM],
             t_end,
             t_eval: None,
+            steady_state: None,
         }
     }
 
@@ -45,6 +125,9 @@ impl Problem {
             require_finite(&format!("state0[{i}]"), z, "SI")?;
         }
         require_positive("t_end", self.t_end, "s")?;
+        if let Some(steady) = &self.steady_state {
+            steady.validate()?;
+        }
         if let Some(te) = &self.t_eval {
             for (k, &t) in te.iter().enumerate() {
                 if !(t.is_finite() && (0.0..=self.t_end).contains(&t)) {
@@ -102,8 +185,10 @@ pub struct Trajectory {
     pub status: Status,
     /// A sentence on how the run ended.
     pub message: String,
-    /// Time the integration reached [s] (`t_end` on success).
+    /// Time the integration reached [s] (`t_end` on success, unless a steady state ended it).
     pub t_final: f64,
+    /// Cycles simulated when [`Problem::steady_state`] ended the run early, else `None`.
+    pub steady_cycles: Option<u32>,
 }
 
 /// Normal-force level below which a contact counts as lifted [N per N of weight].
@@ -118,6 +203,7 @@ struct Recorder<'a> {
     dynamics: &'a Dynamics<'a>,
     t_eval: Option<&'a [f64]>,
     next: usize,
+    steady: Option<SteadyTracker>,
     traj: Trajectory,
 }
 
@@ -161,6 +247,14 @@ impl Recorder<'_> {
                 }
             }
             None => self.push(t_new, z),
+        }
+        if let Some(k) = self.steady.as_mut().and_then(|s| s.update(step)) {
+            self.traj.steady_cycles = Some(k);
+            self.traj.message = format!(
+                "steady state after {k} cycles (t = {:.6} s): later cycles repeat the last one",
+                k as f64 * self.steady.as_ref().map_or(0.0, |s| s.period)
+            );
+            return Control::Stop;
         }
         Control::Continue
     }
@@ -235,6 +329,13 @@ fn run(problem: &Problem, options: &SolverOptions, cancel: Option<&AtomicBool>) 
         dynamics: &dynamics,
         t_eval: problem.t_eval.as_deref(),
         next: 0,
+        steady: problem.steady_state.clone().map(|settings| SteadyTracker {
+            settings,
+            period: 1.0 / problem.gait.frequency,
+            next: 1,
+            last_boundary: problem.state0,
+            last_motion: None,
+        }),
         traj: Trajectory {
             t: Vec::new(),
             state: Vec::new(),
@@ -244,6 +345,7 @@ fn run(problem: &Problem, options: &SolverOptions, cancel: Option<&AtomicBool>) 
             status: Status::Success,
             message: String::new(),
             t_final: 0.0,
+            steady_cycles: None,
         },
     };
     if let Some(status) = rec.check(0.0, &problem.state0, 0.0) {
@@ -371,6 +473,69 @@ mod run_tests {
             "{:?}",
             cut.stats
         );
+    }
+
+    #[test]
+    fn steady_state_ends_the_run_where_the_cycles_repeat() {
+        let options = SolverOptions {
+            method: crate::solver::Method::Bdf,
+            rtol: 1e-9,
+            atol: 1e-12,
+            ..Default::default()
+        };
+        let mut full = fixtures::omnidirectional(10.0, 10);
+        full.t_eval = Some(fixtures::cycle_times(10, 1.0));
+        let mut short = full.clone();
+        short.steady_state = Some(SteadyState {
+            distance_tol: 1e-9,
+            angle_tol: 1e-8,
+            min_cycles: 2,
+        });
+        let (full, short) = (
+            simulate(&full, &options).unwrap(),
+            simulate(&short, &options).unwrap(),
+        );
+        let k = short.steady_cycles.expect("steady within 10 cycles") as usize;
+        assert_eq!(short.status, Status::Success);
+        assert!((2..10).contains(&k), "{k}");
+        assert_eq!(short.t.len(), k + 1);
+        assert!(short.stats.nfev < full.stats.nfev);
+        // The cycles it skipped repeat its last one: the displacement per cycle in the body
+        // frame of the full run stays within the tolerance (plus solver noise) of it.
+        let motion = |z: &[State], j: usize| {
+            let (s, c) = z[j - 1][4].sin_cos();
+            let (dx, dy) = (z[j][0] - z[j - 1][0], z[j][1] - z[j - 1][1]);
+            [c * dx + s * dy, -s * dx + c * dy, z[j][4] - z[j - 1][4]]
+        };
+        let last = motion(&short.state, k);
+        for j in k..=10 {
+            let m = motion(&full.state, j);
+            assert!((m[0] - last[0]).hypot(m[1] - last[1]) < 1e-8, "cycle {j}");
+            assert!((m[2] - last[2]).abs() < 1e-8, "cycle {j}");
+        }
+        let mut bad = fixtures::translation(2);
+        bad.steady_state = Some(SteadyState {
+            distance_tol: 1e-9,
+            angle_tol: 1e-8,
+            min_cycles: 1,
+        });
+        let e = simulate(&bad, &options).unwrap_err();
+        assert_eq!(e.name, "steady_state.min_cycles");
+    }
+
+    #[test]
+    fn an_absurd_frequency_ends_within_max_steps() {
+        for method in crate::solver::Method::ALL {
+            let mut p = fixtures::translation(1);
+            p.gait.frequency = 1e300;
+            let options = SolverOptions {
+                method,
+                max_steps: 1000,
+                ..Default::default()
+            };
+            let traj = simulate(&p, &options).unwrap();
+            assert!(traj.stats.attempts() <= 1000, "{method:?} {:?}", traj.stats);
+        }
     }
 
     #[test]

@@ -286,7 +286,9 @@ impl<const N: usize> DenseStep<N> for Bdf<N> {
     }
     fn interpolate(&self, t: f64) -> [f64; N] {
         // y(t) = D0 + sum_j D_j prod_{m<j} (t - t_new + m h) / ((m + 1) h).
-        let Candidate { t_new, h, order, .. } = self.candidate;
+        let Candidate {
+            t_new, h, order, ..
+        } = self.candidate;
         let d = &self.d_new;
         let mut y = d[0];
         let mut p = 1.0;
@@ -335,7 +337,8 @@ impl<const N: usize> Stepper<N> for Bdf<N> {
                 y_pred[i] += row[i];
             }
         }
-        let scale: [f64; N] = std::array::from_fn(|i| options.atol + options.rtol * y_pred[i].abs());
+        let scale: [f64; N] =
+            std::array::from_fn(|i| options.atol + options.rtol * y_pred[i].abs());
         let mut psi = [0.0; N];
         for j in 1..=order {
             for i in 0..N {
@@ -377,8 +380,8 @@ impl<const N: usize> Stepper<N> for Bdf<N> {
             return f64::INFINITY;
         };
 
-        self.safety = 0.9 * (2 * NEWTON_MAX_ITER + 1) as f64
-            / (2 * NEWTON_MAX_ITER + iterations) as f64;
+        self.safety =
+            0.9 * (2 * NEWTON_MAX_ITER + 1) as f64 / (2 * NEWTON_MAX_ITER + iterations) as f64;
         let error_const = self.coefficients.error_const[order];
         let error: [f64; N] = std::array::from_fn(|i| error_const * correction[i]);
         let err = super::error_norm(&error, &self.y, &y_new, options.rtol, options.atol);

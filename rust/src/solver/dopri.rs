@@ -5,8 +5,8 @@
 //! cost no extra steps, and Hairer's stiffness estimate for [`super::Method::Auto`].
 
 use super::{
-    initial_step, ControllerKind, DenseStep, JacobianSystem, SolverOptions, Stats,
-    StepSizeController, Stepper, error_norm,
+    error_norm, initial_step, ControllerKind, DenseStep, JacobianSystem, SolverOptions, Stats,
+    StepSizeController, Stepper,
 };
 
 // Dormand–Prince 5(4) tableau.
@@ -286,4 +286,3 @@ impl<const N: usize> Stepper<N> for Dopri<N> {
         Some(self.candidate.stiffness())
     }
 }
-

@@ -91,11 +91,7 @@ impl Method {
 
 /// Integrator settings. Units follow the state's units; times are seconds.
 #[derive(Clone, Debug, PartialEq)]
-#[cfg_attr(
-    feature = "python",
-    derive(pyo3::FromPyObject),
-    pyo3(from_item_all)
-)]
+#[cfg_attr(feature = "python", derive(pyo3::FromPyObject), pyo3(from_item_all))]
 pub struct SolverOptions {
     /// Integrator. Default [`Method::Auto`].
     pub method: Method,
@@ -523,7 +519,7 @@ where
 {
     Dopri(dopri::Dopri<N>),
     Rodas(rodas::Rodas<N>),
-    Bdf(bdf::Bdf<N>),
+    Bdf(Box<bdf::Bdf<N>>),
 }
 
 macro_rules! each {
@@ -556,7 +552,9 @@ where
             Method::Rodas5P => {
                 Active::Rodas(rodas::Rodas::new(system, t0, y0, t_end, options, stats))
             }
-            Method::Bdf => Active::Bdf(bdf::Bdf::new(system, t0, y0, t_end, options, stats)),
+            Method::Bdf => Active::Bdf(Box::new(bdf::Bdf::new(
+                system, t0, y0, t_end, options, stats,
+            ))),
         }
     }
 }
@@ -610,8 +608,7 @@ where
             let termination = Termination::StepTooSmall { t, h };
             return end(termination, &stepper, stats, switched_at);
         }
-        if attempts % CANCEL_POLL_ATTEMPTS == 0
-            && cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+        if attempts % CANCEL_POLL_ATTEMPTS == 0 && cancel.is_some_and(|c| c.load(Ordering::Relaxed))
         {
             return end(Termination::Interrupted { t }, &stepper, stats, switched_at);
         }
@@ -628,9 +625,7 @@ where
             stats.naccept += 1;
             let control = observer(each!(&stepper, s => s.candidate()));
             let stiff_now = match (&mut stiffness, &stepper) {
-                (Some(test), Active::Dopri(s)) => {
-                    test.update(s.stiffness().unwrap_or(0.0))
-                }
+                (Some(test), Active::Dopri(s)) => test.update(s.stiffness().unwrap_or(0.0)),
                 _ => false,
             };
             each!(&mut stepper, s => s.accept(system, err, options, &mut stats));
@@ -644,15 +639,8 @@ where
                 stiffness = None;
                 switched_at = Some(t);
                 if t < t_end {
-                    stepper = Active::start(
-                        AUTO_STIFF_METHOD,
-                        system,
-                        t,
-                        y,
-                        t_end,
-                        options,
-                        &mut stats,
-                    );
+                    stepper =
+                        Active::start(AUTO_STIFF_METHOD, system, t, y, t_end, options, &mut stats);
                 }
             }
         } else {

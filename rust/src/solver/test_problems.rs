@@ -85,7 +85,7 @@ impl JacobianSystem<3> for Robertson {
     }
 }
 /// Robertson's y1, y2 at t = 40 from (1, 0, 0) (Hairer & Wanner, Section IV.10).
-pub const ROBERTSON_AT_40: [f64; 2] = [0.7158270687193941, 9.185534764557763e-6];
+pub const ROBERTSON_AT_40: [f64; 2] = [0.715_827_068_719_394, 9.185_534_764_557_763e-6];
 
 /// y' = y^2, y(0) = 1: y = 1 / (1 - t) blows up at t = 1.
 pub struct Blowup;

@@ -54,9 +54,10 @@ where
 #[test]
 fn every_method_solves_the_oscillator_with_accurate_dense_output() {
     for m in METHODS {
-        let (out, worst) = dense_error(&Oscillator, [1.0, 0.0], 20.0, &opts(m, 1e-10, 1e-12), |t| {
-            [t.cos(), -t.sin()]
-        });
+        let (out, worst) =
+            dense_error(&Oscillator, [1.0, 0.0], 20.0, &opts(m, 1e-10, 1e-12), |t| {
+                [t.cos(), -t.sin()]
+            });
         assert_eq!(out.termination, Termination::Finished, "{m:?}");
         assert_eq!(out.t, 20.0, "{m:?} lands on t_end exactly");
         assert!((out.y[0] - 20f64.cos()).abs() < 1e-7, "{m:?} {:?}", out.y);
@@ -101,8 +102,16 @@ fn implicit_methods_match_the_van_der_pol_reference() {
     for m in [Method::Rodas5P, Method::Bdf, Method::Auto] {
         let out = run(&VanDerPol(1e-6), [2.0, -0.66], 2.0, &opts(m, 1e-9, 1e-9));
         assert_eq!(out.termination, Termination::Finished, "{m:?}");
-        assert!((out.y[0] - VAN_DER_POL_AT_2[0]).abs() < 1e-5, "{m:?} {:?}", out.y);
-        assert!((out.y[1] - VAN_DER_POL_AT_2[1]).abs() < 1e-3, "{m:?} {:?}", out.y);
+        assert!(
+            (out.y[0] - VAN_DER_POL_AT_2[0]).abs() < 1e-5,
+            "{m:?} {:?}",
+            out.y
+        );
+        assert!(
+            (out.y[1] - VAN_DER_POL_AT_2[1]).abs() < 1e-3,
+            "{m:?} {:?}",
+            out.y
+        );
         // An explicit method would need ~1e6 steps (stability limit ~ 1e-6 s).
         assert!(out.stats.naccept < 20_000, "{m:?} {:?}", out.stats);
     }
@@ -135,13 +144,21 @@ fn every_method_ends_within_max_steps_and_can_be_stopped() {
             out.termination
         );
         assert!(out.stats.attempts() <= 3, "{m:?} {:?}", out.stats);
-        let out = drive(&Oscillator, 0.0, [1.0, 0.0], 100.0, &opts(m, 1e-6, 1e-9), None, |s| {
-            if s.t_new() > 1.0 {
-                Control::Stop
-            } else {
-                Control::Continue
-            }
-        });
+        let out = drive(
+            &Oscillator,
+            0.0,
+            [1.0, 0.0],
+            100.0,
+            &opts(m, 1e-6, 1e-9),
+            None,
+            |s| {
+                if s.t_new() > 1.0 {
+                    Control::Stop
+                } else {
+                    Control::Continue
+                }
+            },
+        );
         assert!(
             matches!(out.termination, Termination::Stopped { t } if t > 1.0 && t < 3.0),
             "{m:?} {:?}",
@@ -188,7 +205,10 @@ fn a_raised_cancellation_flag_interrupts_every_method() {
             "{m:?} {:?}",
             out.termination
         );
-        assert!(out.stats.attempts() < 1000 + 2 * CANCEL_POLL_ATTEMPTS, "{m:?}");
+        assert!(
+            out.stats.attempts() < 1000 + 2 * CANCEL_POLL_ATTEMPTS,
+            "{m:?}"
+        );
     }
 }
 
@@ -222,19 +242,40 @@ fn bdf_error_falls_with_tolerance_like_a_high_order_method() {
     let (e9, n9) = work(1e-9);
     assert!(e9 < e6 / 50.0, "{e6:e} {e9:e}");
     let growth = (n9 / n6).powf(1.0 / 3.0);
-    assert!(growth < 2.5, "steps grow {growth:.2}x per decade ({n6} -> {n9})");
+    assert!(
+        growth < 2.5,
+        "steps grow {growth:.2}x per decade ({n6} -> {n9})"
+    );
 }
 
 #[test]
 fn bdf_reuses_its_jacobian_and_lu_across_steps() {
-    let out = run(&VanDerPol(1e-3), [2.0, -0.66], 2.0, &opts(Method::Bdf, 1e-6, 1e-8));
+    let out = run(
+        &VanDerPol(1e-3),
+        [2.0, -0.66],
+        2.0,
+        &opts(Method::Bdf, 1e-6, 1e-8),
+    );
     let s = out.stats;
     assert_eq!(out.termination, Termination::Finished);
-    assert!(s.njev * 5 < s.naccept, "Jacobians {} for {} steps", s.njev, s.naccept);
-    assert!(s.nlu * 2 < s.naccept + s.nreject, "LUs {} for {} attempts", s.nlu, s.attempts());
+    assert!(
+        s.njev * 5 < s.naccept,
+        "Jacobians {} for {} steps",
+        s.njev,
+        s.naccept
+    );
+    assert!(
+        s.nlu * 2 < s.naccept + s.nreject,
+        "LUs {} for {} attempts",
+        s.nlu,
+        s.attempts()
+    );
     // About 1.5-3 right-hand sides per step (Newton iterations), far from Rodas5P's 7.
     let per_step = s.nfev as f64 / s.attempts() as f64;
-    assert!(per_step < 4.0, "{per_step:.2} right-hand sides per attempt ({s:?})");
+    assert!(
+        per_step < 4.0,
+        "{per_step:.2} right-hand sides per attempt ({s:?})"
+    );
 }
 
 #[test]
@@ -254,14 +295,24 @@ fn counters_follow_each_method() {
 #[test]
 fn auto_switches_on_stiff_problems_only_and_counts_one_budget() {
     let mut switched = None;
-    let out = run(&ProtheroRobinson(-1e5), [0.0], 5.0, &opts(Method::Auto, 1e-6, 1e-9));
+    let out = run(
+        &ProtheroRobinson(-1e5),
+        [0.0],
+        5.0,
+        &opts(Method::Auto, 1e-6, 1e-9),
+    );
     switched = switched.or(out.switched_at);
     assert!(switched.is_some_and(|t| t < 1.0), "{:?}", out.switched_at);
     assert!(out.stats.njev > 0);
     let out = run(&Rational, [1.0], 3.0, &opts(Method::Auto, 1e-6, 1e-9));
     assert_eq!(out.switched_at, None);
     // The budget covers both methods: a cut run makes exactly max_steps attempts.
-    let full = run(&ProtheroRobinson(-1e5), [0.0], 5.0, &opts(Method::Auto, 1e-6, 1e-9));
+    let full = run(
+        &ProtheroRobinson(-1e5),
+        [0.0],
+        5.0,
+        &opts(Method::Auto, 1e-6, 1e-9),
+    );
     let budget = full.stats.attempts() / 2;
     let o = SolverOptions {
         max_steps: budget,
