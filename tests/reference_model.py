@@ -25,7 +25,7 @@ class ReferenceModel:
     hinge_radius: float = 0.05
     limb_length: float = 0.075
     mu: float = 0.85
-    eps: float = 1e-4
+    eps: float = 1e-6
     gravity: float = 9.81
     amplitudes_deg: tuple = (0.0, 30.0, -30.0)
     phases_deg: tuple = (0.0, 0.0, 0.0)
@@ -82,7 +82,7 @@ def make_rhs(
     frequency: float = 1.0,
     phases_deg: Sequence[float] = (0.0, 0.0, 0.0),
     mu: float = 0.85,
-    eps: float = 1e-4,
+    eps: float = 1e-6,
     mass: float = 0.888,
     inertia: float = 1.0e-3,
     hinge_radius: float = 0.05,

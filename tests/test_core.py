@@ -80,15 +80,16 @@ def test_wind_drag_matches_independent_implementation():
     assert np.allclose(dz, ref.rhs(0.3, z), rtol=1e-10, atol=1e-12)
 
 
+@pytest.mark.parametrize("method", ["bdf", "rodas5p"])
 @pytest.mark.parametrize(
     "amplitudes, phases", [((10.0, 30.0, -30.0), (0.0, 0.0, 0.0)), ((-20.0, 30.0, -30.0), (0.0, 0.0, 0.0)), ((30.0, 30.0, 30.0), (0.0, 120.0, 240.0))]
 )
-def test_trajectory_agrees_with_scipy_reference(amplitudes, phases):
+def test_trajectory_agrees_with_scipy_reference(amplitudes, phases, method):
     ref = ReferenceModel(amplitudes_deg=amplitudes, phases_deg=phases)
     t_eval = np.linspace(0.0, 3.0, 31)
     sol = solve_ivp(ref.rhs, (0.0, 3.0), np.zeros(6), method="LSODA", t_eval=t_eval, rtol=1e-11, atol=1e-13)
     assert sol.success
-    traj = simulate(Robot(), Gait(amplitudes, phases_deg=phases), 3.0, t_eval=t_eval, **TIGHT)
+    traj = simulate(Robot(), Gait(amplitudes, phases_deg=phases), 3.0, t_eval=t_eval, options=SolverOptions(method=method, **TIGHT))
     assert np.max(np.hypot(*(traj.state[:, :2] - sol.y[:2].T).T)) < 1e-6
     assert np.max(np.abs(traj.state[:, 4] - sol.y[4])) < 1e-5
 

@@ -24,8 +24,9 @@ def test_map_shapes_and_symmetry_endpoints(small_map: GaitMap) -> None:
     gm = small_map
     assert gm.theta_deg.shape == (2, 4) and gm.theta_avg_deg.shape == (4,)
     assert gm.cycle_theta_deg.shape == gm.step_length_m.shape == gm.heading_change_deg.shape == (2, 4, 3)
-    # alpha = 0 is the translation gait: straight at limb 1, no turn.
-    assert np.all(np.abs(gm.theta_deg[:, 0]) < 1e-6) and np.all(np.abs(gm.heading_change_deg[:, 0]) < 1e-6)
+    # alpha = 0 is the translation gait: straight at limb 1, no turn (to the solver's atol 1e-9 m
+    # on a 1.4 cm step: 4e-6 deg).
+    assert np.all(np.abs(gm.theta_deg[:, 0]) < 1e-5) and np.all(np.abs(gm.heading_change_deg[:, 0]) < 1e-5)
     # alpha = 30 makes limbs 1 and 2 equal: by symmetry the direction is close to 60 deg.
     assert np.all(np.abs(gm.theta_deg[:, -1] - 60.0) < 1.0)
     assert np.all(np.diff(gm.theta_avg_deg) > 0.0)
@@ -237,11 +238,11 @@ def test_friction_estimate_recovers_mu_from_simulated_observations(mu_map: GaitM
 
 def test_accuracy_sweep_measures_errors_of_the_selected_gaits() -> None:
     rep = omnidirectional_accuracy(thetas_deg=[0.0, 25.0, 145.0, 265.0], n_cycles=3, transient_cycles=1, progress=False)
-    assert abs(rep.error_deg[0]) < 1e-6  # straight at limb 1 is exact
+    assert abs(rep.error_deg[0]) < 1e-5  # straight at limb 1 is exact (to the solver's atol)
     # mu 0.85 robot driven by M_avg: small but non-zero errors, equal where symmetry says so
     assert 0.05 < rep.max_abs_error_deg < 5.0
-    # rotated runs agree to solver accuracy (rtol 1e-6), not bit for bit
-    assert rep.error_deg[1] == pytest.approx(rep.error_deg[2], abs=1e-4) == pytest.approx(rep.error_deg[3], abs=1e-4)
+    # rotated runs agree to solver accuracy (rtol 1e-6: about 1e-4 deg over 3 cycles), not bit for bit
+    assert rep.error_deg[1] == pytest.approx(rep.error_deg[2], abs=5e-4) == pytest.approx(rep.error_deg[3], abs=5e-4)
     # achieved = command + error as angles (compared across the 0/360 wrap)
     gap = (rep.theta_achieved_deg - rep.theta_command_deg - rep.error_deg + 180.0) % 360.0 - 180.0
     np.testing.assert_allclose(gap, 0.0, atol=1e-9)

@@ -21,7 +21,8 @@ def test_a_perfect_plant_is_the_model_restarted_every_command() -> None:
     plant.execute(A)
     last = plant.execute(A)[-1]
     ref = simulate(Robot(), Gait(A), 2.0, t_eval=[0.0, 1.0, 2.0])
-    np.testing.assert_allclose([last.x, last.y, last.xi], ref.state[-1, [0, 1, 4]], atol=1e-7)
+    # A restart at t = 1 s is a new integration: equal to the solver's tolerance (rtol 1e-6).
+    np.testing.assert_allclose([last.x, last.y, last.xi], ref.state[-1, [0, 1, 4]], atol=2e-6)
     assert last.t == pytest.approx(2.0)
 
 

@@ -78,8 +78,8 @@ def test_auto_stays_explicit_when_not_stiff_and_switches_when_stiff() -> None:
     soft = run("auto", eps=0.2, cycles=1)
     assert soft.njev == 0 and "switched" not in soft.message
     stiff = run("auto", eps=1e-5, cycles=1)
-    assert stiff.njev > 0 and "switched from rk45 to rodas5p" in stiff.message
-    # Auto's answer is the same trajectory as rodas5p's.
+    assert stiff.njev > 0 and "switched from rk45 to bdf" in stiff.message
+    # Auto's answer is the same trajectory as the implicit methods', to their tolerance.
     assert np.abs(stiff.state[:, :2] - run("rodas5p", eps=1e-5, cycles=1).state[:, :2]).max() < 1e-7
 
 
@@ -116,3 +116,23 @@ def test_cli_method_flag(capsys: pytest.CaptureFixture[str]) -> None:
     assert "method rodas5p" in out and "njev" in out
     with pytest.raises(SystemExit):
         main(["simulate", "--method", "lsoda"])
+
+
+def test_bdf_agrees_with_rodas5p_and_rk45() -> None:
+    # eps 1e-4, where the explicit method is still affordable: three methods, one trajectory.
+    bdf, rodas, rk45 = (run(m, eps=1e-4, cycles=3) for m in ("bdf", "rodas5p", "rk45"))
+    assert np.abs(bdf.state[:, :2] - rodas.state[:, :2]).max() < 1e-7
+    assert np.abs(bdf.state[:, :2] - rk45.state[:, :2]).max() < 1e-7
+
+
+def test_bdf_reuses_jacobians_and_factorisations() -> None:
+    bdf = run("bdf", eps=1e-6, cycles=2)
+    attempts = bdf.naccept + bdf.nreject
+    assert bdf.njev * 5 < bdf.naccept and bdf.nlu * 2 < attempts, (bdf.njev, bdf.nlu, attempts)
+    # A few Newton iterations per step where Rodas5P spends seven stages.
+    assert bdf.nfev < 4 * attempts
+
+
+def test_bdf_cost_hardly_grows_as_friction_approaches_coulomb() -> None:
+    coarse, fine = run("bdf", eps=1e-4), run("bdf", eps=1e-7)
+    assert fine.nfev < 1.5 * coarse.nfev, (coarse.nfev, fine.nfev)

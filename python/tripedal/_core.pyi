@@ -34,7 +34,15 @@ class WindDict(TypedDict):
     gust_times: Sequence[float]  # [s], (n,)
     gust_velocity: Sequence[tuple[float, float]]  # [m/s], (n, 2)
 
-class ProblemDict(TypedDict):
+class SteadyStateDict(TypedDict):
+    distance_tol: float  # [m]
+    angle_tol: float  # [rad]
+    min_cycles: int
+
+class _ProblemOptional(TypedDict, total=False):
+    steady_state: Optional[SteadyStateDict]
+
+class ProblemDict(_ProblemOptional):
     robot: RobotDict
     gait: GaitDict
     wind: Optional[WindDict]
@@ -49,7 +57,7 @@ class OptionsDict(TypedDict):
     max_step: float  # [s]
     min_step: float  # [s]
     max_steps: int
-    method: str  # "rk45", "rodas5p" or "auto"
+    method: str  # "auto", "rk45", "rodas5p" or "bdf"
 
 class TrajectoryDict(TypedDict):
     t: npt.NDArray[np.float64]  # (n,)
@@ -64,6 +72,7 @@ class TrajectoryDict(TypedDict):
     status: int
     message: str
     t_final: float
+    steady_cycles: Optional[int]
 
 def check_robot(robot: RobotDict) -> None: ...
 def check_gait(gait: GaitDict) -> None: ...

@@ -62,8 +62,10 @@ class Robot:
     radius ``hinge_radius`` (the 88 g of limbs are neglected, as in the paper).
     ``mu`` is one friction coefficient for all three contacts, or three (one per limb).
     ``friction_eps`` [m/s] regularises Coulomb's law, ``F = -mu N v / sqrt(|v|^2 + eps^2)``:
-    smaller is closer to Coulomb (errors in gait angles shrink roughly with eps) but stiffer
+    smaller is closer to Coulomb (gait angles converge about 6x per decade of eps) but stiffer
     (an explicit solver's step is then limited to about ``eps`` times a mass-to-friction time).
+    The default 1e-6 m/s puts the default gait map M_avg within 0.03 deg of its Coulomb limit
+    (eps -> 0); the implicit methods cost about the same at any eps, "rk45" about 1/eps.
     ``com_offset`` [m] is the centre of mass relative to the geometric centre, body frame.
     """
 
@@ -72,7 +74,7 @@ class Robot:
     hinge_radius: float = 0.05
     limb_length: float = 0.075
     mu: Union[float, Triple] = 0.85
-    friction_eps: float = 1e-4
+    friction_eps: float = 1e-6
     gravity: float = 9.81
     com_offset: tuple[float, float] = (0.0, 0.0)
 
@@ -194,13 +196,15 @@ class Wind:
 class SolverOptions:
     """Integrator settings.
 
-    method: "auto" (default), "rk45" or "rodas5p".
+    method: "auto" (default), "rk45", "rodas5p" or "bdf".
       "rk45" is Dormand–Prince 5(4), the paper's ode45: explicit, so while a foot sticks its step
-      is held near ``friction_eps`` times a friction time (about 1e-5 s at eps 1e-4 m/s) whatever
-      the tolerance. "rodas5p" is an L-stable order-5 Rosenbrock method with the exact Jacobian:
-      its step follows accuracy, so small ``friction_eps`` stays cheap. "auto" starts with rk45
-      and switches to rodas5p for the rest of the run when Hairer's stiffness test (dopri5's)
-      fires; the message of the trajectory says when it switched.
+      is held near ``friction_eps`` times a friction time (about 1e-7 s at eps 1e-6 m/s) whatever
+      the tolerance. "rodas5p" is an L-stable order-5 Rosenbrock method with the exact Jacobian
+      (most accurate per step). "bdf" is a variable-order (1..5) BDF/NDF method like ode15s,
+      reusing its Jacobian and LU across steps (fastest on the robot). Implicit steps follow
+      accuracy, so small ``friction_eps`` stays cheap. "auto" starts with rk45 and switches to
+      bdf for the rest of the run when Hairer's stiffness test (dopri5's) fires; the message of
+      the trajectory says when it switched.
     rtol: relative tolerance [-], default 1e-6. atol: absolute tolerance [state units], default
     1e-9. first_step [s]: None chooses it automatically. max_step [s]: default inf.
     min_step [s]: the run fails below it, default 1e-12. max_steps: most step attempts, default
@@ -243,7 +247,9 @@ class Trajectory:
     contacts [m] (n, 3, 2), world-frame contact points. Counters: nfev (right-hand sides), njev
     (Jacobians), nlu (LU decompositions), naccept, nreject. status: 0 success, -1 step too
     small, -2 max_steps, -3 tipped (a normal force < 0), -4 singular normal-force system,
-    -5 non-finite state. message says how it ended; t_final [s] is where integration stopped.
+    -5 non-finite state, -6 interrupted (Ctrl-C). message says how it ended; t_final [s] is where
+    integration stopped. steady_cycles: the cycles simulated when a steady-state test ended the
+    run early (every later cycle repeats the last one), else None.
     """
 
     t: np.ndarray
@@ -258,6 +264,7 @@ class Trajectory:
     status: int
     message: str
     t_final: float
+    steady_cycles: Optional[int] = None
 
     @property
     def success(self) -> bool:

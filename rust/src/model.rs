@@ -46,7 +46,8 @@ pub struct Robot {
     pub limb_length: f64,
     /// Kinetic friction coefficient of each contact `mu_i` [-], shape (3,). Default 0.85 each.
     pub mu: [f64; N_LIMBS],
-    /// Friction regularisation speed `eps` [m/s]. Default 1e-4. Below `|v| ~ eps` the friction
+    /// Friction regularisation speed `eps` [m/s]. Default 1e-6 (the default gait map is then
+    /// within 0.03 deg of its Coulomb limit `eps -> 0`). Below `|v| ~ eps` the friction
     /// force grows linearly with slip speed (slope `mu N / eps`), so a smaller `eps` is closer to
     /// Coulomb's law but makes the equations stiffer.
     pub friction_eps: f64,
@@ -65,7 +66,7 @@ impl Default for Robot {
             hinge_radius: 0.05,
             limb_length: 0.075,
             mu: [0.85; N_LIMBS],
-            friction_eps: 1e-4,
+            friction_eps: 1e-6,
             gravity: 9.81,
             com_offset: [0.0, 0.0],
         }

@@ -426,8 +426,8 @@ mod run_tests {
         let traj = simulate(&p, &tight()).unwrap();
         assert_eq!(traj.status, Status::Success);
         let x: Vec<f64> = traj.state.iter().map(|z| z[0]).collect();
-        assert!((x[1] - x[0] - 0.00617).abs() < 5e-5, "{x:?}");
-        assert!((x[3] - x[2] - 0.01398).abs() < 5e-5, "{x:?}");
+        assert!((x[1] - x[0] - 0.006234).abs() < 5e-6, "{x:?}");
+        assert!((x[3] - x[2] - 0.014053).abs() < 5e-6, "{x:?}");
         assert!(traj
             .state
             .iter()
@@ -440,7 +440,7 @@ mod run_tests {
         p.t_eval = Some(fixtures::cycle_times(2, 1.0));
         let traj = simulate(&p, &tight()).unwrap();
         let turn = (traj.state[2][4] - traj.state[1][4]).to_degrees();
-        assert!((turn + 45.19).abs() < 0.1, "{turn}");
+        assert!((turn + 45.20).abs() < 0.01, "{turn}");
     }
 
     #[test]
