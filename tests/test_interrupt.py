@@ -1,0 +1,54 @@
+"""Ctrl-C stops the Rust core: a SIGINT sent to a process in the middle of a long run raises
+KeyboardInterrupt there within a fraction of a second, never a panic."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+pytestmark = pytest.mark.skipif(os.name != "posix", reason="SIGINT delivery to a child is POSIX-only")
+
+# Long calls: each would run for minutes. The child prints READY right before the call.
+CALLS = {
+    "simulate": "tp.simulate(tp.Robot(), tp.Gait((10, 30, -30)), 1e4, options=tp.SolverOptions(method='rk45'))",
+    "simulate_batch": "tp.simulate_batch(tp.Robot(), [tp.Gait((a, 30, -30)) for a in range(64)], 2e3, t_eval=[0.0])",
+}
+
+
+def interrupt(call: str) -> tuple[float, str]:
+    code = textwrap.dedent(
+        f"""
+        import sys, time, tripedal as tp
+        print("READY", flush=True)
+        try:
+            {call}
+        except KeyboardInterrupt:
+            print("INTERRUPTED", time.monotonic(), flush=True)
+            sys.exit(0)
+        print("FINISHED", flush=True)
+        """
+    )
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert child.stdout is not None
+    assert child.stdout.readline().strip() == "READY"
+    time.sleep(1.0)  # well inside the call
+    sent = time.monotonic()  # CLOCK_MONOTONIC: one clock for both processes
+    child.send_signal(signal.SIGINT)
+    out, err = child.communicate(timeout=30)
+    caught = [float(line.split()[1]) for line in out.splitlines() if line.startswith("INTERRUPTED")]
+    return (caught[0] - sent if caught else float("inf")), out + err
+
+
+@pytest.mark.parametrize("name", sorted(CALLS))
+def test_sigint_raises_keyboard_interrupt_promptly(name: str) -> None:
+    latency, output = interrupt(CALLS[name])
+    assert "INTERRUPTED" in output, output
+    assert "Panic" not in output and "panicked" not in output, output
+    # The target is 0.2 s; 0.5 s leaves a margin for a loaded CI machine.
+    assert latency < 0.5, f"{latency:.3f} s"
