@@ -1,17 +1,17 @@
-"""Benchmark of issue 6: one 10 s problem through every integrator, in one process and one run.
+"""Every integrator on one 10 s problem, in one process, timed interleaved.
 
 Problem: gait (10, 30, -30) deg at 1 Hz, default robot, mu 0.85, from rest, t in [0, 10] s,
-rtol 1e-8, atol 1e-10, friction eps 1e-4 m/s (and 1e-5, 1e-6 for the scaling).
+rtol 1e-8, atol 1e-10, friction eps 1e-4 and 1e-6 m/s (1e-5 too without ``--quick``).
 
-Rows: tripedal rk45 / rodas5p / auto (Rust), SciPy RK45 and LSODA with a Python right-hand side,
-numbalsoda LSODA with a numba right-hand side (skipped with a note when numba / numbalsoda are
-not installed; they are not tripedal dependencies). Prints the median wall time of several runs,
-evaluation counts, the end position and its distance to a tight reference (tripedal rodas5p at
-rtol 1e-12), the ratios, and a work-precision table (equal accuracy) at eps 1e-4.
+Rows: tripedal bdf / auto / rodas5p / rk45 (Rust), numbalsoda's LSODA with a numba right-hand
+side (skipped with a note when numba / numbalsoda are not installed; they are not tripedal
+dependencies and need a Fortran compiler to build), SciPy's LSODA with a plain-float Python
+right-hand side (once, eps 1e-4). The timed rows run in rounds, one call of each per round, so a
+change in the machine's load hits every row alike; the median of the rounds is printed with the
+end position's distance to a tight reference (rodas5p at rtol 1e-12). Then a work-precision
+table (rtol 1e-5 .. 1e-9) of bdf, rodas5p and numbalsoda at each eps.
 
-SciPy RK45 at eps 1e-4 needs ~2 M Python right-hand sides for 10 s (minutes): by default it is run
-once over ``--scipy-rk45-span`` seconds (1 s) and its time scaled by 10 / span (marked "scaled").
-Usage: python benches/bench_stiff.py [--repeats 5] [--scipy-rk45-span 1] [--quick]
+Usage: python benches/bench_stiff.py [--repeats 9] [--quick]
 """
 
 from __future__ import annotations
@@ -34,43 +34,33 @@ from reference_model import make_rhs
 AMPLITUDES = (10.0, 30.0, -30.0)
 T_END = 10.0
 RTOL, ATOL = 1e-8, 1e-10
+Solve = Callable[[], np.ndarray]
 
 
-def median_time(fn: Callable[[], Any], repeats: int) -> tuple[float, Any]:
-    out = fn()  # warm-up (and numba compilation)
-    times = []
+def interleaved(solvers: dict[str, Solve], repeats: int) -> dict[str, tuple[float, np.ndarray]]:
+    """Median wall time [s] and end position [m] of each solver, timed in rounds."""
+    ends = {name: solve() for name, solve in solvers.items()}  # warm-up (and numba compilation)
+    times: dict[str, list[float]] = {name: [] for name in solvers}
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
+        for name, solve in solvers.items():
+            t0 = time.perf_counter()
+            ends[name] = solve()
+            times[name].append(time.perf_counter() - t0)
+    return {name: (statistics.median(times[name]), ends[name]) for name in solvers}
 
 
-def tripedal_row(method: str, eps: float, repeats: int, rtol: float = RTOL, atol: float = ATOL) -> dict[str, Any]:
+def tripedal_solver(method: str, eps: float, rtol: float = RTOL, atol: float = ATOL) -> tuple[Solve, tp.Trajectory]:
     robot, gait = tp.Robot(friction_eps=eps), tp.Gait(AMPLITUDES)
     options = tp.SolverOptions(method=method, rtol=rtol, atol=atol)
-    wall, traj = median_time(lambda: tp.simulate(robot, gait, T_END, t_eval=[T_END], options=options), repeats)
-    traj.raise_for_status()
-    return dict(name=f"tripedal {method}", wall=wall, nfev=traj.nfev, njev=traj.njev, end=traj.state[-1, :2], note="")
 
+    def solve() -> np.ndarray:
+        return np.asarray(tp.simulate(robot, gait, T_END, t_eval=[T_END], options=options).raise_for_status().state[-1, :2])
 
-def scipy_row(method: str, eps: float, repeats: int, span: float) -> dict[str, Any]:
-    from scipy.integrate import solve_ivp
-
-    rhs = make_rhs(AMPLITUDES, eps=eps)
-    solve = lambda: solve_ivp(rhs, (0.0, span), np.zeros(6), method=method, rtol=RTOL, atol=ATOL, t_eval=[span])  # noqa: E731
-    if span < T_END:
-        t0 = time.perf_counter()
-        sol = solve()
-        wall = (time.perf_counter() - t0) * T_END / span
-        note = f"ran {span:g} s once, time scaled x{T_END / span:g}"
-        return dict(name=f"scipy {method}", wall=wall, nfev=sol.nfev, njev=sol.njev, end=None, note=note)
-    wall, sol = median_time(solve, repeats)
-    return dict(name=f"scipy {method}", wall=wall, nfev=sol.nfev, njev=sol.njev, end=sol.y[:2, -1], note="")
+    return solve, tp.simulate(robot, gait, T_END, t_eval=[T_END], options=options)
 
 
 def numbalsoda_solver(eps: float) -> Optional[Callable[[float, float], np.ndarray]]:
-    """``solve(rtol, atol) -> end state`` by numbalsoda's LSODA with a numba cfunc, or None."""
+    """``solve(rtol, atol) -> end position`` by numbalsoda's LSODA with a numba cfunc, or None."""
     try:
         import numba as nb
         from numbalsoda import lsoda, lsoda_sig
@@ -110,91 +100,69 @@ def numbalsoda_solver(eps: float) -> Optional[Callable[[float, float], np.ndarra
         usol, ok = lsoda(address, np.zeros(6), times, rtol=rtol, atol=atol, mxstep=10**8)
         if not ok:
             raise RuntimeError("numbalsoda LSODA failed")
-        return usol[-1]
+        return np.asarray(usol[-1, :2])
 
     return solve
 
 
-def print_table(rows: list[dict[str, Any]], reference: np.ndarray, base: str) -> None:
-    base_wall = next((r["wall"] for r in rows if r["name"] == base), None)
-    print(
-        f"{'integrator':<22} {'wall [ms]':>10} {'nfev':>10} {'njev':>7} {'x_end [m]':>13} {'y_end [m]':>13} {'|err| [m]':>9} {'vs ' + base:>22}  note"
-    )
-    for r in rows:
-        end = r["end"]
-        pos = f"{end[0]:13.9f} {end[1]:13.9f} {np.hypot(*(end - reference)):9.1e}" if end is not None else f"{'-':>13} {'-':>13} {'-':>9}"
-        ratio = f"{r['wall'] / base_wall:.2f}x time" if base_wall else "-"
-        nfev = "-" if r["nfev"] is None else str(r["nfev"])
-        njev = "-" if r["njev"] is None else str(r["njev"])
-        print(f"{r['name']:<22} {1e3 * r['wall']:10.2f} {nfev:>10} {njev:>7} {pos} {ratio:>22}  {r['note']}")
+def scipy_lsoda(eps: float) -> tuple[float, np.ndarray, int, int]:
+    from scipy.integrate import solve_ivp
+
+    t0 = time.perf_counter()
+    sol = solve_ivp(make_rhs(AMPLITUDES, eps=eps), (0.0, T_END), np.zeros(6), method="LSODA", rtol=RTOL, atol=ATOL, t_eval=[T_END])
+    return time.perf_counter() - t0, sol.y[:2, -1], sol.nfev, sol.njev
+
+
+def reference(eps: float) -> np.ndarray:
+    options = tp.SolverOptions(method="rodas5p", rtol=1e-12, atol=1e-14)
+    return np.asarray(tp.simulate(tp.Robot(friction_eps=eps), tp.Gait(AMPLITUDES), T_END, t_eval=[T_END], options=options).state[-1, :2])
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--repeats", type=int, default=5, help="timed runs per row; the median is printed (default 5)")
-    parser.add_argument(
-        "--scipy-rk45-span",
-        type=float,
-        default=1.0,
-        help="seconds SciPy RK45 integrates at eps 1e-4 (default 1, time scaled to 10 s; 10 runs it fully)",
-    )
-    parser.add_argument("--quick", action="store_true", help="eps 1e-4 only, no SciPy RK45")
+    parser.add_argument("--repeats", type=int, default=9, help="timed rounds; the median is printed (default 9)")
+    parser.add_argument("--quick", action="store_true", help="eps 1e-4 and 1e-6 only, no rk45 below 1e-4, no SciPy")
     a = parser.parse_args()
-    print(f"gait {AMPLITUDES} deg, 1 Hz, mu 0.85, {T_END:g} s from rest, rtol {RTOL:g}, atol {ATOL:g}; medians of {a.repeats} runs")
-    nbsolve_by_eps = {}
-    summary = []
-    for eps in (1e-4,) if a.quick else (1e-4, 1e-5, 1e-6):
-        ref = tp.simulate(
-            tp.Robot(friction_eps=eps), tp.Gait(AMPLITUDES), T_END, t_eval=[T_END], options=tp.SolverOptions(method="rodas5p", rtol=1e-12, atol=1e-14)
-        ).state[-1, :2]
+    print(f"gait {AMPLITUDES} deg, 1 Hz, mu 0.85, {T_END:g} s from rest, rtol {RTOL:g}, atol {ATOL:g}; medians of {a.repeats} interleaved rounds")
+    eps_values = (1e-4, 1e-6) if a.quick else (1e-4, 1e-5, 1e-6)
+    for eps in eps_values:
+        ref = reference(eps)
         print(f"\n== eps = {eps:g} m/s (reference end position: rodas5p at rtol 1e-12: {ref[0]:.10f}, {ref[1]:.10f} m)")
-        rows = [tripedal_row(m, eps, a.repeats) for m in ("bdf", "rodas5p", "auto")]
-        rows.append(tripedal_row("rk45", eps, 1 if eps < 1e-4 else a.repeats))
-        nbsolve = numbalsoda_solver(eps)
-        nbsolve_by_eps[eps] = nbsolve
-        if nbsolve is None:
-            rows.append(
-                dict(
-                    name="numbalsoda LSODA",
-                    wall=math.nan,
-                    nfev=None,
-                    njev=None,
-                    end=None,
-                    note="skipped: numba/numbalsoda not installed (pip install numba numbalsoda)",
-                )
-            )
-        else:
-            wall, end = median_time(lambda: nbsolve(RTOL, ATOL), a.repeats)
-            rows.append(dict(name="numbalsoda LSODA", wall=wall, nfev=None, njev=None, end=end[:2], note="numba cfunc rhs; counters not exposed"))
-        if eps == 1e-4:
-            rows.append(scipy_row("LSODA", eps, 1, T_END))
-            if not a.quick:
-                rows.append(scipy_row("RK45", eps, 1, min(a.scipy_rk45_span, T_END)))
-        print_table(rows, ref, "numbalsoda LSODA" if nbsolve else "tripedal rk45")
-        summary.append((eps, rows[0]))
+        methods = ["bdf", "auto", "rodas5p"] + (["rk45"] if eps >= 1e-4 else [])
+        solvers, counts = {}, {}
+        for m in methods:
+            solvers[f"tripedal {m}"], traj = tripedal_solver(m, eps)
+            counts[f"tripedal {m}"] = (traj.nfev, traj.njev, traj.naccept + traj.nreject)
+        nb = numbalsoda_solver(eps)
+        if nb is not None:
+            solvers["numbalsoda LSODA"] = lambda nb=nb: nb(RTOL, ATOL)
+        results = interleaved(solvers, a.repeats)
+        base = results.get("numbalsoda LSODA", (math.nan, None))[0]
+        print(f"{'integrator':<20} {'wall [ms]':>10} {'nfev':>9} {'njev':>6} {'steps':>7} {'|err| [m]':>10} {'numbalsoda / this':>18}")
+        for name, (wall, end) in results.items():
+            nfev, njev, steps = counts.get(name, ("-", "-", "-"))
+            print(f"{name:<20} {1e3 * wall:10.2f} {nfev!s:>9} {njev!s:>6} {steps!s:>7} {np.hypot(*(end - ref)):10.1e} {base / wall:17.2f}x")
+        if nb is None:
+            print("numbalsoda LSODA: skipped (pip install numba numbalsoda; building numbalsoda needs gfortran)")
+        if eps == 1e-4 and not a.quick:
+            wall, end, nfev, njev = scipy_lsoda(eps)
+            print(f"{'scipy LSODA (once)':<20} {1e3 * wall:10.2f} {nfev:>9} {njev:>6} {'-':>7} {np.hypot(*(end - ref)):10.1e} {base / wall:17.2f}x")
 
-    if len(summary) > 1:
-        base = summary[0][1]
-        print("\n== rodas5p cost scaling with eps (rtol 1e-8)")
-        for eps, row in summary:
-            print(
-                f"eps {eps:g}: {1e3 * row['wall']:.2f} ms, nfev {row['nfev']}, njev {row['njev']} -> {row['wall'] / base['wall']:.2f}x time, {row['nfev'] / base['nfev']:.2f}x nfev of eps 1e-4"
-            )
-
-    eps = 1e-4
-    ref = tp.simulate(
-        tp.Robot(friction_eps=eps), tp.Gait(AMPLITUDES), T_END, t_eval=[T_END], options=tp.SolverOptions(method="rodas5p", rtol=1e-12, atol=1e-14)
-    ).state[-1, :2]
-    print(f"\n== work-precision at eps {eps:g} (equal accuracy): end-position error [m] and median wall time [ms]")
-    print(f"{'rtol (atol = rtol/100)':>22} {'rodas5p err':>12} {'rodas5p ms':>11} {'numbalsoda err':>15} {'numbalsoda ms':>14}")
-    for rtol in (1e-5, 1e-6, 1e-7, 1e-8, 1e-9):
-        r = tripedal_row("rodas5p", eps, a.repeats, rtol=rtol, atol=rtol / 100)
-        line = f"{rtol:>22g} {np.hypot(*(r['end'] - ref)):12.1e} {1e3 * r['wall']:11.2f}"
-        nbsolve = nbsolve_by_eps[eps]
-        if nbsolve is not None:
-            wall, end = median_time(lambda: nbsolve(rtol, rtol / 100), a.repeats)
-            line += f" {np.hypot(*(end[:2] - ref)):15.1e} {1e3 * wall:14.2f}"
-        print(line)
+    for eps in (1e-4, 1e-6):
+        ref = reference(eps)
+        nb = numbalsoda_solver(eps)
+        print(f"\n== work-precision at eps {eps:g}: end-position error [m] and median wall time [ms] (atol = rtol / 100)")
+        print(f"{'rtol':>6} {'bdf err':>9} {'bdf ms':>8} {'rodas5p err':>12} {'rodas5p ms':>11} {'numbalsoda err':>15} {'numbalsoda ms':>14}")
+        for rtol in (1e-5, 1e-6, 1e-7, 1e-8, 1e-9):
+            solvers = {m: tripedal_solver(m, eps, rtol, rtol / 100)[0] for m in ("bdf", "rodas5p")}
+            if nb is not None:
+                solvers["numbalsoda"] = lambda nb=nb, rtol=rtol: nb(rtol, rtol / 100)
+            res = interleaved(solvers, max(3, a.repeats // 3))
+            cells = [f"{np.hypot(*(res[m][1] - ref)):9.1e} {1e3 * res[m][0]:8.2f}" for m in ("bdf",)]
+            cells += [f"{np.hypot(*(res['rodas5p'][1] - ref)):12.1e} {1e3 * res['rodas5p'][0]:11.2f}"]
+            if nb is not None:
+                cells += [f"{np.hypot(*(res['numbalsoda'][1] - ref)):15.1e} {1e3 * res['numbalsoda'][0]:14.2f}"]
+            print(f"{rtol:>6g} " + " ".join(cells))
 
 
 if __name__ == "__main__":
