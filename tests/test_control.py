@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 
 from tripedal import InvalidParameterError
-from tripedal.control import CommandRecord, Controller, follow_path, line_error, map_selector, path_distance
+from tripedal.control import CommandRecord, Controller, follow_path, line_error, path_distance
+from tripedal.selection import map_selector
 from tripedal.gait_map import default_gait_map
-from tripedal.paths import Path, rectangle
+from tripedal.paths import WaypointPath, rectangle
 from tripedal.plant import CameraSample, Imperfections, PlantError, SimulatedPlant
 
 
@@ -144,7 +145,7 @@ def test_follow_reaches_every_target_and_reports_callbacks() -> None:
 
 
 def test_pi_cancels_a_steady_drift_that_the_basic_loop_does_not() -> None:
-    path = Path(np.array([[0.3, 0.0]]))
+    path = WaypointPath(np.array([[0.3, 0.0]]))
     basic = follow_path(CrawlPlant(drift=(0.0, 0.004)), path, Controller.basic(select=encode), max_commands=60)
     pi = follow_path(CrawlPlant(drift=(0.0, 0.004)), path, Controller.pi(select=encode), max_commands=60)
     assert basic.completed and pi.completed

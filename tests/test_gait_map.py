@@ -67,35 +67,68 @@ def test_save_load_round_trip_is_lossless(small_map: GaitMap, tmp_path: Path) ->
     assert meta["tripedal_version"] == tp.__version__ and meta["format"].startswith("tripedal.GaitMap")
 
 
-def test_corrupt_and_foreign_files_are_rejected(tmp_path: Path) -> None:
+def test_corrupt_and_foreign_files_are_rejected_naming_the_file(tmp_path: Path) -> None:
     garbage = tmp_path / "garbage.npz"
     garbage.write_bytes(b"not a zip file")
-    with pytest.raises(tp.InvalidParameterError, match="corrupt"):
+    with pytest.raises(tp.DataFileError, match="garbage.npz.*corrupt") as err:
         GaitMap.load(garbage)
+    assert isinstance(err.value, OSError) and err.value.filename == str(garbage)
     foreign = tmp_path / "foreign.npz"
     np.savez(foreign, x=np.arange(3))
-    with pytest.raises(tp.InvalidParameterError, match="corrupt|not a tripedal"):
+    with pytest.raises(tp.DataFileError, match="corrupt|not a tripedal"):
         GaitMap.load(foreign)
     other = tmp_path / "other.npz"
     np.savez(other, __meta__=np.array(json.dumps({"format": "something/else"})))
-    with pytest.raises(tp.InvalidParameterError, match="something/else"):
+    with pytest.raises(tp.DataFileError, match="something/else"):
         GaitMap.load(other)
-    with pytest.raises(tp.InvalidParameterError, match="does not exist"):
+    with pytest.raises(tp.DataFileError, match="does not exist"):
         GaitMap.load(tmp_path / "missing.npz")
     with pytest.raises(tp.InvalidParameterError, match=".npz"):
         default_gait_map().save(tmp_path / "m.json")
+    with pytest.raises(tp.DataFileError, match="does not exist"):
+        default_gait_map().save(tmp_path / "no such dir" / "m.npz")
+
+
+def _resave(gm: GaitMap, path: Path, **arrays: np.ndarray) -> Path:
+    """``gm`` saved to ``path`` with some arrays replaced (and nothing checked on the way)."""
+    gm.save(path)
+    with np.load(path) as data:
+        contents = {k: data[k] for k in data.files}
+    contents.update(arrays)
+    np.savez(path, **contents)
+    return path
+
+
+@pytest.mark.parametrize(
+    "arrays, match",
+    [
+        (dict(theta_avg_deg=np.array([0.0, np.nan, 20.0, 30.0])), "theta_avg_deg holds NaN"),
+        (dict(alphas_deg=np.array([30.0, 20.0, 10.0, 0.0])), "alphas_deg is not strictly increasing"),
+        (dict(alphas_deg=np.zeros(0)), "alphas_deg is empty"),
+        (dict(alphas_deg=np.array(["a", "b", "c", "d"])), "alphas_deg has dtype"),
+        (dict(nfev=np.zeros((2, 4))), "nfev has dtype"),
+        (dict(theta_deg=np.zeros((3, 4))), "theta_deg has shape"),
+        (dict(mus=np.array([0.33, -0.87])), "mus must hold"),
+    ],
+)
+def test_load_checks_the_contents_and_names_the_file(small_map: GaitMap, tmp_path: Path, arrays: dict[str, np.ndarray], match: str) -> None:
+    path = _resave(small_map, tmp_path / "bad.npz", **arrays)
+    with pytest.raises(tp.DataFileError, match=match) as err:
+        GaitMap.load(path)
+    assert err.value.filename == str(path)
 
 
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        (dict(alphas_deg=[]), "alphas_deg is empty"),
+        (dict(alphas_deg=[]), "alphas_deg = \\[\\] is not allowed: a 1-D array of finite numbers \\[deg\\], at least 1"),
+        (dict(alphas_deg=[10.0, 0.0]), "strictly increasing"),
         (dict(alphas_deg=[0.0, np.nan]), "finite"),
         (dict(alphas_deg=[0.0, 95.0]), "90 deg"),
-        (dict(mus=[]), "mus is empty"),
+        (dict(mus=[]), "mus = \\[\\] is not allowed"),
         (dict(mus=[0.5, np.inf]), "finite"),
         (dict(mus=[0.0]), "> 0"),
-        (dict(n_cycles=3, transient_cycles=3), "transient_cycles < n_cycles"),
+        (dict(n_cycles=3, transient_cycles=3), "fewer than n_cycles = 3"),
         (dict(n_cycles=0), "n_cycles"),
         (dict(transient_cycles=-1), "transient_cycles"),
     ],
@@ -130,15 +163,15 @@ def test_shipped_map_equals_a_fresh_build_of_some_of_its_runs() -> None:
 
 from concurrent.futures import ThreadPoolExecutor  # noqa: E402
 
+from tripedal.gait_map.monte_carlo import _draw  # noqa: E402
+from tripedal.selection import omnidirectional_accuracy  # noqa: E402
 from tripedal.gait_map import (  # noqa: E402
     MonteCarloGaitMap,
     Normal,
     Uncertainty,
     Uniform,
-    _draw,
     build_monte_carlo_map,
     estimate_mu,
-    omnidirectional_accuracy,
 )
 
 MC_UNCERTAINTY = Uncertainty(
@@ -184,7 +217,7 @@ def test_monte_carlo_is_reproducible_and_independent_of_chunking_and_workers(mc_
 
 def test_monte_carlo_save_load_and_bad_input(mc_map: MonteCarloGaitMap, tmp_path: Path) -> None:
     assert MonteCarloGaitMap.load(mc_map.save(tmp_path / "mc.npz")).equals(mc_map)
-    with pytest.raises(tp.InvalidParameterError, match="holds"):
+    with pytest.raises(tp.DataFileError, match="holds"):
         GaitMap.load(tmp_path / "mc.npz")
     with pytest.raises(tp.InvalidParameterError, match="n_samples"):
         build_monte_carlo_map(0, seed=1, **MC_ARGS)

@@ -10,17 +10,16 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import tripedal as tp
-from tripedal.gait_map import _circular_mean_deg, _cycle_measures, default_gait_map
+from tripedal.gait_map import circular_mean_deg, cycle_measures, default_gait_map
 from tripedal.gaits import (
     alpha_limb_for,
     amplitudes_for,
     omnidirectional,
     rotation,
-    select_amplitudes,
-    select_gait,
     translation,
     zone_for,
 )
+from tripedal.selection import select_amplitudes, select_gait
 
 # Table II as printed: zone -> (theta interval (lo, hi], direction of its alpha-limb [deg], a(alpha)).
 TABLE_II = {
@@ -107,8 +106,8 @@ def body_directions(gaits: list[tp.Gait], robot: tp.Robot, n_cycles: int = 4, tr
     """Achieved body-frame direction [deg] per gait: circular mean of cycles after the transient."""
     trajs = tp.simulate_batch(robot, gaits, float(n_cycles), t_eval=np.arange(n_cycles + 1.0))
     states = np.array([tr.raise_for_status().state for tr in trajs])
-    theta, _, _ = _cycle_measures(states)
-    return _circular_mean_deg(theta[:, transient:])
+    theta, _, _ = cycle_measures(states)
+    return circular_mean_deg(theta[:, transient:])
 
 
 def angle_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:

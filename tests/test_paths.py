@@ -5,8 +5,8 @@ from pathlib import Path as FilePath
 import numpy as np
 import pytest
 
-from tripedal import InvalidParameterError
-from tripedal.paths import LETTERS, Path, load_csv, path_from_spec, rectangle, sine, text
+from tripedal import DataFileError, InvalidParameterError
+from tripedal.paths import LETTERS, WaypointPath, load_csv, path_from_spec, rectangle, sine, text
 
 
 def test_rectangle_visits_four_corners_counter_clockwise_back_to_start() -> None:
@@ -26,7 +26,7 @@ def test_rectangle_visits_four_corners_counter_clockwise_back_to_start() -> None
 )
 def test_bad_targets_are_named(targets: object, words: str) -> None:
     with pytest.raises(InvalidParameterError, match=words.replace("(", r"\(").replace(")", r"\)")):
-        Path(np.asarray(targets, dtype=float))
+        WaypointPath(np.asarray(targets, dtype=float))
 
 
 def test_csv_with_header_comments_and_blank_lines(tmp_path: FilePath) -> None:
@@ -48,13 +48,27 @@ def test_csv_with_header_comments_and_blank_lines(tmp_path: FilePath) -> None:
 def test_bad_csv_is_an_error_naming_the_file_and_line(tmp_path: FilePath, content: str, words: str) -> None:
     f = tmp_path / "bad.csv"
     f.write_text(content)
-    with pytest.raises(InvalidParameterError, match=words):
+    with pytest.raises(DataFileError, match=words) as err:
         load_csv(f)
+    assert isinstance(err.value, OSError) and err.value.filename == str(f)
 
 
 def test_missing_csv_is_an_error(tmp_path: FilePath) -> None:
-    with pytest.raises(InvalidParameterError, match="cannot be read"):
+    with pytest.raises(DataFileError, match="cannot be read"):
         load_csv(tmp_path / "absent.csv")
+
+
+def test_a_byte_order_mark_does_not_cost_the_first_waypoint(tmp_path: FilePath) -> None:
+    f = tmp_path / "bom.csv"
+    f.write_bytes("0.05,0.0\n0.05,0.05\n".encode("utf-8-sig"))
+    np.testing.assert_allclose(load_csv(f).targets, [[0.05, 0.0], [0.05, 0.05]])
+
+
+def test_a_first_line_with_digits_is_data_not_a_header(tmp_path: FilePath) -> None:
+    f = tmp_path / "typo.csv"
+    f.write_text("0.05,0.0m\n0.05,0.05\n")
+    with pytest.raises(DataFileError, match="line 1: 0.05,0.0m is not two numbers"):
+        load_csv(f)
 
 
 def test_sine_targets_lie_on_the_curve() -> None:

@@ -9,7 +9,7 @@ import pytest
 
 from tripedal import Gait, InvalidParameterError, Robot, simulate
 from tripedal.control import Controller, follow_path
-from tripedal.paths import Path
+from tripedal.paths import WaypointPath
 from tripedal.plant import PIXY_M_PER_PX, Imperfections, PlantError, SimulatedPlant
 from tripedal.turbulence import FAN_EDGE_SPEED, FAR_EDGE_SPEED, WindField
 
@@ -84,7 +84,7 @@ def test_leaving_the_camera_view_is_a_plant_error_and_the_loop_keeps_the_samples
     with pytest.raises(PlantError, match="left the camera's view"):
         for _ in range(5):
             p.execute((30.0, -30.0, 0.0))  # towards limb 3, at 240 deg
-    r = follow_path(plant(), Path(np.array([[-0.2, 0.0]])), Controller.basic(), max_commands=20)
+    r = follow_path(plant(), WaypointPath(np.array([[-0.2, 0.0]])), Controller.basic(), max_commands=20)
     assert r.status == "plant_error" and "left the camera's view" in r.message and len(r.samples) > 5
 
 

@@ -6,6 +6,7 @@ Friction-Driven Tripedal Robot". Physics and integration run in Rust (``tripedal
 
 from .control import Controller, FollowResult, follow_path
 from .experiments import ReproduceSettings, reproduce
+from .exceptions import DataFileError, GaitMapBuildError, HardwareError, IntegrationError, InvalidParameterError, PlantError
 from .gait_map import (
     GaitMap,
     MonteCarloGaitMap,
@@ -16,27 +17,13 @@ from .gait_map import (
     build_monte_carlo_map,
     default_gait_map,
     estimate_mu,
-    omnidirectional_accuracy,
 )
-from .gaits import amplitudes_for, omnidirectional, rotation, select_amplitudes, select_gait, translation, zone_for
-
-# Hardware (issue 5).
-from .hardware import HardwareError, HardwarePlant, HardwareSettings
-from .model import (
-    STATE_COLUMNS,
-    Gait,
-    IntegrationError,
-    InvalidParameterError,
-    Robot,
-    SolverOptions,
-    Trajectory,
-    Wind,
-    simulate,
-    simulate_batch,
-)
-
-# Path following (issue 4).
-from .plant import CameraSample, Imperfections, Plant, PlantError, SimulatedPlant
+from .gaits import amplitudes_for, omnidirectional, rotation, translation, zone_for
+from .hardware import HardwarePlant, HardwareSettings
+from .model import STATE_COLUMNS, Gait, Robot, SolverOptions, Trajectory, Wind, simulate, simulate_batch
+from .paths import WaypointPath
+from .plant import CameraSample, Imperfections, Plant, SimulatedPlant
+from .selection import omnidirectional_accuracy, select_amplitudes, select_gait
 from .turbulence import WindField
 
 __version__ = "0.1.0"
@@ -45,9 +32,11 @@ __all__ = [
     "STATE_COLUMNS",
     "CameraSample",
     "Controller",
+    "DataFileError",
     "FollowResult",
     "Gait",
     "GaitMap",
+    "GaitMapBuildError",
     "HardwareError",
     "HardwarePlant",
     "HardwareSettings",
@@ -65,6 +54,7 @@ __all__ = [
     "Trajectory",
     "Uncertainty",
     "Uniform",
+    "WaypointPath",
     "Wind",
     "WindField",
     "__version__",

@@ -35,16 +35,16 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
-from typing import TYPE_CHECKING, Callable, Optional, Union
+from typing import Any, Callable, Optional, Union
 
 import numpy as np
 
-from .model import InvalidParameterError
-from .paths import Path
-from .plant import CameraSample, Plant, PlantError
-
-if TYPE_CHECKING:
-    from .gait_map import GaitMap
+from . import _validation as check
+from .exceptions import DataFileError, InvalidParameterError, PlantError
+from .gaits import wrap_deg
+from .paths import WaypointPath
+from .plant import CameraSample, Plant
+from .selection import Selector, map_selector
 
 __all__ = [
     "CommandRecord",
@@ -59,30 +59,7 @@ __all__ = [
     "path_distance",
 ]
 
-#: Gait selection: desired direction [deg, body frame] -> limb amplitudes [deg], shape (3,).
-Selector = Callable[[float], tuple[float, float, float]]
-
 _M_PER_CM = 0.01
-
-
-def map_selector(gait_map: Optional[GaitMap] = None, tolerance_deg: float = 1.0) -> Selector:
-    """Gait selection ``tripedal.gaits.select_amplitudes`` with ``gait_map`` (default the
-    shipped map), checked first: the map's M_avg must rise monotonically from 0 to within
-    ``tolerance_deg`` [deg] of 60 deg, the edge of a zone, else no gait reaches the directions
-    in between and InvalidParameterError says which."""
-    from .gait_map import default_gait_map
-    from .gaits import select_amplitudes
-
-    gm = gait_map if gait_map is not None else default_gait_map()
-    th = np.asarray(gm.theta_avg_deg, dtype=float)
-    rising = np.diff(th) > 0.0
-    top = float(th[len(th) - 1 if rising.all() else int(np.argmin(rising))])
-    if abs(float(th[0])) > tolerance_deg or top < 60.0 - tolerance_deg:
-        raise InvalidParameterError(
-            f"gait map reaches directions {float(th[0]):.2f} to {top:.2f} deg from the alpha-limb: a commanded direction "
-            f"needs 0 to 60 deg (within {tolerance_deg} deg), so gaits between {top:.2f} and 60 deg in every zone cannot be selected"
-        )
-    return lambda theta_deg: select_amplitudes(theta_deg, gm)
 
 
 def default_selector() -> Selector:
@@ -111,10 +88,6 @@ def path_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
     u = np.clip(((p - a) * ab).sum(axis=2) / denom, 0.0, 1.0)
     d = p - (a + u[..., None] * ab)
     return np.sqrt((d**2).sum(axis=2)).min(axis=1)
-
-
-def _wrap_deg(angle: float) -> float:
-    return angle % 360.0
 
 
 @dataclass(frozen=True)
@@ -153,18 +126,15 @@ class Controller:
     _segment: Optional[int] = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
-        for name in ("kp_deg_per_cm", "ki_deg_per_cm", "integral_limit_deg"):
-            v = float(getattr(self, name))
-            if not (math.isfinite(v) and v >= 0):
-                raise InvalidParameterError(f"{name} = {v!r} is not allowed: a finite number >= 0")
-            setattr(self, name, v)
-        self.max_correction_deg = float(self.max_correction_deg)
-        if not (0.0 <= self.max_correction_deg <= 180.0):
-            raise InvalidParameterError(f"max_correction_deg = {self.max_correction_deg!r} is not allowed: 0 to 180 deg")
-        if self.integral_at_switch not in ("reset", "keep"):
-            raise InvalidParameterError(f"integral_at_switch = {self.integral_at_switch!r} is not allowed: 'reset' or 'keep'")
+        self.kp_deg_per_cm = check.non_negative("kp_deg_per_cm", self.kp_deg_per_cm, "deg/cm")
+        self.ki_deg_per_cm = check.non_negative("ki_deg_per_cm", self.ki_deg_per_cm, "deg/(cm s)")
+        self.integral_limit_deg = check.non_negative("integral_limit_deg", self.integral_limit_deg, "deg")
+        self.max_correction_deg = check.in_range("max_correction_deg", self.max_correction_deg, 0.0, 180.0, "deg")
+        self.integral_at_switch = check.choice("integral_at_switch", self.integral_at_switch, ("reset", "keep"))
         if self.select is None:
             self.select = default_selector()
+        elif not callable(self.select):
+            raise InvalidParameterError.of("select", self.select, "a function theta_deg -> three amplitudes [deg], or None (the shipped map)")
 
     @classmethod
     def basic(cls, select: Optional[Selector] = None) -> Controller:
@@ -172,13 +142,14 @@ class Controller:
         return cls(kp_deg_per_cm=0.0, ki_deg_per_cm=0.0, select=select)
 
     @classmethod
-    def pi(cls, kp_deg_per_cm: float = 15.0, ki_deg_per_cm: float = 1.0, select: Optional[Selector] = None, **settings: object) -> Controller:
-        """The paper's PI controller (15 deg/cm, 1 deg/(cm s)); ``settings`` are the other fields."""
-        return cls(kp_deg_per_cm=kp_deg_per_cm, ki_deg_per_cm=ki_deg_per_cm, select=select, **settings)  # type: ignore[arg-type]
-
-    @property
-    def is_basic(self) -> bool:
-        return self.kp_deg_per_cm == 0.0 and self.ki_deg_per_cm == 0.0
+    def pi(cls, kp_deg_per_cm: float = 15.0, ki_deg_per_cm: float = 1.0, select: Optional[Selector] = None, **settings: Any) -> Controller:
+        """The paper's PI controller (15 deg/cm, 1 deg/(cm s)); ``settings`` are the other
+        fields (``integral_limit_deg``, ``max_correction_deg``, ``integral_at_switch``)."""
+        allowed = ("integral_limit_deg", "max_correction_deg", "integral_at_switch")
+        for name in settings:
+            if name not in allowed:
+                raise InvalidParameterError.of(name, settings[name], "not a setting of Controller.pi: allowed are " + ", ".join(allowed))
+        return cls(kp_deg_per_cm=kp_deg_per_cm, ki_deg_per_cm=ki_deg_per_cm, select=select, **settings)
 
     @property
     def integral_m_s(self) -> float:
@@ -207,7 +178,9 @@ class Controller:
     def check_directions(self, step_deg: float = 5.0) -> None:
         """Raises InvalidParameterError unless gait selection reaches every direction on a
         ``step_deg`` [deg] grid over [0, 360)."""
-        for theta in np.arange(0.0, 360.0, step_deg):
+        step = check.positive("step_deg", step_deg, "deg")
+        check.size_budget("step_deg", 360.0 / step, budget=1e6, what="directions")
+        for theta in np.arange(0.0, 360.0, step):
             self.amplitudes(float(theta))
 
     def step(self, pose: CameraSample, line_start: Sequence[float], target: Sequence[float], segment: int, period: float) -> ControlStep:
@@ -215,7 +188,7 @@ class Controller:
         segment that starts at ``line_start`` [m]; ``segment`` is the target's index (a change
         is a target switch) and ``period`` [s] the command period ``Ts``."""
         bearing = math.degrees(math.atan2(float(target[1]) - pose.y, float(target[0]) - pose.x))
-        theta_d = _wrap_deg(bearing - math.degrees(pose.xi))
+        theta_d = wrap_deg(bearing - math.degrees(pose.xi))
         e = line_error((pose.x, pose.y), line_start, target)
         if self._segment is not None and segment != self._segment and self.integral_at_switch == "reset":
             self._integral = 0.0
@@ -226,7 +199,7 @@ class Controller:
             self._integral = min(max(self._integral, -bound), bound)
         correction = (self.kp_deg_per_cm * e + self.ki_deg_per_cm * self._integral) / _M_PER_CM
         correction = min(max(correction, -self.max_correction_deg), self.max_correction_deg)
-        theta_pi = _wrap_deg(theta_d + correction)
+        theta_pi = wrap_deg(theta_d + correction)
         return ControlStep(theta_d, e, self._integral, correction, theta_pi, self.amplitudes(theta_pi))
 
 
@@ -287,7 +260,7 @@ class FollowResult:
 
     status: str
     message: str
-    path: Path
+    path: WaypointPath
     start: tuple[float, float]
     reach_radius: float
     samples: np.ndarray
@@ -320,9 +293,14 @@ class FollowResult:
         return np.vstack([np.asarray(self.start).reshape(1, 2), self.path.targets])
 
     def write_csv(self, file: Union[str, FilePath]) -> FilePath:
-        """Writes the per-command log (one row per command, SI units, angles in degrees)."""
-        file = FilePath(file)
-        with file.open("w", newline="") as fh:
+        """Writes the per-command log (one row per command, SI units, angles in degrees) to
+        ``file`` (.csv); a file that cannot be written raises DataFileError."""
+        file = check.output_path("file", file, (".csv",))
+        try:
+            fh = file.open("w", newline="")
+        except OSError as e:
+            raise DataFileError(file, f"cannot be written ({e.strerror or e})") from None
+        with fh:
             w = csv.writer(fh)
             w.writerow(_LOG_HEADER)
             for c in self.commands:
@@ -350,7 +328,7 @@ class FollowResult:
 
 def follow_path(
     plant: Plant,
-    path: Path,
+    path: WaypointPath,
     controller: Controller,
     *,
     max_commands: int = 200,
@@ -368,16 +346,16 @@ def follow_path(
     :class:`~tripedal.plant.PlantError` or Ctrl-C ends the run early with everything measured so
     far in the result.
     """
-    if not isinstance(path, Path):
-        raise InvalidParameterError(f"path must be a tripedal.paths.Path, not {type(path).__name__}")
-    if isinstance(max_commands, bool) or not isinstance(max_commands, (int, np.integer)) or max_commands < 1:
-        raise InvalidParameterError(f"max_commands = {max_commands!r} is not allowed: an integer >= 1")
-    reach_radius = float(reach_radius)
-    if not (math.isfinite(reach_radius) and reach_radius > 0):
-        raise InvalidParameterError(f"reach_radius = {reach_radius!r} is not allowed: a finite number > 0 [m]")
-    period = float(plant.command_period)
-    if not (math.isfinite(period) and period > 0):
-        raise InvalidParameterError(f"plant.command_period = {period!r} is not allowed: a finite number > 0 [s]")
+    if not all(callable(getattr(plant, m, None)) for m in ("observe", "execute")) or not hasattr(plant, "command_period"):
+        raise InvalidParameterError.of("plant", plant, "a tripedal.plant.Plant (observe(), execute(amplitudes_deg), command_period)")
+    check.instance("path", path, WaypointPath, "a tripedal.paths.WaypointPath")
+    check.instance("controller", controller, Controller, "a tripedal.Controller")
+    max_commands = check.integer("max_commands", max_commands, minimum=1)
+    reach_radius = check.positive("reach_radius", reach_radius, "m")
+    period = check.positive("plant.command_period", plant.command_period, "s")
+    for name, callback in (("on_command", on_command), ("on_sample", on_sample)):
+        if callback is not None and not callable(callback):
+            raise InvalidParameterError.of(name, callback, "a function or None")
     controller.check_directions()
     controller.reset()
 

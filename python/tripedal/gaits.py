@@ -13,12 +13,13 @@ reproduces the table exactly.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Callable, Optional
 
-from .model import Gait, InvalidParameterError
+import numpy as np
+from typing import Callable, Literal
 
-if TYPE_CHECKING:
-    from .gait_map import GaitMap
+from . import _validation as check
+from .exceptions import InvalidParameterError
+from .model import Gait
 
 __all__ = [
     "LIMB_ANGLES_DEG",
@@ -26,9 +27,8 @@ __all__ = [
     "amplitudes_for",
     "omnidirectional",
     "rotation",
-    "select_amplitudes",
-    "select_gait",
     "translation",
+    "wrap_deg",
     "zone_for",
 ]
 
@@ -38,13 +38,14 @@ Triple = tuple[float, float, float]
 LIMB_ANGLES_DEG: Triple = (0.0, 120.0, 240.0)
 
 
-def _wrap_deg(theta_deg: float) -> float:
-    """``theta_deg`` wrapped into (0, 360] [deg]; 0 (and every multiple of 360) maps to 360."""
-    theta = float(theta_deg)
-    if not math.isfinite(theta):
-        raise InvalidParameterError(f"theta_deg = {theta_deg!r} is not allowed: a finite angle [deg]")
-    wrapped = theta % 360.0
-    return 360.0 if wrapped == 0.0 else wrapped
+def wrap_deg(angle_deg: float, interval: Literal["[0, 360)", "(0, 360]"] = "[0, 360)", name: str = "theta_deg") -> float:
+    """``angle_deg`` [deg] wrapped into ``interval``: ``"[0, 360)"`` (0 stays 0) or
+    ``"(0, 360]"`` (0 and every multiple of 360 map to 360, as Table II's half-open zones
+    need). A non-finite angle raises InvalidParameterError naming ``name``."""
+    wrapped = check.finite(name, angle_deg, "deg") % 360.0
+    if interval == "(0, 360]":
+        return 360.0 if wrapped == 0.0 else wrapped
+    return wrapped
 
 
 def alpha_limb_for(theta_deg: float) -> tuple[int, float]:
@@ -53,7 +54,7 @@ def alpha_limb_for(theta_deg: float) -> tuple[int, float]:
     The alpha-limb is the nearest limb; the offset lies in (-60, 60] deg, so every limb owns
     the half-open sector ``(limb - 60, limb + 60]``, matching Table II's ``(a, b]`` intervals.
     """
-    theta = _wrap_deg(theta_deg)
+    theta = wrap_deg(theta_deg, "(0, 360]")
     k = math.ceil((theta - 60.0) / 120.0)  # 0, 1, 2, or 3 for (300, 360]
     return k % 3 + 1, theta - 120.0 * k
 
@@ -79,43 +80,20 @@ def amplitudes_for(theta_deg: float, alpha_of: Callable[[float], float], amplitu
     ``+amplitude_deg`` and the one after it ``-amplitude_deg``.
     """
     limb, offset = alpha_limb_for(theta_deg)
-    alpha = float(alpha_of(abs(offset)))
+    amplitude = check.finite("amplitude_deg", amplitude_deg, "deg")
+    if not callable(alpha_of):
+        raise InvalidParameterError.of("alpha_of", alpha_of, "a function of the offset [deg] returning alpha [deg]")
+    alpha = check.finite("alpha_of(offset)", alpha_of(abs(offset)), "deg")
     amplitudes = [0.0, 0.0, 0.0]
     k = limb - 1
     amplitudes[k] = (alpha if offset > 0.0 else -alpha) + 0.0  # + 0.0 turns -0.0 into 0.0
-    amplitudes[(k + 1) % 3] = float(amplitude_deg)
-    amplitudes[(k + 2) % 3] = -float(amplitude_deg)
+    amplitudes[(k + 1) % 3] = amplitude
+    amplitudes[(k + 2) % 3] = -amplitude
     return amplitudes[0], amplitudes[1], amplitudes[2]
 
 
-def select_amplitudes(theta_deg: float, gait_map: Optional[GaitMap] = None) -> Triple:
-    """Limb amplitudes [deg], shape (3,), for direction ``theta_deg`` [deg, body frame].
-
-    Zone selection (Table II) plus inversion of the map's M_avg (``gait_map``, default the
-    shipped map). Offsets beyond the map's largest angle (M_avg(30) = 59.8 deg, not 60, in the
-    shipped map) saturate at the map's largest alpha.
-    """
-    if gait_map is None:
-        from .gait_map import default_gait_map
-
-        gait_map = default_gait_map()
-    gm = gait_map
-    return amplitudes_for(theta_deg, lambda offset: float(gm.alpha_for(offset, clip=True)), gm.amplitude_deg)
-
-
-def select_gait(theta_deg: float, gait_map: Optional[GaitMap] = None) -> Gait:
-    """The omnidirectional :class:`Gait` for direction ``theta_deg`` [deg], at the map's frequency."""
-    if gait_map is None:
-        from .gait_map import default_gait_map
-
-        gait_map = default_gait_map()
-    return Gait(select_amplitudes(theta_deg, gait_map), frequency=gait_map.frequency)
-
-
 def _limb_index(name: str, limb: int) -> int:
-    if isinstance(limb, bool) or not isinstance(limb, int) or limb not in (1, 2, 3):
-        raise InvalidParameterError(f"{name} = {limb!r} is not allowed: 1, 2 or 3")
-    return limb - 1
+    return check.integer(name, limb, minimum=1, maximum=3) - 1
 
 
 def omnidirectional(alpha_deg: float, alpha_limb: int = 1, amplitude_deg: float = 30.0, frequency: float = 1.0) -> Gait:
@@ -124,10 +102,11 @@ def omnidirectional(alpha_deg: float, alpha_limb: int = 1, amplitude_deg: float 
     in anti-phase) [deg]; ``frequency`` [Hz]. ``omnidirectional(a)`` is ``[a, 30, -30]``.
     """
     k = _limb_index("alpha_limb", alpha_limb)
+    amplitude = check.finite("amplitude_deg", amplitude_deg, "deg")
     amplitudes = [0.0, 0.0, 0.0]
-    amplitudes[k] = float(alpha_deg)
-    amplitudes[(k + 1) % 3] = float(amplitude_deg)
-    amplitudes[(k + 2) % 3] = -float(amplitude_deg)
+    amplitudes[k] = check.finite("alpha_deg", alpha_deg, "deg")
+    amplitudes[(k + 1) % 3] = amplitude
+    amplitudes[(k + 2) % 3] = -amplitude
     return Gait((amplitudes[0], amplitudes[1], amplitudes[2]), frequency=frequency)
 
 
@@ -144,6 +123,8 @@ def rotation(clockwise: bool = True, amplitude_deg: float = 30.0, frequency: flo
     (180, 60, 300) deg, its exact mirror image (limbs 2 and 3 swapped, every limb reversed),
     turn counter-clockwise by the same angle. ``frequency`` [Hz].
     """
-    a = float(amplitude_deg)
+    if not isinstance(clockwise, (bool, np.bool_)):
+        raise InvalidParameterError.of("clockwise", clockwise, "True or False")
+    a = check.finite("amplitude_deg", amplitude_deg, "deg")
     phases = (0.0, 120.0, 240.0) if clockwise else (180.0, 60.0, 300.0)
     return Gait((a, a, a), frequency=frequency, phases_deg=phases)

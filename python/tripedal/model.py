@@ -10,12 +10,16 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Optional, Union
+from typing import TYPE_CHECKING, Any, Optional, Union
 
 import numpy as np
 
 from . import _core
+from . import _validation as check
 from .exceptions import IntegrationError, InvalidParameterError
+
+if TYPE_CHECKING:  # the TypedDicts exist only in the stub _core.pyi
+    from ._core import GaitDict, OptionsDict, ProblemDict, RobotDict, WindDict
 
 __all__ = [
     "METHODS",
@@ -36,22 +40,11 @@ METHODS = ("auto", "rk45", "rodas5p")
 
 Triple = tuple[float, float, float]
 
-
-def _triple(name: str, value: Any) -> Triple:
-    try:
-        values = tuple(float(v) for v in value)
-    except TypeError:
-        raise InvalidParameterError(f"{name} = {value!r} is not allowed: three numbers") from None
-    if len(values) != 3:
-        raise InvalidParameterError(f"{name} = {value!r} is not allowed: exactly three numbers, one per limb")
-    return values  # type: ignore[return-value]
-
-
-def _pair(name: str, value: Any) -> tuple[float, float]:
-    values = tuple(float(v) for v in value)
-    if len(values) != 2:
-        raise InvalidParameterError(f"{name} = {value!r} is not allowed: exactly two numbers (x, y)")
-    return values  # type: ignore[return-value]
+#: Most actuation cycles a run may span when every accepted step is output (``t_eval=None``):
+#: a stick-slip cycle takes 1e3-1e5 steps, each a row of 16 floats, so more needs ``t_eval``.
+EVERY_STEP_CYCLES = 1000
+#: Floats per output row: t, the state (6), normal forces (3), contact points (3 x 2).
+_ROW_VALUES = 16
 
 
 @dataclass(frozen=True)
@@ -82,24 +75,25 @@ class Robot:
     @property
     def mu_per_limb(self) -> Triple:
         """Friction coefficient of each contact [-], shape (3,)."""
-        if isinstance(self.mu, (int, float, np.floating, np.integer)):
-            return (float(self.mu),) * 3  # type: ignore[return-value]
-        return _triple("mu", self.mu)
+        if isinstance(self.mu, (str, bytes, dict)) or not hasattr(self.mu, "__iter__"):
+            m = check.real("mu", self.mu, "-", "a finite number > 0 or three, one per limb [-]")
+            return (m, m, m)
+        return check.triple("mu", self.mu, "-", check_finite=False)
 
     def replace(self, **changes: Any) -> Robot:
         """A copy with some fields changed (validated)."""
         return dataclasses.replace(self, **changes)
 
-    def _as_core(self) -> dict[str, Any]:
+    def _as_core(self) -> RobotDict:
         return {
-            "mass": float(self.mass),
-            "inertia": float(self.inertia),
-            "hinge_radius": float(self.hinge_radius),
-            "limb_length": float(self.limb_length),
+            "mass": check.real("mass", self.mass, "kg"),
+            "inertia": check.real("inertia", self.inertia, "kg m^2"),
+            "hinge_radius": check.real("hinge_radius", self.hinge_radius, "m"),
+            "limb_length": check.real("limb_length", self.limb_length, "m"),
             "mu": self.mu_per_limb,
-            "friction_eps": float(self.friction_eps),
-            "gravity": float(self.gravity),
-            "com_offset": _pair("com_offset", self.com_offset),
+            "friction_eps": check.real("friction_eps", self.friction_eps, "m/s"),
+            "gravity": check.real("gravity", self.gravity, "m/s^2"),
+            "com_offset": check.pair("com_offset", self.com_offset, "m", check_finite=False),
         }
 
 
@@ -118,10 +112,10 @@ class Gait:
     offsets_deg: Triple = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "amplitudes_deg", _triple("amplitudes_deg", self.amplitudes_deg))
-        object.__setattr__(self, "phases_deg", _triple("phases_deg", self.phases_deg))
-        object.__setattr__(self, "offsets_deg", _triple("offsets_deg", self.offsets_deg))
-        object.__setattr__(self, "frequency", float(self.frequency))
+        object.__setattr__(self, "amplitudes_deg", check.triple("amplitudes_deg", self.amplitudes_deg, "deg"))
+        object.__setattr__(self, "phases_deg", check.triple("phases_deg", self.phases_deg, "deg"))
+        object.__setattr__(self, "offsets_deg", check.triple("offsets_deg", self.offsets_deg, "deg"))
+        object.__setattr__(self, "frequency", check.positive("frequency", self.frequency, "Hz"))
         _core.check_gait(self._as_core())
 
     @property
@@ -133,13 +127,18 @@ class Gait:
         """A copy with some fields changed (validated)."""
         return dataclasses.replace(self, **changes)
 
-    def _as_core(self) -> dict[str, Any]:
+    def _as_core(self) -> GaitDict:
         return {
-            "amplitudes": tuple(math.radians(a) for a in self.amplitudes_deg),
+            "amplitudes": _radians(self.amplitudes_deg),
             "frequency": self.frequency,
-            "phases": tuple(math.radians(a) for a in self.phases_deg),
-            "offsets": tuple(math.radians(a) for a in self.offsets_deg),
+            "phases": _radians(self.phases_deg),
+            "offsets": _radians(self.offsets_deg),
         }
+
+
+def _radians(values_deg: Triple) -> Triple:
+    a, b, c = values_deg
+    return math.radians(a), math.radians(b), math.radians(c)
 
 
 @dataclass(frozen=True)
@@ -163,12 +162,24 @@ class Wind:
     gust_velocity: Any = field(default_factory=lambda: np.zeros((0, 2)))
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "gust_times", np.asarray(self.gust_times, dtype=float).reshape(-1))
-        gust = np.asarray(self.gust_velocity, dtype=float)
+        # Checked here, so that a bad speed or direction is blamed on itself rather than on the
+        # velocity the core receives.
+        check.finite("speed", self.speed, "m/s")
+        check.finite("direction_deg", self.direction_deg, "deg")
+        object.__setattr__(self, "gradient", check.pair("gradient", self.gradient, "1/m"))
+        object.__setattr__(self, "gust_times", check.array_1d("gust_times", self.gust_times, "s", check_finite=False))
+        allowed = "an array of numbers, shape (n, 2) [m/s]"
+        if isinstance(self.gust_velocity, (str, bytes, dict)) or self.gust_velocity is None:
+            raise InvalidParameterError.of("gust_velocity", self.gust_velocity, allowed)
+        check.size_budget("gust_velocity", np.size(self.gust_velocity))
+        try:
+            gust = np.asarray(self.gust_velocity, dtype=float)
+        except (TypeError, ValueError, OverflowError):
+            raise InvalidParameterError.of("gust_velocity", self.gust_velocity, allowed) from None
         if gust.size == 0:
             gust = gust.reshape(0, 2)
         if gust.ndim != 2 or gust.shape[1] != 2:
-            raise InvalidParameterError(f"gust_velocity has shape {gust.shape}: allowed is (n, 2) [m/s]")
+            raise InvalidParameterError(f"gust_velocity has shape {gust.shape}: allowed is (n, 2) [m/s]", "gust_velocity", str(gust.shape), allowed)
         object.__setattr__(self, "gust_velocity", gust)
         _core.check_wind(self._as_core())
 
@@ -178,13 +189,13 @@ class Wind:
         d = math.radians(self.direction_deg)
         return (self.speed * math.cos(d), self.speed * math.sin(d))
 
-    def _as_core(self) -> dict[str, Any]:
+    def _as_core(self) -> WindDict:
         return {
             "velocity": self.velocity,
-            "density": float(self.density),
-            "drag_coefficient": float(self.drag_coefficient),
-            "area": float(self.area),
-            "gradient": _pair("gradient", self.gradient),
+            "density": check.real("density", self.density, "kg/m^3"),
+            "drag_coefficient": check.real("drag_coefficient", self.drag_coefficient, "-"),
+            "area": check.real("area", self.area, "m^2"),
+            "gradient": self.gradient,
             "gust_times": [float(t) for t in self.gust_times],
             "gust_velocity": [(float(a), float(b)) for a, b in self.gust_velocity],
         }
@@ -219,19 +230,18 @@ class SolverOptions:
         _core.check_options(self._as_core())
 
     def replace(self, **changes: Any) -> SolverOptions:
+        """A copy with some fields changed (validated)."""
         return dataclasses.replace(self, **changes)
 
-    def _as_core(self) -> dict[str, Any]:
-        if not isinstance(self.method, str):
-            raise InvalidParameterError(f"method = {self.method!r} is not allowed: one of {METHODS}")
+    def _as_core(self) -> OptionsDict:
         return {
-            "method": self.method,
-            "rtol": float(self.rtol),
-            "atol": float(self.atol),
-            "first_step": None if self.first_step is None else float(self.first_step),
-            "max_step": float(self.max_step),
-            "min_step": float(self.min_step),
-            "max_steps": int(self.max_steps),
+            "method": check.choice("method", self.method, METHODS),
+            "rtol": check.real("rtol", self.rtol),
+            "atol": check.real("atol", self.atol),
+            "first_step": None if self.first_step is None else check.real("first_step", self.first_step, "s"),
+            "max_step": check.real("max_step", self.max_step, "s"),
+            "min_step": check.real("min_step", self.min_step, "s"),
+            "max_steps": check.integer("max_steps", self.max_steps, minimum=1),
         }
 
 
@@ -280,44 +290,53 @@ class Trajectory:
         return self
 
 
-def _state0(state0: Any) -> tuple[float, ...]:
+def _state0(state0: Any) -> tuple[float, float, float, float, float, float]:
     if state0 is None:
-        return (0.0,) * 6
-    arr = np.asarray(state0, dtype=float).reshape(-1)
-    if arr.shape != (6,):
-        raise InvalidParameterError(f"state0 has {arr.size} values: allowed is 6 (x, y, vx, vy, xi, omega)")
-    return tuple(float(v) for v in arr)
+        return (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    values = check.vector("state0", state0, 6, what="x, y, vx, vy, xi, omega [SI]", check_finite=False)
+    return values[0], values[1], values[2], values[3], values[4], values[5]
 
 
 def _t_eval(t_eval: Any) -> Optional[np.ndarray]:
     if t_eval is None:
         return None
-    arr = np.ascontiguousarray(t_eval, dtype=float)
-    if arr.ndim != 1:
-        raise InvalidParameterError(f"t_eval has shape {arr.shape}: allowed is a 1-D array of times [s]")
-    return arr
+    arr = check.array_1d("t_eval", t_eval, "s", check_finite=False, budget=check.ELEMENT_BUDGET / _ROW_VALUES)
+    if np.ndim(t_eval) != 1:
+        raise InvalidParameterError.of("t_eval", t_eval, "a 1-D array of times [s], or None")
+    return np.ascontiguousarray(arr)
 
 
-def _problem(robot: Robot, gait: Gait, t_end: float, t_eval: Any, state0: Any, wind: Optional[Wind]) -> dict[str, Any]:
-    if not isinstance(robot, Robot):
-        raise TypeError(f"robot must be a tripedal.Robot, not {type(robot).__name__}")
-    if not isinstance(gait, Gait):
-        raise TypeError(f"gait must be a tripedal.Gait, not {type(gait).__name__}")
-    if wind is not None and not isinstance(wind, Wind):
-        raise TypeError(f"wind must be a tripedal.Wind or None, not {type(wind).__name__}")
+def _problem(robot: Robot, gait: Gait, t_end: Any, t_eval: Any, state0: Any, wind: Optional[Wind]) -> ProblemDict:
+    check.instance("robot", robot, Robot, "a tripedal.Robot")
+    check.instance("gait", gait, Gait, "a tripedal.Gait")
+    if wind is not None:
+        check.instance("wind", wind, Wind, "a tripedal.Wind or None")
+    t_end_s = check.real("t_end", t_end, "s")
+    times = _t_eval(t_eval)
+    cycles = t_end_s * gait.frequency
+    if times is None and not (cycles <= EVERY_STEP_CYCLES):
+        raise InvalidParameterError(
+            f"t_end = {t_end_s:g} s is {cycles:.3g} cycles at {gait.frequency:g} Hz with every step output (t_eval=None): "
+            f"allowed are at most {EVERY_STEP_CYCLES} cycles; give t_eval for longer runs",
+            "t_end",
+            f"{t_end_s:g}",
+            f"at most {EVERY_STEP_CYCLES} cycles when t_eval is None",
+        )
     return {
         "robot": robot._as_core(),
         "gait": gait._as_core(),
         "wind": None if wind is None else wind._as_core(),
         "state0": _state0(state0),
-        "t_end": float(t_end),
-        "t_eval": _t_eval(t_eval),
+        "t_end": t_end_s,
+        "t_eval": times,
     }
 
 
 def _options(options: Optional[SolverOptions], rtol: Optional[float], atol: Optional[float]) -> SolverOptions:
-    options = options or SolverOptions()
-    changes = {k: v for k, v in (("rtol", rtol), ("atol", atol)) if v is not None}
+    if options is None:
+        options = SolverOptions()
+    check.instance("options", options, SolverOptions, "a tripedal.SolverOptions or None")
+    changes = {k: check.real(k, v) for k, v in (("rtol", rtol), ("atol", atol)) if v is not None}
     return options.replace(**changes) if changes else options
 
 
@@ -335,11 +354,19 @@ def simulate(
     """Simulates one run from ``t = 0`` to ``t_end`` [s].
 
     t_eval [s], shape (n,): non-decreasing output times in [0, t_end] (dense output, no extra
-    steps); None outputs every accepted step. rtol/atol override the fields of ``options``.
-    state0: shape (6,), default at rest at the origin. A failed run returns its partial
-    trajectory with a non-zero ``status``; call ``raise_for_status()`` to turn it into an error.
+    steps); None outputs every accepted step (then at most ``EVERY_STEP_CYCLES`` cycles).
+    rtol/atol override the fields of ``options``. state0: shape (6,), default at rest at the
+    origin. A failed run returns its partial trajectory with a non-zero ``status``; call
+    ``raise_for_status()`` to turn it into an error.
     """
-    return simulate_batch(robot, gait, t_end, t_eval=t_eval, rtol=rtol, atol=atol, state0=state0, wind=wind, options=options)[0]
+    check.instance("robot", robot, Robot, "a tripedal.Robot")
+    check.instance("gait", gait, Gait, "a tripedal.Gait")
+    if wind is not None:
+        check.instance("wind", wind, Wind, "a tripedal.Wind or None")
+    check.real("t_end", t_end, "s")
+    if t_eval is not None and np.ndim(t_eval) != 1:
+        raise InvalidParameterError.of("t_eval", t_eval, "a 1-D array of times [s], or None")
+    return simulate_batch(robot, gaits=gait, t_end=t_end, t_eval=t_eval, rtol=rtol, atol=atol, state0=state0, wind=wind, options=options)[0]
 
 
 def _broadcast(name: str, value: Any, n: int, scalar_types: tuple[type, ...]) -> list[Any]:
@@ -347,8 +374,30 @@ def _broadcast(name: str, value: Any, n: int, scalar_types: tuple[type, ...]) ->
         return [value] * n
     values = list(value)
     if len(values) != n:
-        raise InvalidParameterError(f"{name} has {len(values)} entries: allowed is 1 or {n}")
+        raise InvalidParameterError.of(name, f"{len(values)} entries", f"1 or {n} entries")
     return values
+
+
+def _count(name: str, value: Any) -> Optional[int]:
+    """The number of runs ``value`` gives if it is a sequence (at least one), else None."""
+    if isinstance(value, (list, tuple, np.ndarray)):
+        if isinstance(value, np.ndarray) and value.ndim == 0:
+            return None
+        if len(value) == 0:
+            raise InvalidParameterError.of(name, value, "one value or a non-empty sequence of them, one per run")
+        return len(value)
+    return None
+
+
+def _size(t_eval: Any) -> int:
+    """Number of output times ``t_eval`` asks for (0 for None or a malformed value, which
+    :func:`_t_eval` then reports)."""
+    if t_eval is None or isinstance(t_eval, (str, bytes, dict)):
+        return 0
+    size = getattr(t_eval, "size", None)
+    if isinstance(size, int):
+        return size
+    return len(t_eval) if hasattr(t_eval, "__len__") else 0
 
 
 def simulate_batch(
@@ -364,16 +413,23 @@ def simulate_batch(
 ) -> list[Trajectory]:
     """Simulates many runs in parallel in Rust (all cores, GIL released).
 
-    Robots, gaits, t_end, winds and initial states broadcast against each other (each one
-    value or one per run). ``t_eval`` is one array for all runs or a list of arrays, one per
-    run; ``state0`` is shape (6,) or (n, 6). Every input is checked before any run starts.
+    Robots, gaits, t_end [s], winds and initial states broadcast against each other (each one
+    value or one per run). ``t_eval`` [s] is one array for all runs or a list of arrays, one per
+    run; ``state0`` is shape (6,) or (n, 6). Every input is checked before any run starts, and
+    the output rows of all runs together must fit the memory budget (``ELEMENT_BUDGET`` floats).
     """
-    lengths = [len(x) for x in (robots, gaits, wind) if isinstance(x, (list, tuple))]
-    if isinstance(t_end, (list, tuple, np.ndarray)):
-        lengths.append(len(t_end))
-    s0 = None if state0 is None else np.asarray(state0, dtype=float)
-    if s0 is not None and s0.ndim == 2:
-        lengths.append(s0.shape[0])
+    opts = _options(options, rtol, atol)
+    lengths = [c for c in (_count("robots", robots), _count("gaits", gaits), _count("wind", wind), _count("t_end", t_end)) if c is not None]
+    s0: Optional[np.ndarray] = None
+    if state0 is not None:
+        if isinstance(state0, (str, bytes, dict)):
+            raise InvalidParameterError.of("state0", state0, "6 numbers (x, y, vx, vy, xi, omega [SI]) or one row of them per run")
+        try:
+            s0 = np.asarray(state0, dtype=float)
+        except (TypeError, ValueError, OverflowError):
+            raise InvalidParameterError.of("state0", state0, "6 numbers (x, y, vx, vy, xi, omega [SI]) or one row of them per run") from None
+        if s0.ndim == 2:
+            lengths.append(s0.shape[0])
     per_run_t_eval = isinstance(t_eval, (list, tuple)) and len(t_eval) > 0 and np.ndim(t_eval[0]) == 1
     if per_run_t_eval:
         lengths.append(len(t_eval))
@@ -381,13 +437,14 @@ def simulate_batch(
     robots_l = _broadcast("robots", robots, n, (Robot,))
     gaits_l = _broadcast("gaits", gaits, n, (Gait,))
     winds_l = _broadcast("wind", wind, n, (Wind,))
-    t_end_l = _broadcast("t_end", np.asarray(t_end, dtype=float).tolist() if np.ndim(t_end) else t_end, n, (int, float))
+    t_end_l = _broadcast("t_end", t_end, n, (int, float, np.integer, np.floating, str, bytes, dict, type(None)))
     t_eval_l = list(t_eval) if per_run_t_eval else [t_eval] * n
     if len(t_eval_l) != n:
-        raise InvalidParameterError(f"t_eval has {len(t_eval_l)} arrays: allowed is 1 or {n}")
-    s0_l = [None] * n if s0 is None else (list(s0) if s0.ndim == 2 else [s0] * n)
+        raise InvalidParameterError.of("t_eval", f"{len(t_eval_l)} arrays", f"1 or {n} arrays")
+    s0_l: list[Any] = [None] * n if s0 is None else (list(s0) if s0.ndim == 2 else [s0] * n)
     if len(s0_l) != n:
-        raise InvalidParameterError(f"state0 has {len(s0_l)} rows: allowed is 1 or {n}")
+        raise InvalidParameterError.of("state0", f"{len(s0_l)} rows", f"1 or {n} rows")
+    rows = sum(_size(tv) for tv in t_eval_l)
+    check.size_budget("t_eval", rows * _ROW_VALUES, what="output values (runs x output times x 16)")
     problems = [_problem(r, g, te, tv, s, w) for r, g, te, tv, s, w in zip(robots_l, gaits_l, t_end_l, t_eval_l, s0_l, winds_l)]
-    opts = _options(options, rtol, atol)
     return [Trajectory(**raw) for raw in _core.simulate_many(problems, opts._as_core())]

@@ -11,18 +11,19 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path as FilePath
-from typing import Union
+from pathlib import Path
+from typing import Any, Union
 
 import numpy as np
 
-from .model import InvalidParameterError
+from . import _validation as check
+from .exceptions import DataFileError, InvalidParameterError, _short
 
-__all__ = ["LETTERS", "Path", "load_csv", "path_from_spec", "polyline", "rectangle", "sine", "text"]
+__all__ = ["LETTERS", "WaypointPath", "load_csv", "path_from_spec", "polyline", "rectangle", "sine", "text"]
 
 
 @dataclass(frozen=True)
-class Path:
+class WaypointPath:
     """Target points ``targets`` [m], shape (n, 2), n >= 1, visited in order; ``name`` labels
     figures and logs. Points must be finite and no two consecutive points may coincide."""
 
@@ -30,22 +31,32 @@ class Path:
     name: str = "path"
 
     def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise InvalidParameterError.of("name", self.name, "a string")
+        allowed = "an array of finite numbers, shape (n, 2) with n >= 1 [m]"
+        if isinstance(self.targets, (str, bytes, dict)) or self.targets is None:
+            raise InvalidParameterError.of("targets", self.targets, allowed)
+        check.size_budget("targets", np.size(self.targets))
         try:
             arr = np.array(self.targets, dtype=float)
-        except (TypeError, ValueError):
-            raise InvalidParameterError(f"path {self.name!r}: targets must be numbers, shape (n, 2) [m]") from None
+        except (TypeError, ValueError, OverflowError):
+            raise InvalidParameterError.of("targets", self.targets, allowed) from None
         if arr.ndim != 2 or arr.shape[1] != 2:
-            raise InvalidParameterError(f"path {self.name!r}: targets have shape {arr.shape}: allowed is (n, 2) [m]")
+            raise InvalidParameterError(f"path {self.name!r}: targets have shape {arr.shape}: allowed is (n, 2) [m]", "targets", str(arr.shape), allowed)
         if arr.shape[0] < 1:
-            raise InvalidParameterError(f"path {self.name!r}: has no targets: allowed is at least one target")
+            raise InvalidParameterError(f"path {self.name!r}: has no targets: allowed is at least one target", "targets", "[]", allowed)
         bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
         if bad.size:
-            raise InvalidParameterError(f"path {self.name!r}: target {bad[0]} = {arr[bad[0]].tolist()} is not finite")
+            shown = _short(arr[bad[0]].tolist())
+            raise InvalidParameterError(f"path {self.name!r}: target {bad[0]} = {shown} is not finite", "targets", shown, allowed)
         same = np.flatnonzero((np.diff(arr, axis=0) == 0).all(axis=1))
         if same.size:
             k = int(same[0])
             raise InvalidParameterError(
-                f"path {self.name!r}: targets {k} and {k + 1} are the same point {arr[k].tolist()}: consecutive targets must differ"
+                f"path {self.name!r}: targets {k} and {k + 1} are the same point {arr[k].tolist()}: consecutive targets must differ",
+                "targets",
+                str(arr[k].tolist()),
+                "consecutive targets that differ",
             )
         arr.setflags(write=False)
         object.__setattr__(self, "targets", arr)
@@ -55,22 +66,15 @@ class Path:
 
     def length(self, start: Sequence[float] = (0.0, 0.0)) -> float:
         """Length [m] of the polyline from ``start`` [m], shape (2,), through all targets."""
-        pts = np.vstack([np.asarray(start, dtype=float).reshape(1, 2), self.targets])
+        pts = np.vstack([np.array(check.pair("start", start, "m")).reshape(1, 2), self.targets])
         return float(np.hypot(*np.diff(pts, axis=0).T).sum())
 
-    def translated(self, offset: Sequence[float]) -> Path:
+    def translated(self, offset: Sequence[float]) -> WaypointPath:
         """The same path shifted by ``offset`` [m], shape (2,)."""
-        return Path(self.targets + np.asarray(offset, dtype=float).reshape(1, 2), self.name)
+        return WaypointPath(self.targets + np.array(check.pair("offset", offset, "m")).reshape(1, 2), self.name)
 
 
-def _positive(name: str, value: float) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and value > 0):
-        raise InvalidParameterError(f"{name} = {value!r} is not allowed: a finite number > 0")
-    return value
-
-
-def rectangle(width: float = 0.08, height: float = 0.05) -> Path:
+def rectangle(width: float = 0.08, height: float = 0.05) -> WaypointPath:
     """The paper's rectangle of 4 targets, counter-clockwise from a start at the origin:
     ``(w, 0), (w, h), (0, h), (0, 0)`` with ``width`` and ``height`` [m].
 
@@ -78,58 +82,71 @@ def rectangle(width: float = 0.08, height: float = 0.05) -> Path:
     time at the measured ~1.4 cm per cycle (minus the 1.5 cm reach radius at each corner)
     about the paper's 16 s without flow.
     """
-    w, h = _positive("width", width), _positive("height", height)
-    return Path(np.array([[w, 0.0], [w, h], [0.0, h], [0.0, 0.0]]), name=f"rectangle {100 * w:g} x {100 * h:g} cm")
+    w, h = check.positive("width", width, "m"), check.positive("height", height, "m")
+    return WaypointPath(np.array([[w, 0.0], [w, h], [0.0, h], [0.0, 0.0]]), name=f"rectangle {100 * w:g} x {100 * h:g} cm")
 
 
-def polyline(points: Sequence[Sequence[float]], name: str = "polyline") -> Path:
+def polyline(points: Sequence[Sequence[float]], name: str = "polyline") -> WaypointPath:
     """Any polyline of targets [m], shape (n, 2)."""
-    return Path(np.asarray(points, dtype=float) if np.size(points) else np.zeros((0, 2)), name=name)
+    if isinstance(points, (list, tuple)) and len(points) == 0:
+        points = np.zeros((0, 2))
+    return WaypointPath(points, name=name)  # type: ignore[arg-type]
 
 
-def load_csv(file: Union[str, FilePath]) -> Path:
-    """Reads targets from a CSV file: one ``x,y`` pair [m] per line; blank lines, ``#`` comments
-    and one non-numeric header line at the top are skipped."""
-    file = FilePath(file)
+def load_csv(file: Union[str, Path]) -> WaypointPath:
+    """Reads targets [m] from a CSV file: one ``x,y`` pair per line (``;`` also separates).
+
+    Blank lines and ``#`` comments are skipped, a UTF-8 byte-order mark is ignored, and the
+    first non-blank line is taken as a header only if it holds no digit (``x_m,y_m``); any
+    other line that is not two finite numbers raises DataFileError naming the file and line.
+    """
+    if not isinstance(file, (str, Path)) or str(file) == "":
+        raise InvalidParameterError.of("file", file, "a CSV file name (str or pathlib.Path)")
+    path = Path(file)
     try:
-        text = file.read_text()
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError:
+        raise DataFileError(path, "is not UTF-8 text") from None
     except OSError as e:
-        raise InvalidParameterError(f"path file {str(file)!r}: cannot be read ({e.strerror})") from None
+        raise DataFileError(path, f"cannot be read ({e.strerror or e})") from None
     points: list[tuple[float, float]] = []
     first = True
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.split("#", 1)[0].strip()
         if not line:
             continue
-        header_allowed, first = first, False
+        header_allowed, first = first and not any(c.isdigit() for c in line), False
+        if header_allowed:
+            continue  # a header such as "x_m,y_m"
         fields = [f.strip() for f in line.replace(";", ",").split(",")]
+        shown = _short(raw.strip())
         try:
             values = [float(f) for f in fields]
         except ValueError:
-            if header_allowed:
-                continue  # a header such as "x_m,y_m"
-            raise InvalidParameterError(f"path file {str(file)!r} line {number}: {raw.strip()!r} is not two numbers x,y [m]") from None
+            raise DataFileError(path, f"line {number}: {shown} is not two numbers x,y [m]") from None
         if len(values) != 2:
-            raise InvalidParameterError(f"path file {str(file)!r} line {number}: {raw.strip()!r} has {len(values)} fields: allowed is two (x,y [m])")
+            raise DataFileError(path, f"line {number}: {shown} has {len(values)} fields: allowed is two (x,y [m])")
         if not all(math.isfinite(v) for v in values):
-            raise InvalidParameterError(f"path file {str(file)!r} line {number}: {raw.strip()!r} is not finite")
+            raise DataFileError(path, f"line {number}: {shown} is not finite")
         points.append((values[0], values[1]))
     if not points:
-        raise InvalidParameterError(f"path file {str(file)!r}: has no targets: allowed is at least one x,y line [m]")
-    return Path(np.array(points), name=file.stem)
+        raise DataFileError(path, "has no targets: allowed is at least one x,y line [m]")
+    try:
+        return WaypointPath(np.array(points), name=path.stem)
+    except InvalidParameterError as e:
+        raise DataFileError(path, str(e)) from None
 
 
-def sine(length: float = 0.30, amplitude: float = 0.03, wavelength: float = 0.15, spacing: float = 0.02) -> Path:
+def sine(length: float = 0.30, amplitude: float = 0.03, wavelength: float = 0.15, spacing: float = 0.02) -> WaypointPath:
     """Targets on ``y = amplitude sin(2 pi x / wavelength)`` every ``spacing`` in x, from
     ``x = spacing`` to ``x = length`` (all [m]); the start at the origin is on the curve."""
-    length, wavelength, spacing = _positive("length", length), _positive("wavelength", wavelength), _positive("spacing", spacing)
-    amplitude = float(amplitude)
-    if not math.isfinite(amplitude):
-        raise InvalidParameterError(f"amplitude = {amplitude!r} is not allowed: a finite number [m]")
+    length, wavelength, spacing = check.positive("length", length, "m"), check.positive("wavelength", wavelength, "m"), check.positive("spacing", spacing, "m")
+    amplitude = check.finite("amplitude", amplitude, "m")
     if spacing > length:
-        raise InvalidParameterError(f"spacing = {spacing} m is not allowed: at most length = {length} m")
+        raise InvalidParameterError.of("spacing", spacing, f"a finite number > 0, at most length = {length} [m]")
+    check.size_budget("length / spacing", length / spacing, budget=1e6, what="targets")
     x = np.arange(1, int(math.floor(length / spacing + 1e-9)) + 1) * spacing
-    return Path(np.column_stack([x, amplitude * np.sin(2 * np.pi * x / wavelength)]), name="sine")
+    return WaypointPath(np.column_stack([x, amplitude * np.sin(2 * np.pi * x / wavelength)]), name="sine")
 
 
 #: Single-stroke glyphs in a cell 0.6 wide and 1 high (lower-left corner at the origin),
@@ -163,21 +180,23 @@ LETTERS: dict[str, tuple[tuple[float, float], ...]] = {
 }
 
 
-def text(word: str = "USC", height: float = 0.15, letter_gap: float = 0.3) -> Path:
+def text(word: str = "USC", height: float = 0.15, letter_gap: float = 0.3) -> WaypointPath:
     """``word`` spelled with :data:`LETTERS` (case-insensitive; spaces leave a letter-wide gap),
     letters ``height`` [m] high, ``letter_gap`` (fraction of ``height``) apart. The robot
     crawls from its start at the origin to the first stroke, and between letters it crawls
     straight from one letter's end to the next one's start (it cannot lift a pen)."""
-    height = _positive("height", height)
-    gap = float(letter_gap)
-    if not (math.isfinite(gap) and gap >= 0):
-        raise InvalidParameterError(f"letter_gap = {letter_gap!r} is not allowed: a finite number >= 0")
-    if not word or not word.strip():
-        raise InvalidParameterError("text word is empty: allowed is at least one letter")
+    height = check.positive("height", height, "m")
+    gap = check.non_negative("letter_gap", letter_gap, "fraction of height")
+    if not isinstance(word, str) or not word.strip():
+        raise InvalidParameterError.of("word", word, "a string of at least one letter")
+    check.size_budget("word", len(word), budget=10_000, what="letters")
     unknown = sorted({c for c in word.upper() if c != " " and c not in LETTERS})
     if unknown:
         raise InvalidParameterError(
-            f"text {word!r}: letters {''.join(unknown)!r} are not in the library: allowed are {''.join(sorted(LETTERS))} and space"
+            f"text {_short(repr(word))}: letters {_short(repr(''.join(unknown)))} are not in the library: allowed are {''.join(sorted(LETTERS))} and space",
+            "word",
+            _short(word),
+            f"letters {''.join(sorted(LETTERS))} and space",
         )
     points: list[tuple[float, float]] = []
     x0 = 0.0
@@ -190,13 +209,15 @@ def text(word: str = "USC", height: float = 0.15, letter_gap: float = 0.3) -> Pa
         x0 += 0.6 + gap
     if points[0] == (0.0, 0.0):
         points = points[1:]  # the start already stands there
-    return Path(np.array(points), name=f"text {word!r}")
+    return WaypointPath(np.array(points), name=f"text {word!r}")
 
 
-def path_from_spec(spec: str) -> Path:
+def path_from_spec(spec: str) -> WaypointPath:
     """A path from a command-line spec: ``rectangle`` or ``rectangle:W,H`` [m], ``sine`` or
     ``sine:LENGTH,AMPLITUDE,WAVELENGTH`` [m], ``text:WORD`` (letters 15 cm high), or the name of
     a CSV file of ``x,y`` lines [m]."""
+    if not isinstance(spec, str):
+        raise InvalidParameterError.of("path", spec, "rectangle[:W,H], sine[:L,A,WL], text:WORD or a .csv file")
     kind, _, arg = spec.partition(":")
     try:
         numbers = [float(v) for v in arg.split(",")] if arg and kind in ("rectangle", "sine") else []

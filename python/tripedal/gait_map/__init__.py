@@ -1,0 +1,42 @@
+"""Gait maps: the direction of travel theta [deg] of ``[alpha, 30, -30]`` as a function of alpha.
+
+One job per module:
+
+- :mod:`~tripedal.gait_map.maps`: :class:`GaitMap` (M per mu and M_avg, its inverse),
+  :func:`build_gait_map` and the shipped :func:`default_gait_map`;
+- :mod:`~tripedal.gait_map.monte_carlo`: maps for robots drawn from an :class:`Uncertainty`;
+- :mod:`~tripedal.gait_map.friction`: :func:`estimate_mu`, mu from observed directions;
+- :mod:`~tripedal.gait_map.io`: the ``.npz`` file format (save, load, content checks);
+- :mod:`~tripedal.gait_map.runner`: chunked Rust batches, executors, :func:`process_pool`,
+  the progress bar and the per-cycle measures.
+
+Gait selection through a map (``select_amplitudes``, ``omnidirectional_accuracy``) lives in
+:mod:`tripedal.selection`, which imports this package (never the other way round).
+"""
+
+from ..exceptions import GaitMapBuildError
+from .friction import FrictionEstimate, estimate_mu
+from .maps import DEFAULT_MAP_FILE, GaitMap, build_gait_map, default_gait_map, default_map_path
+from .monte_carlo import UNCERTAIN_FIELDS, Distribution, MonteCarloGaitMap, Normal, Uncertainty, Uniform, build_monte_carlo_map
+from .runner import circular_mean_deg, cycle_measures, process_pool
+
+__all__ = [
+    "DEFAULT_MAP_FILE",
+    "UNCERTAIN_FIELDS",
+    "Distribution",
+    "FrictionEstimate",
+    "GaitMap",
+    "GaitMapBuildError",
+    "MonteCarloGaitMap",
+    "Normal",
+    "Uncertainty",
+    "Uniform",
+    "build_gait_map",
+    "build_monte_carlo_map",
+    "circular_mean_deg",
+    "cycle_measures",
+    "default_gait_map",
+    "default_map_path",
+    "estimate_mu",
+    "process_pool",
+]

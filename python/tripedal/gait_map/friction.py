@@ -1,0 +1,92 @@
+"""Friction from observed directions: the inverse problem of the gait map.
+
+Each observation's model direction is a polynomial in mu fitted through the per-mu maps of a
+:class:`~tripedal.gait_map.GaitMap`; mu minimises the squared misfit on a fine grid.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Optional
+
+import numpy as np
+
+from .. import _validation as check
+from ..exceptions import InvalidParameterError
+from .maps import GaitMap
+from .runner import check_alphas
+
+__all__ = ["FrictionEstimate", "estimate_mu"]
+
+
+@dataclass(frozen=True)
+class FrictionEstimate:
+    """Least-squares mu from observed (alpha, theta) pairs.
+
+    ``mu`` [-] and its standard uncertainty ``mu_std`` [-] (linearised: theta noise over the
+    sensitivity d theta / d mu; inf if theta does not depend on mu there); ``theta_std_deg``
+    [deg], the noise used (given, or the residual standard deviation); ``residual_rms_deg``
+    [deg]; ``mu_grid`` (m,) and ``sse_deg2`` (m,) [deg^2], the misfit curve; ``at_bound``:
+    the minimum sits at the edge of the map's mus (the true mu may lie outside).
+    """
+
+    mu: float
+    mu_std: float
+    theta_std_deg: float
+    residual_rms_deg: float
+    n_points: int
+    at_bound: bool
+    mu_grid: np.ndarray
+    sse_deg2: np.ndarray
+
+
+def estimate_mu(
+    alphas_deg: Any, thetas_deg: Any, gait_map: GaitMap, theta_std_deg: Optional[float] = None, grid_points: int = 2001
+) -> FrictionEstimate:
+    """Estimates mu by fitting observed directions against the per-mu maps of ``gait_map``.
+
+    ``alphas_deg``, ``thetas_deg`` [deg], shape (n,): observed alpha and direction (body frame,
+    same definition as the map). ``gait_map`` needs at least 2 mus (a polynomial of degree
+    min(n_mu - 1, 3) in mu is fitted to each observation's model direction). ``theta_std_deg``
+    [deg]: measurement noise; None estimates it from the residuals (needs n >= 2).
+    """
+    check.instance("gait_map", gait_map, GaitMap)
+    a = check_alphas("alphas_deg", alphas_deg)
+    t = check.array_1d("thetas_deg", thetas_deg, "deg")
+    if t.shape != a.shape:
+        raise InvalidParameterError.of("thetas_deg", thetas_deg, f"{a.size} finite angles [deg], one per alpha")
+    n_grid = check.integer("grid_points", grid_points, minimum=2)
+    check.size_budget("grid_points", n_grid * a.size)
+    if len(gait_map.mus) < 2:
+        raise InvalidParameterError.of("gait_map", f"a map of {len(gait_map.mus)} mu", "a map built at >= 2 mus")
+    if theta_std_deg is None and a.size < 2:
+        raise InvalidParameterError.of("theta_std_deg", None, "a finite number > 0 [deg]: one observation cannot estimate its own noise")
+    if theta_std_deg is not None:
+        theta_std_deg = check.positive("theta_std_deg", theta_std_deg, "deg")
+    lo_a, hi_a = gait_map.alphas_deg[0], gait_map.alphas_deg[-1]
+    if np.any(a < lo_a) or np.any(a > hi_a):
+        raise InvalidParameterError.of("alphas_deg", alphas_deg, f"angles the map covers, [{lo_a}, {hi_a}] deg")
+    model = np.array([np.interp(a, gait_map.alphas_deg, row) for row in gait_map.theta_deg])  # (n_mu, n)
+    deg = min(len(gait_map.mus) - 1, 3)
+    coef = np.polynomial.polynomial.polyfit(gait_map.mus, model, deg)  # (deg + 1, n)
+    grid = np.linspace(gait_map.mus.min(), gait_map.mus.max(), n_grid)
+    pred = np.polynomial.polynomial.polyval(grid, coef)  # (n, m)
+    sse = np.sum((pred - t[:, None]) ** 2, axis=0)
+    k = int(np.argmin(sse))
+    mu = float(grid[k])
+    slope = np.polynomial.polynomial.polyval(mu, np.polynomial.polynomial.polyder(coef))  # (n,) [deg per unit mu]
+    rms = math.sqrt(sse[k] / a.size)
+    noise = float(theta_std_deg) if theta_std_deg is not None else math.sqrt(sse[k] / (a.size - 1))
+    sens = math.sqrt(float(np.sum(slope**2)))
+    return FrictionEstimate(
+        mu=mu,
+        mu_std=noise / sens if sens > 0 else math.inf,
+        theta_std_deg=noise,
+        residual_rms_deg=rms,
+        n_points=int(a.size),
+        at_bound=k in (0, len(grid) - 1),
+        mu_grid=grid,
+        sse_deg2=sse,
+    )
+

@@ -1,0 +1,198 @@
+"""The map file format: one ``.npz`` holding every array of a map by name plus ``__meta__``, a
+JSON string with the settings, the format tag (``tripedal.GaitMap/1`` or
+``tripedal.MonteCarloGaitMap/1``) and the package version.
+
+Loading checks the contents as well as the format (dtypes, shapes against each other, finite
+values where a build always gives them, increasing alphas); anything wrong raises
+:class:`~tripedal.exceptions.DataFileError` naming the file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import zipfile
+from pathlib import Path
+from typing import Any, Optional, Union
+
+import numpy as np
+
+from .. import _validation as check
+from .._json import jsonable
+from ..exceptions import DataFileError, InvalidParameterError
+from ..model import Robot, SolverOptions
+
+__all__ = ["FORMATS", "PathLike", "load_fields", "maps_equal", "options_dict", "read_points", "save_map"]
+
+#: Format tag of each map class, stored in the file's metadata.
+FORMATS = {"GaitMap": "tripedal.GaitMap/1", "MonteCarloGaitMap": "tripedal.MonteCarloGaitMap/1"}
+
+PathLike = Union[str, Path]
+
+# Per array field: dtype kind ("f" float64, "i" int64), the symbolic shape and whether every
+# value must be finite (a Monte-Carlo map holds NaN where a run failed).
+_ARRAYS: dict[str, dict[str, tuple[str, tuple[str, ...], bool]]] = {
+    "GaitMap": {
+        "alphas_deg": ("f", ("n_alpha",), True),
+        "mus": ("f", ("n_mu",), True),
+        "theta_deg": ("f", ("n_mu", "n_alpha"), True),
+        "theta_avg_deg": ("f", ("n_alpha",), True),
+        "cycle_theta_deg": ("f", ("n_mu", "n_alpha", "n_cycles"), True),
+        "step_length_m": ("f", ("n_mu", "n_alpha", "n_cycles"), True),
+        "heading_change_deg": ("f", ("n_mu", "n_alpha", "n_cycles"), True),
+        "nfev": ("i", ("n_mu", "n_alpha"), True),
+    },
+    "MonteCarloGaitMap": {
+        "alphas_deg": ("f", ("n_alpha",), True),
+        "theta_samples_deg": ("f", ("n_samples", "n_alpha"), False),
+        "theta_mean_deg": ("f", ("n_alpha",), False),
+        "percentiles": ("f", ("n_p",), True),
+        "theta_percentiles_deg": ("f", ("n_p", "n_alpha"), False),
+        "step_length_m": ("f", ("n_samples", "n_alpha"), False),
+        "status": ("i", ("n_samples", "n_alpha"), True),
+        "sample_mu": ("f", ("n_samples",), True),
+        "sample_mass": ("f", ("n_samples",), True),
+        "sample_inertia": ("f", ("n_samples",), True),
+        "sample_limb_length": ("f", ("n_samples",), True),
+        "sample_hinge_radius": ("f", ("n_samples",), True),
+        "sample_amplitude_error_deg": ("f", ("n_samples", "3"), True),
+    },
+}
+
+
+def options_dict(options: Optional[SolverOptions]) -> dict[str, Any]:
+    """The solver settings of a build as stored in its map (None: ``SolverOptions()``)."""
+    out: dict[str, Any] = jsonable(options if options is not None else SolverOptions(), strict=False)
+    return out
+
+
+def _robot_from(d: Any) -> Robot:
+    if not isinstance(d, dict):
+        raise TypeError("robot is not a dict")
+    d = dict(d)
+    if isinstance(d.get("mu"), list):
+        d["mu"] = tuple(d["mu"])
+    if isinstance(d.get("com_offset"), list):
+        d["com_offset"] = tuple(d["com_offset"])
+    return Robot(**d)
+
+
+def save_map(obj: Any, path: PathLike) -> Path:
+    """Writes the map dataclass ``obj`` to ``path`` (.npz); the directory must exist."""
+    from .. import __version__
+
+    file = check.output_path("path", path, (".npz",))
+    arrays = {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj) if isinstance(getattr(obj, f.name), np.ndarray)}
+    meta = {f.name: jsonable(getattr(obj, f.name), strict=False) for f in dataclasses.fields(obj) if f.name not in arrays}
+    meta["format"] = FORMATS[type(obj).__name__]
+    meta["tripedal_version"] = __version__
+    try:
+        np.savez(file, __meta__=np.array(json.dumps(meta)), **arrays)
+    except OSError as e:
+        raise DataFileError(file, f"cannot be written ({e.strerror or e})") from None
+    return file
+
+
+def _check_arrays(path: Path, kind: str, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
+    sizes: dict[str, int] = {"3": 3, "n_cycles": int(meta["n_cycles"])}
+    alphas = arrays["alphas_deg"]
+    if alphas.ndim == 1 and alphas.size == 0:
+        raise DataFileError(path, "alphas_deg is empty")
+    for name, (dtype, shape, must_be_finite) in _ARRAYS[kind].items():
+        arr = arrays[name]
+        if arr.dtype.kind != dtype or arr.dtype.itemsize != 8:
+            raise DataFileError(path, f"{name} has dtype {arr.dtype}: allowed is {'float64' if dtype == 'f' else 'int64'}")
+        if arr.ndim != len(shape):
+            raise DataFileError(path, f"{name} has shape {arr.shape}: allowed is ({', '.join(shape)})")
+        for axis, symbol in zip(arr.shape, shape):
+            if sizes.setdefault(symbol, axis) != axis:
+                raise DataFileError(path, f"{name} has shape {arr.shape}: allowed is ({', '.join(shape)}) with {symbol} = {sizes[symbol]}")
+        if must_be_finite and dtype == "f" and not np.all(np.isfinite(arr)):
+            raise DataFileError(path, f"{name} holds NaN or infinite values")
+    if np.any(np.diff(alphas) <= 0.0):
+        raise DataFileError(path, "alphas_deg is not strictly increasing")
+    if kind == "GaitMap" and (arrays["mus"].size == 0 or np.any(arrays["mus"] <= 0.0)):
+        raise DataFileError(path, "mus must hold at least one friction coefficient > 0")
+
+
+def _check_meta(path: Path, values: dict[str, Any]) -> None:
+    try:
+        values["robot"] = _robot_from(values["robot"])
+        values["n_cycles"], values["transient_cycles"] = _cycle_counts(values["n_cycles"], values["transient_cycles"])
+        for name in ("amplitude_deg", "frequency"):
+            v = values[name]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"{name} = {v!r} is not a finite number")
+            values[name] = float(v)
+        if not isinstance(values["options"], dict):
+            raise ValueError("options is not a dict")
+    except (InvalidParameterError, TypeError, ValueError) as e:
+        raise DataFileError(path, f"malformed settings: {e}") from None
+
+
+def _cycle_counts(n_cycles: Any, transient_cycles: Any) -> tuple[int, int]:
+    if not (isinstance(n_cycles, int) and isinstance(transient_cycles, int) and 0 <= transient_cycles < n_cycles):
+        raise ValueError(f"n_cycles = {n_cycles!r} and transient_cycles = {transient_cycles!r}: allowed are integers 0 <= transient < n_cycles")
+    return n_cycles, transient_cycles
+
+
+def load_fields(cls: type, path: PathLike) -> dict[str, Any]:
+    """The constructor arguments of map class ``cls`` read from ``path``, checked; a missing,
+    corrupt, foreign or malformed file raises DataFileError naming it."""
+    if not isinstance(path, (str, Path)):
+        raise InvalidParameterError.of("path", path, "a file name (str or pathlib.Path) of a .npz map")
+    file = Path(path)
+    kind = cls.__name__
+    expected = FORMATS[kind]
+    try:
+        with np.load(file, allow_pickle=False) as data:
+            meta = json.loads(str(data["__meta__"][()]))
+            arrays = {k: data[k] for k in data.files if k != "__meta__"}
+    except FileNotFoundError:
+        raise DataFileError(file, "does not exist") from None
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError, json.JSONDecodeError) as e:
+        raise DataFileError(file, f"is corrupt or not a tripedal map ({type(e).__name__}: {e})") from None
+    if not isinstance(meta, dict) or meta.get("format") != expected:
+        found = meta.get("format") if isinstance(meta, dict) else None
+        raise DataFileError(file, f"holds {found!r}: allowed is a {expected} file")
+    meta.pop("format")
+    meta.pop("tripedal_version", None)
+    names = {f.name for f in dataclasses.fields(cls)}
+    values = {**meta, **arrays}
+    if set(values) != names or set(arrays) != set(_ARRAYS[kind]):
+        wrong = sorted((set(values) ^ names) | (set(arrays) ^ set(_ARRAYS[kind])))
+        raise DataFileError(file, f"is corrupt: fields {wrong} are missing, unexpected or of the wrong kind")
+    _check_meta(file, values)
+    _check_arrays(file, kind, arrays, values)
+    return values
+
+
+def maps_equal(a: Any, b: Any) -> bool:
+    """True if the two maps are of one class and every array and setting is identical (bit for bit)."""
+    if type(a) is not type(b):
+        return False
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray):
+            if not (isinstance(y, np.ndarray) and x.shape == y.shape and x.dtype == y.dtype and np.array_equal(x, y, equal_nan=x.dtype.kind == "f")):
+                return False
+        elif jsonable(x, strict=False) != jsonable(y, strict=False):
+            return False
+    return True
+
+
+def read_points(path: PathLike) -> np.ndarray:
+    """Measured ``alpha_deg,theta_deg`` rows [deg], shape (n, 2), from a CSV (a header row and
+    ``#`` comments are allowed); an unreadable or malformed file raises DataFileError."""
+    if not isinstance(path, (str, Path)):
+        raise InvalidParameterError.of("measured", path, "a file name (str or pathlib.Path) of a CSV")
+    try:
+        pts = np.genfromtxt(path, delimiter=",", comments="#", dtype=float)
+    except (OSError, ValueError) as e:
+        raise DataFileError(path, f"measured points cannot be read ({e})") from None
+    pts = np.atleast_2d(pts)
+    pts = pts[~np.all(np.isnan(pts), axis=1)]  # a header row reads as NaN
+    if pts.ndim != 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
+        raise DataFileError(path, "measured points: allowed is a CSV of finite alpha_deg,theta_deg rows")
+    return pts

@@ -1,0 +1,149 @@
+"""Running many ``[alpha, a, -a]`` cycles: chunks of Rust batches, executors, a process pool,
+the progress bar, and the per-cycle measures every map is built from.
+
+Builds send all runs to the Rust batch (GIL released, all cores), in chunks so that a progress
+bar can advance and an ``executor`` can spread the chunks out; results never depend on the
+chunking or the executor (each run is deterministic and independent).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import Executor, Future
+from typing import Any, Optional
+
+import numpy as np
+
+from .. import _validation as check
+from ..exceptions import InvalidParameterError
+from ..model import Gait, Robot, SolverOptions, simulate_batch
+
+__all__ = ["check_alphas", "check_cycles", "check_mus", "circular_mean_deg", "cycle_measures", "process_pool", "run_cycles"]
+
+
+def check_alphas(name: str, values: Any, increasing: bool = False) -> np.ndarray:
+    """Amplitudes [deg], shape (n,), n >= 1, each finite and within the servo's +-90 deg, and
+    strictly increasing if ``increasing`` (a map is inverted by interpolation)."""
+    arr = check.array_1d(name, values, "deg", min_size=1)
+    if np.any(np.abs(arr) > 90.0):
+        raise InvalidParameterError.of(name, values, "amplitudes with |alpha| <= 90 deg (the servo's reach)")
+    if increasing and np.any(np.diff(arr) <= 0.0):
+        raise InvalidParameterError.of(name, values, "strictly increasing amplitudes [deg]")
+    return arr
+
+
+def check_mus(values: Any) -> np.ndarray:
+    """Friction coefficients [-], shape (n,), n >= 1, each finite and > 0."""
+    arr = check.array_1d("mus", values, "-", min_size=1)
+    if np.any(arr <= 0.0):
+        raise InvalidParameterError.of("mus", values, "finite friction coefficients > 0, at least one")
+    return arr
+
+
+def check_cycles(n_cycles: Any, transient_cycles: Any) -> tuple[int, int]:
+    """``n_cycles >= 1`` and ``0 <= transient_cycles < n_cycles`` (at least one cycle averaged)."""
+    n = check.integer("n_cycles", n_cycles, minimum=1)
+    transient = check.integer("transient_cycles", transient_cycles, minimum=0)
+    if transient >= n:
+        raise InvalidParameterError.of(
+            "transient_cycles", transient, f"fewer than n_cycles = {n}, so that at least one cycle is averaged"
+        )
+    return n, transient
+
+
+def _simulate_chunk(
+    robots: list[Robot], gaits: list[Gait], n_cycles: int, options: Optional[SolverOptions]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One Rust batch. Returns states at the cycle boundaries (n, n_cycles + 1, 6) (NaN after a
+    failure), status (n,) and right-hand-side counts nfev (n,)."""
+    t_evals = [np.arange(n_cycles + 1) * g.period for g in gaits]
+    trajs = simulate_batch(robots, gaits, [n_cycles * g.period for g in gaits], t_eval=t_evals, options=options)
+    states = np.full((len(trajs), n_cycles + 1, 6), np.nan)
+    for i, tr in enumerate(trajs):
+        states[i, : len(tr.t)] = tr.state
+    return states, np.array([tr.status for tr in trajs]), np.array([tr.nfev for tr in trajs], dtype=np.int64)
+
+
+def _progress_bar(progress: Optional[bool], total: int, desc: str) -> Any:
+    from tqdm.auto import tqdm
+
+    # None: shown only if the build is still running after 2 s.
+    return tqdm(total=total, desc=desc, unit="run", disable=progress is False, delay=0.0 if progress else 2.0, leave=False)
+
+
+def run_cycles(
+    robots: list[Robot],
+    gaits: list[Gait],
+    n_cycles: int,
+    options: Optional[SolverOptions],
+    progress: Optional[bool],
+    executor: Optional[Executor],
+    chunk_size: Optional[int],
+    desc: str,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Runs every (robot, gait) pair for ``n_cycles`` in chunks of ``chunk_size`` runs (None: a
+    size that keeps every core busy and the bar moving). Returns the states at the cycle
+    boundaries (n, n_cycles + 1, 6) (NaN after a failure), status (n,) and nfev (n,)."""
+    n = len(gaits)
+    if options is not None:
+        check.instance("options", options, SolverOptions)
+    if progress is not None and not isinstance(progress, bool):
+        raise InvalidParameterError.of("progress", progress, "True, False or None")
+    if executor is not None and not callable(getattr(executor, "submit", None)):
+        raise InvalidParameterError.of("executor", executor, "a concurrent.futures.Executor or None")
+    check.size_budget("the map's states", n * (n_cycles + 1) * 6, what="values (runs x (n_cycles + 1) x 6)")
+    if chunk_size is None:
+        cores = os.cpu_count() or 1
+        chunk_size = max(8 * cores, math.ceil(n / 10)) if executor is None else max(1, math.ceil(n / 32))
+    size = check.integer("chunk_size", chunk_size, minimum=1)
+    bounds = [(s, min(s + size, n)) for s in range(0, n, size)]
+    states = np.empty((n, n_cycles + 1, 6))
+    status = np.empty(n, dtype=np.int64)
+    nfev = np.empty(n, dtype=np.int64)
+    with _progress_bar(progress, n, desc) as bar:
+        if executor is None:
+            for s, e in bounds:
+                states[s:e], status[s:e], nfev[s:e] = _simulate_chunk(robots[s:e], gaits[s:e], n_cycles, options)
+                bar.update(e - s)
+        else:
+            futures: list[tuple[int, int, Future[Any]]] = [
+                (s, e, executor.submit(_simulate_chunk, robots[s:e], gaits[s:e], n_cycles, options)) for s, e in bounds
+            ]
+            for s, e, fut in futures:  # in submission order: placement never depends on timing
+                states[s:e], status[s:e], nfev[s:e] = fut.result()
+                bar.update(e - s)
+    return states, status, nfev
+
+
+def cycle_measures(states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per cycle, from boundary states (..., n_cycles + 1, 6): direction of the displacement
+    relative to the heading at the cycle's start [deg, in (-180, 180]], step length [m], and
+    heading change [deg]; each shape (..., n_cycles)."""
+    d = states[..., 1:, 0:2] - states[..., :-1, 0:2]
+    xi0 = states[..., :-1, 4]
+    rel = np.arctan2(d[..., 1], d[..., 0]) - xi0
+    theta = np.degrees(np.arctan2(np.sin(rel), np.cos(rel)))
+    step = np.hypot(d[..., 0], d[..., 1])
+    turn = np.degrees(states[..., 1:, 4] - xi0)
+    return theta, step, turn
+
+
+def circular_mean_deg(theta_deg: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Circular mean [deg] of angles ``theta_deg`` [deg] along ``axis``, in (-180, 180]."""
+    rad = np.radians(theta_deg)
+    return np.degrees(np.arctan2(np.mean(np.sin(rad), axis=axis), np.mean(np.cos(rad), axis=axis)))
+
+
+def _one_rayon_thread() -> None:
+    os.environ["RAYON_NUM_THREADS"] = "1"  # read when the worker's first batch builds its pool
+
+
+def process_pool(workers: int) -> Executor:
+    """An executor of ``workers`` spawned processes, each running its Rust batches on one thread
+    (so ``workers`` is the number of cores used). Close it with ``shutdown()`` or ``with``."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    n = check.integer("workers", workers, minimum=1)
+    return ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn"), initializer=_one_rayon_thread)
