@@ -20,8 +20,11 @@ from typing import Any, Callable, Optional, Union
 
 import numpy as np
 
+from . import _validation as check
+from ._json import jsonable
 from .control import Controller, FollowResult, Selector, default_selector, follow_path
-from .model import InvalidParameterError, Robot, SolverOptions
+from .exceptions import DataFileError, InvalidParameterError
+from .model import Robot, SolverOptions
 from .paths import rectangle
 from .plant import Imperfections, SimulatedPlant
 from .turbulence import PAPER_WIND_SPEED, WindField
@@ -49,8 +52,8 @@ PAPER_TABLE_III: dict[str, dict[str, dict[str, float]]] = {
     "flow_0deg": {"basic": {"delta_m": 8.12, "completion_s": 39.0}, "pi": {"delta_m": 2.81, "completion_s": 26.0}},
     "flow_25deg": {"basic": {"delta_m": 5.34, "completion_s": 21.0}, "pi": {"delta_m": 2.73, "completion_s": 36.0}},
 }
-#: The paper's reduction of Delta by PI [%] as the issue quotes it (Table III itself gives 46.6,
-#: 65.4 and 48.9 %).
+#: The paper's reduction of Delta by PI [%] as its text quotes it, rounded (Table III itself
+#: gives 46.6, 65.4 and 48.9 %).
 PAPER_REDUCTION_PCT = {"no_flow": 46, "flow_0deg": 65, "flow_25deg": 49}
 
 
@@ -90,16 +93,18 @@ class ReproduceSettings:
 
     def __post_init__(self) -> None:
         for name in ("seeds", "workers", "max_commands", "cycles_per_command"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise InvalidParameterError(f"{name} = {v!r} is not allowed: an integer >= 1")
-        if isinstance(self.first_seed, bool) or not isinstance(self.first_seed, int) or self.first_seed < 0:
-            raise InvalidParameterError(f"first_seed = {self.first_seed!r} is not allowed: an integer >= 0")
-        if self.wind not in ("measured", "uniform"):
-            raise InvalidParameterError(f"wind = {self.wind!r} is not allowed: 'measured' or 'uniform'")
-        rectangle(*self.rectangle_m)
-        if not (math.isfinite(self.reach_radius_m) and self.reach_radius_m > 0):
-            raise InvalidParameterError(f"reach_radius_m = {self.reach_radius_m!r} is not allowed: a finite number > 0 [m]")
+            check.integer(name, getattr(self, name), minimum=1)
+        check.integer("first_seed", self.first_seed, minimum=0)
+        check.choice("wind", self.wind, ("measured", "uniform"))
+        width, height = check.pair("rectangle_m", self.rectangle_m, "m", what="width, height")
+        rectangle(width, height)
+        check.positive("reach_radius_m", self.reach_radius_m, "m")
+        check.positive("camera_rate_hz", self.camera_rate_hz, "Hz")
+        check.size_budget("camera_rate_hz", self.camera_rate_hz * self.cycles_per_command, budget=1e6, what="frames per command")
+        check.instance("imperfections", self.imperfections, Imperfections, "a tripedal.Imperfections")
+        check.instance("robot", self.robot, Robot, "a tripedal.Robot")
+        if self.options is not None:
+            check.instance("options", self.options, SolverOptions, "a tripedal.SolverOptions or None")
         Controller(
             self.kp_deg_per_cm, self.ki_deg_per_cm, self.integral_limit_deg, self.max_correction_deg, self.integral_at_switch, select=_no_selection
         )
@@ -112,7 +117,7 @@ class ReproduceSettings:
         d["robot"] = dataclasses.asdict(self.robot)
         d["options"] = None if self.options is None else dataclasses.asdict(self.options)
         d["wind_fields"] = {c: None if wf is None else dataclasses.asdict(wf) for c, wf in ((c, wind_for(c, self.wind)) for c in CONDITIONS)}
-        return _jsonable(d)
+        return jsonable(d)  # type: ignore[no-any-return]
 
 
 def _no_selection(theta_deg: float) -> tuple[float, float, float]:
@@ -122,8 +127,8 @@ def _no_selection(theta_deg: float) -> tuple[float, float, float]:
 def wind_for(condition: str, kind: str = "measured") -> Optional[WindField]:
     """The wind field of a flow ``condition`` (see :data:`CONDITIONS`); ``kind`` as in
     :class:`ReproduceSettings`."""
-    if condition not in CONDITIONS:
-        raise InvalidParameterError(f"condition {condition!r} is not allowed: one of {', '.join(CONDITIONS)}")
+    check.choice("condition", condition, tuple(CONDITIONS))
+    check.choice("kind", kind, ("measured", "uniform"))
     direction = CONDITIONS[condition]
     if direction is None:
         return None
@@ -237,7 +242,7 @@ class Reproduction:
         return _stats([100.0 * (1.0 - p[s] / b[s]) for s in b if s in p])
 
     def to_json(self) -> dict[str, Any]:
-        """The issue's schema: settings, seeds, per condition and controller the means over
+        """The result file's schema: settings, seeds, per condition and controller the means over
         seeds (plus ``_sd`` spreads, run counts and PI's reduction), the paper's figures, and
         each run's metrics and status under ``runs``."""
         conditions: dict[str, Any] = {}
@@ -260,7 +265,7 @@ class Reproduction:
             }
             for r in self.runs
         ]
-        return _jsonable(
+        return jsonable(  # type: ignore[no-any-return]
             {
                 "settings": self.settings.as_dict(),
                 "seeds": self.settings.seeds,
@@ -272,9 +277,14 @@ class Reproduction:
         )
 
     def write_json(self, file: Union[str, FilePath]) -> FilePath:
-        file = FilePath(file)
-        file.write_text(json.dumps(self.to_json(), indent=2) + "\n")
-        return file
+        """Writes :meth:`to_json` to ``file`` (.json; NaN and inf as null); a file that cannot be
+        written raises DataFileError."""
+        path = check.output_path("file", file, (".json",))
+        try:
+            path.write_text(json.dumps(self.to_json(), indent=2) + "\n")
+        except OSError as e:
+            raise DataFileError(path, f"cannot be written ({e.strerror or e})") from None
+        return path
 
     def table(self) -> str:
         """Table III as the simulation finds it (mean +- sd over seeds) beside the paper's."""
@@ -310,8 +320,9 @@ class Reproduction:
         """Fig. 5: 2 x 3 panels (rows: no PI, with PI; columns: no flow, 0 deg, 25 deg flow)
         of the measured poses at the command boundaries of every seed (one also at every camera
         frame, which shows the back-and-forth within each cycle) against the nominal rectangle."""
-        from .plotting import _pyplot
+        from .plotting import _pyplot, figure_path
 
+        path = figure_path("file", file)
         plt = _pyplot()
         seed = self.settings.first_seed if highlight_seed is None else highlight_seed
         fig, axes = plt.subplots(2, 3, figsize=(12.0, 7.2), sharex=True, sharey=True)
@@ -360,24 +371,12 @@ class Reproduction:
             f"Simulated path following, {self.settings.seeds} seeds ({self.settings.wind} wind): camera poses once per command (blue: other seeds)"
         )
         fig.tight_layout()
-        file = FilePath(file)
-        fig.savefig(file, dpi=150)
+        try:
+            fig.savefig(path, dpi=150)
+        except OSError as e:
+            raise DataFileError(path, f"cannot be written ({e.strerror or e})") from None
         plt.close(fig)
-        return file
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (np.floating, float)):
-        return None if not math.isfinite(float(value)) else float(value)
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    return value
+        return path
 
 
 def reproduce(
@@ -389,7 +388,11 @@ def reproduce(
     """Runs the 2 x 3 experiment over ``settings.seeds`` seeds on ``settings.workers`` threads;
     ``select`` is the gait selection (default the shipped map), ``on_run`` sees each finished
     run (in submission order). The result does not depend on the number of workers."""
-    settings = settings or ReproduceSettings()
+    settings = ReproduceSettings() if settings is None else check.instance("settings", settings, ReproduceSettings, "a ReproduceSettings or None")
+    if select is not None and not callable(select):
+        raise InvalidParameterError.of("select", select, "a function theta_deg -> three amplitudes [deg], or None (the shipped map)")
+    if on_run is not None and not callable(on_run):
+        raise InvalidParameterError.of("on_run", on_run, "a function or None")
     select = select or default_selector()
     jobs = [(c, k, s) for s in range(settings.first_seed, settings.first_seed + settings.seeds) for c in CONDITIONS for k in CONTROLLERS]
     t0 = time.perf_counter()

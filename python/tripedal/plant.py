@@ -15,6 +15,7 @@ from typing import Optional, Protocol
 
 import numpy as np
 
+from . import _validation as check
 from .exceptions import InvalidParameterError, PlantError
 from .model import Gait, Robot, SolverOptions, simulate
 from .turbulence import WindField
@@ -93,12 +94,12 @@ class Imperfections:
     command_latency: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("amplitude_gain_sd", "amplitude_offset_sd_deg", "com_offset_sd_m", "mu_spread", "servo_lag_s", "camera_noise_px"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise InvalidParameterError(f"imperfection {name} = {v!r} is not allowed: a finite number >= 0")
-        if isinstance(self.command_latency, bool) or not isinstance(self.command_latency, int) or self.command_latency < 0:
-            raise InvalidParameterError(f"imperfection command_latency = {self.command_latency!r} is not allowed: an integer >= 0 [periods]")
+        units = {"amplitude_gain_sd": "-", "amplitude_offset_sd_deg": "deg", "com_offset_sd_m": "m", "mu_spread": "-", "servo_lag_s": "s", "camera_noise_px": "px"}
+        for name, unit in units.items():
+            check.non_negative(name, getattr(self, name), unit)
+        if not isinstance(self.quantise_pixels, (bool, np.bool_)):
+            raise InvalidParameterError.of("quantise_pixels", self.quantise_pixels, "True or False")
+        check.integer("command_latency", self.command_latency, minimum=0, unit="periods")
 
     @classmethod
     def none(cls) -> Imperfections:
@@ -150,39 +151,38 @@ class SimulatedPlant:
         frame_origin: Sequence[float] = (-0.25, -0.20),
         options: Optional[SolverOptions] = None,
     ) -> None:
-        self.robot_nominal = robot if robot is not None else Robot()
-        self.imperfections = imperfections if imperfections is not None else Imperfections()
-        if isinstance(cycles_per_command, bool) or not isinstance(cycles_per_command, int) or cycles_per_command < 1:
-            raise InvalidParameterError(f"cycles_per_command = {cycles_per_command!r} is not allowed: an integer >= 1")
-        if not (math.isfinite(frequency) and frequency > 0):
-            raise InvalidParameterError(f"frequency = {frequency!r} is not allowed: a finite number > 0 [Hz]")
-        self.cycles_per_command = cycles_per_command
-        self.frequency = float(frequency)
-        self.command_period = cycles_per_command / self.frequency
-        self._n_frames = int(round(camera_rate * self.command_period))
-        if not (math.isfinite(camera_rate) and camera_rate > 0 and self._n_frames >= 1):
-            raise InvalidParameterError(
-                f"camera_rate = {camera_rate!r} is not allowed: a finite rate [Hz] with at least one frame per command ({self.command_period} s)"
+        self.robot_nominal = Robot() if robot is None else check.instance("robot", robot, Robot, "a tripedal.Robot or None")
+        self.imperfections = (
+            Imperfections() if imperfections is None else check.instance("imperfections", imperfections, Imperfections, "a tripedal.Imperfections or None")
+        )
+        if wind is not None:
+            check.instance("wind", wind, WindField, "a tripedal.WindField or None")
+        if options is not None:
+            check.instance("options", options, SolverOptions, "a tripedal.SolverOptions or None")
+        self.cycles_per_command = check.integer("cycles_per_command", cycles_per_command, minimum=1)
+        self.frequency = check.positive("frequency", frequency, "Hz")
+        self.command_period = self.cycles_per_command / self.frequency
+        rate = check.positive("camera_rate", camera_rate, "Hz")
+        # Each frame is an output row of the simulation and a sample kept by the controller.
+        check.size_budget("camera_rate", rate * self.command_period, budget=1e6, what="frames per command")
+        self._n_frames = int(round(rate * self.command_period))
+        if self._n_frames < 1:
+            raise InvalidParameterError.of(
+                "camera_rate", camera_rate, f"a finite rate > 0 [Hz] with at least one frame per command ({self.command_period} s)"
             )
-        self.camera_rate = float(camera_rate)
-        pose = np.asarray(start_pose, dtype=float).reshape(-1)
-        if pose.shape != (3,) or not np.isfinite(pose).all():
-            raise InvalidParameterError(f"start_pose = {start_pose!r} is not allowed: three finite numbers x [m], y [m], xi [rad]")
-        origin = np.asarray(frame_origin, dtype=float).reshape(-1)
-        if origin.shape != (2,) or not np.isfinite(origin).all():
-            raise InvalidParameterError(f"frame_origin = {frame_origin!r} is not allowed: two finite numbers [m]")
-        self.frame_origin = origin
+        self.camera_rate = rate
+        x0, y0, xi0 = check.triple("start_pose", start_pose, what="x [m], y [m], xi [rad]")
+        self.frame_origin = np.array(check.pair("frame_origin", frame_origin, "m"))
         self.options = options
-        self.seed = int(seed)
+        self.seed = check.integer("seed", seed, minimum=0)
         robot_rng, wind_rng, camera_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(self.seed).spawn(3))
         self.drawn = self._draw(robot_rng)
         self.robot = self.robot_nominal.replace(mu=self.drawn.mu, com_offset=self.drawn.com_offset)
         self.wind_field = wind
         self._wind = wind.process(wind_rng) if wind is not None else None
         self._camera_rng = camera_rng
-        x, y, xi = pose
-        cx, cy = self._com_from_centre(x, y, xi)
-        self._state = np.array([cx, cy, 0.0, 0.0, xi, 0.0])
+        cx, cy = self._com_from_centre(x0, y0, xi0)
+        self._state = np.array([cx, cy, 0.0, 0.0, xi0, 0.0])
         self._t = 0.0
         self._queue: list[tuple[float, float, float]] = [(0.0, 0.0, 0.0)] * self.imperfections.command_latency
         self._truth_t: list[np.ndarray] = [np.zeros(1)]
@@ -247,10 +247,8 @@ class SimulatedPlant:
     def execute(self, amplitudes_deg: Sequence[float]) -> list[CameraSample]:
         """Runs one command period. With a command latency the amplitudes run that many periods
         later, and the queued older command runs now (zeros at first: the robot idles)."""
-        commanded = tuple(float(a) for a in amplitudes_deg)
-        if len(commanded) != 3 or not all(math.isfinite(a) for a in commanded):
-            raise InvalidParameterError(f"amplitudes_deg = {amplitudes_deg!r} is not allowed: three finite numbers [deg]")
-        self._queue.append(commanded)  # type: ignore[arg-type]
+        commanded = check.triple("amplitudes_deg", amplitudes_deg, "deg")
+        self._queue.append(commanded)
         running = self._queue.pop(0)
         gait = self.gait(running)
         T = self.command_period

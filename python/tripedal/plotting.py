@@ -7,10 +7,22 @@ from typing import TYPE_CHECKING, Any, Optional, Union
 
 import numpy as np
 
+from . import _validation as check
+from .exceptions import DataFileError
+
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
     from .model import Trajectory
+
+
+#: File endings matplotlib writes without extra packages.
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".eps", ".ps", ".jpg", ".jpeg", ".tif", ".tiff", ".webp")
+
+
+def figure_path(name: str, path: Any) -> Path:
+    """``path`` checked as a figure to write (see :func:`tripedal._validation.output_path`)."""
+    return check.output_path(name, path, FIGURE_SUFFIXES)
 
 
 def _pyplot() -> Any:
@@ -60,11 +72,16 @@ def plot_path(traj: Trajectory, ax: Optional[Axes] = None, *, label: str = "cent
 
 
 def save(ax: Axes, path: Union[str, Path], *, dpi: int = 150) -> Path:
-    """Saves the figure of ``ax`` to ``path`` and closes it."""
+    """Saves the figure of ``ax`` to ``path`` and closes it; a file that cannot be written
+    raises DataFileError."""
     plt = _pyplot()
-    path = Path(path)
+    file = figure_path("path", path)
     fig = ax.figure
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+    try:
+        fig.savefig(file, dpi=dpi)
+    except OSError as e:
+        raise DataFileError(file, f"cannot be written ({e.strerror or e})") from None
+    finally:
+        plt.close(fig)
+    return file

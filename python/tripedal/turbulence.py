@@ -18,7 +18,8 @@ from typing import Optional
 
 import numpy as np
 
-from .model import InvalidParameterError, Wind
+from . import _validation as check
+from .model import Wind
 
 __all__ = ["FAN_EDGE_SPEED", "FAR_EDGE_SPEED", "PAPER_WIND_SPEED", "WindField", "WindProcess"]
 
@@ -50,17 +51,12 @@ class WindField:
     sample_dt_s: float = 0.05
 
     def __post_init__(self) -> None:
-        for name in ("speed", "intensity", "direction_sd_deg"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise InvalidParameterError(f"wind {name} = {v!r} is not allowed: a finite number >= 0")
+        for name, unit in (("speed", "m/s"), ("intensity", "-"), ("direction_sd_deg", "deg")):
+            object.__setattr__(self, name, check.non_negative(name, getattr(self, name), unit))
         for name in ("time_scale_s", "sample_dt_s"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise InvalidParameterError(f"wind {name} = {v!r} is not allowed: a finite number > 0 [s]")
-        for name in ("direction_deg", "gradient_per_m"):
-            if not math.isfinite(getattr(self, name)):
-                raise InvalidParameterError(f"wind {name} = {getattr(self, name)!r} is not allowed: a finite number")
+            object.__setattr__(self, name, check.positive(name, getattr(self, name), "s"))
+        for name, unit in (("direction_deg", "deg"), ("gradient_per_m", "1/m")):
+            object.__setattr__(self, name, check.finite(name, getattr(self, name), unit))
 
     @classmethod
     def uniform(cls, direction_deg: float, speed: float = PAPER_WIND_SPEED) -> WindField:
@@ -81,8 +77,7 @@ class WindField:
         midway (so 5.45 m/s there), plus turbulence. The paper gives neither the table size nor
         the turbulence; the defaults (1 m, about the Pixy2's view; 15 %, 5 deg, 1 s) are guesses
         for a floor fan."""
-        if not (math.isfinite(table_length) and table_length > 0):
-            raise InvalidParameterError(f"table_length = {table_length!r} is not allowed: a finite number > 0 [m]")
+        table_length = check.positive("table_length", table_length, "m")
         mid = 0.5 * (FAN_EDGE_SPEED + FAR_EDGE_SPEED)
         return cls(
             speed=mid,
@@ -110,6 +105,8 @@ class WindProcess:
     """A seeded realisation of a :class:`WindField`, extended lazily as time advances."""
 
     def __init__(self, field: WindField, rng: np.random.Generator) -> None:
+        check.instance("field", field, WindField, "a tripedal.WindField")
+        check.instance("rng", rng, np.random.Generator, "a numpy.random.Generator")
         self.field = field
         self._rng = rng
         self._decay = math.exp(-field.sample_dt_s / field.time_scale_s)
