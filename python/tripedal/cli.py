@@ -3,24 +3,113 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
+import typing
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Any, Callable, Optional
 
 import numpy as np
 
-from .model import METHODS, Gait, IntegrationError, InvalidParameterError, Robot, SolverOptions, Trajectory, Wind, simulate
+from . import _validation as check
+from .exceptions import DataFileError, IntegrationError, InvalidParameterError
+from .model import METHODS, Gait, Robot, SolverOptions, Trajectory, Wind, simulate
+from .plotting import FIGURE_SUFFIXES
+
+#: Python parameter names that a subcommand's flags set under another name (flag dest first).
+_FLAG_FOR = {
+    "amplitudes_deg": "amplitudes",
+    "phases_deg": "phases",
+    "friction_eps": "eps",
+    "n_cycles": "cycles",
+    "transient_cycles": "transient",
+    "n_samples": "monte_carlo",
+    "mus": "mu",
+    "alphas_deg": "alphas",
+    "kp_deg_per_cm": "kp",
+    "ki_deg_per_cm": "ki",
+    "command_latency": "latency",
+    "gradient_per_m": "wind_gradient",
+    "intensity": "turbulence",
+    "direction_sd_deg": "turbulence_dir",
+    "std": "mu_std",
+    "camera_rate_hz": "camera_rate",
+    "reach_radius_m": "reach_radius",
+}
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: a finite number")
+    return value
+
+
+def finite_float(text: str) -> float:
+    """An argparse type: a finite number."""
+    return _number(text)
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    value = _number(text)
+    if not value > 0.0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: a finite number > 0")
+    return value
+
+
+def non_negative_float(text: str) -> float:
+    """An argparse type: a finite number >= 0."""
+    value = _number(text)
+    if not value >= 0.0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: a finite number >= 0")
+    return value
+
+
+def _integer(text: str, minimum: int) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < minimum:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: an integer >= {minimum}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    return _integer(text, 1)
+
+
+def non_negative_int(text: str) -> int:
+    """An argparse type: an integer >= 0."""
+    return _integer(text, 0)
 
 
 def parse_floats(text: str, n: Optional[int] = None) -> list[float]:
-    """Parses ``"a,b,c"`` into floats; ``n`` demands exactly that many."""
+    """Parses ``"a,b,c"`` into finite floats; ``n`` demands exactly that many."""
     try:
         values = [float(v) for v in text.replace(";", ",").split(",") if v.strip()]
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: finite numbers")
     if n is not None and len(values) != n:
         raise argparse.ArgumentTypeError(f"{text!r} has {len(values)} numbers, expected {n}")
+    if not values:
+        raise argparse.ArgumentTypeError(f"{text!r} has no numbers")
+    return values
+
+
+def positive_floats(text: str) -> list[float]:
+    """An argparse type: ``"a,b,c"``, each a finite number > 0."""
+    values = parse_floats(text)
+    if not all(v > 0.0 for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: numbers > 0")
     return values
 
 
@@ -32,12 +121,41 @@ def add_robot_arguments(p: argparse.ArgumentParser) -> None:
     """Robot parameters as flags (SI), defaulting to the paper's robot."""
     d = Robot()
     g = p.add_argument_group("robot (SI units; defaults are the paper's robot)")
-    g.add_argument("--mass", type=float, default=d.mass, help="total mass [kg] (default %(default)s)")
-    g.add_argument("--inertia", type=float, default=d.inertia, help="rotational inertia [kg m^2] (default %(default)s)")
-    g.add_argument("--hinge-radius", type=float, default=d.hinge_radius, help="hinge radius R [m] (default %(default)s)")
-    g.add_argument("--limb-length", type=float, default=d.limb_length, help="limb length l [m] (default %(default)s)")
-    g.add_argument("--mu", type=float, default=d.mu, help="friction coefficient [-] (default %(default)s)")
-    g.add_argument("--eps", type=float, default=d.friction_eps, help="friction regularisation speed [m/s] (default %(default)s)")
+    g.add_argument("--mass", type=positive_float, default=d.mass, help="total mass [kg] (default %(default)s)")
+    g.add_argument("--inertia", type=positive_float, default=d.inertia, help="rotational inertia [kg m^2] (default %(default)s)")
+    g.add_argument("--hinge-radius", type=positive_float, default=d.hinge_radius, help="hinge radius R [m] (default %(default)s)")
+    g.add_argument("--limb-length", type=positive_float, default=d.limb_length, help="limb length l [m] (default %(default)s)")
+    g.add_argument("--mu", type=positive_float, default=d.mu, help="friction coefficient [-] (default %(default)s)")
+    g.add_argument("--eps", type=positive_float, default=d.friction_eps, help="friction regularisation speed [m/s] (default %(default)s)")
+
+
+def add_solver_arguments(p: argparse.ArgumentParser) -> None:
+    """The integrator's flags, defaulting to :class:`~tripedal.SolverOptions`' defaults; every
+    subcommand that simulates takes them."""
+    d = SolverOptions()
+    g = p.add_argument_group("integrator (defaults are tripedal.SolverOptions')")
+    g.add_argument(
+        "--method",
+        choices=METHODS,
+        default=d.method,
+        help="auto (rk45, switching to rodas5p when stiff), rk45 (the paper's ode45) or rodas5p (default %(default)s)",
+    )
+    g.add_argument("--rtol", type=positive_float, default=d.rtol, help="relative tolerance [-] (default %(default)s)")
+    g.add_argument("--atol", type=positive_float, default=d.atol, help="absolute tolerance [state units] (default %(default)s)")
+    g.add_argument("--max-steps", type=positive_int, default=d.max_steps, help="most step attempts per run (default %(default)s)")
+
+
+def options_from_args(a: argparse.Namespace) -> SolverOptions:
+    """The :class:`~tripedal.SolverOptions` of the integrator's flags."""
+    return SolverOptions(method=a.method, rtol=a.rtol, atol=a.atol, max_steps=a.max_steps)
+
+
+def _output(a: argparse.Namespace, dest: str, suffixes: Optional[Sequence[str]]) -> Optional[Path]:
+    """The output file of flag ``dest``, checked before any work starts (None if not given)."""
+    value = getattr(a, dest, None)
+    if value is None:
+        return None
+    return check.output_path("--" + dest.replace("_", "-"), value, suffixes)
 
 
 def robot_from_args(a: argparse.Namespace) -> Robot:
@@ -56,23 +174,29 @@ def cycle_table(traj: Trajectory, period: float) -> list[tuple[int, float, float
 
 
 def write_trajectory(traj: Trajectory, path: Path) -> None:
-    """Writes a trajectory as .csv (one row per time) or .npz (the arrays by name)."""
-    if path.suffix == ".npz":
-        np.savez(path, t=traj.t, state=traj.state, normal_forces=traj.normal_forces, contacts=traj.contacts, status=traj.status, message=traj.message)
-        return
-    if path.suffix != ".csv":
-        raise InvalidParameterError(f"--out {path}: allowed endings are .csv and .npz")
-    header = "t_s,x_m,y_m,vx_m_s,vy_m_s,xi_rad,omega_rad_s,N1_N,N2_N,N3_N," + ",".join(f"r{i}{c}_m" for i in (1, 2, 3) for c in "xy")
-    table = np.column_stack([traj.t, traj.state, traj.normal_forces, traj.contacts.reshape(len(traj.t), 6)])
-    np.savetxt(path, table, delimiter=",", header=header, comments="", fmt="%.10g")
+    """Writes a trajectory as .csv (one row per time) or .npz (the arrays by name); a file that
+    cannot be written raises DataFileError."""
+    path = check.output_path("--out", path, (".csv", ".npz"))
+    try:
+        if path.suffix == ".npz":
+            arrays = dict(t=traj.t, state=traj.state, normal_forces=traj.normal_forces, contacts=traj.contacts)
+            np.savez(path, **arrays, status=traj.status, message=traj.message)
+            return
+        header = "t_s,x_m,y_m,vx_m_s,vy_m_s,xi_rad,omega_rad_s,N1_N,N2_N,N3_N," + ",".join(f"r{i}{c}_m" for i in (1, 2, 3) for c in "xy")
+        table = np.column_stack([traj.t, traj.state, traj.normal_forces, traj.contacts.reshape(len(traj.t), 6)])
+        np.savetxt(path, table, delimiter=",", header=header, comments="", fmt="%.10g")
+    except OSError as e:
+        raise DataFileError(path, f"cannot be written ({e.strerror or e})") from None
 
 
 def cmd_simulate(a: argparse.Namespace) -> int:
+    out, plot = _output(a, "out", (".csv", ".npz")), _output(a, "plot", FIGURE_SUFFIXES)
     robot = robot_from_args(a)
     gait = Gait(amplitudes_deg=a.amplitudes, frequency=a.frequency, phases_deg=a.phases)
     wind = Wind(speed=a.wind_speed, direction_deg=a.wind_dir) if a.wind_speed else None
-    options = SolverOptions(method=a.method, rtol=a.rtol, atol=a.atol)
+    options = options_from_args(a)
     t_end = a.cycles * gait.period
+    check.size_budget("--cycles x --samples-per-cycle", a.cycles * a.samples_per_cycle * 16, what="output values (16 per sample)")
     t_eval = np.linspace(0.0, t_end, a.cycles * a.samples_per_cycle + 1)
     traj = simulate(robot, gait, t_end, t_eval=t_eval, wind=wind, options=options)
     print(
@@ -85,29 +209,39 @@ def cmd_simulate(a: argparse.Namespace) -> int:
         print(f"{k:>5d} {100 * step:>10.4f} {direction:>16.3f} {turn:>11.3f}")
     x, y, _, _, xi, _ = traj.state[-1]
     print(f"final pose: x = {100 * x:.4f} cm, y = {100 * y:.4f} cm, xi = {np.degrees(xi):.3f} deg at t = {traj.t[-1]:.3f} s")
-    if a.out:
-        write_trajectory(traj, Path(a.out))
-        print(f"wrote {a.out}")
-    if a.plot:
+    if out is not None:
+        write_trajectory(traj, out)
+        print(f"wrote {out}")
+    if plot is not None:
         from .plotting import plot_path, save
 
         ax = plot_path(traj)
         ax.set_title(f"a = {tuple(gait.amplitudes_deg)} deg, {a.cycles} cycles")
-        save(ax, a.plot)
-        print(f"wrote {a.plot}")
+        save(ax, plot)
+        print(f"wrote {plot}")
     return 0 if traj.success else 1
 
 
+#: Most amplitudes ``--alphas`` may list (each is one simulation per mu).
+MAX_ALPHAS = 100_000
+
+
 def parse_alphas(text: str) -> list[float]:
-    """``"0:30:1"`` (start:stop:step, stop included) or ``"0,10,20"`` [deg]."""
+    """``"0:30:1"`` (start:stop:step, stop included) or ``"0,10,20"`` [deg]; at most
+    ``MAX_ALPHAS`` values, counted before any is made."""
     if ":" in text:
         try:
             parts = [float(v) for v in text.split(":")]
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not start:stop[:step] in degrees") from None
-        if len(parts) not in (2, 3) or (len(parts) == 3 and parts[2] <= 0):
-            raise argparse.ArgumentTypeError(f"{text!r}: allowed is start:stop[:step] with step > 0")
+        if len(parts) not in (2, 3) or not all(math.isfinite(v) for v in parts) or (len(parts) == 3 and parts[2] <= 0):
+            raise argparse.ArgumentTypeError(f"{text!r}: allowed is start:stop[:step] of finite numbers with step > 0")
         start, stop, step = parts[0], parts[1], parts[2] if len(parts) == 3 else 1.0
+        count = math.floor((stop - start) / step + 0.5) + 1
+        if count > MAX_ALPHAS:
+            raise argparse.ArgumentTypeError(f"{text!r} gives {count:.3g} amplitudes: allowed are at most {MAX_ALPHAS}")
+        if count < 1:
+            raise argparse.ArgumentTypeError(f"{text!r} gives no amplitudes: allowed is start <= stop")
         return [float(v) for v in np.arange(start, stop + step / 2, step)]
     return parse_floats(text)
 
@@ -115,20 +249,32 @@ def parse_alphas(text: str) -> list[float]:
 def cmd_gait_map(a: argparse.Namespace) -> int:
     from contextlib import ExitStack
 
-    from .gait_map import Normal, Uncertainty, build_gait_map, build_monte_carlo_map, process_pool
+    from .gait_map import MonteCarloGaitMap, Normal, Uncertainty, build_gait_map, build_monte_carlo_map, process_pool
 
+    out, plot = _output(a, "out", (".npz",)), _output(a, "plot", FIGURE_SUFFIXES)
     robot = Robot(friction_eps=a.eps)
-    options = SolverOptions(rtol=a.rtol, atol=a.atol)
-    common = dict(alphas_deg=a.alphas, n_cycles=a.cycles, transient_cycles=a.transient, options=options)
+    options = options_from_args(a)
+    maps: list[MonteCarloGaitMap] = []
     with ExitStack() as stack:
         executor = stack.enter_context(process_pool(a.workers)) if a.workers else None
         if a.monte_carlo:
-            maps = []
             for mu in a.mu:
                 unc = Uncertainty(mu=Normal(mu, a.mu_std), amplitude_error_deg=Normal(0.0, a.amplitude_std) if a.amplitude_std else None)
-                maps.append(build_monte_carlo_map(a.monte_carlo, a.seed, unc, robot=robot, executor=executor, **common))  # type: ignore[arg-type]
+                maps.append(
+                    build_monte_carlo_map(
+                        a.monte_carlo,
+                        a.seed,
+                        unc,
+                        robot=robot,
+                        executor=executor,
+                        alphas_deg=a.alphas,
+                        n_cycles=a.cycles,
+                        transient_cycles=a.transient,
+                        options=options,
+                    )
+                )
         else:
-            gm = build_gait_map(robot, mus=a.mu, executor=executor, **common)  # type: ignore[arg-type]
+            gm = build_gait_map(robot, mus=a.mu, executor=executor, alphas_deg=a.alphas, n_cycles=a.cycles, transient_cycles=a.transient, options=options)
     if a.monte_carlo:
         print(f"Monte-Carlo gait map: {a.monte_carlo} samples per mu, seed {a.seed}, mu std {a.mu_std}, amplitude std {a.amplitude_std} deg")
         lo, hi = maps[0].percentiles[0], maps[0].percentiles[-1]
@@ -147,34 +293,33 @@ def cmd_gait_map(a: argparse.Namespace) -> int:
         failed = sum(m.n_failed for m in maps)
         if failed:
             print(f"{failed} runs failed and were left out")
-        if a.out:
+        if out is not None:
             if len(maps) > 1:
                 for mu, m in zip(a.mu, maps):
-                    path = Path(a.out).with_name(f"{Path(a.out).stem}_mu{mu:g}.npz")
-                    print(f"wrote {m.save(path)}")
+                    print(f"wrote {m.save(out.with_name(f'{out.stem}_mu{mu:g}.npz'))}")
             else:
-                print(f"wrote {maps[0].save(a.out)}")
-        if a.plot:
+                print(f"wrote {maps[0].save(out)}")
+        if plot is not None:
             from .plotting import new_axes, save
 
             ax = new_axes(figsize=(5.5, 4.5))
             for i, m in enumerate(maps):
                 m.plot(ax, color=f"C{i}", label=f"mu {a.mu[i]:g} +- {a.mu_std:g}")
-            save(ax, a.plot)
-            print(f"wrote {a.plot}")
+            save(ax, plot)
+            print(f"wrote {plot}")
         return 0
     print(f"gait map [alpha, 30, -30] deg, {a.cycles} cycles ({a.transient} transient), rtol {a.rtol}, atol {a.atol}, eps {a.eps} m/s")
     print(f"{'alpha [deg]':>11}" + "".join(f" {'theta mu=' + format(m, 'g'):>14}" for m in gm.mus) + f" {'M_avg [deg]':>12}")
     for j, alpha in enumerate(gm.alphas_deg):
         print(f"{alpha:>11.2f}" + "".join(f" {gm.theta_deg[i, j]:>14.3f}" for i in range(len(gm.mus))) + f" {gm.theta_avg_deg[j]:>12.3f}")
     print(f"{int(gm.nfev.sum())} right-hand sides over {gm.nfev.size} runs")
-    if a.out:
-        print(f"wrote {gm.save(a.out)}")
-    if a.plot:
+    if out is not None:
+        print(f"wrote {gm.save(out)}")
+    if plot is not None:
         from .plotting import save
 
-        save(gm.plot(), a.plot)
-        print(f"wrote {a.plot}")
+        save(gm.plot(), plot)
+        print(f"wrote {plot}")
     return 0
 
 
@@ -198,8 +343,8 @@ def cmd_run(a: argparse.Namespace) -> int:
     from .paths import path_from_spec, polyline
     from .plant import CameraSample
 
-    if a.max_cycles < 1:
-        raise InvalidParameterError(f"--max-cycles {a.max_cycles}: allowed is an integer >= 1")
+    if a.max_commands < 1:
+        raise InvalidParameterError(f"--max-commands {a.max_commands}: allowed is an integer >= 1")
     settings = HardwareSettings(limit_deg=a.limit_deg, boot_timeout=a.boot_timeout, frame_gap=a.frame_gap, speed=a.speed)
     controller = Controller.pi() if a.controller == "pi" else Controller.basic()
     controller.check_directions()  # gait selection problems surface before the ports open
@@ -267,7 +412,7 @@ def cmd_run(a: argparse.Namespace) -> int:
                 )
 
             result = follow_path(
-                plant, path, controller, max_commands=a.max_cycles, reach_radius=a.reach_radius, on_command=on_command, on_sample=on_sample
+                plant, path, controller, max_commands=a.max_commands, reach_radius=a.reach_radius, on_command=on_command, on_sample=on_sample
             )
             st = plant.stats
             log.write(
@@ -296,31 +441,45 @@ def parse_fault(text: str) -> tuple[str, str]:
     return name.strip(), value.strip()
 
 
+def _fault_type(annotation: Any) -> type:
+    """The value type of a fault field's resolved annotation (``Optional[int]`` is ``int``)."""
+    args = [t for t in typing.get_args(annotation) if t is not type(None)]
+    kind = args[0] if typing.get_origin(annotation) is typing.Union and len(args) == 1 else annotation
+    if kind not in (bool, int, float, str):
+        raise TypeError(f"fault fields must be bool, int, float or str, not {annotation!r}")
+    return kind  # type: ignore[no-any-return]
+
+
+def fault_values(faults_class: type, pairs: Sequence[tuple[str, str]]) -> dict[str, Any]:
+    """``--fault NAME=VALUE`` pairs converted by the resolved types of ``faults_class``' fields
+    (bool: 1/true/yes or 0/false/no; int; float; str); an unknown name or a bad value raises
+    InvalidParameterError naming ``--fault``."""
+    kinds = {name: _fault_type(t) for name, t in typing.get_type_hints(faults_class).items()}
+    out: dict[str, Any] = {}
+    for name, value in pairs:
+        if name not in kinds:
+            names = ", ".join(kinds)
+            raise InvalidParameterError(f"--fault {name}: allowed names are {names}", "--fault", f"{name}={value}", f"NAME=VALUE, NAME one of {names}")
+        kind = kinds[name]
+        try:
+            if kind is bool:
+                if value.lower() not in ("1", "true", "yes", "0", "false", "no"):
+                    raise ValueError(value)
+                out[name] = value.lower() in ("1", "true", "yes")
+            else:
+                out[name] = kind(value)
+        except ValueError:
+            raise InvalidParameterError.of("--fault", f"{name}={value}", f"a {kind.__name__} value for {name}") from None
+    return out
+
+
 def cmd_virtual_robot(a: argparse.Namespace) -> int:
-    import dataclasses
     import signal
 
     from .plant import Imperfections
     from .virtual_robot import SimulatorPhysics, VirtualFaults, VirtualRobot, VirtualRobotSettings
 
-    kinds = {f.name: f.type for f in dataclasses.fields(VirtualFaults)}
-    faults: dict[str, object] = {}
-    for name, value in a.fault:
-        if name not in kinds:
-            raise InvalidParameterError(f"--fault {name}: allowed names are {', '.join(kinds)}")
-        kind = str(kinds[name])
-        try:
-            faults[name] = (
-                value.lower() in ("1", "true", "yes")
-                if "bool" in kind
-                else value
-                if name == "vanish_port"
-                else float(value)
-                if "rate" in name
-                else int(value)
-            )
-        except ValueError:
-            raise InvalidParameterError(f"--fault {name}={value}: not a valid {kind}") from None
+    faults = fault_values(VirtualFaults, a.fault)
     x, y, xi_deg = a.start
     settings = VirtualRobotSettings(
         speed=a.speed,
@@ -330,7 +489,7 @@ def cmd_virtual_robot(a: argparse.Namespace) -> int:
         extra_rate=a.extra_rate,
         seed=a.seed,
         faults=VirtualFaults(**faults),
-    )  # type: ignore[arg-type]
+    )
     physics = SimulatorPhysics(
         Robot(friction_eps=a.eps, mu=a.mu), imperfections=Imperfections.none() if a.perfect else None, seed=a.seed if a.seed is not None else 0
     )
@@ -365,6 +524,7 @@ def cmd_follow(a: argparse.Namespace) -> int:
     from .plant import Imperfections, SimulatedPlant
     from .turbulence import WindField
 
+    out, plot = _output(a, "out", (".csv",)), _output(a, "plot", FIGURE_SUFFIXES)
     path = path_from_spec(a.path)
     wind = None
     if a.wind_speed:
@@ -372,7 +532,15 @@ def cmd_follow(a: argparse.Namespace) -> int:
             speed=a.wind_speed, direction_deg=a.wind_dir, gradient_per_m=a.wind_gradient, intensity=a.turbulence, direction_sd_deg=a.turbulence_dir
         )
     imperfections = Imperfections.none() if a.perfect else Imperfections(command_latency=a.latency)
-    plant = SimulatedPlant(robot_from_args(a), wind, imperfections, a.seed, cycles_per_command=a.cycles_per_command, camera_rate=a.camera_rate)
+    plant = SimulatedPlant(
+        robot_from_args(a),
+        wind,
+        imperfections,
+        a.seed,
+        cycles_per_command=a.cycles_per_command,
+        camera_rate=a.camera_rate,
+        options=options_from_args(a),
+    )
     controller = Controller.basic() if a.controller == "basic" else Controller.pi(a.kp, a.ki)
     print(
         f"following {path.name} ({len(path)} targets) with the {a.controller} controller, seed {a.seed}"
@@ -384,10 +552,10 @@ def cmd_follow(a: argparse.Namespace) -> int:
         f"Delta = {result.delta_m:.3f} m over {len(result.samples)} camera samples at {a.camera_rate:g} Hz; "
         f"mean |e| = {1000 * result.mean_error_m:.2f} mm, max |e| = {1000 * result.max_error_m:.2f} mm; T_c = {result.completion_s:.2f} s"
     )
-    if a.out:
-        result.write_csv(a.out)
-        print(f"wrote {a.out}")
-    if a.plot:
+    if out is not None:
+        result.write_csv(out)
+        print(f"wrote {out}")
+    if plot is not None:
         from .plotting import new_axes, save
 
         ax = new_axes()
@@ -403,8 +571,8 @@ def cmd_follow(a: argparse.Namespace) -> int:
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize="small")
         ax.set_title(f"{path.name}, {a.controller}: Delta = {result.delta_m:.2f} m, {result.status}")
-        save(ax, a.plot)
-        print(f"wrote {a.plot}")
+        save(ax, plot)
+        print(f"wrote {plot}")
     return 0 if result.completed else 1
 
 
@@ -412,7 +580,9 @@ def cmd_reproduce(a: argparse.Namespace) -> int:
     from .experiments import ReproduceSettings, reproduce
     from .plant import Imperfections
 
+    json_file, figure = _output(a, "json", (".json",)), _output(a, "figure", FIGURE_SUFFIXES)
     imperfections = Imperfections.none() if a.perfect else Imperfections(command_latency=a.latency)
+    options = options_from_args(a)
     settings = ReproduceSettings(
         seeds=a.seeds,
         first_seed=a.first_seed,
@@ -421,17 +591,18 @@ def cmd_reproduce(a: argparse.Namespace) -> int:
         max_commands=a.max_commands,
         cycles_per_command=a.cycles_per_command,
         imperfections=imperfections,
+        options=None if options == SolverOptions() else options,
     )
     print(f"running 2 controllers x 3 flows x {a.seeds} seeds on {a.workers} threads ...", flush=True)
     result = reproduce(settings)
     print(result.table())
     print(f"{len(result.runs)} runs in {result.elapsed_s:.1f} s")
-    if a.json:
-        result.write_json(a.json)
-        print(f"wrote {a.json}")
-    if a.figure:
-        result.figure(a.figure)
-        print(f"wrote {a.figure}")
+    if json_file is not None:
+        result.write_json(json_file)
+        print(f"wrote {json_file}")
+    if figure is not None:
+        result.figure(figure)
+        print(f"wrote {figure}")
     return 0
 
 
@@ -442,41 +613,35 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="simulate one gait and print a per-cycle summary")
     p.add_argument("--amplitudes", type=triple, default=[0.0, 30.0, -30.0], help="limb amplitudes a1,a2,a3 [deg] (default 0,30,-30)")
     p.add_argument("--phases", type=triple, default=[0.0, 0.0, 0.0], help="limb phases [deg] (default 0,0,0)")
-    p.add_argument("--frequency", type=float, default=1.0, help="actuation frequency [Hz] (default 1)")
-    p.add_argument("--cycles", type=int, default=6, help="number of actuation cycles (default 6)")
-    p.add_argument("--samples-per-cycle", type=int, default=100, help="output samples per cycle (default 100)")
-    p.add_argument("--wind-speed", type=float, default=0.0, help="uniform wind speed [m/s] (default 0)")
-    p.add_argument("--wind-dir", type=float, default=0.0, help="direction the wind blows towards [deg from +x] (default 0)")
-    p.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance (default 1e-8)")
-    p.add_argument("--atol", type=float, default=1e-10, help="absolute tolerance (default 1e-10)")
-    p.add_argument(
-        "--method",
-        choices=METHODS,
-        default="auto",
-        help="integrator: auto (rk45, switching to rodas5p when stiff), rk45 (the paper's ode45) or rodas5p (default auto)",
-    )
+    p.add_argument("--frequency", type=positive_float, default=1.0, help="actuation frequency [Hz] (default 1)")
+    p.add_argument("--cycles", type=positive_int, default=6, help="number of actuation cycles (default 6)")
+    p.add_argument("--samples-per-cycle", type=positive_int, default=100, help="output samples per cycle (default 100)")
+    p.add_argument("--wind-speed", type=non_negative_float, default=0.0, help="uniform wind speed [m/s] (default 0)")
+    p.add_argument("--wind-dir", type=finite_float, default=0.0, help="direction the wind blows towards [deg from +x] (default 0)")
     p.add_argument("--out", help="write the trajectory to this .csv or .npz file")
     p.add_argument("--plot", help="write a PNG of the path to this file")
+    add_solver_arguments(p)
     add_robot_arguments(p)
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("gait-map", help="build the gait map M (theta vs alpha per mu, and M_avg) and print it")
-    p.add_argument("--mu", type=parse_floats, default=[0.33, 0.59, 0.87], help="friction coefficients [-] (default 0.33,0.59,0.87)")
+    p.add_argument("--mu", type=positive_floats, default=[0.33, 0.59, 0.87], help="friction coefficients [-] (default 0.33,0.59,0.87)")
     p.add_argument(
         "--alphas", type=parse_alphas, default=parse_alphas("0:30:1"), help="alpha amplitudes [deg]: start:stop[:step] or a,b,c (default 0:30:1)"
     )
-    p.add_argument("--cycles", type=int, default=10, help="cycles per run (default 10)")
-    p.add_argument("--transient", type=int, default=2, help="first cycles left out of the average (default 2)")
-    p.add_argument("--monte-carlo", type=int, default=0, metavar="N", help="N Monte-Carlo samples per mu (default 0: plain map)")
-    p.add_argument("--seed", type=int, default=0, help="Monte-Carlo seed (default 0)")
-    p.add_argument("--mu-std", type=float, default=0.043, help="Monte-Carlo standard deviation of mu [-] (default 0.043)")
-    p.add_argument("--amplitude-std", type=float, default=0.0, help="Monte-Carlo per-limb amplitude error std [deg] (default 0)")
-    p.add_argument("--workers", type=int, default=0, help="spread chunks over this many single-threaded processes (default 0: all cores in-process)")
-    p.add_argument("--rtol", type=float, default=1e-6, help="relative tolerance (default 1e-6)")
-    p.add_argument("--atol", type=float, default=1e-9, help="absolute tolerance (default 1e-9)")
-    p.add_argument("--eps", type=float, default=Robot().friction_eps, help="friction regularisation speed [m/s] (default %(default)s)")
+    p.add_argument("--cycles", type=positive_int, default=10, help="cycles per run (default 10)")
+    p.add_argument("--transient", type=non_negative_int, default=2, help="first cycles left out of the average (default 2)")
+    p.add_argument("--monte-carlo", type=non_negative_int, default=0, metavar="N", help="N Monte-Carlo samples per mu (default 0: plain map)")
+    p.add_argument("--seed", type=non_negative_int, default=0, help="Monte-Carlo seed (default 0)")
+    p.add_argument("--mu-std", type=non_negative_float, default=0.043, help="Monte-Carlo standard deviation of mu [-] (default 0.043)")
+    p.add_argument("--amplitude-std", type=non_negative_float, default=0.0, help="Monte-Carlo per-limb amplitude error std [deg] (default 0)")
+    p.add_argument(
+        "--workers", type=non_negative_int, default=0, help="spread chunks over this many single-threaded processes (default 0: all cores in-process)"
+    )
+    p.add_argument("--eps", type=positive_float, default=Robot().friction_eps, help="friction regularisation speed [m/s] (default %(default)s)")
     p.add_argument("--out", help="write the map to this .npz file")
     p.add_argument("--plot", help="write Fig. 4 (or the Monte-Carlo band) to this PNG")
+    add_solver_arguments(p)
     p.set_defaults(func=cmd_gait_map)
 
     p = sub.add_parser("run", help="drive the real robot (or the virtual one) along a path with the closed-loop controller")
@@ -495,7 +660,8 @@ def build_parser() -> argparse.ArgumentParser:
         default="pi",
         help="pi: the paper's PI (15 deg/cm, 1 deg/(cm s)); basic: position update only (default pi)",
     )
-    p.add_argument("--max-cycles", type=int, default=100, help="most closed-loop cycles, i.e. commands of 2 actuation cycles each (default 100)")
+    p.add_argument("--max-commands", type=int, default=100, help="most commands (each 2 actuation cycles) before giving up (default 100)")
+    p.add_argument("--max-cycles", dest="max_commands", type=int, default=argparse.SUPPRESS, help=argparse.SUPPRESS)  # the old name
     p.add_argument("--reach-radius", type=float, default=0.015, help="a target is reached within this distance [m] (default 0.015)")
     p.add_argument("--log", help="CSV log, one row per sample, command and event, flushed per row (default tripedal-run-DATE-TIME.csv)")
     p.add_argument("--limit-deg", type=float, default=30.0, help="amplitudes are clamped to +-this [deg] (default 30)")
@@ -508,7 +674,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("virtual-robot", help="emulate both boards on two pseudo-terminals, backed by the simulator, until Ctrl-C")
     p.add_argument("--speed", type=float, default=1.0, help="times faster than real time (default 1)")
-    p.add_argument("--seed", type=int, help="seed of the pixel noise and the robot's imperfections (default random)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the pixel noise and the robot's imperfections (default 0)")
     p.add_argument(
         "--start", type=triple, default=[0.30, 0.20, 0.0], help="initial pose x [m], y [m], xi [deg] in the camera frame (default 0.30,0.20,0)"
     )
@@ -538,29 +704,30 @@ def build_parser() -> argparse.ArgumentParser:
         "--path", default="rectangle", help="rectangle[:W,H], sine[:L,A,WL], text:WORD (all [m]) or a CSV file of x,y [m] (default rectangle)"
     )
     p.add_argument("--controller", choices=("basic", "pi"), default="pi", help="basic position update or PI (default pi)")
-    p.add_argument("--kp", type=float, default=15.0, help="proportional gain [deg/cm] (default 15)")
-    p.add_argument("--ki", type=float, default=1.0, help="integral gain [deg/(cm s)] (default 1)")
-    p.add_argument("--wind-speed", type=float, default=0.0, help="wind speed at the origin [m/s] (default 0)")
-    p.add_argument("--wind-dir", type=float, default=0.0, help="direction the wind blows towards [deg from +x] (default 0)")
-    p.add_argument("--wind-gradient", type=float, default=0.0, help="relative change of wind speed per metre downstream [1/m] (default 0)")
-    p.add_argument("--turbulence", type=float, default=0.0, help="turbulence intensity, sd of speed / mean [-] (default 0)")
-    p.add_argument("--turbulence-dir", type=float, default=0.0, help="sd of the wind direction [deg] (default 0)")
-    p.add_argument("--seed", type=int, default=0, help="plant seed: imperfections, turbulence, camera noise (default 0)")
+    p.add_argument("--kp", type=non_negative_float, default=15.0, help="proportional gain [deg/cm] (default 15)")
+    p.add_argument("--ki", type=non_negative_float, default=1.0, help="integral gain [deg/(cm s)] (default 1)")
+    p.add_argument("--wind-speed", type=non_negative_float, default=0.0, help="wind speed at the origin [m/s] (default 0)")
+    p.add_argument("--wind-dir", type=finite_float, default=0.0, help="direction the wind blows towards [deg from +x] (default 0)")
+    p.add_argument("--wind-gradient", type=finite_float, default=0.0, help="relative change of wind speed per metre downstream [1/m] (default 0)")
+    p.add_argument("--turbulence", type=non_negative_float, default=0.0, help="turbulence intensity, sd of speed / mean [-] (default 0)")
+    p.add_argument("--turbulence-dir", type=non_negative_float, default=0.0, help="sd of the wind direction [deg] (default 0)")
+    p.add_argument("--seed", type=non_negative_int, default=0, help="plant seed: imperfections, turbulence, camera noise (default 0)")
     p.add_argument("--perfect", action="store_true", help="switch every imperfection off")
-    p.add_argument("--latency", type=int, default=0, help="command latency [periods] (default 0)")
-    p.add_argument("--cycles-per-command", type=int, default=1, help="actuation cycles per command (default 1)")
-    p.add_argument("--camera-rate", type=float, default=60.0, help="camera frame rate [Hz] (default 60)")
-    p.add_argument("--max-commands", type=int, default=200, help="give up after this many commands (default 200)")
-    p.add_argument("--reach-radius", type=float, default=0.015, help="target reach radius [m] (default 0.015)")
+    p.add_argument("--latency", type=non_negative_int, default=0, help="command latency [periods] (default 0)")
+    p.add_argument("--cycles-per-command", type=positive_int, default=1, help="actuation cycles per command (default 1)")
+    p.add_argument("--camera-rate", type=positive_float, default=60.0, help="camera frame rate [Hz] (default 60)")
+    p.add_argument("--max-commands", type=positive_int, default=200, help="give up after this many commands (default 200)")
+    p.add_argument("--reach-radius", type=positive_float, default=0.015, help="target reach radius [m] (default 0.015)")
     p.add_argument("--out", help="write the per-command log to this CSV file")
     p.add_argument("--plot", help="write a PNG of the path to this file")
+    add_solver_arguments(p)
     add_robot_arguments(p)
     p.set_defaults(func=cmd_follow)
 
     p = sub.add_parser("reproduce", help="the paper's 2 x 3 path-following experiment: Table III and Fig. 5")
-    p.add_argument("--seeds", type=int, default=10, help="number of plant seeds (default 10)")
-    p.add_argument("--first-seed", type=int, default=0, help="first plant seed (default 0)")
-    p.add_argument("--workers", type=int, default=2, help="threads running simulations (default 2)")
+    p.add_argument("--seeds", type=positive_int, default=10, help="number of plant seeds (default 10)")
+    p.add_argument("--first-seed", type=non_negative_int, default=0, help="first plant seed (default 0)")
+    p.add_argument("--workers", type=positive_int, default=2, help="threads running simulations (default 2)")
     p.add_argument(
         "--wind",
         choices=("measured", "uniform"),
@@ -568,26 +735,41 @@ def build_parser() -> argparse.ArgumentParser:
         help="measured: 6.4 -> 4.5 m/s gradient plus turbulence; uniform: the paper's 5.5 m/s (default measured)",
     )
     p.add_argument("--perfect", action="store_true", help="switch every plant imperfection off")
-    p.add_argument("--latency", type=int, default=0, help="command latency [periods] (default 0)")
-    p.add_argument("--cycles-per-command", type=int, default=1, help="actuation cycles per command (default 1)")
-    p.add_argument("--max-commands", type=int, default=80, help="commands per run before it counts as failed (default 80)")
+    p.add_argument("--latency", type=non_negative_int, default=0, help="command latency [periods] (default 0)")
+    p.add_argument("--cycles-per-command", type=positive_int, default=1, help="actuation cycles per command (default 1)")
+    p.add_argument("--max-commands", type=positive_int, default=80, help="commands per run before it counts as failed (default 80)")
     p.add_argument("--figure", help="write Fig. 5 (2 x 3 panels) to this PNG")
     p.add_argument("--json", help="write the results to this JSON file")
+    add_solver_arguments(p)
     p.set_defaults(func=cmd_reproduce)
     return parser
 
 
+def _flag(parser: argparse.ArgumentParser, command: str, name: str) -> Optional[str]:
+    """The flag of subcommand ``command`` that sets the Python parameter ``name``, if any."""
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices.get(command)
+    if sub is None:
+        return None
+    dest = _FLAG_FOR.get(name, name).replace("-", "_").lstrip("_")
+    for action in sub._actions:
+        if action.dest == dest and action.option_strings:
+            return str(action.option_strings[0])
+    return None
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Runs ``tripedal ARGS``. Returns 0 on success, 1 when the work ran and failed, 2 for an
+    input refused before the work started (bad option values exit through argparse with 2)."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    if getattr(args, "cycles", 1) is not None and getattr(args, "cycles", 1) < 1:
-        parser.error(f"--cycles {args.cycles}: allowed is an integer >= 1")
-    if getattr(args, "samples_per_cycle", 1) < 1:
-        parser.error(f"--samples-per-cycle {args.samples_per_cycle}: allowed is an integer >= 1")
     func: Callable[[argparse.Namespace], int] = args.func
     try:
         return func(args)
-    except (InvalidParameterError, ValueError) as e:
+    except InvalidParameterError as e:
+        flag = _flag(parser, args.command, e.name) if e.name and not e.name.startswith("-") else None
+        print(f"tripedal {args.command}: error: {flag + ': ' if flag else ''}{e}", file=sys.stderr)
+        return 2
+    except DataFileError as e:
         print(f"tripedal {args.command}: error: {e}", file=sys.stderr)
         return 2
     except IntegrationError as e:
