@@ -1,7 +1,8 @@
 """tripedal's Rust RK45 against SciPy's solve_ivp(method="RK45") on the same problem.
 
 Both integrate the paper's model (SciPy with the plain-float Python right-hand side
-``make_rhs`` of tests/reference_model.py, the fastest one would write without compiling) for the omnidirectional gait [10, 30, -30] deg at 1 Hz from rest with
+``make_rhs`` of tests/reference_model.py, the fastest one would write without compiling) for the omnidirectional gait
+[10, 30, -30] deg at 1 Hz from rest with
 identical tolerances, and report wall time (median of --repeats runs), nfev, end position and
 the ratios. SciPy needs millions of Python right-hand sides at eps = 1e-4: it runs once.
 

@@ -164,7 +164,7 @@ def main() -> None:
                 )
             )
         else:
-            wall, end = median_time(lambda: nbsolve(RTOL, ATOL), a.repeats)
+            wall, end = median_time(lambda solve=nbsolve: solve(RTOL, ATOL), a.repeats)
             rows.append(dict(name="numbalsoda LSODA", wall=wall, nfev=None, njev=None, end=end[:2], note="numba cfunc rhs; counters not exposed"))
         if eps == 1e-4:
             rows.append(scipy_row("LSODA", eps, 1, T_END))
@@ -178,7 +178,8 @@ def main() -> None:
         print("\n== rodas5p cost scaling with eps (rtol 1e-8)")
         for eps, row in summary:
             print(
-                f"eps {eps:g}: {1e3 * row['wall']:.2f} ms, nfev {row['nfev']}, njev {row['njev']} -> {row['wall'] / base['wall']:.2f}x time, {row['nfev'] / base['nfev']:.2f}x nfev of eps 1e-4"
+                f"eps {eps:g}: {1e3 * row['wall']:.2f} ms, nfev {row['nfev']}, njev {row['njev']} -> "
+                f"{row['wall'] / base['wall']:.2f}x time, {row['nfev'] / base['nfev']:.2f}x nfev of eps 1e-4"
             )
 
     eps = 1e-4
@@ -192,7 +193,7 @@ def main() -> None:
         line = f"{rtol:>22g} {np.hypot(*(r['end'] - ref)):12.1e} {1e3 * r['wall']:11.2f}"
         nbsolve = nbsolve_by_eps[eps]
         if nbsolve is not None:
-            wall, end = median_time(lambda: nbsolve(rtol, rtol / 100), a.repeats)
+            wall, end = median_time(lambda solve=nbsolve, tol=rtol: solve(tol, tol / 100), a.repeats)
             line += f" {np.hypot(*(end[:2] - ref)):15.1e} {1e3 * wall:14.2f}"
         print(line)
 

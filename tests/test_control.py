@@ -14,10 +14,10 @@ import pytest
 
 from tripedal import InvalidParameterError
 from tripedal.control import CommandRecord, Controller, follow_path, line_error, path_distance
-from tripedal.selection import map_selector
 from tripedal.gait_map import default_gait_map
 from tripedal.paths import WaypointPath, rectangle
 from tripedal.plant import CameraSample, Imperfections, PlantError, SimulatedPlant
+from tripedal.selection import map_selector
 
 
 def encode(theta_deg: float) -> tuple[float, float, float]:
@@ -176,7 +176,7 @@ def test_a_selection_that_cannot_reach_a_direction_fails_before_moving() -> None
         return encode(theta_deg)
 
     plant = CrawlPlant()
-    with pytest.raises(InvalidParameterError, match="commanded direction 105.00 deg"):
+    with pytest.raises(InvalidParameterError, match=r"commanded direction 105.00 deg"):
         follow_path(plant, rectangle(), Controller.basic(select=partial))
     assert plant.commands == []
 

@@ -244,7 +244,7 @@ def test_bad_simulation_inputs_raise_before_work(kwargs, name):
 
 
 def test_bad_wind_raises():
-    with pytest.raises(ValueError, match="wind.density"):
+    with pytest.raises(ValueError, match=r"wind.density"):
         Wind(speed=5.5, density=-1.0)
     with pytest.raises(ValueError, match="gust_times"):
         Wind(speed=1.0, gust_times=[0.0, 0.0], gust_velocity=[[0, 0], [1, 1]])

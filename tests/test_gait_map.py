@@ -70,12 +70,12 @@ def test_save_load_round_trip_is_lossless(small_map: GaitMap, tmp_path: Path) ->
 def test_corrupt_and_foreign_files_are_rejected_naming_the_file(tmp_path: Path) -> None:
     garbage = tmp_path / "garbage.npz"
     garbage.write_bytes(b"not a zip file")
-    with pytest.raises(tp.DataFileError, match="garbage.npz.*corrupt") as err:
+    with pytest.raises(tp.DataFileError, match=r"garbage.npz.*corrupt") as err:
         GaitMap.load(garbage)
     assert isinstance(err.value, OSError) and err.value.filename == str(garbage)
     foreign = tmp_path / "foreign.npz"
     np.savez(foreign, x=np.arange(3))
-    with pytest.raises(tp.DataFileError, match="corrupt|not a tripedal"):
+    with pytest.raises(tp.DataFileError, match=r"corrupt|not a tripedal"):
         GaitMap.load(foreign)
     other = tmp_path / "other.npz"
     np.savez(other, __meta__=np.array(json.dumps({"format": "something/else"})))
@@ -83,7 +83,7 @@ def test_corrupt_and_foreign_files_are_rejected_naming_the_file(tmp_path: Path) 
         GaitMap.load(other)
     with pytest.raises(tp.DataFileError, match="does not exist"):
         GaitMap.load(tmp_path / "missing.npz")
-    with pytest.raises(tp.InvalidParameterError, match=".npz"):
+    with pytest.raises(tp.InvalidParameterError, match=r".npz"):
         default_gait_map().save(tmp_path / "m.json")
     with pytest.raises(tp.DataFileError, match="does not exist"):
         default_gait_map().save(tmp_path / "no such dir" / "m.npz")
@@ -163,8 +163,6 @@ def test_shipped_map_equals_a_fresh_build_of_some_of_its_runs() -> None:
 
 from concurrent.futures import ThreadPoolExecutor  # noqa: E402
 
-from tripedal.gait_map.monte_carlo import _draw  # noqa: E402
-from tripedal.selection import omnidirectional_accuracy  # noqa: E402
 from tripedal.gait_map import (  # noqa: E402
     MonteCarloGaitMap,
     Normal,
@@ -173,6 +171,8 @@ from tripedal.gait_map import (  # noqa: E402
     build_monte_carlo_map,
     estimate_mu,
 )
+from tripedal.gait_map.monte_carlo import _draw  # noqa: E402
+from tripedal.selection import omnidirectional_accuracy  # noqa: E402
 
 MC_UNCERTAINTY = Uncertainty(
     mu=Normal(0.85, 0.043),

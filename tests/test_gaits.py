@@ -98,7 +98,7 @@ def test_constructors() -> None:
     assert rotation(clockwise=False).phases_deg == (180.0, 60.0, 300.0)
     with pytest.raises(tp.InvalidParameterError, match="alpha_limb"):
         omnidirectional(10.0, alpha_limb=4)
-    with pytest.raises(tp.InvalidParameterError, match="toward_limb|alpha_limb"):
+    with pytest.raises(tp.InvalidParameterError, match=r"toward_limb|alpha_limb"):
         translation(0)
 
 

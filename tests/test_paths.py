@@ -67,7 +67,7 @@ def test_a_byte_order_mark_does_not_cost_the_first_waypoint(tmp_path: FilePath) 
 def test_a_first_line_with_digits_is_data_not_a_header(tmp_path: FilePath) -> None:
     f = tmp_path / "typo.csv"
     f.write_text("0.05,0.0m\n0.05,0.05\n")
-    with pytest.raises(DataFileError, match="line 1: 0.05,0.0m is not two numbers"):
+    with pytest.raises(DataFileError, match=r"line 1: 0.05,0.0m is not two numbers"):
         load_csv(f)
 
 

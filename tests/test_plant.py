@@ -58,7 +58,7 @@ def test_camera_sees_the_geometric_centre_on_the_pixel_grid() -> None:
     p = SimulatedPlant(robot, imperfections=imp, start_pose=(0.0123, 0.0456, 0.3))
     s = p.observe()
     # The centre of mass sits at the drawn offset from the centre the camera reports ...
-    t, states = p.truth
+    _t, states = p.truth
     c, si = math.cos(0.3), math.sin(0.3)
     assert states[0, 0] - (c * 0.004 + si * 0.002) == pytest.approx(0.0123)
     # ... and the camera reports it to within half a pixel, at a pixel centre.

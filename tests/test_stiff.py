@@ -106,7 +106,7 @@ def test_rodas5p_reports_max_steps_with_partial_trajectory() -> None:
 
 @pytest.mark.parametrize("bad", ["lsoda", "", "RK 45", 3])
 def test_bad_method_is_rejected_naming_the_choices(bad: object) -> None:
-    with pytest.raises(tp.InvalidParameterError, match="method.*rodas5p"):
+    with pytest.raises(tp.InvalidParameterError, match=r"method.*rodas5p"):
         tp.SolverOptions(method=bad)  # type: ignore[arg-type]
 
 

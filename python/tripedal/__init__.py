@@ -5,8 +5,8 @@ Friction-Driven Tripedal Robot". Physics and integration run in Rust (``tripedal
 """
 
 from .control import Controller, FollowResult, follow_path
-from .experiments import ReproduceSettings, reproduce
 from .exceptions import DataFileError, GaitMapBuildError, HardwareError, IntegrationError, InvalidParameterError, PlantError
+from .experiments import ReproduceSettings, reproduce
 from .gait_map import (
     GaitMap,
     MonteCarloGaitMap,

@@ -179,8 +179,9 @@ def write_trajectory(traj: Trajectory, path: Path) -> None:
     path = check.output_path("--out", path, (".csv", ".npz"))
     try:
         if path.suffix == ".npz":
-            arrays = dict(t=traj.t, state=traj.state, normal_forces=traj.normal_forces, contacts=traj.contacts)
-            np.savez(path, **arrays, status=traj.status, message=traj.message)
+            np.savez(
+                path, t=traj.t, state=traj.state, normal_forces=traj.normal_forces, contacts=traj.contacts, status=traj.status, message=traj.message
+            )
             return
         header = "t_s,x_m,y_m,vx_m_s,vy_m_s,xi_rad,omega_rad_s,N1_N,N2_N,N3_N," + ",".join(f"r{i}{c}_m" for i in (1, 2, 3) for c in "xy")
         table = np.column_stack([traj.t, traj.state, traj.normal_forces, traj.contacts.reshape(len(traj.t), 6)])
@@ -200,7 +201,8 @@ def cmd_simulate(a: argparse.Namespace) -> int:
     t_eval = np.linspace(0.0, t_end, a.cycles * a.samples_per_cycle + 1)
     traj = simulate(robot, gait, t_end, t_eval=t_eval, wind=wind, options=options)
     print(
-        f"gait a = {list(gait.amplitudes_deg)} deg, phases = {list(gait.phases_deg)} deg, f = {gait.frequency} Hz, mu = {robot.mu}, eps = {robot.friction_eps} m/s"
+        f"gait a = {list(gait.amplitudes_deg)} deg, phases = {list(gait.phases_deg)} deg, f = {gait.frequency} Hz, "
+        f"mu = {robot.mu}, eps = {robot.friction_eps} m/s"
     )
     print(f"method {options.method}, status {traj.status}: {traj.message}")
     print(f"nfev = {traj.nfev}, njev = {traj.njev}, nlu = {traj.nlu}, steps = {traj.naccept} accepted + {traj.nreject} rejected")
@@ -274,7 +276,9 @@ def cmd_gait_map(a: argparse.Namespace) -> int:
                     )
                 )
         else:
-            gm = build_gait_map(robot, mus=a.mu, executor=executor, alphas_deg=a.alphas, n_cycles=a.cycles, transient_cycles=a.transient, options=options)
+            gm = build_gait_map(
+                robot, mus=a.mu, executor=executor, alphas_deg=a.alphas, n_cycles=a.cycles, transient_cycles=a.transient, options=options
+            )
     if a.monte_carlo:
         print(f"Monte-Carlo gait map: {a.monte_carlo} samples per mu, seed {a.seed}, mu std {a.mu_std}, amplitude std {a.amplitude_std} deg")
         lo, hi = maps[0].percentiles[0], maps[0].percentiles[-1]
@@ -459,7 +463,9 @@ def fault_values(faults_class: type, pairs: Sequence[tuple[str, str]]) -> dict[s
     for name, value in pairs:
         if name not in kinds:
             names = ", ".join(kinds)
-            raise InvalidParameterError(f"--fault {name}: allowed names are {names}", "--fault", f"{name}={value}", f"NAME=VALUE, NAME one of {names}")
+            raise InvalidParameterError(
+                f"--fault {name}: allowed names are {names}", "--fault", f"{name}={value}", f"NAME=VALUE, NAME one of {names}"
+            )
         kind = kinds[name]
         try:
             if kind is bool:
@@ -561,7 +567,7 @@ def cmd_follow(a: argparse.Namespace) -> int:
         ax = new_axes()
         nominal = 100 * result.nominal()
         frames = 100 * result.position
-        per_command = frames[:: max(1, int(round(a.camera_rate * plant.command_period)))]
+        per_command = frames[:: max(1, round(a.camera_rate * plant.command_period))]
         ax.plot(frames[:, 0], frames[:, 1], color="C3", lw=0.5, alpha=0.5, label="every camera frame")
         ax.plot(per_command[:, 0], per_command[:, 1], "o-", color="C3", ms=2.5, lw=1.5, label="once per command")
         ax.plot(nominal[:, 0], nominal[:, 1], "k--", lw=1.2, label="nominal path")

@@ -40,7 +40,7 @@ from typing import Any, Callable, Optional, Union
 import numpy as np
 
 from . import _validation as check
-from .exceptions import DataFileError, InvalidParameterError, PlantError
+from .exceptions import DataFileError, InvalidParameterError, PlantError, _short
 from .gaits import wrap_deg
 from .paths import WaypointPath
 from .plant import CameraSample, Plant
@@ -87,7 +87,8 @@ def path_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
     denom = np.maximum((ab**2).sum(axis=2), 1e-300)
     u = np.clip(((p - a) * ab).sum(axis=2) / denom, 0.0, 1.0)
     d = p - (a + u[..., None] * ab)
-    return np.sqrt((d**2).sum(axis=2)).min(axis=1)
+    out: np.ndarray = np.sqrt((d**2).sum(axis=2)).min(axis=1)
+    return out
 
 
 @dataclass(frozen=True)
@@ -166,14 +167,22 @@ class Controller:
         within the servo's +-90 deg, else InvalidParameterError naming the direction."""
         assert self.select is not None
         try:
-            a = tuple(float(v) for v in self.select(theta_deg))
+            raw = self.select(theta_deg)
         except InvalidParameterError as e:
             raise InvalidParameterError(f"gait selection cannot reach commanded direction {theta_deg:.2f} deg: {e}") from None
-        if len(a) != 3 or not all(math.isfinite(v) and abs(v) <= 90.0 for v in a):
+        try:
+            a = check.triple("amplitudes_deg", raw, "deg")
+        except InvalidParameterError:
+            a = (math.nan, math.nan, math.nan)
+        if not all(abs(v) <= 90.0 for v in a):
             raise InvalidParameterError(
-                f"gait selection for commanded direction {theta_deg:.2f} deg returned {a!r}: allowed are three finite amplitudes within +-90 deg"
+                f"gait selection for commanded direction {theta_deg:.2f} deg returned {_short(raw)}: "
+                "allowed are three finite amplitudes within +-90 deg",
+                "select",
+                _short(raw),
+                "three finite amplitudes within +-90 deg",
             )
-        return a  # type: ignore[return-value]
+        return a
 
     def check_directions(self, step_deg: float = 5.0) -> None:
         """Raises InvalidParameterError unless gait selection reaches every direction on a

@@ -233,7 +233,7 @@ class Reproduction:
     def reduction_pct(self, condition: str) -> float:
         """Reduction of the mean Delta by PI [%]."""
         b, p = self.summary(condition, "basic")["delta_m"], self.summary(condition, "pi")["delta_m"]
-        return 100.0 * (1.0 - p / b)
+        return 100.0 * (1.0 - float(p) / float(b))
 
     def paired_reduction_pct(self, condition: str) -> tuple[float, float]:
         """Mean and standard deviation over seeds of each seed's own reduction of Delta [%]."""
@@ -291,7 +291,8 @@ class Reproduction:
         s = self.settings
         lines = [
             f"Table III, simulated: {s.seeds} seeds, {s.wind} wind, rectangle {100 * s.rectangle_m[0]:g} x {100 * s.rectangle_m[1]:g} cm, "
-            f"camera {s.camera_rate_hz:g} Hz, reach {100 * s.reach_radius_m:g} cm; Delta [m], T_c [s], mean |e| [mm] at every frame and once per command",
+            f"camera {s.camera_rate_hz:g} Hz, reach {100 * s.reach_radius_m:g} cm; "
+            "Delta [m], T_c [s], mean |e| [mm] at every frame and once per command",
             f"{'':12}{'':8}{'Delta sim':>16}{'paper':>7}{'T_c sim':>14}{'paper':>7}{'|e| frame':>11}{'|e| cmd':>9}{'done':>7}",
         ]
         for c in CONDITIONS:
@@ -300,7 +301,8 @@ class Reproduction:
                 delta = f"{m['delta_m']:.2f} +- {m['delta_m_sd']:.2f}"
                 tc = f"{m['completion_s']:.1f} +- {m['completion_s_sd']:.1f}"
                 lines.append(
-                    f"{_CONDITION_TITLES[c]:12}{'No PI' if k == 'basic' else 'With PI':8}{delta:>16}{p['delta_m']:>7.2f}{tc:>14}{p['completion_s']:>7.0f}"
+                    f"{_CONDITION_TITLES[c]:12}{'No PI' if k == 'basic' else 'With PI':8}{delta:>16}{p['delta_m']:>7.2f}"
+                    f"{tc:>14}{p['completion_s']:>7.0f}"
                     f"{1000 * m['mean_error_m']:>11.2f}{1000 * m['command_mean_error_m']:>9.2f}{m['completed_runs']:>4}/{m['runs']:<2}"
                 )
         lines.append("Reduction by PI [%]   Delta: of the means (per-seed mean +- sd)   |e| once per command   paper")
@@ -308,13 +310,14 @@ class Reproduction:
             pm, ps = self.paired_reduction_pct(c)
             b, p = self.summary(c, "basic")["command_mean_error_m"], self.summary(c, "pi")["command_mean_error_m"]
             lines.append(
-                f"  {_CONDITION_TITLES[c]:12}{self.reduction_pct(c):14.0f} ({pm:5.0f} +- {ps:3.0f}){100 * (1 - p / b):24.0f}{PAPER_REDUCTION_PCT[c]:>11}"
+                f"  {_CONDITION_TITLES[c]:12}{self.reduction_pct(c):14.0f} ({pm:5.0f} +- {ps:3.0f})"
+                f"{100 * (1 - p / b):24.0f}{PAPER_REDUCTION_PCT[c]:>11}"
             )
         return "\n".join(lines)
 
     def _frames_per_command(self) -> int:
         s = self.settings
-        return max(1, int(round(s.camera_rate_hz * s.cycles_per_command)))
+        return max(1, round(s.camera_rate_hz * s.cycles_per_command))
 
     def figure(self, file: Union[str, FilePath], highlight_seed: Optional[int] = None) -> FilePath:
         """Fig. 5: 2 x 3 panels (rows: no PI, with PI; columns: no flow, 0 deg, 25 deg flow)

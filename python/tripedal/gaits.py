@@ -13,9 +13,9 @@ reproduces the table exactly.
 from __future__ import annotations
 
 import math
+from typing import Callable, Literal
 
 import numpy as np
-from typing import Callable, Literal
 
 from . import _validation as check
 from .exceptions import InvalidParameterError

@@ -12,7 +12,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Union
+from typing import Union
 
 import numpy as np
 
@@ -42,7 +42,9 @@ class WaypointPath:
         except (TypeError, ValueError, OverflowError):
             raise InvalidParameterError.of("targets", self.targets, allowed) from None
         if arr.ndim != 2 or arr.shape[1] != 2:
-            raise InvalidParameterError(f"path {self.name!r}: targets have shape {arr.shape}: allowed is (n, 2) [m]", "targets", str(arr.shape), allowed)
+            raise InvalidParameterError(
+                f"path {self.name!r}: targets have shape {arr.shape}: allowed is (n, 2) [m]", "targets", str(arr.shape), allowed
+            )
         if arr.shape[0] < 1:
             raise InvalidParameterError(f"path {self.name!r}: has no targets: allowed is at least one target", "targets", "[]", allowed)
         bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
@@ -88,9 +90,8 @@ def rectangle(width: float = 0.08, height: float = 0.05) -> WaypointPath:
 
 def polyline(points: Sequence[Sequence[float]], name: str = "polyline") -> WaypointPath:
     """Any polyline of targets [m], shape (n, 2)."""
-    if isinstance(points, (list, tuple)) and len(points) == 0:
-        points = np.zeros((0, 2))
-    return WaypointPath(points, name=name)  # type: ignore[arg-type]
+    empty = isinstance(points, (list, tuple)) and len(points) == 0
+    return WaypointPath(np.zeros((0, 2)) if empty else points, name=name)  # type: ignore[arg-type]
 
 
 def load_csv(file: Union[str, Path]) -> WaypointPath:
@@ -140,12 +141,16 @@ def load_csv(file: Union[str, Path]) -> WaypointPath:
 def sine(length: float = 0.30, amplitude: float = 0.03, wavelength: float = 0.15, spacing: float = 0.02) -> WaypointPath:
     """Targets on ``y = amplitude sin(2 pi x / wavelength)`` every ``spacing`` in x, from
     ``x = spacing`` to ``x = length`` (all [m]); the start at the origin is on the curve."""
-    length, wavelength, spacing = check.positive("length", length, "m"), check.positive("wavelength", wavelength, "m"), check.positive("spacing", spacing, "m")
+    length, wavelength, spacing = (
+        check.positive("length", length, "m"),
+        check.positive("wavelength", wavelength, "m"),
+        check.positive("spacing", spacing, "m"),
+    )
     amplitude = check.finite("amplitude", amplitude, "m")
     if spacing > length:
         raise InvalidParameterError.of("spacing", spacing, f"a finite number > 0, at most length = {length} [m]")
     check.size_budget("length / spacing", length / spacing, budget=1e6, what="targets")
-    x = np.arange(1, int(math.floor(length / spacing + 1e-9)) + 1) * spacing
+    x = np.arange(1, math.floor(length / spacing + 1e-9) + 1) * spacing
     return WaypointPath(np.column_stack([x, amplitude * np.sin(2 * np.pi * x / wavelength)]), name="sine")
 
 
@@ -193,7 +198,8 @@ def text(word: str = "USC", height: float = 0.15, letter_gap: float = 0.3) -> Wa
     unknown = sorted({c for c in word.upper() if c != " " and c not in LETTERS})
     if unknown:
         raise InvalidParameterError(
-            f"text {_short(repr(word))}: letters {_short(repr(''.join(unknown)))} are not in the library: allowed are {''.join(sorted(LETTERS))} and space",
+            f"text {_short(repr(word))}: letters {_short(repr(''.join(unknown)))} are not in the library: "
+            f"allowed are {''.join(sorted(LETTERS))} and space",
             "word",
             _short(word),
             f"letters {''.join(sorted(LETTERS))} and space",

@@ -94,7 +94,14 @@ class Imperfections:
     command_latency: int = 0
 
     def __post_init__(self) -> None:
-        units = {"amplitude_gain_sd": "-", "amplitude_offset_sd_deg": "deg", "com_offset_sd_m": "m", "mu_spread": "-", "servo_lag_s": "s", "camera_noise_px": "px"}
+        units = {
+            "amplitude_gain_sd": "-",
+            "amplitude_offset_sd_deg": "deg",
+            "com_offset_sd_m": "m",
+            "mu_spread": "-",
+            "servo_lag_s": "s",
+            "camera_noise_px": "px",
+        }
         for name, unit in units.items():
             check.non_negative(name, getattr(self, name), unit)
         if not isinstance(self.quantise_pixels, (bool, np.bool_)):
@@ -153,7 +160,9 @@ class SimulatedPlant:
     ) -> None:
         self.robot_nominal = Robot() if robot is None else check.instance("robot", robot, Robot, "a tripedal.Robot or None")
         self.imperfections = (
-            Imperfections() if imperfections is None else check.instance("imperfections", imperfections, Imperfections, "a tripedal.Imperfections or None")
+            Imperfections()
+            if imperfections is None
+            else check.instance("imperfections", imperfections, Imperfections, "a tripedal.Imperfections or None")
         )
         if wind is not None:
             check.instance("wind", wind, WindField, "a tripedal.WindField or None")
@@ -165,7 +174,7 @@ class SimulatedPlant:
         rate = check.positive("camera_rate", camera_rate, "Hz")
         # Each frame is an output row of the simulation and a sample kept by the controller.
         check.size_budget("camera_rate", rate * self.command_period, budget=1e6, what="frames per command")
-        self._n_frames = int(round(rate * self.command_period))
+        self._n_frames = round(rate * self.command_period)
         if self._n_frames < 1:
             raise InvalidParameterError.of(
                 "camera_rate", camera_rate, f"a finite rate > 0 [Hz] with at least one frame per command ({self.command_period} s)"
@@ -198,10 +207,10 @@ class SimulatedPlant:
         lag = np.maximum(imp.servo_lag_s * (1.0 + 0.3 * z_lag), 0.0)
         com = np.asarray(self.robot_nominal.com_offset) + imp.com_offset_sd_m * z_com
         return DrawnImperfections(
-            gains=tuple(1.0 + imp.amplitude_gain_sd * z_gain),  # type: ignore[arg-type]
-            offsets_deg=tuple(imp.amplitude_offset_sd_deg * z_off),  # type: ignore[arg-type]
-            lag_s=tuple(lag),  # type: ignore[arg-type]
-            mu=tuple(mu),  # type: ignore[arg-type]
+            gains=check.triple("gains", 1.0 + imp.amplitude_gain_sd * z_gain),
+            offsets_deg=check.triple("offsets_deg", imp.amplitude_offset_sd_deg * z_off),
+            lag_s=check.triple("lag_s", lag),
+            mu=check.triple("mu", mu),
             com_offset=(float(com[0]), float(com[1])),
         )
 

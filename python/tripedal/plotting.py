@@ -39,7 +39,8 @@ def new_axes(*, figsize: tuple[float, float] = (5.0, 5.0)) -> Axes:
     """A fresh figure with one axes."""
     plt = _pyplot()
     _, ax = plt.subplots(figsize=figsize)
-    return ax
+    axes: Axes = ax
+    return axes
 
 
 def plot_path(traj: Trajectory, ax: Optional[Axes] = None, *, label: str = "centre of mass", arrows: int = 10) -> Axes:
@@ -76,7 +77,7 @@ def save(ax: Axes, path: Union[str, Path], *, dpi: int = 150) -> Path:
     raises DataFileError."""
     plt = _pyplot()
     file = figure_path("path", path)
-    fig = ax.figure
+    fig: Any = ax.figure  # a Figure: new_axes never makes subfigures
     fig.tight_layout()
     try:
         fig.savefig(file, dpi=dpi)

@@ -22,7 +22,10 @@ from .gait_map.runner import check_cycles, circular_mean_deg, cycle_measures, ru
 from .gaits import Triple, amplitudes_for
 from .model import Gait, Robot, SolverOptions
 
-__all__ = ["AccuracyReport", "Selector", "map_selector", "omnidirectional_accuracy", "select_amplitudes", "select_gait"]
+__all__ = ["DEFAULT_THETAS_DEG", "AccuracyReport", "Selector", "map_selector", "omnidirectional_accuracy", "select_amplitudes", "select_gait"]
+
+#: The directions :func:`omnidirectional_accuracy` commands by default [deg]: every 5 deg.
+DEFAULT_THETAS_DEG = tuple(5.0 * k for k in range(72))
 
 #: Gait selection: desired direction [deg, body frame] -> limb amplitudes [deg], shape (3,).
 Selector = Callable[[float], tuple[float, float, float]]
@@ -93,7 +96,7 @@ class AccuracyReport:
 
 def omnidirectional_accuracy(
     gait_map: Optional[GaitMap] = None,
-    thetas_deg: Any = np.arange(0.0, 360.0, 5.0),
+    thetas_deg: Any = DEFAULT_THETAS_DEG,
     robot: Robot = Robot(),
     n_cycles: int = 10,
     transient_cycles: int = 2,
@@ -109,7 +112,7 @@ def omnidirectional_accuracy(
     cmd = check.array_1d("thetas_deg", thetas_deg, "deg", min_size=1)
     n_cycles, transient_cycles = check_cycles(n_cycles, transient_cycles)
     amps = np.array([select_amplitudes(float(c), gm) for c in cmd])
-    gaits = [Gait(tuple(row), frequency=gm.frequency) for row in amps]  # type: ignore[arg-type]
+    gaits = [Gait((float(row[0]), float(row[1]), float(row[2])), frequency=gm.frequency) for row in amps]
     states, status, _ = run_cycles([robot] * len(gaits), gaits, n_cycles, options, progress, executor, None, "accuracy sweep")
     if np.any(status != 0):
         raise GaitMapBuildError(f"runs failed at theta_deg = {_short(cmd[status != 0].tolist())}", status)

@@ -135,8 +135,8 @@ class WindProcess:
         if not f.turbulent:
             return Wind(speed=f.speed, direction_deg=f.direction_deg, gradient=gradient)
         dt = f.sample_dt_s
-        k0 = int(math.floor(t0 / dt))
-        k1 = int(math.ceil((t0 + duration) / dt))
+        k0 = math.floor(t0 / dt)
+        k1 = math.ceil((t0 + duration) / dt)
         self._extend(k1 + 1)
         xy = self._xy[k0 : k1 + 1]
         speed = f.speed * np.maximum(0.0, 1.0 + f.intensity * xy[:, 0])

@@ -89,4 +89,3 @@ def estimate_mu(
         mu_grid=grid,
         sse_deg2=sse,
     )
-

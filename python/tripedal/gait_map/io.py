@@ -188,10 +188,10 @@ def read_points(path: PathLike) -> np.ndarray:
     if not isinstance(path, (str, Path)):
         raise InvalidParameterError.of("measured", path, "a file name (str or pathlib.Path) of a CSV")
     try:
-        pts = np.genfromtxt(path, delimiter=",", comments="#", dtype=float)
+        raw = np.genfromtxt(path, delimiter=",", comments="#", dtype=float)
     except (OSError, ValueError) as e:
         raise DataFileError(path, f"measured points cannot be read ({e})") from None
-    pts = np.atleast_2d(pts)
+    pts: np.ndarray = np.atleast_2d(raw)
     pts = pts[~np.all(np.isnan(pts), axis=1)]  # a header row reads as NaN
     if pts.ndim != 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
         raise DataFileError(path, "measured points: allowed is a CSV of finite alpha_deg,theta_deg rows")

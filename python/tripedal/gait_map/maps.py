@@ -24,7 +24,7 @@ from ..exceptions import GaitMapBuildError, InvalidParameterError, _short
 from ..gaits import omnidirectional
 from ..model import Robot, SolverOptions
 from .io import PathLike, load_fields, maps_equal, options_dict, read_points, save_map
-from .runner import check_alphas, check_cycles, check_mus, circular_mean_deg, cycle_measures, run_cycles
+from .runner import DEFAULT_ALPHAS_DEG, check_alphas, check_cycles, check_mus, circular_mean_deg, cycle_measures, run_cycles
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -81,7 +81,8 @@ class GaitMap:
         lo, hi = float(self.alphas_deg[0]), float(self.alphas_deg[-1])
         if not np.all(np.isfinite(a)) or np.any(a < lo) or np.any(a > hi):
             raise InvalidParameterError.of("alpha_deg", alpha_deg, f"angles the map covers, [{lo}, {hi}] deg")
-        return np.interp(a, self.alphas_deg, self.theta_avg_deg)
+        out: np.ndarray = np.interp(a, self.alphas_deg, self.theta_avg_deg)
+        return out
 
     def alpha_for(self, theta_deg: Any, clip: bool = False) -> np.ndarray:
         """Inverts M_avg: the alpha [deg] whose direction is ``theta_deg`` [deg] (scalar or array).
@@ -113,7 +114,8 @@ class GaitMap:
                     f"cannot invert it at theta_deg = {_short(t.tolist())}"
                 )
             raise InvalidParameterError.of("theta_deg", theta_deg, f"angles the map covers, [{lo:.4f}, {hi:.4f}] deg")
-        return np.interp(t, th[:n_mono], self.alphas_deg[:n_mono])
+        out: np.ndarray = np.interp(t, th[:n_mono], self.alphas_deg[:n_mono])
+        return out
 
     def for_mu(self, mu_index: int) -> GaitMap:
         """The single-mu map M for ``mus[mu_index]`` (its M_avg is that mu's curve)."""
@@ -168,7 +170,7 @@ class GaitMap:
 def build_gait_map(
     robot: Robot = Robot(),
     mus: Sequence[float] = (0.33, 0.59, 0.87),
-    alphas_deg: Any = np.arange(0, 31),
+    alphas_deg: Any = DEFAULT_ALPHAS_DEG,
     n_cycles: int = 10,
     transient_cycles: int = 2,
     options: Optional[SolverOptions] = None,
@@ -199,7 +201,7 @@ def build_gait_map(
     if np.any(status != 0):
         bad = [(float(mus_a[i // len(alphas)]), float(alphas[i % len(alphas)]), int(status[i])) for i in np.flatnonzero(status)]
         raise GaitMapBuildError(f"{len(bad)} runs failed, (mu, alpha_deg, status): {bad[:5]}", status.reshape(shape))
-    theta, step, turn = (m.reshape(shape + (n_cycles,)) for m in cycle_measures(states))
+    theta, step, turn = (m.reshape((*shape, n_cycles)) for m in cycle_measures(states))
     theta_mu = circular_mean_deg(theta[..., transient_cycles:])
     return GaitMap(
         alphas_deg=alphas,
@@ -228,4 +230,3 @@ def default_map_path() -> Path:
 def default_gait_map() -> GaitMap:
     """The shipped default map (paper's robot, mus 0.33/0.59/0.87, alpha 0..30 deg), loaded once."""
     return GaitMap.load(default_map_path())
-

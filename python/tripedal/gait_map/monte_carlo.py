@@ -21,7 +21,7 @@ from ..exceptions import InvalidParameterError
 from ..gaits import omnidirectional
 from ..model import Gait, Robot, SolverOptions
 from .io import PathLike, load_fields, maps_equal, options_dict, save_map
-from .runner import check_alphas, check_cycles, circular_mean_deg, cycle_measures, run_cycles
+from .runner import DEFAULT_ALPHAS_DEG, check_alphas, check_cycles, circular_mean_deg, cycle_measures, run_cycles
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -97,7 +97,9 @@ class Uncertainty:
     def describe(self) -> dict[str, Any]:
         """A JSON-able description (distribution name and parameters per field)."""
         return {
-            f.name: None if getattr(self, f.name) is None else {"type": type(getattr(self, f.name)).__name__, **jsonable(getattr(self, f.name), strict=False)}
+            f.name: None
+            if getattr(self, f.name) is None
+            else {"type": type(getattr(self, f.name)).__name__, **jsonable(getattr(self, f.name), strict=False)}
             for f in dataclasses.fields(self)
         }
 
@@ -206,7 +208,7 @@ def build_monte_carlo_map(
     seed: Any,
     uncertainty: Uncertainty = Uncertainty(),
     robot: Robot = Robot(),
-    alphas_deg: Any = np.arange(0, 31),
+    alphas_deg: Any = DEFAULT_ALPHAS_DEG,
     n_cycles: int = 10,
     transient_cycles: int = 2,
     percentiles: Sequence[float] = (2.5, 50.0, 97.5),
@@ -257,7 +259,7 @@ def build_monte_carlo_map(
     run_robots = [r for r in robots for _ in alphas]
     states, status, _ = run_cycles(run_robots, gaits, n_cycles, options, progress, executor, chunk_size, "Monte-Carlo map")
     shape = (int(n_samples), len(alphas))
-    theta, step, _ = (m.reshape(shape + (n_cycles,)) for m in cycle_measures(states))
+    theta, step, _ = (m.reshape((*shape, n_cycles)) for m in cycle_measures(states))
     status = status.reshape(shape)
     samples = circular_mean_deg(theta[..., transient_cycles:])
     samples[status != 0] = np.nan
@@ -289,4 +291,3 @@ def build_monte_carlo_map(
         frequency=float(frequency),
         options=options_dict(options),
     )
-

@@ -19,7 +19,10 @@ from .. import _validation as check
 from ..exceptions import InvalidParameterError
 from ..model import Gait, Robot, SolverOptions, simulate_batch
 
-__all__ = ["check_alphas", "check_cycles", "check_mus", "circular_mean_deg", "cycle_measures", "process_pool", "run_cycles"]
+#: The amplitudes a map is built at by default [deg]: 0, 1, ..., 30.
+DEFAULT_ALPHAS_DEG = tuple(float(a) for a in range(31))
+
+__all__ = ["DEFAULT_ALPHAS_DEG", "check_alphas", "check_cycles", "check_mus", "circular_mean_deg", "cycle_measures", "process_pool", "run_cycles"]
 
 
 def check_alphas(name: str, values: Any, increasing: bool = False) -> np.ndarray:
@@ -46,9 +49,7 @@ def check_cycles(n_cycles: Any, transient_cycles: Any) -> tuple[int, int]:
     n = check.integer("n_cycles", n_cycles, minimum=1)
     transient = check.integer("transient_cycles", transient_cycles, minimum=0)
     if transient >= n:
-        raise InvalidParameterError.of(
-            "transient_cycles", transient, f"fewer than n_cycles = {n}, so that at least one cycle is averaged"
-        )
+        raise InvalidParameterError.of("transient_cycles", transient, f"fewer than n_cycles = {n}, so that at least one cycle is averaged")
     return n, transient
 
 
@@ -132,7 +133,8 @@ def cycle_measures(states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
 def circular_mean_deg(theta_deg: np.ndarray, axis: int = -1) -> np.ndarray:
     """Circular mean [deg] of angles ``theta_deg`` [deg] along ``axis``, in (-180, 180]."""
     rad = np.radians(theta_deg)
-    return np.degrees(np.arctan2(np.mean(np.sin(rad), axis=axis), np.mean(np.cos(rad), axis=axis)))
+    out: np.ndarray = np.degrees(np.arctan2(np.mean(np.sin(rad), axis=axis), np.mean(np.cos(rad), axis=axis)))
+    return out
 
 
 def _one_rayon_thread() -> None:
