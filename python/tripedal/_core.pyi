@@ -9,6 +9,8 @@ from typing import Optional, TypedDict
 import numpy as np
 import numpy.typing as npt
 
+__all__ = ["check_gait", "check_options", "check_robot", "check_wind", "derivative", "simulate_many"]
+
 class RobotDict(TypedDict):
     mass: float  # [kg]
     inertia: float  # [kg m^2]
