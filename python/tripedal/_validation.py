@@ -46,6 +46,11 @@ ELEMENT_BUDGET = 50_000_000
 T = TypeVar("T")
 
 
+def _invalid(name: str, value: Any, allowed: str) -> InvalidParameterError:
+    # Quoted, so that a string is told apart from the number it spells.
+    return InvalidParameterError.of(name, repr(value) if isinstance(value, str) else value, allowed)
+
+
 def _unit(unit: str) -> str:
     return f" [{unit}]" if unit else ""
 
@@ -65,7 +70,7 @@ def real(name: str, value: Any, unit: str = "", allowed: Optional[str] = None) -
             return float(value)
         except OverflowError:  # an int beyond the float range
             pass
-    raise InvalidParameterError.of(name, value, allowed or f"a number{_unit(unit)}")
+    raise _invalid(name, value, allowed or f"a number{_unit(unit)}")
 
 
 def finite(name: str, value: Any, unit: str = "") -> float:
@@ -73,7 +78,7 @@ def finite(name: str, value: Any, unit: str = "") -> float:
     allowed = f"a finite number{_unit(unit)}"
     v = real(name, value, unit, allowed)
     if not math.isfinite(v):
-        raise InvalidParameterError.of(name, value, allowed)
+        raise _invalid(name, value, allowed)
     return v
 
 
@@ -82,7 +87,7 @@ def positive(name: str, value: Any, unit: str = "") -> float:
     allowed = f"a finite number > 0{_unit(unit)}"
     v = real(name, value, unit, allowed)
     if not (math.isfinite(v) and v > 0.0):
-        raise InvalidParameterError.of(name, value, allowed)
+        raise _invalid(name, value, allowed)
     return v
 
 
@@ -91,7 +96,7 @@ def non_negative(name: str, value: Any, unit: str = "") -> float:
     allowed = f"a finite number >= 0{_unit(unit)}"
     v = real(name, value, unit, allowed)
     if not (math.isfinite(v) and v >= 0.0):
-        raise InvalidParameterError.of(name, value, allowed)
+        raise _invalid(name, value, allowed)
     return v
 
 
@@ -100,7 +105,7 @@ def in_range(name: str, value: Any, low: float, high: float, unit: str = "") -> 
     allowed = f"a finite number in [{low:g}, {high:g}]{_unit(unit)}"
     v = real(name, value, unit, allowed)
     if not (math.isfinite(v) and low <= v <= high):
-        raise InvalidParameterError.of(name, value, allowed)
+        raise _invalid(name, value, allowed)
     return v
 
 
@@ -115,10 +120,10 @@ def integer(name: str, value: Any, minimum: Optional[int] = None, maximum: Optio
     else:
         allowed = f"an integer{_unit(unit)}"
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Integral, np.integer)):
-        raise InvalidParameterError.of(name, value, allowed)
+        raise _invalid(name, value, allowed)
     v = int(value)
     if (minimum is not None and v < minimum) or (maximum is not None and v > maximum):
-        raise InvalidParameterError.of(name, value, allowed)
+        raise _invalid(name, value, allowed)
     return v
 
 
@@ -128,13 +133,13 @@ def choice(name: str, value: Any, allowed: Sequence[T]) -> T:
         for option in allowed:
             if type(option) is type(value) and option == value:
                 return option
-    raise InvalidParameterError.of(name, value, "one of " + ", ".join(repr(a) for a in allowed))
+    raise _invalid(name, value, "one of " + ", ".join(repr(a) for a in allowed))
 
 
 def instance(name: str, value: Any, cls: type[T], description: Optional[str] = None) -> T:
     """``value`` if it is an instance of ``cls``."""
     if not isinstance(value, cls):
-        raise InvalidParameterError.of(name, value, description or f"a {cls.__module__.split('.')[0]}.{cls.__name__}")
+        raise _invalid(name, value, description or f"a {cls.__module__.split('.')[0]}.{cls.__name__}")
     return value
 
 
@@ -142,18 +147,18 @@ def vector(name: str, value: Any, n: int, unit: str = "", what: str = "", check_
     """Exactly ``n`` numbers (a list, tuple or array), finite unless ``check_finite`` is False."""
     allowed = f"{n} {'finite ' if check_finite else ''}numbers{' (' + what + ')' if what else ''}{_unit(unit)}"
     if isinstance(value, (str, bytes, dict)) or not isinstance(value, (Iterable, np.ndarray)):
-        raise InvalidParameterError.of(name, value, allowed)
+        raise _invalid(name, value, allowed)
     if isinstance(value, np.ndarray) and value.ndim != 1:
-        raise InvalidParameterError.of(name, value, allowed)
+        raise _invalid(name, value, allowed)
     try:
         items = list(itertools.islice(iter(value), n + 1))
     except TypeError:
-        raise InvalidParameterError.of(name, value, allowed) from None
+        raise _invalid(name, value, allowed) from None
     if len(items) != n or not all(_is_number(v) for v in items):
-        raise InvalidParameterError.of(name, value, allowed)
+        raise _invalid(name, value, allowed)
     out = tuple(float(v) for v in items)
     if check_finite and not all(math.isfinite(v) for v in out):
-        raise InvalidParameterError.of(name, value, allowed)
+        raise _invalid(name, value, allowed)
     return out
 
 
@@ -173,8 +178,9 @@ def size_budget(name: str, n_values: float, budget: float = ELEMENT_BUDGET, what
     """Refuses, before anything is allocated, an array of ``n_values`` beyond ``budget``."""
     if not (n_values <= budget):  # also catches NaN
         shown = f"{n_values:.3g}" if isinstance(n_values, float) else str(n_values)
+        memory = f" (a memory budget of {8 * budget / 1e6:.0f} MB per array)" if budget == ELEMENT_BUDGET else ""
         raise InvalidParameterError(
-            f"{name} would need {shown} {what}: allowed are at most {budget:.3g} (a memory budget of {8 * budget / 1e6:.0f} MB per array)",
+            f"{name} would need {shown} {what}: allowed are at most {budget:.3g}{memory}",
             name,
             shown,
             f"at most {budget:.3g} {what}",
@@ -194,7 +200,7 @@ def array_1d(
     finite unless ``check_finite`` is False, and at most ``budget`` values."""
     allowed = f"a 1-D array of {'finite ' if check_finite else ''}numbers{_unit(unit)}" + (f", at least {min_size}" if min_size else "")
     if isinstance(value, (str, bytes, dict)) or value is None:
-        raise InvalidParameterError.of(name, value, allowed)
+        raise _invalid(name, value, allowed)
     size = getattr(value, "size", None)
     if isinstance(size, int):
         size_budget(name, size, budget)
@@ -203,11 +209,11 @@ def array_1d(
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError, OverflowError):
-        raise InvalidParameterError.of(name, value, allowed) from None
+        raise _invalid(name, value, allowed) from None
     if arr.ndim == 0:
         arr = arr.reshape(1)
     if arr.ndim != 1 or arr.size < min_size or (check_finite and not np.all(np.isfinite(arr))):
-        raise InvalidParameterError.of(name, value, allowed)
+        raise _invalid(name, value, allowed)
     return arr
 
 
@@ -218,10 +224,10 @@ def output_path(name: str, path: Any, suffixes: Optional[Sequence[str]] = None) 
     raises :class:`~tripedal.exceptions.DataFileError` (an ``OSError`` naming the file)."""
     allowed = "a file name" + (" ending in " + " or ".join(suffixes) if suffixes else "")
     if not isinstance(path, (str, os.PathLike)) or str(path) == "":
-        raise InvalidParameterError.of(name, path, allowed)
+        raise _invalid(name, path, allowed)
     p = Path(path)
     if suffixes is not None and p.suffix.lower() not in suffixes:
-        raise InvalidParameterError.of(name, str(path), allowed)
+        raise _invalid(name, str(path), allowed)
     if p.is_dir():
         raise DataFileError(p, "is a directory, not a file")
     parent = p.parent if str(p.parent) else Path(".")

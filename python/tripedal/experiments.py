@@ -95,6 +95,7 @@ class ReproduceSettings:
         for name in ("seeds", "workers", "max_commands", "cycles_per_command"):
             check.integer(name, getattr(self, name), minimum=1)
         check.integer("first_seed", self.first_seed, minimum=0)
+        check.size_budget("seeds", self.seeds * len(CONDITIONS) * len(CONTROLLERS), budget=1e6, what="runs")
         check.choice("wind", self.wind, ("measured", "uniform"))
         width, height = check.pair("rectangle_m", self.rectangle_m, "m", what="width, height")
         rectangle(width, height)
