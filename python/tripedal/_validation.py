@@ -33,8 +33,10 @@ __all__ = [
     "output_path",
     "pair",
     "positive",
+    "product",
     "real",
     "size_budget",
+    "size_of",
     "triple",
     "vector",
 ]
@@ -174,8 +176,35 @@ def pair(name: str, value: Any, unit: str = "", what: str = "x, y", check_finite
     return a, b
 
 
+def product(*factors: float) -> float:
+    """The product of ``factors`` as a float, inf where it overflows (for sizes from user input)."""
+    out = 1.0
+    for f in factors:
+        try:
+            out *= float(f)
+        except OverflowError:
+            out = math.inf
+    return out if math.isfinite(out) or math.isnan(out) else math.inf
+
+
+def size_of(value: Any) -> int:
+    """How many values ``value`` holds at its top level (an array's ``size``, else ``len``; 0 if
+    neither), read without converting it, so a size check can come before any allocation."""
+    size = getattr(value, "size", None)
+    if isinstance(size, int):
+        return size
+    try:
+        return len(value) if not isinstance(value, (str, bytes, dict)) else 0
+    except TypeError:
+        return 0
+
+
 def size_budget(name: str, n_values: float, budget: float = ELEMENT_BUDGET, what: str = "values") -> None:
     """Refuses, before anything is allocated, an array of ``n_values`` beyond ``budget``."""
+    try:
+        n_values = n_values if isinstance(n_values, int) else float(n_values)
+    except OverflowError:
+        n_values = math.inf
     if not (n_values <= budget):  # also catches NaN
         shown = f"{n_values:.3g}" if isinstance(n_values, float) else str(n_values)
         memory = f" (a memory budget of {8 * budget / 1e6:.0f} MB per array)" if budget == ELEMENT_BUDGET else ""
@@ -201,11 +230,7 @@ def array_1d(
     allowed = f"a 1-D array of {'finite ' if check_finite else ''}numbers{_unit(unit)}" + (f", at least {min_size}" if min_size else "")
     if isinstance(value, (str, bytes, dict)) or value is None:
         raise _invalid(name, value, allowed)
-    size = getattr(value, "size", None)
-    if isinstance(size, int):
-        size_budget(name, size, budget)
-    elif hasattr(value, "__len__"):
-        size_budget(name, len(value), budget)
+    size_budget(name, size_of(value), budget)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError, OverflowError):

@@ -756,7 +756,8 @@ def _flag(parser: argparse.ArgumentParser, command: str, name: str) -> Optional[
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices.get(command)
     if sub is None:
         return None
-    dest = _FLAG_FOR.get(name, name).replace("-", "_").lstrip("_")
+    base = name.split("[", 1)[0]  # "amplitudes_deg[2]" is set by --amplitudes
+    dest = _FLAG_FOR.get(base, base).replace("-", "_").lstrip("_")
     for action in sub._actions:
         if action.dest == dest and action.option_strings:
             return str(action.option_strings[0])

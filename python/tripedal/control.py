@@ -169,7 +169,9 @@ class Controller:
         try:
             raw = self.select(theta_deg)
         except InvalidParameterError as e:
-            raise InvalidParameterError(f"gait selection cannot reach commanded direction {theta_deg:.2f} deg: {e}") from None
+            raise InvalidParameterError(
+                f"gait selection cannot reach commanded direction {theta_deg:.2f} deg: {e}", e.name or "select", e.value, e.allowed
+            ) from None
         try:
             a = check.triple("amplitudes_deg", raw, "deg")
         except InvalidParameterError:

@@ -92,8 +92,9 @@ class ReproduceSettings:
     options: Optional[SolverOptions] = None
 
     def __post_init__(self) -> None:
-        for name in ("seeds", "workers", "max_commands", "cycles_per_command"):
+        for name in ("seeds", "workers", "max_commands"):
             check.integer(name, getattr(self, name), minimum=1)
+        check.integer("cycles_per_command", self.cycles_per_command, minimum=1, maximum=1_000_000)
         check.integer("first_seed", self.first_seed, minimum=0)
         check.size_budget("seeds", self.seeds * len(CONDITIONS) * len(CONTROLLERS), budget=1e6, what="runs")
         check.choice("wind", self.wind, ("measured", "uniform"))
@@ -101,7 +102,7 @@ class ReproduceSettings:
         rectangle(width, height)
         check.positive("reach_radius_m", self.reach_radius_m, "m")
         check.positive("camera_rate_hz", self.camera_rate_hz, "Hz")
-        check.size_budget("camera_rate_hz", self.camera_rate_hz * self.cycles_per_command, budget=1e6, what="frames per command")
+        check.size_budget("camera_rate_hz", check.product(self.camera_rate_hz, self.cycles_per_command), budget=1e6, what="frames per command")
         check.instance("imperfections", self.imperfections, Imperfections, "a tripedal.Imperfections")
         check.instance("robot", self.robot, Robot, "a tripedal.Robot")
         if self.options is not None:

@@ -171,7 +171,7 @@ class Wind:
         allowed = "an array of numbers, shape (n, 2) [m/s]"
         if isinstance(self.gust_velocity, (str, bytes, dict)) or self.gust_velocity is None:
             raise InvalidParameterError.of("gust_velocity", self.gust_velocity, allowed)
-        check.size_budget("gust_velocity", np.size(self.gust_velocity))
+        check.size_budget("gust_velocity", 2 * check.size_of(self.gust_velocity))
         try:
             gust = np.asarray(self.gust_velocity, dtype=float)
         except (TypeError, ValueError, OverflowError):
@@ -369,35 +369,31 @@ def simulate(
     return simulate_batch(robot, gaits=gait, t_end=t_end, t_eval=t_eval, rtol=rtol, atol=atol, state0=state0, wind=wind, options=options)[0]
 
 
-def _broadcast(name: str, value: Any, n: int, scalar_types: tuple[type, ...]) -> list[Any]:
-    if value is None or isinstance(value, scalar_types):
+#: Most runs one batch may hold (each becomes a problem dict before any run starts).
+MAX_RUNS = 10_000_000
+
+
+def _per_run(name: str, value: Any, kinds: tuple[type, ...], allowed: str) -> Optional[list[Any]]:
+    """``value`` as one entry per run if it is a list or tuple (checked entry by entry), None if
+    it is one value for all runs (checked later, where it is used)."""
+    if not isinstance(value, (list, tuple, np.ndarray)) or (isinstance(value, np.ndarray) and value.ndim == 0):
+        return None
+    check.size_budget(name, len(value), budget=MAX_RUNS, what="runs")
+    if len(value) == 0:
+        raise InvalidParameterError.of(name, value, f"{allowed}, or a non-empty sequence of them, one per run")
+    entries = list(value)
+    for entry in entries:
+        if not isinstance(entry, kinds):
+            raise InvalidParameterError.of(name, value, f"{allowed}, or a sequence of them, one per run")
+    return entries
+
+
+def _broadcast(name: str, entries: Optional[list[Any]], value: Any, n: int) -> list[Any]:
+    if entries is None:
         return [value] * n
-    values = list(value)
-    if len(values) != n:
-        raise InvalidParameterError.of(name, f"{len(values)} entries", f"1 or {n} entries")
-    return values
-
-
-def _count(name: str, value: Any) -> Optional[int]:
-    """The number of runs ``value`` gives if it is a sequence (at least one), else None."""
-    if isinstance(value, (list, tuple, np.ndarray)):
-        if isinstance(value, np.ndarray) and value.ndim == 0:
-            return None
-        if len(value) == 0:
-            raise InvalidParameterError.of(name, value, "one value or a non-empty sequence of them, one per run")
-        return len(value)
-    return None
-
-
-def _size(t_eval: Any) -> int:
-    """Number of output times ``t_eval`` asks for (0 for None or a malformed value, which
-    :func:`_t_eval` then reports)."""
-    if t_eval is None or isinstance(t_eval, (str, bytes, dict)):
-        return 0
-    size = getattr(t_eval, "size", None)
-    if isinstance(size, int):
-        return size
-    return len(t_eval) if hasattr(t_eval, "__len__") else 0
+    if len(entries) != n:
+        raise InvalidParameterError.of(name, f"{len(entries)} entries", f"1 or {n} entries")
+    return entries
 
 
 def simulate_batch(
@@ -419,7 +415,11 @@ def simulate_batch(
     the output rows of all runs together must fit the memory budget (``ELEMENT_BUDGET`` floats).
     """
     opts = _options(options, rtol, atol)
-    lengths = [c for c in (_count("robots", robots), _count("gaits", gaits), _count("wind", wind), _count("t_end", t_end)) if c is not None]
+    robots_p = _per_run("robots", robots, (Robot,), "a tripedal.Robot")
+    gaits_p = _per_run("gaits", gaits, (Gait,), "a tripedal.Gait")
+    winds_p = _per_run("wind", wind, (Wind, type(None)), "a tripedal.Wind or None")
+    t_end_p = _per_run("t_end", t_end, (int, float, np.integer, np.floating), "a number [s]")
+    lengths = [len(p) for p in (robots_p, gaits_p, winds_p, t_end_p) if p is not None]
     s0: Optional[np.ndarray] = None
     if state0 is not None:
         if isinstance(state0, (str, bytes, dict)):
@@ -430,21 +430,21 @@ def simulate_batch(
             raise InvalidParameterError.of("state0", state0, "6 numbers (x, y, vx, vy, xi, omega [SI]) or one row of them per run") from None
         if s0.ndim == 2:
             lengths.append(s0.shape[0])
-    per_run_t_eval = isinstance(t_eval, (list, tuple)) and len(t_eval) > 0 and np.ndim(t_eval[0]) == 1
+    per_run_t_eval = isinstance(t_eval, (list, tuple)) and len(t_eval) > 0 and not isinstance(t_eval[0], (str, bytes)) and np.ndim(t_eval[0]) == 1
     if per_run_t_eval:
         lengths.append(len(t_eval))
     n = max(lengths) if lengths else 1
-    robots_l = _broadcast("robots", robots, n, (Robot,))
-    gaits_l = _broadcast("gaits", gaits, n, (Gait,))
-    winds_l = _broadcast("wind", wind, n, (Wind,))
-    t_end_l = _broadcast("t_end", t_end, n, (int, float, np.integer, np.floating, str, bytes, dict, type(None)))
+    robots_l = _broadcast("robots", robots_p, robots, n)
+    gaits_l = _broadcast("gaits", gaits_p, gaits, n)
+    winds_l = _broadcast("wind", winds_p, wind, n)
+    t_end_l = _broadcast("t_end", t_end_p, t_end, n)
     t_eval_l = list(t_eval) if per_run_t_eval else [t_eval] * n
     if len(t_eval_l) != n:
         raise InvalidParameterError.of("t_eval", f"{len(t_eval_l)} arrays", f"1 or {n} arrays")
     s0_l: list[Any] = [None] * n if s0 is None else (list(s0) if s0.ndim == 2 else [s0] * n)
     if len(s0_l) != n:
         raise InvalidParameterError.of("state0", f"{len(s0_l)} rows", f"1 or {n} rows")
-    rows = sum(_size(tv) for tv in t_eval_l)
+    rows = sum(check.size_of(tv) for tv in t_eval_l if tv is not None)
     check.size_budget("t_eval", rows * _ROW_VALUES, what="output values (runs x output times x 16)")
     problems = [_problem(r, g, te, tv, s, w) for r, g, te, tv, s, w in zip(robots_l, gaits_l, t_end_l, t_eval_l, s0_l, winds_l)]
     return [Trajectory(**raw) for raw in _core.simulate_many(problems, opts._as_core())]

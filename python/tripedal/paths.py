@@ -36,7 +36,7 @@ class WaypointPath:
         allowed = "an array of finite numbers, shape (n, 2) with n >= 1 [m]"
         if isinstance(self.targets, (str, bytes, dict)) or self.targets is None:
             raise InvalidParameterError.of("targets", self.targets, allowed)
-        check.size_budget("targets", np.size(self.targets))
+        check.size_budget("targets", 2 * check.size_of(self.targets))
         try:
             arr = np.array(self.targets, dtype=float)
         except (TypeError, ValueError, OverflowError):
@@ -228,17 +228,17 @@ def path_from_spec(spec: str) -> WaypointPath:
     try:
         numbers = [float(v) for v in arg.split(",")] if arg and kind in ("rectangle", "sine") else []
     except ValueError:
-        raise InvalidParameterError(f"path {spec!r}: {arg!r} is not a comma-separated list of numbers [m]") from None
+        raise InvalidParameterError.of("path", spec, f"{kind}:NUMBERS with a comma-separated list of numbers [m]") from None
     if kind == "rectangle":
         if numbers and len(numbers) != 2:
-            raise InvalidParameterError(f"path {spec!r}: allowed is rectangle:WIDTH,HEIGHT [m]")
+            raise InvalidParameterError.of("path", spec, "rectangle:WIDTH,HEIGHT [m]")
         return rectangle(*numbers)
     if kind == "sine":
         if numbers and len(numbers) != 3:
-            raise InvalidParameterError(f"path {spec!r}: allowed is sine:LENGTH,AMPLITUDE,WAVELENGTH [m]")
+            raise InvalidParameterError.of("path", spec, "sine:LENGTH,AMPLITUDE,WAVELENGTH [m]")
         return sine(*numbers)
     if kind == "text":
         return text(arg)
     if spec.lower().endswith(".csv"):
         return load_csv(spec)
-    raise InvalidParameterError(f"path {spec!r} is not allowed: rectangle[:W,H], sine[:L,A,WL], text:WORD or a .csv file")
+    raise InvalidParameterError.of("path", repr(spec), "rectangle[:W,H], sine[:L,A,WL], text:WORD or a .csv file")

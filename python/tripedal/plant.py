@@ -168,12 +168,12 @@ class SimulatedPlant:
             check.instance("wind", wind, WindField, "a tripedal.WindField or None")
         if options is not None:
             check.instance("options", options, SolverOptions, "a tripedal.SolverOptions or None")
-        self.cycles_per_command = check.integer("cycles_per_command", cycles_per_command, minimum=1)
+        self.cycles_per_command = check.integer("cycles_per_command", cycles_per_command, minimum=1, maximum=1_000_000)
         self.frequency = check.positive("frequency", frequency, "Hz")
         self.command_period = self.cycles_per_command / self.frequency
         rate = check.positive("camera_rate", camera_rate, "Hz")
         # Each frame is an output row of the simulation and a sample kept by the controller.
-        check.size_budget("camera_rate", rate * self.command_period, budget=1e6, what="frames per command")
+        check.size_budget("camera_rate", check.product(rate, self.command_period), budget=1e6, what="frames per command")
         self._n_frames = round(rate * self.command_period)
         if self._n_frames < 1:
             raise InvalidParameterError.of(

@@ -39,6 +39,7 @@ def _angles(name: str, value: Any) -> np.ndarray:
     """``value`` [deg] (a number or an array of numbers) as a float array of its own shape."""
     if isinstance(value, (str, bytes, dict)) or value is None:
         raise InvalidParameterError.of(name, value, "a number or an array of numbers [deg]")
+    check.size_budget(name, check.size_of(value))
     try:
         return np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -104,14 +105,20 @@ class GaitMap:
             if n_mono < len(th) and np.any(t > hi):
                 raise InvalidParameterError(
                     f"the gait map is not monotone beyond theta = {hi:.3f} deg (alpha = {self.alphas_deg[n_mono - 1]} deg): "
-                    f"cannot invert it at theta_deg = {_short(t.tolist())}"
+                    f"cannot invert it at theta_deg = {_short(t)}",
+                    "theta_deg",
+                    _short(t),
+                    f"angles up to {hi:.3f} deg, where M_avg still rises",
                 )
             t = np.clip(t, lo, hi)
         elif np.any(t < lo) or np.any(t > hi):
             if n_mono < len(th) and np.all(t >= lo):
                 raise InvalidParameterError(
                     f"the gait map is not monotone beyond theta = {hi:.3f} deg (alpha = {self.alphas_deg[n_mono - 1]} deg): "
-                    f"cannot invert it at theta_deg = {_short(t.tolist())}"
+                    f"cannot invert it at theta_deg = {_short(t)}",
+                    "theta_deg",
+                    _short(t),
+                    f"angles up to {hi:.3f} deg, where M_avg still rises",
                 )
             raise InvalidParameterError.of("theta_deg", theta_deg, f"angles the map covers, [{lo:.4f}, {hi:.4f}] deg")
         out: np.ndarray = np.interp(t, th[:n_mono], self.alphas_deg[:n_mono])

@@ -17,7 +17,7 @@ import numpy as np
 
 from .. import _validation as check
 from .._json import jsonable
-from ..exceptions import InvalidParameterError
+from ..exceptions import InvalidParameterError, _short
 from ..gaits import omnidirectional
 from ..model import Gait, Robot, SolverOptions
 from .io import PathLike, load_fields, maps_equal, options_dict, save_map
@@ -245,8 +245,8 @@ def build_monte_carlo_map(
     for i in range(int(n_samples)):
         try:
             robots.append(robot.replace(**{name: float(values[name][i]) for name in UNCERTAIN_FIELDS}))
-        except ValueError as e:
-            raise InvalidParameterError(f"Monte-Carlo sample {i} has invalid parameters: {e}") from None
+        except InvalidParameterError as e:
+            raise InvalidParameterError(f"Monte-Carlo sample {i} has invalid parameters: {e}", "uncertainty", _short(e.value), e.allowed) from None
     gaits = []
     for i in range(int(n_samples)):
         for a in alphas:
@@ -254,8 +254,8 @@ def build_monte_carlo_map(
             amps = tuple(float(b + e) for b, e in zip(base, errors[i]))
             try:
                 gaits.append(Gait(amps, frequency=frequency))  # type: ignore[arg-type]
-            except ValueError as e:
-                raise InvalidParameterError(f"Monte-Carlo sample {i}, alpha {a} deg: {e}") from None
+            except InvalidParameterError as e:
+                raise InvalidParameterError(f"Monte-Carlo sample {i}, alpha {a} deg: {e}", "uncertainty", _short(e.value), e.allowed) from None
     run_robots = [r for r in robots for _ in alphas]
     states, status, _ = run_cycles(run_robots, gaits, n_cycles, options, progress, executor, chunk_size, "Monte-Carlo map")
     shape = (int(n_samples), len(alphas))
