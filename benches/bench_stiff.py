@@ -1,4 +1,4 @@
-"""Benchmark of issue 6: one 10 s problem through every integrator, in one process and one run.
+"""Benchmark of the stiff-aware integrators: one 10 s problem through every integrator, in one process and one run.
 
 Problem: gait (10, 30, -30) deg at 1 Hz, default robot, mu 0.85, from rest, t in [0, 10] s,
 rtol 1e-8, atol 1e-10, friction eps 1e-4 m/s (and 1e-5, 1e-6 for the scaling).

@@ -1,4 +1,4 @@
-"""Issue 6: eps-convergence table of the translation angle and timing of the default gait map.
+"""Eps-convergence table of the translation angle and timing of the default gait map.
 
 Translation angle (the gait map's definition): per-cycle displacement angle relative to the heading
 at the cycle's start, averaged over cycles 3..10, for gait (alpha, 30, -30) deg at 1 Hz from rest.

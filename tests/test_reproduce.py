@@ -38,7 +38,7 @@ def test_runs_are_deterministic_per_seed_whatever_the_thread_count(result: Repro
     assert again.delta_m == before.delta_m
 
 
-def test_json_follows_the_issue_schema(result: Reproduction, tmp_path: FilePath) -> None:
+def test_json_has_settings_seeds_conditions_and_the_paper(result: Reproduction, tmp_path: FilePath) -> None:
     data = json.loads(result.write_json(tmp_path / "r.json").read_text())
     assert set(data) >= {"settings", "seeds", "conditions", "paper"}
     assert data["seeds"] == 2 and data["settings"]["seeds"] == 2

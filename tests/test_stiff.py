@@ -1,4 +1,4 @@
-"""The stiff-aware integrator (issue 6): rodas5p against rk45 and an independent SciPy reference,
+"""The stiff-aware integrator: rodas5p against rk45 and an independent SciPy reference,
 the "auto" choice, counters, statuses, option validation and the CLI flag."""
 
 from __future__ import annotations
