@@ -39,55 +39,30 @@ _FLAG_FOR = {
 }
 
 
-def _number(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: a finite number")
-    return value
+def _number_type(check_value: Callable[[str, Any], Any], what: str) -> Callable[[str], Any]:
+    """An argparse type: ``text`` parsed as a number (``int`` if ``what`` says integer) and
+    checked by one of the shared helpers, whose words become argparse's message."""
+
+    def parse(text: str) -> Any:
+        try:
+            value: Any = int(text) if what == "integer" else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {'an integer' if what == 'integer' else 'a number'}") from None
+        try:
+            return check_value("value", value)
+        except InvalidParameterError as e:
+            raise argparse.ArgumentTypeError(f"{text!r} is not allowed: {e.allowed}") from None
+
+    parse.__name__ = what
+    return parse
 
 
-def finite_float(text: str) -> float:
-    """An argparse type: a finite number."""
-    return _number(text)
-
-
-def positive_float(text: str) -> float:
-    """An argparse type: a finite number > 0."""
-    value = _number(text)
-    if not value > 0.0:
-        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: a finite number > 0")
-    return value
-
-
-def non_negative_float(text: str) -> float:
-    """An argparse type: a finite number >= 0."""
-    value = _number(text)
-    if not value >= 0.0:
-        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: a finite number >= 0")
-    return value
-
-
-def _integer(text: str, minimum: int) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < minimum:
-        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: an integer >= {minimum}")
-    return value
-
-
-def positive_int(text: str) -> int:
-    """An argparse type: an integer >= 1."""
-    return _integer(text, 1)
-
-
-def non_negative_int(text: str) -> int:
-    """An argparse type: an integer >= 0."""
-    return _integer(text, 0)
+#: argparse types: a finite number, one > 0, one >= 0, an integer >= 1, an integer >= 0.
+finite_float = _number_type(check.finite, "finite number")
+positive_float = _number_type(check.positive, "positive number")
+non_negative_float = _number_type(check.non_negative, "non-negative number")
+positive_int = _number_type(lambda name, v: check.integer(name, v, minimum=1), "integer")
+non_negative_int = _number_type(lambda name, v: check.integer(name, v, minimum=0), "integer")
 
 
 def parse_floats(text: str, n: Optional[int] = None) -> list[float]:

@@ -54,8 +54,8 @@ def estimate_mu(
     check.instance("gait_map", gait_map, GaitMap)
     a = check_alphas("alphas_deg", alphas_deg)
     t = check.array_1d("thetas_deg", thetas_deg, "deg")
-    if t.shape != a.shape:
-        raise InvalidParameterError.of("thetas_deg", thetas_deg, f"{a.size} finite angles [deg], one per alpha")
+    if t.shape != a.shape or np.any(np.abs(t) > 360.0):
+        raise InvalidParameterError.of("thetas_deg", thetas_deg, f"{a.size} finite angles within +-360 deg, one per alpha")
     n_grid = check.integer("grid_points", grid_points, minimum=2)
     check.size_budget("grid_points", n_grid * a.size)
     if len(gait_map.mus) < 2:

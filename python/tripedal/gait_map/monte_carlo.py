@@ -240,6 +240,7 @@ def build_monte_carlo_map(
         np.random.SeedSequence(seed)
     except (TypeError, ValueError):
         raise InvalidParameterError.of("seed", seed, "an integer >= 0 or a sequence of them (numpy.random.SeedSequence)") from None
+    check.size_budget("n_samples", check.product(n_samples, len(alphas), n_cycles + 1, 6), what="values (samples x alphas x (n_cycles + 1) x 6)")
     values, errors = _draw(uncertainty, robot, seed, int(n_samples))
     robots = []
     for i in range(int(n_samples)):
