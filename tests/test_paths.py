@@ -1,6 +1,6 @@
 """Paths: builders, the CSV reader and the errors for bad targets."""
 
-from pathlib import Path as FilePath
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -29,7 +29,7 @@ def test_bad_targets_are_named(targets: object, words: str) -> None:
         WaypointPath(np.asarray(targets, dtype=float))
 
 
-def test_csv_with_header_comments_and_blank_lines(tmp_path: FilePath) -> None:
+def test_csv_with_header_comments_and_blank_lines(tmp_path: Path) -> None:
     f = tmp_path / "p.csv"
     f.write_text("x_m,y_m\n# a comment\n0.1, 0.0\n\n0.1,0.05  # trailing\n")
     np.testing.assert_allclose(load_csv(f).targets, [[0.1, 0.0], [0.1, 0.05]])
@@ -45,7 +45,7 @@ def test_csv_with_header_comments_and_blank_lines(tmp_path: FilePath) -> None:
         ("0.1,0.0\n0.1,0.0\n", "same point"),
     ],
 )
-def test_bad_csv_is_an_error_naming_the_file_and_line(tmp_path: FilePath, content: str, words: str) -> None:
+def test_bad_csv_is_an_error_naming_the_file_and_line(tmp_path: Path, content: str, words: str) -> None:
     f = tmp_path / "bad.csv"
     f.write_text(content)
     with pytest.raises(DataFileError, match=words) as err:
@@ -53,18 +53,18 @@ def test_bad_csv_is_an_error_naming_the_file_and_line(tmp_path: FilePath, conten
     assert isinstance(err.value, OSError) and err.value.filename == str(f)
 
 
-def test_missing_csv_is_an_error(tmp_path: FilePath) -> None:
+def test_missing_csv_is_an_error(tmp_path: Path) -> None:
     with pytest.raises(DataFileError, match="cannot be read"):
         load_csv(tmp_path / "absent.csv")
 
 
-def test_a_byte_order_mark_does_not_cost_the_first_waypoint(tmp_path: FilePath) -> None:
+def test_a_byte_order_mark_does_not_cost_the_first_waypoint(tmp_path: Path) -> None:
     f = tmp_path / "bom.csv"
     f.write_bytes("0.05,0.0\n0.05,0.05\n".encode("utf-8-sig"))
     np.testing.assert_allclose(load_csv(f).targets, [[0.05, 0.0], [0.05, 0.05]])
 
 
-def test_a_first_line_with_digits_is_data_not_a_header(tmp_path: FilePath) -> None:
+def test_a_first_line_with_digits_is_data_not_a_header(tmp_path: Path) -> None:
     f = tmp_path / "typo.csv"
     f.write_text("0.05,0.0m\n0.05,0.05\n")
     with pytest.raises(DataFileError, match=r"line 1: 0.05,0.0m is not two numbers"):

@@ -6,7 +6,7 @@ One small reproduction (2 seeds, 12 runs on 2 threads) is shared by all tests of
 from __future__ import annotations
 
 import json
-from pathlib import Path as FilePath
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -38,7 +38,7 @@ def test_runs_are_deterministic_per_seed_whatever_the_thread_count(result: Repro
     assert again.delta_m == before.delta_m
 
 
-def test_json_has_settings_seeds_conditions_and_the_paper(result: Reproduction, tmp_path: FilePath) -> None:
+def test_json_has_settings_seeds_conditions_and_the_paper(result: Reproduction, tmp_path: Path) -> None:
     data = json.loads(result.write_json(tmp_path / "r.json").read_text())
     assert set(data) >= {"settings", "seeds", "conditions", "paper"}
     assert data["seeds"] == 2 and data["settings"]["seeds"] == 2
@@ -61,7 +61,7 @@ def test_table_sets_the_simulation_beside_the_paper(result: Reproduction) -> Non
     assert f"{result.summary('no_flow', 'pi')['delta_m']:.2f}" in table
 
 
-def test_figure_is_written(result: Reproduction, tmp_path: FilePath) -> None:
+def test_figure_is_written(result: Reproduction, tmp_path: Path) -> None:
     out = result.figure(tmp_path / "fig5.png")
     assert out.stat().st_size > 20_000
 

@@ -34,7 +34,7 @@ import csv
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path as FilePath
+from pathlib import Path
 from typing import Any, Callable, Optional, Union
 
 import numpy as np
@@ -70,19 +70,39 @@ def default_selector() -> Selector:
 def line_error(position: Sequence[float], line_start: Sequence[float], line_end: Sequence[float]) -> float:
     """Signed perpendicular distance [m] from ``position`` to the line from ``line_start`` to
     ``line_end`` (all [m], shape (2,)): positive to the right of the direction of travel."""
-    px, py = float(position[0]) - float(line_start[0]), float(position[1]) - float(line_start[1])
-    dx, dy = float(line_end[0]) - float(line_start[0]), float(line_end[1]) - float(line_start[1])
+    x, y = check.pair("position", position, "m")
+    x0, y0 = check.pair("line_start", line_start, "m")
+    x1, y1 = check.pair("line_end", line_end, "m")
+    px, py = x - x0, y - y0
+    dx, dy = x1 - x0, y1 - y0
     norm = math.hypot(dx, dy)
     if norm == 0.0:
         return 0.0
     return (px * dy - py * dx) / norm
 
 
+def _points(name: str, value: Any, minimum: int) -> np.ndarray:
+    """``value`` as points [m], shape (n, 2), n >= ``minimum``."""
+    allowed = f"an array of finite points, shape (n, 2) with n >= {minimum} [m]"
+    if isinstance(value, (str, bytes, dict)) or value is None:
+        raise InvalidParameterError.of(name, value, allowed)
+    check.size_budget(name, 2 * check.size_of(value))
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidParameterError.of(name, value, allowed) from None
+    if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < minimum or not np.all(np.isfinite(arr)):
+        raise InvalidParameterError.of(name, value, allowed)
+    return arr
+
+
 def path_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
     """Distance [m] from each of ``points`` [m], shape (n, 2), to the nearest point of the
     polyline through ``polyline`` [m], shape (m, 2), m >= 2; shape (n,)."""
-    p = np.asarray(points, dtype=float).reshape(-1, 1, 2)
-    a, b = polyline[:-1].reshape(1, -1, 2), polyline[1:].reshape(1, -1, 2)
+    p = _points("points", points, 1).reshape(-1, 1, 2)
+    line = _points("polyline", polyline, 2)
+    check.size_budget("points x polyline", check.product(len(p), len(line), 2))
+    a, b = line[:-1].reshape(1, -1, 2), line[1:].reshape(1, -1, 2)
     ab = b - a
     denom = np.maximum((ab**2).sum(axis=2), 1e-300)
     u = np.clip(((p - a) * ab).sum(axis=2) / denom, 0.0, 1.0)
@@ -198,6 +218,10 @@ class Controller:
         """One decision from the measured ``pose`` towards ``target`` [m], shape (2,), on the
         segment that starts at ``line_start`` [m]; ``segment`` is the target's index (a change
         is a target switch) and ``period`` [s] the command period ``Ts``."""
+        check.instance("pose", pose, CameraSample, "a tripedal.CameraSample")
+        check.pair("target", target, "m")
+        check.integer("segment", segment, minimum=0)
+        period = check.positive("period", period, "s")
         bearing = math.degrees(math.atan2(float(target[1]) - pose.y, float(target[0]) - pose.x))
         theta_d = wrap_deg(bearing - math.degrees(pose.xi))
         e = line_error((pose.x, pose.y), line_start, target)
@@ -303,7 +327,7 @@ class FollowResult:
         """The nominal path [m], shape (len(path) + 1, 2): the start, then the targets."""
         return np.vstack([np.asarray(self.start).reshape(1, 2), self.path.targets])
 
-    def write_csv(self, file: Union[str, FilePath]) -> FilePath:
+    def write_csv(self, file: Union[str, Path]) -> Path:
         """Writes the per-command log (one row per command, SI units, angles in degrees) to
         ``file`` (.csv); a file that cannot be written raises DataFileError."""
         file = check.output_path("file", file, (".csv",))

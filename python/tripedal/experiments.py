@@ -15,7 +15,7 @@ import math
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from pathlib import Path as FilePath
+from pathlib import Path
 from typing import Any, Callable, Optional, Union
 
 import numpy as np
@@ -278,7 +278,7 @@ class Reproduction:
             }
         )
 
-    def write_json(self, file: Union[str, FilePath]) -> FilePath:
+    def write_json(self, file: Union[str, Path]) -> Path:
         """Writes :meth:`to_json` to ``file`` (.json; NaN and inf as null); a file that cannot be
         written raises DataFileError."""
         path = check.output_path("file", file, (".json",))
@@ -321,7 +321,7 @@ class Reproduction:
         s = self.settings
         return max(1, round(s.camera_rate_hz * s.cycles_per_command))
 
-    def figure(self, file: Union[str, FilePath], highlight_seed: Optional[int] = None) -> FilePath:
+    def figure(self, file: Union[str, Path], highlight_seed: Optional[int] = None) -> Path:
         """Fig. 5: 2 x 3 panels (rows: no PI, with PI; columns: no flow, 0 deg, 25 deg flow)
         of the measured poses at the command boundaries of every seed (one also at every camera
         frame, which shows the back-and-forth within each cycle) against the nominal rectangle."""

@@ -221,9 +221,10 @@ class SimulatedPlant:
 
     def gait(self, amplitudes_deg: Sequence[float]) -> Gait:
         """The gait the servos actually run for commanded ``amplitudes_deg`` [deg], shape (3,)."""
+        commanded = check.triple("amplitudes_deg", amplitudes_deg, "deg")
         w = 2.0 * math.pi * self.frequency
         d = self.drawn
-        amps = tuple(float(a) * g / math.sqrt(1.0 + (w * tau) ** 2) for a, g, tau in zip(amplitudes_deg, d.gains, d.lag_s))
+        amps = tuple(float(a) * g / math.sqrt(1.0 + (w * tau) ** 2) for a, g, tau in zip(commanded, d.gains, d.lag_s))
         phases = tuple(-math.degrees(math.atan(w * tau)) for tau in d.lag_s)
         return Gait(amplitudes_deg=amps, frequency=self.frequency, phases_deg=phases, offsets_deg=d.offsets_deg)  # type: ignore[arg-type]
 

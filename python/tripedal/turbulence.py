@@ -127,6 +127,9 @@ class WindProcess:
     def wind(self, t0: float, duration: float) -> Optional[Wind]:
         """The wind for a command running from ``t0`` for ``duration`` [s], with its gust
         table in the command's own time (0 at ``t0``); None when calm."""
+        t0 = check.non_negative("t0", t0, "s")
+        duration = check.non_negative("duration", duration, "s")
+        check.size_budget("duration", check.product(duration + t0, 1.0 / self.field.sample_dt_s), what="gust samples")
         f = self.field
         if f.is_calm:
             return None

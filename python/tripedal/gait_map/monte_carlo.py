@@ -170,6 +170,8 @@ class MonteCarloGaitMap:
 
     def band(self, low: float, high: float) -> tuple[np.ndarray, np.ndarray]:
         """The band between percentiles ``low`` and ``high`` [%] of theta [deg], each (n_alpha,)."""
+        low = check.in_range("low", low, 0.0, 100.0, "%")
+        high = check.in_range("high", high, low, 100.0, "%")
         lo, hi = np.nanpercentile(self.theta_samples_deg, [low, high], axis=0)
         return lo, hi
 
