@@ -26,6 +26,7 @@ __all__ = [
     "array_1d",
     "choice",
     "finite",
+    "float_array",
     "in_range",
     "instance",
     "integer",
@@ -216,6 +217,19 @@ def size_budget(name: str, n_values: float, budget: float = ELEMENT_BUDGET, what
         )
 
 
+def float_array(name: str, value: Any, allowed: str, values_per_entry: int = 1, budget: float = ELEMENT_BUDGET) -> np.ndarray:
+    """``value`` (a number, list, tuple or array) as a float64 array of its own shape; its size
+    (``values_per_entry`` per top-level entry) is checked against ``budget`` before it is
+    converted. Anything else raises InvalidParameterError with ``allowed``."""
+    if isinstance(value, (str, bytes, dict)) or value is None:
+        raise _invalid(name, value, allowed)
+    size_budget(name, values_per_entry * size_of(value), budget)
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise _invalid(name, value, allowed) from None
+
+
 def array_1d(
     name: str,
     value: Any,
@@ -228,13 +242,7 @@ def array_1d(
     """A 1-D float64 array (from a list, tuple, array or scalar) of at least ``min_size`` values,
     finite unless ``check_finite`` is False, and at most ``budget`` values."""
     allowed = f"a 1-D array of {'finite ' if check_finite else ''}numbers{_unit(unit)}" + (f", at least {min_size}" if min_size else "")
-    if isinstance(value, (str, bytes, dict)) or value is None:
-        raise _invalid(name, value, allowed)
-    size_budget(name, size_of(value), budget)
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError, OverflowError):
-        raise _invalid(name, value, allowed) from None
+    arr = float_array(name, value, allowed, budget=budget)
     if arr.ndim == 0:
         arr = arr.reshape(1)
     if arr.ndim != 1 or arr.size < min_size or (check_finite and not np.all(np.isfinite(arr))):

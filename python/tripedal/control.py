@@ -84,13 +84,7 @@ def line_error(position: Sequence[float], line_start: Sequence[float], line_end:
 def _points(name: str, value: Any, minimum: int) -> np.ndarray:
     """``value`` as points [m], shape (n, 2), n >= ``minimum``."""
     allowed = f"an array of finite points, shape (n, 2) with n >= {minimum} [m]"
-    if isinstance(value, (str, bytes, dict)) or value is None:
-        raise InvalidParameterError.of(name, value, allowed)
-    check.size_budget(name, 2 * check.size_of(value))
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError, OverflowError):
-        raise InvalidParameterError.of(name, value, allowed) from None
+    arr = check.float_array(name, value, allowed, values_per_entry=2)
     if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < minimum or not np.all(np.isfinite(arr)):
         raise InvalidParameterError.of(name, value, allowed)
     return arr

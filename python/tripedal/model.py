@@ -169,13 +169,7 @@ class Wind:
         object.__setattr__(self, "gradient", check.pair("gradient", self.gradient, "1/m"))
         object.__setattr__(self, "gust_times", check.array_1d("gust_times", self.gust_times, "s", check_finite=False))
         allowed = "an array of numbers, shape (n, 2) [m/s]"
-        if isinstance(self.gust_velocity, (str, bytes, dict)) or self.gust_velocity is None:
-            raise InvalidParameterError.of("gust_velocity", self.gust_velocity, allowed)
-        check.size_budget("gust_velocity", 2 * check.size_of(self.gust_velocity))
-        try:
-            gust = np.asarray(self.gust_velocity, dtype=float)
-        except (TypeError, ValueError, OverflowError):
-            raise InvalidParameterError.of("gust_velocity", self.gust_velocity, allowed) from None
+        gust = check.float_array("gust_velocity", self.gust_velocity, allowed, values_per_entry=2)
         if gust.size == 0:
             gust = gust.reshape(0, 2)
         if gust.ndim != 2 or gust.shape[1] != 2:

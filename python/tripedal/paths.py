@@ -34,13 +34,7 @@ class WaypointPath:
         if not isinstance(self.name, str):
             raise InvalidParameterError.of("name", self.name, "a string")
         allowed = "an array of finite numbers, shape (n, 2) with n >= 1 [m]"
-        if isinstance(self.targets, (str, bytes, dict)) or self.targets is None:
-            raise InvalidParameterError.of("targets", self.targets, allowed)
-        check.size_budget("targets", 2 * check.size_of(self.targets))
-        try:
-            arr = np.array(self.targets, dtype=float)
-        except (TypeError, ValueError, OverflowError):
-            raise InvalidParameterError.of("targets", self.targets, allowed) from None
+        arr = check.float_array("targets", self.targets, allowed, values_per_entry=2).copy()
         if arr.ndim != 2 or arr.shape[1] != 2:
             raise InvalidParameterError(
                 f"path {self.name!r}: targets have shape {arr.shape}: allowed is (n, 2) [m]", "targets", str(arr.shape), allowed

@@ -35,17 +35,6 @@ __all__ = ["DEFAULT_MAP_FILE", "GaitMap", "build_gait_map", "default_gait_map", 
 DEFAULT_MAP_FILE = "default_gait_map.npz"
 
 
-def _angles(name: str, value: Any) -> np.ndarray:
-    """``value`` [deg] (a number or an array of numbers) as a float array of its own shape."""
-    if isinstance(value, (str, bytes, dict)) or value is None:
-        raise InvalidParameterError.of(name, value, "a number or an array of numbers [deg]")
-    check.size_budget(name, check.size_of(value))
-    try:
-        return np.asarray(value, dtype=float)
-    except (TypeError, ValueError, OverflowError):
-        raise InvalidParameterError.of(name, value, "a number or an array of numbers [deg]") from None
-
-
 @dataclass(frozen=True, eq=False)
 class GaitMap:
     """A gait map M: direction of travel theta [deg] of ``[alpha, a, -a]`` versus alpha [deg].
@@ -78,7 +67,7 @@ class GaitMap:
     def theta_for(self, alpha_deg: Any) -> np.ndarray:
         """M_avg at ``alpha_deg`` [deg] (scalar or array), linear interpolation [deg]; raises
         outside the map's alpha range."""
-        a = _angles("alpha_deg", alpha_deg)
+        a = check.float_array("alpha_deg", alpha_deg, "a number or an array of numbers [deg]")
         lo, hi = float(self.alphas_deg[0]), float(self.alphas_deg[-1])
         if not np.all(np.isfinite(a)) or np.any(a < lo) or np.any(a > hi):
             raise InvalidParameterError.of("alpha_deg", alpha_deg, f"angles the map covers, [{lo}, {hi}] deg")
@@ -92,7 +81,7 @@ class GaitMap:
         angle (raises otherwise). Angles outside the map's range raise, unless ``clip``, which
         saturates them at the first/last alpha (for angles in [0, 60] deg, the zone's range).
         """
-        t = _angles("theta_deg", theta_deg)
+        t = check.float_array("theta_deg", theta_deg, "a number or an array of numbers [deg]")
         if not np.all(np.isfinite(t)):
             raise InvalidParameterError.of("theta_deg", theta_deg, "finite angles [deg]")
         th = self.theta_avg_deg
@@ -103,26 +92,24 @@ class GaitMap:
             if np.any(t < min(lo, 0.0)) or np.any(t > max(hi, 60.0)):
                 raise InvalidParameterError.of("theta_deg", theta_deg, "angles in [0, 60] deg when clipping")
             if n_mono < len(th) and np.any(t > hi):
-                raise InvalidParameterError(
-                    f"the gait map is not monotone beyond theta = {hi:.3f} deg (alpha = {self.alphas_deg[n_mono - 1]} deg): "
-                    f"cannot invert it at theta_deg = {_short(t)}",
-                    "theta_deg",
-                    _short(t),
-                    f"angles up to {hi:.3f} deg, where M_avg still rises",
-                )
+                raise self._not_monotone(t, n_mono)
             t = np.clip(t, lo, hi)
         elif np.any(t < lo) or np.any(t > hi):
             if n_mono < len(th) and np.all(t >= lo):
-                raise InvalidParameterError(
-                    f"the gait map is not monotone beyond theta = {hi:.3f} deg (alpha = {self.alphas_deg[n_mono - 1]} deg): "
-                    f"cannot invert it at theta_deg = {_short(t)}",
-                    "theta_deg",
-                    _short(t),
-                    f"angles up to {hi:.3f} deg, where M_avg still rises",
-                )
+                raise self._not_monotone(t, n_mono)
             raise InvalidParameterError.of("theta_deg", theta_deg, f"angles the map covers, [{lo:.4f}, {hi:.4f}] deg")
         out: np.ndarray = np.interp(t, th[:n_mono], self.alphas_deg[:n_mono])
         return out
+
+    def _not_monotone(self, theta_deg: np.ndarray, n_mono: int) -> InvalidParameterError:
+        hi = float(self.theta_avg_deg[n_mono - 1])
+        return InvalidParameterError(
+            f"the gait map is not monotone beyond theta = {hi:.3f} deg (alpha = {self.alphas_deg[n_mono - 1]} deg): "
+            f"cannot invert it at theta_deg = {_short(theta_deg)}",
+            "theta_deg",
+            _short(theta_deg),
+            f"angles up to {hi:.3f} deg, where M_avg still rises",
+        )
 
     def for_mu(self, mu_index: int) -> GaitMap:
         """The single-mu map M for ``mus[mu_index]`` (its M_avg is that mu's curve)."""
