@@ -308,7 +308,8 @@ def _problem(robot: Robot, gait: Gait, t_end: Any, t_eval: Any, state0: Any, win
     t_end_s = check.real("t_end", t_end, "s")
     times = _t_eval(t_eval)
     cycles = t_end_s * gait.frequency
-    if times is None and not (cycles <= EVERY_STEP_CYCLES):
+    # A non-finite t_end is the core's to refuse, in its own words.
+    if times is None and math.isfinite(t_end_s) and not (cycles <= EVERY_STEP_CYCLES):
         raise InvalidParameterError(
             f"t_end = {t_end_s:g} s is {cycles:.3g} cycles at {gait.frequency:g} Hz with every step output (t_eval=None): "
             f"allowed are at most {EVERY_STEP_CYCLES} cycles; give t_eval for longer runs",
@@ -416,12 +417,7 @@ def simulate_batch(
     lengths = [len(p) for p in (robots_p, gaits_p, winds_p, t_end_p) if p is not None]
     s0: Optional[np.ndarray] = None
     if state0 is not None:
-        if isinstance(state0, (str, bytes, dict)):
-            raise InvalidParameterError.of("state0", state0, "6 numbers (x, y, vx, vy, xi, omega [SI]) or one row of them per run")
-        try:
-            s0 = np.asarray(state0, dtype=float)
-        except (TypeError, ValueError, OverflowError):
-            raise InvalidParameterError.of("state0", state0, "6 numbers (x, y, vx, vy, xi, omega [SI]) or one row of them per run") from None
+        s0 = check.float_array("state0", state0, "6 numbers (x, y, vx, vy, xi, omega [SI]) or one row of them per run", values_per_entry=6)
         if s0.ndim == 2:
             lengths.append(s0.shape[0])
     per_run_t_eval = isinstance(t_eval, (list, tuple)) and len(t_eval) > 0 and not isinstance(t_eval[0], (str, bytes)) and np.ndim(t_eval[0]) == 1
