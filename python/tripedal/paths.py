@@ -9,9 +9,10 @@ relative to a start at the origin.
 from __future__ import annotations
 
 import math
+import os
+import pathlib
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Union
 
 import numpy as np
@@ -88,16 +89,16 @@ def polyline(points: Sequence[Sequence[float]], name: str = "polyline") -> Waypo
     return WaypointPath(np.zeros((0, 2)) if empty else points, name=name)  # type: ignore[arg-type]
 
 
-def load_csv(file: Union[str, Path]) -> WaypointPath:
+def load_csv(file: Union[str, pathlib.Path]) -> WaypointPath:
     """Reads targets [m] from a CSV file: one ``x,y`` pair per line (``;`` also separates).
 
     Blank lines and ``#`` comments are skipped, a UTF-8 byte-order mark is ignored, and the
     first non-blank line is taken as a header only if it holds no digit (``x_m,y_m``); any
     other line that is not two finite numbers raises DataFileError naming the file and line.
     """
-    if not isinstance(file, (str, Path)) or str(file) == "":
+    if not isinstance(file, (str, os.PathLike)) or str(file) == "":
         raise InvalidParameterError.of("file", file, "a CSV file name (str or pathlib.Path)")
-    path = Path(file)
+    path = pathlib.Path(file)
     try:
         text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError:
