@@ -9,6 +9,9 @@ from pathlib import Path
 
 import pytest
 
+import tripedal.control
+import tripedal.experiments
+import tripedal.gait_map
 from tripedal import InvalidParameterError, SolverOptions, cli
 from tripedal.virtual_robot import VirtualFaults
 
@@ -67,7 +70,13 @@ def test_a_missing_output_directory_is_refused_before_the_work(
     argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     ran: list[str] = []
-    monkeypatch.setattr(cli, "simulate", lambda *a, **k: ran.append("simulate"))
+    for module, name in [
+        (cli, "simulate"),
+        (tripedal.gait_map, "build_gait_map"),
+        (tripedal.control, "follow_path"),
+        (tripedal.experiments, "reproduce"),
+    ]:
+        monkeypatch.setattr(module, name, lambda *a, _name=name, **k: ran.append(_name))
     missing = str(tmp_path / "no such dir")
     assert cli.main([arg.format(missing=missing) for arg in argv]) == 2
     assert not ran

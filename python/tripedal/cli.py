@@ -17,7 +17,7 @@ from .exceptions import DataFileError, IntegrationError, InvalidParameterError
 from .model import METHODS, Gait, Robot, SolverOptions, Trajectory, Wind, simulate
 from .plotting import FIGURE_SUFFIXES
 
-#: Python parameter names that a subcommand's flags set under another name (flag dest first).
+#: Python parameter name -> dest of the flag that sets it, where the two differ (for error messages).
 _FLAG_FOR = {
     "amplitudes_deg": "amplitudes",
     "phases_deg": "phases",
