@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import typing
 from collections.abc import Sequence
@@ -13,6 +12,17 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from . import _validation as check
+from ._argtypes import (
+    finite_float,
+    non_negative_float,
+    non_negative_int,
+    parse_alphas,
+    parse_floats,
+    positive_float,
+    positive_floats,
+    positive_int,
+    triple,
+)
 from .exceptions import DataFileError, IntegrationError, InvalidParameterError
 from .model import METHODS, Gait, Robot, SolverOptions, Trajectory, Wind, simulate
 from .plotting import FIGURE_SUFFIXES
@@ -37,59 +47,6 @@ _FLAG_FOR = {
     "camera_rate_hz": "camera_rate",
     "reach_radius_m": "reach_radius",
 }
-
-
-def _number_type(check_value: Callable[[str, Any], Any], what: str) -> Callable[[str], Any]:
-    """An argparse type: ``text`` parsed as a number (``int`` if ``what`` says integer) and
-    checked by one of the shared helpers, whose words become argparse's message."""
-
-    def parse(text: str) -> Any:
-        try:
-            value: Any = int(text) if what == "integer" else float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not {'an integer' if what == 'integer' else 'a number'}") from None
-        try:
-            return check_value("value", value)
-        except InvalidParameterError as e:
-            raise argparse.ArgumentTypeError(f"{text!r} is not allowed: {e.allowed}") from None
-
-    parse.__name__ = what
-    return parse
-
-
-#: argparse types: a finite number, one > 0, one >= 0, an integer >= 1, an integer >= 0.
-finite_float = _number_type(check.finite, "finite number")
-positive_float = _number_type(check.positive, "positive number")
-non_negative_float = _number_type(check.non_negative, "non-negative number")
-positive_int = _number_type(lambda name, v: check.integer(name, v, minimum=1), "integer")
-non_negative_int = _number_type(lambda name, v: check.integer(name, v, minimum=0), "integer")
-
-
-def parse_floats(text: str, n: Optional[int] = None) -> list[float]:
-    """Parses ``"a,b,c"`` into finite floats; ``n`` demands exactly that many."""
-    try:
-        values = [float(v) for v in text.replace(";", ",").split(",") if v.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from None
-    if not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: finite numbers")
-    if n is not None and len(values) != n:
-        raise argparse.ArgumentTypeError(f"{text!r} has {len(values)} numbers, expected {n}")
-    if not values:
-        raise argparse.ArgumentTypeError(f"{text!r} has no numbers")
-    return values
-
-
-def positive_floats(text: str) -> list[float]:
-    """An argparse type: ``"a,b,c"``, each a finite number > 0."""
-    values = parse_floats(text)
-    if not all(v > 0.0 for v in values):
-        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: numbers > 0")
-    return values
-
-
-def triple(text: str) -> list[float]:
-    return parse_floats(text, 3)
 
 
 def add_robot_arguments(p: argparse.ArgumentParser) -> None:
@@ -197,30 +154,6 @@ def cmd_simulate(a: argparse.Namespace) -> int:
         save(ax, plot)
         print(f"wrote {plot}")
     return 0 if traj.success else 1
-
-
-#: Most amplitudes ``--alphas`` may list (each is one simulation per mu).
-MAX_ALPHAS = 100_000
-
-
-def parse_alphas(text: str) -> list[float]:
-    """``"0:30:1"`` (start:stop:step, stop included) or ``"0,10,20"`` [deg]; at most
-    ``MAX_ALPHAS`` values, counted before any is made."""
-    if ":" in text:
-        try:
-            parts = [float(v) for v in text.split(":")]
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not start:stop[:step] in degrees") from None
-        if len(parts) not in (2, 3) or not all(math.isfinite(v) for v in parts) or (len(parts) == 3 and parts[2] <= 0):
-            raise argparse.ArgumentTypeError(f"{text!r}: allowed is start:stop[:step] of finite numbers with step > 0")
-        start, stop, step = parts[0], parts[1], parts[2] if len(parts) == 3 else 1.0
-        count = math.floor((stop - start) / step + 0.5) + 1
-        if count > MAX_ALPHAS:
-            raise argparse.ArgumentTypeError(f"{text!r} gives {count:.3g} amplitudes: allowed are at most {MAX_ALPHAS}")
-        if count < 1:
-            raise argparse.ArgumentTypeError(f"{text!r} gives no amplitudes: allowed is start <= stop")
-        return [float(v) for v in np.arange(start, stop + step / 2, step)]
-    return parse_floats(text)
 
 
 def cmd_gait_map(a: argparse.Namespace) -> int:
