@@ -70,11 +70,13 @@ def default_selector() -> Selector:
 def line_error(position: Sequence[float], line_start: Sequence[float], line_end: Sequence[float]) -> float:
     """Signed perpendicular distance [m] from ``position`` to the line from ``line_start`` to
     ``line_end`` (all [m], shape (2,)): positive to the right of the direction of travel."""
-    x, y = check.pair("position", position, "m")
-    x0, y0 = check.pair("line_start", line_start, "m")
-    x1, y1 = check.pair("line_end", line_end, "m")
-    px, py = x - x0, y - y0
-    dx, dy = x1 - x0, y1 - y0
+    return _line_error(check.pair("position", position, "m"), check.pair("line_start", line_start, "m"), check.pair("line_end", line_end, "m"))
+
+
+def _line_error(position: Sequence[float], line_start: Sequence[float], line_end: Sequence[float]) -> float:
+    # Unchecked: the loop calls it at every camera sample with points it built itself.
+    px, py = float(position[0]) - float(line_start[0]), float(position[1]) - float(line_start[1])
+    dx, dy = float(line_end[0]) - float(line_start[0]), float(line_end[1]) - float(line_start[1])
     norm = math.hypot(dx, dy)
     if norm == 0.0:
         return 0.0
@@ -218,7 +220,7 @@ class Controller:
         period = check.positive("period", period, "s")
         bearing = math.degrees(math.atan2(float(target[1]) - pose.y, float(target[0]) - pose.x))
         theta_d = wrap_deg(bearing - math.degrees(pose.xi))
-        e = line_error((pose.x, pose.y), line_start, target)
+        e = _line_error((pose.x, pose.y), line_start, target)
         if self._segment is not None and segment != self._segment and self.integral_at_switch == "reset":
             self._integral = 0.0
         self._segment = segment
@@ -409,7 +411,7 @@ def follow_path(
             i += 1
         samples.append(s)
         sample_target.append(i)
-        errors.append(line_error((s.x, s.y), line[0], line[1]))
+        errors.append(_line_error((s.x, s.y), line[0], line[1]))
         if on_sample is not None:
             on_sample(s)
 
