@@ -9,7 +9,7 @@ import pytest
 
 from tripedal import Gait, InvalidParameterError, Robot, simulate
 from tripedal.control import Controller, follow_path
-from tripedal.paths import Path
+from tripedal.paths import WaypointPath
 from tripedal.plant import PIXY_M_PER_PX, Imperfections, PlantError, SimulatedPlant
 from tripedal.turbulence import FAN_EDGE_SPEED, FAR_EDGE_SPEED, WindField
 
@@ -59,7 +59,7 @@ def test_camera_sees_the_geometric_centre_on_the_pixel_grid() -> None:
     p = SimulatedPlant(robot, imperfections=imp, start_pose=(0.0123, 0.0456, 0.3))
     s = p.observe()
     # The centre of mass sits at the drawn offset from the centre the camera reports ...
-    t, states = p.truth
+    _t, states = p.truth
     c, si = math.cos(0.3), math.sin(0.3)
     assert states[0, 0] - (c * 0.004 + si * 0.002) == pytest.approx(0.0123)
     # ... and the camera reports it to within half a pixel, at a pixel centre.
@@ -85,7 +85,7 @@ def test_leaving_the_camera_view_is_a_plant_error_and_the_loop_keeps_the_samples
     with pytest.raises(PlantError, match="left the camera's view"):
         for _ in range(5):
             p.execute((30.0, -30.0, 0.0))  # towards limb 3, at 240 deg
-    r = follow_path(plant(), Path(np.array([[-0.2, 0.0]])), Controller.basic(), max_commands=20)
+    r = follow_path(plant(), WaypointPath(np.array([[-0.2, 0.0]])), Controller.basic(), max_commands=20)
     assert r.status == "plant_error" and "left the camera's view" in r.message and len(r.samples) > 5
 
 

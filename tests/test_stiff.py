@@ -1,4 +1,4 @@
-"""The stiff-aware integrator (issue 6): rodas5p against rk45 and an independent SciPy reference,
+"""The stiff-aware integrator: rodas5p against rk45 and an independent SciPy reference,
 the "auto" choice, counters, statuses, option validation and the CLI flag."""
 
 from __future__ import annotations
@@ -106,7 +106,7 @@ def test_rodas5p_reports_max_steps_with_partial_trajectory() -> None:
 
 @pytest.mark.parametrize("bad", ["lsoda", "", "RK 45", 3])
 def test_bad_method_is_rejected_naming_the_choices(bad: object) -> None:
-    with pytest.raises(tp.InvalidParameterError, match="method.*rodas5p"):
+    with pytest.raises(tp.InvalidParameterError, match=r"method.*rodas5p"):
         tp.SolverOptions(method=bad)  # type: ignore[arg-type]
 
 

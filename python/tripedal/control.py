@@ -34,17 +34,17 @@ import csv
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path as FilePath
-from typing import TYPE_CHECKING, Callable, Optional, Union
+from pathlib import Path
+from typing import Any, Callable, Optional, Union
 
 import numpy as np
 
-from .model import InvalidParameterError
-from .paths import Path
-from .plant import CameraSample, Plant, PlantError
-
-if TYPE_CHECKING:
-    from .gait_map import GaitMap
+from . import _validation as check
+from .exceptions import DataFileError, InvalidParameterError, PlantError, _short
+from .gaits import wrap_deg
+from .paths import WaypointPath
+from .plant import CameraSample, Plant
+from .selection import Selector, map_selector
 
 __all__ = [
     "CommandRecord",
@@ -59,30 +59,7 @@ __all__ = [
     "path_distance",
 ]
 
-#: Gait selection: desired direction [deg, body frame] -> limb amplitudes [deg], shape (3,).
-Selector = Callable[[float], tuple[float, float, float]]
-
 _M_PER_CM = 0.01
-
-
-def map_selector(gait_map: Optional[GaitMap] = None, tolerance_deg: float = 1.0) -> Selector:
-    """Gait selection ``tripedal.gaits.select_amplitudes`` with ``gait_map`` (default the
-    shipped map), checked first: the map's M_avg must rise monotonically from 0 to within
-    ``tolerance_deg`` [deg] of 60 deg, the edge of a zone, else no gait reaches the directions
-    in between and InvalidParameterError says which."""
-    from .gait_map import default_gait_map
-    from .gaits import select_amplitudes
-
-    gm = gait_map if gait_map is not None else default_gait_map()
-    th = np.asarray(gm.theta_avg_deg, dtype=float)
-    rising = np.diff(th) > 0.0
-    top = float(th[len(th) - 1 if rising.all() else int(np.argmin(rising))])
-    if abs(float(th[0])) > tolerance_deg or top < 60.0 - tolerance_deg:
-        raise InvalidParameterError(
-            f"gait map reaches directions {float(th[0]):.2f} to {top:.2f} deg from the alpha-limb: a commanded direction "
-            f"needs 0 to 60 deg (within {tolerance_deg} deg), so gaits between {top:.2f} and 60 deg in every zone cannot be selected"
-        )
-    return lambda theta_deg: select_amplitudes(theta_deg, gm)
 
 
 def default_selector() -> Selector:
@@ -93,6 +70,11 @@ def default_selector() -> Selector:
 def line_error(position: Sequence[float], line_start: Sequence[float], line_end: Sequence[float]) -> float:
     """Signed perpendicular distance [m] from ``position`` to the line from ``line_start`` to
     ``line_end`` (all [m], shape (2,)): positive to the right of the direction of travel."""
+    return _line_error(check.pair("position", position, "m"), check.pair("line_start", line_start, "m"), check.pair("line_end", line_end, "m"))
+
+
+def _line_error(position: Sequence[float], line_start: Sequence[float], line_end: Sequence[float]) -> float:
+    # Unchecked: the loop calls it at every camera sample with points it built itself.
     px, py = float(position[0]) - float(line_start[0]), float(position[1]) - float(line_start[1])
     dx, dy = float(line_end[0]) - float(line_start[0]), float(line_end[1]) - float(line_start[1])
     norm = math.hypot(dx, dy)
@@ -101,20 +83,28 @@ def line_error(position: Sequence[float], line_start: Sequence[float], line_end:
     return (px * dy - py * dx) / norm
 
 
+def _points(name: str, value: Any, minimum: int) -> np.ndarray:
+    """``value`` as points [m], shape (n, 2), n >= ``minimum``."""
+    allowed = f"an array of finite points, shape (n, 2) with n >= {minimum} [m]"
+    arr = check.float_array(name, value, allowed, values_per_entry=2)
+    if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < minimum or not np.all(np.isfinite(arr)):
+        raise InvalidParameterError.of(name, value, allowed)
+    return arr
+
+
 def path_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
     """Distance [m] from each of ``points`` [m], shape (n, 2), to the nearest point of the
     polyline through ``polyline`` [m], shape (m, 2), m >= 2; shape (n,)."""
-    p = np.asarray(points, dtype=float).reshape(-1, 1, 2)
-    a, b = polyline[:-1].reshape(1, -1, 2), polyline[1:].reshape(1, -1, 2)
+    p = _points("points", points, 1).reshape(-1, 1, 2)
+    line = _points("polyline", polyline, 2)
+    check.size_budget("points x polyline", check.product(len(p), len(line), 2))
+    a, b = line[:-1].reshape(1, -1, 2), line[1:].reshape(1, -1, 2)
     ab = b - a
     denom = np.maximum((ab**2).sum(axis=2), 1e-300)
     u = np.clip(((p - a) * ab).sum(axis=2) / denom, 0.0, 1.0)
     d = p - (a + u[..., None] * ab)
-    return np.sqrt((d**2).sum(axis=2)).min(axis=1)
-
-
-def _wrap_deg(angle: float) -> float:
-    return angle % 360.0
+    out: np.ndarray = np.sqrt((d**2).sum(axis=2)).min(axis=1)
+    return out
 
 
 @dataclass(frozen=True)
@@ -153,18 +143,15 @@ class Controller:
     _segment: Optional[int] = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
-        for name in ("kp_deg_per_cm", "ki_deg_per_cm", "integral_limit_deg"):
-            v = float(getattr(self, name))
-            if not (math.isfinite(v) and v >= 0):
-                raise InvalidParameterError(f"{name} = {v!r} is not allowed: a finite number >= 0")
-            setattr(self, name, v)
-        self.max_correction_deg = float(self.max_correction_deg)
-        if not (0.0 <= self.max_correction_deg <= 180.0):
-            raise InvalidParameterError(f"max_correction_deg = {self.max_correction_deg!r} is not allowed: 0 to 180 deg")
-        if self.integral_at_switch not in ("reset", "keep"):
-            raise InvalidParameterError(f"integral_at_switch = {self.integral_at_switch!r} is not allowed: 'reset' or 'keep'")
+        self.kp_deg_per_cm = check.non_negative("kp_deg_per_cm", self.kp_deg_per_cm, "deg/cm")
+        self.ki_deg_per_cm = check.non_negative("ki_deg_per_cm", self.ki_deg_per_cm, "deg/(cm s)")
+        self.integral_limit_deg = check.non_negative("integral_limit_deg", self.integral_limit_deg, "deg")
+        self.max_correction_deg = check.in_range("max_correction_deg", self.max_correction_deg, 0.0, 180.0, "deg")
+        self.integral_at_switch = check.choice("integral_at_switch", self.integral_at_switch, ("reset", "keep"))
         if self.select is None:
             self.select = default_selector()
+        elif not callable(self.select):
+            raise InvalidParameterError.of("select", self.select, "a function theta_deg -> three amplitudes [deg], or None (the shipped map)")
 
     @classmethod
     def basic(cls, select: Optional[Selector] = None) -> Controller:
@@ -172,13 +159,14 @@ class Controller:
         return cls(kp_deg_per_cm=0.0, ki_deg_per_cm=0.0, select=select)
 
     @classmethod
-    def pi(cls, kp_deg_per_cm: float = 15.0, ki_deg_per_cm: float = 1.0, select: Optional[Selector] = None, **settings: object) -> Controller:
-        """The paper's PI controller (15 deg/cm, 1 deg/(cm s)); ``settings`` are the other fields."""
-        return cls(kp_deg_per_cm=kp_deg_per_cm, ki_deg_per_cm=ki_deg_per_cm, select=select, **settings)  # type: ignore[arg-type]
-
-    @property
-    def is_basic(self) -> bool:
-        return self.kp_deg_per_cm == 0.0 and self.ki_deg_per_cm == 0.0
+    def pi(cls, kp_deg_per_cm: float = 15.0, ki_deg_per_cm: float = 1.0, select: Optional[Selector] = None, **settings: Any) -> Controller:
+        """The paper's PI controller (15 deg/cm, 1 deg/(cm s)); ``settings`` are the other
+        fields (``integral_limit_deg``, ``max_correction_deg``, ``integral_at_switch``)."""
+        allowed = ("integral_limit_deg", "max_correction_deg", "integral_at_switch")
+        for name in settings:
+            if name not in allowed:
+                raise InvalidParameterError.of(name, settings[name], "not a setting of Controller.pi: allowed are " + ", ".join(allowed))
+        return cls(kp_deg_per_cm=kp_deg_per_cm, ki_deg_per_cm=ki_deg_per_cm, select=select, **settings)
 
     @property
     def integral_m_s(self) -> float:
@@ -195,28 +183,44 @@ class Controller:
         within the servo's +-90 deg, else InvalidParameterError naming the direction."""
         assert self.select is not None
         try:
-            a = tuple(float(v) for v in self.select(theta_deg))
+            raw = self.select(theta_deg)
         except InvalidParameterError as e:
-            raise InvalidParameterError(f"gait selection cannot reach commanded direction {theta_deg:.2f} deg: {e}") from None
-        if len(a) != 3 or not all(math.isfinite(v) and abs(v) <= 90.0 for v in a):
             raise InvalidParameterError(
-                f"gait selection for commanded direction {theta_deg:.2f} deg returned {a!r}: allowed are three finite amplitudes within +-90 deg"
+                f"gait selection cannot reach commanded direction {theta_deg:.2f} deg: {e}", e.name or "select", e.value, e.allowed
+            ) from None
+        try:
+            a = check.triple("amplitudes_deg", raw, "deg")
+        except InvalidParameterError:
+            a = (math.nan, math.nan, math.nan)
+        if not all(abs(v) <= 90.0 for v in a):
+            raise InvalidParameterError(
+                f"gait selection for commanded direction {theta_deg:.2f} deg returned {_short(raw)}: "
+                "allowed are three finite amplitudes within +-90 deg",
+                "select",
+                _short(raw),
+                "three finite amplitudes within +-90 deg",
             )
-        return a  # type: ignore[return-value]
+        return a
 
     def check_directions(self, step_deg: float = 5.0) -> None:
         """Raises InvalidParameterError unless gait selection reaches every direction on a
         ``step_deg`` [deg] grid over [0, 360)."""
-        for theta in np.arange(0.0, 360.0, step_deg):
+        step = check.positive("step_deg", step_deg, "deg")
+        check.size_budget("step_deg", 360.0 / step, budget=1e6, what="directions")
+        for theta in np.arange(0.0, 360.0, step):
             self.amplitudes(float(theta))
 
     def step(self, pose: CameraSample, line_start: Sequence[float], target: Sequence[float], segment: int, period: float) -> ControlStep:
         """One decision from the measured ``pose`` towards ``target`` [m], shape (2,), on the
         segment that starts at ``line_start`` [m]; ``segment`` is the target's index (a change
         is a target switch) and ``period`` [s] the command period ``Ts``."""
+        check.instance("pose", pose, CameraSample, "a tripedal.CameraSample")
+        check.pair("target", target, "m")
+        check.integer("segment", segment, minimum=0)
+        period = check.positive("period", period, "s")
         bearing = math.degrees(math.atan2(float(target[1]) - pose.y, float(target[0]) - pose.x))
-        theta_d = _wrap_deg(bearing - math.degrees(pose.xi))
-        e = line_error((pose.x, pose.y), line_start, target)
+        theta_d = wrap_deg(bearing - math.degrees(pose.xi))
+        e = _line_error((pose.x, pose.y), line_start, target)
         if self._segment is not None and segment != self._segment and self.integral_at_switch == "reset":
             self._integral = 0.0
         self._segment = segment
@@ -226,7 +230,7 @@ class Controller:
             self._integral = min(max(self._integral, -bound), bound)
         correction = (self.kp_deg_per_cm * e + self.ki_deg_per_cm * self._integral) / _M_PER_CM
         correction = min(max(correction, -self.max_correction_deg), self.max_correction_deg)
-        theta_pi = _wrap_deg(theta_d + correction)
+        theta_pi = wrap_deg(theta_d + correction)
         return ControlStep(theta_d, e, self._integral, correction, theta_pi, self.amplitudes(theta_pi))
 
 
@@ -287,7 +291,7 @@ class FollowResult:
 
     status: str
     message: str
-    path: Path
+    path: WaypointPath
     start: tuple[float, float]
     reach_radius: float
     samples: np.ndarray
@@ -319,10 +323,15 @@ class FollowResult:
         """The nominal path [m], shape (len(path) + 1, 2): the start, then the targets."""
         return np.vstack([np.asarray(self.start).reshape(1, 2), self.path.targets])
 
-    def write_csv(self, file: Union[str, FilePath]) -> FilePath:
-        """Writes the per-command log (one row per command, SI units, angles in degrees)."""
-        file = FilePath(file)
-        with file.open("w", newline="") as fh:
+    def write_csv(self, file: Union[str, Path]) -> Path:
+        """Writes the per-command log (one row per command, SI units, angles in degrees) to
+        ``file`` (.csv); a file that cannot be written raises DataFileError."""
+        file = check.output_path("file", file, (".csv",))
+        try:
+            fh = file.open("w", newline="")
+        except OSError as e:
+            raise DataFileError(file, f"cannot be written ({e.strerror or e})") from None
+        with fh:
             w = csv.writer(fh)
             w.writerow(_LOG_HEADER)
             for c in self.commands:
@@ -350,7 +359,7 @@ class FollowResult:
 
 def follow_path(
     plant: Plant,
-    path: Path,
+    path: WaypointPath,
     controller: Controller,
     *,
     max_commands: int = 200,
@@ -368,16 +377,16 @@ def follow_path(
     :class:`~tripedal.plant.PlantError` or Ctrl-C ends the run early with everything measured so
     far in the result.
     """
-    if not isinstance(path, Path):
-        raise InvalidParameterError(f"path must be a tripedal.paths.Path, not {type(path).__name__}")
-    if isinstance(max_commands, bool) or not isinstance(max_commands, (int, np.integer)) or max_commands < 1:
-        raise InvalidParameterError(f"max_commands = {max_commands!r} is not allowed: an integer >= 1")
-    reach_radius = float(reach_radius)
-    if not (math.isfinite(reach_radius) and reach_radius > 0):
-        raise InvalidParameterError(f"reach_radius = {reach_radius!r} is not allowed: a finite number > 0 [m]")
-    period = float(plant.command_period)
-    if not (math.isfinite(period) and period > 0):
-        raise InvalidParameterError(f"plant.command_period = {period!r} is not allowed: a finite number > 0 [s]")
+    if not all(callable(getattr(plant, m, None)) for m in ("observe", "execute")) or not hasattr(plant, "command_period"):
+        raise InvalidParameterError.of("plant", plant, "a tripedal.plant.Plant (observe(), execute(amplitudes_deg), command_period)")
+    check.instance("path", path, WaypointPath, "a tripedal.paths.WaypointPath")
+    check.instance("controller", controller, Controller, "a tripedal.Controller")
+    max_commands = check.integer("max_commands", max_commands, minimum=1)
+    reach_radius = check.positive("reach_radius", reach_radius, "m")
+    period = check.positive("plant.command_period", plant.command_period, "s")
+    for name, callback in (("on_command", on_command), ("on_sample", on_sample)):
+        if callback is not None and not callable(callback):
+            raise InvalidParameterError.of(name, callback, "a function or None")
     controller.check_directions()
     controller.reset()
 
@@ -402,7 +411,7 @@ def follow_path(
             i += 1
         samples.append(s)
         sample_target.append(i)
-        errors.append(line_error((s.x, s.y), line[0], line[1]))
+        errors.append(_line_error((s.x, s.y), line[0], line[1]))
         if on_sample is not None:
             on_sample(s)
 

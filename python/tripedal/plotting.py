@@ -7,10 +7,22 @@ from typing import TYPE_CHECKING, Any, Optional, Union
 
 import numpy as np
 
+from . import _validation as check
+from .exceptions import DataFileError
+
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
     from .model import Trajectory
+
+
+#: File endings matplotlib writes without extra packages.
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".eps", ".ps", ".jpg", ".jpeg", ".tif", ".tiff", ".webp")
+
+
+def figure_path(name: str, path: Any) -> Path:
+    """``path`` checked as a figure to write (see :func:`tripedal._validation.output_path`)."""
+    return check.output_path(name, path, FIGURE_SUFFIXES)
 
 
 def _pyplot() -> Any:
@@ -27,7 +39,8 @@ def new_axes(*, figsize: tuple[float, float] = (5.0, 5.0)) -> Axes:
     """A fresh figure with one axes."""
     plt = _pyplot()
     _, ax = plt.subplots(figsize=figsize)
-    return ax
+    axes: Axes = ax
+    return axes
 
 
 def plot_path(traj: Trajectory, ax: Optional[Axes] = None, *, label: str = "centre of mass", arrows: int = 10) -> Axes:
@@ -60,11 +73,16 @@ def plot_path(traj: Trajectory, ax: Optional[Axes] = None, *, label: str = "cent
 
 
 def save(ax: Axes, path: Union[str, Path], *, dpi: int = 150) -> Path:
-    """Saves the figure of ``ax`` to ``path`` and closes it."""
+    """Saves the figure of ``ax`` to ``path`` and closes it; a file that cannot be written
+    raises DataFileError."""
     plt = _pyplot()
-    path = Path(path)
-    fig = ax.figure
+    file = figure_path("path", path)
+    fig: Any = ax.figure  # a Figure: new_axes never makes subfigures
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+    try:
+        fig.savefig(file, dpi=dpi)
+    except OSError as e:
+        raise DataFileError(file, f"cannot be written ({e.strerror or e})") from None
+    finally:
+        plt.close(fig)
+    return file
