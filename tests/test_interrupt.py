@@ -16,7 +16,7 @@ pytestmark = pytest.mark.skipif(os.name != "posix", reason="SIGINT delivery to a
 
 # Long calls: each would run for minutes. The child prints READY right before the call.
 CALLS = {
-    "simulate": "tp.simulate(tp.Robot(), tp.Gait((10, 30, -30)), 1e4, options=tp.SolverOptions(method='rk45'))",
+    "simulate": "tp.simulate(tp.Robot(), tp.Gait((10, 30, -30)), 1e4, t_eval=[0.0], options=tp.SolverOptions(method='rk45'))",
     "simulate_batch": "tp.simulate_batch(tp.Robot(), [tp.Gait((a, 30, -30)) for a in range(64)], 2e3, t_eval=[0.0])",
 }
 
