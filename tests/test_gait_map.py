@@ -322,3 +322,38 @@ def test_progress_bar_on_request_and_off_with_false(capsys: pytest.CaptureFixtur
     build_gait_map(progress=False, **args)
     build_gait_map(**args)  # default: only after 2 s, and this build is shorter
     assert capsys.readouterr().err == ""
+
+
+# ---------------------------------------------------------------- steady state
+
+
+def test_steady_state_map_equals_the_full_average_and_runs_fewer_cycles() -> None:
+    kw = dict(mus=(0.33, 0.87), alphas_deg=[0.0, 7.0, 19.0, 30.0], n_cycles=10, transient_cycles=2, progress=False)
+    full = build_gait_map(steady_state=None, **kw)
+    short = build_gait_map(**kw)
+    assert np.all(full.cycles_simulated == 10)
+    assert np.all(short.cycles_simulated < 10) and short.steady_state == dataclasses.asdict(tp.SteadyState())
+    # Stopped where consecutive cycles agreed to 1e-6 m and 1e-3 deg: the average over cycles
+    # 3..10 agrees with the full run's to the same order.
+    np.testing.assert_allclose(short.theta_deg, full.theta_deg, atol=1e-3)
+    np.testing.assert_allclose(short.step_length_m, full.step_length_m, atol=5e-6)
+    assert short.nfev.sum() < 0.6 * full.nfev.sum()
+
+
+def test_a_tolerance_below_the_solver_noise_falls_back_to_the_full_run() -> None:
+    kw = dict(mus=(0.87,), alphas_deg=[10.0], n_cycles=5, transient_cycles=2, progress=False)
+    strict = build_gait_map(steady_state=tp.SteadyState(distance_tol_m=1e-14, angle_tol_deg=1e-12), **kw)
+    full = build_gait_map(steady_state=None, **kw)
+    assert strict.cycles_simulated[0, 0] == 5
+    np.testing.assert_array_equal(strict.cycle_theta_deg, full.cycle_theta_deg)
+
+
+def test_periodic_continuation_repeats_the_last_cycles_measures() -> None:
+    from tripedal.gait_map.runner import continue_periodically, cycle_measures
+
+    traj = tp.simulate(tp.Robot(), tp.Gait((12.0, 30.0, -30.0)), 4.0, t_eval=np.arange(5.0))
+    extended = continue_periodically(traj.state, 9)
+    theta, step, turn = cycle_measures(extended)
+    np.testing.assert_array_equal(extended[:5], traj.state)
+    for m in (theta, step, turn):
+        np.testing.assert_allclose(m[4:], m[3], rtol=1e-12, atol=1e-12)

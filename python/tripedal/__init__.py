@@ -20,7 +20,7 @@ from .gait_map import (
 )
 from .gaits import amplitudes_for, omnidirectional, rotation, translation, zone_for
 from .hardware import HardwarePlant, HardwareSettings
-from .model import STATE_COLUMNS, Gait, Robot, SolverOptions, Trajectory, Wind, simulate, simulate_batch
+from .model import STATE_COLUMNS, Gait, Robot, SolverOptions, SteadyState, Trajectory, Wind, simulate, simulate_batch
 from .paths import WaypointPath
 from .plant import CameraSample, Imperfections, Plant, SimulatedPlant
 from .selection import omnidirectional_accuracy, select_amplitudes, select_gait
@@ -51,6 +51,7 @@ __all__ = [
     "Robot",
     "SimulatedPlant",
     "SolverOptions",
+    "SteadyState",
     "Trajectory",
     "Uncertainty",
     "Uniform",

@@ -19,7 +19,7 @@ from . import _validation as check
 from .exceptions import IntegrationError, InvalidParameterError
 
 if TYPE_CHECKING:  # the TypedDicts exist only in the stub _core.pyi
-    from ._core import GaitDict, OptionsDict, ProblemDict, RobotDict, WindDict
+    from ._core import GaitDict, OptionsDict, ProblemDict, RobotDict, SteadyStateDict, WindDict
 
 __all__ = [
     "METHODS",
@@ -29,6 +29,7 @@ __all__ = [
     "InvalidParameterError",
     "Robot",
     "SolverOptions",
+    "SteadyState",
     "Trajectory",
     "Wind",
     "simulate",
@@ -198,6 +199,38 @@ class Wind:
 
 
 @dataclass(frozen=True)
+class SteadyState:
+    """Ends a run at the first cycle boundary where its motion per actuation cycle repeats.
+
+    From the second cycle on, a gait's motion per cycle seen in the body frame at the cycle's
+    start repeats (a periodic steady state). A run given this setting stops at the first
+    boundary ``k / f`` with ``k >= min_cycles`` where the per-cycle displacement in that frame
+    changed by at most ``distance_tol_m`` [m] and the per-cycle heading change by at most
+    ``angle_tol_deg`` [deg] since the previous cycle; ``Trajectory.steady_cycles`` is then ``k``,
+    and every later cycle repeats the last one. Gait maps use it to stop each run early.
+    The defaults sit just above the cycle-to-cycle scatter that the default solver tolerance
+    (rtol 1e-6) leaves, about 5e-7 m and 5e-4 deg; tighten them with the tolerance (rtol 1e-8:
+    about 1e-8 m and 1e-5 deg), or a run never finds its steady state and runs every cycle.
+    """
+
+    distance_tol_m: float = 1e-6
+    angle_tol_deg: float = 1e-3
+    min_cycles: int = 3
+
+    def __post_init__(self) -> None:
+        check.positive("distance_tol_m", self.distance_tol_m, "m")
+        check.positive("angle_tol_deg", self.angle_tol_deg, "deg")
+        check.integer("min_cycles", self.min_cycles, minimum=2)
+
+    def _as_core(self) -> SteadyStateDict:
+        return {
+            "distance_tol": float(self.distance_tol_m),
+            "angle_tol": math.radians(self.angle_tol_deg),
+            "min_cycles": int(self.min_cycles),
+        }
+
+
+@dataclass(frozen=True)
 class SolverOptions:
     """Integrator settings.
 
@@ -307,7 +340,9 @@ def _t_eval(t_eval: Any) -> Optional[np.ndarray]:
     return np.ascontiguousarray(arr)
 
 
-def _problem(robot: Robot, gait: Gait, t_end: Any, t_eval: Any, state0: Any, wind: Optional[Wind]) -> ProblemDict:
+def _problem(
+    robot: Robot, gait: Gait, t_end: Any, t_eval: Any, state0: Any, wind: Optional[Wind], steady_state: Optional[SteadyState] = None
+) -> ProblemDict:
     check.instance("robot", robot, Robot, "a tripedal.Robot")
     check.instance("gait", gait, Gait, "a tripedal.Gait")
     if wind is not None:
@@ -331,6 +366,7 @@ def _problem(robot: Robot, gait: Gait, t_end: Any, t_eval: Any, state0: Any, win
         "state0": _state0(state0),
         "t_end": t_end_s,
         "t_eval": times,
+        "steady_state": None if steady_state is None else check.instance("steady_state", steady_state, SteadyState)._as_core(),
     }
 
 
@@ -408,6 +444,7 @@ def simulate_batch(
     state0: Any = None,
     wind: Union[Wind, Sequence[Optional[Wind]], None] = None,
     options: Optional[SolverOptions] = None,
+    steady_state: Optional[SteadyState] = None,
 ) -> list[Trajectory]:
     """Simulates many runs in parallel in Rust (all cores, GIL released).
 
@@ -415,6 +452,7 @@ def simulate_batch(
     value or one per run). ``t_eval`` [s] is one array for all runs or a list of arrays, one per
     run; ``state0`` is shape (6,) or (n, 6). Every input is checked before any run starts, and
     the output rows of all runs together must fit the memory budget (``ELEMENT_BUDGET`` floats).
+    ``steady_state`` (one for all runs) ends each run once its cycles repeat (see SteadyState).
     """
     opts = _options(options, rtol, atol)
     robots_p = _per_run("robots", robots, (Robot,), "a tripedal.Robot")
@@ -443,5 +481,5 @@ def simulate_batch(
         raise InvalidParameterError.of("state0", f"{len(s0_l)} rows", f"1 or {n} rows")
     rows = sum(check.size_of(tv) for tv in t_eval_l if tv is not None)
     check.size_budget("t_eval", rows * _ROW_VALUES, what="output values (runs x output times x 16)")
-    problems = [_problem(r, g, te, tv, s, w) for r, g, te, tv, s, w in zip(robots_l, gaits_l, t_end_l, t_eval_l, s0_l, winds_l)]
+    problems = [_problem(r, g, te, tv, s, w, steady_state) for r, g, te, tv, s, w in zip(robots_l, gaits_l, t_end_l, t_eval_l, s0_l, winds_l)]
     return [Trajectory(**raw) for raw in _core.simulate_many(problems, opts._as_core())]

@@ -20,7 +20,7 @@ from .exceptions import GaitMapBuildError, InvalidParameterError, _short
 from .gait_map import GaitMap, default_gait_map
 from .gait_map.runner import check_cycles, circular_mean_deg, cycle_measures, run_cycles
 from .gaits import Triple, amplitudes_for
-from .model import Gait, Robot, SolverOptions
+from .model import Gait, Robot, SolverOptions, SteadyState
 
 __all__ = ["DEFAULT_THETAS_DEG", "AccuracyReport", "Selector", "map_selector", "omnidirectional_accuracy", "select_amplitudes", "select_gait"]
 
@@ -113,7 +113,7 @@ def omnidirectional_accuracy(
     n_cycles, transient_cycles = check_cycles(n_cycles, transient_cycles)
     amps = np.array([select_amplitudes(float(c), gm) for c in cmd])
     gaits = [Gait((float(row[0]), float(row[1]), float(row[2])), frequency=gm.frequency) for row in amps]
-    states, status, _ = run_cycles([robot] * len(gaits), gaits, n_cycles, options, progress, executor, None, "accuracy sweep")
+    states, status, _, _ = run_cycles([robot] * len(gaits), gaits, n_cycles, options, progress, executor, None, "accuracy sweep", SteadyState())
     if np.any(status != 0):
         raise GaitMapBuildError(f"runs failed at theta_deg = {_short(cmd[status != 0].tolist())}", status)
     theta, step, _ = cycle_measures(states)

@@ -42,6 +42,7 @@ _ARRAYS: dict[str, dict[str, tuple[str, tuple[str, ...], bool]]] = {
         "step_length_m": ("f", ("n_mu", "n_alpha", "n_cycles"), True),
         "heading_change_deg": ("f", ("n_mu", "n_alpha", "n_cycles"), True),
         "nfev": ("i", ("n_mu", "n_alpha"), True),
+        "cycles_simulated": ("i", ("n_mu", "n_alpha"), True),
     },
     "MonteCarloGaitMap": {
         "alphas_deg": ("f", ("n_alpha",), True),
@@ -51,6 +52,7 @@ _ARRAYS: dict[str, dict[str, tuple[str, tuple[str, ...], bool]]] = {
         "theta_percentiles_deg": ("f", ("n_p", "n_alpha"), False),
         "step_length_m": ("f", ("n_samples", "n_alpha"), False),
         "status": ("i", ("n_samples", "n_alpha"), True),
+        "cycles_simulated": ("i", ("n_samples", "n_alpha"), True),
         "sample_mu": ("f", ("n_samples",), True),
         "sample_mass": ("f", ("n_samples",), True),
         "sample_inertia": ("f", ("n_samples",), True),
@@ -158,6 +160,11 @@ def load_fields(cls: type, path: PathLike) -> dict[str, Any]:
         raise DataFileError(file, f"holds {found!r}: allowed is a {expected} file")
     meta.pop("format")
     meta.pop("tripedal_version", None)
+    # Files written before maps stopped at a steady state simulated every cycle of every run.
+    like = arrays.get("nfev", arrays.get("status"))
+    if "cycles_simulated" not in arrays and "steady_state" not in meta and like is not None and isinstance(meta.get("n_cycles"), int):
+        arrays["cycles_simulated"] = np.full(like.shape, meta["n_cycles"], dtype=np.int64)
+        meta["steady_state"] = None
     names = {f.name for f in dataclasses.fields(cls)}
     values = {**meta, **arrays}
     if set(values) != names or set(arrays) != set(_ARRAYS[kind]):

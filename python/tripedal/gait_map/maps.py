@@ -22,7 +22,7 @@ import numpy as np
 from .. import _validation as check
 from ..exceptions import GaitMapBuildError, InvalidParameterError, _short
 from ..gaits import omnidirectional
-from ..model import Robot, SolverOptions
+from ..model import Robot, SolverOptions, SteadyState
 from .io import PathLike, load_fields, maps_equal, options_dict, read_points, save_map
 from .runner import DEFAULT_ALPHAS_DEG, check_alphas, check_cycles, check_mus, circular_mean_deg, cycle_measures, run_cycles
 
@@ -43,7 +43,9 @@ class GaitMap:
     [deg], M for each mu; ``theta_avg_deg`` (n_alpha,) [deg], M_avg (mean over mus);
     ``cycle_theta_deg``, ``step_length_m`` [m], ``heading_change_deg`` [deg], each
     (n_mu, n_alpha, n_cycles): every cycle's direction (relative to the heading at its start),
-    step length and turn; ``nfev`` (n_mu, n_alpha): right-hand sides per run.
+    step length and turn; ``nfev`` (n_mu, n_alpha): right-hand sides per run;
+    ``cycles_simulated`` (n_mu, n_alpha): cycles each run integrated before its steady state
+    ended it (the later cycles repeat the last one; ``n_cycles`` without a steady-state test).
     Settings: the ``robot`` (its mu replaced by each of ``mus``), ``n_cycles``,
     ``transient_cycles``, ``amplitude_deg`` of the two anti-phase limbs [deg], ``frequency``
     [Hz], and the solver ``options`` as a dict.
@@ -57,12 +59,14 @@ class GaitMap:
     step_length_m: np.ndarray
     heading_change_deg: np.ndarray
     nfev: np.ndarray
+    cycles_simulated: np.ndarray
     robot: Robot
     n_cycles: int
     transient_cycles: int
     amplitude_deg: float = 30.0
     frequency: float = 1.0
     options: dict[str, Any] = field(default_factory=dict)
+    steady_state: Optional[dict[str, Any]] = None
 
     def theta_for(self, alpha_deg: Any) -> np.ndarray:
         """M_avg at ``alpha_deg`` [deg] (scalar or array), linear interpolation [deg]; raises
@@ -173,6 +177,7 @@ def build_gait_map(
     amplitude_deg: float = 30.0,
     frequency: float = 1.0,
     chunk_size: Optional[int] = None,
+    steady_state: Optional[SteadyState] = SteadyState(),
 ) -> GaitMap:
     """Builds the gait map M (and M_avg) by simulating ``[alpha, a, -a]`` from rest.
 
@@ -182,7 +187,10 @@ def build_gait_map(
     rtol 1e-6, atol 1e-9). ``progress``: None shows a tqdm bar if the build lasts over 2 s,
     True always, False never. ``executor``: any ``concurrent.futures.Executor`` (e.g. a dask
     ``Client.get_executor()``) to run the chunks of ``chunk_size`` runs, each one Rust batch;
-    the result is the same bit for bit with or without it. Raises GaitMapBuildError if a run fails.
+    the result is the same bit for bit with or without it. ``steady_state``: each run stops once
+    its cycles repeat to these tolerances (default 1e-6 m and 1e-3 deg between consecutive
+    cycles, at least 3 cycles) and its later cycles are taken as repeats of the last; None runs
+    every cycle. Raises GaitMapBuildError if a run fails.
     """
     check.instance("robot", robot, Robot)
     mus_a = check_mus(mus)
@@ -190,7 +198,7 @@ def build_gait_map(
     n_cycles, transient_cycles = check_cycles(n_cycles, transient_cycles)
     robots = [robot.replace(mu=float(m)) for m in mus_a for _ in alphas]
     gaits = [omnidirectional(float(a), amplitude_deg=amplitude_deg, frequency=frequency) for _ in mus_a for a in alphas]
-    states, status, nfev = run_cycles(robots, gaits, n_cycles, options, progress, executor, chunk_size, "gait map")
+    states, status, nfev, cycles = run_cycles(robots, gaits, n_cycles, options, progress, executor, chunk_size, "gait map", steady_state)
     shape = (len(mus_a), len(alphas))
     if np.any(status != 0):
         bad = [(float(mus_a[i // len(alphas)]), float(alphas[i % len(alphas)]), int(status[i])) for i in np.flatnonzero(status)]
@@ -206,12 +214,14 @@ def build_gait_map(
         step_length_m=step,
         heading_change_deg=turn,
         nfev=nfev.reshape(shape),
+        cycles_simulated=cycles.reshape(shape),
         robot=robot,
         n_cycles=n_cycles,
         transient_cycles=transient_cycles,
         amplitude_deg=float(amplitude_deg),
         frequency=float(frequency),
         options=options_dict(options),
+        steady_state=None if steady_state is None else dataclasses.asdict(steady_state),
     )
 
 

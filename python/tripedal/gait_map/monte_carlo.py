@@ -19,7 +19,7 @@ from .. import _validation as check
 from .._json import jsonable
 from ..exceptions import InvalidParameterError, _short
 from ..gaits import omnidirectional
-from ..model import Gait, Robot, SolverOptions
+from ..model import Gait, Robot, SolverOptions, SteadyState
 from .io import PathLike, load_fields, maps_equal, options_dict, save_map
 from .runner import DEFAULT_ALPHAS_DEG, check_alphas, check_cycles, circular_mean_deg, cycle_measures, run_cycles
 
@@ -134,7 +134,8 @@ class MonteCarloGaitMap:
     mean step after the transient; the drawn parameters ``sample_mu``, ``sample_mass``
     [kg], ``sample_inertia`` [kg m^2], ``sample_limb_length`` [m], ``sample_hinge_radius`` [m],
     each (n_samples,), and ``sample_amplitude_error_deg`` (n_samples, 3) [deg]. Settings:
-    nominal ``robot``, ``seed``, ``uncertainty`` (described), cycles, amplitude, frequency, options.
+    nominal ``robot``, ``seed``, ``uncertainty`` (described), cycles, amplitude, frequency, options,
+    the ``steady_state`` test (None: off) and ``cycles_simulated`` (n_samples, n_alpha) per run.
     """
 
     alphas_deg: np.ndarray
@@ -144,6 +145,7 @@ class MonteCarloGaitMap:
     theta_percentiles_deg: np.ndarray
     step_length_m: np.ndarray
     status: np.ndarray
+    cycles_simulated: np.ndarray
     sample_mu: np.ndarray
     sample_mass: np.ndarray
     sample_inertia: np.ndarray
@@ -158,6 +160,7 @@ class MonteCarloGaitMap:
     amplitude_deg: float = 30.0
     frequency: float = 1.0
     options: dict[str, Any] = field(default_factory=dict)
+    steady_state: Optional[dict[str, Any]] = None
 
     @property
     def n_samples(self) -> int:
@@ -220,6 +223,7 @@ def build_monte_carlo_map(
     amplitude_deg: float = 30.0,
     frequency: float = 1.0,
     chunk_size: Optional[int] = None,
+    steady_state: Optional[SteadyState] = SteadyState(),
 ) -> MonteCarloGaitMap:
     """Builds ``n_samples`` gait maps for robots drawn from ``uncertainty`` around ``robot``.
 
@@ -260,7 +264,7 @@ def build_monte_carlo_map(
             except InvalidParameterError as e:
                 raise InvalidParameterError(f"Monte-Carlo sample {i}, alpha {a} deg: {e}", "uncertainty", _short(e.value), e.allowed) from None
     run_robots = [r for r in robots for _ in alphas]
-    states, status, _ = run_cycles(run_robots, gaits, n_cycles, options, progress, executor, chunk_size, "Monte-Carlo map")
+    states, status, _, cycles = run_cycles(run_robots, gaits, n_cycles, options, progress, executor, chunk_size, "Monte-Carlo map", steady_state)
     shape = (int(n_samples), len(alphas))
     theta, step, _ = (m.reshape((*shape, n_cycles)) for m in cycle_measures(states))
     status = status.reshape(shape)
@@ -279,6 +283,7 @@ def build_monte_carlo_map(
         theta_percentiles_deg=bands,
         step_length_m=steps,
         status=status,
+        cycles_simulated=cycles.reshape(shape),
         sample_mu=values["mu"],
         sample_mass=values["mass"],
         sample_inertia=values["inertia"],
@@ -293,4 +298,5 @@ def build_monte_carlo_map(
         amplitude_deg=float(amplitude_deg),
         frequency=float(frequency),
         options=options_dict(options),
+        steady_state=None if steady_state is None else dataclasses.asdict(steady_state),
     )

@@ -17,12 +17,22 @@ import numpy as np
 
 from .. import _validation as check
 from ..exceptions import InvalidParameterError
-from ..model import Gait, Robot, SolverOptions, simulate_batch
+from ..model import Gait, Robot, SolverOptions, SteadyState, simulate_batch
 
 #: The amplitudes a map is built at by default [deg]: 0, 1, ..., 30.
 DEFAULT_ALPHAS_DEG = tuple(float(a) for a in range(31))
 
-__all__ = ["DEFAULT_ALPHAS_DEG", "check_alphas", "check_cycles", "check_mus", "circular_mean_deg", "cycle_measures", "process_pool", "run_cycles"]
+__all__ = [
+    "DEFAULT_ALPHAS_DEG",
+    "check_alphas",
+    "check_cycles",
+    "check_mus",
+    "circular_mean_deg",
+    "continue_periodically",
+    "cycle_measures",
+    "process_pool",
+    "run_cycles",
+]
 
 
 def check_alphas(name: str, values: Any, increasing: bool = False) -> np.ndarray:
@@ -54,16 +64,48 @@ def check_cycles(n_cycles: Any, transient_cycles: Any) -> tuple[int, int]:
 
 
 def _simulate_chunk(
-    robots: list[Robot], gaits: list[Gait], n_cycles: int, options: Optional[SolverOptions]
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    robots: list[Robot], gaits: list[Gait], n_cycles: int, options: Optional[SolverOptions], steady_state: Optional[SteadyState] = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One Rust batch. Returns states at the cycle boundaries (n, n_cycles + 1, 6) (NaN after a
-    failure), status (n,) and right-hand-side counts nfev (n,)."""
+    failure), status (n,), right-hand-side counts nfev (n,) and cycles simulated (n,); a run
+    that a steady state ended early is continued periodically (see ``continue_periodically``)."""
     t_evals = [np.arange(n_cycles + 1) * g.period for g in gaits]
-    trajs = simulate_batch(robots, gaits, [n_cycles * g.period for g in gaits], t_eval=t_evals, options=options)
+    trajs = simulate_batch(robots, gaits, [n_cycles * g.period for g in gaits], t_eval=t_evals, options=options, steady_state=steady_state)
     states = np.full((len(trajs), n_cycles + 1, 6), np.nan)
+    cycles = np.full(len(trajs), n_cycles, dtype=np.int64)
     for i, tr in enumerate(trajs):
-        states[i, : len(tr.t)] = tr.state
-    return states, np.array([tr.status for tr in trajs]), np.array([tr.nfev for tr in trajs], dtype=np.int64)
+        k = len(tr.t)
+        states[i, :k] = tr.state
+        if tr.steady_cycles is not None and k < n_cycles + 1:
+            states[i] = continue_periodically(states[i, :k], n_cycles)
+            cycles[i] = tr.steady_cycles
+    return states, np.array([tr.status for tr in trajs]), np.array([tr.nfev for tr in trajs], dtype=np.int64), cycles
+
+
+def continue_periodically(boundaries: np.ndarray, n_cycles: int) -> np.ndarray:
+    """Cycle-boundary states (k + 1, 6), k >= 1, extended to (n_cycles + 1, 6) by repeating the
+    last cycle's motion in the body frame: each later cycle moves by the same displacement
+    relative to its starting heading, turns by the same angle, and its boundary velocities
+    turn with the body."""
+    out = np.empty((n_cycles + 1, 6))
+    k = len(boundaries) - 1
+    out[: k + 1] = boundaries
+    prev, last = boundaries[-2], boundaries[-1]
+    c, s = math.cos(prev[4]), math.sin(prev[4])
+    d = last[:2] - prev[:2]
+    d_body = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
+    turn = last[4] - prev[4]
+    ct, st = math.cos(turn), math.sin(turn)
+    for j in range(k + 1, n_cycles + 1):
+        z = out[j - 1]
+        c, s = math.cos(z[4]), math.sin(z[4])
+        out[j, 0] = z[0] + c * d_body[0] - s * d_body[1]
+        out[j, 1] = z[1] + s * d_body[0] + c * d_body[1]
+        out[j, 2] = ct * z[2] - st * z[3]
+        out[j, 3] = st * z[2] + ct * z[3]
+        out[j, 4] = z[4] + turn
+        out[j, 5] = z[5]
+    return out
 
 
 def _progress_bar(progress: Optional[bool], total: int, desc: str) -> Any:
@@ -82,10 +124,13 @@ def run_cycles(
     executor: Optional[Executor],
     chunk_size: Optional[int],
     desc: str,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    steady_state: Optional[SteadyState] = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Runs every (robot, gait) pair for ``n_cycles`` in chunks of ``chunk_size`` runs (None: a
     size that keeps every core busy and the bar moving). Returns the states at the cycle
-    boundaries (n, n_cycles + 1, 6) (NaN after a failure), status (n,) and nfev (n,)."""
+    boundaries (n, n_cycles + 1, 6) (NaN after a failure), status (n,), nfev (n,) and the
+    cycles simulated (n,): fewer than ``n_cycles`` where ``steady_state`` ended a run, whose
+    later cycles then repeat its last one."""
     n = len(gaits)
     if options is not None:
         check.instance("options", options, SolverOptions)
@@ -102,19 +147,22 @@ def run_cycles(
     states = np.empty((n, n_cycles + 1, 6))
     status = np.empty(n, dtype=np.int64)
     nfev = np.empty(n, dtype=np.int64)
+    cycles = np.empty(n, dtype=np.int64)
+    if steady_state is not None:
+        check.instance("steady_state", steady_state, SteadyState)
     with _progress_bar(progress, n, desc) as bar:
         if executor is None:
             for s, e in bounds:
-                states[s:e], status[s:e], nfev[s:e] = _simulate_chunk(robots[s:e], gaits[s:e], n_cycles, options)
+                states[s:e], status[s:e], nfev[s:e], cycles[s:e] = _simulate_chunk(robots[s:e], gaits[s:e], n_cycles, options, steady_state)
                 bar.update(e - s)
         else:
             futures: list[tuple[int, int, Future[Any]]] = [
-                (s, e, executor.submit(_simulate_chunk, robots[s:e], gaits[s:e], n_cycles, options)) for s, e in bounds
+                (s, e, executor.submit(_simulate_chunk, robots[s:e], gaits[s:e], n_cycles, options, steady_state)) for s, e in bounds
             ]
             for s, e, fut in futures:  # in submission order: placement never depends on timing
-                states[s:e], status[s:e], nfev[s:e] = fut.result()
+                states[s:e], status[s:e], nfev[s:e], cycles[s:e] = fut.result()
                 bar.update(e - s)
-    return states, status, nfev
+    return states, status, nfev, cycles
 
 
 def cycle_measures(states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
