@@ -25,8 +25,8 @@ def interrupt(call: str) -> tuple[float, str]:
     code = textwrap.dedent(
         f"""
         import sys, time, tripedal as tp
-        print("READY", flush=True)
         try:
+            print("READY", flush=True)
             {call}
         except KeyboardInterrupt:
             print("INTERRUPTED", time.monotonic(), flush=True)
