@@ -7,6 +7,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import pytest
 
 import tripedal as tp
@@ -136,3 +138,20 @@ def test_bdf_reuses_jacobians_and_factorisations() -> None:
 def test_bdf_cost_hardly_grows_as_friction_approaches_coulomb() -> None:
     coarse, fine = run("bdf", eps=1e-4), run("bdf", eps=1e-7)
     assert fine.nfev < 1.5 * coarse.nfev, (coarse.nfev, fine.nfev)
+
+
+@settings(max_examples=6, deadline=None)
+@given(
+    st.tuples(st.floats(-30.0, 30.0), st.floats(-30.0, 30.0), st.floats(-30.0, 30.0)),
+    st.tuples(st.floats(0.0, 360.0), st.floats(0.0, 360.0), st.floats(0.0, 360.0)),
+)
+def test_default_physics_is_within_5e_5_m_of_the_coulomb_limit(amplitudes, phases) -> None:
+    # eps 1e-8 m/s stands in for the limit: the error shrinks about 6x per decade of eps, so it
+    # is 1/40 of the default's.
+    t_eval = np.linspace(0.0, 3.0, 31)
+    options = tp.SolverOptions(method="bdf", rtol=1e-9, atol=1e-12)
+    gait = tp.Gait(amplitudes, phases_deg=phases)
+    default = tp.simulate(tp.Robot(), gait, 3.0, t_eval=t_eval, options=options)
+    limit = tp.simulate(tp.Robot(friction_eps=1e-8), gait, 3.0, t_eval=t_eval, options=options)
+    if default.status == 0 and limit.status == 0:  # some random gaits tip the robot
+        assert np.hypot(*(default.state[:, :2] - limit.state[:, :2]).T).max() < 5e-5
