@@ -357,3 +357,20 @@ def test_periodic_continuation_repeats_the_last_cycles_measures() -> None:
     np.testing.assert_array_equal(extended[:5], traj.state)
     for m in (theta, step, turn):
         np.testing.assert_allclose(m[4:], m[3], rtol=1e-12, atol=1e-12)
+
+
+def test_coulomb_limit_map_extrapolates_towards_vanishing_eps() -> None:
+    from tripedal.gait_map import coulomb_limit_map
+
+    kw = dict(mus=(0.87,), alphas_deg=[5.0, 15.0], n_cycles=4, transient_cycles=2, progress=False)
+    options = tp.SolverOptions(method="bdf", rtol=1e-9, atol=1e-12)
+    lim = coulomb_limit_map(coarsest_eps=1e-5, options=options, **kw)
+    near = build_gait_map(tp.Robot(friction_eps=1e-9), options=options, **kw).theta_deg
+    finest = lim.maps[-1].theta_deg
+    assert 3.0 < lim.decade_factor < 12.0
+    # Much closer to eps 1e-9 than the finest map it started from, and its error estimate says
+    # how far that finest map was.
+    assert np.all(np.abs(lim.theta_deg - near) < 0.2 * np.abs(finest - near) + 1e-5)
+    np.testing.assert_allclose(lim.error_deg, np.abs(finest - near), rtol=0.5, atol=1e-5)
+    with pytest.raises(tp.InvalidParameterError, match="coarsest_eps"):
+        coulomb_limit_map(coarsest_eps=-1.0, **kw)

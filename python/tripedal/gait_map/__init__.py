@@ -4,6 +4,8 @@ One job per module:
 
 - :mod:`~tripedal.gait_map.maps`: :class:`GaitMap` (M per mu and M_avg, its inverse),
   :func:`build_gait_map` and the shipped :func:`default_gait_map`;
+- :mod:`~tripedal.gait_map.limit`: :func:`coulomb_limit_map`, a map extrapolated to
+  Coulomb friction (eps -> 0);
 - :mod:`~tripedal.gait_map.monte_carlo`: maps for robots drawn from an :class:`Uncertainty`;
 - :mod:`~tripedal.gait_map.friction`: :func:`estimate_mu`, mu from observed directions;
 - :mod:`~tripedal.gait_map.io`: the ``.npz`` file format (save, load, content checks);
@@ -16,6 +18,7 @@ Gait selection through a map (``select_amplitudes``, ``omnidirectional_accuracy`
 
 from ..exceptions import GaitMapBuildError
 from .friction import FrictionEstimate, estimate_mu
+from .limit import CoulombLimit, coulomb_limit_map
 from .maps import DEFAULT_MAP_FILE, GaitMap, build_gait_map, default_gait_map, default_map_path
 from .monte_carlo import UNCERTAIN_FIELDS, Distribution, MonteCarloGaitMap, Normal, Uncertainty, Uniform, build_monte_carlo_map
 from .runner import circular_mean_deg, cycle_measures, process_pool
@@ -23,6 +26,7 @@ from .runner import circular_mean_deg, cycle_measures, process_pool
 __all__ = [
     "DEFAULT_MAP_FILE",
     "UNCERTAIN_FIELDS",
+    "CoulombLimit",
     "Distribution",
     "FrictionEstimate",
     "GaitMap",
@@ -34,6 +38,7 @@ __all__ = [
     "build_gait_map",
     "build_monte_carlo_map",
     "circular_mean_deg",
+    "coulomb_limit_map",
     "cycle_measures",
     "default_gait_map",
     "default_map_path",
