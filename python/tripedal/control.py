@@ -347,6 +347,30 @@ class FollowResult:
                 )
         return file
 
+    # --- figures and data out (tripedal.figures, tripedal.drawing, tripedal.export) ---------
+
+    def plot(self, ax: object = None, *, path: object = None, wind: object = None, title: Optional[str] = None) -> object:
+        """The measured path [cm] against the nominal one, the pose at each command emphasised,
+        start, targets and (given ``wind``, e.g. a WindField) a wind arrow: see
+        :func:`tripedal.figures.plot_follow`. Written to ``path`` if given. Returns the Axes."""
+        from .figures import plot_follow
+
+        return plot_follow(self, ax, path=path, wind=wind, title=title)  # type: ignore[arg-type]
+
+    def animate(self, path: object, *, wind: object = None, **kwargs: object) -> object:
+        """Writes an animation (.gif, or .mp4 with ffmpeg) of the measured poses over the
+        nominal path and targets: see :func:`tripedal.drawing.animate_follow`. Returns
+        AnimationStats."""
+        from .drawing import animate_follow
+
+        return animate_follow(self, path, wind=wind, **kwargs)  # type: ignore[arg-type]
+
+    def to_pandas(self) -> object:
+        """A pandas DataFrame, one row per camera sample: see :func:`tripedal.export.follow_frame`."""
+        from .export import follow_frame
+
+        return follow_frame(self)
+
 
 def follow_path(
     plant: Plant,

@@ -279,6 +279,50 @@ class Trajectory:
             raise IntegrationError(self)
         return self
 
+    # --- figures and data out (tripedal.figures, tripedal.drawing, tripedal.export) ---------
+
+    def plot(self, fig: Any = None, *, path: Any = None, title: Optional[str] = None) -> Any:
+        """Path [cm], position [cm] and heading ξ [deg] against time [s] on ``fig`` (default
+        a new figure); written to ``path`` if given. Returns the matplotlib Figure."""
+        from .figures import plot_trajectory
+
+        return plot_trajectory(self, fig, path=path, title=title)
+
+    def draw(
+        self, t: float, robot: Optional[Robot] = None, gait: Optional[Gait] = None, wind: Optional[Wind] = None, ax: Any = None, **kwargs: Any
+    ) -> Any:
+        """The robot at time ``t`` [s]: see :func:`tripedal.drawing.draw_robot`. Returns the Axes."""
+        from .drawing import draw_robot
+
+        return draw_robot(self, t, robot, gait, wind, ax, **kwargs)
+
+    def animate(self, path: Any, robot: Optional[Robot] = None, gait: Optional[Gait] = None, wind: Optional[Wind] = None, **kwargs: Any) -> Any:
+        """Writes an animation (.gif, or .mp4 with ffmpeg) of the run: see
+        :func:`tripedal.drawing.animate` (``fps``, ``speed``, ``dpi``, ...). Pass the ``robot``,
+        ``gait`` and ``wind`` of the run so limbs and forces are exact. Returns AnimationStats."""
+        from .drawing import animate
+
+        return animate(self, path, robot, gait, wind, **kwargs)
+
+    def to_pandas(self) -> Any:
+        """A pandas DataFrame, one row per time: see :func:`tripedal.export.trajectory_frame`."""
+        from .export import trajectory_frame
+
+        return trajectory_frame(self)
+
+    def save(self, path: Any) -> Any:
+        """Writes every field to an .npz file; :meth:`load` reads it back. Returns the path."""
+        from .export import save_trajectory
+
+        return save_trajectory(self, path)
+
+    @classmethod
+    def load(cls, path: Any) -> Trajectory:
+        """Reads a file written by :meth:`save`."""
+        from .export import load_trajectory
+
+        return load_trajectory(path)
+
 
 def _state0(state0: Any) -> tuple[float, ...]:
     if state0 is None:

@@ -1,7 +1,14 @@
-"""Figures (matplotlib, Agg backend unless one is already chosen)."""
+"""Figure plumbing shared by every figure of the package (matplotlib).
+
+No function here or in :mod:`tripedal.figures` changes matplotlib's backend. A figure drawn
+for the screen or a notebook comes from ``pyplot`` (so ``plt.show()`` and inline display work);
+a figure drawn only to be written to a file is a bare :class:`matplotlib.figure.Figure`, which
+no backend and no window ever sees.
+"""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Optional, Union
 
@@ -9,35 +16,111 @@ import numpy as np
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
     from .model import Trajectory
 
+PathLike = Union[str, Path]
+
+#: Centimetres per metre: positions are plotted in cm, the scale of the robot's motion.
+CM = 100.0
+
 
 def _pyplot() -> Any:
-    import matplotlib
-
-    if matplotlib.get_backend().lower() not in {"agg", "pdf", "svg", "ps", "cairo"}:
-        matplotlib.use("Agg")
+    """matplotlib.pyplot, imported with the user's backend left as it is."""
     import matplotlib.pyplot as plt
 
     return plt
 
 
-def new_axes(*, figsize: tuple[float, float] = (5.0, 5.0)) -> Axes:
-    """A fresh figure with one axes."""
-    plt = _pyplot()
-    _, ax = plt.subplots(figsize=figsize)
-    return ax
+def new_figure(figsize: tuple[float, float] = (5.0, 5.0), *, for_file: bool = False) -> Figure:
+    """A fresh figure [inches] with constrained layout (no overlapping labels).
+
+    ``for_file``: a bare Figure, unknown to pyplot, for a figure that is only written to a file;
+    otherwise a pyplot figure, which a notebook or ``plt.show()`` displays.
+    """
+    if for_file:
+        from matplotlib.figure import Figure
+
+        return Figure(figsize=figsize, layout="constrained")
+    fig: Figure = _pyplot().figure(figsize=figsize, layout="constrained")
+    return fig
 
 
-def plot_path(traj: Trajectory, ax: Optional[Axes] = None, *, label: str = "centre of mass", arrows: int = 10) -> Axes:
-    """Draws the path of the centre of mass [m] with heading arrows at ``arrows`` instants."""
-    ax = ax or new_axes()
-    xy = traj.position
-    ax.plot(xy[:, 0], xy[:, 1], lw=1.5, label=label)
+def new_axes(figsize: tuple[float, float] = (5.0, 5.0), *, for_file: bool = False) -> Axes:
+    """A fresh figure [inches] with one axes (see :func:`new_figure`)."""
+    return new_figure(figsize, for_file=for_file).add_subplot()
+
+
+def is_pyplot_figure(fig: Any) -> bool:
+    """True if pyplot manages ``fig`` (it would show in a notebook or a window)."""
+    from matplotlib import _pylab_helpers
+
+    return any(m.canvas.figure is fig for m in _pylab_helpers.Gcf.get_all_fig_managers())
+
+
+def save(target: Union[Axes, Figure], path: PathLike, *, dpi: int = 150, close: bool = True) -> Path:
+    """Writes the figure of ``target`` (an Axes or a Figure) to ``path``; with ``close`` a
+    pyplot figure is closed afterwards (a bare Figure needs no closing)."""
+    fig = target if hasattr(target, "savefig") else target.figure
+    path = Path(path)
+    fig.savefig(path, dpi=dpi)  # type: ignore[union-attr]
+    if close and is_pyplot_figure(fig):
+        _pyplot().close(fig)
+    return path
+
+
+def finish(fig: Figure, path: Optional[PathLike], *, dpi: int = 150) -> None:
+    """Writes ``fig`` to ``path`` when one is given (the figure stays open)."""
+    if path is not None:
+        fig.savefig(Path(path), dpi=dpi)
+
+
+def axes_for(ax: Optional[Axes], path: Optional[PathLike], figsize: tuple[float, float]) -> Axes:
+    """``ax`` itself, or a new axes: bare when the figure is only written to ``path``."""
+    if ax is not None:
+        return ax
+    return new_axes(figsize, for_file=path is not None)
+
+
+def tidy(ax: Axes, *, nbins: int = 6) -> None:
+    """Grid and at most ``nbins`` ticks per axis, so tick labels never run into each other."""
+    from matplotlib.ticker import MaxNLocator
+
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=nbins))
+    ax.yaxis.set_major_locator(MaxNLocator(nbins=nbins))
+    ax.grid(True, alpha=0.3, lw=0.6)
+
+
+def legend_outside(ax: Axes, *, ncol: int = 2) -> None:
+    """A legend below the axes, off the data."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=ncol, fontsize="small", frameon=False)
+
+
+def wind_arrow(ax: Axes, direction_deg: float, speed: Optional[float] = None, *, at: tuple[float, float] = (0.12, 0.88), color: str = "C2") -> None:
+    """An arrow towards ``direction_deg`` [deg, CCW from +x] in the axes' top-left corner,
+    labelled with ``speed`` [m/s]; its direction is true on an equal-aspect plot."""
+    d = math.radians(direction_deg)
+    length = 0.09
+    tip = (at[0] + length * math.cos(d), at[1] + length * math.sin(d))
+    ax.annotate("", xy=tip, xytext=at, xycoords="axes fraction", arrowprops={"arrowstyle": "-|>", "color": color, "lw": 1.8})
+    text = "wind" if speed is None else f"wind {speed:g} m/s"
+    ax.annotate(text, xy=(at[0], at[1] - 0.07), xycoords="axes fraction", ha="center", va="top", fontsize="small", color=color)
+
+
+def plot_path(
+    traj: Trajectory, ax: Optional[Axes] = None, *, path: Optional[PathLike] = None, label: str = "centre of mass", arrows: int = 10
+) -> Axes:
+    """Draws the path of the centre of mass [cm] with a start marker and the heading (limb 1)
+    as arrows at ``arrows`` instants; writes the figure to ``path`` if given. Returns the Axes."""
+    ax = axes_for(ax, path, (5.0, 5.0))
+    xy = CM * traj.position
+    ax.plot(xy[:, 0], xy[:, 1], lw=1.5, color="C0", label=label)
+    ax.plot(xy[0, 0], xy[0, 1], "o", color="C2", ms=6, label="start", zorder=5)
     if arrows and len(traj.t) > 1:
         idx = np.linspace(0, len(traj.t) - 1, arrows).astype(int)
-        scale = max(float(np.ptp(xy[:, 0])), float(np.ptp(xy[:, 1])), 1e-3) * 0.08
+        scale = max(float(np.ptp(xy[:, 0])), float(np.ptp(xy[:, 1])), 0.5) * 0.08
         xi = traj.heading[idx]
         ax.quiver(
             xy[idx, 0],
@@ -49,22 +132,12 @@ def plot_path(traj: Trajectory, ax: Optional[Axes] = None, *, label: str = "cent
             scale=1,
             width=0.004,
             color="C3",
-            label="heading (limb 1)",
+            label="heading ξ (limb 1)",
         )
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    ax.set_xlabel("x [cm]")
+    ax.set_ylabel("y [cm]")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
+    tidy(ax)
+    legend_outside(ax, ncol=3)
+    finish(ax.figure, path)  # type: ignore[arg-type]
     return ax
-
-
-def save(ax: Axes, path: Union[str, Path], *, dpi: int = 150) -> Path:
-    """Saves the figure of ``ax`` to ``path`` and closes it."""
-    plt = _pyplot()
-    path = Path(path)
-    fig = ax.figure
-    fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path

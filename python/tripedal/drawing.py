@@ -1,0 +1,638 @@
+"""A drawing of the robot at any instant of a run, and animations of whole runs.
+
+The drawing shows the body (the triangle of the three hinges at radius ``R``), the limbs of
+length ``l`` at their angles ``phi_i``, the contact points coloured by whether the foot sticks
+or slips (slip speed against ``Robot.friction_eps``), the friction forces as arrows, the normal
+forces as marker area, the heading (limb 1) and the wind. Positions are drawn in centimetres.
+
+Everything is recomputed from the state, the robot and the gait with the model's own
+kinematics (the same formulas as the Rust core), so a frame between two output samples is
+exact geometry at an interpolated state. Without the gait, limb angles come from the stored
+contact points and contact velocities from finite differences of them (approximate).
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Optional
+
+import numpy as np
+
+from .exceptions import InvalidParameterError
+from .model import Gait, Robot, Trajectory, Wind
+from .plotting import CM, PathLike, axes_for, finish, tidy
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from .control import FollowResult
+
+__all__ = [
+    "BODY_COLOR",
+    "SLIP_COLOR",
+    "STICK_COLOR",
+    "AnimationStats",
+    "Kinematics",
+    "RobotArtist",
+    "animate",
+    "animate_follow",
+    "animate_poses",
+    "draw_robot",
+    "kinematics",
+    "pose_kinematics",
+]
+
+#: Hinge body angles beta_i [rad], shape (3,): limb 1 at 0, limbs 2 and 3 CCW.
+HINGE_ANGLES = np.array([0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0])
+#: Fill of the body; the animation test finds the body in a frame by this colour.
+BODY_COLOR = "#3559c0"
+STICK_COLOR = "#1b9e77"
+SLIP_COLOR = "#d95f02"
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """The robot's geometry and contact forces at ``n`` instants (SI units).
+
+    ``t`` [s] (n,); ``centre`` [m] (n, 2): the geometric centre (the hinges' centroid);
+    ``com`` [m] (n, 2): the centre of mass; ``heading`` [rad] (n,); ``hinges`` and
+    ``contacts`` [m] (n, 3, 2), world frame; ``limb_angles`` [rad] (n, 3): ``phi_i``;
+    ``slip_velocity`` [m/s] (n, 3, 2): the contact points' velocities; ``normal_forces`` [N]
+    (n, 3); ``friction`` [N] (n, 3, 2); ``sticking`` (n, 3) bool: slip speed below
+    ``stick_speed`` [m/s]; ``wind`` [m/s] (n, 2): wind velocity at the centre of mass.
+    The force and velocity fields are None when the drawing is of measured poses only.
+    """
+
+    t: np.ndarray
+    centre: np.ndarray
+    com: np.ndarray
+    heading: np.ndarray
+    hinges: np.ndarray
+    contacts: np.ndarray
+    limb_angles: np.ndarray
+    slip_velocity: Optional[np.ndarray]
+    normal_forces: Optional[np.ndarray]
+    friction: Optional[np.ndarray]
+    sticking: Optional[np.ndarray]
+    wind: Optional[np.ndarray]
+    stick_speed: float
+    weight: float
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+def _rot(xi: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotates body-frame vectors ``v`` (..., 2) by ``xi`` (n,): shape (n, ..., 2)."""
+    c, s = np.cos(xi), np.sin(xi)
+    c = c.reshape((-1,) + (1,) * (v.ndim - 1))
+    s = s.reshape((-1,) + (1,) * (v.ndim - 1))
+    out: np.ndarray = np.stack([c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1]], axis=-1)
+    return out
+
+
+def _hinges_body(robot: Robot) -> np.ndarray:
+    """Hinges relative to the centre of mass in the body frame [m], shape (3, 2)."""
+    h: np.ndarray = robot.hinge_radius * np.stack([np.cos(HINGE_ANGLES), np.sin(HINGE_ANGLES)], axis=1)
+    out: np.ndarray = h - np.asarray(robot.com_offset, dtype=float)
+    return out
+
+
+def _gait_angles(gait: Gait, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """phi [rad] and dphi/dt [rad/s], each (n, 3)."""
+    w = 2.0 * math.pi * gait.frequency
+    a = np.radians(gait.amplitudes_deg)
+    ph = np.radians(gait.phases_deg)
+    off = np.radians(gait.offsets_deg)
+    arg = w * t[:, None] + ph[None, :]
+    return off + a * np.sin(arg), a * w * np.cos(arg)
+
+
+def _normal_forces(robot: Robot, offset: np.ndarray) -> np.ndarray:
+    """The paper's normal-force balance (barycentric form) [N], (n, 3), from contact offsets
+    relative to the centre of mass [m], (n, 3, 2)."""
+
+    def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return np.asarray(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
+
+    d0, d1, d2 = offset[:, 0], offset[:, 1], offset[:, 2]
+    det = cross(d0, d1) + cross(d1, d2) + cross(d2, d0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        n: np.ndarray = robot.mass * robot.gravity * np.stack([cross(d1, d2), cross(d2, d0), cross(d0, d1)], axis=1) / det[:, None]
+    return n
+
+
+def _wind_velocity(wind: Optional[Wind], t: np.ndarray, position: np.ndarray) -> Optional[np.ndarray]:
+    """The core's wind model ``(velocity + gust(t)) max(0, 1 + gradient . p)`` [m/s], (n, 2)."""
+    if wind is None:
+        return None
+    v = np.tile(np.asarray(wind.velocity, dtype=float), (len(t), 1))
+    if len(wind.gust_times):
+        v = v + np.stack([np.interp(t, wind.gust_times, wind.gust_velocity[:, k]) for k in (0, 1)], axis=1)
+    scale = np.maximum(0.0, 1.0 + position @ np.asarray(wind.gradient, dtype=float))
+    return np.asarray(v * scale[:, None])
+
+
+def _interp_rows(t: np.ndarray, tp: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Linear interpolation of ``values`` (m, ...) sampled at ``tp`` (m,) to ``t`` (n,)."""
+    flat = values.reshape(len(tp), -1)
+    out = np.stack([np.interp(t, tp, flat[:, k]) for k in range(flat.shape[1])], axis=1)
+    return out.reshape((len(t), *values.shape[1:]))
+
+
+def _frame_times(traj: Trajectory, times: Any) -> np.ndarray:
+    if times is None:
+        return np.asarray(traj.t, dtype=float)
+    t = np.atleast_1d(np.asarray(times, dtype=float))
+    if t.ndim != 1 or not np.all(np.isfinite(t)):
+        raise InvalidParameterError(f"times has shape {t.shape}: allowed is a 1-D array of finite times [s]")
+    lo, hi = float(traj.t[0]), float(traj.t[-1])
+    if np.any(t < lo - 1e-12) or np.any(t > hi + 1e-12):
+        raise InvalidParameterError(f"times span [{t.min():g}, {t.max():g}] s: allowed is within the trajectory, [{lo:g}, {hi:g}] s")
+    return t
+
+
+def kinematics(
+    traj: Trajectory,
+    robot: Optional[Robot] = None,
+    gait: Optional[Gait] = None,
+    wind: Optional[Wind] = None,
+    times: Any = None,
+    *,
+    stick_factor: float = 3.0,
+) -> Kinematics:
+    """The robot's geometry and forces along ``traj`` at ``times`` [s], shape (n,) (default:
+    the trajectory's own times), for the ``robot`` (default the paper's) and ``gait`` that
+    produced it.
+
+    A foot counts as sticking while its slip speed is below ``stick_factor * friction_eps``
+    [m/s] (at 3, the regularised friction is below 95 % of ``mu N``). Without ``gait``, limb
+    angles come from ``traj.contacts`` and contact velocities from their finite differences.
+    """
+    robot = robot if robot is not None else Robot()
+    if len(traj.t) < 1:
+        raise InvalidParameterError("the trajectory has no samples to draw")
+    t = _frame_times(traj, times)
+    tp = np.asarray(traj.t, dtype=float)
+    state = _interp_rows(t, tp, traj.state) if len(tp) > 1 else np.repeat(traj.state[:1], len(t), axis=0)
+    com, v, xi, omega = state[:, 0:2], state[:, 2:4], state[:, 4], state[:, 5]
+    h_world = _rot(xi, _hinges_body(robot))  # (n, 3, 2), relative to the centre of mass
+    hinges = com[:, None, :] + h_world
+    centre = hinges.mean(axis=1)
+    if gait is not None:
+        phi, phidot = _gait_angles(gait, t)
+        ang = xi[:, None] + HINGE_ANGLES[None, :] + phi
+        limb = robot.limb_length * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+        contacts = hinges + limb
+        perp = np.array([-1.0, 1.0])
+        # d/dt of Rot(xi) h and of l e(xi + beta + phi): rotations at omega and omega + dphi/dt.
+        vel = v[:, None, :] + omega[:, None, None] * (h_world[..., ::-1] * perp) + (omega[:, None] + phidot)[..., None] * (limb[..., ::-1] * perp)
+    else:
+        contacts = _interp_rows(t, tp, traj.contacts) if len(tp) > 1 else np.repeat(traj.contacts[:1], len(t), axis=0)
+        d = contacts - hinges
+        phi = np.arctan2(d[..., 1], d[..., 0]) - xi[:, None] - HINGE_ANGLES[None, :]
+        phi = (phi + math.pi) % (2.0 * math.pi) - math.pi
+        grad = np.gradient(traj.contacts, tp, axis=0) if len(tp) > 2 else np.zeros_like(traj.contacts)
+        vel = _interp_rows(t, tp, grad) if len(tp) > 1 else grad[:1].repeat(len(t), axis=0)
+    normal = _normal_forces(robot, contacts - com[:, None, :])
+    mu = np.asarray(robot.mu_per_limb, dtype=float)
+    speed = np.sqrt((vel**2).sum(axis=-1))
+    friction = -(mu * normal / np.sqrt(speed**2 + robot.friction_eps**2))[..., None] * vel
+    stick_speed = float(stick_factor) * robot.friction_eps
+    return Kinematics(
+        t=t,
+        centre=centre,
+        com=com,
+        heading=xi,
+        hinges=hinges,
+        contacts=contacts,
+        limb_angles=phi,
+        slip_velocity=vel,
+        normal_forces=normal,
+        friction=friction,
+        sticking=speed < stick_speed,
+        wind=_wind_velocity(wind, t, com),
+        stick_speed=stick_speed,
+        weight=robot.mass * robot.gravity,
+    )
+
+
+def pose_kinematics(
+    samples: np.ndarray,
+    commands: np.ndarray,
+    times: Any = None,
+    *,
+    robot: Optional[Robot] = None,
+    frequency: float = 1.0,
+    wind_velocity: Optional[Sequence[float]] = None,
+) -> Kinematics:
+    """The robot drawn from measured poses (a path-following run or a hardware log).
+
+    ``samples`` (n, 4): t [s], centre x, y [m], heading xi [rad]; ``commands`` (k, 4): the time
+    each command started [s] and its amplitudes a1..a3 [deg]: limb ``i`` is drawn at
+    ``a_i sin(2 pi f (t - t_command))`` with ``frequency`` f [Hz]. ``times`` [s] (default the
+    samples' own); ``wind_velocity`` [m/s], shape (2,), is drawn as the wind. No forces.
+    """
+    robot = robot if robot is not None else Robot()
+    samples = np.asarray(samples, dtype=float).reshape(-1, 4)
+    commands = np.asarray(commands, dtype=float).reshape(-1, 4)
+    if len(samples) == 0:
+        raise InvalidParameterError("there are no camera samples to draw")
+    tp = samples[:, 0]
+    t = tp.copy() if times is None else np.atleast_1d(np.asarray(times, dtype=float))
+    xy = _interp_rows(t, tp, samples[:, 1:3]) if len(tp) > 1 else np.repeat(samples[:1, 1:3], len(t), axis=0)
+    xi = np.interp(t, tp, np.unwrap(samples[:, 3])) if len(tp) > 1 else np.repeat(samples[:1, 3], len(t))
+    phi = np.zeros((len(t), 3))
+    if len(commands):
+        k = np.searchsorted(commands[:, 0], t, side="right") - 1
+        active = k >= 0
+        start = commands[np.maximum(k, 0), 0]
+        amp = np.radians(commands[np.maximum(k, 0), 1:4])
+        phi = np.where(active[:, None], amp * np.sin(2.0 * math.pi * frequency * (t - start))[:, None], 0.0)
+    radial = robot.hinge_radius * np.stack([np.cos(HINGE_ANGLES), np.sin(HINGE_ANGLES)], axis=1)
+    hinges = xy[:, None, :] + _rot(xi, radial)
+    ang = xi[:, None] + HINGE_ANGLES[None, :] + phi
+    contacts = hinges + robot.limb_length * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+    wind = None if wind_velocity is None else np.tile(np.asarray(wind_velocity, dtype=float).reshape(1, 2), (len(t), 1))
+    return Kinematics(t, xy, xy, xi, hinges, contacts, phi, None, None, None, None, wind, 0.0, robot.mass * robot.gravity)
+
+
+class RobotArtist:
+    """The matplotlib artists of one robot drawing on ``ax`` (positions in cm); :meth:`update`
+    moves them to instant ``k`` of ``kin``, so an animation redraws nothing else.
+
+    ``forces``: friction arrows (scaled so that ``mu M g / 3`` is one limb length) and normal
+    forces as marker area (``M g / 3`` is ``marker_area`` [pt^2]). ``trace``: the centre of
+    mass's path up to the instant. ``timestamp``: ``t = ... s`` in the corner.
+    """
+
+    def __init__(
+        self,
+        ax: Axes,
+        kin: Kinematics,
+        *,
+        robot: Optional[Robot] = None,
+        forces: bool = True,
+        trace: bool = True,
+        timestamp: bool = True,
+        alpha: float = 1.0,
+        marker_area: float = 60.0,
+        zorder: float = 4.0,
+    ) -> None:
+        from matplotlib.patches import Polygon
+
+        self.ax, self.kin = ax, kin
+        robot = robot if robot is not None else Robot()
+        self.limb_cm = CM * robot.limb_length
+        self.mu_max = max(robot.mu_per_limb)
+        self.marker_area = marker_area
+        self.forces = forces and kin.friction is not None
+        self.trace_line = ax.plot([], [], color="0.45", lw=1.0, zorder=zorder - 1, alpha=alpha)[0] if trace else None
+        self.body = Polygon(np.zeros((3, 2)), closed=True, facecolor=BODY_COLOR, edgecolor="black", lw=0.8, alpha=alpha, zorder=zorder)
+        ax.add_patch(self.body)
+        self.limbs = [ax.plot([], [], color="0.15", lw=2.2, solid_capstyle="round", alpha=alpha, zorder=zorder + 0.1)[0] for _ in range(3)]
+        self.heading = ax.annotate(
+            "",
+            xy=(0, 0),
+            xytext=(0, 0),
+            arrowprops={"arrowstyle": "-|>", "color": "white", "lw": 1.4, "shrinkA": 0, "shrinkB": 0},
+            zorder=zorder + 0.2,
+        )
+        self.feet = ax.scatter(
+            np.zeros(3), np.zeros(3), s=marker_area, c=["0.5"] * 3, edgecolors="black", linewidths=0.6, alpha=alpha, zorder=zorder + 0.3
+        )
+        self.quiver = None
+        if self.forces:
+            self.quiver = ax.quiver(
+                np.zeros(3),
+                np.zeros(3),
+                np.zeros(3),
+                np.zeros(3),
+                angles="xy",
+                scale_units="xy",
+                scale=1.0,
+                color="C3",
+                width=0.006,
+                alpha=alpha,
+                zorder=zorder + 0.4,
+            )
+        self.clock = ax.text(0.03, 0.97, "", transform=ax.transAxes, ha="left", va="top", fontsize="small", family="monospace") if timestamp else None
+        self.wind = None
+        if kin.wind is not None:
+            self.wind = ax.annotate(
+                "",
+                xy=(0.2, 0.12),
+                xytext=(0.1, 0.12),
+                xycoords="axes fraction",
+                arrowprops={"arrowstyle": "-|>", "color": "C2", "lw": 2.0},
+            )
+            self.wind_text = ax.text(0.03, 0.03, "", transform=ax.transAxes, fontsize="small", color="C2")
+
+    def artists(self) -> list[Any]:
+        """Every artist this drawing owns."""
+        out: list[Any] = [self.body, *self.limbs, self.heading, self.feet]
+        out += [a for a in (self.trace_line, self.quiver, self.clock, self.wind) if a is not None]
+        return out
+
+    def update(self, k: int) -> list[Any]:
+        """Moves the drawing to instant ``k``; returns the changed artists."""
+        kin = self.kin
+        hinges, contacts = CM * kin.hinges[k], CM * kin.contacts[k]
+        centre = CM * kin.centre[k]
+        self.body.set_xy(hinges)
+        for i, line in enumerate(self.limbs):
+            line.set_data([hinges[i, 0], contacts[i, 0]], [hinges[i, 1], contacts[i, 1]])
+        xi = float(kin.heading[k])
+        r = 0.6 * float(np.linalg.norm(hinges[0] - centre))
+        self.heading.xy = (centre[0] + r * math.cos(xi), centre[1] + r * math.sin(xi))
+        self.heading.set_position((centre[0] - 0.35 * r * math.cos(xi), centre[1] - 0.35 * r * math.sin(xi)))
+        self.feet.set_offsets(contacts)
+        if kin.normal_forces is not None:
+            share = np.clip(kin.normal_forces[k] / (kin.weight / 3.0), 0.05, 3.0)
+            self.feet.set_sizes(self.marker_area * share)
+        if kin.sticking is not None:
+            self.feet.set_facecolor([STICK_COLOR if s else SLIP_COLOR for s in kin.sticking[k]])
+        if self.quiver is not None and kin.friction is not None:
+            f = kin.friction[k] * (self.limb_cm / (self.mu_max * kin.weight / 3.0))
+            self.quiver.set_offsets(contacts)
+            self.quiver.set_UVC(f[:, 0], f[:, 1])
+        if self.trace_line is not None:
+            self.trace_line.set_data(CM * kin.com[: k + 1, 0], CM * kin.com[: k + 1, 1])
+        if self.clock is not None:
+            self.clock.set_text(f"t = {kin.t[k]:6.2f} s")
+        if self.wind is not None and kin.wind is not None:
+            w = kin.wind[k]
+            speed = float(np.hypot(w[0], w[1]))
+            d = math.atan2(w[1], w[0])
+            base = (0.14, 0.14)
+            self.wind.set_position(base)
+            self.wind.xy = (base[0] + 0.09 * math.cos(d), base[1] + 0.09 * math.sin(d))
+            self.wind_text.set_text(f"wind {speed:.1f} m/s")
+        return self.artists()
+
+
+def _limits(kin: Kinematics, margin_cm: float, extra: Optional[np.ndarray] = None) -> tuple[tuple[float, float], tuple[float, float]]:
+    pts = CM * np.concatenate([kin.contacts.reshape(-1, 2), kin.hinges.reshape(-1, 2)] + ([extra.reshape(-1, 2)] if extra is not None else []))
+    lo, hi = pts.min(axis=0) - margin_cm, pts.max(axis=0) + margin_cm
+    centre, half = (lo + hi) / 2.0, float((hi - lo).max()) / 2.0
+    return (centre[0] - half, centre[0] + half), (centre[1] - half, centre[1] + half)
+
+
+def _style(ax: Axes) -> None:
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x [cm]")
+    ax.set_ylabel("y [cm]")
+    tidy(ax, nbins=5)
+
+
+def legend_handles() -> list[Any]:
+    """Legend entries for the feet and arrows of a robot drawing."""
+    from matplotlib.lines import Line2D
+
+    return [
+        Line2D([], [], ls="", marker="o", mfc=STICK_COLOR, mec="black", label="foot sticks"),
+        Line2D([], [], ls="", marker="o", mfc=SLIP_COLOR, mec="black", label="foot slips (area ∝ N)"),
+        Line2D([], [], color="C3", lw=1.5, label="friction force"),
+    ]
+
+
+def draw_robot(
+    traj: Trajectory,
+    t: float,
+    robot: Optional[Robot] = None,
+    gait: Optional[Gait] = None,
+    wind: Optional[Wind] = None,
+    ax: Optional[Axes] = None,
+    *,
+    path: Optional[PathLike] = None,
+    forces: bool = True,
+    trace: bool = True,
+    legend: bool = True,
+) -> Axes:
+    """Draws the robot at time ``t`` [s] of ``traj`` (see :func:`kinematics` for ``robot``,
+    ``gait`` and ``wind``) on ``ax`` (default a new figure), with the path so far; writes the
+    figure to ``path`` if given. Returns the Axes."""
+    kin = kinematics(traj, robot, gait, wind, times=np.concatenate([traj.t[traj.t < t], [t]]))
+    ax = axes_for(ax, path, (5.0, 5.0))
+    artist = RobotArtist(ax, kin, robot=robot, forces=forces, trace=trace)
+    artist.update(len(kin) - 1)
+    xlim, ylim = _limits(kin, 2.0)
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
+    _style(ax)
+    if legend and kin.sticking is not None:
+        ax.legend(handles=legend_handles(), loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=3, fontsize="small", frameon=False)
+    finish(ax.figure, path)  # type: ignore[arg-type]
+    return ax
+
+
+@dataclass(frozen=True)
+class AnimationStats:
+    """What writing an animation took: ``frames``, ``seconds`` [s] of wall time and the
+    writing rate ``fps_written`` [frames/s]; ``path`` and its ``size_bytes``."""
+
+    path: Path
+    frames: int
+    seconds: float
+    size_bytes: int
+
+    @property
+    def fps_written(self) -> float:
+        return self.frames / self.seconds if self.seconds > 0 else math.inf
+
+
+def _writer(path: Path, fps: int) -> Any:
+    from matplotlib import animation
+
+    suffix = path.suffix.lower()
+    if suffix == ".gif":
+        return animation.PillowWriter(fps=fps)
+    if suffix == ".mp4":
+        if not animation.writers.is_available("ffmpeg") or shutil.which(str(_ffmpeg_path())) is None:
+            raise RuntimeError(f"writing {path.name} needs ffmpeg, which is not installed: install it (e.g. apt-get install ffmpeg) or write a .gif")
+        return animation.FFMpegWriter(fps=fps, codec="h264", extra_args=["-pix_fmt", "yuv420p"])
+    raise InvalidParameterError(f"animation file {str(path)!r}: allowed endings are .gif and .mp4")
+
+
+def _ffmpeg_path() -> str:
+    import matplotlib
+
+    return str(matplotlib.rcParams["animation.ffmpeg_path"])
+
+
+def _write_frames(fig: Figure, update: Any, n: int, path: Path, fps: int, dpi: float) -> AnimationStats:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    writer = _writer(path, fps)
+    FigureCanvasAgg(fig)
+    start = time.perf_counter()
+    with writer.saving(fig, str(path), dpi):
+        for k in range(n):
+            update(k)
+            writer.grab_frame()
+    seconds = time.perf_counter() - start
+    return AnimationStats(path, n, seconds, path.stat().st_size)
+
+
+def animate_kinematics(
+    kin: Kinematics,
+    path: PathLike,
+    *,
+    robot: Optional[Robot] = None,
+    fps: int = 20,
+    dpi: float = 80.0,
+    figsize: tuple[float, float] = (4.5, 4.5),
+    forces: bool = True,
+    title: Optional[str] = None,
+    background: Optional[Any] = None,
+    extra_points: Optional[np.ndarray] = None,
+) -> AnimationStats:
+    """Writes one frame per instant of ``kin`` to ``path`` (.gif, or .mp4 with ffmpeg) at
+    ``fps`` frames/s. ``background(ax)`` draws anything static first (targets, a nominal path);
+    ``extra_points`` [m] (m, 2) widen the fixed view to include them."""
+    from matplotlib.figure import Figure
+
+    if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or fps < 1:
+        raise InvalidParameterError(f"fps = {fps!r} is not allowed: an integer >= 1 [frames/s]")
+    path = Path(path)
+    _writer(path, fps)  # fail on a bad ending or missing ffmpeg before drawing anything
+    fig = Figure(figsize=figsize, layout="constrained")
+    ax = fig.add_subplot()
+    if background is not None:
+        background(ax)
+    artist = RobotArtist(ax, kin, robot=robot, forces=forces)
+    xlim, ylim = _limits(kin, 1.5, extra_points)
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
+    _style(ax)
+    if title:
+        ax.set_title(title, fontsize="medium")
+    return _write_frames(fig, artist.update, len(kin), path, fps, dpi)
+
+
+def animate(
+    traj: Trajectory,
+    path: PathLike,
+    robot: Optional[Robot] = None,
+    gait: Optional[Gait] = None,
+    wind: Optional[Wind] = None,
+    *,
+    fps: int = 20,
+    speed: float = 1.0,
+    dpi: float = 80.0,
+    figsize: tuple[float, float] = (4.5, 4.5),
+    forces: bool = True,
+    title: Optional[str] = None,
+    stick_factor: float = 3.0,
+) -> AnimationStats:
+    """Writes an animation of ``traj`` to ``path``: a .gif (Pillow), or an .mp4 when ffmpeg
+    is installed (RuntimeError otherwise). ``speed`` times real time at ``fps`` frames/s, so
+    one frame every ``speed / fps`` seconds of the run; the view is fixed, the path is traced
+    behind the robot, a clock runs in the corner. ``robot``/``gait``/``wind`` as in
+    :func:`kinematics`. Returns what it took (:class:`AnimationStats`)."""
+    if not (math.isfinite(speed) and speed > 0):
+        raise InvalidParameterError(f"speed = {speed!r} is not allowed: a finite number > 0 (times real time)")
+    if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or fps < 1:
+        raise InvalidParameterError(f"fps = {fps!r} is not allowed: an integer >= 1 [frames/s]")
+    t0, t1 = float(traj.t[0]), float(traj.t[-1])
+    times = np.arange(t0, t1 + 1e-9, speed / fps)
+    kin = kinematics(traj, robot, gait, wind, times, stick_factor=stick_factor)
+    return animate_kinematics(kin, path, robot=robot, fps=fps, dpi=dpi, figsize=figsize, forces=forces, title=title)
+
+
+def animate_poses(
+    samples: np.ndarray,
+    commands: np.ndarray,
+    path: PathLike,
+    *,
+    targets: Optional[np.ndarray] = None,
+    nominal: Optional[np.ndarray] = None,
+    reach_radius: Optional[float] = None,
+    wind_velocity: Optional[Sequence[float]] = None,
+    robot: Optional[Robot] = None,
+    frequency: float = 1.0,
+    fps: int = 20,
+    speed: float = 4.0,
+    dpi: float = 80.0,
+    figsize: tuple[float, float] = (4.5, 4.5),
+    title: Optional[str] = None,
+) -> AnimationStats:
+    """Animates measured poses (see :func:`pose_kinematics` for ``samples`` and ``commands``)
+    over the ``nominal`` path [m] (m, 2) and its ``targets`` [m] (k, 2) with their
+    ``reach_radius`` [m] circles; ``speed`` times real time (default 4)."""
+    samples = np.asarray(samples, dtype=float).reshape(-1, 4)
+    if len(samples) == 0:
+        raise InvalidParameterError("there are no camera samples to animate")
+    times = np.arange(samples[0, 0], samples[-1, 0] + 1e-9, speed / fps)
+    kin = pose_kinematics(samples, commands, times, robot=robot, frequency=frequency, wind_velocity=wind_velocity)
+
+    def background(ax: Axes) -> None:
+        from matplotlib.patches import Circle
+
+        if nominal is not None:
+            ax.plot(CM * nominal[:, 0], CM * nominal[:, 1], "--", color="0.3", lw=1.0, zorder=1)
+        if targets is not None:
+            ax.plot(CM * targets[:, 0], CM * targets[:, 1], "s", color="C3", ms=4, zorder=1)
+            if reach_radius:
+                for x, y in targets:
+                    ax.add_patch(Circle((CM * x, CM * y), CM * reach_radius, fill=False, color="C3", lw=0.6, alpha=0.6))
+
+    extra = np.concatenate([a for a in (targets, nominal) if a is not None]) if (targets is not None or nominal is not None) else None
+    return animate_kinematics(
+        kin, path, robot=robot, fps=fps, dpi=dpi, figsize=figsize, forces=False, title=title, background=background, extra_points=extra
+    )
+
+
+def animate_follow(result: FollowResult, path: PathLike, *, wind: Optional[Any] = None, frequency: float = 1.0, **kwargs: Any) -> AnimationStats:
+    """Animates a path-following run (:func:`animate_poses`): its camera samples, limbs at the
+    commanded amplitudes at ``frequency`` [Hz], the nominal path, targets and reach circles,
+    and ``wind`` (any object with ``speed`` [m/s] and ``direction_deg``) as an arrow."""
+    wind_velocity = None
+    speed = float(getattr(wind, "speed", 0.0))
+    if speed > 0:
+        d = math.radians(float(getattr(wind, "direction_deg", 0.0)))
+        wind_velocity = (speed * math.cos(d), speed * math.sin(d))
+    commands = np.array([[c.t, *c.step.amplitudes_deg] for c in result.commands], dtype=float).reshape(-1, 4)
+    nominal = result.nominal()
+    return animate_poses(
+        result.samples,
+        commands,
+        path,
+        targets=nominal[1:],
+        nominal=nominal,
+        reach_radius=result.reach_radius,
+        wind_velocity=wind_velocity,
+        frequency=frequency,
+        **kwargs,
+    )
+
+
+def snapshot(
+    ax: Axes,
+    traj: Trajectory,
+    times: Any,
+    robot: Optional[Robot] = None,
+    gait: Optional[Gait] = None,
+    *,
+    alphas: Any = 0.9,
+    forces: bool = False,
+) -> list[RobotArtist]:
+    """Draws the robot at each of ``times`` [s], shape (m,), on ``ax`` (no trace, no clock),
+    for figures with several poses along a path; ``alphas``: one opacity or m of them."""
+    kin = kinematics(traj, robot, gait, times=np.asarray(times, dtype=float))
+    alpha_list = np.broadcast_to(np.asarray(alphas, dtype=float), (len(kin),))
+    out = []
+    for k in range(len(kin)):
+        one = Kinematics(
+            *(getattr(kin, f)[k : k + 1] if isinstance(getattr(kin, f), np.ndarray) else getattr(kin, f) for f in kin.__dataclass_fields__)
+        )
+        artist = RobotArtist(ax, one, robot=robot, forces=forces, trace=False, timestamp=False, alpha=alpha_list[k], marker_area=25.0)
+        artist.update(0)
+        out.append(artist)
+    return out

@@ -1,0 +1,106 @@
+"""Data out: pandas tables of runs (pandas optional) and trajectories as .npz files."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Union
+
+import numpy as np
+
+from .exceptions import InvalidParameterError
+from .model import Trajectory
+
+if TYPE_CHECKING:
+    from .control import FollowResult
+
+__all__ = ["follow_frame", "load_trajectory", "save_trajectory", "trajectory_frame"]
+
+_FORMAT = "tripedal.Trajectory"
+_FORMAT_VERSION = 1
+
+
+def _pandas() -> Any:
+    try:
+        import pandas
+    except ImportError:
+        raise ImportError("this needs pandas, which is not installed: pip install pandas") from None
+    return pandas
+
+
+def trajectory_frame(traj: Trajectory) -> Any:
+    """A pandas DataFrame with one row per time, indexed by ``t_s`` [s]: columns ``x_m``,
+    ``y_m``, ``vx_m_s``, ``vy_m_s``, ``xi_rad``, ``omega_rad_s``, normal forces ``N1_N`` ..
+    ``N3_N`` [N] and contact points ``r1x_m``, ``r1y_m`` .. ``r3y_m`` [m]. Needs pandas."""
+    pd = _pandas()
+    columns: dict[str, np.ndarray] = {}
+    for k, name in enumerate(("x_m", "y_m", "vx_m_s", "vy_m_s", "xi_rad", "omega_rad_s")):
+        columns[name] = traj.state[:, k]
+    for i in range(3):
+        columns[f"N{i + 1}_N"] = traj.normal_forces[:, i]
+    for i in range(3):
+        columns[f"r{i + 1}x_m"] = traj.contacts[:, i, 0]
+        columns[f"r{i + 1}y_m"] = traj.contacts[:, i, 1]
+    return pd.DataFrame(columns, index=pd.Index(traj.t, name="t_s"))
+
+
+def follow_frame(result: FollowResult) -> Any:
+    """A pandas DataFrame with one row per camera sample of a path-following run: ``t_s``
+    [s], ``x_m``, ``y_m`` [m], ``xi_rad`` [rad], ``target_index``, ``error_m`` (signed line
+    error) and ``path_error_m`` [m], and ``command`` (the index of the command in force, -1
+    before the first). The per-command decisions are in ``result.commands``. Needs pandas."""
+    pd = _pandas()
+    t = result.samples[:, 0]
+    starts = np.array([c.t for c in result.commands], dtype=float)
+    command = np.searchsorted(starts, t, side="right") - 1 if len(starts) else np.full(len(t), -1)
+    return pd.DataFrame(
+        {
+            "t_s": t,
+            "x_m": result.samples[:, 1],
+            "y_m": result.samples[:, 2],
+            "xi_rad": result.samples[:, 3],
+            "target_index": result.sample_target,
+            "error_m": result.errors_m,
+            "path_error_m": result.path_errors_m,
+            "command": command.astype(int),
+        }
+    )
+
+
+def save_trajectory(traj: Trajectory, path: Union[str, Path]) -> Path:
+    """Writes every field of ``traj`` to ``path`` (.npz, uncompressed, no pickles)."""
+    path = Path(path)
+    if path.suffix != ".npz":
+        raise InvalidParameterError(f"trajectory file {str(path)!r}: allowed ending is .npz")
+    fields = {f.name: getattr(traj, f.name) for f in dataclasses.fields(traj)}
+    payload: dict[str, Any] = {"__format__": np.array(_FORMAT), "__version__": np.array(_FORMAT_VERSION)}
+    payload.update({k: np.asarray(v) for k, v in fields.items()})
+    np.savez(path, **payload)
+    return path
+
+
+def load_trajectory(path: Union[str, Path]) -> Trajectory:
+    """Reads a file written by :func:`save_trajectory`; a foreign or corrupt file raises
+    InvalidParameterError naming it."""
+    path = Path(path)
+    names = [f.name for f in dataclasses.fields(Trajectory)]
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if "__format__" not in data or str(data["__format__"]) != _FORMAT:
+                raise InvalidParameterError(f"{str(path)!r} is not a tripedal trajectory file")
+            missing = [n for n in names if n not in data]
+            if missing:
+                raise InvalidParameterError(f"trajectory file {str(path)!r} is corrupt: fields {missing} are missing")
+            raw = {n: data[n] for n in names}
+    except (OSError, ValueError) as e:
+        raise InvalidParameterError(f"trajectory file {str(path)!r} cannot be read: {e}") from None
+    return Trajectory(**{n: _scalar(v) if v.ndim == 0 else v for n, v in raw.items()})
+
+
+def _scalar(v: np.ndarray) -> Any:
+    """A 0-d array as the Python int, float or str it was saved from."""
+    if v.dtype.kind in "iub":
+        return int(v)
+    if v.dtype.kind == "f":
+        return float(v)
+    return str(v)
