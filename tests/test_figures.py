@@ -120,4 +120,3 @@ def test_monte_carlo_plot_shares_axes(tmp_path) -> None:
     ax = figures.plot_monte_carlo_map(mc, path=tmp_path / "mc.png")
     figures.plot_monte_carlo_map(mc, ax, color="C0", label="again")
     assert len(ax.collections) == 2 and (tmp_path / "mc.png").exists()
-

@@ -267,7 +267,7 @@ class RobotArtist:
     """The matplotlib artists of one robot drawing on ``ax`` (positions in cm); :meth:`update`
     moves them to instant ``k`` of ``kin``, so an animation redraws nothing else.
 
-    ``forces``: friction arrows (scaled so that ``mu M g / 3`` is one limb length) and normal
+    ``forces``: friction arrows (scaled so that ``mu M g / 3`` is 0.6 limb lengths) and normal
     forces as marker area (``M g / 3`` is ``marker_area`` [pt^2]). ``trace``: the centre of
     mass's path up to the instant. ``timestamp``: ``t = ... s`` in the corner.
     """
@@ -359,7 +359,7 @@ class RobotArtist:
         if kin.sticking is not None:
             self.feet.set_facecolor([STICK_COLOR if s else SLIP_COLOR for s in kin.sticking[k]])
         if self.quiver is not None and kin.friction is not None:
-            f = kin.friction[k] * (self.limb_cm / (self.mu_max * kin.weight / 3.0))
+            f = kin.friction[k] * (0.6 * self.limb_cm / (self.mu_max * kin.weight / 3.0))
             self.quiver.set_offsets(contacts)
             self.quiver.set_UVC(f[:, 0], f[:, 1])
         if self.trace_line is not None:

@@ -1,0 +1,118 @@
+"""The robot drawing and the animation: the drawn geometry and forces are the model's, and the
+GIF's frames show the robot moving the way the simulation moved."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import tripedal as tp
+from tripedal import _core, drawing
+from tripedal.model import _problem
+
+ROBOT = tp.Robot(com_offset=(0.004, -0.002), mu=(0.8, 0.85, 0.9))
+GAIT = tp.Gait((10, 30, -30), phases_deg=(0, 20, 40), offsets_deg=(2, 0, -3))
+
+
+@pytest.fixture(scope="module")
+def traj() -> tp.Trajectory:
+    return tp.simulate(ROBOT, GAIT, 2.0, t_eval=np.linspace(0, 2, 201))
+
+
+def test_kinematics_reproduce_the_cores_contacts_normal_forces_and_accelerations(traj) -> None:
+    kin = drawing.kinematics(traj, ROBOT, GAIT)
+    np.testing.assert_allclose(kin.contacts, traj.contacts, atol=1e-12)
+    np.testing.assert_allclose(kin.normal_forces, traj.normal_forces, atol=1e-10)
+    problem = _problem(ROBOT, GAIT, 2.0, None, None, None)
+    for k in range(0, len(traj.t), 13):
+        dz, _ = _core.derivative(problem, traj.t[k], traj.state[k])
+        force = kin.friction[k].sum(axis=0)
+        d, f = kin.contacts[k] - kin.com[k], kin.friction[k]
+        torque = (d[:, 0] * f[:, 1] - d[:, 1] * f[:, 0]).sum()
+        np.testing.assert_allclose(force, ROBOT.mass * np.array(dz[2:4]), atol=1e-9)
+        np.testing.assert_allclose(torque, ROBOT.inertia * dz[5], atol=1e-9)
+
+
+def test_sticking_feet_have_slip_speed_below_the_threshold(traj) -> None:
+    kin = drawing.kinematics(traj, ROBOT, GAIT)
+    speed = np.linalg.norm(kin.slip_velocity, axis=-1)
+    assert kin.sticking.any() and (~kin.sticking).any()
+    assert np.all(speed[kin.sticking] < 3 * ROBOT.friction_eps)
+    assert np.all(speed[~kin.sticking] >= 3 * ROBOT.friction_eps)
+
+
+def test_without_the_gait_limb_angles_come_from_the_contacts(traj) -> None:
+    exact = drawing.kinematics(traj, ROBOT, GAIT)
+    approx = drawing.kinematics(traj, ROBOT)
+    np.testing.assert_allclose(approx.limb_angles, exact.limb_angles, atol=1e-9)
+    np.testing.assert_allclose(approx.contacts, exact.contacts, atol=1e-12)
+
+
+def test_between_samples_the_geometry_is_exact_at_the_interpolated_state(traj) -> None:
+    kin = drawing.kinematics(traj, ROBOT, GAIT, times=[0.505])
+    limb = kin.contacts[0] - kin.hinges[0]
+    np.testing.assert_allclose(np.linalg.norm(limb, axis=1), ROBOT.limb_length, rtol=1e-12)
+
+
+def test_times_outside_the_run_are_refused(traj) -> None:
+    with pytest.raises(tp.InvalidParameterError, match="within the trajectory"):
+        drawing.kinematics(traj, ROBOT, GAIT, times=[2.5])
+
+
+def _body_centroid(frame: Image.Image) -> np.ndarray:
+    rgb = np.asarray(frame.convert("RGB"), dtype=int)
+    target = np.array([int(drawing.BODY_COLOR[i : i + 2], 16) for i in (1, 3, 5)])
+    rows, cols = np.nonzero(np.abs(rgb - target).sum(axis=-1) < 30)
+    assert len(rows) > 50, "the body is visible"
+    return np.array([cols.mean(), rows.mean()])
+
+
+@pytest.mark.parametrize("direction_deg", [0.0, 120.0])
+def test_gif_frames_show_the_body_moving_with_the_simulation(tmp_path, direction_deg) -> None:
+    # The translation gait walks towards the idle limb; rotating the start heading turns the walk.
+    xi0 = np.radians(direction_deg)
+    traj = tp.simulate(tp.Robot(), tp.Gait((0, 30, -30)), 4.0, t_eval=np.linspace(0, 4, 401), state0=[0, 0, 0, 0, xi0, 0])
+    stats = traj.animate(tmp_path / "run.gif", gait=tp.Gait((0, 30, -30)), fps=5, dpi=50)
+    assert stats.frames == 21  # one every 0.2 s from 0 to 4 s
+    with Image.open(stats.path) as gif:
+        assert gif.n_frames == 21
+        gif.seek(0)
+        first = _body_centroid(gif)
+        gif.seek(gif.n_frames - 1)
+        last = _body_centroid(gif)
+    moved_px = (last - first) * np.array([1.0, -1.0])  # image rows grow downwards
+    moved_m = traj.position[-1] - traj.position[0]
+    cos = moved_px @ moved_m / (np.linalg.norm(moved_px) * np.linalg.norm(moved_m))
+    assert np.linalg.norm(moved_px) > 5
+    assert cos > 0.98
+
+
+def test_animation_refuses_unknown_endings_and_explains_missing_ffmpeg(traj, tmp_path, monkeypatch) -> None:
+    with pytest.raises(tp.InvalidParameterError, match=r"\.gif and \.mp4"):
+        traj.animate(tmp_path / "run.avi", ROBOT, GAIT)
+    monkeypatch.setattr(drawing.shutil, "which", lambda name: None)
+    with pytest.raises(RuntimeError, match="needs ffmpeg"):
+        traj.animate(tmp_path / "run.mp4", ROBOT, GAIT)
+    assert not (tmp_path / "run.mp4").exists()
+
+
+def test_follow_animation_has_one_frame_per_step_of_robot_time(tmp_path) -> None:
+    from tripedal.control import Controller, follow_path
+    from tripedal.paths import rectangle
+    from tripedal.plant import Imperfections, SimulatedPlant
+
+    plant = SimulatedPlant(tp.Robot(friction_eps=1e-3), None, Imperfections.none(), 0)
+    result = follow_path(plant, rectangle(0.03, 0.02), Controller.pi(), max_commands=3)
+    stats = result.animate(tmp_path / "follow.gif", fps=4, speed=2.0, dpi=40)
+    span = result.samples[-1, 0] - result.samples[0, 0]
+    assert stats.frames == int(np.floor(span / 0.5 + 1e-9)) + 1
+    with Image.open(stats.path) as gif:
+        assert gif.n_frames == stats.frames
+
+
+def test_draw_robot_returns_axes_with_the_robot(traj) -> None:
+    ax = traj.draw(1.0, ROBOT, GAIT)
+    assert ax.get_xlabel() == "x [cm]"
+    assert len(ax.patches) == 1  # the body
+    assert "t =   1.00 s" in [t.get_text() for t in ax.texts]
