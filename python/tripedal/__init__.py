@@ -4,6 +4,8 @@ The model is that of Hermes, McLaughlin, Luhar and Nguyen, "Locomotion and Contr
 Friction-Driven Tripedal Robot". Physics and integration run in Rust (``tripedal._core``).
 """
 
+from importlib import metadata as _metadata
+
 from .control import Controller, FollowResult, follow_path
 from .experiments import ReproduceSettings, reproduce
 from .gait_map import (
@@ -39,7 +41,10 @@ from .model import (
 from .plant import CameraSample, Imperfections, Plant, PlantError, SimulatedPlant
 from .turbulence import WindField
 
-__version__ = "0.1.0"
+try:
+    __version__ = _metadata.version("tripedal")
+except _metadata.PackageNotFoundError:  # imported from a source tree that was never installed
+    __version__ = "0+unknown"
 
 __all__ = [
     "STATE_COLUMNS",

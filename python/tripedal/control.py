@@ -279,7 +279,7 @@ class FollowResult:
     from the start through every target; unlike ``errors_m`` it does not jump at corners);
     ``reached_s`` (m,): the time each reached target was reached [s]; ``commands``: one record
     per command. Metrics over ``path_errors_m`` of the samples up to completion (all of them if
-    not completed): ``delta_m`` = their sum [m] (the paper's Delta = sum |e|; it scales with the
+    not completed): ``delta_m`` = their sum [m] (the paper's Delta = ``sum |e|``; it scales with the
     camera rate), ``mean_error_m`` and ``max_error_m`` [m]; ``completion_s`` = time from the first sample to
     reaching the last target [s] (nan if not completed); ``command_mean_error_m`` = mean
     ``path_errors_m`` of the poses the commands were based on [m] (once per command, so free of

@@ -201,6 +201,7 @@ class SolverOptions:
       its step follows accuracy, so small ``friction_eps`` stays cheap. "auto" starts with rk45
       and switches to rodas5p for the rest of the run when Hairer's stiffness test (dopri5's)
       fires; the message of the trajectory says when it switched.
+
     rtol: relative tolerance [-], default 1e-6. atol: absolute tolerance [state units], default
     1e-9. first_step [s]: None chooses it automatically. max_step [s]: default inf.
     min_step [s]: the run fails below it, default 1e-12. max_steps: most step attempts, default
