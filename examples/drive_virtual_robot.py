@@ -1,0 +1,30 @@
+"""Drive the virtual robot over its serial protocol with the closed-loop controller (POSIX).
+
+    python examples/drive_virtual_robot.py [--out DIR]
+
+The virtual robot emulates the authors' two Arduino boards on pseudo-terminals (here 25 times
+faster than real time); ``HardwarePlant`` drives it exactly as it would drive the real robot.
+Follows a 4 x 3 cm rectangle from where the robot stands; writes ``run.csv`` (the log) and
+``run.png``.
+"""
+
+import argparse
+from pathlib import Path
+
+from tripedal.control import Controller, follow_path
+from tripedal.hardware import HardwarePlant, HardwareSettings, RunLog, plot_run
+from tripedal.paths import rectangle
+from tripedal.virtual_robot import VirtualRobot, VirtualRobotSettings
+
+parser = argparse.ArgumentParser()
+parser.add_argument("--out", type=Path, default=Path("."), help="folder for the files (default .)")
+out = parser.parse_args().out
+
+speed = 25.0
+host = HardwareSettings(speed=speed, frame_gap=0.02, boot_timeout=0.5)
+with VirtualRobot(VirtualRobotSettings(speed=speed, seed=3)) as robot, RunLog(out / "run.csv") as log:
+    with HardwarePlant(robot.motor_port, robot.camera_port, host, log=log) as plant:
+        start = plant.observe()
+        result = follow_path(plant, rectangle(0.04, 0.03).translated((start.x, start.y)), Controller.pi(), max_commands=25)
+print(f"{result.status}: {result.message}; {result.n_commands} commands")
+print(f"wrote {plot_run(out / 'run.csv', out / 'run.png')}")
