@@ -62,8 +62,9 @@ def test_table_sets_the_simulation_beside_the_paper(result: Reproduction) -> Non
 
 
 def test_figure_is_written(result: Reproduction, tmp_path: FilePath) -> None:
-    out = result.figure(tmp_path / "fig5.png")
-    assert out.stat().st_size > 20_000
+    fig = result.figure(tmp_path / "fig5.png")
+    assert (tmp_path / "fig5.png").stat().st_size > 20_000
+    assert len([ax for ax in fig.axes if ax.get_title().startswith("(")]) == 6
 
 
 @pytest.mark.parametrize(

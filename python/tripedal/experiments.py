@@ -302,68 +302,12 @@ class Reproduction:
             )
         return "\n".join(lines)
 
-    def _frames_per_command(self) -> int:
-        s = self.settings
-        return max(1, int(round(s.camera_rate_hz * s.cycles_per_command)))
+    def figure(self, path: Union[str, FilePath, None] = None, highlight_seed: Optional[int] = None, fig: Any = None) -> Any:
+        """Fig. 5 on ``fig`` (default a new figure), written to ``path`` if given: see
+        :func:`tripedal.figures.plot_reproduction`. Returns the matplotlib Figure."""
+        from .figures import plot_reproduction
 
-    def figure(self, file: Union[str, FilePath], highlight_seed: Optional[int] = None) -> FilePath:
-        """Fig. 5: 2 x 3 panels (rows: no PI, with PI; columns: no flow, 0 deg, 25 deg flow)
-        of the measured poses at the command boundaries of every seed (one also at every camera
-        frame, which shows the back-and-forth within each cycle) against the nominal rectangle."""
-        from .plotting import _pyplot
-
-        plt = _pyplot()
-        seed = self.settings.first_seed if highlight_seed is None else highlight_seed
-        fig, axes = plt.subplots(2, 3, figsize=(12.0, 7.2), sharex=True, sharey=True)
-        nominal = np.vstack([[0.0, 0.0], rectangle(*self.settings.rectangle_m).targets])
-        for row, k in enumerate(CONTROLLERS):
-            for col, c in enumerate(CONDITIONS):
-                ax = axes[row, col]
-                for r in self.select(c, k):
-                    cycles = 100 * r.samples[:: self._frames_per_command(), 1:3]
-                    if r.seed == seed:
-                        xy = 100 * r.samples[:, 1:3]
-                        ax.plot(xy[:, 0], xy[:, 1], color="C3", lw=0.6, alpha=0.45, zorder=3, label=f"seed {seed}, every frame")
-                        ax.plot(cycles[:, 0], cycles[:, 1], "o-", color="C3", lw=1.6, ms=2.5, zorder=4, label=f"seed {seed}, per command")
-                    else:
-                        ax.plot(cycles[:, 0], cycles[:, 1], color="C0", lw=0.8, alpha=0.5, zorder=2)
-                ax.plot(100 * nominal[:, 0], 100 * nominal[:, 1], "k--", lw=1.2, zorder=5, label="nominal path")
-                for tx, ty in 100 * nominal[1:]:
-                    ax.add_patch(plt.Circle((tx, ty), 100 * self.settings.reach_radius_m, fill=False, color="0.5", lw=0.6, zorder=1))
-                direction = CONDITIONS[c]
-                if direction is not None:
-                    d = math.radians(direction)
-                    ax.annotate(
-                        "",
-                        xy=(-2.0 + 3 * math.cos(d), 9.0 + 3 * math.sin(d)),
-                        xytext=(-2.0, 9.0),
-                        arrowprops={"arrowstyle": "->", "color": "C2", "lw": 1.5},
-                    )
-                    ax.text(-2.0, 9.0, "wind ", color="C2", fontsize="small", ha="right", va="center")
-                m = self.summary(c, k)
-                ax.set_title(
-                    f"({'abcdef'[3 * row + col]}) {'no PI' if k == 'basic' else 'PI'}, {_CONDITION_TITLES[c]}: Delta = {m['delta_m']:.2f} m",
-                    fontsize="medium",
-                )
-                ax.set_aspect("equal", adjustable="box")
-                ax.grid(True, alpha=0.3)
-                if row == 1:
-                    ax.set_xlabel("x [cm]")
-                if col == 0:
-                    ax.set_ylabel("y [cm]")
-        everything = np.vstack([nominal] + [r.samples[:, 1:3] for r in self.runs])
-        lo, hi = 100 * everything.min(axis=0) - 1.5, 100 * everything.max(axis=0) + 1.5
-        axes[0, 0].set_xlim(lo[0], hi[0])
-        axes[0, 0].set_ylim(min(lo[1], -3.0), max(hi[1], 11.0))
-        axes[0, 0].legend(loc="lower right", fontsize="small")
-        fig.suptitle(
-            f"Simulated path following, {self.settings.seeds} seeds ({self.settings.wind} wind): camera poses once per command (blue: other seeds)"
-        )
-        fig.tight_layout()
-        file = FilePath(file)
-        fig.savefig(file, dpi=150)
-        plt.close(fig)
-        return file
+        return plot_reproduction(self, fig, path=path, highlight_seed=highlight_seed)
 
 
 def _jsonable(value: Any) -> Any:

@@ -261,7 +261,8 @@ def plot_reproduction(
     lo, hi = CM * everything.min(axis=0) - 1.5, CM * everything.max(axis=0) + 1.5
     axes[0, 0].set_xlim(lo[0], hi[0])
     axes[0, 0].set_ylim(min(lo[1], -3.0), max(hi[1], 11.0))
-    legend_outside(axes[0, 0], ncol=2)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    axes[1, 1].legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=4, fontsize="small", frameon=False)
     fig.suptitle(f"Simulated path following, {s.seeds} seeds ({s.wind} wind): poses at each command (blue: other seeds)")
     finish(fig, path)
     return fig
