@@ -20,8 +20,11 @@ from typing import Any, Callable, Optional, Union
 
 import numpy as np
 
+from . import _validation as check
+from ._json import jsonable
 from .control import Controller, FollowResult, Selector, default_selector, follow_path
-from .model import InvalidParameterError, Robot, SolverOptions
+from .exceptions import DataFileError, InvalidParameterError
+from .model import Robot, SolverOptions
 from .paths import rectangle
 from .plant import Imperfections, SimulatedPlant
 from .turbulence import PAPER_WIND_SPEED, WindField
@@ -49,8 +52,8 @@ PAPER_TABLE_III: dict[str, dict[str, dict[str, float]]] = {
     "flow_0deg": {"basic": {"delta_m": 8.12, "completion_s": 39.0}, "pi": {"delta_m": 2.81, "completion_s": 26.0}},
     "flow_25deg": {"basic": {"delta_m": 5.34, "completion_s": 21.0}, "pi": {"delta_m": 2.73, "completion_s": 36.0}},
 }
-#: The paper's reduction of Delta by PI [%] as the issue quotes it (Table III itself gives 46.6,
-#: 65.4 and 48.9 %).
+#: The paper's reduction of Delta by PI [%] as its text quotes it, rounded (Table III itself
+#: gives 46.6, 65.4 and 48.9 %).
 PAPER_REDUCTION_PCT = {"no_flow": 46, "flow_0deg": 65, "flow_25deg": 49}
 
 
@@ -90,16 +93,18 @@ class ReproduceSettings:
 
     def __post_init__(self) -> None:
         for name in ("seeds", "workers", "max_commands", "cycles_per_command"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise InvalidParameterError(f"{name} = {v!r} is not allowed: an integer >= 1")
-        if isinstance(self.first_seed, bool) or not isinstance(self.first_seed, int) or self.first_seed < 0:
-            raise InvalidParameterError(f"first_seed = {self.first_seed!r} is not allowed: an integer >= 0")
-        if self.wind not in ("measured", "uniform"):
-            raise InvalidParameterError(f"wind = {self.wind!r} is not allowed: 'measured' or 'uniform'")
-        rectangle(*self.rectangle_m)
-        if not (math.isfinite(self.reach_radius_m) and self.reach_radius_m > 0):
-            raise InvalidParameterError(f"reach_radius_m = {self.reach_radius_m!r} is not allowed: a finite number > 0 [m]")
+            check.integer(name, getattr(self, name), minimum=1)
+        check.integer("first_seed", self.first_seed, minimum=0)
+        check.choice("wind", self.wind, ("measured", "uniform"))
+        width, height = check.pair("rectangle_m", self.rectangle_m, "m", what="width, height")
+        rectangle(width, height)
+        check.positive("reach_radius_m", self.reach_radius_m, "m")
+        check.positive("camera_rate_hz", self.camera_rate_hz, "Hz")
+        check.size_budget("camera_rate_hz", self.camera_rate_hz * self.cycles_per_command, budget=1e6, what="frames per command")
+        check.instance("imperfections", self.imperfections, Imperfections, "a tripedal.Imperfections")
+        check.instance("robot", self.robot, Robot, "a tripedal.Robot")
+        if self.options is not None:
+            check.instance("options", self.options, SolverOptions, "a tripedal.SolverOptions or None")
         Controller(
             self.kp_deg_per_cm, self.ki_deg_per_cm, self.integral_limit_deg, self.max_correction_deg, self.integral_at_switch, select=_no_selection
         )
@@ -112,7 +117,7 @@ class ReproduceSettings:
         d["robot"] = dataclasses.asdict(self.robot)
         d["options"] = None if self.options is None else dataclasses.asdict(self.options)
         d["wind_fields"] = {c: None if wf is None else dataclasses.asdict(wf) for c, wf in ((c, wind_for(c, self.wind)) for c in CONDITIONS)}
-        return _jsonable(d)
+        return jsonable(d)  # type: ignore[no-any-return]
 
 
 def _no_selection(theta_deg: float) -> tuple[float, float, float]:
@@ -122,8 +127,8 @@ def _no_selection(theta_deg: float) -> tuple[float, float, float]:
 def wind_for(condition: str, kind: str = "measured") -> Optional[WindField]:
     """The wind field of a flow ``condition`` (see :data:`CONDITIONS`); ``kind`` as in
     :class:`ReproduceSettings`."""
-    if condition not in CONDITIONS:
-        raise InvalidParameterError(f"condition {condition!r} is not allowed: one of {', '.join(CONDITIONS)}")
+    check.choice("condition", condition, tuple(CONDITIONS))
+    check.choice("kind", kind, ("measured", "uniform"))
     direction = CONDITIONS[condition]
     if direction is None:
         return None
@@ -228,7 +233,7 @@ class Reproduction:
     def reduction_pct(self, condition: str) -> float:
         """Reduction of the mean Delta by PI [%]."""
         b, p = self.summary(condition, "basic")["delta_m"], self.summary(condition, "pi")["delta_m"]
-        return 100.0 * (1.0 - p / b)
+        return 100.0 * (1.0 - float(p) / float(b))
 
     def paired_reduction_pct(self, condition: str) -> tuple[float, float]:
         """Mean and standard deviation over seeds of each seed's own reduction of Delta [%]."""
@@ -237,7 +242,7 @@ class Reproduction:
         return _stats([100.0 * (1.0 - p[s] / b[s]) for s in b if s in p])
 
     def to_json(self) -> dict[str, Any]:
-        """The issue's schema: settings, seeds, per condition and controller the means over
+        """The result file's schema: settings, seeds, per condition and controller the means over
         seeds (plus ``_sd`` spreads, run counts and PI's reduction), the paper's figures, and
         each run's metrics and status under ``runs``."""
         conditions: dict[str, Any] = {}
@@ -260,7 +265,7 @@ class Reproduction:
             }
             for r in self.runs
         ]
-        return _jsonable(
+        return jsonable(  # type: ignore[no-any-return]
             {
                 "settings": self.settings.as_dict(),
                 "seeds": self.settings.seeds,
@@ -272,16 +277,22 @@ class Reproduction:
         )
 
     def write_json(self, file: Union[str, FilePath]) -> FilePath:
-        file = FilePath(file)
-        file.write_text(json.dumps(self.to_json(), indent=2) + "\n")
-        return file
+        """Writes :meth:`to_json` to ``file`` (.json; NaN and inf as null); a file that cannot be
+        written raises DataFileError."""
+        path = check.output_path("file", file, (".json",))
+        try:
+            path.write_text(json.dumps(self.to_json(), indent=2) + "\n")
+        except OSError as e:
+            raise DataFileError(path, f"cannot be written ({e.strerror or e})") from None
+        return path
 
     def table(self) -> str:
         """Table III as the simulation finds it (mean +- sd over seeds) beside the paper's."""
         s = self.settings
         lines = [
             f"Table III, simulated: {s.seeds} seeds, {s.wind} wind, rectangle {100 * s.rectangle_m[0]:g} x {100 * s.rectangle_m[1]:g} cm, "
-            f"camera {s.camera_rate_hz:g} Hz, reach {100 * s.reach_radius_m:g} cm; Delta [m], T_c [s], mean |e| [mm] at every frame and once per command",
+            f"camera {s.camera_rate_hz:g} Hz, reach {100 * s.reach_radius_m:g} cm; "
+            "Delta [m], T_c [s], mean |e| [mm] at every frame and once per command",
             f"{'':12}{'':8}{'Delta sim':>16}{'paper':>7}{'T_c sim':>14}{'paper':>7}{'|e| frame':>11}{'|e| cmd':>9}{'done':>7}",
         ]
         for c in CONDITIONS:
@@ -290,7 +301,8 @@ class Reproduction:
                 delta = f"{m['delta_m']:.2f} +- {m['delta_m_sd']:.2f}"
                 tc = f"{m['completion_s']:.1f} +- {m['completion_s_sd']:.1f}"
                 lines.append(
-                    f"{_CONDITION_TITLES[c]:12}{'No PI' if k == 'basic' else 'With PI':8}{delta:>16}{p['delta_m']:>7.2f}{tc:>14}{p['completion_s']:>7.0f}"
+                    f"{_CONDITION_TITLES[c]:12}{'No PI' if k == 'basic' else 'With PI':8}{delta:>16}{p['delta_m']:>7.2f}"
+                    f"{tc:>14}{p['completion_s']:>7.0f}"
                     f"{1000 * m['mean_error_m']:>11.2f}{1000 * m['command_mean_error_m']:>9.2f}{m['completed_runs']:>4}/{m['runs']:<2}"
                 )
         lines.append("Reduction by PI [%]   Delta: of the means (per-seed mean +- sd)   |e| once per command   paper")
@@ -298,7 +310,8 @@ class Reproduction:
             pm, ps = self.paired_reduction_pct(c)
             b, p = self.summary(c, "basic")["command_mean_error_m"], self.summary(c, "pi")["command_mean_error_m"]
             lines.append(
-                f"  {_CONDITION_TITLES[c]:12}{self.reduction_pct(c):14.0f} ({pm:5.0f} +- {ps:3.0f}){100 * (1 - p / b):24.0f}{PAPER_REDUCTION_PCT[c]:>11}"
+                f"  {_CONDITION_TITLES[c]:12}{self.reduction_pct(c):14.0f} ({pm:5.0f} +- {ps:3.0f})"
+                f"{100 * (1 - p / b):24.0f}{PAPER_REDUCTION_PCT[c]:>11}"
             )
         return "\n".join(lines)
 
@@ -310,20 +323,6 @@ class Reproduction:
         return plot_reproduction(self, fig, path=path, highlight_seed=highlight_seed)
 
 
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (np.floating, float)):
-        return None if not math.isfinite(float(value)) else float(value)
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    return value
-
-
 def reproduce(
     settings: Optional[ReproduceSettings] = None,
     *,
@@ -333,7 +332,11 @@ def reproduce(
     """Runs the 2 x 3 experiment over ``settings.seeds`` seeds on ``settings.workers`` threads;
     ``select`` is the gait selection (default the shipped map), ``on_run`` sees each finished
     run (in submission order). The result does not depend on the number of workers."""
-    settings = settings or ReproduceSettings()
+    settings = ReproduceSettings() if settings is None else check.instance("settings", settings, ReproduceSettings, "a ReproduceSettings or None")
+    if select is not None and not callable(select):
+        raise InvalidParameterError.of("select", select, "a function theta_deg -> three amplitudes [deg], or None (the shipped map)")
+    if on_run is not None and not callable(on_run):
+        raise InvalidParameterError.of("on_run", on_run, "a function or None")
     select = select or default_selector()
     jobs = [(c, k, s) for s in range(settings.first_seed, settings.first_seed + settings.seeds) for c in CONDITIONS for k in CONTROLLERS]
     t0 = time.perf_counter()

@@ -153,18 +153,14 @@ def plot_follow_errors(result: FollowResult, ax: Optional[Axes] = None, *, path:
 
 
 def _points(measured: Union[PathLike, np.ndarray]) -> np.ndarray:
-    pts: np.ndarray
+    """(α, θ) points [deg], shape (n, 2), from an array or a CSV file of them."""
     if isinstance(measured, (str, Path)):
-        try:
-            pts = np.genfromtxt(measured, delimiter=",", comments="#", dtype=float)
-        except (OSError, ValueError) as e:
-            raise InvalidParameterError(f"measured points {measured}: {e}") from None
-    else:
-        pts = np.asarray(measured, dtype=float)
-    pts = np.atleast_2d(pts)
-    pts = pts[~np.all(np.isnan(pts), axis=1)]  # a header row reads as NaN
+        from .gait_map.io import read_points
+
+        return read_points(measured)
+    pts = np.atleast_2d(np.asarray(measured, dtype=float))
     if pts.ndim != 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
-        raise InvalidParameterError(f"measured points {measured!r}: allowed is (n, 2) finite alpha_deg, theta_deg rows (or a CSV of them)")
+        raise InvalidParameterError(f"measured points have shape {pts.shape}: allowed is (n, 2) finite alpha_deg, theta_deg rows (or a CSV of them)")
     return pts
 
 

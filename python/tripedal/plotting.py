@@ -14,6 +14,9 @@ from typing import TYPE_CHECKING, Any, Optional, Union
 
 import numpy as np
 
+from . import _validation as check
+from .exceptions import DataFileError
+
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
@@ -24,6 +27,24 @@ PathLike = Union[str, Path]
 
 #: Centimetres per metre: positions are plotted in cm, the scale of the robot's motion.
 CM = 100.0
+
+#: File endings matplotlib writes without extra packages.
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".eps", ".ps", ".jpg", ".jpeg", ".tif", ".tiff", ".webp")
+
+
+def figure_path(name: str, path: Any) -> Path:
+    """``path`` checked as a figure to write (see :func:`tripedal._validation.output_path`)."""
+    return check.output_path(name, path, FIGURE_SUFFIXES)
+
+
+def _write(fig: Any, path: Any, dpi: int) -> Path:
+    """Writes ``fig`` to the checked ``path``; a file that cannot be written raises DataFileError."""
+    file = figure_path("path", path)
+    try:
+        fig.savefig(file, dpi=dpi)
+    except OSError as e:
+        raise DataFileError(file, f"cannot be written ({e.strerror or e})") from None
+    return file
 
 
 def _pyplot() -> Any:
@@ -61,19 +82,21 @@ def is_pyplot_figure(fig: Any) -> bool:
 
 def save(target: Union[Axes, Figure], path: PathLike, *, dpi: int = 150, close: bool = True) -> Path:
     """Writes the figure of ``target`` (an Axes or a Figure) to ``path``; with ``close`` a
-    pyplot figure is closed afterwards (a bare Figure needs no closing)."""
+    pyplot figure is closed afterwards (a bare Figure needs no closing). A file that cannot be
+    written raises DataFileError."""
     fig = target if hasattr(target, "savefig") else target.figure
-    path = Path(path)
-    fig.savefig(path, dpi=dpi)  # type: ignore[union-attr]
-    if close and is_pyplot_figure(fig):
-        _pyplot().close(fig)
-    return path
+    try:
+        return _write(fig, path, dpi)
+    finally:
+        if close and is_pyplot_figure(fig):
+            _pyplot().close(fig)
 
 
 def finish(fig: Figure, path: Optional[PathLike], *, dpi: int = 150) -> None:
-    """Writes ``fig`` to ``path`` when one is given (the figure stays open)."""
+    """Writes ``fig`` to ``path`` when one is given (the figure stays open); a file that
+    cannot be written raises DataFileError."""
     if path is not None:
-        fig.savefig(Path(path), dpi=dpi)
+        _write(fig, path, dpi)
 
 
 def axes_for(ax: Optional[Axes], path: Optional[PathLike], figsize: tuple[float, float]) -> Axes:
