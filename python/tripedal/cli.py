@@ -12,6 +12,7 @@ from typing import Any, Callable, Optional
 
 import numpy as np
 
+from . import __version__
 from . import _validation as check
 from .exceptions import DataFileError, IntegrationError, InvalidParameterError
 from .model import METHODS, Gait, Robot, SolverOptions, Trajectory, Wind, simulate
@@ -158,6 +159,27 @@ def _output(a: argparse.Namespace, dest: str, suffixes: Optional[Sequence[str]])
     return check.output_path("--" + dest.replace("_", "-"), value, suffixes)
 
 
+def _animation(a: argparse.Namespace) -> Optional[Path]:
+    """The ``--animate`` file (.gif, or .mp4 with ffmpeg), checked before any work starts."""
+    if getattr(a, "animate", None) is None:
+        return None
+    from .drawing import check_animation_path
+
+    try:
+        return check_animation_path(a.animate)
+    except InvalidParameterError as e:
+        raise InvalidParameterError(str(e).replace("path = ", "--animate = ", 1), "--animate", e.value, e.allowed) from None
+    except RuntimeError as e:
+        raise InvalidParameterError(f"--animate {a.animate}: {e}", "--animate", str(a.animate), "a .gif, or an .mp4 with ffmpeg installed") from None
+
+
+def add_animation_arguments(p: argparse.ArgumentParser, speed: float) -> None:
+    """``--animate FILE`` and its frame rate and speed."""
+    p.add_argument("--animate", metavar="FILE", help="write an animation of the robot to this .gif (or .mp4, with ffmpeg)")
+    p.add_argument("--fps", type=positive_int, default=20, help="animation frames per second (default 20)")
+    p.add_argument("--animation-speed", type=positive_float, default=speed, help=f"animation time over real time (default {speed:g})")
+
+
 def robot_from_args(a: argparse.Namespace) -> Robot:
     return Robot(mass=a.mass, inertia=a.inertia, hinge_radius=a.hinge_radius, limb_length=a.limb_length, mu=a.mu, friction_eps=a.eps)
 
@@ -191,7 +213,7 @@ def write_trajectory(traj: Trajectory, path: Path) -> None:
 
 
 def cmd_simulate(a: argparse.Namespace) -> int:
-    out, plot = _output(a, "out", (".csv", ".npz")), _output(a, "plot", FIGURE_SUFFIXES)
+    out, plot, animation = _output(a, "out", (".csv", ".npz")), _output(a, "plot", FIGURE_SUFFIXES), _animation(a)
     robot = robot_from_args(a)
     gait = Gait(amplitudes_deg=a.amplitudes, frequency=a.frequency, phases_deg=a.phases)
     wind = Wind(speed=a.wind_speed, direction_deg=a.wind_dir) if a.wind_speed else None
@@ -221,6 +243,10 @@ def cmd_simulate(a: argparse.Namespace) -> int:
         ax.set_title(f"a = {tuple(gait.amplitudes_deg)} deg, {a.cycles} cycles")
         save(ax, plot)
         print(f"wrote {plot}")
+    if animation is not None and len(traj.t):
+        title = f"a = ({', '.join(f'{v:g}' for v in gait.amplitudes_deg)}) deg, {gait.frequency:g} Hz"
+        stats = traj.animate(animation, robot, gait, wind, fps=a.fps, speed=a.animation_speed, title=title)
+        print(f"wrote {animation}: {stats.frames} frames in {stats.seconds:.1f} s")
     return 0 if traj.success else 1
 
 
@@ -517,10 +543,27 @@ def cmd_virtual_robot(a: argparse.Namespace) -> int:
 
 
 def cmd_plot_run(a: argparse.Namespace) -> int:
-    from .hardware import plot_run
+    from .hardware import plot_run, read_run_log
 
+    animation = _animation(a)
     out = Path(a.out) if a.out else Path(a.log).with_suffix(".png")
     print(f"wrote {plot_run(a.log, out)}")
+    if animation is not None:
+        from .drawing import animate_poses
+
+        run = read_run_log(a.log)
+        nominal = np.vstack([run.samples[:1, 1:3], run.targets]) if len(run.targets) else None
+        stats = animate_poses(
+            run.samples,
+            run.commands,
+            animation,
+            targets=run.targets if len(run.targets) else None,
+            nominal=nominal,
+            fps=a.fps,
+            speed=a.animation_speed,
+            title=f"{Path(a.log).name}: {len(run.commands)} commands",
+        )
+        print(f"wrote {animation}: {stats.frames} frames in {stats.seconds:.1f} s")
     return 0
 
 
@@ -530,7 +573,7 @@ def cmd_follow(a: argparse.Namespace) -> int:
     from .plant import Imperfections, SimulatedPlant
     from .turbulence import WindField
 
-    out, plot = _output(a, "out", (".csv",)), _output(a, "plot", FIGURE_SUFFIXES)
+    out, plot, animation = _output(a, "out", (".csv",)), _output(a, "plot", FIGURE_SUFFIXES), _animation(a)
     path = path_from_spec(a.path)
     wind = None
     if a.wind_speed:
@@ -562,23 +605,13 @@ def cmd_follow(a: argparse.Namespace) -> int:
         result.write_csv(out)
         print(f"wrote {out}")
     if plot is not None:
-        from .plotting import new_axes, save
-
-        ax = new_axes()
-        nominal = 100 * result.nominal()
-        frames = 100 * result.position
-        per_command = frames[:: max(1, round(a.camera_rate * plant.command_period))]
-        ax.plot(frames[:, 0], frames[:, 1], color="C3", lw=0.5, alpha=0.5, label="every camera frame")
-        ax.plot(per_command[:, 0], per_command[:, 1], "o-", color="C3", ms=2.5, lw=1.5, label="once per command")
-        ax.plot(nominal[:, 0], nominal[:, 1], "k--", lw=1.2, label="nominal path")
-        ax.set_xlabel("x [cm]")
-        ax.set_ylabel("y [cm]")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize="small")
-        ax.set_title(f"{path.name}, {a.controller}: Delta = {result.delta_m:.2f} m, {result.status}")
-        save(ax, plot)
+        result.plot(path=plot, wind=wind, title=f"{path.name}, {a.controller}: Δ = {result.delta_m:.2f} m, {result.status}")
         print(f"wrote {plot}")
+    if animation is not None:
+        from .drawing import animate_follow
+
+        stats = animate_follow(result, animation, wind=wind, fps=a.fps, speed=a.animation_speed, title=f"{path.name}, {a.controller}")
+        print(f"wrote {animation}: {stats.frames} frames in {stats.seconds:.1f} s")
     return 0 if result.completed else 1
 
 
@@ -614,6 +647,7 @@ def cmd_reproduce(a: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tripedal", description="Simulate, design gaits for, and drive a friction-driven tripedal robot.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("simulate", help="simulate one gait and print a per-cycle summary")
@@ -626,6 +660,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--wind-dir", type=finite_float, default=0.0, help="direction the wind blows towards [deg from +x] (default 0)")
     p.add_argument("--out", help="write the trajectory to this .csv or .npz file")
     p.add_argument("--plot", help="write a PNG of the path to this file")
+    add_animation_arguments(p, speed=1.0)
     add_solver_arguments(p)
     add_robot_arguments(p)
     p.set_defaults(func=cmd_simulate)
@@ -703,6 +738,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("plot-run", help="plot a run log: measured path against the targets, and the path error over time")
     p.add_argument("log", help="the CSV log of tripedal run")
     p.add_argument("--out", help="PNG to write (default: the log's name with .png)")
+    add_animation_arguments(p, speed=4.0)
     p.set_defaults(func=cmd_plot_run)
 
     p = sub.add_parser("follow", help="follow a path once with the simulated robot and the basic or PI controller")
@@ -726,6 +762,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--reach-radius", type=positive_float, default=0.015, help="target reach radius [m] (default 0.015)")
     p.add_argument("--out", help="write the per-command log to this CSV file")
     p.add_argument("--plot", help="write a PNG of the path to this file")
+    add_animation_arguments(p, speed=4.0)
     add_solver_arguments(p)
     add_robot_arguments(p)
     p.set_defaults(func=cmd_follow)

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
 
+from . import _validation as check
 from .exceptions import InvalidParameterError
 from .model import Gait, Robot, Trajectory, Wind
 from .plotting import CM, PathLike, axes_for, finish, tidy
@@ -34,6 +35,7 @@ if TYPE_CHECKING:
     from .control import FollowResult
 
 __all__ = [
+    "ANIMATION_SUFFIXES",
     "BODY_COLOR",
     "SLIP_COLOR",
     "STICK_COLOR",
@@ -43,6 +45,7 @@ __all__ = [
     "animate",
     "animate_follow",
     "animate_poses",
+    "check_animation_path",
     "draw_robot",
     "kinematics",
     "pose_kinematics",
@@ -293,7 +296,8 @@ class RobotArtist:
         self.mu_max = max(robot.mu_per_limb)
         self.marker_area = marker_area
         self.forces = forces and kin.friction is not None
-        self.trace_line = ax.plot([], [], color="0.45", lw=1.0, zorder=zorder - 1, alpha=alpha)[0] if trace else None
+        # The path is drawn over the body: it is shorter than the robot is wide.
+        self.trace_line = ax.plot([], [], color="0.1", lw=1.2, zorder=zorder + 0.5, alpha=alpha)[0] if trace else None
         self.body = Polygon(np.zeros((3, 2)), closed=True, facecolor=BODY_COLOR, edgecolor="black", lw=0.8, alpha=alpha, zorder=zorder)
         ax.add_patch(self.body)
         self.limbs = [ax.plot([], [], color="0.15", lw=2.2, solid_capstyle="round", alpha=alpha, zorder=zorder + 0.1)[0] for _ in range(3)]
@@ -447,17 +451,28 @@ class AnimationStats:
         return self.frames / self.seconds if self.seconds > 0 else math.inf
 
 
+#: File endings an animation can be written to (.mp4 needs ffmpeg).
+ANIMATION_SUFFIXES = (".gif", ".mp4")
+
+
+def check_animation_path(path: Any) -> Path:
+    """``path`` checked as an animation to write, before any drawing: a .gif, or an .mp4 when
+    ffmpeg is installed (RuntimeError naming ffmpeg otherwise); see
+    :func:`tripedal._validation.output_path` for the rest."""
+    from matplotlib import animation
+
+    file = check.output_path("path", path, ANIMATION_SUFFIXES)
+    if file.suffix.lower() == ".mp4" and (not animation.writers.is_available("ffmpeg") or shutil.which(_ffmpeg_path()) is None):
+        raise RuntimeError(f"writing {file.name} needs ffmpeg, which is not installed: install it (e.g. apt-get install ffmpeg) or write a .gif")
+    return file
+
+
 def _writer(path: Path, fps: int) -> Any:
     from matplotlib import animation
 
-    suffix = path.suffix.lower()
-    if suffix == ".gif":
+    if check_animation_path(path).suffix.lower() == ".gif":
         return animation.PillowWriter(fps=fps)
-    if suffix == ".mp4":
-        if not animation.writers.is_available("ffmpeg") or shutil.which(str(_ffmpeg_path())) is None:
-            raise RuntimeError(f"writing {path.name} needs ffmpeg, which is not installed: install it (e.g. apt-get install ffmpeg) or write a .gif")
-        return animation.FFMpegWriter(fps=fps, codec="h264", extra_args=["-pix_fmt", "yuv420p"])
-    raise InvalidParameterError(f"animation file {str(path)!r}: allowed endings are .gif and .mp4")
+    return animation.FFMpegWriter(fps=fps, codec="h264", extra_args=["-pix_fmt", "yuv420p"])
 
 
 def _ffmpeg_path() -> str:
@@ -500,8 +515,7 @@ def animate_kinematics(
 
     if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or fps < 1:
         raise InvalidParameterError(f"fps = {fps!r} is not allowed: an integer >= 1 [frames/s]")
-    path = Path(path)
-    _writer(path, fps)  # fail on a bad ending or missing ffmpeg before drawing anything
+    path = check_animation_path(path)  # before drawing anything
     fig = Figure(figsize=figsize, layout="constrained")
     ax = fig.add_subplot()
     if background is not None:
@@ -576,12 +590,12 @@ def animate_poses(
         from matplotlib.patches import Circle
 
         if nominal is not None:
-            ax.plot(CM * nominal[:, 0], CM * nominal[:, 1], "--", color="0.3", lw=1.0, zorder=1)
+            ax.plot(CM * nominal[:, 0], CM * nominal[:, 1], "--", color="white", lw=1.0, zorder=4.6)
         if targets is not None:
-            ax.plot(CM * targets[:, 0], CM * targets[:, 1], "s", color="C3", ms=4, zorder=1)
+            ax.plot(CM * targets[:, 0], CM * targets[:, 1], "s", color="C3", mec="white", ms=5, zorder=4.7)
             if reach_radius:
                 for x, y in targets:
-                    ax.add_patch(Circle((CM * x, CM * y), CM * reach_radius, fill=False, color="C3", lw=0.6, alpha=0.6))
+                    ax.add_patch(Circle((CM * x, CM * y), CM * reach_radius, fill=False, color="C3", lw=0.8, zorder=4.7))
 
     extra = np.concatenate([a for a in (targets, nominal) if a is not None]) if (targets is not None or nominal is not None) else None
     return animate_kinematics(
