@@ -40,7 +40,7 @@ def plot_monte_carlo(path: str, n_samples: int) -> None:
             f"Monte-Carlo mu {mu} +- {std}: {n_samples} x 16 runs in {time.perf_counter() - t0:.1f} s, "
             f"widest 2.5-97.5 % band {np.max(np.ptp(mc.theta_percentiles_deg[[0, -1]], axis=0)):.2f} deg"
         )
-        mc.plot(ax, color=f"C{3 * i}", label=f"mu {mu} +- {std}")
+        mc.plot(ax, color=f"C{3 * i}", label=f"μ {mu} ± {std}")
     ax.set_title(f"Monte-Carlo gait map, amplitude error 0.5 deg, {n_samples} samples")
     save(ax, path)
     print(f"wrote {path}")

@@ -731,7 +731,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help="inject a fault (repeatable): motor_silent, camera_silent, ready_lost_at, reboot_at, vanish_at, vanish_port, empty_rate, garbage_rate, jump_rate",
+        help="inject a fault (repeatable): motor_silent, camera_silent, ready_lost_at, reboot_at, vanish_at, vanish_port, "
+        "empty_rate, garbage_rate, jump_rate",
     )
     p.set_defaults(func=cmd_virtual_robot)
 
