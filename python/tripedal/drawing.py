@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any, Optional
 import numpy as np
 
 from . import _validation as check
-from .exceptions import InvalidParameterError
+from .exceptions import DataFileError, InvalidParameterError
 from .model import Gait, Robot, Trajectory, Wind
 from .plotting import CM, PathLike, axes_for, finish, tidy
 
@@ -327,7 +327,7 @@ class RobotArtist:
                 zorder=zorder + 0.4,
             )
         self.clock = ax.text(0.03, 0.97, "", transform=ax.transAxes, ha="left", va="top", fontsize="small", family="monospace") if timestamp else None
-        self.wind = None
+        self.wind = self.wind_text = None
         if kin.wind is not None:
             self.wind = ax.annotate(
                 "",
@@ -341,7 +341,7 @@ class RobotArtist:
     def artists(self) -> list[Any]:
         """Every artist this drawing owns."""
         out: list[Any] = [self.body, *self.limbs, self.heading, self.feet]
-        out += [a for a in (self.trace_line, self.quiver, self.clock, self.wind) if a is not None]
+        out += [a for a in (self.trace_line, self.quiver, self.clock, self.wind, self.wind_text) if a is not None]
         return out
 
     def update(self, k: int) -> list[Any]:
@@ -370,7 +370,7 @@ class RobotArtist:
             self.trace_line.set_data(CM * kin.com[: k + 1, 0], CM * kin.com[: k + 1, 1])
         if self.clock is not None:
             self.clock.set_text(f"t = {kin.t[k]:6.2f} s")
-        if self.wind is not None and kin.wind is not None:
+        if self.wind is not None and self.wind_text is not None and kin.wind is not None:
             w = kin.wind[k]
             speed = float(np.hypot(w[0], w[1]))
             d = math.atan2(w[1], w[0])
@@ -468,10 +468,9 @@ def check_animation_path(path: Any) -> Path:
 
 
 def _writer(path: Path, fps: int) -> Any:
+    """matplotlib's ffmpeg writer for an .mp4 (GIFs are written with Pillow directly)."""
     from matplotlib import animation
 
-    if check_animation_path(path).suffix.lower() == ".gif":
-        return animation.PillowWriter(fps=fps)
     return animation.FFMpegWriter(fps=fps, codec="h264", extra_args=["-pix_fmt", "yuv420p"])
 
 
@@ -482,15 +481,39 @@ def _ffmpeg_path() -> str:
 
 
 def _write_frames(fig: Figure, update: Any, n: int, path: Path, fps: int, dpi: float) -> AnimationStats:
+    """Writes ``n`` frames, ``update(k)`` moving the animated artists to frame ``k`` and
+    returning them. A GIF draws the static figure once and then only the moving artists
+    (blitting); an MP4 goes through matplotlib's ffmpeg writer."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    writer = _writer(path, fps)
-    FigureCanvasAgg(fig)
     start = time.perf_counter()
-    with writer.saving(fig, str(path), dpi):
+    if path.suffix.lower() == ".gif":
+        from PIL import Image
+
+        fig.set_dpi(dpi)
+        canvas: Any = FigureCanvasAgg(fig)  # its blitting methods carry no type hints
+        moving = sorted(update(0), key=lambda a: a.get_zorder())
+        for a in moving:
+            a.set_animated(True)
+        canvas.draw()
+        background = canvas.copy_from_bbox(fig.bbox)
+        frames = []
         for k in range(n):
-            update(k)
-            writer.grab_frame()
+            canvas.restore_region(background)
+            for a in moving if k == 0 else sorted(update(k), key=lambda a: a.get_zorder()):
+                fig.draw_artist(a)
+            frames.append(Image.frombytes("RGBA", canvas.get_width_height(), bytes(canvas.buffer_rgba())).convert("RGB"))
+        try:
+            frames[0].save(path, save_all=True, append_images=frames[1:], duration=round(1000 / fps), loop=0)
+        except OSError as e:
+            raise DataFileError(path, f"cannot be written ({e.strerror or e})") from None
+    else:
+        writer = _writer(path, fps)
+        FigureCanvasAgg(fig)
+        with writer.saving(fig, str(path), dpi):
+            for k in range(n):
+                update(k)
+                writer.grab_frame()
     seconds = time.perf_counter() - start
     return AnimationStats(path, n, seconds, path.stat().st_size)
 
