@@ -25,6 +25,9 @@ host = HardwareSettings(speed=speed, frame_gap=0.02, boot_timeout=0.5)
 with VirtualRobot(VirtualRobotSettings(speed=speed, seed=3)) as robot, RunLog(out / "run.csv") as log:
     with HardwarePlant(robot.motor_port, robot.camera_port, host, log=log) as plant:
         start = plant.observe()
-        result = follow_path(plant, rectangle(0.04, 0.03).translated((start.x, start.y)), Controller.pi(), max_commands=25)
+        path = rectangle(0.04, 0.03).translated((start.x, start.y))
+        for i, (tx, ty) in enumerate(path.targets):  # so that plot_run can draw them
+            log.write("target", target=i + 1, target_x_m=float(tx), target_y_m=float(ty))
+        result = follow_path(plant, path, Controller.pi(), max_commands=25)
 print(f"{result.status}: {result.message}; {result.n_commands} commands")
 print(f"wrote {plot_run(out / 'run.csv', out / 'run.png')}")

@@ -71,7 +71,10 @@ def test_plot_run_animate_draws_a_run_log(tmp_path: Path) -> None:
     with VirtualRobot(VirtualRobotSettings(speed=25, seed=3)) as vr, RunLog(log) as run_log:
         with HardwarePlant(vr.motor_port, vr.camera_port, HardwareSettings(speed=25, frame_gap=0.02, boot_timeout=0.5), log=run_log) as plant:
             start = plant.observe()
-            follow_path(plant, rectangle(0.03, 0.02).translated((start.x, start.y)), Controller.pi(), max_commands=3)
+            path = rectangle(0.03, 0.02).translated((start.x, start.y))
+            for i, (tx, ty) in enumerate(path.targets):
+                run_log.write("target", target=i + 1, target_x_m=float(tx), target_y_m=float(ty))
+            follow_path(plant, path, Controller.pi(), max_commands=3)
     gif = tmp_path / "run.gif"
     assert cli.main(["plot-run", str(log), "--animate", str(gif), "--fps", "4", "--animation-speed", "4"]) == 0
     run = read_run_log(log)

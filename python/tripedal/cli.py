@@ -334,7 +334,7 @@ def cmd_gait_map(a: argparse.Namespace) -> int:
 
             ax = new_axes(figsize=(5.5, 4.5))
             for i, m in enumerate(maps):
-                m.plot(ax, color=f"C{i}", label=f"mu {a.mu[i]:g} +- {a.mu_std:g}")
+                m.plot(ax, color=f"C{i}", label=f"μ {a.mu[i]:g} ± {a.mu_std:g}")
             save(ax, plot)
             print(f"wrote {plot}")
         return 0

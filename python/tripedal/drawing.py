@@ -541,8 +541,11 @@ def animate_kinematics(
     path = check_animation_path(path)  # before drawing anything
     fig = Figure(figsize=figsize, layout="constrained")
     ax = fig.add_subplot()
+    before = set(ax.get_children())
     if background is not None:
         background(ax)
+    # Drawn over the robot, so redrawn with it every frame (blitting draws the moving parts last).
+    overlay = [a for a in ax.get_children() if a not in before and a.get_zorder() > 4.0]
     artist = RobotArtist(ax, kin, robot=robot, forces=forces)
     xlim, ylim = _limits(kin, 1.5, extra_points)
     ax.set_xlim(*xlim)
@@ -550,7 +553,7 @@ def animate_kinematics(
     _style(ax)
     if title:
         ax.set_title(title, fontsize="medium")
-    return _write_frames(fig, artist.update, len(kin), path, fps, dpi)
+    return _write_frames(fig, lambda k: artist.update(k) + overlay, len(kin), path, fps, dpi)
 
 
 def animate(
