@@ -116,3 +116,24 @@ def test_draw_robot_returns_axes_with_the_robot(traj) -> None:
     assert ax.get_xlabel() == "x [cm]"
     assert len(ax.patches) == 1  # the body
     assert "t =   1.00 s" in [t.get_text() for t in ax.texts]
+
+
+def test_feet_area_follows_the_normal_forces_and_arrows_the_friction(traj) -> None:
+    from matplotlib.figure import Figure
+
+    kin = drawing.kinematics(traj, ROBOT, GAIT, tp.Wind(speed=4.0, direction_deg=30.0))
+    artist = drawing.RobotArtist(Figure().add_subplot(), kin, robot=ROBOT)
+    k = 57
+    artist.update(k)
+    share = kin.normal_forces[k] / (kin.weight / 3)
+    np.testing.assert_allclose(artist.feet.get_sizes(), artist.marker_area * share)
+    u, v = artist.quiver.U, artist.quiver.V
+    f = kin.friction[k]
+    np.testing.assert_allclose(np.arctan2(v, u), np.arctan2(f[:, 1], f[:, 0]))
+    colours = [tuple(c) for c in artist.feet.get_facecolors()]
+    from matplotlib.colors import to_rgba
+
+    assert colours == [to_rgba(drawing.STICK_COLOR if s else drawing.SLIP_COLOR) for s in kin.sticking[k]]
+    tail, tip = np.array(artist.wind.get_position()), np.array(artist.wind.xy)
+    np.testing.assert_allclose(np.degrees(np.arctan2(*(tip - tail)[::-1])), 30.0)
+    assert artist.wind_text.get_text() == "wind 4.0 m/s"
