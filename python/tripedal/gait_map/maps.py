@@ -42,7 +42,7 @@ def _angles(name: str, value: Any) -> np.ndarray:
     check.size_budget(name, check.size_of(value))
     try:
         return np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InvalidParameterError.of(name, value, "a number or an array of numbers [deg]") from None
 
 
