@@ -137,3 +137,15 @@ def test_feet_area_follows_the_normal_forces_and_arrows_the_friction(traj) -> No
     tail, tip = np.array(artist.wind.get_position()), np.array(artist.wind.xy)
     np.testing.assert_allclose(np.degrees(np.arctan2(*(tip - tail)[::-1])), 30.0)
     assert artist.wind_text.get_text() == "wind 4.0 m/s"
+
+
+def test_animation_inputs_are_checked_before_drawing(traj, tmp_path) -> None:
+    with pytest.raises(tp.InvalidParameterError, match="fps"):
+        traj.animate(tmp_path / "a.gif", ROBOT, GAIT, fps=0)
+    with pytest.raises(tp.InvalidParameterError, match="speed"):
+        traj.animate(tmp_path / "a.gif", ROBOT, GAIT, speed=-1.0)
+    with pytest.raises(tp.InvalidParameterError, match=f"at most {drawing.MAX_FRAMES} frames"):
+        traj.animate(tmp_path / "a.gif", ROBOT, GAIT, fps=2000)
+    with pytest.raises(tp.InvalidParameterError, match="gait"):
+        traj.animate(tmp_path / "a.gif", ROBOT, "not a gait")
+    assert list(tmp_path.iterdir()) == []

@@ -37,6 +37,7 @@ if TYPE_CHECKING:
 __all__ = [
     "ANIMATION_SUFFIXES",
     "BODY_COLOR",
+    "MAX_FRAMES",
     "SLIP_COLOR",
     "STICK_COLOR",
     "AnimationStats",
@@ -152,6 +153,7 @@ def _interp_rows(t: np.ndarray, tp: np.ndarray, values: np.ndarray) -> np.ndarra
 def _frame_times(traj: Trajectory, times: Any) -> np.ndarray:
     if times is None:
         return np.asarray(traj.t, dtype=float)
+    check.size_budget("times", check.size_of(times))
     t = np.atleast_1d(np.asarray(times, dtype=float))
     if t.ndim != 1 or not np.all(np.isfinite(t)):
         raise InvalidParameterError(f"times has shape {t.shape}: allowed is a 1-D array of finite times [s]")
@@ -178,9 +180,15 @@ def kinematics(
     [m/s] (at 3, the regularised friction is below 95 % of ``mu N``). Without ``gait``, limb
     angles come from ``traj.contacts`` and contact velocities from their finite differences.
     """
-    robot = robot if robot is not None else Robot()
+    check.instance("traj", traj, Trajectory, "a tripedal.Trajectory")
+    robot = check.instance("robot", robot if robot is not None else Robot(), Robot, "a tripedal.Robot or None")
+    if gait is not None:
+        check.instance("gait", gait, Gait, "a tripedal.Gait or None")
+    if wind is not None:
+        check.instance("wind", wind, Wind, "a tripedal.Wind or None")
+    check.positive("stick_factor", stick_factor)
     if len(traj.t) < 1:
-        raise InvalidParameterError("the trajectory has no samples to draw")
+        raise InvalidParameterError.of("traj", "an empty trajectory", "a trajectory with at least one sample")
     t = _frame_times(traj, times)
     tp = np.asarray(traj.t, dtype=float)
     state = _interp_rows(t, tp, traj.state) if len(tp) > 1 else np.repeat(traj.state[:1], len(t), axis=0)
@@ -242,7 +250,8 @@ def pose_kinematics(
     ``a_i sin(2 pi f (t - t_command))`` with ``frequency`` f [Hz]. ``times`` [s] (default the
     samples' own); ``wind_velocity`` [m/s], shape (2,), is drawn as the wind. No forces.
     """
-    robot = robot if robot is not None else Robot()
+    robot = check.instance("robot", robot if robot is not None else Robot(), Robot, "a tripedal.Robot or None")
+    check.positive("frequency", frequency, "Hz")
     samples = np.asarray(samples, dtype=float).reshape(-1, 4)
     commands = np.asarray(commands, dtype=float).reshape(-1, 4)
     if len(samples) == 0:
@@ -502,7 +511,9 @@ def _write_frames(fig: Figure, update: Any, n: int, path: Path, fps: int, dpi: f
             canvas.restore_region(background)
             for a in moving if k == 0 else sorted(update(k), key=lambda a: a.get_zorder()):
                 fig.draw_artist(a)
-            frames.append(Image.frombytes("RGBA", canvas.get_width_height(), bytes(canvas.buffer_rgba())).convert("RGB"))
+            # A palette image per frame, as the GIF stores it: a third of the memory of RGB.
+            rgb = Image.frombytes("RGBA", canvas.get_width_height(), bytes(canvas.buffer_rgba())).convert("RGB")
+            frames.append(rgb.quantize(colors=255, method=Image.Quantize.MEDIANCUT))
         try:
             frames[0].save(path, save_all=True, append_images=frames[1:], duration=round(1000 / fps), loop=0)
         except OSError as e:
@@ -516,6 +527,23 @@ def _write_frames(fig: Figure, update: Any, n: int, path: Path, fps: int, dpi: f
                 writer.grab_frame()
     seconds = time.perf_counter() - start
     return AnimationStats(path, n, seconds, path.stat().st_size)
+
+
+#: Most frames an animation may have: every frame is held in memory until the GIF is written.
+MAX_FRAMES = 3000
+
+
+def _frame_grid(t0: float, t1: float, fps: Any, speed: Any) -> np.ndarray:
+    """Frame times [s] from ``t0`` to ``t1``, one every ``speed / fps`` seconds of the run."""
+    fps = check.integer("fps", fps, minimum=1, unit="frames/s")
+    speed = check.positive("speed", speed, "times real time")
+    n = math.floor((t1 - t0) * fps / speed + 1e-9) + 1
+    if n > MAX_FRAMES:
+        raise InvalidParameterError.of(
+            "speed", speed, f"at most {MAX_FRAMES} frames: {t1 - t0:g} s at {fps} frames/s needs speed >= {(t1 - t0) * fps / (MAX_FRAMES - 1):.3g}"
+        )
+    times: np.ndarray = t0 + np.arange(n) * (speed / fps)
+    return times
 
 
 def animate_kinematics(
@@ -536,8 +564,10 @@ def animate_kinematics(
     ``extra_points`` [m] (m, 2) widen the fixed view to include them."""
     from matplotlib.figure import Figure
 
-    if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or fps < 1:
-        raise InvalidParameterError(f"fps = {fps!r} is not allowed: an integer >= 1 [frames/s]")
+    fps = check.integer("fps", fps, minimum=1, unit="frames/s")
+    dpi = check.positive("dpi", dpi)
+    if not 1 <= len(kin) <= MAX_FRAMES:
+        raise InvalidParameterError.of("kin", f"{len(kin)} instants", f"1 to {MAX_FRAMES} frames")
     path = check_animation_path(path)  # before drawing anything
     fig = Figure(figsize=figsize, layout="constrained")
     ax = fig.add_subplot()
@@ -576,12 +606,11 @@ def animate(
     one frame every ``speed / fps`` seconds of the run; the view is fixed, the path is traced
     behind the robot, a clock runs in the corner. ``robot``/``gait``/``wind`` as in
     :func:`kinematics`. Returns what it took (:class:`AnimationStats`)."""
-    if not (math.isfinite(speed) and speed > 0):
-        raise InvalidParameterError(f"speed = {speed!r} is not allowed: a finite number > 0 (times real time)")
-    if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or fps < 1:
-        raise InvalidParameterError(f"fps = {fps!r} is not allowed: an integer >= 1 [frames/s]")
-    t0, t1 = float(traj.t[0]), float(traj.t[-1])
-    times = np.arange(t0, t1 + 1e-9, speed / fps)
+    check.instance("traj", traj, Trajectory, "a tripedal.Trajectory")
+    if len(traj.t) == 0:
+        raise InvalidParameterError.of("traj", "an empty trajectory", "a trajectory with at least one sample")
+    times = _frame_grid(float(traj.t[0]), float(traj.t[-1]), fps, speed)
+    check_animation_path(path)
     kin = kinematics(traj, robot, gait, wind, times, stick_factor=stick_factor)
     return animate_kinematics(kin, path, robot=robot, fps=fps, dpi=dpi, figsize=figsize, forces=forces, title=title)
 
@@ -609,7 +638,8 @@ def animate_poses(
     samples = np.asarray(samples, dtype=float).reshape(-1, 4)
     if len(samples) == 0:
         raise InvalidParameterError("there are no camera samples to animate")
-    times = np.arange(samples[0, 0], samples[-1, 0] + 1e-9, speed / fps)
+    times = _frame_grid(float(samples[0, 0]), float(samples[-1, 0]), fps, speed)
+    check_animation_path(path)
     kin = pose_kinematics(samples, commands, times, robot=robot, frequency=frequency, wind_velocity=wind_velocity)
 
     def background(ax: Axes) -> None:

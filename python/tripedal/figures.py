@@ -14,9 +14,10 @@ from typing import TYPE_CHECKING, Any, Optional, Union
 
 import numpy as np
 
+from . import _validation as check
 from .exceptions import InvalidParameterError
 from .model import Gait, Robot, SolverOptions, Trajectory, simulate
-from .plotting import CM, PathLike, axes_for, finish, legend_outside, new_figure, tidy, wind_arrow
+from .plotting import CM, PathLike, axes_for, figure_path, finish, legend_outside, new_figure, tidy, wind_arrow
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -285,9 +286,11 @@ def fig3(
 
     from .drawing import snapshot
 
-    robot = robot if robot is not None else Robot()
-    if isinstance(cycles, bool) or int(cycles) != cycles or cycles < 1:
-        raise InvalidParameterError(f"cycles = {cycles!r} is not allowed: an integer >= 1")
+    robot = check.instance("robot", robot if robot is not None else Robot(), Robot, "a tripedal.Robot or None")
+    cycles = check.integer("cycles", cycles, minimum=1, maximum=1000)
+    snapshots = check.integer("snapshots", snapshots, minimum=1, maximum=20)
+    if path is not None:
+        figure_path("path", path)  # before simulating
     if trajectories is None:
         t_end = float(cycles) * FIG3_TRANSLATION.period
         t_eval = np.linspace(0.0, t_end, 100 * int(cycles) + 1)
