@@ -91,10 +91,22 @@ def test_gif_frames_show_the_body_moving_with_the_simulation(tmp_path, direction
 def test_animation_refuses_unknown_endings_and_explains_missing_ffmpeg(traj, tmp_path, monkeypatch) -> None:
     with pytest.raises(tp.InvalidParameterError, match=r"\.gif or \.mp4"):
         traj.animate(tmp_path / "run.avi", ROBOT, GAIT)
-    monkeypatch.setattr(drawing.shutil, "which", lambda name: None)
+    monkeypatch.setattr(drawing, "ffmpeg_executable", lambda: None)
     with pytest.raises(RuntimeError, match="needs ffmpeg"):
         traj.animate(tmp_path / "run.mp4", ROBOT, GAIT)
     assert not (tmp_path / "run.mp4").exists()
+
+
+@pytest.mark.skipif(drawing.ffmpeg_executable() is None, reason="no ffmpeg here (nor imageio-ffmpeg)")
+def test_mp4_has_the_frames_of_the_gif(traj, tmp_path) -> None:
+    import subprocess
+
+    stats = traj.animate(tmp_path / "run.mp4", ROBOT, GAIT, fps=10, dpi=50)
+    assert stats.frames == 21
+    # ffmpeg decodes the whole file and reports the frames it found.
+    probe = subprocess.run([drawing.ffmpeg_executable(), "-i", str(stats.path), "-f", "null", "-"], capture_output=True, text=True, timeout=60)
+    assert probe.returncode == 0
+    assert f"frame={stats.frames}" in probe.stderr.replace(" ", "")
 
 
 def test_follow_animation_has_one_frame_per_step_of_robot_time(tmp_path) -> None:

@@ -45,11 +45,15 @@ __all__ = [
     "RobotArtist",
     "animate",
     "animate_follow",
+    "animate_kinematics",
     "animate_poses",
     "check_animation_path",
     "draw_robot",
+    "ffmpeg_executable",
     "kinematics",
+    "legend_handles",
     "pose_kinematics",
+    "snapshot",
 ]
 
 #: Hinge body angles beta_i [rad], shape (3,): limb 1 at 0, limbs 2 and 3 CCW.
@@ -466,27 +470,33 @@ ANIMATION_SUFFIXES = (".gif", ".mp4")
 
 def check_animation_path(path: Any) -> Path:
     """``path`` checked as an animation to write, before any drawing: a .gif, or an .mp4 when
-    ffmpeg is installed (RuntimeError naming ffmpeg otherwise); see
+    ffmpeg is available (RuntimeError naming ffmpeg otherwise); see
     :func:`tripedal._validation.output_path` for the rest."""
-    from matplotlib import animation
-
     file = check.output_path("path", path, ANIMATION_SUFFIXES)
-    if file.suffix.lower() == ".mp4" and (not animation.writers.is_available("ffmpeg") or shutil.which(_ffmpeg_path()) is None):
-        raise RuntimeError(f"writing {file.name} needs ffmpeg, which is not installed: install it (e.g. apt-get install ffmpeg) or write a .gif")
+    if file.suffix.lower() == ".mp4" and ffmpeg_executable() is None:
+        raise RuntimeError(
+            f"writing {file.name} needs ffmpeg, which is not installed: install it (e.g. apt-get install ffmpeg, "
+            "or pip install imageio-ffmpeg) or write a .gif"
+        )
     return file
 
 
-def _writer(path: Path, fps: int) -> Any:
-    """matplotlib's ffmpeg writer for an .mp4 (GIFs are written with Pillow directly)."""
-    from matplotlib import animation
-
-    return animation.FFMpegWriter(fps=fps, codec="h264", extra_args=["-pix_fmt", "yuv420p"])
-
-
-def _ffmpeg_path() -> str:
+def ffmpeg_executable() -> Optional[str]:
+    """The ffmpeg that writes .mp4 files: matplotlib's ``animation.ffmpeg_path`` if it runs,
+    else the one the imageio-ffmpeg package ships, else None."""
     import matplotlib
 
-    return str(matplotlib.rcParams["animation.ffmpeg_path"])
+    found = shutil.which(str(matplotlib.rcParams["animation.ffmpeg_path"]))
+    if found is not None:
+        return found
+    try:
+        import imageio_ffmpeg  # type: ignore[import-not-found, unused-ignore]
+    except ImportError:
+        return None
+    try:
+        return str(imageio_ffmpeg.get_ffmpeg_exe())
+    except RuntimeError:  # the package without its binary
+        return None
 
 
 def _write_frames(fig: Figure, update: Any, n: int, path: Path, fps: int, dpi: float) -> AnimationStats:
@@ -519,12 +529,16 @@ def _write_frames(fig: Figure, update: Any, n: int, path: Path, fps: int, dpi: f
         except OSError as e:
             raise DataFileError(path, f"cannot be written ({e.strerror or e})") from None
     else:
-        writer = _writer(path, fps)
+        import matplotlib
+        from matplotlib import animation
+
         FigureCanvasAgg(fig)
-        with writer.saving(fig, str(path), dpi):
-            for k in range(n):
-                update(k)
-                writer.grab_frame()
+        with matplotlib.rc_context({"animation.ffmpeg_path": ffmpeg_executable()}):
+            writer = animation.FFMpegWriter(fps=fps, codec="h264", extra_args=["-pix_fmt", "yuv420p"])
+            with writer.saving(fig, str(path), dpi):
+                for k in range(n):
+                    update(k)
+                    writer.grab_frame()
     seconds = time.perf_counter() - start
     return AnimationStats(path, n, seconds, path.stat().st_size)
 
