@@ -490,7 +490,7 @@ def ffmpeg_executable() -> Optional[str]:
     if found is not None:
         return found
     try:
-        import imageio_ffmpeg  # type: ignore[import-not-found, unused-ignore]
+        import imageio_ffmpeg  # type: ignore[import-untyped, import-not-found, unused-ignore]
     except ImportError:
         return None
     try:
