@@ -523,7 +523,7 @@ def _write_frames(fig: Figure, update: Any, n: int, path: Path, fps: int, dpi: f
                 fig.draw_artist(a)
             # A palette image per frame, as the GIF stores it: a third of the memory of RGB.
             rgb = Image.frombytes("RGBA", canvas.get_width_height(), bytes(canvas.buffer_rgba())).convert("RGB")
-            frames.append(rgb.quantize(colors=255, method=Image.Quantize.MEDIANCUT))
+            frames.append(rgb.quantize(colors=255))
         try:
             frames[0].save(path, save_all=True, append_images=frames[1:], duration=round(1000 / fps), loop=0)
         except OSError as e:
