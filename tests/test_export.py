@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import tripedal as tp
+from tripedal.exceptions import DataFileError
 
 
 @pytest.fixture(scope="module")
@@ -26,11 +27,18 @@ def test_trajectory_save_load_round_trip(traj, tmp_path) -> None:
 
 def test_load_refuses_foreign_files(tmp_path) -> None:
     np.savez(tmp_path / "other.npz", t=np.zeros(3))
-    with pytest.raises(tp.InvalidParameterError, match="not a tripedal trajectory"):
+    with pytest.raises(DataFileError, match="not a tripedal trajectory"):
         tp.Trajectory.load(tmp_path / "other.npz")
     (tmp_path / "junk.npz").write_bytes(b"junk")
-    with pytest.raises(tp.InvalidParameterError, match="cannot be read"):
+    with pytest.raises(DataFileError, match="cannot be read"):
         tp.Trajectory.load(tmp_path / "junk.npz")
+    with pytest.raises(DataFileError, match="cannot be read"):
+        tp.Trajectory.load(tmp_path / "absent.npz")
+
+
+def test_save_refuses_other_endings(traj, tmp_path) -> None:
+    with pytest.raises(tp.InvalidParameterError, match=r"\.npz"):
+        traj.save(tmp_path / "run.csv")
 
 
 def test_missing_pandas_names_the_install_command(traj, monkeypatch) -> None:

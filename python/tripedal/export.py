@@ -8,7 +8,8 @@ from typing import TYPE_CHECKING, Any, Union
 
 import numpy as np
 
-from .exceptions import InvalidParameterError
+from . import _validation as check
+from .exceptions import DataFileError, InvalidParameterError
 from .model import Trajectory
 
 if TYPE_CHECKING:
@@ -68,39 +69,52 @@ def follow_frame(result: FollowResult) -> Any:
 
 
 def save_trajectory(traj: Trajectory, path: Union[str, Path]) -> Path:
-    """Writes every field of ``traj`` to ``path`` (.npz, uncompressed, no pickles)."""
-    path = Path(path)
-    if path.suffix != ".npz":
-        raise InvalidParameterError(f"trajectory file {str(path)!r}: allowed ending is .npz")
-    fields = {f.name: getattr(traj, f.name) for f in dataclasses.fields(traj)}
+    """Writes every array, counter and message of ``traj`` to ``path`` (.npz, uncompressed, no
+    pickles). A field that is not numbers or text (such as a solution object) is left out if it
+    has a default, and refused otherwise. A file that cannot be written raises DataFileError."""
+    check.instance("traj", traj, Trajectory, "a tripedal.Trajectory")
+    file = check.output_path("path", path, (".npz",))
     payload: dict[str, Any] = {"__format__": np.array(_FORMAT), "__version__": np.array(_FORMAT_VERSION)}
-    payload.update({k: np.asarray(v) for k, v in fields.items()})
-    np.savez(path, **payload)
-    return path
+    for f in dataclasses.fields(traj):
+        value = np.asarray(getattr(traj, f.name))
+        if value.dtype.kind not in "biufUS":
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise InvalidParameterError.of(f"traj.{f.name}", type(getattr(traj, f.name)).__name__, "numbers or text, to be saved")
+            continue
+        payload[f.name] = value
+    try:
+        np.savez(file, **payload)
+    except OSError as e:
+        raise DataFileError(file, f"cannot be written ({e.strerror or e})") from None
+    return file
 
 
 def load_trajectory(path: Union[str, Path]) -> Trajectory:
-    """Reads a file written by :func:`save_trajectory`; a foreign or corrupt file raises
-    InvalidParameterError naming it."""
-    path = Path(path)
-    names = [f.name for f in dataclasses.fields(Trajectory)]
+    """Reads a file written by :func:`save_trajectory`; a missing, foreign or corrupt file
+    raises DataFileError naming it."""
+    required = [f.name for f in dataclasses.fields(Trajectory) if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+    names = {f.name for f in dataclasses.fields(Trajectory)}
     try:
         with np.load(path, allow_pickle=False) as data:
             if "__format__" not in data or str(data["__format__"]) != _FORMAT:
-                raise InvalidParameterError(f"{str(path)!r} is not a tripedal trajectory file")
-            missing = [n for n in names if n not in data]
+                raise DataFileError(path, "is not a tripedal trajectory file")
+            missing = [n for n in required if n not in data]
             if missing:
-                raise InvalidParameterError(f"trajectory file {str(path)!r} is corrupt: fields {missing} are missing")
-            raw = {n: data[n] for n in names}
-    except (OSError, ValueError) as e:
-        raise InvalidParameterError(f"trajectory file {str(path)!r} cannot be read: {e}") from None
+                raise DataFileError(path, f"is corrupt: fields {missing} are missing")
+            raw = {n: data[n] for n in data.files if n in names}
+    except (OSError, ValueError, EOFError) as e:
+        if isinstance(e, DataFileError):
+            raise
+        raise DataFileError(path, f"cannot be read ({e})") from None
     return Trajectory(**{n: _scalar(v) if v.ndim == 0 else v for n, v in raw.items()})
 
 
 def _scalar(v: np.ndarray) -> Any:
     """A 0-d array as the Python int, float or str it was saved from."""
-    if v.dtype.kind in "iub":
+    if v.dtype.kind in "iu":
         return int(v)
+    if v.dtype.kind == "b":
+        return bool(v)
     if v.dtype.kind == "f":
         return float(v)
     return str(v)
