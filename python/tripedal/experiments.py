@@ -15,7 +15,7 @@ import math
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from pathlib import Path as FilePath
+from pathlib import Path
 from typing import Any, Callable, Optional, Union
 
 import numpy as np
@@ -278,7 +278,7 @@ class Reproduction:
             }
         )
 
-    def write_json(self, file: Union[str, FilePath]) -> FilePath:
+    def write_json(self, file: Union[str, Path]) -> Path:
         """Writes :meth:`to_json` to ``file`` (.json; NaN and inf as null); a file that cannot be
         written raises DataFileError."""
         path = check.output_path("file", file, (".json",))
@@ -317,7 +317,7 @@ class Reproduction:
             )
         return "\n".join(lines)
 
-    def figure(self, path: Union[str, FilePath, None] = None, highlight_seed: Optional[int] = None, fig: Any = None) -> Any:
+    def figure(self, path: Union[str, Path, None] = None, highlight_seed: Optional[int] = None, fig: Any = None) -> Any:
         """Fig. 5 on ``fig`` (default a new figure), written to ``path`` if given: see
         :func:`tripedal.figures.plot_reproduction`. Returns the matplotlib Figure."""
         from .figures import plot_reproduction

@@ -9,9 +9,10 @@ relative to a start at the origin.
 from __future__ import annotations
 
 import math
+import os
+import pathlib
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Union
 
 import numpy as np
@@ -34,13 +35,7 @@ class WaypointPath:
         if not isinstance(self.name, str):
             raise InvalidParameterError.of("name", self.name, "a string")
         allowed = "an array of finite numbers, shape (n, 2) with n >= 1 [m]"
-        if isinstance(self.targets, (str, bytes, dict)) or self.targets is None:
-            raise InvalidParameterError.of("targets", self.targets, allowed)
-        check.size_budget("targets", 2 * check.size_of(self.targets))
-        try:
-            arr = np.array(self.targets, dtype=float)
-        except (TypeError, ValueError, OverflowError):
-            raise InvalidParameterError.of("targets", self.targets, allowed) from None
+        arr = check.float_array("targets", self.targets, allowed, values_per_entry=2).copy()
         if arr.ndim != 2 or arr.shape[1] != 2:
             raise InvalidParameterError(
                 f"path {self.name!r}: targets have shape {arr.shape}: allowed is (n, 2) [m]", "targets", str(arr.shape), allowed
@@ -94,16 +89,16 @@ def polyline(points: Sequence[Sequence[float]], name: str = "polyline") -> Waypo
     return WaypointPath(np.zeros((0, 2)) if empty else points, name=name)  # type: ignore[arg-type]
 
 
-def load_csv(file: Union[str, Path]) -> WaypointPath:
+def load_csv(file: Union[str, pathlib.Path]) -> WaypointPath:
     """Reads targets [m] from a CSV file: one ``x,y`` pair per line (``;`` also separates).
 
     Blank lines and ``#`` comments are skipped, a UTF-8 byte-order mark is ignored, and the
     first non-blank line is taken as a header only if it holds no digit (``x_m,y_m``); any
     other line that is not two finite numbers raises DataFileError naming the file and line.
     """
-    if not isinstance(file, (str, Path)) or str(file) == "":
+    if not isinstance(file, (str, os.PathLike)) or str(file) == "":
         raise InvalidParameterError.of("file", file, "a CSV file name (str or pathlib.Path)")
-    path = Path(file)
+    path = pathlib.Path(file)
     try:
         text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError:

@@ -170,6 +170,8 @@ class MonteCarloGaitMap:
 
     def band(self, low: float, high: float) -> tuple[np.ndarray, np.ndarray]:
         """The band between percentiles ``low`` and ``high`` [%] of theta [deg], each (n_alpha,)."""
+        low = check.in_range("low", low, 0.0, 100.0, "%")
+        high = check.in_range("high", high, low, 100.0, "%")
         lo, hi = np.nanpercentile(self.theta_samples_deg, [low, high], axis=0)
         return lo, hi
 
@@ -232,6 +234,7 @@ def build_monte_carlo_map(
         np.random.SeedSequence(seed)
     except (TypeError, ValueError):
         raise InvalidParameterError.of("seed", seed, "an integer >= 0 or a sequence of them (numpy.random.SeedSequence)") from None
+    check.size_budget("n_samples", check.product(n_samples, len(alphas), n_cycles + 1, 6), what="values (samples x alphas x (n_cycles + 1) x 6)")
     values, errors = _draw(uncertainty, robot, seed, int(n_samples))
     robots = []
     for i in range(int(n_samples)):
