@@ -12,7 +12,6 @@ from PIL import Image
 
 import tripedal
 from tripedal import cli
-from tripedal.drawing import ffmpeg_executable
 
 
 def test_version_comes_from_the_package_metadata(capsys: pytest.CaptureFixture[str]) -> None:
@@ -44,8 +43,10 @@ def test_animate_refuses_a_bad_file_before_simulating(tmp_path: Path, capsys: py
     assert "--animate" in err.err and ".gif or .mp4" in err.err and "final pose" not in err.out
 
 
-@pytest.mark.skipif(ffmpeg_executable() is not None, reason="ffmpeg is installed here")
-def test_mp4_without_ffmpeg_is_one_clear_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_mp4_without_ffmpeg_is_one_clear_line(tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    from tripedal import drawing
+
+    monkeypatch.setattr(drawing, "ffmpeg_executable", lambda: None)
     assert cli.main(["simulate", "--cycles", "1", "--animate", str(tmp_path / "walk.mp4")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "needs ffmpeg" in err[0]
