@@ -321,3 +321,9 @@ def test_progress_bar_on_request_and_off_with_false(capsys: pytest.CaptureFixtur
     build_gait_map(progress=False, **args)
     build_gait_map(**args)  # default: only after 2 s, and this build is shorter
     assert capsys.readouterr().err == ""
+
+
+def test_a_map_measured_per_command_loads_although_its_last_axis_is_not_n_cycles(small_map: GaitMap, tmp_path: Path) -> None:
+    per_run = {k: getattr(small_map, k)[:, :, :2] for k in ("cycle_theta_deg", "step_length_m", "heading_change_deg")}
+    measured = dataclasses.replace(small_map, **per_run, n_cycles=1, transient_cycles=0)
+    assert GaitMap.load(measured.save(tmp_path / "measured.npz")).equals(measured)

@@ -31,16 +31,18 @@ FORMATS = {"GaitMap": "tripedal.GaitMap/1", "MonteCarloGaitMap": "tripedal.Monte
 PathLike = Union[str, Path]
 
 # Per array field: dtype kind ("f" float64, "i" int64), the symbolic shape and whether every
-# value must be finite (a Monte-Carlo map holds NaN where a run failed).
+# value must be finite (a Monte-Carlo map holds NaN where a run failed). "n_per_run" is the
+# cycles of a simulated map and the commands per alpha of a map measured on the robot, so it is
+# checked for agreement between the arrays, not against the n_cycles setting.
 _ARRAYS: dict[str, dict[str, tuple[str, tuple[str, ...], bool]]] = {
     "GaitMap": {
         "alphas_deg": ("f", ("n_alpha",), True),
         "mus": ("f", ("n_mu",), True),
         "theta_deg": ("f", ("n_mu", "n_alpha"), True),
         "theta_avg_deg": ("f", ("n_alpha",), True),
-        "cycle_theta_deg": ("f", ("n_mu", "n_alpha", "n_cycles"), True),
-        "step_length_m": ("f", ("n_mu", "n_alpha", "n_cycles"), True),
-        "heading_change_deg": ("f", ("n_mu", "n_alpha", "n_cycles"), True),
+        "cycle_theta_deg": ("f", ("n_mu", "n_alpha", "n_per_run"), True),
+        "step_length_m": ("f", ("n_mu", "n_alpha", "n_per_run"), True),
+        "heading_change_deg": ("f", ("n_mu", "n_alpha", "n_per_run"), True),
         "nfev": ("i", ("n_mu", "n_alpha"), True),
     },
     "MonteCarloGaitMap": {
@@ -94,8 +96,8 @@ def save_map(obj: Any, path: PathLike) -> Path:
     return file
 
 
-def _check_arrays(path: Path, kind: str, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
-    sizes: dict[str, int] = {"3": 3, "n_cycles": int(meta["n_cycles"])}
+def _check_arrays(path: Path, kind: str, arrays: dict[str, np.ndarray]) -> None:
+    sizes: dict[str, int] = {"3": 3}
     alphas = arrays["alphas_deg"]
     if alphas.ndim == 1 and alphas.size == 0:
         raise DataFileError(path, "alphas_deg is empty")
@@ -164,7 +166,7 @@ def load_fields(cls: type, path: PathLike) -> dict[str, Any]:
         wrong = sorted((set(values) ^ names) | (set(arrays) ^ set(_ARRAYS[kind])))
         raise DataFileError(file, f"is corrupt: fields {wrong} are missing, unexpected or of the wrong kind")
     _check_meta(file, values)
-    _check_arrays(file, kind, arrays, values)
+    _check_arrays(file, kind, arrays)
     return values
 
 
