@@ -374,3 +374,9 @@ def test_coulomb_limit_map_extrapolates_towards_vanishing_eps() -> None:
     np.testing.assert_allclose(lim.error_deg, np.abs(finest - near), rtol=0.5, atol=1e-5)
     with pytest.raises(tp.InvalidParameterError, match="coarsest_eps"):
         coulomb_limit_map(coarsest_eps=-1.0, **kw)
+
+
+def test_a_map_measured_per_command_loads_although_its_last_axis_is_not_n_cycles(small_map: GaitMap, tmp_path: Path) -> None:
+    per_run = {k: getattr(small_map, k)[:, :, :2] for k in ("cycle_theta_deg", "step_length_m", "heading_change_deg")}
+    measured = dataclasses.replace(small_map, **per_run, n_cycles=1, transient_cycles=0)
+    assert GaitMap.load(measured.save(tmp_path / "measured.npz")).equals(measured)

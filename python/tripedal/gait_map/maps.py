@@ -23,7 +23,7 @@ from .. import _validation as check
 from ..exceptions import GaitMapBuildError, InvalidParameterError, _short
 from ..gaits import omnidirectional
 from ..model import Robot, SolverOptions, SteadyState
-from .io import PathLike, load_fields, maps_equal, options_dict, read_points, save_map
+from .io import PathLike, load_fields, maps_equal, options_dict, save_map
 from .runner import DEFAULT_ALPHAS_DEG, check_alphas, check_cycles, check_mus, circular_mean_deg, cycle_measures, run_cycles
 
 if TYPE_CHECKING:
@@ -142,27 +142,13 @@ class GaitMap:
         """True if every array and setting is identical (bit for bit)."""
         return maps_equal(self, other)
 
-    def plot(self, ax: Optional[Axes] = None, measured: Optional[PathLike] = None) -> Axes:
-        """Draws Fig. 4: theta [deg] versus alpha [deg], one curve per mu and M_avg.
+    def plot(self, ax: Optional[Axes] = None, measured: Optional[PathLike] = None, *, path: Optional[PathLike] = None) -> Axes:
+        """Draws Fig. 4 on ``ax`` (default a new figure), written to ``path`` if given: see
+        :func:`tripedal.figures.plot_gait_map` (``measured``: a CSV of ``alpha_deg,theta_deg``
+        points, or an (n, 2) array [deg]). Returns the Axes."""
+        from ..figures import plot_gait_map
 
-        ``measured``: an optional CSV of measured points, columns ``alpha_deg,theta_deg``
-        (a header row is allowed), drawn as markers.
-        """
-        from ..plotting import new_axes
-
-        ax = ax or new_axes(figsize=(5.5, 4.5))
-        for i, mu in enumerate(self.mus):
-            ax.plot(self.alphas_deg, self.theta_deg[i], lw=1.0, ls="--", label=f"M, mu = {mu:g}")
-        ax.plot(self.alphas_deg, self.theta_avg_deg, lw=2.2, color="C3", label="M_avg")
-        if measured is not None:
-            pts = read_points(measured)
-            ax.plot(pts[:, 0], pts[:, 1], "o", color="C0", mfc="none", label="measured")
-        ax.set_xlabel("alpha [deg]")
-        ax.set_ylabel("theta [deg]")
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize="small")
-        ax.set_title(f"gait map [alpha, {self.amplitude_deg:g}, -{self.amplitude_deg:g}] deg, {self.frequency:g} Hz")
-        return ax
+        return plot_gait_map(self, ax, path=path, measured=measured)
 
 
 def build_gait_map(

@@ -191,21 +191,13 @@ class MonteCarloGaitMap:
         """Reads a file written by :meth:`save`; a corrupt or foreign file raises DataFileError."""
         return cls(**load_fields(cls, path))
 
-    def plot(self, ax: Optional[Axes] = None, color: str = "C3", label: Optional[str] = None) -> Axes:
-        """Draws the mean map and the band between the outermost percentiles: theta [deg] vs alpha [deg]."""
-        from ..plotting import new_axes
+    def plot(self, ax: Optional[Axes] = None, color: str = "C3", label: Optional[str] = None, *, path: Optional[PathLike] = None) -> Axes:
+        """Draws the mean map and the band between the outermost percentiles, θ [deg] against
+        α [deg], on ``ax`` (default a new figure), written to ``path`` if given: see
+        :func:`tripedal.figures.plot_monte_carlo_map`. Returns the Axes."""
+        from ..figures import plot_monte_carlo_map
 
-        ax = ax or new_axes(figsize=(5.5, 4.5))
-        p = self.percentiles
-        lo, hi = self.theta_percentiles_deg[0], self.theta_percentiles_deg[-1]
-        name = label or f"mu {self.uncertainty.get('mu')}"
-        ax.fill_between(self.alphas_deg, lo, hi, color=color, alpha=0.25, lw=0, label=f"{p[0]:g}-{p[-1]:g} % band, {name}")
-        ax.plot(self.alphas_deg, self.theta_mean_deg, color=color, lw=1.8, label=f"mean of {self.n_samples} samples, {name}")
-        ax.set_xlabel("alpha [deg]")
-        ax.set_ylabel("theta [deg]")
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize="small")
-        return ax
+        return plot_monte_carlo_map(self, ax, path=path, color=color, label=label)
 
 
 def build_monte_carlo_map(
