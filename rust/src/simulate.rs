@@ -2,7 +2,9 @@
 
 use crate::error::{require_finite, require_positive, InvalidParameter};
 use crate::model::{contact_determinant, Dynamics, Gait, Robot, State, Wind, N_LIMBS, STATE_DIM};
-use crate::solver::{drive, Control, DenseStep, SolverOptions, Stats, Termination};
+use crate::solver::{
+    drive, Control, DenseStep, Method, SolverOptions, Stats, Termination, AUTO_STIFF_METHOD,
+};
 use rayon::prelude::*;
 use std::sync::atomic::AtomicBool;
 
@@ -367,6 +369,17 @@ fn run(problem: &Problem, options: &SolverOptions, cancel: Option<&AtomicBool>) 
         rec.traj.message = "interrupted before it started".into();
         return rec.traj;
     }
+    let stiff_from_start = options.method == Method::Auto && friction_is_stiff(problem);
+    let chosen;
+    let options = if stiff_from_start {
+        chosen = SolverOptions {
+            method: AUTO_STIFF_METHOD,
+            ..options.clone()
+        };
+        &chosen
+    } else {
+        options
+    };
     let outcome = drive(
         &dynamics,
         0.0,
@@ -397,13 +410,33 @@ fn run(problem: &Problem, options: &SolverOptions, cancel: Option<&AtomicBool>) 
             traj.message = format!("interrupted at t = {t:.6} s");
         }
     }
+    if stiff_from_start {
+        traj.message += &format!(
+            " (auto: {} throughout, the friction law is stiff: mu g / eps > {AUTO_STIFF_RATE:e} f)",
+            AUTO_STIFF_METHOD.name()
+        );
+    }
     if let Some(t) = outcome.switched_at {
         traj.message += &format!(
             " (auto: stiff, switched from rk45 to {} at t = {t:.6} s)",
-            crate::solver::AUTO_STIFF_METHOD.name()
+            AUTO_STIFF_METHOD.name()
         );
     }
     traj
+}
+
+/// Rate of the friction law's sticking mode per actuation frequency above which
+/// [`Method::Auto`] starts with its implicit method: `mu g / eps` [1/s] is the decay rate of a
+/// slip near zero, and an explicit method needs about that many steps per second.
+const AUTO_STIFF_RATE: f64 = 1e4;
+
+/// Whether an explicit method would be held at its stability limit through most of the run.
+/// Hairer's test finds it too, but only after the explicit steps were taken, and at small `eps`
+/// each of them is tiny.
+fn friction_is_stiff(problem: &Problem) -> bool {
+    let mu = problem.robot.mu.iter().fold(0.0f64, |m, &v| m.max(v));
+    mu * problem.robot.gravity / problem.robot.friction_eps
+        > AUTO_STIFF_RATE * problem.gait.frequency
 }
 
 #[cfg(test)]
@@ -457,7 +490,8 @@ mod run_tests {
 
     #[test]
     fn auto_shares_one_step_budget_between_its_methods() {
-        let mut p = fixtures::translation(3);
+        // eps 1e-3: not stiff enough to start implicit, stiff enough for Hairer's test to fire.
+        let mut p = fixtures::omnidirectional_eps(0.0, 1e-3, 3);
         p.t_eval = Some(fixtures::cycle_times(3, 1.0));
         let full = simulate(&p, &SolverOptions::default()).unwrap();
         assert!(full.message.contains("switched"), "{}", full.message);
@@ -521,6 +555,19 @@ mod run_tests {
         });
         let e = simulate(&bad, &options).unwrap_err();
         assert_eq!(e.name, "steady_state.min_cycles");
+    }
+
+    #[test]
+    fn auto_starts_implicit_when_the_friction_law_is_stiff() {
+        let options = SolverOptions::default();
+        let stiff = simulate(&fixtures::translation(1), &options).unwrap();
+        assert!(
+            stiff.message.contains("bdf throughout"),
+            "{}",
+            stiff.message
+        );
+        let soft = simulate(&fixtures::omnidirectional_eps(0.0, 0.2, 1), &options).unwrap();
+        assert_eq!(soft.stats.njev, 0, "{}", soft.message);
     }
 
     #[test]

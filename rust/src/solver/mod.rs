@@ -50,7 +50,9 @@ pub enum Method {
     Bdf,
     /// Starts with Dormand–Prince and switches, for the rest of the run, to [`AUTO_STIFF_METHOD`]
     /// once Hairer's stiffness test ([`StiffnessTest`]) finds the explicit steps held at the
-    /// stability boundary; non-stiff runs stay explicit. The default.
+    /// stability boundary; non-stiff runs stay explicit. A caller that knows its problem is
+    /// stiff from the start ([`crate::simulate`] does, from the friction law) runs
+    /// [`AUTO_STIFF_METHOD`] throughout instead. The default.
     #[default]
     Auto,
 }
