@@ -52,3 +52,26 @@ def test_sigint_raises_keyboard_interrupt_promptly(name: str) -> None:
     assert "Panic" not in output and "panicked" not in output, output
     # The target is 0.2 s; 0.5 s leaves a margin for a loaded CI machine.
     assert latency < 0.5, f"{latency:.3f} s"
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "--amplitudes", "10,30,-30", "--cycles", "900", "--method", "rk45", "--out", "{tmp}/never.npz"],
+        ["reproduce", "--seeds", "200"],
+        ["gait-map", "--workers", "2", "--monte-carlo", "2000", "--alphas", "0:30:1", "--out", "{tmp}/never.npz"],
+    ],
+    ids=["simulate", "reproduce", "gait-map-pool"],
+)
+def test_the_cli_stops_on_ctrl_c_with_one_line_and_exit_130(argv: list[str], tmp_path) -> None:
+    args = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    child = subprocess.Popen([sys.executable, "-m", "tripedal", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(2.5)  # past start-up and argument checks, inside the work
+    assert child.poll() is None, child.communicate()
+    sent = time.monotonic()
+    child.send_signal(signal.SIGINT)
+    out, err = child.communicate(timeout=60)
+    elapsed = time.monotonic() - sent
+    assert child.returncode == 130, (child.returncode, out, err)
+    assert err.strip().splitlines() == [f"tripedal {args[0]}: interrupted"], err
+    assert elapsed < 5.0, f"{elapsed:.2f} s"  # includes interpreter and pool shutdown

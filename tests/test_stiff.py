@@ -7,9 +7,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-import pytest
 
 import tripedal as tp
 from tripedal.cli import main

@@ -728,6 +728,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except IntegrationError as e:
         print(f"tripedal {args.command}: {e}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print(f"tripedal {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -343,11 +343,17 @@ def reproduce(
     jobs = [(c, k, s) for s in range(settings.first_seed, settings.first_seed + settings.seeds) for c in CONDITIONS for k in CONTROLLERS]
     t0 = time.perf_counter()
     runs: list[RunSummary] = []
-    with ThreadPoolExecutor(max_workers=settings.workers) as pool:
+    pool = ThreadPoolExecutor(max_workers=settings.workers)
+    try:
         futures = [pool.submit(run_one, settings, c, k, s, select) for c, k, s in jobs]
         for f in futures:
             r = f.result()
             runs.append(r)
             if on_run is not None:
                 on_run(r)
+    except BaseException:
+        # Ctrl-C (or a failure): drop the queued runs; the ones running end with their run.
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
     return Reproduction(settings, runs, time.perf_counter() - t0)

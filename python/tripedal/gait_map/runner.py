@@ -159,9 +159,15 @@ def run_cycles(
             futures: list[tuple[int, int, Future[Any]]] = [
                 (s, e, executor.submit(_simulate_chunk, robots[s:e], gaits[s:e], n_cycles, options, steady_state)) for s, e in bounds
             ]
-            for s, e, fut in futures:  # in submission order: placement never depends on timing
-                states[s:e], status[s:e], nfev[s:e], cycles[s:e] = fut.result()
-                bar.update(e - s)
+            try:
+                for s, e, fut in futures:  # in submission order: placement never depends on timing
+                    states[s:e], status[s:e], nfev[s:e], cycles[s:e] = fut.result()
+                    bar.update(e - s)
+            except BaseException:
+                # Ctrl-C (or a failed chunk): the queued chunks are not wanted any more.
+                for _, _, fut in futures:
+                    fut.cancel()
+                raise
     return states, status, nfev, cycles
 
 
