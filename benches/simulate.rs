@@ -1,5 +1,5 @@
-//! Criterion benches: one right-hand side and its dual-number Jacobian, 10-cycle runs with each
-//! method (eps 1e-4 and 1e-6), a batch of 100 runs.
+//! Criterion benches: one right-hand side (at a repeated and at a new time) and its dual-number
+//! Jacobian, 10-cycle runs with each method (eps 1e-4 and 1e-6), a batch of 100 runs.
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use tripedal::fixtures;
 use tripedal::model::Dynamics;
@@ -23,8 +23,16 @@ fn rhs(c: &mut Criterion) {
     let p = fixtures::omnidirectional(10.0, 10);
     let d = Dynamics::new(&p.robot, &p.gait, None);
     let z = [0.01, -0.02, 0.003, 0.001, 0.3, 0.05];
-    c.bench_function("rhs", |b| {
+    // At one time the limb frame comes from the cache (as in a step's Newton iterations).
+    c.bench_function("rhs_same_time", |b| {
         b.iter(|| d.derivative(black_box(0.37), black_box(&z)))
+    });
+    let mut t = 0.0;
+    c.bench_function("rhs_new_time", |b| {
+        b.iter(|| {
+            t += 1e-6;
+            d.derivative(black_box(t), black_box(&z))
+        })
     });
     c.bench_function("jacobian", |b| {
         b.iter(|| d.jacobian(black_box(0.37), black_box(&z)))

@@ -26,7 +26,7 @@ pub const STATE_DIM: usize = 6;
 pub type State = [f64; STATE_DIM];
 /// Body angles of the hinges `beta_i` [rad], shape (3,).
 pub const HINGE_ANGLES: [f64; N_LIMBS] = [0.0, 2.0 * PI / 3.0, 4.0 * PI / 3.0];
-/// `cos(beta_i)` and `sin(beta_i)`, exact to the last bit, so the hot path needs no trigonometry.
+/// `cos(beta_i)` and `sin(beta_i)` as exact constants (LLVM does not fold `cos(2 pi / 3)`).
 const HINGE_COS: [f64; N_LIMBS] = [1.0, -0.5, -0.5];
 const HINGE_SIN: [f64; N_LIMBS] = [0.0, 0.866_025_403_784_438_6, -0.866_025_403_784_438_6];
 
@@ -301,13 +301,8 @@ impl Wind {
         }
     }
 
-    /// Drag force on a body moving at `v_body` [m/s] at time `t` and position `p`: [N], (2,).
-    #[inline]
-    pub fn force(&self, t: f64, p: [f64; 2], v_body: [f64; 2]) -> [f64; 2] {
-        self.force_of(t, p, v_body)
-    }
-
-    /// [`Wind::force`] over any [`Scalar`].
+    /// Drag force [N], shape (2,), on a body moving at `v_body` [m/s] at time `t` [s] and
+    /// position `p` [m], over any [`Scalar`].
     #[inline]
     pub fn force_of<S: Scalar>(&self, t: S, p: [S; 2], v_body: [S; 2]) -> [S; 2] {
         let w = self.velocity_of(t, p);
