@@ -278,3 +278,36 @@ def test_normal_forces_always_sum_to_weight_or_tip_is_reported(a1, a2, a3, mu):
     assert np.allclose(traj.normal_forces.sum(axis=1), robot.mass * robot.gravity, rtol=1e-9)
     if traj.status == 0:
         assert np.all(traj.normal_forces > -1e-9 * robot.mass * robot.gravity)
+
+
+def test_terminal_events_end_the_run_where_they_happen() -> None:
+    t_eval = np.linspace(0.0, 10.0, 101)
+    reach = tripedal.ReachPoint((0.05, 0.0), 0.002)
+    traj = simulate(Robot(), Gait((0, 30, -30)), 10.0, t_eval=t_eval, events=[tripedal.AtTime(8.0), reach], **TIGHT)
+    assert traj.event_index == 1 and traj.status == 0 and "reach" in traj.message
+    assert traj.t[-1] == traj.t_event and np.all(traj.t <= traj.t_event)
+    assert np.hypot(traj.state_event[0] - 0.05, traj.state_event[1]) == pytest.approx(0.002, abs=1e-9)
+    np.testing.assert_array_equal(traj.state[-1], traj.state_event)
+    # The state at the event time agrees with a run that outputs exactly there.
+    at = simulate(Robot(), Gait((0, 30, -30)), float(traj.t_event), t_eval=[traj.t_event], **TIGHT)
+    np.testing.assert_allclose(at.state[-1, :2], traj.state_event[:2], atol=1e-8)
+    turn = simulate(Robot(), Gait((30, 30, 30), phases_deg=(0, 120, 240)), 10.0, t_eval=[10.0], events=tripedal.HeadingCrossing(-100.0))
+    assert math.degrees(turn.state_event[4]) == pytest.approx(-100.0, abs=1e-9)
+    timed = simulate(Robot(), Gait((0, 30, -30)), 10.0, t_eval=[10.0], events=tripedal.AtTime(2.5))
+    assert timed.t_event == pytest.approx(2.5, abs=1e-11)
+    assert simulate(Robot(), Gait((0, 30, -30)), 1.0, t_eval=[1.0]).event_index is None
+
+
+@pytest.mark.parametrize(
+    "make, name",
+    [
+        (lambda: tripedal.ReachPoint((0.0, 0.0), -1.0), "radius"),
+        (lambda: tripedal.ReachPoint((math.nan, 0.0), 1.0), "point"),
+        (lambda: tripedal.HeadingCrossing(math.inf), "heading_deg"),
+        (lambda: simulate(Robot(), Gait((0, 30, -30)), 1.0, events=["soon"]), "events[0]"),
+    ],
+)
+def test_bad_events_are_refused_naming_the_input(make, name) -> None:
+    with pytest.raises(tripedal.InvalidParameterError) as info:
+        make()
+    assert info.value.name.startswith(name)

@@ -22,7 +22,20 @@ from .gait_map import (
 )
 from .gaits import amplitudes_for, omnidirectional, rotation, translation, zone_for
 from .hardware import HardwarePlant, HardwareSettings
-from .model import STATE_COLUMNS, Gait, Robot, SolverOptions, SteadyState, Trajectory, Wind, simulate, simulate_batch
+from .model import (
+    STATE_COLUMNS,
+    AtTime,
+    Gait,
+    HeadingCrossing,
+    ReachPoint,
+    Robot,
+    SolverOptions,
+    SteadyState,
+    Trajectory,
+    Wind,
+    simulate,
+    simulate_batch,
+)
 from .paths import WaypointPath
 from .plant import CameraSample, Imperfections, Plant, SimulatedPlant
 from .selection import omnidirectional_accuracy, select_amplitudes, select_gait
@@ -55,6 +68,9 @@ __all__ = [
     "ReproduceSettings",
     "Robot",
     "SimulatedPlant",
+    "AtTime",
+    "HeadingCrossing",
+    "ReachPoint",
     "SolverOptions",
     "SteadyState",
     "Trajectory",

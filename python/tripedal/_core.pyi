@@ -41,8 +41,16 @@ class SteadyStateDict(TypedDict):
     angle_tol: float  # [rad]
     min_cycles: int
 
+class EventDict(TypedDict, total=False):
+    kind: str  # "reach", "heading" or "time"
+    point: tuple[float, float]  # [m], reach
+    radius: float  # [m], reach
+    heading: float  # [rad], heading
+    time: float  # [s], time
+
 class _ProblemOptional(TypedDict, total=False):
     steady_state: Optional[SteadyStateDict]
+    events: list[EventDict]
 
 class ProblemDict(_ProblemOptional):
     robot: RobotDict
@@ -75,6 +83,9 @@ class TrajectoryDict(TypedDict):
     message: str
     t_final: float
     steady_cycles: Optional[int]
+    event_index: Optional[int]
+    t_event: Optional[float]
+    state_event: Optional[list[float]]
 
 def check_robot(robot: RobotDict) -> None: ...
 def check_gait(gait: GaitDict) -> None: ...

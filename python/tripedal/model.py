@@ -19,14 +19,18 @@ from . import _validation as check
 from .exceptions import IntegrationError, InvalidParameterError
 
 if TYPE_CHECKING:  # the TypedDicts exist only in the stub _core.pyi
-    from ._core import GaitDict, OptionsDict, ProblemDict, RobotDict, SteadyStateDict, WindDict
+    from ._core import EventDict, GaitDict, OptionsDict, ProblemDict, RobotDict, SteadyStateDict, WindDict
 
 __all__ = [
     "METHODS",
     "STATE_COLUMNS",
+    "AtTime",
+    "Event",
     "Gait",
+    "HeadingCrossing",
     "IntegrationError",
     "InvalidParameterError",
+    "ReachPoint",
     "Robot",
     "SolverOptions",
     "SteadyState",
@@ -231,6 +235,67 @@ class SteadyState:
 
 
 @dataclass(frozen=True)
+class ReachPoint:
+    """Terminal event: the centre of mass comes within ``radius`` [m] of ``point`` (x, y) [m].
+    Not counted while the run starts inside the circle, only once it has left it."""
+
+    point: tuple[float, float]
+    radius: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "point", check.pair("point", self.point, "m"))
+        check.positive("radius", self.radius, "m")
+
+    def _as_core(self) -> EventDict:
+        return {"kind": "reach", "point": self.point, "radius": float(self.radius)}
+
+
+@dataclass(frozen=True)
+class HeadingCrossing:
+    """Terminal event: the heading xi crosses ``heading_deg`` [deg] (either way; xi is not
+    wrapped, so 370 deg is one turn past 10 deg)."""
+
+    heading_deg: float
+
+    def __post_init__(self) -> None:
+        check.finite("heading_deg", self.heading_deg, "deg")
+
+    def _as_core(self) -> EventDict:
+        return {"kind": "heading", "heading": math.radians(self.heading_deg)}
+
+
+@dataclass(frozen=True)
+class AtTime:
+    """Terminal event: the time reaches ``time`` [s]."""
+
+    time: float
+
+    def __post_init__(self) -> None:
+        check.finite("time", self.time, "s")
+
+    def _as_core(self) -> EventDict:
+        return {"kind": "time", "time": float(self.time)}
+
+
+Event = Union[ReachPoint, HeadingCrossing, AtTime]
+
+
+def _events(events: Any) -> list[EventDict]:
+    if events is None:
+        return []
+    if isinstance(events, (ReachPoint, HeadingCrossing, AtTime)):
+        events = [events]
+    if not isinstance(events, (list, tuple)):
+        raise InvalidParameterError.of("events", events, "a ReachPoint, HeadingCrossing or AtTime, or a list of them")
+    out = []
+    for k, e in enumerate(events):
+        if not isinstance(e, (ReachPoint, HeadingCrossing, AtTime)):
+            raise InvalidParameterError.of(f"events[{k}]", e, "a tripedal.ReachPoint, HeadingCrossing or AtTime")
+        out.append(e._as_core())
+    return out
+
+
+@dataclass(frozen=True)
 class SolverOptions:
     """Integrator settings.
 
@@ -303,6 +368,9 @@ class Trajectory:
     message: str
     t_final: float
     steady_cycles: Optional[int] = None
+    event_index: Optional[int] = None
+    t_event: Optional[float] = None
+    state_event: Optional[np.ndarray] = None
 
     @property
     def success(self) -> bool:
@@ -386,7 +454,14 @@ def _t_eval(t_eval: Any) -> Optional[np.ndarray]:
 
 
 def _problem(
-    robot: Robot, gait: Gait, t_end: Any, t_eval: Any, state0: Any, wind: Optional[Wind], steady_state: Optional[SteadyState] = None
+    robot: Robot,
+    gait: Gait,
+    t_end: Any,
+    t_eval: Any,
+    state0: Any,
+    wind: Optional[Wind],
+    steady_state: Optional[SteadyState] = None,
+    events: Optional[list[EventDict]] = None,
 ) -> ProblemDict:
     check.instance("robot", robot, Robot, "a tripedal.Robot")
     check.instance("gait", gait, Gait, "a tripedal.Gait")
@@ -412,6 +487,7 @@ def _problem(
         "t_end": t_end_s,
         "t_eval": times,
         "steady_state": None if steady_state is None else check.instance("steady_state", steady_state, SteadyState)._as_core(),
+        "events": events or [],
     }
 
 
@@ -433,14 +509,18 @@ def simulate(
     state0: Any = None,
     wind: Optional[Wind] = None,
     options: Optional[SolverOptions] = None,
+    events: Any = None,
 ) -> Trajectory:
     """Simulates one run from ``t = 0`` to ``t_end`` [s].
 
     t_eval [s], shape (n,): non-decreasing output times in [0, t_end] (dense output, no extra
     steps); None outputs every accepted step (then at most ``EVERY_STEP_CYCLES`` cycles).
     rtol/atol override the fields of ``options``. state0: shape (6,), default at rest at the
-    origin. A failed run returns its partial trajectory with a non-zero ``status``; call
-    ``raise_for_status()`` to turn it into an error.
+    origin. events: terminal events (``ReachPoint``, ``HeadingCrossing``, ``AtTime``, or a list
+    of them), evaluated in Rust and located to 1e-12 s on the continuous extension; the run
+    ends at the first, reported as ``event_index``, ``t_event`` [s] and ``state_event`` (6,),
+    and its state is the trajectory's last row. A failed run returns its partial trajectory
+    with a non-zero ``status``; call ``raise_for_status()`` to turn it into an error.
     """
     check.instance("robot", robot, Robot, "a tripedal.Robot")
     check.instance("gait", gait, Gait, "a tripedal.Gait")
@@ -449,7 +529,9 @@ def simulate(
     check.real("t_end", t_end, "s")
     if t_eval is not None and np.ndim(t_eval) != 1:
         raise InvalidParameterError.of("t_eval", t_eval, "a 1-D array of times [s], or None")
-    return simulate_batch(robot, gaits=gait, t_end=t_end, t_eval=t_eval, rtol=rtol, atol=atol, state0=state0, wind=wind, options=options)[0]
+    return simulate_batch(
+        robot, gaits=gait, t_end=t_end, t_eval=t_eval, rtol=rtol, atol=atol, state0=state0, wind=wind, options=options, events=events
+    )[0]
 
 
 #: Most runs one batch may hold (each becomes a problem dict before any run starts).
@@ -490,6 +572,7 @@ def simulate_batch(
     wind: Union[Wind, Sequence[Optional[Wind]], None] = None,
     options: Optional[SolverOptions] = None,
     steady_state: Optional[SteadyState] = None,
+    events: Any = None,
 ) -> list[Trajectory]:
     """Simulates many runs in parallel in Rust (all cores, GIL released).
 
@@ -497,7 +580,8 @@ def simulate_batch(
     value or one per run). ``t_eval`` [s] is one array for all runs or a list of arrays, one per
     run; ``state0`` is shape (6,) or (n, 6). Every input is checked before any run starts, and
     the output rows of all runs together must fit the memory budget (``ELEMENT_BUDGET`` floats).
-    ``steady_state`` (one for all runs) ends each run once its cycles repeat (see SteadyState).
+    ``steady_state`` (one for all runs) ends each run once its cycles repeat (see SteadyState);
+    ``events`` (one list for all runs) end each run at the first that happens (see simulate).
     """
     opts = _options(options, rtol, atol)
     robots_p = _per_run("robots", robots, (Robot,), "a tripedal.Robot")
@@ -526,5 +610,14 @@ def simulate_batch(
         raise InvalidParameterError.of("state0", f"{len(s0_l)} rows", f"1 or {n} rows")
     rows = sum(check.size_of(tv) for tv in t_eval_l if tv is not None)
     check.size_budget("t_eval", rows * _ROW_VALUES, what="output values (runs x output times x 16)")
-    problems = [_problem(r, g, te, tv, s, w, steady_state) for r, g, te, tv, s, w in zip(robots_l, gaits_l, t_end_l, t_eval_l, s0_l, winds_l)]
-    return [Trajectory(**raw) for raw in _core.simulate_many(problems, opts._as_core())]
+    event_dicts = _events(events)
+    problems = [
+        _problem(r, g, te, tv, s, w, steady_state, event_dicts) for r, g, te, tv, s, w in zip(robots_l, gaits_l, t_end_l, t_eval_l, s0_l, winds_l)
+    ]
+    out = []
+    for raw in _core.simulate_many(problems, opts._as_core()):
+        fields: dict[str, Any] = dict(raw)
+        if fields["state_event"] is not None:
+            fields["state_event"] = np.array(fields["state_event"])
+        out.append(Trajectory(**fields))
+    return out

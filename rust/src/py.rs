@@ -5,7 +5,7 @@
 
 use crate::error::InvalidParameter;
 use crate::model::{Dynamics, Gait, Robot, Wind, STATE_DIM};
-use crate::simulate::{simulate_batch, Problem, Trajectory};
+use crate::simulate::{simulate_batch, Event, Problem, Trajectory};
 use crate::solver::{Method, SolverOptions};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::IntoPyArray;
@@ -29,6 +29,30 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Method {
     fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
         let name: String = obj.extract()?;
         Method::from_name(&name).map_err(invalid)
+    }
+}
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Event {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let kind: String = obj.get_item("kind")?.extract()?;
+        match kind.as_str() {
+            "reach" => Ok(Event::Reach {
+                point: obj.get_item("point")?.extract()?,
+                radius: obj.get_item("radius")?.extract()?,
+            }),
+            "heading" => Ok(Event::Heading {
+                heading: obj.get_item("heading")?.extract()?,
+            }),
+            "time" => Ok(Event::Time {
+                time: obj.get_item("time")?.extract()?,
+            }),
+            _ => Err(invalid(InvalidParameter::new(
+                "events.kind",
+                format!("{kind:?}"),
+                "one of \"reach\", \"heading\", \"time\"",
+            ))),
+        }
     }
 }
 
@@ -102,6 +126,18 @@ fn trajectory_to_dict<'py>(py: Python<'py>, traj: Trajectory) -> PyResult<Bound<
     out.set_item("message", traj.message)?;
     out.set_item("t_final", traj.t_final)?;
     out.set_item("steady_cycles", traj.steady_cycles)?;
+    match traj.event {
+        Some(hit) => {
+            out.set_item("event_index", hit.index)?;
+            out.set_item("t_event", hit.t)?;
+            out.set_item("state_event", hit.state.to_vec())?;
+        }
+        None => {
+            out.set_item("event_index", py.None())?;
+            out.set_item("t_event", py.None())?;
+            out.set_item("state_event", py.None())?;
+        }
+    }
     Ok(out)
 }
 

@@ -24,6 +24,151 @@ pub struct Problem {
     /// End the run early once its motion per actuation cycle repeats. Default `None`.
     #[cfg_attr(feature = "python", pyo3(default))]
     pub steady_state: Option<SteadyState>,
+    /// Terminal events: the run ends at the first time one of them happens. Default none.
+    #[cfg_attr(feature = "python", pyo3(default))]
+    pub events: Vec<Event>,
+}
+
+/// A terminal event, located in time to [`EVENT_TIME_TOL`] on the method's continuous
+/// extension. An event already true at `t = 0` does not count until it has become false.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Event {
+    /// The centre of mass comes within `radius` [m] (> 0) of `point` [m].
+    Reach { point: [f64; 2], radius: f64 },
+    /// The heading `xi` crosses `heading` [rad] (either way).
+    Heading { heading: f64 },
+    /// The time reaches `time` [s].
+    Time { time: f64 },
+}
+
+/// How exactly an event's time is located [s].
+pub const EVENT_TIME_TOL: f64 = 1e-12;
+
+impl Event {
+    /// The event function at `(t, z)`: the event happens where it changes sign (for
+    /// [`Event::Reach`], where it falls to zero or below).
+    fn value(&self, t: f64, z: &State) -> f64 {
+        match self {
+            Event::Reach { point, radius } => (z[0] - point[0]).hypot(z[1] - point[1]) - radius,
+            Event::Heading { heading } => z[4] - heading,
+            Event::Time { time } => t - time,
+        }
+    }
+
+    /// The API's name of the kind of event.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Event::Reach { .. } => "reach",
+            Event::Heading { .. } => "heading",
+            Event::Time { .. } => "time",
+        }
+    }
+
+    /// Checks every field; the error names the first one out of range.
+    pub fn validate(&self, k: usize) -> Result<(), InvalidParameter> {
+        match self {
+            Event::Reach { point, radius } => {
+                require_finite(&format!("events[{k}].point[0]"), point[0], "m")?;
+                require_finite(&format!("events[{k}].point[1]"), point[1], "m")?;
+                require_positive(&format!("events[{k}].radius"), *radius, "m")
+            }
+            Event::Heading { heading } => {
+                require_finite(&format!("events[{k}].heading"), *heading, "rad")
+            }
+            Event::Time { time } => require_finite(&format!("events[{k}].time"), *time, "s"),
+        }
+    }
+}
+
+/// An event that happened: which (index into [`Problem::events`]), when [s] and the state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EventHit {
+    pub index: usize,
+    pub t: f64,
+    pub state: State,
+}
+
+/// Watches the events over accepted steps.
+struct EventWatch {
+    events: Vec<Event>,
+    /// Each event function's value at the last step end (NaN: not armed yet, it was already
+    /// true at the start).
+    last: Vec<f64>,
+}
+
+impl EventWatch {
+    fn new(events: &[Event], t0: f64, z0: &State) -> Self {
+        let last = events
+            .iter()
+            .map(|e| {
+                let g = e.value(t0, z0);
+                if matches!(e, Event::Reach { .. }) && g <= 0.0 {
+                    f64::NAN
+                } else {
+                    g
+                }
+            })
+            .collect();
+        Self {
+            events: events.to_vec(),
+            last,
+        }
+    }
+
+    /// The earliest event inside the step, located by bisection on the dense output.
+    fn check(&mut self, step: &dyn DenseStep<STATE_DIM>) -> Option<EventHit> {
+        let (t_old, t_new, z_new) = (step.t_old(), step.t_new(), *step.y_new());
+        let mut first: Option<EventHit> = None;
+        for (index, event) in self.events.iter().enumerate() {
+            let g_old = self.last[index];
+            let g_new = event.value(t_new, &z_new);
+            let happened = match event {
+                Event::Reach { .. } => g_new <= 0.0 && g_old > 0.0,
+                _ => !g_old.is_nan() && g_old != 0.0 && g_new * g_old.signum() <= 0.0,
+            };
+            // A reach event armed only once the robot is outside the circle.
+            self.last[index] =
+                if matches!(event, Event::Reach { .. }) && g_old.is_nan() && g_new <= 0.0 {
+                    f64::NAN
+                } else {
+                    g_new
+                };
+            if !happened || first.as_ref().is_some_and(|f| f.t <= t_old) {
+                continue;
+            }
+            let sign_old = g_old.signum();
+            let (mut lo, mut hi) = (t_old, t_new);
+            for _ in 0..200 {
+                if hi - lo <= EVENT_TIME_TOL {
+                    break;
+                }
+                let mid = 0.5 * (lo + hi);
+                let g = event.value(mid, &step.interpolate(mid));
+                let crossed = match event {
+                    Event::Reach { .. } => g <= 0.0,
+                    _ => g * sign_old <= 0.0,
+                };
+                if crossed {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            let state = if hi == t_new {
+                z_new
+            } else {
+                step.interpolate(hi)
+            };
+            if first.as_ref().is_none_or(|f| hi < f.t) {
+                first = Some(EventHit {
+                    index,
+                    t: hi,
+                    state,
+                });
+            }
+        }
+        first
+    }
 }
 
 /// Periodic steady state: from the second cycle on, the gait's motion per cycle, seen in the
@@ -113,6 +258,7 @@ impl Problem {
             t_end,
             t_eval: None,
             steady_state: None,
+            events: Vec::new(),
         }
     }
 
@@ -129,6 +275,9 @@ impl Problem {
         require_positive("t_end", self.t_end, "s")?;
         if let Some(steady) = &self.steady_state {
             steady.validate()?;
+        }
+        for (k, event) in self.events.iter().enumerate() {
+            event.validate(k)?;
         }
         if let Some(te) = &self.t_eval {
             for (k, &t) in te.iter().enumerate() {
@@ -191,6 +340,8 @@ pub struct Trajectory {
     pub t_final: f64,
     /// Cycles simulated when [`Problem::steady_state`] ended the run early, else `None`.
     pub steady_cycles: Option<u32>,
+    /// The terminal event that ended the run, if one did (its state is also the last row).
+    pub event: Option<EventHit>,
 }
 
 /// Normal-force level below which a contact counts as lifted [N per N of weight].
@@ -206,6 +357,7 @@ struct Recorder<'a> {
     t_eval: Option<&'a [f64]>,
     next: usize,
     steady: Option<SteadyTracker>,
+    events: Option<EventWatch>,
     traj: Trajectory,
 }
 
@@ -239,16 +391,31 @@ impl Recorder<'_> {
             self.traj.message = message;
             return Control::Stop;
         }
+        let hit = self.events.as_mut().and_then(|e| e.check(step));
+        let until = hit.as_ref().map_or(t_new, |h| h.t);
         match self.t_eval {
             Some(te) => {
-                while self.next < te.len() && te[self.next] <= t_new {
+                while self.next < te.len() && te[self.next] <= until {
                     let t = te[self.next];
                     let y = if t == t_new { z } else { step.interpolate(t) };
                     self.push(t, y);
                     self.next += 1;
                 }
             }
-            None => self.push(t_new, z),
+            None if hit.is_none() => self.push(t_new, z),
+            None => {}
+        }
+        if let Some(hit) = hit {
+            if self.traj.t.last() != Some(&hit.t) {
+                self.push(hit.t, hit.state);
+            }
+            let kind = self
+                .events
+                .as_ref()
+                .map_or("", |e| e.events[hit.index].kind());
+            self.traj.message = format!("event {} ({kind}) at t = {:.9} s", hit.index, hit.t);
+            self.traj.event = Some(hit);
+            return Control::Stop;
         }
         if let Some(k) = self.steady.as_mut().and_then(|s| s.update(step)) {
             self.traj.steady_cycles = Some(k);
@@ -331,6 +498,8 @@ fn run(problem: &Problem, options: &SolverOptions, cancel: Option<&AtomicBool>) 
         dynamics: &dynamics,
         t_eval: problem.t_eval.as_deref(),
         next: 0,
+        events: (!problem.events.is_empty())
+            .then(|| EventWatch::new(&problem.events, 0.0, &problem.state0)),
         steady: problem.steady_state.clone().map(|settings| SteadyTracker {
             settings,
             period: 1.0 / problem.gait.frequency,
@@ -348,6 +517,7 @@ fn run(problem: &Problem, options: &SolverOptions, cancel: Option<&AtomicBool>) 
             message: String::new(),
             t_final: 0.0,
             steady_cycles: None,
+            event: None,
         },
     };
     if let Some(status) = rec.check(0.0, &problem.state0, 0.0) {
@@ -568,6 +738,56 @@ mod run_tests {
         );
         let soft = simulate(&fixtures::omnidirectional_eps(0.0, 0.2, 1), &options).unwrap();
         assert_eq!(soft.stats.njev, 0, "{}", soft.message);
+    }
+
+    #[test]
+    fn terminal_events_stop_the_run_where_they_happen() {
+        let options = SolverOptions {
+            rtol: 1e-9,
+            atol: 1e-12,
+            ..Default::default()
+        };
+        // The translation gait moves along +x: it reaches x = 2 cm within 0.5 mm at some time
+        // in the second cycle; the heading event never fires (no rotation); time 2.5 s ends it
+        // otherwise.
+        let mut p = fixtures::translation(5);
+        p.t_eval = Some(fixtures::cycle_times(5, 1.0));
+        p.events = vec![
+            Event::Heading { heading: 0.5 },
+            Event::Reach {
+                point: [0.02, 0.0],
+                radius: 5e-4,
+            },
+            Event::Time { time: 2.5 },
+        ];
+        let traj = simulate(&p, &options).unwrap();
+        let hit = traj.event.clone().expect("an event");
+        assert_eq!(hit.index, 1, "{}", traj.message);
+        assert!((hit.state[0] - 0.0195).abs() < 1e-9, "{:?}", hit.state);
+        assert!(hit.t > 1.0 && hit.t < 2.0, "{}", hit.t);
+        assert_eq!(traj.t.last(), Some(&hit.t));
+        assert!(traj.t.iter().all(|&t| t <= hit.t));
+        // Located on the dense output: a tight run through that time agrees.
+        let mut check = fixtures::translation(2);
+        check.t_eval = Some(vec![hit.t]);
+        let at = simulate(&check, &options).unwrap();
+        assert!((at.state[0][0] - 0.0195).abs() < 1e-8);
+        p.events = vec![Event::Time { time: 2.5 }];
+        let timed = simulate(&p, &options).unwrap();
+        assert!((timed.event.unwrap().t - 2.5).abs() <= EVENT_TIME_TOL * 2.0);
+        // Already inside the circle at the start: not an event until it has left it (the body
+        // swings back within the cycle).
+        p.events = vec![Event::Reach {
+            point: [0.0, 0.0],
+            radius: 1e-3,
+        }];
+        let back = simulate(&p, &options).unwrap().event.expect("comes back");
+        assert!(back.t > 0.05, "{}", back.t);
+        p.events = vec![Event::Reach {
+            point: [0.0, 0.0],
+            radius: -1.0,
+        }];
+        assert_eq!(simulate(&p, &options).unwrap_err().name, "events[0].radius");
     }
 
     #[test]
