@@ -1,25 +1,34 @@
 """Unit tests of tripedal.hardware that need no board: command encoding, tolerant line reading,
-the marker pose estimator, settings validation and the run log."""
+the deadline helper, the marker pose estimator, settings validation and the run log."""
 
 from __future__ import annotations
 
 import csv
 import math
+import subprocess
+import sys
+import time
+from pathlib import Path
 
+import numpy as np
 import pytest
 import serial
 
 from tripedal import InvalidParameterError
+from tripedal.exceptions import DataFileError
 from tripedal.hardware import (
     LOG_COLUMNS,
     Block,
+    Deadline,
     HardwareError,
     HardwareSettings,
+    LineReader,
     RunLog,
-    _LineReader,
+    WallClock,
     encode_command,
     estimate_pose,
     quantise_amplitudes,
+    read_run_log,
 )
 
 S = HardwareSettings()
@@ -51,26 +60,66 @@ def test_bad_amplitudes_raise_before_sending(bad: object) -> None:
 
 @pytest.mark.parametrize(
     "change",
-    [{"limit_deg": 60}, {"speed": 0}, {"frame_gap": float("nan")}, {"reboot_fraction": 1.0}, {"marker_signature": 2}, {"cycles_per_command": 0}],
+    [
+        {"limit_deg": 60},
+        {"speed": 0},
+        {"frame_gap": float("nan")},
+        {"reboot_fraction": 1.0},
+        {"marker_signature": 2},
+        {"cycles_per_command": 0},
+        {"max_blocks": 0},
+        {"nearest_blocks": 2},
+        {"speed": "fast"},
+    ],
 )
-def test_settings_reject_values_that_break_the_protocol(change: dict) -> None:
+def test_settings_reject_values_that_break_the_protocol(change: dict[str, object]) -> None:
     with pytest.raises(InvalidParameterError, match=next(iter(change))):
         HardwareSettings(**change)
 
 
 def test_line_reader_skips_and_counts_cr_blank_and_partial_lines() -> None:
-    port = serial.serial_for_url("loop://", timeout=0)
-    reader = _LineReader("test", "loop://", port)
-    port.write(b"12\r\n\r\n ab\rc \n\r\r\n7\r\n34")
-    reader.pump()
-    lines = []
-    while (line := reader.pop()) is not None:
-        lines.append(line)
-    assert lines == ["12", "abc", "7"]
-    c = reader.counters
-    assert (c.lines, c.blank, c.stray_cr) == (5, 2, 2)
-    reader.end_partial()  # "34" never got its line end
-    assert c.partial == 1
+    port = serial.serial_for_url("loop://", timeout=0.05)
+    reader = LineReader("test", "loop://", port, (OSError,), WallClock())
+    try:
+        port.write(b"12\r\n\r\n ab\rc \n\r\r\n7\r\n34")
+        lines = []
+        deadline = Deadline(WallClock(), 5.0)
+        while len(lines) < 3 and not deadline.expired():
+            line = reader.wait_for(lambda line: True, Deadline(WallClock(), 0.1))
+            if line is not None:
+                lines.append(line)
+        assert [line.text for line in lines] == ["12", "abc", "7"]
+        assert lines[0].raw == b"12\r" and lines[0].t <= lines[2].t <= time.monotonic()  # stamped on arrival
+        c = reader.counters
+        assert (c.lines, c.blank, c.stray_cr) == (5, 2, 2)
+        reader.end_partial()  # "34" never got its line end
+        assert c.partial == 1
+    finally:
+        reader.close()
+
+
+class StepClock:
+    """A clock that moves only when told to (or slept on)."""
+
+    def __init__(self) -> None:
+        self.t = 100.0
+
+    def now(self) -> float:
+        return self.t
+
+    def sleep(self, seconds: float) -> None:
+        self.t += seconds
+
+
+def test_deadline_counts_down_on_the_injected_clock() -> None:
+    clock = StepClock()
+    d = Deadline(clock, 2.0)
+    assert d.remaining() == 2.0 and not d.expired()
+    clock.sleep(1.5)
+    assert d.remaining() == pytest.approx(0.5) and d.earliest(clock.t + 0.2) == pytest.approx(0.2)
+    clock.sleep(1.0)
+    assert d.expired() and d.remaining() == 0.0
+    assert Deadline(clock, 1.0, start=clock.t - 2.0).expired()  # measured from a given start
 
 
 def test_pose_from_three_markers_recovers_centre_and_heading() -> None:
@@ -122,14 +171,105 @@ def test_marker_signature_setting_ignores_other_colours() -> None:
     assert estimate_pose(b, HardwareSettings(marker_signature=1)).valid
 
 
-def test_run_log_rows_are_on_disk_as_soon_as_written(tmp_path) -> None:
+def test_many_blocks_search_only_those_near_the_last_pose_and_find_the_robot() -> None:
+    # 252 spurious blocks, many of them lead-coloured: random triples fit the triangle better
+    # than the true markers do, so only the last pose tells the robot apart
+    rng = np.random.default_rng(0)
+    true = blocks_for(0.3, 0.2, 0.4)
+    noise = [Block(int(rng.integers(1, 4)), int(rng.integers(0, 316)), int(rng.integers(0, 208))) for _ in range(252)]
+    near_robot = [b for b in noise if math.hypot(b.x_px * S.metres_per_px - 0.3, (S.y_flip_px - b.y_px) * S.metres_per_px - 0.2) < 0.12]
+    noise = [b for b in noise if b not in near_robot]  # the clutter is elsewhere in the view
+    frame = noise[:100] + true + noise[100:]
+    pose = estimate_pose(frame, S, near=(0.31, 0.19))  # the robot moved 1.4 cm since
+    assert pose.valid and math.hypot(pose.x - 0.3, pose.y - 0.2) < 0.002 and pose.considered == S.nearest_blocks
+    assert sorted(pose.markers) == [100, 101, 102]
+    # without a last pose at most max_blocks are searched, so the cost stays bounded
+    assert estimate_pose(frame, S).considered == S.max_blocks
+
+
+def test_pair_pruned_search_agrees_with_trying_every_triangle() -> None:
+    import itertools
+
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        x, y, xi = rng.uniform(0.15, 0.8), rng.uniform(0.05, 0.45), rng.uniform(-3, 3)
+        frame = blocks_for(x, y, xi) + [Block(int(rng.integers(1, 3)), int(rng.integers(0, 316)), int(rng.integers(0, 208))) for _ in range(6)]
+        pts = [(b.x_px * S.metres_per_px, (S.y_flip_px - b.y_px) * S.metres_per_px) for b in frame]
+        lead = [i for i, b in enumerate(frame) if b.signature == 2]
+        other = [i for i, b in enumerate(frame) if b.signature != 2]
+        best = min(
+            max(
+                abs(math.dist(pts[i], pts[j]) - S.marker_side),
+                abs(math.dist(pts[j], pts[k]) - S.marker_side),
+                abs(math.dist(pts[k], pts[i]) - S.marker_side),
+            )
+            for i in lead
+            for j, k in itertools.combinations(other, 2)
+        )
+        pose = estimate_pose(frame)
+        assert pose.valid == (best <= S.side_tolerance)
+        assert pose.residual == pytest.approx(best)
+
+
+def test_run_log_rows_are_on_disk_as_soon_as_written(tmp_path: Path) -> None:
     path = tmp_path / "run.csv"
     log = RunLog(path)
-    log.write("command", t_s=0.5, command=1, a1_deg=0, a2_deg=30, a3_deg=-30)
+    log.write("command", t_s=0.5, command=1, a1_deg=0, a2_deg=30, a3_deg=-30, sent=1)
     rows = list(csv.DictReader(path.open()))  # read before close: flushed per row
     assert tuple(rows[0].keys()) == LOG_COLUMNS
     assert rows[0]["kind"] == "command" and rows[0]["a2_deg"] == "30" and rows[0]["t_s"] == "0.5"
     log.close()
+
+
+def test_run_log_never_truncates_an_existing_file(tmp_path: Path) -> None:
+    path = tmp_path / "run.csv"
+    path.write_text("the first run's log\n")
+    with pytest.raises(DataFileError, match="exists already"):
+        RunLog(path)
+    with pytest.raises(DataFileError, match="exists already"):
+        RunLog(path, defer=True)  # refused when the name is checked, before any port is opened
+    assert path.read_text() == "the first run's log\n"
+    with pytest.raises(DataFileError, match="does not exist"):
+        RunLog(tmp_path / "missing" / "run.csv", defer=True)
+    deferred = RunLog(path, overwrite=True, defer=True)
+    assert path.read_text() == "the first run's log\n"  # nothing happens before open()
+    deferred.open()
+    deferred.close()
+    assert path.read_text().startswith("kind,wall_s")
+
+
+def test_default_log_names_never_collide(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    logs = [RunLog() for _ in range(3)]  # the same second
+    names = {log.path for log in logs}
+    for log in logs:
+        log.close()
+    assert len(names) == 3 and all(Path(tmp_path, n).exists() for n in names)
+
+
+def test_importing_tripedal_reading_logs_and_estimating_poses_need_no_pyserial(tmp_path: Path) -> None:
+    log = tmp_path / "run.csv"
+    with RunLog(log) as run:
+        run.write("sample", t_s=0.1, x_m=0.3, y_m=0.2, xi_rad=0.0)
+    code = (
+        "import sys; sys.modules['serial'] = None; sys.modules['termios'] = None\n"  # any import of them fails
+        "import tripedal, tripedal.hardware as h\n"
+        f"assert len(h.read_run_log({str(log)!r}).samples) == 1\n"
+        "assert h.estimate_pose([h.Block(2, 128, 100), h.Block(1, 104, 114), h.Block(1, 104, 86)]).valid\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+    loaded = subprocess.run(
+        [sys.executable, "-c", "import sys, tripedal; print(sorted(m for m in sys.modules if m.split('.')[0] in ('serial', 'termios')))"],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    assert loaded.stdout.strip() == "[]"
+
+
+def test_read_run_log_names_the_file_when_it_cannot(tmp_path: Path) -> None:
+    with pytest.raises(DataFileError, match=r"nothing\.csv"):
+        read_run_log(tmp_path / "nothing.csv")
 
 
 def test_unopenable_port_names_the_port() -> None:

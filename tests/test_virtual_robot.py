@@ -1,22 +1,25 @@
 """The virtual robot against the real drivers over pyserial on ptys: protocol details, and every
-fault of the hardware issue, each ending or recovering as documented with the log intact."""
+fault of the README's fault table, each ending or recovering as documented with the log intact."""
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import logging
 import math
 import os
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Optional
 
 import pytest
 import serial
 
 from tripedal.hardware import (
     BoardNotAnswering,
+    EchoingBoard,
     HardwarePlant,
     HardwareSettings,
     NoValidPose,
@@ -35,10 +38,10 @@ GAIT = (0.0, 30.0, -30.0)
 
 
 @contextmanager
-def virtual(faults: VirtualFaults = VirtualFaults(), perfect: bool = False, **settings: object) -> Iterator[VirtualRobot]:
+def virtual(faults: Optional[VirtualFaults] = None, perfect: bool = False, **settings: object) -> Iterator[VirtualRobot]:
     """A running virtual robot; ``perfect`` drops the drawn imperfections so that step lengths
     are the model's (about 2 cm per command for GAIT)."""
-    opts = {"speed": SPEED, "seed": 7, "faults": faults, **settings}
+    opts = {"speed": SPEED, "seed": 7, "faults": faults or VirtualFaults(), **settings}
     physics = SimulatorPhysics(imperfections=Imperfections.none()) if perfect else None
     with VirtualRobot(VirtualRobotSettings(**opts), physics) as vr:  # type: ignore[arg-type]
         yield vr
@@ -98,7 +101,7 @@ def test_ports_are_exclusive_while_the_plant_holds_them() -> None:
     from tripedal.hardware import HardwareError, MotorBoard
 
     with virtual() as vr, HardwarePlant(vr.motor_port, vr.camera_port, HOST):
-        with pytest.raises(HardwareError, match="cannot open the motor board port .* no other program"):
+        with pytest.raises(HardwareError, match=r"cannot open the motor board port .* no other program"):
             MotorBoard(vr.motor_port, HOST)
 
 
@@ -110,13 +113,15 @@ def test_ready_line_never_arriving_ends_with_a_clear_message(tmp_path: Path) -> 
     ):
         plant.execute(GAIT)
         t = time.monotonic()
-        with pytest.raises(ReadyTimeout, match="no ready line .* command 2"):
+        with pytest.raises(ReadyTimeout, match=r"no ready line .* command 2"):
             plant.execute(GAIT)
         assert time.monotonic() - t < HOST.command_duration / SPEED + HOST.ready_margin + 0.3
         logged = rows(tmp_path / "run.csv")  # before the log is closed
     kinds = [r["kind"] for r in logged]
     assert kinds.count("command") == 2 and kinds.count("ready") == 1
     assert any(r["kind"] == "sample" and r["command"] == "2" for r in logged)  # measured while it hung
+    assert [(r["command"], r["acknowledged"], r["completed"]) for r in logged if r["kind"] == "outcome"] == [("1", "1", "1"), ("2", "0", "0")]
+    assert "not settled: ReadyTimeout" in [r for r in logged if r["kind"] == "outcome"][-1]["message"]
 
 
 def test_bad_frames_are_rejected_or_repaired_and_the_run_carries_on(tmp_path: Path) -> None:
@@ -189,4 +194,59 @@ def test_motor_board_rebooting_mid_run_is_detected_and_the_run_recovers(tmp_path
         true = vr.pose()
     assert any("rebooted during command 2" in e for e in events)
     assert end.x - after_reboot.x > 0.015 and math.hypot(end.x - true[0], end.y - true[1]) < 0.004
-    assert any("rebooted" in r["message"] for r in rows(tmp_path / "run.csv") if r["kind"] == "event")
+    logged = rows(tmp_path / "run.csv")
+    assert any("rebooted" in r["message"] for r in logged if r["kind"] == "event")
+    # the boot line acknowledged command 2, which did not run in full; the others did
+    outcomes = [(r["command"], r["sent"], r["acknowledged"], r["completed"]) for r in logged if r["kind"] == "outcome"]
+    assert outcomes == [("1", "1", "1", "1"), ("2", "1", "1", "0"), ("3", "1", "1", "1")]
+    assert vr.overruns == 0  # nothing was sent while the board was busy
+
+
+@pytest.mark.parametrize("delay", [0.0, 1.0], ids=["while-idle", "during-next-command"])
+def test_a_duplicate_ready_line_never_desyncs_host_and_board(delay: float, tmp_path: Path) -> None:
+    # the board prints command 1's ready line twice: at once (the host is still taking its last
+    # frame) or 1 s later (0.2 s of wall time at speed 5: the next command is running by then)
+    speed = 5.0
+    host = dataclasses.replace(HOST, speed=speed)
+    with (
+        virtual(VirtualFaults(duplicate_ready_at=1, duplicate_delay=delay), perfect=True, speed=speed) as vr,
+        RunLog(tmp_path / "run.csv") as log,
+        HardwarePlant(vr.motor_port, vr.camera_port, host, log=log) as plant,
+    ):
+        start = plant.observe()
+        for _ in range(3):
+            end = plant.execute(GAIT)[-1]
+        true = vr.pose()
+        stats = plant.stats
+    logged = rows(tmp_path / "run.csv")
+    assert vr.overruns == 0 and len(vr.commands) == stats.commands == 3  # never sent while the board was busy
+    assert stats.motor_reboots == 0 and stats.stray_ready == 1 and stats.completed == 3
+    stray = [r for r in logged if r["kind"] == "ready" and r["completed"] == "0"]
+    assert len(stray) == 1 and ("idle" in stray[0]["message"] or "early" in stray[0]["message"])
+    assert [(r["acknowledged"], r["completed"]) for r in logged if r["kind"] == "outcome"] == [("1", "1")] * 3
+    # three full commands of about 2 cm each, measured where the robot truly is
+    assert end.x - start.x > 0.045 and math.hypot(end.x - true[0], end.y - true[1]) < 0.004
+
+
+def test_an_echoing_board_is_named_as_such(tmp_path: Path) -> None:
+    with (
+        virtual(VirtualFaults(echo=True)) as vr,
+        RunLog(tmp_path / "run.csv") as log,
+        HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant,
+    ):
+        with pytest.raises(EchoingBoard, match=r"echoes what it is sent: it printed b'<Z\\x1e0\\r'"):
+            plant.execute(GAIT)
+        logged = rows(tmp_path / "run.csv")
+    assert logged[-1]["kind"] == "outcome" and logged[-1]["message"].startswith("not settled: EchoingBoard")
+
+
+def test_debug_logging_shows_every_line_in_and_out(caplog: pytest.LogCaptureFixture) -> None:
+    caplog.set_level(logging.DEBUG, logger="tripedal.hardware")
+    with virtual() as vr, HardwarePlant(vr.motor_port, vr.camera_port, HOST) as plant:
+        plant.execute(GAIT)
+    motor = [r.getMessage() for r in caplog.records if r.name == "tripedal.hardware.motor"]
+    camera = [r.getMessage() for r in caplog.records if r.name == "tripedal.hardware.camera"]
+    assert motor[0].startswith("motor board in  t=")  # the boot line comes first
+    assert sum("in  t=" in m and m.endswith("b'0\\r\\n'") for m in motor) == 2  # boot and ready lines
+    assert sum("out t=" in m and m.endswith("b'<Z\\x1e'") for m in motor) == 1  # the command bytes 60, 90, 30
+    assert any("out t=" in m and m.endswith("b'0'") for m in camera) and any(m.startswith("camera board in  t=") for m in camera)

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Any, Callable, Optional
 
 import numpy as np
 
@@ -190,98 +191,142 @@ def parse_waypoints(text: str) -> list[tuple[float, float]]:
     return points
 
 
-def cmd_run(a: argparse.Namespace) -> int:
-    import time
+#: ``tripedal run`` options that set a HardwareSettings field, by field name.
+_RUN_SETTINGS = {"limit_deg": "--limit-deg", "boot_timeout": "--boot-timeout", "frame_gap": "--frame-gap", "speed": "--speed"}
 
-    from .control import CommandRecord, Controller, follow_path
-    from .hardware import HardwareError, HardwarePlant, HardwareSettings, RunLog
+
+def _run_logging(verbosity: int) -> Optional[logging.Handler]:
+    """``-v``: the drivers' events and warnings on stderr; ``-vv``: also every line in and out."""
+    if verbosity <= 0:
+        return None
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(asctime)s.%(msecs)03d %(name)s %(levelname)s: %(message)s", datefmt="%H:%M:%S"))
+    root = logging.getLogger("tripedal")
+    root.addHandler(handler)
+    root.setLevel(logging.DEBUG if verbosity >= 2 else logging.INFO)
+    return handler
+
+
+def cmd_run(a: argparse.Namespace) -> int:
+    import math
+
+    from .control import Controller
+    from .exceptions import DataFileError
+    from .hardware import HardwareSettings, RunLog
     from .paths import path_from_spec, polyline
+
+    # every argument is checked before a port is opened: opening resets both boards
+    if a.max_cycles < 1:
+        raise InvalidParameterError.of("--max-cycles", a.max_cycles, "an integer >= 1")
+    if not (math.isfinite(a.reach_radius) and a.reach_radius > 0):
+        raise InvalidParameterError.of("--reach-radius", a.reach_radius, "a finite number > 0 [m]")
+    try:
+        settings = HardwareSettings(limit_deg=a.limit_deg, boot_timeout=a.boot_timeout, frame_gap=a.frame_gap, speed=a.speed)
+    except InvalidParameterError as e:
+        option = _RUN_SETTINGS.get(e.name.split(".")[-1], e.name)
+        raise InvalidParameterError.of(option, a.__dict__.get(option[2:].replace("-", "_"), e.value), e.allowed) from None
+    controller = Controller.pi() if a.controller == "pi" else Controller.basic()
+    controller.check_directions()
+    absolute = polyline(a.waypoints, name="waypoints") if a.waypoints else None
+    relative = None if absolute is not None else path_from_spec(a.path)
+    try:
+        log = RunLog(a.log, overwrite=a.overwrite, defer=True)  # created once both ports are locked
+    except DataFileError as e:
+        print(f"tripedal run: error: --log {e}", file=sys.stderr)
+        return 2
+    handler = _run_logging(a.verbose)
+    try:
+        return _drive(a, settings, controller, absolute, relative, log)
+    finally:
+        log.close()
+        if handler is not None:
+            logging.getLogger("tripedal").removeHandler(handler)
+
+
+def _drive(a: argparse.Namespace, settings: Any, controller: Any, absolute: Any, relative: Any, log: Any) -> int:
+    """The part of ``tripedal run`` that holds the ports."""
+    from .control import CommandRecord, follow_path
+    from .exceptions import DataFileError
+    from .hardware import HardwareError, HardwarePlant
     from .plant import CameraSample
 
-    if a.max_cycles < 1:
-        raise InvalidParameterError(f"--max-cycles {a.max_cycles}: allowed is an integer >= 1")
-    settings = HardwareSettings(limit_deg=a.limit_deg, boot_timeout=a.boot_timeout, frame_gap=a.frame_gap, speed=a.speed)
-    controller = Controller.pi() if a.controller == "pi" else Controller.basic()
-    controller.check_directions()  # gait selection problems surface before the ports open
-    relative = None if a.waypoints else path_from_spec(a.path)
-    log_path = Path(a.log) if a.log else Path(f"tripedal-run-{time.strftime('%Y%m%d-%H%M%S')}.csv")
-    with RunLog(log_path) as log:
-        print(f"logging every sample and command to {log_path}", flush=True)
+    try:
+        plant = HardwarePlant(a.motor_port, a.camera_port, settings, log=log, on_event=lambda m: print(m, flush=True))
+    except (HardwareError, DataFileError) as e:
+        print(f"tripedal run: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("tripedal run: interrupted while the boards booted; ports closed", file=sys.stderr)
+        return 130
+    print(f"logging every sample and command to {log.path}", flush=True)
+    try:
         try:
-            plant = HardwarePlant(a.motor_port, a.camera_port, settings, log=log, on_event=lambda m: print(m, flush=True))
+            start = plant.observe()
         except HardwareError as e:
+            log.write("event", t_s=plant.now(), message=f"error: {e}")
             print(f"tripedal run: {e}", file=sys.stderr)
             return 1
         except KeyboardInterrupt:
-            print("tripedal run: interrupted while the boards booted; ports closed", file=sys.stderr)
+            log.write("event", t_s=plant.now(), message="interrupted by the user before the first command")
             return 130
-        try:
-            try:
-                start = plant.observe()
-            except HardwareError as e:
-                log.write("event", t_s=plant.now(), message=f"error: {e}")
-                print(f"tripedal run: {e}", file=sys.stderr)
-                return 1
-            except KeyboardInterrupt:
-                log.write("event", t_s=plant.now(), message="interrupted by the user before the first command")
-                return 130
-            path = polyline(a.waypoints, name="waypoints") if relative is None else relative.translated((start.x, start.y))
+        path = absolute if absolute is not None else relative.translated((start.x, start.y))
+        print(
+            f"start at x = {start.x:.4f} m, y = {start.y:.4f} m, xi = {np.degrees(start.xi):.1f} deg; {path.name}: {len(path.targets)} targets",
+            flush=True,
+        )
+        for i, (tx, ty) in enumerate(path.targets):
+            log.write("target", target=i + 1, target_x_m=float(tx), target_y_m=float(ty))
+        reached = [0]
+
+        def on_sample(sample: CameraSample) -> None:
+            # the loop's own reach test, repeated here to log and print each target as it is reached
+            while reached[0] < len(path.targets) and np.hypot(*(path.targets[reached[0]] - (sample.x, sample.y))) <= a.reach_radius:
+                reached[0] += 1
+                log.write("event", t_s=sample.t, target=reached[0], message=f"reached target {reached[0]}")
+                print(f"reached target {reached[0]} of {len(path.targets)} at t = {sample.t:.1f} s", flush=True)
+
+        def on_command(c: CommandRecord) -> None:
+            s = c.step
+            log.write(
+                "control",
+                t_s=c.t,
+                command=c.index + 1,
+                x_m=c.x,
+                y_m=c.y,
+                xi_rad=c.xi,
+                target=c.target_index + 1,
+                target_x_m=c.target[0],
+                target_y_m=c.target[1],
+                error_m=s.error_m,
+                a1_deg=s.amplitudes_deg[0],
+                a2_deg=s.amplitudes_deg[1],
+                a3_deg=s.amplitudes_deg[2],
+                message=f"theta_D {s.theta_d_deg:.1f} deg, correction {s.correction_deg:.1f} deg, theta_PI {s.theta_pi_deg:.1f} deg",
+            )
+            distance = float(np.hypot(c.target[0] - c.x, c.target[1] - c.y))
             print(
-                f"start at x = {start.x:.4f} m, y = {start.y:.4f} m, xi = {np.degrees(start.xi):.1f} deg; {path.name}: {len(path.targets)} targets",
+                f"command {c.index + 1:>3}: t = {c.t:6.1f} s, target {c.target_index + 1} at {100 * distance:5.1f} cm, "
+                f"e = {100 * s.error_m:+5.2f} cm, a = ({', '.join(f'{v:+.0f}' for v in s.amplitudes_deg)}) deg",
                 flush=True,
             )
-            for i, (tx, ty) in enumerate(path.targets):
-                log.write("target", target=i + 1, target_x_m=float(tx), target_y_m=float(ty))
-            reached = [0]
 
-            def on_sample(sample: CameraSample) -> None:
-                # the loop's own reach test, repeated here to log and print each target as it is reached
-                while reached[0] < len(path.targets) and np.hypot(*(path.targets[reached[0]] - (sample.x, sample.y))) <= a.reach_radius:
-                    reached[0] += 1
-                    log.write("event", t_s=sample.t, target=reached[0], message=f"reached target {reached[0]}")
-                    print(f"reached target {reached[0]} of {len(path.targets)} at t = {sample.t:.1f} s", flush=True)
-
-            def on_command(c: CommandRecord) -> None:
-                s = c.step
-                log.write(
-                    "control",
-                    t_s=c.t,
-                    command=c.index + 1,
-                    x_m=c.x,
-                    y_m=c.y,
-                    xi_rad=c.xi,
-                    target=c.target_index + 1,
-                    target_x_m=c.target[0],
-                    target_y_m=c.target[1],
-                    error_m=s.error_m,
-                    a1_deg=s.amplitudes_deg[0],
-                    a2_deg=s.amplitudes_deg[1],
-                    a3_deg=s.amplitudes_deg[2],
-                    message=f"theta_D {s.theta_d_deg:.1f} deg, correction {s.correction_deg:.1f} deg, theta_PI {s.theta_pi_deg:.1f} deg",
-                )
-                distance = float(np.hypot(c.target[0] - c.x, c.target[1] - c.y))
-                print(
-                    f"command {c.index + 1:>3}: t = {c.t:6.1f} s, target {c.target_index + 1} at {100 * distance:5.1f} cm, "
-                    f"e = {100 * s.error_m:+5.2f} cm, a = ({', '.join(f'{v:+.0f}' for v in s.amplitudes_deg)}) deg",
-                    flush=True,
-                )
-
-            result = follow_path(
-                plant, path, controller, max_commands=a.max_cycles, reach_radius=a.reach_radius, on_command=on_command, on_sample=on_sample
-            )
-            st = plant.stats
-            log.write(
-                "event",
-                t_s=plant.now(),
-                message=f"counters: {st.commands} commands, {st.frames} frames ({st.rejected} rejected), {st.motor_reboots} motor reboots, "
-                f"motor lines {st.motor_lines.as_dict()}, camera lines {st.camera_lines.as_dict()}",
-            )
-            log.write("event", t_s=plant.now(), message=f"{result.status}: {result.message}")
-        finally:
-            plant.close()  # stops sending; both ports closed (a command already sent finishes on the board)
+        result = follow_path(
+            plant, path, controller, max_commands=a.max_cycles, reach_radius=a.reach_radius, on_command=on_command, on_sample=on_sample
+        )
+        st = plant.stats
+        log.write(
+            "event",
+            t_s=plant.now(),
+            message=f"counters: {st.commands} commands ({st.completed} completed), {st.frames} frames ({st.rejected} rejected, {st.capped} capped), "
+            f"{st.motor_reboots} motor reboots, {st.stray_ready} stray ready lines, "
+            f"motor lines {st.motor_lines.as_dict()}, camera lines {st.camera_lines.as_dict()}",
+        )
+        log.write("event", t_s=plant.now(), message=f"{result.status}: {result.message}")
+    finally:
+        plant.close()  # stops sending; both ports closed (a command already sent finishes on the board)
     print(
         f"{result.status}: {result.message}; {result.n_commands} commands, {len(result.samples)} samples, "
-        f"{plant.stats.rejected} of {plant.stats.frames} frames rejected, mean path error {100 * result.mean_error_m:.2f} cm; log {log_path}",
+        f"{plant.stats.rejected} of {plant.stats.frames} frames rejected, mean path error {100 * result.mean_error_m:.2f} cm; log {log.path}",
         file=sys.stdout if result.completed else sys.stderr,
     )
     if result.completed:
@@ -352,10 +397,15 @@ def cmd_virtual_robot(a: argparse.Namespace) -> int:
 
 
 def cmd_plot_run(a: argparse.Namespace) -> int:
+    from .exceptions import DataFileError
     from .hardware import plot_run
 
     out = Path(a.out) if a.out else Path(a.log).with_suffix(".png")
-    print(f"wrote {plot_run(a.log, out)}")
+    try:
+        print(f"wrote {plot_run(a.log, out)}")
+    except DataFileError as e:
+        print(f"tripedal plot-run: error: {e}", file=sys.stderr)
+        return 2
     return 0
 
 
@@ -497,7 +547,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--max-cycles", type=int, default=100, help="most closed-loop cycles, i.e. commands of 2 actuation cycles each (default 100)")
     p.add_argument("--reach-radius", type=float, default=0.015, help="a target is reached within this distance [m] (default 0.015)")
-    p.add_argument("--log", help="CSV log, one row per sample, command and event, flushed per row (default tripedal-run-DATE-TIME.csv)")
+    p.add_argument(
+        "--log", help="CSV log, one row per sample, command and event, flushed per row; never overwritten (default tripedal-run-DATE-TIME[-N].csv)"
+    )
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --log file (it is replaced only once both ports are locked)")
+    p.add_argument("-v", "--verbose", action="count", default=0, help="-v: driver events and warnings on stderr; -vv: also every line in and out")
     p.add_argument("--limit-deg", type=float, default=30.0, help="amplitudes are clamped to +-this [deg] (default 30)")
     p.add_argument("--boot-timeout", type=float, default=5.0, help="longest wait for each board's boot line after opening [s] (default 5)")
     p.add_argument("--frame-gap", type=float, default=0.05, help="silence that ends a camera frame [s] (default 0.05)")
@@ -524,7 +578,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help="inject a fault (repeatable): motor_silent, camera_silent, ready_lost_at, reboot_at, vanish_at, vanish_port, empty_rate, garbage_rate, jump_rate",
+        help="inject a fault (repeatable): motor_silent, camera_silent, ready_lost_at, reboot_at, vanish_at, vanish_port, "
+        "duplicate_ready_at, duplicate_delay, echo, empty_rate, garbage_rate, jump_rate",
     )
     p.set_defaults(func=cmd_virtual_robot)
 

@@ -124,3 +124,7 @@ class PortLost(HardwareError):
 
 class NoValidPose(HardwareError):
     """The camera delivered no frame consistent with the robot's markers within ``pose_timeout``."""
+
+
+class EchoingBoard(HardwareError):
+    """The motor board sent the command bytes back: it echoes its input instead of running the motor firmware."""

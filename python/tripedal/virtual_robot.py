@@ -9,7 +9,9 @@ no DTR line, so the board watches for the slave being opened (the master stops r
 (from the pose where the previous command left the robot) and ends with ``0``; each byte ``0``
 to the camera board answers with the markers of the current frame (signature, x, y per block,
 integers, pixel noise, occasional missing and extra blocks). ``speed`` runs everything that many
-times faster than real time. Faults (:class:`VirtualFaults`) can be injected for tests.
+times faster than real time. Faults (:class:`VirtualFaults`) can be injected for tests. The
+boards keep time on an injected clock (:class:`tripedal.hardware.Clock`, wall clock by default)
+and sleep in ``poll`` until their next event or a byte arrives.
 
 POSIX only (``pty``).
 """
@@ -21,14 +23,14 @@ import os
 import pty
 import select
 import threading
-import time
 import tty
 from dataclasses import dataclass, field
 from typing import Callable, Optional, Protocol
 
 import numpy as np
 
-from .hardware import DEFAULT_METRES_PER_PX
+from .hardware.clock import Clock, WallClock
+from .hardware.settings import DEFAULT_METRES_PER_PX
 from .model import InvalidParameterError, Robot, SolverOptions, simulate
 from .plant import Imperfections, SimulatedPlant
 
@@ -43,7 +45,11 @@ class VirtualFaults:
     ``ready_lost_at``: command after which the motor board hangs (no ready line, ever).
     ``reboot_at``: command during which the motor board resets and prints its
     boot line again (a tenth into it). ``vanish_at``: command halfway through which the ``vanish_port`` ("motor" or
-    "camera") disappears, as if unplugged. Per camera frame: ``empty_rate`` (no blocks at all),
+    "camera") disappears, as if unplugged. ``duplicate_ready_at``: command whose ready line the
+    motor board prints twice, the second ``duplicate_delay`` [s, robot time] (0.15) after the
+    first. ``echo``: the motor board sends every byte it receives straight back (so the command
+    bytes and its ready line share a line), as echoing firmware or a terminal's local echo do.
+    Per camera frame: ``empty_rate`` (no blocks at all),
     ``garbage_rate`` (stray text, a lone ``\\r``, a partial line mixed in), ``jump_rate`` (one
     marker displaced by 15-40 px), probabilities in [0, 1].
     """
@@ -54,6 +60,9 @@ class VirtualFaults:
     reboot_at: Optional[int] = None
     vanish_at: Optional[int] = None
     vanish_port: str = "motor"
+    duplicate_ready_at: Optional[int] = None
+    duplicate_delay: float = 0.15
+    echo: bool = False
     empty_rate: float = 0.0
     garbage_rate: float = 0.0
     jump_rate: float = 0.0
@@ -64,7 +73,9 @@ class VirtualFaults:
         for name in ("empty_rate", "garbage_rate", "jump_rate"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise InvalidParameterError(f"VirtualFaults.{name} = {getattr(self, name)!r} is not allowed: a probability in [0, 1]")
-        for name in ("ready_lost_at", "reboot_at", "vanish_at"):
+        if not (math.isfinite(self.duplicate_delay) and self.duplicate_delay >= 0):
+            raise InvalidParameterError.of("VirtualFaults.duplicate_delay", self.duplicate_delay, "a finite number >= 0 [s]")
+        for name in ("ready_lost_at", "reboot_at", "vanish_at", "duplicate_ready_at"):
             value = getattr(self, name)
             if value is not None and (not isinstance(value, int) or value < 1):
                 raise InvalidParameterError(f"VirtualFaults.{name} = {value!r} is not allowed: None or a command number >= 1")
@@ -173,11 +184,11 @@ class SimulatorPhysics:
         self.options = options
 
     def command(self, state: np.ndarray, amplitudes_deg: tuple[int, int, int], duration: float) -> tuple[np.ndarray, np.ndarray]:
-        n = max(2, int(round(duration * self.samples_per_second)) + 1)
+        n = max(2, round(duration * self.samples_per_second) + 1)
         move = simulate(
             self.robot, self.plant.gait(amplitudes_deg), duration, t_eval=np.linspace(0.0, duration, n), state0=state, options=self.options
         ).raise_for_status()
-        m = max(2, int(round(self.settle * self.samples_per_second)) + 1)
+        m = max(2, round(self.settle * self.samples_per_second) + 1)
         still = self.plant.gait((0.0, 0.0, 0.0))  # servos hold their (offset) zero
         rest = simulate(
             self.robot, still, self.settle, t_eval=np.linspace(0.0, self.settle, m), state0=move.state[-1], options=self.options
@@ -208,23 +219,33 @@ def _open_pty() -> tuple[int, str]:
     return master, path
 
 
+#: Longest a board sleeps in ``poll`` [s, wall time: the OS's poll timeout] before it looks at
+#: its stop flag again; a byte, the host opening or closing the port, or a due event wake it sooner.
+_IDLE = 0.05
+#: How often a board looks for the host opening its port while nobody has it open [s]: a pty
+#: without a client reports POLLHUP at once, so ``poll`` cannot wait for the opening.
+_UNOPENED_POLL = 0.005
+
+
 class _Port:
     """One emulated board's end of a pty."""
 
-    def __init__(self) -> None:
+    def __init__(self, clock: Clock) -> None:
+        self.clock = clock
         self.fd, self.path = _open_pty()
         self.connected = False
         self.gone = False
         self._poll = select.poll()
         self._poll.register(self.fd, select.POLLIN | select.POLLHUP)
 
-    def check(self) -> tuple[bool, bytes]:
-        """(connected now, bytes received)."""
+    def check(self, timeout: float) -> tuple[bool, bytes]:
+        """(connected now, bytes received), waiting up to ``timeout`` [s] for a byte."""
         if self.gone:
+            self.clock.sleep(timeout)
             return False, b""
-        events = dict(self._poll.poll(1)).get(self.fd, 0)  # wakes at once on data or hang-up
+        events = dict(self._poll.poll(max(0, math.ceil(1e3 * timeout)))).get(self.fd, 0)  # wakes at once on data or hang-up
         if events & select.POLLHUP:
-            time.sleep(0.001)  # POLLHUP stays set while nobody has the port open
+            self.clock.sleep(min(timeout, _UNOPENED_POLL))  # POLLHUP stays set while nobody has the port open
             return False, b""
         data = b""
         if events & select.POLLIN:
@@ -252,27 +273,33 @@ class VirtualRobot:
     :meth:`serve_forever` to block until Ctrl-C). ``motor_port`` and ``camera_port`` are the slave paths.
 
     ``commands`` lists the amplitudes received, ``frames`` counts frames served, ``boots``
-    counts motor-board boots; :meth:`pose` is the true pose (x [m], y [m], xi [rad]).
+    counts motor-board boots, ``overruns`` the bytes the host sent while a command ran (a host
+    that waits for each ready line sends none); :meth:`pose` is the true pose (x [m], y [m],
+    xi [rad]). ``clock`` keeps the boards' time (wall clock by default).
     """
 
-    def __init__(self, settings: VirtualRobotSettings = VirtualRobotSettings(), physics: Optional[Physics] = None) -> None:
+    def __init__(
+        self, settings: VirtualRobotSettings = VirtualRobotSettings(), physics: Optional[Physics] = None, clock: Optional[Clock] = None
+    ) -> None:
         self.settings = settings
+        self.clock: Clock = clock if clock is not None else WallClock()
         self._rng = np.random.default_rng(settings.seed)
         self.physics: Physics = physics or SimulatorPhysics(seed=int(self._rng.integers(2**31)), frequency=settings.frequency)
-        self._motor = _Port()
-        self._camera = _Port()
+        self._motor = _Port(self.clock)
+        self._camera = _Port(self.clock)
         self.motor_port = self._motor.path
         self.camera_port = self._camera.path
         self.commands: list[tuple[int, int, int]] = []
         self.frames = 0
         self.boots = 0
+        self.overruns = 0
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
         self._camera_vanish = threading.Event()
         self._table_t = np.array([0.0])
         self._table_s = self.physics.state_at_centre(*settings.start).reshape(1, 6)
-        self._table_start = time.monotonic()  # wall time at which the table's t = 0
+        self._table_start = self.clock.now()  # clock time at which the table's t = 0
         self._motor_boot_at: Optional[float] = None
         self._camera_boot_at: Optional[float] = None
         self._motor_booted = False
@@ -281,6 +308,7 @@ class VirtualRobot:
         self._busy_until: Optional[float] = None
         self._hung = False
         self._fault_at: Optional[tuple[float, str]] = None
+        self._duplicate_at: Optional[float] = None
         #: Exception that stopped the serving thread, if any.
         self.error: Optional[BaseException] = None
 
@@ -290,13 +318,14 @@ class VirtualRobot:
         tau = (wall - self._table_start) * self.settings.speed
         t, s = self._table_t, self._table_s
         if tau >= t[-1]:
-            return s[-1].copy()
+            last: np.ndarray = s[-1].copy()
+            return last
         return np.array([np.interp(tau, t, s[:, c]) for c in range(6)])
 
     def pose(self) -> tuple[float, float, float]:
         """The true pose now: geometric centre x, y [m] (what the markers show) and xi [rad]."""
         with self._lock:
-            s = self._state_at(time.monotonic())
+            s = self._state_at(self.clock.now())
         return (*self.physics.centre(s), float(s[4]))
 
     # -- motor board --
@@ -311,6 +340,7 @@ class VirtualRobot:
         self._busy_until = None
         self._hung = False
         self._fault_at = None
+        self._duplicate_at = None
         self._motor_rx.clear()
         self._motor_booted = False
         self._motor_boot_at = None if self.settings.faults.motor_silent else now + self.settings.boot_delay / self.settings.speed
@@ -339,9 +369,15 @@ class VirtualRobot:
         elif f.vanish_at == k:
             self._fault_at = (now + 0.5 * duration / s.speed, "vanish")
 
+    def _motor_timeout(self, now: float) -> float:
+        """Seconds [s] until the motor board's next own event, at most ``_IDLE``."""
+        due = [self._motor_boot_at, None if self._hung else self._busy_until, self._fault_at[0] if self._fault_at else None, self._duplicate_at]
+        return min([_IDLE, *(max(0.0, t - now) for t in due if t is not None)])
+
     def _serve_motor(self, now: float) -> None:
         port = self._motor
-        connected, data = port.check()
+        connected, data = port.check(self._motor_timeout(now))
+        now = self.clock.now()
         if connected and not port.connected:
             port.connected = True
             self._reset_motor(now)
@@ -365,12 +401,21 @@ class VirtualRobot:
             port.write(b"0\r\n")
         if not self._motor_booted:
             return  # the bootloader drops what arrives while it runs
+        if self.settings.faults.echo and data:
+            port.write(data)
+        if self._duplicate_at is not None and now >= self._duplicate_at:
+            self._duplicate_at = None
+            port.write(b"0\r\n")
+        if self._busy_until is not None:
+            self.overruns += len(data)
         self._motor_rx.extend(data)
         if self._busy_until is not None:
             if now < self._busy_until or self._hung:
                 return
             self._busy_until = None
             port.write(b"0\r\n")
+            if self.settings.faults.duplicate_ready_at == len(self.commands):
+                self._duplicate_at = now + self.settings.faults.duplicate_delay / self.settings.speed
         if len(self._motor_rx) >= 3:
             command = bytes(self._motor_rx[:3])
             del self._motor_rx[:3]
@@ -404,11 +449,11 @@ class VirtualRobot:
             if rng.random() < s.extra_rate:
                 for _ in range(int(rng.integers(1, 3))):
                     blocks.append((int(rng.integers(1, 4)), rng.uniform(0, 315), rng.uniform(0, 207)))
-        rng.shuffle(blocks)  # type: ignore[arg-type]
+        rng.shuffle(blocks)
         lines: list[bytes] = []
         for sig, bx, by in blocks:
-            px = int(round(bx + rng.normal(0.0, s.noise_px)))
-            py = int(round(by + rng.normal(0.0, s.noise_px)))
+            px = round(bx + rng.normal(0.0, s.noise_px))
+            py = round(by + rng.normal(0.0, s.noise_px))
             if 0 <= px <= 315 and 0 <= py <= 207:  # outside the sensor: not seen
                 lines += [b"%d\r\n" % sig, b"%d\r\n" % px, b"%d\r\n" % py]
         if rng.random() < f.garbage_rate:
@@ -422,7 +467,9 @@ class VirtualRobot:
         port = self._camera
         if self._camera_vanish.is_set():
             port.vanish()
-        connected, data = port.check()
+        timeout = _IDLE if self._camera_boot_at is None else min(_IDLE, max(0.0, self._camera_boot_at - now))
+        connected, data = port.check(timeout)
+        now = self.clock.now()
         if connected and not port.connected:
             self._camera_booted = False
             self._camera_boot_at = None if self.settings.faults.camera_silent else now + self.settings.boot_delay / self.settings.speed
@@ -444,7 +491,7 @@ class VirtualRobot:
     def _loop(self, serve: Callable[[float], None]) -> None:
         try:
             while not self._stop.is_set():
-                serve(time.monotonic())
+                serve(self.clock.now())
         except BaseException as e:  # kept for the owner; the other board stops too
             self.error = e
             self._stop.set()

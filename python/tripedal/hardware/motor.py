@@ -1,0 +1,119 @@
+"""The motor board's protocol: 3-byte amplitude commands, the boot/ready line ``0``."""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+from collections.abc import Sequence
+from typing import Optional
+
+from ..exceptions import BoardNotAnswering, EchoingBoard, HardwareError, InvalidParameterError
+from .clock import Clock, Deadline, WallClock
+from .settings import HardwareSettings
+from .transport import Line, LineReader, open_port
+
+__all__ = ["MotorBoard", "encode_command", "is_ready_line", "quantise_amplitudes"]
+
+logger = logging.getLogger("tripedal.hardware.motor")
+
+
+def quantise_amplitudes(amplitudes_deg: Sequence[float], limit_deg: float = 30.0) -> tuple[int, int, int]:
+    """What the motor board runs for ``amplitudes_deg`` [deg], shape (3,): each rounded to whole
+    degrees (halves away from zero, as MATLAB's ``round``) and clamped to ``[-limit_deg,
+    limit_deg]``. Non-finite values raise. A simulation can apply it to see the same quantisation."""
+    try:
+        values = [float(a) for a in amplitudes_deg]
+    except (TypeError, ValueError):
+        raise InvalidParameterError.of("amplitudes_deg", amplitudes_deg, "three numbers [deg]") from None
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise InvalidParameterError.of("amplitudes_deg", amplitudes_deg, "three finite numbers [deg]")
+    lim = math.floor(limit_deg)
+    a, b, c = (max(-lim, min(lim, int(math.copysign(math.floor(abs(v) + 0.5), v)))) for v in values)
+    return a, b, c
+
+
+def encode_command(amplitudes_deg: Sequence[float], limit_deg: float = 30.0) -> bytes:
+    """The 3 raw bytes ``a_i + 60`` for the motor board (after :func:`quantise_amplitudes`)."""
+    return bytes(a + 60 for a in quantise_amplitudes(amplitudes_deg, limit_deg))
+
+
+def is_ready_line(line: Line) -> bool:
+    """The motor board's boot and ready line (Arduino ``println(0)``)."""
+    return line.text == "0"
+
+
+class MotorBoard:
+    """The motor board on ``url`` (a device path or any pyserial URL).
+
+    Opening resets the board; :meth:`wait_boot` waits for its boot line. :meth:`send` flushes
+    input and writes one command; :meth:`pop` hands out what the board printed since.
+    ``clock`` times every wait; ``bell`` is shared with the camera board when one thread waits
+    on both.
+    """
+
+    def __init__(
+        self,
+        url: str,
+        settings: Optional[HardwareSettings] = None,
+        clock: Optional[Clock] = None,
+        bell: Optional[threading.Condition] = None,
+    ) -> None:
+        self.settings = settings if settings is not None else HardwareSettings()
+        self.clock: Clock = clock if clock is not None else WallClock()
+        port, errors = open_port("motor board", url, self.settings)
+        self.reader = LineReader("motor board", url, port, errors, self.clock, bell, logger)
+        #: The board has printed a ready line since the last command (it takes a command now).
+        self.ready = False
+        self._sent: Optional[bytes] = None
+        self._since_send = bytearray()
+
+    @property
+    def url(self) -> str:
+        return self.reader.url
+
+    def wait_boot(self) -> float:
+        """Waits for the boot line ``0``; returns the time it took [s, host clock]."""
+        start = self.clock.now()
+        line = self.reader.wait_for(is_ready_line, Deadline(self.clock, self.settings.boot_timeout, start))
+        if line is not None:
+            self.ready = True
+            return line.t - start
+        raise BoardNotAnswering(
+            f"motor board on {self.url} printed no boot line ('0') within {self.settings.boot_timeout:g} s of opening the port: "
+            "check the USB cable and port name, that the motor firmware is flashed, and that the board resets on open (DTR)"
+        )
+
+    def send(self, amplitudes_deg: Sequence[float]) -> tuple[float, list[Line]]:
+        """Sends one command (``amplitudes_deg`` [deg], shape (3,), quantised first); returns the
+        time it went out [s, host clock] and the lines flushed unread before it (a stray ready
+        line the board printed while idle, for instance)."""
+        if not self.ready:
+            raise HardwareError(f"motor board on {self.url}: a command was sent before its ready line (a bug in the caller)")
+        data = encode_command(amplitudes_deg, self.settings.limit_deg)
+        dropped = self.reader.discard_input()
+        self._sent, self._since_send = data, bytearray()
+        t = self.reader.write(data)
+        self.ready = False
+        return t, dropped
+
+    def pop(self) -> Optional[Line]:
+        """The next line the board printed, or None; an echo of the last command raises EchoingBoard."""
+        line = self.reader.pop()
+        if line is None or is_ready_line(line):
+            return line
+        self._since_send += line.raw + b"\n"
+        if self._sent is not None and self._sent in self._since_send:
+            raise EchoingBoard(
+                f"motor board on {self.url} echoes what it is sent: it printed {line.raw!r}, the command bytes {self._sent!r} "
+                "(and its ready line on the same line): the firmware on it echoes serial input, a terminal program has local "
+                "echo on, or the port is a loop-back; flash the authors' motor firmware and close other programs on the port"
+            )
+        return line
+
+    def acknowledge(self) -> None:
+        """Marks the board ready for the next command (its ready or boot line was seen)."""
+        self.ready = True
+
+    def close(self) -> None:
+        self.reader.close()

@@ -1,0 +1,129 @@
+"""The host's settings for both boards and the pose estimator (:class:`HardwareSettings`)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+from ..exceptions import InvalidParameterError
+
+__all__ = ["DEFAULT_METRES_PER_PX", "HardwareSettings"]
+
+#: Pixels per metre of the authors' set-up: 263 px between calibration blocks 32 in apart.
+DEFAULT_METRES_PER_PX = 1.0 / (263.0 / 32.0 * 39.37)
+
+
+@dataclass(frozen=True)
+class HardwareSettings:
+    """Everything the drivers and the plant need; defaults are the authors' set-up.
+
+    Motor board: ``limit_deg`` [deg]: amplitudes are rounded to whole degrees and clamped to
+    ``[-limit_deg, limit_deg]`` (default 30; at most 59 so no byte is 0 = "do not move").
+    ``cycles_per_command`` (2) at ``frequency`` [Hz] (1.0) is what the firmware runs per
+    command. ``boot_timeout`` [s] (5.0): longest wait for a board's boot line after opening
+    (an Arduino resets on open and boots in about 0.5-2 s). ``ready_margin`` [s] (2.0): a
+    ready line later than the command's duration plus this is a fault. ``reboot_fraction`` (0.75):
+    a ready line sooner than this fraction of the command's duration did not end the command:
+    it is a stray or duplicate line, or the boot line of a board that rebooted mid-command;
+    the host then waits out the command (duration plus ``ready_margin``) and a missing second
+    ready line means a reboot.
+
+    Camera board: ``frame_gap`` [s] (0.05): silence that ends a frame (also the wait for a
+    frame with no blocks). ``frame_timeout`` [s] (0.5): longest one frame may take.
+    ``sample_interval`` [s, robot time] (0.1): least time between frame requests while the
+    limbs move. ``pose_timeout`` [s] (2.0): longest wait for a valid pose (in ``observe`` and
+    after each command). ``frame_width_px`` x ``frame_height_px`` (316 x 208, Pixy2): blocks
+    outside are dropped. ``y_flip_px`` (160): ``y' = y_flip_px - y``. ``metres_per_px`` [m/px]
+    (1/(263/32 x 39.37)). ``lead_signature`` (2): the lead limb's marker. ``marker_signature``
+    (None): the other two markers' signature, None accepts any but the lead's.
+    ``marker_side`` [m] (0.05 sqrt 3 = 0.0866): side of the marker triangle (markers over the
+    hinges, ``R sqrt 3``). ``side_tolerance`` [m] (0.012): a frame whose best three markers
+    have a side further than this from ``marker_side`` is rejected. ``max_blocks`` (64): blocks
+    per frame the estimator considers at most (the nearest to the last pose when it is known,
+    else the first reported; the plant logs when a frame had more). ``nearest_blocks`` (12):
+    with a last pose known, only this many blocks nearest to it are considered.
+
+    Both: ``baudrate`` (115200); ``exclusive`` (True): lock each port (pyserial
+    ``exclusive=True``; ignored by URL types without locks); ``speed`` (1.0): the boards run
+    this many times faster than real time (only the virtual robot does; robot durations and
+    sample times are divided by it, transport timeouts are not). Every time without "robot
+    time" above is seconds of the host's clock.
+    """
+
+    baudrate: int = 115200
+    limit_deg: float = 30.0
+    cycles_per_command: int = 2
+    frequency: float = 1.0
+    boot_timeout: float = 5.0
+    ready_margin: float = 2.0
+    reboot_fraction: float = 0.75
+    frame_gap: float = 0.05
+    frame_timeout: float = 0.5
+    sample_interval: float = 0.1
+    pose_timeout: float = 2.0
+    frame_width_px: int = 316
+    frame_height_px: int = 208
+    y_flip_px: float = 160.0
+    metres_per_px: float = DEFAULT_METRES_PER_PX
+    lead_signature: int = 2
+    marker_signature: Optional[int] = None
+    marker_side: float = 0.05 * math.sqrt(3.0)
+    side_tolerance: float = 0.012
+    max_blocks: int = 64
+    nearest_blocks: int = 12
+    exclusive: bool = True
+    speed: float = 1.0
+
+    def __post_init__(self) -> None:
+        positive = (
+            "frequency",
+            "boot_timeout",
+            "frame_gap",
+            "frame_timeout",
+            "pose_timeout",
+            "metres_per_px",
+            "marker_side",
+            "side_tolerance",
+            "speed",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise InvalidParameterError.of(f"HardwareSettings.{name}", value, "a finite number > 0")
+        for name in ("ready_margin", "sample_interval"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise InvalidParameterError.of(f"HardwareSettings.{name}", value, "a finite number >= 0")
+        for name in ("baudrate", "cycles_per_command", "frame_width_px", "frame_height_px", "lead_signature", "max_blocks"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not (isinstance(value, int) and value >= 1):
+                raise InvalidParameterError.of(f"HardwareSettings.{name}", value, "an integer >= 1")
+        if isinstance(self.nearest_blocks, bool) or not (isinstance(self.nearest_blocks, int) and self.nearest_blocks >= 3):
+            raise InvalidParameterError.of("HardwareSettings.nearest_blocks", self.nearest_blocks, "an integer >= 3 (a pose needs three markers)")
+        if not (isinstance(self.limit_deg, (int, float)) and 0 < self.limit_deg <= 59):
+            raise InvalidParameterError.of(
+                "HardwareSettings.limit_deg", self.limit_deg, "0 < limit_deg <= 59 [deg] (a byte a + 60 must stay in 1..119)"
+            )
+        if not (isinstance(self.reboot_fraction, (int, float)) and 0 <= self.reboot_fraction < 1):
+            raise InvalidParameterError.of("HardwareSettings.reboot_fraction", self.reboot_fraction, "0 <= reboot_fraction < 1")
+        for name in ("y_flip_px",):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise InvalidParameterError.of(f"HardwareSettings.{name}", value, "a finite number [px]")
+        if self.marker_signature is not None and (isinstance(self.marker_signature, bool) or not isinstance(self.marker_signature, int)):
+            raise InvalidParameterError.of("HardwareSettings.marker_signature", self.marker_signature, "None or an integer signature 1..7")
+        if self.marker_signature == self.lead_signature:
+            raise InvalidParameterError.of(
+                "HardwareSettings.marker_signature", self.marker_signature, f"None or a signature other than lead_signature = {self.lead_signature}"
+            )
+
+    @property
+    def command_duration(self) -> float:
+        """One command in robot time [s]: ``cycles_per_command / frequency``."""
+        return self.cycles_per_command / self.frequency
+
+    @property
+    def command_wall_duration(self) -> float:
+        """One command in host-clock time [s]: ``command_duration / speed``."""
+        return self.command_duration / self.speed
