@@ -80,7 +80,8 @@ def test_run_running_out_of_commands_exits_1_and_keeps_the_log(tmp_path: Path, c
     with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=5)) as vr:
         rc = cli.main(run_args(vr, tmp_path / "run.csv", "--max-cycles", "2"))
     assert rc == 1 and "max_commands" in capsys.readouterr().err
-    assert len(read_run_log(tmp_path / "run.csv").commands) == 2
+    run = read_run_log(tmp_path / "run.csv")
+    assert len(run.commands) == 2 and run.outcomes.tolist() == [[1, 1, 1, 1], [2, 1, 1, 1]]  # sent, acknowledged, completed
 
 
 def test_ctrl_c_stops_sending_and_closes_both_ports(tmp_path: Path) -> None:
@@ -106,6 +107,81 @@ def test_ctrl_c_stops_sending_and_closes_both_ports(tmp_path: Path) -> None:
     assert "interrupted" in err
     rows = list(csv.DictReader(log.open()))
     assert rows[-1]["kind"] == "event" and rows[-1]["message"].startswith("interrupted")
+
+
+def test_a_second_run_with_the_same_log_leaves_the_first_log_intact(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    log = tmp_path / "run.csv"
+    with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=6)) as vr:
+        first = subprocess.Popen(
+            [sys.executable, "-m", "tripedal.cli", *run_args(vr, log, "--path", "rectangle:0.3,0.2")],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        try:
+            deadline = time.monotonic() + 30
+            while len(vr.commands) < 2 and time.monotonic() < deadline and first.poll() is None:
+                time.sleep(0.01)
+            boots = vr.boots
+            # the same name: refused before any port is touched
+            assert cli.main(run_args(vr, log)) == 2
+            assert "exists already" in capsys.readouterr().err and vr.boots == boots
+            # --overwrite: the ports are held by the first run, so the file is not touched either
+            assert cli.main(run_args(vr, log, "--overwrite")) == 1
+            assert "cannot open the motor board port" in capsys.readouterr().err
+        finally:
+            first.send_signal(signal.SIGINT)
+            first.communicate(timeout=10)
+    raw = log.read_bytes()
+    assert b"\0" not in raw and raw.startswith(b"kind,wall_s,")
+    run = read_run_log(log)  # the first run's log, whole
+    assert len(run.commands) >= 2 and run.events[-1][1].startswith("interrupted")
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        ["--reach-radius", "0"],
+        ["--reach-radius", "nan"],
+        ["--waypoints", "nan,0.1"],
+        ["--waypoints", "1,1;1,1"],
+        ["--max-cycles", "0"],
+        ["--speed", "0"],
+        ["--limit-deg", "90"],
+        ["--frame-gap", "-1"],
+        ["--path", "rectangle:0,1"],
+    ],
+    ids=lambda v: " ".join(v) if isinstance(v, list) else str(v),
+)
+def test_bad_arguments_exit_2_before_a_port_is_opened(bad: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with VirtualRobot(VirtualRobotSettings(speed=SPEED)) as vr:
+        rc = cli.main(run_args(vr, tmp_path / "run.csv", *bad))
+        time.sleep(0.02)  # a board sees an open within milliseconds
+        assert vr.boots == 0 and vr.frames == 0  # no board was reset
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "tripedal run: error:" in err  # the message itself is the validation layer's
+    assert not (tmp_path / "run.csv").exists()
+
+
+def test_run_without_a_log_name_picks_one_that_is_free(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.chdir(tmp_path)
+    with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=8)) as vr:
+        args = [a for a in run_args(vr, tmp_path / "unused.csv", "--max-cycles", "1") if a not in ("--log", str(tmp_path / "unused.csv"))]
+        assert cli.main(args) == 1 and cli.main(args) == 1  # one command each: out of commands
+    logs = sorted(tmp_path.glob("tripedal-run-*.csv"))
+    assert len(logs) == 2 and all(len(read_run_log(p).commands) == 1 for p in logs)
+
+
+def test_run_vv_prints_every_line_in_and_out(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=9)) as vr:
+        assert cli.main(run_args(vr, tmp_path / "run.csv", "--max-cycles", "1", "-vv")) == 1
+    err = capsys.readouterr().err
+    assert "tripedal.hardware.motor DEBUG: motor board out t=" in err and "tripedal.hardware.camera DEBUG: camera board in  t=" in err
+    with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=9)) as vr:
+        assert cli.main(run_args(vr, tmp_path / "run2.csv", "--max-cycles", "1", "-v")) == 1
+    err = capsys.readouterr().err
+    assert "tripedal.hardware INFO: motor board on" in err and "DEBUG" not in err
 
 
 def test_plot_run_rejects_a_file_that_is_not_a_run_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
