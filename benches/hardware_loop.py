@@ -4,7 +4,11 @@
 * virtual robot physics: one 2-cycle command with the plant imperfections [ms], which bounds
   the usable ``--speed`` (a command must simulate faster than 2 s / speed);
 * host overhead per command: ready line -> next command sent, with the PI controller, at
-  ``--speed 5`` [ms of wall time] (mostly the final frame's ``frame_gap``).
+  ``--speed 5`` [ms of wall time] (mostly the final frame's ``frame_gap``);
+* pose estimator: one frame of 255 blocks (the most a Pixy2 reports), with and without the
+  last pose, and the exhaustive search over every triangle it replaced [ms];
+* CPU of a whole ``tripedal run`` process (rectangle 6 x 4 cm, virtual robot in another
+  process at speed 1) [% of one core, start-up included].
 
 Run: ``python benches/hardware_loop.py``.
 """
@@ -12,7 +16,13 @@ Run: ``python benches/hardware_loop.py``.
 from __future__ import annotations
 
 import csv
+import itertools
+import math
+import os
+import signal
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -21,6 +31,7 @@ import numpy as np
 import serial
 
 from tripedal import cli
+from tripedal.hardware import Block, HardwareSettings, estimate_pose
 from tripedal.virtual_robot import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
 
 
@@ -69,11 +80,88 @@ def host_overhead(speed: float = 5.0) -> list[float]:
         rows = list(csv.DictReader(log.open()))
     out, ready_wall = [], None
     for r in rows:
-        if r["kind"] == "ready":
+        if r["kind"] == "ready" and r["completed"] == "1":
             ready_wall = float(r["wall_s"])
         elif r["kind"] == "command" and ready_wall is not None:
             out.append(1e3 * (float(r["wall_s"]) - ready_wall))
     return out
+
+
+def crowded_frame(n: int = 255, seed: int = 0) -> list[Block]:
+    """The robot's three markers at (0.3 m, 0.2 m) among n - 3 random blocks."""
+    s = HardwareSettings()
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(3):
+        a = 0.4 + 2 * math.pi * k / 3
+        x, y = 0.3 + 0.05 * math.cos(a), 0.2 + 0.05 * math.sin(a)
+        out.append(Block(2 if k == 0 else 1, round(x / s.metres_per_px), round(s.y_flip_px - y / s.metres_per_px)))
+    return out + [Block(int(rng.integers(1, 4)), int(rng.integers(0, 316)), int(rng.integers(0, 208))) for _ in range(n - 3)]
+
+
+def exhaustive_pose(blocks: list[Block]) -> float:
+    """The search the estimator replaced: every lead x pair of others (n^3); returns the best residual [m]."""
+    s = HardwareSettings()
+    pts = [(b.x_px * s.metres_per_px, (s.y_flip_px - b.y_px) * s.metres_per_px) for b in blocks]
+    lead = [i for i, b in enumerate(blocks) if b.signature == s.lead_signature]
+    other = [i for i, b in enumerate(blocks) if b.signature != s.lead_signature]
+    return min(
+        max(
+            abs(math.dist(pts[i], pts[j]) - s.marker_side),
+            abs(math.dist(pts[j], pts[k]) - s.marker_side),
+            abs(math.dist(pts[k], pts[i]) - s.marker_side),
+        )
+        for i in lead
+        for j, k in itertools.combinations(other, 2)
+    )
+
+
+def pose_times(n: int = 20) -> dict[str, list[float]]:
+    frame = crowded_frame()
+    out: dict[str, list[float]] = {"near": [], "cap": [], "exhaustive": []}
+    for _ in range(n):
+        t = time.perf_counter()
+        estimate_pose(frame, near=(0.31, 0.19))
+        out["near"].append(1e3 * (time.perf_counter() - t))
+        t = time.perf_counter()
+        estimate_pose(frame)
+        out["cap"].append(1e3 * (time.perf_counter() - t))
+    for _ in range(2):
+        t = time.perf_counter()
+        exhaustive_pose(frame)
+        out["exhaustive"].append(1e3 * (time.perf_counter() - t))
+    return out
+
+
+def run_cpu() -> tuple[float, float]:
+    """(wall [s], CPU [s]) of one ``tripedal run`` process against a virtual robot in another."""
+    vr = subprocess.Popen([sys.executable, "-m", "tripedal.cli", "virtual-robot", "--speed", "1", "--seed", "3"], stdout=subprocess.PIPE, text=True)
+    assert vr.stdout is not None
+    motor, camera = vr.stdout.readline().split()[-1], vr.stdout.readline().split()[-1]
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.monotonic()
+        run = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "tripedal.cli",
+                "run",
+                "--motor-port",
+                motor,
+                "--camera-port",
+                camera,
+                "--path",
+                "rectangle:0.06,0.04",
+                "--log",
+                f"{tmp}/run.csv",
+            ],
+            stdout=subprocess.DEVNULL,
+        )
+        _, _, usage = os.wait4(run.pid, 0)
+        wall = time.monotonic() - t
+    vr.send_signal(signal.SIGINT)
+    vr.wait()
+    return wall, usage.ru_utime + usage.ru_stime
 
 
 def summary(name: str, values: list[float]) -> None:
@@ -87,3 +175,9 @@ if __name__ == "__main__":
     summary("virtual-robot physics per 2 s command", phys)
     print(f"{'':<44} -> real-time factor {2000 / statistics.median(phys):.0f}: --speed above this lags")
     summary("host: ready line -> next command (speed 5)", host_overhead())
+    poses = pose_times()
+    summary("pose, 255 blocks, last pose known", poses["near"])
+    summary("pose, 255 blocks, no last pose (max_blocks)", poses["cap"])
+    summary("pose, 255 blocks, every triangle (replaced)", poses["exhaustive"])
+    wall, cpu = run_cpu()
+    print(f"{'tripedal run, speed 1, rectangle 6 x 4 cm':<44} {100 * cpu / wall:.1f} % of a core ({cpu:.2f} s CPU in {wall:.1f} s)")

@@ -55,6 +55,8 @@ class CameraBoard:
         self.settings = settings if settings is not None else HardwareSettings()
         self.clock: Clock = clock if clock is not None else WallClock()
         port, errors = open_port("camera board", url, self.settings)
+        #: When the port was opened (and the board reset) [s, host clock].
+        self.opened_at = self.clock.now()
         self.reader = LineReader("camera board", url, port, errors, self.clock, bell, logger)
         self.calibration_px: Optional[int] = None
         #: Times the board printed its boot line again mid-run.
@@ -76,11 +78,10 @@ class CameraBoard:
         return True
 
     def wait_boot(self) -> float:
-        """Waits for ``calibration is N``; returns the time it took [s, host clock]."""
-        start = self.clock.now()
-        line = self.reader.wait_for(self._boot_line, Deadline(self.clock, self.settings.boot_timeout, start))
+        """Waits for ``calibration is N`` (``boot_timeout`` from opening); returns when it came [s after opening]."""
+        line = self.reader.wait_for(self._boot_line, Deadline(self.clock, self.settings.boot_timeout, self.opened_at))
         if line is not None:
-            return line.t - start
+            return line.t - self.opened_at
         raise BoardNotAnswering(
             f"camera board on {self.url} printed no boot line ('calibration is N') within {self.settings.boot_timeout:g} s of opening the port: "
             "check the USB cable and port name, that the camera firmware is flashed, and the Pixy2 cable"

@@ -62,6 +62,8 @@ class MotorBoard:
         self.settings = settings if settings is not None else HardwareSettings()
         self.clock: Clock = clock if clock is not None else WallClock()
         port, errors = open_port("motor board", url, self.settings)
+        #: When the port was opened (and the board reset) [s, host clock].
+        self.opened_at = self.clock.now()
         self.reader = LineReader("motor board", url, port, errors, self.clock, bell, logger)
         #: The board has printed a ready line since the last command (it takes a command now).
         self.ready = False
@@ -73,12 +75,11 @@ class MotorBoard:
         return self.reader.url
 
     def wait_boot(self) -> float:
-        """Waits for the boot line ``0``; returns the time it took [s, host clock]."""
-        start = self.clock.now()
-        line = self.reader.wait_for(is_ready_line, Deadline(self.clock, self.settings.boot_timeout, start))
+        """Waits for the boot line ``0`` (``boot_timeout`` from opening); returns when it came [s after opening]."""
+        line = self.reader.wait_for(is_ready_line, Deadline(self.clock, self.settings.boot_timeout, self.opened_at))
         if line is not None:
             self.ready = True
-            return line.t - start
+            return line.t - self.opened_at
         raise BoardNotAnswering(
             f"motor board on {self.url} printed no boot line ('0') within {self.settings.boot_timeout:g} s of opening the port: "
             "check the USB cable and port name, that the motor firmware is flashed, and that the board resets on open (DTR)"
