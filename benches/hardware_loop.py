@@ -4,7 +4,8 @@
 * virtual robot physics: one 2-cycle command with the plant imperfections [ms], which bounds
   the usable ``--speed`` (a command must simulate faster than 2 s / speed);
 * host overhead per command: ready line -> next command sent, with the PI controller, at
-  ``--speed 5`` [ms of wall time] (mostly the final frame's ``frame_gap``);
+  ``--speed 5`` [ms of wall time] (mostly the final frame's ``frame_gap``), without and with
+  ``--live`` (three runs each);
 * pose estimator: one frame of 255 blocks (the most a Pixy2 reports), with and without the
   last pose, and the exhaustive search over every triangle it replaced [ms];
 * CPU of a whole ``tripedal run`` process (rectangle 6 x 4 cm, virtual robot in another
@@ -59,7 +60,7 @@ def physics_per_command(n: int = 10) -> list[float]:
     return out
 
 
-def host_overhead(speed: float = 5.0) -> list[float]:
+def host_overhead(speed: float = 5.0, live: bool = False) -> list[float]:
     with tempfile.TemporaryDirectory() as tmp, VirtualRobot(VirtualRobotSettings(speed=speed, seed=3)) as vr:
         log = Path(tmp) / "run.csv"
         cli.main(
@@ -75,6 +76,7 @@ def host_overhead(speed: float = 5.0) -> list[float]:
                 str(log),
                 "--path",
                 "rectangle:0.06,0.04",
+                *(["--live"] if live else []),
             ]
         )
         rows = list(csv.DictReader(log.open()))
@@ -174,7 +176,8 @@ if __name__ == "__main__":
     phys = physics_per_command()
     summary("virtual-robot physics per 2 s command", phys)
     print(f"{'':<44} -> real-time factor {2000 / statistics.median(phys):.0f}: --speed above this lags")
-    summary("host: ready line -> next command (speed 5)", host_overhead())
+    summary("host: ready line -> next command (speed 5)", [v for _ in range(3) for v in host_overhead()])
+    summary("the same with --live (PNG every second)", [v for _ in range(3) for v in host_overhead(live=True)])
     poses = pose_times()
     summary("pose, 255 blocks, last pose known", poses["near"])
     summary("pose, 255 blocks, no last pose (max_blocks)", poses["cap"])

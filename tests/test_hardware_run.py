@@ -229,3 +229,15 @@ def test_virtual_robot_command_prints_both_ports_and_stops_on_ctrl_c() -> None:
 def test_virtual_robot_command_rejects_unknown_faults(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["virtual-robot", "--fault", "gremlins=1"]) == 2
     assert "allowed names are motor_silent" in capsys.readouterr().err
+
+
+def test_run_live_without_a_display_rewrites_a_png(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    log = tmp_path / "run.csv"
+    with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=3)) as vr:
+        rc = cli.main(run_args(vr, log, "--path", "rectangle:0.06,0.04", "--max-cycles", "40", "--live"))
+    assert rc == 0, capsys.readouterr().err
+    png = tmp_path / "run.live.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000  # the last drawing, written at the end
+    assert not list(tmp_path.glob("*.tmp.png"))

@@ -248,6 +248,7 @@ def _drive(a: argparse.Namespace, settings: Any, controller: Any, absolute: Any,
     from .control import CommandRecord, follow_path
     from .exceptions import DataFileError
     from .hardware import HardwareError, HardwarePlant
+    from .hardware.live import LiveView
     from .plant import CameraSample
 
     try:
@@ -259,6 +260,7 @@ def _drive(a: argparse.Namespace, settings: Any, controller: Any, absolute: Any,
         print("tripedal run: interrupted while the boards booted; ports closed", file=sys.stderr)
         return 130
     print(f"logging every sample and command to {log.path}", flush=True)
+    live: Optional[LiveView] = None
     try:
         try:
             start = plant.observe()
@@ -277,8 +279,14 @@ def _drive(a: argparse.Namespace, settings: Any, controller: Any, absolute: Any,
         for i, (tx, ty) in enumerate(path.targets):
             log.write("target", target=i + 1, target_x_m=float(tx), target_y_m=float(ty))
         reached = [0]
+        if a.live:
+            assert log.path is not None
+            live = LiveView(path.targets, log.path.with_suffix(".live.png"), marker_radius=settings.marker_side / np.sqrt(3.0))
+            print(f"live view: a window, or without a display {live.png} rewritten every second", flush=True)
 
         def on_sample(sample: CameraSample) -> None:
+            if live is not None:
+                live.sample(sample.t, sample.x, sample.y, sample.xi)
             # the loop's own reach test, repeated here to log and print each target as it is reached
             while reached[0] < len(path.targets) and np.hypot(*(path.targets[reached[0]] - (sample.x, sample.y))) <= a.reach_radius:
                 reached[0] += 1
@@ -287,6 +295,8 @@ def _drive(a: argparse.Namespace, settings: Any, controller: Any, absolute: Any,
 
         def on_command(c: CommandRecord) -> None:
             s = c.step
+            if live is not None:
+                live.command(c.index + 1, s.amplitudes_deg, plant.stats.rejected)
             log.write(
                 "control",
                 t_s=c.t,
@@ -324,6 +334,8 @@ def _drive(a: argparse.Namespace, settings: Any, controller: Any, absolute: Any,
         log.write("event", t_s=plant.now(), message=f"{result.status}: {result.message}")
     finally:
         plant.close()  # stops sending; both ports closed (a command already sent finishes on the board)
+        if live is not None:
+            live.close()
     print(
         f"{result.status}: {result.message}; {result.n_commands} commands, {len(result.samples)} samples, "
         f"{plant.stats.rejected} of {plant.stats.frames} frames rejected, mean path error {100 * result.mean_error_m:.2f} cm; log {log.path}",
@@ -551,6 +563,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--log", help="CSV log, one row per sample, command and event, flushed per row; never overwritten (default tripedal-run-DATE-TIME[-N].csv)"
     )
     p.add_argument("--overwrite", action="store_true", help="replace an existing --log file (it is replaced only once both ports are locked)")
+    p.add_argument(
+        "--live",
+        action="store_true",
+        help="show the run as it happens: a matplotlib window, or without a display LOG.live.png rewritten every second",
+    )
     p.add_argument("-v", "--verbose", action="count", default=0, help="-v: driver events and warnings on stderr; -vv: also every line in and out")
     p.add_argument("--limit-deg", type=float, default=30.0, help="amplitudes are clamped to +-this [deg] (default 30)")
     p.add_argument("--boot-timeout", type=float, default=5.0, help="longest wait for each board's boot line after opening [s] (default 5)")
