@@ -225,7 +225,21 @@ def cmd_run(a: argparse.Namespace) -> int:
     except InvalidParameterError as e:
         option = _RUN_SETTINGS.get(e.name.split(".")[-1], e.name)
         raise InvalidParameterError.of(option, a.__dict__.get(option[2:].replace("-", "_"), e.value), e.allowed) from None
-    controller = Controller.pi() if a.controller == "pi" else Controller.basic()
+    if not (math.isfinite(a.map_tolerance_deg) and 0 < a.map_tolerance_deg < 60):
+        raise InvalidParameterError.of("--map-tolerance-deg", a.map_tolerance_deg, "a finite number in (0, 60) [deg]")
+    select = None
+    if a.map:
+        from .control import map_selector
+        from .gait_map import GaitMap
+
+        try:
+            # a measured map never passes exactly through 0 and 60 deg: directions beyond its
+            # ends saturate at its first and last alpha
+            select = map_selector(GaitMap.load(a.map), tolerance_deg=a.map_tolerance_deg)
+        except DataFileError as e:
+            print(f"tripedal run: error: --map {e}", file=sys.stderr)
+            return 2
+    controller = Controller.pi(select=select) if a.controller == "pi" else Controller.basic(select=select)
     controller.check_directions()
     absolute = polyline(a.waypoints, name="waypoints") if a.waypoints else None
     relative = None if absolute is not None else path_from_spec(a.path)
@@ -344,6 +358,81 @@ def _drive(a: argparse.Namespace, settings: Any, controller: Any, absolute: Any,
     if result.completed:
         return 0
     return 130 if result.status == "interrupted" else 1
+
+
+def cmd_calibrate(a: argparse.Namespace) -> int:
+    import math
+    import time
+
+    from .exceptions import DataFileError, PlantError
+    from .hardware import HardwareError, HardwarePlant, HardwareSettings, RunLog
+    from .hardware.calibrate import CalibrationSettings, calibrate, plot_calibration
+
+    # every argument is checked before a port is opened: opening resets both boards
+    try:
+        settings = HardwareSettings(boot_timeout=a.boot_timeout, frame_gap=a.frame_gap, speed=a.speed)
+    except InvalidParameterError as e:
+        option = _RUN_SETTINGS.get(e.name.split(".")[-1], e.name)
+        raise InvalidParameterError.of(option, a.__dict__.get(option[2:].replace("-", "_"), e.value), e.allowed) from None
+    if not a.alphas or not all(math.isfinite(v) and 0 <= v <= settings.limit_deg for v in a.alphas):
+        raise InvalidParameterError.of("--alphas", a.alphas, f"angles in [0, {settings.limit_deg:g}] deg")
+    try:
+        cal_settings = CalibrationSettings(alphas_deg=tuple(a.alphas), commands_per_alpha=a.commands_per_alpha)
+    except InvalidParameterError as e:
+        raise InvalidParameterError.of("--" + e.name.replace("_deg", "").replace("_", "-"), e.value, e.allowed) from None
+    out = Path(a.out) if a.out else Path(time.strftime("tripedal-map-%Y%m%d-%H%M%S.npz"))
+    for option, path in (("--out", out), ("--plot", Path(a.plot) if a.plot else None)):
+        if path is None:
+            continue
+        if path.exists() and not a.overwrite:
+            print(f"tripedal calibrate: error: {option} {path}: exists already (pass --overwrite to replace it)", file=sys.stderr)
+            return 2
+        if not path.parent.is_dir():
+            print(f"tripedal calibrate: error: {option} {path}: its directory does not exist", file=sys.stderr)
+            return 2
+    try:
+        log = RunLog(a.log, overwrite=a.overwrite, defer=True)
+    except DataFileError as e:
+        print(f"tripedal calibrate: error: --log {e}", file=sys.stderr)
+        return 2
+    handler = _run_logging(a.verbose)
+    try:
+        try:
+            plant = HardwarePlant(a.motor_port, a.camera_port, settings, log=log, on_event=lambda m: print(m, flush=True))
+        except (HardwareError, DataFileError) as e:
+            print(f"tripedal calibrate: {e}", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            print("tripedal calibrate: interrupted while the boards booted; ports closed", file=sys.stderr)
+            return 130
+        print(f"logging every sample and command to {log.path}", flush=True)
+        try:
+            cal = calibrate(plant, cal_settings, on_event=lambda m: print(m, flush=True))
+            log.write("event", t_s=plant.now(), message=f"calibration {cal.message}; {cal.commands} commands in {cal.duration_s:.1f} s")
+        except PlantError as e:  # a fault before the first measurement
+            log.write("event", t_s=plant.now(), message=f"error: {e}")
+            print(f"tripedal calibrate: {e}", file=sys.stderr)
+            return 1
+        finally:
+            plant.close()
+    finally:
+        log.close()
+        if handler is not None:
+            logging.getLogger("tripedal").removeHandler(handler)
+    if cal.gait_map is None:
+        print(f"tripedal calibrate: {cal.message}; {cal.commands} commands; no map written", file=sys.stderr)
+        return 1
+    print(f"{'alpha [deg]':>11} {'theta [deg]':>11} {'spread':>7} {'step [cm]':>9}")
+    for i, alpha in enumerate(cal.alphas_deg):
+        print(f"{alpha:11.1f} {cal.gait_map.theta_avg_deg[i]:11.2f} {cal.spread_deg[i]:7.2f} {100 * np.nanmean(cal.step_m[i]):9.2f}")
+    if cal.friction is not None:
+        f = cal.friction
+        bound = " (at the edge of the simulated mus)" if f.at_bound else ""
+        print(f"mu = {f.mu:.3f} +- {f.mu_std:.3f} against simulated maps{bound}; residual {f.residual_rms_deg:.2f} deg")
+    print(f"wrote {cal.gait_map.save(out)} ({cal.commands} commands, {cal.duration_s:.0f} s)")
+    if a.plot:
+        print(f"wrote {plot_calibration(cal, a.plot)}")
+    return 0
 
 
 def parse_fault(text: str) -> tuple[str, str]:
@@ -557,6 +646,13 @@ def build_parser() -> argparse.ArgumentParser:
         default="pi",
         help="pi: the paper's PI (15 deg/cm, 1 deg/(cm s)); basic: position update only (default pi)",
     )
+    p.add_argument("--map", help="gait map .npz to select gaits with, e.g. from tripedal calibrate (default: the shipped simulated map)")
+    p.add_argument(
+        "--map-tolerance-deg",
+        type=float,
+        default=10.0,
+        help="how far a --map's directions at its first and last alpha may be from 0 and 60 deg [deg] (default 10)",
+    )
     p.add_argument("--max-cycles", type=int, default=100, help="most closed-loop cycles, i.e. commands of 2 actuation cycles each (default 100)")
     p.add_argument("--reach-radius", type=float, default=0.015, help="a target is reached within this distance [m] (default 0.015)")
     p.add_argument(
@@ -576,6 +672,23 @@ def build_parser() -> argparse.ArgumentParser:
         "--speed", type=float, default=1.0, help="the boards run this many times faster than real time (only a virtual robot does; default 1)"
     )
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("calibrate", help="measure the gait map on the robot itself (direction per alpha) and write it for run --map")
+    p.add_argument("--motor-port", required=True, help="motor board: device path or pyserial URL")
+    p.add_argument("--camera-port", required=True, help="camera board: device path or pyserial URL")
+    p.add_argument(
+        "--alphas", type=parse_alphas, default=parse_alphas("0:30:5"), help="alphas to measure [deg], start:stop:step or a list (default 0:30:5)"
+    )
+    p.add_argument("--commands-per-alpha", type=int, default=3, help="measurements per alpha, spread over the three limbs (default 3)")
+    p.add_argument("--out", help="the measured map (.npz, default tripedal-map-DATE-TIME.npz); never overwritten without --overwrite")
+    p.add_argument("--plot", help="PNG of the measured directions against the shipped map")
+    p.add_argument("--log", help="CSV run log (default tripedal-run-DATE-TIME[-N].csv)")
+    p.add_argument("--overwrite", action="store_true", help="replace existing --out, --plot and --log files")
+    p.add_argument("--boot-timeout", type=float, default=5.0, help="longest wait for each board's boot line after opening [s] (default 5)")
+    p.add_argument("--frame-gap", type=float, default=0.05, help="silence that ends a camera frame [s] (default 0.05)")
+    p.add_argument("--speed", type=float, default=1.0, help="the boards run this many times faster than real time (virtual robot only; default 1)")
+    p.add_argument("-v", "--verbose", action="count", default=0, help="-v: driver events and warnings on stderr; -vv: also every line in and out")
+    p.set_defaults(func=cmd_calibrate)
 
     p = sub.add_parser("virtual-robot", help="emulate both boards on two pseudo-terminals, backed by the simulator, until Ctrl-C")
     p.add_argument("--speed", type=float, default=1.0, help="times faster than real time (default 1)")

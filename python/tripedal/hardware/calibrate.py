@@ -1,0 +1,297 @@
+"""On-robot gait-map calibration (``tripedal calibrate``): the direction of travel of
+``[alpha, a, -a]`` measured with the camera, per alpha, on the robot itself.
+
+Each measurement is one command with ``alpha`` on one limb, ``+a`` on the next limb CCW and
+``-a`` on the one after; by the robot's three-fold symmetry any limb may carry ``alpha``, and
+every alpha is measured equally often on each limb (so a limb's own bias averages out as it does
+when the controller uses all six zones). The direction is measured between the rest poses
+before and after the command, relative to the carrying limb's direction at the start; each rest
+pose is the mean of ``rest_frames`` valid frames. The limb whose predicted step ends nearest the
+field's centre goes next, and the robot is driven back towards the centre whenever it strays
+beyond ``return_radius_m``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from ..exceptions import InvalidParameterError, PlantError
+from ..gait_map import FrictionEstimate, GaitMap, default_gait_map, estimate_mu
+from ..gaits import omnidirectional, select_amplitudes
+from ..model import Gait, Robot, simulate
+from .plant import HardwarePlant
+
+__all__ = ["Calibration", "CalibrationSettings", "calibrate", "plot_calibration", "simulated_directions"]
+
+
+@dataclass(frozen=True)
+class CalibrationSettings:
+    """``alphas_deg`` [deg], increasing, in [0, limit]; ``commands_per_alpha`` (3: one per limb);
+    ``amplitude_deg`` [deg] (30) of the two anti-phase limbs; ``rest_frames`` (8) valid frames
+    averaged per rest pose; ``margin_m`` [m] (0.06): the robot's centre must stay this far
+    inside the camera's field, or the calibration stops; ``return_radius_m`` [m] (0.08): beyond
+    this from the field's centre the robot is driven back first, with at most
+    ``max_return_commands`` (20) commands each time; ``mus`` [-]: the simulated maps that
+    :func:`tripedal.gait_map.estimate_mu` fits the measured directions against."""
+
+    alphas_deg: tuple[float, ...] = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0)
+    commands_per_alpha: int = 3
+    amplitude_deg: float = 30.0
+    rest_frames: int = 8
+    margin_m: float = 0.06
+    return_radius_m: float = 0.08
+    max_return_commands: int = 20
+    mus: tuple[float, ...] = (0.2, 0.35, 0.5, 0.65, 0.8, 1.0, 1.2)
+
+    def __post_init__(self) -> None:
+        a = np.asarray(self.alphas_deg, dtype=float)
+        if a.ndim != 1 or a.size < 2 or not np.all(np.isfinite(a)) or np.any(np.diff(a) <= 0) or a[0] < 0 or a[-1] > 59:
+            raise InvalidParameterError.of("alphas_deg", self.alphas_deg, "at least two increasing angles in [0, 59] [deg]")
+        for name in ("commands_per_alpha", "rest_frames", "max_return_commands"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise InvalidParameterError.of(name, v, "an integer >= 1")
+        for name in ("amplitude_deg", "margin_m", "return_radius_m"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise InvalidParameterError.of(name, v, "a finite number > 0")
+        m = np.asarray(self.mus, dtype=float)
+        if m.ndim != 1 or m.size < 2 or not np.all(np.isfinite(m) & (m > 0)):
+            raise InvalidParameterError.of("mus", self.mus, "at least two friction coefficients > 0")
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """What :func:`calibrate` measured. ``alphas_deg`` (n,) [deg]; per alpha and command, shape
+    (n, k): ``theta_deg`` [deg] (direction relative to the carrying limb at the start),
+    ``step_m`` [m] (displacement of the centre per command), ``turn_deg`` [deg] (heading
+    change per command) and ``limbs`` (1..3, the limb that carried alpha); NaN where not
+    measured. ``gait_map``: the measured map (None if the calibration stopped early);
+    ``friction``: the fit of ``mu`` (None if it could not be made); ``completed``,
+    ``message``; ``commands``: all commands sent (returns included); ``duration_s`` [s]
+    plant time."""
+
+    alphas_deg: np.ndarray
+    theta_deg: np.ndarray
+    step_m: np.ndarray
+    turn_deg: np.ndarray
+    limbs: np.ndarray
+    gait_map: Optional[GaitMap]
+    friction: Optional[FrictionEstimate]
+    completed: bool
+    message: str
+    commands: int
+    duration_s: float
+
+    @property
+    def spread_deg(self) -> np.ndarray:
+        """Standard deviation of the measured directions per alpha [deg], shape (n,)."""
+        return np.asarray(np.nanstd(self.theta_deg, axis=1))
+
+
+def _wrap180(deg: float) -> float:
+    return (deg + 180.0) % 360.0 - 180.0
+
+
+def _circular_mean_deg(values: np.ndarray, axis: int = -1) -> np.ndarray:
+    rad = np.radians(values)
+    return np.asarray(np.degrees(np.arctan2(np.nanmean(np.sin(rad), axis=axis), np.nanmean(np.cos(rad), axis=axis))))
+
+
+def _command(alpha_deg: float, limb: int, amplitude_deg: float) -> tuple[float, float, float]:
+    """``alpha_deg`` on ``limb`` (1..3), ``+amplitude_deg`` on the next CCW, ``-amplitude_deg`` on the one after [deg]."""
+    a = [0.0, 0.0, 0.0]
+    k = limb - 1
+    a[k], a[(k + 1) % 3], a[(k + 2) % 3] = alpha_deg, amplitude_deg, -amplitude_deg
+    return a[0], a[1], a[2]
+
+
+#: Time [s] the body coasts after a command before its rest pose is taken, in the simulated
+#: reference as on the robot (where the rest frames come after the ready line).
+_SETTLE_S = 0.1
+
+
+def simulated_directions(
+    robot: Robot, mus: Sequence[float], alphas_deg: Sequence[float], amplitude_deg: float, frequency: float, cycles: int
+) -> np.ndarray:
+    """What :func:`calibrate` would measure on the model robot at each mu [-]: the direction
+    [deg] of the net displacement of one command (``cycles`` cycles of ``[alpha, a, -a]`` from
+    rest, then ``_SETTLE_S`` of coasting), relative to the heading; shape (n_mu, n_alpha). Not
+    the per-cycle mean of :func:`tripedal.gait_map.build_gait_map`: the first cycle of a command
+    from rest goes elsewhere than the second, and the displacement weights them by length."""
+    duration = cycles / frequency
+    out = np.zeros((len(mus), len(alphas_deg)))
+    for i, mu in enumerate(mus):
+        r = robot.replace(mu=float(mu))
+        for j, alpha in enumerate(alphas_deg):
+            move = simulate(r, omnidirectional(float(alpha), amplitude_deg=amplitude_deg, frequency=frequency), duration).raise_for_status()
+            rest = simulate(r, Gait((0.0, 0.0, 0.0), frequency=frequency), _SETTLE_S, state0=move.state[-1]).raise_for_status()
+            dx, dy = rest.state[-1, 0:2] - move.state[0, 0:2]
+            out[i, j] = _wrap180(math.degrees(math.atan2(dy, dx) - move.state[0, 4]))
+    return out
+
+
+def calibrate(
+    plant: HardwarePlant,
+    settings: Optional[CalibrationSettings] = None,
+    on_event: Optional[Callable[[str], None]] = None,
+    robot: Optional[Robot] = None,
+) -> Calibration:
+    """Measures the gait map on ``plant`` (see the module's description) and fits ``mu``
+    against simulated maps of ``robot`` (default the paper's, ``friction_eps`` 1e-3). Stops
+    cleanly, with what was measured and ``completed`` False, if the robot leaves the field
+    (``margin_m``), the camera loses it, a board fails, or on Ctrl-C."""
+    cs = settings if settings is not None else CalibrationSettings()
+    hs = plant.settings
+    say = on_event if on_event is not None else (lambda message: None)
+    mpp = hs.metres_per_px
+    lo = np.array([0.0, (hs.y_flip_px - hs.frame_height_px) * mpp])
+    hi = np.array([hs.frame_width_px * mpp, hs.y_flip_px * mpp])
+    centre = (lo + hi) / 2.0
+    guess = default_gait_map()
+    alphas = np.asarray(cs.alphas_deg, dtype=float)
+    n, k = alphas.size, cs.commands_per_alpha
+    theta, step, turn = (np.full((n, k), np.nan) for _ in range(3))
+    limbs = np.zeros((n, k), dtype=int)
+    t_start = plant.now()
+    commands = 0
+
+    def rest(first: Optional[tuple[float, float, float]] = None) -> tuple[float, float, float]:
+        poses = [first] if first is not None else []
+        while len(poses) < cs.rest_frames:
+            s = plant.observe()
+            poses.append((s.x, s.y, s.xi))
+        p = np.array(poses)
+        x, y = float(p[:, 0].mean()), float(p[:, 1].mean())
+        xi = math.atan2(float(np.sin(p[:, 2]).mean()), float(np.cos(p[:, 2]).mean()))
+        if not (lo[0] + cs.margin_m <= x <= hi[0] - cs.margin_m and lo[1] + cs.margin_m <= y <= hi[1] - cs.margin_m):
+            raise PlantError(f"the robot left the camera's field (centre at x = {x:.3f} m, y = {y:.3f} m; margin {100 * cs.margin_m:g} cm)")
+        return x, y, xi
+
+    def run(amplitudes: Sequence[float]) -> tuple[float, float, float]:
+        nonlocal commands
+        samples = plant.execute(amplitudes)
+        commands += 1
+        last = samples[-1]
+        return rest((last.x, last.y, last.xi))
+
+    message = "completed"
+    completed = False
+    try:
+        pose = rest()
+        for i, alpha in enumerate(alphas):
+            returns = 0
+            while math.hypot(pose[0] - centre[0], pose[1] - centre[1]) > cs.return_radius_m:
+                if returns == cs.max_return_commands:
+                    raise PlantError(
+                        f"the robot did not come back within {cs.return_radius_m * 100:g} cm of the field's centre in {returns} commands"
+                    )
+                bearing = math.degrees(math.atan2(centre[1] - pose[1], centre[0] - pose[0]) - pose[2])
+                pose = run(select_amplitudes(bearing, guess))
+                returns += 1
+            if returns:
+                say(f"drove back towards the field's centre in {returns} commands")
+            used = [0, 0, 0]
+            for j in range(k):
+                # the least-used limbs first; of those, the one whose step ends nearest the centre
+                expected = math.radians(float(guess.theta_for(min(alpha, float(guess.alphas_deg[-1])))))
+                best = None
+                for limb in (1, 2, 3):
+                    if used[limb - 1] != min(used):
+                        continue
+                    d = pose[2] + math.radians(120.0 * (limb - 1)) + expected
+                    gap = math.hypot(pose[0] + 0.02 * math.cos(d) - centre[0], pose[1] + 0.02 * math.sin(d) - centre[1])
+                    if best is None or gap < best[0]:
+                        best = (gap, limb)
+                assert best is not None
+                limb = best[1]
+                used[limb - 1] += 1
+                before = pose
+                pose = run(_command(float(alpha), limb, cs.amplitude_deg))
+                dx, dy = pose[0] - before[0], pose[1] - before[1]
+                limbs[i, j] = limb
+                step[i, j] = math.hypot(dx, dy)
+                theta[i, j] = _wrap180(math.degrees(math.atan2(dy, dx) - before[2]) - 120.0 * (limb - 1))
+                turn[i, j] = _wrap180(math.degrees(pose[2] - before[2]))
+            say(
+                f"alpha {alpha:g} deg: theta {float(_circular_mean_deg(theta[i])):.1f} deg "
+                f"(spread {float(np.nanstd(theta[i])):.1f} deg), step {100 * float(np.nanmean(step[i])):.2f} cm per command"
+            )
+        completed = True
+    except PlantError as e:
+        message = f"stopped: {e}"
+    except KeyboardInterrupt:
+        message = "stopped: interrupted by the user"
+    duration = plant.now() - t_start
+    if not completed:
+        return Calibration(alphas, theta, step, turn, limbs, None, None, False, message, commands, duration)
+    theta_mean = _circular_mean_deg(theta, axis=1)
+    base = robot if robot is not None else Robot(friction_eps=1e-3)
+    friction: Optional[FrictionEstimate] = None
+    cycles = hs.cycles_per_command
+    try:
+        model = simulated_directions(base, cs.mus, alphas.tolist(), cs.amplitude_deg, hs.frequency, cycles)
+        m, shape = len(cs.mus), (len(cs.mus), n, 1)
+        simulated = GaitMap(
+            alphas_deg=alphas,
+            mus=np.asarray(cs.mus, dtype=float),
+            theta_deg=model,
+            theta_avg_deg=model.mean(axis=0),
+            cycle_theta_deg=model.reshape(shape),
+            step_length_m=np.zeros(shape),
+            heading_change_deg=np.zeros(shape),
+            nfev=np.zeros((m, n), dtype=np.int64),
+            robot=base,
+            n_cycles=cycles,
+            transient_cycles=0,
+            amplitude_deg=float(cs.amplitude_deg),
+            frequency=float(hs.frequency),
+        )
+        friction = estimate_mu(alphas, theta_mean, simulated)
+    except (InvalidParameterError, RuntimeError) as e:
+        message = f"completed; mu not estimated ({e})"
+    mu = friction.mu if friction is not None else base.mu
+    gm = GaitMap(
+        alphas_deg=alphas,
+        mus=np.array([mu]),
+        theta_deg=theta_mean.reshape(1, n),
+        theta_avg_deg=theta_mean.copy(),
+        cycle_theta_deg=theta.reshape(1, n, k),
+        step_length_m=(step / cycles).reshape(1, n, k),
+        heading_change_deg=(turn / cycles).reshape(1, n, k),
+        nfev=np.zeros((1, n), dtype=np.int64),
+        robot=base.replace(mu=mu),
+        n_cycles=cycles,
+        transient_cycles=0,
+        amplitude_deg=float(cs.amplitude_deg),
+        frequency=float(hs.frequency),
+    )
+    return Calibration(alphas, theta, step, turn, limbs, gm, friction, True, message, commands, duration)
+
+
+def plot_calibration(cal: Calibration, out: str, reference: Optional[GaitMap] = None) -> str:
+    """Writes a PNG of a calibration: every measured direction per alpha (by the limb that
+    carried alpha), their mean, and ``reference``'s M_avg (default the shipped map) [deg]."""
+    from ..plotting import new_axes, save
+
+    ref = reference if reference is not None else default_gait_map()
+    ax = new_axes(figsize=(6.0, 4.5))
+    for limb in (1, 2, 3):
+        mask = cal.limbs == limb
+        xs = np.broadcast_to(cal.alphas_deg[:, None], cal.limbs.shape)[mask]
+        ax.plot(xs + 0.3 * (limb - 2), cal.theta_deg[mask], ".", ms=5, alpha=0.6, label=f"measured, alpha on limb {limb}")
+    mean = _circular_mean_deg(cal.theta_deg, axis=1)
+    ax.errorbar(cal.alphas_deg, mean, yerr=cal.spread_deg, fmt="o-", color="C3", lw=1.8, capsize=3, label="calibrated map (mean, spread)")
+    ax.plot(ref.alphas_deg, ref.theta_avg_deg, "--", color="0.4", label="shipped default map")
+    ax.set_xlabel("alpha [deg]")
+    ax.set_ylabel("theta [deg]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+    mu = f", fitted mu {cal.friction.mu:.2f}" if cal.friction is not None else ""
+    ax.set_title(f"on-robot gait map, {int(np.sum(cal.limbs > 0))} commands{mu}", fontsize="medium")
+    return str(save(ax, out))

@@ -1,0 +1,108 @@
+"""On-robot calibration against the virtual robot through real pyserial: the measured map agrees
+with the virtual robot's true map, and driving with it beats the shipped simulated map."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tripedal import Robot, cli, default_gait_map
+from tripedal.gait_map import GaitMap
+from tripedal.gaits import select_amplitudes
+from tripedal.hardware import HardwarePlant, HardwareSettings, quantise_amplitudes, read_run_log
+from tripedal.hardware.calibrate import CalibrationSettings, calibrate
+from tripedal.virtual_robot import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
+
+pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")
+
+SPEED = 25.0
+HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=0.5, ready_margin=0.3, pose_timeout=0.5)
+
+
+def direction_deg(physics: SimulatorPhysics, amplitudes: tuple[int, int, int]) -> float:
+    """The direction [deg] one command moves the robot's centre from rest at heading 0."""
+    s = physics.state_at_centre(0.4, 0.2, 0.0)
+    _, states = physics.command(s, amplitudes, 2.0)
+    (x0, y0), (x1, y1) = physics.centre(s), physics.centre(states[-1])
+    return math.degrees(math.atan2(y1 - y0, x1 - x0))
+
+
+def wrap(deg: float) -> float:
+    return (deg + 180.0) % 360.0 - 180.0
+
+
+def test_calibrated_map_matches_the_true_map_and_steers_better_than_the_default() -> None:
+    # a robot the shipped map does not fit: mu 0.45 (the map averages 0.33, 0.59 and 0.87) and
+    # the drawn per-limb imperfections (servo gain, offset and lag, friction, centre of mass)
+    physics = SimulatorPhysics(Robot(friction_eps=1e-3, mu=0.45), seed=11)
+    # 6 commands per alpha (two per limb): the mean of 3 is within about 1.5 deg only most of the
+    # time with 0.5 px pixel noise
+    settings = CalibrationSettings(commands_per_alpha=6)
+    with (
+        VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=11, start=(0.45, 0.2, 0.3)), physics) as vr,
+        HardwarePlant(vr.motor_port, vr.camera_port, HOST) as plant,
+    ):
+        cal = calibrate(plant, settings)
+    assert vr.error is None and cal.completed, cal.message
+    assert cal.gait_map is not None and cal.friction is not None
+    # the true map of this robot: each limb's direction from rest, averaged over the limbs the
+    # calibration used (every limb equally often)
+    for i, alpha in enumerate(cal.alphas_deg):
+        truth = [
+            wrap(direction_deg(physics, quantise_amplitudes(np.roll([alpha, 30.0, -30.0], limb - 1))) - 120.0 * (limb - 1)) for limb in cal.limbs[i]
+        ]
+        true_mean = math.degrees(math.atan2(np.mean(np.sin(np.radians(truth))), np.mean(np.cos(np.radians(truth)))))
+        assert abs(cal.gait_map.theta_avg_deg[i] - true_mean) < 1.5, (alpha, cal.theta_deg[i], truth)
+    assert sorted(np.bincount(cal.limbs.ravel())[1:].tolist()) == [14, 14, 14]
+    # the fit against the simulated model robot lands near the true mu despite the imperfections
+    assert abs(cal.friction.mu - 0.45) < 0.1, cal.friction
+
+    def mean_direction_error(gm: GaitMap) -> float:
+        errors = [abs(wrap(direction_deg(physics, quantise_amplitudes(select_amplitudes(th, gm))) - th)) for th in range(0, 360, 15)]
+        return float(np.mean(errors))
+
+    calibrated, default = mean_direction_error(cal.gait_map), mean_direction_error(default_gait_map())
+    assert calibrated < default - 1.0, (calibrated, default)
+
+
+def test_calibration_stops_cleanly_when_the_robot_is_outside_the_field() -> None:
+    with (
+        VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=2, start=(0.03, 0.2, 0.0))) as vr,
+        HardwarePlant(vr.motor_port, vr.camera_port, HOST) as plant,
+    ):
+        cal = calibrate(plant)
+    assert not cal.completed and cal.gait_map is None and cal.commands == 0
+    assert "left the camera's field" in cal.message and vr.commands == []
+
+
+def test_calibrate_command_writes_a_map_that_run_drives_with(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out, png, log = tmp_path / "map.npz", tmp_path / "map.png", tmp_path / "calibrate.csv"
+    with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=5, start=(0.45, 0.2, 0.0))) as vr:
+        common = [
+            "--motor-port",
+            vr.motor_port,
+            "--camera-port",
+            vr.camera_port,
+            "--speed",
+            str(SPEED),
+            "--frame-gap",
+            "0.02",
+            "--boot-timeout",
+            "0.5",
+        ]
+        rc = cli.main(["calibrate", *common, "--alphas", "0:30:10", "--out", str(out), "--plot", str(png), "--log", str(log)])
+        assert rc == 0, capsys.readouterr().err
+        assert "mu = " in capsys.readouterr().out
+        gm = GaitMap.load(out)
+        assert gm.alphas_deg.tolist() == [0, 10, 20, 30] and np.all(np.diff(gm.theta_avg_deg) > 0)
+        assert gm.cycle_theta_deg.shape == (1, 4, 3) and png.stat().st_size > 10_000
+        assert len(read_run_log(log).commands) >= 12
+        # an existing --out is refused before any port is opened
+        boots = vr.boots
+        assert cli.main(["calibrate", *common, "--out", str(out)]) == 2 and vr.boots == boots
+        rc = cli.main(["run", *common, "--map", str(out), "--waypoints", "0.48,0.2", "--log", str(tmp_path / "run.csv"), "--max-cycles", "10"])
+    assert rc == 0, capsys.readouterr().err
