@@ -116,7 +116,7 @@ def test_deadline_counts_down_on_the_injected_clock() -> None:
     d = Deadline(clock, 2.0)
     assert d.remaining() == 2.0 and not d.expired()
     clock.sleep(1.5)
-    assert d.remaining() == pytest.approx(0.5) and d.earliest(clock.t + 0.2) == pytest.approx(0.2)
+    assert d.remaining() == pytest.approx(0.5)
     clock.sleep(1.0)
     assert d.expired() and d.remaining() == 0.0
     assert Deadline(clock, 1.0, start=clock.t - 2.0).expired()  # measured from a given start

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -106,3 +107,11 @@ def test_calibrate_command_writes_a_map_that_run_drives_with(tmp_path: Path, cap
         assert cli.main(["calibrate", *common, "--out", str(out)]) == 2 and vr.boots == boots
         rc = cli.main(["run", *common, "--map", str(out), "--waypoints", "0.48,0.2", "--log", str(tmp_path / "run.csv"), "--max-cycles", "10"])
     assert rc == 0, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("bad", [["--alphas", "0:40:10"], ["--alphas", "10,5"], ["--commands-per-alpha", "0"], ["--speed", "0"]])
+def test_calibrate_checks_its_arguments_before_a_port_is_opened(bad: list[str], tmp_path: Path) -> None:
+    with VirtualRobot(VirtualRobotSettings(speed=SPEED)) as vr:
+        rc = cli.main(["calibrate", "--motor-port", vr.motor_port, "--camera-port", vr.camera_port, "--out", str(tmp_path / "m.npz"), *bad])
+        time.sleep(0.05)  # a board sees an open within milliseconds
+        assert rc == 2 and vr.boots == 0

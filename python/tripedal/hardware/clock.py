@@ -9,7 +9,6 @@ The drivers and the virtual robot take a :class:`Clock` so that a test can drive
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Optional, Protocol
 
@@ -52,8 +51,3 @@ class Deadline:
 
     def expired(self) -> bool:
         return self.clock.now() >= self.at
-
-    def earliest(self, *others: float) -> float:
-        """Seconds [s] until the first of this deadline and the times ``others`` [s, clock time]; >= 0."""
-        first = min((self.at, *others))
-        return max(0.0, first - self.clock.now()) if math.isfinite(first) else math.inf
