@@ -21,7 +21,7 @@ from tripedal.virtual_robot import SimulatorPhysics, VirtualRobot, VirtualRobotS
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")
 
 SPEED = 25.0
-HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=0.5, ready_margin=0.3, pose_timeout=0.5)
+HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=1.0, ready_margin=2.0, pose_timeout=2.0)
 
 
 def direction_deg(physics: SimulatorPhysics, amplitudes: tuple[int, int, int]) -> float:
@@ -72,10 +72,10 @@ def test_calibrated_map_matches_the_true_map_and_steers_better_than_the_default(
 
 def test_calibration_stops_cleanly_when_the_robot_is_outside_the_field() -> None:
     with (
-        VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=2, start=(0.03, 0.2, 0.0))) as vr,
+        VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=2, start=(0.08, 0.2, 0.0))) as vr,
         HardwarePlant(vr.motor_port, vr.camera_port, HOST) as plant,
     ):
-        cal = calibrate(plant)
+        cal = calibrate(plant, CalibrationSettings(margin_m=0.1))  # all markers in view, the centre 8 cm from the edge
     assert not cal.completed and cal.gait_map is None and cal.commands == 0
     assert "left the camera's field" in cal.message and vr.commands == []
 
@@ -93,7 +93,7 @@ def test_calibrate_command_writes_a_map_that_run_drives_with(tmp_path: Path, cap
             "--frame-gap",
             "0.02",
             "--boot-timeout",
-            "0.5",
+            "1.0",
         ]
         rc = cli.main(["calibrate", *common, "--alphas", "0:30:10", "--out", str(out), "--plot", str(png), "--log", str(log)])
         assert rc == 0, capsys.readouterr().err

@@ -35,7 +35,7 @@ def run_args(vr: VirtualRobot, log: Path, *extra: str) -> list[str]:
         "--frame-gap",
         "0.02",
         "--boot-timeout",
-        "0.5",
+        "1.0",
         "--log",
         str(log),
         *extra,

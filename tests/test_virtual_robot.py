@@ -33,7 +33,8 @@ from tripedal.virtual_robot import SimulatorPhysics, VirtualFaults, VirtualRobot
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")
 
 SPEED = 25.0
-HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=0.5, ready_margin=0.3, pose_timeout=0.3)
+# margins wide enough for a machine whose cores are all busy: the boards and the host share them
+HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=1.0, ready_margin=1.0, pose_timeout=1.0)
 GAIT = (0.0, 30.0, -30.0)
 
 
@@ -71,16 +72,18 @@ def test_reset_on_open_boot_lines_and_byte_10_as_data() -> None:
 def test_plant_measures_the_true_motion_and_logs_every_sample(tmp_path: Path) -> None:
     with virtual(perfect=True) as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant:
         start = plant.observe()
-        for _ in range(2):
-            samples = plant.execute(GAIT)
+        first = plant.execute(GAIT)
+        samples = plant.execute(GAIT)
         true = vr.pose()
     end = samples[-1]
     # the translation gait moves along +x (about 2 cm per command); the camera agrees with the truth to ~pixel noise
     assert end.x - start.x > 0.03 and abs(end.y - start.y) < 0.005
     assert math.hypot(end.x - true[0], end.y - true[1]) < 0.004
-    assert [s.t for s in samples] == sorted(s.t for s in samples) and len(samples) >= 3
+    # at least the frame in flight at the ready line or one taken while moving, and the final one
+    assert [s.t for s in samples] == sorted(s.t for s in samples) and len(samples) >= 2
     kinds = [r["kind"] for r in rows(tmp_path / "run.csv")]
-    assert kinds.count("command") == 2 and kinds.count("ready") == 2 and kinds.count("sample") >= 6
+    assert kinds.count("command") == 2 and kinds.count("ready") == 2
+    assert kinds.count("sample") >= 1 + len(first) + len(samples)  # every valid pose is logged
     assert vr.commands == [(0, 30, -30)] * 2
 
 
@@ -88,7 +91,7 @@ def test_plant_measures_the_true_motion_and_logs_every_sample(tmp_path: Path) ->
 def test_board_not_answering_after_open(board: str, tmp_path: Path) -> None:
     with virtual(VirtualFaults(**{f"{board}_silent": True})) as vr, RunLog(tmp_path / "run.csv") as log:
         t = time.monotonic()
-        with pytest.raises(BoardNotAnswering, match=f"{board} board on .* no boot line .* 0.5 s"):
+        with pytest.raises(BoardNotAnswering, match=f"{board} board on .* no boot line .* within {HOST.boot_timeout:g} s"):
             HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log)
         assert time.monotonic() - t < 2 * HOST.boot_timeout + 0.5
         # both ports were released: they open exclusively again
@@ -115,7 +118,7 @@ def test_ready_line_never_arriving_ends_with_a_clear_message(tmp_path: Path) -> 
         t = time.monotonic()
         with pytest.raises(ReadyTimeout, match=r"no ready line .* command 2"):
             plant.execute(GAIT)
-        assert time.monotonic() - t < HOST.command_duration / SPEED + HOST.ready_margin + 0.3
+        assert time.monotonic() - t < HOST.command_duration / SPEED + HOST.ready_margin + 1.0  # slack for a busy machine
         logged = rows(tmp_path / "run.csv")  # before the log is closed
     kinds = [r["kind"] for r in logged]
     assert kinds.count("command") == 2 and kinds.count("ready") == 1

@@ -209,11 +209,9 @@ class LineReader:
                 self._buf.clear()
 
     def discard_input(self) -> list[Line]:
-        """Flushes the OS buffer, a partial line and every line not yet taken; returns the lines."""
-        try:
-            self.port.reset_input_buffer()
-        except self.errors as e:
-            raise self._lost(e) from e
+        """Drops a partial line and every line not yet taken; returns the lines. The OS buffer is
+        left alone: the reader thread empties it as bytes arrive, and flushing it under the
+        thread's blocking read makes pyserial take the vanished bytes for a lost port."""
         with self.bell:
             self._raise_failure()
             dropped = list(self._lines)
