@@ -21,7 +21,8 @@ from tripedal.virtual_robot import SimulatorPhysics, VirtualRobot, VirtualRobotS
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")
 
 SPEED = 25.0
-HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=1.0, ready_margin=2.0, pose_timeout=2.0)
+# margins wide enough for a machine whose cores are all busy (the boards and the host share them)
+HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=2.0, ready_margin=5.0, pose_timeout=5.0)
 
 
 def direction_deg(physics: SimulatorPhysics, amplitudes: tuple[int, int, int]) -> float:

@@ -33,8 +33,9 @@ from tripedal.virtual_robot import SimulatorPhysics, VirtualFaults, VirtualRobot
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")
 
 SPEED = 25.0
-# margins wide enough for a machine whose cores are all busy: the boards and the host share them
-HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=1.0, ready_margin=1.0, pose_timeout=1.0)
+# margins wide enough for a machine whose cores are all busy (the boards and the host share them);
+# the tests of a timeout shorten that one
+HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=2.0, ready_margin=5.0, pose_timeout=5.0)
 GAIT = (0.0, 30.0, -30.0)
 
 
@@ -89,11 +90,12 @@ def test_plant_measures_the_true_motion_and_logs_every_sample(tmp_path: Path) ->
 
 @pytest.mark.parametrize("board", ["motor", "camera"])
 def test_board_not_answering_after_open(board: str, tmp_path: Path) -> None:
+    host = dataclasses.replace(HOST, boot_timeout=0.5)
     with virtual(VirtualFaults(**{f"{board}_silent": True})) as vr, RunLog(tmp_path / "run.csv") as log:
         t = time.monotonic()
-        with pytest.raises(BoardNotAnswering, match=f"{board} board on .* no boot line .* within {HOST.boot_timeout:g} s"):
-            HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log)
-        assert time.monotonic() - t < 2 * HOST.boot_timeout + 0.5
+        with pytest.raises(BoardNotAnswering, match=f"{board} board on .* no boot line .* within 0.5 s"):
+            HardwarePlant(vr.motor_port, vr.camera_port, host, log=log)
+        assert time.monotonic() - t < host.boot_timeout + 1.0  # both waits count from opening; slack for a busy machine
         # both ports were released: they open exclusively again
         for path in (vr.motor_port, vr.camera_port):
             serial.serial_for_url(path, exclusive=True).close()
@@ -109,16 +111,17 @@ def test_ports_are_exclusive_while_the_plant_holds_them() -> None:
 
 
 def test_ready_line_never_arriving_ends_with_a_clear_message(tmp_path: Path) -> None:
+    host = dataclasses.replace(HOST, ready_margin=0.5)
     with (
         virtual(VirtualFaults(ready_lost_at=2)) as vr,
         RunLog(tmp_path / "run.csv") as log,
-        HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant,
+        HardwarePlant(vr.motor_port, vr.camera_port, host, log=log) as plant,
     ):
         plant.execute(GAIT)
         t = time.monotonic()
         with pytest.raises(ReadyTimeout, match=r"no ready line .* command 2"):
             plant.execute(GAIT)
-        assert time.monotonic() - t < HOST.command_duration / SPEED + HOST.ready_margin + 1.0  # slack for a busy machine
+        assert time.monotonic() - t < host.command_wall_duration + host.ready_margin + 1.0  # slack for a busy machine
         logged = rows(tmp_path / "run.csv")  # before the log is closed
     kinds = [r["kind"] for r in logged]
     assert kinds.count("command") == 2 and kinds.count("ready") == 1
@@ -139,12 +142,13 @@ def test_bad_frames_are_rejected_or_repaired_and_the_run_carries_on(tmp_path: Pa
         RunLog(tmp_path / "run.csv") as log,
         HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant,
     ):
-        for _ in range(12):  # until every kind of bad frame has come by (the frame count varies with CPU load)
+        c = plant.stats.camera_lines
+        for _ in range(40):  # until every kind of bad frame has come by (the frame count varies with CPU load)
             end = plant.execute(GAIT)[-1]
             true = vr.pose()
             assert math.hypot(end.x - true[0], end.y - true[1]) < 0.005  # never a wrong pose
             rejected_blocks, accepted_blocks = seen()
-            if {0, 2, 3} <= rejected_blocks and max(accepted_blocks) >= 4:
+            if {0, 2, 3} <= rejected_blocks and max(accepted_blocks) >= 4 and min(c.non_numeric, c.partial, c.blank) > 0:
                 break
         stats = plant.stats
     assert {0, 2} <= rejected_blocks  # empty frames and a missing marker
@@ -158,7 +162,7 @@ def test_camera_never_seeing_the_robot_ends_with_no_valid_pose(tmp_path: Path) -
     with (
         virtual(VirtualFaults(empty_rate=1.0)) as vr,
         RunLog(tmp_path / "run.csv") as log,
-        HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant,
+        HardwarePlant(vr.motor_port, vr.camera_port, dataclasses.replace(HOST, pose_timeout=0.5), log=log) as plant,
     ):
         with pytest.raises(NoValidPose, match="no frame showed the robot's three markers"):
             plant.execute(GAIT)
@@ -182,9 +186,11 @@ def test_port_vanishing_mid_run(port: str, tmp_path: Path) -> None:
 
 def test_motor_board_rebooting_mid_run_is_detected_and_the_run_recovers(tmp_path: Path) -> None:
     events: list[str] = []
-    # reboots are told apart from ready lines by timing: run slower so that CPU load cannot blur it
-    speed = 5.0
-    host = dataclasses.replace(HOST, speed=speed)
+    # reboots are told apart from ready lines by timing: run slower so that CPU load cannot blur
+    # it (the boot line comes 0.35 s into a 0.8 s command; up to 0.6 s is early); a reboot is
+    # known once the command's time plus ready_margin has passed without a ready line
+    speed = 2.5
+    host = dataclasses.replace(HOST, speed=speed, ready_margin=1.0)
     with (
         virtual(VirtualFaults(reboot_at=2), perfect=True, speed=speed) as vr,
         RunLog(tmp_path / "run.csv") as log,

@@ -17,6 +17,8 @@ from .settings import HardwareSettings
 
 __all__ = ["Line", "LineCounters", "LineReader", "open_port", "parse_int", "wait_for_input"]
 
+#: Longest a write of a few bytes may take [s, wall time: pyserial's write timeout].
+WRITE_TIMEOUT = 10.0
 #: How long one blocking read waits [s, wall time: the OS's read timeout] before the reader
 #: thread looks at its stop flag again; data wakes it at once.
 READ_TIMEOUT = 0.1
@@ -80,7 +82,9 @@ def open_port(name: str, url: str, settings: HardwareSettings) -> tuple[Any, tup
             parity="N",
             stopbits=1,
             timeout=READ_TIMEOUT,
-            write_timeout=1.0,
+            # generous: pyserial checks this after the write returns, so a thread that waited
+            # long for the interpreter lock on a busy machine fails a write that succeeded
+            write_timeout=WRITE_TIMEOUT,
             exclusive=settings.exclusive,
         )
     except (serial.SerialException, ValueError, OSError) as e:
