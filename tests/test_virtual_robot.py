@@ -1,22 +1,25 @@
 """The virtual robot against the real drivers over pyserial on ptys: protocol details, and every
-fault of the hardware issue, each ending or recovering as documented with the log intact."""
+fault of the README's fault table, each ending or recovering as documented with the log intact."""
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import logging
 import math
 import os
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Optional
 
 import pytest
 import serial
 
 from tripedal.hardware import (
     BoardNotAnswering,
+    EchoingBoard,
     HardwarePlant,
     HardwareSettings,
     NoValidPose,
@@ -30,15 +33,17 @@ from tripedal.virtual_robot import SimulatorPhysics, VirtualFaults, VirtualRobot
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")
 
 SPEED = 25.0
-HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=0.5, ready_margin=0.3, pose_timeout=0.3)
+# margins wide enough for a machine whose cores are all busy (the boards and the host share them);
+# the tests of a timeout shorten that one
+HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=2.0, ready_margin=5.0, pose_timeout=5.0)
 GAIT = (0.0, 30.0, -30.0)
 
 
 @contextmanager
-def virtual(faults: VirtualFaults = VirtualFaults(), perfect: bool = False, **settings: object) -> Iterator[VirtualRobot]:
+def virtual(faults: Optional[VirtualFaults] = None, perfect: bool = False, **settings: object) -> Iterator[VirtualRobot]:
     """A running virtual robot; ``perfect`` drops the drawn imperfections so that step lengths
     are the model's (about 2 cm per command for GAIT)."""
-    opts = {"speed": SPEED, "seed": 7, "faults": faults, **settings}
+    opts = {"speed": SPEED, "seed": 7, "faults": faults or VirtualFaults(), **settings}
     physics = SimulatorPhysics(imperfections=Imperfections.none()) if perfect else None
     with VirtualRobot(VirtualRobotSettings(**opts), physics) as vr:  # type: ignore[arg-type]
         yield vr
@@ -68,26 +73,29 @@ def test_reset_on_open_boot_lines_and_byte_10_as_data() -> None:
 def test_plant_measures_the_true_motion_and_logs_every_sample(tmp_path: Path) -> None:
     with virtual(perfect=True) as vr, RunLog(tmp_path / "run.csv") as log, HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant:
         start = plant.observe()
-        for _ in range(2):
-            samples = plant.execute(GAIT)
+        first = plant.execute(GAIT)
+        samples = plant.execute(GAIT)
         true = vr.pose()
     end = samples[-1]
     # the translation gait moves along +x (about 2 cm per command); the camera agrees with the truth to ~pixel noise
     assert end.x - start.x > 0.03 and abs(end.y - start.y) < 0.005
     assert math.hypot(end.x - true[0], end.y - true[1]) < 0.004
-    assert [s.t for s in samples] == sorted(s.t for s in samples) and len(samples) >= 3
+    # at least the frame in flight at the ready line or one taken while moving, and the final one
+    assert [s.t for s in samples] == sorted(s.t for s in samples) and len(samples) >= 2
     kinds = [r["kind"] for r in rows(tmp_path / "run.csv")]
-    assert kinds.count("command") == 2 and kinds.count("ready") == 2 and kinds.count("sample") >= 6
+    assert kinds.count("command") == 2 and kinds.count("ready") == 2
+    assert kinds.count("sample") >= 1 + len(first) + len(samples)  # every valid pose is logged
     assert vr.commands == [(0, 30, -30)] * 2
 
 
 @pytest.mark.parametrize("board", ["motor", "camera"])
 def test_board_not_answering_after_open(board: str, tmp_path: Path) -> None:
+    host = dataclasses.replace(HOST, boot_timeout=0.5)
     with virtual(VirtualFaults(**{f"{board}_silent": True})) as vr, RunLog(tmp_path / "run.csv") as log:
         t = time.monotonic()
-        with pytest.raises(BoardNotAnswering, match=f"{board} board on .* no boot line .* 0.5 s"):
-            HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log)
-        assert time.monotonic() - t < 2 * HOST.boot_timeout + 0.5
+        with pytest.raises(BoardNotAnswering, match=f"{board} board on .* no boot line .* within 0.5 s"):
+            HardwarePlant(vr.motor_port, vr.camera_port, host, log=log)
+        assert time.monotonic() - t < host.boot_timeout + 1.0  # both waits count from opening; slack for a busy machine
         # both ports were released: they open exclusively again
         for path in (vr.motor_port, vr.camera_port):
             serial.serial_for_url(path, exclusive=True).close()
@@ -98,25 +106,28 @@ def test_ports_are_exclusive_while_the_plant_holds_them() -> None:
     from tripedal.hardware import HardwareError, MotorBoard
 
     with virtual() as vr, HardwarePlant(vr.motor_port, vr.camera_port, HOST):
-        with pytest.raises(HardwareError, match="cannot open the motor board port .* no other program"):
+        with pytest.raises(HardwareError, match=r"cannot open the motor board port .* no other program"):
             MotorBoard(vr.motor_port, HOST)
 
 
 def test_ready_line_never_arriving_ends_with_a_clear_message(tmp_path: Path) -> None:
+    host = dataclasses.replace(HOST, ready_margin=0.5)
     with (
         virtual(VirtualFaults(ready_lost_at=2)) as vr,
         RunLog(tmp_path / "run.csv") as log,
-        HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant,
+        HardwarePlant(vr.motor_port, vr.camera_port, host, log=log) as plant,
     ):
         plant.execute(GAIT)
         t = time.monotonic()
-        with pytest.raises(ReadyTimeout, match="no ready line .* command 2"):
+        with pytest.raises(ReadyTimeout, match=r"no ready line .* command 2"):
             plant.execute(GAIT)
-        assert time.monotonic() - t < HOST.command_duration / SPEED + HOST.ready_margin + 0.3
+        assert time.monotonic() - t < host.command_wall_duration + host.ready_margin + 1.0  # slack for a busy machine
         logged = rows(tmp_path / "run.csv")  # before the log is closed
     kinds = [r["kind"] for r in logged]
     assert kinds.count("command") == 2 and kinds.count("ready") == 1
     assert any(r["kind"] == "sample" and r["command"] == "2" for r in logged)  # measured while it hung
+    assert [(r["command"], r["acknowledged"], r["completed"]) for r in logged if r["kind"] == "outcome"] == [("1", "1", "1"), ("2", "0", "0")]
+    assert "not settled: ReadyTimeout" in [r for r in logged if r["kind"] == "outcome"][-1]["message"]
 
 
 def test_bad_frames_are_rejected_or_repaired_and_the_run_carries_on(tmp_path: Path) -> None:
@@ -131,12 +142,13 @@ def test_bad_frames_are_rejected_or_repaired_and_the_run_carries_on(tmp_path: Pa
         RunLog(tmp_path / "run.csv") as log,
         HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant,
     ):
-        for _ in range(12):  # until every kind of bad frame has come by (the frame count varies with CPU load)
+        c = plant.stats.camera_lines
+        for _ in range(40):  # until every kind of bad frame has come by (the frame count varies with CPU load)
             end = plant.execute(GAIT)[-1]
             true = vr.pose()
             assert math.hypot(end.x - true[0], end.y - true[1]) < 0.005  # never a wrong pose
             rejected_blocks, accepted_blocks = seen()
-            if {0, 2, 3} <= rejected_blocks and max(accepted_blocks) >= 4:
+            if {0, 2, 3} <= rejected_blocks and max(accepted_blocks) >= 4 and min(c.non_numeric, c.partial, c.blank) > 0:
                 break
         stats = plant.stats
     assert {0, 2} <= rejected_blocks  # empty frames and a missing marker
@@ -150,7 +162,7 @@ def test_camera_never_seeing_the_robot_ends_with_no_valid_pose(tmp_path: Path) -
     with (
         virtual(VirtualFaults(empty_rate=1.0)) as vr,
         RunLog(tmp_path / "run.csv") as log,
-        HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant,
+        HardwarePlant(vr.motor_port, vr.camera_port, dataclasses.replace(HOST, pose_timeout=0.5), log=log) as plant,
     ):
         with pytest.raises(NoValidPose, match="no frame showed the robot's three markers"):
             plant.execute(GAIT)
@@ -174,9 +186,11 @@ def test_port_vanishing_mid_run(port: str, tmp_path: Path) -> None:
 
 def test_motor_board_rebooting_mid_run_is_detected_and_the_run_recovers(tmp_path: Path) -> None:
     events: list[str] = []
-    # reboots are told apart from ready lines by timing: run slower so that CPU load cannot blur it
-    speed = 5.0
-    host = dataclasses.replace(HOST, speed=speed)
+    # reboots are told apart from ready lines by timing: run slower so that CPU load cannot blur
+    # it (the boot line comes 0.35 s into a 0.8 s command; up to 0.6 s is early); a reboot is
+    # known once the command's time plus ready_margin has passed without a ready line
+    speed = 2.5
+    host = dataclasses.replace(HOST, speed=speed, ready_margin=1.0)
     with (
         virtual(VirtualFaults(reboot_at=2), perfect=True, speed=speed) as vr,
         RunLog(tmp_path / "run.csv") as log,
@@ -189,4 +203,59 @@ def test_motor_board_rebooting_mid_run_is_detected_and_the_run_recovers(tmp_path
         true = vr.pose()
     assert any("rebooted during command 2" in e for e in events)
     assert end.x - after_reboot.x > 0.015 and math.hypot(end.x - true[0], end.y - true[1]) < 0.004
-    assert any("rebooted" in r["message"] for r in rows(tmp_path / "run.csv") if r["kind"] == "event")
+    logged = rows(tmp_path / "run.csv")
+    assert any("rebooted" in r["message"] for r in logged if r["kind"] == "event")
+    # the boot line acknowledged command 2, which did not run in full; the others did
+    outcomes = [(r["command"], r["sent"], r["acknowledged"], r["completed"]) for r in logged if r["kind"] == "outcome"]
+    assert outcomes == [("1", "1", "1", "1"), ("2", "1", "1", "0"), ("3", "1", "1", "1")]
+    assert vr.overruns == 0  # nothing was sent while the board was busy
+
+
+@pytest.mark.parametrize("delay", [0.0, 1.0], ids=["while-idle", "during-next-command"])
+def test_a_duplicate_ready_line_never_desyncs_host_and_board(delay: float, tmp_path: Path) -> None:
+    # the board prints command 1's ready line twice: at once (the host is still taking its last
+    # frame) or 1 s later (0.2 s of wall time at speed 5: the next command is running by then)
+    speed = 5.0
+    host = dataclasses.replace(HOST, speed=speed)
+    with (
+        virtual(VirtualFaults(duplicate_ready_at=1, duplicate_delay=delay), perfect=True, speed=speed) as vr,
+        RunLog(tmp_path / "run.csv") as log,
+        HardwarePlant(vr.motor_port, vr.camera_port, host, log=log) as plant,
+    ):
+        start = plant.observe()
+        for _ in range(3):
+            end = plant.execute(GAIT)[-1]
+        true = vr.pose()
+        stats = plant.stats
+    logged = rows(tmp_path / "run.csv")
+    assert vr.overruns == 0 and len(vr.commands) == stats.commands == 3  # never sent while the board was busy
+    assert stats.motor_reboots == 0 and stats.stray_ready == 1 and stats.completed == 3
+    stray = [r for r in logged if r["kind"] == "ready" and r["completed"] == "0"]
+    assert len(stray) == 1 and ("idle" in stray[0]["message"] or "early" in stray[0]["message"])
+    assert [(r["acknowledged"], r["completed"]) for r in logged if r["kind"] == "outcome"] == [("1", "1")] * 3
+    # three full commands of about 2 cm each, measured where the robot truly is
+    assert end.x - start.x > 0.045 and math.hypot(end.x - true[0], end.y - true[1]) < 0.004
+
+
+def test_an_echoing_board_is_named_as_such(tmp_path: Path) -> None:
+    with (
+        virtual(VirtualFaults(echo=True)) as vr,
+        RunLog(tmp_path / "run.csv") as log,
+        HardwarePlant(vr.motor_port, vr.camera_port, HOST, log=log) as plant,
+    ):
+        with pytest.raises(EchoingBoard, match=r"echoes what it is sent: it printed b'<Z\\x1e0\\r'"):
+            plant.execute(GAIT)
+        logged = rows(tmp_path / "run.csv")
+    assert logged[-1]["kind"] == "outcome" and logged[-1]["message"].startswith("not settled: EchoingBoard")
+
+
+def test_debug_logging_shows_every_line_in_and_out(caplog: pytest.LogCaptureFixture) -> None:
+    caplog.set_level(logging.DEBUG, logger="tripedal.hardware")
+    with virtual() as vr, HardwarePlant(vr.motor_port, vr.camera_port, HOST) as plant:
+        plant.execute(GAIT)
+    motor = [r.getMessage() for r in caplog.records if r.name == "tripedal.hardware.motor"]
+    camera = [r.getMessage() for r in caplog.records if r.name == "tripedal.hardware.camera"]
+    assert motor[0].startswith("motor board in  t=")  # the boot line comes first
+    assert sum("in  t=" in m and m.endswith("b'0\\r\\n'") for m in motor) == 2  # boot and ready lines
+    assert sum("out t=" in m and m.endswith("b'<Z\\x1e'") for m in motor) == 1  # the command bytes 60, 90, 30
+    assert any("out t=" in m and m.endswith("b'0'") for m in camera) and any(m.startswith("camera board in  t=") for m in camera)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import typing
 from collections.abc import Sequence
@@ -71,7 +72,7 @@ def add_solver_arguments(p: argparse.ArgumentParser) -> None:
         "--method",
         choices=METHODS,
         default=d.method,
-        help="auto (rk45, switching to rodas5p when stiff), rk45 (the paper's ode45) or rodas5p (default %(default)s)",
+        help="auto (bdf when the friction law is stiff, else rk45 switching to bdf when stiff), rk45 (the paper's ode45), rodas5p or bdf (default %(default)s)",
     )
     g.add_argument("--rtol", type=positive_float, default=d.rtol, help="relative tolerance [-] (default %(default)s)")
     g.add_argument("--atol", type=positive_float, default=d.atol, help="absolute tolerance [state units] (default %(default)s)")
@@ -273,103 +274,248 @@ def parse_waypoints(text: str) -> list[tuple[float, float]]:
     return points
 
 
-def cmd_run(a: argparse.Namespace) -> int:
-    import time
+#: ``tripedal run`` options that set a HardwareSettings field, by field name.
+_RUN_SETTINGS = {"limit_deg": "--limit-deg", "boot_timeout": "--boot-timeout", "frame_gap": "--frame-gap", "speed": "--speed"}
 
-    from .control import CommandRecord, Controller, follow_path
-    from .hardware import HardwareError, HardwarePlant, HardwareSettings, RunLog
+
+def _run_logging(verbosity: int) -> Optional[logging.Handler]:
+    """``-v``: the drivers' events and warnings on stderr; ``-vv``: also every line in and out."""
+    if verbosity <= 0:
+        return None
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(asctime)s.%(msecs)03d %(name)s %(levelname)s: %(message)s", datefmt="%H:%M:%S"))
+    root = logging.getLogger("tripedal")
+    root.addHandler(handler)
+    root.setLevel(logging.DEBUG if verbosity >= 2 else logging.INFO)
+    return handler
+
+
+def cmd_run(a: argparse.Namespace) -> int:
+    import math
+
+    from .control import Controller
+    from .exceptions import DataFileError
+    from .hardware import HardwareSettings, RunLog
     from .paths import path_from_spec, polyline
+
+    # every argument is checked before a port is opened: opening resets both boards
+    if a.max_commands < 1:
+        raise InvalidParameterError.of("--max-commands", a.max_commands, "an integer >= 1")
+    if not (math.isfinite(a.reach_radius) and a.reach_radius > 0):
+        raise InvalidParameterError.of("--reach-radius", a.reach_radius, "a finite number > 0 [m]")
+    try:
+        settings = HardwareSettings(limit_deg=a.limit_deg, boot_timeout=a.boot_timeout, frame_gap=a.frame_gap, speed=a.speed)
+    except InvalidParameterError as e:
+        option = _RUN_SETTINGS.get(e.name.split(".")[-1], e.name)
+        raise InvalidParameterError.of(option, a.__dict__.get(option[2:].replace("-", "_"), e.value), e.allowed) from None
+    if not (math.isfinite(a.map_tolerance_deg) and 0 < a.map_tolerance_deg < 60):
+        raise InvalidParameterError.of("--map-tolerance-deg", a.map_tolerance_deg, "a finite number in (0, 60) [deg]")
+    select = None
+    if a.map:
+        from .control import map_selector
+        from .gait_map import GaitMap
+
+        try:
+            # a measured map never passes exactly through 0 and 60 deg: directions beyond its
+            # ends saturate at its first and last alpha
+            select = map_selector(GaitMap.load(a.map), tolerance_deg=a.map_tolerance_deg)
+        except DataFileError as e:
+            print(f"tripedal run: error: --map {e}", file=sys.stderr)
+            return 2
+    controller = Controller.pi(select=select) if a.controller == "pi" else Controller.basic(select=select)
+    controller.check_directions()
+    absolute = polyline(a.waypoints, name="waypoints") if a.waypoints else None
+    relative = None if absolute is not None else path_from_spec(a.path)
+    try:
+        log = RunLog(a.log, overwrite=a.overwrite, defer=True)  # created once both ports are locked
+    except DataFileError as e:
+        print(f"tripedal run: error: --log {e}", file=sys.stderr)
+        return 2
+    handler = _run_logging(a.verbose)
+    try:
+        return _drive(a, settings, controller, absolute, relative, log)
+    finally:
+        log.close()
+        if handler is not None:
+            logging.getLogger("tripedal").removeHandler(handler)
+
+
+def _drive(a: argparse.Namespace, settings: Any, controller: Any, absolute: Any, relative: Any, log: Any) -> int:
+    """The part of ``tripedal run`` that holds the ports."""
+    from .control import CommandRecord, follow_path
+    from .exceptions import DataFileError
+    from .hardware import HardwareError, HardwarePlant
+    from .hardware.live import LiveView
     from .plant import CameraSample
 
-    if a.max_commands < 1:
-        raise InvalidParameterError(f"--max-commands {a.max_commands}: allowed is an integer >= 1")
-    settings = HardwareSettings(limit_deg=a.limit_deg, boot_timeout=a.boot_timeout, frame_gap=a.frame_gap, speed=a.speed)
-    controller = Controller.pi() if a.controller == "pi" else Controller.basic()
-    controller.check_directions()  # gait selection problems surface before the ports open
-    relative = None if a.waypoints else path_from_spec(a.path)
-    log_path = Path(a.log) if a.log else Path(f"tripedal-run-{time.strftime('%Y%m%d-%H%M%S')}.csv")
-    with RunLog(log_path) as log:
-        print(f"logging every sample and command to {log_path}", flush=True)
+    try:
+        plant = HardwarePlant(a.motor_port, a.camera_port, settings, log=log, on_event=lambda m: print(m, flush=True))
+    except (HardwareError, DataFileError) as e:
+        print(f"tripedal run: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("tripedal run: interrupted while the boards booted; ports closed", file=sys.stderr)
+        return 130
+    print(f"logging every sample and command to {log.path}", flush=True)
+    live: Optional[LiveView] = None
+    try:
         try:
-            plant = HardwarePlant(a.motor_port, a.camera_port, settings, log=log, on_event=lambda m: print(m, flush=True))
+            start = plant.observe()
         except HardwareError as e:
+            log.write("event", t_s=plant.now(), message=f"error: {e}")
             print(f"tripedal run: {e}", file=sys.stderr)
             return 1
         except KeyboardInterrupt:
-            print("tripedal run: interrupted while the boards booted; ports closed", file=sys.stderr)
+            log.write("event", t_s=plant.now(), message="interrupted by the user before the first command")
             return 130
-        try:
-            try:
-                start = plant.observe()
-            except HardwareError as e:
-                log.write("event", t_s=plant.now(), message=f"error: {e}")
-                print(f"tripedal run: {e}", file=sys.stderr)
-                return 1
-            except KeyboardInterrupt:
-                log.write("event", t_s=plant.now(), message="interrupted by the user before the first command")
-                return 130
-            path = polyline(a.waypoints, name="waypoints") if relative is None else relative.translated((start.x, start.y))
+        path = absolute if absolute is not None else relative.translated((start.x, start.y))
+        print(
+            f"start at x = {start.x:.4f} m, y = {start.y:.4f} m, xi = {np.degrees(start.xi):.1f} deg; {path.name}: {len(path.targets)} targets",
+            flush=True,
+        )
+        for i, (tx, ty) in enumerate(path.targets):
+            log.write("target", target=i + 1, target_x_m=float(tx), target_y_m=float(ty))
+        reached = [0]
+        if a.live:
+            assert log.path is not None
+            live = LiveView(path.targets, log.path.with_suffix(".live.png"), marker_radius=settings.marker_side / np.sqrt(3.0))
+            print(f"live view: a window, or without a display {live.png} rewritten every second", flush=True)
+
+        def on_sample(sample: CameraSample) -> None:
+            if live is not None:
+                live.sample(sample.t, sample.x, sample.y, sample.xi)
+            # the loop's own reach test, repeated here to log and print each target as it is reached
+            while reached[0] < len(path.targets) and np.hypot(*(path.targets[reached[0]] - (sample.x, sample.y))) <= a.reach_radius:
+                reached[0] += 1
+                log.write("event", t_s=sample.t, target=reached[0], message=f"reached target {reached[0]}")
+                print(f"reached target {reached[0]} of {len(path.targets)} at t = {sample.t:.1f} s", flush=True)
+
+        def on_command(c: CommandRecord) -> None:
+            s = c.step
+            if live is not None:
+                live.command(c.index + 1, s.amplitudes_deg, plant.stats.rejected)
+            log.write(
+                "control",
+                t_s=c.t,
+                command=c.index + 1,
+                x_m=c.x,
+                y_m=c.y,
+                xi_rad=c.xi,
+                target=c.target_index + 1,
+                target_x_m=c.target[0],
+                target_y_m=c.target[1],
+                error_m=s.error_m,
+                a1_deg=s.amplitudes_deg[0],
+                a2_deg=s.amplitudes_deg[1],
+                a3_deg=s.amplitudes_deg[2],
+                message=f"theta_D {s.theta_d_deg:.1f} deg, correction {s.correction_deg:.1f} deg, theta_PI {s.theta_pi_deg:.1f} deg",
+            )
+            distance = float(np.hypot(c.target[0] - c.x, c.target[1] - c.y))
             print(
-                f"start at x = {start.x:.4f} m, y = {start.y:.4f} m, xi = {np.degrees(start.xi):.1f} deg; {path.name}: {len(path.targets)} targets",
+                f"command {c.index + 1:>3}: t = {c.t:6.1f} s, target {c.target_index + 1} at {100 * distance:5.1f} cm, "
+                f"e = {100 * s.error_m:+5.2f} cm, a = ({', '.join(f'{v:+.0f}' for v in s.amplitudes_deg)}) deg",
                 flush=True,
             )
-            for i, (tx, ty) in enumerate(path.targets):
-                log.write("target", target=i + 1, target_x_m=float(tx), target_y_m=float(ty))
-            reached = [0]
 
-            def on_sample(sample: CameraSample) -> None:
-                # the loop's own reach test, repeated here to log and print each target as it is reached
-                while reached[0] < len(path.targets) and np.hypot(*(path.targets[reached[0]] - (sample.x, sample.y))) <= a.reach_radius:
-                    reached[0] += 1
-                    log.write("event", t_s=sample.t, target=reached[0], message=f"reached target {reached[0]}")
-                    print(f"reached target {reached[0]} of {len(path.targets)} at t = {sample.t:.1f} s", flush=True)
-
-            def on_command(c: CommandRecord) -> None:
-                s = c.step
-                log.write(
-                    "control",
-                    t_s=c.t,
-                    command=c.index + 1,
-                    x_m=c.x,
-                    y_m=c.y,
-                    xi_rad=c.xi,
-                    target=c.target_index + 1,
-                    target_x_m=c.target[0],
-                    target_y_m=c.target[1],
-                    error_m=s.error_m,
-                    a1_deg=s.amplitudes_deg[0],
-                    a2_deg=s.amplitudes_deg[1],
-                    a3_deg=s.amplitudes_deg[2],
-                    message=f"theta_D {s.theta_d_deg:.1f} deg, correction {s.correction_deg:.1f} deg, theta_PI {s.theta_pi_deg:.1f} deg",
-                )
-                distance = float(np.hypot(c.target[0] - c.x, c.target[1] - c.y))
-                print(
-                    f"command {c.index + 1:>3}: t = {c.t:6.1f} s, target {c.target_index + 1} at {100 * distance:5.1f} cm, "
-                    f"e = {100 * s.error_m:+5.2f} cm, a = ({', '.join(f'{v:+.0f}' for v in s.amplitudes_deg)}) deg",
-                    flush=True,
-                )
-
-            result = follow_path(
-                plant, path, controller, max_commands=a.max_commands, reach_radius=a.reach_radius, on_command=on_command, on_sample=on_sample
-            )
-            st = plant.stats
-            log.write(
-                "event",
-                t_s=plant.now(),
-                message=f"counters: {st.commands} commands, {st.frames} frames ({st.rejected} rejected), {st.motor_reboots} motor reboots, "
-                f"motor lines {st.motor_lines.as_dict()}, camera lines {st.camera_lines.as_dict()}",
-            )
-            log.write("event", t_s=plant.now(), message=f"{result.status}: {result.message}")
-        finally:
-            plant.close()  # stops sending; both ports closed (a command already sent finishes on the board)
+        result = follow_path(
+            plant, path, controller, max_commands=a.max_commands, reach_radius=a.reach_radius, on_command=on_command, on_sample=on_sample
+        )
+        st = plant.stats
+        log.write(
+            "event",
+            t_s=plant.now(),
+            message=f"counters: {st.commands} commands ({st.completed} completed), {st.frames} frames ({st.rejected} rejected, {st.capped} capped), "
+            f"{st.motor_reboots} motor reboots, {st.stray_ready} stray ready lines, "
+            f"motor lines {st.motor_lines.as_dict()}, camera lines {st.camera_lines.as_dict()}",
+        )
+        log.write("event", t_s=plant.now(), message=f"{result.status}: {result.message}")
+    finally:
+        plant.close()  # stops sending; both ports closed (a command already sent finishes on the board)
+        if live is not None:
+            live.close()
     print(
         f"{result.status}: {result.message}; {result.n_commands} commands, {len(result.samples)} samples, "
-        f"{plant.stats.rejected} of {plant.stats.frames} frames rejected, mean path error {100 * result.mean_error_m:.2f} cm; log {log_path}",
+        f"{plant.stats.rejected} of {plant.stats.frames} frames rejected, mean path error {100 * result.mean_error_m:.2f} cm; log {log.path}",
         file=sys.stdout if result.completed else sys.stderr,
     )
     if result.completed:
         return 0
     return 130 if result.status == "interrupted" else 1
+
+
+def cmd_calibrate(a: argparse.Namespace) -> int:
+    import math
+    import time
+
+    from .exceptions import DataFileError, PlantError
+    from .hardware import HardwareError, HardwarePlant, HardwareSettings, RunLog
+    from .hardware.calibrate import CalibrationSettings, calibrate, plot_calibration
+
+    # every argument is checked before a port is opened: opening resets both boards
+    try:
+        settings = HardwareSettings(boot_timeout=a.boot_timeout, frame_gap=a.frame_gap, speed=a.speed)
+    except InvalidParameterError as e:
+        option = _RUN_SETTINGS.get(e.name.split(".")[-1], e.name)
+        raise InvalidParameterError.of(option, a.__dict__.get(option[2:].replace("-", "_"), e.value), e.allowed) from None
+    if not a.alphas or not all(math.isfinite(v) and 0 <= v <= settings.limit_deg for v in a.alphas):
+        raise InvalidParameterError.of("--alphas", a.alphas, f"angles in [0, {settings.limit_deg:g}] deg")
+    try:
+        cal_settings = CalibrationSettings(alphas_deg=tuple(a.alphas), commands_per_alpha=a.commands_per_alpha)
+    except InvalidParameterError as e:
+        raise InvalidParameterError.of("--" + e.name.replace("_deg", "").replace("_", "-"), e.value, e.allowed) from None
+    out = Path(a.out) if a.out else Path(time.strftime("tripedal-map-%Y%m%d-%H%M%S.npz"))
+    for option, path in (("--out", out), ("--plot", Path(a.plot) if a.plot else None)):
+        if path is None:
+            continue
+        if path.exists() and not a.overwrite:
+            print(f"tripedal calibrate: error: {option} {path}: exists already (pass --overwrite to replace it)", file=sys.stderr)
+            return 2
+        if not path.parent.is_dir():
+            print(f"tripedal calibrate: error: {option} {path}: its directory does not exist", file=sys.stderr)
+            return 2
+    try:
+        log = RunLog(a.log, overwrite=a.overwrite, defer=True)
+    except DataFileError as e:
+        print(f"tripedal calibrate: error: --log {e}", file=sys.stderr)
+        return 2
+    handler = _run_logging(a.verbose)
+    try:
+        try:
+            plant = HardwarePlant(a.motor_port, a.camera_port, settings, log=log, on_event=lambda m: print(m, flush=True))
+        except (HardwareError, DataFileError) as e:
+            print(f"tripedal calibrate: {e}", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            print("tripedal calibrate: interrupted while the boards booted; ports closed", file=sys.stderr)
+            return 130
+        print(f"logging every sample and command to {log.path}", flush=True)
+        try:
+            cal = calibrate(plant, cal_settings, on_event=lambda m: print(m, flush=True))
+            log.write("event", t_s=plant.now(), message=f"calibration {cal.message}; {cal.commands} commands in {cal.duration_s:.1f} s")
+        except PlantError as e:  # a fault before the first measurement
+            log.write("event", t_s=plant.now(), message=f"error: {e}")
+            print(f"tripedal calibrate: {e}", file=sys.stderr)
+            return 1
+        finally:
+            plant.close()
+    finally:
+        log.close()
+        if handler is not None:
+            logging.getLogger("tripedal").removeHandler(handler)
+    if cal.gait_map is None:
+        print(f"tripedal calibrate: {cal.message}; {cal.commands} commands; no map written", file=sys.stderr)
+        return 1
+    print(f"{'alpha [deg]':>11} {'theta [deg]':>11} {'spread':>7} {'step [cm]':>9}")
+    for i, alpha in enumerate(cal.alphas_deg):
+        print(f"{alpha:11.1f} {cal.gait_map.theta_avg_deg[i]:11.2f} {cal.spread_deg[i]:7.2f} {100 * np.nanmean(cal.step_m[i]):9.2f}")
+    if cal.friction is not None:
+        f = cal.friction
+        bound = " (at the edge of the simulated mus)" if f.at_bound else ""
+        print(f"mu = {f.mu:.3f} +- {f.mu_std:.3f} against simulated maps{bound}; residual {f.residual_rms_deg:.2f} deg")
+    print(f"wrote {cal.gait_map.save(out)} ({cal.commands} commands, {cal.duration_s:.0f} s)")
+    if a.plot:
+        print(f"wrote {plot_calibration(cal, a.plot)}")
+    return 0
 
 
 def parse_fault(text: str) -> tuple[str, str]:
@@ -451,11 +597,16 @@ def cmd_virtual_robot(a: argparse.Namespace) -> int:
 
 
 def cmd_plot_run(a: argparse.Namespace) -> int:
+    from .exceptions import DataFileError
     from .hardware import plot_run, read_run_log
 
     animation = _animation(a)
     out = Path(a.out) if a.out else Path(a.log).with_suffix(".png")
-    print(f"wrote {plot_run(a.log, out)}")
+    try:
+        print(f"wrote {plot_run(a.log, out)}")
+    except DataFileError as e:
+        print(f"tripedal plot-run: error: {e}", file=sys.stderr)
+        return 2
     if animation is not None:
         from .drawing import animate_poses
 
@@ -609,10 +760,26 @@ def build_parser() -> argparse.ArgumentParser:
         default="pi",
         help="pi: the paper's PI (15 deg/cm, 1 deg/(cm s)); basic: position update only (default pi)",
     )
+    p.add_argument("--map", help="gait map .npz to select gaits with, e.g. from tripedal calibrate (default: the shipped simulated map)")
+    p.add_argument(
+        "--map-tolerance-deg",
+        type=float,
+        default=10.0,
+        help="how far a --map's directions at its first and last alpha may be from 0 and 60 deg [deg] (default 10)",
+    )
     p.add_argument("--max-commands", type=int, default=100, help="most commands (each 2 actuation cycles) before giving up (default 100)")
     p.add_argument("--max-cycles", dest="max_commands", type=int, default=argparse.SUPPRESS, help=argparse.SUPPRESS)  # the old name
     p.add_argument("--reach-radius", type=float, default=0.015, help="a target is reached within this distance [m] (default 0.015)")
-    p.add_argument("--log", help="CSV log, one row per sample, command and event, flushed per row (default tripedal-run-DATE-TIME.csv)")
+    p.add_argument(
+        "--log", help="CSV log, one row per sample, command and event, flushed per row; never overwritten (default tripedal-run-DATE-TIME[-N].csv)"
+    )
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --log file (it is replaced only once both ports are locked)")
+    p.add_argument(
+        "--live",
+        action="store_true",
+        help="show the run as it happens: a matplotlib window, or without a display LOG.live.png rewritten every second",
+    )
+    p.add_argument("-v", "--verbose", action="count", default=0, help="-v: driver events and warnings on stderr; -vv: also every line in and out")
     p.add_argument("--limit-deg", type=float, default=30.0, help="amplitudes are clamped to +-this [deg] (default 30)")
     p.add_argument("--boot-timeout", type=float, default=5.0, help="longest wait for each board's boot line after opening [s] (default 5)")
     p.add_argument("--frame-gap", type=float, default=0.05, help="silence that ends a camera frame [s] (default 0.05)")
@@ -620,6 +787,23 @@ def build_parser() -> argparse.ArgumentParser:
         "--speed", type=float, default=1.0, help="the boards run this many times faster than real time (only a virtual robot does; default 1)"
     )
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("calibrate", help="measure the gait map on the robot itself (direction per alpha) and write it for run --map")
+    p.add_argument("--motor-port", required=True, help="motor board: device path or pyserial URL")
+    p.add_argument("--camera-port", required=True, help="camera board: device path or pyserial URL")
+    p.add_argument(
+        "--alphas", type=parse_alphas, default=parse_alphas("0:30:5"), help="alphas to measure [deg], start:stop:step or a list (default 0:30:5)"
+    )
+    p.add_argument("--commands-per-alpha", type=int, default=3, help="measurements per alpha, spread over the three limbs (default 3)")
+    p.add_argument("--out", help="the measured map (.npz, default tripedal-map-DATE-TIME.npz); never overwritten without --overwrite")
+    p.add_argument("--plot", help="PNG of the measured directions against the shipped map")
+    p.add_argument("--log", help="CSV run log (default tripedal-run-DATE-TIME[-N].csv)")
+    p.add_argument("--overwrite", action="store_true", help="replace existing --out, --plot and --log files")
+    p.add_argument("--boot-timeout", type=float, default=5.0, help="longest wait for each board's boot line after opening [s] (default 5)")
+    p.add_argument("--frame-gap", type=float, default=0.05, help="silence that ends a camera frame [s] (default 0.05)")
+    p.add_argument("--speed", type=float, default=1.0, help="the boards run this many times faster than real time (virtual robot only; default 1)")
+    p.add_argument("-v", "--verbose", action="count", default=0, help="-v: driver events and warnings on stderr; -vv: also every line in and out")
+    p.set_defaults(func=cmd_calibrate)
 
     p = sub.add_parser("virtual-robot", help="emulate both boards on two pseudo-terminals, backed by the simulator, until Ctrl-C")
     p.add_argument("--speed", type=float, default=1.0, help="times faster than real time (default 1)")
@@ -640,7 +824,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=[],
         metavar="NAME=VALUE",
         help="inject a fault (repeatable): motor_silent, camera_silent, ready_lost_at, reboot_at, vanish_at, vanish_port, "
-        "empty_rate, garbage_rate, jump_rate",
+        "duplicate_ready_at, duplicate_delay, echo, empty_rate, garbage_rate, jump_rate",
     )
     p.set_defaults(func=cmd_virtual_robot)
 

@@ -16,6 +16,7 @@ from typing import Any, Optional
 
 __all__ = [
     "BoardNotAnswering",
+    "EchoingBoard",
     "DataFileError",
     "GaitMapBuildError",
     "HardwareError",
@@ -124,3 +125,7 @@ class PortLost(HardwareError):
 
 class NoValidPose(HardwareError):
     """The camera delivered no frame consistent with the robot's markers within ``pose_timeout``."""
+
+
+class EchoingBoard(HardwareError):
+    """The motor board sent the command bytes back: it echoes its input instead of running the motor firmware."""
