@@ -13,9 +13,9 @@ import pytest
 
 from tripedal import Robot, cli, default_gait_map
 from tripedal.gait_map import GaitMap
-from tripedal.gaits import select_amplitudes
 from tripedal.hardware import HardwarePlant, HardwareSettings, quantise_amplitudes, read_run_log
 from tripedal.hardware.calibrate import CalibrationSettings, calibrate
+from tripedal.selection import select_amplitudes
 from tripedal.virtual_robot import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")

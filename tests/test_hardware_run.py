@@ -155,7 +155,10 @@ def test_a_second_run_with_the_same_log_leaves_the_first_log_intact(tmp_path: Pa
 )
 def test_bad_arguments_exit_2_before_a_port_is_opened(bad: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     with VirtualRobot(VirtualRobotSettings(speed=SPEED)) as vr:
-        rc = cli.main(run_args(vr, tmp_path / "run.csv", *bad))
+        try:
+            rc = cli.main(run_args(vr, tmp_path / "run.csv", *bad))
+        except SystemExit as e:  # refused by the option's argparse type
+            rc = e.code
         time.sleep(0.02)  # a board sees an open within milliseconds
         assert vr.boots == 0 and vr.frames == 0  # no board was reset
     assert rc == 2

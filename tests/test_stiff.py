@@ -75,12 +75,16 @@ def test_counters_reflect_the_method() -> None:
     assert rodas.nfev == 1 + 7 * (rodas.naccept + rodas.nreject)
 
 
-def test_auto_stays_explicit_when_not_stiff_and_switches_when_stiff() -> None:
+def test_auto_picks_the_method_by_the_stiffness_of_the_friction_law() -> None:
     # eps = 0.2 m/s: friction is nearly viscous and slow, nothing to gain from an implicit method.
     soft = run("auto", eps=0.2, cycles=1)
-    assert soft.njev == 0 and "switched" not in soft.message
+    assert soft.njev == 0 and "switched" not in soft.message and "throughout" not in soft.message
+    # eps = 1e-3 m/s: mu g / eps = 8e3 1/s, starts explicit; Hairer's test finds it stiff.
+    middle = run("auto", eps=1e-3, cycles=1)
+    assert middle.njev > 0 and "switched from rk45 to bdf" in middle.message
+    # eps = 1e-5 m/s: an explicit method would be held at its stability limit throughout.
     stiff = run("auto", eps=1e-5, cycles=1)
-    assert stiff.njev > 0 and "switched from rk45 to bdf" in stiff.message
+    assert stiff.njev > 0 and "bdf throughout" in stiff.message
     # Auto's answer is the same trajectory as the implicit methods', to their tolerance.
     assert np.abs(stiff.state[:, :2] - run("rodas5p", eps=1e-5, cycles=1).state[:, :2]).max() < 1e-7
 

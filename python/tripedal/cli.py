@@ -72,7 +72,8 @@ def add_solver_arguments(p: argparse.ArgumentParser) -> None:
         "--method",
         choices=METHODS,
         default=d.method,
-        help="auto (bdf when the friction law is stiff, else rk45 switching to bdf when stiff), rk45 (the paper's ode45), rodas5p or bdf (default %(default)s)",
+        help="auto (bdf when the friction law is stiff, else rk45 switching to bdf when stiff), rk45 (the paper's ode45), "
+        "rodas5p or bdf (default %(default)s)",
     )
     g.add_argument("--rtol", type=positive_float, default=d.rtol, help="relative tolerance [-] (default %(default)s)")
     g.add_argument("--atol", type=positive_float, default=d.atol, help="absolute tolerance [state units] (default %(default)s)")

@@ -16,8 +16,8 @@ from typing import Any, Optional
 
 __all__ = [
     "BoardNotAnswering",
-    "EchoingBoard",
     "DataFileError",
+    "EchoingBoard",
     "GaitMapBuildError",
     "HardwareError",
     "IntegrationError",

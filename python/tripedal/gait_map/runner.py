@@ -184,10 +184,12 @@ def cycle_measures(states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return theta, step, turn
 
 
-def circular_mean_deg(theta_deg: np.ndarray, axis: int = -1) -> np.ndarray:
-    """Circular mean [deg] of angles ``theta_deg`` [deg] along ``axis``, in (-180, 180]."""
+def circular_mean_deg(theta_deg: np.ndarray, axis: int = -1, ignore_nan: bool = False) -> np.ndarray:
+    """Circular mean [deg] of angles ``theta_deg`` [deg] along ``axis``, in (-180, 180];
+    ``ignore_nan`` leaves NaN entries (missing measurements) out."""
     rad = np.radians(theta_deg)
-    out: np.ndarray = np.degrees(np.arctan2(np.mean(np.sin(rad), axis=axis), np.mean(np.cos(rad), axis=axis)))
+    mean = np.nanmean if ignore_nan else np.mean
+    out: np.ndarray = np.degrees(np.arctan2(mean(np.sin(rad), axis=axis), mean(np.cos(rad), axis=axis)))
     return out
 
 

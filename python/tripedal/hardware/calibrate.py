@@ -22,8 +22,10 @@ import numpy as np
 
 from ..exceptions import InvalidParameterError, PlantError
 from ..gait_map import FrictionEstimate, GaitMap, default_gait_map, estimate_mu
-from ..gaits import omnidirectional, select_amplitudes
+from ..gait_map.runner import circular_mean_deg
+from ..gaits import omnidirectional
 from ..model import Gait, Robot, simulate
+from ..selection import select_amplitudes
 from .plant import HardwarePlant
 
 __all__ = ["Calibration", "CalibrationSettings", "calibrate", "plot_calibration", "simulated_directions"]
@@ -96,11 +98,6 @@ class Calibration:
 
 def _wrap180(deg: float) -> float:
     return (deg + 180.0) % 360.0 - 180.0
-
-
-def _circular_mean_deg(values: np.ndarray, axis: int = -1) -> np.ndarray:
-    rad = np.radians(values)
-    return np.asarray(np.degrees(np.arctan2(np.nanmean(np.sin(rad), axis=axis), np.nanmean(np.cos(rad), axis=axis))))
 
 
 def _command(alpha_deg: float, limb: int, amplitude_deg: float) -> tuple[float, float, float]:
@@ -219,7 +216,7 @@ def calibrate(
                 theta[i, j] = _wrap180(math.degrees(math.atan2(dy, dx) - before[2]) - 120.0 * (limb - 1))
                 turn[i, j] = _wrap180(math.degrees(pose[2] - before[2]))
             say(
-                f"alpha {alpha:g} deg: theta {float(_circular_mean_deg(theta[i])):.1f} deg "
+                f"alpha {alpha:g} deg: theta {float(circular_mean_deg(theta[i], ignore_nan=True)):.1f} deg "
                 f"(spread {float(np.nanstd(theta[i])):.1f} deg), step {100 * float(np.nanmean(step[i])):.2f} cm per command"
             )
         completed = True
@@ -230,7 +227,7 @@ def calibrate(
     duration = plant.now() - t_start
     if not completed:
         return Calibration(alphas, theta, step, turn, limbs, None, None, False, message, commands, duration)
-    theta_mean = _circular_mean_deg(theta, axis=1)
+    theta_mean = circular_mean_deg(theta, axis=1, ignore_nan=True)
     base = robot if robot is not None else Robot(friction_eps=1e-3)
     friction: Optional[FrictionEstimate] = None
     cycles = hs.cycles_per_command
@@ -246,6 +243,7 @@ def calibrate(
             step_length_m=np.zeros(shape),
             heading_change_deg=np.zeros(shape),
             nfev=np.zeros((m, n), dtype=np.int64),
+            cycles_simulated=np.full((m, n), cycles, dtype=np.int64),
             robot=base,
             n_cycles=cycles,
             transient_cycles=0,
@@ -265,6 +263,7 @@ def calibrate(
         step_length_m=(step / cycles).reshape(1, n, k),
         heading_change_deg=(turn / cycles).reshape(1, n, k),
         nfev=np.zeros((1, n), dtype=np.int64),
+        cycles_simulated=np.full((1, n), cycles, dtype=np.int64),
         robot=base.replace(mu=mu),
         n_cycles=cycles,
         transient_cycles=0,
@@ -285,7 +284,7 @@ def plot_calibration(cal: Calibration, out: str, reference: Optional[GaitMap] = 
         mask = cal.limbs == limb
         xs = np.broadcast_to(cal.alphas_deg[:, None], cal.limbs.shape)[mask]
         ax.plot(xs + 0.3 * (limb - 2), cal.theta_deg[mask], ".", ms=5, alpha=0.6, label=f"measured, alpha on limb {limb}")
-    mean = _circular_mean_deg(cal.theta_deg, axis=1)
+    mean = circular_mean_deg(cal.theta_deg, axis=1, ignore_nan=True)
     ax.errorbar(cal.alphas_deg, mean, yerr=cal.spread_deg, fmt="o-", color="C3", lw=1.8, capsize=3, label="calibrated map (mean, spread)")
     ax.plot(ref.alphas_deg, ref.theta_avg_deg, "--", color="0.4", label="shipped default map")
     ax.set_xlabel("alpha [deg]")
