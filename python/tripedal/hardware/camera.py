@@ -9,9 +9,9 @@ from dataclasses import dataclass
 from typing import Optional
 
 from ..exceptions import BoardNotAnswering, HardwareError
-from .clock import Clock, Deadline, WallClock
+from .clock import Clock, Deadline
 from .settings import HardwareSettings
-from .transport import Line, LineReader, open_port, parse_int, wait_for_input
+from .transport import Line, connect, parse_int, wait_for_input
 
 __all__ = ["Block", "CameraBoard", "Frame"]
 
@@ -52,12 +52,8 @@ class CameraBoard:
         clock: Optional[Clock] = None,
         bell: Optional[threading.Condition] = None,
     ) -> None:
-        self.settings = settings if settings is not None else HardwareSettings()
-        self.clock: Clock = clock if clock is not None else WallClock()
-        port, errors = open_port("camera board", url, self.settings)
-        #: When the port was opened (and the board reset) [s, host clock].
-        self.opened_at = self.clock.now()
-        self.reader = LineReader("camera board", url, port, errors, self.clock, bell, logger)
+        #: ``opened_at``: when the port was opened (and the board reset) [s, host clock].
+        self.settings, self.clock, self.opened_at, self.reader = connect("camera board", url, settings, clock, bell, logger)
         self.calibration_px: Optional[int] = None
         #: Times the board printed its boot line again mid-run.
         self.reboots = 0

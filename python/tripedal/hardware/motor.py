@@ -9,9 +9,9 @@ from collections.abc import Sequence
 from typing import Optional
 
 from ..exceptions import BoardNotAnswering, EchoingBoard, HardwareError, InvalidParameterError
-from .clock import Clock, Deadline, WallClock
+from .clock import Clock, Deadline
 from .settings import HardwareSettings
-from .transport import Line, LineReader, open_port
+from .transport import Line, connect
 
 __all__ = ["MotorBoard", "encode_command", "is_ready_line", "quantise_amplitudes"]
 
@@ -59,12 +59,8 @@ class MotorBoard:
         clock: Optional[Clock] = None,
         bell: Optional[threading.Condition] = None,
     ) -> None:
-        self.settings = settings if settings is not None else HardwareSettings()
-        self.clock: Clock = clock if clock is not None else WallClock()
-        port, errors = open_port("motor board", url, self.settings)
-        #: When the port was opened (and the board reset) [s, host clock].
-        self.opened_at = self.clock.now()
-        self.reader = LineReader("motor board", url, port, errors, self.clock, bell, logger)
+        #: ``opened_at``: when the port was opened (and the board reset) [s, host clock].
+        self.settings, self.clock, self.opened_at, self.reader = connect("motor board", url, settings, clock, bell, logger)
         #: The board has printed a ready line since the last command (it takes a command now).
         self.ready = False
         self._sent: Optional[bytes] = None

@@ -12,7 +12,7 @@ from dataclasses import dataclass, fields
 from typing import Any, Callable, Optional
 
 from ..exceptions import HardwareError, PortLost
-from .clock import Clock, Deadline
+from .clock import Clock, Deadline, WallClock
 from .settings import HardwareSettings
 
 __all__ = ["Line", "LineCounters", "LineReader", "open_port", "parse_int", "wait_for_input"]
@@ -250,6 +250,24 @@ class LineReader:
             self.port.close()
         except self.errors:
             pass  # already gone; nothing left to release
+
+
+def connect(
+    name: str,
+    url: str,
+    settings: Optional[HardwareSettings],
+    clock: Optional[Clock],
+    bell: Optional[threading.Condition],
+    logger: logging.Logger,
+) -> tuple[HardwareSettings, Clock, float, LineReader]:
+    """Opens board ``name``'s port (which resets the board) and starts its reader: the settings
+    and clock in use (defaults filled in), the time the port was opened [s, host clock] and
+    the reader."""
+    settings = settings if settings is not None else HardwareSettings()
+    clock = clock if clock is not None else WallClock()
+    port, errors = open_port(name, url, settings)
+    opened_at = clock.now()
+    return settings, clock, opened_at, LineReader(name, url, port, errors, clock, bell, logger)
 
 
 def wait_for_input(bell: threading.Condition, readers: Sequence[LineReader], timeout: float) -> None:
