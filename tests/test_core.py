@@ -311,3 +311,38 @@ def test_bad_events_are_refused_naming_the_input(make, name) -> None:
     with pytest.raises(tripedal.InvalidParameterError) as info:
         make()
     assert info.value.name.startswith(name)
+
+
+def test_a_first_harmonic_in_phase_is_a_larger_amplitude() -> None:
+    # Fourier terms go through the same exact kinematics: k = 1 in phase adds to the amplitude.
+    t_eval = np.linspace(0.0, 3.0, 31)
+    options = SolverOptions(rtol=1e-10, atol=1e-13)
+    with_harmonic = simulate(Robot(), Gait((10, 30, -30), harmonics=[(1, 1, 5.0, 0.0)]), 3.0, t_eval=t_eval, options=options)
+    larger = simulate(Robot(), Gait((15, 30, -30)), 3.0, t_eval=t_eval, options=options)
+    np.testing.assert_allclose(with_harmonic.state, larger.state, atol=1e-8)
+
+
+def test_harmonics_match_the_independent_reference() -> None:
+    # A third harmonic on limb 2, against the tests' SciPy model with the same waveform.
+    gait = Gait((10, 30, -30), harmonics=[(2, 3, 8.0, 30.0)])
+    ref = ReferenceModel(amplitudes_deg=(10.0, 30.0, -30.0), harmonics=((2, 3, 8.0, 30.0),))
+    t_eval = np.linspace(0.0, 2.0, 21)
+    sol = solve_ivp(ref.rhs, (0.0, 2.0), np.zeros(6), method="LSODA", t_eval=t_eval, rtol=1e-11, atol=1e-13)
+    traj = simulate(Robot(), gait, 2.0, t_eval=t_eval, **TIGHT)
+    assert np.max(np.hypot(*(traj.state[:, :2] - sol.y[:2].T).T)) < 1e-6
+
+
+@pytest.mark.parametrize(
+    "harmonics, name",
+    [
+        ([(4, 1, 1.0, 0.0)], "harmonics[0] limb"),
+        ([(1, 0, 1.0, 0.0)], "harmonics[0] k"),
+        ([(1, 2, math.nan, 0.0)], "harmonics[0] amplitude_deg"),
+        ([(1, 2, 70.0, 0.0)], "amplitudes_deg[0]"),
+        ("3rd", "harmonics"),
+    ],
+)
+def test_bad_harmonics_are_refused_naming_them(harmonics, name) -> None:
+    with pytest.raises(tripedal.InvalidParameterError) as info:
+        Gait((30, 30, -30), harmonics=harmonics)
+    assert info.value.name == name

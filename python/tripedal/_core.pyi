@@ -21,7 +21,16 @@ class RobotDict(TypedDict):
     gravity: float  # [m/s^2]
     com_offset: tuple[float, float]  # [m], body frame
 
-class GaitDict(TypedDict):
+class HarmonicDict(TypedDict):
+    limb: int  # 0..2
+    order: int  # k >= 1
+    amplitude: float  # [rad]
+    phase: float  # [rad]
+
+class _GaitOptional(TypedDict, total=False):
+    harmonics: list[HarmonicDict]
+
+class GaitDict(_GaitOptional):
     amplitudes: tuple[float, float, float]  # [rad]
     frequency: float  # [Hz]
     phases: tuple[float, float, float]  # [rad]

@@ -119,7 +119,12 @@ def _gait_angles(gait: Gait, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ph = np.radians(gait.phases_deg)
     off = np.radians(gait.offsets_deg)
     arg = w * t[:, None] + ph[None, :]
-    return off + a * np.sin(arg), a * w * np.cos(arg)
+    phi, rate = off + a * np.sin(arg), a * w * np.cos(arg)
+    for limb, k, amp_deg, phase_deg in gait.harmonics:
+        amp, arg_k = math.radians(amp_deg), k * w * t + math.radians(phase_deg)
+        phi[:, limb - 1] += amp * np.sin(arg_k)
+        rate[:, limb - 1] += amp * k * w * np.cos(arg_k)
+    return phi, rate
 
 
 def _normal_forces(robot: Robot, offset: np.ndarray) -> np.ndarray:

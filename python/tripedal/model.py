@@ -106,23 +106,28 @@ class Robot:
 
 @dataclass(frozen=True)
 class Gait:
-    """Sinusoidal actuation ``phi_i(t) = offset_i + a_i sin(2 pi f t + psi_i)``.
+    """Periodic actuation ``phi_i(t) = offset_i + a_i sin(2 pi f t + psi_i)`` plus harmonics.
 
     ``amplitudes_deg`` [deg], shape (3,), limb 1 first (the lead limb at body angle 0, limbs 2
-    and 3 follow CCW); ``|a_i| + |offset_i| <= 90`` deg, the servo's reach.
-    ``frequency`` [Hz]; ``phases_deg`` and ``offsets_deg`` [deg], shape (3,).
+    and 3 follow CCW). ``frequency`` [Hz]; ``phases_deg`` and ``offsets_deg`` [deg], shape (3,).
+    ``harmonics``: further Fourier terms, each ``(limb, k, amplitude_deg, phase_deg)`` adding
+    ``amplitude sin(2 pi k f t + phase)`` to limb 1..3 (k = 1..64), so that any smooth periodic
+    waveform can be given; the crate differentiates them exactly. Per limb
+    ``|offset| + |a| + sum |harmonic amplitudes| <= 90`` deg, the servo's reach.
     """
 
     amplitudes_deg: Triple
     frequency: float = 1.0
     phases_deg: Triple = (0.0, 0.0, 0.0)
     offsets_deg: Triple = (0.0, 0.0, 0.0)
+    harmonics: tuple[tuple[int, int, float, float], ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "amplitudes_deg", check.triple("amplitudes_deg", self.amplitudes_deg, "deg"))
         object.__setattr__(self, "phases_deg", check.triple("phases_deg", self.phases_deg, "deg"))
         object.__setattr__(self, "offsets_deg", check.triple("offsets_deg", self.offsets_deg, "deg"))
         object.__setattr__(self, "frequency", check.positive("frequency", self.frequency, "Hz"))
+        object.__setattr__(self, "harmonics", _harmonics(self.harmonics))
         _core.check_gait(self._as_core())
 
     @property
@@ -140,7 +145,24 @@ class Gait:
             "frequency": self.frequency,
             "phases": _radians(self.phases_deg),
             "offsets": _radians(self.offsets_deg),
+            "harmonics": [
+                {"limb": limb - 1, "order": k, "amplitude": math.radians(a), "phase": math.radians(ph)} for limb, k, a, ph in self.harmonics
+            ],
         }
+
+
+def _harmonics(value: Any) -> tuple[tuple[int, int, float, float], ...]:
+    if not isinstance(value, (list, tuple)):
+        raise InvalidParameterError.of("harmonics", value, "a sequence of (limb 1..3, k >= 1, amplitude_deg, phase_deg)")
+    check.size_budget("harmonics", len(value), budget=3 * 64, what="harmonics")
+    out = []
+    for j, h in enumerate(value):
+        if not isinstance(h, (list, tuple)) or len(h) != 4:
+            raise InvalidParameterError.of(f"harmonics[{j}]", h, "(limb 1..3, k >= 1, amplitude_deg, phase_deg)")
+        limb = check.integer(f"harmonics[{j}] limb", h[0], minimum=1, maximum=3)
+        k = check.integer(f"harmonics[{j}] k", h[1], minimum=1, maximum=64)
+        out.append((limb, k, check.finite(f"harmonics[{j}] amplitude_deg", h[2], "deg"), check.finite(f"harmonics[{j}] phase_deg", h[3], "deg")))
+    return tuple(out)
 
 
 def _radians(values_deg: Triple) -> Triple:

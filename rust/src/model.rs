@@ -30,6 +30,9 @@ pub const HINGE_ANGLES: [f64; N_LIMBS] = [0.0, 2.0 * PI / 3.0, 4.0 * PI / 3.0];
 const HINGE_COS: [f64; N_LIMBS] = [1.0, -0.5, -0.5];
 const HINGE_SIN: [f64; N_LIMBS] = [0.0, 0.866_025_403_784_438_6, -0.866_025_403_784_438_6];
 
+/// Highest harmonic number a gait may use (the servo follows a few times 1 Hz at most).
+pub const MAX_HARMONIC: u32 = 64;
+
 /// Physical parameters of the robot (SI units). Defaults are the paper's robot.
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "python", derive(pyo3::FromPyObject), pyo3(from_item_all))]
@@ -113,7 +116,8 @@ impl Robot {
     }
 }
 
-/// Sinusoidal actuation `phi_i(t) = offset_i + a_i sin(2 pi f t + psi_i)` (radians inside).
+/// Periodic actuation `phi_i(t) = offset_i + a_i sin(2 pi f t + psi_i)` plus any higher
+/// harmonics `a_h sin(2 pi k_h f t + psi_h)` on limb `i_h` (a Fourier series; radians inside).
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "python", derive(pyo3::FromPyObject), pyo3(from_item_all))]
 pub struct Gait {
@@ -125,6 +129,23 @@ pub struct Gait {
     pub phases: [f64; N_LIMBS],
     /// Constant angle offsets (servo trim errors) [rad], shape (3,). Zero on a perfect robot.
     pub offsets: [f64; N_LIMBS],
+    /// Higher harmonics added to the sinusoids. Default none.
+    #[cfg_attr(feature = "python", pyo3(default))]
+    pub harmonics: Vec<Harmonic>,
+}
+
+/// One term `amplitude sin(2 pi k f t + phase)` of a limb's Fourier series.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "python", derive(pyo3::FromPyObject), pyo3(from_item_all))]
+pub struct Harmonic {
+    /// The limb, 0-based (0..3).
+    pub limb: usize,
+    /// The harmonic number `k` >= 1 (1 adds to the fundamental).
+    pub order: u32,
+    /// Amplitude [rad].
+    pub amplitude: f64,
+    /// Phase [rad].
+    pub phase: f64,
 }
 
 impl Gait {
@@ -135,22 +156,44 @@ impl Gait {
             frequency,
             phases: [0.0; N_LIMBS],
             offsets: [0.0; N_LIMBS],
+            harmonics: Vec::new(),
         }
     }
 
-    /// Checks every field; the error names the first field out of range.
+    /// Checks every field; the error names the first field out of range. The servo's reach
+    /// bounds every limb's `|offset| + |a| + sum |a_h|` by 90 deg.
     pub fn validate(&self) -> Result<(), InvalidParameter> {
         require_positive("frequency", self.frequency, "Hz")?;
+        let mut harmonic_reach = [0.0; N_LIMBS];
+        for (k, h) in self.harmonics.iter().enumerate() {
+            if h.limb >= N_LIMBS {
+                return Err(InvalidParameter::new(
+                    format!("harmonics[{k}].limb"),
+                    h.limb + 1,
+                    "a limb 1..3",
+                ));
+            }
+            if !(1..=MAX_HARMONIC).contains(&h.order) {
+                return Err(InvalidParameter::new(
+                    format!("harmonics[{k}].order"),
+                    h.order,
+                    format!("an integer 1..{MAX_HARMONIC}"),
+                ));
+            }
+            require_finite(&format!("harmonics[{k}].amplitude"), h.amplitude, "rad")?;
+            require_finite(&format!("harmonics[{k}].phase"), h.phase, "rad")?;
+            harmonic_reach[h.limb] += h.amplitude.abs();
+        }
         for i in 0..N_LIMBS {
             require_finite(&format!("phases[{i}]"), self.phases[i], "rad")?;
             require_finite(&format!("offsets[{i}]"), self.offsets[i], "rad")?;
             let a = self.amplitudes[i];
-            let reach = a.abs() + self.offsets[i].abs();
+            let reach = a.abs() + self.offsets[i].abs() + harmonic_reach[i];
             if !(a.is_finite() && reach <= FRAC_PI_2 + 1e-12) {
                 return Err(InvalidParameter::new(
                     format!("amplitudes_deg[{i}]"),
                     format!("{} deg", a.to_degrees()),
-                    "a finite amplitude with |amplitude| + |offset| <= 90 deg (the servo's reach)",
+                    "a finite amplitude with |amplitude| + |offset| + sum |harmonic amplitudes| <= 90 deg (the servo's reach)",
                 ));
             }
         }
@@ -178,6 +221,12 @@ impl Gait {
             let (s, c) = sc;
             phi[i] = s * self.amplitudes[i] + self.offsets[i];
             phidot[i] = c * (self.amplitudes[i] * w);
+        }
+        for h in &self.harmonics {
+            let wk = w * h.order as f64;
+            let (s, c) = (t * wk + h.phase).sin_cos();
+            phi[h.limb] = phi[h.limb] + s * h.amplitude;
+            phidot[h.limb] = phidot[h.limb] + c * (h.amplitude * wk);
         }
         (phi, phidot)
     }
@@ -661,6 +710,46 @@ mod tests {
         wind.gust_velocity = vec![[0.0, 0.0], [1.0, -2.0]];
         let d = Dynamics::new(&robot, &gait, Some(&wind));
         check_against_differences(&d, 0.37, &[0.01, -0.02, 0.03, 0.01, 0.3, 0.5]);
+    }
+
+    #[test]
+    fn harmonics_add_to_the_angles_with_their_exact_rates() {
+        let mut gait = Gait::new([0.3, 0.4, -0.2], 1.3);
+        gait.harmonics = vec![
+            Harmonic {
+                limb: 1,
+                order: 3,
+                amplitude: 0.1,
+                phase: 0.7,
+            },
+            Harmonic {
+                limb: 1,
+                order: 2,
+                amplitude: -0.05,
+                phase: 0.0,
+            },
+        ];
+        gait.validate().unwrap();
+        let w = 2.0 * PI * 1.3;
+        let t = 0.41;
+        let (phi, rate) = gait.angles(t);
+        let expected =
+            0.4 * (w * t).sin() + 0.1 * (3.0 * w * t + 0.7).sin() - 0.05 * (2.0 * w * t).sin();
+        assert!((phi[1] - expected).abs() < 1e-15, "{} {expected}", phi[1]);
+        assert_eq!(phi[0], 0.3 * (w * t).sin());
+        let h = 1e-6;
+        let numeric = (gait.angles(t + h).0[1] - gait.angles(t - h).0[1]) / (2.0 * h);
+        assert!((rate[1] - numeric).abs() < 1e-7, "{} {numeric}", rate[1]);
+        // The model's exact Jacobian (df/dt included) follows the harmonics too.
+        let robot = Robot::default();
+        let d = Dynamics::new(&robot, &gait, None);
+        check_against_differences(&d, 0.37, &[0.01, -0.02, 0.003, 0.001, 0.3, 0.05]);
+        // The servo's reach counts the harmonics.
+        gait.harmonics[0].amplitude = 1.3;
+        assert_eq!(gait.validate().unwrap_err().name, "amplitudes_deg[1]");
+        gait.harmonics[0].amplitude = 0.1;
+        gait.harmonics[0].limb = 3;
+        assert_eq!(gait.validate().unwrap_err().name, "harmonics[0].limb");
     }
 
     #[test]
