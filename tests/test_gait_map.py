@@ -380,3 +380,22 @@ def test_a_map_measured_per_command_loads_although_its_last_axis_is_not_n_cycles
     per_run = {k: getattr(small_map, k)[:, :, :2] for k in ("cycle_theta_deg", "step_length_m", "heading_change_deg")}
     measured = dataclasses.replace(small_map, **per_run, n_cycles=1, transient_cycles=0)
     assert GaitMap.load(measured.save(tmp_path / "measured.npz")).equals(measured)
+
+
+def test_a_long_build_says_how_long_before_it_starts(capsys: pytest.CaptureFixture[str]) -> None:
+    from tripedal.gait_map import runner
+
+    kw = dict(mus=(0.5, 0.7, 0.9), alphas_deg=np.arange(0.0, 30.5, 0.5), n_cycles=3, transient_cycles=1)
+    n = 3 * 61
+    assert n < runner.PILOT_MIN_RUNS  # so the bar's own build below is not announced
+    quiet = build_gait_map(progress=False, **kw)
+    old = runner.PILOT_MIN_RUNS
+    try:
+        runner.PILOT_MIN_RUNS = 100
+        loud = build_gait_map(progress=True, **kw)
+    finally:
+        runner.PILOT_MIN_RUNS = old
+    err = capsys.readouterr().err
+    assert f"gait map: {n} simulations of 3 cycles, about" in err
+    # Timing the pilot and resizing the chunks changes nothing in the result.
+    assert loud.equals(quiet)

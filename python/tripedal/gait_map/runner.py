@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 import os
+import sys
+import time
 from concurrent.futures import Executor, Future
 from typing import Any, Optional
 
@@ -108,11 +110,31 @@ def continue_periodically(boundaries: np.ndarray, n_cycles: int) -> np.ndarray:
     return out
 
 
+#: Builds of at least this many runs time one run first, to announce their duration and size
+#: their chunks.
+PILOT_MIN_RUNS = 500
+#: Builds expected to take longer than this [s] say so before they start.
+ANNOUNCE_SECONDS = 5.0
+#: Longest a chunk (one Rust batch) should take [s], so that the progress bar moves.
+CHUNK_SECONDS = 0.5
+
+
+def _pilot_seconds(
+    robots: list[Robot], gaits: list[Gait], n_cycles: int, options: Optional[SolverOptions], steady_state: Optional[SteadyState], k: int
+) -> float:
+    """Wall time [s] per run of a batch of ``k`` runs spread over the list, on all cores: the
+    build's cost per run."""
+    picks = np.linspace(0, len(gaits) - 1, k).astype(int)
+    t0 = time.perf_counter()
+    _simulate_chunk([robots[i] for i in picks], [gaits[i] for i in picks], n_cycles, options, steady_state)
+    return (time.perf_counter() - t0) / k
+
+
 def _progress_bar(progress: Optional[bool], total: int, desc: str) -> Any:
     from tqdm.auto import tqdm
 
     # None: shown only if the build is still running after 2 s.
-    return tqdm(total=total, desc=desc, unit="run", disable=progress is False, delay=0.0 if progress else 2.0, leave=False)
+    return tqdm(total=total, desc=desc, unit="run", disable=progress is False, delay=0.0 if progress else 2.0, leave=False, mininterval=0.5)
 
 
 def run_cycles(
@@ -139,17 +161,25 @@ def run_cycles(
     if executor is not None and not callable(getattr(executor, "submit", None)):
         raise InvalidParameterError.of("executor", executor, "a concurrent.futures.Executor or None")
     check.size_budget("the map's states", n * (n_cycles + 1) * 6, what="values (runs x (n_cycles + 1) x 6)")
+    if steady_state is not None:
+        check.instance("steady_state", steady_state, SteadyState)
+    cores = os.cpu_count() or 1
+    pilot = _pilot_seconds(robots, gaits, n_cycles, options, steady_state, 8 * cores) if n >= PILOT_MIN_RUNS else None
+    if pilot is not None and progress is not False:
+        estimate = pilot * n
+        if progress or estimate > ANNOUNCE_SECONDS:
+            print(f"{desc}: {n} simulations of {n_cycles} cycles, about {estimate:.0f} s on {cores} cores", file=sys.stderr, flush=True)
     if chunk_size is None:
-        cores = os.cpu_count() or 1
         chunk_size = max(8 * cores, math.ceil(n / 10)) if executor is None else max(1, math.ceil(n / 32))
+        if pilot is not None and executor is None:
+            # A chunk is one Rust batch: keep each under half a second so the bar moves.
+            chunk_size = max(2 * cores, min(chunk_size, int(CHUNK_SECONDS / max(pilot, 1e-9))))
     size = check.integer("chunk_size", chunk_size, minimum=1)
     bounds = [(s, min(s + size, n)) for s in range(0, n, size)]
     states = np.empty((n, n_cycles + 1, 6))
     status = np.empty(n, dtype=np.int64)
     nfev = np.empty(n, dtype=np.int64)
     cycles = np.empty(n, dtype=np.int64)
-    if steady_state is not None:
-        check.instance("steady_state", steady_state, SteadyState)
     with _progress_bar(progress, n, desc) as bar:
         if executor is None:
             for s, e in bounds:
