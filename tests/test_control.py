@@ -214,3 +214,19 @@ def test_the_basic_loop_reaches_every_target_with_a_perfect_robot_and_no_wind() 
     r = follow_path(plant, rectangle(), Controller.basic(), max_commands=40)
     assert r.completed, r.message
     assert len(r.reached_s) == 4
+
+
+def test_a_follow_result_is_written_as_a_run_log_that_plot_run_reads(tmp_path) -> None:
+    from tripedal import cli
+    from tripedal.hardware import read_run_log
+    from tripedal.plant import Imperfections, SimulatedPlant
+
+    plant = SimulatedPlant(imperfections=Imperfections.none(), camera_rate=20.0)
+    result = follow_path(plant, rectangle(0.04, 0.03), Controller.pi(), max_commands=6)
+    log = result.write_csv(tmp_path / "follow.csv")
+    run = read_run_log(log)
+    np.testing.assert_allclose(run.samples, result.samples)  # t, x, y and xi in radians
+    np.testing.assert_allclose(run.targets, result.path.targets)
+    np.testing.assert_allclose(run.commands[:, 1:], [c.step.amplitudes_deg for c in result.commands])
+    assert cli.main(["plot-run", str(log), "--out", str(tmp_path / "follow.png")]) == 0
+    assert (tmp_path / "follow.png").stat().st_size > 0

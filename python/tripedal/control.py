@@ -30,7 +30,6 @@ and ``Plant.command_period``, so it drives the simulated robot and the hardware 
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -40,7 +39,7 @@ from typing import Any, Callable, Optional, Union
 import numpy as np
 
 from . import _validation as check
-from .exceptions import DataFileError, InvalidParameterError, PlantError, _short
+from .exceptions import InvalidParameterError, PlantError, _short
 from .gaits import wrap_deg
 from .paths import WaypointPath
 from .plant import CameraSample, Plant
@@ -250,26 +249,6 @@ class CommandRecord:
     step: ControlStep
 
 
-_LOG_HEADER = [
-    "command",
-    "t_s",
-    "x_m",
-    "y_m",
-    "xi_deg",
-    "target_index",
-    "target_x_m",
-    "target_y_m",
-    "theta_d_deg",
-    "error_m",
-    "integral_m_s",
-    "correction_deg",
-    "theta_pi_deg",
-    "a1_deg",
-    "a2_deg",
-    "a3_deg",
-]
-
-
 @dataclass(frozen=True)
 class FollowResult:
     """A path-following run.
@@ -324,39 +303,14 @@ class FollowResult:
         return np.vstack([np.asarray(self.start).reshape(1, 2), self.path.targets])
 
     def write_csv(self, file: Union[str, Path]) -> Path:
-        """Writes the per-command log (one row per command, SI units, angles in degrees) to
-        ``file`` (.csv); a file that cannot be written raises DataFileError."""
-        file = check.output_path("file", file, (".csv",))
-        try:
-            fh = file.open("w", newline="")
-        except OSError as e:
-            raise DataFileError(file, f"cannot be written ({e.strerror or e})") from None
-        with fh:
-            w = csv.writer(fh)
-            w.writerow(_LOG_HEADER)
-            for c in self.commands:
-                s = c.step
-                w.writerow(
-                    [
-                        c.index,
-                        f"{c.t:.4f}",
-                        f"{c.x:.6f}",
-                        f"{c.y:.6f}",
-                        f"{math.degrees(c.xi):.3f}",
-                        c.target_index,
-                        f"{c.target[0]:.6f}",
-                        f"{c.target[1]:.6f}",
-                        f"{s.theta_d_deg:.3f}",
-                        f"{s.error_m:.6f}",
-                        f"{s.integral_m_s:.6f}",
-                        f"{s.correction_deg:.3f}",
-                        f"{s.theta_pi_deg:.3f}",
-                        *(f"{a:.3f}" for a in s.amplitudes_deg),
-                    ]
-                )
-        return file
+        """Writes the run to ``file`` (.csv) in the run-log layout of ``tripedal run`` (every
+        camera sample, every command and controller decision; SI units, angles in radians
+        except the amplitudes in degrees), which ``tripedal plot-run`` and
+        :func:`tripedal.hardware.read_run_log` read; a file that cannot be written raises
+        DataFileError."""
+        from .hardware.runlog import write_follow_log
 
-    # --- figures and data out (tripedal.figures, tripedal.drawing, tripedal.export) ---------
+        return write_follow_log(self, check.output_path("file", file, (".csv",)))
 
     def plot(self, ax: object = None, *, path: object = None, wind: object = None, title: Optional[str] = None) -> object:
         """The measured path [cm] against the nominal one, the pose at each command emphasised,

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..exceptions import DataFileError
 
-__all__ = ["LOG_COLUMNS", "LOG_KINDS", "RunLog", "RunRecord", "default_log_name", "read_run_log"]
+__all__ = ["LOG_COLUMNS", "LOG_KINDS", "RunLog", "RunRecord", "default_log_name", "read_run_log", "write_follow_log"]
 
 #: Columns of the run log. ``kind`` is one of: ``target`` (a waypoint: index, target_x/y),
 #: ``sample`` (a valid pose: t, x, y, xi, blocks, residual), ``rejected`` (a frame without a
@@ -242,3 +242,42 @@ def read_run_log(path: Union[str, Path]) -> RunRecord:
         ends,
         np.array(stray),
     )
+
+
+def write_follow_log(result: Any, path: Union[str, Path], overwrite: bool = True) -> Path:
+    """Writes a :class:`~tripedal.control.FollowResult` (simulated or not) in the run-log layout
+    of ``tripedal run``, so that :func:`read_run_log` and ``tripedal plot-run`` read both: a
+    ``target`` row per waypoint, a ``sample`` row per camera sample, a ``command`` and a
+    ``control`` row per command, and a closing ``event`` with the status. Returns the path."""
+    import math
+
+    log = RunLog(path, overwrite=overwrite)
+    try:
+        for i, (tx, ty) in enumerate(result.path.targets):
+            log.write("target", target=i + 1, target_x_m=float(tx), target_y_m=float(ty))
+        for t, x, y, xi in result.samples:
+            log.write("sample", t_s=float(t), x_m=float(x), y_m=float(y), xi_rad=float(xi))
+        for c in result.commands:
+            s = c.step
+            amplitudes = {f"a{k + 1}_deg": float(v) for k, v in enumerate(s.amplitudes_deg)}
+            log.write("command", t_s=c.t, command=c.index + 1, sent=1, **amplitudes)
+            log.write(
+                "control",
+                t_s=c.t,
+                command=c.index + 1,
+                x_m=c.x,
+                y_m=c.y,
+                xi_rad=c.xi,
+                target=c.target_index + 1,
+                target_x_m=float(c.target[0]),
+                target_y_m=float(c.target[1]),
+                error_m=s.error_m,
+                message=f"theta_D {s.theta_d_deg:.3f} deg, correction {s.correction_deg:.3f} deg, theta_PI {s.theta_pi_deg:.3f} deg",
+                **amplitudes,
+            )
+        last = float(result.samples[-1, 0]) if len(result.samples) else math.nan
+        log.write("event", t_s=last, message=f"{result.status}: {result.message}")
+    finally:
+        log.close()
+    assert log.path is not None
+    return log.path
