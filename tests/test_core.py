@@ -346,3 +346,15 @@ def test_bad_harmonics_are_refused_naming_them(harmonics, name) -> None:
     with pytest.raises(tripedal.InvalidParameterError) as info:
         Gait((30, 30, -30), harmonics=harmonics)
     assert info.value.name == name
+
+
+def test_a_run_can_continue_another_from_its_end() -> None:
+    options = SolverOptions(rtol=1e-10, atol=1e-13)
+    gait = Gait((12, 30, -30))
+    whole = simulate(Robot(), gait, 3.0, t_eval=[3.0], options=options)
+    first = simulate(Robot(), gait, 1.3, t_eval=[1.3], options=options)
+    rest = simulate(Robot(), gait, 3.0, t_eval=[1.3, 3.0], state0=first.state[-1], t0=1.3, options=options)
+    assert rest.t[0] == 1.3
+    np.testing.assert_allclose(rest.state[-1, :2], whole.state[-1, :2], atol=1e-8)
+    with pytest.raises(tripedal.InvalidParameterError, match="t_eval"):
+        simulate(Robot(), gait, 3.0, t_eval=[0.5], t0=1.0)

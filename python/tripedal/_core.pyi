@@ -58,6 +58,7 @@ class EventDict(TypedDict, total=False):
     time: float  # [s], time
 
 class _ProblemOptional(TypedDict, total=False):
+    t0: float  # [s], default 0
     steady_state: Optional[SteadyStateDict]
     events: list[EventDict]
 

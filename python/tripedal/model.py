@@ -484,6 +484,7 @@ def _problem(
     wind: Optional[Wind],
     steady_state: Optional[SteadyState] = None,
     events: Optional[list[EventDict]] = None,
+    t0: float = 0.0,
 ) -> ProblemDict:
     check.instance("robot", robot, Robot, "a tripedal.Robot")
     check.instance("gait", gait, Gait, "a tripedal.Gait")
@@ -491,7 +492,7 @@ def _problem(
         check.instance("wind", wind, Wind, "a tripedal.Wind or None")
     t_end_s = check.real("t_end", t_end, "s")
     times = _t_eval(t_eval)
-    cycles = t_end_s * gait.frequency
+    cycles = (t_end_s - t0) * gait.frequency
     # A non-finite t_end is the core's to refuse, in its own words.
     if times is None and math.isfinite(t_end_s) and not (cycles <= EVERY_STEP_CYCLES):
         raise InvalidParameterError(
@@ -506,6 +507,7 @@ def _problem(
         "gait": gait._as_core(),
         "wind": None if wind is None else wind._as_core(),
         "state0": _state0(state0),
+        "t0": t0,
         "t_end": t_end_s,
         "t_eval": times,
         "steady_state": None if steady_state is None else check.instance("steady_state", steady_state, SteadyState)._as_core(),
@@ -532,6 +534,7 @@ def simulate(
     wind: Optional[Wind] = None,
     options: Optional[SolverOptions] = None,
     events: Any = None,
+    t0: float = 0.0,
 ) -> Trajectory:
     """Simulates one run from ``t = 0`` to ``t_end`` [s].
 
@@ -541,7 +544,9 @@ def simulate(
     origin. events: terminal events (``ReachPoint``, ``HeadingCrossing``, ``AtTime``, or a list
     of them), evaluated in Rust and located to 1e-12 s on the continuous extension; the run
     ends at the first, reported as ``event_index``, ``t_event`` [s] and ``state_event`` (6,),
-    and its state is the trajectory's last row. A failed run returns its partial trajectory
+    and its state is the trajectory's last row. t0 [s]: the start time (state0 is the state
+    there and the gait's phase is that of t0), so that a run can continue another; t_eval and
+    t_end lie after it. A failed run returns its partial trajectory
     with a non-zero ``status``; call ``raise_for_status()`` to turn it into an error.
     """
     check.instance("robot", robot, Robot, "a tripedal.Robot")
@@ -552,7 +557,7 @@ def simulate(
     if t_eval is not None and np.ndim(t_eval) != 1:
         raise InvalidParameterError.of("t_eval", t_eval, "a 1-D array of times [s], or None")
     return simulate_batch(
-        robot, gaits=gait, t_end=t_end, t_eval=t_eval, rtol=rtol, atol=atol, state0=state0, wind=wind, options=options, events=events
+        robot, gaits=gait, t_end=t_end, t_eval=t_eval, rtol=rtol, atol=atol, state0=state0, wind=wind, options=options, events=events, t0=t0
     )[0]
 
 
@@ -595,6 +600,7 @@ def simulate_batch(
     options: Optional[SolverOptions] = None,
     steady_state: Optional[SteadyState] = None,
     events: Any = None,
+    t0: float = 0.0,
 ) -> list[Trajectory]:
     """Simulates many runs in parallel in Rust (all cores, GIL released).
 
@@ -633,8 +639,10 @@ def simulate_batch(
     rows = sum(check.size_of(tv) for tv in t_eval_l if tv is not None)
     check.size_budget("t_eval", rows * _ROW_VALUES, what="output values (runs x output times x 16)")
     event_dicts = _events(events)
+    t0_s = check.finite("t0", t0, "s")
     problems = [
-        _problem(r, g, te, tv, s, w, steady_state, event_dicts) for r, g, te, tv, s, w in zip(robots_l, gaits_l, t_end_l, t_eval_l, s0_l, winds_l)
+        _problem(r, g, te, tv, s, w, steady_state, event_dicts, t0_s)
+        for r, g, te, tv, s, w in zip(robots_l, gaits_l, t_end_l, t_eval_l, s0_l, winds_l)
     ]
     out = []
     for raw in _core.simulate_many(problems, opts._as_core()):

@@ -15,11 +15,14 @@ pub struct Problem {
     pub robot: Robot,
     pub gait: Gait,
     pub wind: Option<Wind>,
-    /// Initial state `[x, y, vx, vy, xi, omega]` at `t = 0`. Default zeros.
+    /// Initial state `[x, y, vx, vy, xi, omega]` at `t0`. Default zeros.
     pub state0: State,
-    /// End time [s], > 0.
+    /// Start time [s], finite; the gait's phase is that of `t0` (`phi(t0)`). Default 0.
+    #[cfg_attr(feature = "python", pyo3(default))]
+    pub t0: f64,
+    /// End time [s], > `t0`.
     pub t_end: f64,
-    /// Output times [s], non-decreasing, within `[0, t_end]`; `None` outputs every accepted step.
+    /// Output times [s], non-decreasing, within `[t0, t_end]`; `None` outputs every accepted step.
     pub t_eval: Option<Vec<f64>>,
     /// End the run early once its motion per actuation cycle repeats. Default `None`.
     #[cfg_attr(feature = "python", pyo3(default))]
@@ -207,6 +210,8 @@ impl SteadyState {
 /// The steady-state test's memory: the last cycle boundary and the last cycle's motion.
 struct SteadyTracker {
     settings: SteadyState,
+    /// Start of the run [s]: cycles are counted from it.
+    t0: f64,
     period: f64,
     /// Index of the next cycle boundary.
     next: u32,
@@ -219,7 +224,7 @@ impl SteadyTracker {
     /// Feeds the accepted step; the index of the cycle boundary where the motion repeats.
     fn update(&mut self, step: &dyn DenseStep<STATE_DIM>) -> Option<u32> {
         loop {
-            let t_k = self.next as f64 * self.period;
+            let t_k = self.t0 + self.next as f64 * self.period;
             if t_k > step.t_new() {
                 return None;
             }
@@ -255,6 +260,7 @@ impl Problem {
             gait,
             wind: None,
             state0: [0.0; STATE_DIM],
+            t0: 0.0,
             t_end,
             t_eval: None,
             steady_state: None,
@@ -272,7 +278,15 @@ impl Problem {
         for (i, &z) in self.state0.iter().enumerate() {
             require_finite(&format!("state0[{i}]"), z, "SI")?;
         }
-        require_positive("t_end", self.t_end, "s")?;
+        require_finite("t0", self.t0, "s")?;
+        require_finite("t_end", self.t_end, "s")?;
+        if !(self.t_end > self.t0) {
+            return Err(InvalidParameter::new(
+                "t_end",
+                self.t_end,
+                format!("a finite time > t0 = {} [s]", self.t0),
+            ));
+        }
         if let Some(steady) = &self.steady_state {
             steady.validate()?;
         }
@@ -281,11 +295,14 @@ impl Problem {
         }
         if let Some(te) = &self.t_eval {
             for (k, &t) in te.iter().enumerate() {
-                if !(t.is_finite() && (0.0..=self.t_end).contains(&t)) {
+                if !(t.is_finite() && (self.t0..=self.t_end).contains(&t)) {
                     return Err(InvalidParameter::new(
                         format!("t_eval[{k}]"),
                         t,
-                        format!("a time within [0, t_end] = [0, {}] [s]", self.t_end),
+                        format!(
+                            "a time within [t0, t_end] = [{}, {}] [s]",
+                            self.t0, self.t_end
+                        ),
                     ));
                 }
                 if k > 0 && t < te[k - 1] {
@@ -421,7 +438,9 @@ impl Recorder<'_> {
             self.traj.steady_cycles = Some(k);
             self.traj.message = format!(
                 "steady state after {k} cycles (t = {:.6} s): later cycles repeat the last one",
-                k as f64 * self.steady.as_ref().map_or(0.0, |s| s.period)
+                self.steady
+                    .as_ref()
+                    .map_or(0.0, |s| s.t0 + k as f64 * s.period)
             );
             return Control::Stop;
         }
@@ -499,9 +518,10 @@ fn run(problem: &Problem, options: &SolverOptions, cancel: Option<&AtomicBool>) 
         t_eval: problem.t_eval.as_deref(),
         next: 0,
         events: (!problem.events.is_empty())
-            .then(|| EventWatch::new(&problem.events, 0.0, &problem.state0)),
+            .then(|| EventWatch::new(&problem.events, problem.t0, &problem.state0)),
         steady: problem.steady_state.clone().map(|settings| SteadyTracker {
             settings,
+            t0: problem.t0,
             period: 1.0 / problem.gait.frequency,
             next: 1,
             last_boundary: problem.state0,
@@ -520,19 +540,20 @@ fn run(problem: &Problem, options: &SolverOptions, cancel: Option<&AtomicBool>) 
             event: None,
         },
     };
-    if let Some(status) = rec.check(0.0, &problem.state0, 0.0) {
+    let t0 = problem.t0;
+    if let Some(status) = rec.check(t0, &problem.state0, t0) {
         rec.traj.status = status.0;
         rec.traj.message = status.1;
         return rec.traj;
     }
     match rec.t_eval {
         Some(te) => {
-            while rec.next < te.len() && te[rec.next] <= 0.0 {
-                rec.push(0.0, problem.state0);
+            while rec.next < te.len() && te[rec.next] <= t0 {
+                rec.push(t0, problem.state0);
                 rec.next += 1;
             }
         }
-        None => rec.push(0.0, problem.state0),
+        None => rec.push(t0, problem.state0),
     }
     if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
         rec.traj.status = Status::Interrupted;
@@ -552,7 +573,7 @@ fn run(problem: &Problem, options: &SolverOptions, cancel: Option<&AtomicBool>) 
     };
     let outcome = drive(
         &dynamics,
-        0.0,
+        t0,
         problem.state0,
         problem.t_end,
         options,
@@ -788,6 +809,34 @@ mod run_tests {
             radius: -1.0,
         }];
         assert_eq!(simulate(&p, &options).unwrap_err().name, "events[0].radius");
+    }
+
+    #[test]
+    fn a_run_may_start_at_any_time_and_continues_where_another_stopped() {
+        let options = SolverOptions {
+            rtol: 1e-10,
+            atol: 1e-13,
+            ..Default::default()
+        };
+        let mut whole = fixtures::translation(3);
+        whole.t_eval = Some(vec![0.0, 1.25, 3.0]);
+        let whole = simulate(&whole, &options).unwrap();
+        let mut first = fixtures::translation(3);
+        first.t_end = 1.25;
+        first.t_eval = Some(vec![1.25]);
+        let first = simulate(&first, &options).unwrap();
+        let mut rest = fixtures::translation(3);
+        rest.t0 = 1.25;
+        rest.state0 = first.state[0];
+        rest.t_eval = Some(vec![1.25, 3.0]);
+        let rest = simulate(&rest, &options).unwrap();
+        assert_eq!(rest.t, vec![1.25, 3.0]);
+        let gap =
+            (rest.state[1][0] - whole.state[2][0]).hypot(rest.state[1][1] - whole.state[2][1]);
+        assert!(gap < 1e-8, "{gap}");
+        let mut bad = fixtures::translation(1);
+        bad.t0 = 2.0;
+        assert_eq!(simulate(&bad, &options).unwrap_err().name, "t_end");
     }
 
     #[test]
