@@ -358,3 +358,13 @@ def test_a_run_can_continue_another_from_its_end() -> None:
     np.testing.assert_allclose(rest.state[-1, :2], whole.state[-1, :2], atol=1e-8)
     with pytest.raises(tripedal.InvalidParameterError, match="t_eval"):
         simulate(Robot(), gait, 3.0, t_eval=[0.5], t0=1.0)
+
+
+def test_dense_output_object_returns_the_runs_continuous_extension() -> None:
+    traj = simulate(Robot(), Gait((10, 30, -30)), 2.0, t_eval=[0.0, 2.0])
+    times = np.array([1.5, 0.25, 1.0])
+    direct = simulate(Robot(), Gait((10, 30, -30)), 2.0, t_eval=np.sort(times))
+    np.testing.assert_array_equal(traj.sol(times), direct.state[np.argsort(np.argsort(times))])
+    assert traj.sol(1.0).shape == (6,)
+    with pytest.raises(tripedal.InvalidParameterError, match="within the run"):
+        traj.sol(2.5)

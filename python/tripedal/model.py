@@ -393,6 +393,9 @@ class Trajectory:
     event_index: Optional[int] = None
     t_event: Optional[float] = None
     state_event: Optional[np.ndarray] = None
+    #: The problem this run solved (robot, gait, wind, state0, t0, options, steady state,
+    #: events), kept for :meth:`sol`; None for a trajectory built otherwise (e.g. loaded).
+    source: Optional[dict[str, Any]] = field(default=None, repr=False, compare=False)
 
     @property
     def success(self) -> bool:
@@ -407,6 +410,36 @@ class Trajectory:
     def heading(self) -> np.ndarray:
         """Body angle xi [rad], shape (n,)."""
         return self.state[:, 4]
+
+    def sol(self, t: Any) -> np.ndarray:
+        """The state at time(s) ``t`` [s] (scalar or shape (m,), within ``[t[0], t_final]``) from
+        the integrator's continuous extension, shape (6,) or (m, 6): the same deterministic
+        integration runs again with ``t`` as its output times, so the values are exactly those
+        the run's steps interpolate (one run's cost per call, not one per point)."""
+        if self.source is None:
+            raise InvalidParameterError.of("sol", "a trajectory without its problem", "a trajectory returned by simulate or simulate_batch")
+        times = check.float_array("t", t, "a time or an array of times [s]")
+        flat = times.reshape(-1)
+        lo, hi = float(self.t[0]), float(self.t_final)
+        if flat.size == 0 or not np.all(np.isfinite(flat)) or flat.min() < lo or flat.max() > hi:
+            raise InvalidParameterError.of("t", t, f"times within the run, [{lo:g}, {hi:g}] s")
+        order = np.argsort(flat, kind="stable")
+        src = self.source
+        again = simulate_batch(
+            src["robot"],
+            src["gait"],
+            src["t_end"],
+            t_eval=flat[order],
+            state0=src["state0"],
+            wind=src["wind"],
+            options=src["options"],
+            steady_state=src["steady_state"],
+            events=src["events"],
+            t0=src["t0"],
+        )[0]
+        out = np.empty((flat.size, 6))
+        out[order] = again.state[: flat.size]
+        return out.reshape((*times.shape, 6)) if times.ndim else out[0]
 
     def raise_for_status(self) -> Trajectory:
         """Returns self on success, else raises IntegrationError carrying this trajectory."""
@@ -645,9 +678,20 @@ def simulate_batch(
         for r, g, te, tv, s, w in zip(robots_l, gaits_l, t_end_l, t_eval_l, s0_l, winds_l)
     ]
     out = []
-    for raw in _core.simulate_many(problems, opts._as_core()):
+    for k, raw in enumerate(_core.simulate_many(problems, opts._as_core())):
         fields: dict[str, Any] = dict(raw)
         if fields["state_event"] is not None:
             fields["state_event"] = np.array(fields["state_event"])
-        out.append(Trajectory(**fields))
+        source = dict(
+            robot=robots_l[k],
+            gait=gaits_l[k],
+            t_end=t_end_l[k],
+            state0=s0_l[k],
+            wind=winds_l[k],
+            options=opts,
+            steady_state=steady_state,
+            events=events,
+            t0=t0_s,
+        )
+        out.append(Trajectory(**fields, source=source))
     return out
