@@ -75,3 +75,23 @@ def test_the_cli_stops_on_ctrl_c_with_one_line_and_exit_130(argv: list[str], tmp
     assert child.returncode == 130, (child.returncode, out, err)
     assert err.strip().splitlines() == [f"tripedal {args[0]}: interrupted"], err
     assert elapsed < 5.0, f"{elapsed:.2f} s"  # includes interpreter and pool shutdown
+
+
+def test_ctrl_c_during_a_follow_keeps_what_was_measured() -> None:
+    from tripedal.control import Controller, follow_path
+    from tripedal.paths import rectangle
+    from tripedal.plant import SimulatedPlant
+
+    class Interrupted(SimulatedPlant):
+        def execute(self, amplitudes_deg):  # type: ignore[no-untyped-def]
+            if len(self.history) >= 3:
+                raise KeyboardInterrupt
+            out = super().execute(amplitudes_deg)
+            self.history.append(out)
+            return out
+
+    plant = Interrupted(camera_rate=20.0)
+    plant.history = []
+    result = follow_path(plant, rectangle(0.08, 0.05), Controller.pi(), max_commands=50)
+    assert result.status == "interrupted" and result.n_commands == 4  # the fourth was being sent
+    assert len(result.samples) > 3 * 20  # every sample of the three commands kept

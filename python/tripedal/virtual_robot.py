@@ -20,10 +20,8 @@ from __future__ import annotations
 
 import math
 import os
-import pty
 import select
 import threading
-import tty
 from dataclasses import dataclass, field
 from typing import Callable, Optional, Protocol
 
@@ -212,6 +210,9 @@ class SimulatorPhysics:
 def _open_pty() -> tuple[int, str]:
     """A pty master fd and its slave's path; the slave is raw and closed so that the master
     reports POLLHUP until a client opens the slave."""
+    import pty  # POSIX only: imported where used, so that importing this module works anywhere
+    import tty
+
     master, slave = pty.openpty()
     path = os.ttyname(slave)
     tty.setraw(slave)
@@ -281,6 +282,8 @@ class VirtualRobot:
     def __init__(
         self, settings: VirtualRobotSettings = VirtualRobotSettings(), physics: Optional[Physics] = None, clock: Optional[Clock] = None
     ) -> None:
+        if os.name != "posix":
+            raise OSError(f"the virtual robot needs POSIX pseudo-terminals (Linux, macOS); this platform ({os.name}) has none")
         self.settings = settings
         self.clock: Clock = clock if clock is not None else WallClock()
         self._rng = np.random.default_rng(settings.seed)
