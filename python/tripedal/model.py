@@ -259,7 +259,9 @@ class SteadyState:
 @dataclass(frozen=True)
 class ReachPoint:
     """Terminal event: the centre of mass comes within ``radius`` [m] of ``point`` (x, y) [m].
-    Not counted while the run starts inside the circle, only once it has left it."""
+    Not counted while the run starts inside the circle, only once it has left it. Looked for at
+    every step's end (steps here are about a millisecond): a pass through the circle and out
+    again within one step goes unseen."""
 
     point: tuple[float, float]
     radius: float
