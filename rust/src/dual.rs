@@ -29,6 +29,7 @@ pub trait Scalar:
     /// `sqrt(self^2 + other^2)`. Its derivative at the origin is taken as zero, which is exact
     /// for the only use, `|u| u` (quadratic drag), whose derivative vanishes there.
     fn hypot(self, other: Self) -> Self;
+    fn tanh(self) -> Self;
 }
 
 impl Scalar for f64 {
@@ -51,6 +52,10 @@ impl Scalar for f64 {
     #[inline(always)]
     fn hypot(self, other: Self) -> Self {
         f64::hypot(self, other)
+    }
+    #[inline(always)]
+    fn tanh(self) -> Self {
+        f64::tanh(self)
     }
 }
 
@@ -239,6 +244,11 @@ impl<const D: usize> Scalar for Dual<D> {
         }
         Self::chain(r, self.v / r, &self.d, o.v / r, &o.d)
     }
+    #[inline(always)]
+    fn tanh(self) -> Self {
+        let t = self.v.tanh();
+        Self::scale(t, 1.0 - t * t, &self.d)
+    }
 }
 
 #[cfg(test)]
@@ -247,7 +257,7 @@ mod tests {
 
     fn f<S: Scalar>(x: S, y: S) -> S {
         let (s, c) = (x * y).sin_cos();
-        (s + c * x) / (y * y + 1.0).sqrt() - x.hypot(y) * 2.0
+        (s + c * x) / (y * y + 1.0).sqrt() - x.hypot(y) * 2.0 + (x - y * 0.5).tanh()
     }
 
     #[test]

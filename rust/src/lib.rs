@@ -6,6 +6,7 @@
 //! - [`solver`]: one adaptive driver loop and its methods: Dormand–Prince 5(4) (the paper's
 //!   `ode45`), Rodas5P and variable-order BDF for the stiff (small friction `eps`) regime, with
 //!   the exact Jacobian from [`dual`] numbers.
+//! - [`surface`]: friction coefficients that vary with the contact's world position.
 //! - [`simulate`]: single and parallel batch runs with output times, failure statuses and
 //!   cancellation.
 //!
@@ -23,6 +24,7 @@ pub mod fixtures;
 pub mod model;
 pub mod simulate;
 pub mod solver;
+pub mod surface;
 
 #[cfg(feature = "python")]
 mod py;
@@ -31,3 +33,4 @@ pub use error::InvalidParameter;
 pub use model::{Gait, Robot, Wind};
 pub use simulate::{simulate, simulate_batch, Problem, Status, Trajectory};
 pub use solver::{Method, SolverOptions, Stats};
+pub use surface::{Surface, SurfaceKind};

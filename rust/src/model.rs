@@ -15,6 +15,7 @@
 
 use crate::dual::{Dual, Scalar};
 use crate::error::{require_finite, require_non_negative, require_positive, InvalidParameter};
+use crate::surface::Surface;
 use std::cell::Cell;
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -45,6 +46,7 @@ pub struct Robot {
     /// Limb length `l` [m]. Default 0.075.
     pub limb_length: f64,
     /// Kinetic friction coefficient of each contact `mu_i` [-], shape (3,). Default 0.85 each.
+    /// Not used when the run has a [`Surface`], which then gives every contact its coefficient.
     pub mu: [f64; N_LIMBS],
     /// Friction regularisation speed `eps` [m/s]. Default 1e-6 (the default gait map is then
     /// within 0.03 deg of its Coulomb limit `eps -> 0`). Below `|v| ~ eps` the friction
@@ -424,12 +426,15 @@ pub fn normal_forces_of<S: Scalar>(robot: &Robot, offset: &[[S; 2]; N_LIMBS]) ->
 /// The 6x6 Jacobian `df/dz` of the equations of motion, row-major: `[i][k] = d f_i / d z_k`.
 pub type Jacobian = [[f64; STATE_DIM]; STATE_DIM];
 
-/// Everything the equations of motion need about one run: robot, gait and optional wind.
+/// Everything the equations of motion need about one run: robot, gait, optional wind and
+/// optional surface.
 #[derive(Clone, Debug)]
 pub struct Dynamics<'a> {
     pub robot: &'a Robot,
     pub gait: &'a Gait,
     pub wind: Option<&'a Wind>,
+    /// Friction coefficients by position; `None`: contact `i` has `robot.mu[i]`.
+    pub surface: Option<&'a Surface>,
     /// The last time the limb frame was evaluated at (NaN: none yet) and that frame.
     frame_time: Cell<f64>,
     frame: Cell<LimbFrame>,
@@ -445,9 +450,16 @@ impl<'a> Dynamics<'a> {
             robot,
             gait,
             wind,
+            surface: None,
             frame_time: Cell::new(f64::NAN),
             frame: Cell::new(none),
         }
+    }
+
+    /// The same dynamics on `surface` (`None`: the robot's own `mu`).
+    pub fn with_surface(mut self, surface: Option<&'a Surface>) -> Self {
+        self.surface = surface;
+        self
     }
 }
 
@@ -495,7 +507,14 @@ impl Dynamics<'_> {
         for i in 0..N_LIMBS {
             let rv = geometry.relative_velocity[i];
             let v = [z[2] + rv[0], z[3] + rv[1]];
-            let k = -(normal[i] * self.robot.mu[i]) / (v[0] * v[0] + v[1] * v[1] + eps2).sqrt();
+            let load = match self.surface {
+                Some(surface) => {
+                    let d = geometry.offset[i];
+                    normal[i] * surface.coefficient_of(i, [z[0] + d[0], z[1] + d[1]])
+                }
+                None => normal[i] * self.robot.mu[i],
+            };
+            let k = -load / (v[0] * v[0] + v[1] * v[1] + eps2).sqrt();
             friction[i] = [k * v[0], k * v[1]];
         }
         (friction, normal, geometry)
@@ -547,8 +566,11 @@ impl Dynamics<'_> {
     /// `dz/dt`, its exact Jacobian `df/dz` (row-major) and `df/dt` (the gait makes the system
     /// non-autonomous) at time `t` [s], from one forward-mode dual-number evaluation.
     pub fn jacobian(&self, t: f64, z: &State) -> (State, Jacobian, State) {
-        // Positions enter only through a wind gradient; without one, 5 directions suffice.
-        if self.wind.is_some_and(|w| w.gradient != [0.0, 0.0]) {
+        // Positions enter only through a wind gradient or a varying surface; without either,
+        // 5 directions suffice.
+        if self.wind.is_some_and(|w| w.gradient != [0.0, 0.0])
+            || self.surface.is_some_and(Surface::varies)
+        {
             self.jacobian_seeded::<7>(
                 t,
                 z,
@@ -661,6 +683,49 @@ mod tests {
         wind.gust_velocity = vec![[0.0, 0.0], [1.0, -2.0]];
         let d = Dynamics::new(&robot, &gait, Some(&wind));
         check_against_differences(&d, 0.37, &[0.01, -0.02, 0.03, 0.01, 0.3, 0.5]);
+    }
+
+    #[test]
+    fn jacobian_includes_the_slope_of_friction_across_a_boundary() {
+        use crate::surface::{Surface, SurfaceKind};
+        let robot = Robot {
+            friction_eps: 1e-2,
+            ..Robot::default()
+        };
+        let mut gait = Gait::new([0.2, 0.5, -0.5], 1.0);
+        gait.phases = [0.0, 0.4, 1.1];
+        // The boundary runs through the contact triangle, a few widths from the feet.
+        let mut surface = Surface::new(SurfaceKind::Boundary {
+            point: [0.02, 0.0],
+            normal: [0.8, 0.6],
+            mu_before: 0.33,
+            mu_after: 0.88,
+            width: 0.05,
+        });
+        surface.material = [1.0, 0.9, 1.1];
+        let d = Dynamics::new(&robot, &gait, None).with_surface(Some(&surface));
+        check_against_differences(&d, 0.37, &[0.01, -0.02, 0.03, 0.01, 0.3, 0.5]);
+        let grid = Surface::new(SurfaceKind::Grid {
+            mu: vec![0.3, 0.9, 0.5, 0.6, 0.2, 0.8],
+            nx: 3,
+            ny: 2,
+            extent: [-0.2, 0.2, -0.2, 0.2],
+        });
+        let d = Dynamics::new(&robot, &gait, None).with_surface(Some(&grid));
+        check_against_differences(&d, 0.37, &[0.01, -0.02, 0.03, 0.01, 0.3, 0.5]);
+    }
+
+    #[test]
+    fn uniform_surface_gives_the_robots_forces_bit_for_bit() {
+        use crate::surface::{Surface, SurfaceKind};
+        let robot = Robot::default();
+        let gait = Gait::new([0.17, 0.52, -0.52], 1.0);
+        let surface = Surface::new(SurfaceKind::Uniform { mu: robot.mu[0] });
+        let plain = Dynamics::new(&robot, &gait, None);
+        let on = Dynamics::new(&robot, &gait, None).with_surface(Some(&surface));
+        let z = [0.01, -0.02, 0.03, 0.01, 0.3, 0.5];
+        assert_eq!(plain.derivative(0.37, &z), on.derivative(0.37, &z));
+        assert_eq!(plain.jacobian(0.37, &z), on.jacobian(0.37, &z));
     }
 
     #[test]

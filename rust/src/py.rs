@@ -7,6 +7,7 @@ use crate::error::InvalidParameter;
 use crate::model::{Dynamics, Gait, Robot, Wind, STATE_DIM};
 use crate::simulate::{simulate_batch, Event, Problem, Trajectory};
 use crate::solver::{Method, SolverOptions};
+use crate::surface::{Surface, SurfaceKind};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
@@ -56,6 +57,67 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Event {
     }
 }
 
+impl<'a, 'py> FromPyObject<'a, 'py> for Surface {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let kind: String = obj.get_item("kind")?.extract()?;
+        let item = |key: &str| obj.get_item(key);
+        let kind = match kind.as_str() {
+            "uniform" => SurfaceKind::Uniform {
+                mu: item("mu")?.extract()?,
+            },
+            "boundary" => SurfaceKind::Boundary {
+                point: item("point")?.extract()?,
+                normal: item("normal")?.extract()?,
+                mu_before: item("mu_before")?.extract()?,
+                mu_after: item("mu_after")?.extract()?,
+                width: item("width")?.extract()?,
+            },
+            "disc" => SurfaceKind::Disc {
+                centre: item("centre")?.extract()?,
+                radius: item("radius")?.extract()?,
+                mu_inside: item("mu_inside")?.extract()?,
+                mu_outside: item("mu_outside")?.extract()?,
+                width: item("width")?.extract()?,
+            },
+            "polygon" => SurfaceKind::Polygon {
+                vertices: item("vertices")?.extract()?,
+                mu_inside: item("mu_inside")?.extract()?,
+                mu_outside: item("mu_outside")?.extract()?,
+                width: item("width")?.extract()?,
+            },
+            "grid" => {
+                let rows: Vec<Vec<f64>> = item("mu")?.extract()?;
+                let (ny, nx) = (rows.len(), rows.first().map_or(0, Vec::len));
+                if rows.iter().any(|r| r.len() != nx) {
+                    return Err(invalid(InvalidParameter::new(
+                        "surface.mu",
+                        "rows of different lengths",
+                        "a grid of shape (ny, nx) [-]",
+                    )));
+                }
+                SurfaceKind::Grid {
+                    mu: rows.into_iter().flatten().collect(),
+                    nx,
+                    ny,
+                    extent: item("extent")?.extract()?,
+                }
+            }
+            _ => {
+                return Err(invalid(InvalidParameter::new(
+                    "surface.kind",
+                    format!("{kind:?}"),
+                    "one of \"uniform\", \"boundary\", \"disc\", \"polygon\", \"grid\"",
+                )))
+            }
+        };
+        Ok(Surface {
+            kind,
+            material: item("material")?.extract()?,
+        })
+    }
+}
+
 /// Extracts a dict the facade built; a malformed one (missing key, wrong type) is an
 /// `InvalidParameterError` naming the dict and what went wrong, never a bare `KeyError`.
 fn extract<'py, T>(obj: &Bound<'py, PyAny>, name: &str, allowed: &str) -> PyResult<T>
@@ -88,7 +150,7 @@ where
 }
 
 const PROBLEM_KEYS: &str =
-    "a dict with keys robot, gait, wind, state0, t_end, t_eval (see tripedal/_core.pyi)";
+    "a dict with keys robot, gait, wind, state0, t_end, t_eval, surface (see tripedal/_core.pyi)";
 const OPTIONS_KEYS: &str = "a dict with keys method, rtol, atol, first_step, max_step, min_step, max_steps (see tripedal/_core.pyi)";
 
 fn options_from(d: &Bound<'_, PyAny>) -> PyResult<SolverOptions> {
@@ -174,6 +236,17 @@ fn check_wind(wind: &Bound<'_, PyAny>) -> PyResult<()> {
     wind.validate().map_err(invalid)
 }
 
+/// Raises `InvalidParameterError` if the surface dict is out of range.
+#[pyfunction]
+fn check_surface(surface: &Bound<'_, PyAny>) -> PyResult<()> {
+    let surface: Surface = extract(
+        surface,
+        "surface",
+        "a dict with the fields of SurfaceDict (tripedal/_core.pyi)",
+    )?;
+    surface.validate().map_err(invalid)
+}
+
 /// Raises `InvalidParameterError` if the solver-options dict is out of range.
 #[pyfunction]
 fn check_options(options: &Bound<'_, PyAny>) -> PyResult<()> {
@@ -189,7 +262,7 @@ fn derivative(
 ) -> PyResult<([f64; STATE_DIM], [f64; 3])> {
     let p = problem_from(problem)?;
     p.validate().map_err(invalid)?;
-    let d = Dynamics::new(&p.robot, &p.gait, p.wind.as_ref());
+    let d = Dynamics::new(&p.robot, &p.gait, p.wind.as_ref()).with_surface(p.surface.as_ref());
     let (_, normal, _) = d.contact_forces(t, &z);
     Ok((d.derivative(t, &z), normal))
 }
@@ -273,6 +346,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(check_robot, m)?)?;
     m.add_function(wrap_pyfunction!(check_gait, m)?)?;
     m.add_function(wrap_pyfunction!(check_wind, m)?)?;
+    m.add_function(wrap_pyfunction!(check_surface, m)?)?;
     m.add_function(wrap_pyfunction!(check_options, m)?)?;
     m.add_function(wrap_pyfunction!(derivative, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_many, m)?)?;

@@ -5,6 +5,7 @@ use crate::model::{contact_determinant, Dynamics, Gait, Robot, State, Wind, N_LI
 use crate::solver::{
     drive, Control, DenseStep, Method, SolverOptions, Stats, Termination, AUTO_STIFF_METHOD,
 };
+use crate::surface::Surface;
 use rayon::prelude::*;
 use std::sync::atomic::AtomicBool;
 
@@ -27,6 +28,9 @@ pub struct Problem {
     /// Terminal events: the run ends at the first time one of them happens. Default none.
     #[cfg_attr(feature = "python", pyo3(default))]
     pub events: Vec<Event>,
+    /// Friction by position; when set, `robot.mu` is not used. Default `None`.
+    #[cfg_attr(feature = "python", pyo3(default))]
+    pub surface: Option<Surface>,
 }
 
 /// A terminal event, located in time to [`EVENT_TIME_TOL`] on the method's continuous
@@ -259,6 +263,7 @@ impl Problem {
             t_eval: None,
             steady_state: None,
             events: Vec::new(),
+            surface: None,
         }
     }
 
@@ -268,6 +273,9 @@ impl Problem {
         self.gait.validate()?;
         if let Some(w) = &self.wind {
             w.validate()?;
+        }
+        if let Some(s) = &self.surface {
+            s.validate()?;
         }
         for (i, &z) in self.state0.iter().enumerate() {
             require_finite(&format!("state0[{i}]"), z, "SI")?;
@@ -493,7 +501,8 @@ pub fn simulate_batch(
 }
 
 fn run(problem: &Problem, options: &SolverOptions, cancel: Option<&AtomicBool>) -> Trajectory {
-    let dynamics = Dynamics::new(&problem.robot, &problem.gait, problem.wind.as_ref());
+    let dynamics = Dynamics::new(&problem.robot, &problem.gait, problem.wind.as_ref())
+        .with_surface(problem.surface.as_ref());
     let mut rec = Recorder {
         dynamics: &dynamics,
         t_eval: problem.t_eval.as_deref(),
