@@ -2,7 +2,8 @@
 
 - ``ReferenceModel``: complex numbers for the planar vectors and numpy's general 3x3 solve for
   the normal forces (the paper's matrix form), optional wind; shares no code or formulation
-  details with the Rust core beyond the paper. The tests' reference.
+  details with the Rust core beyond the paper; ``mu_at(x, y)`` [m -> -], when given, is the
+  friction coefficient at each contact's world position. The tests' reference.
 - ``make_rhs``: a plain-float transcription (Cramer's rule, no wind), the fastest right-hand
   side one would write in Python; the benchmarks give it to SciPy so speed ratios are fair.
 """
@@ -32,6 +33,7 @@ class ReferenceModel:
     frequency: float = 1.0
     wind_velocity: Optional[complex] = None  # None: no aerodynamic drag at all
     wind_factor: float = 0.5 * 1.204 * 1.0 * 0.02  # 1/2 rho C_d A_d
+    mu_at: Optional[Callable[[float, float], float]] = None  # None: mu everywhere
 
     def rhs(self, t: float, z: np.ndarray) -> np.ndarray:
         v = complex(z[2], z[3])
@@ -53,8 +55,10 @@ class ReferenceModel:
         normal = np.linalg.solve(a_mat, np.array([self.mass * self.gravity, 0.0, 0.0]))
         force = 0j
         torque = 0.0
+        centre = complex(z[0], z[1])
         for d, vel, n in zip(offsets, velocities, normal):
-            f = -self.mu * n * vel / math.sqrt(abs(vel) ** 2 + self.eps**2)
+            mu = self.mu if self.mu_at is None else self.mu_at((centre + d).real, (centre + d).imag)
+            f = -mu * n * vel / math.sqrt(abs(vel) ** 2 + self.eps**2)
             force += f
             torque += (d.conjugate() * f).imag
         if self.wind_velocity is not None:

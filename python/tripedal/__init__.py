@@ -39,6 +39,7 @@ from .model import (
 from .paths import WaypointPath
 from .plant import CameraSample, Imperfections, Plant, SimulatedPlant
 from .selection import omnidirectional_accuracy, select_amplitudes, select_gait
+from .surface import Surface
 from .turbulence import WindField
 
 try:
@@ -73,6 +74,7 @@ __all__ = [
     "SimulatedPlant",
     "SolverOptions",
     "SteadyState",
+    "Surface",
     "Trajectory",
     "Uncertainty",
     "Uniform",

@@ -9,7 +9,7 @@ from typing import Optional, TypedDict
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["check_gait", "check_options", "check_robot", "check_wind", "derivative", "simulate_many"]
+__all__ = ["check_gait", "check_options", "check_robot", "check_surface", "check_wind", "derivative", "simulate_many"]
 
 class RobotDict(TypedDict):
     mass: float  # [kg]
@@ -48,9 +48,26 @@ class EventDict(TypedDict, total=False):
     heading: float  # [rad], heading
     time: float  # [s], time
 
+class SurfaceDict(TypedDict, total=False):
+    kind: str  # "uniform", "boundary", "disc", "polygon" or "grid"
+    material: tuple[float, float, float]  # [-], per limb
+    mu: object  # [-]: a number (uniform) or rows of numbers, shape (ny, nx) (grid)
+    point: tuple[float, float]  # [m], boundary
+    normal: tuple[float, float]  # [-], unit vector, boundary
+    mu_before: float  # [-], boundary
+    mu_after: float  # [-], boundary
+    centre: tuple[float, float]  # [m], disc
+    radius: float  # [m], disc
+    mu_inside: float  # [-], disc and polygon
+    mu_outside: float  # [-], disc and polygon
+    vertices: Sequence[tuple[float, float]]  # [m], (n, 2), polygon
+    width: float  # [m], boundary, disc and polygon
+    extent: tuple[float, float, float, float]  # [m], grid
+
 class _ProblemOptional(TypedDict, total=False):
     steady_state: Optional[SteadyStateDict]
     events: list[EventDict]
+    surface: Optional[SurfaceDict]
 
 class ProblemDict(_ProblemOptional):
     robot: RobotDict
@@ -90,6 +107,7 @@ class TrajectoryDict(TypedDict):
 def check_robot(robot: RobotDict) -> None: ...
 def check_gait(gait: GaitDict) -> None: ...
 def check_wind(wind: WindDict) -> None: ...
+def check_surface(surface: SurfaceDict) -> None: ...
 def check_options(options: OptionsDict) -> None: ...
 def derivative(problem: ProblemDict, t: float, z: Sequence[float]) -> tuple[list[float], list[float]]:
     """dz/dt, shape (6,), and normal forces [N], shape (3,)."""

@@ -17,6 +17,7 @@ import numpy as np
 from . import _core
 from . import _validation as check
 from .exceptions import IntegrationError, InvalidParameterError
+from .surface import Surface, check_robot_on
 
 if TYPE_CHECKING:  # the TypedDicts exist only in the stub _core.pyi
     from ._core import EventDict, GaitDict, OptionsDict, ProblemDict, RobotDict, SteadyStateDict, WindDict
@@ -462,6 +463,7 @@ def _problem(
     wind: Optional[Wind],
     steady_state: Optional[SteadyState] = None,
     events: Optional[list[EventDict]] = None,
+    surface: Optional[Surface] = None,
 ) -> ProblemDict:
     check.instance("robot", robot, Robot, "a tripedal.Robot")
     check.instance("gait", gait, Gait, "a tripedal.Gait")
@@ -488,6 +490,7 @@ def _problem(
         "t_eval": times,
         "steady_state": None if steady_state is None else check.instance("steady_state", steady_state, SteadyState)._as_core(),
         "events": events or [],
+        "surface": None if surface is None else check_robot_on(robot, surface)._as_core(),
     }
 
 
@@ -510,6 +513,7 @@ def simulate(
     wind: Optional[Wind] = None,
     options: Optional[SolverOptions] = None,
     events: Any = None,
+    surface: Optional[Surface] = None,
 ) -> Trajectory:
     """Simulates one run from ``t = 0`` to ``t_end`` [s].
 
@@ -519,8 +523,10 @@ def simulate(
     origin. events: terminal events (``ReachPoint``, ``HeadingCrossing``, ``AtTime``, or a list
     of them), evaluated in Rust and located to 1e-12 s on the continuous extension; the run
     ends at the first, reported as ``event_index``, ``t_event`` [s] and ``state_event`` (6,),
-    and its state is the trajectory's last row. A failed run returns its partial trajectory
-    with a non-zero ``status``; call ``raise_for_status()`` to turn it into an error.
+    and its state is the trajectory's last row. ``surface``: friction by position (a
+    :class:`~tripedal.Surface`; ``robot.mu`` must then be the default). A failed run returns its
+    partial trajectory with a non-zero ``status``; call ``raise_for_status()`` to turn it into
+    an error.
     """
     check.instance("robot", robot, Robot, "a tripedal.Robot")
     check.instance("gait", gait, Gait, "a tripedal.Gait")
@@ -530,7 +536,17 @@ def simulate(
     if t_eval is not None and np.ndim(t_eval) != 1:
         raise InvalidParameterError.of("t_eval", t_eval, "a 1-D array of times [s], or None")
     return simulate_batch(
-        robot, gaits=gait, t_end=t_end, t_eval=t_eval, rtol=rtol, atol=atol, state0=state0, wind=wind, options=options, events=events
+        robot,
+        gaits=gait,
+        t_end=t_end,
+        t_eval=t_eval,
+        rtol=rtol,
+        atol=atol,
+        state0=state0,
+        wind=wind,
+        options=options,
+        events=events,
+        surface=surface,
     )[0]
 
 
@@ -573,6 +589,7 @@ def simulate_batch(
     options: Optional[SolverOptions] = None,
     steady_state: Optional[SteadyState] = None,
     events: Any = None,
+    surface: Union[Surface, Sequence[Optional[Surface]], None] = None,
 ) -> list[Trajectory]:
     """Simulates many runs in parallel in Rust (all cores, GIL released).
 
@@ -582,13 +599,15 @@ def simulate_batch(
     the output rows of all runs together must fit the memory budget (``ELEMENT_BUDGET`` floats).
     ``steady_state`` (one for all runs) ends each run once its cycles repeat (see SteadyState);
     ``events`` (one list for all runs) end each run at the first that happens (see simulate).
+    ``surface`` (one, or one per run; None: the robot's own mu) gives friction by position.
     """
     opts = _options(options, rtol, atol)
     robots_p = _per_run("robots", robots, (Robot,), "a tripedal.Robot")
     gaits_p = _per_run("gaits", gaits, (Gait,), "a tripedal.Gait")
     winds_p = _per_run("wind", wind, (Wind, type(None)), "a tripedal.Wind or None")
     t_end_p = _per_run("t_end", t_end, (int, float, np.integer, np.floating), "a number [s]")
-    lengths = [len(p) for p in (robots_p, gaits_p, winds_p, t_end_p) if p is not None]
+    surfaces_p = _per_run("surface", surface, (Surface, type(None)), "a tripedal.Surface or None")
+    lengths = [len(p) for p in (robots_p, gaits_p, winds_p, t_end_p, surfaces_p) if p is not None]
     s0: Optional[np.ndarray] = None
     if state0 is not None:
         s0 = check.float_array("state0", state0, "6 numbers (x, y, vx, vy, xi, omega [SI]) or one row of them per run", values_per_entry=6)
@@ -602,6 +621,7 @@ def simulate_batch(
     gaits_l = _broadcast("gaits", gaits_p, gaits, n)
     winds_l = _broadcast("wind", winds_p, wind, n)
     t_end_l = _broadcast("t_end", t_end_p, t_end, n)
+    surfaces_l = _broadcast("surface", surfaces_p, surface, n)
     t_eval_l = list(t_eval) if per_run_t_eval else [t_eval] * n
     if len(t_eval_l) != n:
         raise InvalidParameterError.of("t_eval", f"{len(t_eval_l)} arrays", f"1 or {n} arrays")
@@ -612,7 +632,8 @@ def simulate_batch(
     check.size_budget("t_eval", rows * _ROW_VALUES, what="output values (runs x output times x 16)")
     event_dicts = _events(events)
     problems = [
-        _problem(r, g, te, tv, s, w, steady_state, event_dicts) for r, g, te, tv, s, w in zip(robots_l, gaits_l, t_end_l, t_eval_l, s0_l, winds_l)
+        _problem(r, g, te, tv, s, w, steady_state, event_dicts, su)
+        for r, g, te, tv, s, w, su in zip(robots_l, gaits_l, t_end_l, t_eval_l, s0_l, winds_l, surfaces_l)
     ]
     out = []
     for raw in _core.simulate_many(problems, opts._as_core()):

@@ -18,6 +18,7 @@ import numpy as np
 from . import _validation as check
 from .exceptions import InvalidParameterError, PlantError
 from .model import Gait, Robot, SolverOptions, simulate
+from .surface import Surface, check_robot_on
 from .turbulence import WindField
 
 
@@ -142,6 +143,9 @@ class SimulatedPlant:
     plant); ``seed`` seeds the robot's imperfections, the turbulence and the camera noise with
     independent streams (the same seed gives the same robot under every controller and wind);
     ``start_pose`` (x [m], y [m], xi [rad]) of the geometric centre; ``options`` the solver's.
+    ``surface``: friction by position (a :class:`~tripedal.Surface`, None: the robot's own mu,
+    which must then be the default); the drawn per-limb friction spread becomes the feet's
+    ``material`` factor on it.
     """
 
     def __init__(
@@ -157,8 +161,11 @@ class SimulatedPlant:
         start_pose: Sequence[float] = (0.0, 0.0, 0.0),
         frame_origin: Sequence[float] = (-0.25, -0.20),
         options: Optional[SolverOptions] = None,
+        surface: Optional[Surface] = None,
     ) -> None:
         self.robot_nominal = Robot() if robot is None else check.instance("robot", robot, Robot, "a tripedal.Robot or None")
+        if surface is not None:
+            check_robot_on(self.robot_nominal, surface)
         self.imperfections = (
             Imperfections()
             if imperfections is None
@@ -186,7 +193,13 @@ class SimulatedPlant:
         self.seed = check.integer("seed", seed, minimum=0)
         robot_rng, wind_rng, camera_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(self.seed).spawn(3))
         self.drawn = self._draw(robot_rng)
-        self.robot = self.robot_nominal.replace(mu=self.drawn.mu, com_offset=self.drawn.com_offset)
+        if surface is None:
+            self.robot = self.robot_nominal.replace(mu=self.drawn.mu, com_offset=self.drawn.com_offset)
+        else:
+            self.robot = self.robot_nominal.replace(com_offset=self.drawn.com_offset)
+            spread = np.asarray(self.drawn.mu) / np.asarray(self.robot_nominal.mu_per_limb)
+            surface = surface.with_material(np.asarray(surface.material) * spread)
+        self.surface = surface
         self.wind_field = wind
         self._wind = wind.process(wind_rng) if wind is not None else None
         self._camera_rng = camera_rng
@@ -264,7 +277,7 @@ class SimulatedPlant:
         T = self.command_period
         t_local = np.arange(1, self._n_frames + 1) * (T / self._n_frames)
         wind = self._wind.wind(self._t, T) if self._wind is not None else None
-        traj = simulate(self.robot, gait, T, t_eval=t_local, state0=self._state, wind=wind, options=self.options)
+        traj = simulate(self.robot, gait, T, t_eval=t_local, state0=self._state, wind=wind, options=self.options, surface=self.surface)
         if not traj.success:
             raise PlantError(f"simulation of the command at t = {self._t:.3f} s failed (status {traj.status}): {traj.message}")
         self.executed.append(running)

@@ -1,0 +1,268 @@
+"""Friction that varies with position: the table under the robot.
+
+A :class:`Surface` gives the friction coefficient [-] at every world position ``(x, y)`` [m];
+the Rust core evaluates it for each contact at every right-hand side (so two feet on different
+materials feel different coefficients), and the stiff methods' exact Jacobian includes
+``d mu / d r``. Contact ``i`` has ``material[i] * mu(r_i)``; ``material`` [-], shape (3,), is a
+per-limb factor for the feet (default 1 each). With a surface, ``Robot.mu`` is not used, and
+giving a non-default ``Robot.mu`` as well is an error.
+
+Edges between materials are the smooth step ``(1 + tanh(s / width)) / 2`` of a signed distance
+``s`` [m]: half of the change happens within ``0.55 width`` of the edge, 96 % within
+``2 width``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from . import _core
+from . import _validation as check
+from .exceptions import DataFileError, InvalidParameterError
+
+if TYPE_CHECKING:
+    from ._core import SurfaceDict
+    from .model import Robot
+
+__all__ = ["Surface", "parse_surface"]
+
+_ONES = (1.0, 1.0, 1.0)
+
+
+def _extent(extent: Any) -> tuple[float, float, float, float]:
+    values = check.vector("extent", extent, 4, "m", what="x_min, x_max, y_min, y_max")
+    x0, x1, y0, y1 = values
+    if not (x0 < x1 and y0 < y1):
+        raise InvalidParameterError.of("extent", values, "(x_min, x_max, y_min, y_max) with x_min < x_max and y_min < y_max [m]")
+    return x0, x1, y0, y1
+
+
+def _grid(name: str, mu: Any) -> np.ndarray:
+    allowed = "an array of finite numbers >= 0, shape (ny, nx) with ny >= 2 and nx >= 2 [-]"
+    arr = check.float_array(name, mu, allowed)
+    if arr.ndim != 2 or arr.shape[0] < 2 or arr.shape[1] < 2 or not np.all(np.isfinite(arr)) or np.any(arr < 0.0):
+        raise InvalidParameterError.of(name, mu, allowed)
+    return arr
+
+
+@dataclass(frozen=True)
+class Surface:
+    """The friction coefficient [-] as a function of world position [m]; build one with
+    :meth:`uniform`, :meth:`boundary`, :meth:`disc`, :meth:`polygon`, :meth:`grid`,
+    :meth:`from_csv` or :meth:`from_image`.
+
+    ``kind`` is the constructor's name; ``parameters`` its SI values as the core takes them;
+    ``material`` [-], shape (3,), the per-limb factor on the coefficient.
+    """
+
+    kind: str
+    parameters: dict[str, Any] = field(repr=False)
+    material: tuple[float, float, float] = _ONES
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "material", check.triple("material", self.material, "-"))
+        for i, m in enumerate(self.material):
+            check.non_negative(f"material[{i}]", m, "-")
+        _core.check_surface(self._as_core())
+
+    @classmethod
+    def uniform(cls, mu: float, *, material: Sequence[float] = _ONES) -> Surface:
+        """The same coefficient ``mu`` [-] (>= 0) everywhere: the robot as without a surface."""
+        return cls("uniform", {"mu": check.non_negative("mu", mu, "-")}, tuple(material))  # type: ignore[arg-type]
+
+    @classmethod
+    def boundary(
+        cls,
+        point: Sequence[float],
+        normal_deg: float,
+        mu_before: float,
+        mu_after: float,
+        width: float,
+        *,
+        material: Sequence[float] = _ONES,
+    ) -> Surface:
+        """Two materials either side of the line through ``point`` (x, y) [m]: ``mu_before`` [-]
+        behind it and ``mu_after`` [-] past it along the normal at ``normal_deg`` [deg, CCW from
+        +x]; ``mu = mu_before + (mu_after - mu_before) (1 + tanh(s / width)) / 2`` with ``s``
+        [m] the signed distance past the line, ``width`` [m] > 0."""
+        angle = math.radians(check.finite("normal_deg", normal_deg, "deg"))
+        parameters = {
+            "point": check.pair("point", point, "m"),
+            "normal": (math.cos(angle), math.sin(angle)),
+            "mu_before": check.non_negative("mu_before", mu_before, "-"),
+            "mu_after": check.non_negative("mu_after", mu_after, "-"),
+            "width": check.positive("width", width, "m"),
+        }
+        return cls("boundary", parameters, tuple(material))  # type: ignore[arg-type]
+
+    @classmethod
+    def disc(
+        cls,
+        centre: Sequence[float],
+        radius: float,
+        mu_inside: float,
+        mu_outside: float,
+        width: float,
+        *,
+        material: Sequence[float] = _ONES,
+    ) -> Surface:
+        """A disc of ``radius`` [m] about ``centre`` (x, y) [m] with ``mu_inside`` [-], on a
+        table of ``mu_outside`` [-]; ``s = radius - |r - centre|`` [m] (inside positive),
+        ``width`` [m] > 0."""
+        parameters = {
+            "centre": check.pair("centre", centre, "m"),
+            "radius": check.positive("radius", radius, "m"),
+            "mu_inside": check.non_negative("mu_inside", mu_inside, "-"),
+            "mu_outside": check.non_negative("mu_outside", mu_outside, "-"),
+            "width": check.positive("width", width, "m"),
+        }
+        return cls("disc", parameters, tuple(material))  # type: ignore[arg-type]
+
+    @classmethod
+    def polygon(
+        cls,
+        vertices: Any,
+        mu_inside: float,
+        mu_outside: float,
+        width: float,
+        *,
+        material: Sequence[float] = _ONES,
+    ) -> Surface:
+        """A convex polygon of ``vertices`` [m], shape (n, 2), n >= 3, either orientation, with
+        ``mu_inside`` [-], on a table of ``mu_outside`` [-]. ``s`` [m] is the smallest signed
+        distance to the edges' lines, inside positive (the distance to the nearest edge, except
+        beyond a corner); ``width`` [m] > 0."""
+        allowed = "an array of finite numbers, shape (n, 2) with n >= 3, the vertices of a convex polygon [m]"
+        arr = check.float_array("vertices", vertices, allowed, values_per_entry=2)
+        if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 3 or not np.all(np.isfinite(arr)):
+            raise InvalidParameterError.of("vertices", vertices, allowed)
+        parameters = {
+            "vertices": [(float(x), float(y)) for x, y in arr],
+            "mu_inside": check.non_negative("mu_inside", mu_inside, "-"),
+            "mu_outside": check.non_negative("mu_outside", mu_outside, "-"),
+            "width": check.positive("width", width, "m"),
+        }
+        return cls("polygon", parameters, tuple(material))  # type: ignore[arg-type]
+
+    @classmethod
+    def grid(cls, mu: Any, extent: Sequence[float], *, material: Sequence[float] = _ONES) -> Surface:
+        """Samples ``mu`` [-], shape (ny, nx), ny and nx >= 2, spread evenly over ``extent =
+        (x_min, x_max, y_min, y_max)`` [m]: ``mu[j, i]`` lies at ``x_min + i (x_max - x_min) /
+        (nx - 1)``, ``y_min + j (y_max - y_min) / (ny - 1)`` (row 0 along ``y_min``); bilinear
+        in between, the nearest edge's value beyond the extent."""
+        arr = _grid("mu", mu)
+        parameters = {"mu": arr.tolist(), "extent": _extent(extent)}
+        return cls("grid", parameters, tuple(material))  # type: ignore[arg-type]
+
+    @classmethod
+    def from_csv(cls, path: Any, extent: Sequence[float], *, material: Sequence[float] = _ONES) -> Surface:
+        """A :meth:`grid` read from a comma-separated file of coefficients [-], one row of the
+        file per row of the grid (the first row along ``y_min``); ``extent`` [m] as in :meth:`grid`."""
+        p = _readable(path)
+        try:
+            mu = np.loadtxt(p, delimiter=",", dtype=float, ndmin=2)
+        except ValueError as e:
+            raise DataFileError(p, f"is not a CSV table of numbers ({e})") from None
+        return cls.grid(mu, extent, material=material)
+
+    @classmethod
+    def from_image(cls, path: Any, extent: Sequence[float], mu_range: Sequence[float], *, material: Sequence[float] = _ONES) -> Surface:
+        """A :meth:`grid` painted as a grayscale image (PNG, read with matplotlib): black is
+        ``mu_range[0]`` [-], white ``mu_range[1]`` [-], linear in the gray level; the image is
+        the table seen from above, its top row along ``y_max`` and its left column along
+        ``x_min`` of ``extent`` [m]. Colour images are averaged over their channels."""
+        low, high = check.pair("mu_range", mu_range, "-", what="mu at black, mu at white")
+        if not (low >= 0.0 and high >= 0.0):
+            raise InvalidParameterError.of("mu_range", mu_range, "two finite numbers >= 0 [-]")
+        p = _readable(path)
+        import matplotlib.image
+
+        try:
+            image = np.asarray(matplotlib.image.imread(p), dtype=float)
+        except (OSError, ValueError, SyntaxError) as e:
+            raise DataFileError(p, f"is not an image ({e})") from None
+        if image.dtype.kind != "f" or image.max(initial=0.0) > 1.0:
+            image = image / 255.0
+        if image.ndim == 3:
+            image = image[:, :, :3].mean(axis=2) if image.shape[2] >= 3 else image[:, :, 0]
+        return cls.grid(low + (high - low) * image[::-1], extent, material=material)
+
+    def with_material(self, material: Sequence[float]) -> Surface:
+        """The same surface under feet of per-limb factor ``material`` [-], shape (3,)."""
+        return Surface(self.kind, self.parameters, tuple(material))  # type: ignore[arg-type]
+
+    def _as_core(self) -> SurfaceDict:
+        return {"kind": self.kind, "material": self.material, **self.parameters}  # type: ignore[typeddict-item]
+
+
+def _readable(path: Any) -> Path:
+    if not isinstance(path, (str, Path)) or str(path) == "":
+        raise InvalidParameterError.of("path", path, "a file name")
+    p = Path(path)
+    if not p.is_file():
+        raise DataFileError(p, "does not exist or is not a file")
+    return p
+
+
+def check_robot_on(robot: Robot, surface: Any) -> Surface:
+    """``surface`` checked to be a :class:`Surface` for ``robot``, whose ``mu`` must then be the
+    default (a surface gives every contact its coefficient)."""
+    from .model import Robot
+
+    checked = check.instance("surface", surface, Surface, "a tripedal.Surface or None")
+    if robot.mu_per_limb != Robot().mu_per_limb:
+        raise InvalidParameterError.of(
+            "mu",
+            robot.mu,
+            f"the default {Robot().mu} with a surface, which then gives every contact its coefficient (per-limb factors: Surface material)",
+        )
+    return checked
+
+
+_SPEC_FIELDS = {
+    "uniform": ("mu",),
+    "boundary": ("x0", "y0", "normal_deg", "mu_before", "mu_after", "width"),
+    "disc": ("x0", "y0", "radius", "mu_inside", "mu_outside", "width"),
+}
+SPEC_HELP = (
+    "uniform:MU, boundary:X0,Y0,NORMAL_DEG,MU_BEFORE,MU_AFTER,WIDTH, disc:X0,Y0,RADIUS,MU_INSIDE,MU_OUTSIDE,WIDTH (m, deg, -), "
+    "or FILE.csv@X_MIN,X_MAX,Y_MIN,Y_MAX (a grid of mu over that extent [m])"
+)
+
+
+def parse_surface(spec: str, name: str = "surface") -> Surface:
+    """A surface from a short text ``spec`` (see ``SPEC_HELP``); errors name ``name``."""
+    if not isinstance(spec, str):
+        raise InvalidParameterError.of(name, spec, SPEC_HELP)
+    kind, sep, rest = spec.partition(":")
+    if sep and kind in _SPEC_FIELDS:
+        fields = _SPEC_FIELDS[kind]
+        parts = rest.split(",")
+        try:
+            values = [float(v) for v in parts]
+        except ValueError:
+            raise InvalidParameterError.of(name, spec, SPEC_HELP) from None
+        if len(values) != len(fields):
+            raise InvalidParameterError.of(name, spec, f"{kind}:{','.join(f.upper() for f in fields)}")
+        if kind == "uniform":
+            return Surface.uniform(values[0])
+        x0, y0, a, b, c, w = values
+        if kind == "boundary":
+            return Surface.boundary((x0, y0), a, b, c, w)
+        return Surface.disc((x0, y0), a, b, c, w)
+    path, at, extent = spec.rpartition("@")
+    if at and path.lower().endswith(".csv"):
+        try:
+            bounds = [float(v) for v in extent.split(",")]
+        except ValueError:
+            raise InvalidParameterError.of(name, spec, SPEC_HELP) from None
+        if len(bounds) != 4:
+            raise InvalidParameterError.of(name, spec, "FILE.csv@X_MIN,X_MAX,Y_MIN,Y_MAX [m]")
+        return Surface.from_csv(path, bounds)
+    raise InvalidParameterError.of(name, spec, SPEC_HELP)

@@ -1,0 +1,133 @@
+"""Friction by position: tripedal.Surface against the tests' independent reference model, the
+uniform surface against no surface, and the refusals of bad surfaces."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import tripedal
+from reference_model import ReferenceModel
+from tripedal import Gait, InvalidParameterError, Robot, SimulatedPlant, SolverOptions, Surface, _core, simulate, simulate_batch
+
+# The paper's two materials: polymer before the line x = 0.01 m, sandpaper past it.
+BOUNDARY = dict(point=(0.01, 0.0), normal_deg=0.0, mu_before=0.33, mu_after=0.88, width=0.01)
+
+
+def boundary_mu(x: float, y: float) -> float:
+    s = x - 0.01
+    return 0.33 + (0.88 - 0.33) * (1.0 + math.tanh(s / 0.01)) / 2.0
+
+
+def test_boundary_right_hand_side_matches_the_reference_everywhere():
+    ref = ReferenceModel(amplitudes_deg=(10.0, 30.0, -30.0), mu_at=boundary_mu)
+    problem = tripedal.model._problem(Robot(), Gait(ref.amplitudes_deg), 1.0, None, None, None, surface=Surface.boundary(**BOUNDARY))
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        z = rng.normal(size=6) * np.array([0.05, 0.05, 0.05, 0.05, 3.0, 1.0])
+        t = float(rng.uniform(0, 2))
+        dz, _ = _core.derivative(problem, t, z.tolist())
+        assert np.allclose(dz, ref.rhs(t, z), rtol=1e-10, atol=1e-10)
+
+
+@pytest.mark.parametrize("method", ["bdf", "rodas5p"])
+def test_robot_straddling_a_boundary_follows_the_reference_over_three_cycles(method):
+    # Limb 1 starts on sandpaper (x ~ 0.125 m), limbs 2 and 3 on polymer (x ~ -0.06 m).
+    ref = ReferenceModel(amplitudes_deg=(10.0, 30.0, -30.0), mu_at=boundary_mu)
+    t_eval = np.linspace(0.0, 3.0, 31)
+    sol = solve_ivp(ref.rhs, (0.0, 3.0), np.zeros(6), method="LSODA", t_eval=t_eval, rtol=1e-11, atol=1e-13)
+    assert sol.success
+    options = SolverOptions(method=method, rtol=1e-8, atol=1e-10)
+    traj = simulate(Robot(), Gait((10.0, 30.0, -30.0)), 3.0, t_eval=t_eval, options=options, surface=Surface.boundary(**BOUNDARY))
+    assert np.max(np.hypot(*(traj.state[:, :2] - sol.y[:2].T).T)) < 1e-6
+    uniform = simulate(Robot(), Gait((10.0, 30.0, -30.0)), 3.0, t_eval=t_eval, options=options)
+    assert np.max(np.hypot(*(traj.state[:, :2] - uniform.state[:, :2]).T)) > 1e-3, "the boundary changes the motion"
+
+
+def test_uniform_surface_reproduces_the_robot_without_one():
+    t_eval = np.linspace(0.0, 3.0, 7)
+    gait = Gait((10.0, 30.0, -30.0))
+    plain = simulate(Robot(), gait, 3.0, t_eval=t_eval)
+    on = simulate(Robot(), gait, 3.0, t_eval=t_eval, surface=Surface.uniform(0.85))
+    assert np.max(np.abs(plain.state - on.state)) <= 1e-12
+
+
+def test_material_scales_the_surface_like_the_robots_own_mu():
+    t_eval = np.linspace(0.0, 2.0, 5)
+    gait = Gait((10.0, 30.0, -30.0))
+    own = simulate(Robot(mu=(0.5, 0.6, 0.7)), gait, 2.0, t_eval=t_eval)
+    factored = simulate(Robot(), gait, 2.0, t_eval=t_eval, surface=Surface.uniform(1.0, material=(0.5, 0.6, 0.7)))
+    assert np.max(np.abs(own.state - factored.state)) <= 1e-12
+
+
+def test_batch_takes_one_surface_per_run():
+    gait = Gait((10.0, 30.0, -30.0))
+    runs = simulate_batch(Robot(), gait, 1.0, t_eval=[0.0, 1.0], surface=[None, Surface.uniform(0.3)])
+    assert not np.allclose(runs[0].state, runs[1].state)
+
+
+def test_plant_on_a_surface_drives_its_feet_on_it():
+    plant = SimulatedPlant(surface=Surface.boundary(**BOUNDARY), seed=1)
+    assert plant.robot.mu == Robot().mu
+    assert plant.surface is not None and plant.surface.material != (1.0, 1.0, 1.0), "the drawn spread is the feet's material"
+    assert len(plant.execute((10.0, 30.0, -30.0))) > 0
+
+
+def test_grid_and_csv_and_image_load_the_same_table(tmp_path):
+    mu = np.array([[0.2, 0.4, 0.6], [0.3, 0.5, 0.7]])
+    path = tmp_path / "table.csv"
+    np.savetxt(path, mu, delimiter=",")
+    assert Surface.from_csv(path, (0.0, 1.0, 0.0, 0.5)) == Surface.grid(mu, (0.0, 1.0, 0.0, 0.5))
+    import matplotlib.image
+
+    gray = np.array([[0.0, 1.0], [0.5, 0.25]])  # top row is y_max
+    png = tmp_path / "table.png"
+    matplotlib.image.imsave(png, gray, cmap="gray", vmin=0.0, vmax=1.0)
+    surface = Surface.from_image(png, (0.0, 1.0, 0.0, 1.0), (0.2, 1.0))
+    grid = np.asarray(surface.parameters["mu"])
+    assert np.allclose(grid, 0.2 + 0.8 * gray[::-1], atol=0.01)
+
+
+@pytest.mark.parametrize(
+    "build, name",
+    [
+        (lambda: Surface.uniform(-0.1), "mu"),
+        (lambda: Surface.boundary((0.0, 0.0), 0.0, 0.3, 0.9, 0.0), "width"),
+        (lambda: Surface.boundary((0.0, math.nan), 0.0, 0.3, 0.9, 0.01), "point"),
+        (lambda: Surface.boundary((0.0, 0.0), 0.0, math.inf, 0.9, 0.01), "mu_before"),
+        (lambda: Surface.disc((0.0, 0.0), -1.0, 0.3, 0.9, 0.01), "radius"),
+        (lambda: Surface.polygon([(0.0, 0.0), (1.0, 0.0)], 0.3, 0.9, 0.01), "vertices"),
+        (lambda: Surface.polygon([(0, 0), (1, 0), (0.2, 0.2), (0, 1)], 0.3, 0.9, 0.01), "surface.vertices"),
+        (lambda: Surface.grid([[0.3, -0.1], [0.3, 0.3]], (0.0, 1.0, 0.0, 1.0)), "mu"),
+        (lambda: Surface.grid([[0.3, math.nan], [0.3, 0.3]], (0.0, 1.0, 0.0, 1.0)), "mu"),
+        (lambda: Surface.grid([[0.3, 0.3]], (0.0, 1.0, 0.0, 1.0)), "mu"),
+        (lambda: Surface.grid([[0.3, 0.3], [0.3, 0.3]], (0.0, 1.0, 1.0, 0.0)), "extent"),
+        (lambda: Surface.uniform(0.5, material=(1.0, -1.0, 1.0)), "material[1]"),
+        (lambda: simulate(Robot(mu=0.5), Gait((10.0, 30.0, -30.0)), 1.0, surface=Surface.uniform(0.5)), "mu"),
+        (lambda: simulate(Robot(), Gait((10.0, 30.0, -30.0)), 1.0, surface="boundary"), "surface"),
+    ],
+)
+def test_bad_surfaces_are_refused_naming_the_parameter(build, name):
+    with pytest.raises(InvalidParameterError) as e:
+        build()
+    assert e.value.name == name
+
+
+def test_spec_strings_build_the_constructors_surfaces(tmp_path):
+    from tripedal.surface import parse_surface
+
+    assert parse_surface("boundary:0.01,0,0,0.33,0.88,0.01") == Surface.boundary(**BOUNDARY)
+    assert parse_surface("uniform:0.4") == Surface.uniform(0.4)
+    assert parse_surface("disc:0,0,0.2,0.3,0.9,0.01") == Surface.disc((0, 0), 0.2, 0.3, 0.9, 0.01)
+    path = tmp_path / "t.csv"
+    np.savetxt(path, np.full((2, 2), 0.5), delimiter=",")
+    assert parse_surface(f"{path}@0,1,0,1") == Surface.grid(np.full((2, 2), 0.5), (0, 1, 0, 1))
+    for bad in ["boundary:0,0,0.3", "wood:1", "boundary:a,b,c,d,e,f", f"{path}@0,1"]:
+        with pytest.raises(InvalidParameterError) as e:
+            parse_surface(bad, "--surface")
+        assert e.value.name == "--surface"
+    with pytest.raises(tripedal.DataFileError):
+        parse_surface(f"{tmp_path / 'missing.csv'}@0,1,0,1")
