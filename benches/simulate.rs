@@ -1,10 +1,12 @@
 //! Criterion benches: one right-hand side (at a repeated and at a new time) and its dual-number
-//! Jacobian, 10-cycle runs with each method (eps 1e-4 and 1e-6), a batch of 100 runs.
+//! Jacobian, without and with a surface (friction by position), 10-cycle runs with each method
+//! (eps 1e-4 and 1e-6), a batch of 100 runs.
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use tripedal::fixtures;
 use tripedal::model::Dynamics;
 use tripedal::simulate::{simulate, simulate_batch};
 use tripedal::solver::{Method, SolverOptions};
+use tripedal::surface::{Surface, SurfaceKind};
 
 fn tight() -> SolverOptions {
     tight_with(Method::Rk45)
@@ -37,6 +39,31 @@ fn rhs(c: &mut Criterion) {
     c.bench_function("jacobian", |b| {
         b.iter(|| d.jacobian(black_box(0.37), black_box(&z)))
     });
+    // The paper's two materials either side of a line through the robot, and a 64 x 64 grid.
+    let boundary = Surface::new(SurfaceKind::Boundary {
+        point: [0.01, 0.0],
+        normal: [1.0, 0.0],
+        mu_before: 0.33,
+        mu_after: 0.88,
+        width: 0.01,
+    });
+    let grid = Surface::new(SurfaceKind::Grid {
+        mu: (0..64 * 64)
+            .map(|k| 0.3 + 0.5 * ((k % 7) as f64 / 7.0))
+            .collect(),
+        nx: 64,
+        ny: 64,
+        extent: [-0.5, 0.5, -0.5, 0.5],
+    });
+    for (name, surface) in [("boundary", &boundary), ("grid", &grid)] {
+        let d = Dynamics::new(&p.robot, &p.gait, None).with_surface(Some(surface));
+        c.bench_function(&format!("rhs_same_time_{name}"), |b| {
+            b.iter(|| d.derivative(black_box(0.37), black_box(&z)))
+        });
+        c.bench_function(&format!("jacobian_{name}"), |b| {
+            b.iter(|| d.jacobian(black_box(0.37), black_box(&z)))
+        });
+    }
 }
 
 fn ten_cycles(c: &mut Criterion) {

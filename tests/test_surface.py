@@ -131,3 +131,35 @@ def test_spec_strings_build_the_constructors_surfaces(tmp_path):
         assert e.value.name == "--surface"
     with pytest.raises(tripedal.DataFileError):
         parse_surface(f"{tmp_path / 'missing.csv'}@0,1,0,1")
+
+
+def test_cli_refuses_a_bad_surface_before_any_work(capsys):
+    from tripedal import cli
+
+    for argv in (["follow", "--surface", "boundary:0,0,0"], ["virtual-robot", "--surface", "missing.csv@0,1,0,1"]):
+        with pytest.raises(SystemExit) as e:
+            cli.main(argv)
+        assert e.value.code == 2
+        assert "--surface" in capsys.readouterr().err
+    assert cli.main(["follow", "--surface", "uniform:0.5", "--mu", "0.4", "--max-commands", "1"]) == 2
+    assert "--mu" in capsys.readouterr().err
+
+
+def test_cli_follow_walks_on_a_boundary(capsys):
+    from tripedal import cli
+
+    argv = ["follow", "--path", "rectangle:0.03,0.02", "--perfect", "--max-commands", "3", "--eps", "1e-3"]
+    cli.main([*argv, "--surface", "boundary:0.01,0,0,0.33,0.88,0.01"])
+    assert "on a boundary surface" in capsys.readouterr().out
+
+
+def test_virtual_robot_physics_walks_on_its_surface():
+    from tripedal.virtual_robot import SimulatorPhysics
+
+    surface = Surface.boundary(**BOUNDARY)
+    on = SimulatorPhysics(surface=surface, seed=2)
+    off = SimulatorPhysics(seed=2)
+    start = on.state_at_centre(0.0, 0.0, 0.0)
+    _, moved_on = on.command(start, (10, 30, -30), 1.0)
+    _, moved_off = off.command(start, (10, 30, -30), 1.0)
+    assert np.hypot(*(moved_on[-1, :2] - moved_off[-1, :2])) > 1e-3

@@ -12,7 +12,7 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from . import _validation as check
-from .exceptions import InvalidParameterError
+from .exceptions import DataFileError, InvalidParameterError
 
 __all__ = [
     "MAX_ALPHAS",
@@ -24,6 +24,7 @@ __all__ = [
     "positive_float",
     "positive_floats",
     "positive_int",
+    "surface_spec",
     "triple",
 ]
 
@@ -103,3 +104,14 @@ def parse_alphas(text: str) -> list[float]:
             raise argparse.ArgumentTypeError(f"{text!r} gives no amplitudes: allowed is start <= stop")
         return [float(v) for v in np.arange(start, stop + step / 2, step)]
     return parse_floats(text)
+
+
+def surface_spec(text: str) -> Any:
+    """A :class:`tripedal.Surface` from ``--surface`` text (see ``tripedal.surface.SPEC_HELP``),
+    its file read here, so that a bad surface stops the command before any work."""
+    from .surface import parse_surface
+
+    try:
+        return parse_surface(text)
+    except (InvalidParameterError, DataFileError) as e:
+        raise argparse.ArgumentTypeError(str(e)) from None

@@ -23,11 +23,15 @@ from ._argtypes import (
     positive_float,
     positive_floats,
     positive_int,
+    surface_spec,
     triple,
 )
 from .exceptions import DataFileError, IntegrationError, InvalidParameterError
 from .model import METHODS, Gait, Robot, SolverOptions, Trajectory, Wind, simulate
 from .plotting import FIGURE_SUFFIXES
+from .surface import SPEC_HELP
+
+SURFACE_HELP = "friction by position instead of --mu: " + SPEC_HELP
 
 #: Python parameter name -> dest of the flag that sets it, where the two differ (for error messages).
 _FLAG_FOR = {
@@ -578,7 +582,10 @@ def cmd_virtual_robot(a: argparse.Namespace) -> int:
         faults=VirtualFaults(**faults),
     )
     physics = SimulatorPhysics(
-        Robot(friction_eps=a.eps, mu=a.mu), imperfections=Imperfections.none() if a.perfect else None, seed=a.seed if a.seed is not None else 0
+        Robot(friction_eps=a.eps, mu=a.mu),
+        imperfections=Imperfections.none() if a.perfect else None,
+        seed=a.seed if a.seed is not None else 0,
+        surface=a.surface,
     )
     robot = VirtualRobot(settings, physics)
 
@@ -649,11 +656,13 @@ def cmd_follow(a: argparse.Namespace) -> int:
         cycles_per_command=a.cycles_per_command,
         camera_rate=a.camera_rate,
         options=options_from_args(a),
+        surface=a.surface,
     )
     controller = Controller.basic() if a.controller == "basic" else Controller.pi(a.kp, a.ki)
     print(
         f"following {path.name} ({len(path)} targets) with the {a.controller} controller, seed {a.seed}"
         + (f", wind {a.wind_speed} m/s towards {a.wind_dir} deg" if wind else ", no wind")
+        + (f", on a {a.surface.kind} surface" if a.surface is not None else "")
     )
     result = follow_path(plant, path, controller, max_commands=a.max_commands, reach_radius=a.reach_radius)
     print(f"status {result.status}: {result.message}; {result.n_commands} commands")
@@ -818,6 +827,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mu", type=float, default=Robot().mu, help="friction coefficient [-] (default %(default)s)")
     p.add_argument("--eps", type=float, default=1e-3, help="friction regularisation speed [m/s] (default 1e-3)")
     p.add_argument("--perfect", action="store_true", help="no servo, friction or centre-of-mass imperfections")
+    p.add_argument("--surface", type=surface_spec, metavar="SPEC|FILE", help=SURFACE_HELP + " (in the camera frame)")
     p.add_argument(
         "--fault",
         type=parse_fault,
@@ -849,6 +859,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--turbulence-dir", type=non_negative_float, default=0.0, help="sd of the wind direction [deg] (default 0)")
     p.add_argument("--seed", type=non_negative_int, default=0, help="plant seed: imperfections, turbulence, camera noise (default 0)")
     p.add_argument("--perfect", action="store_true", help="switch every imperfection off")
+    p.add_argument("--surface", type=surface_spec, metavar="SPEC|FILE", help=SURFACE_HELP)
     p.add_argument("--latency", type=non_negative_int, default=0, help="command latency [periods] (default 0)")
     p.add_argument("--cycles-per-command", type=positive_int, default=1, help="actuation cycles per command (default 1)")
     p.add_argument("--camera-rate", type=positive_float, default=60.0, help="camera frame rate [Hz] (default 60)")

@@ -33,6 +33,7 @@ from .hardware.clock import Clock, WallClock
 from .hardware.settings import DEFAULT_METRES_PER_PX
 from .model import InvalidParameterError, Robot, SolverOptions, simulate
 from .plant import Imperfections, SimulatedPlant
+from .surface import Surface
 
 __all__ = ["Physics", "SimulatorPhysics", "VirtualFaults", "VirtualRobot", "VirtualRobotSettings"]
 
@@ -161,7 +162,8 @@ class SimulatorPhysics:
     the limbs still, while the body coasts to rest (about 1.6 mm after the translation gait).
     ``robot`` defaults to the paper's robot with ``friction_eps`` 1e-3 m/s (about 7 times
     faster to integrate than 1e-4; steps within a few per cent). ``samples_per_second`` (100):
-    resolution of the pose table the camera interpolates.
+    resolution of the pose table the camera interpolates. ``surface``: friction by position
+    in the camera frame (see :class:`tripedal.plant.SimulatedPlant`).
     """
 
     def __init__(
@@ -174,9 +176,10 @@ class SimulatorPhysics:
         settle: float = 0.1,
         samples_per_second: int = 100,
         options: Optional[SolverOptions] = None,
+        surface: Optional[Surface] = None,
     ) -> None:
         self.plant = SimulatedPlant(
-            robot if robot is not None else Robot(friction_eps=1e-3), imperfections=imperfections, seed=seed, frequency=frequency
+            robot if robot is not None else Robot(friction_eps=1e-3), imperfections=imperfections, seed=seed, frequency=frequency, surface=surface
         )
         self.robot = self.plant.robot
         self.settle = settle
@@ -186,12 +189,24 @@ class SimulatorPhysics:
     def command(self, state: np.ndarray, amplitudes_deg: tuple[int, int, int], duration: float) -> tuple[np.ndarray, np.ndarray]:
         n = max(2, round(duration * self.samples_per_second) + 1)
         move = simulate(
-            self.robot, self.plant.gait(amplitudes_deg), duration, t_eval=np.linspace(0.0, duration, n), state0=state, options=self.options
+            self.robot,
+            self.plant.gait(amplitudes_deg),
+            duration,
+            t_eval=np.linspace(0.0, duration, n),
+            state0=state,
+            options=self.options,
+            surface=self.plant.surface,
         ).raise_for_status()
         m = max(2, round(self.settle * self.samples_per_second) + 1)
         still = self.plant.gait((0.0, 0.0, 0.0))  # servos hold their (offset) zero
         rest = simulate(
-            self.robot, still, self.settle, t_eval=np.linspace(0.0, self.settle, m), state0=move.state[-1], options=self.options
+            self.robot,
+            still,
+            self.settle,
+            t_eval=np.linspace(0.0, self.settle, m),
+            state0=move.state[-1],
+            options=self.options,
+            surface=self.plant.surface,
         ).raise_for_status()
         return np.concatenate([move.t, duration + rest.t[1:]]), np.concatenate([move.state, rest.state[1:]])
 

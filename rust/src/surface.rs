@@ -298,7 +298,8 @@ fn bilinear<S: Scalar>(mu: &[f64], nx: usize, ny: usize, extent: &[f64; 4], p: [
         } else if uv >= (n - 1) as f64 {
             (n - 2, S::cst(1.0))
         } else {
-            let k = (uv.floor() as usize).min(n - 2);
+            // Truncation is floor here (uv > 0) and, unlike f64::floor, no library call.
+            let k = (uv as usize).min(n - 2);
             (k, u - k as f64)
         }
     };
