@@ -163,3 +163,14 @@ def test_virtual_robot_physics_walks_on_its_surface():
     _, moved_on = on.command(start, (10, 30, -30), 1.0)
     _, moved_off = off.command(start, (10, 30, -30), 1.0)
     assert np.hypot(*(moved_on[-1, :2] - moved_off[-1, :2])) > 1e-3
+
+
+def test_accuracy_sweep_across_a_boundary_differs_from_the_uniform_table():
+    from tripedal import omnidirectional_accuracy
+
+    thetas = (0.0, 90.0, 200.0)
+    plain = omnidirectional_accuracy(thetas_deg=thetas, n_cycles=4, transient_cycles=1)
+    uniform = omnidirectional_accuracy(thetas_deg=thetas, n_cycles=4, transient_cycles=1, surface=Surface.uniform(0.85))
+    assert np.array_equal(plain.theta_achieved_deg, uniform.theta_achieved_deg)
+    across = omnidirectional_accuracy(thetas_deg=thetas, n_cycles=4, transient_cycles=1, surface=Surface.boundary(**BOUNDARY))
+    assert np.max(np.abs(across.theta_achieved_deg - plain.theta_achieved_deg)) > 0.5

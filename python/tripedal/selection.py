@@ -21,6 +21,7 @@ from .gait_map import GaitMap, default_gait_map
 from .gait_map.runner import check_cycles, circular_mean_deg, cycle_measures, run_cycles
 from .gaits import Triple, amplitudes_for
 from .model import Gait, Robot, SolverOptions, SteadyState
+from .surface import Surface, check_robot_on
 
 __all__ = ["DEFAULT_THETAS_DEG", "AccuracyReport", "Selector", "map_selector", "omnidirectional_accuracy", "select_amplitudes", "select_gait"]
 
@@ -103,17 +104,25 @@ def omnidirectional_accuracy(
     options: Optional[SolverOptions] = None,
     progress: Optional[bool] = None,
     executor: Optional[Executor] = None,
+    surface: Optional[Surface] = None,
 ) -> AccuracyReport:
     """Commands each ``thetas_deg`` [deg] through zone selection and M_avg of ``gait_map``
-    (default: the shipped map), simulates ``robot`` from rest, and measures the achieved
-    direction exactly as the map defines it (cycles after ``transient_cycles``)."""
+    (default: the shipped map), simulates ``robot`` from rest at the origin, heading 0, and
+    measures the achieved direction exactly as the map defines it (cycles after
+    ``transient_cycles``). ``surface``: friction by position (``robot.mu`` must then be the
+    default), e.g. a boundary through the origin for the sweep across it; on a surface whose
+    ``mu`` varies every cycle is simulated (a cycle that repeats its predecessor near a
+    boundary need not repeat later)."""
     gm = _map_or_default(gait_map)
     check.instance("robot", robot, Robot)
     cmd = check.array_1d("thetas_deg", thetas_deg, "deg", min_size=1)
     n_cycles, transient_cycles = check_cycles(n_cycles, transient_cycles)
     amps = np.array([select_amplitudes(float(c), gm) for c in cmd])
     gaits = [Gait((float(row[0]), float(row[1]), float(row[2])), frequency=gm.frequency) for row in amps]
-    states, status, _, _ = run_cycles([robot] * len(gaits), gaits, n_cycles, options, progress, executor, None, "accuracy sweep", SteadyState())
+    steady = None if surface is not None and surface.kind != "uniform" else SteadyState()
+    if surface is not None:
+        check_robot_on(robot, surface)
+    states, status, _, _ = run_cycles([robot] * len(gaits), gaits, n_cycles, options, progress, executor, None, "accuracy sweep", steady, surface)
     if np.any(status != 0):
         raise GaitMapBuildError(f"runs failed at theta_deg = {_short(cmd[status != 0].tolist())}", status)
     theta, step, _ = cycle_measures(states)

@@ -18,6 +18,7 @@ import numpy as np
 from .. import _validation as check
 from ..exceptions import InvalidParameterError
 from ..model import Gait, Robot, SolverOptions, SteadyState, simulate_batch
+from ..surface import Surface
 
 #: The amplitudes a map is built at by default [deg]: 0, 1, ..., 30.
 DEFAULT_ALPHAS_DEG = tuple(float(a) for a in range(31))
@@ -64,13 +65,20 @@ def check_cycles(n_cycles: Any, transient_cycles: Any) -> tuple[int, int]:
 
 
 def _simulate_chunk(
-    robots: list[Robot], gaits: list[Gait], n_cycles: int, options: Optional[SolverOptions], steady_state: Optional[SteadyState] = None
+    robots: list[Robot],
+    gaits: list[Gait],
+    n_cycles: int,
+    options: Optional[SolverOptions],
+    steady_state: Optional[SteadyState] = None,
+    surface: Optional[Surface] = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One Rust batch. Returns states at the cycle boundaries (n, n_cycles + 1, 6) (NaN after a
+    """One Rust batch (on ``surface``, None: each robot's own mu). Returns states at the cycle boundaries (n, n_cycles + 1, 6) (NaN after a
     failure), status (n,), right-hand-side counts nfev (n,) and cycles simulated (n,); a run
     that a steady state ended early is continued periodically (see ``continue_periodically``)."""
     t_evals = [np.arange(n_cycles + 1) * g.period for g in gaits]
-    trajs = simulate_batch(robots, gaits, [n_cycles * g.period for g in gaits], t_eval=t_evals, options=options, steady_state=steady_state)
+    trajs = simulate_batch(
+        robots, gaits, [n_cycles * g.period for g in gaits], t_eval=t_evals, options=options, steady_state=steady_state, surface=surface
+    )
     states = np.full((len(trajs), n_cycles + 1, 6), np.nan)
     cycles = np.full(len(trajs), n_cycles, dtype=np.int64)
     for i, tr in enumerate(trajs):
@@ -125,8 +133,9 @@ def run_cycles(
     chunk_size: Optional[int],
     desc: str,
     steady_state: Optional[SteadyState] = None,
+    surface: Optional[Surface] = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Runs every (robot, gait) pair for ``n_cycles`` in chunks of ``chunk_size`` runs (None: a
+    """Runs every (robot, gait) pair for ``n_cycles`` (on ``surface``, if given) in chunks of ``chunk_size`` runs (None: a
     size that keeps every core busy and the bar moving). Returns the states at the cycle
     boundaries (n, n_cycles + 1, 6) (NaN after a failure), status (n,), nfev (n,) and the
     cycles simulated (n,): fewer than ``n_cycles`` where ``steady_state`` ended a run, whose
@@ -153,11 +162,11 @@ def run_cycles(
     with _progress_bar(progress, n, desc) as bar:
         if executor is None:
             for s, e in bounds:
-                states[s:e], status[s:e], nfev[s:e], cycles[s:e] = _simulate_chunk(robots[s:e], gaits[s:e], n_cycles, options, steady_state)
+                states[s:e], status[s:e], nfev[s:e], cycles[s:e] = _simulate_chunk(robots[s:e], gaits[s:e], n_cycles, options, steady_state, surface)
                 bar.update(e - s)
         else:
             futures: list[tuple[int, int, Future[Any]]] = [
-                (s, e, executor.submit(_simulate_chunk, robots[s:e], gaits[s:e], n_cycles, options, steady_state)) for s, e in bounds
+                (s, e, executor.submit(_simulate_chunk, robots[s:e], gaits[s:e], n_cycles, options, steady_state, surface)) for s, e in bounds
             ]
             try:
                 for s, e, fut in futures:  # in submission order: placement never depends on timing
