@@ -174,3 +174,38 @@ def test_accuracy_sweep_across_a_boundary_differs_from_the_uniform_table():
     assert np.array_equal(plain.theta_achieved_deg, uniform.theta_achieved_deg)
     across = omnidirectional_accuracy(thetas_deg=thetas, n_cycles=4, transient_cycles=1, surface=Surface.boundary(**BOUNDARY))
     assert np.max(np.abs(across.theta_achieved_deg - plain.theta_achieved_deg)) > 0.5
+
+
+def test_adaptive_selector_recovers_a_maps_own_friction_from_its_directions():
+    from tripedal import CameraSample, default_gait_map, select_amplitudes
+    from tripedal.selection import AdaptiveFrictionSelector
+
+    gm = default_gait_map()
+    selector = AdaptiveFrictionSelector(gm, window=4)
+    row = 1  # mu 0.59
+    assert np.allclose(selector.map_at(float(gm.mus[row])).theta_avg_deg, gm.theta_deg[row])
+    # Commands as zone selection makes them (every alpha-limb, both signs), each moving exactly
+    # as the map's row says, seen from a camera at heading 0.4 rad.
+    xi = 0.4
+    for theta in (10.0, 130.0, 250.0, 290.0):
+        amps = select_amplitudes(theta, gm)
+        k = next(k for k in range(3) if amps[(k + 1) % 3] == 30.0 and amps[(k + 2) % 3] == -30.0)
+        offset = float(np.interp(abs(amps[k]), gm.alphas_deg, gm.theta_deg[row]))
+        body = 120.0 * k + (offset if amps[k] > 0 else -offset)
+        end = CameraSample(1.0, 0.01 * math.cos(xi + math.radians(body)), 0.01 * math.sin(xi + math.radians(body)), xi)
+        selector.observe(amps, CameraSample(0.0, 0.0, 0.0, xi), end)
+    assert selector.estimate() == pytest.approx(float(gm.mus[row]), abs=0.01)
+    selector(45.0)
+    assert selector.mu_history[-1] == pytest.approx(float(gm.mus[row]), abs=0.01)
+
+
+def test_adaptive_selector_drives_a_plant_through_follow_path():
+    from tripedal import Controller, Imperfections, follow_path
+    from tripedal.paths import path_from_spec
+    from tripedal.selection import AdaptiveFrictionSelector
+
+    selector = AdaptiveFrictionSelector(window=2)
+    plant = selector.watch(SimulatedPlant(Robot(friction_eps=1e-3), imperfections=Imperfections.none(), surface=Surface.uniform(0.6)))
+    result = follow_path(plant, path_from_spec("rectangle:0.06,0.04"), Controller.pi(select=selector), max_commands=6)
+    assert result.n_commands == 6 or result.completed
+    assert np.isfinite(selector.mu_history[-1]), "the last selections went through an estimated mu"

@@ -38,7 +38,7 @@ from .model import (
 )
 from .paths import WaypointPath
 from .plant import CameraSample, Imperfections, Plant, SimulatedPlant
-from .selection import omnidirectional_accuracy, select_amplitudes, select_gait
+from .selection import AdaptiveFrictionSelector, omnidirectional_accuracy, select_amplitudes, select_gait
 from .surface import Surface
 from .turbulence import WindField
 
@@ -49,6 +49,7 @@ except _metadata.PackageNotFoundError:  # imported from a source tree that was n
 
 __all__ = [
     "STATE_COLUMNS",
+    "AdaptiveFrictionSelector",
     "AtTime",
     "CameraSample",
     "Controller",

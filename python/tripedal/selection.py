@@ -8,22 +8,37 @@ of the map's M_avg (:class:`tripedal.gait_map.GaitMap`) picks alpha. Imports run
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import dataclasses
+import math
+from collections import deque
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
 
 from . import _validation as check
 from .exceptions import GaitMapBuildError, InvalidParameterError, _short
-from .gait_map import GaitMap, default_gait_map
+from .gait_map import GaitMap, default_gait_map, estimate_mu
 from .gait_map.runner import check_cycles, circular_mean_deg, cycle_measures, run_cycles
 from .gaits import Triple, amplitudes_for
 from .model import Gait, Robot, SolverOptions, SteadyState
 from .surface import Surface, check_robot_on
 
-__all__ = ["DEFAULT_THETAS_DEG", "AccuracyReport", "Selector", "map_selector", "omnidirectional_accuracy", "select_amplitudes", "select_gait"]
+if TYPE_CHECKING:
+    from .plant import CameraSample
+
+__all__ = [
+    "DEFAULT_THETAS_DEG",
+    "AccuracyReport",
+    "AdaptiveFrictionSelector",
+    "Selector",
+    "map_selector",
+    "omnidirectional_accuracy",
+    "select_amplitudes",
+    "select_gait",
+]
 
 #: The directions :func:`omnidirectional_accuracy` commands by default [deg]: every 5 deg.
 DEFAULT_THETAS_DEG = tuple(5.0 * k for k in range(72))
@@ -140,3 +155,108 @@ def omnidirectional_accuracy(
 
 
 # --------------------------------------------------------------------------------------------
+
+
+def _map_frame(amplitudes_deg: Sequence[float], theta_body_deg: float, amplitude_deg: float) -> Optional[tuple[float, float]]:
+    """The map's (alpha [deg], theta [deg]) of an omnidirectional command ``amplitudes_deg``
+    [deg], shape (3,), that went ``theta_body_deg`` [deg, body frame]; None for another gait."""
+    a = [float(v) for v in amplitudes_deg]
+    for k in range(3):
+        if a[(k + 1) % 3] == amplitude_deg and a[(k + 2) % 3] == -amplitude_deg:
+            offset = (theta_body_deg - 120.0 * k + 180.0) % 360.0 - 180.0
+            # A negative alpha mirrors the gait, and its direction, about the alpha-limb.
+            return abs(a[k]), (offset if a[k] > 0.0 else -offset)
+    return None
+
+
+class AdaptiveFrictionSelector:
+    """Gait selection through the map of the friction estimated while walking.
+
+    Call :meth:`watch` on the plant and drive the returned plant with
+    ``Controller.pi(select=selector)``: after every command the selector turns the measured
+    translation (camera centre from the command's first to its last pose, relative to the
+    heading at its start) into the map's (alpha, theta) and keeps the last ``window`` of them;
+    each selection then estimates mu from those with :func:`tripedal.estimate_mu` (least
+    squares against the per-mu maps, measurement noise ``theta_std_deg`` [deg]) and inverts the
+    map's directions at that mu (linear between the map's mus) instead of M_avg. With fewer
+    than ``window`` observations it selects through M_avg. ``mu_history`` [-]: the estimate
+    used at each selection (NaN while on M_avg).
+    """
+
+    def __init__(self, gait_map: Optional[GaitMap] = None, window: int = 3, theta_std_deg: float = 1.0) -> None:
+        self.gait_map = _map_or_default(gait_map)
+        if len(self.gait_map.mus) < 2:
+            raise InvalidParameterError.of("gait_map", f"a map of {len(self.gait_map.mus)} mu", "a map built at >= 2 mus")
+        self.window = check.integer("window", window, minimum=1, maximum=1000)
+        self.theta_std_deg = check.positive("theta_std_deg", theta_std_deg, "deg")
+        self._observed: deque[tuple[float, float]] = deque(maxlen=self.window)
+        self.mu_history: list[float] = []
+
+    def observe(self, amplitudes_deg: Sequence[float], start: CameraSample, end: CameraSample) -> None:
+        """Records one executed command ``amplitudes_deg`` [deg], shape (3,), from the camera
+        poses at its ``start`` and ``end``; other gaits than the map's and still commands are
+        left out."""
+        dx, dy = end.x - start.x, end.y - start.y
+        if math.hypot(dx, dy) == 0.0:
+            return
+        theta_body = math.degrees(math.atan2(dy, dx) - start.xi)
+        pair = _map_frame(amplitudes_deg, theta_body, self.gait_map.amplitude_deg)
+        alphas = self.gait_map.alphas_deg
+        if pair is not None and alphas[0] <= pair[0] <= alphas[-1]:
+            self._observed.append(pair)
+
+    def estimate(self) -> Optional[float]:
+        """mu [-] from the last ``window`` observations, None before there are that many."""
+        if len(self._observed) < self.window:
+            return None
+        alphas, thetas = zip(*self._observed)
+        return estimate_mu(np.array(alphas), np.array(thetas), self.gait_map, theta_std_deg=self.theta_std_deg).mu
+
+    def map_at(self, mu: float) -> GaitMap:
+        """The single-mu map at ``mu`` [-] (within the map's mus): each alpha's direction linear
+        in mu between the map's rows."""
+        gm = self.gait_map
+        m = check.in_range("mu", mu, float(gm.mus.min()), float(gm.mus.max()), "-")
+        order = np.argsort(gm.mus)
+        curve = np.array([np.interp(m, gm.mus[order], gm.theta_deg[order, j]) for j in range(len(gm.alphas_deg))])
+        return dataclasses.replace(gm.for_mu(0), mus=np.array([m]), theta_deg=curve[None, :], theta_avg_deg=curve)
+
+    def __call__(self, theta_deg: float) -> Triple:
+        mu = self.estimate()
+        self.mu_history.append(math.nan if mu is None else mu)
+        return select_amplitudes(theta_deg, self.gait_map if mu is None else self.map_at(mu))
+
+    def watch(self, plant: Any) -> _WatchedPlant:
+        """``plant`` (a :class:`tripedal.plant.Plant`) reporting every command to :meth:`observe`."""
+        if not all(callable(getattr(plant, m, None)) for m in ("observe", "execute")):
+            raise InvalidParameterError.of("plant", plant, "a tripedal.plant.Plant (observe(), execute(amplitudes_deg))")
+        return _WatchedPlant(plant, self)
+
+
+class _WatchedPlant:
+    """A plant whose commands and camera poses also go to an :class:`AdaptiveFrictionSelector`."""
+
+    def __init__(self, plant: Any, selector: AdaptiveFrictionSelector) -> None:
+        self.plant = plant
+        self.selector = selector
+        self.command_period: float = plant.command_period
+        self._last: Optional[CameraSample] = None
+
+    def observe(self) -> CameraSample:
+        sample: CameraSample = self.plant.observe()
+        self._last = sample
+        return sample
+
+    def execute(self, amplitudes_deg: Sequence[float]) -> list[CameraSample]:
+        samples: list[CameraSample] = self.plant.execute(amplitudes_deg)
+        if samples:
+            if self._last is not None:
+                self.selector.observe(amplitudes_deg, self._last, samples[-1])
+            self._last = samples[-1]
+        return samples
+
+    def close(self) -> None:
+        self.plant.close()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.plant, name)
