@@ -209,3 +209,13 @@ def test_adaptive_selector_drives_a_plant_through_follow_path():
     result = follow_path(plant, path_from_spec("rectangle:0.06,0.04"), Controller.pi(select=selector), max_commands=6)
     assert result.n_commands == 6 or result.completed
     assert np.isfinite(selector.mu_history[-1]), "the last selections went through an estimated mu"
+
+
+def test_cli_follow_selects_through_the_estimated_friction(capsys):
+    from tripedal import cli
+
+    argv = ["follow", "--path", "rectangle:0.03,0.02", "--perfect", "--max-commands", "5", "--eps", "1e-3", "--adaptive-friction"]
+    cli.main([*argv, "--surface", "uniform:0.5"])
+    assert "adaptive friction" in capsys.readouterr().out
+    assert cli.main([*argv, "--controller", "basic"]) == 2
+    assert "--adaptive-friction" in capsys.readouterr().err

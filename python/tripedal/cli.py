@@ -637,7 +637,7 @@ def cmd_plot_run(a: argparse.Namespace) -> int:
 def cmd_follow(a: argparse.Namespace) -> int:
     from .control import Controller, follow_path
     from .paths import path_from_spec
-    from .plant import Imperfections, SimulatedPlant
+    from .plant import Imperfections, Plant, SimulatedPlant
     from .turbulence import WindField
 
     out, plot, animation = _output(a, "out", (".csv",)), _output(a, "plot", FIGURE_SUFFIXES), _animation(a)
@@ -658,13 +658,24 @@ def cmd_follow(a: argparse.Namespace) -> int:
         options=options_from_args(a),
         surface=a.surface,
     )
-    controller = Controller.basic() if a.controller == "basic" else Controller.pi(a.kp, a.ki)
+    if a.adaptive_friction:
+        from .selection import AdaptiveFrictionSelector
+
+        if a.controller != "pi":
+            raise InvalidParameterError.of("--adaptive-friction", True, "only with --controller pi")
+        selector = AdaptiveFrictionSelector()
+        controller = Controller.pi(a.kp, a.ki, select=selector)
+        driven: Plant = selector.watch(plant)
+    else:
+        controller = Controller.basic() if a.controller == "basic" else Controller.pi(a.kp, a.ki)
+        driven = plant
     print(
         f"following {path.name} ({len(path)} targets) with the {a.controller} controller, seed {a.seed}"
         + (f", wind {a.wind_speed} m/s towards {a.wind_dir} deg" if wind else ", no wind")
         + (f", on a {a.surface.kind} surface" if a.surface is not None else "")
+        + (", adaptive friction" if a.adaptive_friction else "")
     )
-    result = follow_path(plant, path, controller, max_commands=a.max_commands, reach_radius=a.reach_radius)
+    result = follow_path(driven, path, controller, max_commands=a.max_commands, reach_radius=a.reach_radius)
     print(f"status {result.status}: {result.message}; {result.n_commands} commands")
     print(
         f"Delta = {result.delta_m:.3f} m over {len(result.samples)} camera samples at {a.camera_rate:g} Hz; "
@@ -852,6 +863,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", choices=("basic", "pi"), default="pi", help="basic position update or PI (default pi)")
     p.add_argument("--kp", type=non_negative_float, default=15.0, help="proportional gain [deg/cm] (default 15)")
     p.add_argument("--ki", type=non_negative_float, default=1.0, help="integral gain [deg/(cm s)] (default 1)")
+    p.add_argument(
+        "--adaptive-friction",
+        action="store_true",
+        help="select gaits through the map of the friction estimated from the last 3 commands instead of M_avg (pi only)",
+    )
     p.add_argument("--wind-speed", type=non_negative_float, default=0.0, help="wind speed at the origin [m/s] (default 0)")
     p.add_argument("--wind-dir", type=finite_float, default=0.0, help="direction the wind blows towards [deg from +x] (default 0)")
     p.add_argument("--wind-gradient", type=finite_float, default=0.0, help="relative change of wind speed per metre downstream [1/m] (default 0)")
