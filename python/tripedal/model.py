@@ -17,6 +17,7 @@ import numpy as np
 from . import _core
 from . import _validation as check
 from .exceptions import IntegrationError, InvalidParameterError
+from .surface import Surface, check_robot_on
 
 if TYPE_CHECKING:  # the TypedDicts exist only in the stub _core.pyi
     from ._core import EventDict, GaitDict, OptionsDict, ProblemDict, RobotDict, SteadyStateDict, WindDict
@@ -438,6 +439,7 @@ class Trajectory:
             steady_state=src["steady_state"],
             events=src["events"],
             t0=src["t0"],
+            surface=src["surface"],
         )[0]
         out = np.empty((flat.size, 6))
         out[order] = again.state[: flat.size]
@@ -520,6 +522,7 @@ def _problem(
     steady_state: Optional[SteadyState] = None,
     events: Optional[list[EventDict]] = None,
     t0: float = 0.0,
+    surface: Optional[Surface] = None,
 ) -> ProblemDict:
     check.instance("robot", robot, Robot, "a tripedal.Robot")
     check.instance("gait", gait, Gait, "a tripedal.Gait")
@@ -547,6 +550,7 @@ def _problem(
         "t_eval": times,
         "steady_state": None if steady_state is None else check.instance("steady_state", steady_state, SteadyState)._as_core(),
         "events": events or [],
+        "surface": None if surface is None else check_robot_on(robot, surface)._as_core(),
     }
 
 
@@ -570,6 +574,7 @@ def simulate(
     options: Optional[SolverOptions] = None,
     events: Any = None,
     t0: float = 0.0,
+    surface: Optional[Surface] = None,
 ) -> Trajectory:
     """Simulates one run from ``t = 0`` to ``t_end`` [s].
 
@@ -581,8 +586,9 @@ def simulate(
     ends at the first, reported as ``event_index``, ``t_event`` [s] and ``state_event`` (6,),
     and its state is the trajectory's last row. t0 [s]: the start time (state0 is the state
     there and the gait's phase is that of t0), so that a run can continue another; t_eval and
-    t_end lie after it. A failed run returns its partial trajectory
-    with a non-zero ``status``; call ``raise_for_status()`` to turn it into an error.
+    t_end lie after it. ``surface``: friction by position (a :class:`~tripedal.Surface`;
+    ``robot.mu`` must then be the default). A failed run returns its partial trajectory with a
+    non-zero ``status``; call ``raise_for_status()`` to turn it into an error.
     """
     check.instance("robot", robot, Robot, "a tripedal.Robot")
     check.instance("gait", gait, Gait, "a tripedal.Gait")
@@ -592,7 +598,18 @@ def simulate(
     if t_eval is not None and np.ndim(t_eval) != 1:
         raise InvalidParameterError.of("t_eval", t_eval, "a 1-D array of times [s], or None")
     return simulate_batch(
-        robot, gaits=gait, t_end=t_end, t_eval=t_eval, rtol=rtol, atol=atol, state0=state0, wind=wind, options=options, events=events, t0=t0
+        robot,
+        gaits=gait,
+        t_end=t_end,
+        t_eval=t_eval,
+        rtol=rtol,
+        atol=atol,
+        state0=state0,
+        wind=wind,
+        options=options,
+        events=events,
+        surface=surface,
+        t0=t0,
     )[0]
 
 
@@ -636,6 +653,7 @@ def simulate_batch(
     steady_state: Optional[SteadyState] = None,
     events: Any = None,
     t0: float = 0.0,
+    surface: Union[Surface, Sequence[Optional[Surface]], None] = None,
 ) -> list[Trajectory]:
     """Simulates many runs in parallel in Rust (all cores, GIL released).
 
@@ -645,13 +663,15 @@ def simulate_batch(
     the output rows of all runs together must fit the memory budget (``ELEMENT_BUDGET`` floats).
     ``steady_state`` (one for all runs) ends each run once its cycles repeat (see SteadyState);
     ``events`` (one list for all runs) end each run at the first that happens (see simulate).
+    ``surface`` (one, or one per run; None: the robot's own mu) gives friction by position.
     """
     opts = _options(options, rtol, atol)
     robots_p = _per_run("robots", robots, (Robot,), "a tripedal.Robot")
     gaits_p = _per_run("gaits", gaits, (Gait,), "a tripedal.Gait")
     winds_p = _per_run("wind", wind, (Wind, type(None)), "a tripedal.Wind or None")
     t_end_p = _per_run("t_end", t_end, (int, float, np.integer, np.floating), "a number [s]")
-    lengths = [len(p) for p in (robots_p, gaits_p, winds_p, t_end_p) if p is not None]
+    surfaces_p = _per_run("surface", surface, (Surface, type(None)), "a tripedal.Surface or None")
+    lengths = [len(p) for p in (robots_p, gaits_p, winds_p, t_end_p, surfaces_p) if p is not None]
     s0: Optional[np.ndarray] = None
     if state0 is not None:
         s0 = check.float_array("state0", state0, "6 numbers (x, y, vx, vy, xi, omega [SI]) or one row of them per run", values_per_entry=6)
@@ -665,6 +685,7 @@ def simulate_batch(
     gaits_l = _broadcast("gaits", gaits_p, gaits, n)
     winds_l = _broadcast("wind", winds_p, wind, n)
     t_end_l = _broadcast("t_end", t_end_p, t_end, n)
+    surfaces_l = _broadcast("surface", surfaces_p, surface, n)
     t_eval_l = list(t_eval) if per_run_t_eval else [t_eval] * n
     if len(t_eval_l) != n:
         raise InvalidParameterError.of("t_eval", f"{len(t_eval_l)} arrays", f"1 or {n} arrays")
@@ -676,8 +697,8 @@ def simulate_batch(
     event_dicts = _events(events)
     t0_s = check.finite("t0", t0, "s")
     problems = [
-        _problem(r, g, te, tv, s, w, steady_state, event_dicts, t0_s)
-        for r, g, te, tv, s, w in zip(robots_l, gaits_l, t_end_l, t_eval_l, s0_l, winds_l)
+        _problem(r, g, te, tv, s, w, steady_state, event_dicts, t0=t0_s, surface=su)
+        for r, g, te, tv, s, w, su in zip(robots_l, gaits_l, t_end_l, t_eval_l, s0_l, winds_l, surfaces_l)
     ]
     out = []
     for k, raw in enumerate(_core.simulate_many(problems, opts._as_core())):
@@ -694,6 +715,7 @@ def simulate_batch(
             steady_state=steady_state,
             events=events,
             t0=t0_s,
+            surface=surfaces_l[k],
         )
         out.append(Trajectory(**fields, source=source))
     return out
