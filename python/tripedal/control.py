@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import csv
 import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,6 +43,7 @@ import numpy as np
 from . import _validation as check
 from .exceptions import DataFileError, InvalidParameterError, PlantError, _short
 from .gaits import wrap_deg
+from .model import Gait, Robot, SolverOptions, Wind, simulate_batch
 from .paths import WaypointPath
 from .plant import CameraSample, Plant
 from .selection import Selector, map_selector
@@ -51,6 +53,7 @@ __all__ = [
     "ControlStep",
     "Controller",
     "FollowResult",
+    "ModelPredictiveController",
     "Selector",
     "default_selector",
     "follow_path",
@@ -168,6 +171,20 @@ class Controller:
                 raise InvalidParameterError.of(name, settings[name], "not a setting of Controller.pi: allowed are " + ", ".join(allowed))
         return cls(kp_deg_per_cm=kp_deg_per_cm, ki_deg_per_cm=ki_deg_per_cm, select=select, **settings)
 
+    @classmethod
+    def mpc(cls, select: Optional[Selector] = None, **settings: Any) -> ModelPredictiveController:
+        """The model-predictive, time-aware follower (:class:`ModelPredictiveController`);
+        ``settings`` are its fields (``time_weight``, ``direction_step_deg``, ``step_scales``,
+        ``short_step_within_m``, ``reach_radius_m``, ``estimate_wind``, ``forgetting``,
+        ``robot``, ``frequency``, ``options``)."""
+        allowed = tuple(
+            f for f in ModelPredictiveController.__dataclass_fields__ if not f.startswith("_") and f not in Controller.__dataclass_fields__
+        )
+        for name in settings:
+            if name not in allowed:
+                raise InvalidParameterError.of(name, settings[name], "not a setting of Controller.mpc: allowed are " + ", ".join(allowed))
+        return ModelPredictiveController(select=select, **settings)
+
     @property
     def integral_m_s(self) -> float:
         """The current integral ``Ts sum e`` [m s]."""
@@ -232,6 +249,186 @@ class Controller:
         correction = min(max(correction, -self.max_correction_deg), self.max_correction_deg)
         theta_pi = wrap_deg(theta_d + correction)
         return ControlStep(theta_d, e, self._integral, correction, theta_pi, self.amplitudes(theta_pi))
+
+
+#: ``1/2 rho C_d A`` of the default :class:`~tripedal.model.Wind` [kg/m]: drag per squared speed.
+_HALF_RHO_CD_A = 0.5 * Wind().density * Wind().drag_coefficient * Wind().area
+
+
+def _wind_for_force(force_n: np.ndarray) -> Optional[Wind]:
+    """The uniform :class:`Wind` whose drag on a body at rest is ``force_n`` [N], shape (2,)."""
+    magnitude = float(np.hypot(force_n[0], force_n[1]))
+    if magnitude == 0.0:
+        return None
+    return Wind(speed=math.sqrt(magnitude / _HALF_RHO_CD_A), direction_deg=math.degrees(math.atan2(force_n[1], force_n[0])))
+
+
+def _signed_deg(angle_deg: float) -> float:
+    """``angle_deg`` [deg] wrapped into [-180, 180)."""
+    return (angle_deg + 180.0) % 360.0 - 180.0
+
+
+@dataclass
+class ModelPredictiveController(Controller):
+    """A model-predictive, time-aware path follower (stateful: it holds its wind estimate).
+
+    Once per command, from the measured pose, it simulates one command of every candidate gait
+    on the nominal ``robot`` (never the plant's own) in one :func:`~tripedal.model.simulate_batch`
+    call, under a uniform wind equivalent to its own force estimate, and runs the cheapest.
+
+    Candidates: the gait selection's amplitudes for every direction on a ``direction_step_deg``
+    [deg] grid (default 15: 24 gaits, four per Table II zone); within ``short_step_within_m``
+    [m] (default 0.04) of the target also each of them with all three amplitudes scaled by every
+    factor of ``step_scales`` [-] (default (0.5, 0.25)): shorter steps for the last centimetres.
+
+    Cost of a candidate [m], from ``samples_per_command`` (default 4) predicted poses evenly
+    spaced over the command: ``mean |e_k| + time_weight * r``, where ``e_k`` [m] is each pose's
+    signed distance to the current segment's line (what Delta sums) and ``r`` [m] the distance
+    still to go at the end, ``max(0, |target - p_end| - reach_radius_m)``, or 0 if a predicted
+    pose comes within ``reach_radius_m`` [m] (default 0.01, inside the loop's 1.5 cm so that a
+    small prediction error still reaches). ``time_weight`` [-] >= 0 (default 1) trades Delta
+    against completion time: 0 only holds the line, a large weight drives straight at the target.
+
+    Wind estimate (``estimate_wind``, default True): a constant world-frame force ``F`` [N],
+    shape (2,), by recursive least squares with exponential forgetting ``forgetting`` in (0, 1]
+    (default 0.8: a memory of about 1 / (1 - 0.8) = 5 commands, short enough to follow the
+    measured flow's gradient across the table). After each decision two more runs of the
+    chosen gait, with the force perturbed by ``force_step_n`` [N] (default 0.02) along x and y,
+    give the Jacobian ``J`` (2 x 2) [m/N] of the end position with respect to ``F``. At the
+    next decision the residual ``y = p_measured - p_predicted`` [m] updates
+    ``K = P J^T (lambda I + J P J^T)^-1``, ``F += K y``, ``P = (P - K J P) / lambda``, from
+    ``P = (0.5 N)^2 I``; ``|F|`` is bounded by ``max_force_n`` [N] (default 1). The force enters
+    the prediction as the uniform :class:`Wind` whose drag on the robot at rest equals it.
+
+    ``frequency`` [Hz] (default 1) is the gait frequency; each prediction lasts the loop's
+    command period. ``options``: the prediction's solver settings (default rtol 1e-5). The
+    initial velocities of a prediction are the end velocities the previous one predicted (the
+    camera measures only the pose). ``decision_times_s`` holds each decision's wall time [s]
+    since the last :meth:`reset`. ``kp_deg_per_cm``, ``ki_deg_per_cm`` and the other PI fields
+    are not used.
+    """
+
+    kp_deg_per_cm: float = 0.0
+    ki_deg_per_cm: float = 0.0
+    time_weight: float = 1.0
+    direction_step_deg: float = 15.0
+    step_scales: tuple[float, ...] = (0.5, 0.25)
+    short_step_within_m: float = 0.04
+    reach_radius_m: float = 0.01
+    samples_per_command: int = 4
+    estimate_wind: bool = True
+    forgetting: float = 0.8
+    force_step_n: float = 0.02
+    max_force_n: float = 1.0
+    robot: Robot = field(default_factory=Robot)
+    frequency: float = 1.0
+    options: SolverOptions = field(default_factory=lambda: SolverOptions(rtol=1e-5))
+    decision_times_s: list[float] = field(default_factory=list, init=False, repr=False)
+    _force: np.ndarray = field(default_factory=lambda: np.zeros(2), init=False, repr=False)
+    _cov: np.ndarray = field(default_factory=lambda: 0.25 * np.eye(2), init=False, repr=False)
+    _velocity: np.ndarray = field(default_factory=lambda: np.zeros(3), init=False, repr=False)
+    _pending: Optional[tuple[np.ndarray, np.ndarray]] = field(default=None, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self.time_weight = check.non_negative("time_weight", self.time_weight, "-")
+        self.direction_step_deg = check.in_range("direction_step_deg", self.direction_step_deg, 1.0, 120.0, "deg")
+        scales = self.step_scales if isinstance(self.step_scales, (tuple, list)) else None
+        if scales is None or not all(check._is_number(v) and 0.0 < float(v) < 1.0 for v in scales):
+            raise InvalidParameterError.of("step_scales", self.step_scales, "a tuple of factors in (0, 1) [-], possibly empty")
+        self.step_scales = tuple(float(v) for v in scales)
+        self.short_step_within_m = check.non_negative("short_step_within_m", self.short_step_within_m, "m")
+        self.reach_radius_m = check.positive("reach_radius_m", self.reach_radius_m, "m")
+        self.samples_per_command = check.integer("samples_per_command", self.samples_per_command, minimum=1, maximum=1000)
+        if not isinstance(self.estimate_wind, (bool, np.bool_)):
+            raise InvalidParameterError.of("estimate_wind", self.estimate_wind, "True or False")
+        self.forgetting = check.in_range("forgetting", self.forgetting, 1e-3, 1.0, "-")
+        self.force_step_n = check.positive("force_step_n", self.force_step_n, "N")
+        self.max_force_n = check.positive("max_force_n", self.max_force_n, "N")
+        check.instance("robot", self.robot, Robot, "a tripedal.Robot")
+        self.frequency = check.positive("frequency", self.frequency, "Hz")
+        check.instance("options", self.options, SolverOptions, "a tripedal.SolverOptions")
+
+    @property
+    def wind_force_n(self) -> tuple[float, float]:
+        """The current estimate of the constant wind force [N], world frame, shape (2,)."""
+        return float(self._force[0]), float(self._force[1])
+
+    def reset(self) -> None:
+        """Forgets the wind estimate, the carried velocities and the decision times."""
+        super().reset()
+        self._force = np.zeros(2)
+        self._cov = 0.25 * np.eye(2)
+        self._velocity = np.zeros(3)
+        self._pending = None
+        self.decision_times_s = []
+
+    def _update_estimate(self, measured: np.ndarray) -> None:
+        # Recursive least squares with forgetting: the residual is J (F_true - F_estimate).
+        if self._pending is None:
+            return
+        predicted, jac = self._pending
+        lam = self.forgetting
+        gain = self._cov @ jac.T @ np.linalg.inv(lam * np.eye(2) + jac @ self._cov @ jac.T)
+        self._force = self._force + gain @ (measured - predicted)
+        self._cov = (self._cov - gain @ jac @ self._cov) / lam
+        norm = float(np.hypot(*self._force))
+        if norm > self.max_force_n:
+            self._force *= self.max_force_n / norm
+
+    def step(self, pose: CameraSample, line_start: Sequence[float], target: Sequence[float], segment: int, period: float) -> ControlStep:
+        """One decision from the measured ``pose`` towards ``target`` [m], shape (2,), on the
+        segment that starts at ``line_start`` [m] (index ``segment``); ``period`` [s] is the
+        command period, the length of each prediction. Raises PlantError if no prediction ran."""
+        started = time.perf_counter()
+        check.instance("pose", pose, CameraSample, "a tripedal.CameraSample")
+        tx, ty = check.pair("target", target, "m")
+        start = check.pair("line_start", line_start, "m")
+        check.integer("segment", segment, minimum=0)
+        period = check.positive("period", period, "s")
+        here = np.array([pose.x, pose.y])
+        if self.estimate_wind:
+            self._update_estimate(here)
+        theta_d = wrap_deg(math.degrees(math.atan2(ty - pose.y, tx - pose.x)) - math.degrees(pose.xi))
+        e = _line_error((pose.x, pose.y), start, (tx, ty))
+        scales = (1.0,) + (self.step_scales if math.hypot(tx - pose.x, ty - pose.y) < self.short_step_within_m else ())
+        candidates: list[tuple[float, tuple[float, float, float]]] = []
+        for theta in np.arange(0.0, 360.0, self.direction_step_deg):
+            a = self.amplitudes(float(theta))
+            candidates.extend((float(theta), (k * a[0], k * a[1], k * a[2])) for k in scales)
+        n = self.samples_per_command
+        t_eval = np.arange(1, n + 1) * (period / n)
+        state0 = np.array([pose.x, pose.y, self._velocity[0], self._velocity[1], pose.xi, self._velocity[2]])
+        gaits = [Gait(a, frequency=self.frequency) for _, a in candidates]
+        wind = _wind_for_force(self._force) if self.estimate_wind else None
+        runs = simulate_batch(self.robot, gaits, period, t_eval=t_eval, state0=state0, wind=wind, options=self.options)
+        costs = np.array([self._cost(r.state, start, (tx, ty)) if r.success and len(r.state) == n else math.inf for r in runs])
+        best = int(np.argmin(costs))
+        if not math.isfinite(costs[best]):
+            raise PlantError(f"no prediction of the next command succeeded ({runs[best].message})")
+        end = runs[best].state[-1]
+        self._velocity = np.array([end[2], end[3], end[5]])
+        if self.estimate_wind:
+            self._pending = (end[0:2].copy(), self._jacobian(gaits[best], period, state0, end[0:2]))
+        theta_best, amplitudes = candidates[best]
+        correction = _signed_deg(theta_best - theta_d)
+        self.decision_times_s.append(time.perf_counter() - started)
+        return ControlStep(theta_d, e, 0.0, correction, theta_best, amplitudes)
+
+    def _cost(self, states: np.ndarray, start: tuple[float, float], target: tuple[float, float]) -> float:
+        track = float(np.mean([abs(_line_error(p, start, target)) for p in states[:, 0:2]]))
+        dist = np.hypot(states[:, 0] - target[0], states[:, 1] - target[1])
+        remaining = 0.0 if bool((dist <= self.reach_radius_m).any()) else float(dist[-1]) - self.reach_radius_m
+        return track + self.time_weight * remaining
+
+    def _jacobian(self, gait: Gait, period: float, state0: np.ndarray, end: np.ndarray) -> np.ndarray:
+        """d(end position)/d(force) [m/N], shape (2, 2), by forward differences of the force."""
+        forces = [self._force + self.force_step_n * np.array(d) for d in ((1.0, 0.0), (0.0, 1.0))]
+        runs = simulate_batch(
+            self.robot, gait, period, t_eval=[period], state0=state0, wind=[_wind_for_force(f) for f in forces], options=self.options
+        )
+        columns = [(r.state[-1, 0:2] - end) / self.force_step_n if r.success else np.zeros(2) for r in runs]
+        return np.column_stack(columns)
 
 
 @dataclass(frozen=True)
