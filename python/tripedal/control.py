@@ -175,7 +175,8 @@ class Controller:
     def mpc(cls, select: Optional[Selector] = None, **settings: Any) -> ModelPredictiveController:
         """The model-predictive, time-aware follower (:class:`ModelPredictiveController`);
         ``settings`` are its fields (``time_weight``, ``direction_step_deg``, ``step_scales``,
-        ``short_step_within_m``, ``reach_radius_m``, ``estimate_wind``, ``forgetting``,
+        ``short_step_within_m``, ``reach_radius_m``, ``samples_per_command``, ``estimate_wind``,
+        ``forgetting``, ``force_step_n``, ``residual_sd_m``, ``max_force_n``,
         ``robot``, ``frequency``, ``options``)."""
         allowed = tuple(
             f for f in ModelPredictiveController.__dataclass_fields__ if not f.startswith("_") and f not in Controller.__dataclass_fields__
@@ -296,8 +297,9 @@ class ModelPredictiveController(Controller):
     chosen gait, with the force perturbed by ``force_step_n`` [N] (default 0.02) along x and y,
     give the Jacobian ``J`` (2 x 2) [m/N] of the end position with respect to ``F``. At the
     next decision the residual ``y = p_measured - p_predicted`` [m] updates
-    ``K = P J^T (lambda I + J P J^T)^-1``, ``F += K y``, ``P = (P - K J P) / lambda``, from
-    ``P = (0.5 N)^2 I``; ``|F|`` is bounded by ``max_force_n`` [N] (default 1). The force enters
+    ``K = P J^T (lambda R + J P J^T)^-1``, ``F += K y``, ``P = (P - K J P) / lambda``, from
+    ``P = (0.5 N)^2 I``, with ``R = residual_sd_m^2 I`` the residual's variance (default
+    0.002 m: camera noise plus what the nominal model gets wrong); ``|F|`` is bounded by ``max_force_n`` [N] (default 1). The force enters
     the prediction as the uniform :class:`Wind` whose drag on the robot at rest equals it.
 
     ``frequency`` [Hz] (default 1) is the gait frequency; each prediction lasts the loop's
@@ -319,6 +321,7 @@ class ModelPredictiveController(Controller):
     estimate_wind: bool = True
     forgetting: float = 0.8
     force_step_n: float = 0.02
+    residual_sd_m: float = 0.002
     max_force_n: float = 1.0
     robot: Robot = field(default_factory=Robot)
     frequency: float = 1.0
@@ -345,6 +348,7 @@ class ModelPredictiveController(Controller):
         self.forgetting = check.in_range("forgetting", self.forgetting, 1e-3, 1.0, "-")
         self.force_step_n = check.positive("force_step_n", self.force_step_n, "N")
         self.max_force_n = check.positive("max_force_n", self.max_force_n, "N")
+        self.residual_sd_m = check.positive("residual_sd_m", self.residual_sd_m, "m")
         check.instance("robot", self.robot, Robot, "a tripedal.Robot")
         self.frequency = check.positive("frequency", self.frequency, "Hz")
         check.instance("options", self.options, SolverOptions, "a tripedal.SolverOptions")
@@ -369,7 +373,8 @@ class ModelPredictiveController(Controller):
             return
         predicted, jac = self._pending
         lam = self.forgetting
-        gain = self._cov @ jac.T @ np.linalg.inv(lam * np.eye(2) + jac @ self._cov @ jac.T)
+        noise = self.residual_sd_m**2 * np.eye(2)
+        gain = self._cov @ jac.T @ np.linalg.inv(lam * noise + jac @ self._cov @ jac.T)
         self._force = self._force + gain @ (measured - predicted)
         self._cov = (self._cov - gain @ jac @ self._cov) / lam
         norm = float(np.hypot(*self._force))

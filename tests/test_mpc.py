@@ -1,0 +1,96 @@
+"""The model-predictive follower: it picks the obviously right gait, shortens its step near a
+target, and its recursive least-squares wind estimate converges to a constant wind."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from tripedal.control import _HALF_RHO_CD_A, Controller, ModelPredictiveController, follow_path
+from tripedal.exceptions import InvalidParameterError
+from tripedal.paths import WaypointPath
+from tripedal.plant import CameraSample, Imperfections, SimulatedPlant
+from tripedal.turbulence import WindField
+
+
+def _bearing_deg(a: CameraSample, b: CameraSample) -> float:
+    return math.degrees(math.atan2(b.y - a.y, b.x - a.x))
+
+
+@pytest.mark.parametrize("bearing_deg", [30.0, 90.0, 150.0, 210.0, 270.0, 330.0])
+def test_target_straight_ahead_in_each_zone_moves_the_robot_at_it(bearing_deg: float) -> None:
+    # One target 20 cm away in the middle of each Table II zone, on a perfect plant: the chosen
+    # command moves the robot within 20 deg of the target's bearing and nearer to it by most of a step.
+    plant = SimulatedPlant(imperfections=Imperfections.none())
+    ctl = Controller.mpc(estimate_wind=False)
+    start = plant.observe()
+    target = (0.2 * math.cos(math.radians(bearing_deg)), 0.2 * math.sin(math.radians(bearing_deg)))
+    step = ctl.step(start, (start.x, start.y), target, 0, plant.command_period)
+    end = plant.execute(step.amplitudes_deg)[-1]
+    assert abs((_bearing_deg(start, end) - bearing_deg + 180.0) % 360.0 - 180.0) < 20.0
+    assert math.hypot(target[0] - end.x, target[1] - end.y) < 0.2 - 0.01
+    assert abs(step.theta_d_deg - bearing_deg) < 1e-9  # heading 0: body frame = world frame
+
+
+def test_a_target_closer_than_one_step_gets_a_shorter_step() -> None:
+    # A full step is about 2 cm: a target 1 cm ahead is reached, within the controller's 3 mm,
+    # only by a reduced amplitude, and the robot then ends nearer to it than any full step ends.
+    plant = SimulatedPlant(imperfections=Imperfections.none())
+    ctl = Controller.mpc(estimate_wind=False, reach_radius_m=0.003)
+    start = plant.observe()
+    full = Controller.mpc(estimate_wind=False, step_scales=(), reach_radius_m=0.003)
+    target = (0.01 * math.cos(math.radians(90.0)), 0.01 * math.sin(math.radians(90.0)))
+    step = ctl.step(start, (start.x, start.y), target, 0, plant.command_period)
+    assert max(abs(a) for a in step.amplitudes_deg) < 30.0 - 1e-6
+    end = plant.execute(step.amplitudes_deg)[-1]
+    other = SimulatedPlant(imperfections=Imperfections.none())
+    end_full = other.execute(full.step(start, (start.x, start.y), target, 0, other.command_period).amplitudes_deg)[-1]
+    assert math.hypot(target[0] - end.x, target[1] - end.y) < math.hypot(target[0] - end_full.x, target[1] - end_full.y)
+
+
+def test_wind_estimate_converges_to_a_constant_wind() -> None:
+    # A steady, uniform 4 m/s wind towards 60 deg on a perfect plant: after 12 commands the
+    # estimate is within 15 % (magnitude) and 10 deg (direction) of the wind's drag at rest.
+    speed, direction_deg = 4.0, 60.0
+    plant = SimulatedPlant(wind=WindField.uniform(direction_deg, speed), imperfections=Imperfections.none())
+    ctl = Controller.mpc()
+    ctl.reset()
+    pose = plant.observe()
+    for _ in range(12):
+        # A far target, so every command is a full step.
+        step = ctl.step(pose, (0.0, 0.0), (-0.2, -0.1), 0, plant.command_period)
+        pose = plant.execute(step.amplitudes_deg)[-1]
+    ctl.step(pose, (0.0, 0.0), (-0.2, -0.1), 0, plant.command_period)
+    fx, fy = ctl.wind_force_n
+    true = _HALF_RHO_CD_A * speed**2
+    assert abs(math.hypot(fx, fy) - true) < 0.15 * true
+    assert abs(math.degrees(math.atan2(fy, fx)) - direction_deg) < 10.0
+
+
+def test_follows_a_path_and_records_each_decision_time() -> None:
+    # Through follow_path unchanged: every target of a short path is reached, and one decision
+    # time [s] is kept per command.
+    plant = SimulatedPlant(seed=1)
+    ctl = Controller.mpc()
+    r = follow_path(plant, WaypointPath([(0.04, 0.0), (0.04, 0.03)]), ctl, max_commands=20)
+    assert r.completed
+    assert len(ctl.decision_times_s) == r.n_commands
+    assert all(t > 0.0 for t in ctl.decision_times_s)
+
+
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [("time_weight", -1.0), ("step_scales", (1.5,)), ("forgetting", 0.0), ("direction_step_deg", 0.0), ("reach_radius_m", 0.0), ("estimate_wind", 1)],
+)
+def test_bad_settings_are_refused_by_name(name: str, value: object) -> None:
+    with pytest.raises(InvalidParameterError) as info:
+        Controller.mpc(**{name: value})
+    assert info.value.name == name
+
+
+def test_mpc_refuses_an_unknown_setting_by_name() -> None:
+    with pytest.raises(InvalidParameterError) as info:
+        Controller.mpc(kp_deg_per_cm=3.0)
+    assert info.value.name == "kp_deg_per_cm"
+    assert isinstance(Controller.mpc(), ModelPredictiveController)
