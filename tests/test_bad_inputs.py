@@ -99,6 +99,8 @@ REPRODUCE = (
     "imperfections",
     "robot",
     "options",
+    "controllers",
+    "mpc_time_weight",
 )
 
 
@@ -155,6 +157,32 @@ def test_reproduce_settings(field: tuple[str, Any]) -> None:
 @given(pick(("kp_deg_per_cm", "ki_deg_per_cm", "select", "integral_limit_deg", "max_correction_deg", "integral_at_switch", "unknown")))
 def test_controller_pi(field: tuple[str, Any]) -> None:
     only_invalid_parameter(lambda: Controller.pi(**dict([field])))
+
+
+MPC = (
+    "time_weight",
+    "direction_step_deg",
+    "step_scales",
+    "short_step_within_m",
+    "reach_radius_m",
+    "samples_per_command",
+    "estimate_wind",
+    "forgetting",
+    "force_step_n",
+    "residual_sd_m",
+    "max_force_n",
+    "robot",
+    "frequency",
+    "options",
+    "select",
+    "unknown",
+)
+
+
+@FAST
+@given(pick(MPC))
+def test_controller_mpc(field: tuple[str, Any]) -> None:
+    only_invalid_parameter(lambda: Controller.mpc(**dict([field])))
 
 
 @FAST

@@ -1,11 +1,13 @@
-"""The 2 x 3 reproduction: PI against basic, determinism, the JSON schema, table and figure.
+"""The 3 x 3 reproduction: PI against basic, MPC beside them, determinism, the JSON schema,
+table and figure.
 
-One small reproduction (2 seeds, 12 runs on 2 threads) is shared by all tests of this module.
+One small reproduction (2 seeds, 18 runs on 2 threads) is shared by all tests of this module.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +15,7 @@ import pytest
 
 from tripedal import InvalidParameterError
 from tripedal.control import default_selector
-from tripedal.experiments import CONDITIONS, PAPER_REDUCTION_PCT, PAPER_TABLE_III, ReproduceSettings, Reproduction, reproduce, run_one
+from tripedal.experiments import CONDITIONS, CONTROLLERS, PAPER_REDUCTION_PCT, PAPER_TABLE_III, ReproduceSettings, Reproduction, reproduce, run_one
 
 SETTINGS = ReproduceSettings(seeds=2, workers=2, max_commands=60)
 
@@ -44,13 +46,14 @@ def test_json_has_settings_seeds_conditions_and_the_paper(result: Reproduction, 
     assert data["seeds"] == 2 and data["settings"]["seeds"] == 2
     assert set(data["conditions"]) == set(CONDITIONS) == set(data["paper"])
     for c, cell in data["conditions"].items():
-        for k in ("basic", "pi"):
+        assert math.isfinite(cell["mpc_reduction_pct"])
+        for k in CONTROLLERS:
             m = cell[k]
             assert isinstance(m["delta_m"], float) and isinstance(m["mean_error_m"], float)
             assert isinstance(m["completed"], bool)
             assert m["completion_s"] is None or isinstance(m["completion_s"], float)
             assert m["delta_m"] == pytest.approx(np.mean([r.delta_m for r in result.select(c, k)]))
-            assert data["paper"][c][k] == PAPER_TABLE_III[c][k]
+            assert k == "mpc" or data["paper"][c][k] == PAPER_TABLE_III[c][k]
     assert [data["paper"][c]["reduction_pct"] for c in CONDITIONS] == [46, 65, 49] == list(PAPER_REDUCTION_PCT.values())
 
 
@@ -59,17 +62,43 @@ def test_table_sets_the_simulation_beside_the_paper(result: Reproduction) -> Non
     for value in ("3.39", "8.12", "5.34", "1.81", "2.81", "2.73"):
         assert value in table
     assert f"{result.summary('no_flow', 'pi')['delta_m']:.2f}" in table
+    assert f"{result.summary('flow_25deg', 'mpc')['delta_m']:.2f}" in table
+    assert "Reduction by MPC against With PI" in table
+
+
+def test_every_controller_runs_every_condition_and_seed(result: Reproduction) -> None:
+    for c in CONDITIONS:
+        for k in CONTROLLERS:
+            assert result.summary(c, k)["runs"] == 2
+
+
+def test_a_subset_of_controllers_runs_alone_and_keeps_their_order() -> None:
+    settings = ReproduceSettings(seeds=1, max_commands=2, controllers=("pi", "basic"))
+    assert settings.controllers == ("basic", "pi")
+    rep = reproduce(settings)
+    assert {r.controller for r in rep.runs} == {"basic", "pi"}
+    assert "mpc" not in rep.to_json()["conditions"]["no_flow"]
+    assert math.isnan(rep.reduction_pct("no_flow", "mpc", "pi"))
 
 
 def test_figure_is_written(result: Reproduction, tmp_path: Path) -> None:
     fig = result.figure(tmp_path / "fig5.png")
     assert (tmp_path / "fig5.png").stat().st_size > 20_000
-    assert len([ax for ax in fig.axes if ax.get_title().startswith("(")]) == 6
+    assert len([ax for ax in fig.axes if ax.get_title().startswith("(")]) == 9
 
 
 @pytest.mark.parametrize(
     "kwargs, words",
-    [({"seeds": 0}, "seeds"), ({"wind": "gale"}, "wind"), ({"kp_deg_per_cm": -1.0}, "kp_deg_per_cm"), ({"rectangle_m": (0.0, 0.05)}, "width")],
+    [
+        ({"seeds": 0}, "seeds"),
+        ({"wind": "gale"}, "wind"),
+        ({"controllers": ()}, "controllers"),
+        ({"controllers": ("pi", "pid")}, "controllers"),
+        ({"controllers": ("pi", "pi")}, "controllers"),
+        ({"mpc_time_weight": -1.0}, "mpc_time_weight"),
+        ({"kp_deg_per_cm": -1.0}, "kp_deg_per_cm"),
+        ({"rectangle_m": (0.0, 0.05)}, "width"),
+    ],
 )
 def test_bad_settings(kwargs: dict, words: str) -> None:
     with pytest.raises(InvalidParameterError, match=words):

@@ -323,7 +323,11 @@ def cmd_run(a: argparse.Namespace) -> int:
         except DataFileError as e:
             print(f"tripedal run: error: --map {e}", file=sys.stderr)
             return 2
-    controller = Controller.pi(select=select) if a.controller == "pi" else Controller.basic(select=select)
+    controller: Controller
+    if a.controller == "mpc":
+        controller = Controller.mpc(select=select)
+    else:
+        controller = Controller.pi(select=select) if a.controller == "pi" else Controller.basic(select=select)
     controller.check_directions()
     absolute = polyline(a.waypoints, name="waypoints") if a.waypoints else None
     relative = None if absolute is not None else path_from_spec(a.path)
@@ -650,7 +654,11 @@ def cmd_follow(a: argparse.Namespace) -> int:
         camera_rate=a.camera_rate,
         options=options_from_args(a),
     )
-    controller = Controller.basic() if a.controller == "basic" else Controller.pi(a.kp, a.ki)
+    controller: Controller
+    if a.controller == "mpc":
+        controller = Controller.mpc(time_weight=a.time_weight, robot=robot_from_args(a))
+    else:
+        controller = Controller.basic() if a.controller == "basic" else Controller.pi(a.kp, a.ki)
     print(
         f"following {path.name} ({len(path)} targets) with the {a.controller} controller, seed {a.seed}"
         + (f", wind {a.wind_speed} m/s towards {a.wind_dir} deg" if wind else ", no wind")
@@ -691,8 +699,10 @@ def cmd_reproduce(a: argparse.Namespace) -> int:
         cycles_per_command=a.cycles_per_command,
         imperfections=imperfections,
         options=None if options == SolverOptions() else options,
+        controllers=tuple(k.strip() for k in a.controllers.split(",")),
+        mpc_time_weight=a.mpc_time_weight,
     )
-    print(f"running 2 controllers x 3 flows x {a.seeds} seeds on {a.workers} threads ...", flush=True)
+    print(f"running {len(settings.controllers)} controllers x 3 flows x {a.seeds} seeds on {a.workers} threads ...", flush=True)
     result = reproduce(settings)
     print(result.table())
     print(f"{len(result.runs)} runs in {result.elapsed_s:.1f} s")
@@ -757,9 +767,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--waypoints", type=parse_waypoints, help="targets 'x,y;x,y;...' [m] in the camera's flipped, scaled frame")
     p.add_argument(
         "--controller",
-        choices=("pi", "basic"),
+        choices=("pi", "basic", "mpc"),
         default="pi",
-        help="pi: the paper's PI (15 deg/cm, 1 deg/(cm s)); basic: position update only (default pi)",
+        help="pi: the paper's PI (15 deg/cm, 1 deg/(cm s)); basic: position update only; mpc: model-predictive (default pi)",
     )
     p.add_argument("--map", help="gait map .npz to select gaits with, e.g. from tripedal calibrate (default: the shipped simulated map)")
     p.add_argument(
@@ -835,11 +845,14 @@ def build_parser() -> argparse.ArgumentParser:
     add_animation_arguments(p, speed=4.0)
     p.set_defaults(func=cmd_plot_run)
 
-    p = sub.add_parser("follow", help="follow a path once with the simulated robot and the basic or PI controller")
+    p = sub.add_parser("follow", help="follow a path once with the simulated robot and the basic, PI or MPC controller")
     p.add_argument(
         "--path", default="rectangle", help="rectangle[:W,H], sine[:L,A,WL], text:WORD (all [m]) or a CSV file of x,y [m] (default rectangle)"
     )
-    p.add_argument("--controller", choices=("basic", "pi"), default="pi", help="basic position update or PI (default pi)")
+    p.add_argument("--controller", choices=("basic", "pi", "mpc"), default="pi", help="basic position update, PI or model-predictive (default pi)")
+    p.add_argument(
+        "--time-weight", type=non_negative_float, default=1.0, help="mpc: weight of the distance to go against cross-track error [-] (default 1)"
+    )
     p.add_argument("--kp", type=non_negative_float, default=15.0, help="proportional gain [deg/cm] (default 15)")
     p.add_argument("--ki", type=non_negative_float, default=1.0, help="integral gain [deg/(cm s)] (default 1)")
     p.add_argument("--wind-speed", type=non_negative_float, default=0.0, help="wind speed at the origin [m/s] (default 0)")
@@ -861,7 +874,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_robot_arguments(p)
     p.set_defaults(func=cmd_follow)
 
-    p = sub.add_parser("reproduce", help="the paper's 2 x 3 path-following experiment: Table III and Fig. 5")
+    p = sub.add_parser("reproduce", help="the paper's path-following experiment with basic, PI and MPC: Table III and Fig. 5")
     p.add_argument("--seeds", type=positive_int, default=10, help="number of plant seeds (default 10)")
     p.add_argument("--first-seed", type=non_negative_int, default=0, help="first plant seed (default 0)")
     p.add_argument("--workers", type=positive_int, default=2, help="threads running simulations (default 2)")
@@ -875,7 +888,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--latency", type=non_negative_int, default=0, help="command latency [periods] (default 0)")
     p.add_argument("--cycles-per-command", type=positive_int, default=1, help="actuation cycles per command (default 1)")
     p.add_argument("--max-commands", type=positive_int, default=80, help="commands per run before it counts as failed (default 80)")
-    p.add_argument("--figure", help="write Fig. 5 (2 x 3 panels) to this PNG")
+    p.add_argument("--controllers", default="basic,pi,mpc", help="comma-separated controllers to run: basic, pi, mpc (default all three)")
+    p.add_argument("--mpc-time-weight", type=non_negative_float, default=1.0, help="the MPC's time weight [-] (default 1)")
+    p.add_argument("--figure", help="write Fig. 5 (one row of 3 panels per controller) to this PNG")
     p.add_argument("--json", help="write the results to this JSON file")
     add_solver_arguments(p)
     p.set_defaults(func=cmd_reproduce)

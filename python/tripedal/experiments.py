@@ -1,9 +1,9 @@
 """The paper's path-following experiment (Fig. 5, Table III) reproduced on the simulated robot.
 
-2 controllers (the basic position update and PI) x 3 flows (none, towards 0 deg and towards
-25 deg) on the rectangle, each over several plant seeds. A seed fixes the robot's drawn
-imperfections, the turbulence and the camera noise, so basic and PI meet the same robot and
-the same gusts (paired comparison). Runs go to a thread pool: the Rust simulator releases the
+3 controllers (the basic position update, PI and the model-predictive follower) x 3 flows (none,
+towards 0 deg and towards 25 deg) on the rectangle, each over several plant seeds. A seed fixes
+the robot's drawn imperfections, the turbulence and the camera noise, so every controller meets
+the same robot and the same gusts (paired comparison). Runs go to a thread pool: the Rust simulator releases the
 GIL, so ``workers`` threads keep that many cores busy.
 """
 
@@ -43,7 +43,8 @@ __all__ = [
 
 #: Flow conditions: name -> wind direction [deg] (None: no flow).
 CONDITIONS: dict[str, Optional[float]] = {"no_flow": None, "flow_0deg": 0.0, "flow_25deg": 25.0}
-CONTROLLERS = ("basic", "pi")
+CONTROLLERS = ("basic", "pi", "mpc")
+_CONTROLLER_TITLES = {"basic": "No PI", "pi": "With PI", "mpc": "MPC"}
 _CONDITION_TITLES = {"no_flow": "no flow", "flow_0deg": "0 deg flow", "flow_25deg": "25 deg flow"}
 
 #: Table III of the paper (experiments): Delta [m] and T_c [s].
@@ -70,7 +71,10 @@ class ReproduceSettings:
     ``integral_limit_deg`` [30], ``max_correction_deg`` [60] and ``integral_at_switch``
     ["reset"] of the PI runs (see :class:`~tripedal.control.Controller`);
     ``imperfections`` [:class:`Imperfections` defaults]; ``robot`` [the paper's]; ``options``
-    the solver's [None: the simulator's defaults].
+    the solver's [None: the simulator's defaults]; ``controllers``: which of :data:`CONTROLLERS`
+    run [all three]; ``mpc_time_weight`` [-] the MPC's ``time_weight`` [1.0] (see
+    :class:`~tripedal.control.ModelPredictiveController`; the MPC predicts on the nominal
+    ``robot`` with its own solver settings).
     """
 
     seeds: int = 10
@@ -90,13 +94,22 @@ class ReproduceSettings:
     imperfections: Imperfections = field(default_factory=Imperfections)
     robot: Robot = field(default_factory=Robot)
     options: Optional[SolverOptions] = None
+    controllers: tuple[str, ...] = CONTROLLERS
+    mpc_time_weight: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("seeds", "workers", "max_commands"):
             check.integer(name, getattr(self, name), minimum=1)
         check.integer("cycles_per_command", self.cycles_per_command, minimum=1, maximum=1_000_000)
         check.integer("first_seed", self.first_seed, minimum=0)
-        check.size_budget("seeds", self.seeds * len(CONDITIONS) * len(CONTROLLERS), budget=1e6, what="runs")
+        allowed = "a non-empty tuple of distinct names from " + ", ".join(CONTROLLERS)
+        if not isinstance(self.controllers, (tuple, list)) or not self.controllers or not all(isinstance(k, str) for k in self.controllers):
+            raise InvalidParameterError.of("controllers", self.controllers, allowed)
+        if len(set(self.controllers)) != len(self.controllers) or any(k not in CONTROLLERS for k in self.controllers):
+            raise InvalidParameterError.of("controllers", self.controllers, allowed)
+        object.__setattr__(self, "controllers", tuple(k for k in CONTROLLERS if k in self.controllers))
+        check.non_negative("mpc_time_weight", self.mpc_time_weight, "-")
+        check.size_budget("seeds", self.seeds * len(CONDITIONS) * len(self.controllers), budget=1e6, what="runs")
         check.choice("wind", self.wind, ("measured", "uniform"))
         width, height = check.pair("rectangle_m", self.rectangle_m, "m", what="width, height")
         rectangle(width, height)
@@ -115,6 +128,7 @@ class ReproduceSettings:
         """JSON-ready settings (SI units, as the field names say)."""
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in ("imperfections", "robot", "options")}
         d["rectangle_m"] = list(self.rectangle_m)
+        d["controllers"] = list(self.controllers)
         d["imperfections"] = dataclasses.asdict(self.imperfections)
         d["robot"] = dataclasses.asdict(self.robot)
         d["options"] = None if self.options is None else dataclasses.asdict(self.options)
@@ -139,7 +153,7 @@ def wind_for(condition: str, kind: str = "measured") -> Optional[WindField]:
 
 @dataclass(frozen=True)
 class RunSummary:
-    """One run of the experiment: its ``condition``, ``controller`` ("basic"/"pi") and ``seed``,
+    """One run of the experiment: its ``condition``, ``controller`` ("basic", "pi" or "mpc") and ``seed``,
     the metrics of :class:`~tripedal.control.FollowResult` (SI), its ``status`` and
     ``n_commands``, and the measured track ``samples`` (n, 4): t [s], x, y [m], xi [rad]."""
 
@@ -185,8 +199,11 @@ def run_one(settings: ReproduceSettings, condition: str, controller: str, seed: 
         camera_rate=settings.camera_rate_hz,
         options=settings.options,
     )
+    ctl: Controller
     if controller == "basic":
         ctl = Controller.basic(select)
+    elif controller == "mpc":
+        ctl = Controller.mpc(select, time_weight=settings.mpc_time_weight, robot=settings.robot)
     else:
         ctl = Controller.pi(
             settings.kp_deg_per_cm,
@@ -232,25 +249,31 @@ class Reproduction:
         out["runs"] = len(runs)
         return out
 
-    def reduction_pct(self, condition: str) -> float:
-        """Reduction of the mean Delta by PI [%]."""
-        b, p = self.summary(condition, "basic")["delta_m"], self.summary(condition, "pi")["delta_m"]
+    def reduction_pct(self, condition: str, controller: str = "pi", against: str = "basic") -> float:
+        """Reduction of the mean Delta by ``controller`` against ``against`` [%] (default PI
+        against the basic update); nan unless both ran."""
+        if controller not in self.settings.controllers or against not in self.settings.controllers:
+            return math.nan
+        b, p = self.summary(condition, against)["delta_m"], self.summary(condition, controller)["delta_m"]
         return 100.0 * (1.0 - float(p) / float(b))
 
-    def paired_reduction_pct(self, condition: str) -> tuple[float, float]:
-        """Mean and standard deviation over seeds of each seed's own reduction of Delta [%]."""
-        b = {r.seed: r.delta_m for r in self.select(condition, "basic")}
-        p = {r.seed: r.delta_m for r in self.select(condition, "pi")}
+    def paired_reduction_pct(self, condition: str, controller: str = "pi", against: str = "basic") -> tuple[float, float]:
+        """Mean and standard deviation over seeds of each seed's own reduction of Delta [%] by
+        ``controller`` against ``against``."""
+        b = {r.seed: r.delta_m for r in self.select(condition, against)}
+        p = {r.seed: r.delta_m for r in self.select(condition, controller)}
         return _stats([100.0 * (1.0 - p[s] / b[s]) for s in b if s in p])
 
     def to_json(self) -> dict[str, Any]:
         """The result file's schema: settings, seeds, per condition and controller the means over
-        seeds (plus ``_sd`` spreads, run counts and PI's reduction), the paper's figures, and
-        each run's metrics and status under ``runs``."""
+        seeds (plus ``_sd`` spreads, run counts, PI's reduction against basic and, as
+        ``mpc_reduction_pct``, the MPC's against PI [%]), the paper's figures, and each run's
+        metrics and status under ``runs``."""
         conditions: dict[str, Any] = {}
         for c in CONDITIONS:
-            conditions[c] = {k: self.summary(c, k) for k in CONTROLLERS}
+            conditions[c] = {k: self.summary(c, k) for k in self.settings.controllers}
             conditions[c]["reduction_pct"] = self.reduction_pct(c)
+            conditions[c]["mpc_reduction_pct"] = self.reduction_pct(c, "mpc", "pi")
         paper = {c: {**{k: dict(v) for k, v in cells.items()}, "reduction_pct": PAPER_REDUCTION_PCT[c]} for c, cells in PAPER_TABLE_III.items()}
         runs = [
             {
@@ -298,23 +321,28 @@ class Reproduction:
             f"{'':12}{'':8}{'Delta sim':>16}{'paper':>7}{'T_c sim':>14}{'paper':>7}{'|e| frame':>11}{'|e| cmd':>9}{'done':>7}",
         ]
         for c in CONDITIONS:
-            for k in CONTROLLERS:
-                m, p = self.summary(c, k), PAPER_TABLE_III[c][k]
+            for k in s.controllers:
+                m, p = self.summary(c, k), PAPER_TABLE_III[c].get(k)
                 delta = f"{m['delta_m']:.2f} +- {m['delta_m_sd']:.2f}"
                 tc = f"{m['completion_s']:.1f} +- {m['completion_s_sd']:.1f}"
+                paper_delta = f"{p['delta_m']:>7.2f}" if p else f"{'-':>7}"
+                paper_tc = f"{p['completion_s']:>7.0f}" if p else f"{'-':>7}"
                 lines.append(
-                    f"{_CONDITION_TITLES[c]:12}{'No PI' if k == 'basic' else 'With PI':8}{delta:>16}{p['delta_m']:>7.2f}"
-                    f"{tc:>14}{p['completion_s']:>7.0f}"
+                    f"{_CONDITION_TITLES[c]:12}{_CONTROLLER_TITLES[k]:8}{delta:>16}{paper_delta}{tc:>14}{paper_tc}"
                     f"{1000 * m['mean_error_m']:>11.2f}{1000 * m['command_mean_error_m']:>9.2f}{m['completed_runs']:>4}/{m['runs']:<2}"
                 )
-        lines.append("Reduction by PI [%]   Delta: of the means (per-seed mean +- sd)   |e| once per command   paper")
-        for c in CONDITIONS:
-            pm, ps = self.paired_reduction_pct(c)
-            b, p = self.summary(c, "basic")["command_mean_error_m"], self.summary(c, "pi")["command_mean_error_m"]
-            lines.append(
-                f"  {_CONDITION_TITLES[c]:12}{self.reduction_pct(c):14.0f} ({pm:5.0f} +- {ps:3.0f})"
-                f"{100 * (1 - p / b):24.0f}{PAPER_REDUCTION_PCT[c]:>11}"
-            )
+        pairs = [(k, a, f"by {_CONTROLLER_TITLES[k]} against {_CONTROLLER_TITLES[a]}") for k, a in (("pi", "basic"), ("mpc", "pi"))]
+        for k, a, title in pairs:
+            if k not in s.controllers or a not in s.controllers:
+                continue
+            lines.append(f"Reduction {title} [%]   Delta: of the means (per-seed mean +- sd)   |e| once per command   paper")
+            for c in CONDITIONS:
+                pm, ps = self.paired_reduction_pct(c, k, a)
+                b, p = self.summary(c, a)["command_mean_error_m"], self.summary(c, k)["command_mean_error_m"]
+                paper = f"{PAPER_REDUCTION_PCT[c]:>11}" if k == "pi" else f"{'-':>11}"
+                lines.append(
+                    f"  {_CONDITION_TITLES[c]:12}{self.reduction_pct(c, k, a):14.0f} ({pm:5.0f} +- {ps:3.0f}){100 * (1 - p / b):24.0f}{paper}"
+                )
         return "\n".join(lines)
 
     def figure(self, path: Union[str, Path, None] = None, highlight_seed: Optional[int] = None, fig: Any = None) -> Any:
@@ -331,7 +359,7 @@ def reproduce(
     select: Optional[Selector] = None,
     on_run: Optional[Callable[[RunSummary], None]] = None,
 ) -> Reproduction:
-    """Runs the 2 x 3 experiment over ``settings.seeds`` seeds on ``settings.workers`` threads;
+    """Runs the (up to) 3 x 3 experiment over ``settings.seeds`` seeds on ``settings.workers`` threads;
     ``select`` is the gait selection (default the shipped map), ``on_run`` sees each finished
     run (in submission order). The result does not depend on the number of workers."""
     settings = ReproduceSettings() if settings is None else check.instance("settings", settings, ReproduceSettings, "a ReproduceSettings or None")
@@ -340,7 +368,7 @@ def reproduce(
     if on_run is not None and not callable(on_run):
         raise InvalidParameterError.of("on_run", on_run, "a function or None")
     select = select or default_selector()
-    jobs = [(c, k, s) for s in range(settings.first_seed, settings.first_seed + settings.seeds) for c in CONDITIONS for k in CONTROLLERS]
+    jobs = [(c, k, s) for s in range(settings.first_seed, settings.first_seed + settings.seeds) for c in CONDITIONS for k in settings.controllers]
     t0 = time.perf_counter()
     runs: list[RunSummary] = []
     pool = ThreadPoolExecutor(max_workers=settings.workers)

@@ -211,21 +211,22 @@ def plot_monte_carlo_map(
 def plot_reproduction(
     rep: Reproduction, fig: Optional[Figure] = None, *, path: Optional[PathLike] = None, highlight_seed: Optional[int] = None
 ) -> Figure:
-    """Fig. 5: 2 x 3 panels (rows: no PI, with PI; columns: no flow, 0 deg, 25 deg flow) of the
+    """Fig. 5: one row of 3 panels per controller run (no PI, with PI, MPC; columns: no flow, 0 deg, 25 deg flow) of the
     poses at every command of every seed against the nominal rectangle [cm]; one seed (default
     the first) also at every camera frame, which shows the back-and-forth within each cycle."""
     from matplotlib.patches import Circle
 
-    from .experiments import _CONDITION_TITLES, CONDITIONS, CONTROLLERS
+    from .experiments import _CONDITION_TITLES, _CONTROLLER_TITLES, CONDITIONS
     from .paths import rectangle
 
     s = rep.settings
     seed = s.first_seed if highlight_seed is None else highlight_seed
-    fig = _figure_for(fig, path, (12.0, 7.6))
-    axes = fig.subplots(2, 3, sharex=True, sharey=True)
+    rows = len(s.controllers)
+    fig = _figure_for(fig, path, (12.0, 0.6 + 3.5 * rows))
+    axes = fig.subplots(rows, 3, sharex=True, sharey=True, squeeze=False)
     nominal = np.vstack([[0.0, 0.0], rectangle(*s.rectangle_m).targets])
     step = max(1, round(s.camera_rate_hz * s.cycles_per_command))
-    for row, k in enumerate(CONTROLLERS):
+    for row, k in enumerate(s.controllers):
         for col, c in enumerate(CONDITIONS):
             ax = axes[row, col]
             for r in rep.select(c, k):
@@ -245,12 +246,12 @@ def plot_reproduction(
                 wind_arrow(ax, direction, None, at=(0.1, 0.9))
             m = rep.summary(c, k)
             ax.set_title(
-                f"({'abcdef'[3 * row + col]}) {'no PI' if k == 'basic' else 'PI'}, {_CONDITION_TITLES[c]}: Δ = {m['delta_m']:.2f} m",
+                f"({'abcdefghi'[3 * row + col]}) {_CONTROLLER_TITLES[k]}, {_CONDITION_TITLES[c]}: Δ = {m['delta_m']:.2f} m",
                 fontsize="medium",
             )
             ax.set_aspect("equal", adjustable="box")
             tidy(ax, nbins=5)
-            if row == 1:
+            if row == rows - 1:
                 ax.set_xlabel("x [cm]")
             if col == 0:
                 ax.set_ylabel("y [cm]")
@@ -259,7 +260,7 @@ def plot_reproduction(
     axes[0, 0].set_xlim(lo[0], hi[0])
     axes[0, 0].set_ylim(min(lo[1], -3.0), max(hi[1], 11.0))
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    axes[1, 1].legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=4, fontsize="small", frameon=False)
+    axes[rows - 1, 1].legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=4, fontsize="small", frameon=False)
     fig.suptitle(f"Simulated path following, {s.seeds} seeds ({s.wind} wind): poses at each command (blue: other seeds)")
     finish(fig, path)
     return fig
