@@ -33,20 +33,23 @@ def test_target_straight_ahead_in_each_zone_moves_the_robot_at_it(bearing_deg: f
     assert abs(step.theta_d_deg - bearing_deg) < 1e-9  # heading 0: body frame = world frame
 
 
-def test_a_target_closer_than_one_step_gets_a_shorter_step() -> None:
-    # A full step is about 2 cm: a target 1 cm ahead is reached, within the controller's 3 mm,
-    # only by a reduced amplitude, and the robot then ends nearer to it than any full step ends.
-    plant = SimulatedPlant(imperfections=Imperfections.none())
-    ctl = Controller.mpc(estimate_wind=False, reach_radius_m=0.003)
-    start = plant.observe()
-    full = Controller.mpc(estimate_wind=False, step_scales=(), reach_radius_m=0.003)
-    target = (0.01 * math.cos(math.radians(90.0)), 0.01 * math.sin(math.radians(90.0)))
-    step = ctl.step(start, (start.x, start.y), target, 0, plant.command_period)
-    assert max(abs(a) for a in step.amplitudes_deg) < 30.0 - 1e-6
-    end = plant.execute(step.amplitudes_deg)[-1]
-    other = SimulatedPlant(imperfections=Imperfections.none())
-    end_full = other.execute(full.step(start, (start.x, start.y), target, 0, other.command_period).amplitudes_deg)[-1]
-    assert math.hypot(target[0] - end.x, target[1] - end.y) < math.hypot(target[0] - end_full.x, target[1] - end_full.y)
+@pytest.mark.parametrize("bearing_deg", [30.0, 90.0, 210.0])
+def test_a_target_closer_than_one_step_gets_a_shorter_step(bearing_deg: float) -> None:
+    # A full step is 1 to 2 cm: a target 5 mm away is met, within 2 mm at the end of the command
+    # (the only predicted pose here), only by a reduced amplitude, and the robot then ends
+    # nearer to it than the best full step ends.
+    target = (0.005 * math.cos(math.radians(bearing_deg)), 0.005 * math.sin(math.radians(bearing_deg)))
+    ends = []
+    for scales in ((0.5, 0.25), ()):
+        plant = SimulatedPlant(imperfections=Imperfections.none())
+        ctl = Controller.mpc(estimate_wind=False, reach_radius_m=0.002, samples_per_command=1, step_scales=scales)
+        start = plant.observe()
+        step = ctl.step(start, (start.x, start.y), target, 0, plant.command_period)
+        end = plant.execute(step.amplitudes_deg)[-1]
+        ends.append(math.hypot(target[0] - end.x, target[1] - end.y))
+        if scales:
+            assert max(abs(a) for a in step.amplitudes_deg) < 30.0 - 1e-6
+    assert ends[0] < 0.002 < ends[1]
 
 
 def test_wind_estimate_converges_to_a_constant_wind() -> None:

@@ -851,7 +851,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--controller", choices=("basic", "pi", "mpc"), default="pi", help="basic position update, PI or model-predictive (default pi)")
     p.add_argument(
-        "--time-weight", type=non_negative_float, default=1.0, help="mpc: weight of the distance to go against cross-track error [-] (default 1)"
+        "--time-weight", type=non_negative_float, default=2.0, help="mpc: weight of the distance to go against cross-track error [-] (default 2)"
     )
     p.add_argument("--kp", type=non_negative_float, default=15.0, help="proportional gain [deg/cm] (default 15)")
     p.add_argument("--ki", type=non_negative_float, default=1.0, help="integral gain [deg/(cm s)] (default 1)")
@@ -889,7 +889,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cycles-per-command", type=positive_int, default=1, help="actuation cycles per command (default 1)")
     p.add_argument("--max-commands", type=positive_int, default=80, help="commands per run before it counts as failed (default 80)")
     p.add_argument("--controllers", default="basic,pi,mpc", help="comma-separated controllers to run: basic, pi, mpc (default all three)")
-    p.add_argument("--mpc-time-weight", type=non_negative_float, default=1.0, help="the MPC's time weight [-] (default 1)")
+    p.add_argument("--mpc-time-weight", type=non_negative_float, default=2.0, help="the MPC's time weight [-] (default 2)")
     p.add_argument("--figure", help="write Fig. 5 (one row of 3 panels per controller) to this PNG")
     p.add_argument("--json", help="write the results to this JSON file")
     add_solver_arguments(p)

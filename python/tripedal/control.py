@@ -286,14 +286,15 @@ class ModelPredictiveController(Controller):
     spaced over the command: ``mean |e_k| + time_weight * r``, where ``e_k`` [m] is each pose's
     signed distance to the current segment's line (what Delta sums) and ``r`` [m] the distance
     still to go at the end, ``max(0, |target - p_end| - reach_radius_m)``, or 0 if a predicted
-    pose comes within ``reach_radius_m`` [m] (default 0.01, inside the loop's 1.5 cm so that a
-    small prediction error still reaches). ``time_weight`` [-] >= 0 (default 1) trades Delta
+    pose comes within ``reach_radius_m`` [m] (default 0.012, inside the loop's 1.5 cm so that a
+    small prediction error still reaches). ``time_weight`` [-] >= 0 (default 2) trades Delta
     against completion time: 0 only holds the line, a large weight drives straight at the target.
 
     Wind estimate (``estimate_wind``, default True): a constant world-frame force ``F`` [N],
     shape (2,), by recursive least squares with exponential forgetting ``forgetting`` in (0, 1]
-    (default 0.8: a memory of about 1 / (1 - 0.8) = 5 commands, short enough to follow the
-    measured flow's gradient across the table). After each decision two more runs of the
+    (default 0.95: a memory of about 1 / (1 - 0.95) = 20 commands, which averages out the
+    measured flow's turbulence, uncorrelated from one 1 s command to the next, and still
+    follows its gradient across the table; 0.8 chases the gusts and loses Delta). After each decision two more runs of the
     chosen gait, with the force perturbed by ``force_step_n`` [N] (default 0.02) along x and y,
     give the Jacobian ``J`` (2 x 2) [m/N] of the end position with respect to ``F``. At the
     next decision the residual ``y = p_measured - p_predicted`` [m] updates
@@ -312,14 +313,14 @@ class ModelPredictiveController(Controller):
 
     kp_deg_per_cm: float = 0.0
     ki_deg_per_cm: float = 0.0
-    time_weight: float = 1.0
+    time_weight: float = 2.0
     direction_step_deg: float = 15.0
     step_scales: tuple[float, ...] = (0.5, 0.25)
     short_step_within_m: float = 0.04
-    reach_radius_m: float = 0.01
+    reach_radius_m: float = 0.012
     samples_per_command: int = 4
     estimate_wind: bool = True
-    forgetting: float = 0.8
+    forgetting: float = 0.95
     force_step_n: float = 0.02
     residual_sd_m: float = 0.002
     max_force_n: float = 1.0

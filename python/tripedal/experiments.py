@@ -72,7 +72,7 @@ class ReproduceSettings:
     ["reset"] of the PI runs (see :class:`~tripedal.control.Controller`);
     ``imperfections`` [:class:`Imperfections` defaults]; ``robot`` [the paper's]; ``options``
     the solver's [None: the simulator's defaults]; ``controllers``: which of :data:`CONTROLLERS`
-    run [all three]; ``mpc_time_weight`` [-] the MPC's ``time_weight`` [1.0] (see
+    run [all three]; ``mpc_time_weight`` [-] the MPC's ``time_weight`` [2.0] (see
     :class:`~tripedal.control.ModelPredictiveController`; the MPC predicts on the nominal
     ``robot`` with its own solver settings).
     """
@@ -95,7 +95,7 @@ class ReproduceSettings:
     robot: Robot = field(default_factory=Robot)
     options: Optional[SolverOptions] = None
     controllers: tuple[str, ...] = CONTROLLERS
-    mpc_time_weight: float = 1.0
+    mpc_time_weight: float = 2.0
 
     def __post_init__(self) -> None:
         for name in ("seeds", "workers", "max_commands"):
