@@ -244,3 +244,13 @@ def test_run_live_without_a_display_rewrites_a_png(tmp_path: Path, monkeypatch: 
     png = tmp_path / "run.live.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000  # the last drawing, written at the end
     assert not list(tmp_path.glob("*.tmp.png"))
+
+
+def test_run_with_the_mpc_controller_reaches_every_target_of_a_rectangle(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # The model-predictive follower drives the board protocol unchanged: the camera pose is all it needs.
+    with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=3)) as vr:
+        rc = cli.main(run_args(vr, tmp_path / "run.csv", "--path", "rectangle:0.06,0.04", "--controller", "mpc", "--max-cycles", "40"))
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert "completed: reached all 4 targets" in out
+    assert len(read_run_log(tmp_path / "run.csv").reached_t) == 4
