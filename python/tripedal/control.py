@@ -294,7 +294,7 @@ class ModelPredictiveController(Controller):
     shape (2,), by recursive least squares with exponential forgetting ``forgetting`` in (0, 1]
     (default 0.95: a memory of about 1 / (1 - 0.95) = 20 commands, which averages out the
     measured flow's turbulence, uncorrelated from one 1 s command to the next, and still
-    follows its gradient across the table; 0.8 chases the gusts and loses Delta). After each decision two more runs of the
+    follows its gradient across the table). After each decision two more runs of the
     chosen gait, with the force perturbed by ``force_step_n`` [N] (default 0.02) along x and y,
     give the Jacobian ``J`` (2 x 2) [m/N] of the end position with respect to ``F``. At the
     next decision the residual ``y = p_measured - p_predicted`` [m] updates
