@@ -24,8 +24,10 @@ Choices the paper leaves open (documented defaults of :class:`Controller`):
   90 deg, lets a robot pushed far off the line by wind crawl along the line away from it).
 
 The basic position update of the paper is the same loop with ``Kp = Ki = 0``
-(:meth:`Controller.basic`). :func:`follow_path` only uses ``Plant.observe``, ``Plant.execute``
-and ``Plant.command_period``, so it drives the simulated robot and the hardware alike.
+(:meth:`Controller.basic`). :meth:`Controller.mpc` is a model-predictive, time-aware follower
+that simulates every candidate gait before sending one (:class:`ModelPredictiveController`).
+:func:`follow_path` only uses ``Plant.observe``, ``Plant.execute`` and ``Plant.command_period``,
+so it drives the simulated robot and the hardware alike.
 """
 
 from __future__ import annotations
