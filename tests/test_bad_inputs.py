@@ -166,6 +166,8 @@ MPC = (
     "short_step_within_m",
     "reach_radius_m",
     "samples_per_command",
+    "horizon",
+    "horizon_candidates",
     "estimate_wind",
     "forgetting",
     "force_step_n",

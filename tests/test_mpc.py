@@ -82,9 +82,31 @@ def test_follows_a_path_and_records_each_decision_time() -> None:
     assert all(t > 0.0 for t in ctl.decision_times_s)
 
 
+def test_a_two_command_horizon_still_heads_for_the_target_and_follows_a_path() -> None:
+    # With the second command predicted too, a target straight ahead is still approached, and a
+    # two-target path is completed.
+    plant = SimulatedPlant(imperfections=Imperfections.none())
+    ctl = Controller.mpc(estimate_wind=False, horizon=2)
+    start = plant.observe()
+    step = ctl.step(start, (start.x, start.y), (0.0, 0.2), 0, plant.command_period)
+    end = plant.execute(step.amplitudes_deg)[-1]
+    assert abs(_bearing_deg(start, end) - 90.0) < 20.0
+    r = follow_path(SimulatedPlant(seed=2), WaypointPath([(0.04, 0.0), (0.04, 0.03)]), Controller.mpc(horizon=2), max_commands=20)
+    assert r.completed
+
+
 @pytest.mark.parametrize(
     ("name", "value"),
-    [("time_weight", -1.0), ("step_scales", (1.5,)), ("forgetting", 0.0), ("direction_step_deg", 0.0), ("reach_radius_m", 0.0), ("estimate_wind", 1)],
+    [
+        ("time_weight", -1.0),
+        ("step_scales", (1.5,)),
+        ("forgetting", 0.0),
+        ("direction_step_deg", 0.0),
+        ("reach_radius_m", 0.0),
+        ("estimate_wind", 1),
+        ("horizon", 3),
+        ("horizon_candidates", 0),
+    ],
 )
 def test_bad_settings_are_refused_by_name(name: str, value: object) -> None:
     with pytest.raises(InvalidParameterError) as info:

@@ -177,7 +177,8 @@ class Controller:
     def mpc(cls, select: Optional[Selector] = None, **settings: Any) -> ModelPredictiveController:
         """The model-predictive, time-aware follower (:class:`ModelPredictiveController`);
         ``settings`` are its fields (``time_weight``, ``direction_step_deg``, ``step_scales``,
-        ``short_step_within_m``, ``reach_radius_m``, ``samples_per_command``, ``estimate_wind``,
+        ``short_step_within_m``, ``reach_radius_m``, ``samples_per_command``, ``horizon``,
+        ``horizon_candidates``, ``estimate_wind``,
         ``forgetting``, ``force_step_n``, ``residual_sd_m``, ``max_force_n``,
         ``robot``, ``frequency``, ``options``)."""
         allowed = tuple(
@@ -291,6 +292,10 @@ class ModelPredictiveController(Controller):
     pose comes within ``reach_radius_m`` [m] (default 0.012, inside the loop's 1.5 cm so that a
     small prediction error still reaches). ``time_weight`` [-] >= 0 (default 2) trades Delta
     against completion time: 0 only holds the line, a large weight drives straight at the target.
+    ``horizon`` 1 (default) or 2 [commands]: with 2, each of the ``horizon_candidates`` (default
+    4) cheapest first commands that does not reach the target is followed by every full-amplitude
+    gait from its predicted end state, and costs ``mean |e|`` of its own poses plus the best
+    second command's cost (one more batch; the other candidates drop out).
 
     Wind estimate (``estimate_wind``, default True): a constant world-frame force ``F`` [N],
     shape (2,), by recursive least squares with exponential forgetting ``forgetting`` in (0, 1]
@@ -321,6 +326,8 @@ class ModelPredictiveController(Controller):
     short_step_within_m: float = 0.04
     reach_radius_m: float = 0.012
     samples_per_command: int = 4
+    horizon: int = 1
+    horizon_candidates: int = 4
     estimate_wind: bool = True
     forgetting: float = 0.95
     force_step_n: float = 0.02
@@ -346,6 +353,8 @@ class ModelPredictiveController(Controller):
         self.short_step_within_m = check.non_negative("short_step_within_m", self.short_step_within_m, "m")
         self.reach_radius_m = check.positive("reach_radius_m", self.reach_radius_m, "m")
         self.samples_per_command = check.integer("samples_per_command", self.samples_per_command, minimum=1, maximum=1000)
+        self.horizon = check.integer("horizon", self.horizon, minimum=1, maximum=2, unit="commands")
+        self.horizon_candidates = check.integer("horizon_candidates", self.horizon_candidates, minimum=1, maximum=100)
         if not isinstance(self.estimate_wind, (bool, np.bool_)):
             raise InvalidParameterError.of("estimate_wind", self.estimate_wind, "True or False")
         self.forgetting = check.in_range("forgetting", self.forgetting, 1e-3, 1.0, "-")
@@ -410,7 +419,10 @@ class ModelPredictiveController(Controller):
         gaits = [Gait(a, frequency=self.frequency) for _, a in candidates]
         wind = _wind_for_force(self._force) if self.estimate_wind else None
         runs = simulate_batch(self.robot, gaits, period, t_eval=t_eval, state0=state0, wind=wind, options=self.options)
-        costs = np.array([self._cost(r.state, start, (tx, ty)) if r.success and len(r.state) == n else math.inf for r in runs])
+        terms = [self._terms(r.state, start, (tx, ty)) if r.success and len(r.state) == n else (math.inf, math.inf) for r in runs]
+        costs = np.array([track + self.time_weight * remaining for track, remaining in terms])
+        if self.horizon == 2:
+            costs = self._second_command(costs, terms, runs, gaits, period, t_eval, wind, start, (tx, ty))
         best = int(np.argmin(costs))
         if not math.isfinite(costs[best]):
             raise PlantError(f"no prediction of the next command succeeded ({runs[best].message})")
@@ -423,11 +435,47 @@ class ModelPredictiveController(Controller):
         self.decision_times_s.append(time.perf_counter() - started)
         return ControlStep(theta_d, e, 0.0, correction, theta_best, amplitudes)
 
-    def _cost(self, states: np.ndarray, start: tuple[float, float], target: tuple[float, float]) -> float:
+    def _terms(self, states: np.ndarray, start: tuple[float, float], target: tuple[float, float]) -> tuple[float, float]:
+        """The cost's terms of one predicted command: mean |e| [m] and the distance to go [m]."""
         track = float(np.mean([abs(_line_error(p, start, target)) for p in states[:, 0:2]]))
         dist = np.hypot(states[:, 0] - target[0], states[:, 1] - target[1])
         remaining = 0.0 if bool((dist <= self.reach_radius_m).any()) else float(dist[-1]) - self.reach_radius_m
-        return track + self.time_weight * remaining
+        return track, remaining
+
+    def _second_command(
+        self,
+        costs: np.ndarray,
+        terms: list[tuple[float, float]],
+        runs: list[Any],
+        gaits: list[Gait],
+        period: float,
+        t_eval: np.ndarray,
+        wind: Optional[Wind],
+        start: tuple[float, float],
+        target: tuple[float, float],
+    ) -> np.ndarray:
+        """Costs [m], shape (len(gaits),), over two commands for the ``horizon_candidates``
+        cheapest first commands that do not reach the target (each followed by its best second
+        command); the others keep their one-command cost, or inf if they are not cheap enough."""
+        order = [int(i) for i in np.argsort(costs) if math.isfinite(costs[i])]
+        kept = order[: self.horizon_candidates]
+        extend = [i for i in kept if terms[i][1] > 0.0]
+        out = np.full(len(costs), math.inf)
+        out[kept] = costs[kept]
+        if not extend:
+            return out
+        full = [g for g in gaits if max(abs(a) for a in g.amplitudes_deg) >= 30.0 - 1e-9] or gaits
+        state0 = np.vstack([np.repeat(runs[i].state[-1:], len(full), axis=0) for i in extend])
+        second = simulate_batch(self.robot, full * len(extend), period, t_eval=t_eval, state0=state0, wind=wind, options=self.options)
+        n = len(t_eval)
+        for k, i in enumerate(extend):
+            best = math.inf
+            for r in second[k * len(full) : (k + 1) * len(full)]:
+                if r.success and len(r.state) == n:
+                    track, remaining = self._terms(r.state, start, target)
+                    best = min(best, track + self.time_weight * remaining)
+            out[i] = terms[i][0] + best
+        return out
 
     def _jacobian(self, gait: Gait, period: float, state0: np.ndarray, end: np.ndarray) -> np.ndarray:
         """d(end position)/d(force) [m/N], shape (2, 2), by forward differences of the force."""
