@@ -330,9 +330,9 @@ class SolverOptions:
       the tolerance. "rodas5p" is an L-stable order-5 Rosenbrock method with the exact Jacobian
       (most accurate per step). "bdf" is a variable-order (1..5) BDF/NDF method like ode15s,
       reusing its Jacobian and LU across steps (fastest on the robot). Implicit steps follow
-      accuracy, so small ``friction_eps`` stays cheap. "auto" starts with rk45 and switches to
-      bdf for the rest of the run when Hairer's stiffness test (dopri5's) fires; the message of
-      the trajectory says when it switched.
+      accuracy, so small ``friction_eps`` stays cheap. "auto" runs bdf throughout when the
+      friction law is stiff (mu g / eps > 1e4 f, as at the default eps), else starts with rk45 and
+      switches to bdf when Hairer's stiffness test (dopri5's) fires; the message says which.
 
     rtol: relative tolerance [-], default 1e-6. atol: absolute tolerance [state units], default
     1e-9. first_step [s]: None chooses it automatically. max_step [s]: default inf.

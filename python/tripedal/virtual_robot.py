@@ -150,7 +150,7 @@ class Physics(Protocol):
 
 
 class SimulatorPhysics:
-    """The simulator with the closed-loop issue's plant imperfections
+    """The simulator with the closed loop's plant imperfections
     (:class:`tripedal.plant.Imperfections`, drawn once from ``seed`` by a
     :class:`tripedal.plant.SimulatedPlant`: per-limb servo gain, zero offset and lag, per-limb
     friction, centre-of-mass offset). The camera-side imperfections and the command latency of
