@@ -172,10 +172,7 @@ impl<const N: usize> Bdf<N> {
     ) -> Self {
         let (f0, jac, _) = system.jacobian(t0, &y0);
         stats.njev += 1;
-        let h = match options.first_step {
-            Some(h) => h.min(t_end - t0),
-            None => initial_step(system, t0, &y0, &f0, t_end - t0, 1, options, stats),
-        };
+        let h = initial_step(system, t0, &y0, &f0, t_end - t0, 1, options, stats);
         let mut d = [[0.0; N]; MAX_ORDER + 3];
         d[0] = y0;
         for i in 0..N {

@@ -165,10 +165,7 @@ impl<const N: usize> Dopri<N> {
     ) -> Self {
         let f = system.rhs(t0, &y0);
         stats.nfev += 1;
-        let h = match options.first_step {
-            Some(h) => h.min(t_end - t0),
-            None => initial_step(system, t0, &y0, &f, t_end - t0, ERROR_ORDER, options, stats),
-        };
+        let h = initial_step(system, t0, &y0, &f, t_end - t0, ERROR_ORDER, options, stats);
         Self {
             t: t0,
             y: y0,

@@ -239,8 +239,8 @@ pub fn error_norm<const N: usize>(
     (sum / N as f64).sqrt()
 }
 
-/// Hairer's initial step [s] for a method whose error estimate has order `order`, at most
-/// `span` [s].
+/// The first step [s], at most `span` [s]: `options.first_step` if given, else Hairer's
+/// automatic choice for a method whose error estimate has order `order` (one right-hand side).
 #[allow(clippy::too_many_arguments)]
 pub fn initial_step<const N: usize, S: OdeSystem<N>>(
     system: &S,
@@ -252,6 +252,9 @@ pub fn initial_step<const N: usize, S: OdeSystem<N>>(
     options: &SolverOptions,
     stats: &mut Stats,
 ) -> f64 {
+    if let Some(h) = options.first_step {
+        return h.min(span);
+    }
     let scale = |i: usize| options.atol + options.rtol * y0[i].abs();
     let rms =
         |v: &dyn Fn(usize) -> f64| ((0..N).map(|i| v(i) * v(i)).sum::<f64>() / N as f64).sqrt();

@@ -286,10 +286,7 @@ where
         let (f0, jac, dfdt) = system.jacobian(t0, &y0);
         stats.njev += 1;
         let order = RODAS5P.embedded_order;
-        let h = match options.first_step {
-            Some(h) => h.min(t_end - t0),
-            None => initial_step(system, t0, &y0, &f0, t_end - t0, order, options, stats),
-        };
+        let h = initial_step(system, t0, &y0, &f0, t_end - t0, order, options, stats);
         Self {
             t: t0,
             y: y0,
