@@ -349,23 +349,34 @@ def cmd_run(a: argparse.Namespace) -> int:
             logging.getLogger("tripedal").removeHandler(handler)
 
 
-def _drive(a: argparse.Namespace, settings: Any, controller: Any, absolute: Any, relative: Any, log: Any) -> int:
-    """The part of ``tripedal run`` that holds the ports."""
-    from .control import CommandRecord, follow_path
+def _open_plant(command: str, a: argparse.Namespace, settings: Any, log: Any) -> Any:
+    """Opens (and so resets) both boards for ``tripedal COMMAND``: the HardwarePlant, or the exit
+    code after saying why it could not (1 a fault, 130 Ctrl-C while the boards booted)."""
     from .exceptions import DataFileError
     from .hardware import HardwareError, HardwarePlant
-    from .hardware.live import LiveView
-    from .plant import CameraSample
 
     try:
         plant = HardwarePlant(a.motor_port, a.camera_port, settings, log=log, on_event=lambda m: print(m, flush=True))
     except (HardwareError, DataFileError) as e:
-        print(f"tripedal run: {e}", file=sys.stderr)
+        print(f"tripedal {command}: {e}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("tripedal run: interrupted while the boards booted; ports closed", file=sys.stderr)
+        print(f"tripedal {command}: interrupted while the boards booted; ports closed", file=sys.stderr)
         return 130
     print(f"logging every sample and command to {log.path}", flush=True)
+    return plant
+
+
+def _drive(a: argparse.Namespace, settings: Any, controller: Any, absolute: Any, relative: Any, log: Any) -> int:
+    """The part of ``tripedal run`` that holds the ports."""
+    from .control import CommandRecord, follow_path
+    from .hardware import HardwareError
+    from .hardware.live import LiveView
+    from .plant import CameraSample
+
+    plant = _open_plant("run", a, settings, log)
+    if isinstance(plant, int):
+        return plant
     live: Optional[LiveView] = None
     try:
         try:
@@ -382,8 +393,7 @@ def _drive(a: argparse.Namespace, settings: Any, controller: Any, absolute: Any,
             f"start at x = {start.x:.4f} m, y = {start.y:.4f} m, xi = {np.degrees(start.xi):.1f} deg; {path.name}: {len(path.targets)} targets",
             flush=True,
         )
-        for i, (tx, ty) in enumerate(path.targets):
-            log.write("target", target=i + 1, target_x_m=float(tx), target_y_m=float(ty))
+        log.write_targets(path.targets)
         reached = [0]
         if a.live:
             assert log.path is not None
@@ -403,22 +413,7 @@ def _drive(a: argparse.Namespace, settings: Any, controller: Any, absolute: Any,
             s = c.step
             if live is not None:
                 live.command(c.index + 1, s.amplitudes_deg, plant.stats.rejected)
-            log.write(
-                "control",
-                t_s=c.t,
-                command=c.index + 1,
-                x_m=c.x,
-                y_m=c.y,
-                xi_rad=c.xi,
-                target=c.target_index + 1,
-                target_x_m=c.target[0],
-                target_y_m=c.target[1],
-                error_m=s.error_m,
-                a1_deg=s.amplitudes_deg[0],
-                a2_deg=s.amplitudes_deg[1],
-                a3_deg=s.amplitudes_deg[2],
-                message=f"theta_D {s.theta_d_deg:.1f} deg, correction {s.correction_deg:.1f} deg, theta_PI {s.theta_pi_deg:.1f} deg",
-            )
+            log.write_control(c)
             distance = float(np.hypot(c.target[0] - c.x, c.target[1] - c.y))
             print(
                 f"command {c.index + 1:>3}: t = {c.t:6.1f} s, target {c.target_index + 1} at {100 * distance:5.1f} cm, "
@@ -457,7 +452,7 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
     import time
 
     from .exceptions import DataFileError, PlantError
-    from .hardware import HardwareError, HardwarePlant, HardwareSettings, RunLog
+    from .hardware import HardwareSettings, RunLog
     from .hardware.calibrate import CalibrationSettings, calibrate, plot_calibration
 
     # every argument is checked before a port is opened: opening resets both boards
@@ -489,15 +484,9 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
         return 2
     handler = _run_logging(a.verbose)
     try:
-        try:
-            plant = HardwarePlant(a.motor_port, a.camera_port, settings, log=log, on_event=lambda m: print(m, flush=True))
-        except (HardwareError, DataFileError) as e:
-            print(f"tripedal calibrate: {e}", file=sys.stderr)
-            return 1
-        except KeyboardInterrupt:
-            print("tripedal calibrate: interrupted while the boards booted; ports closed", file=sys.stderr)
-            return 130
-        print(f"logging every sample and command to {log.path}", flush=True)
+        plant = _open_plant("calibrate", a, settings, log)
+        if isinstance(plant, int):
+            return plant
         try:
             cal = calibrate(plant, cal_settings, on_event=lambda m: print(m, flush=True))
             log.write("event", t_s=plant.now(), message=f"calibration {cal.message}; {cal.commands} commands in {cal.duration_s:.1f} s")

@@ -133,6 +133,32 @@ class RunLog:
         except OSError as e:
             raise DataFileError(path, f"cannot be created: {e.strerror}") from e
 
+    def write_targets(self, targets: Any) -> None:
+        """One ``target`` row per waypoint of ``targets`` [m], shape (m, 2), numbered from 1."""
+        for i, (tx, ty) in enumerate(targets):
+            self.write("target", target=i + 1, target_x_m=float(tx), target_y_m=float(ty))
+
+    def write_control(self, record: Any) -> None:
+        """The ``control`` row of a :class:`~tripedal.control.CommandRecord`: the pose it used,
+        its target, the signed line error and the unrounded amplitudes."""
+        s = record.step
+        self.write(
+            "control",
+            t_s=record.t,
+            command=record.index + 1,
+            x_m=record.x,
+            y_m=record.y,
+            xi_rad=record.xi,
+            target=record.target_index + 1,
+            target_x_m=float(record.target[0]),
+            target_y_m=float(record.target[1]),
+            error_m=s.error_m,
+            a1_deg=s.amplitudes_deg[0],
+            a2_deg=s.amplitudes_deg[1],
+            a3_deg=s.amplitudes_deg[2],
+            message=f"theta_D {s.theta_d_deg:.1f} deg, correction {s.correction_deg:.1f} deg, theta_PI {s.theta_pi_deg:.1f} deg",
+        )
+
     def write(self, kind: str, **values: Any) -> None:
         """Appends one row of ``kind`` with ``values`` (column name -> value) and flushes it."""
         if self._writer is None or self._file is None:
@@ -253,28 +279,13 @@ def write_follow_log(result: Any, path: Union[str, Path], overwrite: bool = True
 
     log = RunLog(path, overwrite=overwrite)
     try:
-        for i, (tx, ty) in enumerate(result.path.targets):
-            log.write("target", target=i + 1, target_x_m=float(tx), target_y_m=float(ty))
+        log.write_targets(result.path.targets)
         for t, x, y, xi in result.samples:
             log.write("sample", t_s=float(t), x_m=float(x), y_m=float(y), xi_rad=float(xi))
         for c in result.commands:
-            s = c.step
-            amplitudes = {f"a{k + 1}_deg": float(v) for k, v in enumerate(s.amplitudes_deg)}
+            amplitudes = {f"a{k + 1}_deg": float(v) for k, v in enumerate(c.step.amplitudes_deg)}
             log.write("command", t_s=c.t, command=c.index + 1, sent=1, **amplitudes)
-            log.write(
-                "control",
-                t_s=c.t,
-                command=c.index + 1,
-                x_m=c.x,
-                y_m=c.y,
-                xi_rad=c.xi,
-                target=c.target_index + 1,
-                target_x_m=float(c.target[0]),
-                target_y_m=float(c.target[1]),
-                error_m=s.error_m,
-                message=f"theta_D {s.theta_d_deg:.3f} deg, correction {s.correction_deg:.3f} deg, theta_PI {s.theta_pi_deg:.3f} deg",
-                **amplitudes,
-            )
+            log.write_control(c)
         last = float(result.samples[-1, 0]) if len(result.samples) else math.nan
         log.write("event", t_s=last, message=f"{result.status}: {result.message}")
     finally:
