@@ -176,39 +176,90 @@ def test_accuracy_sweep_across_a_boundary_differs_from_the_uniform_table():
     assert np.max(np.abs(across.theta_achieved_deg - plain.theta_achieved_deg)) > 0.5
 
 
-def test_adaptive_selector_recovers_a_maps_own_friction_from_its_directions():
-    from tripedal import CameraSample, default_gait_map, select_amplitudes
-    from tripedal.selection import AdaptiveFrictionSelector
+def _map_row_commands(gm, row, xi=0.4):
+    """Commands as zone selection makes them (every alpha-limb, both signs), each moving exactly
+    as the map's row says (direction and steady step per cycle), seen from a camera at heading xi."""
+    from tripedal import CameraSample, select_amplitudes
 
-    gm = default_gait_map()
-    selector = AdaptiveFrictionSelector(gm, window=4)
-    row = 1  # mu 0.59
-    assert np.allclose(selector.map_at(float(gm.mus[row])).theta_avg_deg, gm.theta_deg[row])
-    # Commands as zone selection makes them (every alpha-limb, both signs), each moving exactly
-    # as the map's row says, seen from a camera at heading 0.4 rad.
-    xi = 0.4
+    steady = gm.step_length_m[..., gm.transient_cycles :].mean(axis=2)
     for theta in (10.0, 130.0, 250.0, 290.0):
         amps = select_amplitudes(theta, gm)
         k = next(k for k in range(3) if amps[(k + 1) % 3] == 30.0 and amps[(k + 2) % 3] == -30.0)
         offset = float(np.interp(abs(amps[k]), gm.alphas_deg, gm.theta_deg[row]))
-        body = 120.0 * k + (offset if amps[k] > 0 else -offset)
-        end = CameraSample(1.0, 0.01 * math.cos(xi + math.radians(body)), 0.01 * math.sin(xi + math.radians(body)), xi)
-        selector.observe(amps, CameraSample(0.0, 0.0, 0.0, xi), end)
+        step = float(np.interp(abs(amps[k]), gm.alphas_deg, steady[row]))
+        body = math.radians(120.0 * k + (offset if amps[k] > 0 else -offset))
+        yield amps, CameraSample(0.0, 0.0, 0.0, xi), CameraSample(1.0, step * math.cos(xi + body), step * math.sin(xi + body), xi)
+
+
+def test_adaptive_selector_recovers_a_maps_own_friction_from_its_directions():
+    from tripedal import CameraSample, default_gait_map
+    from tripedal.selection import AdaptiveFrictionSelector
+
+    gm = default_gait_map()
+    selector = AdaptiveFrictionSelector(gm, window=4, theta_std_deg=1.0, step_std_fraction=None)
+    row = 1  # mu 0.59
+    assert np.allclose(selector.map_at(float(gm.mus[row])).theta_avg_deg, gm.theta_deg[row])
+    start = CameraSample(0.0, 0.0, 0.0, 0.0)
+    selector.observe((20.0, 30.0, -30.0), start, CameraSample(1.0, 0.3, 0.0, 0.0))  # from rest: left out
+    for amps, begin, end in _map_row_commands(gm, row):
+        selector.observe(amps, begin, end)
     assert selector.estimate() == pytest.approx(float(gm.mus[row]), abs=0.01)
     selector(45.0)
     assert selector.mu_history[-1] == pytest.approx(float(gm.mus[row]), abs=0.01)
+    selector.clear()
+    assert selector.estimate() is None and selector.mu_history == []
 
 
-def test_adaptive_selector_drives_a_plant_through_follow_path():
+def test_step_lengths_carry_the_friction_when_directions_hardly_do():
+    from tripedal import default_gait_map, estimate_mu
+
+    gm = default_gait_map()
+    steady = gm.step_length_m[..., gm.transient_cycles :].mean(axis=2)
+    alphas = np.array([5.0, 10.0, 20.0])
+    thetas = np.array([np.interp(alphas, gm.alphas_deg, gm.theta_deg[1])])[0]  # directions of mu 0.59
+    steps = np.interp(alphas, gm.alphas_deg, steady[0])  # steps of mu 0.33
+    by_steps = estimate_mu(alphas, thetas, gm, theta_std_deg=5.0, step_lengths_m=steps)
+    assert by_steps.mu == pytest.approx(0.33, abs=0.05)
+    assert by_steps.mu_std < estimate_mu(alphas, thetas, gm, theta_std_deg=5.0).mu_std
+    own = estimate_mu(alphas, thetas, gm, theta_std_deg=5.0, step_lengths_m=np.interp(alphas, gm.alphas_deg, steady[1]))
+    assert own.mu == pytest.approx(0.59, abs=0.01)
+    with pytest.raises(InvalidParameterError, match="step_lengths_m"):
+        estimate_mu(alphas, thetas, gm, step_lengths_m=[0.01, -0.01, 0.01])
+    with pytest.raises(InvalidParameterError, match="step_std_fraction"):
+        estimate_mu(alphas, thetas, gm, step_lengths_m=steps, step_std_fraction=0.0)
+
+
+def test_adaptive_pi_estimates_the_table_from_its_own_commands():
     from tripedal import Controller, Imperfections, follow_path
     from tripedal.paths import path_from_spec
-    from tripedal.selection import AdaptiveFrictionSelector
 
-    selector = AdaptiveFrictionSelector(window=2)
-    plant = selector.watch(SimulatedPlant(Robot(friction_eps=1e-3), imperfections=Imperfections.none(), surface=Surface.uniform(0.6)))
-    result = follow_path(plant, path_from_spec("rectangle:0.06,0.04"), Controller.pi(select=selector), max_commands=6)
-    assert result.n_commands == 6 or result.completed
-    assert np.isfinite(selector.mu_history[-1]), "the last selections went through an estimated mu"
+    estimates = {}
+    for mu in (0.33, 0.87):
+        controller = Controller.pi(adaptive_friction=True)
+        plant = SimulatedPlant(Robot(), imperfections=Imperfections.none(), surface=Surface.uniform(mu))
+        follow_path(plant, path_from_spec("rectangle:0.08,0.05"), controller, max_commands=14)
+        history = np.array(controller.friction_selector.mu_history)
+        assert np.isnan(history[:4]).all(), "M_avg until the window holds 3 commands after the first"
+        estimates[mu] = float(np.nanmedian(history))
+    assert estimates[0.33] == pytest.approx(0.33, abs=0.08)
+    assert estimates[0.87] == pytest.approx(0.87, abs=0.12)
+
+
+def test_adaptive_friction_settings_are_checked():
+    from tripedal import Controller, default_gait_map
+    from tripedal.control import map_selector
+
+    with pytest.raises(InvalidParameterError, match="select"):
+        Controller.pi(select=map_selector(), adaptive_friction=True)
+    with pytest.raises(InvalidParameterError, match="gait_map"):
+        Controller.pi(gait_map=default_gait_map())
+    with pytest.raises(InvalidParameterError, match="adaptive_friction"):
+        Controller.pi(adaptive_friction="yes")
+    with pytest.raises(InvalidParameterError, match="gait_map"):
+        Controller.pi(adaptive_friction=True, gait_map=default_gait_map().for_mu(0))
+    with pytest.raises(InvalidParameterError, match="adaptive_friction"):
+        tripedal.control.ModelPredictiveController(adaptive_friction=True)
+    assert Controller.pi().friction_selector is None
 
 
 def test_cli_follow_selects_through_the_estimated_friction(capsys):
@@ -219,3 +270,7 @@ def test_cli_follow_selects_through_the_estimated_friction(capsys):
     assert "adaptive friction" in capsys.readouterr().out
     assert cli.main([*argv, "--controller", "basic"]) == 2
     assert "--adaptive-friction" in capsys.readouterr().err
+    cli.main([*argv, "--escape-stalls"])
+    assert "stall escape" in capsys.readouterr().out
+    assert cli.main([*argv[:-1], "--escape-stalls", "--controller", "mpc"]) == 2
+    assert "--escape-stalls" in capsys.readouterr().err

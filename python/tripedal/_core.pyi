@@ -9,7 +9,7 @@ from typing import Optional, TypedDict
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["check_gait", "check_options", "check_robot", "check_surface", "check_wind", "derivative", "simulate_many"]
+__all__ = ["check_gait", "check_options", "check_robot", "check_surface", "check_wind", "derivative", "simulate_many", "surface_mu"]
 
 class RobotDict(TypedDict):
     mass: float  # [kg]
@@ -118,6 +118,9 @@ def check_robot(robot: RobotDict) -> None: ...
 def check_gait(gait: GaitDict) -> None: ...
 def check_wind(wind: WindDict) -> None: ...
 def check_surface(surface: SurfaceDict) -> None: ...
+def surface_mu(surface: SurfaceDict, points: Sequence[Sequence[float]]) -> list[float]:
+    """The coefficient [-] at each point [m], shape (n, 2) -> (n,), without the material factor."""
+
 def check_options(options: OptionsDict) -> None: ...
 def derivative(problem: ProblemDict, t: float, z: Sequence[float]) -> tuple[list[float], list[float]]:
     """dz/dt, shape (6,), and normal forces [N], shape (3,)."""

@@ -295,6 +295,26 @@ def _run_logging(verbosity: int) -> Optional[logging.Handler]:
     return handler
 
 
+def _check_pi_only(a: argparse.Namespace) -> None:
+    for flag in ("--adaptive-friction", "--escape-stalls"):
+        if getattr(a, flag[2:].replace("-", "_")) and a.controller != "pi":
+            raise InvalidParameterError.of(flag, True, "only with --controller pi")
+
+
+def add_pi_options(p: argparse.ArgumentParser) -> None:
+    """``--adaptive-friction`` and ``--escape-stalls`` of the PI controller."""
+    p.add_argument(
+        "--adaptive-friction",
+        action="store_true",
+        help="pi only: select gaits through the map at the friction estimated from the last 3 commands' directions and steps instead of M_avg",
+    )
+    p.add_argument(
+        "--escape-stalls",
+        action="store_true",
+        help="pi only: after 3 commands with under 4 mm of progress each, 3 commands of the translation gait nearest the target",
+    )
+
+
 def cmd_run(a: argparse.Namespace) -> int:
     import math
 
@@ -315,23 +335,30 @@ def cmd_run(a: argparse.Namespace) -> int:
         raise InvalidParameterError.of(option, a.__dict__.get(option[2:].replace("-", "_"), e.value), e.allowed) from None
     if not (math.isfinite(a.map_tolerance_deg) and 0 < a.map_tolerance_deg < 60):
         raise InvalidParameterError.of("--map-tolerance-deg", a.map_tolerance_deg, "a finite number in (0, 60) [deg]")
+    _check_pi_only(a)
     select = None
+    gait_map = None
     if a.map:
         from .control import map_selector
         from .gait_map import GaitMap
 
         try:
-            # a measured map never passes exactly through 0 and 60 deg: directions beyond its
-            # ends saturate at its first and last alpha
-            select = map_selector(GaitMap.load(a.map), tolerance_deg=a.map_tolerance_deg)
+            gait_map = GaitMap.load(a.map)
         except DataFileError as e:
             print(f"tripedal run: error: --map {e}", file=sys.stderr)
             return 2
+        # a measured map never passes exactly through 0 and 60 deg: directions beyond its
+        # ends saturate at its first and last alpha
+        select = map_selector(gait_map, tolerance_deg=a.map_tolerance_deg)
     controller: Controller
     if a.controller == "mpc":
         controller = Controller.mpc(select=select)
+    elif a.controller == "basic":
+        controller = Controller.basic(select=select)
+    elif a.adaptive_friction:
+        controller = Controller.pi(adaptive_friction=True, gait_map=gait_map, escape_stalls=a.escape_stalls)
     else:
-        controller = Controller.pi(select=select) if a.controller == "pi" else Controller.basic(select=select)
+        controller = Controller.pi(select=select, escape_stalls=a.escape_stalls)
     controller.check_directions()
     absolute = polyline(a.waypoints, name="waypoints") if a.waypoints else None
     relative = None if absolute is not None else path_from_spec(a.path)
@@ -630,7 +657,7 @@ def cmd_plot_run(a: argparse.Namespace) -> int:
 def cmd_follow(a: argparse.Namespace) -> int:
     from .control import Controller, follow_path
     from .paths import path_from_spec
-    from .plant import Imperfections, Plant, SimulatedPlant
+    from .plant import Imperfections, SimulatedPlant
     from .turbulence import WindField
 
     out, plot, animation = _output(a, "out", (".csv",)), _output(a, "plot", FIGURE_SUFFIXES), _animation(a)
@@ -652,26 +679,21 @@ def cmd_follow(a: argparse.Namespace) -> int:
         surface=a.surface,
     )
     controller: Controller
-    driven: Plant = plant
-    if a.adaptive_friction:
-        from .selection import AdaptiveFrictionSelector
-
-        if a.controller != "pi":
-            raise InvalidParameterError.of("--adaptive-friction", True, "only with --controller pi")
-        selector = AdaptiveFrictionSelector()
-        controller = Controller.pi(a.kp, a.ki, select=selector)
-        driven = selector.watch(plant)
-    elif a.controller == "mpc":
+    _check_pi_only(a)
+    if a.controller == "mpc":
         controller = Controller.mpc(time_weight=a.time_weight, robot=robot_from_args(a))
+    elif a.controller == "basic":
+        controller = Controller.basic()
     else:
-        controller = Controller.basic() if a.controller == "basic" else Controller.pi(a.kp, a.ki)
+        controller = Controller.pi(a.kp, a.ki, adaptive_friction=a.adaptive_friction, escape_stalls=a.escape_stalls)
     print(
         f"following {path.name} ({len(path)} targets) with the {a.controller} controller, seed {a.seed}"
         + (f", wind {a.wind_speed} m/s towards {a.wind_dir} deg" if wind else ", no wind")
         + (f", on a {a.surface.kind} surface" if a.surface is not None else "")
         + (", adaptive friction" if a.adaptive_friction else "")
+        + (", stall escape" if a.escape_stalls else "")
     )
-    result = follow_path(driven, path, controller, max_commands=a.max_commands, reach_radius=a.reach_radius)
+    result = follow_path(plant, path, controller, max_commands=a.max_commands, reach_radius=a.reach_radius)
     print(f"status {result.status}: {result.message}; {result.n_commands} commands")
     print(
         f"Delta = {result.delta_m:.3f} m over {len(result.samples)} camera samples at {a.camera_rate:g} Hz; "
@@ -780,6 +802,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="pi: the paper's PI (15 deg/cm, 1 deg/(cm s)); basic: position update only; mpc: model-predictive (default pi)",
     )
     p.add_argument("--map", help="gait map .npz to select gaits with, e.g. from tripedal calibrate (default: the shipped simulated map)")
+    add_pi_options(p)
     p.add_argument(
         "--map-tolerance-deg",
         type=float,
@@ -864,11 +887,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--kp", type=non_negative_float, default=15.0, help="proportional gain [deg/cm] (default 15)")
     p.add_argument("--ki", type=non_negative_float, default=1.0, help="integral gain [deg/(cm s)] (default 1)")
-    p.add_argument(
-        "--adaptive-friction",
-        action="store_true",
-        help="select gaits through the map of the friction estimated from the last 3 commands instead of M_avg (pi only)",
-    )
+    add_pi_options(p)
     p.add_argument("--wind-speed", type=non_negative_float, default=0.0, help="wind speed at the origin [m/s] (default 0)")
     p.add_argument("--wind-dir", type=finite_float, default=0.0, help="direction the wind blows towards [deg from +x] (default 0)")
     p.add_argument("--wind-gradient", type=finite_float, default=0.0, help="relative change of wind speed per metre downstream [1/m] (default 0)")

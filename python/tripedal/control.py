@@ -11,7 +11,9 @@ Once per command period the controller reads the latest camera pose and computes
 * ``theta_PI = theta_D + Kp e + Ki I``, ``I = Ts sum_{j<=k} e[j]`` [m s] (``Ts`` = command period),
   with ``Kp`` [deg/cm] and ``Ki`` [deg/(cm s)] (the paper: 15 and 1);
 * the three limb amplitudes [deg] from gait selection (Table II zones and the inverse of
-  ``M_avg``), an injected callable ``select(theta_deg) -> (a1, a2, a3)``.
+  ``M_avg``), an injected callable ``select(theta_deg) -> (a1, a2, a3)``, or, with
+  ``adaptive_friction=True``, the inverse of the map at the friction the controller estimates
+  from its own commands' measured steps (:class:`~tripedal.selection.AdaptiveFrictionSelector`).
 
 Choices the paper leaves open (documented defaults of :class:`Controller`):
 
@@ -34,6 +36,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,11 +46,12 @@ import numpy as np
 
 from . import _validation as check
 from .exceptions import InvalidParameterError, PlantError, _short
-from .gaits import wrap_deg
+from .gait_map import GaitMap
+from .gaits import Triple, translation, wrap_deg
 from .model import Gait, Robot, SolverOptions, Wind, simulate_batch
 from .paths import WaypointPath
 from .plant import CameraSample, Plant
-from .selection import Selector, map_selector
+from .selection import AdaptiveFrictionSelector, Selector, map_selector
 
 __all__ = [
     "CommandRecord",
@@ -135,6 +139,17 @@ class Controller:
     ``max_correction_deg`` [deg] in [0, 180], bound on ``|Kp e + Ki I|``, default 60;
     ``integral_at_switch`` ``"reset"`` (default) or ``"keep"``: what the integral does when the
     target changes; ``select``: gait selection, default :func:`default_selector`.
+    ``adaptive_friction`` (default False): select through ``gait_map`` (None: the shipped map)
+    at the friction estimated from the last commands' measured directions and steps instead of
+    M_avg (:class:`~tripedal.selection.AdaptiveFrictionSelector`, its ``friction_selector``;
+    exclusive with ``select``). The controller observes each command itself, from the pose it
+    was decided on to the pose the next one is, so it runs unchanged on any plant.
+    ``escape_stalls`` (default False): when the distance to the target has shrunk by less than
+    ``stall_progress_m`` [m per command] (default 0.004) over the last ``stall_window``
+    commands (default 3) of one segment, the next ``stall_window`` commands are the translation
+    gait towards the limb nearest the desired direction (alpha = 0, limbs at +-30 deg), the
+    only gaits that carry the robot across a boundary between two materials as different as
+    0.33 and 0.88 (omnidirectional gaits stall a few cm before it); then gait selection resumes.
     """
 
     kp_deg_per_cm: float = 15.0
@@ -143,8 +158,17 @@ class Controller:
     max_correction_deg: float = 60.0
     integral_at_switch: str = "reset"
     select: Optional[Selector] = None
+    adaptive_friction: bool = False
+    gait_map: Optional[GaitMap] = field(default=None, repr=False)
+    escape_stalls: bool = False
+    stall_window: int = 3
+    stall_progress_m: float = 0.004
     _integral: float = field(default=0.0, init=False, repr=False)
     _segment: Optional[int] = field(default=None, init=False, repr=False)
+    _friction: Optional[AdaptiveFrictionSelector] = field(default=None, init=False, repr=False)
+    _last_command: Optional[tuple[CameraSample, tuple[float, float, float]]] = field(default=None, init=False, repr=False)
+    _progress: deque[tuple[int, float]] = field(default_factory=deque, init=False, repr=False)
+    _escaping: int = field(default=0, init=False, repr=False)
 
     def __post_init__(self) -> None:
         self.kp_deg_per_cm = check.non_negative("kp_deg_per_cm", self.kp_deg_per_cm, "deg/cm")
@@ -152,6 +176,23 @@ class Controller:
         self.integral_limit_deg = check.non_negative("integral_limit_deg", self.integral_limit_deg, "deg")
         self.max_correction_deg = check.in_range("max_correction_deg", self.max_correction_deg, 0.0, 180.0, "deg")
         self.integral_at_switch = check.choice("integral_at_switch", self.integral_at_switch, ("reset", "keep"))
+        for name in ("adaptive_friction", "escape_stalls"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise InvalidParameterError.of(name, getattr(self, name), "True or False")
+        self.stall_window = check.integer("stall_window", self.stall_window, minimum=1, maximum=1000, unit="commands")
+        self.stall_progress_m = check.non_negative("stall_progress_m", self.stall_progress_m, "m per command")
+        self._progress = deque(maxlen=self.stall_window + 1)
+        if self.gait_map is not None:
+            check.instance("gait_map", self.gait_map, GaitMap, "a tripedal.GaitMap or None (the shipped map)")
+        if self.adaptive_friction:
+            if self.select is not None:
+                raise InvalidParameterError.of(
+                    "select", self.select, "None with adaptive_friction=True (it selects through the estimated friction's map)"
+                )
+            self._friction = AdaptiveFrictionSelector(self.gait_map)
+            self.select = self._friction
+        elif self.gait_map is not None:
+            raise InvalidParameterError.of("gait_map", "a GaitMap", "None unless adaptive_friction=True (give select=map_selector(gait_map))")
         if self.select is None:
             self.select = default_selector()
         elif not callable(self.select):
@@ -165,8 +206,19 @@ class Controller:
     @classmethod
     def pi(cls, kp_deg_per_cm: float = 15.0, ki_deg_per_cm: float = 1.0, select: Optional[Selector] = None, **settings: Any) -> Controller:
         """The paper's PI controller (15 deg/cm, 1 deg/(cm s)); ``settings`` are the other
-        fields (``integral_limit_deg``, ``max_correction_deg``, ``integral_at_switch``)."""
-        allowed = ("integral_limit_deg", "max_correction_deg", "integral_at_switch")
+        fields (``integral_limit_deg``, ``max_correction_deg``, ``integral_at_switch``,
+        ``adaptive_friction``, ``gait_map``, ``escape_stalls``, ``stall_window``,
+        ``stall_progress_m``)."""
+        allowed = (
+            "integral_limit_deg",
+            "max_correction_deg",
+            "integral_at_switch",
+            "adaptive_friction",
+            "gait_map",
+            "escape_stalls",
+            "stall_window",
+            "stall_progress_m",
+        )
         for name in settings:
             if name not in allowed:
                 raise InvalidParameterError.of(name, settings[name], "not a setting of Controller.pi: allowed are " + ", ".join(allowed))
@@ -193,10 +245,44 @@ class Controller:
         """The current integral ``Ts sum e`` [m s]."""
         return self._integral
 
+    @property
+    def friction_selector(self) -> Optional[AdaptiveFrictionSelector]:
+        """The friction estimator and selector with ``adaptive_friction=True`` (its
+        ``mu_history`` [-] holds the estimate behind each selection), else None."""
+        return self._friction
+
     def reset(self) -> None:
-        """Forgets the integral and the current segment (call before a new run)."""
+        """Forgets the integral, the current segment and what adaptive friction observed (call
+        before a new run)."""
         self._integral = 0.0
         self._segment = None
+        self._last_command = None
+        self._progress = deque(maxlen=self.stall_window + 1)
+        self._escaping = 0
+        if self._friction is not None:
+            self._friction.clear()
+
+    def _escape_gait(self, pose: CameraSample, target: Sequence[float], segment: int, theta_d: float) -> Optional[tuple[float, Triple]]:
+        """(direction [deg], amplitudes [deg]) of the translation gait that replaces the
+        selection while escaping a stall, else None."""
+        if not self.escape_stalls:
+            return None
+        self._progress.append((segment, math.hypot(float(target[0]) - pose.x, float(target[1]) - pose.y)))
+        if self._escaping > 0:
+            self._escaping -= 1
+        elif len(self._progress) > self.stall_window and len({k for k, _ in self._progress}) == 1:
+            if self._progress[0][1] - self._progress[-1][1] < self.stall_window * self.stall_progress_m:
+                self._escaping = self.stall_window
+                self._progress.clear()
+        if self._escaping == 0:
+            return None
+        limb = min(range(3), key=lambda k: abs(_signed_deg(theta_d - 120.0 * k)))
+        return 120.0 * limb, translation(limb + 1).amplitudes_deg
+
+    def _observe_last_command(self, pose: CameraSample) -> None:
+        if self._friction is not None and self._last_command is not None:
+            start, amplitudes = self._last_command
+            self._friction.observe(amplitudes, start, pose)
 
     def amplitudes(self, theta_deg: float) -> tuple[float, float, float]:
         """Gait selection for ``theta_deg`` [deg, body frame], checked: three finite amplitudes
@@ -251,7 +337,14 @@ class Controller:
         correction = (self.kp_deg_per_cm * e + self.ki_deg_per_cm * self._integral) / _M_PER_CM
         correction = min(max(correction, -self.max_correction_deg), self.max_correction_deg)
         theta_pi = wrap_deg(theta_d + correction)
-        return ControlStep(theta_d, e, self._integral, correction, theta_pi, self.amplitudes(theta_pi))
+        self._observe_last_command(pose)
+        escape = self._escape_gait(pose, target, segment, theta_d)
+        if escape is None:
+            amplitudes = self.amplitudes(theta_pi)
+        else:
+            theta_pi, amplitudes = escape
+        self._last_command = (pose, amplitudes)
+        return ControlStep(theta_d, e, self._integral, correction, theta_pi, amplitudes)
 
 
 #: ``1/2 rho C_d A`` of the default :class:`~tripedal.model.Wind` [kg/m]: drag per squared speed.
@@ -342,6 +435,9 @@ class ModelPredictiveController(Controller):
     _pending: Optional[tuple[np.ndarray, np.ndarray]] = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
+        for name in ("adaptive_friction", "escape_stalls"):
+            if getattr(self, name):
+                raise InvalidParameterError.of(name, True, "False for the model-predictive follower (it chooses among simulated candidates)")
         super().__post_init__()
         self.time_weight = check.non_negative("time_weight", self.time_weight, "-")
         self.direction_step_deg = check.in_range("direction_step_deg", self.direction_step_deg, 1.0, 120.0, "deg")

@@ -26,14 +26,17 @@ if TYPE_CHECKING:
     from .control import FollowResult
     from .experiments import Reproduction
     from .gait_map import GaitMap, MonteCarloGaitMap
+    from .mixed_table import BoundarySweep, MixedTable
 
 __all__ = [
     "FIG3_ROTATION",
     "FIG3_TRANSLATION",
     "fig3",
+    "plot_boundary_sweep",
     "plot_follow",
     "plot_follow_errors",
     "plot_gait_map",
+    "plot_mixed_table",
     "plot_monte_carlo_map",
     "plot_reproduction",
     "plot_trajectory",
@@ -264,6 +267,84 @@ def plot_reproduction(
     fig.suptitle(f"Simulated path following, {s.seeds} seeds ({s.wind} wind): poses at each command (blue: other seeds)")
     finish(fig, path)
     return fig
+
+
+# --- mixed tables -----------------------------------------------------------------------------
+
+
+def plot_mixed_table(result: MixedTable, fig: Optional[Figure] = None, *, path: Optional[PathLike] = None) -> Figure:
+    """Top: for each boundary table, the poses at every command of every seed with PI and M_avg
+    and with the last controller run, over the friction coefficient μ [-] as a shade [cm];
+    bottom: mean Δ [m] (sd as error bars) per table and controller, with the completed runs.
+    Returns the Figure."""
+    from .mixed_table import MIXED_CONTROLLERS, MIXED_TABLES
+    from .paths import rectangle
+
+    s = result.settings
+    walls = [t for t in s.tables if t.startswith("boundary")]
+    fig = _figure_for(fig, path, (12.0, 9.0))
+    grid = fig.add_gridspec(2, max(1, len(walls)), height_ratios=(1.3, 1.0))
+    nominal = CM * np.vstack([[0.0, 0.0], rectangle(*s.rectangle_m).targets])
+    shown = [k for k in ("pi", s.controllers[-1]) if k in s.controllers]
+    shown = list(dict.fromkeys(shown))
+    for col, t in enumerate(walls):
+        ax = fig.add_subplot(grid[0, col])
+        xs, ys = np.linspace(-4.0, 12.0, 161), np.linspace(-6.0, 11.0, 171)
+        gx, gy = np.meshgrid(xs / CM, ys / CM)
+        mu = s.surface(t).mu_at(np.column_stack([gx.ravel(), gy.ravel()])).reshape(gx.shape)
+        shade = ax.pcolormesh(xs, ys, mu, cmap="Greys", vmin=0.0, vmax=1.2, shading="auto", alpha=0.5, zorder=0)
+        for colour, k in zip(("C0", "C3"), shown):
+            for j, r in enumerate(result.select(t, k)):
+                xy = CM * r.samples[::60, 1:3]
+                ax.plot(xy[:, 0], xy[:, 1], color=colour, lw=0.8, alpha=0.6, label=MIXED_CONTROLLERS[k][0] if j == 0 else None, zorder=2)
+        ax.plot(nominal[:, 0], nominal[:, 1], "k--", lw=1.2, label="nominal path", zorder=3)
+        ax.set_title(f"({'ab'[col]}) {MIXED_TABLES[t]}: poses about once per second", fontsize="medium")
+        ax.set_xlabel("x [cm]")
+        ax.set_ylabel("y [cm]")
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_xlim(xs[0], xs[-1])
+        ax.set_ylim(ys[0], ys[-1])
+        tidy(ax, nbins=5)
+        legend_outside(ax, ncol=3)
+        fig.colorbar(shade, ax=ax, label="μ [-]", shrink=0.8)
+    ax = fig.add_subplot(grid[1, :])
+    width = 0.8 / len(s.controllers)
+    for j, k in enumerate(s.controllers):
+        cells = [result.summary(t, k) for t in s.tables]
+        x = np.arange(len(s.tables)) + (j - (len(s.controllers) - 1) / 2) * width
+        ax.bar(x, [c["delta_m"] for c in cells], width, yerr=[c["delta_m_sd"] for c in cells], capsize=2, label=MIXED_CONTROLLERS[k][0])
+        for xi, c in zip(x, cells):
+            ax.annotate(
+                f"{c['completed_runs']}/{c['runs']}", (xi, c["delta_m"]), textcoords="offset points", xytext=(0, 2), ha="center", fontsize="x-small"
+            )
+    tidy(ax)
+    ax.set_xticks(np.arange(len(s.tables)), [MIXED_TABLES[t] for t in s.tables])
+    ax.set_ylim(bottom=0.0)
+    ax.set_ylabel("Δ [m]")
+    ax.set_title(f"(c) Δ, mean and sd over {s.seeds} seeds; above each bar the runs that completed the path", fontsize="medium")
+    legend_outside(ax, ncol=len(s.controllers))
+    fig.suptitle("The paper's rectangle on polymer, sandpaper and both (no flow, simulated robot with imperfections)")
+    finish(fig, path)
+    return fig
+
+
+def plot_boundary_sweep(sweep: BoundarySweep, ax: Optional[Axes] = None, *, path: Optional[PathLike] = None) -> Axes:
+    """Distance walked [cm] along each commanded direction θ [deg] towards a boundary across
+    it, with the boundary and on the first material alone. Returns the Axes."""
+    ax = axes_for(ax, path, (7.5, 4.5))
+    for k, (before, after) in enumerate(sweep.pairs):
+        colour = f"C{k}"
+        ax.plot(sweep.directions_deg, CM * sweep.travelled_m[k], "o-", ms=3, color=colour, label=f"μ {before:g} → {after:g} boundary")
+        ax.plot(sweep.directions_deg, CM * sweep.uniform_m[k], ":", color=colour, label=f"μ {before:g} everywhere")
+    ax.axhline(CM * sweep.distance_m, color="k", lw=1.0, ls="--", label="the boundary")
+    ax.set_xlabel("commanded direction θ [deg] (limbs at 0 and 120 deg)")
+    ax.set_ylabel(f"distance walked in {sweep.cycles} cycles [cm]")
+    ax.set_ylim(bottom=0.0)
+    ax.set_title("Open loop from rest towards a boundary 10 cm ahead", fontsize="medium")
+    tidy(ax)
+    legend_outside(ax, ncol=3)
+    finish(ax.figure, path)  # type: ignore[arg-type]
+    return ax
 
 
 # --- Fig. 3 -----------------------------------------------------------------------------------

@@ -172,45 +172,68 @@ def _map_frame(amplitudes_deg: Sequence[float], theta_body_deg: float, amplitude
 class AdaptiveFrictionSelector:
     """Gait selection through the map of the friction estimated while walking.
 
-    Call :meth:`watch` on the plant and drive the returned plant with
-    ``Controller.pi(select=selector)``: after every command the selector turns the measured
-    translation (camera centre from the command's first to its last pose, relative to the
-    heading at its start) into the map's (alpha, theta) and keeps the last ``window`` of them;
-    each selection then estimates mu from those with :func:`tripedal.estimate_mu` (least
-    squares against the per-mu maps, measurement noise ``theta_std_deg`` [deg]) and inverts the
-    map's directions at that mu (linear between the map's mus) instead of M_avg. With fewer
-    than ``window`` observations it selects through M_avg. ``mu_history`` [-]: the estimate
-    used at each selection (NaN while on M_avg).
+    ``Controller.pi(adaptive_friction=True)`` holds one and reports every command to
+    :meth:`observe`: the measured translation (camera centre from the pose a command was
+    decided on to the pose the next one is decided on, relative to the heading at its start)
+    becomes the map's (alpha, theta) and a step length per cycle, and the last ``window`` of
+    them are kept. Each selection then estimates mu from those with
+    :func:`tripedal.estimate_mu` (weighted least squares against the per-mu maps: direction
+    noise ``theta_std_deg`` [deg], step-length noise ``step_std_fraction`` [-] of the model's
+    step, or directions only if it is None) and inverts the map's directions at that mu (linear
+    between the map's mus) instead of M_avg. With fewer than ``window`` observations it selects
+    through M_avg. The first command after a reset starts from rest (its step is the map's
+    transient, not its steady step) and is left out. ``mu_history`` [-]: the estimate used at
+    each selection (NaN while on M_avg).
     """
 
-    def __init__(self, gait_map: Optional[GaitMap] = None, window: int = 3, theta_std_deg: float = 1.0) -> None:
+    def __init__(
+        self, gait_map: Optional[GaitMap] = None, window: int = 3, theta_std_deg: float = 5.0, step_std_fraction: Optional[float] = 0.1
+    ) -> None:
         self.gait_map = _map_or_default(gait_map)
         if len(self.gait_map.mus) < 2:
             raise InvalidParameterError.of("gait_map", f"a map of {len(self.gait_map.mus)} mu", "a map built at >= 2 mus")
         self.window = check.integer("window", window, minimum=1, maximum=1000)
         self.theta_std_deg = check.positive("theta_std_deg", theta_std_deg, "deg")
-        self._observed: deque[tuple[float, float]] = deque(maxlen=self.window)
+        self.step_std_fraction = None if step_std_fraction is None else check.positive("step_std_fraction", step_std_fraction, "-")
+        self._observed: deque[tuple[float, float, float]] = deque(maxlen=self.window)
+        self._commands_seen = 0
         self.mu_history: list[float] = []
+
+    def clear(self) -> None:
+        """Forgets the observations and the estimates (a new run)."""
+        self._observed.clear()
+        self._commands_seen = 0
+        self.mu_history = []
 
     def observe(self, amplitudes_deg: Sequence[float], start: CameraSample, end: CameraSample) -> None:
         """Records one executed command ``amplitudes_deg`` [deg], shape (3,), from the camera
-        poses at its ``start`` and ``end``; other gaits than the map's and still commands are
-        left out."""
+        poses at its ``start`` and ``end``; other gaits than the map's, still commands and the
+        first command from rest are left out."""
+        self._commands_seen += 1
         dx, dy = end.x - start.x, end.y - start.y
-        if math.hypot(dx, dy) == 0.0:
+        cycles = (end.t - start.t) * self.gait_map.frequency
+        if self._commands_seen == 1 or math.hypot(dx, dy) == 0.0 or not cycles > 0.0:
             return
         theta_body = math.degrees(math.atan2(dy, dx) - start.xi)
         pair = _map_frame(amplitudes_deg, theta_body, self.gait_map.amplitude_deg)
         alphas = self.gait_map.alphas_deg
         if pair is not None and alphas[0] <= pair[0] <= alphas[-1]:
-            self._observed.append(pair)
+            self._observed.append((pair[0], pair[1], math.hypot(dx, dy) / cycles))
 
     def estimate(self) -> Optional[float]:
         """mu [-] from the last ``window`` observations, None before there are that many."""
         if len(self._observed) < self.window:
             return None
-        alphas, thetas = zip(*self._observed)
-        return estimate_mu(np.array(alphas), np.array(thetas), self.gait_map, theta_std_deg=self.theta_std_deg).mu
+        alphas, thetas, steps = (np.array(v) for v in zip(*self._observed))
+        fraction = self.step_std_fraction
+        return estimate_mu(
+            alphas,
+            thetas,
+            self.gait_map,
+            theta_std_deg=self.theta_std_deg,
+            step_lengths_m=None if fraction is None else steps,
+            step_std_fraction=0.1 if fraction is None else fraction,
+        ).mu
 
     def map_at(self, mu: float) -> GaitMap:
         """The single-mu map at ``mu`` [-] (within the map's mus): each alpha's direction linear
@@ -225,38 +248,3 @@ class AdaptiveFrictionSelector:
         mu = self.estimate()
         self.mu_history.append(math.nan if mu is None else mu)
         return select_amplitudes(theta_deg, self.gait_map if mu is None else self.map_at(mu))
-
-    def watch(self, plant: Any) -> _WatchedPlant:
-        """``plant`` (a :class:`tripedal.plant.Plant`) reporting every command to :meth:`observe`."""
-        if not all(callable(getattr(plant, m, None)) for m in ("observe", "execute")):
-            raise InvalidParameterError.of("plant", plant, "a tripedal.plant.Plant (observe(), execute(amplitudes_deg))")
-        return _WatchedPlant(plant, self)
-
-
-class _WatchedPlant:
-    """A plant whose commands and camera poses also go to an :class:`AdaptiveFrictionSelector`."""
-
-    def __init__(self, plant: Any, selector: AdaptiveFrictionSelector) -> None:
-        self.plant = plant
-        self.selector = selector
-        self.command_period: float = plant.command_period
-        self._last: Optional[CameraSample] = None
-
-    def observe(self) -> CameraSample:
-        sample: CameraSample = self.plant.observe()
-        self._last = sample
-        return sample
-
-    def execute(self, amplitudes_deg: Sequence[float]) -> list[CameraSample]:
-        samples: list[CameraSample] = self.plant.execute(amplitudes_deg)
-        if samples:
-            if self._last is not None:
-                self.selector.observe(amplitudes_deg, self._last, samples[-1])
-            self._last = samples[-1]
-        return samples
-
-    def close(self) -> None:
-        self.plant.close()
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self.plant, name)

@@ -193,6 +193,43 @@ class Surface:
             image = image[:, :, :3].mean(axis=2) if image.shape[2] >= 3 else image[:, :, 0]
         return cls.grid(low + (high - low) * image[::-1], extent, material=material)
 
+    def mu_at(self, points: Any) -> np.ndarray:
+        """The coefficient [-] at world positions ``points`` [m], shape (n, 2) (or one point,
+        shape (2,)), as the simulator evaluates it: shape (n,) (or a float array of shape ()),
+        without the per-limb ``material`` factor."""
+        allowed = "finite positions (x, y) [m], shape (n, 2) or (2,)"
+        arr = check.float_array("points", points, allowed, values_per_entry=2)
+        single = arr.shape == (2,)
+        flat = arr.reshape(-1, 2) if single or (arr.ndim == 2 and arr.shape[1] == 2) else None
+        if flat is None or not np.all(np.isfinite(flat)):
+            raise InvalidParameterError.of("points", points, allowed)
+        check.size_budget("points", flat.size)
+        out = np.asarray(_core.surface_mu(self._as_core(), flat.tolist()), dtype=float)
+        return out.reshape(()) if single else out
+
+    #: A grid with more distinct coefficients than this is a ramp, not a few painted materials.
+    MAX_MATERIALS = 8
+
+    def materials(self) -> tuple[float, ...]:
+        """The distinct coefficients [-] the surface is made of, increasing: ``mu`` of a uniform
+        surface, the two sides of a boundary, disc or polygon, and the distinct values of a grid
+        (at most :attr:`MAX_MATERIALS`; a grid with more, a smooth ramp, raises
+        InvalidParameterError). The per-limb ``material`` factor is not applied."""
+        p = self.parameters
+        if self.kind == "uniform":
+            values = [p["mu"]]
+        elif self.kind == "boundary":
+            values = [p["mu_before"], p["mu_after"]]
+        elif self.kind in ("disc", "polygon"):
+            values = [p["mu_inside"], p["mu_outside"]]
+        else:
+            values = np.unique(np.asarray(p["mu"], dtype=float)).tolist()
+            if len(values) > self.MAX_MATERIALS:
+                raise InvalidParameterError.of(
+                    "surface", f"a grid of {len(values)} distinct coefficients", f"at most {self.MAX_MATERIALS} materials, or give the mus yourself"
+                )
+        return tuple(sorted({float(v) for v in values}))
+
     def with_material(self, material: Sequence[float]) -> Surface:
         """The same surface under feet of per-limb factor ``material`` [-], shape (3,)."""
         return Surface(self.kind, self.parameters, tuple(material))  # type: ignore[arg-type]

@@ -247,6 +247,19 @@ fn check_surface(surface: &Bound<'_, PyAny>) -> PyResult<()> {
     surface.validate().map_err(invalid)
 }
 
+/// The coefficient [-] of `surface` at each of `points` [m], shape (n, 2): shape (n,), without
+/// the per-limb material factor.
+#[pyfunction]
+fn surface_mu(surface: &Bound<'_, PyAny>, points: Vec<[f64; 2]>) -> PyResult<Vec<f64>> {
+    let surface: Surface = extract(
+        surface,
+        "surface",
+        "a dict with the fields of SurfaceDict (tripedal/_core.pyi)",
+    )?;
+    surface.validate().map_err(invalid)?;
+    Ok(points.iter().map(|&p| surface.mu_at(p)).collect())
+}
+
 /// Raises `InvalidParameterError` if the solver-options dict is out of range.
 #[pyfunction]
 fn check_options(options: &Bound<'_, PyAny>) -> PyResult<()> {
@@ -347,6 +360,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(check_gait, m)?)?;
     m.add_function(wrap_pyfunction!(check_wind, m)?)?;
     m.add_function(wrap_pyfunction!(check_surface, m)?)?;
+    m.add_function(wrap_pyfunction!(surface_mu, m)?)?;
     m.add_function(wrap_pyfunction!(check_options, m)?)?;
     m.add_function(wrap_pyfunction!(derivative, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_many, m)?)?;

@@ -23,6 +23,7 @@ from .. import _validation as check
 from ..exceptions import GaitMapBuildError, InvalidParameterError, _short
 from ..gaits import omnidirectional
 from ..model import Robot, SolverOptions, SteadyState
+from ..surface import Surface, check_robot_on
 from .io import PathLike, load_fields, maps_equal, options_dict, save_map
 from .runner import DEFAULT_ALPHAS_DEG, check_alphas, check_cycles, check_mus, circular_mean_deg, cycle_measures, run_cycles
 
@@ -151,9 +152,13 @@ class GaitMap:
         return plot_gait_map(self, ax, path=path, measured=measured)
 
 
+#: The mus of a map built without a surface: the paper's three materials [-].
+DEFAULT_MUS = (0.33, 0.59, 0.87)
+
+
 def build_gait_map(
     robot: Robot = Robot(),
-    mus: Sequence[float] = (0.33, 0.59, 0.87),
+    mus: Optional[Sequence[float]] = None,
     alphas_deg: Any = DEFAULT_ALPHAS_DEG,
     n_cycles: int = 10,
     transient_cycles: int = 2,
@@ -164,10 +169,16 @@ def build_gait_map(
     frequency: float = 1.0,
     chunk_size: Optional[int] = None,
     steady_state: Optional[SteadyState] = SteadyState(),
+    surface: Optional[Surface] = None,
 ) -> GaitMap:
     """Builds the gait map M (and M_avg) by simulating ``[alpha, a, -a]`` from rest.
 
-    ``robot``: every field but mu is used; ``mus`` [-] (n_mu,); ``alphas_deg`` [deg] (n_alpha,),
+    ``robot``: every field but mu is used; ``mus`` [-] (n_mu,), default :data:`DEFAULT_MUS`;
+    ``surface``: the table the map is for (a :class:`~tripedal.Surface`, exclusive with
+    ``mus``): one row per material of :meth:`Surface.materials`, each simulated on that material
+    alone under the surface's per-limb ``material`` factors, so M_avg averages the table's own
+    materials (a robot straddling two of them follows neither row: see ``docs/surface.md``);
+    ``alphas_deg`` [deg] (n_alpha,),
     increasing for inversion; ``n_cycles`` cycles per run, the first ``transient_cycles`` left
     out of the average; ``options``: solver settings passed through (None: ``SolverOptions()``,
     rtol 1e-6, atol 1e-9). ``progress``: None shows a tqdm bar if the build lasts over 2 s,
@@ -179,12 +190,22 @@ def build_gait_map(
     every cycle. Raises GaitMapBuildError if a run fails.
     """
     check.instance("robot", robot, Robot)
-    mus_a = check_mus(mus)
+    tables: Optional[list[Surface]] = None
+    if surface is not None:
+        check_robot_on(robot, surface)
+        if mus is not None:
+            raise InvalidParameterError.of("mus", mus, "None with a surface (the map's mus are the surface's materials)")
+        mus = surface.materials()
+    mus_a = check_mus(DEFAULT_MUS if mus is None else mus)
     alphas = check_alphas("alphas_deg", alphas_deg, increasing=True)
     n_cycles, transient_cycles = check_cycles(n_cycles, transient_cycles)
-    robots = [robot.replace(mu=float(m)) for m in mus_a for _ in alphas]
+    if surface is None:
+        robots = [robot.replace(mu=float(m)) for m in mus_a for _ in alphas]
+    else:
+        robots = [robot for _ in mus_a for _ in alphas]
+        tables = [Surface.uniform(float(m), material=surface.material) for m in mus_a for _ in alphas]
     gaits = [omnidirectional(float(a), amplitude_deg=amplitude_deg, frequency=frequency) for _ in mus_a for a in alphas]
-    states, status, nfev, cycles = run_cycles(robots, gaits, n_cycles, options, progress, executor, chunk_size, "gait map", steady_state)
+    states, status, nfev, cycles = run_cycles(robots, gaits, n_cycles, options, progress, executor, chunk_size, "gait map", steady_state, tables)
     shape = (len(mus_a), len(alphas))
     if np.any(status != 0):
         bad = [(float(mus_a[i // len(alphas)]), float(alphas[i % len(alphas)]), int(status[i])) for i in np.flatnonzero(status)]

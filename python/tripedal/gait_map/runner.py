@@ -12,8 +12,9 @@ import math
 import os
 import sys
 import time
+from collections.abc import Sequence
 from concurrent.futures import Executor, Future
-from typing import Any, Optional
+from typing import Any, Optional, Union
 
 import numpy as np
 
@@ -72,11 +73,12 @@ def _simulate_chunk(
     n_cycles: int,
     options: Optional[SolverOptions],
     steady_state: Optional[SteadyState] = None,
-    surface: Optional[Surface] = None,
+    surface: Union[Surface, Sequence[Surface], None] = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One Rust batch (on ``surface``, None: each robot's own mu). Returns states at the cycle boundaries (n, n_cycles + 1, 6) (NaN after a
-    failure), status (n,), right-hand-side counts nfev (n,) and cycles simulated (n,); a run
-    that a steady state ended early is continued periodically (see ``continue_periodically``)."""
+    """One Rust batch (on ``surface``, one or one per run; None: each robot's own mu). Returns
+    states at the cycle boundaries (n, n_cycles + 1, 6) (NaN after a failure), status (n,),
+    right-hand-side counts nfev (n,) and cycles simulated (n,); a run that a steady state ended
+    early is continued periodically (see ``continue_periodically``)."""
     t_evals = [np.arange(n_cycles + 1) * g.period for g in gaits]
     trajs = simulate_batch(
         robots, gaits, [n_cycles * g.period for g in gaits], t_eval=t_evals, options=options, steady_state=steady_state, surface=surface
@@ -155,9 +157,9 @@ def run_cycles(
     chunk_size: Optional[int],
     desc: str,
     steady_state: Optional[SteadyState] = None,
-    surface: Optional[Surface] = None,
+    surface: Union[Surface, Sequence[Surface], None] = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Runs every (robot, gait) pair for ``n_cycles`` (on ``surface``, if given) in chunks of ``chunk_size`` runs (None: a
+    """Runs every (robot, gait) pair for ``n_cycles`` (on ``surface``, one or one per run, if given) in chunks of ``chunk_size`` runs (None: a
     size that keeps every core busy and the bar moving). Returns the states at the cycle
     boundaries (n, n_cycles + 1, 6) (NaN after a failure), status (n,), nfev (n,) and the
     cycles simulated (n,): fewer than ``n_cycles`` where ``steady_state`` ended a run, whose
@@ -185,6 +187,10 @@ def run_cycles(
             chunk_size = max(2 * cores, min(chunk_size, int(CHUNK_SECONDS / max(pilot, 1e-9))))
     size = check.integer("chunk_size", chunk_size, minimum=1)
     bounds = [(s, min(s + size, n)) for s in range(0, n, size)]
+
+    def table(s: int, e: int) -> Union[Surface, Sequence[Surface], None]:
+        return surface[s:e] if isinstance(surface, (list, tuple)) else surface
+
     states = np.empty((n, n_cycles + 1, 6))
     status = np.empty(n, dtype=np.int64)
     nfev = np.empty(n, dtype=np.int64)
@@ -192,11 +198,13 @@ def run_cycles(
     with _progress_bar(progress, n, desc) as bar:
         if executor is None:
             for s, e in bounds:
-                states[s:e], status[s:e], nfev[s:e], cycles[s:e] = _simulate_chunk(robots[s:e], gaits[s:e], n_cycles, options, steady_state, surface)
+                states[s:e], status[s:e], nfev[s:e], cycles[s:e] = _simulate_chunk(
+                    robots[s:e], gaits[s:e], n_cycles, options, steady_state, table(s, e)
+                )
                 bar.update(e - s)
         else:
             futures: list[tuple[int, int, Future[Any]]] = [
-                (s, e, executor.submit(_simulate_chunk, robots[s:e], gaits[s:e], n_cycles, options, steady_state, surface)) for s, e in bounds
+                (s, e, executor.submit(_simulate_chunk, robots[s:e], gaits[s:e], n_cycles, options, steady_state, table(s, e))) for s, e in bounds
             ]
             try:
                 for s, e, fut in futures:  # in submission order: placement never depends on timing

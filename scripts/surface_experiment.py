@@ -1,0 +1,47 @@
+"""The paper's rectangle on a table of two materials (polymer 0.33 / sandpaper 0.88), and the
+open-loop boundary sweep.
+
+Writes ``docs/surface_experiment.json`` and ``docs/surface_experiment.png`` (Table III-style:
+Delta and T_c of the basic update, PI with M_avg, PI with the adaptive map, each of the PIs with
+the stall escape, 10 seeds on 4 tables) and ``docs/surface_sweep.png`` (how far each commanded
+direction gets towards a boundary across it). Run from the repository root:
+``python scripts/surface_experiment.py`` (about a minute on 2 cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tripedal.mixed_table import MixedTableSettings, boundary_sweep, mixed_table
+
+DOCS = Path(__file__).resolve().parent.parent / "docs"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=10, help="plant seeds (default 10)")
+    parser.add_argument("--workers", type=int, default=2, help="threads (default 2)")
+    parser.add_argument("--out", type=Path, default=DOCS, help="directory for the JSON and the figures (default docs/)")
+    a = parser.parse_args()
+    result = mixed_table(MixedTableSettings(seeds=a.seeds, workers=a.workers))
+    print(result.table())
+    print(f"{len(result.runs)} runs in {result.elapsed_s:.1f} s")
+    result.write_json(a.out / "surface_experiment.json")
+    result.figure(a.out / "surface_experiment.png")
+    start = time.perf_counter()
+    sweep = boundary_sweep()
+    print(f"boundary sweep: {sweep.travelled_m.size * 2} runs in {time.perf_counter() - start:.1f} s")
+    for (before, after), row, plain in zip(sweep.pairs, sweep.travelled_m, sweep.uniform_m):
+        crossed = sweep.directions_deg[row > sweep.distance_m]
+        median, alone = 100 * np.median(row), 100 * np.median(plain)
+        print(f"  {before:g} -> {after:g}: crossed at {np.round(crossed, 1).tolist()} deg; median distance {median:.1f} cm (alone {alone:.1f} cm)")
+    sweep.plot(path=a.out / "surface_sweep.png")
+    print(f"wrote {a.out / 'surface_experiment.json'}, {a.out / 'surface_experiment.png'}, {a.out / 'surface_sweep.png'}")
+
+
+if __name__ == "__main__":
+    main()
