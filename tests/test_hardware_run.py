@@ -14,9 +14,9 @@ from pathlib import Path
 import pytest
 import serial
 
-from tripedal import cli
+from tripedal import Surface, cli
 from tripedal.hardware import read_run_log
-from tripedal.virtual_robot import VirtualFaults, VirtualRobot, VirtualRobotSettings
+from tripedal.virtual_robot import SimulatorPhysics, VirtualFaults, VirtualRobot, VirtualRobotSettings
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")
 
@@ -254,3 +254,14 @@ def test_run_with_the_mpc_controller_reaches_every_target_of_a_rectangle(tmp_pat
     assert rc == 0, out
     assert "completed: reached all 4 targets" in out
     assert len(read_run_log(tmp_path / "run.csv").reached_t) == 4
+
+
+def test_run_with_adaptive_friction_and_the_stall_escape_on_a_virtual_table(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # The PI's own friction estimate and stall escape need only the camera poses, so they run on the boards unchanged.
+    physics = SimulatorPhysics(seed=3, surface=Surface.uniform(0.5))
+    with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=3), physics=physics) as vr:
+        args = run_args(vr, tmp_path / "run.csv", "--path", "rectangle:0.06,0.04", "--adaptive-friction", "--escape-stalls", "--max-cycles", "40")
+        rc = cli.main(args)
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert "completed: reached all 4 targets" in out
