@@ -147,7 +147,7 @@ class Controller:
     ``escape_stalls`` (default False): when the distance to the target has shrunk by less than
     ``stall_progress_m`` [m per command] (default 0.004) over the last ``stall_window``
     commands (default 3) of one segment, the next ``stall_window`` commands are the translation
-    gait towards the limb nearest the desired direction (alpha = 0, limbs at +-30 deg), the
+    gait towards the limb nearest the desired direction then (alpha = 0, limbs at +-30 deg), the
     only gaits that carry the robot across a boundary between two materials as different as
     0.33 and 0.88 (omnidirectional gaits stall a few cm before it); then gait selection resumes.
     """
@@ -169,6 +169,7 @@ class Controller:
     _last_command: Optional[tuple[CameraSample, tuple[float, float, float]]] = field(default=None, init=False, repr=False)
     _progress: deque[tuple[int, float]] = field(default_factory=deque, init=False, repr=False)
     _escaping: int = field(default=0, init=False, repr=False)
+    _escape_limb: int = field(default=0, init=False, repr=False)
 
     def __post_init__(self) -> None:
         self.kp_deg_per_cm = check.non_negative("kp_deg_per_cm", self.kp_deg_per_cm, "deg/cm")
@@ -274,10 +275,12 @@ class Controller:
             if self._progress[0][1] - self._progress[-1][1] < self.stall_window * self.stall_progress_m:
                 self._escaping = self.stall_window
                 self._progress.clear()
+                # One limb for the whole escape: re-choosing it each command zig-zags between
+                # two limbs 60 deg either side of a target behind the robot.
+                self._escape_limb = min(range(3), key=lambda k: abs(_signed_deg(theta_d - 120.0 * k)))
         if self._escaping == 0:
             return None
-        limb = min(range(3), key=lambda k: abs(_signed_deg(theta_d - 120.0 * k)))
-        return 120.0 * limb, translation(limb + 1).amplitudes_deg
+        return 120.0 * self._escape_limb, translation(self._escape_limb + 1).amplitudes_deg
 
     def _observe_last_command(self, pose: CameraSample) -> None:
         if self._friction is not None and self._last_command is not None:
