@@ -283,6 +283,8 @@ class ModelPredictiveController(Controller):
     [deg] grid (default 15: 24 gaits, four per Table II zone); within ``short_step_within_m``
     [m] (default 0.04) of the target also each of them with all three amplitudes scaled by every
     factor of ``step_scales`` [-] (default (0.5, 0.25)): shorter steps for the last centimetres.
+    The gait selection is asked for each direction once, at the first decision after
+    :meth:`reset`, and its gaits are reused (it is a function of the direction alone).
 
     Cost of a candidate [m], from ``samples_per_command`` (default 4) predicted poses evenly
     spaced over the command: ``mean |e_k| + time_weight * r``, where ``e_k`` [m] is each pose's
@@ -292,8 +294,8 @@ class ModelPredictiveController(Controller):
     small prediction error still reaches). ``time_weight`` [-] >= 0 (default 2) trades Delta
     against completion time: 0 only holds the line, a large weight drives straight at the target.
     ``horizon`` 1 (default) or 2 [commands]: with 2, each of the ``horizon_candidates`` (default
-    4) cheapest first commands that does not reach the target is followed by every full-amplitude
-    gait from its predicted end state, and costs ``mean |e|`` of its own poses plus the best
+    4) cheapest first commands that does not reach the target is followed by every full step
+    (the unscaled candidates) from its predicted end state, and costs ``mean |e|`` of its own poses plus the best
     second command's cost (one more batch; the other candidates drop out).
 
     Wind estimate (``estimate_wind``, default True): a constant world-frame force ``F`` [N],
@@ -310,7 +312,9 @@ class ModelPredictiveController(Controller):
     the prediction as the uniform :class:`Wind` whose drag on the robot at rest equals it.
 
     ``frequency`` [Hz] (default 1) is the gait frequency; each prediction lasts the loop's
-    command period. ``options``: the prediction's solver settings (default rtol 1e-5). The
+    command period. ``options``: the prediction's solver settings (default rtol 1e-6: in wind a
+    looser tolerance takes more steps, not fewer, through the feet's stick-slip, and a 72-gait
+    batch ran 2 to 3 times slower at 1e-5). The
     initial velocities of a prediction are the end velocities the previous one predicted (the
     camera measures only the pose). ``decision_times_s`` holds each decision's wall time [s]
     since the last :meth:`reset`. ``kp_deg_per_cm``, ``ki_deg_per_cm`` and the other PI fields
@@ -334,12 +338,13 @@ class ModelPredictiveController(Controller):
     max_force_n: float = 1.0
     robot: Robot = field(default_factory=Robot)
     frequency: float = 1.0
-    options: SolverOptions = field(default_factory=lambda: SolverOptions(rtol=1e-5))
+    options: SolverOptions = field(default_factory=lambda: SolverOptions(rtol=1e-6))
     decision_times_s: list[float] = field(default_factory=list, init=False, repr=False)
     _force: np.ndarray = field(default_factory=lambda: np.zeros(2), init=False, repr=False)
     _cov: np.ndarray = field(default_factory=lambda: 0.25 * np.eye(2), init=False, repr=False)
     _velocity: np.ndarray = field(default_factory=lambda: np.zeros(3), init=False, repr=False)
     _pending: Optional[tuple[np.ndarray, np.ndarray]] = field(default=None, init=False, repr=False)
+    _candidate_cache: Optional[tuple[tuple[float, tuple[float, ...], float], dict[bool, Any]]] = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -376,6 +381,7 @@ class ModelPredictiveController(Controller):
         self._cov = 0.25 * np.eye(2)
         self._velocity = np.zeros(3)
         self._pending = None
+        self._candidate_cache = None
         self.decision_times_s = []
 
     def _update_estimate(self, measured: np.ndarray) -> None:
@@ -407,21 +413,16 @@ class ModelPredictiveController(Controller):
             self._update_estimate(here)
         theta_d = wrap_deg(math.degrees(math.atan2(ty - pose.y, tx - pose.x)) - math.degrees(pose.xi))
         e = _line_error((pose.x, pose.y), start, (tx, ty))
-        scales = (1.0,) + (self.step_scales if math.hypot(tx - pose.x, ty - pose.y) < self.short_step_within_m else ())
-        candidates: list[tuple[float, tuple[float, float, float]]] = []
-        for theta in np.arange(0.0, 360.0, self.direction_step_deg):
-            a = self.amplitudes(float(theta))
-            candidates.extend((float(theta), (k * a[0], k * a[1], k * a[2])) for k in scales)
+        thetas, amplitudes, gaits = self._candidates(math.hypot(tx - pose.x, ty - pose.y) < self.short_step_within_m)
         n = self.samples_per_command
         t_eval = np.arange(1, n + 1) * (period / n)
         state0 = np.array([pose.x, pose.y, self._velocity[0], self._velocity[1], pose.xi, self._velocity[2]])
-        gaits = [Gait(a, frequency=self.frequency) for _, a in candidates]
         wind = _wind_for_force(self._force) if self.estimate_wind else None
         runs = simulate_batch(self.robot, gaits, period, t_eval=t_eval, state0=state0, wind=wind, options=self.options)
-        terms = [self._terms(r.state, start, (tx, ty)) if r.success and len(r.state) == n else (math.inf, math.inf) for r in runs]
-        costs = np.array([track + self.time_weight * remaining for track, remaining in terms])
+        track, remaining = self._terms(runs, start, (tx, ty))
+        costs = self._cost(track, remaining)
         if self.horizon == 2:
-            costs = self._second_command(costs, terms, runs, gaits, period, t_eval, wind, start, (tx, ty))
+            costs = self._second_command(costs, track, remaining, runs, period, t_eval, wind, start, (tx, ty))
         best = int(np.argmin(costs))
         if not math.isfinite(costs[best]):
             raise PlantError(f"no prediction of the next command succeeded ({runs[best].message})")
@@ -429,51 +430,76 @@ class ModelPredictiveController(Controller):
         self._velocity = np.array([end[2], end[3], end[5]])
         if self.estimate_wind:
             self._pending = (end[0:2].copy(), self._jacobian(gaits[best], period, state0, end[0:2]))
-        theta_best, amplitudes = candidates[best]
-        correction = _signed_deg(theta_best - theta_d)
+        correction = _signed_deg(thetas[best] - theta_d)
         self.decision_times_s.append(time.perf_counter() - started)
-        return ControlStep(theta_d, e, 0.0, correction, theta_best, amplitudes)
+        return ControlStep(theta_d, e, 0.0, correction, thetas[best], amplitudes[best])
 
-    def _terms(self, states: np.ndarray, start: tuple[float, float], target: tuple[float, float]) -> tuple[float, float]:
-        """The cost's terms of one predicted command: mean |e| [m] and the distance to go [m]."""
-        track = float(np.mean([abs(_line_error(p, start, target)) for p in states[:, 0:2]]))
-        dist = np.hypot(states[:, 0] - target[0], states[:, 1] - target[1])
-        remaining = 0.0 if bool((dist <= self.reach_radius_m).any()) else float(dist[-1]) - self.reach_radius_m
+    def _candidates(self, near: bool) -> tuple[list[float], list[tuple[float, float, float]], list[Gait]]:
+        """The candidates' directions [deg], amplitudes [deg] and gaits: the full steps, or
+        (``near`` the target) each full step followed by its scaled ones. Built from the gait
+        selection at the first decision after :meth:`reset` (or after a setting they depend on
+        changed) and reused: the grid is the same at every decision."""
+        key = (self.direction_step_deg, self.step_scales, self.frequency)
+        if self._candidate_cache is None or self._candidate_cache[0] != key:
+            lists: dict[bool, tuple[list[float], list[tuple[float, float, float]], list[Gait]]] = {False: ([], [], []), True: ([], [], [])}
+            for theta in np.arange(0.0, 360.0, self.direction_step_deg):
+                a = self.amplitudes(float(theta))
+                for with_short, scales in ((False, (1.0,)), (True, (1.0, *self.step_scales))):
+                    for k in scales:
+                        scaled = (k * a[0], k * a[1], k * a[2])
+                        lists[with_short][0].append(float(theta))
+                        lists[with_short][1].append(scaled)
+                        lists[with_short][2].append(Gait(scaled, frequency=self.frequency))
+            self._candidate_cache = (key, lists)
+        return self._candidate_cache[1][near]
+
+    def _terms(self, runs: list[Any], start: tuple[float, float], target: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+        """The cost's terms of each predicted command, shape (len(runs),): mean |e| [m] and the
+        distance to go [m]; both inf for a run that failed."""
+        ok = [k for k, r in enumerate(runs) if r.success and len(r.state) == self.samples_per_command]
+        track, remaining = np.full(len(runs), math.inf), np.full(len(runs), math.inf)
+        if ok:
+            p = np.stack([runs[k].state[:, 0:2] for k in ok])  # (runs, poses, 2)
+            dx, dy = target[0] - start[0], target[1] - start[1]
+            norm = math.hypot(dx, dy)
+            e = ((p[..., 0] - start[0]) * dy - (p[..., 1] - start[1]) * dx) / norm if norm > 0.0 else np.zeros(p.shape[:2])
+            track[ok] = np.abs(e).mean(axis=1)
+            dist = np.hypot(p[..., 0] - target[0], p[..., 1] - target[1])
+            remaining[ok] = np.where((dist <= self.reach_radius_m).any(axis=1), 0.0, dist[:, -1] - self.reach_radius_m)
         return track, remaining
+
+    def _cost(self, track: np.ndarray, remaining: np.ndarray) -> np.ndarray:
+        """``track + time_weight * remaining`` [m]; inf for a failed run (also at weight 0)."""
+        return np.where(np.isfinite(track), track + self.time_weight * np.where(np.isfinite(remaining), remaining, 0.0), math.inf)
 
     def _second_command(
         self,
         costs: np.ndarray,
-        terms: list[tuple[float, float]],
+        track: np.ndarray,
+        remaining: np.ndarray,
         runs: list[Any],
-        gaits: list[Gait],
         period: float,
         t_eval: np.ndarray,
         wind: Optional[Wind],
         start: tuple[float, float],
         target: tuple[float, float],
     ) -> np.ndarray:
-        """Costs [m], shape (len(gaits),), over two commands for the ``horizon_candidates``
+        """Costs [m], shape (len(runs),), over two commands for the ``horizon_candidates``
         cheapest first commands that do not reach the target (each followed by its best second
-        command); the others keep their one-command cost, or inf if they are not cheap enough."""
+        command, a full step); the others keep their one-command cost, or inf if they are not
+        cheap enough."""
         order = [int(i) for i in np.argsort(costs) if math.isfinite(costs[i])]
         kept = order[: self.horizon_candidates]
-        extend = [i for i in kept if terms[i][1] > 0.0]
+        extend = [i for i in kept if remaining[i] > 0.0]
         out = np.full(len(costs), math.inf)
         out[kept] = costs[kept]
         if not extend:
             return out
-        full = [g for g in gaits if max(abs(a) for a in g.amplitudes_deg) >= 30.0 - 1e-9] or gaits
+        full = self._candidates(False)[2]
         state0 = np.vstack([np.repeat(runs[i].state[-1:], len(full), axis=0) for i in extend])
         second = simulate_batch(self.robot, full * len(extend), period, t_eval=t_eval, state0=state0, wind=wind, options=self.options)
-        n = len(t_eval)
-        for k, i in enumerate(extend):
-            best = math.inf
-            for r in second[k * len(full) : (k + 1) * len(full)]:
-                if r.success and len(r.state) == n:
-                    track, remaining = self._terms(r.state, start, target)
-                    best = min(best, track + self.time_weight * remaining)
-            out[i] = terms[i][0] + best
+        second_costs = self._cost(*self._terms(second, start, target)).reshape(len(extend), len(full))
+        out[extend] = track[extend] + second_costs.min(axis=1)
         return out
 
     def _jacobian(self, gait: Gait, period: float, state0: np.ndarray, end: np.ndarray) -> np.ndarray:
