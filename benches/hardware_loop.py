@@ -3,9 +3,9 @@
 * camera round trip: request byte ``0`` -> first byte of the answer, over a pty [ms];
 * virtual robot physics: one 2-cycle command with the plant imperfections [ms], which bounds
   the usable ``--speed`` (a command must simulate faster than 2 s / speed);
-* host overhead per command: ready line -> next command sent, with the PI controller, at
-  ``--speed 5`` [ms of wall time] (mostly the final frame's ``frame_gap``), without and with
-  ``--live`` (three runs each);
+* host overhead per command: ready line -> next command sent, at ``--speed 5`` [ms of wall
+  time], with the PI controller (mostly the final frame's ``frame_gap``) without and with
+  ``--live``, and with ``--controller mpc`` (which adds its decision; three runs each);
 * pose estimator: one frame of 255 blocks (the most a Pixy2 reports), with and without the
   last pose, and the exhaustive search over every triangle it replaced [ms];
 * CPU of a whole ``tripedal run`` process (rectangle 6 x 4 cm, virtual robot in another
@@ -60,7 +60,7 @@ def physics_per_command(n: int = 10) -> list[float]:
     return out
 
 
-def host_overhead(speed: float = 5.0, live: bool = False) -> list[float]:
+def host_overhead(speed: float = 5.0, live: bool = False, controller: str = "pi") -> list[float]:
     with tempfile.TemporaryDirectory() as tmp, VirtualRobot(VirtualRobotSettings(speed=speed, seed=3)) as vr:
         log = Path(tmp) / "run.csv"
         cli.main(
@@ -76,6 +76,8 @@ def host_overhead(speed: float = 5.0, live: bool = False) -> list[float]:
                 str(log),
                 "--path",
                 "rectangle:0.06,0.04",
+                "--controller",
+                controller,
                 *(["--live"] if live else []),
             ]
         )
@@ -168,7 +170,7 @@ def run_cpu() -> tuple[float, float]:
 
 def summary(name: str, values: list[float]) -> None:
     q = np.percentile(values, [10, 50, 90])
-    print(f"{name:<44} median {q[1]:7.2f} ms  (p10 {q[0]:.2f}, p90 {q[2]:.2f}, n = {len(values)})")
+    print(f"{name:<44} median {q[1]:7.2f} ms  (p10 {q[0]:.2f}, p90 {q[2]:.2f}, max {max(values):.2f}, n = {len(values)})")
 
 
 if __name__ == "__main__":
@@ -178,6 +180,7 @@ if __name__ == "__main__":
     print(f"{'':<44} -> real-time factor {2000 / statistics.median(phys):.0f}: --speed above this lags")
     summary("host: ready line -> next command (speed 5)", [v for _ in range(3) for v in host_overhead()])
     summary("the same with --live (PNG every second)", [v for _ in range(3) for v in host_overhead(live=True)])
+    summary("the same with --controller mpc", [v for _ in range(3) for v in host_overhead(controller="mpc")])
     poses = pose_times()
     summary("pose, 255 blocks, last pose known", poses["near"])
     summary("pose, 255 blocks, no last pose (max_blocks)", poses["cap"])
