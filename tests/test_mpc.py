@@ -104,6 +104,8 @@ def test_a_two_command_horizon_still_heads_for_the_target_and_follows_a_path() -
         ("direction_step_deg", 0.0),
         ("reach_radius_m", 0.0),
         ("estimate_wind", 1),
+        ("estimate_gains", "yes"),
+        ("gain_prior_sd", 0.0),
         ("horizon", 3),
         ("horizon_candidates", 0),
     ],
@@ -119,3 +121,18 @@ def test_mpc_refuses_an_unknown_setting_by_name() -> None:
         Controller.mpc(kp_deg_per_cm=3.0)
     assert info.value.name == "kp_deg_per_cm"
     assert isinstance(Controller.mpc(), ModelPredictiveController)
+
+
+def test_gain_estimate_converges_to_the_plants_limb_gains() -> None:
+    # A plant whose only imperfection is its per-limb gains (sd 15 %), no wind, no camera noise:
+    # after a path with every heading change of a rectangle and a diagonal, each estimated gain
+    # error is within 0.03 of the drawn one.
+    imperfections = Imperfections(0.15, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0)
+    plant = SimulatedPlant(imperfections=imperfections, seed=0)
+    ctl = Controller.mpc(estimate_wind=False, estimate_gains=True)
+    path = WaypointPath([(0.08, 0.0), (0.08, 0.05), (0.0, 0.05), (0.0, 0.0), (0.08, 0.05)])
+    r = follow_path(plant, path, ctl, max_commands=60)
+    assert r.completed
+    true = [g - 1.0 for g in plant.drawn.gains]
+    assert max(abs(a - b) for a, b in zip(ctl.gain_errors, true)) < 0.03
+    assert max(abs(g) for g in true) > 0.1  # the test would be empty with small gain errors

@@ -177,7 +177,7 @@ class Controller:
         """The model-predictive, time-aware follower (:class:`ModelPredictiveController`);
         ``settings`` are its fields (``time_weight``, ``direction_step_deg``, ``step_scales``,
         ``short_step_within_m``, ``reach_radius_m``, ``samples_per_command``, ``horizon``,
-        ``horizon_candidates``, ``estimate_wind``,
+        ``horizon_candidates``, ``estimate_wind``, ``estimate_gains``, ``gain_prior_sd``,
         ``forgetting``, ``force_step_n``, ``residual_sd_m``, ``max_force_n``,
         ``robot``, ``frequency``, ``options``)."""
         allowed = tuple(
@@ -266,6 +266,12 @@ def _wind_for_force(force_n: np.ndarray) -> Optional[Wind]:
     return Wind(speed=math.sqrt(magnitude / _HALF_RHO_CD_A), direction_deg=math.degrees(math.atan2(force_n[1], force_n[0])))
 
 
+#: Bound on each estimated gain error [-], and the step of its finite difference [-] (a limb
+#: at zero amplitude gives a zero column, which the estimate tolerates).
+_MAX_GAIN_ERROR = 0.5
+_GAIN_STEP = 0.02
+
+
 def _signed_deg(angle_deg: float) -> float:
     """``angle_deg`` [deg] wrapped into [-180, 180)."""
     return (angle_deg + 180.0) % 360.0 - 180.0
@@ -311,6 +317,15 @@ class ModelPredictiveController(Controller):
     0.002 m: camera noise plus what the nominal model gets wrong); ``|F|`` is bounded by ``max_force_n`` [N] (default 1). The force enters
     the prediction as the uniform :class:`Wind` whose drag on the robot at rest equals it.
 
+    Gain estimate (``estimate_gains``, default False): each limb's amplitude gain error ``g``
+    [-], shape (3,) (the servos run ``(1 + g) a`` for a commanded ``a``), joins the same
+    least-squares estimate, with prior sd ``gain_prior_sd`` [-] (default 0.1), each bounded to
+    +-0.5; three more runs of the chosen command, each with one gain error raised by 0.02, give
+    its columns of ``J`` [m]. Every prediction then runs the corrected amplitudes; the command
+    sent is the uncorrected one. On a plant whose only imperfection is its gains it converges to
+    them; on the full simulated plant it also absorbs the other imperfections, and it did not
+    improve the reproduction consistently (docs/control.md), so it is off by default.
+
     ``frequency`` [Hz] (default 1) is the gait frequency; each prediction lasts the loop's
     command period. ``options``: the prediction's solver settings (default rtol 1e-6: in wind a
     looser tolerance takes more steps, not fewer, through the feet's stick-slip, and a 72-gait
@@ -332,6 +347,8 @@ class ModelPredictiveController(Controller):
     horizon: int = 1
     horizon_candidates: int = 4
     estimate_wind: bool = True
+    estimate_gains: bool = False
+    gain_prior_sd: float = 0.1
     forgetting: float = 0.95
     force_step_n: float = 0.02
     residual_sd_m: float = 0.002
@@ -341,7 +358,8 @@ class ModelPredictiveController(Controller):
     options: SolverOptions = field(default_factory=lambda: SolverOptions(rtol=1e-6))
     decision_times_s: list[float] = field(default_factory=list, init=False, repr=False)
     _force: np.ndarray = field(default_factory=lambda: np.zeros(2), init=False, repr=False)
-    _cov: np.ndarray = field(default_factory=lambda: 0.25 * np.eye(2), init=False, repr=False)
+    _gains: np.ndarray = field(default_factory=lambda: np.zeros(3), init=False, repr=False)
+    _cov: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), init=False, repr=False)
     _velocity: np.ndarray = field(default_factory=lambda: np.zeros(3), init=False, repr=False)
     _pending: Optional[tuple[np.ndarray, np.ndarray]] = field(default=None, init=False, repr=False)
     _candidate_cache: Optional[tuple[tuple[float, tuple[float, ...], float], dict[bool, Any]]] = field(default=None, init=False, repr=False)
@@ -361,6 +379,9 @@ class ModelPredictiveController(Controller):
         self.horizon_candidates = check.integer("horizon_candidates", self.horizon_candidates, minimum=1, maximum=100)
         if not isinstance(self.estimate_wind, (bool, np.bool_)):
             raise InvalidParameterError.of("estimate_wind", self.estimate_wind, "True or False")
+        if not isinstance(self.estimate_gains, (bool, np.bool_)):
+            raise InvalidParameterError.of("estimate_gains", self.estimate_gains, "True or False")
+        self.gain_prior_sd = check.in_range("gain_prior_sd", self.gain_prior_sd, 1e-6, _MAX_GAIN_ERROR, "-")
         self.forgetting = check.in_range("forgetting", self.forgetting, 1e-3, 1.0, "-")
         self.force_step_n = check.positive("force_step_n", self.force_step_n, "N")
         self.max_force_n = check.positive("max_force_n", self.max_force_n, "N")
@@ -368,35 +389,58 @@ class ModelPredictiveController(Controller):
         check.instance("robot", self.robot, Robot, "a tripedal.Robot")
         self.frequency = check.positive("frequency", self.frequency, "Hz")
         check.instance("options", self.options, SolverOptions, "a tripedal.SolverOptions")
+        self._cov = self._prior_cov()
 
     @property
     def wind_force_n(self) -> tuple[float, float]:
         """The current estimate of the constant wind force [N], world frame, shape (2,)."""
         return float(self._force[0]), float(self._force[1])
 
+    @property
+    def gain_errors(self) -> tuple[float, float, float]:
+        """The current estimate of each limb's amplitude gain error ``g`` [-], shape (3,): the
+        servos run ``(1 + g) a`` for a commanded ``a`` (zeros unless ``estimate_gains``)."""
+        return float(self._gains[0]), float(self._gains[1]), float(self._gains[2])
+
     def reset(self) -> None:
-        """Forgets the wind estimate, the carried velocities and the decision times."""
+        """Forgets the estimates, the carried velocities and the decision times."""
         super().reset()
         self._force = np.zeros(2)
-        self._cov = 0.25 * np.eye(2)
+        self._gains = np.zeros(3)
+        self._cov = self._prior_cov()
         self._velocity = np.zeros(3)
         self._pending = None
         self._candidate_cache = None
         self.decision_times_s = []
 
+    def _prior_cov(self) -> np.ndarray:
+        """P0: (0.5 N)^2 per force component, ``gain_prior_sd``^2 per gain error."""
+        return np.diag([0.5**2] * (2 if self.estimate_wind else 0) + [self.gain_prior_sd**2] * (3 if self.estimate_gains else 0))
+
     def _update_estimate(self, measured: np.ndarray) -> None:
-        # Recursive least squares with forgetting: the residual is J (F_true - F_estimate).
+        # Recursive least squares with forgetting over the estimated parameters (the force, then
+        # the gain errors): the residual is J (theta_true - theta_estimate).
         if self._pending is None:
             return
         predicted, jac = self._pending
         lam = self.forgetting
         noise = self.residual_sd_m**2 * np.eye(2)
-        gain = self._cov @ jac.T @ np.linalg.inv(lam * noise + jac @ self._cov @ jac.T)
-        self._force = self._force + gain @ (measured - predicted)
-        self._cov = (self._cov - gain @ jac @ self._cov) / lam
-        norm = float(np.hypot(*self._force))
-        if norm > self.max_force_n:
-            self._force *= self.max_force_n / norm
+        k = self._cov @ jac.T @ np.linalg.inv(lam * noise + jac @ self._cov @ jac.T)
+        step = k @ (measured - predicted)
+        self._cov = (self._cov - k @ jac @ self._cov) / lam
+        if self.estimate_wind:
+            self._force = self._force + step[0:2]
+            norm = float(np.hypot(*self._force))
+            if norm > self.max_force_n:
+                self._force *= self.max_force_n / norm
+        if self.estimate_gains:
+            self._gains = np.clip(self._gains + step[-3:], -_MAX_GAIN_ERROR, _MAX_GAIN_ERROR)
+
+    def _gait(self, amplitudes_deg: tuple[float, float, float], gains: Optional[np.ndarray] = None) -> Gait:
+        """The gait the servos are predicted to run for commanded ``amplitudes_deg`` [deg] with
+        gain errors ``gains`` [-], shape (3,) (default the current estimate)."""
+        g = self._gains if gains is None else gains
+        return Gait((amplitudes_deg[0] * (1.0 + g[0]), amplitudes_deg[1] * (1.0 + g[1]), amplitudes_deg[2] * (1.0 + g[2])), frequency=self.frequency)
 
     def step(self, pose: CameraSample, line_start: Sequence[float], target: Sequence[float], segment: int, period: float) -> ControlStep:
         """One decision from the measured ``pose`` towards ``target`` [m], shape (2,), on the
@@ -409,8 +453,7 @@ class ModelPredictiveController(Controller):
         check.integer("segment", segment, minimum=0)
         period = check.positive("period", period, "s")
         here = np.array([pose.x, pose.y])
-        if self.estimate_wind:
-            self._update_estimate(here)
+        self._update_estimate(here)
         theta_d = wrap_deg(math.degrees(math.atan2(ty - pose.y, tx - pose.x)) - math.degrees(pose.xi))
         e = _line_error((pose.x, pose.y), start, (tx, ty))
         thetas, amplitudes, gaits = self._candidates(math.hypot(tx - pose.x, ty - pose.y) < self.short_step_within_m)
@@ -428,17 +471,18 @@ class ModelPredictiveController(Controller):
             raise PlantError(f"no prediction of the next command succeeded ({runs[best].message})")
         end = runs[best].state[-1]
         self._velocity = np.array([end[2], end[3], end[5]])
-        if self.estimate_wind:
-            self._pending = (end[0:2].copy(), self._jacobian(gaits[best], period, state0, end[0:2]))
+        if self.estimate_wind or self.estimate_gains:
+            self._pending = (end[0:2].copy(), self._jacobian(amplitudes[best], period, state0, end[0:2]))
         correction = _signed_deg(thetas[best] - theta_d)
         self.decision_times_s.append(time.perf_counter() - started)
         return ControlStep(theta_d, e, 0.0, correction, thetas[best], amplitudes[best])
 
     def _candidates(self, near: bool) -> tuple[list[float], list[tuple[float, float, float]], list[Gait]]:
-        """The candidates' directions [deg], amplitudes [deg] and gaits: the full steps, or
-        (``near`` the target) each full step followed by its scaled ones. Built from the gait
-        selection at the first decision after :meth:`reset` (or after a setting they depend on
-        changed) and reused: the grid is the same at every decision."""
+        """The candidates' directions [deg], commanded amplitudes [deg] and the gaits to predict:
+        the full steps, or (``near`` the target) each full step followed by its scaled ones. The
+        commanded ones are built from the gait selection at the first decision after
+        :meth:`reset` (or after a setting they depend on changed) and reused: the grid is the same
+        at every decision. With ``estimate_gains`` the predicted gaits carry the current gain errors."""
         key = (self.direction_step_deg, self.step_scales, self.frequency)
         if self._candidate_cache is None or self._candidate_cache[0] != key:
             lists: dict[bool, tuple[list[float], list[tuple[float, float, float]], list[Gait]]] = {False: ([], [], []), True: ([], [], [])}
@@ -451,7 +495,10 @@ class ModelPredictiveController(Controller):
                         lists[with_short][1].append(scaled)
                         lists[with_short][2].append(Gait(scaled, frequency=self.frequency))
             self._candidate_cache = (key, lists)
-        return self._candidate_cache[1][near]
+        thetas, amplitudes, gaits = self._candidate_cache[1][near]
+        if self.estimate_gains:
+            return thetas, amplitudes, [self._gait(a) for a in amplitudes]
+        return thetas, amplitudes, gaits
 
     def _terms(self, runs: list[Any], start: tuple[float, float], target: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
         """The cost's terms of each predicted command, shape (len(runs),): mean |e| [m] and the
@@ -502,13 +549,25 @@ class ModelPredictiveController(Controller):
         out[extend] = track[extend] + second_costs.min(axis=1)
         return out
 
-    def _jacobian(self, gait: Gait, period: float, state0: np.ndarray, end: np.ndarray) -> np.ndarray:
-        """d(end position)/d(force) [m/N], shape (2, 2), by forward differences of the force."""
-        forces = [self._force + self.force_step_n * np.array(d) for d in ((1.0, 0.0), (0.0, 1.0))]
-        runs = simulate_batch(
-            self.robot, gait, period, t_eval=[period], state0=state0, wind=[_wind_for_force(f) for f in forces], options=self.options
-        )
-        columns = [(r.state[-1, 0:2] - end) / self.force_step_n if r.success else np.zeros(2) for r in runs]
+    def _jacobian(self, amplitudes_deg: tuple[float, float, float], period: float, state0: np.ndarray, end: np.ndarray) -> np.ndarray:
+        """d(end position)/d(parameters), shape (2, 2 + 3) or fewer: [m/N] for the force and
+        [m] for the gain errors, by forward differences, for commanded ``amplitudes_deg``."""
+        gait, wind = self._gait(amplitudes_deg), _wind_for_force(self._force)
+        gaits: list[Gait] = []
+        winds: list[Optional[Wind]] = []
+        steps: list[float] = []
+        if self.estimate_wind:
+            for d in ((1.0, 0.0), (0.0, 1.0)):
+                gaits.append(gait)
+                winds.append(_wind_for_force(self._force + self.force_step_n * np.array(d)))
+                steps.append(self.force_step_n)
+        if self.estimate_gains:
+            for limb in range(3):
+                gaits.append(self._gait(amplitudes_deg, self._gains + _GAIN_STEP * np.eye(3)[limb]))
+                winds.append(wind)
+                steps.append(_GAIN_STEP)
+        runs = simulate_batch(self.robot, gaits, period, t_eval=[period], state0=state0, wind=winds, options=self.options)
+        columns = [(r.state[-1, 0:2] - end) / h if r.success else np.zeros(2) for r, h in zip(runs, steps)]
         return np.column_stack(columns)
 
 
