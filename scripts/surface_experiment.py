@@ -3,9 +3,10 @@ open-loop boundary sweep.
 
 Writes ``docs/surface_experiment.json`` and ``docs/surface_experiment.png`` (Table III-style:
 Delta and T_c of the basic update, PI with M_avg, PI with the adaptive map, each of the PIs with
-the stall escape, 10 seeds on 4 tables) and ``docs/surface_sweep.png`` (how far each commanded
+the stall escape, 10 seeds on 4 tables; with ``--with-mpc`` also the model-predictive follower on
+its nominal robot and on the table) and ``docs/surface_sweep.png`` (how far each commanded
 direction gets towards a boundary across it). Run from the repository root:
-``python scripts/surface_experiment.py`` (about a minute on 2 cores).
+``python scripts/surface_experiment.py [--with-mpc]`` (25 s on 2 cores; about 6 min with the MPCs).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tripedal.mixed_table import MixedTableSettings, boundary_sweep, mixed_table
+from tripedal.mixed_table import DEFAULT_MIXED_CONTROLLERS, MixedTableSettings, boundary_sweep, mixed_table
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 
@@ -26,8 +27,14 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=10, help="plant seeds (default 10)")
     parser.add_argument("--workers", type=int, default=2, help="threads (default 2)")
     parser.add_argument("--out", type=Path, default=DOCS, help="directory for the JSON and the figures (default docs/)")
+    parser.add_argument(
+        "--with-mpc",
+        action="store_true",
+        help="also the model-predictive follower: nominal, on the table, on the table 2 commands ahead (about 6 min)",
+    )
     a = parser.parse_args()
-    result = mixed_table(MixedTableSettings(seeds=a.seeds, workers=a.workers))
+    controllers = DEFAULT_MIXED_CONTROLLERS + (("mpc", "mpc_table", "mpc_table_h2") if a.with_mpc else ())
+    result = mixed_table(MixedTableSettings(seeds=a.seeds, workers=a.workers, controllers=controllers))
     print(result.table())
     print(f"{len(result.runs)} runs in {result.elapsed_s:.1f} s")
     result.write_json(a.out / "surface_experiment.json")

@@ -106,3 +106,23 @@ def test_mixed_table_experiment_on_a_small_setting(tmp_path):
         MixedTableSettings(tables=("carpet",))
     with pytest.raises(InvalidParameterError, match="controllers"):
         MixedTableSettings(controllers=())
+
+
+def test_the_mpc_predicts_on_the_table_it_is_given():
+    from tripedal.control import ModelPredictiveController
+
+    pose = CameraSample(0.0, 0.0, 0.0, 0.0)
+    plain = Controller.mpc(estimate_wind=False)
+    same = Controller.mpc(estimate_wind=False, surface=Surface.uniform(Robot().mu))
+    for c in (plain, same):
+        c.reset()
+    # A uniform table of the robot's own mu is the robot without a table, decision for decision.
+    assert plain.step(pose, (0.0, 0.0), (0.1, 0.03), 0, 1.0) == same.step(pose, (0.0, 0.0), (0.1, 0.03), 0, 1.0)
+    slippery = Controller.mpc(estimate_wind=False, surface=Surface.uniform(0.05))
+    slippery.reset()
+    slippery.step(pose, (0.0, 0.0), (0.1, 0.03), 0, 1.0)
+    assert not np.allclose(slippery._velocity, plain._velocity), "the predictions ran on the table"
+    with pytest.raises(InvalidParameterError, match="mu"):
+        Controller.mpc(robot=Robot(mu=0.5), surface=Surface.uniform(0.5))
+    with pytest.raises(InvalidParameterError, match="surface"):
+        ModelPredictiveController(surface="sandpaper")  # type: ignore[arg-type]

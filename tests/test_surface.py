@@ -274,3 +274,8 @@ def test_cli_follow_selects_through_the_estimated_friction(capsys):
     assert "stall escape" in capsys.readouterr().out
     assert cli.main([*argv[:-1], "--escape-stalls", "--controller", "mpc"]) == 2
     assert "--escape-stalls" in capsys.readouterr().err
+    knows = ["follow", "--path", "rectangle:0.03,0.02", "--perfect", "--max-commands", "2", "--controller", "mpc", "--mpc-knows-surface"]
+    assert cli.main([*knows, "--surface", "boundary:0.01,0,0,0.33,0.88,0.005"]) == 1  # 2 commands do not complete it
+    assert "predicting on the surface" in capsys.readouterr().out
+    assert cli.main(knows) == 2
+    assert "--mpc-knows-surface" in capsys.readouterr().err

@@ -680,8 +680,11 @@ def cmd_follow(a: argparse.Namespace) -> int:
     )
     controller: Controller
     _check_pi_only(a)
+    if a.mpc_knows_surface and (a.controller != "mpc" or a.surface is None):
+        raise InvalidParameterError.of("--mpc-knows-surface", True, "only with --controller mpc and a --surface")
     if a.controller == "mpc":
-        controller = Controller.mpc(time_weight=a.time_weight, robot=robot_from_args(a))
+        known = a.surface if a.mpc_knows_surface else None
+        controller = Controller.mpc(time_weight=a.time_weight, robot=robot_from_args(a), surface=known)
     elif a.controller == "basic":
         controller = Controller.basic()
     else:
@@ -692,6 +695,7 @@ def cmd_follow(a: argparse.Namespace) -> int:
         + (f", on a {a.surface.kind} surface" if a.surface is not None else "")
         + (", adaptive friction" if a.adaptive_friction else "")
         + (", stall escape" if a.escape_stalls else "")
+        + (", predicting on the surface" if a.mpc_knows_surface else "")
     )
     result = follow_path(plant, path, controller, max_commands=a.max_commands, reach_radius=a.reach_radius)
     print(f"status {result.status}: {result.message}; {result.n_commands} commands")
@@ -885,6 +889,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--time-weight", type=non_negative_float, default=2.0, help="mpc: weight of the distance to go against cross-track error [-] (default 2)"
     )
+    p.add_argument("--mpc-knows-surface", action="store_true", help="mpc: predict on the --surface instead of the nominal robot's mu everywhere")
     p.add_argument("--kp", type=non_negative_float, default=15.0, help="proportional gain [deg/cm] (default 15)")
     p.add_argument("--ki", type=non_negative_float, default=1.0, help="integral gain [deg/(cm s)] (default 1)")
     add_pi_options(p)

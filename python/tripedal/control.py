@@ -52,6 +52,7 @@ from .model import Gait, Robot, SolverOptions, Wind, simulate_batch
 from .paths import WaypointPath
 from .plant import CameraSample, Plant
 from .selection import AdaptiveFrictionSelector, Selector, map_selector
+from .surface import Surface, check_robot_on
 
 __all__ = [
     "CommandRecord",
@@ -230,7 +231,7 @@ class Controller:
         """The model-predictive, time-aware follower (:class:`ModelPredictiveController`);
         ``settings`` are its fields (``time_weight``, ``direction_step_deg``, ``step_scales``,
         ``short_step_within_m``, ``reach_radius_m``, ``samples_per_command``, ``horizon``,
-        ``horizon_candidates``, ``estimate_wind``, ``estimate_gains``, ``gain_prior_sd``,
+        ``horizon_candidates``, ``estimate_wind``, ``surface``, ``estimate_gains``, ``gain_prior_sd``,
         ``forgetting``, ``force_step_n``, ``residual_sd_m``, ``max_force_n``,
         ``robot``, ``frequency``, ``options``)."""
         allowed = tuple(
@@ -422,6 +423,11 @@ class ModelPredictiveController(Controller):
     them; on the full simulated plant it also absorbs the other imperfections, and it did not
     improve the reproduction consistently (docs/control.md), so it is off by default.
 
+    ``surface``: the table the predictions run on (a :class:`~tripedal.Surface` known to the
+    controller, e.g. painted from a photograph of the table; None, the default: the nominal
+    ``robot``'s own mu everywhere). Across a boundary between two materials most gaits stall
+    (docs/surface.md); predicting on the table lets the controller pick one that crosses.
+
     ``frequency`` [Hz] (default 1) is the gait frequency; each prediction lasts the loop's
     command period. ``options``: the prediction's solver settings (default rtol 1e-6: in wind a
     looser tolerance takes more steps, not fewer, through the feet's stick-slip, and a 72-gait
@@ -450,6 +456,7 @@ class ModelPredictiveController(Controller):
     residual_sd_m: float = 0.002
     max_force_n: float = 1.0
     robot: Robot = field(default_factory=Robot)
+    surface: Optional[Surface] = None
     frequency: float = 1.0
     options: SolverOptions = field(default_factory=lambda: SolverOptions(rtol=1e-6))
     decision_times_s: list[float] = field(default_factory=list, init=False, repr=False)
@@ -486,6 +493,8 @@ class ModelPredictiveController(Controller):
         self.max_force_n = check.positive("max_force_n", self.max_force_n, "N")
         self.residual_sd_m = check.positive("residual_sd_m", self.residual_sd_m, "m")
         check.instance("robot", self.robot, Robot, "a tripedal.Robot")
+        if self.surface is not None:
+            check_robot_on(self.robot, self.surface)
         self.frequency = check.positive("frequency", self.frequency, "Hz")
         check.instance("options", self.options, SolverOptions, "a tripedal.SolverOptions")
         self._cov = self._prior_cov()
@@ -560,7 +569,7 @@ class ModelPredictiveController(Controller):
         t_eval = np.arange(1, n + 1) * (period / n)
         state0 = np.array([pose.x, pose.y, self._velocity[0], self._velocity[1], pose.xi, self._velocity[2]])
         wind = _wind_for_force(self._force) if self.estimate_wind else None
-        runs = simulate_batch(self.robot, gaits, period, t_eval=t_eval, state0=state0, wind=wind, options=self.options)
+        runs = simulate_batch(self.robot, gaits, period, t_eval=t_eval, state0=state0, wind=wind, options=self.options, surface=self.surface)
         track, remaining = self._terms(runs, start, (tx, ty))
         costs = self._cost(track, remaining)
         if self.horizon == 2:
@@ -643,7 +652,9 @@ class ModelPredictiveController(Controller):
             return out
         full = self._candidates(False)[2]
         state0 = np.vstack([np.repeat(runs[i].state[-1:], len(full), axis=0) for i in extend])
-        second = simulate_batch(self.robot, full * len(extend), period, t_eval=t_eval, state0=state0, wind=wind, options=self.options)
+        second = simulate_batch(
+            self.robot, full * len(extend), period, t_eval=t_eval, state0=state0, wind=wind, options=self.options, surface=self.surface
+        )
         second_costs = self._cost(*self._terms(second, start, target)).reshape(len(extend), len(full))
         out[extend] = track[extend] + second_costs.min(axis=1)
         return out
@@ -665,7 +676,7 @@ class ModelPredictiveController(Controller):
                 gaits.append(self._gait(amplitudes_deg, self._gains + _GAIN_STEP * np.eye(3)[limb]))
                 winds.append(wind)
                 steps.append(_GAIN_STEP)
-        runs = simulate_batch(self.robot, gaits, period, t_eval=[period], state0=state0, wind=winds, options=self.options)
+        runs = simulate_batch(self.robot, gaits, period, t_eval=[period], state0=state0, wind=winds, options=self.options, surface=self.surface)
         columns = [(r.state[-1, 0:2] - end) / h if r.success else np.zeros(2) for r, h in zip(runs, steps)]
         return np.column_stack(columns)
 

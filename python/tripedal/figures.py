@@ -296,7 +296,7 @@ def plot_mixed_table(result: MixedTable, fig: Optional[Figure] = None, *, path: 
         for colour, k in zip(("C0", "C3"), shown):
             for j, r in enumerate(result.select(t, k)):
                 xy = CM * r.samples[::60, 1:3]
-                ax.plot(xy[:, 0], xy[:, 1], color=colour, lw=0.8, alpha=0.6, label=MIXED_CONTROLLERS[k][0] if j == 0 else None, zorder=2)
+                ax.plot(xy[:, 0], xy[:, 1], color=colour, lw=0.8, alpha=0.6, label=MIXED_CONTROLLERS[k] if j == 0 else None, zorder=2)
         ax.plot(nominal[:, 0], nominal[:, 1], "k--", lw=1.2, label="nominal path", zorder=3)
         ax.set_title(f"({'ab'[col]}) {MIXED_TABLES[t]}: poses about once per second", fontsize="medium")
         ax.set_xlabel("x [cm]")
@@ -312,10 +312,17 @@ def plot_mixed_table(result: MixedTable, fig: Optional[Figure] = None, *, path: 
     for j, k in enumerate(s.controllers):
         cells = [result.summary(t, k) for t in s.tables]
         x = np.arange(len(s.tables)) + (j - (len(s.controllers) - 1) / 2) * width
-        ax.bar(x, [c["delta_m"] for c in cells], width, yerr=[c["delta_m_sd"] for c in cells], capsize=2, label=MIXED_CONTROLLERS[k][0])
+        ax.bar(x, [c["delta_m"] for c in cells], width, yerr=[c["delta_m_sd"] for c in cells], capsize=2, label=MIXED_CONTROLLERS[k])
         for xi, c in zip(x, cells):
             ax.annotate(
-                f"{c['completed_runs']}/{c['runs']}", (xi, c["delta_m"]), textcoords="offset points", xytext=(0, 2), ha="center", fontsize="x-small"
+                f"{c['completed_runs']}/{c['runs']}",
+                (xi, c["delta_m"]),
+                textcoords="offset points",
+                xytext=(0, 2),
+                ha="center",
+                va="bottom",
+                fontsize="x-small",
+                rotation=90 if len(s.controllers) > 5 else 0,
             )
     tidy(ax)
     ax.set_xticks(np.arange(len(s.tables)), [MIXED_TABLES[t] for t in s.tables])

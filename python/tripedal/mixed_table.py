@@ -33,6 +33,7 @@ from .selection import select_amplitudes
 from .surface import Surface
 
 __all__ = [
+    "DEFAULT_MIXED_CONTROLLERS",
     "MIXED_CONTROLLERS",
     "MIXED_TABLES",
     "SWEEP_DIRECTIONS_DEG",
@@ -50,14 +51,21 @@ MIXED_TABLES = {
     "boundary_x": "boundary x = w/2",
     "boundary_y": "boundary y = h/2",
 }
-#: Controllers: name -> (title, keyword arguments of Controller.pi, or None for the basic update).
-MIXED_CONTROLLERS: dict[str, tuple[str, Optional[dict[str, Any]]]] = {
-    "basic": ("No PI", None),
-    "pi": ("PI, M_avg", {}),
-    "pi_adaptive": ("PI, adaptive", {"adaptive_friction": True}),
-    "pi_escape": ("PI, M_avg + escape", {"escape_stalls": True}),
-    "pi_adaptive_escape": ("PI, adaptive + escape", {"adaptive_friction": True, "escape_stalls": True}),
+#: Controllers: name -> title. ``mpc`` predicts on its nominal robot (mu 0.85 everywhere),
+#: ``mpc_table`` on the table itself (the controller knows the surface), ``mpc_table_h2`` the
+#: same two commands ahead.
+MIXED_CONTROLLERS = {
+    "basic": "No PI",
+    "pi": "PI, M_avg",
+    "pi_adaptive": "PI, adaptive",
+    "pi_escape": "PI, M_avg + escape",
+    "pi_adaptive_escape": "PI, adaptive + escape",
+    "mpc": "MPC",
+    "mpc_table": "MPC on the table",
+    "mpc_table_h2": "MPC on the table, 2 cmds",
 }
+#: The controllers :class:`MixedTableSettings` runs by default (the MPCs cost about 20 times a PI run).
+DEFAULT_MIXED_CONTROLLERS = ("basic", "pi", "pi_adaptive", "pi_escape", "pi_adaptive_escape")
 
 
 @dataclass(frozen=True)
@@ -67,7 +75,8 @@ class MixedTableSettings:
     the two materials [0.33, 0.88]; ``width_m`` [m] the boundary's tanh width [0.005];
     ``rectangle_m`` (width, height) [m] [(0.08, 0.05)]; ``max_commands`` per run [120];
     ``reach_radius_m`` [m] [0.015]; ``tables`` and ``controllers``: names from
-    :data:`MIXED_TABLES` and :data:`MIXED_CONTROLLERS` [all]; ``imperfections`` [defaults]."""
+    :data:`MIXED_TABLES` [all] and :data:`MIXED_CONTROLLERS` [:data:`DEFAULT_MIXED_CONTROLLERS`];
+    ``imperfections`` [defaults]."""
 
     seeds: int = 10
     first_seed: int = 0
@@ -79,7 +88,7 @@ class MixedTableSettings:
     max_commands: int = 120
     reach_radius_m: float = 0.015
     tables: tuple[str, ...] = tuple(MIXED_TABLES)
-    controllers: tuple[str, ...] = tuple(MIXED_CONTROLLERS)
+    controllers: tuple[str, ...] = DEFAULT_MIXED_CONTROLLERS
     imperfections: Imperfections = field(default_factory=Imperfections)
 
     def __post_init__(self) -> None:
@@ -113,10 +122,18 @@ class MixedTableSettings:
         raise InvalidParameterError.of("table", table, "one of " + ", ".join(MIXED_TABLES))
 
 
+def _controller(name: str, surface: Surface) -> Controller:
+    if name == "basic":
+        return Controller.basic()
+    if name.startswith("mpc"):
+        return Controller.mpc(surface=None if name == "mpc" else surface, horizon=2 if name.endswith("h2") else 1)
+    return Controller.pi(adaptive_friction="adaptive" in name, escape_stalls="escape" in name)
+
+
 def _run_one(settings: MixedTableSettings, table: str, controller: str, seed: int) -> RunSummary:
-    plant = SimulatedPlant(Robot(), None, settings.imperfections, seed, surface=settings.surface(table))
-    pi_settings = MIXED_CONTROLLERS[controller][1]
-    ctl = Controller.basic() if pi_settings is None else Controller.pi(**pi_settings)
+    surface = settings.surface(table)
+    plant = SimulatedPlant(Robot(), None, settings.imperfections, seed, surface=surface)
+    ctl = _controller(controller, surface)
     result = follow_path(plant, rectangle(*settings.rectangle_m), ctl, max_commands=settings.max_commands, reach_radius=settings.reach_radius_m)
     return RunSummary.of(table, controller, seed, result)
 
@@ -158,7 +175,7 @@ class MixedTable:
                 delta = f"{m['delta_m']:>8.1f} +- {m['delta_m_sd']:<5.1f}"
                 tc = f"{m['completion_s']:>7.1f} +- {m['completion_s_sd']:<4.1f}"
                 done = f"{m['completed_runs']:>4}/{m['runs']:<2}"
-                lines.append(f"{MIXED_TABLES[t]:20}{MIXED_CONTROLLERS[k][0]:24}{delta}{tc}{1000 * m['mean_error_m']:>10.1f}{done}")
+                lines.append(f"{MIXED_TABLES[t]:20}{MIXED_CONTROLLERS[k]:24}{delta}{tc}{1000 * m['mean_error_m']:>10.1f}{done}")
         return "\n".join(lines)
 
     def to_json(self) -> dict[str, Any]:
