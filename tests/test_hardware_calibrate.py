@@ -25,14 +25,6 @@ SPEED = 25.0
 HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=2.0, ready_margin=5.0, pose_timeout=5.0)
 
 
-def direction_deg(physics: SimulatorPhysics, amplitudes: tuple[int, int, int]) -> float:
-    """The direction [deg] one command moves the robot's centre from rest at heading 0."""
-    s = physics.state_at_centre(0.4, 0.2, 0.0)
-    _, states = physics.command(s, amplitudes, 2.0)
-    (x0, y0), (x1, y1) = physics.centre(s), physics.centre(states[-1])
-    return math.degrees(math.atan2(y1 - y0, x1 - x0))
-
-
 def wrap(deg: float) -> float:
     return (deg + 180.0) % 360.0 - 180.0
 
@@ -40,7 +32,7 @@ def wrap(deg: float) -> float:
 def test_calibrated_map_matches_the_true_map_and_steers_better_than_the_default() -> None:
     # a robot the shipped map does not fit: mu 0.45 (the map averages 0.33, 0.59 and 0.87) and
     # the drawn per-limb imperfections (servo gain, offset and lag, friction, centre of mass)
-    physics = SimulatorPhysics(Robot(friction_eps=1e-3, mu=0.45), seed=11)
+    physics = SimulatorPhysics(Robot(mu=0.45), seed=11)
     # 6 commands per alpha (two per limb): the mean of 3 is within about 1.5 deg only most of the
     # time with 0.5 px pixel noise
     settings = CalibrationSettings(commands_per_alpha=6)
@@ -55,7 +47,7 @@ def test_calibrated_map_matches_the_true_map_and_steers_better_than_the_default(
     # calibration used (every limb equally often)
     for i, alpha in enumerate(cal.alphas_deg):
         truth = [
-            wrap(direction_deg(physics, quantise_amplitudes(np.roll([alpha, 30.0, -30.0], limb - 1))) - 120.0 * (limb - 1)) for limb in cal.limbs[i]
+            wrap(physics.direction_deg(quantise_amplitudes(np.roll([alpha, 30.0, -30.0], limb - 1))) - 120.0 * (limb - 1)) for limb in cal.limbs[i]
         ]
         true_mean = math.degrees(math.atan2(np.mean(np.sin(np.radians(truth))), np.mean(np.cos(np.radians(truth)))))
         assert abs(cal.gait_map.theta_avg_deg[i] - true_mean) < 1.5, (alpha, cal.theta_deg[i], truth)
@@ -64,7 +56,7 @@ def test_calibrated_map_matches_the_true_map_and_steers_better_than_the_default(
     assert abs(cal.friction.mu - 0.45) < 0.1, cal.friction
 
     def mean_direction_error(gm: GaitMap) -> float:
-        errors = [abs(wrap(direction_deg(physics, quantise_amplitudes(select_amplitudes(th, gm))) - th)) for th in range(0, 360, 15)]
+        errors = [abs(wrap(physics.direction_deg(quantise_amplitudes(select_amplitudes(th, gm))) - th)) for th in range(0, 360, 15)]
         return float(np.mean(errors))
 
     calibrated, default = mean_direction_error(cal.gait_map), mean_direction_error(default_gait_map())

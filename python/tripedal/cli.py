@@ -861,7 +861,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--missing-rate", type=float, default=0.02, help="chance a marker is missing from a frame (default 0.02)")
     p.add_argument("--extra-rate", type=float, default=0.02, help="chance a frame has 1-2 spurious blocks (default 0.02)")
     p.add_argument("--mu", type=float, default=Robot().mu, help="friction coefficient [-] (default %(default)s)")
-    p.add_argument("--eps", type=float, default=1e-3, help="friction regularisation speed [m/s] (default 1e-3)")
+    p.add_argument("--eps", type=float, default=Robot().friction_eps, help="friction regularisation speed [m/s] (default %(default)s)")
     p.add_argument("--perfect", action="store_true", help="no servo, friction or centre-of-mass imperfections")
     p.add_argument("--surface", type=surface_spec, metavar="SPEC|FILE", help=SURFACE_HELP + " (in the camera frame)")
     p.add_argument(

@@ -158,8 +158,8 @@ class SimulatorPhysics:
 
     Each command runs the servos' actual gait for ``duration``, then ``settle`` [s] (0.1) with
     the limbs still, while the body coasts to rest (about 1.6 mm after the translation gait).
-    ``robot`` defaults to the paper's robot with ``friction_eps`` 1e-3 m/s (about 7 times
-    faster to integrate than 1e-4; steps within a few per cent). ``samples_per_second`` (100):
+    ``robot`` defaults to the paper's robot at the converged default ``friction_eps`` (one
+    2-cycle command simulates in 3 to 4 ms, so any ``--speed`` up to a few hundred keeps real time). ``samples_per_second`` (100):
     resolution of the pose table the camera interpolates. ``surface``: friction by position
     in the camera frame (see :class:`tripedal.plant.SimulatedPlant`).
     """
@@ -177,7 +177,7 @@ class SimulatorPhysics:
         surface: Optional[Surface] = None,
     ) -> None:
         self.plant = SimulatedPlant(
-            robot if robot is not None else Robot(friction_eps=1e-3), imperfections=imperfections, seed=seed, frequency=frequency, surface=surface
+            robot if robot is not None else Robot(), imperfections=imperfections, seed=seed, frequency=frequency, surface=surface
         )
         self.robot = self.plant.robot
         self.settle = settle
@@ -220,6 +220,15 @@ class SimulatorPhysics:
     def state_at_centre(self, x: float, y: float, xi: float) -> np.ndarray:
         dx, dy = self._offset(xi)
         return np.array([x + dx, y + dy, 0.0, 0.0, xi, 0.0])
+
+    def direction_deg(self, amplitudes_deg: tuple[int, int, int], duration: float = 2.0) -> float:
+        """The direction [deg, from +x] one command of ``amplitudes_deg`` [deg], shape (3,), for
+        ``duration`` [s] moves the geometric centre, from rest at heading 0 (then coasting to
+        rest): this robot's true map, as a calibration measures it."""
+        start = self.state_at_centre(0.4, 0.2, 0.0)
+        _, states = self.command(start, amplitudes_deg, duration)
+        (x0, y0), (x1, y1) = self.centre(start), self.centre(states[-1])
+        return math.degrees(math.atan2(y1 - y0, x1 - x0))
 
 
 def _open_pty() -> tuple[int, str]:

@@ -140,7 +140,7 @@ def calibrate(
     robot: Optional[Robot] = None,
 ) -> Calibration:
     """Measures the gait map on ``plant`` (see the module's description) and fits ``mu``
-    against simulated maps of ``robot`` (default the paper's, ``friction_eps`` 1e-3). Stops
+    against simulated maps of ``robot`` (default the paper's). Stops
     cleanly, with what was measured and ``completed`` False, if the robot leaves the field
     (``margin_m``), the camera loses it, a board fails, or on Ctrl-C."""
     cs = settings if settings is not None else CalibrationSettings()
@@ -228,7 +228,7 @@ def calibrate(
     if not completed:
         return Calibration(alphas, theta, step, turn, limbs, None, None, False, message, commands, duration)
     theta_mean = circular_mean_deg(theta, axis=1, ignore_nan=True)
-    base = robot if robot is not None else Robot(friction_eps=1e-3)
+    base = robot if robot is not None else Robot()
     friction: Optional[FrictionEstimate] = None
     cycles = hs.cycles_per_command
     try:

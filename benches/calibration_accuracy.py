@@ -1,0 +1,68 @@
+"""Accuracy of ``tripedal calibrate`` against the virtual robot (prints the README's table).
+
+For the imperfect robot (seed 11, mu 0.45) and the same robot without imperfections, with 3 and 6
+commands per alpha, over real pyserial at speed 25: the worst difference between the calibrated
+map and the robot's true map (each limb's direction from rest, averaged over the limbs the
+calibration used), the fitted mu, and the mean direction error of a 24-direction sweep driven with
+the calibrated map and with the shipped one. Run: ``python benches/calibration_accuracy.py``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from tripedal import Robot, default_gait_map
+from tripedal.gait_map import GaitMap
+from tripedal.hardware import HardwarePlant, HardwareSettings, quantise_amplitudes
+from tripedal.hardware.calibrate import CalibrationSettings, calibrate
+from tripedal.plant import Imperfections
+from tripedal.selection import select_amplitudes
+from tripedal.virtual_robot import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
+
+SPEED = 25.0
+HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=2.0, ready_margin=5.0, pose_timeout=5.0)
+
+
+def wrap(deg: float) -> float:
+    return (deg + 180.0) % 360.0 - 180.0
+
+
+def sweep_error_deg(physics: SimulatorPhysics, gm: GaitMap) -> float:
+    return float(np.mean([abs(wrap(physics.direction_deg(quantise_amplitudes(select_amplitudes(th, gm))) - th)) for th in range(0, 360, 15)]))
+
+
+def one(perfect: bool, commands_per_alpha: int) -> str:
+    physics = SimulatorPhysics(Robot(mu=0.45), Imperfections.none() if perfect else None, seed=11)
+    started = time.perf_counter()
+    with (
+        VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=11, start=(0.45, 0.2, 0.3)), physics) as vr,
+        HardwarePlant(vr.motor_port, vr.camera_port, HOST) as plant,
+    ):
+        cal = calibrate(plant, CalibrationSettings(commands_per_alpha=commands_per_alpha))
+    if not cal.completed or cal.gait_map is None or cal.friction is None:
+        return f"calibration did not complete: {cal.message}"
+    worst = 0.0
+    for i, alpha in enumerate(cal.alphas_deg):
+        truth = [
+            wrap(physics.direction_deg(quantise_amplitudes(np.roll([alpha, 30.0, -30.0], limb - 1))) - 120.0 * (limb - 1)) for limb in cal.limbs[i]
+        ]
+        true_mean = math.degrees(math.atan2(np.mean(np.sin(np.radians(truth))), np.mean(np.cos(np.radians(truth)))))
+        worst = max(worst, abs(wrap(float(cal.gait_map.theta_avg_deg[i]) - true_mean)))
+    return (
+        f"calibrated - true map, worst alpha {worst:.2f} deg; fitted mu {cal.friction.mu:.2f}; sweep error "
+        f"{sweep_error_deg(physics, cal.gait_map):.1f} deg calibrated, {sweep_error_deg(physics, default_gait_map()):.1f} deg shipped map "
+        f"({cal.commands} commands, {time.perf_counter() - started:.0f} s at speed {SPEED:g})"
+    )
+
+
+def main() -> None:
+    for perfect in (False, True):
+        for n in (3, 6):
+            print(f"{'perfect' if perfect else 'imperfect (seed 11)':20} {n} per alpha: {one(perfect, n)}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
