@@ -16,7 +16,9 @@ __all__ = ["plot_run"]
 def plot_run(log_path: Union[str, Path], out: Union[str, Path]) -> Path:
     """Writes a PNG of a run log: the measured path against the targets (left) and the path
     error over time (right), the distance [cm] of each sample from the nominal path (the
-    polyline from the first sample through every target). Returns the PNG's path."""
+    polyline from the first sample through every target), with its mean and maximum as the loop
+    scores them (a completed run up to the sample that reached the last target). Returns the
+    PNG's path."""
     from ..control import path_distance
     from ..plotting import new_axes, save
 
@@ -44,7 +46,13 @@ def plot_run(log_path: Union[str, Path], out: Union[str, Path]) -> Path:
         ax_err.plot(run.samples[ends, 0], 100 * err[ends], "o-", ms=3, lw=1.2, color="C0", label="after each command")
         for k, t in enumerate(run.reached_t):
             ax_err.axvline(t, color="C3", lw=0.8, ls=":", label="target reached" if k == 0 else None)
-        ax_err.set_title(f"path error: mean {100 * err.mean():.2f} cm, max {100 * err.max():.2f} cm ({len(err)} samples)", fontsize="medium")
+        # as the loop scores a run: a completed run up to the sample that reached the last target
+        done = len(run.reached_t) >= len(run.targets)
+        scored = err[: int(np.searchsorted(run.samples[:, 0], run.reached_t[-1], side="right"))] if done else err
+        until = "to the last target" if done else "no last target"
+        ax_err.set_title(
+            f"path error: mean {100 * scored.mean():.2f} cm, max {100 * scored.max():.2f} cm ({len(scored)} samples, {until})", fontsize="medium"
+        )
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal", adjustable="datalim")
