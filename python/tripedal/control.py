@@ -167,7 +167,7 @@ class Controller:
     _integral: float = field(default=0.0, init=False, repr=False)
     _segment: Optional[int] = field(default=None, init=False, repr=False)
     _friction: Optional[AdaptiveFrictionSelector] = field(default=None, init=False, repr=False)
-    _last_command: Optional[tuple[CameraSample, tuple[float, float, float]]] = field(default=None, init=False, repr=False)
+    _last_command: Optional[tuple[CameraSample, tuple[float, float, float], float]] = field(default=None, init=False, repr=False)
     _progress: deque[tuple[int, float]] = field(default_factory=deque, init=False, repr=False)
     _escaping: int = field(default=0, init=False, repr=False)
     _escape_limb: int = field(default=0, init=False, repr=False)
@@ -285,8 +285,8 @@ class Controller:
 
     def _observe_last_command(self, pose: CameraSample) -> None:
         if self._friction is not None and self._last_command is not None:
-            start, amplitudes = self._last_command
-            self._friction.observe(amplitudes, start, pose)
+            start, amplitudes, period = self._last_command
+            self._friction.observe(amplitudes, start, pose, duration_s=period)
 
     def amplitudes(self, theta_deg: float) -> tuple[float, float, float]:
         """Gait selection for ``theta_deg`` [deg, body frame], checked: three finite amplitudes
@@ -347,7 +347,7 @@ class Controller:
             amplitudes = self.amplitudes(theta_pi)
         else:
             theta_pi, amplitudes = escape
-        self._last_command = (pose, amplitudes)
+        self._last_command = (pose, amplitudes, period)
         return ControlStep(theta_d, e, self._integral, correction, theta_pi, amplitudes)
 
 

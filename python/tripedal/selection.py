@@ -205,13 +205,15 @@ class AdaptiveFrictionSelector:
         self._commands_seen = 0
         self.mu_history = []
 
-    def observe(self, amplitudes_deg: Sequence[float], start: CameraSample, end: CameraSample) -> None:
+    def observe(self, amplitudes_deg: Sequence[float], start: CameraSample, end: CameraSample, duration_s: Optional[float] = None) -> None:
         """Records one executed command ``amplitudes_deg`` [deg], shape (3,), from the camera
-        poses at its ``start`` and ``end``; other gaits than the map's, still commands and the
-        first command from rest are left out."""
+        poses at its ``start`` and ``end``; ``duration_s`` [s] is how long the limbs moved (None:
+        the time between the two poses, which on the hardware also holds the host's and the
+        boards' idle time); other gaits than the map's, still commands and the first command
+        from rest are left out."""
         self._commands_seen += 1
         dx, dy = end.x - start.x, end.y - start.y
-        cycles = (end.t - start.t) * self.gait_map.frequency
+        cycles = (end.t - start.t if duration_s is None else duration_s) * self.gait_map.frequency
         if self._commands_seen == 1 or math.hypot(dx, dy) == 0.0 or not cycles > 0.0:
             return
         theta_body = math.degrees(math.atan2(dy, dx) - start.xi)
