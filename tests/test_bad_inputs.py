@@ -154,9 +154,34 @@ def test_reproduce_settings(field: tuple[str, Any]) -> None:
 
 
 @FAST
-@given(pick(("kp_deg_per_cm", "ki_deg_per_cm", "select", "integral_limit_deg", "max_correction_deg", "integral_at_switch", "unknown")))
+@given(
+    pick(
+        (
+            "kp_deg_per_cm",
+            "ki_deg_per_cm",
+            "select",
+            "integral_limit_deg",
+            "max_correction_deg",
+            "integral_at_switch",
+            "adaptive_friction",
+            "gait_map",
+            "escape_stalls",
+            "stall_window",
+            "stall_progress_m",
+            "unknown",
+        )
+    )
+)
 def test_controller_pi(field: tuple[str, Any]) -> None:
     only_invalid_parameter(lambda: Controller.pi(**dict([field])))
+
+
+@FAST
+@given(pick(("gait_map", "window", "theta_std_deg", "step_std_fraction")))
+def test_adaptive_friction_selector(field: tuple[str, Any]) -> None:
+    from tripedal.selection import AdaptiveFrictionSelector
+
+    only_invalid_parameter(lambda: AdaptiveFrictionSelector(**dict([field])))
 
 
 MPC = (
@@ -174,6 +199,9 @@ MPC = (
     "residual_sd_m",
     "max_force_n",
     "robot",
+    "surface",
+    "estimate_gains",
+    "gain_prior_sd",
     "frequency",
     "options",
     "select",
@@ -260,9 +288,9 @@ def test_distributions_and_uncertainty(dist: tuple[str, Any], field: tuple[str, 
 
 
 @FAST
-@given(pick(("alphas_deg", "thetas_deg", "gait_map", "theta_std_deg", "grid_points")))
+@given(pick(("alphas_deg", "thetas_deg", "gait_map", "theta_std_deg", "grid_points", "step_lengths_m", "step_std_fraction")))
 def test_estimate_mu(field: tuple[str, Any]) -> None:
-    kwargs = {"alphas_deg": [10.0, 20.0], "thetas_deg": [20.0, 40.0], "gait_map": default_gait_map(), **dict([field])}
+    kwargs = {"alphas_deg": [10.0, 20.0], "thetas_deg": [20.0, 40.0], "gait_map": default_gait_map(), "step_lengths_m": [0.02, 0.03], **dict([field])}
     only_invalid_parameter(lambda: estimate_mu(**kwargs))
 
 

@@ -169,6 +169,10 @@ def _map_frame(amplitudes_deg: Sequence[float], theta_body_deg: float, amplitude
     return None
 
 
+#: Longest step per cycle [m] :class:`AdaptiveFrictionSelector` believes (the robot makes 1-3 cm).
+_MAX_STEP_M = 1.0
+
+
 class AdaptiveFrictionSelector:
     """Gait selection through the map of the friction estimated while walking.
 
@@ -194,7 +198,7 @@ class AdaptiveFrictionSelector:
             raise InvalidParameterError.of("gait_map", f"a map of {len(self.gait_map.mus)} mu", "a map built at >= 2 mus")
         self.window = check.integer("window", window, minimum=1, maximum=1000)
         self.theta_std_deg = check.positive("theta_std_deg", theta_std_deg, "deg")
-        self.step_std_fraction = None if step_std_fraction is None else check.positive("step_std_fraction", step_std_fraction, "-")
+        self.step_std_fraction = None if step_std_fraction is None else check.in_range("step_std_fraction", step_std_fraction, 1e-6, 10.0, "-")
         self._observed: deque[tuple[float, float, float]] = deque(maxlen=self.window)
         self._commands_seen = 0
         self.mu_history: list[float] = []
@@ -209,8 +213,8 @@ class AdaptiveFrictionSelector:
         """Records one executed command ``amplitudes_deg`` [deg], shape (3,), from the camera
         poses at its ``start`` and ``end``; ``duration_s`` [s] is how long the limbs moved (None:
         the time between the two poses, which on the hardware also holds the host's and the
-        boards' idle time); other gaits than the map's, still commands and the first command
-        from rest are left out."""
+        boards' idle time); other gaits than the map's, still commands, the first command from
+        rest and steps over 1 m per cycle (a camera's jumped pose) are left out."""
         self._commands_seen += 1
         dx, dy = end.x - start.x, end.y - start.y
         cycles = (end.t - start.t if duration_s is None else duration_s) * self.gait_map.frequency
@@ -219,8 +223,9 @@ class AdaptiveFrictionSelector:
         theta_body = math.degrees(math.atan2(dy, dx) - start.xi)
         pair = _map_frame(amplitudes_deg, theta_body, self.gait_map.amplitude_deg)
         alphas = self.gait_map.alphas_deg
-        if pair is not None and alphas[0] <= pair[0] <= alphas[-1]:
-            self._observed.append((pair[0], pair[1], math.hypot(dx, dy) / cycles))
+        step = math.hypot(dx, dy) / cycles
+        if pair is not None and alphas[0] <= pair[0] <= alphas[-1] and step <= _MAX_STEP_M:
+            self._observed.append((pair[0], pair[1], step))
 
     def estimate(self) -> Optional[float]:
         """mu [-] from the last ``window`` observations, None before there are that many."""

@@ -63,7 +63,7 @@ def estimate_mu(
     [deg]: measurement noise; None estimates it from the residuals (needs n >= 2).
     ``step_lengths_m`` [m per cycle], shape (n,), optional: the observed distance walked per
     cycle, fitted against the map's steady step length (the mean over its cycles after the
-    transient ones) with a standard deviation of ``step_std_fraction`` [-] (> 0, default 0.1)
+    transient ones) with a standard deviation of ``step_std_fraction`` [-] (1e-6 to 10, default 0.1)
     times the model's step. The step length halves from mu 0.33 to 0.87 while a direction
     moves by a few degrees, so on a walking robot the steps carry most of the information.
     """
@@ -83,9 +83,9 @@ def estimate_mu(
     steps: Optional[np.ndarray] = None
     if step_lengths_m is not None:
         steps = check.array_1d("step_lengths_m", step_lengths_m, "m")
-        if steps.shape != a.shape or np.any(steps < 0.0):
-            raise InvalidParameterError.of("step_lengths_m", step_lengths_m, f"{a.size} finite lengths >= 0 [m per cycle], one per alpha")
-    fraction = check.positive("step_std_fraction", step_std_fraction, "-")
+        if steps.shape != a.shape or np.any(steps < 0.0) or np.any(steps > 1.0):
+            raise InvalidParameterError.of("step_lengths_m", step_lengths_m, f"{a.size} lengths in [0, 1] [m per cycle], one per alpha")
+    fraction = check.in_range("step_std_fraction", step_std_fraction, 1e-6, 10.0, "-")
     lo_a, hi_a = gait_map.alphas_deg[0], gait_map.alphas_deg[-1]
     if np.any(a < lo_a) or np.any(a > hi_a):
         raise InvalidParameterError.of("alphas_deg", alphas_deg, f"angles the map covers, [{lo_a}, {hi_a}] deg")
@@ -97,7 +97,7 @@ def estimate_mu(
     sse = np.sum((pred - t[:, None]) ** 2, axis=0)
     k = int(np.argmin(sse))
     noise = float(theta_std_deg) if theta_std_deg is not None else math.sqrt(sse[k] / (a.size - 1))
-    weight = 1.0 / max(noise, 1e-12) ** 2  # [1/deg^2]
+    weight = (1.0 / max(noise, 1e-12)) ** 2  # [1/deg^2]; underflows to 0 rather than overflow for a huge noise
     chi2 = weight * sse
     step_coef: Optional[np.ndarray] = None
     if steps is not None:
