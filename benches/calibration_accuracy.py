@@ -9,17 +9,12 @@ the calibrated map and with the shipped one. Run: ``python benches/calibration_a
 
 from __future__ import annotations
 
-import math
 import time
 
-import numpy as np
-
 from tripedal import Robot, default_gait_map
-from tripedal.gait_map import GaitMap
-from tripedal.hardware import HardwarePlant, HardwareSettings, quantise_amplitudes
+from tripedal.hardware import HardwarePlant, HardwareSettings
 from tripedal.hardware.calibrate import CalibrationSettings, calibrate
 from tripedal.plant import Imperfections
-from tripedal.selection import select_amplitudes
 from tripedal.virtual_robot import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
 
 SPEED = 25.0
@@ -28,10 +23,6 @@ HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=2.0, ready_mar
 
 def wrap(deg: float) -> float:
     return (deg + 180.0) % 360.0 - 180.0
-
-
-def sweep_error_deg(physics: SimulatorPhysics, gm: GaitMap) -> float:
-    return float(np.mean([abs(wrap(physics.direction_deg(quantise_amplitudes(select_amplitudes(th, gm))) - th)) for th in range(0, 360, 15)]))
 
 
 def one(perfect: bool, commands_per_alpha: int) -> str:
@@ -44,16 +35,12 @@ def one(perfect: bool, commands_per_alpha: int) -> str:
         cal = calibrate(plant, CalibrationSettings(commands_per_alpha=commands_per_alpha))
     if not cal.completed or cal.gait_map is None or cal.friction is None:
         return f"calibration did not complete: {cal.message}"
-    worst = 0.0
-    for i, alpha in enumerate(cal.alphas_deg):
-        truth = [
-            wrap(physics.direction_deg(quantise_amplitudes(np.roll([alpha, 30.0, -30.0], limb - 1))) - 120.0 * (limb - 1)) for limb in cal.limbs[i]
-        ]
-        true_mean = math.degrees(math.atan2(np.mean(np.sin(np.radians(truth))), np.mean(np.cos(np.radians(truth)))))
-        worst = max(worst, abs(wrap(float(cal.gait_map.theta_avg_deg[i]) - true_mean)))
+    worst = max(
+        abs(wrap(float(cal.gait_map.theta_avg_deg[i]) - physics.map_theta_deg(alpha, cal.limbs[i]))) for i, alpha in enumerate(cal.alphas_deg)
+    )
     return (
         f"calibrated - true map, worst alpha {worst:.2f} deg; fitted mu {cal.friction.mu:.2f}; sweep error "
-        f"{sweep_error_deg(physics, cal.gait_map):.1f} deg calibrated, {sweep_error_deg(physics, default_gait_map()):.1f} deg shipped map "
+        f"{physics.direction_error_deg(cal.gait_map):.1f} deg calibrated, {physics.direction_error_deg(default_gait_map()):.1f} deg shipped map "
         f"({cal.commands} commands, {time.perf_counter() - started:.0f} s at speed {SPEED:g})"
     )
 

@@ -3,7 +3,6 @@ with the virtual robot's true map, and driving with it beats the shipped simulat
 
 from __future__ import annotations
 
-import math
 import os
 import time
 from pathlib import Path
@@ -13,9 +12,8 @@ import pytest
 
 from tripedal import Robot, cli, default_gait_map
 from tripedal.gait_map import GaitMap
-from tripedal.hardware import HardwarePlant, HardwareSettings, quantise_amplitudes, read_run_log
+from tripedal.hardware import HardwarePlant, HardwareSettings, read_run_log
 from tripedal.hardware.calibrate import CalibrationSettings, calibrate
-from tripedal.selection import select_amplitudes
 from tripedal.virtual_robot import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")
@@ -23,10 +21,6 @@ pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot ne
 SPEED = 25.0
 # margins wide enough for a machine whose cores are all busy (the boards and the host share them)
 HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=2.0, ready_margin=5.0, pose_timeout=5.0)
-
-
-def wrap(deg: float) -> float:
-    return (deg + 180.0) % 360.0 - 180.0
 
 
 def test_calibrated_map_matches_the_true_map_and_steers_better_than_the_default() -> None:
@@ -46,20 +40,13 @@ def test_calibrated_map_matches_the_true_map_and_steers_better_than_the_default(
     # the true map of this robot: each limb's direction from rest, averaged over the limbs the
     # calibration used (every limb equally often)
     for i, alpha in enumerate(cal.alphas_deg):
-        truth = [
-            wrap(physics.direction_deg(quantise_amplitudes(np.roll([alpha, 30.0, -30.0], limb - 1))) - 120.0 * (limb - 1)) for limb in cal.limbs[i]
-        ]
-        true_mean = math.degrees(math.atan2(np.mean(np.sin(np.radians(truth))), np.mean(np.cos(np.radians(truth)))))
-        assert abs(cal.gait_map.theta_avg_deg[i] - true_mean) < 1.5, (alpha, cal.theta_deg[i], truth)
+        true_mean = physics.map_theta_deg(alpha, cal.limbs[i])
+        assert abs(cal.gait_map.theta_avg_deg[i] - true_mean) < 1.5, (alpha, cal.theta_deg[i], true_mean)
     assert sorted(np.bincount(cal.limbs.ravel())[1:].tolist()) == [14, 14, 14]
     # the fit against the simulated model robot lands near the true mu despite the imperfections
     assert abs(cal.friction.mu - 0.45) < 0.1, cal.friction
 
-    def mean_direction_error(gm: GaitMap) -> float:
-        errors = [abs(wrap(physics.direction_deg(quantise_amplitudes(select_amplitudes(th, gm))) - th)) for th in range(0, 360, 15)]
-        return float(np.mean(errors))
-
-    calibrated, default = mean_direction_error(cal.gait_map), mean_direction_error(default_gait_map())
+    calibrated, default = physics.direction_error_deg(cal.gait_map), physics.direction_error_deg(default_gait_map())
     assert calibrated < default - 1.0, (calibrated, default)
 
 

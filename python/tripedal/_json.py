@@ -3,12 +3,29 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
-from typing import Any
+from pathlib import Path
+from typing import Any, Union
 
 import numpy as np
 
-__all__ = ["jsonable"]
+from . import _validation as check
+from .exceptions import DataFileError
+
+__all__ = ["jsonable", "write_json"]
+
+
+def write_json(file: Union[str, Path], document: Any) -> Path:
+    """Writes ``document`` (already :func:`jsonable`) to ``file`` (.json, indented, a final
+    newline); a name that is not allowed raises InvalidParameterError, a file that cannot be
+    written DataFileError. Returns the path."""
+    path = check.output_path("file", file, (".json",))
+    try:
+        path.write_text(json.dumps(document, indent=2) + "\n")
+    except OSError as e:
+        raise DataFileError(path, f"cannot be written ({e.strerror or e})") from None
+    return path
 
 
 def jsonable(value: Any, strict: bool = True) -> Any:

@@ -10,7 +10,6 @@ GIL, so ``workers`` threads keep that many cores busy.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -21,9 +20,9 @@ from typing import Any, Callable, Optional, Union
 import numpy as np
 
 from . import _validation as check
-from ._json import jsonable
+from ._json import jsonable, write_json
 from .control import Controller, FollowResult, Selector, default_selector, follow_path
-from .exceptions import DataFileError, InvalidParameterError
+from .exceptions import InvalidParameterError
 from .model import Robot, SolverOptions
 from .paths import rectangle
 from .plant import Imperfections, SimulatedPlant
@@ -224,6 +223,17 @@ def _stats(values: list[float]) -> tuple[float, float]:
     return float(arr.mean()), float(arr.std(ddof=1)) if arr.size > 1 else 0.0
 
 
+def summarise(runs: list[RunSummary], keys: tuple[str, ...]) -> dict[str, Any]:
+    """Mean and standard deviation (``KEY_sd``) over ``runs`` of each metric in ``keys`` (its
+    finite values: T_c of the completed runs), ``completed_runs`` and the number of ``runs``."""
+    out: dict[str, Any] = {}
+    for key in keys:
+        out[key], out[key + "_sd"] = _stats([getattr(r, key) for r in runs])
+    out["completed_runs"] = sum(r.completed for r in runs)
+    out["runs"] = len(runs)
+    return out
+
+
 @dataclass
 class Reproduction:
     """The experiment's outcome: ``settings``, every run (``runs``) and the wall time
@@ -240,13 +250,8 @@ class Reproduction:
         """Means over seeds (and standard deviations, ``_sd``) of one cell. Completion time
         is averaged over the completed runs; Delta and the errors over all."""
         runs = self.select(condition, controller)
-        out: dict[str, Any] = {}
-        for key in ("delta_m", "mean_error_m", "max_error_m", "completion_s", "command_mean_error_m"):
-            mean, sd = _stats([getattr(r, key) for r in runs])
-            out[key], out[key + "_sd"] = mean, sd
+        out = summarise(runs, ("delta_m", "mean_error_m", "max_error_m", "completion_s", "command_mean_error_m"))
         out["completed"] = all(r.completed for r in runs)
-        out["completed_runs"] = sum(r.completed for r in runs)
-        out["runs"] = len(runs)
         return out
 
     def reduction_pct(self, condition: str, controller: str = "pi", against: str = "basic") -> float:
@@ -304,12 +309,7 @@ class Reproduction:
     def write_json(self, file: Union[str, Path]) -> Path:
         """Writes :meth:`to_json` to ``file`` (.json; NaN and inf as null); a file that cannot be
         written raises DataFileError."""
-        path = check.output_path("file", file, (".json",))
-        try:
-            path.write_text(json.dumps(self.to_json(), indent=2) + "\n")
-        except OSError as e:
-            raise DataFileError(path, f"cannot be written ({e.strerror or e})") from None
-        return path
+        return write_json(file, self.to_json())
 
     def table(self) -> str:
         """Table III as the simulation finds it (mean +- sd over seeds) beside the paper's."""

@@ -22,10 +22,10 @@ from typing import Any, Optional, Union
 import numpy as np
 
 from . import _validation as check
-from ._json import jsonable
+from ._json import jsonable, write_json
 from .control import Controller, follow_path
-from .exceptions import DataFileError, InvalidParameterError
-from .experiments import RunSummary, _stats
+from .exceptions import InvalidParameterError
+from .experiments import RunSummary, summarise
 from .model import Gait, Robot, simulate_batch
 from .paths import rectangle
 from .plant import Imperfections, SimulatedPlant
@@ -153,13 +153,7 @@ class MixedTable:
     def summary(self, table: str, controller: str) -> dict[str, Any]:
         """Means and standard deviations (``_sd``) over seeds of Delta [m] and mean ``|e|`` [m]
         (all runs) and T_c [s] (the completed ones), and ``completed_runs`` of ``runs``."""
-        runs = self.select(table, controller)
-        out: dict[str, Any] = {}
-        for key in ("delta_m", "mean_error_m", "completion_s"):
-            out[key], out[key + "_sd"] = _stats([getattr(r, key) for r in runs])
-        out["completed_runs"] = sum(r.completed for r in runs)
-        out["runs"] = len(runs)
-        return out
+        return summarise(self.select(table, controller), ("delta_m", "mean_error_m", "completion_s"))
 
     def table(self) -> str:
         """The result like Table III: Delta [m], T_c [s] and completed runs per table and controller."""
@@ -192,14 +186,7 @@ class MixedTable:
 
     def write_json(self, file: Union[str, Path]) -> Path:
         """Writes :meth:`to_json` to ``file`` (.json); a file that cannot be written raises DataFileError."""
-        import json
-
-        path = check.output_path("file", file, (".json",))
-        try:
-            path.write_text(json.dumps(self.to_json(), indent=2) + "\n")
-        except OSError as e:
-            raise DataFileError(path, f"cannot be written ({e.strerror or e})") from None
-        return path
+        return write_json(file, self.to_json())
 
     def figure(self, path: Union[str, Path, None] = None, fig: Any = None) -> Any:
         """Paths on the boundary tables and Delta per table (:func:`tripedal.figures.plot_mixed_table`)."""
@@ -284,10 +271,9 @@ def boundary_sweep(
             Surface.boundary(point=(distance * c, distance * s), normal_deg=float(th), mu_before=float(before), mu_after=float(after), width=width)
             for th, (c, s) in zip(thetas, normals)
         ]
-        plain = Surface.uniform(float(before))
-        for out, surfaces in ((travelled, walls), (uniform, [plain] * len(gaits))):
-            runs = simulate_batch(Robot(), gaits, t_end, t_eval=[t_end], surface=surfaces)
-            for j, (run, (c, s)) in enumerate(zip(runs, normals)):
-                run.raise_for_status()
-                out[k, j] = run.position[-1, 0] * c + run.position[-1, 1] * s
+        # one batch: each direction with its boundary, then on the behind material alone
+        runs = simulate_batch(Robot(), gaits * 2, t_end, t_eval=[t_end], surface=walls + [Surface.uniform(float(before))] * len(gaits))
+        ends = np.array([run.raise_for_status().position[-1, 0:2] for run in runs]).reshape(2, len(gaits), 2)
+        along = ends[..., 0] * np.array([c for c, _ in normals]) + ends[..., 1] * np.array([s for _, s in normals])
+        travelled[k], uniform[k] = along
     return BoundarySweep(thetas, table, travelled, uniform, distance, n_cycles)

@@ -22,15 +22,20 @@ import math
 import os
 import select
 import threading
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Callable, Optional, Protocol
 
 import numpy as np
 
+from .gait_map import GaitMap
+from .gait_map.runner import circular_mean_deg
 from .hardware.clock import Clock, WallClock
+from .hardware.motor import quantise_amplitudes
 from .hardware.settings import DEFAULT_METRES_PER_PX
 from .model import InvalidParameterError, Robot, SolverOptions, simulate
 from .plant import Imperfections, SimulatedPlant
+from .selection import select_amplitudes
 from .surface import Surface
 
 __all__ = ["Physics", "SimulatorPhysics", "VirtualFaults", "VirtualRobot", "VirtualRobotSettings"]
@@ -229,6 +234,19 @@ class SimulatorPhysics:
         _, states = self.command(start, amplitudes_deg, duration)
         (x0, y0), (x1, y1) = self.centre(start), self.centre(states[-1])
         return math.degrees(math.atan2(y1 - y0, x1 - x0))
+
+    def map_theta_deg(self, alpha_deg: float, limbs: Sequence[int]) -> float:
+        """This robot's true gait map at ``alpha_deg`` [deg]: the direction [deg] of
+        ``[alpha, 30, -30]`` with alpha on each of ``limbs`` (1..3) in turn, as the boards run it
+        (whole degrees), relative to that limb, averaged over them on the circle."""
+        each = [self.direction_deg(quantise_amplitudes(np.roll([alpha_deg, 30.0, -30.0], limb - 1).tolist())) - 120.0 * (limb - 1) for limb in limbs]
+        return float(circular_mean_deg(np.array(each)))
+
+    def direction_error_deg(self, gait_map: GaitMap, thetas_deg: Sequence[float] = tuple(range(0, 360, 15))) -> float:
+        """Mean absolute error [deg] between each of ``thetas_deg`` [deg] and the direction this
+        robot goes when ``gait_map`` selects the command for it (one command from rest)."""
+        errors = [abs((self.direction_deg(quantise_amplitudes(select_amplitudes(th, gait_map))) - th + 180.0) % 360.0 - 180.0) for th in thetas_deg]
+        return float(np.mean(errors))
 
 
 def _open_pty() -> tuple[int, str]:
