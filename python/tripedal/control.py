@@ -211,16 +211,7 @@ class Controller:
         fields (``integral_limit_deg``, ``max_correction_deg``, ``integral_at_switch``,
         ``adaptive_friction``, ``gait_map``, ``escape_stalls``, ``stall_window``,
         ``stall_progress_m``)."""
-        allowed = (
-            "integral_limit_deg",
-            "max_correction_deg",
-            "integral_at_switch",
-            "adaptive_friction",
-            "gait_map",
-            "escape_stalls",
-            "stall_window",
-            "stall_progress_m",
-        )
+        allowed = tuple(f for f in Controller.__dataclass_fields__ if not f.startswith("_") and f not in ("kp_deg_per_cm", "ki_deg_per_cm", "select"))
         for name in settings:
             if name not in allowed:
                 raise InvalidParameterError.of(name, settings[name], "not a setting of Controller.pi: allowed are " + ", ".join(allowed))
