@@ -4,6 +4,7 @@ KeyboardInterrupt there within a fraction of a second, never a panic."""
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -11,6 +12,8 @@ import textwrap
 import time
 
 import pytest
+
+ANNOUNCEMENT = re.compile(r"[\w -]+: \d+ simulations of \d+ cycles, about \d+ s on \d+ cores")
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="SIGINT delivery to a child is POSIX-only")
 
@@ -73,7 +76,10 @@ def test_the_cli_stops_on_ctrl_c_with_one_line_and_exit_130(argv: list[str], tmp
     out, err = child.communicate(timeout=60)
     elapsed = time.monotonic() - sent
     assert child.returncode == 130, (child.returncode, out, err)
-    assert err.strip().splitlines() == [f"tripedal {args[0]}: interrupted"], err
+    lines = err.strip().splitlines()
+    # The only line besides the interruption is a long map build's time estimate, printed before the work.
+    assert lines[-1] == f"tripedal {args[0]}: interrupted", err
+    assert all(ANNOUNCEMENT.fullmatch(line) for line in lines[:-1]), err
     assert elapsed < 5.0, f"{elapsed:.2f} s"  # includes interpreter and pool shutdown
 
 
