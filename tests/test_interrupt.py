@@ -13,6 +13,7 @@ import time
 
 import pytest
 
+# A long map build's time estimate, printed before its work; the only line besides the interruption's.
 ANNOUNCEMENT = re.compile(r"[\w -]+: \d+ simulations of \d+ cycles, about \d+ s on \d+ cores")
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="SIGINT delivery to a child is POSIX-only")
@@ -69,15 +70,23 @@ def test_sigint_raises_keyboard_interrupt_promptly(name: str) -> None:
 def test_the_cli_stops_on_ctrl_c_with_one_line_and_exit_130(argv: list[str], tmp_path) -> None:
     args = [a.replace("{tmp}", str(tmp_path)) for a in argv]
     child = subprocess.Popen([sys.executable, "-m", "tripedal", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(2.5)  # past start-up and argument checks, inside the work
+    assert child.stderr is not None
+    before: list[str] = []
+    if args[0] == "gait-map":
+        # The workers start after the pilot runs that print the time estimate: wait for it, so
+        # that the signal reaches the pool's work and not the pilot.
+        before.append(child.stderr.readline().rstrip("\n"))
+        assert ANNOUNCEMENT.fullmatch(before[0]), before
+        time.sleep(2.0)
+    else:
+        time.sleep(2.5)  # past start-up and argument checks, inside the work
     assert child.poll() is None, child.communicate()
     sent = time.monotonic()
     child.send_signal(signal.SIGINT)
     out, err = child.communicate(timeout=60)
     elapsed = time.monotonic() - sent
     assert child.returncode == 130, (child.returncode, out, err)
-    lines = err.strip().splitlines()
-    # The only line besides the interruption is a long map build's time estimate, printed before the work.
+    lines = before + err.strip().splitlines()
     assert lines[-1] == f"tripedal {args[0]}: interrupted", err
     assert all(ANNOUNCEMENT.fullmatch(line) for line in lines[:-1]), err
     assert elapsed < 5.0, f"{elapsed:.2f} s"  # includes interpreter and pool shutdown
@@ -101,3 +110,20 @@ def test_ctrl_c_during_a_follow_keeps_what_was_measured() -> None:
     result = follow_path(plant, rectangle(0.08, 0.05), Controller.pi(), max_commands=50)
     assert result.status == "interrupted" and result.n_commands == 4  # the fourth was being sent
     assert len(result.samples) > 3 * 20  # every sample of the three commands kept
+
+
+def test_a_process_pool_left_by_ctrl_c_stops_its_workers_without_finishing_their_work() -> None:
+    from tripedal.gait_map import process_pool
+
+    pool = process_pool(2)
+    with pytest.raises(KeyboardInterrupt):
+        with pool:
+            assert pool.submit(abs, -1).result(timeout=60) == 1  # the workers are up
+            running = [pool.submit(time.sleep, 60.0) for _ in range(3)]
+            workers = list(pool._processes.values())  # type: ignore[attr-defined]
+            time.sleep(0.5)
+            assert any(f.running() for f in running)
+            raised = time.monotonic()
+            raise KeyboardInterrupt
+    assert time.monotonic() - raised < 2.0
+    assert workers and not any(w.is_alive() for w in workers)

@@ -9,11 +9,12 @@ chunking or the executor (each run is deterministic and independent).
 from __future__ import annotations
 
 import math
+import multiprocessing
 import os
 import sys
 import time
 from collections.abc import Sequence
-from concurrent.futures import Executor, Future
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any, Optional, Union
 
 import numpy as np
@@ -244,11 +245,27 @@ def _one_rayon_thread() -> None:
     os.environ["RAYON_NUM_THREADS"] = "1"  # read when the worker's first batch builds its pool
 
 
+class _WorkerPool(ProcessPoolExecutor):
+    """A process pool whose ``with`` block, left by an exception (Ctrl-C, a failed chunk), stops
+    its workers instead of waiting for them: each would first finish its running chunk and the
+    one queued behind it, seconds of work whose results nobody reads."""
+
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> Optional[bool]:
+        if exc_type is None:
+            return super().__exit__(exc_type, exc, tb)
+        workers = list((self._processes or {}).values())
+        self.shutdown(wait=False, cancel_futures=True)
+        for process in workers:
+            process.terminate()
+        for process in workers:
+            process.join(timeout=5.0)
+        return None
+
+
 def process_pool(workers: int) -> Executor:
     """An executor of ``workers`` spawned processes, each running its Rust batches on one thread
-    (so ``workers`` is the number of cores used). Close it with ``shutdown()`` or ``with``."""
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
+    (so ``workers`` is the number of cores used). Close it with ``shutdown()`` or ``with``; a
+    ``with`` block left by an exception (e.g. Ctrl-C) stops the workers without waiting for
+    their chunks."""
     n = check.integer("workers", workers, minimum=1)
-    return ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn"), initializer=_one_rayon_thread)
+    return _WorkerPool(n, mp_context=multiprocessing.get_context("spawn"), initializer=_one_rayon_thread)
