@@ -17,7 +17,6 @@ Run: ``python benches/hardware_loop.py``.
 from __future__ import annotations
 
 import csv
-import itertools
 import math
 import os
 import signal
@@ -34,6 +33,9 @@ import serial
 from tripedal import cli
 from tripedal.hardware import Block, HardwareSettings, estimate_pose
 from tripedal.virtual_robot import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+from reference_pose import exhaustive_residual
 
 
 def camera_round_trip(n: int = 200) -> list[float]:
@@ -103,23 +105,6 @@ def crowded_frame(n: int = 255, seed: int = 0) -> list[Block]:
     return out + [Block(int(rng.integers(1, 4)), int(rng.integers(0, 316)), int(rng.integers(0, 208))) for _ in range(n - 3)]
 
 
-def exhaustive_pose(blocks: list[Block]) -> float:
-    """The search the estimator replaced: every lead x pair of others (n^3); returns the best residual [m]."""
-    s = HardwareSettings()
-    pts = [(b.x_px * s.metres_per_px, (s.y_flip_px - b.y_px) * s.metres_per_px) for b in blocks]
-    lead = [i for i, b in enumerate(blocks) if b.signature == s.lead_signature]
-    other = [i for i, b in enumerate(blocks) if b.signature != s.lead_signature]
-    return min(
-        max(
-            abs(math.dist(pts[i], pts[j]) - s.marker_side),
-            abs(math.dist(pts[j], pts[k]) - s.marker_side),
-            abs(math.dist(pts[k], pts[i]) - s.marker_side),
-        )
-        for i in lead
-        for j, k in itertools.combinations(other, 2)
-    )
-
-
 def pose_times(n: int = 20) -> dict[str, list[float]]:
     frame = crowded_frame()
     out: dict[str, list[float]] = {"near": [], "cap": [], "exhaustive": []}
@@ -132,7 +117,7 @@ def pose_times(n: int = 20) -> dict[str, list[float]]:
         out["cap"].append(1e3 * (time.perf_counter() - t))
     for _ in range(2):
         t = time.perf_counter()
-        exhaustive_pose(frame)
+        exhaustive_residual(frame)
         out["exhaustive"].append(1e3 * (time.perf_counter() - t))
     return out
 

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import serial
 
+from reference_pose import exhaustive_residual
 from tripedal import InvalidParameterError
 from tripedal.exceptions import DataFileError
 from tripedal.hardware import (
@@ -188,24 +189,11 @@ def test_many_blocks_search_only_those_near_the_last_pose_and_find_the_robot() -
 
 
 def test_pair_pruned_search_agrees_with_trying_every_triangle() -> None:
-    import itertools
-
     rng = np.random.default_rng(1)
     for _ in range(30):
         x, y, xi = rng.uniform(0.15, 0.8), rng.uniform(0.05, 0.45), rng.uniform(-3, 3)
         frame = blocks_for(x, y, xi) + [Block(int(rng.integers(1, 3)), int(rng.integers(0, 316)), int(rng.integers(0, 208))) for _ in range(6)]
-        pts = [(b.x_px * S.metres_per_px, (S.y_flip_px - b.y_px) * S.metres_per_px) for b in frame]
-        lead = [i for i, b in enumerate(frame) if b.signature == 2]
-        other = [i for i, b in enumerate(frame) if b.signature != 2]
-        best = min(
-            max(
-                abs(math.dist(pts[i], pts[j]) - S.marker_side),
-                abs(math.dist(pts[j], pts[k]) - S.marker_side),
-                abs(math.dist(pts[k], pts[i]) - S.marker_side),
-            )
-            for i in lead
-            for j, k in itertools.combinations(other, 2)
-        )
+        best = exhaustive_residual(frame, S)
         pose = estimate_pose(frame)
         assert pose.valid == (best <= S.side_tolerance)
         assert pose.residual == pytest.approx(best)
