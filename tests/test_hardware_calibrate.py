@@ -15,6 +15,7 @@ from tripedal.gait_map import GaitMap
 from tripedal.hardware import HardwarePlant, HardwareSettings, read_run_log
 from tripedal.hardware.calibrate import CalibrationSettings, calibrate
 from tripedal.virtual_robot import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
+from virtual_boards import board_args
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")
 
@@ -63,18 +64,7 @@ def test_calibration_stops_cleanly_when_the_robot_is_outside_the_field() -> None
 def test_calibrate_command_writes_a_map_that_run_drives_with(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out, png, log = tmp_path / "map.npz", tmp_path / "map.png", tmp_path / "calibrate.csv"
     with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=5, start=(0.45, 0.2, 0.0))) as vr:
-        common = [
-            "--motor-port",
-            vr.motor_port,
-            "--camera-port",
-            vr.camera_port,
-            "--speed",
-            str(SPEED),
-            "--frame-gap",
-            "0.02",
-            "--boot-timeout",
-            "1.0",
-        ]
+        common = board_args(vr, SPEED)
         rc = cli.main(["calibrate", *common, "--alphas", "0:30:10", "--out", str(out), "--plot", str(png), "--log", str(log)])
         assert rc == 0, capsys.readouterr().err
         assert "mu = " in capsys.readouterr().out

@@ -17,6 +17,7 @@ import serial
 from tripedal import Surface, cli
 from tripedal.hardware import read_run_log
 from tripedal.virtual_robot import SimulatorPhysics, VirtualFaults, VirtualRobot, VirtualRobotSettings
+from virtual_boards import board_args
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")
 
@@ -24,22 +25,27 @@ SPEED = 25
 
 
 def run_args(vr: VirtualRobot, log: Path, *extra: str) -> list[str]:
-    return [
-        "run",
-        "--motor-port",
-        vr.motor_port,
-        "--camera-port",
-        vr.camera_port,
-        "--speed",
-        str(SPEED),
-        "--frame-gap",
-        "0.02",
-        "--boot-timeout",
-        "1.0",
-        "--log",
-        str(log),
-        *extra,
-    ]
+    return ["run", *board_args(vr, SPEED), "--log", str(log), *extra]
+
+
+def run_in_background(vr: VirtualRobot, log: Path) -> subprocess.Popen[str]:
+    """`tripedal run` along a long rectangle in a child process, returned once the virtual robot
+    has received two commands (or after 30 s, or once the child ended)."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tripedal.cli", *run_args(vr, log, "--path", "rectangle:0.3,0.2")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 30
+        while len(vr.commands) < 2 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.01)
+    except BaseException:
+        proc.kill()
+        proc.communicate()
+        raise
+    return proc
 
 
 def test_run_reaches_every_target_of_a_rectangle_and_plot_run_draws_it(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -87,15 +93,7 @@ def test_run_running_out_of_commands_exits_1_and_keeps_the_log(tmp_path: Path, c
 def test_ctrl_c_stops_sending_and_closes_both_ports(tmp_path: Path) -> None:
     log = tmp_path / "run.csv"
     with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=6)) as vr:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "tripedal.cli", *run_args(vr, log, "--path", "rectangle:0.3,0.2")],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        deadline = time.monotonic() + 30
-        while len(vr.commands) < 2 and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.01)
+        proc = run_in_background(vr, log)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=10)
         sent = len(vr.commands)
@@ -112,16 +110,8 @@ def test_ctrl_c_stops_sending_and_closes_both_ports(tmp_path: Path) -> None:
 def test_a_second_run_with_the_same_log_leaves_the_first_log_intact(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     log = tmp_path / "run.csv"
     with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=6)) as vr:
-        first = subprocess.Popen(
-            [sys.executable, "-m", "tripedal.cli", *run_args(vr, log, "--path", "rectangle:0.3,0.2")],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
+        first = run_in_background(vr, log)
         try:
-            deadline = time.monotonic() + 30
-            while len(vr.commands) < 2 and time.monotonic() < deadline and first.poll() is None:
-                time.sleep(0.01)
             boots = vr.boots
             # the same name: refused before any port is touched
             assert cli.main(run_args(vr, log)) == 2
