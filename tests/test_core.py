@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 import tripedal
+from determinism import assert_same_build
 from reference_model import ReferenceModel
 from tripedal import Gait, Robot, SolverOptions, Wind, _core, simulate, simulate_batch
 from tripedal.model import METHODS
@@ -170,7 +171,7 @@ def test_batch_equals_individual_runs():
     batch = simulate_batch(robots, gaits, 2.0, t_eval=t_eval)
     for r, g, b in zip(robots, gaits, batch):
         single = simulate(r, g, 2.0, t_eval=t_eval)
-        assert np.array_equal(single.state, b.state)
+        assert_same_build(b.state, single.state, "a batch run against the single run")
         assert single.nfev == b.nfev
 
 
@@ -287,7 +288,7 @@ def test_terminal_events_end_the_run_where_they_happen() -> None:
     assert traj.event_index == 1 and traj.status == 0 and "reach" in traj.message
     assert traj.t[-1] == traj.t_event and np.all(traj.t <= traj.t_event)
     assert np.hypot(traj.state_event[0] - 0.05, traj.state_event[1]) == pytest.approx(0.002, abs=1e-9)
-    np.testing.assert_array_equal(traj.state[-1], traj.state_event)
+    assert_same_build(traj.state[-1], traj.state_event, "last row against the event state")
     # The state at the event time agrees with a run that outputs exactly there.
     at = simulate(Robot(), Gait((0, 30, -30)), float(traj.t_event), t_eval=[traj.t_event], **TIGHT)
     np.testing.assert_allclose(at.state[-1, :2], traj.state_event[:2], atol=1e-8)
@@ -364,7 +365,7 @@ def test_dense_output_object_returns_the_runs_continuous_extension() -> None:
     traj = simulate(Robot(), Gait((10, 30, -30)), 2.0, t_eval=[0.0, 2.0])
     times = np.array([1.5, 0.25, 1.0])
     direct = simulate(Robot(), Gait((10, 30, -30)), 2.0, t_eval=np.sort(times))
-    np.testing.assert_array_equal(traj.sol(times), direct.state[np.argsort(np.argsort(times))])
+    assert_same_build(traj.sol(times), direct.state[np.argsort(np.argsort(times))], "sol() against a run with those outputs")
     assert traj.sol(1.0).shape == (6,)
     with pytest.raises(tripedal.InvalidParameterError, match="within the run"):
         traj.sol(2.5)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import tripedal as tp
+from determinism import assert_same_build
 from tripedal.exceptions import DataFileError
 
 
@@ -20,7 +21,7 @@ def traj() -> tp.Trajectory:
 def test_trajectory_save_load_round_trip(traj, tmp_path) -> None:
     back = tp.Trajectory.load(traj.save(tmp_path / "run.npz"))
     for name in ("t", "state", "normal_forces", "contacts"):
-        np.testing.assert_array_equal(getattr(back, name), getattr(traj, name))
+        assert_same_build(getattr(back, name), getattr(traj, name), name)  # a file reads back its bits
     for name in ("nfev", "njev", "nlu", "naccept", "nreject", "status", "message", "t_final"):
         assert getattr(back, name) == getattr(traj, name) and type(getattr(back, name)) is type(getattr(traj, name))
 

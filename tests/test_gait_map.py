@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import tripedal as tp
+from determinism import MAP_STEP_TOL_M, MAP_THETA_TOL_DEG, assert_across_machines, assert_same_build
 from tripedal.gait_map import GaitMap, build_gait_map, default_gait_map, default_map_path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -139,10 +140,12 @@ def test_bad_input_is_rejected_before_any_run(kwargs: dict, match: str) -> None:
         build_gait_map(**kwargs)
 
 
-def test_shipped_map_equals_a_fresh_build_of_some_of_its_runs() -> None:
+def test_shipped_map_matches_a_fresh_build_of_some_of_its_runs_across_machines() -> None:
+    # The shipped file was built on another machine: equal to the cross-machine tolerance, not bit for bit.
     shipped = default_gait_map()
     assert default_map_path().is_file()
     opts = tp.SolverOptions(**shipped.options)
+    assert opts == tp.SolverOptions(rtol=1e-6, atol=1e-9)  # the file says how it was built: the current defaults but rtol/atol
     picks = [0, 17]  # alpha 0 and 17 deg at mu 0.59: 2 runs of the shipped 10 cycles
     fresh = build_gait_map(
         shipped.robot,
@@ -153,11 +156,20 @@ def test_shipped_map_equals_a_fresh_build_of_some_of_its_runs() -> None:
         options=opts,
         progress=False,
     )
-    assert np.array_equal(fresh.cycle_theta_deg[0], shipped.cycle_theta_deg[1, picks])
-    assert np.array_equal(fresh.step_length_m[0], shipped.step_length_m[1, picks])
-    assert np.array_equal(fresh.theta_deg[0], shipped.theta_deg[1, picks])
+    assert_across_machines(fresh.cycle_theta_deg[0], shipped.cycle_theta_deg[1, picks], atol=MAP_THETA_TOL_DEG, what="per-cycle theta [deg]")
+    assert_across_machines(fresh.step_length_m[0], shipped.step_length_m[1, picks], atol=MAP_STEP_TOL_M, what="step length [m]")
+    assert_across_machines(fresh.theta_deg[0], shipped.theta_deg[1, picks], atol=MAP_THETA_TOL_DEG, what="theta [deg]")
     assert shipped.robot == tp.Robot() and shipped.mus.tolist() == [0.33, 0.59, 0.87]
     assert shipped.alphas_deg.tolist() == list(range(31)) and (shipped.n_cycles, shipped.transient_cycles) == (10, 2)
+
+
+def test_a_map_rebuilt_in_one_process_is_the_same_bit_for_bit() -> None:
+    # One machine, one build: the same map again, also in another chunking.
+    args = dict(mus=(0.59,), alphas_deg=[3.0, 17.0, 29.0], n_cycles=4, transient_cycles=1, progress=False)
+    first = build_gait_map(**args)  # type: ignore[arg-type]
+    again = build_gait_map(**args, chunk_size=1)  # type: ignore[arg-type]
+    assert_same_build(again.cycle_theta_deg, first.cycle_theta_deg, "per-cycle theta")
+    assert_same_build(again.step_length_m, first.step_length_m, "step length")
 
 
 # ---------------------------------------------------------------- Monte Carlo, executors
@@ -345,7 +357,7 @@ def test_a_tolerance_below_the_solver_noise_falls_back_to_the_full_run() -> None
     strict = build_gait_map(steady_state=tp.SteadyState(distance_tol_m=1e-14, angle_tol_deg=1e-12), **kw)
     full = build_gait_map(steady_state=None, **kw)
     assert strict.cycles_simulated[0, 0] == 5
-    np.testing.assert_array_equal(strict.cycle_theta_deg, full.cycle_theta_deg)
+    assert_same_build(strict.cycle_theta_deg, full.cycle_theta_deg, "no steady state found against the full run")
 
 
 def test_periodic_continuation_repeats_the_last_cycles_measures() -> None:
@@ -354,7 +366,7 @@ def test_periodic_continuation_repeats_the_last_cycles_measures() -> None:
     traj = tp.simulate(tp.Robot(), tp.Gait((12.0, 30.0, -30.0)), 4.0, t_eval=np.arange(5.0))
     extended = continue_periodically(traj.state, 9)
     theta, step, turn = cycle_measures(extended)
-    np.testing.assert_array_equal(extended[:5], traj.state)
+    assert_same_build(extended[:5], traj.state, "the continuation's first rows")
     for m in (theta, step, turn):
         np.testing.assert_allclose(m[4:], m[3], rtol=1e-12, atol=1e-12)
 

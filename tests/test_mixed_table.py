@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from determinism import assert_same_build
 from tripedal import CameraSample, Controller, InvalidParameterError, Robot, Surface
 from tripedal.gait_map import build_gait_map
 from tripedal.mixed_table import MixedTableSettings, boundary_sweep, mixed_table
@@ -21,7 +22,7 @@ def test_a_map_on_a_surface_has_one_row_per_material_equal_to_the_map_at_that_mu
     on_table = build_gait_map(surface=table, alphas_deg=ALPHAS, n_cycles=4, transient_cycles=1)
     plain = build_gait_map(mus=(0.33, 0.88), alphas_deg=ALPHAS, n_cycles=4, transient_cycles=1)
     assert on_table.mus.tolist() == [0.33, 0.88]
-    assert np.array_equal(on_table.theta_deg, plain.theta_deg)
+    assert_same_build(on_table.theta_deg, plain.theta_deg, "a row of the table's map against the map at that mu")
     # Per-limb material factors are part of the table: they move the map.
     scaled = build_gait_map(surface=table.with_material((1.0, 1.2, 0.9)), alphas_deg=ALPHAS, n_cycles=4, transient_cycles=1)
     assert np.max(np.abs(scaled.theta_deg - plain.theta_deg)) > 1.0

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from determinism import assert_same_build
 from tripedal import Gait, InvalidParameterError, Robot, simulate
 from tripedal.control import Controller, follow_path
 from tripedal.paths import WaypointPath
@@ -31,7 +32,7 @@ def test_same_seed_same_run_and_different_seeds_differ() -> None:
         p = SimulatedPlant(seed=seed, camera_rate=10.0, wind=WindField.measured(25.0))
         return np.array([[s.x, s.y, s.xi] for s in p.execute(A)])
 
-    np.testing.assert_array_equal(run(3), run(3))
+    assert_same_build(run(3), run(3), "one seed run twice")
     assert SimulatedPlant(seed=1).drawn != SimulatedPlant(seed=2).drawn
     assert not np.array_equal(run(3), run(4))
 

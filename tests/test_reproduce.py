@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from determinism import assert_same_build
 from tripedal import InvalidParameterError
 from tripedal.control import default_selector
 from tripedal.experiments import CONDITIONS, CONTROLLERS, PAPER_REDUCTION_PCT, PAPER_TABLE_III, ReproduceSettings, Reproduction, reproduce, run_one
@@ -36,7 +37,7 @@ def test_pi_beats_basic_on_delta_in_every_flow(result: Reproduction, condition: 
 def test_runs_are_deterministic_per_seed_whatever_the_thread_count(result: Reproduction) -> None:
     again = run_one(SETTINGS, "flow_25deg", "pi", 1, default_selector())
     (before,) = [r for r in result.runs if (r.condition, r.controller, r.seed) == ("flow_25deg", "pi", 1)]
-    np.testing.assert_array_equal(again.samples, before.samples)
+    assert_same_build(again.samples, before.samples, "one run alone against the same run in the threaded reproduction")
     assert again.delta_m == before.delta_m
 
 

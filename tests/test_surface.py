@@ -10,6 +10,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import tripedal
+from determinism import assert_same_build
 from reference_model import ReferenceModel
 from tripedal import Gait, InvalidParameterError, Robot, SimulatedPlant, SolverOptions, Surface, _core, simulate, simulate_batch
 
@@ -171,7 +172,7 @@ def test_accuracy_sweep_across_a_boundary_differs_from_the_uniform_table():
     thetas = (0.0, 90.0, 200.0)
     plain = omnidirectional_accuracy(thetas_deg=thetas, n_cycles=4, transient_cycles=1)
     uniform = omnidirectional_accuracy(thetas_deg=thetas, n_cycles=4, transient_cycles=1, surface=Surface.uniform(0.85))
-    assert np.array_equal(plain.theta_achieved_deg, uniform.theta_achieved_deg)
+    assert_same_build(uniform.theta_achieved_deg, plain.theta_achieved_deg, "a uniform table against the robot's own mu")
     across = omnidirectional_accuracy(thetas_deg=thetas, n_cycles=4, transient_cycles=1, surface=Surface.boundary(**BOUNDARY))
     assert np.max(np.abs(across.theta_achieved_deg - plain.theta_achieved_deg)) > 0.5
 
