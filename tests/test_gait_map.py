@@ -163,6 +163,36 @@ def test_shipped_map_matches_a_fresh_build_of_some_of_its_runs_across_machines()
     assert shipped.alphas_deg.tolist() == list(range(31)) and (shipped.n_cycles, shipped.transient_cycles) == (10, 2)
 
 
+#: Environment that makes this machine compute like an older x86-64 CPU: glibc's libm without its
+#: FMA/AVX2 kernels, NumPy without its AVX2/AVX-512 ufunc kernels (features a CPU lacks are ignored).
+OTHER_CPU_ENV = {
+    "GLIBC_TUNABLES": "glibc.cpu.hwcaps=-AVX2,-FMA,-AVX512F",
+    "NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR AVX512_SKX AVX512F AVX2 FMA3",
+}
+
+
+def test_shipped_map_matches_a_fresh_build_with_another_cpus_kernels() -> None:
+    # The same comparison in a child process that rounds like another CPU: the map moves (by about
+    # 1e-4 deg here), within the cross-machine tolerance.
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np, tripedal as tp\n"
+        "from tripedal.gait_map import build_gait_map, default_gait_map\n"
+        "s = default_gait_map()\n"
+        "f = build_gait_map(s.robot, mus=s.mus[1:2], alphas_deg=s.alphas_deg[[0, 17]], n_cycles=s.n_cycles,\n"
+        "    transient_cycles=s.transient_cycles, options=tp.SolverOptions(**s.options), progress=False)\n"
+        "print(np.nanmax(np.abs(f.cycle_theta_deg[0] - s.cycle_theta_deg[1, [0, 17]])))\n"
+        "print(np.nanmax(np.abs(f.step_length_m[0] - s.step_length_m[1, [0, 17]])))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], env={**os.environ, **OTHER_CPU_ENV}, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    theta_diff, step_diff = (float(v) for v in out.stdout.split())
+    assert theta_diff <= MAP_THETA_TOL_DEG and step_diff <= MAP_STEP_TOL_M
+
+
 def test_a_map_rebuilt_in_one_process_is_the_same_bit_for_bit() -> None:
     # One machine, one build: the same map again, also in another chunking.
     args = dict(mus=(0.59,), alphas_deg=[3.0, 17.0, 29.0], n_cycles=4, transient_cycles=1, progress=False)
