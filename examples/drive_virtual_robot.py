@@ -4,8 +4,8 @@
 
 The virtual robot emulates the authors' two Arduino boards on pseudo-terminals (here 25 times
 faster than real time); ``HardwarePlant`` drives it exactly as it would drive the real robot.
-Follows a 4 x 3 cm rectangle from where the robot stands; writes ``run.csv`` (the log) and
-``run.png``.
+Follows a 4 x 3 cm rectangle from where the robot stands; writes ``run.csv`` (the log, replaced
+if it exists) and ``run.png``.
 """
 
 import argparse
@@ -22,7 +22,9 @@ out = parser.parse_args().out
 
 speed = 25.0
 host = HardwareSettings(speed=speed, frame_gap=0.02, boot_timeout=0.5)
-with VirtualRobot(VirtualRobotSettings(speed=speed, seed=3)) as robot, RunLog(out / "run.csv") as log:
+# A real run's log is never overwritten; this example replaces its own from a previous run (the
+# file is created, or replaced, once the plant has locked both ports).
+with VirtualRobot(VirtualRobotSettings(speed=speed, seed=3)) as robot, RunLog(out / "run.csv", overwrite=True, defer=True) as log:
     with HardwarePlant(robot.motor_port, robot.camera_port, host, log=log) as plant:
         start = plant.observe()
         path = rectangle(0.04, 0.03).translated((start.x, start.y))

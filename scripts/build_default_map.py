@@ -1,11 +1,13 @@
-"""Builds the shipped default gait map, python/tripedal/data/default_gait_map.npz.
+"""Builds the default gait map that the package ships as python/tripedal/data/default_gait_map.npz.
 
 The paper's robot (tripedal.Robot() defaults), mus 0.33, 0.59, 0.87, alpha 0..30 deg in 1 deg
 steps, 10 cycles of which the first 2 are transient, solver rtol 1e-6, atol 1e-9 (the rest of
 SolverOptions at its defaults). Rerun after any change to the model or the solver defaults:
 tests/test_gait_map.py checks the shipped map against a fresh build of a few alphas.
+Writes ``default_gait_map.npz`` in the current folder unless ``--out`` says where; from the
+repository root, the shipped map and the README's figures are rebuilt with
 
-    python scripts/build_default_map.py [--plot docs/gait_map.png]
+    python scripts/build_default_map.py --out python/tripedal/data/default_gait_map.npz [--plot docs/gait_map.png]
     python scripts/build_default_map.py --skip-map --mc-plot docs/gait_map_mc.png [--mc-samples 20]
 
 ``--mc-plot`` also draws the Monte-Carlo band for the paper's two surfaces, mu = 0.85 +- 0.043
@@ -16,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -48,7 +49,7 @@ def plot_monte_carlo(path: str, n_samples: int) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "python" / "tripedal" / "data" / DEFAULT_MAP_FILE))
+    parser.add_argument("--out", default=DEFAULT_MAP_FILE, help=f"the map to write (default {DEFAULT_MAP_FILE} here)")
     parser.add_argument("--plot", help="also write Fig. 4 to this PNG")
     parser.add_argument("--skip-map", action="store_true", help="do not rebuild the default map")
     parser.add_argument("--mc-plot", help="write the Monte-Carlo band figure to this PNG")

@@ -1,8 +1,9 @@
 """Reproduces the paper's Fig. 3 (translation and rotation validation) in simulation.
 
-Writes ``docs/fig3.png`` (paths with snapshots of the robot, x against time for translation,
-heading against time for rotation) and, with ``--gif``, ``docs/translation.gif``, the README's
-animation of the translation gait. Run from the repository root: ``python scripts/fig3.py``.
+Writes ``fig3.png`` in the current folder (paths with snapshots of the robot, x against time for
+translation, heading against time for rotation) and, with ``--gif``, ``translation.gif``, the
+animation of the translation gait. The README's copies are rebuilt from the repository root with
+``python scripts/fig3.py --out docs/fig3.png --gif docs/translation.gif``.
 """
 
 from __future__ import annotations
@@ -16,14 +17,12 @@ import numpy as np
 import tripedal as tp
 from tripedal.figures import FIG3_TRANSLATION, fig3
 
-DOCS = Path(__file__).resolve().parent.parent / "docs"
-
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=DOCS / "fig3.png", help="PNG to write (default docs/fig3.png)")
+    parser.add_argument("--out", type=Path, default=Path("fig3.png"), help="figure to write (default fig3.png here)")
     parser.add_argument("--cycles", type=int, default=8, help="actuation cycles of each gait (default 8)")
-    parser.add_argument("--gif", type=Path, nargs="?", const=DOCS / "translation.gif", help="also write the animation (default docs/translation.gif)")
+    parser.add_argument("--gif", type=Path, nargs="?", const=Path("translation.gif"), help="also write the animation (default translation.gif here)")
     a = parser.parse_args()
     start = time.perf_counter()
     fig3(a.out, cycles=a.cycles)

@@ -3,12 +3,13 @@
 Runs the model-predictive follower at every time weight of ``--weights`` (and the basic update
 and the PI controller as reference points) on the reproduction's rectangle, over ``--seeds``
 plant seeds, in no flow and in 25 deg flow (the measured wind), on a thread pool as
-``tripedal reproduce`` does. Prints a table and writes ``docs/mpc_front.png``: mean completion
+``tripedal reproduce`` does. Prints a table and writes ``mpc_front.png`` (``--out``): mean completion
 time T_c [s] (over the completed runs) against mean Δ [m] (over all runs), one panel per flow,
 each point labelled with its weight, error bars one standard deviation over the seeds; a point
 with runs that did not complete is hollow and says how many did.
 
-Run from the repository root: ``python scripts/mpc_front.py`` (a few minutes on 2 cores).
+``python scripts/mpc_front.py`` (a few minutes on 2 cores); ``--out docs/mpc_front.png`` rebuilds the figure of
+docs/control.md.
 """
 
 from __future__ import annotations
@@ -31,7 +32,6 @@ from tripedal.exceptions import InvalidParameterError
 from tripedal.experiments import CONDITIONS, ReproduceSettings, RunSummary, run_one
 from tripedal.plotting import figure_path, new_figure
 
-DOCS = Path(__file__).resolve().parent.parent / "docs"
 WEIGHTS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 64.0)
 FLOWS = ("no_flow", "flow_25deg")
 REFERENCES = ("basic", "pi")
@@ -164,7 +164,7 @@ def main() -> None:
     p.add_argument("--weights", default=",".join(f"{w:g}" for w in WEIGHTS), help="comma-separated MPC time weights [-]")
     p.add_argument("--seeds", type=int, default=5, help="plant seeds 0 .. seeds - 1 (default 5)")
     p.add_argument("--workers", type=int, default=2, help="threads (default 2)")
-    p.add_argument("--out", type=Path, default=DOCS / "mpc_front.png", help="figure to write (default docs/mpc_front.png)")
+    p.add_argument("--out", type=Path, default=Path("mpc_front.png"), help="figure to write (default mpc_front.png here)")
     a = p.parse_args()
     try:
         weights = [float(w) for w in a.weights.split(",")]

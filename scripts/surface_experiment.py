@@ -1,12 +1,14 @@
 """The paper's rectangle on a table of two materials (polymer 0.33 / sandpaper 0.88), and the
 open-loop boundary sweep.
 
-Writes ``docs/surface_experiment.json`` and ``docs/surface_experiment.png`` (Table III-style:
+Writes ``surface_experiment.json`` and ``surface_experiment.png`` into ``--out`` (default the current
+folder; Table III-style:
 Delta and T_c of the basic update, PI with M_avg, PI with the adaptive map, each of the PIs with
 the stall escape, 10 seeds on 4 tables; with ``--with-mpc`` also the model-predictive follower on
-its nominal robot and on the table) and ``docs/surface_sweep.png`` (how far each commanded
-direction gets towards a boundary across it). Run from the repository root:
-``python scripts/surface_experiment.py [--with-mpc]`` (25 s on 2 cores; about 6 min with the MPCs).
+its nominal robot and on the table) and ``surface_sweep.png`` (how far each commanded
+direction gets towards a boundary across it):
+``python scripts/surface_experiment.py [--with-mpc]`` (25 s on 2 cores; about 6 min with the MPCs);
+``--out docs`` rebuilds the files of docs/surface.md.
 """
 
 from __future__ import annotations
@@ -19,14 +21,12 @@ import numpy as np
 
 from tripedal.mixed_table import DEFAULT_MIXED_CONTROLLERS, MixedTableSettings, boundary_sweep, mixed_table
 
-DOCS = Path(__file__).resolve().parent.parent / "docs"
-
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10, help="plant seeds (default 10)")
     parser.add_argument("--workers", type=int, default=2, help="threads (default 2)")
-    parser.add_argument("--out", type=Path, default=DOCS, help="directory for the JSON and the figures (default docs/)")
+    parser.add_argument("--out", type=Path, default=Path("."), help="folder for the JSON and the figures (default the current folder)")
     parser.add_argument(
         "--with-mpc",
         action="store_true",
