@@ -40,7 +40,7 @@ from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Optional, Union
+from typing import TYPE_CHECKING, Any, Callable, Optional, Union
 
 import numpy as np
 
@@ -53,6 +53,13 @@ from .paths import WaypointPath
 from .plant import CameraSample, Plant
 from .selection import AdaptiveFrictionSelector, Selector, map_selector
 from .surface import Surface, check_robot_on
+
+if TYPE_CHECKING:  # pandas is optional
+    import pandas as pd
+    from matplotlib.axes import Axes
+
+    from .drawing import AnimationStats
+    from .plotting import PathLike
 
 __all__ = [
     "CommandRecord",
@@ -751,23 +758,23 @@ class FollowResult:
 
         return write_follow_log(self, check.output_path("file", file, (".csv",)))
 
-    def plot(self, ax: object = None, *, path: object = None, wind: object = None, title: Optional[str] = None) -> object:
+    def plot(self, ax: Optional[Axes] = None, *, path: Optional[PathLike] = None, wind: Optional[Any] = None, title: Optional[str] = None) -> Axes:
         """The measured path [cm] against the nominal one, the pose at each command emphasised,
         start, targets and (given ``wind``, e.g. a WindField) a wind arrow: see
         :func:`tripedal.figures.plot_follow`. Written to ``path`` if given. Returns the Axes."""
         from .figures import plot_follow
 
-        return plot_follow(self, ax, path=path, wind=wind, title=title)  # type: ignore[arg-type]
+        return plot_follow(self, ax, path=path, wind=wind, title=title)
 
-    def animate(self, path: object, *, wind: object = None, **kwargs: object) -> object:
+    def animate(self, path: PathLike, *, wind: Optional[Any] = None, **kwargs: Any) -> AnimationStats:
         """Writes an animation (.gif, or .mp4 with ffmpeg) of the measured poses over the
         nominal path and targets: see :func:`tripedal.drawing.animate_follow`. Returns
         AnimationStats."""
         from .drawing import animate_follow
 
-        return animate_follow(self, path, wind=wind, **kwargs)  # type: ignore[arg-type]
+        return animate_follow(self, path, wind=wind, **kwargs)
 
-    def to_pandas(self) -> object:
+    def to_pandas(self) -> pd.DataFrame:
         """A pandas DataFrame, one row per camera sample: see :func:`tripedal.export.follow_frame`."""
         from .export import follow_frame
 

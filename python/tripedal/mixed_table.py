@@ -17,7 +17,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional, Union
+from typing import TYPE_CHECKING, Any, Optional, Union
 
 import numpy as np
 
@@ -31,6 +31,10 @@ from .paths import rectangle
 from .plant import Imperfections, SimulatedPlant
 from .selection import select_amplitudes
 from .surface import Surface
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 __all__ = [
     "DEFAULT_MIXED_CONTROLLERS",
@@ -188,7 +192,7 @@ class MixedTable:
         """Writes :meth:`to_json` to ``file`` (.json); a file that cannot be written raises DataFileError."""
         return write_json(file, self.to_json())
 
-    def figure(self, path: Union[str, Path, None] = None, fig: Any = None) -> Any:
+    def figure(self, path: Union[str, Path, None] = None, fig: Optional[Figure] = None) -> Figure:
         """Paths on the boundary tables and Delta per table (:func:`tripedal.figures.plot_mixed_table`)."""
         from .figures import plot_mixed_table
 
@@ -235,7 +239,7 @@ class BoundarySweep:
     distance_m: float
     cycles: int
 
-    def plot(self, ax: Any = None, *, path: Union[str, Path, None] = None) -> Any:
+    def plot(self, ax: Optional[Axes] = None, *, path: Union[str, Path, None] = None) -> Axes:
         """:func:`tripedal.figures.plot_boundary_sweep` of this sweep."""
         from .figures import plot_boundary_sweep
 

@@ -19,8 +19,16 @@ from . import _validation as check
 from .exceptions import IntegrationError, InvalidParameterError
 from .surface import Surface, check_robot_on
 
-if TYPE_CHECKING:  # the TypedDicts exist only in the stub _core.pyi
+if TYPE_CHECKING:  # the TypedDicts exist only in the stub _core.pyi; pandas is optional
+    from pathlib import Path
+
+    import pandas as pd
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
     from ._core import EventDict, GaitDict, OptionsDict, ProblemDict, RobotDict, SteadyStateDict, WindDict
+    from .drawing import AnimationStats
+    from .plotting import PathLike
 
 __all__ = [
     "METHODS",
@@ -453,7 +461,7 @@ class Trajectory:
 
     # --- figures and data out (tripedal.figures, tripedal.drawing, tripedal.export) ---------
 
-    def plot(self, fig: Any = None, *, path: Any = None, title: Optional[str] = None) -> Any:
+    def plot(self, fig: Optional[Figure] = None, *, path: Optional[PathLike] = None, title: Optional[str] = None) -> Figure:
         """Path [cm], position [cm] and heading ξ [deg] against time [s] on ``fig`` (default
         a new figure); written to ``path`` if given. Returns the matplotlib Figure."""
         from .figures import plot_trajectory
@@ -461,14 +469,22 @@ class Trajectory:
         return plot_trajectory(self, fig, path=path, title=title)
 
     def draw(
-        self, t: float, robot: Optional[Robot] = None, gait: Optional[Gait] = None, wind: Optional[Wind] = None, ax: Any = None, **kwargs: Any
-    ) -> Any:
+        self,
+        t: float,
+        robot: Optional[Robot] = None,
+        gait: Optional[Gait] = None,
+        wind: Optional[Wind] = None,
+        ax: Optional[Axes] = None,
+        **kwargs: Any,
+    ) -> Axes:
         """The robot at time ``t`` [s]: see :func:`tripedal.drawing.draw_robot`. Returns the Axes."""
         from .drawing import draw_robot
 
         return draw_robot(self, t, robot, gait, wind, ax, **kwargs)
 
-    def animate(self, path: Any, robot: Optional[Robot] = None, gait: Optional[Gait] = None, wind: Optional[Wind] = None, **kwargs: Any) -> Any:
+    def animate(
+        self, path: PathLike, robot: Optional[Robot] = None, gait: Optional[Gait] = None, wind: Optional[Wind] = None, **kwargs: Any
+    ) -> AnimationStats:
         """Writes an animation (.gif, or .mp4 with ffmpeg) of the run: see
         :func:`tripedal.drawing.animate` (``fps``, ``speed``, ``dpi``, ...). Pass the ``robot``,
         ``gait`` and ``wind`` of the run so limbs and forces are exact. Returns AnimationStats."""
@@ -476,20 +492,21 @@ class Trajectory:
 
         return animate(self, path, robot, gait, wind, **kwargs)
 
-    def to_pandas(self) -> Any:
-        """A pandas DataFrame, one row per time: see :func:`tripedal.export.trajectory_frame`."""
+    def to_pandas(self) -> pd.DataFrame:
+        """A pandas DataFrame, one row per time: see :func:`tripedal.export.trajectory_frame`
+        (ImportError naming the missing package if pandas is not installed)."""
         from .export import trajectory_frame
 
         return trajectory_frame(self)
 
-    def save(self, path: Any) -> Any:
+    def save(self, path: PathLike) -> Path:
         """Writes every field to an .npz file; :meth:`load` reads it back. Returns the path."""
         from .export import save_trajectory
 
         return save_trajectory(self, path)
 
     @classmethod
-    def load(cls, path: Any) -> Trajectory:
+    def load(cls, path: PathLike) -> Trajectory:
         """Reads a file written by :meth:`save`."""
         from .export import load_trajectory
 
