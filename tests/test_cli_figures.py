@@ -1,4 +1,4 @@
-"""The command line's version, ``python -m tripedal``, and its --animate flags."""
+"""The command line's version, ``python -m tripedal``, its --animate flags and plot-run's output name."""
 
 from __future__ import annotations
 
@@ -59,6 +59,16 @@ def test_follow_plot_and_animate(tmp_path: Path) -> None:
     assert (tmp_path / "f.png").stat().st_size > 10_000
     with Image.open(tmp_path / "f.gif") as im:
         assert im.n_frames >= 2
+
+
+def test_plot_run_writes_log_png_beside_the_log_and_keeps_the_follow_plot(tmp_path: Path) -> None:
+    log, plot = tmp_path / "run.csv", tmp_path / "run.png"
+    args = ["follow", "--path", "rectangle:0.03,0.02", "--perfect", "--max-commands", "4", "--eps", "1e-3"]
+    assert cli.main([*args, "--out", str(log), "--plot", str(plot)]) in (0, 1)
+    before = plot.read_bytes()
+    assert cli.main(["plot-run", str(log)]) == 0
+    assert (tmp_path / "run.csv.png").stat().st_size > 10_000
+    assert plot.read_bytes() == before
 
 
 @pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX pseudo-terminals")

@@ -75,3 +75,38 @@ def test_follow_result_to_pandas() -> None:
     assert len(df) == len(result.samples)
     np.testing.assert_array_equal(df["path_error_m"].to_numpy(), result.path_errors_m)
     assert df["command"].iloc[0] == 0 and df["command"].iloc[-1] == result.n_commands - 1
+
+
+def test_gait_map_to_pandas_has_a_row_per_mu_and_alpha_then_m_avg() -> None:
+    pytest.importorskip("pandas")
+    gm = tp.build_gait_map(mus=[0.33, 0.85], alphas_deg=[0.0, 10.0, 20.0], n_cycles=4, transient_cycles=1)
+    df = gm.to_pandas()
+    per_mu, average = df[df.curve == "M"], df[df.curve == "M_avg"]
+    assert len(per_mu) == 6 and len(average) == 3 and average.mu.isna().all()
+    for i, mu in enumerate(gm.mus):
+        rows = per_mu[per_mu.mu == mu]
+        np.testing.assert_array_equal(rows.alpha_deg.to_numpy(), gm.alphas_deg)
+        np.testing.assert_array_equal(rows.theta_deg.to_numpy(), gm.theta_deg[i])
+        for j in range(3):  # the cycles after the transient one, averaged by hand
+            assert rows.step_m.iloc[j] == pytest.approx(sum(gm.step_length_m[i, j, 1:]) / 3, rel=1e-12)
+            assert rows.turn_deg.iloc[j] == pytest.approx(sum(gm.heading_change_deg[i, j, 1:]) / 3, rel=1e-12, abs=1e-15)
+        np.testing.assert_array_equal(rows.nfev.to_numpy(), gm.nfev[i])
+    np.testing.assert_array_equal(average.theta_deg.to_numpy(), gm.theta_avg_deg)
+    np.testing.assert_array_equal(average.nfev.to_numpy(), gm.nfev.sum(axis=0))
+
+
+@pytest.mark.parametrize("what", ["gait map", "reproduction"])
+def test_missing_pandas_names_the_install_command_for_maps_and_reproductions(what: str, monkeypatch) -> None:
+    from tripedal.experiments import ReproduceSettings, Reproduction
+
+    obj = tp.default_gait_map() if what == "gait map" else Reproduction(ReproduceSettings(seeds=1), [], 0.0)
+    real = builtins.__import__
+
+    def no_pandas(name, *args, **kwargs):
+        if name == "pandas":
+            raise ImportError("No module named 'pandas'")
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_pandas)
+    with pytest.raises(ImportError, match="pip install pandas"):
+        obj.to_pandas()

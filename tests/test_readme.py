@@ -1,13 +1,26 @@
 """Every ```python block of the README runs as written, in order, in one namespace (as a reader
-pasting them into one notebook would); blocks that need the robot's serial ports are skipped."""
+pasting them into one notebook would); blocks that need the robot's serial ports are skipped.
+Every ```bash block that is not the set-up runs too, command by command in one empty folder (the
+hardware block against the virtual robot it starts). The figures the README gives for the simulated
+robot alone (not the closed loop) are measured again and must round to what it prints."""
 
 from __future__ import annotations
 
 import importlib.util
+import os
 import re
+import shlex
+import signal
+import subprocess
+import sys
 from pathlib import Path
+from typing import Optional
 
+import numpy as np
 import pytest
+
+import tripedal as tp
+from tripedal import Robot
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 
@@ -43,3 +56,176 @@ def test_readme_python_blocks_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
     plt.close("all")
     assert ran >= 3
     assert (tmp_path / "walk.gif").exists() and (tmp_path / "map.npz").exists()
+
+
+# --- the README's shell blocks ------------------------------------------------------------------
+
+#: Flags whose value is a file the command writes.
+OUTPUT_FLAGS = ("--out", "--plot", "--animate", "--figure", "--json", "--log")
+#: Commands of the README that take long as written run scaled down here (the files they write
+#: and read are the same): (command, flag, README value, value here).
+SCALED = [("gait-map", "--monte-carlo", "1000", "8"), ("reproduce", "--seeds", None, "2")]
+
+
+def shell_blocks() -> list[tuple[int, list[list[str]]]]:
+    """(line number, commands) of each ```bash block: one argument list per line, comments dropped."""
+    text = README.read_text(encoding="utf-8")
+    blocks = []
+    for m in re.finditer(r"^```bash\n(.*?)^```", text, flags=re.S | re.M):
+        commands = [shlex.split(line, comments=True) for line in m.group(1).splitlines()]
+        blocks.append((text[: m.start()].count("\n") + 2, [c for c in commands if c]))
+    return blocks
+
+
+def is_install(commands: list[list[str]]) -> bool:
+    """The set-up blocks (pip install ..., the suite itself): what .ci/run runs in a fresh venv."""
+    return any(c[:2] == ["pip", "install"] for c in commands)
+
+
+def argv(command: list[str], used: set[int]) -> list[str]:
+    """The command as this interpreter runs it: ``tripedal`` is ``python -m tripedal``, a script of
+    scripts/ is the repository's; long runs scaled down by :data:`SCALED`."""
+    if command[0] == "tripedal":
+        args = list(command[1:])
+        for k, (sub, flag, value, here) in enumerate(SCALED):
+            if args[:1] != [sub]:
+                continue
+            if value is None and flag not in args:
+                args += [flag, here]
+                used.add(k)
+            elif value is not None and flag in args and args[args.index(flag) + 1] == value:
+                args[args.index(flag) + 1] = here
+                used.add(k)
+        return [sys.executable, "-m", "tripedal", *args]
+    if command[0] == "python" and command[1].startswith("scripts/"):
+        return [sys.executable, str(README.parent / command[1]), *command[2:]]
+    raise AssertionError(f"the README runs {command[0]!r}: add it to this test")
+
+
+def outputs(command: list[str]) -> list[str]:
+    files = [command[i + 1] for i, a in enumerate(command[:-1]) if a in OUTPUT_FLAGS]
+    if command[:2] == ["tripedal", "plot-run"] and "--out" not in command:
+        files.append(command[2] + ".png")  # plot-run's default: LOG.png beside the log
+    return files
+
+
+def test_readme_shell_blocks_are_install_commands_or_run_here() -> None:
+    blocks = shell_blocks()
+    assert sum(is_install(c) for _, c in blocks) == 2
+    assert sum(any(c[:2] == ["tripedal", "virtual-robot"] for c in cmds) for _, cmds in blocks) == 1
+    assert len(blocks) >= 6
+
+
+@pytest.mark.parametrize("index", range(len(shell_blocks())))
+def test_readme_shell_block_runs_as_written(index: int, tmp_path: Path) -> None:
+    """Each block's commands run in order in one empty folder, each one exits 0, and every file a
+    command is told to write exists afterwards (so a command never reads a file that the block
+    did not write, and none overwrites another's output)."""
+    line, commands = shell_blocks()[index]
+    if is_install(commands):
+        pytest.skip(f"README.md line {line}: installs the package (.ci/run runs it in a fresh venv)")
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    used: set[int] = set()
+    written: dict[str, int] = {}
+    robot: Optional[subprocess.Popen[str]] = None
+    try:
+        for command in commands:
+            if command[:2] == ["tripedal", "virtual-robot"]:
+                if os.name != "posix":
+                    pytest.skip("the virtual robot needs POSIX pseudo-terminals")
+                robot = subprocess.Popen(argv(command, used), cwd=tmp_path, env=env, stdout=subprocess.PIPE, text=True)
+                assert robot.stdout is not None
+                ports = [robot.stdout.readline().split(":", 1)[1].strip() for _ in range(2)]
+                continue
+            if robot is not None:  # the README's example port names are the virtual robot's
+                command = [{"/dev/pts/0": ports[0], "/dev/pts/1": ports[1]}.get(a, a) for a in command]
+            run = subprocess.run(argv(command, used), cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+            assert run.returncode == 0, f"README.md line {line}: {shlex.join(command)} exited {run.returncode}:\n{run.stderr}"
+            for file in outputs(command):
+                size = (tmp_path / file).stat().st_size
+                assert size > 0, f"{shlex.join(command)} did not write {file}"
+                assert file not in written, f"{shlex.join(command)} overwrites {file}, written before in the same block"
+                written[file] = size
+    finally:
+        if robot is not None:
+            robot.send_signal(signal.SIGINT)
+            robot.communicate(timeout=30)
+    assert written
+    scaled_here = {k for k, (sub, *_) in enumerate(SCALED) if any(c[:2] == ["tripedal", sub] for c in commands)}
+    assert used == scaled_here, "a scaled-down command of SCALED no longer matches the README"
+
+
+# --- the README's simulated figures ---------------------------------------------------------------
+
+
+def readme_figures(pattern: str) -> list[str]:
+    """The numbers ``pattern``'s groups capture in the README (whitespace and line breaks
+    normalised, the typographic minus read as "-")."""
+    text = " ".join(README.read_text(encoding="utf-8").split()).replace("−", "-")
+    m = re.search(pattern, text)
+    assert m, f"the README no longer says {pattern!r}: update this test with it"
+    return list(m.groups())
+
+
+def assert_printed(printed: str, measured: float) -> None:
+    """``printed`` is ``measured`` rounded to the decimals it shows (half a unit of its last
+    digit, plus a little for another machine's last bits)."""
+    decimals = len(printed.split(".")[1]) if "." in printed else 0
+    assert abs(float(printed) - measured) <= 0.5 * 10.0**-decimals + 1e-9 * abs(measured), f"the README prints {printed}, the code gives {measured}"
+
+
+def cycle_steps(robot: Robot, gait: tp.Gait, cycles: int, rtol: float = 1e-10) -> np.ndarray:
+    """The state at each cycle boundary, from rest, converged (bdf, tight tolerances)."""
+    options = tp.SolverOptions(method="bdf", rtol=rtol, atol=rtol * 1e-2)
+    return tp.simulate(robot, gait, cycles * gait.period, t_eval=np.arange(cycles + 1) * gait.period, options=options).raise_for_status().state
+
+
+def test_readme_reference_figures_of_the_validation_gaits() -> None:
+    from tripedal.figures import FIG3_ROTATION, FIG3_TRANSLATION
+
+    first, per_cycle = readme_figures(r"steps (\S+) cm in the first cycle, then (\S+) cm per cycle along \+x")
+    x = cycle_steps(Robot(), FIG3_TRANSLATION, 4)[:, 0]
+    assert_printed(first, 100 * (x[1] - x[0]))
+    assert_printed(per_cycle, 100 * (x[4] - x[3]))
+    first, per_cycle = readme_figures(r"at the former default eps 1e-4 m/s: (\S+) and (\S+) cm\)")
+    x = cycle_steps(Robot(friction_eps=1e-4), FIG3_TRANSLATION, 4)[:, 0]
+    assert_printed(first, 100 * (x[1] - x[0]))
+    assert_printed(per_cycle, 100 * (x[4] - x[3]))
+    (turn,) = readme_figures(r"phases `\(0, 120, 240\)`, turns (\S+) deg per cycle")
+    xi = cycle_steps(Robot(), FIG3_ROTATION, 4)[:, 4]
+    assert_printed(turn, np.degrees(xi[4] - xi[3]))
+
+
+def test_readme_fig3_caption_says_what_the_figure_prints() -> None:
+    # scripts/fig3.py: 8 cycles at rtol 1e-8; translation after the first cycle, rotation over all of them
+    from tripedal.figures import FIG3_ROTATION, FIG3_TRANSLATION
+
+    (step,) = readme_figures(r"within each cycle and (\S+) cm net per cycle after the first")
+    turn_all, turn_steady = readme_figures(r"heading, (\S+) deg per cycle over the 8 cycles \((\S+) after the first\)")
+    x = cycle_steps(Robot(), FIG3_TRANSLATION, 8, rtol=1e-8)[:, 0]
+    xi = cycle_steps(Robot(), FIG3_ROTATION, 8, rtol=1e-8)[:, 4]
+    assert_printed(step, 100 * (x[8] - x[1]) / 7)
+    assert_printed(turn_all, np.degrees(xi[8] - xi[0]) / 8)
+    assert_printed(turn_steady, np.degrees(xi[8] - xi[7]))
+
+
+def test_readme_omnidirectional_accuracy_and_the_map_figures() -> None:
+    mean, worst = readme_figures(r"`tp.omnidirectional_accuracy\(\)`\): mean \|error\| (\S+) deg, max (\S+) deg")
+    report = tp.omnidirectional_accuracy()
+    assert_printed(mean, report.mean_abs_error_deg)
+    assert_printed(worst, report.max_abs_error_deg)
+    gm = tp.default_gait_map()
+    own = tp.build_gait_map(mus=[0.85], progress=False)
+    below, alpha, span = readme_figures(
+        r"M at mu 0.85 lies up to (\S+) deg below M_avg, near alpha (\d+); the three mus of the map span up to (\S+) deg"
+    )
+    gap = gm.theta_avg_deg - own.theta_deg[0]
+    assert_printed(below, float(gap.max()))
+    assert float(gm.alphas_deg[np.argmax(gap)]) == float(alpha)
+    assert_printed(span, float(np.ptp(gm.theta_deg, axis=0).max()))
+    mean, worst = readme_figures(r"\(`build_gait_map\(mus=\[0.85\]\)`\) it is (\S+) deg mean, (\S+) deg max")
+    report = tp.omnidirectional_accuracy(own)
+    assert_printed(mean, report.mean_abs_error_deg)
+    assert_printed(worst, report.max_abs_error_deg)
+    (end,) = readme_figures(r"M_avg\(30\) = (\S+) deg, not 60")
+    assert_printed(end, float(gm.theta_avg_deg[-1]))

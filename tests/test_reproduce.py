@@ -103,3 +103,58 @@ def test_figure_is_written(result: Reproduction, tmp_path: Path) -> None:
 def test_bad_settings(kwargs: dict, words: str) -> None:
     with pytest.raises(InvalidParameterError, match=words):
         ReproduceSettings(**kwargs)
+
+
+def test_to_pandas_has_one_row_per_run_and_its_means_are_the_table(result: Reproduction) -> None:
+    pytest.importorskip("pandas")
+    df = result.to_pandas()
+    assert len(df) == len(result.runs)
+    assert list(df.columns[:6]) == ["condition", "controller", "seed", "delta_m", "completion_s", "completed"]
+    means = df.groupby(["condition", "controller"]).delta_m.mean()
+    for c in CONDITIONS:
+        for k in CONTROLLERS:
+            assert means[(c, k)] == pytest.approx(result.summary(c, k)["delta_m"], rel=1e-12)
+    assert df.completed.sum() == sum(r.completed for r in result.runs)
+
+
+def test_notes_give_this_results_ratio_to_the_paper_and_explain_a_negative_reduction(result: Reproduction) -> None:
+    text = " ".join(result.notes().split())
+    ratios = [result.summary(c, k)["delta_m"] / PAPER_TABLE_III[c][k]["delta_m"] for c in CONDITIONS for k in ("basic", "pi")]
+    assert f"{min(ratios):.1f}-{max(ratios):.1f} times the paper's" in text
+    assert "every camera frame (60 Hz)" in text and "A negative reduction means" in text
+
+
+class _Terminal:
+    """A stderr that says it is a terminal and keeps what is written to it."""
+
+    def __init__(self) -> None:
+        self.text = ""
+
+    def write(self, s: str) -> int:
+        self.text += s
+        return len(s)
+
+    def flush(self) -> None:
+        pass
+
+    def isatty(self) -> bool:
+        return True
+
+
+@pytest.mark.parametrize(("terminal", "quiet", "bar"), [(True, False, True), (True, True, False), (False, False, False)])
+def test_cli_progress_bar_only_on_a_terminal_and_not_with_quiet(
+    terminal: bool, quiet: bool, bar: bool, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import sys
+
+    from tripedal import cli
+
+    err = _Terminal()
+    if terminal:
+        monkeypatch.setattr(sys, "stderr", err)
+    args = ["reproduce", "--seeds", "1", "--controllers", "basic", "--max-commands", "3"] + (["--quiet"] if quiet else [])
+    assert cli.main(args) == 0
+    out = capsys.readouterr()
+    assert ("reproduce:" in err.text and "run" in err.text) == bar
+    assert "reproduce:" not in out.err and "reproduce:" not in out.out  # never on stdout, nor on a stderr that is no terminal
+    assert "times the paper's" in out.out and "A negative reduction means" in out.out

@@ -629,7 +629,8 @@ def cmd_plot_run(a: argparse.Namespace) -> int:
     from .hardware import plot_run, read_run_log
 
     animation = _animation(a)
-    out = Path(a.out) if a.out else Path(a.log).with_suffix(".png")
+    # LOG.png beside the log (run.csv -> run.csv.png): never the run.png that follow --plot writes
+    out = Path(a.out) if a.out else Path(a.log).with_name(Path(a.log).name + ".png")
     try:
         print(f"wrote {plot_run(a.log, out)}")
     except DataFileError as e:
@@ -737,8 +738,20 @@ def cmd_reproduce(a: argparse.Namespace) -> int:
         mpc_time_weight=a.mpc_time_weight,
     )
     print(f"running {len(settings.controllers)} controllers x 3 flows x {a.seeds} seeds on {a.workers} threads ...", flush=True)
-    result = reproduce(settings)
+    from tqdm import tqdm
+
+    # on stderr, and only on a terminal: a log or a pipe gets the table alone
+    with tqdm(
+        total=len(settings.controllers) * 3 * a.seeds,
+        desc="reproduce",
+        unit="run",
+        file=sys.stderr,
+        disable=a.quiet or not sys.stderr.isatty(),
+        leave=False,
+    ) as bar:
+        result = reproduce(settings, on_run=lambda _: bar.update())
     print(result.table())
+    print(result.notes())
     print(f"{len(result.runs)} runs in {result.elapsed_s:.1f} s")
     if json_file is not None:
         result.write_json(json_file)
@@ -877,7 +890,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plot-run", help="plot a run log: measured path against the targets, and the path error over time")
     p.add_argument("log", help="the CSV log of tripedal run")
-    p.add_argument("--out", help="PNG to write (default: the log's name with .png)")
+    p.add_argument("--out", help="figure to write (default LOG.png beside the log: run.csv -> run.csv.png)")
     add_animation_arguments(p, speed=4.0)
     p.set_defaults(func=cmd_plot_run)
 
@@ -931,6 +944,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mpc-time-weight", type=non_negative_float, default=2.0, help="the MPC's time weight [-] (default 2)")
     p.add_argument("--figure", help="write Fig. 5 (one row of 3 panels per controller) to this PNG")
     p.add_argument("--json", help="write the results to this JSON file")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar (there is none either when stderr is not a terminal)")
     add_solver_arguments(p)
     p.set_defaults(func=cmd_reproduce)
     return parser

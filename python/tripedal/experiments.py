@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import textwrap
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Optional, Union
+from typing import TYPE_CHECKING, Any, Callable, Optional, Union
 
 import numpy as np
 
@@ -27,6 +28,10 @@ from .model import Robot, SolverOptions
 from .paths import rectangle
 from .plant import Imperfections, SimulatedPlant
 from .turbulence import PAPER_WIND_SPEED, WindField
+
+if TYPE_CHECKING:  # pandas is optional
+    import pandas as pd
+    from matplotlib.figure import Figure
 
 __all__ = [
     "CONDITIONS",
@@ -311,6 +316,14 @@ class Reproduction:
         written raises DataFileError."""
         return write_json(file, self.to_json())
 
+    def to_pandas(self) -> pd.DataFrame:
+        """A pandas DataFrame, one row per run (condition, controller, seed, Delta, T_c,
+        completed, ...): see :func:`tripedal.export.reproduction_frame` (ImportError if pandas
+        is not installed)."""
+        from .export import reproduction_frame
+
+        return reproduction_frame(self)
+
     def table(self) -> str:
         """Table III as the simulation finds it (mean +- sd over seeds) beside the paper's."""
         s = self.settings
@@ -345,7 +358,28 @@ class Reproduction:
                 )
         return "\n".join(lines)
 
-    def figure(self, path: Union[str, Path, None] = None, highlight_seed: Optional[int] = None, fig: Any = None) -> Any:
+    def notes(self) -> str:
+        """How to read :meth:`table` beside the paper: why the simulated Delta is several times
+        the paper's (with this result's ratio) and what a negative reduction means."""
+        ratios = [
+            self.summary(c, k)["delta_m"] / PAPER_TABLE_III[c][k]["delta_m"]
+            for c in CONDITIONS
+            for k in ("basic", "pi")
+            if k in self.settings.controllers
+        ]
+        lines = []
+        finite = [r for r in ratios if math.isfinite(r)]
+        if finite:
+            lines.append(
+                f"Delta here is {min(finite):.1f}-{max(finite):.1f} times the paper's: it sums |e| over every camera frame "
+                f"({self.settings.camera_rate_hz:g} Hz), so it counts the body's 1-2 cm back-and-forth within each cycle, "
+                "which no once-per-cycle controller removes (the paper does not state its camera rate); compare the "
+                "reductions and |e| once per command instead."
+            )
+        lines.append("A negative reduction means the controller's Delta is larger than the one it is compared against: it made the path worse.")
+        return "\n".join(textwrap.fill(line, 110, subsequent_indent="  ") for line in lines)
+
+    def figure(self, path: Union[str, Path, None] = None, highlight_seed: Optional[int] = None, fig: Optional[Figure] = None) -> Figure:
         """Fig. 5 on ``fig`` (default a new figure), written to ``path`` if given: see
         :func:`tripedal.figures.plot_reproduction`. Returns the matplotlib Figure."""
         from .figures import plot_reproduction

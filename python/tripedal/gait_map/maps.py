@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Optional
+from typing import TYPE_CHECKING, Any, Optional, Union, overload
 
 import numpy as np
 
@@ -28,9 +28,13 @@ from .io import PathLike, load_fields, maps_equal, options_dict, save_map
 from .runner import DEFAULT_ALPHAS_DEG, check_alphas, check_cycles, check_mus, circular_mean_deg, cycle_measures, run_cycles
 
 if TYPE_CHECKING:
+    import pandas as pd
     from matplotlib.axes import Axes
 
 __all__ = ["DEFAULT_MAP_FILE", "GaitMap", "build_gait_map", "default_gait_map", "default_map_path"]
+
+#: Angles given as an array: a sequence of numbers or a NumPy array [deg].
+Angles = Union[Sequence[float], np.ndarray]
 
 #: Name of the shipped default map inside the package's ``data`` folder.
 DEFAULT_MAP_FILE = "default_gait_map.npz"
@@ -69,22 +73,43 @@ class GaitMap:
     options: dict[str, Any] = field(default_factory=dict)
     steady_state: Optional[dict[str, Any]] = None
 
-    def theta_for(self, alpha_deg: Any) -> np.ndarray:
-        """M_avg at ``alpha_deg`` [deg] (scalar or array), linear interpolation [deg]; raises
-        outside the map's alpha range."""
+    @overload
+    def theta_for(self, alpha_deg: float) -> float: ...
+    @overload
+    def theta_for(self, alpha_deg: Angles) -> np.ndarray: ...
+    def theta_for(self, alpha_deg: Union[float, Angles]) -> Union[float, np.ndarray]:
+        """M_avg at ``alpha_deg`` [deg], linear interpolation [deg]: a float for a number, an
+        array of the same shape for an array; raises outside the map's alpha range.
+
+        >>> import tripedal
+        >>> gm = tripedal.default_gait_map()
+        >>> round(gm.theta_for(30.0), 1)
+        59.6
+        """
         a = check.float_array("alpha_deg", alpha_deg, "a number or an array of numbers [deg]")
         lo, hi = float(self.alphas_deg[0]), float(self.alphas_deg[-1])
         if not np.all(np.isfinite(a)) or np.any(a < lo) or np.any(a > hi):
             raise InvalidParameterError.of("alpha_deg", alpha_deg, f"angles the map covers, [{lo}, {hi}] deg")
-        out: np.ndarray = np.interp(a, self.alphas_deg, self.theta_avg_deg)
-        return out
+        return _like(alpha_deg, np.interp(a, self.alphas_deg, self.theta_avg_deg))
 
-    def alpha_for(self, theta_deg: Any, clip: bool = False) -> np.ndarray:
-        """Inverts M_avg: the alpha [deg] whose direction is ``theta_deg`` [deg] (scalar or array).
+    @overload
+    def alpha_for(self, theta_deg: float, clip: bool = False) -> float: ...
+    @overload
+    def alpha_for(self, theta_deg: Angles, clip: bool = False) -> np.ndarray: ...
+    def alpha_for(self, theta_deg: Union[float, Angles], clip: bool = False) -> Union[float, np.ndarray]:
+        """Inverts M_avg: the alpha [deg] whose direction is ``theta_deg`` [deg]: a float for a
+        number, an array of the same shape for an array.
 
         Requires M_avg to be strictly increasing from the map's first alpha up to the asked
         angle (raises otherwise). Angles outside the map's range raise, unless ``clip``, which
         saturates them at the first/last alpha (for angles in [0, 60] deg, the zone's range).
+
+        >>> import tripedal
+        >>> gm = tripedal.default_gait_map()
+        >>> round(gm.alpha_for(40.0), 2)
+        20.95
+        >>> gm.alpha_for([20.0, 40.0, 60.0], clip=True).round(2)
+        array([ 9.74, 20.95, 30.  ])
         """
         t = check.float_array("theta_deg", theta_deg, "a number or an array of numbers [deg]")
         if not np.all(np.isfinite(t)):
@@ -103,8 +128,7 @@ class GaitMap:
             if n_mono < len(th) and np.all(t >= lo):
                 raise self._not_monotone(t, n_mono)
             raise InvalidParameterError.of("theta_deg", theta_deg, f"angles the map covers, [{lo:.4f}, {hi:.4f}] deg")
-        out: np.ndarray = np.interp(t, th[:n_mono], self.alphas_deg[:n_mono])
-        return out
+        return _like(theta_deg, np.interp(t, th[:n_mono], self.alphas_deg[:n_mono]))
 
     def _not_monotone(self, theta_deg: np.ndarray, n_mono: int) -> InvalidParameterError:
         hi = float(self.theta_avg_deg[n_mono - 1])
@@ -143,6 +167,13 @@ class GaitMap:
         """True if every array and setting is identical (bit for bit)."""
         return maps_equal(self, other)
 
+    def to_pandas(self) -> pd.DataFrame:
+        """A pandas DataFrame, one row per mu and alpha plus the M_avg rows: see
+        :func:`tripedal.export.gait_map_frame` (ImportError if pandas is not installed)."""
+        from ..export import gait_map_frame
+
+        return gait_map_frame(self)
+
     def plot(self, ax: Optional[Axes] = None, measured: Optional[PathLike] = None, *, path: Optional[PathLike] = None) -> Axes:
         """Draws Fig. 4 on ``ax`` (default a new figure), written to ``path`` if given: see
         :func:`tripedal.figures.plot_gait_map` (``measured``: a CSV of ``alpha_deg,theta_deg``
@@ -150,6 +181,13 @@ class GaitMap:
         from ..figures import plot_gait_map
 
         return plot_gait_map(self, ax, path=path, measured=measured)
+
+
+def _like(given: object, values: Any) -> Union[float, np.ndarray]:
+    """``values`` as a float if ``given`` was a number, else as an array of its shape (a 0-d
+    array stays an array, as its type promises)."""
+    out = np.asarray(values, dtype=float)
+    return float(out) if out.ndim == 0 and not isinstance(given, np.ndarray) else out
 
 
 #: The mus of a map built without a surface: the paper's three materials [-].
