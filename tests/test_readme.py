@@ -9,10 +9,6 @@ from __future__ import annotations
 import importlib.util
 import os
 import re
-import shlex
-import signal
-import subprocess
-import sys
 from pathlib import Path
 from typing import Optional
 
@@ -20,15 +16,14 @@ import numpy as np
 import pytest
 
 import tripedal as tp
+from doc_blocks import code_blocks, is_install, run_shell_block, shell_blocks
 from tripedal import Robot
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 
 
 def python_blocks() -> list[tuple[int, str]]:
-    """(line number, code) of each ```python block."""
-    text = README.read_text(encoding="utf-8")
-    return [(text[: m.start()].count("\n") + 2, m.group(1)) for m in re.finditer(r"^```python\n(.*?)^```", text, flags=re.S | re.M)]
+    return code_blocks(README, "python")
 
 
 def needs_hardware(code: str) -> bool:
@@ -60,96 +55,29 @@ def test_readme_python_blocks_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
 
 # --- the README's shell blocks ------------------------------------------------------------------
 
-#: Flags whose value is a file the command writes.
-OUTPUT_FLAGS = ("--out", "--plot", "--animate", "--figure", "--json", "--log")
 #: Commands of the README that take long as written run scaled down here (the files they write
-#: and read are the same): (command, flag, README value, value here).
-SCALED = [("gait-map", "--monte-carlo", "1000", "8"), ("reproduce", "--seeds", None, "2")]
-
-
-def shell_blocks() -> list[tuple[int, list[list[str]]]]:
-    """(line number, commands) of each ```bash block: one argument list per line, comments dropped."""
-    text = README.read_text(encoding="utf-8")
-    blocks = []
-    for m in re.finditer(r"^```bash\n(.*?)^```", text, flags=re.S | re.M):
-        commands = [shlex.split(line, comments=True) for line in m.group(1).splitlines()]
-        blocks.append((text[: m.start()].count("\n") + 2, [c for c in commands if c]))
-    return blocks
-
-
-def is_install(commands: list[list[str]]) -> bool:
-    """The set-up blocks (pip install ..., the suite itself): what .ci/run runs in a fresh venv."""
-    return any(c[:2] == ["pip", "install"] for c in commands)
-
-
-def argv(command: list[str], used: set[int]) -> list[str]:
-    """The command as this interpreter runs it: ``tripedal`` is ``python -m tripedal``, a script of
-    scripts/ is the repository's; long runs scaled down by :data:`SCALED`."""
-    if command[0] == "tripedal":
-        args = list(command[1:])
-        for k, (sub, flag, value, here) in enumerate(SCALED):
-            if args[:1] != [sub]:
-                continue
-            if value is None and flag not in args:
-                args += [flag, here]
-                used.add(k)
-            elif value is not None and flag in args and args[args.index(flag) + 1] == value:
-                args[args.index(flag) + 1] = here
-                used.add(k)
-        return [sys.executable, "-m", "tripedal", *args]
-    if command[0] == "python" and command[1].startswith("scripts/"):
-        return [sys.executable, str(README.parent / command[1]), *command[2:]]
-    raise AssertionError(f"the README runs {command[0]!r}: add it to this test")
-
-
-def outputs(command: list[str]) -> list[str]:
-    files = [command[i + 1] for i, a in enumerate(command[:-1]) if a in OUTPUT_FLAGS]
-    if command[:2] == ["tripedal", "plot-run"] and "--out" not in command:
-        files.append(command[2] + ".png")  # plot-run's default: LOG.png beside the log
-    return files
+#: and read are the same): (subcommand, flag, README value or None, value here).
+SCALED: list[tuple[str, str, Optional[str], str]] = [("gait-map", "--monte-carlo", "1000", "8"), ("reproduce", "--seeds", None, "2")]
 
 
 def test_readme_shell_blocks_are_install_commands_or_run_here() -> None:
-    blocks = shell_blocks()
+    blocks = shell_blocks(README)
     assert sum(is_install(c) for _, c in blocks) == 2
     assert sum(any(c[:2] == ["tripedal", "virtual-robot"] for c in cmds) for _, cmds in blocks) == 1
     assert len(blocks) >= 6
 
 
-@pytest.mark.parametrize("index", range(len(shell_blocks())))
+@pytest.mark.parametrize("index", range(len(shell_blocks(README))))
 def test_readme_shell_block_runs_as_written(index: int, tmp_path: Path) -> None:
     """Each block's commands run in order in one empty folder, each one exits 0, and every file a
     command is told to write exists afterwards (so a command never reads a file that the block
     did not write, and none overwrites another's output)."""
-    line, commands = shell_blocks()[index]
+    line, commands = shell_blocks(README)[index]
     if is_install(commands):
         pytest.skip(f"README.md line {line}: installs the package (.ci/run runs it in a fresh venv)")
-    env = {**os.environ, "MPLBACKEND": "Agg"}
-    used: set[int] = set()
-    written: dict[str, int] = {}
-    robot: Optional[subprocess.Popen[str]] = None
-    try:
-        for command in commands:
-            if command[:2] == ["tripedal", "virtual-robot"]:
-                if os.name != "posix":
-                    pytest.skip("the virtual robot needs POSIX pseudo-terminals")
-                robot = subprocess.Popen(argv(command, used), cwd=tmp_path, env=env, stdout=subprocess.PIPE, text=True)
-                assert robot.stdout is not None
-                ports = [robot.stdout.readline().split(":", 1)[1].strip() for _ in range(2)]
-                continue
-            if robot is not None:  # the README's example port names are the virtual robot's
-                command = [{"/dev/pts/0": ports[0], "/dev/pts/1": ports[1]}.get(a, a) for a in command]
-            run = subprocess.run(argv(command, used), cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
-            assert run.returncode == 0, f"README.md line {line}: {shlex.join(command)} exited {run.returncode}:\n{run.stderr}"
-            for file in outputs(command):
-                size = (tmp_path / file).stat().st_size
-                assert size > 0, f"{shlex.join(command)} did not write {file}"
-                assert file not in written, f"{shlex.join(command)} overwrites {file}, written before in the same block"
-                written[file] = size
-    finally:
-        if robot is not None:
-            robot.send_signal(signal.SIGINT)
-            robot.communicate(timeout=30)
+    if any(c[:2] == ["tripedal", "virtual-robot"] for c in commands) and os.name != "posix":
+        pytest.skip("the virtual robot needs POSIX pseudo-terminals")
+    written, used = run_shell_block(f"README.md line {line}", commands, tmp_path, SCALED)
     assert written
     scaled_here = {k for k, (sub, *_) in enumerate(SCALED) if any(c[:2] == ["tripedal", sub] for c in commands)}
     assert used == scaled_here, "a scaled-down command of SCALED no longer matches the README"

@@ -31,6 +31,9 @@ from .model import METHODS, Gait, Robot, SolverOptions, Trajectory, Wind, simula
 from .plotting import FIGURE_SUFFIXES
 from .surface import SPEC_HELP
 
+__all__ = ["build_parser", "main"]
+
+#: Help of every subcommand's ``--surface``.
 SURFACE_HELP = "friction by position instead of --mu: " + SPEC_HELP
 
 #: Python parameter name -> dest of the flag that sets it, where the two differ (for error messages).
@@ -763,6 +766,8 @@ def cmd_reproduce(a: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``tripedal`` command's parser: one subparser per subcommand, each option with its
+    unit and default (the documentation's CLI reference is generated from it)."""
     parser = argparse.ArgumentParser(prog="tripedal", description="Simulate, design gaits for, and drive a friction-driven tripedal robot.")
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)

@@ -60,7 +60,9 @@ __all__ = [
 HINGE_ANGLES = np.array([0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0])
 #: Fill of the body; the animation test finds the body in a frame by this colour.
 BODY_COLOR = "#3559c0"
+#: Fill of a foot that sticks (slip speed below ``stick_factor`` x ``friction_eps``).
 STICK_COLOR = "#1b9e77"
+#: Fill of a foot that slips.
 SLIP_COLOR = "#d95f02"
 
 

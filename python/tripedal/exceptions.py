@@ -35,6 +35,13 @@ class InvalidParameterError(ValueError):
     ``name`` is the parameter as the user spelled it (``"mass"``, ``"--rtol"``), ``value`` the
     offending value formatted for a person, ``allowed`` what would be accepted. Built from those
     three, the message reads ``"{name} = {value} is not allowed: {allowed}"``.
+
+    >>> import tripedal as tp
+    >>> try:
+    ...     tp.Robot(mass=-1.0)
+    ... except tp.InvalidParameterError as e:
+    ...     print(e.name, "|", e.allowed)
+    mass | a finite number > 0 [kg]
     """
 
     def __init__(self, message: str, name: str = "", value: str = "", allowed: str = "") -> None:

@@ -47,6 +47,7 @@ __all__ = [
 
 #: Flow conditions: name -> wind direction [deg] (None: no flow).
 CONDITIONS: dict[str, Optional[float]] = {"no_flow": None, "flow_0deg": 0.0, "flow_25deg": 25.0}
+#: The controllers :func:`reproduce` can run: the basic position update, PI, model-predictive.
 CONTROLLERS = ("basic", "pi", "mpc")
 _CONTROLLER_TITLES = {"basic": "No PI", "pi": "With PI", "mpc": "MPC"}
 _CONDITION_TITLES = {"no_flow": "no flow", "flow_0deg": "0 deg flow", "flow_25deg": "25 deg flow"}

@@ -42,8 +42,9 @@ __all__ = [
     "plot_trajectory",
 ]
 
-#: The paper's validation gaits (Fig. 3): translation towards the idle limb 1, and rotation.
+#: The paper's translation gait of Fig. 3, (0, 30, -30) deg at 1 Hz: walks towards the idle limb 1.
 FIG3_TRANSLATION = Gait(amplitudes_deg=(0.0, 30.0, -30.0), frequency=1.0, phases_deg=(0.0, 0.0, 0.0))
+#: The paper's rotation gait of Fig. 3, (30, 30, 30) deg with phases (0, 120, 240) deg: turns in place.
 FIG3_ROTATION = Gait(amplitudes_deg=(30.0, 30.0, 30.0), frequency=1.0, phases_deg=(0.0, 120.0, 240.0))
 
 

@@ -65,6 +65,10 @@ def zone_for(theta_deg: float) -> int:
     ``theta_deg`` is wrapped into (0, 360], so 0 deg (limb 1 straight ahead) is zone 6
     (``300 < theta <= 360``). Odd zones have a positive offset from their alpha-limb, even
     zones a non-positive one.
+
+    >>> from tripedal.gaits import zone_for
+    >>> zone_for(0.0), zone_for(100.0), zone_for(359.0)
+    (6, 2, 6)
     """
     limb, offset = alpha_limb_for(theta_deg)
     zone = 2 * (limb - 1) + (1 if offset > 0.0 else 0)
@@ -78,6 +82,10 @@ def amplitudes_for(theta_deg: float, alpha_of: Callable[[float], float], amplitu
     the alpha amplitude [deg] (the inverse of M_avg). The alpha-limb gets ``sign(offset) *
     alpha`` (minus for a zero offset, as in Table II's even zones), the next limb CCW gets
     ``+amplitude_deg`` and the one after it ``-amplitude_deg``.
+
+    >>> from tripedal.gaits import amplitudes_for
+    >>> amplitudes_for(100.0, lambda offset_deg: 10.0)  # zone 2: limb 2 carries alpha
+    (-30.0, -10.0, 30.0)
     """
     limb, offset = alpha_limb_for(theta_deg)
     amplitude = check.finite("amplitude_deg", amplitude_deg, "deg")

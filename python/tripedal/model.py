@@ -49,7 +49,9 @@ __all__ = [
     "simulate_batch",
 ]
 
+#: Names of the state's columns: x, y [m], vx, vy [m/s], xi [rad], omega [rad/s].
 STATE_COLUMNS = ("x", "y", "vx", "vy", "xi", "omega")
+#: The integrators of :class:`SolverOptions` ``method``.
 METHODS = ("auto", "rk45", "rodas5p", "bdf")
 
 Triple = tuple[float, float, float]
@@ -310,6 +312,7 @@ class AtTime:
         return {"kind": "time", "time": float(self.time)}
 
 
+#: A terminal event of :func:`simulate`: reaching a point, crossing a heading, or a time.
 Event = Union[ReachPoint, HeadingCrossing, AtTime]
 
 
@@ -606,6 +609,13 @@ def simulate(
     t_end lie after it. ``surface``: friction by position (a :class:`~tripedal.Surface`;
     ``robot.mu`` must then be the default). A failed run returns its partial trajectory with a
     non-zero ``status``; call ``raise_for_status()`` to turn it into an error.
+
+    >>> import numpy as np, tripedal as tp
+    >>> traj = tp.simulate(tp.Robot(), tp.Gait((0, 30, -30)), 2.0, t_eval=np.linspace(0.0, 2.0, 201))
+    >>> traj.status, traj.state.shape
+    (0, (201, 6))
+    >>> round(100 * float(traj.position[-1, 0]), 2)  # x [cm] after 2 cycles: towards the idle limb 1
+    2.03
     """
     check.instance("robot", robot, Robot, "a tripedal.Robot")
     check.instance("gait", gait, Gait, "a tripedal.Gait")

@@ -78,6 +78,11 @@ def rectangle(width: float = 0.08, height: float = 0.05) -> WaypointPath:
     The paper does not give its size; the default 8 cm x 5 cm makes the nominal completion
     time at the measured ~1.4 cm per cycle (minus the 1.5 cm reach radius at each corner)
     about the paper's 16 s without flow.
+
+    >>> from tripedal.paths import rectangle
+    >>> path = rectangle()
+    >>> path.targets.tolist(), round(path.length(), 2)
+    ([[0.08, 0.0], [0.08, 0.05], [0.0, 0.05], [0.0, 0.0]], 0.26)
     """
     w, h = check.positive("width", width, "m"), check.positive("height", height, "m")
     return WaypointPath(np.array([[w, 0.0], [w, h], [0.0, h], [0.0, 0.0]]), name=f"rectangle {100 * w:g} x {100 * h:g} cm")

@@ -57,8 +57,12 @@ def select_amplitudes(theta_deg: float, gait_map: Optional[GaitMap] = None) -> T
     """Limb amplitudes [deg], shape (3,), for direction ``theta_deg`` [deg, body frame].
 
     Zone selection (Table II) plus inversion of the map's M_avg (``gait_map``, default the
-    shipped map). Offsets beyond the map's largest angle (M_avg(30) = 59.8 deg, not 60, in the
+    shipped map). Offsets beyond the map's largest angle (M_avg(30) = 59.6 deg, not 60, in the
     shipped map) saturate at the map's largest alpha.
+
+    >>> import tripedal as tp
+    >>> [round(a, 2) for a in tp.select_amplitudes(100.0)]  # zone 2 through the shipped M_avg
+    [-30.0, -9.74, 30.0]
     """
     gm = _map_or_default(gait_map)
     return amplitudes_for(theta_deg, lambda offset: float(gm.alpha_for(offset, clip=True)), gm.amplitude_deg)

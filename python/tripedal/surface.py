@@ -267,6 +267,7 @@ _SPEC_FIELDS = {
     "boundary": ("x0", "y0", "normal_deg", "mu_before", "mu_after", "width"),
     "disc": ("x0", "y0", "radius", "mu_inside", "mu_outside", "width"),
 }
+#: What :func:`parse_surface` (and the command line's ``--surface``) accepts.
 SPEC_HELP = (
     "uniform:MU, boundary:X0,Y0,NORMAL_DEG,MU_BEFORE,MU_AFTER,WIDTH, disc:X0,Y0,RADIUS,MU_INSIDE,MU_OUTSIDE,WIDTH (m, deg, -), "
     "or FILE.csv@X_MIN,X_MAX,Y_MIN,Y_MAX (a grid of mu [-] over that extent [m], the file's first row along Y_MIN)"

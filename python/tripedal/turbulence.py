@@ -25,8 +25,9 @@ __all__ = ["FAN_EDGE_SPEED", "FAR_EDGE_SPEED", "PAPER_WIND_SPEED", "WindField", 
 
 #: The paper's simulated wind speed [m/s] (the mean of the two edges).
 PAPER_WIND_SPEED = 5.5
-#: Measured at the table's edge next to the fan and at its far edge [m/s].
+#: Wind speed measured at the table's edge next to the fan [m/s].
 FAN_EDGE_SPEED = 6.4
+#: Wind speed measured at the table's far edge, 1 m downstream [m/s].
 FAR_EDGE_SPEED = 4.5
 
 
@@ -60,7 +61,13 @@ class WindField:
 
     @classmethod
     def uniform(cls, direction_deg: float, speed: float = PAPER_WIND_SPEED) -> WindField:
-        """The paper's simulated flow: uniform and steady, 5.5 m/s."""
+        """The paper's simulated flow: uniform and steady, 5.5 m/s.
+
+        >>> from tripedal import WindField
+        >>> wind = WindField.uniform(25.0)
+        >>> wind.speed, wind.direction_deg, wind.intensity
+        (5.5, 25.0, 0.0)
+        """
         return cls(speed=speed, direction_deg=direction_deg)
 
     @classmethod

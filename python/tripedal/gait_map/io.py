@@ -28,6 +28,7 @@ __all__ = ["FORMATS", "PathLike", "load_fields", "maps_equal", "options_dict", "
 #: Format tag of each map class, stored in the file's metadata.
 FORMATS = {"GaitMap": "tripedal.GaitMap/1", "MonteCarloGaitMap": "tripedal.MonteCarloGaitMap/1"}
 
+#: A file name: a string or a :class:`pathlib.Path`.
 PathLike = Union[str, Path]
 
 # Per array field: dtype kind ("f" float64, "i" int64), the symbolic shape and whether every

@@ -34,7 +34,12 @@ def quantise_amplitudes(amplitudes_deg: Sequence[float], limit_deg: float = 30.0
 
 
 def encode_command(amplitudes_deg: Sequence[float], limit_deg: float = 30.0) -> bytes:
-    """The 3 raw bytes ``a_i + 60`` for the motor board (after :func:`quantise_amplitudes`)."""
+    """The 3 raw bytes ``a_i + 60`` for the motor board (after :func:`quantise_amplitudes`).
+
+    >>> from tripedal.hardware import encode_command
+    >>> list(encode_command((0.5, 30, -42)))  # rounded half away from zero, clamped to +-30 deg
+    [61, 90, 30]
+    """
     return bytes(a + 60 for a in quantise_amplitudes(amplitudes_deg, limit_deg))
 
 

@@ -48,6 +48,7 @@ LOG_COLUMNS = (
     "completed",
     "message",
 )
+#: The values of a log row's ``kind`` column.
 LOG_KINDS = ("target", "sample", "rejected", "command", "ready", "outcome", "event", "control")
 _REQUIRED = ("kind", "t_s", "x_m", "y_m", "xi_rad", "a1_deg", "a2_deg", "a3_deg", "target_x_m", "target_y_m", "message")
 
