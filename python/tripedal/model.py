@@ -19,8 +19,16 @@ from . import _validation as check
 from .exceptions import IntegrationError, InvalidParameterError
 from .surface import Surface, check_robot_on
 
-if TYPE_CHECKING:  # the TypedDicts exist only in the stub _core.pyi
+if TYPE_CHECKING:  # the TypedDicts exist only in the stub _core.pyi; pandas is optional
+    from pathlib import Path
+
+    import pandas as pd
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
     from ._core import EventDict, GaitDict, OptionsDict, ProblemDict, RobotDict, SteadyStateDict, WindDict
+    from .drawing import AnimationStats
+    from .plotting import PathLike
 
 __all__ = [
     "METHODS",
@@ -41,7 +49,9 @@ __all__ = [
     "simulate_batch",
 ]
 
+#: Names of the state's columns: x, y [m], vx, vy [m/s], xi [rad], omega [rad/s].
 STATE_COLUMNS = ("x", "y", "vx", "vy", "xi", "omega")
+#: The integrators of :class:`SolverOptions` ``method``.
 METHODS = ("auto", "rk45", "rodas5p", "bdf")
 
 Triple = tuple[float, float, float]
@@ -302,6 +312,7 @@ class AtTime:
         return {"kind": "time", "time": float(self.time)}
 
 
+#: A terminal event of :func:`simulate`: reaching a point, crossing a heading, or a time.
 Event = Union[ReachPoint, HeadingCrossing, AtTime]
 
 
@@ -453,7 +464,7 @@ class Trajectory:
 
     # --- figures and data out (tripedal.figures, tripedal.drawing, tripedal.export) ---------
 
-    def plot(self, fig: Any = None, *, path: Any = None, title: Optional[str] = None) -> Any:
+    def plot(self, fig: Optional[Figure] = None, *, path: Optional[PathLike] = None, title: Optional[str] = None) -> Figure:
         """Path [cm], position [cm] and heading ξ [deg] against time [s] on ``fig`` (default
         a new figure); written to ``path`` if given. Returns the matplotlib Figure."""
         from .figures import plot_trajectory
@@ -461,14 +472,22 @@ class Trajectory:
         return plot_trajectory(self, fig, path=path, title=title)
 
     def draw(
-        self, t: float, robot: Optional[Robot] = None, gait: Optional[Gait] = None, wind: Optional[Wind] = None, ax: Any = None, **kwargs: Any
-    ) -> Any:
+        self,
+        t: float,
+        robot: Optional[Robot] = None,
+        gait: Optional[Gait] = None,
+        wind: Optional[Wind] = None,
+        ax: Optional[Axes] = None,
+        **kwargs: Any,
+    ) -> Axes:
         """The robot at time ``t`` [s]: see :func:`tripedal.drawing.draw_robot`. Returns the Axes."""
         from .drawing import draw_robot
 
         return draw_robot(self, t, robot, gait, wind, ax, **kwargs)
 
-    def animate(self, path: Any, robot: Optional[Robot] = None, gait: Optional[Gait] = None, wind: Optional[Wind] = None, **kwargs: Any) -> Any:
+    def animate(
+        self, path: PathLike, robot: Optional[Robot] = None, gait: Optional[Gait] = None, wind: Optional[Wind] = None, **kwargs: Any
+    ) -> AnimationStats:
         """Writes an animation (.gif, or .mp4 with ffmpeg) of the run: see
         :func:`tripedal.drawing.animate` (``fps``, ``speed``, ``dpi``, ...). Pass the ``robot``,
         ``gait`` and ``wind`` of the run so limbs and forces are exact. Returns AnimationStats."""
@@ -476,20 +495,21 @@ class Trajectory:
 
         return animate(self, path, robot, gait, wind, **kwargs)
 
-    def to_pandas(self) -> Any:
-        """A pandas DataFrame, one row per time: see :func:`tripedal.export.trajectory_frame`."""
+    def to_pandas(self) -> pd.DataFrame:
+        """A pandas DataFrame, one row per time: see :func:`tripedal.export.trajectory_frame`
+        (ImportError naming the missing package if pandas is not installed)."""
         from .export import trajectory_frame
 
         return trajectory_frame(self)
 
-    def save(self, path: Any) -> Any:
+    def save(self, path: PathLike) -> Path:
         """Writes every field to an .npz file; :meth:`load` reads it back. Returns the path."""
         from .export import save_trajectory
 
         return save_trajectory(self, path)
 
     @classmethod
-    def load(cls, path: Any) -> Trajectory:
+    def load(cls, path: PathLike) -> Trajectory:
         """Reads a file written by :meth:`save`."""
         from .export import load_trajectory
 
@@ -589,6 +609,13 @@ def simulate(
     t_end lie after it. ``surface``: friction by position (a :class:`~tripedal.Surface`;
     ``robot.mu`` must then be the default). A failed run returns its partial trajectory with a
     non-zero ``status``; call ``raise_for_status()`` to turn it into an error.
+
+    >>> import numpy as np, tripedal as tp
+    >>> traj = tp.simulate(tp.Robot(), tp.Gait((0, 30, -30)), 2.0, t_eval=np.linspace(0.0, 2.0, 201))
+    >>> traj.status, traj.state.shape
+    (0, (201, 6))
+    >>> round(100 * float(traj.position[-1, 0]), 2)  # x [cm] after 2 cycles: towards the idle limb 1
+    2.03
     """
     check.instance("robot", robot, Robot, "a tripedal.Robot")
     check.instance("gait", gait, Gait, "a tripedal.Gait")
