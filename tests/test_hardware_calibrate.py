@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from tripedal import Robot, cli, default_gait_map
-from tripedal.gait_map import GaitMap
+from tripedal.gait_map import GaitMap, default_command_map
 from tripedal.hardware import HardwarePlant, HardwareSettings, read_run_log
 from tripedal.hardware.calibrate import CalibrationSettings, calibrate
 from tripedal.virtual_robot import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
@@ -22,6 +22,7 @@ pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot ne
 SPEED = 25.0
 # margins wide enough for a machine whose cores are all busy (the boards and the host share them)
 HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=2.0, ready_margin=5.0, pose_timeout=5.0)
+MAPS = {"command": default_command_map(2), "steady": default_gait_map()}
 
 
 def test_calibrated_map_matches_the_true_map_and_steers_better_than_the_default() -> None:
@@ -49,6 +50,11 @@ def test_calibrated_map_matches_the_true_map_and_steers_better_than_the_default(
 
     calibrated, default = physics.direction_error_deg(cal.gait_map), physics.direction_error_deg(default_gait_map())
     assert calibrated < default - 1.0, (calibrated, default)
+    # the map a calibration starts from is the command map of the board's 2 cycles: the robot
+    # runs its commands from rest, so the measured map corrects it by little, the steady map by much
+    assert cal.gait_map.command is not None and cal.gait_map.command.cycles == 2
+    correction = {name: float(np.mean(np.abs(cal.gait_map.theta_avg_deg - m.theta_for(cal.alphas_deg)))) for name, m in MAPS.items()}
+    assert correction["command"] < 2.0 and correction["steady"] > 5.0, correction
 
 
 def test_calibration_stops_cleanly_when_the_robot_is_outside_the_field() -> None:

@@ -1,4 +1,6 @@
-"""The simulated plant: it is the model when perfect, its imperfections and camera, and wind."""
+"""The simulated plant: it is the model when perfect (a command as the firmware runs it, or the
+continuous plant), the virtual robot's physics is its physics, its imperfections and camera,
+and wind."""
 
 from __future__ import annotations
 
@@ -8,22 +10,68 @@ import numpy as np
 import pytest
 
 from tripedal import Gait, InvalidParameterError, Robot, simulate
+from tripedal.command import HOST_GAP_S
 from tripedal.control import Controller, follow_path
 from tripedal.paths import WaypointPath
 from tripedal.plant import PIXY_M_PER_PX, Imperfections, PlantError, SimulatedPlant
 from tripedal.turbulence import FAN_EDGE_SPEED, FAR_EDGE_SPEED, WindField
+from tripedal.virtual_robot import SimulatorPhysics
 
 A = (10.0, 30.0, -30.0)
 
 
-def test_a_perfect_plant_is_the_model_restarted_every_command() -> None:
-    plant = SimulatedPlant(imperfections=Imperfections.none(), camera_rate=20.0)
+def test_the_continuous_plant_is_the_model_restarted_every_command() -> None:
+    plant = SimulatedPlant(imperfections=Imperfections.none(), camera_rate=20.0, continuous=True)
     plant.execute(A)
     last = plant.execute(A)[-1]
     ref = simulate(Robot(), Gait(A), 2.0, t_eval=[0.0, 1.0, 2.0])
     # A restart at t = 1 s is a new integration: equal to the solver's tolerance (rtol 1e-6).
     np.testing.assert_allclose([last.x, last.y, last.xi], ref.state[-1, [0, 1, 4]], atol=2e-6)
-    assert last.t == pytest.approx(2.0)
+    assert last.t == pytest.approx(2.0) and plant.gap_s == 0.0
+
+
+def _command_by_hand(robot: Robot, gait: Gait, state0: np.ndarray, duration: float, gap: float) -> np.ndarray:
+    """One command written out: the gait for ``duration``, then limbs still at the gait's
+    offsets from the end state for ``gap``; the end state (6,)."""
+    moving = simulate(robot, gait, duration, t_eval=[duration], state0=state0).raise_for_status()
+    still = Gait((0.0, 0.0, 0.0), offsets_deg=gait.offsets_deg)
+    return simulate(robot, still, duration + gap, t_eval=[duration + gap], t0=duration, state0=moving.state[-1]).raise_for_status().state[-1]
+
+
+@pytest.mark.parametrize("mu", [0.33, 0.87])
+def test_the_stopping_plant_runs_its_cycles_then_holds_the_limbs_while_the_body_comes_to_rest(mu: float) -> None:
+    robot = Robot(mu=mu)
+    plant = SimulatedPlant(robot, imperfections=Imperfections.none(), camera_rate=20.0, cycles_per_command=2)
+    samples = [plant.execute(a) for a in (A, (-30.0, -20.0, 30.0))]
+    state = np.zeros(6)
+    for a, taken in zip((A, (-30.0, -20.0, 30.0)), samples):
+        state = _command_by_hand(robot, Gait(a), state, 2.0, HOST_GAP_S)
+        # the next command starts from rest: the body stopped within the host's gap
+        assert math.hypot(state[2], state[3]) < 1e-6 and abs(state[5]) < 1e-5
+        last = taken[-1]
+        np.testing.assert_allclose([last.x, last.y, last.xi], state[[0, 1, 4]], atol=1e-9)
+    # frames every 50 ms while the limbs move and over the gap, the last at the gap's end
+    t = np.array([s.t for s in samples[0]])
+    assert len(t) == 40 + 1 and t[39] == pytest.approx(2.0) and t[-1] == pytest.approx(2.0 + HOST_GAP_S)
+    assert samples[1][-1].t == pytest.approx(2 * (2.0 + HOST_GAP_S))
+
+
+def test_the_virtual_robot_moves_as_the_simulated_plant_command_by_command() -> None:
+    # the same robot (seed 4's drawn servo gains, offsets and lags, friction and centre of mass)
+    # and the same commands: the default plant (stopping, 65 ms gap) at the firmware's 2 cycles
+    # per command and the virtual robot's physics
+    exact_camera = Imperfections(camera_noise_px=0.0, quantise_pixels=False)
+    plant = SimulatedPlant(seed=4, imperfections=exact_camera, cycles_per_command=2, start_pose=(0.3, 0.2, 0.4))
+    physics = SimulatorPhysics(seed=4)
+    assert physics.plant.drawn == plant.drawn
+    state = physics.state_at_centre(0.3, 0.2, 0.4)
+    for a in ((10, 30, -30), (-30, 25, 30), (30, -30, -5)):
+        last = plant.execute(a)[-1]
+        t, states = physics.command(state, a, 2.0)
+        assert t[-1] == pytest.approx(2.0 + HOST_GAP_S)
+        state = states[-1]
+        x, y = physics.centre(state)
+        np.testing.assert_allclose([last.x, last.y, last.xi], [x, y, state[4]], atol=1e-9)
 
 
 def test_same_seed_same_run_and_different_seeds_differ() -> None:
@@ -83,7 +131,7 @@ def test_leaving_the_camera_view_is_a_plant_error_and_the_loop_keeps_the_samples
 
     p = plant()
     with pytest.raises(PlantError, match="left the camera's view"):
-        for _ in range(5):
+        for _ in range(10):
             p.execute((30.0, -30.0, 0.0))  # towards limb 3, at 240 deg
     r = follow_path(plant(), WaypointPath(np.array([[-0.2, 0.0]])), Controller.basic(), max_commands=20)
     assert r.status == "plant_error" and "left the camera's view" in r.message and len(r.samples) > 5
@@ -96,6 +144,9 @@ def test_leaving_the_camera_view_is_a_plant_error_and_the_loop_keeps_the_samples
         (lambda: Imperfections(command_latency=-1), "command_latency"),
         (lambda: SimulatedPlant(cycles_per_command=0), "cycles_per_command"),
         (lambda: SimulatedPlant(camera_rate=0.0), "camera_rate"),
+        (lambda: SimulatedPlant(gap_s=-0.1), "gap_s"),
+        (lambda: SimulatedPlant(continuous=True, gap_s=0.065), "gap_s"),
+        (lambda: SimulatedPlant(continuous=1), "continuous"),
         (lambda: SimulatedPlant(start_pose=(0.0, math.nan, 0.0)), "start_pose"),
         (lambda: SimulatedPlant().execute((1.0, 2.0)), "amplitudes_deg"),
         (lambda: WindField(speed=-1.0), "speed"),

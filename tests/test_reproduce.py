@@ -1,7 +1,8 @@
 """The 3 x 3 reproduction: PI against basic, MPC beside them, determinism, the JSON schema,
-table and figure.
+table and figure, the plant and map settings.
 
-One small reproduction (2 seeds, 18 runs on 2 threads) is shared by all tests of this module.
+One small reproduction (2 seeds, 18 runs on 2 threads, the stopping plant in the flow fitted to
+the paper) is shared by most tests of this module.
 """
 
 from __future__ import annotations
@@ -14,10 +15,13 @@ import numpy as np
 import pytest
 
 from tripedal import InvalidParameterError
+from tripedal.command import HOST_GAP_S
 from tripedal.control import default_selector
 from tripedal.experiments import CONDITIONS, CONTROLLERS, PAPER_REDUCTION_PCT, PAPER_TABLE_III, ReproduceSettings, Reproduction, reproduce, run_one
+from tripedal.gait_map import default_command_map, default_gait_map
+from tripedal.turbulence import FITTED_DRAG_AREA_M2
 
-SETTINGS = ReproduceSettings(seeds=2, workers=2, max_commands=60)
+SETTINGS = ReproduceSettings(seeds=2, workers=2, max_commands=60, wind="fitted")
 
 
 @pytest.fixture(scope="module")
@@ -81,6 +85,23 @@ def test_a_subset_of_controllers_runs_alone_and_keeps_their_order() -> None:
     assert math.isnan(rep.reduction_pct("no_flow", "mpc", "pi"))
 
 
+def test_the_plant_stops_between_commands_unless_continuous_and_the_map_is_the_one_asked_for() -> None:
+    def last_sample_time(**kwargs: object) -> float:
+        run = run_one(ReproduceSettings(max_commands=3, controllers=("basic",), **kwargs), "flow_25deg", "basic", 0, default_selector())  # type: ignore[arg-type]
+        assert run.n_commands == 3 and len(run.command_xy) == 4
+        return float(run.samples[-1, 0])
+
+    assert last_sample_time() == pytest.approx(3 * (1.0 + HOST_GAP_S))
+    assert last_sample_time(continuous=True) == pytest.approx(3.0)
+    assert last_sample_time(cycles_per_command=2, gap_s=0.2) == pytest.approx(3 * 2.2)
+    assert ReproduceSettings().selection_map() is default_gait_map()
+    assert ReproduceSettings(gait_map="command", cycles_per_command=2).selection_map() is default_command_map(2)
+    built = ReproduceSettings(gait_map="command", cycles_per_command=3).selection_map()
+    assert built.command is not None and built.command.cycles == 3
+    fitted = ReproduceSettings(wind="fitted").as_dict()["wind_fields"]["flow_0deg"]
+    assert fitted["drag_area_m2"] == FITTED_DRAG_AREA_M2 and fitted["gradient_per_m"] < 0.0
+
+
 def test_figure_is_written(result: Reproduction, tmp_path: Path) -> None:
     fig = result.figure(tmp_path / "fig5.png")
     assert (tmp_path / "fig5.png").stat().st_size > 20_000
@@ -92,6 +113,9 @@ def test_figure_is_written(result: Reproduction, tmp_path: Path) -> None:
     [
         ({"seeds": 0}, "seeds"),
         ({"wind": "gale"}, "wind"),
+        ({"gait_map": "measured"}, "gait_map"),
+        ({"gap_s": -0.1}, "gap_s"),
+        ({"drag_area_m2": 0.0}, "drag_area_m2"),
         ({"controllers": ()}, "controllers"),
         ({"controllers": ("pi", "pid")}, "controllers"),
         ({"controllers": ("pi", "pi")}, "controllers"),

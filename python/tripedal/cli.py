@@ -52,6 +52,8 @@ _FLAG_FOR = {
     "std": "mu_std",
     "camera_rate_hz": "camera_rate",
     "reach_radius_m": "reach_radius",
+    "gap_s": "gap",
+    "gait_map": "map",
 }
 
 
@@ -301,6 +303,23 @@ def _check_pi_only(a: argparse.Namespace) -> None:
             raise InvalidParameterError.of(flag, True, "only with --controller pi")
 
 
+def add_plant_options(p: argparse.ArgumentParser) -> None:
+    """``--continuous`` and ``--gap`` of the simulated plant."""
+    from .command import HOST_GAP_S
+
+    p.add_argument(
+        "--continuous",
+        action="store_true",
+        help="run the commands back to back (the former plant) instead of stopping between them as the firmware does",
+    )
+    p.add_argument(
+        "--gap",
+        type=non_negative_float,
+        default=HOST_GAP_S,
+        help=f"the stopping plant's gap after each command's cycles, limbs still [s] (default {HOST_GAP_S:g}, the hardware host's)",
+    )
+
+
 def add_pi_options(p: argparse.ArgumentParser) -> None:
     """``--adaptive-friction`` and ``--escape-stalls`` of the PI controller."""
     p.add_argument(
@@ -315,11 +334,37 @@ def add_pi_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+#: ``--map`` keywords of ``run`` and ``follow``: the shipped maps.
+MAP_KEYWORDS = ("command", "steady")
+
+
+def _named_map(a: argparse.Namespace, cycles: int) -> Any:
+    """The map ``--map`` names (``command``: the shipped command map of ``cycles`` cycles per
+    command; ``steady``: the shipped steady map; else a .npz file), or None after saying why a
+    file could not be read. A map file made for other commands than those that run (``cycles``
+    per command) is used, with a note on stderr."""
+    from .gait_map import GaitMap, default_command_map, default_gait_map
+
+    if a.map == "steady":
+        return default_gait_map()
+    if a.map == "command":
+        return default_command_map(cycles)
+    try:
+        gait_map = GaitMap.load(a.map)
+    except DataFileError as e:
+        print(f"tripedal {a.command}: error: --map {e}", file=sys.stderr)
+        return None
+    spec = gait_map.command
+    if spec is None or spec.cycles != cycles:
+        made = "a steady map" if spec is None else f"a map of {spec.cycles}-cycle commands"
+        print(f"tripedal {a.command}: note: --map {a.map} is {made}; the commands here run {cycles} cycles each", file=sys.stderr)
+    return gait_map
+
+
 def cmd_run(a: argparse.Namespace) -> int:
     import math
 
-    from .control import Controller
-    from .exceptions import DataFileError
+    from .control import Controller, map_selector
     from .hardware import HardwareSettings, RunLog
     from .paths import path_from_spec, polyline
 
@@ -336,20 +381,12 @@ def cmd_run(a: argparse.Namespace) -> int:
     if not (math.isfinite(a.map_tolerance_deg) and 0 < a.map_tolerance_deg < 60):
         raise InvalidParameterError.of("--map-tolerance-deg", a.map_tolerance_deg, "a finite number in (0, 60) [deg]")
     _check_pi_only(a)
-    select = None
-    gait_map = None
-    if a.map:
-        from .control import map_selector
-        from .gait_map import GaitMap
-
-        try:
-            gait_map = GaitMap.load(a.map)
-        except DataFileError as e:
-            print(f"tripedal run: error: --map {e}", file=sys.stderr)
-            return 2
-        # a measured map never passes exactly through 0 and 60 deg: directions beyond its
-        # ends saturate at its first and last alpha
-        select = map_selector(gait_map, tolerance_deg=a.map_tolerance_deg)
+    gait_map = _named_map(a, settings.cycles_per_command)
+    if gait_map is None:
+        return 2
+    # a measured map never passes exactly through 0 and 60 deg: directions beyond its ends
+    # saturate at its first and last alpha
+    select = map_selector(gait_map, tolerance_deg=a.map_tolerance_deg)
     controller: Controller
     if a.controller == "mpc":
         controller = Controller.mpc(select=select)
@@ -655,7 +692,9 @@ def cmd_plot_run(a: argparse.Namespace) -> int:
 
 
 def cmd_follow(a: argparse.Namespace) -> int:
-    from .control import Controller, follow_path
+    from .command import CommandSpec
+    from .control import Controller, follow_path, map_selector
+    from .gait_map import COMMAND_MAP_FILES, build_gait_map
     from .paths import path_from_spec
     from .plant import Imperfections, SimulatedPlant
     from .turbulence import WindField
@@ -677,20 +716,33 @@ def cmd_follow(a: argparse.Namespace) -> int:
         camera_rate=a.camera_rate,
         options=options_from_args(a),
         surface=a.surface,
+        continuous=a.continuous,
+        gap_s=None if a.continuous else a.gap,
     )
     controller: Controller
     _check_pi_only(a)
     if a.mpc_knows_surface and (a.controller != "mpc" or a.surface is None):
         raise InvalidParameterError.of("--mpc-knows-surface", True, "only with --controller mpc and a --surface")
+    if a.map == "command" and a.cycles_per_command not in COMMAND_MAP_FILES:
+        gait_map = build_gait_map(per_command=CommandSpec(a.cycles_per_command, plant.gap_s), progress=False)
+    else:
+        gait_map = _named_map(a, a.cycles_per_command)
+        if gait_map is None:
+            return 2
+    select = map_selector(gait_map, tolerance_deg=10.0)
     if a.controller == "mpc":
         known = a.surface if a.mpc_knows_surface else None
-        controller = Controller.mpc(time_weight=a.time_weight, robot=robot_from_args(a), surface=known)
+        controller = Controller.mpc(select, time_weight=a.time_weight, robot=robot_from_args(a), surface=known, gap_s=plant.gap_s)
     elif a.controller == "basic":
-        controller = Controller.basic()
+        controller = Controller.basic(select)
+    elif a.adaptive_friction:
+        controller = Controller.pi(a.kp, a.ki, adaptive_friction=True, gait_map=gait_map, escape_stalls=a.escape_stalls)
     else:
-        controller = Controller.pi(a.kp, a.ki, adaptive_friction=a.adaptive_friction, escape_stalls=a.escape_stalls)
+        controller = Controller.pi(a.kp, a.ki, select=select, escape_stalls=a.escape_stalls)
     print(
-        f"following {path.name} ({len(path)} targets) with the {a.controller} controller, seed {a.seed}"
+        f"following {path.name} ({len(path)} targets) with the {a.controller} controller, seed {a.seed}, "
+        + (f"{a.map} map, " if a.map in MAP_KEYWORDS else "")
+        + ("continuous plant" if a.continuous else f"stop-start plant ({1000 * plant.gap_s:g} ms gap)")
         + (f", wind {a.wind_speed} m/s towards {a.wind_dir} deg" if wind else ", no wind")
         + (f", on a {a.surface.kind} surface" if a.surface is not None else "")
         + (", adaptive friction" if a.adaptive_friction else "")
@@ -731,6 +783,9 @@ def cmd_reproduce(a: argparse.Namespace) -> int:
         wind=a.wind,
         max_commands=a.max_commands,
         cycles_per_command=a.cycles_per_command,
+        continuous=a.continuous,
+        gap_s=a.gap,
+        gait_map=a.map,
         imperfections=imperfections,
         options=None if options == SolverOptions() else options,
         controllers=tuple(k.strip() for k in a.controllers.split(",")),
@@ -805,7 +860,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="pi",
         help="pi: the paper's PI (15 deg/cm, 1 deg/(cm s)); basic: position update only; mpc: model-predictive (default pi)",
     )
-    p.add_argument("--map", help="gait map .npz to select gaits with, e.g. from tripedal calibrate (default: the shipped simulated map)")
+    p.add_argument(
+        "--map",
+        default="command",
+        help="gait map to select gaits with: command (the shipped command map of the board's 2 cycles per command, each from rest), "
+        "steady (the shipped steady map, the paper's) or a .npz, e.g. from tripedal calibrate (default command)",
+    )
     add_pi_options(p)
     p.add_argument(
         "--map-tolerance-deg",
@@ -903,6 +963,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--surface", type=surface_spec, metavar="SPEC|FILE", help=SURFACE_HELP)
     p.add_argument("--latency", type=non_negative_int, default=0, help="command latency [periods] (default 0)")
     p.add_argument("--cycles-per-command", type=positive_int, default=1, help="actuation cycles per command (default 1)")
+    add_plant_options(p)
+    p.add_argument(
+        "--map",
+        default="steady",
+        help="gait map the controller selects through: steady (the shipped steady map, the paper's), command (the command map of "
+        "--cycles-per-command, each command from rest) or a .npz (default steady)",
+    )
     p.add_argument("--camera-rate", type=positive_float, default=60.0, help="camera frame rate [Hz] (default 60)")
     p.add_argument("--max-commands", type=positive_int, default=200, help="give up after this many commands (default 200)")
     p.add_argument("--reach-radius", type=positive_float, default=0.015, help="target reach radius [m] (default 0.015)")
@@ -919,13 +986,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=positive_int, default=2, help="threads running simulations (default 2)")
     p.add_argument(
         "--wind",
-        choices=("measured", "uniform"),
+        choices=("measured", "uniform", "fitted"),
         default="measured",
-        help="measured: 6.4 -> 4.5 m/s gradient plus turbulence; uniform: the paper's 5.5 m/s (default measured)",
+        help="measured: 6.4 -> 4.5 m/s gradient plus turbulence; uniform: the paper's 5.5 m/s; fitted: the measured flow with the drag "
+        "area fitted to the paper's rows in flow (default measured)",
     )
     p.add_argument("--perfect", action="store_true", help="switch every plant imperfection off")
     p.add_argument("--latency", type=non_negative_int, default=0, help="command latency [periods] (default 0)")
     p.add_argument("--cycles-per-command", type=positive_int, default=1, help="actuation cycles per command (default 1)")
+    add_plant_options(p)
+    p.add_argument(
+        "--map",
+        choices=("steady", "command"),
+        default="steady",
+        help="gait map the controllers select through: steady (the shipped steady map, the paper's) or command (the command map of "
+        "--cycles-per-command, each command from rest) (default steady)",
+    )
     p.add_argument("--max-commands", type=positive_int, default=80, help="commands per run before it counts as failed (default 80)")
     p.add_argument("--controllers", default="basic,pi,mpc", help="comma-separated controllers to run: basic, pi, mpc (default all three)")
     p.add_argument("--mpc-time-weight", type=non_negative_float, default=2.0, help="the MPC's time weight [-] (default 2)")

@@ -45,10 +45,11 @@ from typing import Any, Callable, Optional, Union
 import numpy as np
 
 from . import _validation as check
+from .command import HOST_GAP_S, CommandRun, simulate_commands
 from .exceptions import InvalidParameterError, PlantError, _short
 from .gait_map import GaitMap
 from .gaits import Triple, translation, wrap_deg
-from .model import Gait, Robot, SolverOptions, Wind, simulate_batch
+from .model import Gait, Robot, SolverOptions, Wind
 from .paths import WaypointPath
 from .plant import CameraSample, Plant
 from .selection import AdaptiveFrictionSelector, Selector, map_selector
@@ -221,7 +222,7 @@ class Controller:
     def mpc(cls, select: Optional[Selector] = None, **settings: Any) -> ModelPredictiveController:
         """The model-predictive, time-aware follower (:class:`ModelPredictiveController`);
         ``settings`` are its fields (``time_weight``, ``direction_step_deg``, ``step_scales``,
-        ``short_step_within_m``, ``reach_radius_m``, ``samples_per_command``, ``horizon``,
+        ``short_step_within_m``, ``reach_radius_m``, ``samples_per_command``, ``gap_s``, ``horizon``,
         ``horizon_candidates``, ``estimate_wind``, ``surface``, ``estimate_gains``, ``gain_prior_sd``,
         ``forgetting``, ``force_step_n``, ``residual_sd_m``, ``max_force_n``,
         ``robot``, ``frequency``, ``options``)."""
@@ -370,8 +371,12 @@ class ModelPredictiveController(Controller):
     """A model-predictive, time-aware path follower (stateful: it holds its wind estimate).
 
     Once per command, from the measured pose, it simulates one command of every candidate gait
-    on the nominal ``robot`` (never the plant's own) in one :func:`~tripedal.model.simulate_batch`
-    call, under a uniform wind equivalent to its own force estimate, and runs the cheapest.
+    on the nominal ``robot`` (never the plant's own) in one batch
+    (:func:`~tripedal.command.simulate_commands`: the loop's command period, then the limbs
+    still for ``gap_s`` [s], default :data:`~tripedal.command.HOST_GAP_S`, as the firmware and
+    the simulated plant run a command; ``gap_s = 0`` predicts the continuous plant, each command
+    starting with the velocities the previous one ended with), under a uniform wind equivalent
+    to its own force estimate, and runs the cheapest.
 
     Candidates: the gait selection's amplitudes for every direction on a ``direction_step_deg``
     [deg] grid (default 15: 24 gaits, four per Table II zone); within ``short_step_within_m``
@@ -381,7 +386,8 @@ class ModelPredictiveController(Controller):
     :meth:`reset`, and its gaits are reused (it is a function of the direction alone).
 
     Cost of a candidate [m], from ``samples_per_command`` (default 4) predicted poses evenly
-    spaced over the command: ``mean |e_k| + time_weight * r``, where ``e_k`` [m] is each pose's
+    spaced over the command's cycles (and one more at the end of its gap, if it has one):
+    ``mean |e_k| + time_weight * r``, where ``e_k`` [m] is each pose's
     signed distance to the current segment's line (what Delta sums) and ``r`` [m] the distance
     still to go at the end, ``max(0, |target - p_end| - reach_radius_m)``, or 0 if a predicted
     pose comes within ``reach_radius_m`` [m] (default 0.012, inside the loop's 1.5 cm so that a
@@ -424,7 +430,7 @@ class ModelPredictiveController(Controller):
     looser tolerance takes more steps, not fewer, through the feet's stick-slip, and a 72-gait
     batch ran 2 to 3 times slower at 1e-5). The
     initial velocities of a prediction are the end velocities the previous one predicted (the
-    camera measures only the pose). ``decision_times_s`` holds each decision's wall time [s]
+    camera measures only the pose; after a gap they are those of a body at rest). ``decision_times_s`` holds each decision's wall time [s]
     since the last :meth:`reset`. ``kp_deg_per_cm``, ``ki_deg_per_cm`` and the other PI fields
     are not used.
     """
@@ -437,6 +443,7 @@ class ModelPredictiveController(Controller):
     short_step_within_m: float = 0.04
     reach_radius_m: float = 0.012
     samples_per_command: int = 4
+    gap_s: float = HOST_GAP_S
     horizon: int = 1
     horizon_candidates: int = 4
     estimate_wind: bool = True
@@ -472,6 +479,7 @@ class ModelPredictiveController(Controller):
         self.short_step_within_m = check.non_negative("short_step_within_m", self.short_step_within_m, "m")
         self.reach_radius_m = check.positive("reach_radius_m", self.reach_radius_m, "m")
         self.samples_per_command = check.integer("samples_per_command", self.samples_per_command, minimum=1, maximum=1000)
+        self.gap_s = check.in_range("gap_s", self.gap_s, 0.0, 60.0, "s")
         self.horizon = check.integer("horizon", self.horizon, minimum=1, maximum=2, unit="commands")
         self.horizon_candidates = check.integer("horizon_candidates", self.horizon_candidates, minimum=1, maximum=100)
         if not isinstance(self.estimate_wind, (bool, np.bool_)):
@@ -558,9 +566,11 @@ class ModelPredictiveController(Controller):
         thetas, amplitudes, gaits = self._candidates(math.hypot(tx - pose.x, ty - pose.y) < self.short_step_within_m)
         n = self.samples_per_command
         t_eval = np.arange(1, n + 1) * (period / n)
+        if self.gap_s > 0.0:
+            t_eval = np.append(t_eval, period + self.gap_s)
         state0 = np.array([pose.x, pose.y, self._velocity[0], self._velocity[1], pose.xi, self._velocity[2]])
         wind = _wind_for_force(self._force) if self.estimate_wind else None
-        runs = simulate_batch(self.robot, gaits, period, t_eval=t_eval, state0=state0, wind=wind, options=self.options, surface=self.surface)
+        runs = self._predict(gaits, period, t_eval, state0, wind)
         track, remaining = self._terms(runs, start, (tx, ty))
         costs = self._cost(track, remaining)
         if self.horizon == 2:
@@ -568,7 +578,7 @@ class ModelPredictiveController(Controller):
         best = int(np.argmin(costs))
         if not math.isfinite(costs[best]):
             raise PlantError(f"no prediction of the next command succeeded ({runs[best].message})")
-        end = runs[best].state[-1]
+        end = runs[best].end
         self._velocity = np.array([end[2], end[3], end[5]])
         if self.estimate_wind or self.estimate_gains:
             self._pending = (end[0:2].copy(), self._jacobian(amplitudes[best], period, state0, end[0:2]))
@@ -599,10 +609,18 @@ class ModelPredictiveController(Controller):
             return thetas, amplitudes, [self._gait(a) for a in amplitudes]
         return thetas, amplitudes, gaits
 
-    def _terms(self, runs: list[Any], start: tuple[float, float], target: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    def _predict(self, gaits: list[Gait], period: float, t_eval: Any, state0: np.ndarray, wind: Any) -> list[CommandRun]:
+        """One command of each of ``gaits`` on the nominal robot from ``state0`` (6,) or (n, 6),
+        its cycles for ``period`` [s] and then its gap, with outputs at ``t_eval`` [s]."""
+        return simulate_commands(
+            self.robot, gaits, period, self.gap_s, t_eval=t_eval, state0=state0, wind=wind, options=self.options, surface=self.surface
+        )
+
+    def _terms(self, runs: list[CommandRun], start: tuple[float, float], target: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
         """The cost's terms of each predicted command, shape (len(runs),): mean |e| [m] and the
         distance to go [m]; both inf for a run that failed."""
-        ok = [k for k, r in enumerate(runs) if r.success and len(r.state) == self.samples_per_command]
+        rows = self.samples_per_command + (1 if self.gap_s > 0.0 else 0)
+        ok = [k for k, r in enumerate(runs) if r.success and len(r.state) == rows]
         track, remaining = np.full(len(runs), math.inf), np.full(len(runs), math.inf)
         if ok:
             p = np.stack([runs[k].state[:, 0:2] for k in ok])  # (runs, poses, 2)
@@ -623,7 +641,7 @@ class ModelPredictiveController(Controller):
         costs: np.ndarray,
         track: np.ndarray,
         remaining: np.ndarray,
-        runs: list[Any],
+        runs: list[CommandRun],
         period: float,
         t_eval: np.ndarray,
         wind: Optional[Wind],
@@ -642,10 +660,8 @@ class ModelPredictiveController(Controller):
         if not extend:
             return out
         full = self._candidates(False)[2]
-        state0 = np.vstack([np.repeat(runs[i].state[-1:], len(full), axis=0) for i in extend])
-        second = simulate_batch(
-            self.robot, full * len(extend), period, t_eval=t_eval, state0=state0, wind=wind, options=self.options, surface=self.surface
-        )
+        state0 = np.vstack([np.repeat(runs[i].end.reshape(1, 6), len(full), axis=0) for i in extend])
+        second = self._predict(full * len(extend), period, t_eval, state0, wind)
         second_costs = self._cost(*self._terms(second, start, target)).reshape(len(extend), len(full))
         out[extend] = track[extend] + second_costs.min(axis=1)
         return out
@@ -667,8 +683,8 @@ class ModelPredictiveController(Controller):
                 gaits.append(self._gait(amplitudes_deg, self._gains + _GAIN_STEP * np.eye(3)[limb]))
                 winds.append(wind)
                 steps.append(_GAIN_STEP)
-        runs = simulate_batch(self.robot, gaits, period, t_eval=[period], state0=state0, wind=winds, options=self.options, surface=self.surface)
-        columns = [(r.state[-1, 0:2] - end) / h if r.success else np.zeros(2) for r, h in zip(runs, steps)]
+        runs = self._predict(gaits, period, None, state0, winds)
+        columns = [(r.end[0:2] - end) / h if r.success else np.zeros(2) for r, h in zip(runs, steps)]
         return np.column_stack(columns)
 
 

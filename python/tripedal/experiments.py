@@ -5,6 +5,11 @@ towards 0 deg and towards 25 deg) on the rectangle, each over several plant seed
 the robot's drawn imperfections, the turbulence and the camera noise, so every controller meets
 the same robot and the same gusts (paired comparison). Runs go to a thread pool: the Rust simulator releases the
 GIL, so ``workers`` threads keep that many cores busy.
+
+The plant stops between commands as the firmware does (``continuous=True``: the former
+back-to-back plant); the controllers select gaits through the steady map the paper used
+(``gait_map="steady"``) or through the command map of the plant's cycles per command
+(``"command"``).
 """
 
 from __future__ import annotations
@@ -21,18 +26,21 @@ import numpy as np
 
 from . import _validation as check
 from ._json import jsonable, write_json
-from .control import Controller, FollowResult, Selector, default_selector, follow_path
+from .command import HOST_GAP_S, CommandSpec
+from .control import Controller, FollowResult, Selector, follow_path, map_selector
 from .exceptions import InvalidParameterError
+from .gait_map import COMMAND_MAP_FILES, GaitMap, build_gait_map, default_command_map, default_gait_map
 from .model import Robot, SolverOptions
 from .paths import rectangle
 from .plant import Imperfections, SimulatedPlant
-from .turbulence import PAPER_WIND_SPEED, WindField
+from .turbulence import FITTED_DRAG_AREA_M2, PAPER_WIND_SPEED, WindField
 
 __all__ = [
     "CONDITIONS",
     "CONTROLLERS",
     "PAPER_REDUCTION_PCT",
     "PAPER_TABLE_III",
+    "WINDS",
     "ReproduceSettings",
     "Reproduction",
     "RunSummary",
@@ -43,6 +51,14 @@ __all__ = [
 #: Flow conditions: name -> wind direction [deg] (None: no flow).
 CONDITIONS: dict[str, Optional[float]] = {"no_flow": None, "flow_0deg": 0.0, "flow_25deg": 25.0}
 CONTROLLERS = ("basic", "pi", "mpc")
+#: The flows of ``ReproduceSettings.wind``: name -> what it is.
+WINDS = {
+    "measured": "6.4 -> 4.5 m/s across a 1 m table plus turbulence, C_d A_d = 0.02 m^2 (the paper's drag)",
+    "uniform": "the paper's simulated 5.5 m/s, uniform and steady, C_d A_d = 0.02 m^2",
+    "fitted": f"the measured flow with the drag area fitted to the paper's rows in flow, C_d A_d = {FITTED_DRAG_AREA_M2:g} m^2",
+}
+#: The maps ``ReproduceSettings.gait_map`` selects through.
+GAIT_MAPS = ("steady", "command")
 _CONTROLLER_TITLES = {"basic": "No PI", "pi": "With PI", "mpc": "MPC"}
 _CONDITION_TITLES = {"no_flow": "no flow", "flow_0deg": "0 deg flow", "flow_25deg": "25 deg flow"}
 
@@ -62,10 +78,18 @@ class ReproduceSettings:
     """Settings of :func:`reproduce` (defaults in brackets).
 
     ``seeds`` plant seeds ``first_seed .. first_seed + seeds - 1`` [10, from 0]; ``workers``
-    threads [2]; ``wind``: ``"measured"`` (the experiment's flow: 6.4 -> 4.5 m/s across a 1 m
-    table plus turbulence, see :meth:`WindField.measured`) or ``"uniform"`` (the paper's
-    simulated 5.5 m/s) ["measured"]; ``rectangle_m`` (width, height) [m] [(0.08, 0.05)];
+    threads [2]; ``wind``: one of :data:`WINDS`: ``"measured"`` (the experiment's flow: 6.4 ->
+    4.5 m/s across a 1 m table plus turbulence, see :meth:`WindField.measured`), ``"uniform"``
+    (the paper's simulated 5.5 m/s) or ``"fitted"`` (the measured flow with the drag area fitted
+    to the paper's rows in flow, :data:`~tripedal.turbulence.FITTED_DRAG_AREA_M2`)
+    ["measured"]; ``drag_area_m2`` [m^2]: ``C_d A_d`` of the flow instead of the wind
+    setting's own (None: 0.02, the paper's, or the fitted one for ``"fitted"``) [None]; ``rectangle_m`` (width, height) [m] [(0.08, 0.05)];
     ``max_commands`` per run [80]; ``reach_radius_m`` [0.015]; ``cycles_per_command`` [1];
+    ``continuous``: the plant runs its commands back to back instead of stopping between them
+    [False]; ``gap_s`` [s]: the stopping plant's gap after each command's cycles
+    [:data:`~tripedal.command.HOST_GAP_S`]; ``gait_map``: ``"steady"`` (the shipped steady map,
+    the paper's) or ``"command"`` (the command map of ``cycles_per_command`` cycles: shipped for
+    1 and 2, built for others) ["steady"];
     ``camera_rate_hz`` [60]; ``kp_deg_per_cm`` [15], ``ki_deg_per_cm`` [1],
     ``integral_limit_deg`` [30], ``max_correction_deg`` [60] and ``integral_at_switch``
     ["reset"] of the PI runs (see :class:`~tripedal.control.Controller`);
@@ -73,17 +97,21 @@ class ReproduceSettings:
     the solver's [None: the simulator's defaults]; ``controllers``: which of :data:`CONTROLLERS`
     run [all three]; ``mpc_time_weight`` [-] the MPC's ``time_weight`` [2.0] (see
     :class:`~tripedal.control.ModelPredictiveController`; the MPC predicts on the nominal
-    ``robot`` with its own solver settings).
+    ``robot`` with its own solver settings, and with the plant's gap).
     """
 
     seeds: int = 10
     first_seed: int = 0
     workers: int = 2
     wind: str = "measured"
+    drag_area_m2: Optional[float] = None
     rectangle_m: tuple[float, float] = (0.08, 0.05)
     max_commands: int = 80
     reach_radius_m: float = 0.015
     cycles_per_command: int = 1
+    continuous: bool = False
+    gap_s: float = HOST_GAP_S
+    gait_map: str = "steady"
     camera_rate_hz: float = 60.0
     kp_deg_per_cm: float = 15.0
     ki_deg_per_cm: float = 1.0
@@ -109,12 +137,20 @@ class ReproduceSettings:
         object.__setattr__(self, "controllers", tuple(k for k in CONTROLLERS if k in self.controllers))
         check.non_negative("mpc_time_weight", self.mpc_time_weight, "-")
         check.size_budget("seeds", self.seeds * len(CONDITIONS) * len(self.controllers), budget=1e6, what="runs")
-        check.choice("wind", self.wind, ("measured", "uniform"))
+        check.choice("wind", self.wind, tuple(WINDS))
+        if self.drag_area_m2 is not None:
+            check.positive("drag_area_m2", self.drag_area_m2, "m^2")
+        check.choice("gait_map", self.gait_map, GAIT_MAPS)
+        if not isinstance(self.continuous, (bool, np.bool_)):
+            raise InvalidParameterError.of("continuous", self.continuous, "True or False")
+        check.in_range("gap_s", self.gap_s, 0.0, 60.0, "s")
         width, height = check.pair("rectangle_m", self.rectangle_m, "m", what="width, height")
         rectangle(width, height)
         check.positive("reach_radius_m", self.reach_radius_m, "m")
         check.positive("camera_rate_hz", self.camera_rate_hz, "Hz")
-        check.size_budget("camera_rate_hz", check.product(self.camera_rate_hz, self.cycles_per_command), budget=1e6, what="frames per command")
+        check.size_budget(
+            "camera_rate_hz", check.product(self.camera_rate_hz, self.cycles_per_command + self.gap_s), budget=1e6, what="frames per command"
+        )
         check.instance("imperfections", self.imperfections, Imperfections, "a tripedal.Imperfections")
         check.instance("robot", self.robot, Robot, "a tripedal.Robot")
         if self.options is not None:
@@ -122,6 +158,20 @@ class ReproduceSettings:
         Controller(
             self.kp_deg_per_cm, self.ki_deg_per_cm, self.integral_limit_deg, self.max_correction_deg, self.integral_at_switch, select=_no_selection
         )
+
+    @property
+    def plant_gap_s(self) -> float:
+        """The plant's gap after each command's cycles [s]: 0 for the continuous plant."""
+        return 0.0 if self.continuous else self.gap_s
+
+    def selection_map(self) -> GaitMap:
+        """The map the controllers select through: the shipped steady map, or the command map of
+        ``cycles_per_command`` cycles (built, from rest with ``gap_s``, if none is shipped)."""
+        if self.gait_map == "steady":
+            return default_gait_map()
+        if self.cycles_per_command in COMMAND_MAP_FILES:
+            return default_command_map(self.cycles_per_command)
+        return build_gait_map(self.robot, per_command=CommandSpec(self.cycles_per_command, self.gap_s), progress=False)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready settings (SI units, as the field names say)."""
@@ -131,7 +181,9 @@ class ReproduceSettings:
         d["imperfections"] = dataclasses.asdict(self.imperfections)
         d["robot"] = dataclasses.asdict(self.robot)
         d["options"] = None if self.options is None else dataclasses.asdict(self.options)
-        d["wind_fields"] = {c: None if wf is None else dataclasses.asdict(wf) for c, wf in ((c, wind_for(c, self.wind)) for c in CONDITIONS)}
+        d["wind_fields"] = {
+            c: None if wf is None else dataclasses.asdict(wf) for c, wf in ((c, wind_for(c, self.wind, self.drag_area_m2)) for c in CONDITIONS)
+        }
         return jsonable(d)  # type: ignore[no-any-return]
 
 
@@ -139,22 +191,28 @@ def _no_selection(theta_deg: float) -> tuple[float, float, float]:
     return (0.0, 0.0, 0.0)
 
 
-def wind_for(condition: str, kind: str = "measured") -> Optional[WindField]:
-    """The wind field of a flow ``condition`` (see :data:`CONDITIONS`); ``kind`` as in
+def wind_for(condition: str, kind: str = "measured", drag_area_m2: Optional[float] = None) -> Optional[WindField]:
+    """The wind field of a flow ``condition`` (see :data:`CONDITIONS`); ``kind`` one of
+    :data:`WINDS` and ``drag_area_m2`` [m^2] (None: the kind's own), as in
     :class:`ReproduceSettings`."""
     check.choice("condition", condition, tuple(CONDITIONS))
-    check.choice("kind", kind, ("measured", "uniform"))
+    check.choice("kind", kind, tuple(WINDS))
     direction = CONDITIONS[condition]
     if direction is None:
         return None
-    return WindField.measured(direction) if kind == "measured" else WindField.uniform(direction, PAPER_WIND_SPEED)
+    flow = WindField.uniform(direction, PAPER_WIND_SPEED) if kind == "uniform" else WindField.measured(direction)
+    if drag_area_m2 is None and kind == "fitted":
+        drag_area_m2 = FITTED_DRAG_AREA_M2
+    return flow if drag_area_m2 is None else dataclasses.replace(flow, drag_area_m2=check.positive("drag_area_m2", drag_area_m2, "m^2"))
 
 
 @dataclass(frozen=True)
 class RunSummary:
     """One run of the experiment: its ``condition``, ``controller`` ("basic", "pi" or "mpc") and ``seed``,
     the metrics of :class:`~tripedal.control.FollowResult` (SI), its ``status`` and
-    ``n_commands``, and the measured track ``samples`` (n, 4): t [s], x, y [m], xi [rad]."""
+    ``n_commands``, the measured track ``samples`` (n, 4): t [s], x, y [m], xi [rad], and
+    ``command_xy`` (n_commands + 1, 2) [m]: the poses the commands were decided on, then the
+    last sample."""
 
     condition: str
     controller: str
@@ -168,6 +226,7 @@ class RunSummary:
     status: str
     n_commands: int
     samples: np.ndarray
+    command_xy: np.ndarray
 
     @classmethod
     def of(cls, condition: str, controller: str, seed: int, r: FollowResult) -> RunSummary:
@@ -184,6 +243,7 @@ class RunSummary:
             r.status,
             r.n_commands,
             r.samples,
+            np.vstack([np.array([[c.x, c.y] for c in r.commands]).reshape(-1, 2), r.samples[-1:, 1:3]]),
         )
 
 
@@ -191,18 +251,20 @@ def run_one(settings: ReproduceSettings, condition: str, controller: str, seed: 
     """One run of the experiment (deterministic in its arguments)."""
     plant = SimulatedPlant(
         settings.robot,
-        wind_for(condition, settings.wind),
+        wind_for(condition, settings.wind, settings.drag_area_m2),
         settings.imperfections,
         seed,
         cycles_per_command=settings.cycles_per_command,
         camera_rate=settings.camera_rate_hz,
         options=settings.options,
+        continuous=settings.continuous,
+        gap_s=settings.plant_gap_s,
     )
     ctl: Controller
     if controller == "basic":
         ctl = Controller.basic(select)
     elif controller == "mpc":
-        ctl = Controller.mpc(select, time_weight=settings.mpc_time_weight, robot=settings.robot)
+        ctl = Controller.mpc(select, time_weight=settings.mpc_time_weight, robot=settings.robot, gap_s=settings.plant_gap_s)
     else:
         ctl = Controller.pi(
             settings.kp_deg_per_cm,
@@ -314,8 +376,10 @@ class Reproduction:
     def table(self) -> str:
         """Table III as the simulation finds it (mean +- sd over seeds) beside the paper's."""
         s = self.settings
+        plant = "continuous plant" if s.continuous else f"stop-start plant ({1000 * s.gap_s:g} ms gap)"
         lines = [
-            f"Table III, simulated: {s.seeds} seeds, {s.wind} wind, rectangle {100 * s.rectangle_m[0]:g} x {100 * s.rectangle_m[1]:g} cm, "
+            f"Table III, simulated: {s.seeds} seeds, {s.wind} wind, {plant}, {s.cycles_per_command} cycle(s) per command, "
+            f"{s.gait_map} map, rectangle {100 * s.rectangle_m[0]:g} x {100 * s.rectangle_m[1]:g} cm, "
             f"camera {s.camera_rate_hz:g} Hz, reach {100 * s.reach_radius_m:g} cm; "
             "Delta [m], T_c [s], mean |e| [mm] at every frame and once per command",
             f"{'':12}{'':8}{'Delta sim':>16}{'paper':>7}{'T_c sim':>14}{'paper':>7}{'|e| frame':>11}{'|e| cmd':>9}{'done':>7}",
@@ -360,14 +424,15 @@ def reproduce(
     on_run: Optional[Callable[[RunSummary], None]] = None,
 ) -> Reproduction:
     """Runs the (up to) 3 x 3 experiment over ``settings.seeds`` seeds on ``settings.workers`` threads;
-    ``select`` is the gait selection (default the shipped map), ``on_run`` sees each finished
-    run (in submission order). The result does not depend on the number of workers."""
+    ``select`` is the gait selection (default through ``settings.selection_map()``), ``on_run``
+    sees each finished run (in submission order). The result does not depend on the number of
+    workers."""
     settings = ReproduceSettings() if settings is None else check.instance("settings", settings, ReproduceSettings, "a ReproduceSettings or None")
     if select is not None and not callable(select):
         raise InvalidParameterError.of("select", select, "a function theta_deg -> three amplitudes [deg], or None (the shipped map)")
     if on_run is not None and not callable(on_run):
         raise InvalidParameterError.of("on_run", on_run, "a function or None")
-    select = select or default_selector()
+    select = select or map_selector(settings.selection_map())
     jobs = [(c, k, s) for s in range(settings.first_seed, settings.first_seed + settings.seeds) for c in CONDITIONS for k in settings.controllers]
     t0 = time.perf_counter()
     runs: list[RunSummary] = []

@@ -228,12 +228,11 @@ def plot_reproduction(
     fig = _figure_for(fig, path, (12.0, 0.6 + 3.5 * rows))
     axes = fig.subplots(rows, 3, sharex=True, sharey=True, squeeze=False)
     nominal = np.vstack([[0.0, 0.0], rectangle(*s.rectangle_m).targets])
-    step = max(1, round(s.camera_rate_hz * s.cycles_per_command))
     for row, k in enumerate(s.controllers):
         for col, c in enumerate(CONDITIONS):
             ax = axes[row, col]
             for r in rep.select(c, k):
-                per_command = CM * r.samples[::step, 1:3]
+                per_command = CM * r.command_xy
                 if r.seed == seed:
                     xy = CM * r.samples[:, 1:3]
                     ax.plot(xy[:, 0], xy[:, 1], color="C3", lw=0.5, alpha=0.35, zorder=3, label=f"seed {seed}, every frame")
@@ -264,7 +263,11 @@ def plot_reproduction(
     axes[0, 0].set_ylim(min(lo[1], -3.0), max(hi[1], 11.0))
     handles, labels = axes[0, 0].get_legend_handles_labels()
     axes[rows - 1, 1].legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=4, fontsize="small", frameon=False)
-    fig.suptitle(f"Simulated path following, {s.seeds} seeds ({s.wind} wind): poses at each command (blue: other seeds)")
+    plant = "continuous plant" if s.continuous else f"stop-start plant ({1000 * s.gap_s:g} ms gap)"
+    fig.suptitle(
+        f"Simulated path following, {s.seeds} seeds ({s.wind} wind, {plant}, {s.cycles_per_command} cycle(s) per command, "
+        f"{s.gait_map} map): poses at each command (blue: other seeds)"
+    )
     finish(fig, path)
     return fig
 

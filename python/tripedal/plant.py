@@ -3,7 +3,9 @@ simulated robot :class:`SimulatedPlant` with its :class:`Imperfections`.
 
 A plant executes one command (three limb amplitudes, run for the plant's command period) and
 reports what its camera saw meanwhile. The controller sees nothing else, so the same controller
-code runs against the simulated robot and the hardware.
+code runs against the simulated robot and the hardware. The simulated robot runs a command as
+the firmware does (:mod:`tripedal.command`): its cycles, then the limbs still while the body
+coasts to rest and the host decides; ``continuous=True`` runs the commands back to back instead.
 """
 
 from __future__ import annotations
@@ -11,13 +13,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Optional, Protocol
+from typing import Any, Optional, Protocol
 
 import numpy as np
 
 from . import _validation as check
+from .command import HOST_GAP_S, CommandRun, simulate_commands
 from .exceptions import InvalidParameterError, PlantError
-from .model import Gait, Robot, SolverOptions, simulate
+from .model import Gait, Robot, SolverOptions, Wind
 from .surface import Surface, check_robot_on
 from .turbulence import WindField
 
@@ -37,7 +40,8 @@ class CameraSample:
 class Plant(Protocol):
     """A robot the controller can drive."""
 
-    #: Duration of one command [s] (``cycles_per_command / frequency``).
+    #: Duration of one command [s] (``cycles_per_command / frequency``): how long the limbs
+    #: move, without the gap before the next command.
     command_period: float
 
     def observe(self) -> CameraSample:
@@ -130,13 +134,20 @@ class DrawnImperfections:
 class SimulatedPlant:
     """The simulated robot behind a Pixy2-like camera; implements :class:`Plant`.
 
-    Each command runs ``cycles_per_command`` actuation cycles at ``frequency`` [Hz] with
-    ``tripedal.simulate`` from the previous end state (the actuation phase restarts at every
-    command, as in the firmware). The camera sees the marker centroid (the geometric centre,
-    which is ``Rot(xi) com_offset`` from the centre of mass) and the lead limb's hinge marker,
-    ``camera_rate`` [Hz] times per second (default 60); the heading is the bearing from the
-    centroid to that marker. ``frame_origin`` [m], shape (2,): the world position of pixel
-    (0, 0); the frame spans 316 x 208 px of ``PIXY_M_PER_PX``; leaving it raises PlantError.
+    Each command runs as the authors' firmware runs it (:mod:`tripedal.command`):
+    ``cycles_per_command`` actuation cycles at ``frequency`` [Hz] (the phase restarts at every
+    command), then the limbs still at their servo offsets for ``gap_s`` [s] (default
+    :data:`~tripedal.command.HOST_GAP_S`, the hardware host's 65 ms from the ready line to the
+    next command) while the body coasts to rest, on which the next command starts.
+    ``continuous=True`` leaves the gap out: each command starts where the previous one's last
+    cycle left the body, moving (the steady gait the gait map is built from). The camera sees
+    the marker centroid (the geometric centre, which is ``Rot(xi) com_offset`` from the centre of
+    mass) and the lead limb's hinge marker, ``camera_rate`` [Hz] times per second (default 60)
+    while the limbs move and as often over the gap, its last frame at the gap's end (the pose
+    the next decision uses, as ``tripedal run`` takes its final frames after the ready line);
+    the heading is the bearing from the centroid to that marker. ``frame_origin`` [m], shape (2,):
+    the world position of pixel (0, 0); the frame spans 316 x 208 px of ``PIXY_M_PER_PX``;
+    leaving it raises PlantError.
 
     ``robot`` is the nominal robot (default the paper's); ``wind`` a :class:`WindField` or None;
     ``imperfections`` default :class:`Imperfections` (``Imperfections.none()`` for a perfect
@@ -162,6 +173,8 @@ class SimulatedPlant:
         frame_origin: Sequence[float] = (-0.25, -0.20),
         options: Optional[SolverOptions] = None,
         surface: Optional[Surface] = None,
+        continuous: bool = False,
+        gap_s: Optional[float] = None,
     ) -> None:
         self.robot_nominal = Robot() if robot is None else check.instance("robot", robot, Robot, "a tripedal.Robot or None")
         if surface is not None:
@@ -178,10 +191,20 @@ class SimulatedPlant:
         self.cycles_per_command = check.integer("cycles_per_command", cycles_per_command, minimum=1, maximum=1_000_000)
         self.frequency = check.positive("frequency", frequency, "Hz")
         self.command_period = self.cycles_per_command / self.frequency
+        if not isinstance(continuous, (bool, np.bool_)):
+            raise InvalidParameterError.of("continuous", continuous, "True or False")
+        self.continuous = bool(continuous)
+        if gap_s is None:
+            gap_s = 0.0 if self.continuous else HOST_GAP_S
+        #: The gap after each command's cycles [s] (0 for the continuous plant).
+        self.gap_s = check.in_range("gap_s", gap_s, 0.0, 60.0, "s")
+        if self.continuous and self.gap_s > 0.0:
+            raise InvalidParameterError.of("gap_s", gap_s, "0 or None with continuous=True (commands run back to back)")
         rate = check.positive("camera_rate", camera_rate, "Hz")
         # Each frame is an output row of the simulation and a sample kept by the controller.
-        check.size_budget("camera_rate", check.product(rate, self.command_period), budget=1e6, what="frames per command")
+        check.size_budget("camera_rate", check.product(rate, self.command_period + self.gap_s), budget=1e6, what="frames per command")
         self._n_frames = round(rate * self.command_period)
+        self._n_gap_frames = max(1, round(rate * self.gap_s)) if self.gap_s > 0.0 else 0
         if self._n_frames < 1:
             raise InvalidParameterError.of(
                 "camera_rate", camera_rate, f"a finite rate > 0 [Hz] with at least one frame per command ({self.command_period} s)"
@@ -267,26 +290,60 @@ class SimulatedPlant:
     def observe(self) -> CameraSample:
         return self._camera(np.array([self._t]), self._state.reshape(1, 6))[0]
 
+    def frame_times(self) -> np.ndarray:
+        """The camera's frame times within one command [s] from its start, shape (n,): evenly
+        over the cycles, then over the gap; the last at the command's end, gap included."""
+        T, gap = self.command_period, self.gap_s
+        moving = np.arange(1, self._n_frames + 1) * (T / self._n_frames)
+        return np.concatenate([moving, T + np.arange(1, self._n_gap_frames + 1) * (gap / max(self._n_gap_frames, 1))])
+
+    def simulate_command(
+        self,
+        amplitudes_deg: Sequence[float],
+        state0: np.ndarray,
+        t_eval: Any = None,
+        *,
+        duration: Optional[float] = None,
+        gap_s: Optional[float] = None,
+        wind: Optional[Wind] = None,
+    ) -> CommandRun:
+        """One command of this robot (its servos' :meth:`gait` for ``amplitudes_deg`` [deg],
+        shape (3,)) from ``state0`` (6,), for ``duration`` [s] (default the command period),
+        then the limbs still for ``gap_s`` [s] (default the plant's); outputs at ``t_eval`` [s]
+        from the command's start. :meth:`execute` runs every command through it, and so does the
+        virtual robot (:class:`tripedal.virtual_robot.SimulatorPhysics`)."""
+        return simulate_commands(
+            self.robot,
+            self.gait(amplitudes_deg),
+            self.command_period if duration is None else duration,
+            self.gap_s if gap_s is None else gap_s,
+            t_eval=t_eval,
+            state0=state0,
+            wind=wind,
+            options=self.options,
+            surface=self.surface,
+        )[0]
+
     def execute(self, amplitudes_deg: Sequence[float]) -> list[CameraSample]:
-        """Runs one command period. With a command latency the amplitudes run that many periods
-        later, and the queued older command runs now (zeros at first: the robot idles)."""
+        """Runs one command (its cycles and the gap after them). With a command latency the
+        amplitudes run that many commands later, and the queued older command runs now (zeros
+        at first: the robot idles)."""
         commanded = check.triple("amplitudes_deg", amplitudes_deg, "deg")
         self._queue.append(commanded)
         running = self._queue.pop(0)
-        gait = self.gait(running)
-        T = self.command_period
-        t_local = np.arange(1, self._n_frames + 1) * (T / self._n_frames)
-        wind = self._wind.wind(self._t, T) if self._wind is not None else None
-        traj = simulate(self.robot, gait, T, t_eval=t_local, state0=self._state, wind=wind, options=self.options, surface=self.surface)
-        if not traj.success:
-            raise PlantError(f"simulation of the command at t = {self._t:.3f} s failed (status {traj.status}): {traj.message}")
+        t_local = self.frame_times()
+        span = self.command_period + self.gap_s
+        wind = self._wind.wind(self._t, span) if self._wind is not None else None
+        run = self.simulate_command(running, self._state, t_local, wind=wind)
+        if not run.success:
+            raise PlantError(f"simulation of the command at t = {self._t:.3f} s failed (status {run.status}): {run.message}")
         self.executed.append(running)
-        t_global = self._t + traj.t
+        t_global = self._t + run.t
         self._truth_t.append(t_global)
-        self._truth_state.append(traj.state)
-        self._state = traj.state[-1].copy()
-        self._t += T
-        return self._camera(t_global, traj.state)
+        self._truth_state.append(run.state)
+        self._state = run.end.copy()
+        self._t += span
+        return self._camera(t_global, run.state)
 
     @property
     def truth(self) -> tuple[np.ndarray, np.ndarray]:

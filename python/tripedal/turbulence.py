@@ -21,13 +21,19 @@ import numpy as np
 from . import _validation as check
 from .model import Wind
 
-__all__ = ["FAN_EDGE_SPEED", "FAR_EDGE_SPEED", "PAPER_WIND_SPEED", "WindField", "WindProcess"]
+__all__ = ["FAN_EDGE_SPEED", "FAR_EDGE_SPEED", "FITTED_DRAG_AREA_M2", "PAPER_DRAG_AREA_M2", "PAPER_WIND_SPEED", "WindField", "WindProcess"]
 
 #: The paper's simulated wind speed [m/s] (the mean of the two edges).
 PAPER_WIND_SPEED = 5.5
 #: Measured at the table's edge next to the fan and at its far edge [m/s].
 FAN_EDGE_SPEED = 6.4
 FAR_EDGE_SPEED = 4.5
+#: The paper's drag area ``C_d A_d`` [m^2]: C_d = 1, A_d = 0.02 m^2.
+PAPER_DRAG_AREA_M2 = 0.02
+#: The drag area [m^2] for which the stopping plant's basic and PI runs in the measured flow
+#: come closest to the paper's completion times and PI's reductions of Delta in flow
+#: (``scripts/fit_wind.py``).
+FITTED_DRAG_AREA_M2 = 0.014
 
 
 @dataclass(frozen=True)
@@ -49,12 +55,14 @@ class WindField:
     direction_sd_deg: float = 0.0
     time_scale_s: float = 1.0
     sample_dt_s: float = 0.05
+    drag_area_m2: float = PAPER_DRAG_AREA_M2
 
     def __post_init__(self) -> None:
         for name, unit in (("speed", "m/s"), ("intensity", "-"), ("direction_sd_deg", "deg")):
             object.__setattr__(self, name, check.non_negative(name, getattr(self, name), unit))
         for name in ("time_scale_s", "sample_dt_s"):
             object.__setattr__(self, name, check.positive(name, getattr(self, name), "s"))
+        object.__setattr__(self, "drag_area_m2", check.positive("drag_area_m2", self.drag_area_m2, "m^2"))
         for name, unit in (("direction_deg", "deg"), ("gradient_per_m", "1/m")):
             object.__setattr__(self, name, check.finite(name, getattr(self, name), unit))
 
@@ -136,7 +144,7 @@ class WindProcess:
         d = math.radians(f.direction_deg)
         gradient = (f.gradient_per_m * math.cos(d), f.gradient_per_m * math.sin(d))
         if not f.turbulent:
-            return Wind(speed=f.speed, direction_deg=f.direction_deg, gradient=gradient)
+            return Wind(speed=f.speed, direction_deg=f.direction_deg, gradient=gradient, drag_coefficient=1.0, area=f.drag_area_m2)
         dt = f.sample_dt_s
         k0 = math.floor(t0 / dt)
         k1 = math.ceil((t0 + duration) / dt)
@@ -146,4 +154,12 @@ class WindProcess:
         angle = d + math.radians(f.direction_sd_deg) * xy[:, 1]
         gust = np.column_stack([speed * np.cos(angle) - f.speed * math.cos(d), speed * np.sin(angle) - f.speed * math.sin(d)])
         times = np.arange(k0, k1 + 1) * dt - t0
-        return Wind(speed=f.speed, direction_deg=f.direction_deg, gradient=gradient, gust_times=times, gust_velocity=gust)
+        return Wind(
+            speed=f.speed,
+            direction_deg=f.direction_deg,
+            gradient=gradient,
+            drag_coefficient=1.0,
+            area=f.drag_area_m2,
+            gust_times=times,
+            gust_velocity=gust,
+        )

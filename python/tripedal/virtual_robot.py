@@ -28,6 +28,8 @@ from typing import Callable, Optional, Protocol
 
 import numpy as np
 
+from .command import HOST_GAP_S, still_gait
+from .exceptions import IntegrationError
 from .gait_map import GaitMap
 from .gait_map.runner import circular_mean_deg
 from .hardware.clock import Clock, WallClock
@@ -137,6 +139,15 @@ class VirtualRobotSettings:
         return self.cycles_per_command / self.frequency
 
 
+#: Longest the virtual robot's body coasts beyond its ``settle`` time [s].
+_MAX_EXTRA_COAST_S = 1.0
+
+
+def _at_rest(state: np.ndarray) -> bool:
+    """Body speed below 1e-6 m/s and spin below 1e-5 rad/s (state (6,), SI)."""
+    return bool(math.hypot(state[2], state[3]) < 1e-6 and abs(state[5]) < 1e-5)
+
+
 class Physics(Protocol):
     """What moves the virtual robot. States are the centre of mass (x, y, vx, vy, xi, omega; SI)."""
 
@@ -161,12 +172,17 @@ class SimulatorPhysics:
     friction, centre-of-mass offset). The camera-side imperfections and the command latency of
     that class are not used: the virtual camera makes its own pixel noise, and latency is real.
 
-    Each command runs the servos' actual gait for ``duration``, then ``settle`` [s] (0.1) with
-    the limbs still, while the body coasts to rest (about 1.6 mm after the translation gait).
-    ``robot`` defaults to the paper's robot at the converged default ``friction_eps`` (one
-    2-cycle command simulates in 3 to 4 ms, so any ``--speed`` up to a few hundred keeps real time). ``samples_per_second`` (100):
-    resolution of the pose table the camera interpolates. ``surface``: friction by position
-    in the camera frame (see :class:`tripedal.plant.SimulatedPlant`).
+    Each command is the simulated plant's own (:meth:`tripedal.plant.SimulatedPlant.simulate_command`,
+    the firmware's model in :mod:`tripedal.command`): the servos' actual gait for ``duration``,
+    then the limbs still at their offsets for ``settle`` [s] (default
+    :data:`~tripedal.command.HOST_GAP_S`, the host's 65 ms gap, the simulated plant's default)
+    while the body coasts to rest (18 ms and 1.3 to 1.6 mm at mu 0.85, 53 ms at mu 0.33); a body
+    still moving then coasts on, ``settle`` at a time, until it rests (at most 1 s more), so
+    that a slower host finds it at rest too. ``robot`` defaults to the paper's robot at the
+    converged default ``friction_eps`` (one 2-cycle command simulates in 3 to 4 ms, so any
+    ``--speed`` up to a few hundred keeps real time). ``samples_per_second`` (100): resolution of
+    the pose table the camera interpolates. ``surface``: friction by position in the camera frame
+    (see :class:`tripedal.plant.SimulatedPlant`).
     """
 
     def __init__(
@@ -176,42 +192,47 @@ class SimulatorPhysics:
         seed: int = 0,
         *,
         frequency: float = 1.0,
-        settle: float = 0.1,
+        settle: float = HOST_GAP_S,
         samples_per_second: int = 100,
         options: Optional[SolverOptions] = None,
         surface: Optional[Surface] = None,
     ) -> None:
         self.plant = SimulatedPlant(
-            robot if robot is not None else Robot(), imperfections=imperfections, seed=seed, frequency=frequency, surface=surface
+            robot if robot is not None else Robot(),
+            imperfections=imperfections,
+            seed=seed,
+            frequency=frequency,
+            options=options,
+            surface=surface,
+            gap_s=settle,
         )
         self.robot = self.plant.robot
-        self.settle = settle
+        self.settle = self.plant.gap_s
         self.samples_per_second = samples_per_second
         self.options = options
 
     def command(self, state: np.ndarray, amplitudes_deg: tuple[int, int, int], duration: float) -> tuple[np.ndarray, np.ndarray]:
         n = max(2, round(duration * self.samples_per_second) + 1)
-        move = simulate(
-            self.robot,
-            self.plant.gait(amplitudes_deg),
-            duration,
-            t_eval=np.linspace(0.0, duration, n),
-            state0=state,
-            options=self.options,
-            surface=self.plant.surface,
-        ).raise_for_status()
         m = max(2, round(self.settle * self.samples_per_second) + 1)
-        still = self.plant.gait((0.0, 0.0, 0.0))  # servos hold their (offset) zero
-        rest = simulate(
-            self.robot,
-            still,
-            self.settle,
-            t_eval=np.linspace(0.0, self.settle, m),
-            state0=move.state[-1],
-            options=self.options,
-            surface=self.plant.surface,
-        ).raise_for_status()
-        return np.concatenate([move.t, duration + rest.t[1:]]), np.concatenate([move.state, rest.state[1:]])
+        t_eval = np.concatenate([np.linspace(0.0, duration, n), duration + np.linspace(0.0, self.settle, m)[1:]])
+        run = self.plant.simulate_command(amplitudes_deg, state, t_eval, duration=duration)
+        if not run.success:
+            raise IntegrationError(run)
+        t, states = run.t, run.state
+        still = still_gait(self.plant.gait(amplitudes_deg))
+        while not _at_rest(states[-1]) and t[-1] < duration + self.settle + _MAX_EXTRA_COAST_S:
+            more = simulate(
+                self.robot,
+                still,
+                t[-1] + self.settle,
+                t_eval=t[-1] + np.linspace(0.0, self.settle, m)[1:],
+                t0=t[-1],
+                state0=states[-1],
+                options=self.options,
+                surface=self.plant.surface,
+            ).raise_for_status()
+            t, states = np.concatenate([t, more.t]), np.concatenate([states, more.state])
+        return t, states
 
     def _offset(self, xi: float) -> tuple[float, float]:
         ox, oy = self.robot.com_offset

@@ -3,7 +3,9 @@
 One job per module:
 
 - :mod:`~tripedal.gait_map.maps`: :class:`GaitMap` (M per mu and M_avg, its inverse),
-  :func:`build_gait_map` and the shipped :func:`default_gait_map`;
+  :func:`build_gait_map` (steady maps, and command maps with ``per_command``), the shipped
+  steady :func:`default_gait_map` and the shipped :func:`default_command_map` for 1 and 2
+  cycles per command;
 - :mod:`~tripedal.gait_map.limit`: :func:`coulomb_limit_map`, a map extrapolated to
   Coulomb friction (eps -> 0);
 - :mod:`~tripedal.gait_map.monte_carlo`: maps for robots drawn from an :class:`Uncertainty`;
@@ -19,11 +21,21 @@ Gait selection through a map (``select_amplitudes``, ``omnidirectional_accuracy`
 from ..exceptions import GaitMapBuildError
 from .friction import FrictionEstimate, estimate_mu
 from .limit import CoulombLimit, coulomb_limit_map
-from .maps import DEFAULT_MAP_FILE, GaitMap, build_gait_map, default_gait_map, default_map_path
+from .maps import (
+    COMMAND_MAP_FILES,
+    DEFAULT_MAP_FILE,
+    GaitMap,
+    build_gait_map,
+    command_map_path,
+    default_command_map,
+    default_gait_map,
+    default_map_path,
+)
 from .monte_carlo import UNCERTAIN_FIELDS, Distribution, MonteCarloGaitMap, Normal, Uncertainty, Uniform, build_monte_carlo_map
 from .runner import circular_mean_deg, cycle_measures, process_pool
 
 __all__ = [
+    "COMMAND_MAP_FILES",
     "DEFAULT_MAP_FILE",
     "UNCERTAIN_FIELDS",
     "CoulombLimit",
@@ -38,8 +50,10 @@ __all__ = [
     "build_gait_map",
     "build_monte_carlo_map",
     "circular_mean_deg",
+    "command_map_path",
     "coulomb_limit_map",
     "cycle_measures",
+    "default_command_map",
     "default_gait_map",
     "default_map_path",
     "estimate_mu",

@@ -1,6 +1,8 @@
 """The map file format: one ``.npz`` holding every array of a map by name plus ``__meta__``, a
 JSON string with the settings, the format tag (``tripedal.GaitMap/1`` or
-``tripedal.MonteCarloGaitMap/1``) and the package version.
+``tripedal.MonteCarloGaitMap/1``) and the package version. A command map's settings hold its
+``per_command`` spec (cycles and gap); files written before command maps existed have none and
+load as steady maps.
 
 Loading checks the contents as well as the format (dtypes, shapes against each other, finite
 values where a build always gives them, increasing alphas); anything wrong raises
@@ -20,6 +22,7 @@ import numpy as np
 
 from .. import _validation as check
 from .._json import jsonable
+from ..command import CommandSpec
 from ..exceptions import DataFileError, InvalidParameterError
 from ..model import Robot, SolverOptions
 
@@ -131,6 +134,10 @@ def _check_meta(path: Path, values: dict[str, Any]) -> None:
             values[name] = float(v)
         if not isinstance(values["options"], dict):
             raise ValueError("options is not a dict")
+        if values["per_command"] is not None:
+            values["per_command"] = CommandSpec.from_dict(values["per_command"]).as_dict()
+            if values["n_cycles"] != values["per_command"]["cycles"] or values["transient_cycles"] != 0:
+                raise ValueError("a command map's n_cycles must be its per_command cycles, and its transient_cycles 0")
     except (InvalidParameterError, TypeError, ValueError) as e:
         raise DataFileError(path, f"malformed settings: {e}") from None
 
@@ -167,6 +174,8 @@ def load_fields(cls: type, path: PathLike) -> dict[str, Any]:
     if "cycles_simulated" not in arrays and "steady_state" not in meta and like is not None and isinstance(meta.get("n_cycles"), int):
         arrays["cycles_simulated"] = np.full(like.shape, meta["n_cycles"], dtype=np.int64)
         meta["steady_state"] = None
+    # Files written before command maps existed are steady maps.
+    meta.setdefault("per_command", None)
     names = {f.name for f in dataclasses.fields(cls)}
     values = {**meta, **arrays}
     if set(values) != names or set(arrays) != set(_ARRAYS[kind]):

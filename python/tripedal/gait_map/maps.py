@@ -3,7 +3,18 @@
 The map definition (paper, "Gait Map"): for each mu and alpha, run ``[alpha, 30, -30]`` from
 rest; for each cycle take the angle of that cycle's displacement relative to the heading at the
 cycle's start; average (circular mean) the cycles after ``transient_cycles``. M_avg is the
-mean over the mus. The shipped default map is built by ``scripts/build_default_map.py``.
+mean over the mus: the steady map, the direction of a gait that runs on and on.
+
+A command map (``per_command=CommandSpec(...)``) is the same for one command as the robot runs
+it: its cycles from rest, then the limbs still while the body coasts to rest; its direction is
+that of the net displacement relative to the heading at the command's start (so the body's turn
+during the command is part of it), with the command's step and turn. The authors' firmware
+stops between commands, so on the robot every command goes where the command map says, not the
+steady map (at 2 cycles up to 16 deg apart, at 1 cycle up to 34 deg).
+
+The shipped maps (the steady :func:`default_gait_map` and the command maps
+:func:`default_command_map` for 1 and 2 cycles per command) are built by
+``scripts/build_default_map.py``.
 """
 
 from __future__ import annotations
@@ -20,6 +31,7 @@ from typing import TYPE_CHECKING, Any, Optional
 import numpy as np
 
 from .. import _validation as check
+from ..command import CommandSpec
 from ..exceptions import GaitMapBuildError, InvalidParameterError, _short
 from ..gaits import omnidirectional
 from ..model import Robot, SolverOptions, SteadyState
@@ -30,10 +42,21 @@ from .runner import DEFAULT_ALPHAS_DEG, check_alphas, check_cycles, check_mus, c
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-__all__ = ["DEFAULT_MAP_FILE", "GaitMap", "build_gait_map", "default_gait_map", "default_map_path"]
+__all__ = [
+    "COMMAND_MAP_FILES",
+    "DEFAULT_MAP_FILE",
+    "GaitMap",
+    "build_gait_map",
+    "command_map_path",
+    "default_command_map",
+    "default_gait_map",
+    "default_map_path",
+]
 
-#: Name of the shipped default map inside the package's ``data`` folder.
+#: Name of the shipped default (steady) map inside the package's ``data`` folder.
 DEFAULT_MAP_FILE = "default_gait_map.npz"
+#: Names of the shipped command maps there, by cycles per command.
+COMMAND_MAP_FILES = {1: "command_map_1cycle.npz", 2: "command_map_2cycles.npz"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,7 +72,12 @@ class GaitMap:
     ended it (the later cycles repeat the last one; ``n_cycles`` without a steady-state test).
     Settings: the ``robot`` (its mu replaced by each of ``mus``), ``n_cycles``,
     ``transient_cycles``, ``amplitude_deg`` of the two anti-phase limbs [deg], ``frequency``
-    [Hz], and the solver ``options`` as a dict.
+    [Hz], the solver ``options`` as a dict, the ``steady_state`` test, and ``per_command``: None
+    for a steady map, else the :class:`~tripedal.command.CommandSpec` of a command map as a dict
+    (:attr:`command`). A command map holds one entry per command on the last axis (per alpha
+    and mu, or per measurement for a map measured on the robot), ``n_cycles`` is the command's
+    cycles and ``transient_cycles`` 0; ``step_length_m`` and ``heading_change_deg`` are then the
+    command's step and turn divided by its cycles (per cycle, as in a steady map).
     """
 
     alphas_deg: np.ndarray
@@ -68,14 +96,47 @@ class GaitMap:
     frequency: float = 1.0
     options: dict[str, Any] = field(default_factory=dict)
     steady_state: Optional[dict[str, Any]] = None
+    per_command: Optional[dict[str, Any]] = None
 
-    def theta_for(self, alpha_deg: Any) -> np.ndarray:
-        """M_avg at ``alpha_deg`` [deg] (scalar or array), linear interpolation [deg]; raises
-        outside the map's alpha range."""
+    @property
+    def command(self) -> Optional[CommandSpec]:
+        """The command a command map is for (None for a steady map)."""
+        return None if self.per_command is None else CommandSpec.from_dict(self.per_command)
+
+    def _per_entry(self, values: np.ndarray) -> np.ndarray:
+        """Per mu and alpha, (n_mu, n_alpha): the mean of ``values`` (n_mu, n_alpha, n) over a
+        command map's commands times its cycles (one command), or over a steady map's cycles
+        after the transient (one cycle)."""
+        if self.per_command is None:
+            out: np.ndarray = np.mean(values[..., self.transient_cycles :], axis=-1)
+            return out
+        return np.asarray(np.nanmean(values, axis=-1) * self.n_cycles)
+
+    def step_for(self, alpha_deg: Any) -> np.ndarray:
+        """The step [m] at ``alpha_deg`` [deg] (scalar or array), averaged over the mus: one
+        command's for a command map, one steady cycle's otherwise."""
+        a = self._alphas_checked(alpha_deg)
+        out: np.ndarray = np.interp(a, self.alphas_deg, self._per_entry(self.step_length_m).mean(axis=0))
+        return out
+
+    def turn_for(self, alpha_deg: Any) -> np.ndarray:
+        """The body's turn [deg, CCW] at ``alpha_deg`` [deg] (scalar or array), averaged over the
+        mus: one command's for a command map, one steady cycle's otherwise."""
+        a = self._alphas_checked(alpha_deg)
+        out: np.ndarray = np.interp(a, self.alphas_deg, self._per_entry(self.heading_change_deg).mean(axis=0))
+        return out
+
+    def _alphas_checked(self, alpha_deg: Any) -> np.ndarray:
         a = check.float_array("alpha_deg", alpha_deg, "a number or an array of numbers [deg]")
         lo, hi = float(self.alphas_deg[0]), float(self.alphas_deg[-1])
         if not np.all(np.isfinite(a)) or np.any(a < lo) or np.any(a > hi):
             raise InvalidParameterError.of("alpha_deg", alpha_deg, f"angles the map covers, [{lo}, {hi}] deg")
+        return a
+
+    def theta_for(self, alpha_deg: Any) -> np.ndarray:
+        """M_avg at ``alpha_deg`` [deg] (scalar or array), linear interpolation [deg]; raises
+        outside the map's alpha range."""
+        a = self._alphas_checked(alpha_deg)
         out: np.ndarray = np.interp(a, self.alphas_deg, self.theta_avg_deg)
         return out
 
@@ -160,8 +221,8 @@ def build_gait_map(
     robot: Robot = Robot(),
     mus: Optional[Sequence[float]] = None,
     alphas_deg: Any = DEFAULT_ALPHAS_DEG,
-    n_cycles: int = 10,
-    transient_cycles: int = 2,
+    n_cycles: Optional[int] = None,
+    transient_cycles: Optional[int] = None,
     options: Optional[SolverOptions] = None,
     progress: Optional[bool] = None,
     executor: Optional[Executor] = None,
@@ -170,6 +231,7 @@ def build_gait_map(
     chunk_size: Optional[int] = None,
     steady_state: Optional[SteadyState] = SteadyState(),
     surface: Optional[Surface] = None,
+    per_command: Optional[CommandSpec] = None,
 ) -> GaitMap:
     """Builds the gait map M (and M_avg) by simulating ``[alpha, a, -a]`` from rest.
 
@@ -179,8 +241,12 @@ def build_gait_map(
     alone under the surface's per-limb ``material`` factors, so M_avg averages the table's own
     materials (a robot straddling two of them follows neither row: see ``docs/surface.md``);
     ``alphas_deg`` [deg] (n_alpha,),
-    increasing for inversion; ``n_cycles`` cycles per run, the first ``transient_cycles`` left
-    out of the average; ``options``: solver settings passed through (None: ``SolverOptions()``,
+    increasing for inversion; ``n_cycles`` cycles per run (default 10), the first
+    ``transient_cycles`` (default 2) left out of the average; ``per_command``: a
+    :class:`~tripedal.command.CommandSpec` builds the command map instead (one command from rest
+    per mu and alpha, see the module's description; ``n_cycles`` and ``transient_cycles`` are
+    then the spec's and may not be given, ``steady_state`` is not used);
+    ``options``: solver settings passed through (None: ``SolverOptions()``,
     rtol 1e-6, atol 1e-9). ``progress``: None shows a tqdm bar if the build lasts over 2 s,
     True always, False never. ``executor``: any ``concurrent.futures.Executor`` (e.g. a dask
     ``Client.get_executor()``) to run the chunks of ``chunk_size`` runs, each one Rust batch;
@@ -198,20 +264,26 @@ def build_gait_map(
         mus = surface.materials()
     mus_a = check_mus(DEFAULT_MUS if mus is None else mus)
     alphas = check_alphas("alphas_deg", alphas_deg, increasing=True)
-    n_cycles, transient_cycles = check_cycles(n_cycles, transient_cycles)
+    n_cycles, transient_cycles = cycles_of(n_cycles, transient_cycles, per_command)
     if surface is None:
         robots = [robot.replace(mu=float(m)) for m in mus_a for _ in alphas]
     else:
         robots = [robot for _ in mus_a for _ in alphas]
         tables = [Surface.uniform(float(m), material=surface.material) for m in mus_a for _ in alphas]
     gaits = [omnidirectional(float(a), amplitude_deg=amplitude_deg, frequency=frequency) for _ in mus_a for a in alphas]
-    states, status, nfev, cycles = run_cycles(robots, gaits, n_cycles, options, progress, executor, chunk_size, "gait map", steady_state, tables)
+    desc = "gait map" if per_command is None else "command map"
+    states, status, nfev, cycles = run_cycles(
+        robots, gaits, n_cycles, options, progress, executor, chunk_size, desc, steady_state, tables, per_command
+    )
     shape = (len(mus_a), len(alphas))
     if np.any(status != 0):
         bad = [(float(mus_a[i // len(alphas)]), float(alphas[i % len(alphas)]), int(status[i])) for i in np.flatnonzero(status)]
         raise GaitMapBuildError(f"{len(bad)} runs failed, (mu, alpha_deg, status): {bad[:5]}", status.reshape(shape))
-    theta, step, turn = (m.reshape((*shape, n_cycles)) for m in cycle_measures(states))
-    theta_mu = circular_mean_deg(theta[..., transient_cycles:])
+    theta, step, turn = (m.reshape((*shape, states.shape[1] - 1)) for m in cycle_measures(states))
+    if per_command is None:
+        theta_mu = circular_mean_deg(theta[..., transient_cycles:])
+    else:
+        theta_mu, step, turn = theta[..., 0], step / n_cycles, turn / n_cycles
     return GaitMap(
         alphas_deg=alphas,
         mus=mus_a,
@@ -228,16 +300,51 @@ def build_gait_map(
         amplitude_deg=float(amplitude_deg),
         frequency=float(frequency),
         options=options_dict(options),
-        steady_state=None if steady_state is None else dataclasses.asdict(steady_state),
+        steady_state=None if steady_state is None or per_command is not None else dataclasses.asdict(steady_state),
+        per_command=None if per_command is None else per_command.as_dict(),
     )
 
 
+def cycles_of(n_cycles: Optional[int], transient_cycles: Optional[int], per_command: Optional[CommandSpec]) -> tuple[int, int]:
+    """``(n_cycles, transient_cycles)`` of a build: as given (default 10 and 2), checked; or, for
+    a command map, the spec's cycles and 0 (giving either is then an error)."""
+    if per_command is None:
+        return check_cycles(10 if n_cycles is None else n_cycles, 2 if transient_cycles is None else transient_cycles)
+    check.instance("per_command", per_command, CommandSpec, "a tripedal.command.CommandSpec or None")
+    for name, value in (("n_cycles", n_cycles), ("transient_cycles", transient_cycles)):
+        if value is not None:
+            raise InvalidParameterError.of(name, value, "None with per_command (a command map runs the spec's cycles, from rest)")
+    return per_command.cycles, 0
+
+
 def default_map_path() -> Path:
-    """Path of the shipped default map (built by ``scripts/build_default_map.py``)."""
+    """Path of the shipped default (steady) map (built by ``scripts/build_default_map.py``)."""
     return Path(str(resources.files("tripedal") / "data" / DEFAULT_MAP_FILE))
 
 
 @lru_cache(maxsize=1)
 def default_gait_map() -> GaitMap:
-    """The shipped default map (paper's robot, mus 0.33/0.59/0.87, alpha 0..30 deg), loaded once."""
+    """The shipped default (steady) map (paper's robot, mus 0.33/0.59/0.87, alpha 0..30 deg), loaded once."""
     return GaitMap.load(default_map_path())
+
+
+def command_map_path(cycles: int) -> Path:
+    """Path of the shipped command map for ``cycles`` (1 or 2) cycles per command."""
+    n = check.integer("cycles", cycles, minimum=1, unit="cycles per command")
+    if n not in COMMAND_MAP_FILES:
+        shipped = " or ".join(map(str, COMMAND_MAP_FILES))
+        raise InvalidParameterError.of("cycles", cycles, f"{shipped} (shipped); build others with build_gait_map(per_command=CommandSpec(cycles=n))")
+    return Path(str(resources.files("tripedal") / "data" / COMMAND_MAP_FILES[n]))
+
+
+@lru_cache(maxsize=len(COMMAND_MAP_FILES))
+def _load_command_map(cycles: int) -> GaitMap:
+    return GaitMap.load(command_map_path(cycles))
+
+
+def default_command_map(cycles: int = 2) -> GaitMap:
+    """The shipped command map for ``cycles`` (1 or 2, default 2: the authors' firmware) cycles
+    per command (paper's robot, mus 0.33/0.59/0.87, alpha 0..30 deg, each command from rest with
+    the host's 65 ms gap), loaded once."""
+    command_map_path(cycles)  # checked before the cache sees it
+    return _load_command_map(int(cycles))

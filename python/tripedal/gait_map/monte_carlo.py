@@ -17,11 +17,13 @@ import numpy as np
 
 from .. import _validation as check
 from .._json import jsonable
+from ..command import CommandSpec
 from ..exceptions import InvalidParameterError, _short
 from ..gaits import omnidirectional
 from ..model import Gait, Robot, SolverOptions, SteadyState
 from .io import PathLike, load_fields, maps_equal, options_dict, save_map
-from .runner import DEFAULT_ALPHAS_DEG, check_alphas, check_cycles, circular_mean_deg, cycle_measures, run_cycles
+from .maps import cycles_of
+from .runner import DEFAULT_ALPHAS_DEG, check_alphas, circular_mean_deg, cycle_measures, run_cycles
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -131,11 +133,14 @@ class MonteCarloGaitMap:
     where a run failed, see ``status`` (n_samples, n_alpha)); ``theta_mean_deg`` (n_alpha,)
     [deg], the mean map over successful samples; ``percentiles`` (n_p,) [%] and
     ``theta_percentiles_deg`` (n_p, n_alpha) [deg]; ``step_length_m`` (n_samples, n_alpha) [m]
-    mean step after the transient; the drawn parameters ``sample_mu``, ``sample_mass``
+    mean step per cycle after the transient (a command map's: its command's step over its
+    cycles); the drawn parameters ``sample_mu``, ``sample_mass``
     [kg], ``sample_inertia`` [kg m^2], ``sample_limb_length`` [m], ``sample_hinge_radius`` [m],
     each (n_samples,), and ``sample_amplitude_error_deg`` (n_samples, 3) [deg]. Settings:
     nominal ``robot``, ``seed``, ``uncertainty`` (described), cycles, amplitude, frequency, options,
-    the ``steady_state`` test (None: off) and ``cycles_simulated`` (n_samples, n_alpha) per run.
+    the ``steady_state`` test (None: off), ``cycles_simulated`` (n_samples, n_alpha) per run, and
+    ``per_command``: None, or the :class:`~tripedal.command.CommandSpec` (as a dict) of a
+    Monte-Carlo command map (each sample's direction is then that of one command from rest).
     """
 
     alphas_deg: np.ndarray
@@ -161,6 +166,7 @@ class MonteCarloGaitMap:
     frequency: float = 1.0
     options: dict[str, Any] = field(default_factory=dict)
     steady_state: Optional[dict[str, Any]] = None
+    per_command: Optional[dict[str, Any]] = None
 
     @property
     def n_samples(self) -> int:
@@ -206,8 +212,8 @@ def build_monte_carlo_map(
     uncertainty: Uncertainty = Uncertainty(),
     robot: Robot = Robot(),
     alphas_deg: Any = DEFAULT_ALPHAS_DEG,
-    n_cycles: int = 10,
-    transient_cycles: int = 2,
+    n_cycles: Optional[int] = None,
+    transient_cycles: Optional[int] = None,
     percentiles: Sequence[float] = (2.5, 50.0, 97.5),
     options: Optional[SolverOptions] = None,
     progress: Optional[bool] = None,
@@ -216,6 +222,7 @@ def build_monte_carlo_map(
     frequency: float = 1.0,
     chunk_size: Optional[int] = None,
     steady_state: Optional[SteadyState] = SteadyState(),
+    per_command: Optional[CommandSpec] = None,
 ) -> MonteCarloGaitMap:
     """Builds ``n_samples`` gait maps for robots drawn from ``uncertainty`` around ``robot``.
 
@@ -224,13 +231,14 @@ def build_monte_carlo_map(
     ``executor``, ``chunk_size`` or the number of workers. Every sample runs every alpha
     (n_samples x n_alpha simulations). Invalid drawn parameters (e.g. a negative mu) raise
     before any run. Failed runs give NaN and a non-zero ``status``; statistics skip them.
-    Other arguments as in :func:`build_gait_map`.
+    ``per_command`` builds a Monte-Carlo command map (see :func:`build_gait_map`). Other
+    arguments as in :func:`build_gait_map`.
     """
     n_samples = check.integer("n_samples", n_samples, minimum=1)
     check.instance("robot", robot, Robot)
     check.instance("uncertainty", uncertainty, Uncertainty)
     alphas = check_alphas("alphas_deg", alphas_deg, increasing=True)
-    n_cycles, transient_cycles = check_cycles(n_cycles, transient_cycles)
+    n_cycles, transient_cycles = cycles_of(n_cycles, transient_cycles, per_command)
     pct = check.array_1d("percentiles", percentiles, "%", min_size=1)
     if np.any(pct < 0) or np.any(pct > 100) or np.any(np.diff(pct) <= 0):
         raise InvalidParameterError.of("percentiles", percentiles, "increasing values in [0, 100] [%]")
@@ -256,13 +264,18 @@ def build_monte_carlo_map(
             except InvalidParameterError as e:
                 raise InvalidParameterError(f"Monte-Carlo sample {i}, alpha {a} deg: {e}", "uncertainty", _short(e.value), e.allowed) from None
     run_robots = [r for r in robots for _ in alphas]
-    states, status, _, cycles = run_cycles(run_robots, gaits, n_cycles, options, progress, executor, chunk_size, "Monte-Carlo map", steady_state)
+    states, status, _, cycles = run_cycles(
+        run_robots, gaits, n_cycles, options, progress, executor, chunk_size, "Monte-Carlo map", steady_state, per_command=per_command
+    )
     shape = (int(n_samples), len(alphas))
-    theta, step, _ = (m.reshape((*shape, n_cycles)) for m in cycle_measures(states))
+    theta, step, _ = (m.reshape((*shape, states.shape[1] - 1)) for m in cycle_measures(states))
     status = status.reshape(shape)
-    samples = circular_mean_deg(theta[..., transient_cycles:])
+    if per_command is None:
+        samples = circular_mean_deg(theta[..., transient_cycles:])
+        steps = np.mean(step[..., transient_cycles:], axis=-1)
+    else:
+        samples, steps = theta[..., 0].copy(), step[..., 0] / n_cycles
     samples[status != 0] = np.nan
-    steps = np.mean(step[..., transient_cycles:], axis=-1)
     steps[status != 0] = np.nan
     with np.errstate(all="ignore"):
         mean = np.nanmean(samples, axis=0) if np.any(status == 0) else np.full(len(alphas), np.nan)
@@ -290,5 +303,6 @@ def build_monte_carlo_map(
         amplitude_deg=float(amplitude_deg),
         frequency=float(frequency),
         options=options_dict(options),
-        steady_state=None if steady_state is None else dataclasses.asdict(steady_state),
+        steady_state=None if steady_state is None or per_command is not None else dataclasses.asdict(steady_state),
+        per_command=None if per_command is None else per_command.as_dict(),
     )

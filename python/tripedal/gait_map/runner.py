@@ -20,6 +20,7 @@ from typing import Any, Optional, Union
 import numpy as np
 
 from .. import _validation as check
+from ..command import CommandSpec, simulate_commands
 from ..exceptions import InvalidParameterError
 from ..model import Gait, Robot, SolverOptions, SteadyState, simulate_batch
 from ..surface import Surface
@@ -75,11 +76,16 @@ def _simulate_chunk(
     options: Optional[SolverOptions],
     steady_state: Optional[SteadyState] = None,
     surface: Union[Surface, Sequence[Surface], None] = None,
+    per_command: Optional[CommandSpec] = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One Rust batch (on ``surface``, one or one per run; None: each robot's own mu). Returns
     states at the cycle boundaries (n, n_cycles + 1, 6) (NaN after a failure), status (n,),
     right-hand-side counts nfev (n,) and cycles simulated (n,); a run that a steady state ended
-    early is continued periodically (see ``continue_periodically``)."""
+    early is continued periodically (see ``continue_periodically``). With ``per_command`` each
+    run is one command from rest instead (:func:`tripedal.command.simulate_commands`), and the
+    states are its start and its end after the gap, (n, 2, 6)."""
+    if per_command is not None:
+        return _simulate_command_chunk(robots, gaits, options, surface, per_command)
     t_evals = [np.arange(n_cycles + 1) * g.period for g in gaits]
     trajs = simulate_batch(
         robots, gaits, [n_cycles * g.period for g in gaits], t_eval=t_evals, options=options, steady_state=steady_state, surface=surface
@@ -93,6 +99,24 @@ def _simulate_chunk(
             states[i] = continue_periodically(states[i, :k], n_cycles)
             cycles[i] = tr.steady_cycles
     return states, np.array([tr.status for tr in trajs]), np.array([tr.nfev for tr in trajs], dtype=np.int64), cycles
+
+
+def _simulate_command_chunk(
+    robots: list[Robot],
+    gaits: list[Gait],
+    options: Optional[SolverOptions],
+    surface: Union[Surface, Sequence[Surface], None],
+    spec: CommandSpec,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One command of each gait from rest at the origin: states (n, 2, 6) at its start and at
+    its end after the gap (NaN if it failed), status (n,), nfev (n,) and cycles (n,)."""
+    if len({g.frequency for g in gaits}) != 1:
+        raise InvalidParameterError.of("gaits", "gaits of several frequencies", "one frequency for every run of a command map")
+    runs = simulate_commands(robots, gaits, spec.duration(gaits[0].frequency), spec.gap_s, options=options, surface=surface)
+    states = np.zeros((len(runs), 2, 6))
+    states[:, 1] = [r.end for r in runs]
+    status = np.array([r.status for r in runs], dtype=np.int64)
+    return states, status, np.array([r.nfev for r in runs], dtype=np.int64), np.full(len(runs), spec.cycles, dtype=np.int64)
 
 
 def continue_periodically(boundaries: np.ndarray, n_cycles: int) -> np.ndarray:
@@ -131,13 +155,19 @@ CHUNK_SECONDS = 0.5
 
 
 def _pilot_seconds(
-    robots: list[Robot], gaits: list[Gait], n_cycles: int, options: Optional[SolverOptions], steady_state: Optional[SteadyState], k: int
+    robots: list[Robot],
+    gaits: list[Gait],
+    n_cycles: int,
+    options: Optional[SolverOptions],
+    steady_state: Optional[SteadyState],
+    k: int,
+    per_command: Optional[CommandSpec] = None,
 ) -> float:
     """Wall time [s] per run of a batch of ``k`` runs spread over the list, on all cores: the
     build's cost per run."""
     picks = np.linspace(0, len(gaits) - 1, k).astype(int)
     t0 = time.perf_counter()
-    _simulate_chunk([robots[i] for i in picks], [gaits[i] for i in picks], n_cycles, options, steady_state)
+    _simulate_chunk([robots[i] for i in picks], [gaits[i] for i in picks], n_cycles, options, steady_state, per_command=per_command)
     return (time.perf_counter() - t0) / k
 
 
@@ -159,12 +189,15 @@ def run_cycles(
     desc: str,
     steady_state: Optional[SteadyState] = None,
     surface: Union[Surface, Sequence[Surface], None] = None,
+    per_command: Optional[CommandSpec] = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Runs every (robot, gait) pair for ``n_cycles`` (on ``surface``, one or one per run, if given) in chunks of ``chunk_size`` runs (None: a
     size that keeps every core busy and the bar moving). Returns the states at the cycle
     boundaries (n, n_cycles + 1, 6) (NaN after a failure), status (n,), nfev (n,) and the
     cycles simulated (n,): fewer than ``n_cycles`` where ``steady_state`` ended a run, whose
-    later cycles then repeat its last one."""
+    later cycles then repeat its last one. With ``per_command`` (a
+    :class:`~tripedal.command.CommandSpec`) each run is one command from rest, its cycles then
+    its gap, and the states are its start and end, (n, 2, 6); ``steady_state`` is not used."""
     n = len(gaits)
     if options is not None:
         check.instance("options", options, SolverOptions)
@@ -175,12 +208,17 @@ def run_cycles(
     check.size_budget("the map's states", n * (n_cycles + 1) * 6, what="values (runs x (n_cycles + 1) x 6)")
     if steady_state is not None:
         check.instance("steady_state", steady_state, SteadyState)
+    if per_command is not None:
+        check.instance("per_command", per_command, CommandSpec, "a tripedal.command.CommandSpec or None")
+        steady_state = None
+    boundaries = 2 if per_command is not None else n_cycles + 1
     cores = os.cpu_count() or 1
-    pilot = _pilot_seconds(robots, gaits, n_cycles, options, steady_state, 8 * cores) if n >= PILOT_MIN_RUNS else None
+    pilot = _pilot_seconds(robots, gaits, n_cycles, options, steady_state, 8 * cores, per_command) if n >= PILOT_MIN_RUNS else None
     if pilot is not None and progress is not False:
         estimate = pilot * n
         if progress or estimate > ANNOUNCE_SECONDS:
-            print(f"{desc}: {n} simulations of {n_cycles} cycles, about {estimate:.0f} s on {cores} cores", file=sys.stderr, flush=True)
+            what = f"{n_cycles} cycles" if per_command is None else f"one {per_command.cycles}-cycle command"
+            print(f"{desc}: {n} simulations of {what}, about {estimate:.0f} s on {cores} cores", file=sys.stderr, flush=True)
     if chunk_size is None:
         chunk_size = max(8 * cores, math.ceil(n / 10)) if executor is None else max(1, math.ceil(n / 32))
         if pilot is not None and executor is None:
@@ -192,7 +230,7 @@ def run_cycles(
     def table(s: int, e: int) -> Union[Surface, Sequence[Surface], None]:
         return surface[s:e] if isinstance(surface, (list, tuple)) else surface
 
-    states = np.empty((n, n_cycles + 1, 6))
+    states = np.empty((n, boundaries, 6))
     status = np.empty(n, dtype=np.int64)
     nfev = np.empty(n, dtype=np.int64)
     cycles = np.empty(n, dtype=np.int64)
@@ -200,12 +238,13 @@ def run_cycles(
         if executor is None:
             for s, e in bounds:
                 states[s:e], status[s:e], nfev[s:e], cycles[s:e] = _simulate_chunk(
-                    robots[s:e], gaits[s:e], n_cycles, options, steady_state, table(s, e)
+                    robots[s:e], gaits[s:e], n_cycles, options, steady_state, table(s, e), per_command
                 )
                 bar.update(e - s)
         else:
             futures: list[tuple[int, int, Future[Any]]] = [
-                (s, e, executor.submit(_simulate_chunk, robots[s:e], gaits[s:e], n_cycles, options, steady_state, table(s, e))) for s, e in bounds
+                (s, e, executor.submit(_simulate_chunk, robots[s:e], gaits[s:e], n_cycles, options, steady_state, table(s, e), per_command))
+                for s, e in bounds
             ]
             try:
                 for s, e, fut in futures:  # in submission order: placement never depends on timing

@@ -8,7 +8,9 @@ when the controller uses all six zones). The direction is measured between the r
 before and after the command, relative to the carrying limb's direction at the start; each rest
 pose is the mean of ``rest_frames`` valid frames. The limb whose predicted step ends nearest the
 field's centre goes next, and the robot is driven back towards the centre whenever it strays
-beyond ``return_radius_m``.
+beyond ``return_radius_m``. Predictions and returns use the shipped command map of the board's
+cycles per command (what the robot does, command by command), and the measured map is itself a
+command map (:attr:`~tripedal.gait_map.GaitMap.command`).
 """
 
 from __future__ import annotations
@@ -20,15 +22,15 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from ..command import HOST_GAP_S, CommandSpec
 from ..exceptions import InvalidParameterError, PlantError
-from ..gait_map import FrictionEstimate, GaitMap, default_gait_map, estimate_mu
+from ..gait_map import COMMAND_MAP_FILES, FrictionEstimate, GaitMap, build_gait_map, default_command_map, default_gait_map, estimate_mu
 from ..gait_map.runner import circular_mean_deg
-from ..gaits import omnidirectional
-from ..model import Gait, Robot, simulate
+from ..model import Robot
 from ..selection import select_amplitudes
 from .plant import HardwarePlant
 
-__all__ = ["Calibration", "CalibrationSettings", "calibrate", "plot_calibration", "simulated_directions"]
+__all__ = ["Calibration", "CalibrationSettings", "calibrate", "plot_calibration", "reference_map"]
 
 
 @dataclass(frozen=True)
@@ -108,29 +110,10 @@ def _command(alpha_deg: float, limb: int, amplitude_deg: float) -> tuple[float, 
     return a[0], a[1], a[2]
 
 
-#: Time [s] the body coasts after a command before its rest pose is taken, in the simulated
-#: reference as on the robot (where the rest frames come after the ready line).
-_SETTLE_S = 0.1
-
-
-def simulated_directions(
-    robot: Robot, mus: Sequence[float], alphas_deg: Sequence[float], amplitude_deg: float, frequency: float, cycles: int
-) -> np.ndarray:
-    """What :func:`calibrate` would measure on the model robot at each mu [-]: the direction
-    [deg] of the net displacement of one command (``cycles`` cycles of ``[alpha, a, -a]`` from
-    rest, then ``_SETTLE_S`` of coasting), relative to the heading; shape (n_mu, n_alpha). Not
-    the per-cycle mean of :func:`tripedal.gait_map.build_gait_map`: the first cycle of a command
-    from rest goes elsewhere than the second, and the displacement weights them by length."""
-    duration = cycles / frequency
-    out = np.zeros((len(mus), len(alphas_deg)))
-    for i, mu in enumerate(mus):
-        r = robot.replace(mu=float(mu))
-        for j, alpha in enumerate(alphas_deg):
-            move = simulate(r, omnidirectional(float(alpha), amplitude_deg=amplitude_deg, frequency=frequency), duration).raise_for_status()
-            rest = simulate(r, Gait((0.0, 0.0, 0.0), frequency=frequency), _SETTLE_S, state0=move.state[-1]).raise_for_status()
-            dx, dy = rest.state[-1, 0:2] - move.state[0, 0:2]
-            out[i, j] = _wrap180(math.degrees(math.atan2(dy, dx) - move.state[0, 4]))
-    return out
+def reference_map(cycles: int) -> GaitMap:
+    """The map a calibration starts from: the shipped command map of ``cycles`` cycles per
+    command, or the shipped steady map if there is none for that many."""
+    return default_command_map(cycles) if cycles in COMMAND_MAP_FILES else default_gait_map()
 
 
 def calibrate(
@@ -140,7 +123,8 @@ def calibrate(
     robot: Optional[Robot] = None,
 ) -> Calibration:
     """Measures the gait map on ``plant`` (see the module's description) and fits ``mu``
-    against simulated maps of ``robot`` (default the paper's). Stops
+    against simulated command maps of ``robot`` (default the paper's) at ``settings.mus``: one
+    command of the board's cycles from rest, then the host's gap, as the robot runs it. Stops
     cleanly, with what was measured and ``completed`` False, if the robot leaves the field
     (``margin_m``), the camera loses it, a board fails, or on Ctrl-C."""
     cs = settings if settings is not None else CalibrationSettings()
@@ -150,7 +134,9 @@ def calibrate(
     lo = np.array([0.0, (hs.y_flip_px - hs.frame_height_px) * mpp])
     hi = np.array([hs.frame_width_px * mpp, hs.y_flip_px * mpp])
     centre = (lo + hi) / 2.0
-    guess = default_gait_map()
+    cycles = hs.cycles_per_command
+    spec = CommandSpec(cycles=cycles, gap_s=HOST_GAP_S)
+    guess = reference_map(cycles)
     alphas = np.asarray(cs.alphas_deg, dtype=float)
     n, k = alphas.size, cs.commands_per_alpha
     theta, step, turn = (np.full((n, k), np.nan) for _ in range(3))
@@ -230,25 +216,9 @@ def calibrate(
     theta_mean = circular_mean_deg(theta, axis=1, ignore_nan=True)
     base = robot if robot is not None else Robot()
     friction: Optional[FrictionEstimate] = None
-    cycles = hs.cycles_per_command
     try:
-        model = simulated_directions(base, cs.mus, alphas.tolist(), cs.amplitude_deg, hs.frequency, cycles)
-        m, shape = len(cs.mus), (len(cs.mus), n, 1)
-        simulated = GaitMap(
-            alphas_deg=alphas,
-            mus=np.asarray(cs.mus, dtype=float),
-            theta_deg=model,
-            theta_avg_deg=model.mean(axis=0),
-            cycle_theta_deg=model.reshape(shape),
-            step_length_m=np.zeros(shape),
-            heading_change_deg=np.zeros(shape),
-            nfev=np.zeros((m, n), dtype=np.int64),
-            cycles_simulated=np.full((m, n), cycles, dtype=np.int64),
-            robot=base,
-            n_cycles=cycles,
-            transient_cycles=0,
-            amplitude_deg=float(cs.amplitude_deg),
-            frequency=float(hs.frequency),
+        simulated = build_gait_map(
+            base, mus=cs.mus, alphas_deg=alphas, amplitude_deg=cs.amplitude_deg, frequency=hs.frequency, per_command=spec, progress=False
         )
         friction = estimate_mu(alphas, theta_mean, simulated)
     except (InvalidParameterError, RuntimeError) as e:
@@ -269,16 +239,19 @@ def calibrate(
         transient_cycles=0,
         amplitude_deg=float(cs.amplitude_deg),
         frequency=float(hs.frequency),
+        per_command=spec.as_dict(),
     )
     return Calibration(alphas, theta, step, turn, limbs, gm, friction, True, message, commands, duration)
 
 
 def plot_calibration(cal: Calibration, out: str, reference: Optional[GaitMap] = None) -> str:
     """Writes a PNG of a calibration: every measured direction per alpha (by the limb that
-    carried alpha), their mean, and ``reference``'s M_avg (default the shipped map) [deg]."""
+    carried alpha), their mean, and ``reference``'s M_avg (default the shipped command map of the
+    calibration's cycles per command) [deg]."""
     from ..plotting import new_axes, save
 
-    ref = reference if reference is not None else default_gait_map()
+    cycles = int(cal.gait_map.n_cycles) if cal.gait_map is not None else 2
+    ref = reference if reference is not None else reference_map(cycles)
     ax = new_axes(figsize=(6.0, 4.5))
     for limb in (1, 2, 3):
         mask = cal.limbs == limb
@@ -286,7 +259,8 @@ def plot_calibration(cal: Calibration, out: str, reference: Optional[GaitMap] = 
         ax.plot(xs + 0.3 * (limb - 2), cal.theta_deg[mask], ".", ms=5, alpha=0.6, label=f"measured, alpha on limb {limb}")
     mean = circular_mean_deg(cal.theta_deg, axis=1, ignore_nan=True)
     ax.errorbar(cal.alphas_deg, mean, yerr=cal.spread_deg, fmt="o-", color="C3", lw=1.8, capsize=3, label="calibrated map (mean, spread)")
-    ax.plot(ref.alphas_deg, ref.theta_avg_deg, "--", color="0.4", label="shipped default map")
+    kind = "steady map" if ref.command is None else f"command map, {ref.n_cycles} cycle(s)"
+    ax.plot(ref.alphas_deg, ref.theta_avg_deg, "--", color="0.4", label=f"shipped {kind}")
     ax.set_xlabel("alpha [deg]")
     ax.set_ylabel("theta [deg]")
     ax.grid(True, alpha=0.3)
