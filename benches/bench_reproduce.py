@@ -2,8 +2,11 @@
 
 Prints the median of --repeat runs per thread count, the speed-up, the time per simulated
 command, and how the default job (10 seeds) compares with the one-minute target.
+``--compare-plants`` instead runs the stopping and the continuous plant in turn on 2 threads
+(``--controllers basic,pi`` by default) and prints both medians per command and their ratio.
 
     python benches/bench_reproduce.py --seeds 10 --repeat 3
+    python benches/bench_reproduce.py --compare-plants --repeat 3
 """
 
 from __future__ import annotations
@@ -22,8 +25,21 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=10, help="plant seeds per cell (default 10)")
     p.add_argument("--repeat", type=int, default=3, help="runs per thread count (default 3)")
+    p.add_argument("--compare-plants", action="store_true", help="the stopping against the continuous plant, interleaved, 2 threads")
+    p.add_argument("--controllers", default="basic,pi", help="with --compare-plants: the controllers (default basic,pi)")
     a = p.parse_args()
     select = default_selector()
+    if a.compare_plants:
+        controllers = tuple(k.strip() for k in a.controllers.split(","))
+        per_command: dict[bool, list[float]] = {False: [], True: []}
+        for _ in range(a.repeat):
+            for continuous in (False, True):
+                t0 = time.perf_counter()
+                r = reproduce(ReproduceSettings(seeds=a.seeds, workers=2, continuous=continuous, controllers=controllers), select=select)
+                per_command[continuous].append((time.perf_counter() - t0) / sum(run.n_commands for run in r.runs))
+        stop, cont = (statistics.median(per_command[c]) for c in (False, True))
+        print(f"{','.join(controllers)}, 2 threads: {1000 * stop:.2f} ms per command stopping, {1000 * cont:.2f} ms continuous: {stop / cont:.2f}x")
+        return
     medians = {}
     for workers in (1, 2):
         times, commands = [], 0

@@ -3,15 +3,21 @@
 For the imperfect robot (seed 11, mu 0.45) and the same robot without imperfections, with 3 and 6
 commands per alpha, over real pyserial at speed 25: the worst difference between the calibrated
 map and the robot's true map (each limb's direction from rest, averaged over the limbs the
-calibration used), the fitted mu, and the mean direction error of a 24-direction sweep driven with
-the calibrated map and with the shipped one. Run: ``python benches/calibration_accuracy.py``.
+calibration used), the fitted mu, the mean direction error of a 24-direction sweep driven with
+the calibrated map, with the shipped 2-cycle command map (what the hardware path uses without a
+calibration) and with the shipped steady map, and the calibration's mean correction of the
+command map and of the steady map (|calibrated - shipped| over the alphas). Run:
+``python benches/calibration_accuracy.py``.
 """
 
 from __future__ import annotations
 
 import time
 
+import numpy as np
+
 from tripedal import Robot, default_gait_map
+from tripedal.gait_map import default_command_map
 from tripedal.hardware import HardwarePlant, HardwareSettings
 from tripedal.hardware.calibrate import CalibrationSettings, calibrate
 from tripedal.plant import Imperfections
@@ -38,10 +44,13 @@ def one(perfect: bool, commands_per_alpha: int) -> str:
     worst = max(
         abs(wrap(float(cal.gait_map.theta_avg_deg[i]) - physics.map_theta_deg(alpha, cal.limbs[i]))) for i, alpha in enumerate(cal.alphas_deg)
     )
+    command, steady = default_command_map(2), default_gait_map()
+    correction = [float(np.mean(np.abs(cal.gait_map.theta_avg_deg - m.theta_for(cal.alphas_deg)))) for m in (command, steady)]
     return (
         f"calibrated - true map, worst alpha {worst:.2f} deg; fitted mu {cal.friction.mu:.2f}; sweep error "
-        f"{physics.direction_error_deg(cal.gait_map):.1f} deg calibrated, {physics.direction_error_deg(default_gait_map()):.1f} deg shipped map "
-        f"({cal.commands} commands, {time.perf_counter() - started:.0f} s at speed {SPEED:g})"
+        f"{physics.direction_error_deg(cal.gait_map):.1f} deg calibrated, {physics.direction_error_deg(command):.1f} deg shipped command map, "
+        f"{physics.direction_error_deg(steady):.1f} deg shipped steady map; mean correction {correction[0]:.1f} deg of the command map, "
+        f"{correction[1]:.1f} deg of the steady map ({cal.commands} commands, {time.perf_counter() - started:.0f} s at speed {SPEED:g})"
     )
 
 

@@ -6,6 +6,7 @@ Friction-Driven Tripedal Robot". Physics and integration run in Rust (``tripedal
 
 from importlib import metadata as _metadata
 
+from .command import CommandSpec
 from .control import Controller, FollowResult, follow_path
 from .exceptions import DataFileError, GaitMapBuildError, HardwareError, IntegrationError, InvalidParameterError, PlantError
 from .experiments import ReproduceSettings, reproduce
@@ -17,6 +18,7 @@ from .gait_map import (
     Uniform,
     build_gait_map,
     build_monte_carlo_map,
+    default_command_map,
     default_gait_map,
     estimate_mu,
 )
@@ -52,6 +54,7 @@ __all__ = [
     "AdaptiveFrictionSelector",
     "AtTime",
     "CameraSample",
+    "CommandSpec",
     "Controller",
     "DataFileError",
     "FollowResult",
@@ -86,6 +89,7 @@ __all__ = [
     "amplitudes_for",
     "build_gait_map",
     "build_monte_carlo_map",
+    "default_command_map",
     "default_gait_map",
     "estimate_mu",
     "follow_path",

@@ -140,9 +140,13 @@ def simulate_commands(
     if follow:
         each_robot, each_gait = _each(robots, n), _each(gaits, n)
         each_wind, each_surface = _each(wind, n), _each(surface, n)
+        stills: dict[tuple[float, tuple[float, float, float]], Gait] = {}  # most commands share their limbs' zero
+        for k in follow:
+            g = each_gait[k]
+            stills.setdefault((g.frequency, g.offsets_deg), still_gait(g))
         second = simulate_batch(
             [each_robot[k] for k in follow],
-            [still_gait(each_gait[k]) for k in follow],
+            [stills[each_gait[k].frequency, each_gait[k].offsets_deg] for k in follow],
             t_end + gap,
             t_eval=np.append(still_t, t_end + gap),
             state0=np.array([first[k].state[-1] for k in follow]),

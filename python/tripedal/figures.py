@@ -265,8 +265,8 @@ def plot_reproduction(
     axes[rows - 1, 1].legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=4, fontsize="small", frameon=False)
     plant = "continuous plant" if s.continuous else f"stop-start plant ({1000 * s.gap_s:g} ms gap)"
     fig.suptitle(
-        f"Simulated path following, {s.seeds} seeds ({s.wind} wind, {plant}, {s.cycles_per_command} cycle(s) per command, "
-        f"{s.gait_map} map): poses at each command (blue: other seeds)"
+        f"Simulated path following, {s.seeds} seeds: poses at each command (blue: other seeds)\n"
+        f"{s.wind} wind, {plant}, {s.cycles_per_command} cycle(s) per command, {s.gait_map} map"
     )
     finish(fig, path)
     return fig

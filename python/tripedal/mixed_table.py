@@ -76,7 +76,8 @@ class MixedTableSettings:
     ``rectangle_m`` (width, height) [m] [(0.08, 0.05)]; ``max_commands`` per run [120];
     ``reach_radius_m`` [m] [0.015]; ``tables`` and ``controllers``: names from
     :data:`MIXED_TABLES` [all] and :data:`MIXED_CONTROLLERS` [:data:`DEFAULT_MIXED_CONTROLLERS`];
-    ``imperfections`` [defaults]."""
+    ``imperfections`` [defaults]; ``continuous``: the plant runs its commands back to back
+    instead of stopping between them as the firmware does [False]."""
 
     seeds: int = 10
     first_seed: int = 0
@@ -90,11 +91,14 @@ class MixedTableSettings:
     tables: tuple[str, ...] = tuple(MIXED_TABLES)
     controllers: tuple[str, ...] = DEFAULT_MIXED_CONTROLLERS
     imperfections: Imperfections = field(default_factory=Imperfections)
+    continuous: bool = False
 
     def __post_init__(self) -> None:
         for name in ("seeds", "workers", "max_commands"):
             check.integer(name, getattr(self, name), minimum=1)
         check.integer("first_seed", self.first_seed, minimum=0)
+        if not isinstance(self.continuous, (bool, np.bool_)):
+            raise InvalidParameterError.of("continuous", self.continuous, "True or False")
         check.non_negative("mu_polymer", self.mu_polymer, "-")
         check.non_negative("mu_sandpaper", self.mu_sandpaper, "-")
         check.positive("width_m", self.width_m, "m")
@@ -122,18 +126,18 @@ class MixedTableSettings:
         raise InvalidParameterError.of("table", table, "one of " + ", ".join(MIXED_TABLES))
 
 
-def _controller(name: str, surface: Surface) -> Controller:
+def _controller(name: str, surface: Surface, gap_s: float) -> Controller:
     if name == "basic":
         return Controller.basic()
     if name.startswith("mpc"):
-        return Controller.mpc(surface=None if name == "mpc" else surface, horizon=2 if name.endswith("h2") else 1)
+        return Controller.mpc(surface=None if name == "mpc" else surface, horizon=2 if name.endswith("h2") else 1, gap_s=gap_s)
     return Controller.pi(adaptive_friction="adaptive" in name, escape_stalls="escape" in name)
 
 
 def _run_one(settings: MixedTableSettings, table: str, controller: str, seed: int) -> RunSummary:
     surface = settings.surface(table)
-    plant = SimulatedPlant(Robot(), None, settings.imperfections, seed, surface=surface)
-    ctl = _controller(controller, surface)
+    plant = SimulatedPlant(Robot(), None, settings.imperfections, seed, surface=surface, continuous=settings.continuous)
+    ctl = _controller(controller, surface, plant.gap_s)
     result = follow_path(plant, rectangle(*settings.rectangle_m), ctl, max_commands=settings.max_commands, reach_radius=settings.reach_radius_m)
     return RunSummary.of(table, controller, seed, result)
 
