@@ -8,7 +8,9 @@ time T_c [s] (over the completed runs) against mean Δ [m] (over all runs), one 
 each point labelled with its weight, error bars one standard deviation over the seeds; a point
 with runs that did not complete is hollow and says how many did.
 
-Run from the repository root: ``python scripts/mpc_front.py`` (a few minutes on 2 cores).
+Run from the repository root: ``python scripts/mpc_front.py`` (a few minutes on 2 cores);
+``--continuous`` runs the continuous plant (commands back to back), on which docs/mpc_front.png
+was measured.
 """
 
 from __future__ import annotations
@@ -164,6 +166,7 @@ def main() -> None:
     p.add_argument("--weights", default=",".join(f"{w:g}" for w in WEIGHTS), help="comma-separated MPC time weights [-]")
     p.add_argument("--seeds", type=int, default=5, help="plant seeds 0 .. seeds - 1 (default 5)")
     p.add_argument("--workers", type=int, default=2, help="threads (default 2)")
+    p.add_argument("--continuous", action="store_true", help="the continuous plant (commands back to back) instead of the stopping one")
     p.add_argument("--out", type=Path, default=DOCS / "mpc_front.png", help="figure to write (default docs/mpc_front.png)")
     a = p.parse_args()
     try:
@@ -171,7 +174,7 @@ def main() -> None:
     except ValueError:
         raise SystemExit(f"--weights: {a.weights!r} is not a comma-separated list of numbers") from None
     t0 = time.perf_counter()
-    points = front(weights, a.seeds, settings=ReproduceSettings(workers=a.workers))
+    points = front(weights, a.seeds, settings=ReproduceSettings(workers=a.workers, continuous=a.continuous))
     print(table(points))
     print(f"wrote {plot(points, a.out)} ({sum(len(p.runs) for p in points)} runs in {time.perf_counter() - t0:.0f} s)")
 

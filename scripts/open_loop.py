@@ -5,10 +5,13 @@ A perfect robot (the paper's, mu 0.85, no imperfections) is asked to walk toward
 [deg, body frame at the start] for N commands without feedback, with the gait each map selects
 for that direction: the steady map's (the paper's M_avg) and the command map's of the plant's
 cycles per command. Each runs on the continuous plant (commands back to back, 1 cycle each),
-and on the stopping plant (the firmware's way) at 1 and 2 cycles per command. The predictions:
-the steady map's, one step per cycle in its direction with its (nearly zero) turn; the command
-map's, one step per command in its direction, the body turning by its turn after each (each
-map's row at mu 0.87, nearest the robot's: M_avg picks the gait, the row says where it goes).
+and on the stopping plant (the firmware's way) at 1 and 2 cycles per command; and the command map's
+commands corrected for its known turn (``tripedal.selection.open_loop_commands``: each aims at
+the direction minus the heading the map's turns of the commands before it have added up to).
+The predictions: the steady map's, one step per cycle in its direction with its (nearly zero)
+turn; the command map's, one step per command in its direction, the body turning by its turn
+after each (each map's row at mu 0.87, nearest the robot's: M_avg picks the gait, the row says
+where it goes).
 
     python scripts/open_loop.py --out docs/open_loop.png --json docs/open_loop.json [--commands 8]
 """
@@ -26,7 +29,7 @@ from tripedal._json import write_json
 from tripedal.gait_map import GaitMap, default_command_map, default_gait_map
 from tripedal.gaits import alpha_limb_for
 from tripedal.plant import Imperfections, SimulatedPlant
-from tripedal.selection import select_amplitudes
+from tripedal.selection import open_loop_commands, predicted_turn_deg, select_amplitudes
 
 ROBOT = Robot()
 PLANTS = (
@@ -36,32 +39,31 @@ PLANTS = (
 )
 
 
-def predicted(gm: GaitMap, theta_deg: float, steps: int, mu: float) -> np.ndarray:
-    """Positions [m], shape (steps + 1, 2), that ``gm`` predicts for ``steps`` repeats of its
-    unit (a command for a command map, a cycle for a steady one) of the gait it selects for
-    ``theta_deg`` [deg] through its M_avg: each a step of the map's length in the map's
-    direction from the heading at its start, which then turns by the map's turn (mirrored in the
-    zones of negative alpha), all three from the map's row nearest ``mu`` (the robot's)."""
-    limb, offset = alpha_limb_for(theta_deg)
-    alpha = float(gm.alpha_for(abs(offset), clip=True))
+def predicted(gm: GaitMap, aims_deg: list[float], mu: float) -> np.ndarray:
+    """Positions [m], shape (len(aims_deg) + 1, 2), that ``gm`` predicts for one unit each (a
+    command for a command map, a cycle for a steady one) of the gaits it selects for
+    ``aims_deg`` [deg, body frame at each unit's start] through its M_avg: each a step of the
+    map's length in the map's direction from the heading at its start, which then turns by the
+    map's turn (mirrored in the zones of negative alpha), all three from the map's row nearest
+    ``mu`` (the robot's)."""
     row = gm.for_mu(int(np.argmin(np.abs(gm.mus - mu))))
-    sign = 1.0 if offset > 0.0 else -1.0
-    direction = 120.0 * (limb - 1) + sign * float(row.theta_for(alpha))
-    step, turn = float(row.step_for(alpha)), sign * float(row.turn_for(alpha))
-    out, heading = np.zeros((steps + 1, 2)), 0.0
-    for k in range(steps):
-        angle = math.radians(heading + direction)
-        out[k + 1] = out[k] + step * np.array([math.cos(angle), math.sin(angle)])
-        heading += turn
+    out, heading = np.zeros((len(aims_deg) + 1, 2)), 0.0
+    for k, aim in enumerate(aims_deg):
+        limb, offset = alpha_limb_for(aim)
+        alpha = float(gm.alpha_for(abs(offset), clip=True))
+        sign = 1.0 if offset > 0.0 else -1.0
+        angle = math.radians(heading + 120.0 * (limb - 1) + sign * float(row.theta_for(alpha)))
+        out[k + 1] = out[k] + float(row.step_for(alpha)) * np.array([math.cos(angle), math.sin(angle)])
+        heading += sign * float(row.turn_for(alpha))
     return out
 
 
-def run(continuous: bool, cycles: int, amplitudes: tuple[float, float, float], commands: int) -> tuple[np.ndarray, np.ndarray]:
-    """Every camera frame's position [m] (n, 2) and the positions at each command's end (commands + 1, 2)."""
+def run(continuous: bool, cycles: int, commands: list[tuple[float, float, float]]) -> tuple[np.ndarray, np.ndarray]:
+    """Every camera frame's position [m] (n, 2) and the positions at each command's end (len(commands) + 1, 2)."""
     plant = SimulatedPlant(ROBOT, imperfections=Imperfections.none(), cycles_per_command=cycles, continuous=continuous, camera_rate=60.0)
     start = plant.observe()
     frames, ends = [[start.x, start.y]], [[start.x, start.y]]
-    for _ in range(commands):
+    for amplitudes in commands:
         samples = plant.execute(amplitudes)
         frames += [[s.x, s.y] for s in samples]
         ends.append([samples[-1].x, samples[-1].y])
@@ -78,20 +80,28 @@ def main() -> None:
     from tripedal.plotting import new_figure, save
 
     steady = default_gait_map()
-    fig = new_figure(figsize=(15.0, 5.2))
+    fig = new_figure(figsize=(15.0, 5.4))
     axes = fig.subplots(1, len(PLANTS))
     results: list[dict[str, Any]] = []
     for ax, (title, continuous, cycles) in zip(axes, PLANTS):
-        maps = {"steady map": steady, f"command map, {cycles} cycle(s)": default_command_map(cycles)}
-        for colour, (name, gm) in zip(("C0", "C3"), maps.items()):
-            amplitudes = select_amplitudes(a.theta, gm)
-            frames, ends = run(continuous, cycles, amplitudes, a.commands)
-            unit_steps = a.commands * (cycles if gm.command is None else 1)
-            guess = predicted(gm, a.theta, unit_steps, ROBOT.mu)
+        command_map = default_command_map(cycles)
+        # name -> (map, the commands, the aim of each of the map's units)
+        plans: dict[str, tuple[GaitMap, list[tuple[float, float, float]], list[float]]] = {
+            "steady map": (steady, [select_amplitudes(a.theta, steady)] * a.commands, [a.theta] * (a.commands * cycles)),
+            "command map of the plant's cycles": (command_map, [select_amplitudes(a.theta, command_map)] * a.commands, [a.theta] * a.commands),
+        }
+        corrected = open_loop_commands(a.theta, a.commands, command_map)
+        aims, heading = [], 0.0
+        for _ in range(a.commands):
+            aims.append(a.theta - heading)
+            heading += predicted_turn_deg(aims[-1], command_map)
+        plans["the same, corrected for its known turn"] = (command_map, corrected, aims)
+        for colour, (name, (gm, commands, unit_aims)) in zip(("C0", "C3", "C2"), plans.items()):
+            frames, ends = run(continuous, cycles, commands)
+            guess = predicted(gm, unit_aims, ROBOT.mu)
             ax.plot(100 * frames[:, 0], 100 * frames[:, 1], "-", color=colour, lw=0.5, alpha=0.5)
-            label = f"{name}: a = ({', '.join(f'{v:.1f}' for v in amplitudes)})"
-            ax.plot(100 * ends[:, 0], 100 * ends[:, 1], "o-", color=colour, ms=3, lw=1.4, label=label)
-            ax.plot(100 * guess[:, 0], 100 * guess[:, 1], "--", color=colour, lw=1.2, label="  its prediction")
+            ax.plot(100 * ends[:, 0], 100 * ends[:, 1], "o-", color=colour, ms=3, lw=1.4, label=name)
+            ax.plot(100 * guess[:, 0], 100 * guess[:, 1], "--", color=colour, lw=1.2, label="its prediction")
             d = ends[-1] - ends[0]
             went = math.degrees(math.atan2(d[1], d[0]))
             miss = float(np.hypot(*(ends[-1] - guess[-1])))
@@ -101,7 +111,7 @@ def main() -> None:
                     "continuous": continuous,
                     "cycles_per_command": cycles,
                     "map": name,
-                    "amplitudes_deg": list(amplitudes),
+                    "amplitudes_deg": [list(c) for c in commands],
                     "end_m": ends[-1].tolist(),
                     "predicted_end_m": guess[-1].tolist(),
                     "end_miss_m": miss,
@@ -117,13 +127,14 @@ def main() -> None:
         ax.set_xlabel("x [cm]")
         ax.set_aspect("equal", adjustable="box")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize="x-small", loc="lower right")
     axes[0].set_ylabel("y [cm]")
-    lo = np.min([ax.get_xlim()[0] for ax in axes] + [ax.get_ylim()[0] for ax in axes])
-    hi = np.max([ax.get_xlim()[1] for ax in axes] + [ax.get_ylim()[1] for ax in axes])
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize="small", frameon=False)
+    lo = np.min([ax.get_xlim()[0] for ax in axes]), np.min([ax.get_ylim()[0] for ax in axes])
+    hi = np.max([ax.get_xlim()[1] for ax in axes]), np.max([ax.get_ylim()[1] for ax in axes])
     for ax in axes:
-        ax.set_xlim(lo, hi)
-        ax.set_ylim(lo, hi)
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], min(hi[1], lo[1] + 0.75 * (hi[0] - lo[0])))
     fig.suptitle(
         f"{a.commands} open-loop commands towards {a.theta:g} deg, each gait selected through one map's M_avg (perfect robot, mu {ROBOT.mu:g})\n"
         "dots: each command's end, thin: every frame; dashed: the map's prediction (its row at mu 0.87, the body turning by its turn)",

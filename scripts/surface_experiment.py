@@ -6,7 +6,9 @@ Delta and T_c of the basic update, PI with M_avg, PI with the adaptive map, each
 the stall escape, 10 seeds on 4 tables; with ``--with-mpc`` also the model-predictive follower on
 its nominal robot and on the table) and ``docs/surface_sweep.png`` (how far each commanded
 direction gets towards a boundary across it). Run from the repository root:
-``python scripts/surface_experiment.py [--with-mpc]`` (25 s on 2 cores; about 6 min with the MPCs).
+``python scripts/surface_experiment.py [--with-mpc] [--out DIR]`` (25 s on 2 cores; about 6 min with the
+MPCs, 10 min on the stopping plant with the cores shared); ``--continuous`` runs the former,
+continuous plant.
 """
 
 from __future__ import annotations
@@ -32,9 +34,10 @@ def main() -> None:
         action="store_true",
         help="also the model-predictive follower: nominal, on the table, on the table 2 commands ahead (about 6 min)",
     )
+    parser.add_argument("--continuous", action="store_true", help="the continuous plant (commands back to back) instead of the stopping one")
     a = parser.parse_args()
     controllers = DEFAULT_MIXED_CONTROLLERS + (("mpc", "mpc_table", "mpc_table_h2") if a.with_mpc else ())
-    result = mixed_table(MixedTableSettings(seeds=a.seeds, workers=a.workers, controllers=controllers))
+    result = mixed_table(MixedTableSettings(seeds=a.seeds, workers=a.workers, controllers=controllers, continuous=a.continuous))
     print(result.table())
     print(f"{len(result.runs)} runs in {result.elapsed_s:.1f} s")
     result.write_json(a.out / "surface_experiment.json")

@@ -24,7 +24,7 @@ from tripedal.gait_map import (
     default_gait_map,
 )
 from tripedal.plant import Imperfections, SimulatedPlant
-from tripedal.selection import select_amplitudes
+from tripedal.selection import open_loop_commands, predicted_turn_deg, select_amplitudes
 
 #: Across machines a last-bit difference in libm or NumPy moves a map built at rtol 1e-6 by up to
 #: about 5e-4 deg and 2e-7 m (one ulp of a robot parameter, measured); these are 5x that.
@@ -177,3 +177,25 @@ def test_selecting_through_the_command_map_sends_the_stopping_plant_where_it_is_
     thetas = (20.0, 95.0, 170.0, 250.0, 340.0)  # in five of the six zones
     assert max(error(command_map, th) for th in thetas) < 0.1
     assert min(error(steady_map, th) for th in thetas) > 3.0
+
+
+def test_open_loop_commands_corrected_for_the_known_turn_walk_straight() -> None:
+    # 8 commands without feedback on a perfect stopping robot at mu 0.59, through the 2-cycle
+    # map's own row: uncorrected, each command's turn (-4 deg here) bends the track; corrected,
+    # each aims at the direction minus the turns before it and the track stays on the line
+    gm = default_command_map(2).for_mu(1)
+
+    def chord_deg(commands: list[tuple[float, float, float]]) -> float:
+        plant = SimulatedPlant(tp.Robot(mu=0.59), imperfections=Imperfections.none(), cycles_per_command=2, camera_rate=5.0)
+        start = plant.observe()
+        for a in commands:
+            end = plant.execute(a)[-1]
+        return math.degrees(math.atan2(end.y - start.y, end.x - start.x))
+
+    turn = predicted_turn_deg(40.0, gm)
+    assert turn == pytest.approx(float(gm.turn_for(float(gm.alpha_for(40.0)))))
+    assert predicted_turn_deg(-40.0, gm) == pytest.approx(-turn) and turn < -3.0
+    straight = open_loop_commands(40.0, 8, gm)
+    assert straight[0] == select_amplitudes(40.0, gm) and straight[-1] != straight[0]
+    assert abs(chord_deg(straight) - 40.0) < 0.5
+    assert abs(chord_deg([select_amplitudes(40.0, gm)] * 8) - 40.0) > 10.0

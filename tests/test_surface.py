@@ -229,20 +229,23 @@ def test_step_lengths_carry_the_friction_when_directions_hardly_do():
         estimate_mu(alphas, thetas, gm, step_lengths_m=steps, step_std_fraction=0.0)
 
 
-def test_adaptive_pi_estimates_the_table_from_its_own_commands():
-    from tripedal import Controller, Imperfections, follow_path
+@pytest.mark.parametrize("continuous", [False, True])
+def test_adaptive_pi_estimates_the_table_from_its_own_commands(continuous: bool):
+    # against the maps of what the plant does: a stopping robot's commands start from rest (the
+    # 1-cycle command map), a continuous robot's cycles are steady (the steady map)
+    from tripedal import Controller, Imperfections, default_command_map, default_gait_map, follow_path
     from tripedal.paths import path_from_spec
 
     estimates = {}
     for mu in (0.33, 0.87):
-        controller = Controller.pi(adaptive_friction=True)
-        plant = SimulatedPlant(Robot(), imperfections=Imperfections.none(), surface=Surface.uniform(mu))
+        controller = Controller.pi(adaptive_friction=True, gait_map=default_gait_map() if continuous else default_command_map(1))
+        plant = SimulatedPlant(Robot(), imperfections=Imperfections.none(), surface=Surface.uniform(mu), continuous=continuous)
         follow_path(plant, path_from_spec("rectangle:0.08,0.05"), controller, max_commands=14)
         history = np.array(controller.friction_selector.mu_history)
         assert np.isnan(history[:4]).all(), "M_avg until the window holds 3 commands after the first"
         estimates[mu] = float(np.nanmedian(history))
-    assert estimates[0.33] == pytest.approx(0.33, abs=0.08)
-    assert estimates[0.87] == pytest.approx(0.87, abs=0.12)
+    assert estimates[0.33] == pytest.approx(0.33, abs=0.02 if not continuous else 0.08)
+    assert estimates[0.87] == pytest.approx(0.87, abs=0.02 if not continuous else 0.12)
 
 
 def test_adaptive_friction_settings_are_checked():

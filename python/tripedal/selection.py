@@ -22,7 +22,7 @@ from . import _validation as check
 from .exceptions import GaitMapBuildError, InvalidParameterError, _short
 from .gait_map import GaitMap, default_gait_map, estimate_mu
 from .gait_map.runner import check_cycles, circular_mean_deg, cycle_measures, run_cycles
-from .gaits import Triple, amplitudes_for
+from .gaits import Triple, alpha_limb_for, amplitudes_for
 from .model import Gait, Robot, SolverOptions, SteadyState
 from .surface import Surface, check_robot_on
 
@@ -36,6 +36,8 @@ __all__ = [
     "Selector",
     "map_selector",
     "omnidirectional_accuracy",
+    "open_loop_commands",
+    "predicted_turn_deg",
     "select_amplitudes",
     "select_gait",
 ]
@@ -62,6 +64,35 @@ def select_amplitudes(theta_deg: float, gait_map: Optional[GaitMap] = None) -> T
     """
     gm = _map_or_default(gait_map)
     return amplitudes_for(theta_deg, lambda offset: float(gm.alpha_for(offset, clip=True)), gm.amplitude_deg)
+
+
+def predicted_turn_deg(theta_deg: float, gait_map: Optional[GaitMap] = None) -> float:
+    """The body's turn [deg, CCW] that ``gait_map`` (default the shipped steady map) predicts for
+    the command :func:`select_amplitudes` selects for ``theta_deg`` [deg, body frame]: one
+    command's for a command map, one cycle's for a steady map (mirrored in the zones of negative
+    alpha)."""
+    gm = _map_or_default(gait_map)
+    _, offset = alpha_limb_for(theta_deg)
+    turn = float(gm.turn_for(float(gm.alpha_for(abs(offset), clip=True))))
+    return turn if offset > 0.0 else -turn
+
+
+def open_loop_commands(theta_deg: float, n_commands: int, gait_map: Optional[GaitMap] = None) -> list[Triple]:
+    """Amplitudes [deg] of ``n_commands`` commands, run without feedback, that walk towards
+    ``theta_deg`` [deg, in the body frame at the first command's start] through ``gait_map``
+    (default the shipped steady map): each aims at ``theta_deg`` minus the heading that the map's
+    known turns of the commands before it have added up to (a command map's turns are up to
+    5 deg per command; without the correction a run of commands curves by their sum). A steady
+    map knows one cycle's turn, so with it the correction holds for one cycle per command."""
+    gm = _map_or_default(gait_map)
+    n = check.integer("n_commands", n_commands, minimum=1, maximum=100_000)
+    theta = check.finite("theta_deg", theta_deg, "deg")
+    out, heading = [], 0.0
+    for _ in range(n):
+        aim = theta - heading
+        out.append(select_amplitudes(aim, gm))
+        heading += predicted_turn_deg(aim, gm)
+    return out
 
 
 def select_gait(theta_deg: float, gait_map: Optional[GaitMap] = None) -> Gait:
