@@ -71,7 +71,7 @@ def test_save_load_round_trip_is_lossless(small_map: GaitMap, tmp_path: Path) ->
 def test_corrupt_and_foreign_files_are_rejected_naming_the_file(tmp_path: Path) -> None:
     garbage = tmp_path / "garbage.npz"
     garbage.write_bytes(b"not a zip file")
-    with pytest.raises(tp.DataFileError, match=r"garbage.npz.*corrupt") as err:
+    with pytest.raises(tp.DataFileError, match=r"garbage.npz: is not an .npz archive") as err:
         GaitMap.load(garbage)
     assert isinstance(err.value, OSError) and err.value.filename == str(garbage)
     foreign = tmp_path / "foreign.npz"

@@ -54,7 +54,7 @@ def test_bad_csv_is_an_error_naming_the_file_and_line(tmp_path: Path, content: s
 
 
 def test_missing_csv_is_an_error(tmp_path: Path) -> None:
-    with pytest.raises(DataFileError, match="cannot be read"):
+    with pytest.raises(DataFileError, match="does not exist"):
         load_csv(tmp_path / "absent.csv")
 
 

@@ -19,6 +19,7 @@ from typing import Any, Optional, TypeVar
 
 import numpy as np
 
+from ._files import writable_target
 from .exceptions import DataFileError, InvalidParameterError
 
 __all__ = [
@@ -252,8 +253,8 @@ def array_1d(
 
 def output_path(name: str, path: Any, suffixes: Optional[Sequence[str]] = None) -> Path:
     """A file the work will write to, checked before the work starts: a ``str`` or ``os.PathLike``
-    ending in one of ``suffixes`` (any if None), not a directory, in a directory that exists and
-    is writable. A wrong name raises InvalidParameterError; a missing or read-only directory
+    ending in one of ``suffixes`` (any if None), not a directory or other special file (a FIFO
+    would block the writer), in a directory that exists and is writable. A wrong name raises InvalidParameterError; a missing or read-only directory
     raises :class:`~tripedal.exceptions.DataFileError` (an ``OSError`` naming the file)."""
     allowed = "a file name" + (" ending in " + " or ".join(suffixes) if suffixes else "")
     if not isinstance(path, (str, os.PathLike)) or str(path) == "":
@@ -263,6 +264,7 @@ def output_path(name: str, path: Any, suffixes: Optional[Sequence[str]] = None) 
         raise _invalid(name, str(path), allowed)
     if p.is_dir():
         raise DataFileError(p, "is a directory, not a file")
+    writable_target(p)
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise DataFileError(p, f"cannot be written: the directory {str(parent)!r} does not exist")

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 import pathlib
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Union
@@ -18,7 +19,11 @@ from typing import Union
 import numpy as np
 
 from . import _validation as check
+from ._files import read_text
 from .exceptions import DataFileError, InvalidParameterError, _short
+
+#: Most bytes a path CSV may hold (16 MiB: about a million targets).
+MAX_PATH_FILE_BYTES = 16 << 20
 
 __all__ = ["LETTERS", "WaypointPath", "load_csv", "path_from_spec", "polyline", "rectangle", "sine", "text"]
 
@@ -94,20 +99,16 @@ def load_csv(file: Union[str, pathlib.Path]) -> WaypointPath:
 
     Blank lines and ``#`` comments are skipped, a UTF-8 byte-order mark is ignored, and the
     first non-blank line is taken as a header only if it holds no digit (``x_m,y_m``); any
-    other line that is not two finite numbers raises DataFileError naming the file and line.
+    other line that is not two finite numbers raises DataFileError naming the file and line, as
+    does a file that is not a regular file of at most ``MAX_PATH_FILE_BYTES``.
     """
     if not isinstance(file, (str, os.PathLike)) or str(file) == "":
         raise InvalidParameterError.of("file", file, "a CSV file name (str or pathlib.Path)")
     path = pathlib.Path(file)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError:
-        raise DataFileError(path, "is not UTF-8 text") from None
-    except OSError as e:
-        raise DataFileError(path, f"cannot be read ({e.strerror or e})") from None
+    text = read_text(path, MAX_PATH_FILE_BYTES, encoding="utf-8-sig")
     points: list[tuple[float, float]] = []
     first = True
-    for number, raw in enumerate(text.splitlines(), start=1):
+    for number, raw in enumerate(re.split(r"\r\n|\r|\n", text), start=1):
         line = raw.split("#", 1)[0].strip()
         if not line:
             continue

@@ -14,7 +14,9 @@ Edges between materials are the smooth step ``(1 + tanh(s / width)) / 2`` of a s
 
 from __future__ import annotations
 
+import io
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +26,7 @@ import numpy as np
 
 from . import _core
 from . import _validation as check
+from ._files import DAMAGE, TEXT_BUDGET, read_bytes, read_text
 from .exceptions import DataFileError, InvalidParameterError
 
 if TYPE_CHECKING:
@@ -33,6 +36,8 @@ if TYPE_CHECKING:
 __all__ = ["Surface", "parse_surface"]
 
 _ONES = (1.0, 1.0, 1.0)
+#: Most coefficients a grid read from a file (CSV or image) may have: 2048 x 2048.
+MAX_FILE_GRID_POINTS = 2048 * 2048
 
 
 def _extent(extent: Any) -> tuple[float, float, float, float]:
@@ -163,12 +168,31 @@ class Surface:
     @classmethod
     def from_csv(cls, path: Any, extent: Sequence[float], *, material: Sequence[float] = _ONES) -> Surface:
         """A :meth:`grid` read from a comma-separated file of coefficients [-], one row of the
-        file per row of the grid (the first row along ``y_min``); ``extent`` [m] as in :meth:`grid`."""
+        file per row of the grid (the first row along ``y_min``); ``extent`` [m] as in :meth:`grid`.
+        At most :data:`MAX_FILE_GRID_POINTS` coefficients; a file that cannot be read, or whose
+        table is ragged, too small, negative or not finite, raises DataFileError naming it."""
+        bounds = _extent(extent)
         p = _readable(path)
+        text = read_text(p, TEXT_BUDGET)
+        first = next((line for line in text.split("\n", 100)[:100] if line.strip() and not line.lstrip().startswith("#")), "")
+        points = (text.count("\n") + 1) * (first.count(",") + 1)  # counted before anything is parsed
+        if points > MAX_FILE_GRID_POINTS:
+            raise DataFileError(p, f"holds about {points} coefficients: allowed are at most {MAX_FILE_GRID_POINTS} (2048 x 2048)")
         try:
-            mu = np.loadtxt(p, delimiter=",", dtype=float, ndmin=2)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # an empty file: reported as too small below
+                mu = np.loadtxt(io.StringIO(text), delimiter=",", dtype=float, ndmin=2)
         except ValueError as e:
             raise DataFileError(p, f"is not a CSV table of numbers ({e})") from None
+        return cls._grid_of_file(p, mu, bounds, material, "a CSV table")
+
+    @classmethod
+    def _grid_of_file(cls, p: Path, mu: np.ndarray, extent: Sequence[float], material: Sequence[float], what: str) -> Surface:
+        """The grid of coefficients ``mu`` read from file ``p``: a bad table is the file's fault."""
+        if mu.ndim != 2 or mu.shape[0] < 2 or mu.shape[1] < 2:
+            raise DataFileError(p, f"holds {what} of shape {mu.shape}: allowed are at least 2 rows and 2 columns")
+        if not np.all(np.isfinite(mu)) or np.any(mu < 0.0):
+            raise DataFileError(p, f"holds {what} with coefficients that are negative, NaN or infinite: allowed are finite numbers >= 0")
         return cls.grid(mu, extent, material=material)
 
     @classmethod
@@ -176,22 +200,40 @@ class Surface:
         """A :meth:`grid` painted as a grayscale image (PNG, read with matplotlib): black is
         ``mu_range[0]`` [-], white ``mu_range[1]`` [-], linear in the gray level; the image is
         the table seen from above, its top row along ``y_max`` and its left column along
-        ``x_min`` of ``extent`` [m]. Colour images are averaged over their channels."""
+        ``x_min`` of ``extent`` [m]. Colour images are averaged over their channels. At most
+        :data:`MAX_FILE_GRID_POINTS` pixels, read from the image's header before it is decoded;
+        a file that is not an image raises DataFileError naming it."""
         low, high = check.pair("mu_range", mu_range, "-", what="mu at black, mu at white")
         if not (low >= 0.0 and high >= 0.0):
             raise InvalidParameterError.of("mu_range", mu_range, "two finite numbers >= 0 [-]")
+        bounds = _extent(extent)
         p = _readable(path)
+        data = read_bytes(p, TEXT_BUDGET)
         import matplotlib.image
+        from PIL import Image
 
         try:
-            image = np.asarray(matplotlib.image.imread(p), dtype=float)
-        except (OSError, ValueError, SyntaxError) as e:
-            raise DataFileError(p, f"is not an image ({e})") from None
-        if image.dtype.kind != "f" or image.max(initial=0.0) > 1.0:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+                with Image.open(io.BytesIO(data)) as probe:
+                    width, height = probe.size  # read from the header: nothing decoded yet
+                if width * height > MAX_FILE_GRID_POINTS:
+                    raise DataFileError(p, f"is a {width} x {height} image: allowed are at most {MAX_FILE_GRID_POINTS} pixels (2048 x 2048)")
+                raw = matplotlib.image.imread(io.BytesIO(data))
+        except DataFileError:
+            raise
+        except Image.DecompressionBombError as e:  # over twice Pillow's own limit, known from the header
+            raise DataFileError(p, f"is too large an image ({e}): allowed are at most {MAX_FILE_GRID_POINTS} pixels (2048 x 2048)") from None
+        except DAMAGE as e:
+            raise DataFileError(p, f"is not an image that can be read ({type(e).__name__}: {e})"[:300]) from None
+        if raw.dtype.kind not in "biuf" or raw.ndim not in (2, 3):
+            raise DataFileError(p, f"holds image data of dtype {raw.dtype} and shape {raw.shape}: allowed is a grayscale or colour image")
+        image = np.asarray(raw, dtype=float)
+        if raw.dtype.kind != "f" or image.max(initial=0.0) > 1.0:
             image = image / 255.0
         if image.ndim == 3:
             image = image[:, :, :3].mean(axis=2) if image.shape[2] >= 3 else image[:, :, 0]
-        return cls.grid(low + (high - low) * image[::-1], extent, material=material)
+        return cls._grid_of_file(p, low + (high - low) * image[::-1], bounds, material, "an image")
 
     def mu_at(self, points: Any) -> np.ndarray:
         """The coefficient [-] at world positions ``points`` [m], shape (n, 2) (or one point,
@@ -239,12 +281,10 @@ class Surface:
 
 
 def _readable(path: Any) -> Path:
+    """``path`` checked to be a file name; the file itself is checked as it is read."""
     if not isinstance(path, (str, Path)) or str(path) == "":
         raise InvalidParameterError.of("path", path, "a file name")
-    p = Path(path)
-    if not p.is_file():
-        raise DataFileError(p, "does not exist or is not a file")
-    return p
+    return Path(path)
 
 
 def check_robot_on(robot: Robot, surface: Any) -> Surface:

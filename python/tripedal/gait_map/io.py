@@ -10,15 +10,17 @@ values where a build always gives them, increasing alphas); anything wrong raise
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import math
-import zipfile
+import warnings
 from pathlib import Path
 from typing import Any, Optional, Union
 
 import numpy as np
 
 from .. import _validation as check
+from .._files import TEXT_BUDGET, loads_json, read_npz, read_text
 from .._json import jsonable
 from ..exceptions import DataFileError, InvalidParameterError
 from ..model import Robot, SolverOptions
@@ -149,14 +151,11 @@ def load_fields(cls: type, path: PathLike) -> dict[str, Any]:
     file = Path(path)
     kind = cls.__name__
     expected = FORMATS[kind]
-    try:
-        with np.load(file, allow_pickle=False) as data:
-            meta = json.loads(str(data["__meta__"][()]))
-            arrays = {k: data[k] for k in data.files if k != "__meta__"}
-    except FileNotFoundError:
-        raise DataFileError(file, "does not exist") from None
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError, json.JSONDecodeError) as e:
-        raise DataFileError(file, f"is corrupt or not a tripedal map ({type(e).__name__}: {e})") from None
+    arrays = read_npz(file)
+    raw = arrays.pop("__meta__", None)
+    if raw is None or raw.shape != () or raw.dtype.kind != "U":
+        raise DataFileError(file, "is not a tripedal map: it has no __meta__ text")
+    meta = loads_json(file, str(raw), what="its settings (__meta__)")
     if not isinstance(meta, dict) or meta.get("format") != expected:
         found = meta.get("format") if isinstance(meta, dict) else None
         raise DataFileError(file, f"holds {found!r}: allowed is a {expected} file")
@@ -196,9 +195,12 @@ def read_points(path: PathLike) -> np.ndarray:
     ``#`` comments are allowed); an unreadable or malformed file raises DataFileError."""
     if not isinstance(path, (str, Path)):
         raise InvalidParameterError.of("measured", path, "a file name (str or pathlib.Path) of a CSV")
+    text = read_text(path, TEXT_BUDGET // 16)
     try:
-        raw = np.genfromtxt(path, delimiter=",", comments="#", dtype=float)
-    except (OSError, ValueError) as e:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # an empty file: reported below
+            raw = np.genfromtxt(io.StringIO(text), delimiter=",", comments="#", dtype=float)
+    except ValueError as e:
         raise DataFileError(path, f"measured points cannot be read ({e})") from None
     pts: np.ndarray = np.atleast_2d(raw)
     pts = pts[~np.all(np.isnan(pts), axis=1)]  # a header row reads as NaN

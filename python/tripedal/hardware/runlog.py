@@ -3,8 +3,11 @@ as written; and :func:`read_run_log` to read it back (no pyserial needed)."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import io
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any, Optional, Union
@@ -203,16 +206,35 @@ class RunRecord:
     stray_ready: np.ndarray
 
 
+@contextlib.contextmanager
+def _field_limit(size: int) -> Iterator[None]:
+    """The csv module's longest field (128 KiB by default, a global setting) raised to ``size``
+    characters while a file of that size is read, then restored."""
+    old = csv.field_size_limit()
+    csv.field_size_limit(max(old, size))
+    try:
+        yield
+    finally:
+        csv.field_size_limit(old)
+
+
 def read_run_log(path: Union[str, Path]) -> RunRecord:
     """Reads a :class:`RunLog` CSV; a missing or unreadable file, missing columns, an unknown
     row kind or a bad number raises :class:`~tripedal.exceptions.DataFileError` naming the file
     (and the line)."""
+    from .._files import TEXT_BUDGET, read_text
+
     path = Path(path)
+    text = read_text(path, TEXT_BUDGET)
+    # Rows end at the line ends the csv module writes; a message may hold any other character
+    # (U+2028, U+0085, form feeds), which str.splitlines would take for line ends.
+    # strict: a stray quote (a damaged file) is an error, not a field swallowing the rest of the log
+    reader = csv.DictReader(io.StringIO(text, newline=""), strict=True)
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise DataFileError(path, f"cannot be read: {getattr(e, 'strerror', None) or e}") from None
-    reader = csv.DictReader(text.splitlines())
+        with _field_limit(len(text)):
+            rows = list(reader)
+    except csv.Error as e:
+        raise DataFileError(path, f"line {reader.line_num}: is not a CSV row ({e})") from None
     missing = [c for c in _REQUIRED if c not in (reader.fieldnames or ())]
     if missing:
         raise DataFileError(path, f"is not a tripedal run log: columns {', '.join(missing)} are missing")
@@ -232,7 +254,9 @@ def read_run_log(path: Union[str, Path]) -> RunRecord:
         except (TypeError, ValueError, KeyError):
             raise DataFileError(path, f"line {line}: {key} = {row.get(key)!r} is not a number") from None
 
-    for line, row in enumerate(reader, start=2):
+    for line, row in enumerate(rows, start=2):
+        if None in row or None in row.values():
+            raise DataFileError(path, f"line {line}: the number of fields is not the header's {len(reader.fieldnames or ())}")
         kind = row["kind"]
         if kind not in LOG_KINDS:
             raise DataFileError(path, f"line {line}: kind {kind!r} is not one of {', '.join(LOG_KINDS)}")
