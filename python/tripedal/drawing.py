@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import shutil
+import subprocess
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -172,6 +173,17 @@ def _frame_times(traj: Trajectory, times: Any) -> np.ndarray:
     return t
 
 
+def _own_problem(traj: Trajectory, robot: Optional[Robot], gait: Optional[Gait], wind: Optional[Wind]) -> tuple[Any, Any, Any]:
+    """``robot``, ``gait`` and ``wind``, each defaulting to the one the trajectory was simulated
+    with (``traj.source``: kept by ``simulate`` and by a trajectory file) when not given."""
+    source = traj.source if isinstance(traj, Trajectory) and isinstance(traj.source, dict) else {}
+    return (
+        robot if robot is not None else source.get("robot"),
+        gait if gait is not None else source.get("gait"),
+        wind if wind is not None else source.get("wind"),
+    )
+
+
 def kinematics(
     traj: Trajectory,
     robot: Optional[Robot] = None,
@@ -182,14 +194,15 @@ def kinematics(
     stick_factor: float = 3.0,
 ) -> Kinematics:
     """The robot's geometry and forces along ``traj`` at ``times`` [s], shape (n,) (default:
-    the trajectory's own times), for the ``robot`` (default the paper's) and ``gait`` that
-    produced it.
+    the trajectory's own times), for the ``robot`` and ``gait`` that produced it (default: those
+    of ``traj.source``, which ``simulate`` and a trajectory file keep; else the paper's robot).
 
     A foot counts as sticking while its slip speed is below ``stick_factor * friction_eps``
     [m/s] (at 3, the regularised friction is below 95 % of ``mu N``). Without ``gait``, limb
     angles come from ``traj.contacts`` and contact velocities from their finite differences.
     """
     check.instance("traj", traj, Trajectory, "a tripedal.Trajectory")
+    robot, gait, wind = _own_problem(traj, robot, gait, wind)
     robot = check.instance("robot", robot if robot is not None else Robot(), Robot, "a tripedal.Robot or None")
     if gait is not None:
         check.instance("gait", gait, Gait, "a tripedal.Gait or None")
@@ -440,6 +453,7 @@ def draw_robot(
     """Draws the robot at time ``t`` [s] of ``traj`` (see :func:`kinematics` for ``robot``,
     ``gait`` and ``wind``) on ``ax`` (default a new figure), with the path so far; writes the
     figure to ``path`` if given. Returns the Axes."""
+    robot, gait, wind = _own_problem(traj, robot, gait, wind)
     kin = kinematics(traj, robot, gait, wind, times=np.concatenate([traj.t[traj.t < t], [t]]))
     ax = axes_for(ax, path, (5.0, 5.0))
     artist = RobotArtist(ax, kin, robot=robot, forces=forces, trace=trace)
@@ -540,10 +554,13 @@ def _write_frames(fig: Figure, update: Any, n: int, path: Path, fps: int, dpi: f
         FigureCanvasAgg(fig)
         with matplotlib.rc_context({"animation.ffmpeg_path": ffmpeg_executable()}):
             writer = animation.FFMpegWriter(fps=fps, codec="h264", extra_args=["-pix_fmt", "yuv420p"])
-            with writer.saving(fig, str(path), dpi):
-                for k in range(n):
-                    update(k)
-                    writer.grab_frame()
+            try:
+                with writer.saving(fig, str(path), dpi):
+                    for k in range(n):
+                        update(k)
+                        writer.grab_frame()
+            except (OSError, subprocess.CalledProcessError) as e:  # ffmpeg could not write (a full disk) and quit
+                raise DataFileError(path, f"cannot be written (ffmpeg: {getattr(e, 'strerror', None) or e})") from None
     seconds = time.perf_counter() - start
     return AnimationStats(path, n, seconds, path.stat().st_size)
 
@@ -630,6 +647,7 @@ def animate(
         raise InvalidParameterError.of("traj", "an empty trajectory", "a trajectory with at least one sample")
     times = _frame_grid(float(traj.t[0]), float(traj.t[-1]), fps, speed)
     check_animation_path(path)
+    robot, gait, wind = _own_problem(traj, robot, gait, wind)
     kin = kinematics(traj, robot, gait, wind, times, stick_factor=stick_factor)
     return animate_kinematics(kin, path, robot=robot, fps=fps, dpi=dpi, figsize=figsize, forces=forces, title=title)
 

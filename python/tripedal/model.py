@@ -92,6 +92,38 @@ class Robot:
         """A copy with some fields changed (validated)."""
         return dataclasses.replace(self, **changes)
 
+    def to_dict(self) -> dict[str, Any]:
+        """Every field as JSON-ready values (SI units, as the field names say; ``mu`` a number or
+        a list of three, ``com_offset`` a list of two) plus ``"format": "tripedal.Robot/1"``."""
+        from ._schema import robot_to_dict
+
+        return robot_to_dict(self)
+
+    @classmethod
+    def from_dict(cls, d: Any) -> Robot:
+        """The robot of a dict as :meth:`to_dict` writes it; keys left out take the paper's
+        values, ``"format"`` (optional) must be ``"tripedal.Robot/1"``, and an unknown key or a
+        bad value raises InvalidParameterError naming it."""
+        from ._schema import robot_from_dict
+
+        return robot_from_dict(d)
+
+    def save_json(self, path: Any) -> Any:
+        """Writes :meth:`to_dict` to ``path`` (.json) for :meth:`load_json` and the command
+        line's ``--robot FILE``. Returns the path."""
+        from ._schema import save_robot
+
+        return save_robot(self, path)
+
+    @classmethod
+    def load_json(cls, path: Any) -> Robot:
+        """The robot of a JSON file written by :meth:`save_json` (or by hand: an object of
+        :meth:`from_dict`'s keys); a missing or unreadable file, malformed JSON, an unknown key
+        or a bad value raises DataFileError naming the file and the key."""
+        from ._schema import load_robot
+
+        return load_robot(path)
+
     def _as_core(self) -> RobotDict:
         return {
             "mass": check.real("mass", self.mass, "kg"),
@@ -397,7 +429,8 @@ class Trajectory:
     t_event: Optional[float] = None
     state_event: Optional[np.ndarray] = None
     #: The problem this run solved (robot, gait, wind, state0, t0, options, steady state,
-    #: events), kept for :meth:`sol`; None for a trajectory built otherwise (e.g. loaded).
+    #: events, surface), kept for :meth:`sol`, :meth:`draw` and :meth:`animate` and saved with
+    #: the trajectory; None for a trajectory built otherwise (or loaded from an older file).
     source: Optional[dict[str, Any]] = field(default=None, repr=False, compare=False)
 
     @property
@@ -463,15 +496,17 @@ class Trajectory:
     def draw(
         self, t: float, robot: Optional[Robot] = None, gait: Optional[Gait] = None, wind: Optional[Wind] = None, ax: Any = None, **kwargs: Any
     ) -> Any:
-        """The robot at time ``t`` [s]: see :func:`tripedal.drawing.draw_robot`. Returns the Axes."""
+        """The robot at time ``t`` [s]: see :func:`tripedal.drawing.draw_robot` (``robot``,
+        ``gait`` and ``wind`` default to the run's own, as in :meth:`animate`). Returns the Axes."""
         from .drawing import draw_robot
 
         return draw_robot(self, t, robot, gait, wind, ax, **kwargs)
 
     def animate(self, path: Any, robot: Optional[Robot] = None, gait: Optional[Gait] = None, wind: Optional[Wind] = None, **kwargs: Any) -> Any:
         """Writes an animation (.gif, or .mp4 with ffmpeg) of the run: see
-        :func:`tripedal.drawing.animate` (``fps``, ``speed``, ``dpi``, ...). Pass the ``robot``,
-        ``gait`` and ``wind`` of the run so limbs and forces are exact. Returns AnimationStats."""
+        :func:`tripedal.drawing.animate` (``fps``, ``speed``, ``dpi``, ...). ``robot``, ``gait``
+        and ``wind`` default to the run's own (``source``, kept by :func:`simulate` and by
+        :meth:`save`), so limbs and forces are exact. Returns AnimationStats."""
         from .drawing import animate
 
         return animate(self, path, robot, gait, wind, **kwargs)
@@ -483,14 +518,16 @@ class Trajectory:
         return trajectory_frame(self)
 
     def save(self, path: Any) -> Any:
-        """Writes every field to an .npz file; :meth:`load` reads it back. Returns the path."""
+        """Writes every field, and the problem the run solved (robot, gait, wind, options,
+        events), to an .npz file; :meth:`load` reads it back. Returns the path."""
         from .export import save_trajectory
 
         return save_trajectory(self, path)
 
     @classmethod
     def load(cls, path: Any) -> Trajectory:
-        """Reads a file written by :meth:`save`."""
+        """Reads a file written by :meth:`save` (``source`` is None for files written before
+        trajectories kept their problem); a damaged or foreign file raises DataFileError."""
         from .export import load_trajectory
 
         return load_trajectory(path)
