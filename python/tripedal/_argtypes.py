@@ -16,7 +16,10 @@ from .exceptions import DataFileError, InvalidParameterError
 
 __all__ = [
     "MAX_ALPHAS",
+    "controller_name",
+    "controller_names",
     "finite_float",
+    "int_in",
     "non_negative_float",
     "non_negative_int",
     "parse_alphas",
@@ -24,6 +27,7 @@ __all__ = [
     "positive_float",
     "positive_floats",
     "positive_int",
+    "robot_file",
     "surface_spec",
     "triple",
 ]
@@ -53,6 +57,50 @@ positive_float = _number_type(check.positive, "positive number")
 non_negative_float = _number_type(check.non_negative, "non-negative number")
 positive_int = _number_type(lambda name, v: check.integer(name, v, minimum=1), "integer")
 non_negative_int = _number_type(lambda name, v: check.integer(name, v, minimum=0), "integer")
+
+
+def int_in(low: int, high: int) -> Callable[[str], int]:
+    """An argparse type: an integer from ``low`` to ``high``."""
+    return _number_type(lambda name, v: check.integer(name, v, minimum=low, maximum=high), "integer")
+
+
+#: The controllers of ``--controller`` and ``--controllers``.
+CONTROLLERS = ("basic", "pi", "mpc")
+
+
+def _choice_error(name: str) -> argparse.ArgumentTypeError:
+    return argparse.ArgumentTypeError(f"invalid choice: {name!r} (choose from {', '.join(repr(k) for k in CONTROLLERS)})")
+
+
+def controller_name(text: str) -> str:
+    """An argparse type: a controller name in any case (``PI`` is ``pi``); argparse's ``choices``
+    then checks it."""
+    return text.strip().lower()
+
+
+def controller_names(text: str) -> tuple[str, ...]:
+    """An argparse type: ``"basic,pi,mpc"``, a comma-separated list of distinct controller
+    names in any case."""
+    names = [controller_name(k) for k in text.split(",") if k.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(f"{text!r} names no controller: choose from {', '.join(repr(k) for k in CONTROLLERS)}")
+    for k, name in enumerate(names):
+        if name not in CONTROLLERS:
+            raise _choice_error(name)
+        if name in names[:k]:
+            raise argparse.ArgumentTypeError(f"{name!r} is given twice")
+    return tuple(names)
+
+
+def robot_file(text: str) -> Any:
+    """An argparse type: the :class:`tripedal.Robot` of a JSON file (``Robot.save_json``), read
+    here, so that a bad file stops the command before any work."""
+    from .model import Robot
+
+    try:
+        return Robot.load_json(text)
+    except (InvalidParameterError, DataFileError) as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def parse_floats(text: str, n: Optional[int] = None) -> list[float]:

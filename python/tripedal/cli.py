@@ -4,18 +4,24 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
+import re
+import subprocess
 import sys
 import typing
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Callable, Optional
+from typing import Any, Callable, NoReturn, Optional
 
 import numpy as np
 
 from . import __version__
 from . import _validation as check
 from ._argtypes import (
+    controller_name,
+    controller_names,
     finite_float,
+    int_in,
     non_negative_float,
     non_negative_int,
     parse_alphas,
@@ -23,10 +29,12 @@ from ._argtypes import (
     positive_float,
     positive_floats,
     positive_int,
+    robot_file,
     surface_spec,
     triple,
 )
-from .exceptions import DataFileError, IntegrationError, InvalidParameterError
+from ._files import replacing, writable_target
+from .exceptions import DataFileError, GaitMapBuildError, IntegrationError, InvalidParameterError, PlantError
 from .model import METHODS, Gait, Robot, SolverOptions, Trajectory, Wind, simulate
 from .plotting import FIGURE_SUFFIXES
 from .surface import SPEC_HELP
@@ -52,19 +60,110 @@ _FLAG_FOR = {
     "std": "mu_std",
     "camera_rate_hz": "camera_rate",
     "reach_radius_m": "reach_radius",
+    "speed": "animation_speed",
+}
+
+#: Most processes (gait-map) or threads (reproduce) ``--workers`` may ask for.
+MAX_WORKERS = 256
+#: Most periods ``--latency`` may delay each command by.
+MAX_LATENCY = 1000
+#: Most step attempts ``--max-steps`` may allow (the core counts them in 64 bits).
+MAX_STEPS = 10**15
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with two changes: a value that starts with a minus sign and a digit
+    (``--amplitudes -30,30,0``, ``--start -.1,.2,0``) is always a value, never an option (no
+    option of this command starts so), and a refused value is one line on stderr (the error,
+    not the whole usage; ``--help`` shows that)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        # argparse reads "-3" and "-.5" as numbers; this makes "-30,30,0" one too (Python 3.13 does the same)
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, _one_line(f"{self.prog}: error: {message}") + "\n")
+
+
+#: Characters that would end or colour a terminal line: escaped in error messages, which embed
+#: the user's values and must stay one line.
+_LINE_BREAKING = re.compile("[\x00-\x08\x0a-\x1f\x7f\x85\u2028\u2029]")
+
+
+def _one_line(text: str) -> str:
+    """``text`` with line ends and other control characters escaped (``\\n``, ``\\x1b``)."""
+    return _LINE_BREAKING.sub(lambda m: repr(m.group())[1:-1], text)
+
+
+def _fail(text: str) -> None:
+    """Says ``text`` on stderr as one line."""
+    print(_one_line(text), file=sys.stderr, flush=True)
+
+
+class _Outputs:
+    """The output files of one command, each written through a temporary file beside it that
+    replaces it once complete: a write that fails (a full disk) leaves any earlier file of that
+    name intact and nothing partial behind, is reported as one line naming the file, and the
+    command goes on with its other outputs and exits 1."""
+
+    def __init__(self, command: str) -> None:
+        self.command = command
+        self.failed: list[str] = []
+
+    def write(self, option: str, path: Path, write: Callable[[Path], object]) -> bool:
+        """``write(tmp)`` writes the file of ``option`` to ``tmp``; a string it returns is said
+        after "wrote PATH". Returns whether the file was written."""
+        try:
+            with replacing(path) as tmp:
+                detail = write(tmp)
+        except (OSError, subprocess.CalledProcessError) as e:
+            reason = e.problem if isinstance(e, DataFileError) else (getattr(e, "strerror", None) or str(e))
+            problem = reason if reason.startswith("cannot be written") else f"cannot be written ({reason})"
+            _fail(f"tripedal {self.command}: error: {option} {path}: {problem}")
+            self.failed.append(option)
+            return False
+        print(f"wrote {path}{': ' + detail if isinstance(detail, str) else ''}", flush=True)
+        return True
+
+    def exit_code(self, code: int) -> int:
+        """``code``, or 1 if an output could not be written."""
+        return 1 if self.failed and code == 0 else code
+
+
+#: Robot options of the command line: dest -> Robot field.
+_ROBOT_OPTIONS = {
+    "mass": "mass",
+    "inertia": "inertia",
+    "hinge_radius": "hinge_radius",
+    "limb_length": "limb_length",
+    "mu": "mu",
+    "eps": "friction_eps",
 }
 
 
+def add_robot_file_argument(p: Any, use: str = "the robot options given override its values") -> None:
+    """``--robot FILE``: a robot of one's own, read when the options are parsed."""
+    p.add_argument(
+        "--robot",
+        type=robot_file,
+        metavar="FILE",
+        help=f"the robot's parameters from this JSON file (Robot.save_json; keys left out are the paper's); {use} (default: the paper's robot)",
+    )
+
+
 def add_robot_arguments(p: argparse.ArgumentParser) -> None:
-    """Robot parameters as flags (SI), defaulting to the paper's robot."""
+    """Robot parameters as flags (SI): ``--robot FILE`` and each parameter, which overrides the
+    file's value when given (default the paper's robot)."""
     d = Robot()
-    g = p.add_argument_group("robot (SI units; defaults are the paper's robot)")
-    g.add_argument("--mass", type=positive_float, default=d.mass, help="total mass [kg] (default %(default)s)")
-    g.add_argument("--inertia", type=positive_float, default=d.inertia, help="rotational inertia [kg m^2] (default %(default)s)")
-    g.add_argument("--hinge-radius", type=positive_float, default=d.hinge_radius, help="hinge radius R [m] (default %(default)s)")
-    g.add_argument("--limb-length", type=positive_float, default=d.limb_length, help="limb length l [m] (default %(default)s)")
-    g.add_argument("--mu", type=positive_float, default=d.mu, help="friction coefficient [-] (default %(default)s)")
-    g.add_argument("--eps", type=positive_float, default=d.friction_eps, help="friction regularisation speed [m/s] (default %(default)s)")
+    g = p.add_argument_group("robot (SI units; defaults are the paper's robot, or --robot's)")
+    add_robot_file_argument(g)
+    g.add_argument("--mass", type=positive_float, help=f"total mass [kg] (default {d.mass})")
+    g.add_argument("--inertia", type=positive_float, help=f"rotational inertia [kg m^2] (default {d.inertia})")
+    g.add_argument("--hinge-radius", type=positive_float, help=f"hinge radius R [m] (default {d.hinge_radius})")
+    g.add_argument("--limb-length", type=positive_float, help=f"limb length l [m] (default {d.limb_length})")
+    g.add_argument("--mu", type=positive_float, help=f"friction coefficient [-] (default {d.mu})")
+    g.add_argument("--eps", type=positive_float, help=f"friction regularisation speed [m/s] (default {d.friction_eps})")
 
 
 def add_solver_arguments(p: argparse.ArgumentParser) -> None:
@@ -81,7 +180,12 @@ def add_solver_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument("--rtol", type=positive_float, default=d.rtol, help="relative tolerance [-] (default %(default)s)")
     g.add_argument("--atol", type=positive_float, default=d.atol, help="absolute tolerance [state units] (default %(default)s)")
-    g.add_argument("--max-steps", type=positive_int, default=d.max_steps, help="most step attempts per run (default %(default)s)")
+    g.add_argument(
+        "--max-steps",
+        type=int_in(1, MAX_STEPS),
+        default=d.max_steps,
+        help=f"most step attempts per run, at most {MAX_STEPS:.0e} (default {d.max_steps})",
+    )
 
 
 def options_from_args(a: argparse.Namespace) -> SolverOptions:
@@ -118,14 +222,27 @@ def add_animation_arguments(p: argparse.ArgumentParser, speed: float) -> None:
     p.add_argument("--animation-speed", type=positive_float, default=speed, help=f"animation time over real time (default {speed:g})")
 
 
-def robot_from_args(a: argparse.Namespace) -> Robot:
-    return Robot(mass=a.mass, inertia=a.inertia, hinge_radius=a.hinge_radius, limb_length=a.limb_length, mu=a.mu, friction_eps=a.eps)
+def robot_from_args(a: argparse.Namespace, options: Sequence[str] = tuple(_ROBOT_OPTIONS)) -> Robot:
+    """The robot of ``--robot FILE`` (default the paper's) with each robot option of ``options``
+    (dests) that was given in its place."""
+    base: Robot = getattr(a, "robot", None) or Robot()
+    changes = {_ROBOT_OPTIONS[dest]: getattr(a, dest) for dest in options if getattr(a, dest, None) is not None}
+    return base.replace(**changes) if changes else base
 
 
-def cycle_table(traj: Trajectory, period: float) -> list[tuple[int, float, float, float]]:
-    """Per cycle: index, step length [m], direction of travel [deg, world], heading change [deg]."""
-    boundaries = np.arange(0.0, traj.t_final + 1e-9, period)
-    states = np.array([traj.state[np.argmin(np.abs(traj.t - tb))] for tb in boundaries])
+def cycle_table(traj: Trajectory, period: float, n_cycles: Optional[int] = None) -> list[tuple[int, float, float, float]]:
+    """Per cycle: index, step length [m], direction of travel [deg, world], heading change [deg],
+    from the output sample nearest each cycle boundary ``k period`` [s] up to ``t_final``; at
+    most ``n_cycles`` rows (default: as many as there are output samples)."""
+    t = np.asarray(traj.t, dtype=float)
+    if len(t) < 2:
+        return []
+    n = n_cycles if n_cycles is not None else len(t) - 1
+    boundaries = period * np.arange(min(n, len(t) - 1) + 1)
+    boundaries = boundaries[boundaries <= traj.t_final + 1e-9 * period]
+    right = np.clip(np.searchsorted(t, boundaries), 1, len(t) - 1)
+    nearest = np.where(boundaries - t[right - 1] <= t[right] - boundaries, right - 1, right)
+    states = traj.state[nearest]
     rows = []
     for k in range(1, len(states)):
         d = states[k, :2] - states[k - 1, :2]
@@ -134,15 +251,14 @@ def cycle_table(traj: Trajectory, period: float) -> list[tuple[int, float, float
 
 
 def write_trajectory(traj: Trajectory, path: Path) -> None:
-    """Writes a trajectory as .csv (one row per time) or .npz (the arrays by name); a file that
-    cannot be written raises DataFileError."""
+    """Writes a trajectory as .csv (one row per time) or .npz (:meth:`Trajectory.save`, which
+    :meth:`Trajectory.load` reads back with its robot and gait); a file that cannot be written
+    raises DataFileError."""
     path = check.output_path("--out", path, (".csv", ".npz"))
+    if path.suffix.lower() == ".npz":
+        traj.save(path)
+        return
     try:
-        if path.suffix == ".npz":
-            np.savez(
-                path, t=traj.t, state=traj.state, normal_forces=traj.normal_forces, contacts=traj.contacts, status=traj.status, message=traj.message
-            )
-            return
         header = "t_s,x_m,y_m,vx_m_s,vy_m_s,xi_rad,omega_rad_s,N1_N,N2_N,N3_N," + ",".join(f"r{i}{c}_m" for i in (1, 2, 3) for c in "xy")
         table = np.column_stack([traj.t, traj.state, traj.normal_forces, traj.contacts.reshape(len(traj.t), 6)])
         np.savetxt(path, table, delimiter=",", header=header, comments="", fmt="%.10g")
@@ -167,25 +283,31 @@ def cmd_simulate(a: argparse.Namespace) -> int:
     print(f"method {options.method}, status {traj.status}: {traj.message}")
     print(f"nfev = {traj.nfev}, njev = {traj.njev}, nlu = {traj.nlu}, steps = {traj.naccept} accepted + {traj.nreject} rejected")
     print(f"{'cycle':>5} {'step [cm]':>10} {'direction [deg]':>16} {'turn [deg]':>11}")
-    for k, step, direction, turn in cycle_table(traj, gait.period):
+    for k, step, direction, turn in cycle_table(traj, gait.period, a.cycles):
         print(f"{k:>5d} {100 * step:>10.4f} {direction:>16.3f} {turn:>11.3f}")
     x, y, _, _, xi, _ = traj.state[-1]
-    print(f"final pose: x = {100 * x:.4f} cm, y = {100 * y:.4f} cm, xi = {np.degrees(xi):.3f} deg at t = {traj.t[-1]:.3f} s")
+    print(f"final pose: x = {100 * x:.4f} cm, y = {100 * y:.4f} cm, xi = {np.degrees(xi):.3f} deg at t = {traj.t[-1]:.3f} s", flush=True)
+    outputs = _Outputs(a.command)
     if out is not None:
-        write_trajectory(traj, out)
-        print(f"wrote {out}")
+        outputs.write("--out", out, lambda p: write_trajectory(traj, p))
     if plot is not None:
         from .plotting import plot_path, save
 
         ax = plot_path(traj)
         ax.set_title(f"a = {tuple(gait.amplitudes_deg)} deg, {a.cycles} cycles")
-        save(ax, plot)
-        print(f"wrote {plot}")
+        outputs.write("--plot", plot, lambda p: save(ax, p))
     if animation is not None and len(traj.t):
         title = f"a = ({', '.join(f'{v:g}' for v in gait.amplitudes_deg)}) deg, {gait.frequency:g} Hz"
-        stats = traj.animate(animation, robot, gait, wind, fps=a.fps, speed=a.animation_speed, title=title)
-        print(f"wrote {animation}: {stats.frames} frames in {stats.seconds:.1f} s")
-    return 0 if traj.success else 1
+
+        def write_animation(p: Path) -> str:
+            stats = traj.animate(p, robot, gait, wind, fps=a.fps, speed=a.animation_speed, title=title)
+            return f"{stats.frames} frames in {stats.seconds:.1f} s"
+
+        outputs.write("--animate", animation, write_animation)
+    if not traj.success:
+        _fail(f"tripedal simulate: the run failed at t = {traj.t_final:g} s (status {traj.status}: {traj.message})")
+        return 1
+    return outputs.exit_code(0)
 
 
 def cmd_gait_map(a: argparse.Namespace) -> int:
@@ -194,7 +316,9 @@ def cmd_gait_map(a: argparse.Namespace) -> int:
     from .gait_map import MonteCarloGaitMap, Normal, Uncertainty, build_gait_map, build_monte_carlo_map, process_pool
 
     out, plot = _output(a, "out", (".npz",)), _output(a, "plot", FIGURE_SUFFIXES)
-    robot = Robot(friction_eps=a.eps)
+    # a Monte-Carlo build over several mus writes one map per mu beside --out
+    per_mu = [check.output_path("--out", out.with_name(f"{out.stem}_mu{mu:g}.npz"), (".npz",)) for mu in a.mu] if a.monte_carlo and out else []
+    robot = robot_from_args(a, ("eps",))  # --mu lists the map's friction coefficients
     options = options_from_args(a)
     maps: list[MonteCarloGaitMap] = []
     with ExitStack() as stack:
@@ -219,6 +343,7 @@ def cmd_gait_map(a: argparse.Namespace) -> int:
             gm = build_gait_map(
                 robot, mus=a.mu, executor=executor, alphas_deg=a.alphas, n_cycles=a.cycles, transient_cycles=a.transient, options=options
             )
+    outputs = _Outputs(a.command)
     if a.monte_carlo:
         print(f"Monte-Carlo gait map: {a.monte_carlo} samples per mu, seed {a.seed}, mu std {a.mu_std}, amplitude std {a.amplitude_std} deg")
         lo, hi = maps[0].percentiles[0], maps[0].percentiles[-1]
@@ -237,34 +362,30 @@ def cmd_gait_map(a: argparse.Namespace) -> int:
         failed = sum(m.n_failed for m in maps)
         if failed:
             print(f"{failed} runs failed and were left out")
+        sys.stdout.flush()
         if out is not None:
-            if len(maps) > 1:
-                for mu, m in zip(a.mu, maps):
-                    print(f"wrote {m.save(out.with_name(f'{out.stem}_mu{mu:g}.npz'))}")
-            else:
-                print(f"wrote {maps[0].save(out)}")
+            for m, file in zip(maps, per_mu if len(maps) > 1 else [out]):
+                outputs.write("--out", file, m.save)
         if plot is not None:
             from .plotting import new_axes, save
 
             ax = new_axes(figsize=(5.5, 4.5))
             for i, m in enumerate(maps):
                 m.plot(ax, color=f"C{i}", label=f"μ {a.mu[i]:g} ± {a.mu_std:g}")
-            save(ax, plot)
-            print(f"wrote {plot}")
-        return 0
-    print(f"gait map [alpha, 30, -30] deg, {a.cycles} cycles ({a.transient} transient), rtol {a.rtol}, atol {a.atol}, eps {a.eps} m/s")
+            outputs.write("--plot", plot, lambda p: save(ax, p))
+        return outputs.exit_code(0)
+    print(f"gait map [alpha, 30, -30] deg, {a.cycles} cycles ({a.transient} transient), rtol {a.rtol}, atol {a.atol}, eps {robot.friction_eps} m/s")
     print(f"{'alpha [deg]':>11}" + "".join(f" {'theta mu=' + format(m, 'g'):>14}" for m in gm.mus) + f" {'M_avg [deg]':>12}")
     for j, alpha in enumerate(gm.alphas_deg):
         print(f"{alpha:>11.2f}" + "".join(f" {gm.theta_deg[i, j]:>14.3f}" for i in range(len(gm.mus))) + f" {gm.theta_avg_deg[j]:>12.3f}")
-    print(f"{int(gm.nfev.sum())} right-hand sides over {gm.nfev.size} runs")
+    print(f"{int(gm.nfev.sum())} right-hand sides over {gm.nfev.size} runs", flush=True)
     if out is not None:
-        print(f"wrote {gm.save(out)}")
+        outputs.write("--out", out, gm.save)
     if plot is not None:
         from .plotting import save
 
-        save(gm.plot(), plot)
-        print(f"wrote {plot}")
-    return 0
+        outputs.write("--plot", plot, lambda p: save(gm.plot(), p))
+    return outputs.exit_code(0)
 
 
 def parse_waypoints(text: str) -> list[tuple[float, float]]:
@@ -321,7 +442,7 @@ def cmd_run(a: argparse.Namespace) -> int:
     from .control import Controller
     from .exceptions import DataFileError
     from .hardware import HardwareSettings, RunLog
-    from .paths import path_from_spec, polyline
+    from .paths import polyline
 
     # every argument is checked before a port is opened: opening resets both boards
     if a.max_commands < 1:
@@ -336,6 +457,8 @@ def cmd_run(a: argparse.Namespace) -> int:
     if not (math.isfinite(a.map_tolerance_deg) and 0 < a.map_tolerance_deg < 60):
         raise InvalidParameterError.of("--map-tolerance-deg", a.map_tolerance_deg, "a finite number in (0, 60) [deg]")
     _check_pi_only(a)
+    if a.robot is not None and a.controller != "mpc":
+        raise InvalidParameterError.of("--robot", a.robot, "only with --controller mpc, whose model it is (pi and basic select gaits through --map)")
     select = None
     gait_map = None
     if a.map:
@@ -345,14 +468,14 @@ def cmd_run(a: argparse.Namespace) -> int:
         try:
             gait_map = GaitMap.load(a.map)
         except DataFileError as e:
-            print(f"tripedal run: error: --map {e}", file=sys.stderr)
+            _fail(f"tripedal run: error: --map {e}")
             return 2
         # a measured map never passes exactly through 0 and 60 deg: directions beyond its
         # ends saturate at its first and last alpha
         select = map_selector(gait_map, tolerance_deg=a.map_tolerance_deg)
     controller: Controller
     if a.controller == "mpc":
-        controller = Controller.mpc(select=select)
+        controller = Controller.mpc(select=select, robot=a.robot or Robot())
     elif a.controller == "basic":
         controller = Controller.basic(select=select)
     elif a.adaptive_friction:
@@ -361,11 +484,13 @@ def cmd_run(a: argparse.Namespace) -> int:
         controller = Controller.pi(select=select, escape_stalls=a.escape_stalls)
     controller.check_directions()
     absolute = polyline(a.waypoints, name="waypoints") if a.waypoints else None
-    relative = None if absolute is not None else path_from_spec(a.path)
+    relative = None if absolute is not None else _path_of(a.path)
     try:
+        if a.log:
+            writable_target(Path(a.log))  # a FIFO would block the run at its first row
         log = RunLog(a.log, overwrite=a.overwrite, defer=True)  # created once both ports are locked
     except DataFileError as e:
-        print(f"tripedal run: error: --log {e}", file=sys.stderr)
+        _fail(f"tripedal run: error: --log {e}")
         return 2
     handler = _run_logging(a.verbose)
     try:
@@ -385,10 +510,10 @@ def _open_plant(command: str, a: argparse.Namespace, settings: Any, log: Any) ->
     try:
         plant = HardwarePlant(a.motor_port, a.camera_port, settings, log=log, on_event=lambda m: print(m, flush=True))
     except (HardwareError, DataFileError) as e:
-        print(f"tripedal {command}: {e}", file=sys.stderr)
+        _fail(f"tripedal {command}: {e}")
         return 1
     except KeyboardInterrupt:
-        print(f"tripedal {command}: interrupted while the boards booted; ports closed", file=sys.stderr)
+        _fail(f"tripedal {command}: interrupted while the boards booted; ports closed")
         return 130
     print(f"logging every sample and command to {log.path}", flush=True)
     return plant
@@ -410,10 +535,11 @@ def _drive(a: argparse.Namespace, settings: Any, controller: Any, absolute: Any,
             start = plant.observe()
         except HardwareError as e:
             log.write("event", t_s=plant.now(), message=f"error: {e}")
-            print(f"tripedal run: {e}", file=sys.stderr)
+            _fail(f"tripedal run: {e}")
             return 1
         except KeyboardInterrupt:
             log.write("event", t_s=plant.now(), message="interrupted by the user before the first command")
+            _fail("tripedal run: interrupted before the first command; ports closed")
             return 130
         path = absolute if absolute is not None else relative.translated((start.x, start.y))
         print(
@@ -448,9 +574,14 @@ def _drive(a: argparse.Namespace, settings: Any, controller: Any, absolute: Any,
                 flush=True,
             )
 
-        result = follow_path(
-            plant, path, controller, max_commands=a.max_commands, reach_radius=a.reach_radius, on_command=on_command, on_sample=on_sample
-        )
+        try:
+            result = follow_path(
+                plant, path, controller, max_commands=a.max_commands, reach_radius=a.reach_radius, on_command=on_command, on_sample=on_sample
+            )
+        except KeyboardInterrupt:  # before the loop's first sample
+            log.write("event", t_s=plant.now(), message="interrupted by the user before the first command")
+            _fail("tripedal run: interrupted before the first command; ports closed")
+            return 130
         st = plant.stats
         log.write(
             "event",
@@ -464,13 +595,14 @@ def _drive(a: argparse.Namespace, settings: Any, controller: Any, absolute: Any,
         plant.close()  # stops sending; both ports closed (a command already sent finishes on the board)
         if live is not None:
             live.close()
-    print(
+    summary = (
         f"{result.status}: {result.message}; {result.n_commands} commands, {len(result.samples)} samples, "
-        f"{plant.stats.rejected} of {plant.stats.frames} frames rejected, mean path error {100 * result.mean_error_m:.2f} cm; log {log.path}",
-        file=sys.stdout if result.completed else sys.stderr,
+        f"{plant.stats.rejected} of {plant.stats.frames} frames rejected, mean path error {100 * result.mean_error_m:.2f} cm; log {log.path}"
     )
     if result.completed:
+        print(summary)
         return 0
+    _fail(summary)
     return 130 if result.status == "interrupted" else 1
 
 
@@ -499,15 +631,18 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
         if path is None:
             continue
         if path.exists() and not a.overwrite:
-            print(f"tripedal calibrate: error: {option} {path}: exists already (pass --overwrite to replace it)", file=sys.stderr)
+            _fail(f"tripedal calibrate: error: {option} {path}: exists already (pass --overwrite to replace it)")
             return 2
         if not path.parent.is_dir():
-            print(f"tripedal calibrate: error: {option} {path}: its directory does not exist", file=sys.stderr)
+            _fail(f"tripedal calibrate: error: {option} {path}: its directory does not exist")
             return 2
     try:
+        for path in (out, Path(a.plot) if a.plot else None, Path(a.log) if a.log else None):
+            if path is not None:
+                writable_target(path)  # a FIFO would block the writer
         log = RunLog(a.log, overwrite=a.overwrite, defer=True)
     except DataFileError as e:
-        print(f"tripedal calibrate: error: --log {e}", file=sys.stderr)
+        _fail(f"tripedal calibrate: error: --log {e}")
         return 2
     handler = _run_logging(a.verbose)
     try:
@@ -515,11 +650,11 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
         if isinstance(plant, int):
             return plant
         try:
-            cal = calibrate(plant, cal_settings, on_event=lambda m: print(m, flush=True))
+            cal = calibrate(plant, cal_settings, on_event=lambda m: print(m, flush=True), robot=a.robot)
             log.write("event", t_s=plant.now(), message=f"calibration {cal.message}; {cal.commands} commands in {cal.duration_s:.1f} s")
         except PlantError as e:  # a fault before the first measurement
             log.write("event", t_s=plant.now(), message=f"error: {e}")
-            print(f"tripedal calibrate: {e}", file=sys.stderr)
+            _fail(f"tripedal calibrate: {e}")
             return 1
         finally:
             plant.close()
@@ -528,8 +663,8 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
         if handler is not None:
             logging.getLogger("tripedal").removeHandler(handler)
     if cal.gait_map is None:
-        print(f"tripedal calibrate: {cal.message}; {cal.commands} commands; no map written", file=sys.stderr)
-        return 1
+        _fail(f"tripedal calibrate: {cal.message}; {cal.commands} commands; no map written")
+        return 130 if cal.message.endswith("interrupted by the user") else 1
     print(f"{'alpha [deg]':>11} {'theta [deg]':>11} {'spread':>7} {'step [cm]':>9}")
     for i, alpha in enumerate(cal.alphas_deg):
         print(f"{alpha:11.1f} {cal.gait_map.theta_avg_deg[i]:11.2f} {cal.spread_deg[i]:7.2f} {100 * np.nanmean(cal.step_m[i]):9.2f}")
@@ -591,6 +726,11 @@ def cmd_virtual_robot(a: argparse.Namespace) -> int:
     from .virtual_robot import SimulatorPhysics, VirtualFaults, VirtualRobot, VirtualRobotSettings
 
     faults = fault_values(VirtualFaults, a.fault)
+    try:
+        virtual_faults = VirtualFaults(**faults)
+    except InvalidParameterError as e:
+        given = ", ".join(f"{k}={v}" for k, v in a.fault)
+        raise InvalidParameterError(f"--fault {given}: {e}", "--fault", given, e.allowed) from None
     x, y, xi_deg = a.start
     settings = VirtualRobotSettings(
         speed=a.speed,
@@ -599,10 +739,10 @@ def cmd_virtual_robot(a: argparse.Namespace) -> int:
         missing_rate=a.missing_rate,
         extra_rate=a.extra_rate,
         seed=a.seed,
-        faults=VirtualFaults(**faults),
+        faults=virtual_faults,
     )
     physics = SimulatorPhysics(
-        Robot(friction_eps=a.eps, mu=a.mu),
+        robot_from_args(a, ("mu", "eps")),
         imperfections=Imperfections.none() if a.perfect else None,
         seed=a.seed if a.seed is not None else 0,
         surface=a.surface,
@@ -625,51 +765,63 @@ def cmd_virtual_robot(a: argparse.Namespace) -> int:
 
 
 def cmd_plot_run(a: argparse.Namespace) -> int:
-    from .exceptions import DataFileError
     from .hardware import plot_run, read_run_log
 
     animation = _animation(a)
-    out = Path(a.out) if a.out else Path(a.log).with_suffix(".png")
-    try:
-        print(f"wrote {plot_run(a.log, out)}")
-    except DataFileError as e:
-        print(f"tripedal plot-run: error: {e}", file=sys.stderr)
-        return 2
+    out = check.output_path("--out", Path(a.out) if a.out else Path(a.log).with_suffix(".png"), FIGURE_SUFFIXES)
+    run = read_run_log(a.log)  # a bad log is refused before anything is written
+    if len(run.samples) == 0:
+        raise DataFileError(a.log, "has no camera samples to plot")
+    outputs = _Outputs(a.command)
+    outputs.write("--out", out, lambda p: plot_run(a.log, p))
     if animation is not None:
         from .drawing import animate_poses
 
-        run = read_run_log(a.log)
         nominal = np.vstack([run.samples[:1, 1:3], run.targets]) if len(run.targets) else None
-        stats = animate_poses(
-            run.samples,
-            run.commands,
-            animation,
-            targets=run.targets if len(run.targets) else None,
-            nominal=nominal,
-            fps=a.fps,
-            speed=a.animation_speed,
-            title=f"{Path(a.log).name}: {len(run.commands)} commands",
-        )
-        print(f"wrote {animation}: {stats.frames} frames in {stats.seconds:.1f} s")
-    return 0
+
+        def write_animation(p: Path) -> str:
+            stats = animate_poses(
+                run.samples,
+                run.commands,
+                p,
+                targets=run.targets if len(run.targets) else None,
+                nominal=nominal,
+                fps=a.fps,
+                speed=a.animation_speed,
+                title=f"{Path(a.log).name}: {len(run.commands)} commands",
+            )
+            return f"{stats.frames} frames in {stats.seconds:.1f} s"
+
+        outputs.write("--animate", animation, write_animation)
+    return outputs.exit_code(0)
+
+
+def _path_of(spec: str) -> Any:
+    """The path of ``--path``; a bad spec is blamed on ``--path`` (a file's problem names the file)."""
+    from .paths import path_from_spec
+
+    try:
+        return path_from_spec(spec)
+    except InvalidParameterError as e:
+        raise InvalidParameterError(f"--path {spec}: {e}", "--path", spec, e.allowed) from None
 
 
 def cmd_follow(a: argparse.Namespace) -> int:
     from .control import Controller, follow_path
-    from .paths import path_from_spec
     from .plant import Imperfections, SimulatedPlant
     from .turbulence import WindField
 
     out, plot, animation = _output(a, "out", (".csv",)), _output(a, "plot", FIGURE_SUFFIXES), _animation(a)
-    path = path_from_spec(a.path)
+    path = _path_of(a.path)
     wind = None
     if a.wind_speed:
         wind = WindField(
             speed=a.wind_speed, direction_deg=a.wind_dir, gradient_per_m=a.wind_gradient, intensity=a.turbulence, direction_sd_deg=a.turbulence_dir
         )
     imperfections = Imperfections.none() if a.perfect else Imperfections(command_latency=a.latency)
+    robot = robot_from_args(a)
     plant = SimulatedPlant(
-        robot_from_args(a),
+        robot,
         wind,
         imperfections,
         a.seed,
@@ -684,7 +836,7 @@ def cmd_follow(a: argparse.Namespace) -> int:
         raise InvalidParameterError.of("--mpc-knows-surface", True, "only with --controller mpc and a --surface")
     if a.controller == "mpc":
         known = a.surface if a.mpc_knows_surface else None
-        controller = Controller.mpc(time_weight=a.time_weight, robot=robot_from_args(a), surface=known)
+        controller = Controller.mpc(time_weight=a.time_weight, robot=robot, surface=known)
     elif a.controller == "basic":
         controller = Controller.basic()
     else:
@@ -695,26 +847,37 @@ def cmd_follow(a: argparse.Namespace) -> int:
         + (f", on a {a.surface.kind} surface" if a.surface is not None else "")
         + (", adaptive friction" if a.adaptive_friction else "")
         + (", stall escape" if a.escape_stalls else "")
-        + (", predicting on the surface" if a.mpc_knows_surface else "")
+        + (", predicting on the surface" if a.mpc_knows_surface else ""),
+        flush=True,
     )
     result = follow_path(plant, path, controller, max_commands=a.max_commands, reach_radius=a.reach_radius)
     print(f"status {result.status}: {result.message}; {result.n_commands} commands")
     print(
         f"Delta = {result.delta_m:.3f} m over {len(result.samples)} camera samples at {a.camera_rate:g} Hz; "
-        f"mean |e| = {1000 * result.mean_error_m:.2f} mm, max |e| = {1000 * result.max_error_m:.2f} mm; T_c = {result.completion_s:.2f} s"
+        f"mean |e| = {1000 * result.mean_error_m:.2f} mm, max |e| = {1000 * result.max_error_m:.2f} mm; T_c = {result.completion_s:.2f} s",
+        flush=True,
     )
+    outputs = _Outputs(a.command)
     if out is not None:
-        result.write_csv(out)
-        print(f"wrote {out}")
+        outputs.write("--out", out, result.write_csv)  # kept also when interrupted: it is what was measured
+    if result.status == "interrupted":
+        _fail("tripedal follow: interrupted")
+        return 130
     if plot is not None:
-        result.plot(path=plot, wind=wind, title=f"{path.name}, {a.controller}: Δ = {result.delta_m:.2f} m, {result.status}")
-        print(f"wrote {plot}")
+        title = f"{path.name}, {a.controller}: Δ = {result.delta_m:.2f} m, {result.status}"
+        outputs.write("--plot", plot, lambda p: result.plot(path=p, wind=wind, title=title))
     if animation is not None:
         from .drawing import animate_follow
 
-        stats = animate_follow(result, animation, wind=wind, fps=a.fps, speed=a.animation_speed, title=f"{path.name}, {a.controller}")
-        print(f"wrote {animation}: {stats.frames} frames in {stats.seconds:.1f} s")
-    return 0 if result.completed else 1
+        def write_animation(p: Path) -> str:
+            stats = animate_follow(result, p, wind=wind, fps=a.fps, speed=a.animation_speed, title=f"{path.name}, {a.controller}")
+            return f"{stats.frames} frames in {stats.seconds:.1f} s"
+
+        outputs.write("--animate", animation, write_animation)
+    if not result.completed:
+        _fail(f"tripedal follow: {result.status}: {result.message}")
+        return 1
+    return outputs.exit_code(0)
 
 
 def cmd_reproduce(a: argparse.Namespace) -> int:
@@ -733,24 +896,23 @@ def cmd_reproduce(a: argparse.Namespace) -> int:
         cycles_per_command=a.cycles_per_command,
         imperfections=imperfections,
         options=None if options == SolverOptions() else options,
-        controllers=tuple(k.strip() for k in a.controllers.split(",")),
+        controllers=a.controllers,
         mpc_time_weight=a.mpc_time_weight,
     )
     print(f"running {len(settings.controllers)} controllers x 3 flows x {a.seeds} seeds on {a.workers} threads ...", flush=True)
     result = reproduce(settings)
     print(result.table())
-    print(f"{len(result.runs)} runs in {result.elapsed_s:.1f} s")
+    print(f"{len(result.runs)} runs in {result.elapsed_s:.1f} s", flush=True)
+    outputs = _Outputs(a.command)
     if json_file is not None:
-        result.write_json(json_file)
-        print(f"wrote {json_file}")
+        outputs.write("--json", json_file, result.write_json)
     if figure is not None:
-        result.figure(figure)
-        print(f"wrote {figure}")
-    return 0
+        outputs.write("--figure", figure, result.figure)
+    return outputs.exit_code(0)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="tripedal", description="Simulate, design gaits for, and drive a friction-driven tripedal robot.")
+    parser = _Parser(prog="tripedal", description="Simulate, design gaits for, and drive a friction-driven tripedal robot.")
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -781,9 +943,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mu-std", type=non_negative_float, default=0.043, help="Monte-Carlo standard deviation of mu [-] (default 0.043)")
     p.add_argument("--amplitude-std", type=non_negative_float, default=0.0, help="Monte-Carlo per-limb amplitude error std [deg] (default 0)")
     p.add_argument(
-        "--workers", type=non_negative_int, default=0, help="spread chunks over this many single-threaded processes (default 0: all cores in-process)"
+        "--workers",
+        type=int_in(0, MAX_WORKERS),
+        default=0,
+        help=f"spread chunks over this many single-threaded processes, at most {MAX_WORKERS} (default 0: all cores in-process)",
     )
-    p.add_argument("--eps", type=positive_float, default=Robot().friction_eps, help="friction regularisation speed [m/s] (default %(default)s)")
+    p.add_argument("--eps", type=positive_float, help=f"friction regularisation speed [m/s] (default {Robot().friction_eps}, or --robot's)")
+    add_robot_file_argument(p)
     p.add_argument("--out", help="write the map to this .npz file")
     p.add_argument("--plot", help="write Fig. 4 (or the Monte-Carlo band) to this PNG")
     add_solver_arguments(p)
@@ -801,10 +967,12 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--waypoints", type=parse_waypoints, help="targets 'x,y;x,y;...' [m] in the camera's flipped, scaled frame")
     p.add_argument(
         "--controller",
+        type=controller_name,
         choices=("pi", "basic", "mpc"),
         default="pi",
         help="pi: the paper's PI (15 deg/cm, 1 deg/(cm s)); basic: position update only; mpc: model-predictive (default pi)",
     )
+    add_robot_file_argument(p, "the model the mpc controller predicts with (--controller mpc only)")
     p.add_argument("--map", help="gait map .npz to select gaits with, e.g. from tripedal calibrate (default: the shipped simulated map)")
     add_pi_options(p)
     p.add_argument(
@@ -845,6 +1013,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="PNG of the measured directions against the shipped map")
     p.add_argument("--log", help="CSV run log (default tripedal-run-DATE-TIME[-N].csv)")
     p.add_argument("--overwrite", action="store_true", help="replace existing --out, --plot and --log files")
+    add_robot_file_argument(p, "the robot whose simulated maps the measured directions are fitted against to estimate mu")
     p.add_argument("--boot-timeout", type=float, default=5.0, help="longest wait for each board's boot line after opening [s] (default 5)")
     p.add_argument("--frame-gap", type=float, default=0.05, help="silence that ends a camera frame [s] (default 0.05)")
     p.add_argument("--speed", type=float, default=1.0, help="the boards run this many times faster than real time (virtual robot only; default 1)")
@@ -860,8 +1029,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--noise-px", type=float, default=0.5, help="marker pixel noise, standard deviation [px] (default 0.5)")
     p.add_argument("--missing-rate", type=float, default=0.02, help="chance a marker is missing from a frame (default 0.02)")
     p.add_argument("--extra-rate", type=float, default=0.02, help="chance a frame has 1-2 spurious blocks (default 0.02)")
-    p.add_argument("--mu", type=float, default=Robot().mu, help="friction coefficient [-] (default %(default)s)")
-    p.add_argument("--eps", type=float, default=Robot().friction_eps, help="friction regularisation speed [m/s] (default %(default)s)")
+    add_robot_file_argument(p, "--mu and --eps override its values")
+    p.add_argument("--mu", type=float, help=f"friction coefficient [-] (default {Robot().mu}, or --robot's)")
+    p.add_argument("--eps", type=float, help=f"friction regularisation speed [m/s] (default {Robot().friction_eps}, or --robot's)")
     p.add_argument("--perfect", action="store_true", help="no servo, friction or centre-of-mass imperfections")
     p.add_argument("--surface", type=surface_spec, metavar="SPEC|FILE", help=SURFACE_HELP + " (in the camera frame)")
     p.add_argument(
@@ -885,7 +1055,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--path", default="rectangle", help="rectangle[:W,H], sine[:L,A,WL], text:WORD (all [m]) or a CSV file of x,y [m] (default rectangle)"
     )
-    p.add_argument("--controller", choices=("basic", "pi", "mpc"), default="pi", help="basic position update, PI or model-predictive (default pi)")
+    p.add_argument(
+        "--controller",
+        type=controller_name,
+        choices=("basic", "pi", "mpc"),
+        default="pi",
+        help="basic position update, PI or model-predictive (default pi)",
+    )
     p.add_argument(
         "--time-weight", type=non_negative_float, default=2.0, help="mpc: weight of the distance to go against cross-track error [-] (default 2)"
     )
@@ -901,7 +1077,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=non_negative_int, default=0, help="plant seed: imperfections, turbulence, camera noise (default 0)")
     p.add_argument("--perfect", action="store_true", help="switch every imperfection off")
     p.add_argument("--surface", type=surface_spec, metavar="SPEC|FILE", help=SURFACE_HELP)
-    p.add_argument("--latency", type=non_negative_int, default=0, help="command latency [periods] (default 0)")
+    p.add_argument("--latency", type=int_in(0, MAX_LATENCY), default=0, help=f"command latency [periods], at most {MAX_LATENCY} (default 0)")
     p.add_argument("--cycles-per-command", type=positive_int, default=1, help="actuation cycles per command (default 1)")
     p.add_argument("--camera-rate", type=positive_float, default=60.0, help="camera frame rate [Hz] (default 60)")
     p.add_argument("--max-commands", type=positive_int, default=200, help="give up after this many commands (default 200)")
@@ -916,7 +1092,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reproduce", help="the paper's path-following experiment with basic, PI and MPC: Table III and Fig. 5")
     p.add_argument("--seeds", type=positive_int, default=10, help="number of plant seeds (default 10)")
     p.add_argument("--first-seed", type=non_negative_int, default=0, help="first plant seed (default 0)")
-    p.add_argument("--workers", type=positive_int, default=2, help="threads running simulations (default 2)")
+    p.add_argument("--workers", type=int_in(1, MAX_WORKERS), default=2, help=f"threads running simulations, at most {MAX_WORKERS} (default 2)")
     p.add_argument(
         "--wind",
         choices=("measured", "uniform"),
@@ -924,10 +1100,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="measured: 6.4 -> 4.5 m/s gradient plus turbulence; uniform: the paper's 5.5 m/s (default measured)",
     )
     p.add_argument("--perfect", action="store_true", help="switch every plant imperfection off")
-    p.add_argument("--latency", type=non_negative_int, default=0, help="command latency [periods] (default 0)")
+    p.add_argument("--latency", type=int_in(0, MAX_LATENCY), default=0, help=f"command latency [periods], at most {MAX_LATENCY} (default 0)")
     p.add_argument("--cycles-per-command", type=positive_int, default=1, help="actuation cycles per command (default 1)")
     p.add_argument("--max-commands", type=positive_int, default=80, help="commands per run before it counts as failed (default 80)")
-    p.add_argument("--controllers", default="basic,pi,mpc", help="comma-separated controllers to run: basic, pi, mpc (default all three)")
+    p.add_argument(
+        "--controllers", type=controller_names, default="basic,pi,mpc", help="comma-separated controllers to run: basic, pi, mpc (default all three)"
+    )
     p.add_argument("--mpc-time-weight", type=non_negative_float, default=2.0, help="the MPC's time weight [-] (default 2)")
     p.add_argument("--figure", help="write Fig. 5 (one row of 3 panels per controller) to this PNG")
     p.add_argument("--json", help="write the results to this JSON file")
@@ -941,34 +1119,63 @@ def _flag(parser: argparse.ArgumentParser, command: str, name: str) -> Optional[
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices.get(command)
     if sub is None:
         return None
-    base = name.split("[", 1)[0]  # "amplitudes_deg[2]" is set by --amplitudes
-    dest = _FLAG_FOR.get(base, base).replace("-", "_").lstrip("_")
-    for action in sub._actions:
-        if action.dest == dest and action.option_strings:
-            return str(action.option_strings[0])
+    base = name.split("[", 1)[0].rsplit(".", 1)[-1]  # "amplitudes_deg[2]" is set by --amplitudes, "Settings.speed" by --speed
+    for candidate in (_FLAG_FOR.get(base, base), base):
+        dest = candidate.replace("-", "_").lstrip("_")
+        for action in sub._actions:
+            if action.dest == dest and action.option_strings:
+                return str(action.option_strings[0])
     return None
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Runs ``tripedal ARGS``. Returns 0 on success, 1 when the work ran and failed, 2 for an
-    input refused before the work started (bad option values exit through argparse with 2)."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    func: Callable[[argparse.Namespace], int] = args.func
+def _quiet_stdout() -> None:
+    """Points stdout at /dev/null once its reader has gone (``tripedal ... | head``), so that
+    Python's final flush does not fail again."""
     try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # no real stdout (a test capturing it)
+        pass
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Runs ``tripedal ARGS``. Returns 0 on success, 1 when the work ran and failed (a run that
+    failed, an output that could not be written), 2 for an input refused before the work started
+    (bad option values exit through argparse with 2), 130 on Ctrl-C; each failure is one line on
+    stderr, never a traceback."""
+    command = "tripedal"
+    parser: Optional[argparse.ArgumentParser] = None
+    args: Optional[argparse.Namespace] = None
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        command = f"tripedal {args.command}"
+        func: Callable[[argparse.Namespace], int] = args.func
         return func(args)
     except InvalidParameterError as e:
-        flag = _flag(parser, args.command, e.name) if e.name and not e.name.startswith("-") else None
-        print(f"tripedal {args.command}: error: {flag + ': ' if flag else ''}{e}", file=sys.stderr)
+        named = parser is not None and args is not None and e.name and not e.name.startswith("-")
+        flag = _flag(parser, args.command, e.name) if named and parser is not None and args is not None else None
+        _fail(f"{command}: error: {flag + ': ' if flag else ''}{e}")
         return 2
     except DataFileError as e:
-        print(f"tripedal {args.command}: error: {e}", file=sys.stderr)
+        _fail(f"{command}: error: {e}")
         return 2
-    except IntegrationError as e:
-        print(f"tripedal {args.command}: {e}", file=sys.stderr)
+    except (IntegrationError, GaitMapBuildError, PlantError) as e:
+        _fail(f"{command}: {e}")
+        return 1
+    except BrokenPipeError:  # stdout's reader has gone: nothing more can be said there
+        _quiet_stdout()
+        return 1
+    except OSError as e:  # the machine's, not the input's: a full disk, a lost device
+        where = f"{e.filename}: " if e.filename else ""
+        _fail(f"{command}: error: {where}{e.strerror or e}")
+        return 1
+    except MemoryError:
+        _fail(f"{command}: error: out of memory")
         return 1
     except KeyboardInterrupt:
-        print(f"tripedal {args.command}: interrupted", file=sys.stderr)
+        _fail(f"{command}: interrupted")
         return 130
 
 

@@ -24,6 +24,9 @@ from .exceptions import DataFileError, InvalidParameterError, _short
 
 #: Most bytes a path CSV may hold (16 MiB: about a million targets).
 MAX_PATH_FILE_BYTES = 16 << 20
+#: Largest coordinate [m] a target may have: far beyond any table, and far from where squared
+#: distances overflow.
+MAX_COORDINATE_M = 1e4
 
 __all__ = ["LETTERS", "WaypointPath", "load_csv", "path_from_spec", "polyline", "rectangle", "sine", "text"]
 
@@ -31,7 +34,8 @@ __all__ = ["LETTERS", "WaypointPath", "load_csv", "path_from_spec", "polyline", 
 @dataclass(frozen=True)
 class WaypointPath:
     """Target points ``targets`` [m], shape (n, 2), n >= 1, visited in order; ``name`` labels
-    figures and logs. Points must be finite and no two consecutive points may coincide."""
+    figures and logs. Points must be finite, within ``MAX_COORDINATE_M`` of the origin in each
+    coordinate, and no two consecutive points may coincide."""
 
     targets: np.ndarray
     name: str = "path"
@@ -51,6 +55,15 @@ class WaypointPath:
         if bad.size:
             shown = _short(arr[bad[0]].tolist())
             raise InvalidParameterError(f"path {self.name!r}: target {bad[0]} = {shown} is not finite", "targets", shown, allowed)
+        far = np.flatnonzero((np.abs(arr) > MAX_COORDINATE_M).any(axis=1))
+        if far.size:
+            shown = _short(arr[far[0]].tolist())
+            raise InvalidParameterError(
+                f"path {self.name!r}: target {far[0]} = {shown} is not allowed: coordinates within +-{MAX_COORDINATE_M:g} m",
+                "targets",
+                shown,
+                f"coordinates within +-{MAX_COORDINATE_M:g} m",
+            )
         same = np.flatnonzero((np.diff(arr, axis=0) == 0).all(axis=1))
         if same.size:
             k = int(same[0])
