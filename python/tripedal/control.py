@@ -792,7 +792,7 @@ def follow_path(
     command. ``on_sample`` sees every camera sample as it arrives (including the initial
     ``observe()``), ``on_command`` every command just before the plant executes it. A
     :class:`~tripedal.plant.PlantError` or Ctrl-C ends the run early with everything measured so
-    far in the result.
+    far in the result; before the first sample there is nothing to keep, and they are raised.
     """
     if not all(callable(getattr(plant, m, None)) for m in ("observe", "execute")) or not hasattr(plant, "command_period"):
         raise InvalidParameterError.of("plant", plant, "a tripedal.plant.Plant (observe(), execute(amplitudes_deg), command_period)")
@@ -853,6 +853,8 @@ def follow_path(
     except PlantError as e:
         status, message = "plant_error", str(e)
     except KeyboardInterrupt:
+        if not samples:
+            raise  # nothing measured to keep: Ctrl-C stays Ctrl-C
         status, message = "interrupted", "interrupted by the user"
     if not samples:
         raise PlantError(f"the plant gave no camera sample: {message}")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -19,6 +20,7 @@ from typing import Any, Callable, Optional, Union
 
 import numpy as np
 
+from . import _futures
 from . import _validation as check
 from ._json import jsonable, write_json
 from .control import Controller, FollowResult, Selector, default_selector, follow_path
@@ -187,8 +189,11 @@ class RunSummary:
         )
 
 
-def run_one(settings: ReproduceSettings, condition: str, controller: str, seed: int, select: Selector) -> RunSummary:
-    """One run of the experiment (deterministic in its arguments)."""
+def run_one(
+    settings: ReproduceSettings, condition: str, controller: str, seed: int, select: Selector, stop: Optional[threading.Event] = None
+) -> RunSummary:
+    """One run of the experiment (deterministic in its arguments). Once ``stop`` is set, the
+    run ends before its next command as if interrupted (status "interrupted")."""
     plant = SimulatedPlant(
         settings.robot,
         wind_for(condition, settings.wind),
@@ -212,7 +217,14 @@ def run_one(settings: ReproduceSettings, condition: str, controller: str, seed: 
             max_correction_deg=settings.max_correction_deg,
             integral_at_switch=settings.integral_at_switch,
         )
-    result = follow_path(plant, rectangle(*settings.rectangle_m), ctl, max_commands=settings.max_commands, reach_radius=settings.reach_radius_m)
+
+    def stop_here(record: object) -> None:
+        if stop is not None and stop.is_set():
+            raise KeyboardInterrupt  # the loop ends the run with what it measured
+
+    result = follow_path(
+        plant, rectangle(*settings.rectangle_m), ctl, max_commands=settings.max_commands, reach_radius=settings.reach_radius_m, on_command=stop_here
+    )
     return RunSummary.of(condition, controller, seed, result)
 
 
@@ -260,14 +272,14 @@ class Reproduction:
         if controller not in self.settings.controllers or against not in self.settings.controllers:
             return math.nan
         b, p = self.summary(condition, against)["delta_m"], self.summary(condition, controller)["delta_m"]
-        return 100.0 * (1.0 - float(p) / float(b))
+        return 100.0 * (1.0 - float(p) / float(b)) if b > 0 else math.nan
 
     def paired_reduction_pct(self, condition: str, controller: str = "pi", against: str = "basic") -> tuple[float, float]:
         """Mean and standard deviation over seeds of each seed's own reduction of Delta [%] by
         ``controller`` against ``against``."""
         b = {r.seed: r.delta_m for r in self.select(condition, against)}
         p = {r.seed: r.delta_m for r in self.select(condition, controller)}
-        return _stats([100.0 * (1.0 - p[s] / b[s]) for s in b if s in p])
+        return _stats([100.0 * (1.0 - p[s] / b[s]) for s in b if s in p and b[s] > 0])
 
     def to_json(self) -> dict[str, Any]:
         """The result file's schema: settings, seeds, per condition and controller the means over
@@ -340,9 +352,8 @@ class Reproduction:
                 pm, ps = self.paired_reduction_pct(c, k, a)
                 b, p = self.summary(c, a)["command_mean_error_m"], self.summary(c, k)["command_mean_error_m"]
                 paper = f"{PAPER_REDUCTION_PCT[c]:>11}" if k == "pi" else f"{'-':>11}"
-                lines.append(
-                    f"  {_CONDITION_TITLES[c]:12}{self.reduction_pct(c, k, a):14.0f} ({pm:5.0f} +- {ps:3.0f}){100 * (1 - p / b):24.0f}{paper}"
-                )
+                per_command = 100 * (1 - p / b) if b > 0 else math.nan  # no error to reduce (runs of one command)
+                lines.append(f"  {_CONDITION_TITLES[c]:12}{self.reduction_pct(c, k, a):14.0f} ({pm:5.0f} +- {ps:3.0f}){per_command:24.0f}{paper}")
         return "\n".join(lines)
 
     def figure(self, path: Union[str, Path, None] = None, highlight_seed: Optional[int] = None, fig: Any = None) -> Any:
@@ -371,16 +382,19 @@ def reproduce(
     jobs = [(c, k, s) for s in range(settings.first_seed, settings.first_seed + settings.seeds) for c in CONDITIONS for k in settings.controllers]
     t0 = time.perf_counter()
     runs: list[RunSummary] = []
+    stop = threading.Event()
     pool = ThreadPoolExecutor(max_workers=settings.workers)
     try:
-        futures = [pool.submit(run_one, settings, c, k, s, select) for c, k, s in jobs]
+        futures = [pool.submit(run_one, settings, c, k, s, select, stop) for c, k, s in jobs]
         for f in futures:
-            r = f.result()
+            r = _futures.result(f)
             runs.append(r)
             if on_run is not None:
                 on_run(r)
     except BaseException:
-        # Ctrl-C (or a failure): drop the queued runs; the ones running end with their run.
+        # Ctrl-C (or a failure): drop the queued runs and end the running ones at their next
+        # command, so that the threads (which the interpreter joins at exit) stop at once.
+        stop.set()
         pool.shutdown(wait=False, cancel_futures=True)
         raise
     pool.shutdown()

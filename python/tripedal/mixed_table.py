@@ -21,6 +21,7 @@ from typing import Any, Optional, Union
 
 import numpy as np
 
+from . import _futures
 from . import _validation as check
 from ._json import jsonable, write_json
 from .control import Controller, follow_path
@@ -205,7 +206,7 @@ def mixed_table(settings: Optional[MixedTableSettings] = None) -> MixedTable:
     t0 = time.perf_counter()
     pool = ThreadPoolExecutor(max_workers=settings.workers)
     try:
-        runs = [f.result() for f in [pool.submit(_run_one, settings, t, k, s) for t, k, s in jobs]]
+        runs = [_futures.result(f) for f in [pool.submit(_run_one, settings, t, k, s) for t, k, s in jobs]]
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
         raise

@@ -19,6 +19,7 @@ from typing import Any, Optional, Union
 
 import numpy as np
 
+from .. import _futures
 from .. import _validation as check
 from ..exceptions import InvalidParameterError
 from ..model import Gait, Robot, SolverOptions, SteadyState, simulate_batch
@@ -209,7 +210,7 @@ def run_cycles(
             ]
             try:
                 for s, e, fut in futures:  # in submission order: placement never depends on timing
-                    states[s:e], status[s:e], nfev[s:e], cycles[s:e] = fut.result()
+                    states[s:e], status[s:e], nfev[s:e], cycles[s:e] = _futures.result(fut)
                     bar.update(e - s)
             except BaseException:
                 # Ctrl-C (or a failed chunk): the queued chunks are not wanted any more.
