@@ -552,3 +552,55 @@ def test_path_and_points_files_split_rows_only_at_line_ends(tmp_path: Path) -> N
         load_csv(path)
     path.write_text("0.1,0\r0.2,0.1\n0.3,0.1\r\n")
     assert load_csv(path).targets.shape == (3, 2)
+
+
+# ----------------------------------------------------------------------------- robots and the problem a trajectory solved
+
+
+def test_a_robot_dict_holds_every_field_as_json_and_reads_back_equal() -> None:
+    robot = tp.Robot(
+        mass=1.2, inertia=2e-3, hinge_radius=0.06, limb_length=0.09, mu=(0.5, 0.6, 0.7), friction_eps=1e-5, gravity=9.8, com_offset=(1e-3, -2e-3)
+    )
+    d = robot.to_dict()
+    assert set(d) == {"format", *(f for f in tp.Robot.__dataclass_fields__)}
+    text = json.dumps(d, allow_nan=False)  # plain JSON
+    assert tp.Robot.from_dict(json.loads(text)) == robot
+    assert tp.Robot.from_dict({"mass": 2.0}) == tp.Robot(mass=2.0)  # keys left out are the paper's
+    with pytest.raises(tp.InvalidParameterError, match="unknown key 'legs'") as err:
+        tp.Robot.from_dict({"legs": 3})
+    assert err.value.name == "robot.legs"
+    with pytest.raises(tp.InvalidParameterError, match="format"):
+        tp.Robot.from_dict({"format": "tripedal.Gait/1"})
+
+
+def test_a_robot_file_round_trips(tmp_path: Path) -> None:
+    robot = tp.Robot(mass=0.5, mu=0.4)
+    path = robot.save_json(tmp_path / "robot.json")
+    assert tp.Robot.load_json(path) == robot
+    with pytest.raises(tp.InvalidParameterError, match=r"\.json"):
+        robot.save_json(tmp_path / "robot.txt")
+
+
+def test_a_loaded_trajectory_solves_and_draws_with_its_own_problem(tmp_path: Path) -> None:
+    from tripedal.drawing import kinematics
+
+    robot, gait, wind = tp.Robot(mass=1.0, limb_length=0.07), tp.Gait((0, 25, -25), frequency=2.0), tp.Wind(speed=1.5, direction_deg=30)
+    surface = tp.Surface.disc((0.02, 0.0), 0.01, 0.4, 0.85, 0.002)
+    traj = tp.simulate(
+        tp.Robot(limb_length=0.07, mass=1.0), gait, 0.5, t_eval=np.linspace(0, 0.5, 6), wind=wind, surface=surface, events=tp.AtTime(0.4)
+    )
+    back = tp.Trajectory.load(traj.save(tmp_path / "t.npz"))
+    assert back.source is not None
+    assert back.source["robot"] == robot and back.source["gait"] == gait and back.source["wind"].speed == 1.5  # type: ignore[index]
+    assert back.source["surface"].kind == "disc" and back.source["events"] == [tp.AtTime(0.4)]
+    np.testing.assert_array_equal(back.sol([0.1, 0.3]), traj.sol([0.1, 0.3]))  # the same integration runs again
+    own, given = kinematics(back), kinematics(traj, robot, gait, wind)
+    np.testing.assert_array_equal(own.contacts, given.contacts)
+
+
+def test_a_trajectory_file_written_before_trajectories_kept_their_problem_still_loads(valid: dict[str, bytes], tmp_path: Path) -> None:
+    path = resave(tmp_path / "old.npz", valid["trajectory"], __source__=None, __version__=np.array(1))
+    old = tp.Trajectory.load(path)
+    assert old.source is None and old.t.shape == (6,)
+    with pytest.raises(tp.InvalidParameterError, match="without its problem"):
+        old.sol(0.1)

@@ -79,7 +79,7 @@ class _Parser(argparse.ArgumentParser):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        # argparse reads "-3" and "-.5" as numbers; this makes "-30,30,0" one too (Python 3.13 does the same)
+        # argparse reads "-3" and "-.5" as numbers; this pattern (newer Pythons' own) makes "-30,30,0" one too
         self._negative_number_matcher = re.compile(r"^-\.?\d")
 
     def error(self, message: str) -> NoReturn:
