@@ -69,7 +69,7 @@ NUMBERS = [
     "-100000000000000000000",
     "1e23",
     "0x10",
-    "1_000",
+    "1_0",  # underscores: int() and float() accept them
     "\uff11",  # a fullwidth 1, which float() accepts
     "\u00fc",
     "\u2028",
