@@ -458,7 +458,9 @@ def cmd_run(a: argparse.Namespace) -> int:
         raise InvalidParameterError.of("--map-tolerance-deg", a.map_tolerance_deg, "a finite number in (0, 60) [deg]")
     _check_pi_only(a)
     if a.robot is not None and a.controller != "mpc":
-        raise InvalidParameterError.of("--robot", a.robot, "only with --controller mpc, whose model it is (pi and basic select gaits through --map)")
+        raise InvalidParameterError.of(
+            "--robot", "a robot file", "only with --controller mpc, whose model it is (pi and basic select gaits through --map)"
+        )
     select = None
     gait_map = None
     if a.map:
@@ -1154,8 +1156,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         func: Callable[[argparse.Namespace], int] = args.func
         return func(args)
     except InvalidParameterError as e:
-        named = parser is not None and args is not None and e.name and not e.name.startswith("-")
-        flag = _flag(parser, args.command, e.name) if named and parser is not None and args is not None else None
+        flag = None
+        if parser is not None and args is not None and e.name and not e.name.startswith("-"):
+            flag = _flag(parser, args.command, e.name)
         _fail(f"{command}: error: {flag + ': ' if flag else ''}{e}")
         return 2
     except DataFileError as e:

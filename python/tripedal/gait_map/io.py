@@ -2,9 +2,10 @@
 JSON string with the settings, the format tag (``tripedal.GaitMap/1`` or
 ``tripedal.MonteCarloGaitMap/1``) and the package version.
 
-Loading checks the contents as well as the format (dtypes, shapes against each other, finite
-values where a build always gives them, increasing alphas); anything wrong raises
-:class:`~tripedal.exceptions.DataFileError` naming the file.
+Loading checks the size first (see :mod:`tripedal._files`), then the contents as well as the
+format (dtypes, shapes against each other, finite values where a build always gives them,
+increasing alphas); anything wrong raises :class:`~tripedal.exceptions.DataFileError` naming the
+file.
 """
 
 from __future__ import annotations
@@ -145,7 +146,9 @@ def _cycle_counts(n_cycles: Any, transient_cycles: Any) -> tuple[int, int]:
 
 def load_fields(cls: type, path: PathLike) -> dict[str, Any]:
     """The constructor arguments of map class ``cls`` read from ``path``, checked; a missing,
-    corrupt, foreign or malformed file raises DataFileError naming it."""
+    corrupt, foreign or malformed file raises DataFileError naming it. The archive is read by
+    :func:`tripedal._files.read_npz` (sizes and headers checked before anything is
+    decompressed), its metadata parsed once its JSON depth is known to be small."""
     if not isinstance(path, (str, Path)):
         raise InvalidParameterError.of("path", path, "a file name (str or pathlib.Path) of a .npz map")
     file = Path(path)

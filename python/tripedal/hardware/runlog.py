@@ -219,9 +219,11 @@ def _field_limit(size: int) -> Iterator[None]:
 
 
 def read_run_log(path: Union[str, Path]) -> RunRecord:
-    """Reads a :class:`RunLog` CSV; a missing or unreadable file, missing columns, an unknown
-    row kind or a bad number raises :class:`~tripedal.exceptions.DataFileError` naming the file
-    (and the line)."""
+    """Reads a :class:`RunLog` CSV (a regular file of at most ``tripedal._files.TEXT_BUDGET``
+    bytes; rows end only at the CSV's own line ends, so a message may hold any character); a
+    missing, unreadable or special file, missing columns, a row of the wrong length, a stray
+    quote, an unknown row kind or a bad number raises
+    :class:`~tripedal.exceptions.DataFileError` naming the file (and the line)."""
     from .._files import TEXT_BUDGET, read_text
 
     path = Path(path)
