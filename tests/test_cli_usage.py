@@ -11,7 +11,6 @@ import contextlib
 import errno
 import io
 import os
-import resource
 import shutil
 import subprocess
 import sys
@@ -22,6 +21,11 @@ import pytest
 
 import tripedal as tp
 from tripedal import cli
+
+try:
+    import resource
+except ImportError:  # not POSIX
+    resource = None  # type: ignore[assignment]
 
 
 def parse(*argv: str) -> argparse.Namespace:
@@ -166,10 +170,11 @@ def test_a_failed_write_keeps_the_earlier_file_and_the_measured_run(tmp_path: Pa
 def limited(limit: int) -> None:
     """In the child: files may grow to ``limit`` bytes (writes beyond fail with EFBIG, as on a
     full disk; Python ignores SIGXFSZ)."""
+    assert resource is not None
     resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
 
 
-@pytest.mark.skipif(not hasattr(resource, "RLIMIT_FSIZE"), reason="needs RLIMIT_FSIZE")
+@pytest.mark.skipif(resource is None or not hasattr(resource, "RLIMIT_FSIZE"), reason="needs RLIMIT_FSIZE")
 @pytest.mark.parametrize(
     "argv, option, limit",
     [
@@ -211,6 +216,7 @@ def test_a_full_disk_is_one_line_naming_the_file_and_exit_1(argv: list[str], opt
         assert any(word in child.stdout for word in ("Delta = ", "final pose", "runs in")), child.stdout  # the results were printed first
 
 
+@pytest.mark.skipif(resource is None or not hasattr(resource, "RLIMIT_FSIZE"), reason="needs RLIMIT_FSIZE")
 def test_the_file_size_limit_really_fails_writes(tmp_path: Path) -> None:
     code = f"open({str(tmp_path / 'x')!r}, 'wb').write(b'0' * 100_000)"
     child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, preexec_fn=lambda: limited(24_000))
