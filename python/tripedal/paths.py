@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 import pathlib
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Union
@@ -18,7 +19,14 @@ from typing import Union
 import numpy as np
 
 from . import _validation as check
+from ._files import read_text
 from .exceptions import DataFileError, InvalidParameterError, _short
+
+#: Most bytes a path CSV may hold (16 MiB: about a million targets).
+MAX_PATH_FILE_BYTES = 16 << 20
+#: Largest coordinate [m] a target may have: far beyond any table, and far from where squared
+#: distances overflow.
+MAX_COORDINATE_M = 1e4
 
 __all__ = ["LETTERS", "WaypointPath", "load_csv", "path_from_spec", "polyline", "rectangle", "sine", "text"]
 
@@ -26,7 +34,8 @@ __all__ = ["LETTERS", "WaypointPath", "load_csv", "path_from_spec", "polyline", 
 @dataclass(frozen=True)
 class WaypointPath:
     """Target points ``targets`` [m], shape (n, 2), n >= 1, visited in order; ``name`` labels
-    figures and logs. Points must be finite and no two consecutive points may coincide."""
+    figures and logs. Points must be finite, within ``MAX_COORDINATE_M`` of the origin in each
+    coordinate, and no two consecutive points may coincide."""
 
     targets: np.ndarray
     name: str = "path"
@@ -46,6 +55,15 @@ class WaypointPath:
         if bad.size:
             shown = _short(arr[bad[0]].tolist())
             raise InvalidParameterError(f"path {self.name!r}: target {bad[0]} = {shown} is not finite", "targets", shown, allowed)
+        far = np.flatnonzero((np.abs(arr) > MAX_COORDINATE_M).any(axis=1))
+        if far.size:
+            shown = _short(arr[far[0]].tolist())
+            raise InvalidParameterError(
+                f"path {self.name!r}: target {far[0]} = {shown} is not allowed: coordinates within +-{MAX_COORDINATE_M:g} m",
+                "targets",
+                shown,
+                f"coordinates within +-{MAX_COORDINATE_M:g} m",
+            )
         same = np.flatnonzero((np.diff(arr, axis=0) == 0).all(axis=1))
         if same.size:
             k = int(same[0])
@@ -99,20 +117,16 @@ def load_csv(file: Union[str, pathlib.Path]) -> WaypointPath:
 
     Blank lines and ``#`` comments are skipped, a UTF-8 byte-order mark is ignored, and the
     first non-blank line is taken as a header only if it holds no digit (``x_m,y_m``); any
-    other line that is not two finite numbers raises DataFileError naming the file and line.
+    other line that is not two finite numbers raises DataFileError naming the file and line, as
+    does a file that is not a regular file of at most ``MAX_PATH_FILE_BYTES``.
     """
     if not isinstance(file, (str, os.PathLike)) or str(file) == "":
         raise InvalidParameterError.of("file", file, "a CSV file name (str or pathlib.Path)")
     path = pathlib.Path(file)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError:
-        raise DataFileError(path, "is not UTF-8 text") from None
-    except OSError as e:
-        raise DataFileError(path, f"cannot be read ({e.strerror or e})") from None
+    text = read_text(path, MAX_PATH_FILE_BYTES, encoding="utf-8-sig")
     points: list[tuple[float, float]] = []
     first = True
-    for number, raw in enumerate(text.splitlines(), start=1):
+    for number, raw in enumerate(re.split(r"\r\n|\r|\n", text), start=1):
         line = raw.split("#", 1)[0].strip()
         if not line:
             continue
