@@ -7,7 +7,7 @@ Friction-Driven Tripedal Robot". Physics and integration run in Rust (``tripedal
 from importlib import metadata as _metadata
 
 from .control import Controller, FollowResult, follow_path
-from .exceptions import DataFileError, GaitMapBuildError, HardwareError, IntegrationError, InvalidParameterError, PlantError
+from .exceptions import DataFileError, GaitMapBuildError, HardwareError, IntegrationError, InvalidParameterError, PlantError, TripedalWarning
 from .experiments import ReproduceSettings, reproduce
 from .gait_map import (
     GaitMap,
@@ -77,6 +77,7 @@ __all__ = [
     "SteadyState",
     "Surface",
     "Trajectory",
+    "TripedalWarning",
     "Uncertainty",
     "Uniform",
     "WaypointPath",

@@ -13,33 +13,55 @@ import itertools
 import math
 import numbers
 import os
-from collections.abc import Iterable, Sequence
+import warnings
+from collections.abc import Iterable, Mapping, MappingView, Sequence
+from collections.abc import Set as AbstractSet
 from pathlib import Path
-from typing import Any, Optional, TypeVar
+from typing import Any, Callable, Optional, TypeVar
 
 import numpy as np
 
-from .exceptions import DataFileError, InvalidParameterError
+from .exceptions import DataFileError, InvalidParameterError, TripedalWarning
 
 __all__ = [
+    "DPI_RANGE",
     "ELEMENT_BUDGET",
+    "MAX_FIGURE_INCHES",
     "array_1d",
+    "axes",
+    "callback",
     "choice",
+    "color",
+    "dpi",
+    "figsize",
+    "figure",
     "finite",
+    "flag",
     "float_array",
     "in_range",
+    "input_path",
     "instance",
     "integer",
+    "keyword_only",
+    "keywords",
+    "ndim_of",
     "non_negative",
+    "one_line_warnings",
+    "optional_text",
     "output_path",
     "pair",
+    "points",
     "positive",
     "product",
+    "protocol",
     "real",
     "size_budget",
     "size_of",
+    "text",
     "triple",
+    "unit_slip",
     "vector",
+    "wind_of",
 ]
 
 #: Most float64 values any one array built from user input may hold (400 MB): beyond it a call is
@@ -64,6 +86,14 @@ def _is_number(value: Any) -> bool:
     if isinstance(value, np.ndarray):
         return value.ndim == 0 and value.dtype.kind in "iuf"
     return isinstance(value, numbers.Real)
+
+
+_IN_ORDER = ", in order (a list, tuple or array: a set or a dict has no order)"
+
+
+def _unordered(value: Any) -> bool:
+    """A set, a mapping or a view of one: iterating it does not give the order the user wrote."""
+    return isinstance(value, (AbstractSet, Mapping, MappingView))
 
 
 def real(name: str, value: Any, unit: str = "", allowed: Optional[str] = None) -> float:
@@ -149,7 +179,9 @@ def instance(name: str, value: Any, cls: type[T], description: Optional[str] = N
 def vector(name: str, value: Any, n: int, unit: str = "", what: str = "", check_finite: bool = True) -> tuple[float, ...]:
     """Exactly ``n`` numbers (a list, tuple or array), finite unless ``check_finite`` is False."""
     allowed = f"{n} {'finite ' if check_finite else ''}numbers{' (' + what + ')' if what else ''}{_unit(unit)}"
-    if isinstance(value, (str, bytes, dict)) or not isinstance(value, (Iterable, np.ndarray)):
+    if _unordered(value):
+        raise _invalid(name, value, allowed + _IN_ORDER)
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Iterable, np.ndarray)):
         raise _invalid(name, value, allowed)
     if isinstance(value, np.ndarray) and value.ndim != 1:
         raise _invalid(name, value, allowed)
@@ -159,7 +191,10 @@ def vector(name: str, value: Any, n: int, unit: str = "", what: str = "", check_
         raise _invalid(name, value, allowed) from None
     if len(items) != n or not all(_is_number(v) for v in items):
         raise _invalid(name, value, allowed)
-    out = tuple(float(v) for v in items)
+    try:
+        out = tuple(float(v) for v in items)
+    except OverflowError:  # an int beyond the float range
+        raise _invalid(name, value, allowed) from None
     if check_finite and not all(math.isfinite(v) for v in out):
         raise _invalid(name, value, allowed)
     return out
@@ -220,14 +255,27 @@ def size_budget(name: str, n_values: float, budget: float = ELEMENT_BUDGET, what
 def float_array(name: str, value: Any, allowed: str, values_per_entry: int = 1, budget: float = ELEMENT_BUDGET) -> np.ndarray:
     """``value`` (a number, list, tuple or array) as a float64 array of its own shape; its size
     (``values_per_entry`` per top-level entry) is checked against ``budget`` before it is
-    converted. Anything else raises InvalidParameterError with ``allowed``."""
-    if isinstance(value, (str, bytes, dict)) or value is None:
+    converted. Only real numbers are taken: booleans, complex numbers, strings, sets and
+    mappings are refused (never converted), as is anything else, with ``allowed``."""
+    if _unordered(value):
+        raise _invalid(name, value, allowed + _IN_ORDER)
+    if isinstance(value, (str, bytes, bool, np.bool_)) or value is None:
         raise _invalid(name, value, allowed)
     size_budget(name, values_per_entry * size_of(value), budget)
     try:
-        return np.asarray(value, dtype=float)
+        arr = np.asarray(value)
     except (TypeError, ValueError, OverflowError):
         raise _invalid(name, value, allowed) from None
+    if arr.dtype.kind == "O":  # e.g. a list holding an int beyond int64: convert only real numbers
+        if not all(_is_number(v) for v in arr.flat):
+            raise _invalid(name, value, allowed)
+        try:
+            return arr.astype(float)
+        except OverflowError:
+            raise _invalid(name, value, allowed) from None
+    if arr.dtype.kind not in "iuf":
+        raise _invalid(name, value, allowed)
+    return arr.astype(float, copy=False)
 
 
 def array_1d(
@@ -269,3 +317,175 @@ def output_path(name: str, path: Any, suffixes: Optional[Sequence[str]] = None) 
     if not os.access(parent, os.W_OK | os.X_OK) or (p.exists() and not os.access(p, os.W_OK)):
         raise DataFileError(p, "cannot be written: permission denied")
     return p
+
+
+def flag(name: str, value: Any) -> bool:
+    """True or False (a ``bool`` or NumPy bool; not 0/1, not a string, not an array)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise _invalid(name, value, "True or False")
+    return bool(value)
+
+
+def text(name: str, value: Any, allowed: str = "a string") -> str:
+    """A ``str``."""
+    if not isinstance(value, str):
+        raise _invalid(name, value, allowed)
+    return value
+
+
+def optional_text(name: str, value: Any) -> Optional[str]:
+    """A ``str`` or None (a title, a label)."""
+    return None if value is None else text(name, value, "a string or None")
+
+
+def callback(name: str, value: Any, what: str = "a function") -> Optional[Callable[..., Any]]:
+    """A callable or None."""
+    if value is not None and not callable(value):
+        raise _invalid(name, value, f"{what} or None")
+    return value  # type: ignore[no-any-return]
+
+
+def keywords(name: str, given: Mapping[str, Any], allowed: Iterable[str]) -> None:
+    """Refuses a keyword argument of ``name`` (a function's name) that is not in ``allowed``,
+    naming the keyword, before it reaches a call that would raise a bare ``TypeError``."""
+    known = sorted(allowed)
+    for key in given:
+        if key not in known:
+            raise InvalidParameterError.of(key, given[key], f"not a keyword of {name}: allowed are " + ", ".join(known))
+
+
+def keyword_only(fn: Callable[..., Any]) -> list[str]:
+    """The names of ``fn``'s keyword-only parameters (what a ``**kwargs`` forwarded to it may hold)."""
+    import inspect
+
+    return [p.name for p in inspect.signature(fn).parameters.values() if p.kind is p.KEYWORD_ONLY]
+
+
+def points(name: str, value: Any, unit: str = "m", *, min_rows: int = 0, columns: int = 2, check_finite: bool = True) -> np.ndarray:
+    """An array of shape (n, ``columns``) with ``n >= min_rows`` (finite unless ``check_finite``
+    is False), e.g. (x, y) points [m]."""
+    allowed = (
+        f"an array of {'finite ' if check_finite else ''}numbers, shape (n, {columns})" + (f" with n >= {min_rows}" if min_rows else "") + _unit(unit)
+    )
+    arr = float_array(name, value, allowed, values_per_entry=columns)
+    if arr.size == 0 and min_rows == 0:
+        return arr.reshape(0, columns)
+    if arr.ndim != 2 or arr.shape[1] != columns or arr.shape[0] < min_rows or (check_finite and not np.all(np.isfinite(arr))):
+        raise _invalid(name, value, allowed)
+    return arr
+
+
+def input_path(name: str, path: Any) -> Path:
+    """A file name to read: a non-empty ``str`` or ``os.PathLike`` (whether it exists is the
+    reader's to say, as a DataFileError naming it)."""
+    if not isinstance(path, (str, os.PathLike)) or str(path) == "" or isinstance(os.fspath(path), bytes):
+        raise _invalid(name, path, "a file name (str or pathlib.Path)")
+    return Path(path)
+
+
+def unit_slip(message: str, stacklevel: int = 3) -> None:
+    """Warns (a :class:`~tripedal.exceptions.TripedalWarning`) that a value, though allowed, is
+    implausible for this robot; ``message`` names the value and the likely unit slip."""
+    warnings.warn(message, TripedalWarning, stacklevel=stacklevel)
+
+
+def one_line_warnings() -> None:
+    """Shows every TripedalWarning as one line on stderr, ``tripedal: warning: ...`` (no file
+    name, no source line), as a command-line tool prints; other warnings as before."""
+    previous = warnings.showwarning
+    if getattr(previous, "_tripedal_one_line", False):
+        return
+
+    def show(message: Any, category: type[Warning], filename: str, lineno: int, file: Any = None, line: Optional[str] = None) -> None:
+        if issubclass(category, TripedalWarning):
+            import sys
+
+            print(f"tripedal: warning: {message}", file=sys.stderr if file is None else file)
+        else:
+            previous(message, category, filename, lineno, file, line)
+
+    show._tripedal_one_line = True  # type: ignore[attr-defined]
+    warnings.showwarning = show
+
+
+def ndim_of(value: Any) -> int:
+    """How many dimensions ``np.asarray(value)`` would have, read without converting it (the
+    first entry of each nesting level is looked at), so that ``range(10**12)`` costs nothing."""
+    n = 0
+    while True:
+        if isinstance(value, np.ndarray):
+            return n + value.ndim
+        if not isinstance(value, (list, tuple, range)):
+            return n
+        n += 1
+        if len(value) == 0:
+            return n
+        value = value[0]
+
+
+def axes(name: str, value: Any, optional: bool = True) -> Any:
+    """A matplotlib Axes (or None if ``optional``)."""
+    if value is not None or not optional:
+        from matplotlib.axes import Axes
+
+        if not isinstance(value, Axes):
+            raise _invalid(name, value, "a matplotlib Axes" + (" or None" if optional else ""))
+    return value
+
+
+def figure(name: str, value: Any, optional: bool = True) -> Any:
+    """A matplotlib Figure or SubFigure (or None if ``optional``)."""
+    if value is not None or not optional:
+        from matplotlib.figure import FigureBase
+
+        if not isinstance(value, FigureBase):
+            raise _invalid(name, value, "a matplotlib Figure" + (" or None" if optional else ""))
+    return value
+
+
+#: Largest figure side [in] and the resolution range [dots per inch] a figure may be drawn at:
+#: matplotlib cannot render beyond 2^16 pixels a side, nor text below about 10 dpi.
+MAX_FIGURE_INCHES = 100.0
+DPI_RANGE = (10.0, 2000.0)
+
+
+def figsize(name: str, value: Any) -> tuple[float, float]:
+    """A figure size (width, height) [in], each in (0, ``MAX_FIGURE_INCHES``]."""
+    w, h = pair(name, value, "in", what="width, height")
+    if not (0.0 < w <= MAX_FIGURE_INCHES and 0.0 < h <= MAX_FIGURE_INCHES):
+        raise _invalid(name, value, f"(width, height), each in (0, {MAX_FIGURE_INCHES:g}] [in]")
+    return w, h
+
+
+def dpi(name: str, value: Any) -> float:
+    """A resolution [dots per inch] in ``DPI_RANGE``."""
+    return in_range(name, value, DPI_RANGE[0], DPI_RANGE[1], "dots per inch")
+
+
+def color(name: str, value: Any) -> Any:
+    """A matplotlib colour: a name or hex string, or 3 or 4 numbers in [0, 1]."""
+    from matplotlib.colors import is_color_like
+
+    ok = isinstance(value, str) or (isinstance(value, (tuple, list)) and len(value) in (3, 4) and all(_is_number(v) for v in value))
+    if not (ok and is_color_like(value)):
+        raise _invalid(name, value, "a matplotlib colour (a name such as 'C3', a hex string, or 3 or 4 numbers in [0, 1])")
+    return value
+
+
+def protocol(name: str, value: Any, methods: Sequence[str], description: str) -> Any:
+    """``value`` if it has every one of ``methods`` as a callable (a duck-typed object such as a
+    clock or a plant); ``description`` says what is allowed."""
+    if not all(callable(getattr(value, m, None)) for m in methods):
+        raise _invalid(name, value, description)
+    return value
+
+
+def wind_of(name: str, wind: Any) -> Optional[tuple[float, float]]:
+    """(speed [m/s], direction [deg]) of ``wind`` (any object with ``speed`` and
+    ``direction_deg``, such as a Wind or a WindField), or None for None."""
+    if wind is None:
+        return None
+    allowed = "an object with speed [m/s] and direction_deg [deg] (a tripedal.Wind or WindField), or None"
+    if not (hasattr(wind, "speed") and hasattr(wind, "direction_deg")):
+        raise _invalid(name, wind, allowed)
+    return finite(f"{name}.speed", wind.speed, "m/s"), finite(f"{name}.direction_deg", wind.direction_deg, "deg")

@@ -8,6 +8,8 @@
   are malformed; it carries the file name.
 - :class:`IntegrationError`, :class:`GaitMapBuildError` (``RuntimeError``): work that ran and failed.
 - :class:`PlantError` and its hardware subclasses: a plant that cannot go on.
+- :class:`TripedalWarning` (a ``UserWarning``): a value that is allowed but implausible for
+  this robot, most likely given in the wrong unit; the message names the likely slip.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ __all__ = [
     "PlantError",
     "PortLost",
     "ReadyTimeout",
+    "TripedalWarning",
 ]
 
 
@@ -61,6 +64,13 @@ def _short(value: Any, limit: int = 80) -> str:
         text = f"<{type(value).__name__}>"
     text = " ".join(text.split())
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+class TripedalWarning(UserWarning):
+    """A value that is allowed but implausible for this robot (amplitudes that look like
+    radians, a length that looks like centimetres, a mass that looks like grams); the message
+    names the value and the likely unit slip. Silence it with ``warnings.filterwarnings("ignore",
+    category=tripedal.TripedalWarning)``, or make it an error with ``"error"``."""
 
 
 class DataFileError(OSError):
