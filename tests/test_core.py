@@ -271,6 +271,7 @@ def test_batch_names_the_bad_problem():
     st.floats(min_value=-90, max_value=90),
     st.floats(min_value=0.0, max_value=2.0),
 )
+@pytest.mark.filterwarnings("ignore::tripedal.TripedalWarning")  # any amplitudes, radian-like ones too
 def test_normal_forces_always_sum_to_weight_or_tip_is_reported(a1, a2, a3, mu):
     robot = Robot(mu=mu)
     traj = simulate(robot, Gait((a1, a2, a3)), 0.5, t_eval=np.linspace(0, 0.5, 11), rtol=1e-5, atol=1e-8)

@@ -952,6 +952,7 @@ def _flag(parser: argparse.ArgumentParser, command: str, name: str) -> Optional[
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Runs ``tripedal ARGS``. Returns 0 on success, 1 when the work ran and failed, 2 for an
     input refused before the work started (bad option values exit through argparse with 2)."""
+    check.one_line_warnings()  # a TripedalWarning (a likely unit slip) is one line on stderr
     parser = build_parser()
     args = parser.parse_args(argv)
     func: Callable[[argparse.Namespace], int] = args.func

@@ -10,7 +10,7 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Optional, Union
+from typing import TYPE_CHECKING, Any, Optional, TypeVar, Union
 
 import numpy as np
 
@@ -53,6 +53,15 @@ EVERY_STEP_CYCLES = 1000
 _ROW_VALUES = 16
 
 
+_D = TypeVar("_D")
+
+
+def _replace(obj: _D, changes: dict[str, Any]) -> _D:
+    """``dataclasses.replace``, with an unknown field refused as InvalidParameterError naming it."""
+    check.keywords(f"{type(obj).__name__}.replace", changes, [f.name for f in dataclasses.fields(obj)])  # type: ignore[arg-type]
+    return dataclasses.replace(obj, **changes)  # type: ignore[type-var]
+
+
 @dataclass(frozen=True)
 class Robot:
     """Physical parameters (SI). Defaults are the paper's robot.
@@ -79,6 +88,7 @@ class Robot:
 
     def __post_init__(self) -> None:
         _core.check_robot(self._as_core())
+        _warn_unit_slips(self)
 
     @property
     def mu_per_limb(self) -> Triple:
@@ -90,7 +100,7 @@ class Robot:
 
     def replace(self, **changes: Any) -> Robot:
         """A copy with some fields changed (validated)."""
-        return dataclasses.replace(self, **changes)
+        return _replace(self, changes)
 
     def _as_core(self) -> RobotDict:
         return {
@@ -130,6 +140,7 @@ class Gait:
         object.__setattr__(self, "frequency", check.positive("frequency", self.frequency, "Hz"))
         object.__setattr__(self, "harmonics", _harmonics(self.harmonics))
         _core.check_gait(self._as_core())
+        _warn_radians(self)
 
     @property
     def period(self) -> float:
@@ -138,7 +149,7 @@ class Gait:
 
     def replace(self, **changes: Any) -> Gait:
         """A copy with some fields changed (validated)."""
-        return dataclasses.replace(self, **changes)
+        return _replace(self, changes)
 
     def _as_core(self) -> GaitDict:
         return {
@@ -150,6 +161,44 @@ class Gait:
                 {"limb": limb - 1, "order": k, "amplitude": math.radians(a), "phase": math.radians(ph)} for limb, k, a, ph in self.harmonics
             ],
         }
+
+
+#: Beyond these a robot's length [m] or mass [kg] is implausible for this robot (the paper's:
+#: R 0.05 m, l 0.075 m, 0.888 kg) and most likely centimetres (or millimetres) given as metres,
+#: or grams as kilograms; such a value is allowed, with a TripedalWarning.
+PLAUSIBLE_LENGTH_M = 1.0
+PLAUSIBLE_MASS_KG = 50.0
+#: Amplitudes all within this [deg] (some non-zero) look like radians: pi/2 rad is the servo's
+#: whole reach, 90 deg.
+RADIAN_LIKE_DEG = 1.6
+
+
+def _warn_unit_slips(robot: Robot) -> None:
+    for name, paper in (("hinge_radius", 0.05), ("limb_length", 0.075)):
+        value = float(getattr(robot, name))
+        if value > PLAUSIBLE_LENGTH_M:
+            check.unit_slip(
+                f"{name} = {value:g} m is implausible for this robot (the paper's: {paper:g} m): centimetres given as metres? "
+                f"(lengths are in metres: {value:g} cm is {value / 100:g} m)",
+                stacklevel=5,
+            )
+    if float(robot.mass) > PLAUSIBLE_MASS_KG:
+        check.unit_slip(
+            f"mass = {float(robot.mass):g} kg is implausible for this robot (the paper's: 0.888 kg): grams given as kilograms? "
+            f"(masses are in kg: {float(robot.mass):g} g is {float(robot.mass) / 1000:g} kg)",
+            stacklevel=5,
+        )
+
+
+def _warn_radians(gait: Gait) -> None:
+    values = [*gait.amplitudes_deg, *(h[2] for h in gait.harmonics)]
+    if any(v != 0.0 for v in values) and all(abs(v) <= RADIAN_LIKE_DEG for v in values):
+        shown = ", ".join(f"{v:g}" for v in gait.amplitudes_deg)
+        check.unit_slip(
+            f"amplitudes_deg = ({shown}) are all within {RADIAN_LIKE_DEG:g} deg: radians given as degrees? "
+            f"(amplitudes are in degrees: {max(values, key=abs):g} rad is {math.degrees(max(values, key=abs)):.1f} deg)",
+            stacklevel=5,
+        )
 
 
 def _harmonics(value: Any) -> tuple[tuple[int, int, float, float], ...]:
@@ -353,7 +402,7 @@ class SolverOptions:
 
     def replace(self, **changes: Any) -> SolverOptions:
         """A copy with some fields changed (validated)."""
-        return dataclasses.replace(self, **changes)
+        return _replace(self, changes)
 
     def _as_core(self) -> OptionsDict:
         return {
@@ -466,6 +515,7 @@ class Trajectory:
         """The robot at time ``t`` [s]: see :func:`tripedal.drawing.draw_robot`. Returns the Axes."""
         from .drawing import draw_robot
 
+        check.keywords("Trajectory.draw", kwargs, check.keyword_only(draw_robot))
         return draw_robot(self, t, robot, gait, wind, ax, **kwargs)
 
     def animate(self, path: Any, robot: Optional[Robot] = None, gait: Optional[Gait] = None, wind: Optional[Wind] = None, **kwargs: Any) -> Any:
@@ -474,6 +524,7 @@ class Trajectory:
         ``gait`` and ``wind`` of the run so limbs and forces are exact. Returns AnimationStats."""
         from .drawing import animate
 
+        check.keywords("Trajectory.animate", kwargs, check.keyword_only(animate))
         return animate(self, path, robot, gait, wind, **kwargs)
 
     def to_pandas(self) -> Any:
@@ -507,7 +558,7 @@ def _t_eval(t_eval: Any) -> Optional[np.ndarray]:
     if t_eval is None:
         return None
     arr = check.array_1d("t_eval", t_eval, "s", check_finite=False, budget=check.ELEMENT_BUDGET / _ROW_VALUES)
-    if np.ndim(t_eval) != 1:
+    if check.ndim_of(t_eval) != 1:
         raise InvalidParameterError.of("t_eval", t_eval, "a 1-D array of times [s], or None")
     return np.ascontiguousarray(arr)
 
@@ -595,7 +646,7 @@ def simulate(
     if wind is not None:
         check.instance("wind", wind, Wind, "a tripedal.Wind or None")
     check.real("t_end", t_end, "s")
-    if t_eval is not None and np.ndim(t_eval) != 1:
+    if t_eval is not None and check.ndim_of(t_eval) != 1:
         raise InvalidParameterError.of("t_eval", t_eval, "a 1-D array of times [s], or None")
     return simulate_batch(
         robot,
@@ -677,7 +728,9 @@ def simulate_batch(
         s0 = check.float_array("state0", state0, "6 numbers (x, y, vx, vy, xi, omega [SI]) or one row of them per run", values_per_entry=6)
         if s0.ndim == 2:
             lengths.append(s0.shape[0])
-    per_run_t_eval = isinstance(t_eval, (list, tuple)) and len(t_eval) > 0 and not isinstance(t_eval[0], (str, bytes)) and np.ndim(t_eval[0]) == 1
+    per_run_t_eval = (
+        isinstance(t_eval, (list, tuple)) and len(t_eval) > 0 and not isinstance(t_eval[0], (str, bytes)) and check.ndim_of(t_eval[0]) == 1
+    )
     if per_run_t_eval:
         lengths.append(len(t_eval))
     n = max(lengths) if lengths else 1

@@ -23,6 +23,12 @@ from .exceptions import DataFileError, InvalidParameterError, _short
 __all__ = ["LETTERS", "WaypointPath", "load_csv", "path_from_spec", "polyline", "rectangle", "sine", "text"]
 
 
+#: A path whose targets span more than this [m] in x or y cannot stay in the camera's view
+#: (0.98 m x 0.64 m) and most likely has centimetres given as metres; it is allowed, with a
+#: TripedalWarning.
+PLAUSIBLE_SPAN_M = 1.0
+
+
 @dataclass(frozen=True)
 class WaypointPath:
     """Target points ``targets`` [m], shape (n, 2), n >= 1, visited in order; ``name`` labels
@@ -54,6 +60,13 @@ class WaypointPath:
                 "targets",
                 str(arr[k].tolist()),
                 "consecutive targets that differ",
+            )
+        span = np.ptp(arr, axis=0)
+        if np.any(span > PLAUSIBLE_SPAN_M):
+            check.unit_slip(
+                f"path {self.name!r} spans {span[0]:g} m x {span[1]:g} m, more than the camera's whole view (0.98 m x 0.64 m): "
+                f"centimetres given as metres? (paths are in metres: {span.max():g} cm is {span.max() / 100:g} m)",
+                stacklevel=4,
             )
         arr.setflags(write=False)
         object.__setattr__(self, "targets", arr)
