@@ -21,7 +21,7 @@ import numpy as np
 from .. import _validation as check
 from .._json import jsonable
 from ..exceptions import DataFileError, InvalidParameterError
-from ..model import Robot, SolverOptions
+from ..model import METHODS, Robot, SolverOptions
 
 __all__ = ["FORMATS", "PathLike", "load_fields", "maps_equal", "options_dict", "read_points", "save_map"]
 
@@ -67,6 +67,8 @@ _ARRAYS: dict[str, dict[str, tuple[str, tuple[str, ...], bool]]] = {
 
 def options_dict(options: Optional[SolverOptions]) -> dict[str, Any]:
     """The solver settings of a build as stored in its map (None: ``SolverOptions()``)."""
+    if options is not None:
+        check.instance("options", options, SolverOptions, "a tripedal.SolverOptions or None")
     out: dict[str, Any] = jsonable(options if options is not None else SolverOptions(), strict=False)
     return out
 
@@ -86,6 +88,8 @@ def save_map(obj: Any, path: PathLike) -> Path:
     """Writes the map dataclass ``obj`` to ``path`` (.npz); the directory must exist."""
     from .. import __version__
 
+    if not dataclasses.is_dataclass(obj) or type(obj).__name__ not in FORMATS:
+        raise InvalidParameterError.of("obj", obj, "a tripedal.GaitMap or MonteCarloGaitMap")
     file = check.output_path("path", path, (".npz",))
     arrays = {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj) if isinstance(getattr(obj, f.name), np.ndarray)}
     meta = {f.name: jsonable(getattr(obj, f.name), strict=False) for f in dataclasses.fields(obj) if f.name not in arrays}
@@ -116,6 +120,14 @@ def _check_arrays(path: Path, kind: str, arrays: dict[str, np.ndarray]) -> None:
             raise DataFileError(path, f"{name} holds NaN or infinite values")
     if np.any(np.diff(alphas) <= 0.0):
         raise DataFileError(path, "alphas_deg is not strictly increasing")
+    if np.any(np.abs(alphas) > 90.0):
+        raise DataFileError(path, "alphas_deg holds amplitudes beyond the servo's reach: allowed is |alpha| <= 90 deg")
+    if kind == "MonteCarloGaitMap":
+        if np.any(arrays["percentiles"] < 0.0) or np.any(arrays["percentiles"] > 100.0):
+            raise DataFileError(path, "percentiles must lie in [0, 100] [%]")
+        for name in ("sample_mu", "sample_mass", "sample_inertia", "sample_limb_length", "sample_hinge_radius"):
+            if np.any(arrays[name] <= 0.0):
+                raise DataFileError(path, f"{name} must hold values > 0")
     if kind == "GaitMap" and (arrays["mus"].size == 0 or np.any(arrays["mus"] <= 0.0)):
         raise DataFileError(path, "mus must hold at least one friction coefficient > 0")
 
@@ -129,10 +141,28 @@ def _check_meta(path: Path, values: dict[str, Any]) -> None:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"{name} = {v!r} is not a finite number")
             values[name] = float(v)
+        if not values["frequency"] > 0.0:
+            raise ValueError(f"frequency = {values['frequency']!r} Hz is not > 0")
+        if not 0.0 < values["amplitude_deg"] <= 90.0:
+            raise ValueError(f"amplitude_deg = {values['amplitude_deg']!r} is not in (0, 90] deg (the servo's reach)")
         if not isinstance(values["options"], dict):
             raise ValueError("options is not a dict")
+        _check_options(values["options"])
     except (InvalidParameterError, TypeError, ValueError) as e:
         raise DataFileError(path, f"malformed settings: {e}") from None
+
+
+def _check_options(options: dict[str, Any]) -> None:
+    """The solver settings a map was built with must be ones :class:`SolverOptions` takes: a
+    known method, valid tolerances and step limits (fields a later version added may be missing)."""
+    known = {f.name for f in dataclasses.fields(SolverOptions)}
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise ValueError(f"options has unknown settings {unknown}")
+    method = options.get("method", "auto")
+    if not isinstance(method, str) or method.lower() not in METHODS:
+        raise ValueError(f"options method = {method!r} is not one of {', '.join(METHODS)}")
+    SolverOptions(**{**options, "method": method.lower()})
 
 
 def _cycle_counts(n_cycles: Any, transient_cycles: Any) -> tuple[int, int]:
@@ -144,6 +174,8 @@ def _cycle_counts(n_cycles: Any, transient_cycles: Any) -> tuple[int, int]:
 def load_fields(cls: type, path: PathLike) -> dict[str, Any]:
     """The constructor arguments of map class ``cls`` read from ``path``, checked; a missing,
     corrupt, foreign or malformed file raises DataFileError naming it."""
+    if not (isinstance(cls, type) and cls.__name__ in FORMATS and dataclasses.is_dataclass(cls)):
+        raise InvalidParameterError.of("cls", cls, "tripedal.GaitMap or tripedal.MonteCarloGaitMap")
     if not isinstance(path, (str, Path)):
         raise InvalidParameterError.of("path", path, "a file name (str or pathlib.Path) of a .npz map")
     file = Path(path)
@@ -181,6 +213,8 @@ def maps_equal(a: Any, b: Any) -> bool:
     """True if the two maps are of one class and every array and setting is identical (bit for bit)."""
     if type(a) is not type(b):
         return False
+    if not dataclasses.is_dataclass(a) or isinstance(a, type) or type(a).__name__ not in FORMATS:
+        raise InvalidParameterError.of("a", a, "a tripedal.GaitMap or MonteCarloGaitMap")
     for f in dataclasses.fields(a):
         x, y = getattr(a, f.name), getattr(b, f.name)
         if isinstance(x, np.ndarray):
