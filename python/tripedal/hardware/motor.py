@@ -8,7 +8,8 @@ import threading
 from collections.abc import Sequence
 from typing import Optional
 
-from ..exceptions import BoardNotAnswering, EchoingBoard, HardwareError, InvalidParameterError
+from .. import _validation as check
+from ..exceptions import BoardNotAnswering, EchoingBoard, HardwareError
 from .clock import Clock, Deadline
 from .settings import HardwareSettings
 from .transport import Line, connect
@@ -18,17 +19,18 @@ __all__ = ["MotorBoard", "encode_command", "is_ready_line", "quantise_amplitudes
 logger = logging.getLogger("tripedal.hardware.motor")
 
 
+#: Largest amplitude the firmware takes [deg]: the byte ``a + 60`` must stay in 1..119.
+MAX_LIMIT_DEG = 59.0
+
+
 def quantise_amplitudes(amplitudes_deg: Sequence[float], limit_deg: float = 30.0) -> tuple[int, int, int]:
     """What the motor board runs for ``amplitudes_deg`` [deg], shape (3,): each rounded to whole
     degrees (halves away from zero, as MATLAB's ``round``) and clamped to ``[-limit_deg,
-    limit_deg]``. Non-finite values raise. A simulation can apply it to see the same quantisation."""
-    try:
-        values = [float(a) for a in amplitudes_deg]
-    except (TypeError, ValueError):
-        raise InvalidParameterError.of("amplitudes_deg", amplitudes_deg, "three numbers [deg]") from None
-    if len(values) != 3 or not all(math.isfinite(v) for v in values):
-        raise InvalidParameterError.of("amplitudes_deg", amplitudes_deg, "three finite numbers [deg]")
-    lim = math.floor(limit_deg)
+    limit_deg]``. Non-finite values raise. ``limit_deg`` is in [1, 59] deg: the firmware takes
+    bytes ``a + 60`` in 1..119 (0 means "do not move"). A simulation can apply it to see the same
+    quantisation."""
+    values = check.triple("amplitudes_deg", amplitudes_deg, "deg")
+    lim = math.floor(check.in_range("limit_deg", limit_deg, 1.0, MAX_LIMIT_DEG, "deg"))
     a, b, c = (max(-lim, min(lim, int(math.copysign(math.floor(abs(v) + 0.5), v)))) for v in values)
     return a, b, c
 
@@ -40,7 +42,7 @@ def encode_command(amplitudes_deg: Sequence[float], limit_deg: float = 30.0) -> 
 
 def is_ready_line(line: Line) -> bool:
     """The motor board's boot and ready line (Arduino ``println(0)``)."""
-    return line.text == "0"
+    return check.instance("line", line, Line, "a tripedal.hardware.Line").text == "0"
 
 
 class MotorBoard:

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
+from .. import _validation as check
 from ..exceptions import InvalidParameterError
 
 __all__ = ["DEFAULT_METRES_PER_PX", "HardwareSettings"]
@@ -19,7 +20,7 @@ class HardwareSettings:
     """Everything the drivers and the plant need; defaults are the authors' set-up.
 
     Motor board: ``limit_deg`` [deg]: amplitudes are rounded to whole degrees and clamped to
-    ``[-limit_deg, limit_deg]`` (default 30; at most 59 so no byte is 0 = "do not move").
+    ``[-limit_deg, limit_deg]`` (default 30; 1 to 59, so no byte is 0 = "do not move").
     ``cycles_per_command`` (2) at ``frequency`` [Hz] (1.0) is what the firmware runs per
     command. ``boot_timeout`` [s] (5.0): longest wait for a board's boot line after opening
     (an Arduino resets on open and boots in about 0.5-2 s). ``ready_margin`` [s] (2.0): a
@@ -35,8 +36,8 @@ class HardwareSettings:
     limbs move. ``pose_timeout`` [s] (2.0): longest wait for a valid pose (in ``observe`` and
     after each command). ``frame_width_px`` x ``frame_height_px`` (316 x 208, Pixy2): blocks
     outside are dropped. ``y_flip_px`` (160): ``y' = y_flip_px - y``. ``metres_per_px`` [m/px]
-    (1/(263/32 x 39.37)). ``lead_signature`` (2): the lead limb's marker. ``marker_signature``
-    (None): the other two markers' signature, None accepts any but the lead's.
+    (1/(263/32 x 39.37)). ``lead_signature`` (2): the lead limb's marker (a Pixy2 signature, 1..7). ``marker_signature``
+    (None): the other two markers' signature (1..7), None accepts any but the lead's.
     ``marker_side`` [m] (0.05 sqrt 3 = 0.0866): side of the marker triangle (markers over the
     hinges, ``R sqrt 3``). ``side_tolerance`` [m] (0.012): a frame whose best three markers
     have a side further than this from ``marker_side`` is rejected. ``max_blocks`` (64): blocks
@@ -76,7 +77,10 @@ class HardwareSettings:
     speed: float = 1.0
 
     def __post_init__(self) -> None:
-        positive = (
+        def name(field: str) -> str:
+            return f"HardwareSettings.{field}"
+
+        for field in (
             "frequency",
             "boot_timeout",
             "frame_gap",
@@ -86,37 +90,25 @@ class HardwareSettings:
             "marker_side",
             "side_tolerance",
             "speed",
-        )
-        for name in positive:
-            value = getattr(self, name)
-            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise InvalidParameterError.of(f"HardwareSettings.{name}", value, "a finite number > 0")
-        for name in ("ready_margin", "sample_interval"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise InvalidParameterError.of(f"HardwareSettings.{name}", value, "a finite number >= 0")
-        for name in ("baudrate", "cycles_per_command", "frame_width_px", "frame_height_px", "lead_signature", "max_blocks"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not (isinstance(value, int) and value >= 1):
-                raise InvalidParameterError.of(f"HardwareSettings.{name}", value, "an integer >= 1")
-        if isinstance(self.nearest_blocks, bool) or not (isinstance(self.nearest_blocks, int) and self.nearest_blocks >= 3):
-            raise InvalidParameterError.of("HardwareSettings.nearest_blocks", self.nearest_blocks, "an integer >= 3 (a pose needs three markers)")
-        if not (isinstance(self.limit_deg, (int, float)) and 0 < self.limit_deg <= 59):
-            raise InvalidParameterError.of(
-                "HardwareSettings.limit_deg", self.limit_deg, "0 < limit_deg <= 59 [deg] (a byte a + 60 must stay in 1..119)"
-            )
-        if not (isinstance(self.reboot_fraction, (int, float)) and 0 <= self.reboot_fraction < 1):
-            raise InvalidParameterError.of("HardwareSettings.reboot_fraction", self.reboot_fraction, "0 <= reboot_fraction < 1")
-        for name in ("y_flip_px",):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)):
-                raise InvalidParameterError.of(f"HardwareSettings.{name}", value, "a finite number [px]")
-        if self.marker_signature is not None and (isinstance(self.marker_signature, bool) or not isinstance(self.marker_signature, int)):
-            raise InvalidParameterError.of("HardwareSettings.marker_signature", self.marker_signature, "None or an integer signature 1..7")
+        ):
+            check.positive(name(field), getattr(self, field))
+        for field in ("ready_margin", "sample_interval"):
+            check.non_negative(name(field), getattr(self, field))
+        for field in ("baudrate", "cycles_per_command", "frame_width_px", "frame_height_px", "max_blocks"):
+            check.integer(name(field), getattr(self, field), minimum=1)
+        check.integer(name("nearest_blocks"), self.nearest_blocks, minimum=3)  # a pose needs three markers
+        check.in_range(name("limit_deg"), self.limit_deg, 1.0, 59.0, "deg (a byte a + 60 must stay in 1..119)")
+        if not (check.real(name("reboot_fraction"), self.reboot_fraction) >= 0 and self.reboot_fraction < 1):
+            raise InvalidParameterError.of(name("reboot_fraction"), self.reboot_fraction, "0 <= reboot_fraction < 1")
+        check.finite(name("y_flip_px"), self.y_flip_px, "px")
+        check.integer(name("lead_signature"), self.lead_signature, minimum=1, maximum=7, unit="a Pixy2 colour signature")
+        if self.marker_signature is not None:
+            check.integer(name("marker_signature"), self.marker_signature, minimum=1, maximum=7, unit="a Pixy2 colour signature, or None")
         if self.marker_signature == self.lead_signature:
             raise InvalidParameterError.of(
-                "HardwareSettings.marker_signature", self.marker_signature, f"None or a signature other than lead_signature = {self.lead_signature}"
+                name("marker_signature"), self.marker_signature, f"None or a signature other than lead_signature = {self.lead_signature}"
             )
+        check.flag(name("exclusive"), self.exclusive)
 
     @property
     def command_duration(self) -> float:
