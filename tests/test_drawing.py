@@ -157,7 +157,7 @@ def test_animation_inputs_are_checked_before_drawing(traj, tmp_path) -> None:
     with pytest.raises(tp.InvalidParameterError, match="speed"):
         traj.animate(tmp_path / "a.gif", ROBOT, GAIT, speed=-1.0)
     with pytest.raises(tp.InvalidParameterError, match=f"at most {drawing.MAX_FRAMES} frames"):
-        traj.animate(tmp_path / "a.gif", ROBOT, GAIT, fps=2000)
+        traj.animate(tmp_path / "a.gif", ROBOT, GAIT, fps=1000, speed=0.1)
     with pytest.raises(tp.InvalidParameterError, match="gait"):
         traj.animate(tmp_path / "a.gif", ROBOT, "not a gait")
     assert list(tmp_path.iterdir()) == []

@@ -283,6 +283,7 @@ class Controller:
         """Gait selection for ``theta_deg`` [deg, body frame], checked: three finite amplitudes
         within the servo's +-90 deg, else InvalidParameterError naming the direction."""
         assert self.select is not None
+        theta_deg = check.finite("theta_deg", theta_deg, "deg")
         try:
             raw = self.select(theta_deg)
         except InvalidParameterError as e:
@@ -316,7 +317,8 @@ class Controller:
         segment that starts at ``line_start`` [m]; ``segment`` is the target's index (a change
         is a target switch) and ``period`` [s] the command period ``Ts``."""
         check.instance("pose", pose, CameraSample, "a tripedal.CameraSample")
-        check.pair("target", target, "m")
+        target = check.pair("target", target, "m")
+        line_start = check.pair("line_start", line_start, "m")
         check.integer("segment", segment, minimum=0)
         period = check.positive("period", period, "s")
         bearing = math.degrees(math.atan2(float(target[1]) - pose.y, float(target[0]) - pose.x))
@@ -460,7 +462,7 @@ class ModelPredictiveController(Controller):
 
     def __post_init__(self) -> None:
         for name in ("adaptive_friction", "escape_stalls"):
-            if getattr(self, name):
+            if check.flag(name, getattr(self, name)):
                 raise InvalidParameterError.of(name, True, "False for the model-predictive follower (it chooses among simulated candidates)")
         super().__post_init__()
         self.time_weight = check.non_negative("time_weight", self.time_weight, "-")

@@ -162,13 +162,13 @@ def _interp_rows(t: np.ndarray, tp: np.ndarray, values: np.ndarray) -> np.ndarra
 def _frame_times(traj: Trajectory, times: Any) -> np.ndarray:
     if times is None:
         return np.asarray(traj.t, dtype=float)
-    check.size_budget("times", check.size_of(times))
-    t = np.atleast_1d(np.asarray(times, dtype=float))
-    if t.ndim != 1 or not np.all(np.isfinite(t)):
-        raise InvalidParameterError(f"times has shape {t.shape}: allowed is a 1-D array of finite times [s]")
+    t = check.array_1d("times", times, "s", min_size=1)
     lo, hi = float(traj.t[0]), float(traj.t[-1])
     if np.any(t < lo - 1e-12) or np.any(t > hi + 1e-12):
-        raise InvalidParameterError(f"times span [{t.min():g}, {t.max():g}] s: allowed is within the trajectory, [{lo:g}, {hi:g}] s")
+        shown = f"[{t.min():g}, {t.max():g}] s"
+        raise InvalidParameterError(
+            f"times span {shown}: allowed is within the trajectory, [{lo:g}, {hi:g}] s", "times", shown, f"times in [{lo:g}, {hi:g}] s"
+        )
     return t
 
 
@@ -243,6 +243,11 @@ def kinematics(
     )
 
 
+def _samples(samples: Any) -> np.ndarray:
+    """Camera samples (n, 4), n >= 1: t [s], x, y [m], xi [rad]."""
+    return check.points("samples", samples, "s, m, m, rad", min_rows=1, columns=4)
+
+
 def pose_kinematics(
     samples: np.ndarray,
     commands: np.ndarray,
@@ -260,13 +265,11 @@ def pose_kinematics(
     samples' own); ``wind_velocity`` [m/s], shape (2,), is drawn as the wind. No forces.
     """
     robot = check.instance("robot", robot if robot is not None else Robot(), Robot, "a tripedal.Robot or None")
-    check.positive("frequency", frequency, "Hz")
-    samples = np.asarray(samples, dtype=float).reshape(-1, 4)
-    commands = np.asarray(commands, dtype=float).reshape(-1, 4)
-    if len(samples) == 0:
-        raise InvalidParameterError("there are no camera samples to draw")
+    frequency = check.positive("frequency", frequency, "Hz")
+    samples = _samples(samples)
+    commands = check.points("commands", commands, "s, deg", columns=4)
     tp = samples[:, 0]
-    t = tp.copy() if times is None else np.atleast_1d(np.asarray(times, dtype=float))
+    t = tp.copy() if times is None else check.array_1d("times", times, "s", min_size=1)
     xy = _interp_rows(t, tp, samples[:, 1:3]) if len(tp) > 1 else np.repeat(samples[:1, 1:3], len(t), axis=0)
     xi = np.interp(t, tp, np.unwrap(samples[:, 3])) if len(tp) > 1 else np.repeat(samples[:1, 3], len(t))
     phi = np.zeros((len(t), 3))
@@ -280,7 +283,7 @@ def pose_kinematics(
     hinges = xy[:, None, :] + _rot(xi, radial)
     ang = xi[:, None] + HINGE_ANGLES[None, :] + phi
     contacts = hinges + robot.limb_length * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
-    wind = None if wind_velocity is None else np.tile(np.asarray(wind_velocity, dtype=float).reshape(1, 2), (len(t), 1))
+    wind = None if wind_velocity is None else np.tile(np.array(check.pair("wind_velocity", wind_velocity, "m/s")).reshape(1, 2), (len(t), 1))
     return Kinematics(t, xy, xy, xi, hinges, contacts, phi, None, None, None, None, wind, 0.0, robot.mass * robot.gravity)
 
 
@@ -308,8 +311,13 @@ class RobotArtist:
     ) -> None:
         from matplotlib.patches import Polygon
 
-        self.ax, self.kin = ax, kin
-        robot = robot if robot is not None else Robot()
+        self.ax = check.axes("ax", ax, optional=False)
+        self.kin = check.instance("kin", kin, Kinematics, "a tripedal.drawing.Kinematics")
+        robot = check.instance("robot", robot if robot is not None else Robot(), Robot, "a tripedal.Robot or None")
+        forces, trace, timestamp = (check.flag(n, v) for n, v in (("forces", forces), ("trace", trace), ("timestamp", timestamp)))
+        alpha = check.in_range("alpha", alpha, 0.0, 1.0)
+        marker_area = check.positive("marker_area", marker_area, "pt^2")
+        zorder = check.finite("zorder", zorder)
         self.limb_cm = CM * robot.limb_length
         self.mu_max = max(robot.mu_per_limb)
         self.marker_area = marker_area
@@ -365,6 +373,7 @@ class RobotArtist:
     def update(self, k: int) -> list[Any]:
         """Moves the drawing to instant ``k``; returns the changed artists."""
         kin = self.kin
+        k = check.integer("k", k, minimum=-len(kin), maximum=len(kin) - 1)
         hinges, contacts = CM * kin.hinges[k], CM * kin.contacts[k]
         centre = CM * kin.centre[k]
         self.body.set_xy(hinges)
@@ -440,6 +449,10 @@ def draw_robot(
     """Draws the robot at time ``t`` [s] of ``traj`` (see :func:`kinematics` for ``robot``,
     ``gait`` and ``wind``) on ``ax`` (default a new figure), with the path so far; writes the
     figure to ``path`` if given. Returns the Axes."""
+    check.instance("traj", traj, Trajectory, "a tripedal.Trajectory")
+    t = check.finite("t", t, "s")
+    legend = check.flag("legend", legend)
+    check.axes("ax", ax)
     kin = kinematics(traj, robot, gait, wind, times=np.concatenate([traj.t[traj.t < t], [t]]))
     ax = axes_for(ax, path, (5.0, 5.0))
     artist = RobotArtist(ax, kin, robot=robot, forces=forces, trace=trace)
@@ -550,11 +563,13 @@ def _write_frames(fig: Figure, update: Any, n: int, path: Path, fps: int, dpi: f
 
 #: Most frames an animation may have: every frame is held in memory until the GIF is written.
 MAX_FRAMES = 3000
+#: Highest frame rate [frames/s] an animation may have (a GIF stores whole milliseconds per frame).
+MAX_FPS = 1000
 
 
 def _frame_grid(t0: float, t1: float, fps: Any, speed: Any) -> np.ndarray:
     """Frame times [s] from ``t0`` to ``t1``, one every ``speed / fps`` seconds of the run."""
-    fps = check.integer("fps", fps, minimum=1, unit="frames/s")
+    fps = check.integer("fps", fps, minimum=1, maximum=MAX_FPS, unit="frames/s")
     speed = check.positive("speed", speed, "times real time")
     n = math.floor((t1 - t0) * fps / speed + 1e-9) + 1
     if n > MAX_FRAMES:
@@ -583,8 +598,14 @@ def animate_kinematics(
     ``extra_points`` [m] (m, 2) widen the fixed view to include them."""
     from matplotlib.figure import Figure
 
-    fps = check.integer("fps", fps, minimum=1, unit="frames/s")
-    dpi = check.positive("dpi", dpi)
+    check.instance("kin", kin, Kinematics, "a tripedal.drawing.Kinematics")
+    fps = check.integer("fps", fps, minimum=1, maximum=MAX_FPS, unit="frames/s")
+    dpi = check.dpi("dpi", dpi)
+    figsize = check.figsize("figsize", figsize)
+    title = check.optional_text("title", title)
+    check.callback("background", background, "a function of the Axes")
+    if extra_points is not None:
+        extra_points = check.points("extra_points", extra_points)
     if not 1 <= len(kin) <= MAX_FRAMES:
         raise InvalidParameterError.of("kin", f"{len(kin)} instants", f"1 to {MAX_FRAMES} frames")
     path = check_animation_path(path)  # before drawing anything
@@ -654,9 +675,10 @@ def animate_poses(
     """Animates measured poses (see :func:`pose_kinematics` for ``samples`` and ``commands``)
     over the ``nominal`` path [m] (m, 2) and its ``targets`` [m] (k, 2) with their
     ``reach_radius`` [m] circles; ``speed`` times real time (default 4)."""
-    samples = np.asarray(samples, dtype=float).reshape(-1, 4)
-    if len(samples) == 0:
-        raise InvalidParameterError("there are no camera samples to animate")
+    samples = _samples(samples)
+    targets = None if targets is None else check.points("targets", targets)
+    nominal = None if nominal is None else check.points("nominal", nominal)
+    reach_radius = None if reach_radius is None else check.non_negative("reach_radius", reach_radius, "m")
     times = _frame_grid(float(samples[0, 0]), float(samples[-1, 0]), fps, speed)
     check_animation_path(path)
     kin = pose_kinematics(samples, commands, times, robot=robot, frequency=frequency, wind_velocity=wind_velocity)
@@ -682,10 +704,15 @@ def animate_follow(result: FollowResult, path: PathLike, *, wind: Optional[Any] 
     """Animates a path-following run (:func:`animate_poses`): its camera samples, limbs at the
     commanded amplitudes at ``frequency`` [Hz], the nominal path, targets and reach circles,
     and ``wind`` (any object with ``speed`` [m/s] and ``direction_deg``) as an arrow."""
+    from .control import FollowResult
+
+    check.instance("result", result, FollowResult, "a tripedal.FollowResult")
+    set_here = ("targets", "nominal", "reach_radius", "wind_velocity", "frequency")
+    check.keywords("animate_follow", kwargs, [k for k in check.keyword_only(animate_poses) if k not in set_here])
     wind_velocity = None
-    speed = float(getattr(wind, "speed", 0.0))
+    speed, direction = check.wind_of("wind", wind) or (0.0, 0.0)
     if speed > 0:
-        d = math.radians(float(getattr(wind, "direction_deg", 0.0)))
+        d = math.radians(direction)
         wind_velocity = (speed * math.cos(d), speed * math.sin(d))
     commands = np.array([[c.t, *c.step.amplitudes_deg] for c in result.commands], dtype=float).reshape(-1, 4)
     nominal = result.nominal()
@@ -714,8 +741,14 @@ def snapshot(
 ) -> list[RobotArtist]:
     """Draws the robot at each of ``times`` [s], shape (m,), on ``ax`` (no trace, no clock),
     for figures with several poses along a path; ``alphas``: one opacity or m of them."""
-    kin = kinematics(traj, robot, gait, times=np.asarray(times, dtype=float))
-    alpha_list = np.broadcast_to(np.asarray(alphas, dtype=float), (len(kin),))
+    check.axes("ax", ax, optional=False)
+    forces = check.flag("forces", forces)
+    kin = kinematics(traj, robot, gait, times=check.array_1d("times", times, "s", min_size=1))
+    allowed = f"one opacity in [0, 1] or {len(kin)}, one per time"
+    alpha_arr = check.float_array("alphas", alphas, allowed)
+    if alpha_arr.ndim > 1 or alpha_arr.size not in (1, len(kin)) or not np.all((alpha_arr >= 0.0) & (alpha_arr <= 1.0)):
+        raise InvalidParameterError.of("alphas", alphas, allowed)
+    alpha_list = np.broadcast_to(alpha_arr.reshape(-1), (len(kin),))
     out = []
     for k in range(len(kin)):
         one = Kinematics(

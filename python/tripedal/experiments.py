@@ -171,6 +171,11 @@ class RunSummary:
 
     @classmethod
     def of(cls, condition: str, controller: str, seed: int, r: FollowResult) -> RunSummary:
+        """The summary of run ``r`` of ``controller`` in ``condition`` with plant ``seed``."""
+        check.instance("r", r, FollowResult, "a tripedal.FollowResult")
+        check.text("condition", condition)
+        check.text("controller", controller)
+        check.integer("seed", seed, minimum=0)
         return cls(
             condition,
             controller,
@@ -223,6 +228,12 @@ def _stats(values: list[float]) -> tuple[float, float]:
     return float(arr.mean()), float(arr.std(ddof=1)) if arr.size > 1 else 0.0
 
 
+def _reduction_pct(value: float, reference: float) -> float:
+    """How much smaller ``value`` is than ``reference`` [%]; nan for a reference of 0 (a run
+    that never left its start)."""
+    return 100.0 * (1.0 - value / reference) if reference != 0.0 else math.nan
+
+
 def summarise(runs: list[RunSummary], keys: tuple[str, ...]) -> dict[str, Any]:
     """Mean and standard deviation (``KEY_sd``) over ``runs`` of each metric in ``keys`` (its
     finite values: T_c of the completed runs), ``completed_runs`` and the number of ``runs``."""
@@ -244,6 +255,9 @@ class Reproduction:
     elapsed_s: float
 
     def select(self, condition: str, controller: str) -> list[RunSummary]:
+        """The runs of one cell (every seed): ``condition`` in :data:`CONDITIONS`, ``controller`` in :data:`CONTROLLERS`."""
+        check.choice("condition", condition, tuple(CONDITIONS))
+        check.choice("controller", controller, CONTROLLERS)
         return [r for r in self.runs if r.condition == condition and r.controller == controller]
 
     def summary(self, condition: str, controller: str) -> dict[str, Any]:
@@ -257,17 +271,20 @@ class Reproduction:
     def reduction_pct(self, condition: str, controller: str = "pi", against: str = "basic") -> float:
         """Reduction of the mean Delta by ``controller`` against ``against`` [%] (default PI
         against the basic update); nan unless both ran."""
+        check.choice("controller", controller, CONTROLLERS)
+        check.choice("against", against, CONTROLLERS)
         if controller not in self.settings.controllers or against not in self.settings.controllers:
+            check.choice("condition", condition, tuple(CONDITIONS))
             return math.nan
         b, p = self.summary(condition, against)["delta_m"], self.summary(condition, controller)["delta_m"]
-        return 100.0 * (1.0 - float(p) / float(b))
+        return _reduction_pct(float(p), float(b))
 
     def paired_reduction_pct(self, condition: str, controller: str = "pi", against: str = "basic") -> tuple[float, float]:
         """Mean and standard deviation over seeds of each seed's own reduction of Delta [%] by
         ``controller`` against ``against``."""
         b = {r.seed: r.delta_m for r in self.select(condition, against)}
         p = {r.seed: r.delta_m for r in self.select(condition, controller)}
-        return _stats([100.0 * (1.0 - p[s] / b[s]) for s in b if s in p])
+        return _stats([_reduction_pct(p[s], b[s]) for s in b if s in p])
 
     def to_json(self) -> dict[str, Any]:
         """The result file's schema: settings, seeds, per condition and controller the means over
@@ -341,7 +358,7 @@ class Reproduction:
                 b, p = self.summary(c, a)["command_mean_error_m"], self.summary(c, k)["command_mean_error_m"]
                 paper = f"{PAPER_REDUCTION_PCT[c]:>11}" if k == "pi" else f"{'-':>11}"
                 lines.append(
-                    f"  {_CONDITION_TITLES[c]:12}{self.reduction_pct(c, k, a):14.0f} ({pm:5.0f} +- {ps:3.0f}){100 * (1 - p / b):24.0f}{paper}"
+                    f"  {_CONDITION_TITLES[c]:12}{self.reduction_pct(c, k, a):14.0f} ({pm:5.0f} +- {ps:3.0f}){_reduction_pct(p, b):24.0f}{paper}"
                 )
         return "\n".join(lines)
 

@@ -33,6 +33,7 @@ def trajectory_frame(traj: Trajectory) -> Any:
     """A pandas DataFrame with one row per time, indexed by ``t_s`` [s]: columns ``x_m``,
     ``y_m``, ``vx_m_s``, ``vy_m_s``, ``xi_rad``, ``omega_rad_s``, normal forces ``N1_N`` ..
     ``N3_N`` [N] and contact points ``r1x_m``, ``r1y_m`` .. ``r3y_m`` [m]. Needs pandas."""
+    check.instance("traj", traj, Trajectory, "a tripedal.Trajectory")
     pd = _pandas()
     columns: dict[str, np.ndarray] = {}
     for k, name in enumerate(("x_m", "y_m", "vx_m_s", "vy_m_s", "xi_rad", "omega_rad_s")):
@@ -50,6 +51,9 @@ def follow_frame(result: FollowResult) -> Any:
     [s], ``x_m``, ``y_m`` [m], ``xi_rad`` [rad], ``target_index``, ``error_m`` (signed line
     error) and ``path_error_m`` [m], and ``command`` (the index of the command in force, -1
     before the first). The per-command decisions are in ``result.commands``. Needs pandas."""
+    from .control import FollowResult
+
+    check.instance("result", result, FollowResult, "a tripedal.FollowResult")
     pd = _pandas()
     t = result.samples[:, 0]
     starts = np.array([c.t for c in result.commands], dtype=float)
@@ -92,6 +96,7 @@ def save_trajectory(traj: Trajectory, path: Union[str, Path]) -> Path:
 def load_trajectory(path: Union[str, Path]) -> Trajectory:
     """Reads a file written by :func:`save_trajectory`; a missing, foreign or corrupt file
     raises DataFileError naming it."""
+    path = check.input_path("path", path)
     required = [f.name for f in dataclasses.fields(Trajectory) if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
     names = {f.name for f in dataclasses.fields(Trajectory)}
     try:

@@ -9,6 +9,7 @@ angles in degrees, labels read "quantity [unit]" with the paper's symbols (α, �
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Optional, Union
 
@@ -47,7 +48,19 @@ FIG3_TRANSLATION = Gait(amplitudes_deg=(0.0, 30.0, -30.0), frequency=1.0, phases
 FIG3_ROTATION = Gait(amplitudes_deg=(30.0, 30.0, 30.0), frequency=1.0, phases_deg=(0.0, 120.0, 240.0))
 
 
+def _of(name: str, value: Any, module: str, cls: str) -> None:
+    """``value`` must be a ``cls`` of ``tripedal.<module>`` (imported here: the figures'
+    subjects import this module)."""
+    import importlib
+
+    check.instance(name, value, getattr(importlib.import_module(f"tripedal.{module}"), cls), f"a tripedal.{cls}")
+
+
 def _figure_for(fig: Optional[Figure], path: Optional[PathLike], figsize: tuple[float, float]) -> Figure:
+    """``fig`` itself, or a new figure (bare when only written to ``path``, checked first)."""
+    if path is not None:
+        figure_path("path", path)
+    check.figure("fig", fig)
     if fig is not None:
         return fig
     return new_figure(figsize, for_file=path is not None)
@@ -61,6 +74,8 @@ def plot_trajectory(traj: Trajectory, fig: Optional[Figure] = None, *, path: Opt
     [cm] against time [s], and heading ξ [deg] against time. Returns the Figure."""
     from .plotting import plot_path
 
+    check.instance("traj", traj, Trajectory, "a tripedal.Trajectory")
+    check.optional_text("title", title)
     fig = _figure_for(fig, path, (11.0, 3.8))
     grid = fig.add_gridspec(1, 3, width_ratios=(1.0, 1.15, 1.15))
     ax_path = fig.add_subplot(grid[0])
@@ -108,6 +123,10 @@ def plot_follow(
     :class:`~tripedal.WindField`) as an arrow. Returns the Axes."""
     from matplotlib.patches import Circle
 
+    _of("result", result, "control", "FollowResult")
+    check.optional_text("title", title)
+    every_frame = check.flag("every_frame", every_frame)
+    wind_speed, wind_dir = check.wind_of("wind", wind) or (0.0, 0.0)
     ax = axes_for(ax, path, (5.5, 5.5))
     nominal = CM * result.nominal()
     if every_frame:
@@ -121,8 +140,8 @@ def plot_follow(
     for x, y in targets:
         ax.add_patch(Circle((x, y), CM * result.reach_radius, fill=False, color="C3", lw=0.6, alpha=0.6, zorder=1))
     ax.plot(nominal[0, 0], nominal[0, 1], "o", color="C2", ms=7, mec="black", label="start", zorder=5)
-    if wind is not None and float(getattr(wind, "speed", 0.0)) > 0:
-        wind_arrow(ax, float(wind.direction_deg), float(wind.speed))
+    if wind_speed > 0:
+        wind_arrow(ax, wind_dir, wind_speed)
     ax.set_xlabel("x [cm]")
     ax.set_ylabel("y [cm]")
     ax.set_aspect("equal", adjustable="datalim")
@@ -137,6 +156,7 @@ def plot_follow(
 def plot_follow_errors(result: FollowResult, ax: Optional[Axes] = None, *, path: Optional[PathLike] = None) -> Axes:
     """Distance from the nominal path [cm] against time [s]: every camera frame (thin) and the
     pose at each command (thick), with the times targets were reached. Returns the Axes."""
+    _of("result", result, "control", "FollowResult")
     ax = axes_for(ax, path, (6.0, 3.5))
     t = result.samples[:, 0]
     ax.plot(t, CM * result.path_errors_m, color="C0", lw=0.5, alpha=0.4, label="every camera frame")
@@ -162,9 +182,12 @@ def _points(measured: Union[PathLike, np.ndarray]) -> np.ndarray:
         from .gait_map.io import read_points
 
         return read_points(measured)
-    pts = np.atleast_2d(np.asarray(measured, dtype=float))
+    allowed = "(n, 2) finite alpha_deg, theta_deg rows [deg], or the name of a CSV of them"
+    if isinstance(measured, (bytes, os.PathLike)):
+        raise InvalidParameterError.of("measured", measured, allowed)
+    pts = check.float_array("measured", measured, allowed, values_per_entry=2)
     if pts.ndim != 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
-        raise InvalidParameterError(f"measured points have shape {pts.shape}: allowed is (n, 2) finite alpha_deg, theta_deg rows (or a CSV of them)")
+        raise InvalidParameterError.of("measured", measured, allowed)
     return pts
 
 
@@ -173,12 +196,13 @@ def plot_gait_map(
 ) -> Axes:
     """Fig. 4: direction of travel θ [deg] against α [deg], one dashed curve per μ and M_avg
     (thick). ``measured``: (n, 2) points (α, θ) [deg], or a CSV of them, drawn as circles."""
+    _of("gm", gm, "gait_map", "GaitMap")
+    pts = None if measured is None else _points(measured)  # before drawing
     ax = axes_for(ax, path, (5.5, 4.5))
     for i, mu in enumerate(gm.mus):
         ax.plot(gm.alphas_deg, gm.theta_deg[i], lw=1.0, ls="--", label=f"M, μ = {mu:g}")
     ax.plot(gm.alphas_deg, gm.theta_avg_deg, lw=2.2, color="C3", label="M_avg")
-    if measured is not None:
-        pts = _points(measured)
+    if pts is not None:
         ax.plot(pts[:, 0], pts[:, 1], "o", color="C0", mfc="none", label="measured")
     ax.set_xlabel("amplitude α [deg]")
     ax.set_ylabel("direction of travel θ [deg]")
@@ -194,6 +218,9 @@ def plot_monte_carlo_map(
 ) -> Axes:
     """The mean Monte-Carlo map θ [deg] against α [deg] and the band between its outermost
     percentiles. Several maps can share one ``ax`` (give each a ``color`` and ``label``)."""
+    _of("mc", mc, "gait_map", "MonteCarloGaitMap")
+    check.color("color", color)
+    check.optional_text("label", label)
     ax = axes_for(ax, path, (5.5, 4.5))
     p = mc.percentiles
     lo, hi = mc.theta_percentiles_deg[0], mc.theta_percentiles_deg[-1]
@@ -222,8 +249,9 @@ def plot_reproduction(
     from .experiments import _CONDITION_TITLES, _CONTROLLER_TITLES, CONDITIONS
     from .paths import rectangle
 
+    _of("rep", rep, "experiments", "Reproduction")
     s = rep.settings
-    seed = s.first_seed if highlight_seed is None else highlight_seed
+    seed = s.first_seed if highlight_seed is None else check.integer("highlight_seed", highlight_seed, minimum=0)
     rows = len(s.controllers)
     fig = _figure_for(fig, path, (12.0, 0.6 + 3.5 * rows))
     axes = fig.subplots(rows, 3, sharex=True, sharey=True, squeeze=False)
@@ -280,6 +308,7 @@ def plot_mixed_table(result: MixedTable, fig: Optional[Figure] = None, *, path: 
     from .mixed_table import MIXED_CONTROLLERS, MIXED_TABLES
     from .paths import rectangle
 
+    _of("result", result, "mixed_table", "MixedTable")
     s = result.settings
     walls = [t for t in s.tables if t.startswith("boundary")]
     fig = _figure_for(fig, path, (12.0, 9.0))
@@ -338,6 +367,7 @@ def plot_mixed_table(result: MixedTable, fig: Optional[Figure] = None, *, path: 
 def plot_boundary_sweep(sweep: BoundarySweep, ax: Optional[Axes] = None, *, path: Optional[PathLike] = None) -> Axes:
     """Distance walked [cm] along each commanded direction θ [deg] towards a boundary across
     it, with the boundary and on the first material alone. Returns the Axes."""
+    _of("sweep", sweep, "mixed_table", "BoundarySweep")
     ax = axes_for(ax, path, (7.5, 4.5))
     for k, (before, after) in enumerate(sweep.pairs):
         colour = f"C{k}"
@@ -380,7 +410,14 @@ def fig3(
     snapshots = check.integer("snapshots", snapshots, minimum=1, maximum=20)
     if path is not None:
         figure_path("path", path)  # before simulating
-    if trajectories is None:
+    check.figure("fig", fig)
+    if trajectories is not None:
+        allowed = "None, or the two runs (translation, rotation): Trajectory objects sampled 100 times per cycle from t = 0"
+        if not (isinstance(trajectories, (tuple, list)) and len(trajectories) == 2 and all(isinstance(t, Trajectory) for t in trajectories)):
+            raise InvalidParameterError.of("trajectories", trajectories, allowed)
+        if any(len(t.t) < 2 for t in trajectories):
+            raise InvalidParameterError.of("trajectories", "a run with fewer than 2 samples", allowed)
+    else:
         t_end = float(cycles) * FIG3_TRANSLATION.period
         t_eval = np.linspace(0.0, t_end, 100 * int(cycles) + 1)
         options = SolverOptions(rtol=1e-8, atol=1e-10)
@@ -422,7 +459,7 @@ def fig3(
             ax_t.plot(traj.t, CM * traj.position[:, 0], color="C3", lw=1.6, label="x")
             ax_t.plot(traj.t, CM * traj.position[:, 1], color="C0", lw=1.0, ls="--", label="y")
             ax_t.set_ylabel("position [cm]")
-            per_cycle = CM * (traj.position[-1, 0] - traj.position[100, 0]) / max(1, len(traj.t) // 100 - 1)
+            per_cycle = CM * (traj.position[-1, 0] - traj.position[min(100, len(traj.t) - 1), 0]) / max(1, len(traj.t) // 100 - 1)
             ax_t.set_title(f"({next(letters)}) x against time: {per_cycle:.2f} cm per cycle after the first", fontsize="medium", loc="left")
         else:
             ax_t.plot(traj.t, np.degrees(traj.heading), color="C3", lw=1.6, label="ξ")

@@ -42,7 +42,8 @@ def wrap_deg(angle_deg: float, interval: Literal["[0, 360)", "(0, 360]"] = "[0, 
     """``angle_deg`` [deg] wrapped into ``interval``: ``"[0, 360)"`` (0 stays 0) or
     ``"(0, 360]"`` (0 and every multiple of 360 map to 360, as Table II's half-open zones
     need). A non-finite angle raises InvalidParameterError naming ``name``."""
-    wrapped = check.finite(name, angle_deg, "deg") % 360.0
+    check.choice("interval", interval, ("[0, 360)", "(0, 360]"))
+    wrapped = check.finite(check.text("name", name), angle_deg, "deg") % 360.0
     if interval == "(0, 360]":
         return 360.0 if wrapped == 0.0 else wrapped
     return wrapped

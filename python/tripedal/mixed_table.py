@@ -109,6 +109,7 @@ class MixedTableSettings:
 
     def surface(self, table: str) -> Surface:
         """The :class:`Surface` of ``table`` (a name from :data:`MIXED_TABLES`)."""
+        check.choice("table", table, tuple(MIXED_TABLES))
         w, h = self.rectangle_m
         low, high = self.mu_polymer, self.mu_sandpaper
         if table == "polymer":
@@ -148,6 +149,9 @@ class MixedTable:
     elapsed_s: float
 
     def select(self, table: str, controller: str) -> list[RunSummary]:
+        """The runs of one cell (every seed): ``table`` in :data:`MIXED_TABLES`, ``controller`` in :data:`MIXED_CONTROLLERS`."""
+        check.choice("table", table, tuple(MIXED_TABLES))
+        check.choice("controller", controller, tuple(MIXED_CONTROLLERS))
         return [r for r in self.runs if r.condition == table and r.controller == controller]
 
     def summary(self, table: str, controller: str) -> dict[str, Any]:
@@ -253,7 +257,7 @@ def boundary_sweep(
     the origin with heading 0) and each (mu behind, mu past) pair [-], a boundary of ``width_m``
     [m] across the direction at ``distance_m`` [m]; runs ``cycles`` cycles, with and without it.
     Directions repeat every 120 deg by symmetry, so the default covers one third of the circle."""
-    thetas = check.array_1d("directions_deg", directions_deg, "deg")
+    thetas = check.array_1d("directions_deg", directions_deg, "deg", min_size=1)
     table = check.float_array("pairs", pairs, "pairs (mu behind, mu past) of finite numbers >= 0 [-]", values_per_entry=2)
     if table.ndim != 2 or table.shape[1] != 2 or not np.all(np.isfinite(table)) or np.any(table < 0):
         raise InvalidParameterError.of("pairs", pairs, "pairs (mu behind, mu past) of finite numbers >= 0 [-], shape (k, 2)")

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any, Optional, Union
 import numpy as np
 
 from . import _validation as check
-from .exceptions import DataFileError
+from .exceptions import DataFileError, InvalidParameterError
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -39,6 +39,7 @@ def figure_path(name: str, path: Any) -> Path:
 
 def _write(fig: Any, path: Any, dpi: int) -> Path:
     """Writes ``fig`` to the checked ``path``; a file that cannot be written raises DataFileError."""
+    dpi = check.dpi("dpi", dpi)  # type: ignore[assignment]
     file = figure_path("path", path)
     try:
         fig.savefig(file, dpi=dpi)
@@ -60,7 +61,8 @@ def new_figure(figsize: tuple[float, float] = (5.0, 5.0), *, for_file: bool = Fa
     ``for_file``: a bare Figure, unknown to pyplot, for a figure that is only written to a file;
     otherwise a pyplot figure, which a notebook or ``plt.show()`` displays.
     """
-    if for_file:
+    figsize = check.figsize("figsize", figsize)
+    if check.flag("for_file", for_file):
         from matplotlib.figure import Figure
 
         return Figure(figsize=figsize, layout="constrained")
@@ -84,7 +86,13 @@ def save(target: Union[Axes, Figure], path: PathLike, *, dpi: int = 150, close: 
     """Writes the figure of ``target`` (an Axes or a Figure) to ``path``; with ``close`` a
     pyplot figure is closed afterwards (a bare Figure needs no closing). A file that cannot be
     written raises DataFileError."""
-    fig = target if hasattr(target, "savefig") else target.figure
+    from matplotlib.axes import Axes
+    from matplotlib.figure import FigureBase
+
+    if not isinstance(target, (Axes, FigureBase)):
+        raise InvalidParameterError.of("target", target, "a matplotlib Axes or Figure")
+    close = check.flag("close", close)
+    fig = target if isinstance(target, FigureBase) else target.figure
     try:
         return _write(fig, path, dpi)
     finally:
@@ -95,12 +103,17 @@ def save(target: Union[Axes, Figure], path: PathLike, *, dpi: int = 150, close: 
 def finish(fig: Figure, path: Optional[PathLike], *, dpi: int = 150) -> None:
     """Writes ``fig`` to ``path`` when one is given (the figure stays open); a file that
     cannot be written raises DataFileError."""
+    check.figure("fig", fig, optional=False)
     if path is not None:
         _write(fig, path, dpi)
 
 
 def axes_for(ax: Optional[Axes], path: Optional[PathLike], figsize: tuple[float, float]) -> Axes:
-    """``ax`` itself, or a new axes: bare when the figure is only written to ``path``."""
+    """``ax`` itself, or a new axes: bare when the figure is only written to ``path`` (checked
+    here, before anything is drawn)."""
+    if path is not None:
+        figure_path("path", path)
+    check.axes("ax", ax)
     if ax is not None:
         return ax
     return new_axes(figsize, for_file=path is not None)
@@ -110,6 +123,8 @@ def tidy(ax: Axes, *, nbins: int = 6) -> None:
     """Grid and at most ``nbins`` ticks per axis, so tick labels never run into each other."""
     from matplotlib.ticker import MaxNLocator
 
+    check.axes("ax", ax, optional=False)
+    nbins = check.integer("nbins", nbins, minimum=1, maximum=100)
     ax.xaxis.set_major_locator(MaxNLocator(nbins=nbins))
     ax.yaxis.set_major_locator(MaxNLocator(nbins=nbins))
     ax.grid(True, alpha=0.3, lw=0.6)
@@ -117,6 +132,8 @@ def tidy(ax: Axes, *, nbins: int = 6) -> None:
 
 def legend_outside(ax: Axes, *, ncol: int = 2) -> None:
     """A legend below the axes, off the data."""
+    check.axes("ax", ax, optional=False)
+    ncol = check.integer("ncol", ncol, minimum=1, maximum=100)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=ncol, fontsize="small", frameon=False)
 
@@ -124,7 +141,11 @@ def legend_outside(ax: Axes, *, ncol: int = 2) -> None:
 def wind_arrow(ax: Axes, direction_deg: float, speed: Optional[float] = None, *, at: tuple[float, float] = (0.12, 0.88), color: str = "C2") -> None:
     """An arrow towards ``direction_deg`` [deg, CCW from +x] in the axes' top-left corner,
     labelled with ``speed`` [m/s]; its direction is true on an equal-aspect plot."""
-    d = math.radians(direction_deg)
+    check.axes("ax", ax, optional=False)
+    d = math.radians(check.finite("direction_deg", direction_deg, "deg"))
+    speed = None if speed is None else check.finite("speed", speed, "m/s")
+    at = check.pair("at", at, "axes fraction")
+    check.color("color", color)
     length = 0.09
     tip = (at[0] + length * math.cos(d), at[1] + length * math.sin(d))
     ax.annotate("", xy=tip, xytext=at, xycoords="axes fraction", arrowprops={"arrowstyle": "-|>", "color": color, "lw": 1.8})
@@ -137,6 +158,11 @@ def plot_path(
 ) -> Axes:
     """Draws the path of the centre of mass [cm] with a start marker and the heading (limb 1)
     as arrows at ``arrows`` instants; writes the figure to ``path`` if given. Returns the Axes."""
+    from .model import Trajectory
+
+    check.instance("traj", traj, Trajectory, "a tripedal.Trajectory")
+    check.text("label", label)
+    arrows = check.integer("arrows", arrows, minimum=0, maximum=1000)
     ax = axes_for(ax, path, (5.0, 5.0))
     xy = CM * traj.position
     ax.plot(xy[:, 0], xy[:, 1], lw=1.5, color="C0", label=label)

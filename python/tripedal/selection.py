@@ -134,9 +134,9 @@ def omnidirectional_accuracy(
     n_cycles, transient_cycles = check_cycles(n_cycles, transient_cycles)
     amps = np.array([select_amplitudes(float(c), gm) for c in cmd])
     gaits = [Gait((float(row[0]), float(row[1]), float(row[2])), frequency=gm.frequency) for row in amps]
-    steady = None if surface is not None and surface.kind != "uniform" else SteadyState()
     if surface is not None:
         check_robot_on(robot, surface)
+    steady = None if surface is not None and surface.kind != "uniform" else SteadyState()
     states, status, _, _ = run_cycles([robot] * len(gaits), gaits, n_cycles, options, progress, executor, None, "accuracy sweep", steady, surface)
     if np.any(status != 0):
         raise GaitMapBuildError(f"runs failed at theta_deg = {_short(cmd[status != 0].tolist())}", status)
@@ -215,6 +215,13 @@ class AdaptiveFrictionSelector:
         the time between the two poses, which on the hardware also holds the host's and the
         boards' idle time); other gaits than the map's, still commands, the first command from
         rest and steps over 1 m per cycle (a camera's jumped pose) are left out."""
+        from .plant import CameraSample
+
+        amplitudes_deg = check.triple("amplitudes_deg", amplitudes_deg, "deg")
+        check.instance("start", start, CameraSample, "a tripedal.CameraSample")
+        check.instance("end", end, CameraSample, "a tripedal.CameraSample")
+        if duration_s is not None:
+            duration_s = check.non_negative("duration_s", duration_s, "s")
         self._commands_seen += 1
         dx, dy = end.x - start.x, end.y - start.y
         cycles = (end.t - start.t if duration_s is None else duration_s) * self.gait_map.frequency

@@ -43,6 +43,14 @@ def _extent(extent: Any) -> tuple[float, float, float, float]:
     return x0, x1, y0, y1
 
 
+def _material(material: Any) -> tuple[float, float, float]:
+    """Per-limb factors [-], shape (3,), each finite and >= 0."""
+    out = check.triple("material", material, "-")
+    for i, m in enumerate(out):
+        check.non_negative(f"material[{i}]", m, "-")
+    return out
+
+
 def _grid(name: str, mu: Any) -> np.ndarray:
     allowed = "an array of finite numbers >= 0, shape (ny, nx) with ny >= 2 and nx >= 2 [-]"
     arr = check.float_array(name, mu, allowed)
@@ -66,15 +74,16 @@ class Surface:
     material: tuple[float, float, float] = _ONES
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "material", check.triple("material", self.material, "-"))
-        for i, m in enumerate(self.material):
-            check.non_negative(f"material[{i}]", m, "-")
+        check.text("kind", self.kind)
+        if not (isinstance(self.parameters, dict) and all(isinstance(k, str) for k in self.parameters)):
+            raise InvalidParameterError.of("parameters", self.parameters, "a dict of the kind's parameters, by name")
+        object.__setattr__(self, "material", _material(self.material))
         _core.check_surface(self._as_core())
 
     @classmethod
     def uniform(cls, mu: float, *, material: Sequence[float] = _ONES) -> Surface:
         """The same coefficient ``mu`` [-] (>= 0) everywhere: the robot as without a surface."""
-        return cls("uniform", {"mu": check.non_negative("mu", mu, "-")}, tuple(material))  # type: ignore[arg-type]
+        return cls("uniform", {"mu": check.non_negative("mu", mu, "-")}, _material(material))
 
     @classmethod
     def boundary(
@@ -99,7 +108,7 @@ class Surface:
             "mu_after": check.non_negative("mu_after", mu_after, "-"),
             "width": check.positive("width", width, "m"),
         }
-        return cls("boundary", parameters, tuple(material))  # type: ignore[arg-type]
+        return cls("boundary", parameters, _material(material))
 
     @classmethod
     def disc(
@@ -122,7 +131,7 @@ class Surface:
             "mu_outside": check.non_negative("mu_outside", mu_outside, "-"),
             "width": check.positive("width", width, "m"),
         }
-        return cls("disc", parameters, tuple(material))  # type: ignore[arg-type]
+        return cls("disc", parameters, _material(material))
 
     @classmethod
     def polygon(
@@ -148,7 +157,7 @@ class Surface:
             "mu_outside": check.non_negative("mu_outside", mu_outside, "-"),
             "width": check.positive("width", width, "m"),
         }
-        return cls("polygon", parameters, tuple(material))  # type: ignore[arg-type]
+        return cls("polygon", parameters, _material(material))
 
     @classmethod
     def grid(cls, mu: Any, extent: Sequence[float], *, material: Sequence[float] = _ONES) -> Surface:
@@ -158,7 +167,7 @@ class Surface:
         in between, the nearest edge's value beyond the extent."""
         arr = _grid("mu", mu)
         parameters = {"mu": arr.tolist(), "extent": _extent(extent)}
-        return cls("grid", parameters, tuple(material))  # type: ignore[arg-type]
+        return cls("grid", parameters, _material(material))
 
     @classmethod
     def from_csv(cls, path: Any, extent: Sequence[float], *, material: Sequence[float] = _ONES) -> Surface:
@@ -232,7 +241,7 @@ class Surface:
 
     def with_material(self, material: Sequence[float]) -> Surface:
         """The same surface under feet of per-limb factor ``material`` [-], shape (3,)."""
-        return Surface(self.kind, self.parameters, tuple(material))  # type: ignore[arg-type]
+        return Surface(self.kind, self.parameters, _material(material))
 
     def _as_core(self) -> SurfaceDict:
         return {"kind": self.kind, "material": self.material, **self.parameters}  # type: ignore[typeddict-item]

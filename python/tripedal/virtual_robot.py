@@ -28,6 +28,7 @@ from typing import Callable, Optional, Protocol
 
 import numpy as np
 
+from . import _validation as check
 from .gait_map import GaitMap
 from .gait_map.runner import circular_mean_deg
 from .hardware.clock import Clock, WallClock
@@ -72,17 +73,16 @@ class VirtualFaults:
     jump_rate: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.vanish_port not in ("motor", "camera"):
-            raise InvalidParameterError(f"VirtualFaults.vanish_port = {self.vanish_port!r} is not allowed: 'motor' or 'camera'")
+        for name in ("motor_silent", "camera_silent", "echo"):
+            check.flag(f"VirtualFaults.{name}", getattr(self, name))
+        check.choice("VirtualFaults.vanish_port", self.vanish_port, ("motor", "camera"))
         for name in ("empty_rate", "garbage_rate", "jump_rate"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise InvalidParameterError(f"VirtualFaults.{name} = {getattr(self, name)!r} is not allowed: a probability in [0, 1]")
-        if not (math.isfinite(self.duplicate_delay) and self.duplicate_delay >= 0):
-            raise InvalidParameterError.of("VirtualFaults.duplicate_delay", self.duplicate_delay, "a finite number >= 0 [s]")
+            check.in_range(f"VirtualFaults.{name}", getattr(self, name), 0.0, 1.0, "a probability")
+        check.non_negative("VirtualFaults.duplicate_delay", self.duplicate_delay, "s")
         for name in ("ready_lost_at", "reboot_at", "vanish_at", "duplicate_ready_at"):
             value = getattr(self, name)
-            if value is not None and (not isinstance(value, int) or value < 1):
-                raise InvalidParameterError(f"VirtualFaults.{name} = {value!r} is not allowed: None or a command number >= 1")
+            if value is not None:
+                check.integer(f"VirtualFaults.{name}", value, minimum=1, unit="a command number, or None")
 
 
 @dataclass(frozen=True)
@@ -115,21 +115,22 @@ class VirtualRobotSettings:
     faults: VirtualFaults = field(default_factory=VirtualFaults)
 
     def __post_init__(self) -> None:
-        for name in ("speed", "frequency", "metres_per_px", "hinge_radius"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise InvalidParameterError(f"VirtualRobotSettings.{name} = {value!r} is not allowed: a finite number > 0")
-        if not (math.isfinite(self.boot_delay) and self.boot_delay >= 0) or not (math.isfinite(self.noise_px) and self.noise_px >= 0):
-            raise InvalidParameterError(
-                f"VirtualRobotSettings: boot_delay = {self.boot_delay!r} and noise_px = {self.noise_px!r} must be finite and >= 0"
-            )
-        for name in ("missing_rate", "extra_rate"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise InvalidParameterError(f"VirtualRobotSettings.{name} = {getattr(self, name)!r} is not allowed: a probability in [0, 1]")
-        if not (isinstance(self.cycles_per_command, int) and self.cycles_per_command >= 1):
-            raise InvalidParameterError(f"VirtualRobotSettings.cycles_per_command = {self.cycles_per_command!r} is not allowed: an integer >= 1")
-        if len(self.start) != 3 or not all(math.isfinite(v) for v in self.start):
-            raise InvalidParameterError(f"VirtualRobotSettings.start = {self.start!r} is not allowed: three finite numbers x [m], y [m], xi [rad]")
+        def name(key: str) -> str:
+            return f"VirtualRobotSettings.{key}"
+
+        for key in ("speed", "frequency", "metres_per_px", "hinge_radius"):
+            check.positive(name(key), getattr(self, key))
+        check.non_negative(name("boot_delay"), self.boot_delay, "s")
+        check.non_negative(name("noise_px"), self.noise_px, "px")
+        for key in ("missing_rate", "extra_rate"):
+            check.in_range(name(key), getattr(self, key), 0.0, 1.0, "a probability")
+        check.integer(name("cycles_per_command"), self.cycles_per_command, minimum=1)
+        check.integer(name("calibration_px"), self.calibration_px, minimum=1)
+        check.finite(name("y_flip_px"), self.y_flip_px, "px")
+        check.triple(name("start"), self.start, what="x [m], y [m], xi [rad]")
+        if self.seed is not None:
+            check.integer(name("seed"), self.seed, minimum=0)
+        check.instance(name("faults"), self.faults, VirtualFaults, "a tripedal.virtual_robot.VirtualFaults")
 
     @property
     def command_duration(self) -> float:
@@ -181,15 +182,22 @@ class SimulatorPhysics:
         options: Optional[SolverOptions] = None,
         surface: Optional[Surface] = None,
     ) -> None:
+        self.settle = check.non_negative("settle", settle, "s")
+        self.samples_per_second = check.integer("samples_per_second", samples_per_second, minimum=1, maximum=100_000)
+        if options is not None:
+            check.instance("options", options, SolverOptions, "a tripedal.SolverOptions or None")
         self.plant = SimulatedPlant(
             robot if robot is not None else Robot(), imperfections=imperfections, seed=seed, frequency=frequency, surface=surface
         )
         self.robot = self.plant.robot
-        self.settle = settle
-        self.samples_per_second = samples_per_second
         self.options = options
 
     def command(self, state: np.ndarray, amplitudes_deg: tuple[int, int, int], duration: float) -> tuple[np.ndarray, np.ndarray]:
+        """One command (see :class:`Physics`); a simulation that fails raises IntegrationError."""
+        state = np.array(check.vector("state", state, 6, what="x, y, vx, vy, xi, omega [SI]"))
+        amplitudes_deg = check.triple("amplitudes_deg", amplitudes_deg, "deg")  # type: ignore[assignment]
+        duration = check.positive("duration", duration, "s")
+        check.size_budget("duration", check.product(duration, self.samples_per_second), budget=check.ELEMENT_BUDGET / 16, what="pose samples")
         n = max(2, round(duration * self.samples_per_second) + 1)
         move = simulate(
             self.robot,
@@ -219,10 +227,12 @@ class SimulatorPhysics:
         return c * ox - s * oy, s * ox + c * oy
 
     def centre(self, state: np.ndarray) -> tuple[float, float]:
+        state = np.array(check.vector("state", state, 6, what="x, y, vx, vy, xi, omega [SI]"))
         dx, dy = self._offset(float(state[4]))
         return float(state[0]) - dx, float(state[1]) - dy
 
     def state_at_centre(self, x: float, y: float, xi: float) -> np.ndarray:
+        x, y, xi = check.finite("x", x, "m"), check.finite("y", y, "m"), check.finite("xi", xi, "rad")
         dx, dy = self._offset(xi)
         return np.array([x + dx, y + dy, 0.0, 0.0, xi, 0.0])
 
@@ -239,12 +249,19 @@ class SimulatorPhysics:
         """This robot's true gait map at ``alpha_deg`` [deg]: the direction [deg] of
         ``[alpha, 30, -30]`` with alpha on each of ``limbs`` (1..3) in turn, as the boards run it
         (whole degrees), relative to that limb, averaged over them on the circle."""
+        alpha_deg = check.finite("alpha_deg", alpha_deg, "deg")
+        allowed = "a non-empty sequence of limbs 1..3"
+        if not isinstance(limbs, (list, tuple, np.ndarray)) or check.ndim_of(limbs) != 1 or not 1 <= check.size_of(limbs) <= 1000:
+            raise InvalidParameterError.of("limbs", limbs, allowed)
+        limbs = [check.integer("limbs", limb, minimum=1, maximum=3) for limb in limbs]
         each = [self.direction_deg(quantise_amplitudes(np.roll([alpha_deg, 30.0, -30.0], limb - 1).tolist())) - 120.0 * (limb - 1) for limb in limbs]
         return float(circular_mean_deg(np.array(each)))
 
     def direction_error_deg(self, gait_map: GaitMap, thetas_deg: Sequence[float] = tuple(range(0, 360, 15))) -> float:
         """Mean absolute error [deg] between each of ``thetas_deg`` [deg] and the direction this
         robot goes when ``gait_map`` selects the command for it (one command from rest)."""
+        check.instance("gait_map", gait_map, GaitMap, "a tripedal.GaitMap")
+        thetas_deg = check.array_1d("thetas_deg", thetas_deg, "deg", min_size=1, budget=10_000).tolist()
         errors = [abs((self.direction_deg(quantise_amplitudes(select_amplitudes(th, gait_map))) - th + 180.0) % 360.0 - 180.0) for th in thetas_deg]
         return float(np.mean(errors))
 
@@ -326,10 +343,16 @@ class VirtualRobot:
     ) -> None:
         if os.name != "posix":
             raise OSError(f"the virtual robot needs POSIX pseudo-terminals (Linux, macOS); this platform ({os.name}) has none")
-        self.settings = settings
+        self.settings = check.instance("settings", settings, VirtualRobotSettings, "a tripedal.virtual_robot.VirtualRobotSettings")
+        if physics is not None:
+            check.protocol("physics", physics, ("command", "centre", "state_at_centre"), "a Physics (command, centre, state_at_centre) or None")
+        if clock is not None:
+            check.protocol("clock", clock, ("now", "sleep"), "a clock (now() [s], sleep(seconds)) or None")
         self.clock: Clock = clock if clock is not None else WallClock()
         self._rng = np.random.default_rng(settings.seed)
-        self.physics: Physics = physics or SimulatorPhysics(seed=int(self._rng.integers(2**31)), frequency=settings.frequency)
+        self.physics: Physics = (
+            physics if physics is not None else SimulatorPhysics(seed=int(self._rng.integers(2**31)), frequency=settings.frequency)
+        )
         self._motor = _Port(self.clock)
         self._camera = _Port(self.clock)
         self.motor_port = self._motor.path

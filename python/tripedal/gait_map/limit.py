@@ -8,6 +8,7 @@ by a constant factor per decade of eps (about 6 on the robot, roughly eps^0.8). 
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 from typing import Any
 
@@ -54,6 +55,7 @@ def coulomb_limit_map(robot: Robot = Robot(), coarsest_eps: float = 1e-6, **buil
     """
     check.instance("robot", robot, Robot)
     eps0 = check.positive("coarsest_eps", coarsest_eps, "m/s")
+    check.keywords("coulomb_limit_map", build, [p for p in inspect.signature(build_gait_map).parameters if p != "robot"])
     eps = (eps0, eps0 / 10.0, eps0 / 100.0)
     maps = tuple(build_gait_map(robot.replace(friction_eps=e), **build) for e in eps)
     a, b, c = (m.theta_deg for m in maps)

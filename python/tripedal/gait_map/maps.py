@@ -93,7 +93,7 @@ class GaitMap:
         rising = np.diff(th) > 0.0
         n_mono = len(th) if rising.all() else int(np.argmin(rising)) + 1  # strictly increasing prefix
         lo, hi = float(th[0]), float(th[n_mono - 1])
-        if clip:
+        if check.flag("clip", clip):
             if np.any(t < min(lo, 0.0)) or np.any(t > max(hi, 60.0)):
                 raise InvalidParameterError.of("theta_deg", theta_deg, "angles in [0, 60] deg when clipping")
             if n_mono < len(th) and np.any(t > hi):

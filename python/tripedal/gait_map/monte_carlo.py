@@ -35,6 +35,11 @@ class Distribution(Protocol):
     def sample(self, rng: np.random.Generator, size: int) -> np.ndarray: ...
 
 
+def _sampler(rng: Any, size: Any) -> np.random.Generator:
+    check.integer("size", size, minimum=0, maximum=check.ELEMENT_BUDGET)
+    return check.instance("rng", rng, np.random.Generator, "a numpy.random.Generator")
+
+
 @dataclass(frozen=True)
 class Normal:
     """Normal distribution, ``mean`` and standard deviation ``std`` in the parameter's unit."""
@@ -47,7 +52,8 @@ class Normal:
         object.__setattr__(self, "std", check.non_negative("std", self.std))
 
     def sample(self, rng: np.random.Generator, size: int) -> np.ndarray:
-        return rng.normal(self.mean, self.std, size)
+        """``size`` draws from ``rng``, shape (size,)."""
+        return _sampler(rng, size).normal(self.mean, self.std, int(size))
 
 
 @dataclass(frozen=True)
@@ -64,7 +70,8 @@ class Uniform:
             raise InvalidParameterError.of("high", self.high, f"a finite number >= low = {self.low:g}")
 
     def sample(self, rng: np.random.Generator, size: int) -> np.ndarray:
-        return rng.uniform(self.low, self.high, size)
+        """``size`` draws from ``rng``, shape (size,)."""
+        return _sampler(rng, size).uniform(self.low, self.high, int(size))
 
 
 #: Robot fields a Monte-Carlo build can vary, in the order they are drawn.
@@ -234,10 +241,15 @@ def build_monte_carlo_map(
     pct = check.array_1d("percentiles", percentiles, "%", min_size=1)
     if np.any(pct < 0) or np.any(pct > 100) or np.any(np.diff(pct) <= 0):
         raise InvalidParameterError.of("percentiles", percentiles, "increasing values in [0, 100] [%]")
+    seed_allowed = isinstance(seed, (int, np.integer)) or (isinstance(seed, (list, tuple, np.ndarray)) and check.size_of(seed) <= 1000)
     try:
+        if isinstance(seed, (bool, np.bool_)) or not (seed is None or seed_allowed):
+            raise TypeError
         np.random.SeedSequence(seed)
     except (TypeError, ValueError):
-        raise InvalidParameterError.of("seed", seed, "an integer >= 0 or a sequence of them (numpy.random.SeedSequence)") from None
+        raise InvalidParameterError.of(
+            "seed", seed, "an integer >= 0, a sequence of at most 1000 of them, or None (numpy.random.SeedSequence)"
+        ) from None
     check.size_budget("n_samples", check.product(n_samples, len(alphas), n_cycles + 1, 6), what="values (samples x alphas x (n_cycles + 1) x 6)")
     values, errors = _draw(uncertainty, robot, seed, int(n_samples))
     robots = []

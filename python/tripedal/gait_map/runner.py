@@ -13,6 +13,7 @@ import multiprocessing
 import os
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any, Optional, Union
@@ -43,6 +44,8 @@ __all__ = [
 def check_alphas(name: str, values: Any, increasing: bool = False) -> np.ndarray:
     """Amplitudes [deg], shape (n,), n >= 1, each finite and within the servo's +-90 deg, and
     strictly increasing if ``increasing`` (a map is inverted by interpolation)."""
+    check.text("name", name)
+    increasing = check.flag("increasing", increasing)
     arr = check.array_1d(name, values, "deg", min_size=1)
     if np.any(np.abs(arr) > 90.0):
         raise InvalidParameterError.of(name, values, "amplitudes with |alpha| <= 90 deg (the servo's reach)")
@@ -100,6 +103,11 @@ def continue_periodically(boundaries: np.ndarray, n_cycles: int) -> np.ndarray:
     last cycle's motion in the body frame: each later cycle moves by the same displacement
     relative to its starting heading, turns by the same angle, and its boundary velocities
     turn with the body."""
+    allowed = "boundary states of at least one cycle, shape (k + 1, 6) with k >= 1 [SI]"
+    boundaries = check.float_array("boundaries", boundaries, allowed, values_per_entry=6)
+    if boundaries.ndim != 2 or boundaries.shape[1] != 6 or boundaries.shape[0] < 2:
+        raise InvalidParameterError.of("boundaries", boundaries, allowed)
+    n_cycles = check.integer("n_cycles", n_cycles, minimum=boundaries.shape[0] - 1, maximum=check.ELEMENT_BUDGET // 6 - 1)
     out = np.empty((n_cycles + 1, 6))
     k = len(boundaries) - 1
     out[: k + 1] = boundaries
@@ -165,7 +173,14 @@ def run_cycles(
     boundaries (n, n_cycles + 1, 6) (NaN after a failure), status (n,), nfev (n,) and the
     cycles simulated (n,): fewer than ``n_cycles`` where ``steady_state`` ended a run, whose
     later cycles then repeat its last one."""
+    for name, value, cls in (("robots", robots, Robot), ("gaits", gaits, Gait)):
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, cls) for v in value):
+            raise InvalidParameterError.of(name, value, f"a list of tripedal.{cls.__name__}")
+    if len(robots) != len(gaits):
+        raise InvalidParameterError.of("robots", f"{len(robots)} robots", f"one per gait, {len(gaits)}")
     n = len(gaits)
+    n_cycles = check.integer("n_cycles", n_cycles, minimum=1)
+    check.text("desc", desc)
     if options is not None:
         check.instance("options", options, SolverOptions)
     if progress is not None and not isinstance(progress, bool):
@@ -223,6 +238,9 @@ def cycle_measures(states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     """Per cycle, from boundary states (..., n_cycles + 1, 6): direction of the displacement
     relative to the heading at the cycle's start [deg, in (-180, 180]], step length [m], and
     heading change [deg]; each shape (..., n_cycles)."""
+    states = check.float_array("states", states, "boundary states, shape (..., n_cycles + 1, 6) [SI]")
+    if states.ndim < 2 or states.shape[-1] != 6 or states.shape[-2] < 2:
+        raise InvalidParameterError.of("states", states, "boundary states, shape (..., n_cycles + 1, 6) with n_cycles >= 1 [SI]")
     d = states[..., 1:, 0:2] - states[..., :-1, 0:2]
     xi0 = states[..., :-1, 4]
     rel = np.arctan2(d[..., 1], d[..., 0]) - xi0
@@ -234,10 +252,22 @@ def cycle_measures(states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
 
 def circular_mean_deg(theta_deg: np.ndarray, axis: int = -1, ignore_nan: bool = False) -> np.ndarray:
     """Circular mean [deg] of angles ``theta_deg`` [deg] along ``axis``, in (-180, 180];
-    ``ignore_nan`` leaves NaN entries (missing measurements) out."""
-    rad = np.radians(theta_deg)
-    mean = np.nanmean if ignore_nan else np.mean
-    out: np.ndarray = np.degrees(np.arctan2(mean(np.sin(rad), axis=axis), mean(np.cos(rad), axis=axis)))
+    ``ignore_nan`` leaves NaN entries (missing measurements) out (NaN where every entry is)."""
+    allowed = "an array of angles [deg], at least one along axis"
+    theta = check.float_array("theta_deg", theta_deg, allowed)
+    if theta.ndim == 0:
+        raise InvalidParameterError.of("theta_deg", theta_deg, allowed)
+    axis = check.integer("axis", axis, minimum=-theta.ndim, maximum=theta.ndim - 1)
+    if theta.shape[axis] == 0:
+        raise InvalidParameterError.of("theta_deg", theta_deg, allowed)
+    ignore_nan = check.flag("ignore_nan", ignore_nan)
+    rad = np.radians(theta)
+    if not ignore_nan:
+        out: np.ndarray = np.degrees(np.arctan2(np.mean(np.sin(rad), axis=axis), np.mean(np.cos(rad), axis=axis)))
+        return out
+    with warnings.catch_warnings():  # all NaN along the axis: NaN, as documented, without a warning
+        warnings.simplefilter("ignore", RuntimeWarning)
+        out = np.degrees(np.arctan2(np.nanmean(np.sin(rad), axis=axis), np.nanmean(np.cos(rad), axis=axis)))
     return out
 
 
@@ -262,10 +292,14 @@ class _WorkerPool(ProcessPoolExecutor):
         return None
 
 
+#: Most worker processes a pool may have.
+MAX_WORKERS = 1024
+
+
 def process_pool(workers: int) -> Executor:
     """An executor of ``workers`` spawned processes, each running its Rust batches on one thread
     (so ``workers`` is the number of cores used). Close it with ``shutdown()`` or ``with``; a
     ``with`` block left by an exception (e.g. Ctrl-C) stops the workers without waiting for
     their chunks."""
-    n = check.integer("workers", workers, minimum=1)
+    n = check.integer("workers", workers, minimum=1, maximum=MAX_WORKERS)
     return _WorkerPool(n, mp_context=multiprocessing.get_context("spawn"), initializer=_one_rayon_thread)

@@ -20,6 +20,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from .. import _validation as check
 from ..exceptions import InvalidParameterError, PlantError
 from ..gait_map import FrictionEstimate, GaitMap, default_gait_map, estimate_mu
 from ..gait_map.runner import circular_mean_deg
@@ -27,6 +28,7 @@ from ..gaits import omnidirectional
 from ..model import Gait, Robot, simulate
 from ..selection import select_amplitudes
 from .plant import HardwarePlant
+from .settings import HardwareSettings
 
 __all__ = ["Calibration", "CalibrationSettings", "calibrate", "plot_calibration", "simulated_directions"]
 
@@ -51,18 +53,16 @@ class CalibrationSettings:
     mus: tuple[float, ...] = (0.2, 0.35, 0.5, 0.65, 0.8, 1.0, 1.2)
 
     def __post_init__(self) -> None:
-        a = np.asarray(self.alphas_deg, dtype=float)
+        allowed = "at least two increasing angles in [0, 59] [deg]"
+        a = check.float_array("alphas_deg", self.alphas_deg, allowed)
         if a.ndim != 1 or a.size < 2 or not np.all(np.isfinite(a)) or np.any(np.diff(a) <= 0) or a[0] < 0 or a[-1] > 59:
-            raise InvalidParameterError.of("alphas_deg", self.alphas_deg, "at least two increasing angles in [0, 59] [deg]")
+            raise InvalidParameterError.of("alphas_deg", self.alphas_deg, allowed)
         for name in ("commands_per_alpha", "rest_frames", "max_return_commands"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise InvalidParameterError.of(name, v, "an integer >= 1")
-        for name in ("amplitude_deg", "margin_m", "return_radius_m"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise InvalidParameterError.of(name, v, "a finite number > 0")
-        m = np.asarray(self.mus, dtype=float)
+            check.integer(name, getattr(self, name), minimum=1, maximum=100_000)
+        check.in_range("amplitude_deg", self.amplitude_deg, 1e-9, 59.0, "deg")
+        for name in ("margin_m", "return_radius_m"):
+            check.positive(name, getattr(self, name), "m")
+        m = check.float_array("mus", self.mus, "at least two friction coefficients > 0")
         if m.ndim != 1 or m.size < 2 or not np.all(np.isfinite(m) & (m > 0)):
             raise InvalidParameterError.of("mus", self.mus, "at least two friction coefficients > 0")
 
@@ -120,12 +120,20 @@ def simulated_directions(
     [deg] of the net displacement of one command (``cycles`` cycles of ``[alpha, a, -a]`` from
     rest, then ``_SETTLE_S`` of coasting), relative to the heading; shape (n_mu, n_alpha). Not
     the per-cycle mean of :func:`tripedal.gait_map.build_gait_map`: the first cycle of a command
-    from rest goes elsewhere than the second, and the displacement weights them by length."""
+    from rest goes elsewhere than the second, and the displacement weights them by length.
+    A simulation that fails raises :class:`~tripedal.exceptions.IntegrationError`."""
+    check.instance("robot", robot, Robot, "a tripedal.Robot")
+    mu_values = check.array_1d("mus", mus, "-", min_size=1, budget=10_000)
+    alphas = check.array_1d("alphas_deg", alphas_deg, "deg", min_size=1, budget=10_000)
+    amplitude_deg = check.finite("amplitude_deg", amplitude_deg, "deg")
+    frequency = check.positive("frequency", frequency, "Hz")
+    cycles = check.integer("cycles", cycles, minimum=1, maximum=1000)
+    check.size_budget("mus x alphas_deg", check.product(mu_values.size, alphas.size), budget=10_000, what="simulations")
     duration = cycles / frequency
-    out = np.zeros((len(mus), len(alphas_deg)))
-    for i, mu in enumerate(mus):
+    out = np.zeros((mu_values.size, alphas.size))
+    for i, mu in enumerate(mu_values):
         r = robot.replace(mu=float(mu))
-        for j, alpha in enumerate(alphas_deg):
+        for j, alpha in enumerate(alphas):
             move = simulate(r, omnidirectional(float(alpha), amplitude_deg=amplitude_deg, frequency=frequency), duration).raise_for_status()
             rest = simulate(r, Gait((0.0, 0.0, 0.0), frequency=frequency), _SETTLE_S, state0=move.state[-1]).raise_for_status()
             dx, dy = rest.state[-1, 0:2] - move.state[0, 0:2]
@@ -143,7 +151,15 @@ def calibrate(
     against simulated maps of ``robot`` (default the paper's). Stops
     cleanly, with what was measured and ``completed`` False, if the robot leaves the field
     (``margin_m``), the camera loses it, a board fails, or on Ctrl-C."""
-    cs = settings if settings is not None else CalibrationSettings()
+    if not (
+        isinstance(getattr(plant, "settings", None), HardwareSettings)
+        and all(callable(getattr(plant, m, None)) for m in ("now", "observe", "execute"))
+    ):
+        raise InvalidParameterError.of("plant", plant, "a tripedal.HardwarePlant (settings, now(), observe(), execute(amplitudes_deg))")
+    cs = CalibrationSettings() if settings is None else check.instance("settings", settings, CalibrationSettings, "a CalibrationSettings or None")
+    check.callback("on_event", on_event)
+    if robot is not None:
+        check.instance("robot", robot, Robot, "a tripedal.Robot or None")
     hs = plant.settings
     say = on_event if on_event is not None else (lambda message: None)
     mpp = hs.metres_per_px
@@ -276,9 +292,11 @@ def calibrate(
 def plot_calibration(cal: Calibration, out: str, reference: Optional[GaitMap] = None) -> str:
     """Writes a PNG of a calibration: every measured direction per alpha (by the limb that
     carried alpha), their mean, and ``reference``'s M_avg (default the shipped map) [deg]."""
-    from ..plotting import new_axes, save
+    from ..plotting import figure_path, new_axes, save
 
-    ref = reference if reference is not None else default_gait_map()
+    check.instance("cal", cal, Calibration, "a tripedal.hardware.calibrate.Calibration")
+    figure_path("out", out)
+    ref = default_gait_map() if reference is None else check.instance("reference", reference, GaitMap, "a tripedal.GaitMap or None")
     ax = new_axes(figsize=(6.0, 4.5))
     for limb in (1, 2, 3):
         mask = cal.limbs == limb

@@ -8,6 +8,7 @@ import threading
 from dataclasses import dataclass
 from typing import Optional
 
+from .. import _validation as check
 from ..exceptions import BoardNotAnswering, HardwareError
 from .clock import Clock, Deadline
 from .settings import HardwareSettings
@@ -90,6 +91,7 @@ class CameraBoard:
 
     def request(self, t: float) -> None:
         """Asks for a frame; ``t`` [s] is the plant time stamped on it."""
+        t = check.finite("t", t, "s")
         self.reader.discard_input()
         self._requested_at = self.reader.write(b"0")
         self._t = t

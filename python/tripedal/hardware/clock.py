@@ -12,6 +12,9 @@ from __future__ import annotations
 import time
 from typing import Optional, Protocol
 
+from .. import _validation as check
+from ..exceptions import InvalidParameterError
+
 __all__ = ["Clock", "Deadline", "WallClock"]
 
 
@@ -41,6 +44,11 @@ class Deadline:
     """
 
     def __init__(self, clock: Clock, seconds: float, start: Optional[float] = None) -> None:
+        check.protocol("clock", clock, ("now", "sleep"), "a clock (now() [s], sleep(seconds))")
+        if not check.real("seconds", seconds, "s") >= 0.0:
+            raise InvalidParameterError.of("seconds", seconds, "a number >= 0 (inf: never expires) [s]")
+        if start is not None:
+            start = check.finite("start", start, "s")
         self.clock = clock
         self.seconds = seconds
         self.at = (clock.now() if start is None else start) + seconds

@@ -17,6 +17,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Optional, Union
 
+from .. import _validation as check
+
 __all__ = ["LiveView"]
 
 _NON_GUI = {"agg", "pdf", "svg", "ps", "cairo", "pgf", "template"}
@@ -25,15 +27,21 @@ _NON_GUI = {"agg", "pdf", "svg", "ps", "cairo", "pgf", "template"}
 class LiveView:
     """Starts the drawing process. ``targets`` [m], shape (n, 2); ``png``: the file rewritten
     when there is no display (and also written at the end when there is); ``interval`` [s]:
-    the redraw period; ``marker_radius`` [m]: distance of each marker from the centre."""
+    the redraw period (0.01 to 3600); ``marker_radius`` [m]: distance of each marker from the
+    centre (up to 1 m)."""
 
     def __init__(self, targets: Sequence[Sequence[float]], png: Union[str, Path], interval: float = 1.0, marker_radius: float = 0.05) -> None:
+        from ..plotting import figure_path
+
+        points = [(float(x), float(y)) for x, y in check.points("targets", targets, min_rows=1)]
+        self.png = figure_path("png", png)
+        interval = check.in_range("interval", interval, 0.01, 3600.0, "s")
+        marker_radius = check.in_range("marker_radius", marker_radius, 1e-4, 1.0, "m")
         ctx = multiprocessing.get_context("spawn")  # a fresh interpreter: no fork of the reader threads
         self._queue: Any = ctx.Queue()
-        self.png = Path(png)
         self._proc = ctx.Process(
             target=_serve,
-            args=(self._queue, [(float(x), float(y)) for x, y in targets], str(self.png), float(interval), float(marker_radius)),
+            args=(self._queue, points, str(self.png), interval, marker_radius),
             name="tripedal live view",
             daemon=True,
         )
@@ -47,14 +55,17 @@ class LiveView:
 
     def sample(self, t: float, x: float, y: float, xi: float) -> None:
         """A camera sample: t [s], x, y [m], xi [rad]."""
-        self._put(("sample", t, x, y, xi))
+        self._put(("sample", check.finite("t", t, "s"), check.finite("x", x, "m"), check.finite("y", y, "m"), check.finite("xi", xi, "rad")))
 
     def command(self, index: int, amplitudes_deg: Sequence[float], rejected: int) -> None:
         """Command ``index`` (from 1) with ``amplitudes_deg`` [deg], shape (3,); ``rejected`` frames so far."""
-        self._put(("command", index, tuple(float(a) for a in amplitudes_deg), rejected))
+        index = check.integer("index", index, minimum=1)
+        amplitudes = check.triple("amplitudes_deg", amplitudes_deg, "deg")
+        self._put(("command", index, amplitudes, check.integer("rejected", rejected, minimum=0)))
 
     def close(self, timeout: float = 10.0) -> None:
         """Asks the process to draw a last time and end; waits up to ``timeout`` [s]."""
+        timeout = check.non_negative("timeout", timeout, "s")
         self._put(("close",))
         self._proc.join(timeout)
         if self._proc.is_alive():

@@ -10,7 +10,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Callable, Optional
 
-from ..exceptions import HardwareError, NoValidPose, ReadyTimeout
+from .. import _validation as check
+from ..exceptions import HardwareError, InvalidParameterError, NoValidPose, ReadyTimeout
 from ..plant import CameraSample
 from .camera import CameraBoard, Frame
 from .clock import Clock, Deadline, WallClock
@@ -72,6 +73,17 @@ class HardwarePlant:
         on_event: Optional[Callable[[str], None]] = None,
         clock: Optional[Clock] = None,
     ) -> None:
+        # Every argument is checked before a port is opened (opening resets a board).
+        for name, port in (("motor_port", motor_port), ("camera_port", camera_port)):
+            if not isinstance(port, str) or not port:
+                raise InvalidParameterError.of(name, port, "a port name (a device path such as /dev/ttyACM0, or a pyserial URL)")
+        if settings is not None:
+            check.instance("settings", settings, HardwareSettings, "a tripedal.HardwareSettings or None")
+        if log is not None:
+            check.instance("log", log, RunLog, "a tripedal.hardware.RunLog or None")
+        check.callback("on_event", on_event, "a function of the event's message")
+        if clock is not None:
+            check.protocol("clock", clock, ("now", "sleep"), "a clock (now() [s], sleep(seconds)) or None")
         self.settings = settings if settings is not None else HardwareSettings()
         settings = self.settings
         self.command_period = settings.command_duration

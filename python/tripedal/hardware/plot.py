@@ -20,8 +20,9 @@ def plot_run(log_path: Union[str, Path], out: Union[str, Path]) -> Path:
     scores them (a completed run up to the sample that reached the last target). Returns the
     PNG's path."""
     from ..control import path_distance
-    from ..plotting import new_axes, save
+    from ..plotting import figure_path, new_axes, save
 
+    figure_path("out", out)  # before reading the log
     run = read_run_log(log_path)
     if len(run.samples) == 0:
         raise DataFileError(log_path, "has no camera samples to plot")

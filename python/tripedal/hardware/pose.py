@@ -9,6 +9,8 @@ from typing import Optional
 
 import numpy as np
 
+from .. import _validation as check
+from ..exceptions import InvalidParameterError
 from .camera import Block
 from .settings import HardwareSettings
 
@@ -57,7 +59,11 @@ def estimate_pose(blocks: Sequence[Block], settings: Optional[HardwareSettings] 
     to the ``nearest_blocks`` blocks nearest to it; without it at most ``max_blocks`` are
     searched. Only marker pairs whose distance is within the tolerance of ``marker_side`` are
     combined, so the cost grows with the square of the blocks considered, not their cube."""
-    s = settings if settings is not None else HardwareSettings()
+    if not (isinstance(blocks, (list, tuple)) and all(isinstance(b, Block) for b in blocks)):
+        raise InvalidParameterError.of("blocks", blocks, "a list of tripedal.hardware.Block")
+    s = HardwareSettings() if settings is None else check.instance("settings", settings, HardwareSettings, "a tripedal.HardwareSettings or None")
+    if near is not None:
+        near = check.pair("near", near, "m")
     nan = math.nan
     idx = _considered(blocks, s, near)
     m = len(idx)

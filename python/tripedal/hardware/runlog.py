@@ -11,6 +11,7 @@ from typing import IO, Any, Optional, Union
 
 import numpy as np
 
+from .. import _validation as check
 from ..exceptions import DataFileError
 
 __all__ = ["LOG_COLUMNS", "LOG_KINDS", "RunLog", "RunRecord", "default_log_name", "read_run_log", "write_follow_log"]
@@ -54,6 +55,7 @@ _REQUIRED = ("kind", "t_s", "x_m", "y_m", "xi_rad", "a1_deg", "a2_deg", "a3_deg"
 
 def default_log_name(attempt: int = 1) -> Path:
     """``tripedal-run-DATE-TIME.csv`` in the working directory, ``-2``, ``-3``, ... for later attempts."""
+    attempt = check.integer("attempt", attempt, minimum=1)
     stem = time.strftime("tripedal-run-%Y%m%d-%H%M%S")
     return Path(f"{stem}.csv" if attempt == 1 else f"{stem}-{attempt}.csv")
 
@@ -71,8 +73,9 @@ class RunLog:
     """
 
     def __init__(self, path: Optional[Union[str, Path]] = None, *, overwrite: bool = False, defer: bool = False) -> None:
-        self.overwrite = overwrite
-        self._requested = Path(path) if path is not None else None
+        self.overwrite = check.flag("overwrite", overwrite)
+        defer = check.flag("defer", defer)
+        self._requested = check.input_path("path", path) if path is not None else None
         #: The file's path (None until a default name is chosen at :meth:`open`).
         self.path: Optional[Path] = self._requested
         self._file: Optional[IO[str]] = None
@@ -135,12 +138,15 @@ class RunLog:
 
     def write_targets(self, targets: Any) -> None:
         """One ``target`` row per waypoint of ``targets`` [m], shape (m, 2), numbered from 1."""
-        for i, (tx, ty) in enumerate(targets):
+        for i, (tx, ty) in enumerate(check.points("targets", targets)):
             self.write("target", target=i + 1, target_x_m=float(tx), target_y_m=float(ty))
 
     def write_control(self, record: Any) -> None:
         """The ``control`` row of a :class:`~tripedal.control.CommandRecord`: the pose it used,
         its target, the signed line error and the unrounded amplitudes."""
+        from ..control import CommandRecord
+
+        check.instance("record", record, CommandRecord, "a tripedal.control.CommandRecord")
         s = record.step
         self.write(
             "control",
@@ -160,7 +166,10 @@ class RunLog:
         )
 
     def write(self, kind: str, **values: Any) -> None:
-        """Appends one row of ``kind`` with ``values`` (column name -> value) and flushes it."""
+        """Appends one row of ``kind`` (one of :data:`LOG_KINDS`) with ``values`` (column name
+        from :data:`LOG_COLUMNS` -> value) and flushes it."""
+        check.choice("kind", kind, LOG_KINDS)
+        check.keywords("RunLog.write", values, (c for c in LOG_COLUMNS if c not in ("kind", "wall_s")))
         if self._writer is None or self._file is None:
             self.open()
         assert self._writer is not None and self._file is not None
@@ -207,7 +216,7 @@ def read_run_log(path: Union[str, Path]) -> RunRecord:
     """Reads a :class:`RunLog` CSV; a missing or unreadable file, missing columns, an unknown
     row kind or a bad number raises :class:`~tripedal.exceptions.DataFileError` naming the file
     (and the line)."""
-    path = Path(path)
+    path = check.input_path("path", path)
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as e:
@@ -277,6 +286,9 @@ def write_follow_log(result: Any, path: Union[str, Path], overwrite: bool = True
     ``control`` row per command, and a closing ``event`` with the status. Returns the path."""
     import math
 
+    from ..control import FollowResult
+
+    check.instance("result", result, FollowResult, "a tripedal.FollowResult")
     log = RunLog(path, overwrite=overwrite)
     try:
         log.write_targets(result.path.targets)

@@ -11,7 +11,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any, Callable, Optional
 
-from ..exceptions import HardwareError, PortLost
+from .. import _validation as check
+from ..exceptions import HardwareError, InvalidParameterError, PortLost
 from .clock import Clock, Deadline, WallClock
 from .settings import HardwareSettings
 
@@ -56,6 +57,8 @@ class Line:
 
 
 def parse_int(text: str) -> Optional[int]:
+    """The integer a line's ``text`` spells, or None if it spells none."""
+    check.text("text", text)
     try:
         return int(text)
     except ValueError:
@@ -65,6 +68,9 @@ def parse_int(text: str) -> Optional[int]:
 def open_port(name: str, url: str, settings: HardwareSettings) -> tuple[Any, tuple[type[BaseException], ...]]:
     """Opens ``url`` (a device path or any pyserial URL) 8N1 with blocking reads of at most
     ``READ_TIMEOUT``; returns the port and the exception types its failures raise."""
+    check.text("name", name)
+    _url(url)
+    check.instance("settings", settings, HardwareSettings, "a tripedal.HardwareSettings")
     import serial  # here, so that importing tripedal does not import pyserial
 
     errors: tuple[type[BaseException], ...] = (OSError,)
@@ -114,6 +120,15 @@ class LineReader:
         bell: Optional[threading.Condition] = None,
         logger: Optional[logging.Logger] = None,
     ) -> None:
+        check.text("name", name)
+        check.text("url", url)
+        check.protocol("port", port, ("read", "write", "flush", "close"), "an open pyserial port")
+        if not (isinstance(errors, tuple) and all(isinstance(e, type) and issubclass(e, BaseException) for e in errors)):
+            raise InvalidParameterError.of("errors", errors, "a tuple of exception types")
+        _clock(clock, optional=False)
+        _bell(bell)
+        if logger is not None:
+            check.instance("logger", logger, logging.Logger, "a logging.Logger or None")
         self.name = name
         self.url = url
         self.port = port
@@ -179,6 +194,7 @@ class LineReader:
 
     def skip(self, line: Line) -> None:
         """Counts a line the protocol has no place for: stray text or an unexpected number."""
+        check.instance("line", line, Line, "a tripedal.hardware.Line")
         if parse_int(line.text) is None:
             self.counters.non_numeric += 1
         else:
@@ -196,6 +212,8 @@ class LineReader:
     def wait_for(self, accept: Callable[[Line], bool], deadline: Deadline) -> Optional[Line]:
         """Takes lines until one is accepted and returns it (the others are skipped and counted),
         or None at ``deadline``."""
+        check.callback("accept", accept, "a function of a Line returning True or False")
+        check.instance("deadline", deadline, Deadline, "a tripedal.hardware.Deadline")
         while True:
             while (line := self.pop()) is not None:
                 if accept(line):
@@ -227,6 +245,7 @@ class LineReader:
 
     def write(self, data: bytes) -> float:
         """Writes ``data`` and waits until it is out; returns the time it was handed over [s, host clock]."""
+        check.instance("data", data, (bytes, bytearray), "bytes")  # type: ignore[arg-type]
         self.logger.debug("%s out t=%.4f %r", self.name, self.clock.now(), data)
         try:
             self.port.write(data)
@@ -252,6 +271,23 @@ class LineReader:
             pass  # already gone; nothing left to release
 
 
+def _url(url: Any) -> str:
+    if not isinstance(url, str) or not url:
+        raise InvalidParameterError.of("url", url, "a port name (a device path such as /dev/ttyACM0, or a pyserial URL)")
+    return url
+
+
+def _clock(clock: Any, optional: bool = True) -> Optional[Clock]:
+    if clock is None and optional:
+        return None
+    return check.protocol("clock", clock, ("now", "sleep"), "a clock (now() [s], sleep(seconds))" + (" or None" if optional else ""))  # type: ignore[no-any-return]
+
+
+def _bell(bell: Any, optional: bool = True) -> None:
+    if not (bell is None and optional):
+        check.instance("bell", bell, threading.Condition, "a threading.Condition" + (" or None" if optional else ""))
+
+
 def connect(
     name: str,
     url: str,
@@ -263,8 +299,12 @@ def connect(
     """Opens board ``name``'s port (which resets the board) and starts its reader: the settings
     and clock in use (defaults filled in), the time the port was opened [s, host clock] and
     the reader."""
+    _url(url)
+    if settings is not None:
+        check.instance("settings", settings, HardwareSettings, "a tripedal.HardwareSettings or None")
+    _bell(bell)
     settings = settings if settings is not None else HardwareSettings()
-    clock = clock if clock is not None else WallClock()
+    clock = _clock(clock) or WallClock()
     port, errors = open_port(name, url, settings)
     opened_at = clock.now()
     return settings, clock, opened_at, LineReader(name, url, port, errors, clock, bell, logger)
@@ -273,6 +313,12 @@ def connect(
 def wait_for_input(bell: threading.Condition, readers: Sequence[LineReader], timeout: float) -> None:
     """Blocks until one of ``readers`` (all sharing ``bell``) has a line or a failure, or
     ``timeout`` [s] has passed. The condition's wait runs on wall time."""
+    _bell(bell, optional=False)
+    if not (isinstance(readers, (list, tuple)) and all(isinstance(r, LineReader) for r in readers)):
+        raise InvalidParameterError.of("readers", readers, "a sequence of tripedal.hardware.LineReader")
+    timeout = check.real("timeout", timeout, "s")
+    if not timeout >= 0.0:
+        raise InvalidParameterError.of("timeout", timeout, "a number >= 0 (inf: no timeout) [s]")
     with bell:
         if timeout > 0 and not any(r.has_input() for r in readers):
-            bell.wait(timeout)
+            bell.wait(min(timeout, threading.TIMEOUT_MAX))  # inf (a deadline that never expires) is allowed
