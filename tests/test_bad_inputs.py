@@ -6,7 +6,10 @@ makes a run fail), the CLI answers with exit status 2, and every call returns wi
 
 from __future__ import annotations
 
+import itertools
 import math
+import time
+import warnings
 from collections.abc import Sequence
 from datetime import timedelta
 from typing import Any, Callable
@@ -47,9 +50,12 @@ BAD = st.one_of(BAD_SAFE, st.just(1e300))
 
 
 def only_invalid_parameter(call: Callable[[], Any], also: tuple[type[BaseException], ...] = ()) -> None:
-    """Runs ``call``; it may succeed or raise InvalidParameterError (or one of ``also``), nothing else."""
+    """Runs ``call``; it may succeed or raise InvalidParameterError (or one of ``also``), nothing else.
+    The random values include implausible ones (a mass of 1e300 kg), whose unit-slip warnings are expected."""
     try:
-        call()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", tp.TripedalWarning)
+            call()
     except InvalidParameterError as e:
         assert e.name, f"the error names no parameter: {e}"
         assert len(str(e)) < 600, "an error message must not embed a whole array"
@@ -440,3 +446,126 @@ def test_cli_refuses_every_bad_option_with_status_2(argv: list[str]) -> None:
 def test_cli_names_the_flag_of_a_value_refused_after_parsing(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["simulate", "--cycles", "1", "--amplitudes", "0,30,95"]) == 2
     assert "--amplitudes" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------- silent wrong answers, now refused
+
+
+@pytest.mark.parametrize(
+    ("call", "name"),
+    [
+        (lambda: tp.Gait({0.0, 30.0, -30.0}), "amplitudes_deg"),  # a set has no order: it walked the other way
+        (lambda: tp.Gait((0.0, 30.0, -30.0), phases_deg=frozenset({0.0, 120.0, 240.0})), "phases_deg"),
+        (lambda: build_gait_map(alphas_deg=True), "alphas_deg"),  # was alphas [1.0]
+        (lambda: build_gait_map(alphas_deg={0.0, 10.0}), "alphas_deg"),
+        (lambda: build_gait_map(mus=[0.5 + 0.1j]), "mus"),  # was built with a ComplexWarning
+        (lambda: tp.Gait((0.0, 30j, -30.0)), "amplitudes_deg"),
+        (lambda: tp.Robot(mu=[10**400, 0.0, 0.0]), "mu"),  # was OverflowError
+        (lambda: tp.Gait((10**400, 0.0, 0.0)), "amplitudes_deg"),
+        (lambda: tp.Controller.pi().amplitudes("abc"), "theta_deg"),  # was "Unknown format code 'f'"
+        (lambda: tp.Surface.uniform(0.5, material=None), "material"),
+        (lambda: tp.Robot().replace(masss=1.0), "masss"),  # was TypeError
+        (lambda: tp.simulate(tp.Robot(), tp.Gait((0.0, 30.0, -30.0)), 1.0, t_eval=range(10**12)), "t_eval"),  # was converted first
+    ],
+)
+def test_inputs_that_gave_a_wrong_answer_or_a_traceback_are_refused(call: Callable[[], Any], name: str) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no ComplexWarning, nothing built quietly
+        with pytest.raises(InvalidParameterError) as err:
+            call()
+    assert err.value.name == name
+
+
+def test_an_unbounded_iterable_is_never_iterated() -> None:
+    start = time.perf_counter()
+    for call in (
+        lambda: tp.Surface.uniform(0.5, material=itertools.count()),
+        lambda: tp.Gait(itertools.count()),
+        lambda: build_gait_map(alphas_deg=itertools.count()),
+        lambda: tp.hardware.quantise_amplitudes(itertools.count()),
+    ):
+        with pytest.raises(InvalidParameterError):
+            call()
+    assert time.perf_counter() - start < 5.0  # each is refused at once; iterating one never ends
+
+
+def test_motor_amplitude_limit_is_what_the_firmware_takes() -> None:
+    from tripedal.hardware import quantise_amplitudes
+
+    for bad in (-5, 0, 0.5, 60, True, math.nan):
+        with pytest.raises(InvalidParameterError) as err:
+            quantise_amplitudes((0.0, 30.0, -30.0), bad)  # -5 gave (5, 5, 5)
+        assert err.value.name == "limit_deg"
+    assert quantise_amplitudes((0.0, 30.0, -30.0), 59) == (0, 30, -30)
+
+
+@pytest.mark.parametrize(
+    "change", [{"lead_signature": 99}, {"lead_signature": 0}, {"marker_signature": 8}, {"limit_deg": True}, {"exclusive": "yes"}]
+)
+def test_hardware_settings_refuse_signatures_pixy_cannot_report_and_booleans_as_numbers(change: dict[str, Any]) -> None:
+    with pytest.raises(InvalidParameterError) as err:
+        tp.HardwareSettings(**change)
+    assert err.value.name == f"HardwareSettings.{next(iter(change))}"
+
+
+@pytest.mark.parametrize(
+    ("change", "problem"),
+    [
+        ({"frequency": -1.0}, "frequency"),
+        ({"frequency": 0.0}, "frequency"),
+        ({"amplitude_deg": -30.0}, "amplitude_deg"),
+        ({"amplitude_deg": 120.0}, "amplitude_deg"),
+        ({"options": {**default_gait_map().options, "method": "euler"}}, "method"),
+        ({"options": {**default_gait_map().options, "rtol": -1.0}}, "rtol"),
+        ({"options": {**default_gait_map().options, "order": 3}}, "unknown settings"),
+        ({"alphas_deg": default_gait_map().alphas_deg + 100.0}, "alphas_deg"),
+    ],
+)
+def test_a_loaded_map_must_make_sense(tmp_path: Any, change: dict[str, Any], problem: str) -> None:
+    import dataclasses
+
+    path = dataclasses.replace(default_gait_map(), **change).save(tmp_path / "bad.npz")
+    with pytest.raises(DataFileError, match=problem) as err:
+        tp.GaitMap.load(path)
+    assert err.value.filename == str(path)
+
+
+# ---------------------------------------------------------------- likely unit slips, warned
+
+
+@pytest.mark.parametrize(
+    ("call", "slip"),
+    [
+        (lambda: tp.Gait((0.0, 0.52, -0.52)), "radians"),
+        (lambda: tp.Robot(limb_length=7.5), "centimetres"),
+        (lambda: tp.Robot(hinge_radius=5.0), "centimetres"),
+        (lambda: tp.Robot(mass=888.0), "grams"),
+        (lambda: rectangle(8.0, 5.0), "centimetres"),
+        (lambda: path_from_spec("rectangle:8,5"), "centimetres"),
+    ],
+)
+def test_a_likely_unit_slip_is_warned_with_the_slip_named(call: Callable[[], Any], slip: str) -> None:
+    with pytest.warns(tp.TripedalWarning, match=slip):
+        call()
+
+
+def test_the_papers_robot_and_gaits_raise_no_unit_warning() -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", tp.TripedalWarning)
+        tp.Robot()
+        tp.Robot(mass=20.0, limb_length=0.5, hinge_radius=0.5)  # large, but not a unit slip
+        tp.Gait((0.0, 30.0, -30.0))
+        tp.Gait((2.0, 0.0, 0.0))  # a small gait beyond 1.6 deg
+        tp.Gait((0.0, 0.0, 0.0))  # standing still
+        tp.rotation()
+        rectangle()
+        text()
+        sine()
+
+
+def test_the_cli_shows_a_unit_warning_as_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["simulate", "--cycles", "1", "--samples-per-cycle", "4", "--amplitudes", "0,0.52,-0.52"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    warned = [line for line in err if "radians" in line]
+    assert warned == [line for line in err if line.strip()], err  # nothing else: no source line, no traceback
+    assert len(warned) == 1 and warned[0].startswith("tripedal: warning: amplitudes_deg = (0, 0.52, -0.52)")
