@@ -67,6 +67,8 @@ def hostile_values() -> list[tuple[str, Any]]:
         ("a dict", {"a": 1}),
         ("object()", object()),
         ("[]", []),
+        ("[10**400, 0, 0]", [10**400, 0.0, 0.0]),
+        ("[nan, 1j, True]", [math.nan, 1j, True]),
         ("range(10**12)", range(10**12)),
         ("a generator", (float(k) for k in range(3))),
         ("itertools.count()", itertools.count()),

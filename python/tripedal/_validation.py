@@ -466,7 +466,7 @@ def color(name: str, value: Any) -> Any:
     """A matplotlib colour: a name or hex string, or 3 or 4 numbers in [0, 1]."""
     from matplotlib.colors import is_color_like
 
-    ok = isinstance(value, str) or (isinstance(value, (tuple, list)) and len(value) in (3, 4) and all(_is_number(v) for v in value))
+    ok = isinstance(value, str) or (isinstance(value, (tuple, list)) and len(value) in (3, 4) and all(_is_number(v) and 0 <= v <= 1 for v in value))
     if not (ok and is_color_like(value)):
         raise _invalid(name, value, "a matplotlib colour (a name such as 'C3', a hex string, or 3 or 4 numbers in [0, 1])")
     return value

@@ -468,7 +468,7 @@ class ModelPredictiveController(Controller):
         self.time_weight = check.non_negative("time_weight", self.time_weight, "-")
         self.direction_step_deg = check.in_range("direction_step_deg", self.direction_step_deg, 1.0, 120.0, "deg")
         scales = self.step_scales if isinstance(self.step_scales, (tuple, list)) else None
-        if scales is None or not all(check._is_number(v) and 0.0 < float(v) < 1.0 for v in scales):
+        if scales is None or not all(check._is_number(v) and 0.0 < v < 1.0 for v in scales):
             raise InvalidParameterError.of("step_scales", self.step_scales, "a tuple of factors in (0, 1) [-], possibly empty")
         self.step_scales = tuple(float(v) for v in scales)
         self.short_step_within_m = check.non_negative("short_step_within_m", self.short_step_within_m, "m")
