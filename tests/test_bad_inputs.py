@@ -537,6 +537,7 @@ def test_a_loaded_map_must_make_sense(tmp_path: Any, change: dict[str, Any], pro
     ("call", "slip"),
     [
         (lambda: tp.Gait((0.0, 0.52, -0.52)), "radians"),
+        (lambda: tp.rotation(amplitude_deg=0.52), "radians"),
         (lambda: tp.Robot(limb_length=7.5), "centimetres"),
         (lambda: tp.Robot(hinge_radius=5.0), "centimetres"),
         (lambda: tp.Robot(mass=888.0), "grams"),
@@ -556,6 +557,7 @@ def test_the_papers_robot_and_gaits_raise_no_unit_warning() -> None:
         tp.Robot(mass=20.0, limb_length=0.5, hinge_radius=0.5)  # large, but not a unit slip
         tp.Gait((0.0, 30.0, -30.0))
         tp.Gait((2.0, 0.0, 0.0))  # a small gait beyond 1.6 deg
+        tp.Gait((0.5, 0.0, 1e-9))  # one limb barely moving: not a walking gait in radians
         tp.Gait((0.0, 0.0, 0.0))  # standing still
         tp.rotation()
         rectangle()

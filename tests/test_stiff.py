@@ -149,6 +149,7 @@ def test_bdf_cost_hardly_grows_as_friction_approaches_coulomb() -> None:
     st.tuples(st.floats(-30.0, 30.0), st.floats(-30.0, 30.0), st.floats(-30.0, 30.0)),
     st.tuples(st.floats(0.0, 360.0), st.floats(0.0, 360.0), st.floats(0.0, 360.0)),
 )
+@pytest.mark.filterwarnings("ignore::tripedal.TripedalWarning")  # any amplitudes, radian-like ones too
 def test_default_physics_is_within_5e_5_m_of_the_coulomb_limit(amplitudes, phases) -> None:
     # eps 1e-8 m/s stands in for the limit: the error shrinks about 6x per decade of eps, so it
     # is 1/40 of the default's.

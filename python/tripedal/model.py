@@ -168,8 +168,8 @@ class Gait:
 #: or grams as kilograms; such a value is allowed, with a TripedalWarning.
 PLAUSIBLE_LENGTH_M = 1.0
 PLAUSIBLE_MASS_KG = 50.0
-#: Amplitudes all within this [deg] (some non-zero) look like radians: pi/2 rad is the servo's
-#: whole reach, 90 deg.
+#: Amplitudes all within this [deg], at least two of them moving a limb (|a| >= 0.05, as
+#: a gait that walks has), look like radians: pi/2 rad is the servo's whole reach, 90 deg.
 RADIAN_LIKE_DEG = 1.6
 
 
@@ -192,7 +192,7 @@ def _warn_unit_slips(robot: Robot) -> None:
 
 def _warn_radians(gait: Gait) -> None:
     values = [*gait.amplitudes_deg, *(h[2] for h in gait.harmonics)]
-    if any(v != 0.0 for v in values) and all(abs(v) <= RADIAN_LIKE_DEG for v in values):
+    if sum(abs(v) >= 0.05 for v in values) >= 2 and all(abs(v) <= RADIAN_LIKE_DEG for v in values):
         shown = ", ".join(f"{v:g}" for v in gait.amplitudes_deg)
         check.unit_slip(
             f"amplitudes_deg = ({shown}) are all within {RADIAN_LIKE_DEG:g} deg: radians given as degrees? "
