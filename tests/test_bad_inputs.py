@@ -466,6 +466,15 @@ def test_cli_names_the_flag_of_a_value_refused_after_parsing(capsys: pytest.Capt
         (lambda: tp.Surface.uniform(0.5, material=None), "material"),
         (lambda: tp.Robot().replace(masss=1.0), "masss"),  # was TypeError
         (lambda: tp.simulate(tp.Robot(), tp.Gait((0.0, 30.0, -30.0)), 1.0, t_eval=range(10**12)), "t_eval"),  # was converted first
+        # each of these checked nothing: an AttributeError or TypeError from deep inside
+        (lambda: tp.HardwarePlant("/nonexistent/port", "/nonexistent/port", settings="abc"), "settings"),  # before any port is opened
+        (lambda: tp.hardware.estimate_pose([], settings="abc"), "settings"),
+        (lambda: tp.simulate(tp.Robot(), tp.Gait((0.0, 30.0, -30.0)), 0.1, t_eval=[0.0, 0.1]).draw(None), "t"),
+        (lambda: tp.omnidirectional_accuracy(surface="abc", thetas_deg=[10.0], n_cycles=2, transient_cycles=1), "surface"),
+        (lambda: Normal(0.85, 0.04).sample("rng", 3), "rng"),
+        (lambda: tp.gait_map.circular_mean_deg("abc"), "theta_deg"),
+        (lambda: tp.AdaptiveFrictionSelector().observe((10.0, 30.0, -30.0), None, None), "start"),
+        (lambda: Controller.basic().step(CameraSample(0.0, 0.0, 0.0, 0.0), None, (0.1, 0.0), 0, 2.0), "line_start"),
     ],
 )
 def test_inputs_that_gave_a_wrong_answer_or_a_traceback_are_refused(call: Callable[[], Any], name: str) -> None:

@@ -1034,13 +1034,28 @@ def parameters(fn: Callable[..., Any]) -> list[str]:
 # ---------------------------------------------------------------- the tests
 
 
+#: Address space the fuzzed process may take [bytes] (it needs about 1.5 GB): a call that
+#: allocates beyond it raises MemoryError, a failure here, instead of exhausting the machine.
+ADDRESS_SPACE = 8 * 2**30
+
+
 @pytest.fixture(scope="module", autouse=True)
 def _in_workdir() -> Iterator[None]:
     old = os.getcwd()
     os.chdir(workdir())
     try:
+        import resource
+
+        limit = resource.getrlimit(resource.RLIMIT_AS)
+        cap = ADDRESS_SPACE if limit[0] == resource.RLIM_INFINITY else min(limit[0], ADDRESS_SPACE)
+        resource.setrlimit(resource.RLIMIT_AS, (cap, limit[1]))
+    except (ImportError, ValueError, OSError):  # not POSIX, or a hard limit below the cap
+        limit = None
+    try:
         yield
     finally:
+        if limit is not None:
+            resource.setrlimit(resource.RLIMIT_AS, limit)
         os.chdir(old)
         while _CLEANUP:
             with contextlib.suppress(Exception):
