@@ -5,6 +5,7 @@ and a shared doorbell so that one thread can wait for either board without polli
 from __future__ import annotations
 
 import logging
+import math
 import threading
 from collections import deque
 from collections.abc import Sequence
@@ -317,8 +318,8 @@ def wait_for_input(bell: threading.Condition, readers: Sequence[LineReader], tim
     if not (isinstance(readers, (list, tuple)) and all(isinstance(r, LineReader) for r in readers)):
         raise InvalidParameterError.of("readers", readers, "a sequence of tripedal.hardware.LineReader")
     timeout = check.real("timeout", timeout, "s")
-    if not timeout >= 0.0:
-        raise InvalidParameterError.of("timeout", timeout, "a number >= 0 (inf: no timeout) [s]")
+    if math.isnan(timeout):  # <= 0: the time is up, no wait; inf: no timeout
+        raise InvalidParameterError.of("timeout", timeout, "a number [s] (<= 0: no wait, inf: no timeout)")
     with bell:
         if timeout > 0 and not any(r.has_input() for r in readers):
             bell.wait(min(timeout, threading.TIMEOUT_MAX))  # inf (a deadline that never expires) is allowed
