@@ -43,6 +43,9 @@ from tripedal.exceptions import DataFileError, GaitMapBuildError, HardwareError,
 #: Seconds one case may take before it counts as a hang.
 CASE_SECONDS = 10.0
 
+# The alarm that bounds each case, the virtual robot's pseudo-terminals and the address-space cap are POSIX.
+pytestmark = pytest.mark.skipif(not hasattr(signal, "setitimer") or os.name != "posix", reason="needs POSIX (alarms, pseudo-terminals)")
+
 # ---------------------------------------------------------------- the hostile values
 
 
