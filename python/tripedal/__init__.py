@@ -8,7 +8,7 @@ from importlib import metadata as _metadata
 
 from .command import CommandSpec
 from .control import Controller, FollowResult, follow_path
-from .exceptions import DataFileError, GaitMapBuildError, HardwareError, IntegrationError, InvalidParameterError, PlantError
+from .exceptions import DataFileError, GaitMapBuildError, HardwareError, IntegrationError, InvalidParameterError, PlantError, TripedalWarning
 from .experiments import ReproduceSettings, reproduce
 from .gait_map import (
     GaitMap,
@@ -80,6 +80,7 @@ __all__ = [
     "SteadyState",
     "Surface",
     "Trajectory",
+    "TripedalWarning",
     "Uncertainty",
     "Uniform",
     "WaypointPath",

@@ -1244,6 +1244,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     command = "tripedal"
     parser: Optional[argparse.ArgumentParser] = None
     args: Optional[argparse.Namespace] = None
+    check.one_line_warnings()  # a TripedalWarning (a likely unit slip) is one line on stderr
     try:
         parser = build_parser()
         args = parser.parse_args(argv)

@@ -291,6 +291,7 @@ class Controller:
         """Gait selection for ``theta_deg`` [deg, body frame], checked: three finite amplitudes
         within the servo's +-90 deg, else InvalidParameterError naming the direction."""
         assert self.select is not None
+        theta_deg = check.finite("theta_deg", theta_deg, "deg")
         try:
             raw = self.select(theta_deg)
         except InvalidParameterError as e:
@@ -324,7 +325,8 @@ class Controller:
         segment that starts at ``line_start`` [m]; ``segment`` is the target's index (a change
         is a target switch) and ``period`` [s] the command period ``Ts``."""
         check.instance("pose", pose, CameraSample, "a tripedal.CameraSample")
-        check.pair("target", target, "m")
+        target = check.pair("target", target, "m")
+        line_start = check.pair("line_start", line_start, "m")
         check.integer("segment", segment, minimum=0)
         period = check.positive("period", period, "s")
         bearing = math.degrees(math.atan2(float(target[1]) - pose.y, float(target[0]) - pose.x))
@@ -474,13 +476,13 @@ class ModelPredictiveController(Controller):
 
     def __post_init__(self) -> None:
         for name in ("adaptive_friction", "escape_stalls"):
-            if getattr(self, name):
+            if check.flag(name, getattr(self, name)):
                 raise InvalidParameterError.of(name, True, "False for the model-predictive follower (it chooses among simulated candidates)")
         super().__post_init__()
         self.time_weight = check.non_negative("time_weight", self.time_weight, "-")
         self.direction_step_deg = check.in_range("direction_step_deg", self.direction_step_deg, 1.0, 120.0, "deg")
         scales = self.step_scales if isinstance(self.step_scales, (tuple, list)) else None
-        if scales is None or not all(check._is_number(v) and 0.0 < float(v) < 1.0 for v in scales):
+        if scales is None or not all(check._is_number(v) and 0.0 < v < 1.0 for v in scales):
             raise InvalidParameterError.of("step_scales", self.step_scales, "a tuple of factors in (0, 1) [-], possibly empty")
         self.step_scales = tuple(float(v) for v in scales)
         self.short_step_within_m = check.non_negative("short_step_within_m", self.short_step_within_m, "m")

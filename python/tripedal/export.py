@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Union
 
@@ -42,6 +41,7 @@ def trajectory_frame(traj: Trajectory) -> pd.DataFrame:
     """A pandas DataFrame with one row per time, indexed by ``t_s`` [s]: columns ``x_m``,
     ``y_m``, ``vx_m_s``, ``vy_m_s``, ``xi_rad``, ``omega_rad_s``, normal forces ``N1_N`` ..
     ``N3_N`` [N] and contact points ``r1x_m``, ``r1y_m`` .. ``r3y_m`` [m]. Needs pandas."""
+    check.instance("traj", traj, Trajectory, "a tripedal.Trajectory")
     pandas = _pandas()
     columns: dict[str, np.ndarray] = {}
     for k, name in enumerate(("x_m", "y_m", "vx_m_s", "vy_m_s", "xi_rad", "omega_rad_s")):
@@ -60,6 +60,9 @@ def follow_frame(result: FollowResult) -> pd.DataFrame:
     [s], ``x_m``, ``y_m`` [m], ``xi_rad`` [rad], ``target_index``, ``error_m`` (signed line
     error) and ``path_error_m`` [m], and ``command`` (the index of the command in force, -1
     before the first). The per-command decisions are in ``result.commands``. Needs pandas."""
+    from .control import FollowResult
+
+    check.instance("result", result, FollowResult, "a tripedal.FollowResult")
     pandas = _pandas()
     t = result.samples[:, 0]
     starts = np.array([c.t for c in result.commands], dtype=float)
@@ -200,8 +203,7 @@ def load_trajectory(path: Union[str, Path]) -> Trajectory:
     file raises DataFileError naming it and what is wrong. The file may hold at most
     ``tripedal._files.FILE_BUDGET`` bytes, each array at most 50 million values, checked before
     anything is decompressed."""
-    if not isinstance(path, (str, os.PathLike)) or str(path) == "":
-        raise InvalidParameterError.of("path", path, "a file name (str or pathlib.Path) of a .npz trajectory")
+    path = check.input_path("path", path)
     try:
         data = read_npz(path)
     except DataFileError as e:

@@ -22,6 +22,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from .. import _validation as check
 from ..command import HOST_GAP_S, CommandSpec
 from ..exceptions import InvalidParameterError, PlantError
 from ..gait_map import COMMAND_MAP_FILES, FrictionEstimate, GaitMap, build_gait_map, default_command_map, default_gait_map, estimate_mu
@@ -29,6 +30,7 @@ from ..gait_map.runner import circular_mean_deg
 from ..model import Robot
 from ..selection import select_amplitudes
 from .plant import HardwarePlant
+from .settings import HardwareSettings
 
 __all__ = ["Calibration", "CalibrationSettings", "calibrate", "plot_calibration", "reference_map"]
 
@@ -53,18 +55,16 @@ class CalibrationSettings:
     mus: tuple[float, ...] = (0.2, 0.35, 0.5, 0.65, 0.8, 1.0, 1.2)
 
     def __post_init__(self) -> None:
-        a = np.asarray(self.alphas_deg, dtype=float)
+        allowed = "at least two increasing angles in [0, 59] [deg]"
+        a = check.float_array("alphas_deg", self.alphas_deg, allowed)
         if a.ndim != 1 or a.size < 2 or not np.all(np.isfinite(a)) or np.any(np.diff(a) <= 0) or a[0] < 0 or a[-1] > 59:
-            raise InvalidParameterError.of("alphas_deg", self.alphas_deg, "at least two increasing angles in [0, 59] [deg]")
+            raise InvalidParameterError.of("alphas_deg", self.alphas_deg, allowed)
         for name in ("commands_per_alpha", "rest_frames", "max_return_commands"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise InvalidParameterError.of(name, v, "an integer >= 1")
-        for name in ("amplitude_deg", "margin_m", "return_radius_m"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise InvalidParameterError.of(name, v, "a finite number > 0")
-        m = np.asarray(self.mus, dtype=float)
+            check.integer(name, getattr(self, name), minimum=1, maximum=100_000)
+        check.in_range("amplitude_deg", self.amplitude_deg, 1e-9, 59.0, "deg")
+        for name in ("margin_m", "return_radius_m"):
+            check.positive(name, getattr(self, name), "m")
+        m = check.float_array("mus", self.mus, "at least two friction coefficients > 0")
         if m.ndim != 1 or m.size < 2 or not np.all(np.isfinite(m) & (m > 0)):
             raise InvalidParameterError.of("mus", self.mus, "at least two friction coefficients > 0")
 
@@ -127,7 +127,15 @@ def calibrate(
     command of the board's cycles from rest, then the host's gap, as the robot runs it. Stops
     cleanly, with what was measured and ``completed`` False, if the robot leaves the field
     (``margin_m``), the camera loses it, a board fails, or on Ctrl-C."""
-    cs = settings if settings is not None else CalibrationSettings()
+    if not (
+        isinstance(getattr(plant, "settings", None), HardwareSettings)
+        and all(callable(getattr(plant, m, None)) for m in ("now", "observe", "execute"))
+    ):
+        raise InvalidParameterError.of("plant", plant, "a tripedal.HardwarePlant (settings, now(), observe(), execute(amplitudes_deg))")
+    cs = CalibrationSettings() if settings is None else check.instance("settings", settings, CalibrationSettings, "a CalibrationSettings or None")
+    check.callback("on_event", on_event)
+    if robot is not None:
+        check.instance("robot", robot, Robot, "a tripedal.Robot or None")
     hs = plant.settings
     say = on_event if on_event is not None else (lambda message: None)
     mpp = hs.metres_per_px
@@ -248,10 +256,12 @@ def plot_calibration(cal: Calibration, out: str, reference: Optional[GaitMap] = 
     """Writes a PNG of a calibration: every measured direction per alpha (by the limb that
     carried alpha), their mean, and ``reference``'s M_avg (default the shipped command map of the
     calibration's cycles per command) [deg]."""
-    from ..plotting import new_axes, save
+    from ..plotting import figure_path, new_axes, save
 
+    check.instance("cal", cal, Calibration, "a tripedal.hardware.calibrate.Calibration")
+    figure_path("out", out)
     cycles = int(cal.gait_map.n_cycles) if cal.gait_map is not None else 2
-    ref = reference if reference is not None else reference_map(cycles)
+    ref = reference_map(cycles) if reference is None else check.instance("reference", reference, GaitMap, "a tripedal.GaitMap or None")
     ax = new_axes(figsize=(6.0, 4.5))
     for limb in (1, 2, 3):
         mask = cal.limbs == limb
