@@ -668,10 +668,36 @@ impl Dynamics<'_> {
     }
 }
 
+/// Error scale of the velocity components as a fraction of `friction_eps` [-]. A foot's friction
+/// force turns over slip speeds of about `eps`, so a velocity known only to `rtol |v| >> eps`
+/// leaves the force of a sticking foot undetermined: at rtol 1e-6 and eps 1e-10 the error
+/// control accepted steps whose forces exceeded Coulomb's bound and sped the robot up to
+/// 3.5 m/s. 0.03 is measured (0.1 and 0.3 still left errors of 1e-4 over three cycles below
+/// eps 1e-7); it binds at the default eps only above 0.03 m/s and costs about 1 % more steps
+/// there, while at eps 1e-9 and below it makes the implicit methods faster (their predictor
+/// then starts Newton close enough to the friction law's narrow turn).
+pub const SLIP_ERROR_FRACTION: f64 = 0.03;
+
+impl Robot {
+    /// Farthest a contact point can be from the centre of mass [m]: `R + |c| + l`.
+    pub fn reach(&self) -> f64 {
+        self.hinge_radius + self.com_offset[0].hypot(self.com_offset[1]) + self.limb_length
+    }
+}
+
 impl crate::solver::OdeSystem<STATE_DIM> for Dynamics<'_> {
     #[inline]
     fn rhs(&self, t: f64, y: &State) -> State {
         self.derivative(t, y)
+    }
+
+    /// `vx`, `vy` [m/s] to [`SLIP_ERROR_FRACTION`] `eps`, `omega` [rad/s] to that over
+    /// [`Robot::reach`] (a contact's slip speed moves by `|omega| |r_i - x|`); positions and
+    /// the heading unbounded.
+    fn error_scale_bound(&self) -> State {
+        let v = SLIP_ERROR_FRACTION * self.robot.friction_eps;
+        let inf = f64::INFINITY;
+        [inf, inf, v, v, inf, v / self.robot.reach()]
     }
 }
 

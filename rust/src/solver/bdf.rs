@@ -16,7 +16,9 @@
 //! sticks, but smooth most of the time; a multistep method spends about 1.5 right-hand sides
 //! per step where Rodas5P spends 7 plus a Jacobian and an LU.
 
-use super::{initial_step, DenseStep, JacobianSystem, SmallLu, SolverOptions, Stats, Stepper};
+use super::{
+    initial_step, DenseStep, JacobianSystem, SmallLu, SolverOptions, Stats, Stepper, Tolerance,
+};
 
 /// Highest order.
 pub const MAX_ORDER: usize = 5;
@@ -149,6 +151,7 @@ pub struct Bdf<const N: usize> {
     /// (Newton converges with a slightly stale matrix; `ode15s` does the same).
     keep_lu: bool,
     newton_tol: f64,
+    tol: Tolerance<N>,
     // The last attempt.
     newton_failed: bool,
     safety: f64,
@@ -193,6 +196,7 @@ impl<const N: usize> Bdf<N> {
             lu_c: 0.0,
             keep_lu: false,
             newton_tol: NEWTON_TOL,
+            tol: Tolerance::new(options, system),
             newton_failed: false,
             safety: 0.9,
             candidate: Candidate {
@@ -316,7 +320,6 @@ impl<const N: usize> Stepper<N> for Bdf<N> {
         system: &S,
         h: f64,
         t_new: f64,
-        options: &SolverOptions,
         stats: &mut Stats,
     ) -> f64 {
         if h != self.h {
@@ -334,8 +337,7 @@ impl<const N: usize> Stepper<N> for Bdf<N> {
                 y_pred[i] += row[i];
             }
         }
-        let scale: [f64; N] =
-            std::array::from_fn(|i| options.atol + options.rtol * y_pred[i].abs());
+        let scale = self.tol.scales(&y_pred);
         let mut psi = [0.0; N];
         for j in 1..=order {
             for i in 0..N {
@@ -381,7 +383,7 @@ impl<const N: usize> Stepper<N> for Bdf<N> {
             0.9 * (2 * NEWTON_MAX_ITER + 1) as f64 / (2 * NEWTON_MAX_ITER + iterations) as f64;
         let error_const = self.coefficients.error_const[order];
         let error: [f64; N] = std::array::from_fn(|i| error_const * correction[i]);
-        let err = super::error_norm(&error, &self.y, &y_new, options.rtol, options.atol);
+        let err = super::error_norm(&error, &self.y, &y_new, &self.tol);
         if !(err <= 1.0) {
             return if err.is_nan() { f64::INFINITY } else { err };
         }
@@ -414,13 +416,7 @@ impl<const N: usize> Stepper<N> for Bdf<N> {
         self
     }
 
-    fn accept<S: JacobianSystem<N>>(
-        &mut self,
-        _system: &S,
-        err: f64,
-        options: &SolverOptions,
-        _stats: &mut Stats,
-    ) {
+    fn accept<S: JacobianSystem<N>>(&mut self, _system: &S, err: f64, _stats: &mut Stats) {
         self.t = self.candidate.t_new;
         self.y = self.candidate.y_new;
         std::mem::swap(&mut self.d, &mut self.d_new);
@@ -432,8 +428,7 @@ impl<const N: usize> Stepper<N> for Bdf<N> {
             return;
         }
         let ec = &self.coefficients.error_const;
-        let scale: [f64; N] =
-            std::array::from_fn(|i| options.atol + options.rtol * self.y[i].abs());
+        let scale = self.tol.scales(&self.y);
         let err_lower = if order > 1 {
             let e: [f64; N] = std::array::from_fn(|i| ec[order - 1] * self.d[order][i]);
             rms_scaled(&e, &scale)

@@ -6,7 +6,7 @@
 
 use super::{
     error_norm, initial_step, ControllerKind, DenseStep, JacobianSystem, SolverOptions, Stats,
-    StepSizeController, Stepper,
+    StepSizeController, Stepper, Tolerance,
 };
 
 // Dormand–Prince 5(4) tableau.
@@ -150,6 +150,7 @@ pub struct Dopri<const N: usize> {
     /// The size of the last attempt [s] (the proposal clipped by the driver).
     h_attempt: f64,
     controller: StepSizeController,
+    tol: Tolerance<N>,
     candidate: DopriStep<N>,
 }
 
@@ -179,6 +180,7 @@ impl<const N: usize> Dopri<N> {
                 ERROR_ORDER,
                 ControllerKind::Pi { beta: PI_BETA },
             ),
+            tol: Tolerance::new(options, system),
             candidate: DopriStep {
                 t_old: t0,
                 h: 0.0,
@@ -206,7 +208,6 @@ impl<const N: usize> Stepper<N> for Dopri<N> {
         system: &S,
         h: f64,
         t_new: f64,
-        options: &SolverOptions,
         stats: &mut Stats,
     ) -> f64 {
         self.h_attempt = h;
@@ -249,7 +250,7 @@ impl<const N: usize> Stepper<N> for Dopri<N> {
             y_new,
             k: [k1, k2, k3, k4, k5, k6, k7],
         };
-        let norm = error_norm(&err, y, &y_new, options.rtol, options.atol);
+        let norm = error_norm(&err, y, &y_new, &self.tol);
         if norm.is_nan() {
             f64::INFINITY
         } else {
@@ -261,13 +262,7 @@ impl<const N: usize> Stepper<N> for Dopri<N> {
         &self.candidate
     }
 
-    fn accept<S: JacobianSystem<N>>(
-        &mut self,
-        _system: &S,
-        err: f64,
-        _options: &SolverOptions,
-        _stats: &mut Stats,
-    ) {
+    fn accept<S: JacobianSystem<N>>(&mut self, _system: &S, err: f64, _stats: &mut Stats) {
         let c = &self.candidate;
         self.t = c.t_old + c.h;
         self.y = c.y_new;

@@ -30,6 +30,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub trait OdeSystem<const N: usize> {
     /// The right-hand side `f(t, y)`.
     fn rhs(&self, t: f64, y: &[f64; N]) -> [f64; N];
+
+    /// The largest error scale of each component [its units]: a component on which the
+    /// right-hand side turns sharply over a known width (a slip speed against the friction
+    /// law's `eps`) is measured against at most this, whatever `atol + rtol |y|` allows.
+    /// Default: no bound (infinity).
+    fn error_scale_bound(&self) -> [f64; N] {
+        [f64::INFINITY; N]
+    }
 }
 
 /// A system that also provides its exact Jacobian (the implicit methods need it).
@@ -105,8 +113,10 @@ pub struct SolverOptions {
     pub first_step: Option<f64>,
     /// Largest step [s], `> 0` (may be infinite). Default infinity.
     pub max_step: f64,
-    /// Smallest step [s] before the run ends with `StepTooSmall`. Default 1e-12.
-    pub min_step: f64,
+    /// Smallest step [s] before the run ends with `StepTooSmall`; `None` is
+    /// [`DEFAULT_MIN_STEP`] (a caller may choose smaller, as [`crate::simulate`] does for a
+    /// friction law whose time scale is shorter). Default `None`.
+    pub min_step: Option<f64>,
     /// Most step attempts (accepted + rejected) of the whole run, whatever the method, before
     /// it ends with `MaxSteps`. Default 20,000,000.
     pub max_steps: u64,
@@ -120,13 +130,21 @@ impl Default for SolverOptions {
             atol: 1e-9,
             first_step: None,
             max_step: f64::INFINITY,
-            min_step: 1e-12,
+            min_step: None,
             max_steps: 20_000_000,
         }
     }
 }
 
+/// The smallest step [s] when [`SolverOptions::min_step`] is `None`.
+pub const DEFAULT_MIN_STEP: f64 = 1e-12;
+
 impl SolverOptions {
+    /// [`SolverOptions::min_step`], or [`DEFAULT_MIN_STEP`] when it is `None` [s].
+    pub fn min_step_or_default(&self) -> f64 {
+        self.min_step.unwrap_or(DEFAULT_MIN_STEP)
+    }
+
     /// Checks every field; the error names the first field out of range.
     pub fn validate(&self) -> Result<(), InvalidParameter> {
         require_positive("rtol", self.rtol, "-")?;
@@ -144,7 +162,9 @@ impl SolverOptions {
                 "a number > 0 [s] (may be inf)",
             ));
         }
-        require_positive("min_step", self.min_step, "s")?;
+        if let Some(h) = self.min_step {
+            require_positive("min_step", h, "s")?;
+        }
         if self.max_steps == 0 {
             return Err(InvalidParameter::new("max_steps", 0, "an integer >= 1"));
         }
@@ -220,19 +240,50 @@ pub struct Outcome<const N: usize> {
     pub switched_at: Option<f64>,
 }
 
-/// The mixed RMS error norm `sqrt(mean((err_i / (atol + rtol max(|y0_i|, |y1_i|)))^2))` every
-/// method's step-size control uses.
+/// The error scale of each component: `min(atol + rtol |y_i|, bound_i)`, the bound from
+/// [`OdeSystem::error_scale_bound`] (infinite for most components, so the usual mixed scale).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tolerance<const N: usize> {
+    pub rtol: f64,
+    pub atol: f64,
+    pub bound: [f64; N],
+}
+
+impl<const N: usize> Tolerance<N> {
+    /// The tolerances of `options` with the bounds of `system`.
+    pub fn new<S: OdeSystem<N>>(options: &SolverOptions, system: &S) -> Self {
+        Self {
+            rtol: options.rtol,
+            atol: options.atol,
+            bound: system.error_scale_bound(),
+        }
+    }
+
+    /// The scale of component `i` at magnitude `y_abs` [its units].
+    #[inline]
+    pub fn scale(&self, i: usize, y_abs: f64) -> f64 {
+        (self.atol + self.rtol * y_abs).min(self.bound[i])
+    }
+
+    /// The scale of every component of `y`.
+    #[inline]
+    pub fn scales(&self, y: &[f64; N]) -> [f64; N] {
+        std::array::from_fn(|i| self.scale(i, y[i].abs()))
+    }
+}
+
+/// The mixed RMS error norm `sqrt(mean((err_i / scale_i(max(|y0_i|, |y1_i|)))^2))` every
+/// method's step-size control uses ([`Tolerance::scale`]).
 #[inline]
 pub fn error_norm<const N: usize>(
     err: &[f64; N],
     y0: &[f64; N],
     y1: &[f64; N],
-    rtol: f64,
-    atol: f64,
+    tol: &Tolerance<N>,
 ) -> f64 {
     let mut sum = 0.0;
     for i in 0..N {
-        let scale = atol + rtol * y0[i].abs().max(y1[i].abs());
+        let scale = tol.scale(i, y0[i].abs().max(y1[i].abs()));
         let r = err[i] / scale;
         sum += r * r;
     }
@@ -255,7 +306,8 @@ pub fn initial_step<const N: usize, S: OdeSystem<N>>(
     if let Some(h) = options.first_step {
         return h.min(span);
     }
-    let scale = |i: usize| options.atol + options.rtol * y0[i].abs();
+    let tol = Tolerance::new(options, system);
+    let scale = |i: usize| tol.scale(i, y0[i].abs());
     let rms =
         |v: &dyn Fn(usize) -> f64| ((0..N).map(|i| v(i) * v(i)).sum::<f64>() / N as f64).sqrt();
     let d0 = rms(&|i| y0[i] / scale(i));
@@ -281,7 +333,7 @@ pub fn initial_step<const N: usize, S: OdeSystem<N>>(
     let h = (100.0 * h0).min(h1).min(span).min(options.max_step);
     // NaN (a non-finite start) becomes the smallest allowed step, so the guards report it.
     if h.is_nan() {
-        options.min_step
+        options.min_step_or_default()
     } else {
         h
     }
@@ -464,19 +516,12 @@ pub trait Stepper<const N: usize> {
         system: &S,
         h: f64,
         t_new: f64,
-        options: &SolverOptions,
         stats: &mut Stats,
     ) -> f64;
     /// The candidate of the last attempt as an accepted step, with its continuous extension.
     fn candidate(&self) -> &dyn DenseStep<N>;
     /// Moves to the candidate; updates the proposed step.
-    fn accept<S: JacobianSystem<N>>(
-        &mut self,
-        system: &S,
-        err: f64,
-        options: &SolverOptions,
-        stats: &mut Stats,
-    );
+    fn accept<S: JacobianSystem<N>>(&mut self, system: &S, err: f64, stats: &mut Stats);
     /// Discards the candidate; updates the proposed step.
     fn reject(&mut self, err: f64);
     /// Hairer's stiffness estimate `h |lambda|` of the candidate, for explicit methods.
@@ -592,6 +637,7 @@ where
     let mut stiffness = (options.method == Method::Auto).then(StiffnessTest::default);
     let mut switched_at = None;
     let mut attempts: u64 = 0;
+    let min_step = options.min_step_or_default();
     let end = |termination, stepper: &Active<N>, stats, switched_at| Outcome {
         termination,
         stats,
@@ -609,7 +655,7 @@ where
             let termination = Termination::MaxSteps { t, steps: attempts };
             return end(termination, &stepper, stats, switched_at);
         }
-        if !(h >= options.min_step.max(16.0 * f64::EPSILON * t.abs())) {
+        if !(h >= min_step.max(16.0 * f64::EPSILON * t.abs())) {
             let termination = Termination::StepTooSmall { t, h };
             return end(termination, &stepper, stats, switched_at);
         }
@@ -625,7 +671,7 @@ where
             (h, t + h)
         };
         attempts += 1;
-        let err = each!(&mut stepper, s => s.attempt(system, h, t_new, options, &mut stats));
+        let err = each!(&mut stepper, s => s.attempt(system, h, t_new, &mut stats));
         if err <= 1.0 {
             stats.naccept += 1;
             let control = observer(each!(&stepper, s => s.candidate()));
@@ -633,7 +679,7 @@ where
                 (Some(test), Active::Dopri(s)) => test.update(s.stiffness().unwrap_or(0.0)),
                 _ => false,
             };
-            each!(&mut stepper, s => s.accept(system, err, options, &mut stats));
+            each!(&mut stepper, s => s.accept(system, err, &mut stats));
             if control == Control::Stop {
                 let t = each!(&stepper, s => s.t());
                 return end(Termination::Stopped { t }, &stepper, stats, switched_at);

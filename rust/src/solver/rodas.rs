@@ -25,7 +25,7 @@
 
 use super::{
     error_norm, initial_step, ControllerKind, DenseStep, JacobianSystem, SolverOptions, Stats,
-    StepSizeController, Stepper,
+    StepSizeController, Stepper, Tolerance,
 };
 use nalgebra::{Const, DimMin, SMatrix, SVector};
 
@@ -267,6 +267,7 @@ pub struct Rodas<const N: usize> {
     h: f64,
     h_attempt: f64,
     controller: StepSizeController,
+    tol: Tolerance<N>,
     candidate: RosenbrockStep<N>,
 }
 
@@ -302,6 +303,7 @@ where
                 order,
                 ControllerKind::Predictive,
             ),
+            tol: Tolerance::new(options, system),
             candidate: RosenbrockStep {
                 t_old: t0,
                 h: 0.0,
@@ -332,7 +334,6 @@ where
         system: &S,
         h: f64,
         t_new: f64,
-        options: &SolverOptions,
         stats: &mut Stats,
     ) -> f64 {
         let tab = &RODAS5P;
@@ -388,7 +389,7 @@ where
         for i in 0..N {
             y_new[i] += k[STAGES - 1][i];
         }
-        let err = error_norm(&k[STAGES - 1], &y, &y_new, options.rtol, options.atol);
+        let err = error_norm(&k[STAGES - 1], &y, &y_new, &self.tol);
         if !err.is_finite() || err > 1.0 {
             return if err.is_nan() { f64::INFINITY } else { err };
         }
@@ -417,13 +418,7 @@ where
         &self.candidate
     }
 
-    fn accept<S: JacobianSystem<N>>(
-        &mut self,
-        system: &S,
-        err: f64,
-        _options: &SolverOptions,
-        stats: &mut Stats,
-    ) {
+    fn accept<S: JacobianSystem<N>>(&mut self, system: &S, err: f64, stats: &mut Stats) {
         let c = &self.candidate;
         self.t = c.t_old + c.h;
         self.y = c.y_new;
