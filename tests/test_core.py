@@ -284,7 +284,7 @@ def test_terminal_events_end_the_run_where_they_happen() -> None:
     t_eval = np.linspace(0.0, 10.0, 101)
     reach = tripedal.ReachPoint((0.05, 0.0), 0.002)
     traj = simulate(Robot(), Gait((0, 30, -30)), 10.0, t_eval=t_eval, events=[tripedal.AtTime(8.0), reach], **TIGHT)
-    assert traj.event_index == 1 and traj.status == 0 and "reach" in traj.message
+    assert traj.event_index == 1 and traj.status == 1 and traj.success and "reach" in traj.message
     assert traj.t[-1] == traj.t_event and np.all(traj.t <= traj.t_event)
     assert np.hypot(traj.state_event[0] - 0.05, traj.state_event[1]) == pytest.approx(0.002, abs=1e-9)
     np.testing.assert_array_equal(traj.state[-1], traj.state_event)

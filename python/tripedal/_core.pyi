@@ -9,7 +9,21 @@ from typing import Optional, TypedDict
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["check_gait", "check_options", "check_robot", "check_surface", "check_wind", "derivative", "simulate_many", "surface_mu"]
+__all__ = [
+    "OUTPUT_ROW_BUDGET",
+    "check_gait",
+    "check_options",
+    "check_robot",
+    "check_surface",
+    "check_wind",
+    "derivative",
+    "simulate_many",
+    "surface_mu",
+]
+
+#: Most rows the runs of one ``simulate_many`` call may output at every step (``t_eval`` None)
+#: between them; a run that would pass it stops with status -8.
+OUTPUT_ROW_BUDGET: int
 
 class RobotDict(TypedDict):
     mass: float  # [kg]
@@ -92,7 +106,7 @@ class OptionsDict(TypedDict):
     atol: float
     first_step: Optional[float]  # [s]
     max_step: float  # [s]
-    min_step: float  # [s]
+    min_step: Optional[float]  # [s]; None: 1e-12, or less for a stiff friction law
     max_steps: int
     method: str  # "auto", "rk45", "rodas5p" or "bdf"
 
@@ -101,6 +115,8 @@ class TrajectoryDict(TypedDict):
     state: npt.NDArray[np.float64]  # (n, 6)
     normal_forces: npt.NDArray[np.float64]  # (n, 3)
     contacts: npt.NDArray[np.float64]  # (n, 3, 2)
+    limb_angles: npt.NDArray[np.float64]  # [rad], (n, 3)
+    limb_rates: npt.NDArray[np.float64]  # [rad/s], (n, 3)
     nfev: int
     njev: int
     nlu: int

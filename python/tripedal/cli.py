@@ -74,6 +74,7 @@ def add_solver_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("integrator (defaults are tripedal.SolverOptions')")
     g.add_argument(
         "--method",
+        type=str.lower,
         choices=METHODS,
         default=d.method,
         help="auto (bdf when the friction law is stiff, else rk45 switching to bdf when stiff), rk45 (the paper's ode45), "

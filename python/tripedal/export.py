@@ -32,7 +32,9 @@ def _pandas() -> Any:
 def trajectory_frame(traj: Trajectory) -> Any:
     """A pandas DataFrame with one row per time, indexed by ``t_s`` [s]: columns ``x_m``,
     ``y_m``, ``vx_m_s``, ``vy_m_s``, ``xi_rad``, ``omega_rad_s``, normal forces ``N1_N`` ..
-    ``N3_N`` [N] and contact points ``r1x_m``, ``r1y_m`` .. ``r3y_m`` [m]. Needs pandas."""
+    ``N3_N`` [N], contact points ``r1x_m``, ``r1y_m`` .. ``r3y_m`` [m], and the gait's limb
+    angles ``phi1_rad`` .. ``phi3_rad`` [rad] and rates ``phidot1_rad_s`` .. ``phidot3_rad_s``
+    [rad/s] when the trajectory has them. Needs pandas."""
     pd = _pandas()
     columns: dict[str, np.ndarray] = {}
     for k, name in enumerate(("x_m", "y_m", "vx_m_s", "vy_m_s", "xi_rad", "omega_rad_s")):
@@ -42,6 +44,10 @@ def trajectory_frame(traj: Trajectory) -> Any:
     for i in range(3):
         columns[f"r{i + 1}x_m"] = traj.contacts[:, i, 0]
         columns[f"r{i + 1}y_m"] = traj.contacts[:, i, 1]
+    for prefix, unit, values in (("phi", "rad", traj.limb_angles), ("phidot", "rad_s", traj.limb_rates)):
+        if values is not None:
+            for i in range(3):
+                columns[f"{prefix}{i + 1}_{unit}"] = values[:, i]
     return pd.DataFrame(columns, index=pd.Index(traj.t, name="t_s"))
 
 

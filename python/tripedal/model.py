@@ -46,11 +46,14 @@ METHODS = ("auto", "rk45", "rodas5p", "bdf")
 
 Triple = tuple[float, float, float]
 
-#: Most actuation cycles a run may span when every accepted step is output (``t_eval=None``):
-#: a stick-slip cycle takes 1e3-1e5 steps, each a row of 16 floats, so more needs ``t_eval``.
+#: Most actuation cycles the runs of one call may span between them when every accepted step
+#: is output (``t_eval=None``): a stick-slip cycle takes 1e2-1e5 steps, each a row of 22 floats,
+#: so more needs ``t_eval``. (The rows themselves are bounded too: a run that would output more
+#: than ``tripedal._core.OUTPUT_ROW_BUDGET`` between them stops with status -8.)
 EVERY_STEP_CYCLES = 1000
-#: Floats per output row: t, the state (6), normal forces (3), contact points (3 x 2).
-_ROW_VALUES = 16
+#: Floats per output row: t, the state (6), normal forces (3), contact points (3 x 2), limb
+#: angles (3) and rates (3).
+_ROW_VALUES = 22
 
 
 @dataclass(frozen=True)
@@ -324,7 +327,8 @@ def _events(events: Any) -> list[EventDict]:
 class SolverOptions:
     """Integrator settings.
 
-    method: "auto" (default), "rk45", "rodas5p" or "bdf".
+    method: "auto" (default), "rk45", "rodas5p" or "bdf", in any case ("RK45", "BDF" and
+      "Rodas5P" as SciPy and Julia spell them); stored in lower case.
       "rk45" is Dormand–Prince 5(4), the paper's ode45: explicit, so while a foot sticks its step
       is held near ``friction_eps`` times a friction time (about 1e-7 s at eps 1e-6 m/s) whatever
       the tolerance. "rodas5p" is an L-stable order-5 Rosenbrock method with the exact Jacobian
@@ -333,11 +337,18 @@ class SolverOptions:
       accuracy, so small ``friction_eps`` stays cheap. "auto" runs bdf throughout when the
       friction law is stiff (mu g / eps > 1e4 f, as at the default eps), else starts with rk45 and
       switches to bdf when Hairer's stiffness test (dopri5's) fires; the message says which.
+      "rk45" refuses at once (status -2) a run whose friction law would hold it to more than
+      ``max_steps`` steps.
 
     rtol: relative tolerance [-], default 1e-6. atol: absolute tolerance [state units], default
-    1e-9. first_step [s]: None chooses it automatically. max_step [s]: default inf.
-    min_step [s]: the run fails below it, default 1e-12. max_steps: most step attempts, default
-    20,000,000.
+    1e-9. The velocity components are held to at most 0.03 ``friction_eps`` (omega to that over
+    the reach R + l) whatever rtol and atol allow: a foot's friction force turns over slip
+    speeds of about eps, and a coarser velocity left it undetermined (at eps 1e-10 m/s the
+    robot accelerated to 3.5 m/s); at the default eps this binds only above 0.03 m/s.
+    first_step [s]: None chooses it automatically. max_step [s]: default inf.
+    min_step [s]: the run fails below it; None (default) is 1e-12, or a thousandth of the
+    friction law's time scale eps / (mu g) when that is shorter (below eps ~ 1e-8 m/s).
+    max_steps: most step attempts, default 20,000,000.
     """
 
     method: str = "auto"
@@ -345,10 +356,11 @@ class SolverOptions:
     atol: float = 1e-9
     first_step: Optional[float] = None
     max_step: float = math.inf
-    min_step: float = 1e-12
+    min_step: Optional[float] = None
     max_steps: int = 20_000_000
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "method", _method(self.method))
         _core.check_options(self._as_core())
 
     def replace(self, **changes: Any) -> SolverOptions:
@@ -362,9 +374,16 @@ class SolverOptions:
             "atol": check.real("atol", self.atol),
             "first_step": None if self.first_step is None else check.real("first_step", self.first_step, "s"),
             "max_step": check.real("max_step", self.max_step, "s"),
-            "min_step": check.real("min_step", self.min_step, "s"),
+            "min_step": None if self.min_step is None else check.real("min_step", self.min_step, "s"),
             "max_steps": check.integer("max_steps", self.max_steps, minimum=1),
         }
+
+
+def _method(value: Any) -> str:
+    """The method name in lower case; anything else is refused naming ``method``."""
+    if isinstance(value, str) and value.lower() in METHODS:
+        return value.lower()
+    return check.choice("method", value, METHODS)
 
 
 @dataclass(frozen=True)
@@ -372,12 +391,18 @@ class Trajectory:
     """A simulated run. Row ``k`` of every array belongs to ``t[k]``.
 
     t [s] (n,); state (n, 6) columns x, y, vx, vy, xi, omega (SI); normal_forces [N] (n, 3);
-    contacts [m] (n, 3, 2), world-frame contact points. Counters: nfev (right-hand sides), njev
-    (Jacobians), nlu (LU decompositions), naccept, nreject. status: 0 success, -1 step too
-    small, -2 max_steps, -3 tipped (a normal force < 0), -4 singular normal-force system,
-    -5 non-finite state, -6 interrupted (Ctrl-C). message says how it ended; t_final [s] is where
-    integration stopped. steady_cycles: the cycles simulated when a steady-state test ended the
-    run early (every later cycle repeats the last one), else None.
+    contacts [m] (n, 3, 2), world-frame contact points; limb_angles [rad] (n, 3), the gait's
+    phi_i (offsets and harmonics included), and limb_rates [rad/s] (n, 3), its dphi_i/dt, as
+    the crate's own gait gives them (None in a file saved before they were recorded).
+    Counters: nfev (right-hand sides), njev (Jacobians), nlu (LU decompositions), naccept,
+    nreject. status, numbered as solve_ivp's: 0 reached t_end (or a steady state ended it),
+    1 a terminal event ended it (``success`` is True for both), -1 step too small, -2
+    max_steps, -3 tipped (a normal force < 0), -4 singular normal-force system, -5 non-finite
+    state, -6 interrupted (Ctrl-C), -7 the body gained more kinetic energy over a step than
+    its limbs and the wind can supply (the integrator did not resolve the friction law), -8
+    the output at every step (t_eval None) outgrew its budget. message says how it ended;
+    t_final [s] is where integration stopped. steady_cycles: the cycles simulated when a
+    steady-state test ended the run early (every later cycle repeats the last one), else None.
     """
 
     t: np.ndarray
@@ -396,13 +421,17 @@ class Trajectory:
     event_index: Optional[int] = None
     t_event: Optional[float] = None
     state_event: Optional[np.ndarray] = None
+    limb_angles: Optional[np.ndarray] = None
+    limb_rates: Optional[np.ndarray] = None
     #: The problem this run solved (robot, gait, wind, state0, t0, options, steady state,
     #: events), kept for :meth:`sol`; None for a trajectory built otherwise (e.g. loaded).
     source: Optional[dict[str, Any]] = field(default=None, repr=False, compare=False)
 
     @property
     def success(self) -> bool:
-        return self.status == 0
+        """True when the run reached t_end, its steady state or a terminal event (status 0 or
+        1, as solve_ivp's ``success`` is ``status >= 0``)."""
+        return self.status >= 0
 
     @property
     def position(self) -> np.ndarray:
@@ -530,16 +559,6 @@ def _problem(
         check.instance("wind", wind, Wind, "a tripedal.Wind or None")
     t_end_s = check.real("t_end", t_end, "s")
     times = _t_eval(t_eval)
-    cycles = (t_end_s - t0) * gait.frequency
-    # A non-finite t_end is the core's to refuse, in its own words.
-    if times is None and math.isfinite(t_end_s) and not (cycles <= EVERY_STEP_CYCLES):
-        raise InvalidParameterError(
-            f"t_end = {t_end_s:g} s is {cycles:.3g} cycles at {gait.frequency:g} Hz with every step output (t_eval=None): "
-            f"allowed are at most {EVERY_STEP_CYCLES} cycles; give t_eval for longer runs",
-            "t_end",
-            f"{t_end_s:g}",
-            f"at most {EVERY_STEP_CYCLES} cycles when t_eval is None",
-        )
     return {
         "robot": robot._as_core(),
         "gait": gait._as_core(),
@@ -554,10 +573,38 @@ def _problem(
     }
 
 
-def _options(options: Optional[SolverOptions], rtol: Optional[float], atol: Optional[float]) -> SolverOptions:
+def _every_step_cycles(runs: list[tuple[Any, Gait]], t0: float) -> None:
+    """Refuses runs that output every step (``(t_end, gait)`` each) and span more than
+    ``EVERY_STEP_CYCLES`` actuation cycles between them."""
+    ends = [(check.real("t_end", t_end, "s"), gait) for t_end, gait in runs]
+    # A non-finite t_end is the core's to refuse, in its own words.
+    cycles = sum((t_end - t0) * gait.frequency for t_end, gait in ends if math.isfinite(t_end))
+    if cycles <= EVERY_STEP_CYCLES:
+        return
+    if len(ends) == 1:
+        t_end, gait = ends[0]
+        what = f"t_end = {t_end:g} s is {cycles:.4g} cycles at {gait.frequency:g} Hz"
+    else:
+        what = f"the {len(ends)} runs span {cycles:.4g} cycles between them"
+    raise InvalidParameterError(
+        f"{what} with every step output (t_eval=None): allowed are at most {EVERY_STEP_CYCLES} cycles; give t_eval for longer runs",
+        "t_end",
+        f"{max(t for t, _ in ends):g}",
+        f"at most {EVERY_STEP_CYCLES} cycles in all when t_eval is None",
+    )
+
+
+def _options(options: Optional[SolverOptions], rtol: Optional[float], atol: Optional[float], method: Optional[str] = None) -> SolverOptions:
     if options is None:
-        options = SolverOptions()
+        options = SolverOptions() if method is None else SolverOptions(method=method)
     check.instance("options", options, SolverOptions, "a tripedal.SolverOptions or None")
+    if method is not None and _method(method) != options.method:
+        raise InvalidParameterError(
+            f"method = {method!r} conflicts with options.method = {options.method!r}: give one of them",
+            "method",
+            repr(method),
+            f"{options.method!r} (the method of options), or leave it out",
+        )
     changes = {k: check.real(k, v) for k, v in (("rtol", rtol), ("atol", atol)) if v is not None}
     return options.replace(**changes) if changes else options
 
@@ -575,6 +622,7 @@ def simulate(
     events: Any = None,
     t0: float = 0.0,
     surface: Optional[Surface] = None,
+    method: Optional[str] = None,
 ) -> Trajectory:
     """Simulates one run from ``t = 0`` to ``t_end`` [s].
 
@@ -587,8 +635,10 @@ def simulate(
     and its state is the trajectory's last row. t0 [s]: the start time (state0 is the state
     there and the gait's phase is that of t0), so that a run can continue another; t_eval and
     t_end lie after it. ``surface``: friction by position (a :class:`~tripedal.Surface`;
-    ``robot.mu`` must then be the default). A failed run returns its partial trajectory with a
-    non-zero ``status``; call ``raise_for_status()`` to turn it into an error.
+    ``robot.mu`` must then be the default). ``method``: the integrator (as
+    ``SolverOptions.method``, any case), short for ``options=SolverOptions(method=...)``; with
+    ``options`` too, it must agree with ``options.method``. A failed run returns its partial
+    trajectory with a negative ``status``; call ``raise_for_status()`` to turn it into an error.
     """
     check.instance("robot", robot, Robot, "a tripedal.Robot")
     check.instance("gait", gait, Gait, "a tripedal.Gait")
@@ -610,6 +660,7 @@ def simulate(
         events=events,
         surface=surface,
         t0=t0,
+        method=method,
     )[0]
 
 
@@ -654,6 +705,7 @@ def simulate_batch(
     events: Any = None,
     t0: float = 0.0,
     surface: Union[Surface, Sequence[Optional[Surface]], None] = None,
+    method: Optional[str] = None,
 ) -> list[Trajectory]:
     """Simulates many runs in parallel in Rust (all cores, GIL released).
 
@@ -664,8 +716,10 @@ def simulate_batch(
     ``steady_state`` (one for all runs) ends each run once its cycles repeat (see SteadyState);
     ``events`` (one list for all runs) end each run at the first that happens (see simulate).
     ``surface`` (one, or one per run; None: the robot's own mu) gives friction by position.
+    ``method`` as in :func:`simulate`. The runs with ``t_eval=None`` span at most
+    ``EVERY_STEP_CYCLES`` cycles between them.
     """
-    opts = _options(options, rtol, atol)
+    opts = _options(options, rtol, atol, method)
     robots_p = _per_run("robots", robots, (Robot,), "a tripedal.Robot")
     gaits_p = _per_run("gaits", gaits, (Gait,), "a tripedal.Gait")
     winds_p = _per_run("wind", wind, (Wind, type(None)), "a tripedal.Wind or None")
@@ -696,6 +750,9 @@ def simulate_batch(
     check.size_budget("t_eval", rows * _ROW_VALUES, what="output values (runs x output times x 16)")
     event_dicts = _events(events)
     t0_s = check.finite("t0", t0, "s")
+    for g in gaits_l:
+        check.instance("gait", g, Gait, "a tripedal.Gait")
+    _every_step_cycles([(te, g) for te, g, tv in zip(t_end_l, gaits_l, t_eval_l) if tv is None], t0_s)
     problems = [
         _problem(r, g, te, tv, s, w, steady_state, event_dicts, t0=t0_s, surface=su)
         for r, g, te, tv, s, w, su in zip(robots_l, gaits_l, t_end_l, t_eval_l, s0_l, winds_l, surfaces_l)

@@ -166,19 +166,32 @@ fn problem_from(d: &Bound<'_, PyAny>) -> PyResult<Problem> {
 fn trajectory_to_dict<'py>(py: Python<'py>, traj: Trajectory) -> PyResult<Bound<'py, PyDict>> {
     let n = traj.t.len();
     let out = PyDict::new(py);
-    let state = Array2::from_shape_vec((n, STATE_DIM), traj.state.into_iter().flatten().collect())
-        .expect("shape");
-    let normal = Array2::from_shape_vec((n, 3), traj.normal_forces.into_iter().flatten().collect())
-        .expect("shape");
-    let contacts = Array3::from_shape_vec(
-        (n, 3, 2),
-        traj.contacts.into_iter().flatten().flatten().collect(),
-    )
-    .expect("shape");
+    // The rows move into NumPy without a copy (a copy of a long every-step output could be
+    // the allocation that does not fit).
+    let rows = |values: Vec<f64>, width: usize| {
+        Array2::from_shape_vec((n, width), values).expect("rows of the stated width")
+    };
+    let contacts =
+        Array3::from_shape_vec((n, 3, 2), traj.contacts.into_flattened().into_flattened())
+            .expect("rows of 3 x 2");
     out.set_item("t", Array1::from_vec(traj.t).into_pyarray(py))?;
-    out.set_item("state", state.into_pyarray(py))?;
-    out.set_item("normal_forces", normal.into_pyarray(py))?;
+    out.set_item(
+        "state",
+        rows(traj.state.into_flattened(), STATE_DIM).into_pyarray(py),
+    )?;
+    out.set_item(
+        "normal_forces",
+        rows(traj.normal_forces.into_flattened(), 3).into_pyarray(py),
+    )?;
     out.set_item("contacts", contacts.into_pyarray(py))?;
+    out.set_item(
+        "limb_angles",
+        rows(traj.limb_angles.into_flattened(), 3).into_pyarray(py),
+    )?;
+    out.set_item(
+        "limb_rates",
+        rows(traj.limb_rates.into_flattened(), 3).into_pyarray(py),
+    )?;
     out.set_item("nfev", traj.stats.nfev)?;
     out.set_item("njev", traj.stats.njev)?;
     out.set_item("nlu", traj.stats.nlu)?;
@@ -356,6 +369,7 @@ fn simulate_many<'py>(
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("OUTPUT_ROW_BUDGET", crate::simulate::OUTPUT_ROW_BUDGET)?;
     m.add_function(wrap_pyfunction!(check_robot, m)?)?;
     m.add_function(wrap_pyfunction!(check_gait, m)?)?;
     m.add_function(wrap_pyfunction!(check_wind, m)?)?;

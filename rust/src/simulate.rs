@@ -3,11 +3,12 @@
 use crate::error::{require_finite, require_positive, InvalidParameter};
 use crate::model::{contact_determinant, Dynamics, Gait, Robot, State, Wind, N_LIMBS, STATE_DIM};
 use crate::solver::{
-    drive, Control, DenseStep, Method, SolverOptions, Stats, Termination, AUTO_STIFF_METHOD,
+    drive, Control, DenseStep, Method, SolverOptions, Stats, StiffnessTest, Termination, Tolerance,
+    AUTO_STIFF_METHOD, DEFAULT_MIN_STEP,
 };
 use crate::surface::Surface;
 use rayon::prelude::*;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// One simulation: robot, gait, optional wind, initial state, end time and output times.
 #[derive(Clone, Debug)]
@@ -326,11 +327,14 @@ impl Problem {
     }
 }
 
-/// How a simulation ended. The integer codes are the Python `status`.
+/// How a simulation ended. The integer codes are the Python `status`, numbered as SciPy's
+/// `solve_ivp` numbers its own: 0 and 1 are successes, negative codes failures.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Status {
-    /// Reached `t_end` (0).
+    /// Reached `t_end`, or its steady state ended it early (0).
     Success = 0,
+    /// A terminal event ended the run (1).
+    Event = 1,
     /// The step size fell below `min_step` (-1).
     StepTooSmall = -1,
     /// `max_steps` were used up (-2).
@@ -343,7 +347,25 @@ pub enum Status {
     NonFinite = -5,
     /// Cancelled from outside (Ctrl-C) (-6).
     Interrupted = -6,
+    /// Over one step the body gained more kinetic energy than its limbs and the wind can
+    /// supply: the integrator did not resolve the friction law (-7).
+    EnergyGain = -7,
+    /// The rows output at every step (`t_eval` `None`) outgrew [`OUTPUT_ROW_BUDGET`] or could
+    /// not be allocated (-8).
+    OutputTooLarge = -8,
 }
+
+impl Status {
+    /// Whether the run is a success (0 or 1, as `solve_ivp`'s `success` is `status >= 0`).
+    pub fn is_success(self) -> bool {
+        self as i32 >= 0
+    }
+}
+
+/// Most rows (output times) that the runs of one call ([`simulate`], [`simulate_batch`]) may
+/// output at every step (`t_eval` `None`) between them: 3,125,000 rows of the 22 floats of a
+/// row are 550 MB. A run that would pass it stops with [`Status::OutputTooLarge`].
+pub const OUTPUT_ROW_BUDGET: usize = 3_125_000;
 
 /// A simulated trajectory. Row `k` of every array belongs to time `t[k]`.
 #[derive(Clone, Debug)]
@@ -356,6 +378,10 @@ pub struct Trajectory {
     pub normal_forces: Vec<[f64; N_LIMBS]>,
     /// Contact points `r_i` in the world frame [m], shape (n, 3, 2).
     pub contacts: Vec<[[f64; 2]; N_LIMBS]>,
+    /// Limb angles `phi_i` of the gait (harmonics and offsets included) [rad], shape (n, 3).
+    pub limb_angles: Vec<[f64; N_LIMBS]>,
+    /// Limb rates `dphi_i/dt` [rad/s], shape (n, 3).
+    pub limb_rates: Vec<[f64; N_LIMBS]>,
     /// Work counters.
     pub stats: Stats,
     pub status: Status,
@@ -376,6 +402,133 @@ const CHECKS_PER_CYCLE: f64 = 64.0;
 /// Most interior checks in one step, so that an absurd frequency cannot stall a step.
 const MAX_CHECKS_PER_STEP: f64 = 4096.0;
 
+/// Rows a run claims from the shared [`OUTPUT_ROW_BUDGET`] at a time (so that runs in parallel
+/// rarely touch the shared counter); what a run leaves unused goes back when it ends.
+const ROW_BLOCK: usize = 1024;
+
+/// The every-step rows of one call's runs, counted against [`OUTPUT_ROW_BUDGET`].
+struct RowBudget<'a> {
+    used: &'a AtomicUsize,
+    /// Rows claimed from `used` and not output yet.
+    claimed: usize,
+}
+
+impl RowBudget<'_> {
+    /// Takes one row; false when the call's runs have output the budget between them.
+    fn take(&mut self) -> bool {
+        if self.claimed == 0 {
+            let claim = |used: usize| ROW_BLOCK.min(OUTPUT_ROW_BUDGET.saturating_sub(used));
+            let got = self
+                .used
+                .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |used| {
+                    (claim(used) > 0).then(|| used + claim(used))
+                });
+            match got {
+                Ok(before) => self.claimed = claim(before),
+                Err(_) => return false,
+            }
+        }
+        self.claimed -= 1;
+        true
+    }
+}
+
+impl Drop for RowBudget<'_> {
+    fn drop(&mut self) {
+        self.used.fetch_sub(self.claimed, Ordering::Relaxed);
+    }
+}
+
+/// What friction and wind can do to the body's kinetic energy `E = M |v|^2 / 2 + J omega^2 / 2`.
+/// Friction opposes each contact's slip `v_i = p_i + w_i` (`p_i` the body's velocity at the
+/// contact, `w_i` the limb's own motion), so its power into `E`, `F_i . p_i = F_i . v_i - F_i .
+/// w_i`, is at most `mu_i N_i |w_i|` (`F_i . v_i <= 0`); summed with `sum N_i = M g`, at most
+/// `M g l max_i(mu_i max|dphi_i/dt|)`. The wind's power `k |u| u . v` (`u = v_wind - v`) is at
+/// most `4/27 k |v_wind|^3`. A step that gains more is not a solution of the model.
+struct EnergyBound {
+    mass: f64,
+    inertia: f64,
+    /// Bound on the limbs' power [W].
+    limb_power: f64,
+    /// `1/2 rho C_d A` [kg/m], the largest wind speed at the origin [m/s] and the gradient
+    /// [1/m] of the wind, if any.
+    wind: Option<(f64, f64, [f64; 2])>,
+    tol: Tolerance<STATE_DIM>,
+    /// The last accepted point: time [s], state and its energy [J].
+    last: (f64, State, f64),
+}
+
+/// Margin on the numerical error of the energy at the two ends of a step, in error scales.
+const ENERGY_SLACK: f64 = 10.0;
+
+impl EnergyBound {
+    fn new(problem: &Problem, tol: Tolerance<STATE_DIM>) -> Self {
+        let (robot, gait) = (&problem.robot, &problem.gait);
+        let w = 2.0 * std::f64::consts::PI * gait.frequency;
+        let mut rate: [f64; N_LIMBS] = std::array::from_fn(|i| gait.amplitudes[i].abs() * w);
+        for h in &gait.harmonics {
+            rate[h.limb] += h.amplitude.abs() * w * h.order as f64;
+        }
+        let worst = (0..N_LIMBS).fold(0.0f64, |m, i| m.max(max_mu(problem, i) * rate[i]));
+        let wind = problem.wind.as_ref().map(|w| {
+            let speed = |g: [f64; 2]| (w.velocity[0] + g[0]).hypot(w.velocity[1] + g[1]);
+            let fastest = w
+                .gust_velocity
+                .iter()
+                .fold(speed([0.0, 0.0]), |m, &g| m.max(speed(g)));
+            (
+                0.5 * w.density * w.drag_coefficient * w.area,
+                fastest,
+                w.gradient,
+            )
+        });
+        let z = problem.state0;
+        Self {
+            mass: robot.mass,
+            inertia: robot.inertia,
+            limb_power: robot.mass * robot.gravity * robot.limb_length * worst,
+            wind,
+            tol,
+            last: (
+                problem.t0,
+                z,
+                Self::energy_of(robot.mass, robot.inertia, &z),
+            ),
+        }
+    }
+
+    fn energy_of(mass: f64, inertia: f64, z: &State) -> f64 {
+        0.5 * mass * (z[2] * z[2] + z[3] * z[3]) + 0.5 * inertia * z[5] * z[5]
+    }
+
+    /// How far the energy could be off at `z` from the integration error [J].
+    fn slack(&self, z: &State) -> f64 {
+        let s = |i: usize| z[i].abs() * self.tol.scale(i, z[i].abs());
+        ENERGY_SLACK * (self.mass * (s(2) + s(3)) + self.inertia * s(5))
+    }
+
+    /// The most power [W] limbs and wind can put into the energy while the body moves from `a`
+    /// to `b` (the wind's gradient scales it by position: its larger value at the two ends).
+    fn power_bound(&self, a: &State, b: &State) -> f64 {
+        let wind_power = self.wind.map_or(0.0, |(k, speed, g)| {
+            let scale = |p: &State| (1.0 + g[0] * p[0] + g[1] * p[1]).max(0.0);
+            let v = speed * scale(a).max(scale(b));
+            4.0 / 27.0 * k * v * v * v
+        });
+        self.limb_power + wind_power
+    }
+
+    /// Moves to the accepted point `(t, z)`; `Some((gain, bound))` [J] when the energy grew by
+    /// more than the limbs and the wind can supply since the last one.
+    fn step(&mut self, t: f64, z: &State) -> Option<(f64, f64)> {
+        let (t_old, z_old, e_old) = self.last;
+        let e = Self::energy_of(self.mass, self.inertia, z);
+        let bound = self.power_bound(&z_old, z) * (t - t_old) + self.slack(&z_old) + self.slack(z);
+        self.last = (t, *z, e);
+        (e - e_old > bound).then_some((e - e_old, bound))
+    }
+}
+
 struct Recorder<'a> {
     /// Shared with the integrator, so the check at a step's end reuses its limb frame.
     dynamics: &'a Dynamics<'a>,
@@ -383,20 +536,58 @@ struct Recorder<'a> {
     next: usize,
     steady: Option<SteadyTracker>,
     events: Option<EventWatch>,
+    energy: EnergyBound,
+    /// The row budget of every-step output (`t_eval` `None`).
+    rows: Option<RowBudget<'a>>,
     traj: Trajectory,
 }
 
 impl Recorder<'_> {
-    fn push(&mut self, t: f64, z: State) {
+    /// Records the point; false (and the run's status set) when its row cannot be stored.
+    fn push(&mut self, t: f64, z: State) -> bool {
+        if !self.rows.as_mut().is_none_or(RowBudget::take) {
+            self.fail(
+                Status::OutputTooLarge,
+                format!(
+                    "the output at every step (t_eval = None) reached {OUTPUT_ROW_BUDGET} rows, the most that the runs of one call may output, at t = {t:.6} s: give t_eval"
+                ),
+            );
+            return false;
+        }
+        let traj = &mut self.traj;
+        let room = traj.t.try_reserve(1).is_ok()
+            && traj.state.try_reserve(1).is_ok()
+            && traj.normal_forces.try_reserve(1).is_ok()
+            && traj.contacts.try_reserve(1).is_ok()
+            && traj.limb_angles.try_reserve(1).is_ok()
+            && traj.limb_rates.try_reserve(1).is_ok();
+        if !room {
+            let n = self.traj.t.len();
+            self.fail(
+                Status::OutputTooLarge,
+                format!("the memory for output row {n} (t = {t:.6} s) could not be allocated"),
+            );
+            return false;
+        }
         let (_, normal, geometry) = self.dynamics.contact_forces(t, &z);
         let mut contacts = [[0.0; 2]; N_LIMBS];
         for i in 0..N_LIMBS {
             contacts[i] = [z[0] + geometry.offset[i][0], z[1] + geometry.offset[i][1]];
         }
-        self.traj.t.push(t);
-        self.traj.state.push(z);
-        self.traj.normal_forces.push(normal);
-        self.traj.contacts.push(contacts);
+        let (angles, rates) = self.dynamics.gait.angles(t);
+        let traj = &mut self.traj;
+        traj.t.push(t);
+        traj.state.push(z);
+        traj.normal_forces.push(normal);
+        traj.contacts.push(contacts);
+        traj.limb_angles.push(angles);
+        traj.limb_rates.push(rates);
+        true
+    }
+
+    fn fail(&mut self, status: Status, message: String) {
+        self.traj.status = status;
+        self.traj.message = message;
     }
 
     /// Records output points of the step; returns a stop status if the step ended badly.
@@ -412,32 +603,41 @@ impl Recorder<'_> {
             .find_map(|t| self.check(t, &step.interpolate(t), t_old))
             .or_else(|| self.check(t_new, &z, t_old));
         if let Some((status, message)) = failure {
-            self.traj.status = status;
-            self.traj.message = message;
+            self.fail(status, message);
+            return Control::Stop;
+        }
+        if let Some((gain, bound)) = self.energy.step(t_new, &z) {
+            self.fail(
+                Status::EnergyGain,
+                format!(
+                    "between t = {t_old:.6} s and t = {t_new:.6} s the body gained {gain:.3e} J of kinetic energy, more than its limbs and the wind can supply ({bound:.3e} J): the integrator did not resolve the friction law; tighten rtol or use method \"bdf\""
+                ),
+            );
             return Control::Stop;
         }
         let hit = self.events.as_mut().and_then(|e| e.check(step));
         let until = hit.as_ref().map_or(t_new, |h| h.t);
-        match self.t_eval {
-            Some(te) => {
-                while self.next < te.len() && te[self.next] <= until {
-                    let t = te[self.next];
-                    let y = if t == t_new { z } else { step.interpolate(t) };
-                    self.push(t, y);
-                    self.next += 1;
+        if let Some(te) = self.t_eval {
+            while self.next < te.len() && te[self.next] <= until {
+                let t = te[self.next];
+                let y = if t == t_new { z } else { step.interpolate(t) };
+                if !self.push(t, y) {
+                    return Control::Stop;
                 }
+                self.next += 1;
             }
-            None if hit.is_none() => self.push(t_new, z),
-            None => {}
+        } else if hit.is_none() && !self.push(t_new, z) {
+            return Control::Stop;
         }
         if let Some(hit) = hit {
-            if self.traj.t.last() != Some(&hit.t) {
-                self.push(hit.t, hit.state);
+            if self.traj.t.last() != Some(&hit.t) && !self.push(hit.t, hit.state) {
+                return Control::Stop;
             }
             let kind = self
                 .events
                 .as_ref()
                 .map_or("", |e| e.events[hit.index].kind());
+            self.traj.status = Status::Event;
             self.traj.message = format!("event {} ({kind}) at t = {:.9} s", hit.index, hit.t);
             self.traj.event = Some(hit);
             return Control::Stop;
@@ -497,13 +697,14 @@ pub fn simulate(
 ) -> Result<Trajectory, InvalidParameter> {
     problem.validate()?;
     options.validate()?;
-    Ok(run(problem, options, None))
+    Ok(run(problem, options, None, &AtomicUsize::new(0)))
 }
 
 /// Simulates every problem in parallel. Every input is validated before any work starts; the
 /// error carries the index of the first invalid problem. When `cancel` is raised (from another
 /// thread), runs still going end with [`Status::Interrupted`] within a few hundred steps and
-/// runs not started yet return at once with that status.
+/// runs not started yet return at once with that status. The runs output at every step
+/// (`t_eval` `None`) share one [`OUTPUT_ROW_BUDGET`].
 pub fn simulate_batch(
     problems: &[Problem],
     options: &SolverOptions,
@@ -513,15 +714,66 @@ pub fn simulate_batch(
     for (k, p) in problems.iter().enumerate() {
         p.validate().map_err(|e| (k, e))?;
     }
+    let rows = AtomicUsize::new(0);
     Ok(problems
         .par_iter()
-        .map(|p| run(p, options, cancel))
+        .map(|p| run(p, options, cancel, &rows))
         .collect())
 }
 
-fn run(problem: &Problem, options: &SolverOptions, cancel: Option<&AtomicBool>) -> Trajectory {
+/// The largest friction coefficient contact `limb` can meet [-].
+fn max_mu(problem: &Problem, limb: usize) -> f64 {
+    match &problem.surface {
+        Some(surface) => surface.max_coefficient(limb),
+        None => problem.robot.mu[limb],
+    }
+}
+
+/// Decay rate of a sticking contact's slip under the friction law, `max mu g / eps` [1/s].
+fn friction_rate(problem: &Problem) -> f64 {
+    let mu = (0..N_LIMBS).fold(0.0f64, |m, i| m.max(max_mu(problem, i)));
+    mu * problem.robot.gravity / problem.robot.friction_eps
+}
+
+/// The smallest step [s] when the options leave it open: [`DEFAULT_MIN_STEP`], or a thousandth
+/// of the friction law's time scale `eps / (mu g)` if that is shorter. Across a stick-slip
+/// transition Newton's iteration (and Rodas5P's linearisation) hold only over slip speeds of
+/// about `eps`, which the predictor meets only on steps of about that time scale; at eps 1e-12
+/// m/s it is 1.2e-13 s, and steps of 1e-13 s were measured to be too long.
+const FRICTION_MIN_STEP_FRACTION: f64 = 1e-3;
+
+/// An empty vector with room for `n` rows when that much memory is there (output times are
+/// bounded before the run; a row that does not fit later stops it with `OutputTooLarge`).
+fn with_room<T>(n: usize) -> Vec<T> {
+    let mut v = Vec::new();
+    let _ = v.try_reserve_exact(n);
+    v
+}
+
+fn run(
+    problem: &Problem,
+    options: &SolverOptions,
+    cancel: Option<&AtomicBool>,
+    rows: &AtomicUsize,
+) -> Trajectory {
     let dynamics = Dynamics::new(&problem.robot, &problem.gait, problem.wind.as_ref())
         .with_surface(problem.surface.as_ref());
+    let stiff_from_start = options.method == Method::Auto && friction_is_stiff(problem);
+    let rate = friction_rate(problem);
+    let options = SolverOptions {
+        method: if stiff_from_start {
+            AUTO_STIFF_METHOD
+        } else {
+            options.method
+        },
+        min_step: Some(
+            options
+                .min_step
+                .unwrap_or_else(|| DEFAULT_MIN_STEP.min(FRICTION_MIN_STEP_FRACTION / rate)),
+        ),
+        ..options.clone()
+    };
+    let capacity = problem.t_eval.as_ref().map_or(0, Vec::len);
     let mut rec = Recorder {
         dynamics: &dynamics,
         t_eval: problem.t_eval.as_deref(),
@@ -536,56 +788,72 @@ fn run(problem: &Problem, options: &SolverOptions, cancel: Option<&AtomicBool>) 
             last_boundary: problem.state0,
             last_motion: None,
         }),
+        energy: EnergyBound::new(problem, Tolerance::new(&options, &dynamics)),
+        rows: problem.t_eval.is_none().then_some(RowBudget {
+            used: rows,
+            claimed: 0,
+        }),
         traj: Trajectory {
-            t: Vec::new(),
-            state: Vec::new(),
-            normal_forces: Vec::new(),
-            contacts: Vec::new(),
+            t: with_room(capacity),
+            state: with_room(capacity),
+            normal_forces: with_room(capacity),
+            contacts: with_room(capacity),
+            limb_angles: with_room(capacity),
+            limb_rates: with_room(capacity),
             stats: Stats::default(),
             status: Status::Success,
             message: String::new(),
-            t_final: 0.0,
+            t_final: problem.t0,
             steady_cycles: None,
             event: None,
         },
     };
     let t0 = problem.t0;
     if let Some(status) = rec.check(t0, &problem.state0, t0) {
-        rec.traj.status = status.0;
-        rec.traj.message = status.1;
+        rec.fail(status.0, status.1);
         return rec.traj;
     }
     match rec.t_eval {
         Some(te) => {
             while rec.next < te.len() && te[rec.next] <= t0 {
-                rec.push(t0, problem.state0);
+                if !rec.push(t0, problem.state0) {
+                    return rec.traj;
+                }
                 rec.next += 1;
             }
         }
-        None => rec.push(t0, problem.state0),
+        None => {
+            if !rec.push(t0, problem.state0) {
+                return rec.traj;
+            }
+        }
     }
-    if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
-        rec.traj.status = Status::Interrupted;
-        rec.traj.message = "interrupted before it started".into();
+    if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+        rec.fail(Status::Interrupted, "interrupted before it started".into());
         return rec.traj;
     }
-    let stiff_from_start = options.method == Method::Auto && friction_is_stiff(problem);
-    let chosen;
-    let options = if stiff_from_start {
-        chosen = SolverOptions {
-            method: AUTO_STIFF_METHOD,
-            ..options.clone()
-        };
-        &chosen
-    } else {
-        options
-    };
+    // An explicit method's step is held near the stability limit of the sticking mode: refuse
+    // at once a run that would need more steps than allowed, rather than after taking them.
+    if options.method == Method::Rk45 {
+        let steps = (problem.t_end - t0) * rate / StiffnessTest::STABILITY_BOUNDARY;
+        if steps > options.max_steps as f64 {
+            let h = StiffnessTest::STABILITY_BOUNDARY / rate;
+            rec.fail(
+                Status::MaxSteps,
+                format!(
+                    "not started: rk45 is explicit, and with friction_eps = {:e} m/s its steps are held near {h:.1e} s while a foot sticks, about {steps:.2e} steps for this run, more than max_steps = {}; use method \"bdf\" (or \"auto\")",
+                    problem.robot.friction_eps, options.max_steps
+                ),
+            );
+            return rec.traj;
+        }
+    }
     let outcome = drive(
         &dynamics,
         t0,
         problem.state0,
         problem.t_end,
-        options,
+        &options,
         cancel,
         |s| rec.observe(s),
     );
@@ -599,7 +867,23 @@ fn run(problem: &Problem, options: &SolverOptions, cancel: Option<&AtomicBool>) 
         Termination::Stopped { .. } => {}
         Termination::StepTooSmall { t, h } => {
             traj.status = Status::StepTooSmall;
-            traj.message = format!("step size {h:.3e} s fell below min_step at t = {t:.6} s");
+            let min_step = options.min_step_or_default();
+            let resolution = 16.0 * f64::EPSILON * t.abs();
+            traj.message = if h < min_step {
+                format!(
+                    "step size {h:.3e} s fell below min_step = {min_step:.3e} s at t = {t:.6} s"
+                )
+            } else {
+                format!("step size {h:.3e} s fell below what t = {t:.6} s resolves ({resolution:.3e} s)")
+            };
+            // The friction law's time scale, when it is what the steps could not follow.
+            let scale = 1.0 / rate;
+            if FRICTION_MIN_STEP_FRACTION * scale < min_step.max(resolution) {
+                traj.message += &format!(
+                    ": friction_eps = {:e} m/s makes the friction law's time scale eps / (mu g) = {scale:.1e} s shorter than the steps this run can take: use a larger friction_eps (or a smaller min_step)",
+                    problem.robot.friction_eps
+                );
+            }
         }
         Termination::MaxSteps { t, steps } => {
             traj.status = Status::MaxSteps;
@@ -634,9 +918,7 @@ const AUTO_STIFF_RATE: f64 = 1e4;
 /// Hairer's test finds it too, but only after the explicit steps were taken, and at small `eps`
 /// each of them is tiny.
 fn friction_is_stiff(problem: &Problem) -> bool {
-    let mu = problem.robot.mu.iter().fold(0.0f64, |m, &v| m.max(v));
-    mu * problem.robot.gravity / problem.robot.friction_eps
-        > AUTO_STIFF_RATE * problem.gait.frequency
+    friction_rate(problem) > AUTO_STIFF_RATE * problem.gait.frequency
 }
 
 #[cfg(test)]
@@ -861,6 +1143,236 @@ mod run_tests {
             let traj = simulate(&p, &options).unwrap();
             assert!(traj.stats.attempts() <= 1000, "{method:?} {:?}", traj.stats);
         }
+    }
+
+    /// A converged reference: BDF at tight tolerances and a step floor below the friction
+    /// law's time scale.
+    fn converged() -> SolverOptions {
+        SolverOptions {
+            method: Method::Bdf,
+            rtol: 1e-11,
+            atol: 1e-15,
+            min_step: Some(1e-16),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn small_friction_eps_gives_the_converged_answer_or_says_why() {
+        // At eps 1e-10 the default tolerances once returned status 0 with x = 3.9 m, the body
+        // at 3.5 m/s (the converged answer is 3.434 cm); at 1e-9, 0.62 cm (stuck after a cycle).
+        for eps in [1e-9, 1e-10, 1e-12] {
+            let mut p = fixtures::translation(3);
+            p.robot.friction_eps = eps;
+            p.t_eval = Some(vec![3.0]);
+            let x_ref = simulate(&p, &converged()).unwrap().state[0][0];
+            assert!((x_ref - 0.03434).abs() < 1e-5, "{eps}: {x_ref}");
+            for method in [Method::Auto, Method::Bdf, Method::Rodas5P] {
+                let options = SolverOptions {
+                    method,
+                    ..Default::default()
+                };
+                let traj = simulate(&p, &options).unwrap();
+                assert_eq!(
+                    traj.status,
+                    Status::Success,
+                    "{eps} {method:?}: {}",
+                    traj.message
+                );
+                let x = traj.state[0][0];
+                assert!(
+                    (x - x_ref).abs() <= 1e-4 * x_ref,
+                    "{eps} {method:?}: {x} against {x_ref}"
+                );
+            }
+            // An explicit method would need ~1e9 steps: refused before the first.
+            let options = SolverOptions {
+                method: Method::Rk45,
+                ..Default::default()
+            };
+            let traj = simulate(&p, &options).unwrap();
+            assert_eq!(traj.status, Status::MaxSteps);
+            assert!(
+                traj.message.contains("rk45 is explicit"),
+                "{}",
+                traj.message
+            );
+            assert_eq!(traj.stats.attempts(), 0);
+        }
+    }
+
+    #[test]
+    fn a_friction_law_faster_than_the_time_resolution_is_reported_as_such() {
+        let mut p = fixtures::translation(1);
+        p.robot.friction_eps = 1e-16;
+        let traj = simulate(&p, &SolverOptions::default()).unwrap();
+        assert_eq!(traj.status, Status::StepTooSmall);
+        assert!(
+            traj.message.contains("friction_eps = 1e-16"),
+            "{}",
+            traj.message
+        );
+        // An explicit min_step is kept: at eps 1e-12 it is too long.
+        p.robot.friction_eps = 1e-12;
+        let options = SolverOptions {
+            min_step: Some(1e-12),
+            ..Default::default()
+        };
+        let traj = simulate(&p, &options).unwrap();
+        assert_eq!(traj.status, Status::StepTooSmall, "{}", traj.message);
+        assert!(traj.message.contains("below min_step"), "{}", traj.message);
+    }
+
+    /// `dE/dt` of `E = M |v|^2 / 2 + J omega^2 / 2` from the equations of motion [W].
+    fn power(d: &Dynamics, t: f64, z: &State) -> f64 {
+        let f = d.derivative(t, z);
+        d.robot.mass * (z[2] * f[2] + z[3] * f[3]) + d.robot.inertia * z[5] * f[5]
+    }
+
+    #[test]
+    fn friction_and_wind_put_no_more_power_into_the_body_than_the_bound() {
+        let mut problems = vec![fixtures::translation(1), fixtures::rotation(1)];
+        let mut p = fixtures::omnidirectional(10.0, 1);
+        p.robot.com_offset = [0.004, -0.002];
+        p.robot.mu = [0.3, 0.85, 0.6];
+        p.gait.offsets = [0.05, -0.03, 0.0];
+        p.gait.harmonics = vec![crate::model::Harmonic {
+            limb: 1,
+            order: 3,
+            amplitude: 0.1,
+            phase: 0.5,
+        }];
+        p.wind = Some(Wind {
+            velocity: [4.0, -2.0],
+            gradient: [-0.3, 0.2],
+            gust_times: vec![0.0, 0.5],
+            gust_velocity: vec![[1.0, 0.5], [-2.0, 1.0]],
+            ..Wind::default()
+        });
+        problems.push(p.clone());
+        p.wind = None;
+        p.surface = Some(Surface::new(crate::surface::SurfaceKind::Boundary {
+            point: [0.01, 0.0],
+            normal: [1.0, 0.0],
+            mu_before: 0.33,
+            mu_after: 0.88,
+            width: 0.005,
+        }));
+        p.robot.mu = [0.85; 3];
+        problems.push(p);
+        // States well beyond any gait's: every kind of slip, fast spins, headings all round.
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut uniform = |lo: f64, hi: f64| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            lo + (hi - lo) * (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for problem in &problems {
+            let d = Dynamics::new(&problem.robot, &problem.gait, problem.wind.as_ref())
+                .with_surface(problem.surface.as_ref());
+            let bound = EnergyBound::new(problem, Tolerance::new(&SolverOptions::default(), &d));
+            let mut highest: f64 = 0.0;
+            for k in 0..40_000 {
+                let t = uniform(0.0, 1.0);
+                let mut z = [
+                    uniform(-0.1, 0.1),
+                    uniform(-0.1, 0.1),
+                    uniform(-1.0, 1.0) * 10f64.powf(uniform(-9.0, 0.5)),
+                    uniform(-1.0, 1.0) * 10f64.powf(uniform(-9.0, 0.5)),
+                    uniform(-7.0, 7.0),
+                    uniform(-1.0, 1.0) * 10f64.powf(uniform(-7.0, 1.5)),
+                ];
+                if k % 2 == 0 {
+                    // Near the most power: the most loaded foot barely slips along its limb's
+                    // motion while the body moves against it (walking, at its best).
+                    z[5] = 0.0;
+                    let (_, normal, g) = d.contact_forces(t, &z);
+                    let j = (0..3).fold(0, |j, i| if normal[i] > normal[j] { i } else { j });
+                    let w = g.relative_velocity[j];
+                    let slip = 1e3 * d.robot.friction_eps / w[0].hypot(w[1]).max(1e-300);
+                    z[2] = -w[0] * (1.0 - slip);
+                    z[3] = -w[1] * (1.0 - slip);
+                }
+                if d.contact_forces(t, &z).1.iter().any(|&n| n < 0.0) {
+                    continue; // tipped: the run stops there
+                }
+                let (p, b) = (power(&d, t, &z), bound.power_bound(&z, &z));
+                assert!(p <= b * (1.0 + 1e-12), "{t} {z:?}: {p} W > {b} W");
+                highest = highest.max(p / b);
+            }
+            // A bound that could not fail would prove nothing: it is approached within a factor
+            // of about 5 (the bound loads one foot with the whole weight at its fastest).
+            assert!(highest > 0.15, "{highest}");
+        }
+    }
+
+    #[test]
+    fn an_energy_gain_beyond_what_limbs_and_wind_supply_stops_the_run() {
+        let p = fixtures::translation(1);
+        let d = Dynamics::new(&p.robot, &p.gait, None);
+        let mut bound = EnergyBound::new(&p, Tolerance::new(&SolverOptions::default(), &d));
+        // The limbs' bound: M g l max(mu a 2 pi f) = 0.888 9.81 0.075 0.85 (pi/6) 2 pi [W].
+        let limbs = 0.888 * 9.81 * 0.075 * 0.85 * (30f64.to_radians() * 2.0 * std::f64::consts::PI);
+        assert!((bound.power_bound(&[0.0; 6], &[0.0; 6]) - limbs).abs() < 1e-12);
+        // 0.1 m/s within a millisecond from rest needs 4.4 W: more than the 1.5 W of the limbs.
+        assert!(bound.step(1e-3, &[0.0, 0.0, 0.1, 0.0, 0.0, 0.0]).is_some());
+        // The same speed reached over 0.1 s is possible.
+        let mut bound = EnergyBound::new(&p, Tolerance::new(&SolverOptions::default(), &d));
+        assert!(bound.step(0.1, &[0.0, 0.0, 0.1, 0.0, 0.0, 0.0]).is_none());
+    }
+
+    #[test]
+    fn every_step_output_stops_at_the_row_budget_shared_by_the_call() {
+        let p = fixtures::translation(1);
+        let used = AtomicUsize::new(OUTPUT_ROW_BUDGET - 10);
+        let traj = run(&p, &SolverOptions::default(), None, &used);
+        assert_eq!(traj.status, Status::OutputTooLarge, "{}", traj.message);
+        assert!(traj.message.contains("give t_eval"), "{}", traj.message);
+        assert_eq!(traj.t.len(), 10);
+        assert_eq!(used.load(Ordering::Relaxed), OUTPUT_ROW_BUDGET);
+        // A run within the budget gives back what it claimed and did not use.
+        let used = AtomicUsize::new(0);
+        let traj = run(&p, &SolverOptions::default(), None, &used);
+        assert_eq!(traj.status, Status::Success);
+        assert_eq!(used.load(Ordering::Relaxed), traj.t.len());
+        // Output times do not count.
+        let mut timed = p.clone();
+        timed.t_eval = Some(vec![0.0, 1.0]);
+        let used = AtomicUsize::new(OUTPUT_ROW_BUDGET);
+        assert_eq!(
+            run(&timed, &SolverOptions::default(), None, &used).status,
+            Status::Success
+        );
+    }
+
+    #[test]
+    fn the_output_holds_the_gaits_own_limb_angles_and_rates() {
+        let mut p = fixtures::rotation(1);
+        p.gait.offsets = [0.02, 0.0, -0.04];
+        p.gait.harmonics = vec![crate::model::Harmonic {
+            limb: 2,
+            order: 2,
+            amplitude: 0.1,
+            phase: 1.0,
+        }];
+        p.t_eval = Some((0..=20).map(|k| k as f64 * 0.05).collect());
+        let traj = simulate(&p, &SolverOptions::default()).unwrap();
+        assert_eq!(traj.limb_angles.len(), 21);
+        for (k, &t) in traj.t.iter().enumerate() {
+            let (phi, rate) = p.gait.angles(t);
+            assert_eq!((traj.limb_angles[k], traj.limb_rates[k]), (phi, rate));
+        }
+    }
+
+    #[test]
+    fn a_terminal_event_ends_the_run_with_status_event() {
+        let mut p = fixtures::translation(3);
+        p.events = vec![Event::Time { time: 1.5 }];
+        let traj = simulate(&p, &SolverOptions::default()).unwrap();
+        assert_eq!(traj.status, Status::Event);
+        assert!(traj.status.is_success() && Status::Success.is_success());
+        assert!(!Status::EnergyGain.is_success());
     }
 
     #[test]

@@ -85,6 +85,31 @@ impl Surface {
         !matches!(self.kind, SurfaceKind::Uniform { .. })
     }
 
+    /// The largest coefficient [-] contact `limb` meets anywhere on the surface.
+    pub fn max_coefficient(&self, limb: usize) -> f64 {
+        let mu = match &self.kind {
+            SurfaceKind::Uniform { mu } => *mu,
+            SurfaceKind::Boundary {
+                mu_before,
+                mu_after,
+                ..
+            } => mu_before.max(*mu_after),
+            SurfaceKind::Disc {
+                mu_inside,
+                mu_outside,
+                ..
+            }
+            | SurfaceKind::Polygon {
+                mu_inside,
+                mu_outside,
+                ..
+            } => mu_inside.max(*mu_outside),
+            // Bilinear interpolation stays within its samples.
+            SurfaceKind::Grid { mu, .. } => mu.iter().fold(0.0f64, |m, &v| m.max(v)),
+        };
+        mu * self.material[limb]
+    }
+
     /// The surface's coefficient [-] at world position `p` [m], shape (2,).
     #[inline]
     pub fn mu_at(&self, p: [f64; 2]) -> f64 {
