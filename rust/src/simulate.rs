@@ -523,9 +523,14 @@ impl EnergyBound {
     fn step(&mut self, t: f64, z: &State) -> Option<(f64, f64)> {
         let (t_old, z_old, e_old) = self.last;
         let e = Self::energy_of(self.mass, self.inertia, z);
-        let bound = self.power_bound(&z_old, z) * (t - t_old) + self.slack(&z_old) + self.slack(z);
         self.last = (t, *z, e);
-        (e - e_old > bound).then_some((e - e_old, bound))
+        let gain = e - e_old;
+        // Most steps gain less than the limbs alone could supply: no need for the rest.
+        if gain <= self.limb_power * (t - t_old) {
+            return None;
+        }
+        let bound = self.power_bound(&z_old, z) * (t - t_old) + self.slack(&z_old) + self.slack(z);
+        (gain > bound).then_some((gain, bound))
     }
 }
 
