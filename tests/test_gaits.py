@@ -126,7 +126,8 @@ def test_translation_goes_towards_the_still_limb_and_rotation_senses() -> None:
 def test_positive_alpha_turns_the_direction_ccw_as_table_ii_assumes() -> None:
     dirs = body_directions([omnidirectional(15.0), omnidirectional(-15.0)], tp.Robot(), n_cycles=3, transient=1)
     assert 10.0 < dirs[0] < 50.0
-    assert dirs[1] == pytest.approx(-dirs[0], abs=1e-4)  # mirror images, to the solver's rtol 1e-6
+    # Mirror images, to the accuracy of the default rtol 1e-6 (each within 1e-4 deg of a tight run).
+    assert dirs[1] == pytest.approx(-dirs[0], abs=3e-4)
 
 
 COMMANDS = [20.0, 100.0, 170.0, 200.0, 290.0, 345.0]  # zones 1, 2, 3, 4, 5, 6

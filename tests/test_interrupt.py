@@ -18,9 +18,10 @@ ANNOUNCEMENT = re.compile(r"[\w -]+: \d+ simulations of \d+ cycles, about \d+ s 
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="SIGINT delivery to a child is POSIX-only")
 
-# Long calls: each would run for minutes. The child prints READY right before the call.
+# Long calls: each would run for minutes (rk45 at the default eps, with a step budget large
+# enough that it is not refused at once). The child prints READY right before the call.
 CALLS = {
-    "simulate": "tp.simulate(tp.Robot(), tp.Gait((10, 30, -30)), 1e4, t_eval=[0.0], options=tp.SolverOptions(method='rk45'))",
+    "simulate": "tp.simulate(tp.Robot(), tp.Gait((10, 30, -30)), 1e4, t_eval=[0.0], options=tp.SolverOptions(method='rk45', max_steps=10**12))",
     "simulate_batch": "tp.simulate_batch(tp.Robot(), [tp.Gait((a, 30, -30)) for a in range(64)], 2e3, t_eval=[0.0])",
 }
 
@@ -61,7 +62,7 @@ def test_sigint_raises_keyboard_interrupt_promptly(name: str) -> None:
 @pytest.mark.parametrize(
     "argv",
     [
-        ["simulate", "--amplitudes", "10,30,-30", "--cycles", "900", "--method", "rk45", "--out", "{tmp}/never.npz"],
+        ["simulate", "--amplitudes", "10,30,-30", "--cycles", "900", "--method", "rk45", "--max-steps", "1000000000000", "--out", "{tmp}/never.npz"],
         ["reproduce", "--seeds", "200"],
         ["gait-map", "--workers", "2", "--monte-carlo", "2000", "--alphas", "0:30:1", "--out", "{tmp}/never.npz"],
     ],
