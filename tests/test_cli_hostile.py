@@ -265,7 +265,8 @@ def test_every_option_answers_every_hostile_value_in_one_line(
         except BaseException as e:  # a traceback in a terminal
             problems.append(f"{option} {raw!r}: {type(e).__name__}: {str(e)[:200]}")
             continue
-        lines = err.strip().split("\n")  # terminal lines: a message holds no newline, whatever the value
+        # terminal lines: a message holds no newline, whatever the value; a likely unit slip adds its own one-line warning
+        lines = [line for line in err.strip().split("\n") if not line.startswith("tripedal: warning: ")] or [""]
         if code not in (0, 1, 2):
             problems.append(f"{option} {raw!r}: exit status {code}")
         elif "Traceback" in err:

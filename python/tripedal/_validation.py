@@ -377,6 +377,20 @@ def points(name: str, value: Any, unit: str = "m", *, min_rows: int = 0, columns
     return arr
 
 
+#: Longest gap between two commands [s], and the shortest other than 0 (a run after a command
+#: resolves no shorter one).
+MAX_GAP_S = 60.0
+MIN_GAP_S = 1e-6
+
+
+def gap(name: str, value: Any) -> float:
+    """A pause between commands [s]: 0 (commands back to back) or within [1e-6, 60] s."""
+    g = in_range(name, value, 0.0, MAX_GAP_S, "s")
+    if 0.0 < g < MIN_GAP_S:
+        raise _invalid(name, value, f"0 (commands back to back) or a time in [{MIN_GAP_S:g}, {MAX_GAP_S:g}] [s]")
+    return g
+
+
 def input_path(name: str, path: Any) -> Path:
     """A file name to read: a non-empty ``str`` or ``os.PathLike`` (whether it exists is the
     reader's to say, as a DataFileError naming it)."""

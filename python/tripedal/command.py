@@ -34,8 +34,6 @@ __all__ = ["HOST_GAP_S", "CommandRun", "CommandSpec", "simulate_commands", "stil
 #: (median 65 ms, of which two camera ``frame_gap``\ s of 0.05 s dominate; README, "Measured").
 HOST_GAP_S = 0.065
 
-#: Longest gap a command may have [s].
-_MAX_GAP_S = 60.0
 
 
 @dataclass(frozen=True)
@@ -50,7 +48,7 @@ class CommandSpec:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "cycles", check.integer("cycles", self.cycles, minimum=1, maximum=1000, unit="cycles"))
-        object.__setattr__(self, "gap_s", check.in_range("gap_s", self.gap_s, 0.0, _MAX_GAP_S, "s"))
+        object.__setattr__(self, "gap_s", check.gap("gap_s", self.gap_s))
 
     def duration(self, frequency: float) -> float:
         """How long the limbs move [s] at ``frequency`` [Hz]: ``cycles / frequency``."""
@@ -119,7 +117,7 @@ def simulate_commands(
     ``robots``, ``gaits``, ``surface`` and ``options`` as in :func:`~tripedal.simulate_batch`.
     """
     t_end = check.positive("duration", duration, "s")
-    gap = check.in_range("gap_s", gap_s, 0.0, _MAX_GAP_S, "s")
+    gap = check.gap("gap_s", gap_s)
     times = np.zeros(0) if t_eval is None else check.array_1d("t_eval", t_eval, "s", min_size=0)
     if times.size and (np.any(np.diff(times) < 0.0) or times[0] < 0.0 or times[-1] > t_end + gap):
         raise InvalidParameterError.of("t_eval", t_eval, f"non-decreasing times within [0, {t_end + gap:g}] [s] (the command and its gap)")

@@ -488,7 +488,7 @@ class ModelPredictiveController(Controller):
         self.short_step_within_m = check.non_negative("short_step_within_m", self.short_step_within_m, "m")
         self.reach_radius_m = check.positive("reach_radius_m", self.reach_radius_m, "m")
         self.samples_per_command = check.integer("samples_per_command", self.samples_per_command, minimum=1, maximum=1000)
-        self.gap_s = check.in_range("gap_s", self.gap_s, 0.0, 60.0, "s")
+        self.gap_s = check.gap("gap_s", self.gap_s)
         self.horizon = check.integer("horizon", self.horizon, minimum=1, maximum=2, unit="commands")
         self.horizon_candidates = check.integer("horizon_candidates", self.horizon_candidates, minimum=1, maximum=100)
         if not isinstance(self.estimate_wind, (bool, np.bool_)):

@@ -151,7 +151,7 @@ class ReproduceSettings:
         check.choice("gait_map", self.gait_map, GAIT_MAPS)
         if not isinstance(self.continuous, (bool, np.bool_)):
             raise InvalidParameterError.of("continuous", self.continuous, "True or False")
-        check.in_range("gap_s", self.gap_s, 0.0, 60.0, "s")
+        check.gap("gap_s", self.gap_s)
         width, height = check.pair("rectangle_m", self.rectangle_m, "m", what="width, height")
         rectangle(width, height)
         check.positive("reach_radius_m", self.reach_radius_m, "m")

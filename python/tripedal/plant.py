@@ -197,7 +197,7 @@ class SimulatedPlant:
         if gap_s is None:
             gap_s = 0.0 if self.continuous else HOST_GAP_S
         #: The gap after each command's cycles [s] (0 for the continuous plant).
-        self.gap_s = check.in_range("gap_s", gap_s, 0.0, 60.0, "s")
+        self.gap_s = check.gap("gap_s", gap_s)
         if self.continuous and self.gap_s > 0.0:
             raise InvalidParameterError.of("gap_s", gap_s, "0 or None with continuous=True (commands run back to back)")
         rate = check.positive("camera_rate", camera_rate, "Hz")
