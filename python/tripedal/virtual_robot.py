@@ -51,8 +51,11 @@ class VirtualFaults:
     boot line again (a tenth into it). ``vanish_at``: command halfway through which the ``vanish_port`` ("motor" or
     "camera") disappears, as if unplugged. ``duplicate_ready_at``: command whose ready line the
     motor board prints twice, the second ``duplicate_delay`` [s, robot time] (0.15) after the
-    first. ``echo``: the motor board sends every byte it receives straight back (so the command
-    bytes and its ready line share a line), as echoing firmware or a terminal's local echo do.
+    first. ``early_ready_at``: command during which the motor board prints a stray ready line at
+    ``early_ready_fraction`` (0.98) of its duration, then its real one at the end (what a duplicate
+    of the previous ready line delayed into the command looks like to the host). ``echo``: the
+    motor board sends every byte it receives straight back (so the command bytes and its ready
+    line share a line), as echoing firmware or a terminal's local echo do.
     Per camera frame: ``empty_rate`` (no blocks at all),
     ``garbage_rate`` (stray text, a lone ``\\r``, a partial line mixed in), ``jump_rate`` (one
     marker displaced by 15-40 px), probabilities in [0, 1].
@@ -66,6 +69,8 @@ class VirtualFaults:
     vanish_port: str = "motor"
     duplicate_ready_at: Optional[int] = None
     duplicate_delay: float = 0.15
+    early_ready_at: Optional[int] = None
+    early_ready_fraction: float = 0.98
     echo: bool = False
     empty_rate: float = 0.0
     garbage_rate: float = 0.0
@@ -79,7 +84,9 @@ class VirtualFaults:
                 raise InvalidParameterError(f"VirtualFaults.{name} = {getattr(self, name)!r} is not allowed: a probability in [0, 1]")
         if not (math.isfinite(self.duplicate_delay) and self.duplicate_delay >= 0):
             raise InvalidParameterError.of("VirtualFaults.duplicate_delay", self.duplicate_delay, "a finite number >= 0 [s]")
-        for name in ("ready_lost_at", "reboot_at", "vanish_at", "duplicate_ready_at"):
+        if not (math.isfinite(self.early_ready_fraction) and 0 <= self.early_ready_fraction < 1):
+            raise InvalidParameterError.of("VirtualFaults.early_ready_fraction", self.early_ready_fraction, "a fraction in [0, 1)")
+        for name in ("ready_lost_at", "reboot_at", "vanish_at", "duplicate_ready_at", "early_ready_at"):
             value = getattr(self, name)
             if value is not None and (not isinstance(value, int) or value < 1):
                 raise InvalidParameterError(f"VirtualFaults.{name} = {value!r} is not allowed: None or a command number >= 1")
@@ -317,8 +324,11 @@ class VirtualRobot:
 
     ``commands`` lists the amplitudes received, ``frames`` counts frames served, ``boots``
     counts motor-board boots, ``overruns`` the bytes the host sent while a command ran (a host
-    that waits for each ready line sends none); :meth:`pose` is the true pose (x [m], y [m],
-    xi [rad]). ``clock`` keeps the boards' time (wall clock by default).
+    that waits for each ready line sends none), ``started_at`` and ``ready_at`` the clock times
+    [s] at which the motor board started each command and printed the ready line that ended it,
+    in order (duplicates not included; a command still running or cut short by a reset has no
+    ``ready_at``); :meth:`pose` is the true pose (x [m], y [m], xi [rad]). ``clock`` keeps the
+    boards' time (wall clock by default).
     """
 
     def __init__(
@@ -338,6 +348,8 @@ class VirtualRobot:
         self.frames = 0
         self.boots = 0
         self.overruns = 0
+        self.started_at: list[float] = []
+        self.ready_at: list[float] = []
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
@@ -354,6 +366,7 @@ class VirtualRobot:
         self._hung = False
         self._fault_at: Optional[tuple[float, str]] = None
         self._duplicate_at: Optional[float] = None
+        self._early_at: Optional[float] = None
         #: Exception that stopped the serving thread, if any.
         self.error: Optional[BaseException] = None
 
@@ -386,6 +399,7 @@ class VirtualRobot:
         self._hung = False
         self._fault_at = None
         self._duplicate_at = None
+        self._early_at = None
         self._motor_rx.clear()
         self._motor_booted = False
         self._motor_boot_at = None if self.settings.faults.motor_silent else now + self.settings.boot_delay / self.settings.speed
@@ -407,6 +421,8 @@ class VirtualRobot:
         with self._lock:
             self._table_t, self._table_s, self._table_start = t, table, now
         self._busy_until = now + duration / s.speed
+        if f.early_ready_at == k:
+            self._early_at = now + f.early_ready_fraction * duration / s.speed
         if f.ready_lost_at == k:
             self._hung = True
         if f.reboot_at == k:
@@ -416,7 +432,13 @@ class VirtualRobot:
 
     def _motor_timeout(self, now: float) -> float:
         """Seconds [s] until the motor board's next own event, at most ``_IDLE``."""
-        due = [self._motor_boot_at, None if self._hung else self._busy_until, self._fault_at[0] if self._fault_at else None, self._duplicate_at]
+        due = [
+            self._motor_boot_at,
+            None if self._hung else self._busy_until,
+            self._fault_at[0] if self._fault_at else None,
+            self._duplicate_at,
+            self._early_at,
+        ]
         return min([_IDLE, *(max(0.0, t - now) for t in due if t is not None)])
 
     def _serve_motor(self, now: float) -> None:
@@ -451,6 +473,9 @@ class VirtualRobot:
         if self._duplicate_at is not None and now >= self._duplicate_at:
             self._duplicate_at = None
             port.write(b"0\r\n")
+        if self._early_at is not None and now >= self._early_at:
+            self._early_at = None
+            port.write(b"0\r\n")
         if self._busy_until is not None:
             self.overruns += len(data)
         self._motor_rx.extend(data)
@@ -459,11 +484,13 @@ class VirtualRobot:
                 return
             self._busy_until = None
             port.write(b"0\r\n")
+            self.ready_at.append(now)
             if self.settings.faults.duplicate_ready_at == len(self.commands):
                 self._duplicate_at = now + self.settings.faults.duplicate_delay / self.settings.speed
         if len(self._motor_rx) >= 3:
             command = bytes(self._motor_rx[:3])
             del self._motor_rx[:3]
+            self.started_at.append(now)
             self._start_command(command, now)
 
     # -- camera board --
