@@ -84,12 +84,14 @@ def host_overhead(speed: float = 5.0, live: bool = False, controller: str = "pi"
             ]
         )
         rows = list(csv.DictReader(log.open()))
-    out, ready_wall = [], None
+    # from the ready line's arrival to the command's send, both on the host's clock (t_s is plant
+    # time, speed times the host's): the row of a ready line is written once it is settled
+    out, ready_t = [], None
     for r in rows:
         if r["kind"] == "ready" and r["completed"] == "1":
-            ready_wall = float(r["wall_s"])
-        elif r["kind"] == "command" and ready_wall is not None:
-            out.append(1e3 * (float(r["wall_s"]) - ready_wall))
+            ready_t = float(r["t_s"])
+        elif r["kind"] == "command" and ready_t is not None:
+            out.append(1e3 * (float(r["t_s"]) - ready_t) / speed)
     return out
 
 

@@ -40,11 +40,12 @@ GAIT = (0.0, 30.0, -30.0)
 
 
 @contextmanager
-def virtual(faults: Optional[VirtualFaults] = None, perfect: bool = False, **settings: object) -> Iterator[VirtualRobot]:
+def virtual(faults: Optional[VirtualFaults] = None, perfect: bool = False, frequency: float = 1.0, **settings: object) -> Iterator[VirtualRobot]:
     """A running virtual robot; ``perfect`` drops the drawn imperfections so that step lengths
-    are the model's (about 2 cm per command for GAIT)."""
-    opts = {"speed": SPEED, "seed": 7, "faults": faults or VirtualFaults(), **settings}
-    physics = SimulatorPhysics(imperfections=Imperfections.none()) if perfect else None
+    are the model's (about 2 cm per command for GAIT); ``frequency`` [Hz] is the boards' (the
+    host assumes 1 Hz)."""
+    opts = {"speed": SPEED, "seed": 7, "faults": faults or VirtualFaults(), "frequency": frequency, **settings}
+    physics = SimulatorPhysics(imperfections=Imperfections.none(), frequency=frequency) if perfect else None
     with VirtualRobot(VirtualRobotSettings(**opts), physics) as vr:  # type: ignore[arg-type]
         yield vr
     assert vr.error is None, vr.error
@@ -231,10 +232,76 @@ def test_a_duplicate_ready_line_never_desyncs_host_and_board(delay: float, tmp_p
     assert vr.overruns == 0 and len(vr.commands) == stats.commands == 3  # never sent while the board was busy
     assert stats.motor_reboots == 0 and stats.stray_ready == 1 and stats.completed == 3
     stray = [r for r in logged if r["kind"] == "ready" and r["completed"] == "0"]
-    assert len(stray) == 1 and ("idle" in stray[0]["message"] or "early" in stray[0]["message"])
+    assert len(stray) == 1 and any(why in stray[0]["message"] for why in ("idle", "early", "followed by another ready line"))
     assert [(r["acknowledged"], r["completed"]) for r in logged if r["kind"] == "outcome"] == [("1", "1")] * 3
     # three full commands of about 2 cm each, measured where the robot truly is
     assert end.x - start.x > 0.045 and math.hypot(end.x - true[0], end.y - true[1]) < 0.004
+
+
+def plant_clock_origin(plant: HardwarePlant) -> float:
+    """The host-clock time [s, ``time.monotonic``] at which the plant's time is 0."""
+    return time.monotonic() - plant.now() / plant.settings.speed
+
+
+@pytest.mark.parametrize(("fraction", "speed"), [(0.5, 5.0), (0.9, 5.0), (0.985, 2.5)], ids=["mid-command", "late", "just-before-the-end"])
+def test_a_stray_ready_line_during_a_command_never_ends_it(fraction: float, speed: float, tmp_path: Path) -> None:
+    # What a duplicate of the previous ready line looks like when it arrives during the next
+    # command: a `0` at `fraction` of command 2, before the board's real one. Timing tells the
+    # first two from the end (the board's clock is good to 3 %); the last is within that
+    # tolerance, so the host waits until a working board must have printed its own line (run
+    # slower so that CPU load cannot delay the virtual board's line beyond that).
+    host = dataclasses.replace(HOST, speed=speed)
+    with (
+        virtual(VirtualFaults(early_ready_at=2, early_ready_fraction=fraction), perfect=True, speed=speed) as vr,
+        RunLog(tmp_path / "run.csv") as log,
+        HardwarePlant(vr.motor_port, vr.camera_port, host, log=log) as plant,
+    ):
+        for _ in range(3):
+            plant.execute(GAIT)
+        origin = plant_clock_origin(plant)
+        stats, ends = plant.stats, list(vr.ready_at)
+    assert vr.overruns == 0 and len(vr.commands) == 3  # never sent while the board was busy
+    assert stats.stray_ready == 1 and stats.completed == 3 and stats.motor_reboots == 0
+    logged = rows(tmp_path / "run.csv")
+    outcomes = [r for r in logged if r["kind"] == "outcome"]
+    assert [(r["acknowledged"], r["completed"]) for r in outcomes] == [("1", "1")] * 3
+    # each command is marked completed only once the board had ended it
+    assert all(origin + float(r["t_s"]) / speed >= end for r, end in zip(outcomes, ends))
+    stray = [r for r in logged if r["kind"] == "ready" and r["completed"] == "0"]
+    assert len(stray) == 1 and stray[0]["command"] == "2"
+
+
+@pytest.mark.parametrize("frequency", [1.02, 0.98], ids=["2%-fast", "2%-slow"])
+def test_a_board_whose_clock_is_slightly_off_completes_every_command(frequency: float, tmp_path: Path) -> None:
+    # the board runs its 2 cycles at `frequency` while the host expects 1 Hz: its ready lines come 2 % early or late
+    host = dataclasses.replace(HOST, speed=5.0)
+    with (
+        virtual(perfect=True, speed=5.0, frequency=frequency) as vr,
+        RunLog(tmp_path / "run.csv") as log,
+        HardwarePlant(vr.motor_port, vr.camera_port, host, log=log) as plant,
+    ):
+        for _ in range(3):
+            plant.execute(GAIT)
+        stats = plant.stats
+    assert stats.completed == 3 and stats.motor_reboots == 0 and stats.stray_ready == 0 and vr.overruns == 0
+
+
+def test_a_board_whose_clock_runs_fast_beyond_the_tolerance_is_waited_out(tmp_path: Path) -> None:
+    # 8 % fast: its ready lines cannot be told from the boot line of a reboot late in the command,
+    # so the host errs on waiting (the command's duration plus ready_margin) and says why (run
+    # slower so that CPU load cannot delay the virtual board's line into the tolerance)
+    events: list[str] = []
+    host = dataclasses.replace(HOST, speed=2.5, ready_margin=0.3)
+    with (
+        virtual(perfect=True, speed=2.5, frequency=1.08) as vr,
+        RunLog(tmp_path / "run.csv") as log,
+        HardwarePlant(vr.motor_port, vr.camera_port, host, log=log, on_event=events.append) as plant,
+    ):
+        for _ in range(2):
+            plant.execute(GAIT)
+        stats = plant.stats
+    assert vr.overruns == 0 and stats.completed == 0 and stats.motor_reboots == 2
+    assert sum("clock runs more than 3 % fast" in e for e in events) == 2
 
 
 def test_an_echoing_board_is_named_as_such(tmp_path: Path) -> None:

@@ -81,18 +81,20 @@ class MotorBoard:
             "check the USB cable and port name, that the motor firmware is flashed, and that the board resets on open (DTR)"
         )
 
-    def send(self, amplitudes_deg: Sequence[float]) -> tuple[float, list[Line]]:
+    def send(self, amplitudes_deg: Sequence[float]) -> tuple[float, float, list[Line]]:
         """Sends one command (``amplitudes_deg`` [deg], shape (3,), quantised first); returns the
-        time it went out [s, host clock] and the lines flushed unread before it (a stray ready
-        line the board printed while idle, for instance)."""
+        times [s, host clock] just before the write began (the board cannot start sooner) and
+        once it was out, and the lines flushed unread before it (a stray ready line the board
+        printed while idle, for instance)."""
         if not self.ready:
             raise HardwareError(f"motor board on {self.url}: a command was sent before its ready line (a bug in the caller)")
         data = encode_command(amplitudes_deg, self.settings.limit_deg)
         dropped = self.reader.discard_input()
         self._sent, self._since_send = data, bytearray()
-        t = self.reader.write(data)
+        before = self.clock.now()
+        after = self.reader.write(data)
         self.ready = False
-        return t, dropped
+        return before, after, dropped
 
     def pop(self) -> Optional[Line]:
         """The next line the board printed, or None; an echo of the last command raises EchoingBoard."""

@@ -54,10 +54,14 @@ class HardwarePlant:
     was deferred, and waits for both boot lines. ``execute`` sends one command, asks the camera
     for a frame every ``sample_interval`` while the limbs move, and returns once the command is
     settled, with the valid samples, the last one taken afterwards. The host never sends while
-    the board runs a command: a ready line sooner than ``reboot_fraction`` of the command's
-    duration ended nothing (logged as such), and the host waits for the real one until the
-    duration plus ``ready_margin``; if none comes, the early line was the boot line of a board
-    that rebooted mid-command (logged, counted, the run carries on: the board is ready again).
+    the board runs a command: a ready line sooner than the command's duration less
+    ``ready_tolerance`` ended nothing (logged as such), and the host waits for the real one
+    until the duration plus ``ready_margin``; if none comes, the early line was the boot line
+    of a board that rebooted mid-command (logged, counted, the run carries on: the board is
+    ready again). A ready line within the tolerance of the duration settles the command only
+    once a working board must have printed its own (duration plus ``ready_tolerance`` plus
+    ``link_latency``): a duplicate of an earlier line arriving just before the real one then
+    cannot start the next command early, and of two lines in that window the last ends it.
     Every command gets an ``outcome`` row: sent, acknowledged, completed. Faults raise
     :class:`HardwareError` subclasses; everything measured up to then is in the log.
     ``on_event`` gets every event message (for printing progress); ``clock`` times every wait.
@@ -196,7 +200,7 @@ class HardwarePlant:
         if not self.motor.ready:
             raise HardwareError(f"motor board on {self.motor.url} is not ready for a command (a previous command did not end)")
         index = self.stats.commands + 1
-        sent_at, flushed = self.motor.send(amplitudes)
+        sent_from, sent_at, flushed = self.motor.send(amplitudes)
         self.stats.commands = index
         for stray in flushed:
             if is_ready_line(stray):
@@ -204,28 +208,42 @@ class HardwarePlant:
         a1, a2, a3 = amplitudes
         self._write("command", t_s=self._plant_time(sent_at), command=index, a1_deg=a1, a2_deg=a2, a3_deg=a3, sent=1)
         duration = s.command_wall_duration  # host-clock seconds the board needs
+        # no ready line for this command can come sooner (the board's clock may run ready_tolerance fast) ...
+        earliest = sent_from + (1.0 - s.ready_tolerance) * duration
+        # ... and a working board has printed it by then (its clock may run as much slow, the bytes take link_latency)
+        settled = sent_at + (1.0 + s.ready_tolerance) * duration + s.link_latency
         wait_out = Deadline(self.clock, duration + s.ready_margin, sent_at)
+        settle_at = min(settled, wait_out.at)
         early: Optional[Line] = None
+        ends: list[Line] = []  # ready lines that may have ended the command, oldest first
         outcome: Optional[tuple[int, int, str]] = None  # acknowledged, completed, why
         samples: list[CameraSample] = []
         next_frame = sent_at
         try:
             while outcome is None:
-                while outcome is None and (line := self.motor.pop()) is not None:
+                while (line := self.motor.pop()) is not None:
                     if not is_ready_line(line):
                         self.motor.reader.skip(line)
-                        continue
-                    elapsed = line.t - sent_at
-                    if elapsed >= s.reboot_fraction * duration:
-                        message = f"after {elapsed * s.speed:.3f} s"
-                        self._ready_row(line, index, True, message)
-                        outcome = (1, 1, message if early is None else f"{message}; the early ready line was a stray or duplicate")
-                    else:
+                    elif line.t < sent_from:  # printed before the command went out
+                        self._ready_row(line, index - 1, False, f"while the board was idle (a duplicate?), just before command {index}")
+                    elif line.t < earliest:
+                        elapsed = line.t - sent_at
                         message = f"early, after {elapsed * s.speed:.3f} s of a {s.command_duration:g} s command: waiting the command out"
                         self._ready_row(line, index, False, message)
                         if early is None:
                             early = line
-                if outcome is not None:
+                    else:
+                        ends.append(line)
+                if ends and (ends[-1].t >= settled or self.clock.now() >= settle_at):
+                    # the last line ends the command: any before it in the window was a stray or a
+                    # duplicate (the board prints one per command), and the board is idle by now
+                    for extra in ends[:-1]:
+                        self._ready_row(
+                            extra, index, False, f"after {(extra.t - sent_at) * s.speed:.3f} s, followed by another ready line: a stray or duplicate"
+                        )
+                    message = f"after {(ends[-1].t - sent_at) * s.speed:.3f} s"
+                    self._ready_row(ends[-1], index, True, message)
+                    outcome = (1, 1, message if early is None else f"{message}; the early ready line was a stray or duplicate")
                     break
                 if wait_out.expired():
                     if early is None:
@@ -236,10 +254,16 @@ class HardwarePlant:
                         )
                     elapsed = early.t - sent_at
                     self.stats.motor_reboots += 1
+                    fast = (
+                        f"; a line this near the end may instead be the ready line of a board whose clock runs more than "
+                        f"{100 * s.ready_tolerance:g} % fast: if that repeats, raise ready_tolerance"
+                        if early.t >= sent_from + 0.8 * duration
+                        else ""
+                    )
                     self._event(
                         f"motor board on {self.motor.url} rebooted during command {index}: boot line after {elapsed * s.speed:.2f} s of a "
                         f"{s.command_duration:g} s command and no ready line after it; the command did not run in full; carrying on "
-                        "(check the servo supply: brown-outs reset the Arduino)"
+                        f"(check the servo supply: brown-outs reset the Arduino){fast}"
                     )
                     outcome = (1, 0, f"rebooted: boot line after {elapsed * s.speed:.3f} s, no ready line")
                     break
@@ -251,12 +275,13 @@ class HardwarePlant:
                 if not self.camera.busy and now >= next_frame:
                     self.camera.request(self._plant_time(now))
                     next_frame = now + s.sample_interval / s.speed
-                wake = min(wait_out.at, self.camera.frame_due() if self.camera.busy else next_frame)
+                wake = min(settle_at if ends else wait_out.at, self.camera.frame_due() if self.camera.busy else next_frame)
                 readers: tuple[LineReader, ...] = (self.motor.reader, self.camera.reader) if self.camera.busy else (self.motor.reader,)
                 wait_for_input(self._bell, readers, wake - self.clock.now())
         except BaseException as e:  # the log says what became of the command, whatever ended the run
             why = f"not settled: {type(e).__name__}: {e}" if str(e) else f"not settled: {type(e).__name__}"
-            self._write("outcome", t_s=self.now(), command=index, sent=1, acknowledged=int(early is not None), completed=0, message=why)
+            acknowledged = int(early is not None or bool(ends))
+            self._write("outcome", t_s=self.now(), command=index, sent=1, acknowledged=acknowledged, completed=0, message=why)
             raise
         acknowledged, completed, why = outcome
         self._write("outcome", t_s=self.now(), command=index, sent=1, acknowledged=acknowledged, completed=completed, message=why)

@@ -23,11 +23,16 @@ class HardwareSettings:
     ``cycles_per_command`` (2) at ``frequency`` [Hz] (1.0) is what the firmware runs per
     command. ``boot_timeout`` [s] (5.0): longest wait for a board's boot line after opening
     (an Arduino resets on open and boots in about 0.5-2 s). ``ready_margin`` [s] (2.0): a
-    ready line later than the command's duration plus this is a fault. ``reboot_fraction`` (0.75):
-    a ready line sooner than this fraction of the command's duration did not end the command:
-    it is a stray or duplicate line, or the boot line of a board that rebooted mid-command;
-    the host then waits out the command (duration plus ``ready_margin``) and a missing second
-    ready line means a reboot.
+    ready line later than the command's duration plus this is a fault. ``ready_tolerance``
+    (0.03): how far the board's clock may be off, as a fraction of the command's duration. A
+    ready line sooner than ``1 - ready_tolerance`` of the duration after the command went out
+    did not end it: it is a stray or duplicate line, or the boot line of a board that rebooted
+    mid-command; the host waits out the command (duration plus ``ready_margin``) and a
+    missing second ready line means a reboot. A working board has printed its ready line by
+    ``1 + ready_tolerance`` of the duration plus ``link_latency`` [s] (0.01: the longest a
+    command takes from the host to the board); a ready line sooner than that is taken as the
+    end only once that time has passed, so that a duplicate arriving just before the real
+    line cannot start the next command while the board still runs.
 
     Camera board: ``frame_gap`` [s] (0.05): silence that ends a frame (also the wait for a
     frame with no blocks). ``frame_timeout`` [s] (0.5): longest one frame may take.
@@ -57,7 +62,8 @@ class HardwareSettings:
     frequency: float = 1.0
     boot_timeout: float = 5.0
     ready_margin: float = 2.0
-    reboot_fraction: float = 0.75
+    ready_tolerance: float = 0.03
+    link_latency: float = 0.01
     frame_gap: float = 0.05
     frame_timeout: float = 0.5
     sample_interval: float = 0.1
@@ -91,7 +97,7 @@ class HardwareSettings:
             value = getattr(self, name)
             if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise InvalidParameterError.of(f"HardwareSettings.{name}", value, "a finite number > 0")
-        for name in ("ready_margin", "sample_interval"):
+        for name in ("ready_margin", "sample_interval", "link_latency"):
             value = getattr(self, name)
             if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise InvalidParameterError.of(f"HardwareSettings.{name}", value, "a finite number >= 0")
@@ -105,8 +111,9 @@ class HardwareSettings:
             raise InvalidParameterError.of(
                 "HardwareSettings.limit_deg", self.limit_deg, "0 < limit_deg <= 59 [deg] (a byte a + 60 must stay in 1..119)"
             )
-        if not (isinstance(self.reboot_fraction, (int, float)) and 0 <= self.reboot_fraction < 1):
-            raise InvalidParameterError.of("HardwareSettings.reboot_fraction", self.reboot_fraction, "0 <= reboot_fraction < 1")
+        tol = self.ready_tolerance
+        if isinstance(tol, bool) or not (isinstance(tol, (int, float)) and 0 <= tol < 0.5):
+            raise InvalidParameterError.of("HardwareSettings.ready_tolerance", tol, "0 <= ready_tolerance < 0.5 (of the command's duration)")
         for name in ("y_flip_px",):
             value = getattr(self, name)
             if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)):
