@@ -4,7 +4,10 @@ the deadline helper, the marker pose estimator, settings validation and the run 
 from __future__ import annotations
 
 import csv
+import errno
 import math
+import os
+import shutil
 import subprocess
 import sys
 import time
@@ -14,6 +17,7 @@ import numpy as np
 import pytest
 import serial
 
+from read_only import read_only_dir
 from reference_pose import exhaustive_residual
 from tripedal import InvalidParameterError
 from tripedal.exceptions import DataFileError
@@ -225,6 +229,132 @@ def test_run_log_never_truncates_an_existing_file(tmp_path: Path) -> None:
     deferred.open()
     deferred.close()
     assert path.read_text().startswith("kind,wall_s")
+
+
+def test_a_deferred_log_leaves_an_existing_file_alone_and_removes_the_one_it_created_unused(tmp_path: Path) -> None:
+    old = tmp_path / "old.csv"
+    old.write_text("the first run's log\n")
+    RunLog(old, overwrite=True, defer=True).close()  # the ports could not be had: never opened
+    assert old.read_text() == "the first run's log\n"
+    new = tmp_path / "new.csv"
+    log = RunLog(new, defer=True)
+    assert new.exists() and new.stat().st_size == 0  # taken (and locked) before any port is opened
+    log.close()
+    assert not new.exists()
+
+
+@pytest.mark.parametrize("name", ["missing/run.csv", "ro/run.csv"])
+def test_a_log_that_cannot_be_created_is_refused_when_the_log_is_made(name: str, tmp_path: Path) -> None:
+    with read_only_dir(tmp_path / "ro"):
+        with pytest.raises(DataFileError, match="does not exist" if name.startswith("missing") else "cannot be created"):
+            RunLog(tmp_path / name, defer=True)
+
+
+def test_a_log_in_use_is_never_truncated_by_a_second_log_in_the_same_process(tmp_path: Path) -> None:
+    # flock locks belong to an open file description: a second open conflicts even in one process
+    path = tmp_path / "run.csv"
+    first = RunLog(path)
+    first.write("event", t_s=0.0, message="first")
+    for overwrite in (True, False):
+        with pytest.raises(DataFileError, match=r"run\.csv: (is in use by another run|exists already)"):
+            RunLog(path, overwrite=overwrite, defer=True)
+    first.write("event", t_s=1.0, message="second")
+    first.close()
+    assert [m for _, m in read_run_log(path).events] == ["first", "second"]
+    RunLog(path, overwrite=True).close()  # released by close: replaced now
+    assert len(read_run_log(path).events) == 0
+
+
+def test_a_log_another_process_writes_is_refused_and_stays_whole(tmp_path: Path) -> None:
+    path = tmp_path / "run.csv"
+    code = (
+        "import sys\n"
+        "from tripedal.hardware import RunLog\n"
+        f"log = RunLog({str(path)!r})\n"
+        "for i in range(200): log.write('sample', t_s=0.01 * i, x_m=0.3, y_m=0.2, xi_rad=0.0)\n"
+        "print('ready', flush=True)\n"
+        "sys.stdin.readline()\n"
+        "for i in range(200, 400): log.write('sample', t_s=0.01 * i, x_m=0.3, y_m=0.2, xi_rad=0.0)\n"
+        "log.close()\n"
+    )
+    child = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout is not None and child.stdin is not None
+        assert child.stdout.readline() == "ready\n"
+        for defer in (True, False):
+            with pytest.raises(DataFileError, match=r"run\.csv: is in use by another run"):
+                RunLog(path, overwrite=True, defer=defer)
+        child.stdin.write("go\n")
+        child.stdin.flush()
+        assert child.wait(timeout=30) == 0
+    finally:
+        child.kill()
+    raw = path.read_bytes()
+    assert b"\0" not in raw and len(read_run_log(path).samples) == 400
+
+
+class FullDiskLog(RunLog):
+    """A run log whose disk takes ``room`` more bytes, then refuses every write (ENOSPC)."""
+
+    room = 0
+
+    def _write_some(self, data: bytearray) -> int:
+        if self.room <= 0:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        n = super()._write_some(data[: self.room])
+        self.room -= n
+        return n
+
+
+def _write_samples(log: RunLog, n: int, start: int = 0) -> None:
+    for i in range(start, start + n):
+        log.write("sample", t_s=0.01 * i, x_m=0.3, y_m=0.2, xi_rad=float(i))
+
+
+def test_rows_the_disk_refused_are_written_once_it_has_room_again(tmp_path: Path) -> None:
+    path = tmp_path / "run.csv"
+    log = FullDiskLog(path, defer=True)
+    log.room = 1000
+    _write_samples(log, 30)
+    on_disk = path.read_bytes()
+    assert len(on_disk) == 1000 and log.write_error is not None and "No space left" in log.write_error
+    log.room = 10**9  # space freed: the next row writes the backlog first
+    _write_samples(log, 1, start=30)
+    log.close()
+    assert log.write_error is None and log.rescued_to is None
+    assert path.read_bytes().startswith(on_disk) and read_run_log(path).samples[:, 3].tolist() == list(range(31))
+
+
+def test_a_log_the_disk_keeps_refusing_is_saved_whole_elsewhere(tmp_path: Path) -> None:
+    path = tmp_path / "run.csv"
+    log = FullDiskLog(path)
+    log.room = 1000
+    _write_samples(log, 50)
+    log.close()
+    assert log.rescued_to is not None and log.rescued_to != path and log.rescued_to.name.startswith("run-rescued-")
+    assert log.write_error is not None and str(log.rescued_to) in log.write_error
+    assert path.read_bytes() == log.rescued_to.read_bytes()[:1000]  # what the disk took is the start of the whole log
+    assert read_run_log(log.rescued_to).samples[:, 3].tolist() == list(range(50))
+
+
+def test_a_log_removed_while_written_is_saved_whole_elsewhere(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    folder = tmp_path / "out"
+    folder.mkdir()
+    log = RunLog(folder / "run.csv")
+    _write_samples(log, 10)
+    shutil.rmtree(folder)  # the folder goes; the rows keep going to the open file
+    _write_samples(log, 10, start=10)
+    log.close()
+    assert log.rescued_to is not None and log.rescued_to.parent == tmp_path and "removed" in str(log.write_error)
+    assert read_run_log(log.rescued_to).samples[:, 3].tolist() == list(range(20))
+
+
+def test_a_fifo_or_device_is_never_taken_for_a_log(tmp_path: Path) -> None:
+    fifo = tmp_path / "fifo.csv"
+    os.mkfifo(fifo)
+    with pytest.raises(DataFileError, match="not a regular file"):
+        RunLog(fifo, overwrite=True, defer=True)  # refused at once: opening it does not wait for a reader
 
 
 def test_default_log_names_never_collide(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

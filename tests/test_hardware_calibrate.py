@@ -4,12 +4,15 @@ with the virtual robot's true map, and driving with it beats the shipped simulat
 from __future__ import annotations
 
 import os
+import shutil
+import threading
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from read_only import read_only_dir
 from tripedal import Robot, cli, default_gait_map
 from tripedal.gait_map import GaitMap
 from tripedal.hardware import HardwarePlant, HardwareSettings, read_run_log
@@ -85,3 +88,55 @@ def test_calibrate_checks_its_arguments_before_a_port_is_opened(bad: list[str], 
         rc = cli.main(["calibrate", "--motor-port", vr.motor_port, "--camera-port", vr.camera_port, "--out", str(tmp_path / "m.npz"), *bad])
         time.sleep(0.05)  # a board sees an open within milliseconds
         assert rc == 2 and vr.boots == 0
+
+
+@pytest.mark.parametrize("option", ["--out", "--plot", "--log"])
+def test_calibrate_refuses_an_output_it_could_not_write_before_a_port_is_opened(
+    option: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    names = {"--out": "m.npz", "--plot": "m.png", "--log": "cal.csv"}
+    paths = {o: tmp_path / n for o, n in names.items()}
+    with read_only_dir(tmp_path / "ro") as ro, VirtualRobot(VirtualRobotSettings(speed=SPEED)) as vr:
+        paths[option] = ro / names[option]
+        args = [a for o, p in paths.items() for a in (o, str(p))]
+        assert cli.main(["calibrate", *board_args(vr, SPEED), *args]) == 2
+        time.sleep(0.05)  # a board sees an open within milliseconds
+        assert vr.boots == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{option} {paths[option]}: " in err
+    assert not any(p.exists() for p in paths.values())
+
+
+def test_calibrate_keeps_the_map_and_the_log_when_their_folder_goes_during_the_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cwd, folder = tmp_path / "cwd", tmp_path / "results"
+    cwd.mkdir()
+    folder.mkdir()
+    monkeypatch.chdir(cwd)
+    with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=5, start=(0.45, 0.2, 0.0))) as vr:
+
+        def remove_the_folder() -> None:  # after two commands: the map and the log are written at the end
+            while len(vr.commands) < 2 and not done.is_set():
+                time.sleep(0.005)
+            shutil.rmtree(folder)
+
+        done = threading.Event()
+        remover = threading.Thread(target=remove_the_folder)
+        remover.start()
+        try:
+            out, log = folder / "map.npz", folder / "cal.csv"
+            rc = cli.main(["calibrate", *board_args(vr, SPEED), "--alphas", "0,30", "--out", str(out), "--log", str(log)])
+        finally:
+            done.set()
+            remover.join()
+        commands = len(vr.commands)
+    assert rc == 1 and not folder.exists()
+    err = capsys.readouterr().err
+    maps, logs = list(cwd.glob("map-rescued-*.npz")), list(cwd.glob("cal-rescued-*.csv"))
+    assert len(maps) == 1 and len(logs) == 1, err
+    assert f"--out {out}" in err and f"saved as {maps[0]} instead" in err
+    assert f"run log {log}" in err and str(logs[0]) in err
+    assert GaitMap.load(maps[0]).alphas_deg.tolist() == [0, 30]
+    run = read_run_log(logs[0])
+    assert len(run.commands) == commands >= 6 and run.events[-1][1].startswith("calibration completed")

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 import serial
 
+from read_only import read_only_dir
 from tripedal import Surface, cli
 from tripedal.hardware import read_run_log
 from tripedal.virtual_robot import SimulatorPhysics, VirtualFaults, VirtualRobot, VirtualRobotSettings
@@ -109,23 +110,39 @@ def test_ctrl_c_stops_sending_and_closes_both_ports(tmp_path: Path) -> None:
 
 def test_a_second_run_with_the_same_log_leaves_the_first_log_intact(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     log = tmp_path / "run.csv"
-    with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=6)) as vr:
+    with VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=6)) as vr, VirtualRobot(VirtualRobotSettings(speed=SPEED, seed=7)) as other:
         first = run_in_background(vr, log)
         try:
-            boots = vr.boots
-            # the same name: refused before any port is touched
-            assert cli.main(run_args(vr, log)) == 2
-            assert "exists already" in capsys.readouterr().err and vr.boots == boots
-            # --overwrite: the ports are held by the first run, so the file is not touched either
-            assert cli.main(run_args(vr, log, "--overwrite")) == 1
-            assert "cannot open the motor board port" in capsys.readouterr().err
+            for robot in (vr, other):  # the same ports, and another robot's ports
+                boots = robot.boots
+                # the same name: refused before any port is touched
+                assert cli.main(run_args(robot, log)) == 2
+                assert "exists already" in capsys.readouterr().err
+                # --overwrite: the first run holds the log's lock, so it is refused before any port too
+                assert cli.main(run_args(robot, log, "--overwrite")) == 2
+                err = capsys.readouterr().err
+                assert err.count("\n") == 1 and str(log) in err and "in use by another run" in err
+                time.sleep(0.02)  # a board sees an open within milliseconds
+                assert robot.boots == boots
         finally:
             first.send_signal(signal.SIGINT)
             first.communicate(timeout=10)
+        assert other.boots == 0 and other.commands == []
     raw = log.read_bytes()
     assert b"\0" not in raw and raw.startswith(b"kind,wall_s,")
     run = read_run_log(log)  # the first run's log, whole
     assert len(run.commands) >= 2 and run.events[-1][1].startswith("interrupted")
+
+
+@pytest.mark.parametrize("folder", ["missing", "read-only"])
+def test_a_log_that_cannot_be_written_exits_2_before_a_port_is_opened(folder: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with read_only_dir(tmp_path / "read-only"), VirtualRobot(VirtualRobotSettings(speed=SPEED)) as vr:
+        log = tmp_path / folder / "x.csv"
+        assert cli.main(run_args(vr, log)) == 2
+        time.sleep(0.02)  # a board sees an open within milliseconds
+        assert vr.boots == 0 and vr.frames == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"tripedal run: error: --log {log}: ")
 
 
 @pytest.mark.parametrize(

@@ -363,17 +363,29 @@ def cmd_run(a: argparse.Namespace) -> int:
     absolute = polyline(a.waypoints, name="waypoints") if a.waypoints else None
     relative = None if absolute is not None else path_from_spec(a.path)
     try:
-        log = RunLog(a.log, overwrite=a.overwrite, defer=True)  # created once both ports are locked
+        # taken and locked now, before any port is opened; its header is written once both ports are locked
+        log = RunLog(a.log, overwrite=a.overwrite, defer=True)
     except DataFileError as e:
         print(f"tripedal run: error: --log {e}", file=sys.stderr)
         return 2
     handler = _run_logging(a.verbose)
     try:
-        return _drive(a, settings, controller, absolute, relative, log)
+        rc = _drive(a, settings, controller, absolute, relative, log)
     finally:
-        log.close()
+        whole = _close_log("run", log)
         if handler is not None:
             logging.getLogger("tripedal").removeHandler(handler)
+    return rc if whole else rc or 1
+
+
+def _close_log(command: str, log: Any) -> bool:
+    """Closes the run log of ``tripedal COMMAND``; False (after saying where the log is) if it
+    could not be kept whole at its path and was saved elsewhere, or lost."""
+    log.close()
+    if log.write_error is None:
+        return True
+    print(f"tripedal {command}: {log.write_error}", file=sys.stderr)
+    return False
 
 
 def _open_plant(command: str, a: argparse.Namespace, settings: Any, log: Any) -> Any:
@@ -476,11 +488,14 @@ def _drive(a: argparse.Namespace, settings: Any, controller: Any, absolute: Any,
 
 def cmd_calibrate(a: argparse.Namespace) -> int:
     import math
+    import os
     import time
 
     from .exceptions import DataFileError, PlantError
     from .hardware import HardwareSettings, RunLog
     from .hardware.calibrate import CalibrationSettings, calibrate, plot_calibration
+    from .hardware.rescue import check_output
+    from .plotting import figure_path
 
     # every argument is checked before a port is opened: opening resets both boards
     try:
@@ -494,15 +509,25 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
         cal_settings = CalibrationSettings(alphas_deg=tuple(a.alphas), commands_per_alpha=a.commands_per_alpha)
     except InvalidParameterError as e:
         raise InvalidParameterError.of("--" + e.name.replace("_deg", "").replace("_", "-"), e.value, e.allowed) from None
+    # every output is checked (and the log taken) before a port is opened: a calibration that
+    # cannot write its results is refused before the boards are reset, not after it ran
     out = Path(a.out) if a.out else Path(time.strftime("tripedal-map-%Y%m%d-%H%M%S.npz"))
-    for option, path in (("--out", out), ("--plot", Path(a.plot) if a.plot else None)):
-        if path is None:
-            continue
-        if path.exists() and not a.overwrite:
-            print(f"tripedal calibrate: error: {option} {path}: exists already (pass --overwrite to replace it)", file=sys.stderr)
-            return 2
-        if not path.parent.is_dir():
-            print(f"tripedal calibrate: error: {option} {path}: its directory does not exist", file=sys.stderr)
+    outputs = [("--out", out, "gait map")] + ([("--plot", Path(a.plot), "figure")] if a.plot else [])
+    named = [(option, path) for option, path, _ in outputs] + ([("--log", Path(a.log))] if a.log else [])
+    for i, (option, path) in enumerate(named):
+        for other, other_path in named[:i]:
+            if os.path.abspath(path) == os.path.abspath(other_path):
+                print(f"tripedal calibrate: error: {other} and {option} both name {path}: give each its own file", file=sys.stderr)
+                return 2
+    for option, path, what in outputs:
+        try:
+            if option == "--out":
+                check.output_path("--out", path, (".npz",))
+            else:
+                figure_path("--plot", path)
+            check_output(path, a.overwrite, what)
+        except DataFileError as e:
+            print(f"tripedal calibrate: error: {option} {e}", file=sys.stderr)
             return 2
     try:
         log = RunLog(a.log, overwrite=a.overwrite, defer=True)
@@ -524,7 +549,7 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
         finally:
             plant.close()
     finally:
-        log.close()
+        whole = _close_log("calibrate", log)
         if handler is not None:
             logging.getLogger("tripedal").removeHandler(handler)
     if cal.gait_map is None:
@@ -537,10 +562,29 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
         f = cal.friction
         bound = " (at the edge of the simulated mus)" if f.at_bound else ""
         print(f"mu = {f.mu:.3f} +- {f.mu_std:.3f} against simulated maps{bound}; residual {f.residual_rms_deg:.2f} deg")
-    print(f"wrote {cal.gait_map.save(out)} ({cal.commands} commands, {cal.duration_s:.0f} s)")
-    if a.plot:
-        print(f"wrote {plot_calibration(cal, a.plot)}")
-    return 0
+    gait_map = cal.gait_map
+    written = [
+        _write_measured("--out", out, gait_map.save, f"({cal.commands} commands, {cal.duration_s:.0f} s)"),
+        *([_write_measured("--plot", Path(a.plot), lambda p: plot_calibration(cal, str(p)), "")] if a.plot else []),
+    ]
+    return 0 if whole and all(written) else 1
+
+
+def _write_measured(option: str, path: Path, write: Callable[[Path], object], note: str) -> bool:
+    """Writes one output of ``tripedal calibrate`` with ``write(path)``; if that fails this late
+    (disk full, folder removed meanwhile), saves it under a new name elsewhere and says where.
+    True if it was written to ``path``."""
+    from .hardware.rescue import save_elsewhere
+
+    try:
+        write(path)
+    except OSError as e:  # DataFileError included
+        saved, errors = save_elsewhere(write, path)
+        where = f"saved as {saved} instead" if saved is not None else f"could not be saved anywhere ({'; '.join(errors)})"
+        print(f"tripedal calibrate: {option} {e}; {where}", file=sys.stderr)
+        return False
+    print(f"wrote {path}{' ' + note if note else ''}")
+    return True
 
 
 def parse_fault(text: str) -> tuple[str, str]:

@@ -13,7 +13,9 @@ Protocols (both boards 115200 baud 8N1, Arduino ``println`` lines end in ``\\r\\
 Modules: :mod:`.settings` (:class:`HardwareSettings`), :mod:`.clock` (the injected clock and the
 deadline helper), :mod:`.transport` (ports and the reader threads), :mod:`.motor` and
 :mod:`.camera` (the two protocols), :mod:`.pose` (the marker pose estimator), :mod:`.runlog`
-(the CSV log), :mod:`.plot` (its figure), :mod:`.plant` (:class:`HardwarePlant`). Importing this
+(the CSV log, locked against other runs), :mod:`.rescue` (outputs checked before a port is
+opened; measured data saved elsewhere when a late write fails), :mod:`.plot` (its figure),
+:mod:`.plant` (:class:`HardwarePlant`). Importing this
 package does not import pyserial; opening a port does. Every wait has a deadline; every serial
 error becomes a :class:`HardwareError` subclass naming the port and what to check. Robot
 durations are ``speed`` times shorter on the host's clock, so the same code drives the virtual

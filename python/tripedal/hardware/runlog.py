@@ -1,17 +1,29 @@
-"""The run log: one CSV row per camera sample, command, ready line, outcome and event, flushed
-as written; and :func:`read_run_log` to read it back (no pyserial needed)."""
+"""The run log: one CSV row per camera sample, command, ready line, outcome and event, handed
+to the OS as written, in a file locked against other runs; and :func:`read_run_log` to read
+it back (no pyserial needed)."""
 
 from __future__ import annotations
 
 import csv
+import errno
+import io
+import logging
+import os
+import stat
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any, Optional, Union
+from typing import Any, Optional, Union
 
 import numpy as np
 
 from ..exceptions import DataFileError
+from .rescue import check_space, save_elsewhere
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - Windows: the log is not locked
+    fcntl = None  # type: ignore[assignment]
 
 __all__ = ["LOG_COLUMNS", "LOG_KINDS", "RunLog", "RunRecord", "default_log_name", "read_run_log", "write_follow_log"]
 
@@ -49,6 +61,8 @@ LOG_COLUMNS = (
     "message",
 )
 LOG_KINDS = ("target", "sample", "rejected", "command", "ready", "outcome", "event", "control")
+logger = logging.getLogger("tripedal.hardware")
+
 _REQUIRED = ("kind", "t_s", "x_m", "y_m", "xi_rad", "a1_deg", "a2_deg", "a3_deg", "target_x_m", "target_y_m", "message")
 
 
@@ -58,26 +72,50 @@ def default_log_name(attempt: int = 1) -> Path:
     return Path(f"{stem}.csv" if attempt == 1 else f"{stem}-{attempt}.csv")
 
 
-class RunLog:
-    """CSV log, one row per camera sample, command, ready line, outcome and event, flushed as
-    written (a crash loses nothing already measured). ``wall_s`` is seconds since the epoch,
-    ``t_s`` the plant time [s]; empty cells are fields a row kind does not have.
+def _exists_already(path: Path) -> DataFileError:
+    return DataFileError(path, "exists already: a run log is never overwritten (choose another name, or pass --overwrite)")
 
-    The file is created exclusively: an existing ``path`` is refused (:class:`DataFileError`)
-    unless ``overwrite``; without a ``path`` the name is :func:`default_log_name`, with a
-    suffix if taken, so two runs never share a file. ``defer`` checks the name now and creates
-    the file at :meth:`open` (:class:`~tripedal.hardware.HardwarePlant` does so once both
-    ports are locked, so that a run that cannot get the ports leaves every file alone).
+
+class RunLog:
+    """CSV log, one row per camera sample, command, ready line, outcome and event, each handed
+    to the OS as it is written (a crash loses nothing already measured). ``wall_s`` is seconds
+    since the epoch, ``t_s`` the plant time [s]; empty cells are fields a row kind does not have.
+
+    The file is taken when the log is made, before any port is opened: created exclusively (an
+    existing ``path`` is refused with :class:`DataFileError` unless ``overwrite``; without a
+    ``path`` the name is :func:`default_log_name`, with a suffix if taken), and locked
+    (``flock``, held until :meth:`close`), so a log another run holds is refused, never
+    truncated. A missing or read-only folder, a device or FIFO, a disk with less than
+    :data:`~tripedal.hardware.rescue.MIN_FREE_BYTES` free are refused the same way.
+    ``defer`` writes the header (and, with ``overwrite``, empties the old file) only at
+    :meth:`open`; :class:`~tripedal.hardware.HardwarePlant` calls it once both ports are
+    locked, so a run that cannot get the ports leaves an existing file as it was, and removes
+    the empty file it created. Where the OS has no ``flock`` (Windows) the file is not locked.
+
+    A row that cannot be written (disk full) is kept and written with the next row that can
+    be; at :meth:`close`, if rows are still unwritten or the file was removed meanwhile, the
+    whole log is saved under a new name (:func:`~tripedal.hardware.rescue.save_elsewhere`):
+    ``rescued_to`` is that name and ``write_error`` says what happened (None while the log at
+    ``path`` is whole).
     """
 
     def __init__(self, path: Optional[Union[str, Path]] = None, *, overwrite: bool = False, defer: bool = False) -> None:
         self.overwrite = overwrite
         self._requested = Path(path) if path is not None else None
-        #: The file's path (None until a default name is chosen at :meth:`open`).
+        #: The file's path (chosen when the log is made).
         self.path: Optional[Path] = self._requested
-        self._file: Optional[IO[str]] = None
-        self._writer: Optional[csv.DictWriter[str]] = None
+        #: What went wrong writing the log at ``path`` (None while every row is there).
+        self.write_error: Optional[str] = None
+        #: Where the whole log was saved when it could not be kept whole at ``path``.
+        self.rescued_to: Optional[Path] = None
+        self._file: Optional[io.FileIO] = None
+        self._created = False  # this log created the file (and removes it if never opened)
+        self._opened = False  # the header is written
+        self._unwritten = bytearray()  # rows the OS refused so far (disk full), oldest first
+        self._row = io.StringIO(newline="")
+        self._csv = csv.DictWriter(self._row, fieldnames=LOG_COLUMNS, extrasaction="raise")
         self.check()
+        self._take()
         if not defer:
             self.open()
 
@@ -90,48 +128,75 @@ class RunLog:
         if p.is_dir():
             raise DataFileError(p, "is a directory, not a log file name")
         if p.exists() and not self.overwrite:
-            raise DataFileError(p, "exists already: a run log is never overwritten (choose another name, or pass --overwrite)")
+            raise _exists_already(p)
         if not p.parent.is_dir():
             raise DataFileError(p, f"its directory {str(p.parent)!r} does not exist")
 
+    def _take(self) -> None:
+        """Creates or opens the file without truncating it, and locks it."""
+        attempt = 1
+        for _ in range(100):
+            path = self._requested if self._requested is not None else default_log_name(attempt)
+            exclusive = self._requested is None or not self.overwrite
+            try:
+                fd = os.open(path, os.O_RDWR | os.O_CREAT | _O_NONBLOCK | _O_CLOEXEC | _O_BINARY | (os.O_EXCL if exclusive else 0), 0o666)
+            except FileExistsError:
+                if self._requested is not None:
+                    raise _exists_already(path) from None
+                attempt += 1
+                continue
+            except FileNotFoundError:
+                raise DataFileError(path, f"its directory {str(path.parent)!r} does not exist") from None
+            except OSError as e:
+                raise DataFileError(path, f"cannot be created: {e.strerror or e}") from None
+            created = exclusive
+            file = io.FileIO(fd, "r+", closefd=True)
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                file.close()
+                raise DataFileError(path, "is not a regular file (a device, FIFO or socket): a run log is written to a file")
+            if _O_NONBLOCK:
+                fcntl.fcntl(fd, fcntl.F_SETFL, fcntl.fcntl(fd, fcntl.F_GETFL) & ~_O_NONBLOCK)
+            try:
+                _lock(fd, path, created)
+            except DataFileError:
+                file.close()
+                if self._requested is not None:
+                    raise
+                attempt += 1  # a default name another run took at the same moment
+                continue
+            if not _same_file(fd, path):  # unlinked by the run that held it, between our open and lock
+                file.close()
+                continue
+            try:
+                check_space(path, path.parent)
+            except DataFileError:
+                if created:
+                    _remove(path)
+                file.close()
+                raise
+            self._file, self._created, self.path = file, created, path
+            return
+        raise DataFileError(self._requested or default_log_name(attempt), "could not be taken: it kept being replaced")
+
     @property
     def is_open(self) -> bool:
-        return self._file is not None
+        return self._opened and self._file is not None
 
     def open(self) -> Path:
-        """Creates the file and writes the header (idempotent); returns its path."""
-        if self._file is not None:
-            assert self.path is not None
-            return self.path
-        if self._requested is not None:
-            self.check()
-            self._file = self._create(self._requested, "w" if self.overwrite else "x")
-            self.path = self._requested
-        else:
-            attempt = 1
-            while self._file is None:
-                name = default_log_name(attempt)
-                try:
-                    self._file = open(name, "x", newline="", encoding="utf-8")
-                except FileExistsError:
-                    attempt += 1
-                except OSError as e:
-                    raise DataFileError(name, f"cannot be created: {e.strerror}") from e
-                self.path = name
-        self._writer = csv.DictWriter(self._file, fieldnames=LOG_COLUMNS, extrasaction="raise")
-        self._writer.writeheader()
-        self._file.flush()
+        """Writes the header, after emptying the file if it existed (idempotent); returns its path."""
         assert self.path is not None
-        return self.path
-
-    @staticmethod
-    def _create(path: Path, mode: str) -> IO[str]:
+        if self._opened:
+            return self.path
+        if self._file is None:
+            raise DataFileError(self.path, "the run log is closed")
         try:
-            return open(path, mode, newline="", encoding="utf-8")
-        except FileExistsError:
-            raise DataFileError(path, "exists already: a run log is never overwritten (choose another name, or pass --overwrite)") from None
+            os.ftruncate(self._file.fileno(), 0)  # empty when created; the old run's log with overwrite
         except OSError as e:
-            raise DataFileError(path, f"cannot be created: {e.strerror}") from e
+            raise DataFileError(self.path, f"cannot be emptied: {e.strerror or e}") from None
+        self._opened = True
+        self._csv.writeheader()
+        self._emit()
+        return self.path
 
     def write_targets(self, targets: Any) -> None:
         """One ``target`` row per waypoint of ``targets`` [m], shape (m, 2), numbered from 1."""
@@ -160,25 +225,130 @@ class RunLog:
         )
 
     def write(self, kind: str, **values: Any) -> None:
-        """Appends one row of ``kind`` with ``values`` (column name -> value) and flushes it."""
-        if self._writer is None or self._file is None:
+        """Appends one row of ``kind`` with ``values`` (column name -> value) and hands it to the OS."""
+        if not self._opened:
             self.open()
-        assert self._writer is not None and self._file is not None
         row = {k: ("" if v is None else (f"{v:.9g}" if isinstance(v, float) else v)) for k, v in values.items()}
         row["kind"] = kind
         row["wall_s"] = f"{time.time():.6f}"  # epoch wall time for people, whatever the host clock is
-        self._writer.writerow(row)
-        self._file.flush()
+        self._csv.writerow(row)
+        self._emit()
+
+    def _emit(self) -> None:
+        """Writes the formatted rows and any the OS refused before; what it refuses again is kept."""
+        self._unwritten += self._row.getvalue().encode("utf-8")
+        self._row.seek(0)
+        self._row.truncate()
+        if self._file is None:
+            raise DataFileError(self.path, "the run log is closed")
+        try:
+            while self._unwritten:
+                n = self._write_some(self._unwritten)
+                del self._unwritten[:n]
+        except OSError as e:
+            if self.write_error is None:
+                self.write_error = f"{self.path}: cannot be written ({e.strerror or e})"
+                logger.warning("%s; the rows are kept and written once they can be (or saved elsewhere at the end)", self.write_error)
+
+    def _write_some(self, data: bytearray) -> int:
+        """One write of the OS: how many bytes of ``data`` it took (raises OSError when it took none)."""
+        assert self._file is not None
+        n = self._file.write(data)
+        if not n:
+            raise OSError(errno.EIO, "the OS took no bytes")
+        return n
 
     def close(self) -> None:
-        if self._file is not None and not self._file.closed:
-            self._file.close()
+        """Releases the file (idempotent). A file created but never opened is removed; a log
+        whose rows could not all be written, or that was removed meanwhile, is saved whole
+        elsewhere (``rescued_to``, ``write_error``)."""
+        file = self._file
+        if file is None:
+            return
+        try:
+            if not self._opened:
+                if self._created and self.path is not None and _same_file(file.fileno(), self.path) and os.fstat(file.fileno()).st_size == 0:
+                    _remove(self.path)  # still locked and empty: no other run is using it
+                return
+            self._emit()
+            if self._unwritten:
+                self._rescue(f"{len(self._unwritten)} bytes of it could not be written ({self.write_error})")
+            elif self.path is not None and not _same_file(file.fileno(), self.path):
+                self._rescue("it was removed or replaced while the run wrote it")
+            else:
+                self.write_error = None
+        finally:
+            self._file = None
+            file.close()  # releases the lock
+
+    def _rescue(self, problem: str) -> None:
+        assert self._file is not None and self.path is not None
+        fd = self._file.fileno()
+        size = os.fstat(fd).st_size
+        chunks, offset = [], 0
+        while offset < size:
+            chunk = os.pread(fd, size - offset, offset) if hasattr(os, "pread") else _read_at(fd, offset, size - offset)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            offset += len(chunk)
+        data = b"".join(chunks) + bytes(self._unwritten)
+        saved, errors = save_elsewhere(lambda p: p.write_bytes(data), self.path)
+        self.rescued_to = saved
+        if saved is not None:
+            self.write_error = f"run log {self.path}: {problem}; the whole log ({len(data)} bytes) is saved as {saved}"
+            self._unwritten.clear()
+        else:
+            self.write_error = f"run log {self.path}: {problem}; it could not be saved elsewhere either ({'; '.join(errors)})"
+        logger.warning("%s", self.write_error)
 
     def __enter__(self) -> RunLog:
         return self
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+_O_NONBLOCK = getattr(os, "O_NONBLOCK", 0)  # opening a FIFO must not wait for a reader
+_O_CLOEXEC = getattr(os, "O_CLOEXEC", 0)  # child processes (the live view) do not hold the lock
+_O_BINARY = getattr(os, "O_BINARY", 0)
+
+
+def _lock(fd: int, path: Path, created: bool) -> None:
+    """Locks ``fd`` exclusively without waiting; a file another process holds raises DataFileError."""
+    if fcntl is None:
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        raise DataFileError(
+            path, "is in use by another run (another process holds its lock): a live run log is never replaced; choose another name"
+        ) from None
+    except OSError as e:  # a file system without locks (some network mounts)
+        if not created:
+            raise DataFileError(path, f"cannot be locked ({e.strerror or e}), so it is not replaced: choose another name") from None
+        logger.warning("run log %s cannot be locked (%s); it is a new file, carrying on", path, e.strerror or e)
+
+
+def _same_file(fd: int, path: Path) -> bool:
+    """``path`` still names the open file ``fd``."""
+    try:
+        a, b = os.fstat(fd), os.stat(path)
+    except OSError:
+        return False
+    return (a.st_dev, a.st_ino) == (b.st_dev, b.st_ino)
+
+
+def _remove(path: Path) -> None:
+    try:
+        path.unlink()
+    except OSError:
+        pass  # a file left empty is harmless
+
+
+def _read_at(fd: int, offset: int, n: int) -> bytes:
+    os.lseek(fd, offset, os.SEEK_SET)
+    return os.read(fd, n)
 
 
 @dataclass(frozen=True)
