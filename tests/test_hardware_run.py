@@ -156,6 +156,7 @@ def test_a_log_that_cannot_be_written_exits_2_before_a_port_is_opened(folder: st
         ["--speed", "0"],
         ["--limit-deg", "90"],
         ["--frame-gap", "-1"],
+        ["--ready-tolerance", "0.5"],
         ["--path", "rectangle:0,1"],
     ],
     ids=lambda v: " ".join(v) if isinstance(v, list) else str(v),

@@ -280,7 +280,13 @@ def parse_waypoints(text: str) -> list[tuple[float, float]]:
 
 
 #: ``tripedal run`` options that set a HardwareSettings field, by field name.
-_RUN_SETTINGS = {"limit_deg": "--limit-deg", "boot_timeout": "--boot-timeout", "frame_gap": "--frame-gap", "speed": "--speed"}
+_RUN_SETTINGS = {
+    "limit_deg": "--limit-deg",
+    "boot_timeout": "--boot-timeout",
+    "frame_gap": "--frame-gap",
+    "speed": "--speed",
+    "ready_tolerance": "--ready-tolerance",
+}
 
 
 def _run_logging(verbosity: int) -> Optional[logging.Handler]:
@@ -329,7 +335,9 @@ def cmd_run(a: argparse.Namespace) -> int:
     if not (math.isfinite(a.reach_radius) and a.reach_radius > 0):
         raise InvalidParameterError.of("--reach-radius", a.reach_radius, "a finite number > 0 [m]")
     try:
-        settings = HardwareSettings(limit_deg=a.limit_deg, boot_timeout=a.boot_timeout, frame_gap=a.frame_gap, speed=a.speed)
+        settings = HardwareSettings(
+            limit_deg=a.limit_deg, boot_timeout=a.boot_timeout, frame_gap=a.frame_gap, speed=a.speed, ready_tolerance=a.ready_tolerance
+        )
     except InvalidParameterError as e:
         option = _RUN_SETTINGS.get(e.name.split(".")[-1], e.name)
         raise InvalidParameterError.of(option, a.__dict__.get(option[2:].replace("-", "_"), e.value), e.allowed) from None
@@ -499,7 +507,7 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
 
     # every argument is checked before a port is opened: opening resets both boards
     try:
-        settings = HardwareSettings(boot_timeout=a.boot_timeout, frame_gap=a.frame_gap, speed=a.speed)
+        settings = HardwareSettings(boot_timeout=a.boot_timeout, frame_gap=a.frame_gap, speed=a.speed, ready_tolerance=a.ready_tolerance)
     except InvalidParameterError as e:
         option = _RUN_SETTINGS.get(e.name.split(".")[-1], e.name)
         raise InvalidParameterError.of(option, a.__dict__.get(option[2:].replace("-", "_"), e.value), e.allowed) from None
@@ -874,6 +882,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--boot-timeout", type=float, default=5.0, help="longest wait for each board's boot line after opening [s] (default 5)")
     p.add_argument("--frame-gap", type=float, default=0.05, help="silence that ends a camera frame [s] (default 0.05)")
     p.add_argument(
+        "--ready-tolerance",
+        type=float,
+        default=0.03,
+        help="how far the motor board's clock may be off, as a fraction of a command's 2 s (default 0.03): its ready lines are expected that close",
+    )
+    p.add_argument(
         "--speed", type=float, default=1.0, help="the boards run this many times faster than real time (only a virtual robot does; default 1)"
     )
     p.set_defaults(func=cmd_run)
@@ -891,6 +905,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace existing --out, --plot and --log files")
     p.add_argument("--boot-timeout", type=float, default=5.0, help="longest wait for each board's boot line after opening [s] (default 5)")
     p.add_argument("--frame-gap", type=float, default=0.05, help="silence that ends a camera frame [s] (default 0.05)")
+    p.add_argument(
+        "--ready-tolerance",
+        type=float,
+        default=0.03,
+        help="how far the motor board's clock may be off, as a fraction of a command's 2 s (default 0.03): its ready lines are expected that close",
+    )
     p.add_argument("--speed", type=float, default=1.0, help="the boards run this many times faster than real time (virtual robot only; default 1)")
     p.add_argument("-v", "--verbose", action="count", default=0, help="-v: driver events and warnings on stderr; -vv: also every line in and out")
     p.set_defaults(func=cmd_calibrate)

@@ -256,7 +256,7 @@ class HardwarePlant:
                     self.stats.motor_reboots += 1
                     fast = (
                         f"; a line this near the end may instead be the ready line of a board whose clock runs more than "
-                        f"{100 * s.ready_tolerance:g} % fast: if that repeats, raise ready_tolerance"
+                        f"{100 * s.ready_tolerance:g} % fast: if that repeats, raise ready_tolerance (tripedal run --ready-tolerance)"
                         if early.t >= sent_from + 0.8 * duration
                         else ""
                     )
