@@ -125,17 +125,18 @@ def test_calibrate_keeps_the_map_and_the_log_when_their_folder_goes_during_the_r
         remover = threading.Thread(target=remove_the_folder)
         remover.start()
         try:
-            out, log = folder / "map.npz", folder / "cal.csv"
-            rc = cli.main(["calibrate", *board_args(vr, SPEED), "--alphas", "0,30", "--out", str(out), "--log", str(log)])
+            out, png, log = folder / "map.npz", folder / "map.png", folder / "cal.csv"
+            rc = cli.main(["calibrate", *board_args(vr, SPEED), "--alphas", "0,30", "--out", str(out), "--plot", str(png), "--log", str(log)])
         finally:
             done.set()
             remover.join()
         commands = len(vr.commands)
     assert rc == 1 and not folder.exists()
     err = capsys.readouterr().err
-    maps, logs = list(cwd.glob("map-rescued-*.npz")), list(cwd.glob("cal-rescued-*.csv"))
-    assert len(maps) == 1 and len(logs) == 1, err
+    maps, pngs, logs = (list(cwd.glob(pattern)) for pattern in ("map-rescued-*.npz", "map-rescued-*.png", "cal-rescued-*.csv"))
+    assert len(maps) == 1 and len(pngs) == 1 and len(logs) == 1, err
     assert f"--out {out}" in err and f"saved as {maps[0]} instead" in err
+    assert f"--plot {png}" in err and f"saved as {pngs[0]} instead" in err and pngs[0].stat().st_size > 10_000
     assert f"run log {log}" in err and str(logs[0]) in err
     assert GaitMap.load(maps[0]).alphas_deg.tolist() == [0, 30]
     run = read_run_log(logs[0])

@@ -300,7 +300,7 @@ class RunLog:
             self._unwritten.clear()
         else:
             self.write_error = f"run log {self.path}: {problem}; it could not be saved elsewhere either ({'; '.join(errors)})"
-        logger.warning("%s", self.write_error)
+        logger.info("%s", self.write_error)  # write_error is the caller's to report
 
     def __enter__(self) -> RunLog:
         return self
