@@ -125,7 +125,7 @@ def main() -> None:
                 t[key] += sums[key]
             t["runs"] += len(seeds)
             print(
-                f"{speed:5g} {delay:9.2f} {len(seeds):4d} {a.commands * len(seeds):8d} {sums['busy']:10d} {sums['false']:15d} "
+                f"{speed:5g} {delay:9.3f} {len(seeds):4d} {a.commands * len(seeds):8d} {sums['busy']:10d} {sums['false']:15d} "
                 f"{sums['stray']:5d} {sums['errors']:6d} {sums['late']:10d} {sums['busy_late']:10d} {sums['false_late']:11d}",
                 flush=True,
             )
