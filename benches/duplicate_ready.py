@@ -9,8 +9,9 @@ line at that fraction of command ``--at``, just before its real one), then the h
   robot's ``overruns`` bytes / 3);
 * false completions: commands the log marks ``completed`` 1 before the board had printed the
   ready line that ended them (``VirtualRobot.ready_at`` against the ``outcome`` row's time);
-* stray: ready lines the host logged as ending no command; errors: runs that ended with a
-  hardware error;
+* stray: ready lines the host logged as ending no command; not completed: commands the log
+  marks ``completed`` 0 (a ready line taken for a reboot's boot line); errors: runs that ended
+  with a hardware error;
 * late board: commands whose ready line the virtual board printed later after its nominal end
   than the host's window allows (``ready_tolerance`` of the duration plus ``link_latency``,
   i.e. a board clock off by more than the tolerance): the virtual boards share the machine with
@@ -77,6 +78,7 @@ def one_run(speed: float, faults: VirtualFaults, seed: int, commands: int, frequ
         "busy": overruns // 3,
         "false": false,
         "stray": stray,
+        "incomplete": sum(r["kind"] == "outcome" and r["completed"] == "0" for r in rows),
         "errors": error,
         "late": len(late),
         "busy_late": busy_late,
@@ -105,10 +107,11 @@ def main() -> None:
     seeds = [int(v) for v in a.seeds.split(",")]
     column = "fraction" if a.fractions else "delay [s]"
     print(
-        f"{'speed':>5} {column:>9} {'runs':>4} {'commands':>8} {'busy sends':>10} {'false completed':>15} {'stray':>5} {'errors':>6} "
+        f"{'speed':>5} {column:>9} {'runs':>4} {'commands':>8} {'busy sends':>10} {'false completed':>15} {'stray':>5} "
+        f"{'not completed':>13} {'errors':>6} "
         f"{'late board':>10} {'busy, late':>10} {'false, late':>11}"
     )
-    keys = ("busy", "false", "stray", "errors", "late", "busy_late", "false_late")
+    keys = ("busy", "false", "stray", "incomplete", "errors", "late", "busy_late", "false_late")
     totals: dict[float, dict[str, int]] = {}
     for speed in parse_range(a.speeds):
         for delay in parse_range(a.fractions or a.delays):
@@ -125,13 +128,14 @@ def main() -> None:
                 t[key] += sums[key]
             t["runs"] += len(seeds)
             print(
-                f"{speed:5g} {delay:9.3f} {len(seeds):4d} {a.commands * len(seeds):8d} {sums['busy']:10d} {sums['false']:15d} "
-                f"{sums['stray']:5d} {sums['errors']:6d} {sums['late']:10d} {sums['busy_late']:10d} {sums['false_late']:11d}",
+                f"{speed:5g} {delay:9.3f} {len(seeds):4d} {a.commands * len(seeds):8d} {sums['busy']:10d} {sums['false']:15d} {sums['stray']:5d} "
+                f"{sums['incomplete']:13d} {sums['errors']:6d} {sums['late']:10d} {sums['busy_late']:10d} {sums['false_late']:11d}",
                 flush=True,
             )
     for speed, t in totals.items():
         print(
-            f"speed {speed:g}: {t['runs']} runs, {t['busy']} busy sends, {t['false']} commands falsely marked completed, {t['errors']} errors; "
+            f"speed {speed:g}: {t['runs']} runs, {t['busy']} busy sends, {t['false']} commands falsely marked completed, "
+            f"{t['incomplete']} marked not completed, {t['errors']} errors; "
             f"{t['late']} commands the virtual board ended late beyond the tolerance, with {t['busy_late']} of the busy sends "
             f"and {t['false_late']} of the false completions"
         )
