@@ -272,7 +272,8 @@ class HardwarePlant:
                     if frame is not None and (sample := self._frame_to_sample(frame)) is not None:
                         samples.append(sample)
                 now = self.clock.now()
-                if not self.camera.busy and now >= next_frame:
+                # no new frame once a ready line may have ended the command: the one after it comes once settled
+                if not self.camera.busy and now >= next_frame and not ends:
                     self.camera.request(self._plant_time(now))
                     next_frame = now + s.sample_interval / s.speed
                 wake = min(settle_at if ends else wait_out.at, self.camera.frame_due() if self.camera.busy else next_frame)
