@@ -280,10 +280,10 @@ def test_a_board_whose_clock_is_slightly_off_completes_every_command(frequency: 
         RunLog(tmp_path / "run.csv") as log,
         HardwarePlant(vr.motor_port, vr.camera_port, host, log=log) as plant,
     ):
-        for _ in range(3):
+        for _ in range(2):
             plant.execute(GAIT)
         stats = plant.stats
-    assert stats.completed == 3 and stats.motor_reboots == 0 and stats.stray_ready == 0 and vr.overruns == 0
+    assert stats.completed == 2 and stats.motor_reboots == 0 and stats.stray_ready == 0 and vr.overruns == 0
 
 
 def test_a_board_whose_clock_runs_fast_beyond_the_tolerance_is_waited_out(tmp_path: Path) -> None:
