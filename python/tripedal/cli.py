@@ -33,7 +33,7 @@ from ._argtypes import (
     surface_spec,
     triple,
 )
-from ._files import replacing, writable_target
+from ._files import replacing
 from .exceptions import DataFileError, GaitMapBuildError, IntegrationError, InvalidParameterError, PlantError
 from .model import METHODS, Gait, Robot, SolverOptions, Trajectory, Wind, simulate
 from .plotting import FIGURE_SUFFIXES
@@ -407,7 +407,13 @@ def parse_waypoints(text: str) -> list[tuple[float, float]]:
 
 
 #: ``tripedal run`` options that set a HardwareSettings field, by field name.
-_RUN_SETTINGS = {"limit_deg": "--limit-deg", "boot_timeout": "--boot-timeout", "frame_gap": "--frame-gap", "speed": "--speed"}
+_RUN_SETTINGS = {
+    "limit_deg": "--limit-deg",
+    "boot_timeout": "--boot-timeout",
+    "frame_gap": "--frame-gap",
+    "speed": "--speed",
+    "ready_tolerance": "--ready-tolerance",
+}
 
 
 def _run_logging(verbosity: int) -> Optional[logging.Handler]:
@@ -499,7 +505,9 @@ def cmd_run(a: argparse.Namespace) -> int:
     if not (math.isfinite(a.reach_radius) and a.reach_radius > 0):
         raise InvalidParameterError.of("--reach-radius", a.reach_radius, "a finite number > 0 [m]")
     try:
-        settings = HardwareSettings(limit_deg=a.limit_deg, boot_timeout=a.boot_timeout, frame_gap=a.frame_gap, speed=a.speed)
+        settings = HardwareSettings(
+            limit_deg=a.limit_deg, boot_timeout=a.boot_timeout, frame_gap=a.frame_gap, speed=a.speed, ready_tolerance=a.ready_tolerance
+        )
     except InvalidParameterError as e:
         option = _RUN_SETTINGS.get(e.name.split(".")[-1], e.name)
         raise InvalidParameterError.of(option, a.__dict__.get(option[2:].replace("-", "_"), e.value), e.allowed) from None
@@ -529,19 +537,29 @@ def cmd_run(a: argparse.Namespace) -> int:
     absolute = polyline(a.waypoints, name="waypoints") if a.waypoints else None
     relative = None if absolute is not None else _path_of(a.path)
     try:
-        if a.log:
-            writable_target(Path(a.log))  # a FIFO would block the run at its first row
-        log = RunLog(a.log, overwrite=a.overwrite, defer=True)  # created once both ports are locked
+        # taken and locked now, before any port is opened; its header is written once both ports are locked
+        log = RunLog(a.log, overwrite=a.overwrite, defer=True)
     except DataFileError as e:
         _fail(f"tripedal run: error: --log {e}")
         return 2
     handler = _run_logging(a.verbose)
     try:
-        return _drive(a, settings, controller, absolute, relative, log)
+        rc = _drive(a, settings, controller, absolute, relative, log)
     finally:
-        log.close()
+        whole = _close_log("run", log)
         if handler is not None:
             logging.getLogger("tripedal").removeHandler(handler)
+    return rc if whole else rc or 1
+
+
+def _close_log(command: str, log: Any) -> bool:
+    """Closes the run log of ``tripedal COMMAND``; False (after saying where the log is) if it
+    could not be kept whole at its path and was saved elsewhere, or lost."""
+    log.close()
+    if log.write_error is None:
+        return True
+    print(f"tripedal {command}: {log.write_error}", file=sys.stderr)
+    return False
 
 
 def _open_plant(command: str, a: argparse.Namespace, settings: Any, log: Any) -> Any:
@@ -651,15 +669,18 @@ def _drive(a: argparse.Namespace, settings: Any, controller: Any, absolute: Any,
 
 def cmd_calibrate(a: argparse.Namespace) -> int:
     import math
+    import os
     import time
 
     from .exceptions import DataFileError, PlantError
     from .hardware import HardwareSettings, RunLog
     from .hardware.calibrate import CalibrationSettings, calibrate, plot_calibration
+    from .hardware.rescue import check_output
+    from .plotting import figure_path
 
     # every argument is checked before a port is opened: opening resets both boards
     try:
-        settings = HardwareSettings(boot_timeout=a.boot_timeout, frame_gap=a.frame_gap, speed=a.speed)
+        settings = HardwareSettings(boot_timeout=a.boot_timeout, frame_gap=a.frame_gap, speed=a.speed, ready_tolerance=a.ready_tolerance)
     except InvalidParameterError as e:
         option = _RUN_SETTINGS.get(e.name.split(".")[-1], e.name)
         raise InvalidParameterError.of(option, a.__dict__.get(option[2:].replace("-", "_"), e.value), e.allowed) from None
@@ -669,21 +690,28 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
         cal_settings = CalibrationSettings(alphas_deg=tuple(a.alphas), commands_per_alpha=a.commands_per_alpha)
     except InvalidParameterError as e:
         raise InvalidParameterError.of("--" + e.name.replace("_deg", "").replace("_", "-"), e.value, e.allowed) from None
+    # every output is checked (and the log taken) before a port is opened: a calibration that
+    # cannot write its results is refused before the boards are reset, not after it ran
     out = Path(a.out) if a.out else Path(time.strftime("tripedal-map-%Y%m%d-%H%M%S.npz"))
-    for option, path in (("--out", out), ("--plot", Path(a.plot) if a.plot else None)):
-        if path is None:
-            continue
-        if path.exists() and not a.overwrite:
-            _fail(f"tripedal calibrate: error: {option} {path}: exists already (pass --overwrite to replace it)")
-            return 2
-        if not path.parent.is_dir():
-            _fail(f"tripedal calibrate: error: {option} {path}: its directory does not exist")
+    outputs = [("--out", out, "gait map")] + ([("--plot", Path(a.plot), "figure")] if a.plot else [])
+    named = [(option, path) for option, path, _ in outputs] + ([("--log", Path(a.log))] if a.log else [])
+    for i, (option, path) in enumerate(named):
+        for other, other_path in named[:i]:
+            if os.path.abspath(path) == os.path.abspath(other_path):
+                _fail(f"tripedal calibrate: error: {other} and {option} both name {path}: give each its own file")
+                return 2
+    for option, path, what in outputs:
+        try:
+            if option == "--out":
+                check.output_path("--out", path, (".npz",))
+            else:
+                figure_path("--plot", path)
+            check_output(path, a.overwrite, what)
+        except DataFileError as e:
+            _fail(f"tripedal calibrate: error: {option} {e}")
             return 2
     try:
-        for path in (out, Path(a.plot) if a.plot else None, Path(a.log) if a.log else None):
-            if path is not None:
-                writable_target(path)  # a FIFO would block the writer
-        log = RunLog(a.log, overwrite=a.overwrite, defer=True)
+        log = RunLog(a.log, overwrite=a.overwrite, defer=True)  # refuses a FIFO, a device, a log another run holds
     except DataFileError as e:
         _fail(f"tripedal calibrate: error: --log {e}")
         return 2
@@ -702,7 +730,7 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
         finally:
             plant.close()
     finally:
-        log.close()
+        whole = _close_log("calibrate", log)
         if handler is not None:
             logging.getLogger("tripedal").removeHandler(handler)
     if cal.gait_map is None:
@@ -715,10 +743,29 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
         f = cal.friction
         bound = " (at the edge of the simulated mus)" if f.at_bound else ""
         print(f"mu = {f.mu:.3f} +- {f.mu_std:.3f} against simulated maps{bound}; residual {f.residual_rms_deg:.2f} deg")
-    print(f"wrote {cal.gait_map.save(out)} ({cal.commands} commands, {cal.duration_s:.0f} s)")
-    if a.plot:
-        print(f"wrote {plot_calibration(cal, a.plot)}")
-    return 0
+    gait_map = cal.gait_map
+    written = [
+        _write_measured("--out", out, gait_map.save, f"({cal.commands} commands, {cal.duration_s:.0f} s)"),
+        *([_write_measured("--plot", Path(a.plot), lambda p: plot_calibration(cal, str(p)), "")] if a.plot else []),
+    ]
+    return 0 if whole and all(written) else 1
+
+
+def _write_measured(option: str, path: Path, write: Callable[[Path], object], note: str) -> bool:
+    """Writes one output of ``tripedal calibrate`` with ``write(path)``; if that fails this late
+    (disk full, folder removed meanwhile), saves it under a new name elsewhere and says where.
+    True if it was written to ``path``."""
+    from .hardware.rescue import save_elsewhere
+
+    try:
+        write(path)
+    except OSError as e:  # DataFileError included
+        saved, errors = save_elsewhere(write, path)
+        where = f"saved as {saved} instead" if saved is not None else f"could not be saved anywhere ({'; '.join(errors)})"
+        print(f"tripedal calibrate: {option} {e}; {where}", file=sys.stderr)
+        return False
+    print(f"wrote {path}{' ' + note if note else ''}")
+    return True
 
 
 def parse_fault(text: str) -> tuple[str, str]:
@@ -1079,6 +1126,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--boot-timeout", type=float, default=5.0, help="longest wait for each board's boot line after opening [s] (default 5)")
     p.add_argument("--frame-gap", type=float, default=0.05, help="silence that ends a camera frame [s] (default 0.05)")
     p.add_argument(
+        "--ready-tolerance",
+        type=float,
+        default=0.03,
+        help="how far the motor board's clock may be off, as a fraction of a command's 2 s (default 0.03): its ready lines are expected that close",
+    )
+    p.add_argument(
         "--speed", type=float, default=1.0, help="the boards run this many times faster than real time (only a virtual robot does; default 1)"
     )
     p.set_defaults(func=cmd_run)
@@ -1097,6 +1150,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_robot_file_argument(p, "the robot whose simulated maps the measured directions are fitted against to estimate mu")
     p.add_argument("--boot-timeout", type=float, default=5.0, help="longest wait for each board's boot line after opening [s] (default 5)")
     p.add_argument("--frame-gap", type=float, default=0.05, help="silence that ends a camera frame [s] (default 0.05)")
+    p.add_argument(
+        "--ready-tolerance",
+        type=float,
+        default=0.03,
+        help="how far the motor board's clock may be off, as a fraction of a command's 2 s (default 0.03): its ready lines are expected that close",
+    )
     p.add_argument("--speed", type=float, default=1.0, help="the boards run this many times faster than real time (virtual robot only; default 1)")
     p.add_argument("-v", "--verbose", action="count", default=0, help="-v: driver events and warnings on stderr; -vv: also every line in and out")
     p.set_defaults(func=cmd_calibrate)

@@ -35,7 +35,6 @@ __all__ = ["HOST_GAP_S", "CommandRun", "CommandSpec", "simulate_commands", "stil
 HOST_GAP_S = 0.065
 
 
-
 @dataclass(frozen=True)
 class CommandSpec:
     """How the robot runs one command: ``cycles`` actuation cycles (the firmware's
