@@ -208,13 +208,15 @@ class Gait:
         }
 
 
-#: Beyond these a robot's length [m] or mass [kg] is implausible for this robot (the paper's:
-#: R 0.05 m, l 0.075 m, 0.888 kg) and most likely centimetres (or millimetres) given as metres,
-#: or grams as kilograms; such a value is allowed, with a TripedalWarning.
+#: Beyond this a robot's hinge radius or limb length [m] is implausible for this robot (the
+#: paper's: R 0.05 m, l 0.075 m) and most likely centimetres or millimetres given as metres; such
+#: a value is allowed, with a TripedalWarning.
 PLAUSIBLE_LENGTH_M = 1.0
+#: Beyond this a robot's mass [kg] is implausible (the paper's: 0.888 kg) and most likely grams
+#: given as kilograms; allowed, with a TripedalWarning.
 PLAUSIBLE_MASS_KG = 50.0
-#: Amplitudes all within this [deg], at least two of them moving a limb (|a| >= 0.05, as
-#: a gait that walks has), look like radians: pi/2 rad is the servo's whole reach, 90 deg.
+#: Amplitudes all within this [deg], at least two of them moving a limb (at least 0.05 deg,
+#: as a gait that walks has), look like radians: pi/2 rad is the servo's whole reach, 90 deg.
 RADIAN_LIKE_DEG = 1.6
 
 
