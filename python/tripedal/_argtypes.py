@@ -18,6 +18,7 @@ __all__ = [
     "MAX_ALPHAS",
     "controller_name",
     "controller_names",
+    "drag_area",
     "finite_float",
     "int_in",
     "non_negative_float",
@@ -62,6 +63,24 @@ non_negative_int = _number_type(lambda name, v: check.integer(name, v, minimum=0
 def int_in(low: int, high: int) -> Callable[[str], int]:
     """An argparse type: an integer from ``low`` to ``high``."""
     return _number_type(lambda name, v: check.integer(name, v, minimum=low, maximum=high), "integer")
+
+
+def drag_area(text: str) -> float:
+    """An argparse type: a drag area C_d A_d [m^2] > 0, or ``paper`` (0.02, C_d = 1, A_d = 0.02
+    m^2) or ``fitted`` (the area fitted to the paper's runs in flow)."""
+    from .turbulence import FITTED_DRAG_AREA_M2, PAPER_DRAG_AREA_M2
+
+    named = {"paper": PAPER_DRAG_AREA_M2, "fitted": FITTED_DRAG_AREA_M2}
+    if text.strip().lower() in named:
+        return named[text.strip().lower()]
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number, 'paper' or 'fitted'") from None
+    try:
+        return check.in_range("value", value, 1e-9, 100.0, "m^2")
+    except InvalidParameterError as e:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: {e.allowed}") from None
 
 
 #: The controllers of ``--controller`` and ``--controllers``.

@@ -20,6 +20,7 @@ from . import _validation as check
 from ._argtypes import (
     controller_name,
     controller_names,
+    drag_area,
     finite_float,
     int_in,
     non_negative_float,
@@ -909,7 +910,12 @@ def cmd_follow(a: argparse.Namespace) -> int:
     wind = None
     if a.wind_speed:
         wind = WindField(
-            speed=a.wind_speed, direction_deg=a.wind_dir, gradient_per_m=a.wind_gradient, intensity=a.turbulence, direction_sd_deg=a.turbulence_dir
+            speed=a.wind_speed,
+            direction_deg=a.wind_dir,
+            gradient_per_m=a.wind_gradient,
+            intensity=a.turbulence,
+            direction_sd_deg=a.turbulence_dir,
+            drag_area_m2=a.drag_area,
         )
     imperfections = Imperfections.none() if a.perfect else Imperfections(command_latency=a.latency)
     robot = robot_from_args(a)
@@ -1214,6 +1220,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--wind-gradient", type=finite_float, default=0.0, help="relative change of wind speed per metre downstream [1/m] (default 0)")
     p.add_argument("--turbulence", type=non_negative_float, default=0.0, help="turbulence intensity, sd of speed / mean [-] (default 0)")
     p.add_argument("--turbulence-dir", type=non_negative_float, default=0.0, help="sd of the wind direction [deg] (default 0)")
+    p.add_argument(
+        "--drag-area",
+        type=drag_area,
+        default="paper",
+        metavar="M2|paper|fitted",
+        help="the body's drag area C_d A_d [m^2]: a number, paper (0.02: C_d 1, A_d 0.02 m^2) or fitted "
+        "(0.014, fitted to the paper's runs in flow on the stopping plant) (default paper)",
+    )
     p.add_argument("--seed", type=non_negative_int, default=0, help="plant seed: imperfections, turbulence, camera noise (default 0)")
     p.add_argument("--perfect", action="store_true", help="switch every imperfection off")
     p.add_argument("--surface", type=surface_spec, metavar="SPEC|FILE", help=SURFACE_HELP)
