@@ -56,7 +56,7 @@ class _Parsed(Exception):
 @pytest.mark.parametrize("name", sorted(p.name for p in SCRIPTS.glob("*.py")))
 def test_no_script_defaults_to_a_committed_folder(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
     # The script's own parser, caught where main() parses: every path default is relative (the
-    # current folder), so docs/ and the package's data are written only when given.
+    # current folder), or the output is required, so docs/ and the package's data are written only when given.
     import argparse
     import runpy
 
@@ -72,5 +72,6 @@ def test_no_script_defaults_to_a_committed_folder(name: str, monkeypatch: pytest
         runpy.run_path(str(SCRIPTS / name), run_name="__main__")
     defaults = [a.default for a in parsers[0]._actions] + [a.const for a in parsers[0]._actions]
     paths = [Path(d) for d in defaults if isinstance(d, (str, Path)) and ("/" in str(d) or "." in str(d))]
-    assert paths, "the script has no output default to check"
+    required_out = any(a.required for a in parsers[0]._actions if a.dest in ("out", "out_dir"))
+    assert paths or required_out, "the script has neither an output default to check nor a required output"
     assert not [p for p in paths if p.is_absolute() or "docs" in p.parts or "data" in p.parts], paths

@@ -66,7 +66,7 @@ def test_sigint_raises_keyboard_interrupt_promptly(name: str) -> None:
         ["reproduce", "--seeds", "200"],
         ["gait-map", "--workers", "2", "--monte-carlo", "2000", "--alphas", "0:30:1", "--out", "{tmp}/never.npz"],
         ["gait-map", "--monte-carlo", "2000", "--alphas", "0:30:1"],
-        ["follow", "--path", "rectangle:0.3,0.2", "--controller", "mpc", "--max-commands", "1000", "--plot", "{tmp}/never.png"],
+        ["follow", "--path", "text:USC", "--controller", "mpc", "--max-commands", "1000", "--plot", "{tmp}/never.png"],
         ["plot-run", "{tmp}/long.csv", "--animate", "{tmp}/never.gif", "--fps", "5", "--animation-speed", "1"],
     ],
     ids=["simulate", "reproduce", "gait-map-pool", "gait-map", "follow", "plot-run-animation"],
@@ -111,10 +111,10 @@ def long_log(path) -> None:  # type: ignore[no-untyped-def]
 
 def test_ctrl_c_in_a_follow_keeps_the_measured_run(tmp_path) -> None:
     out = tmp_path / "run.csv"
-    argv = ["follow", "--path", "rectangle:0.6,0.4", "--controller", "mpc", "--max-commands", "1000", "--out", str(out)]
+    argv = ["follow", "--path", "text:USC", "--controller", "mpc", "--max-commands", "1000", "--out", str(out)]
     child = subprocess.Popen([sys.executable, "-m", "tripedal", *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert child.stdout is not None
-    first = child.stdout.readline()  # "following ...": the loop starts now (a 60 x 40 cm rectangle takes it minutes)
+    first = child.stdout.readline()  # "following ...": the loop starts now (the letters take it seconds)
     time.sleep(0.5)
     child.send_signal(signal.SIGINT)
     stdout, err = child.communicate(timeout=60)

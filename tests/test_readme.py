@@ -67,14 +67,16 @@ def test_readme_shell_blocks_are_install_commands_or_run_here() -> None:
     assert len(blocks) >= 6
 
 
-@pytest.mark.parametrize("index", range(len(shell_blocks(README))))
+#: The blocks that run here: all but the two that install the package (.ci/run runs those in a fresh venv).
+RUNNABLE = [k for k, (_, commands) in enumerate(shell_blocks(README)) if not is_install(commands)]
+
+
+@pytest.mark.parametrize("index", RUNNABLE)
 def test_readme_shell_block_runs_as_written(index: int, tmp_path: Path) -> None:
     """Each block's commands run in order in one empty folder, each one exits 0, and every file a
     command is told to write exists afterwards (so a command never reads a file that the block
     did not write, and none overwrites another's output)."""
     line, commands = shell_blocks(README)[index]
-    if is_install(commands):
-        pytest.skip(f"README.md line {line}: installs the package (.ci/run runs it in a fresh venv)")
     if any(c[:2] == ["tripedal", "virtual-robot"] for c in commands) and os.name != "posix":
         pytest.skip("the virtual robot needs POSIX pseudo-terminals")
     written, used = run_shell_block(f"README.md line {line}", commands, tmp_path, SCALED)

@@ -101,12 +101,15 @@ class RunLog:
     be; at :meth:`close`, if rows are still unwritten or the file was removed meanwhile, the
     whole log is saved under a new name (:func:`~tripedal.hardware.rescue.save_elsewhere`):
     ``rescued_to`` is that name and ``write_error`` says what happened (None while the log at
-    ``path`` is whole).
+    ``path`` is whole). ``live=False`` is for a log written after the fact (a finished simulated
+    run, whose data is still in memory): a row that cannot be written raises DataFileError at
+    once, and nothing is kept or saved elsewhere.
     """
 
-    def __init__(self, path: Optional[Union[str, Path]] = None, *, overwrite: bool = False, defer: bool = False) -> None:
+    def __init__(self, path: Optional[Union[str, Path]] = None, *, overwrite: bool = False, defer: bool = False, live: bool = True) -> None:
         self.overwrite = check.flag("overwrite", overwrite)
         defer = check.flag("defer", defer)
+        self._live = check.flag("live", live)
         self._requested = check.input_path("path", path) if path is not None else None
         #: The file's path (chosen when the log is made).
         self.path: Optional[Path] = self._requested
@@ -258,6 +261,9 @@ class RunLog:
                 n = self._write_some(self._unwritten)
                 del self._unwritten[:n]
         except OSError as e:
+            if not self._live:
+                self.write_error = f"{self.path}: cannot be written ({e.strerror or e})"
+                raise DataFileError(self.path, f"cannot be written ({e.strerror or e})") from None
             if self.write_error is None:
                 self.write_error = f"{self.path}: cannot be written ({e.strerror or e})"
                 logger.warning("%s; the rows are kept and written once they can be (or saved elsewhere at the end)", self.write_error)
@@ -282,6 +288,8 @@ class RunLog:
                 if self._created and self.path is not None and _same_file(file.fileno(), self.path) and os.fstat(file.fileno()).st_size == 0:
                     _remove(self.path)  # still locked and empty: no other run is using it
                 return
+            if not self._live and self.write_error is not None:
+                return  # refused at the failed row; the caller has the data
             self._emit()
             if self._unwritten:
                 self._rescue(f"{len(self._unwritten)} bytes of it could not be written ({self.write_error})")
@@ -479,13 +487,14 @@ def write_follow_log(result: Any, path: Union[str, Path], overwrite: bool = True
     """Writes a :class:`~tripedal.control.FollowResult` (simulated or not) in the run-log layout
     of ``tripedal run``, so that :func:`read_run_log` and ``tripedal plot-run`` read both: a
     ``target`` row per waypoint, a ``sample`` row per camera sample, a ``command`` and a
-    ``control`` row per command, and a closing ``event`` with the status. Returns the path."""
+    ``control`` row per command, and a closing ``event`` with the status. Returns the path; a
+    file that cannot be written raises DataFileError."""
     import math
 
     from ..control import FollowResult
 
     check.instance("result", result, FollowResult, "a tripedal.FollowResult")
-    log = RunLog(path, overwrite=overwrite)
+    log = RunLog(path, overwrite=overwrite, live=False)
     try:
         log.write_targets(result.path.targets)
         for t, x, y, xi in result.samples:
