@@ -86,6 +86,7 @@ class CommandRun:
 
 def still_gait(gait: Gait) -> Gait:
     """The limbs of ``gait`` held still at their zero: each at its ``offsets_deg`` [deg]."""
+    check.instance("gait", gait, Gait, "a tripedal.Gait")
     return Gait((0.0, 0.0, 0.0), frequency=gait.frequency, offsets_deg=gait.offsets_deg)
 
 

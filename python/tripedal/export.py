@@ -95,6 +95,9 @@ def gait_map_frame(gm: GaitMap) -> pd.DataFrame:
     mean ``step_m`` (step length [m]) and ``turn_deg`` (heading change per cycle [deg]);
     ``nfev``, the right-hand sides of the run (of all the mus' runs on an M_avg row). M_avg
     rows take the mean step and turn over the mus. Needs pandas."""
+    from .gait_map import GaitMap
+
+    check.instance("gm", gm, GaitMap, "a tripedal.GaitMap")
     pandas = _pandas()
     k = gm.transient_cycles
     n_mu, n_alpha = gm.theta_deg.shape
@@ -145,6 +148,9 @@ def reproduction_frame(rep: Reproduction) -> pd.DataFrame:
     not completed), ``completed``, ``mean_error_m``, ``max_error_m`` and
     ``command_mean_error_m`` [m], ``n_commands`` and ``status``. Table III is its
     ``groupby(["condition", "controller"])`` mean. Needs pandas."""
+    from .experiments import Reproduction
+
+    check.instance("rep", rep, Reproduction, "a Reproduction (what tripedal.reproduce returns)")
     pandas = _pandas()
     rows = [{name: getattr(r, name) for name in REPRODUCTION_COLUMNS} for r in rep.runs]
     frame: pd.DataFrame = pandas.DataFrame(rows, columns=list(REPRODUCTION_COLUMNS))

@@ -113,7 +113,8 @@ def _command(alpha_deg: float, limb: int, amplitude_deg: float) -> tuple[float, 
 def reference_map(cycles: int) -> GaitMap:
     """The map a calibration starts from: the shipped command map of ``cycles`` cycles per
     command, or the shipped steady map if there is none for that many."""
-    return default_command_map(cycles) if cycles in COMMAND_MAP_FILES else default_gait_map()
+    n = check.integer("cycles", cycles, minimum=1, unit="cycles per command")
+    return default_command_map(n) if n in COMMAND_MAP_FILES else default_gait_map()
 
 
 def calibrate(

@@ -11,7 +11,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Callable, Optional
 
-from ..exceptions import DataFileError
+from .. import _validation as check
+from ..exceptions import DataFileError, InvalidParameterError
 
 __all__ = ["MIN_FREE_BYTES", "check_output", "check_space", "rescue_dirs", "save_elsewhere"]
 
@@ -23,6 +24,7 @@ MIN_FREE_BYTES = 1 << 20
 def check_space(path: Path, directory: Path) -> None:
     """Raises DataFileError naming ``path`` if the disk holding ``directory`` has less than
     :data:`MIN_FREE_BYTES` free (skipped where the file system reports no sizes)."""
+    path, directory = check.input_path("path", path), check.input_path("directory", directory)
     try:
         st = os.statvfs(directory)
     except (OSError, AttributeError):  # no statvfs (Windows) or no answer: the write will tell
@@ -38,6 +40,7 @@ def check_output(path: Path, overwrite: bool, what: str = "file") -> None:
     writing), in an existing directory in which a file can be created (tried, with a nameless
     temporary file) and whose disk has :data:`MIN_FREE_BYTES` free. ``what`` names the file in
     the message ("gait map", "figure")."""
+    path, overwrite, what = check.input_path("path", path), check.flag("overwrite", overwrite), check.text("what", what)
     if path.is_dir():
         raise DataFileError(path, f"is a directory, not a {what} file name")
     if path.exists() or path.is_symlink():
@@ -64,6 +67,7 @@ def check_output(path: Path, overwrite: bool, what: str = "file") -> None:
 def rescue_dirs(path: Path) -> list[Path]:
     """Where data meant for ``path`` is saved when ``path`` cannot be written, in order: its own
     directory (if it still exists), the working directory, the temporary directory."""
+    path = check.input_path("path", path)
     out: list[Path] = []
     for d in (path.parent, Path.cwd(), Path(tempfile.gettempdir())):
         try:
@@ -78,8 +82,17 @@ def save_elsewhere(write: Callable[[Path], object], path: Path, dirs: Optional[S
     """Saves with ``write(name)`` under a new unique name ``STEM-rescued-XXXX.SUFFIX`` in the
     first of ``dirs`` (default :func:`rescue_dirs` of ``path``) where it succeeds. Returns the
     name (None if it failed everywhere) and, per directory tried in vain, why."""
+    if not callable(write):
+        raise InvalidParameterError.of("write", write, "a function writing the data to the path it is given")
+    path = check.input_path("path", path)
+    if dirs is None:
+        dirs = rescue_dirs(path)
+    elif isinstance(dirs, (list, tuple)):
+        dirs = [check.input_path("dirs", d) for d in dirs]
+    else:
+        raise InvalidParameterError.of("dirs", dirs, "None or a list of directories (str or pathlib.Path), in order")
     errors: list[str] = []
-    for d in rescue_dirs(path) if dirs is None else dirs:
+    for d in dirs:
         try:
             fd, name = tempfile.mkstemp(prefix=f"{path.stem}-rescued-", suffix=path.suffix, dir=d)
         except OSError as e:
