@@ -179,6 +179,7 @@ def workdir() -> Path:
     (d / "mu.csv").write_text("0.5,0.6\n0.7,0.8\n")
     plt.imsave(d / "mu.png", np.array([[0.0, 1.0], [1.0, 0.0]]), cmap="gray")
     follow().write_csv(d / "run.csv")
+    tp.Robot().save_json(d / "robot.json")
     return d
 
 
@@ -189,6 +190,23 @@ def traj() -> tp.Trajectory:
 
 def gait() -> tp.Gait:
     return tp.Gait((0.0, 30.0, -30.0))
+
+
+@functools.cache
+def command_map() -> tp.GaitMap:
+    return tp.default_command_map(1)
+
+
+@functools.cache
+def command_run() -> Any:
+    from tripedal.command import simulate_commands
+
+    return simulate_commands(tp.Robot(), gait(), 0.05, 0.01, t_eval=[0.0, 0.05, 0.06])[0]
+
+
+def _write_x(path: Path) -> None:
+    """A writer for ``save_elsewhere``: one line of text."""
+    path.write_text("x\n")
 
 
 @functools.cache
@@ -346,6 +364,21 @@ def live_view() -> Any:
     return view
 
 
+_RUN_LOGS: list[Any] = []
+
+
+def run_log(defer: bool = False) -> Any:
+    """A fresh run log on log.csv for one case's method, the previous case's closed first: a
+    live log holds its file's lock until closed, and a second log of that file is refused."""
+    from tripedal.hardware.runlog import RunLog
+
+    while _RUN_LOGS:
+        _RUN_LOGS.pop().close()
+    log = RunLog("log.csv", overwrite=True, defer=defer)
+    _RUN_LOGS.append(log)
+    return log
+
+
 # A port name that no system has: a board constructor's argument checks must come before it
 # tries to open it (and so before it would reset a real board).
 NO_PORT = "/nonexistent/tripedal-port"
@@ -366,17 +399,22 @@ def _m(instance: Callable[[], Any], method: str, **kwargs: Any) -> Callable[[], 
     return lambda: (getattr(instance(), method), kwargs)
 
 
+def _rebuilt(cls: type, instance: Callable[[], Any]) -> Callable[[], tuple[Callable[..., Any], dict[str, Any]]]:
+    """The constructor of dataclass ``cls`` with the fields of a valid ``instance()``."""
+    return lambda: (cls, {f.name: getattr(instance(), f.name) for f in dataclasses.fields(cls)})
+
+
 def _lazy(fn: Callable[..., Any], **kwargs: Callable[[], Any]) -> Callable[[], tuple[Callable[..., Any], dict[str, Any]]]:
     """Like ``_v``, with each argument built when the case runs."""
     return lambda: (fn, {k: v() for k, v in kwargs.items()})
 
 
 def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]]]:
-    from tripedal import control, drawing, experiments, export, figures, gaits, mixed_table, paths, plant, plotting, selection, surface
+    from tripedal import command, control, drawing, experiments, export, figures, gaits, mixed_table, paths, plant, plotting, selection, surface
     from tripedal import virtual_robot as vrm
     from tripedal.gait_map import friction, io, limit, maps, monte_carlo, runner
     from tripedal.hardware import calibrate as hcal
-    from tripedal.hardware import camera, clock, live, motor, pose, runlog, transport
+    from tripedal.hardware import camera, clock, live, motor, pose, rescue, runlog, transport
     from tripedal.hardware import plant as hplant
     from tripedal.hardware import plot as hplot
 
@@ -389,6 +427,10 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         # model
         "tripedal.model.Robot": _v(tp.Robot),
         "tripedal.model.Robot.replace": _m(tp.Robot, "replace", mass=1.0),
+        "tripedal.model.Robot.to_dict": _m(tp.Robot, "to_dict"),
+        "tripedal.model.Robot.from_dict": _v(tp.Robot.from_dict, d={"format": "tripedal.Robot/1", "mass": 0.9}),
+        "tripedal.model.Robot.save_json": _m(tp.Robot, "save_json", path="r.json"),
+        "tripedal.model.Robot.load_json": _v(tp.Robot.load_json, path="robot.json"),
         "tripedal.model.Gait": _v(tp.Gait, amplitudes_deg=(0.0, 30.0, -30.0)),
         "tripedal.model.Gait.replace": _m(gait, "replace", frequency=2.0),
         "tripedal.model.Wind": _v(tp.Wind),
@@ -404,7 +446,7 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.model.simulate_batch": _v(
             tp.simulate_batch, robots=robot, gaits=gait(), t_end=0.05, t_eval=[0.0, 0.05], options=tp.SolverOptions(max_steps=5000)
         ),
-        "tripedal.model.Trajectory": lambda: (tp.Trajectory, {f.name: getattr(traj(), f.name) for f in dataclasses.fields(tp.Trajectory)}),
+        "tripedal.model.Trajectory": _rebuilt(tp.Trajectory, traj),
         "tripedal.model.Trajectory.sol": _m(traj, "sol", t=0.1),
         "tripedal.model.Trajectory.raise_for_status": _m(traj, "raise_for_status"),
         "tripedal.model.Trajectory.plot": _m(traj, "plot"),
@@ -413,6 +455,25 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.model.Trajectory.to_pandas": _m(traj, "to_pandas"),
         "tripedal.model.Trajectory.save": _m(traj, "save", path="t.npz"),
         "tripedal.model.Trajectory.load": _v(tp.Trajectory.load, path="traj.npz"),
+        # commands
+        "tripedal.command.CommandSpec": _v(command.CommandSpec, cycles=1, gap_s=0.01),
+        "tripedal.command.CommandSpec.as_dict": _m(command.CommandSpec, "as_dict"),
+        "tripedal.command.CommandSpec.duration": _m(command.CommandSpec, "duration", frequency=2.0),
+        "tripedal.command.CommandSpec.from_dict": _v(command.CommandSpec.from_dict, values={"cycles": 1, "gap_s": 0.01}),
+        "tripedal.command.CommandRun": _rebuilt(command.CommandRun, command_run),
+        "tripedal.command.simulate_commands": _v(
+            command.simulate_commands,
+            robots=robot,
+            gaits=gait(),
+            duration=0.05,
+            gap_s=0.01,
+            t_eval=[0.0, 0.05, 0.06],
+            state0=np.zeros(6),
+            wind=None,
+            options=tp.SolverOptions(max_steps=5000),
+            surface=None,
+        ),
+        "tripedal.command.still_gait": _v(command.still_gait, gait=gait()),
         # gaits
         "tripedal.gaits.wrap_deg": _v(gaits.wrap_deg, angle_deg=370.0),
         "tripedal.gaits.alpha_limb_for": _v(gaits.alpha_limb_for, theta_deg=30.0),
@@ -472,6 +533,17 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.plant.SimulatedPlant.execute": _m(sim_plant, "execute", amplitudes_deg=(0.0, 30.0, -30.0)),
         "tripedal.plant.SimulatedPlant.gait": _m(sim_plant, "gait", amplitudes_deg=(0.0, 30.0, -30.0)),
         "tripedal.plant.SimulatedPlant.close": _m(sim_plant, "close"),
+        "tripedal.plant.SimulatedPlant.frame_times": _m(sim_plant, "frame_times"),
+        "tripedal.plant.SimulatedPlant.simulate_command": _m(
+            lambda: tp.SimulatedPlant(seed=0, camera_rate=5.0, options=tp.SolverOptions(max_steps=5000)),
+            "simulate_command",
+            amplitudes_deg=(0.0, 30.0, -30.0),
+            state0=np.zeros(6),
+            t_eval=[0.05],
+            duration=0.05,
+            gap_s=0.01,
+            wind=None,
+        ),
         # control
         "tripedal.control.default_selector": _v(control.default_selector),
         "tripedal.control.line_error": _v(control.line_error, position=(0.0, 0.01), line_start=(0.0, 0.0), line_end=(0.1, 0.0)),
@@ -500,10 +572,7 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
             segment=0,
             period=0.1,
         ),
-        "tripedal.control.FollowResult": lambda: (
-            control.FollowResult,
-            {f.name: getattr(follow(), f.name) for f in dataclasses.fields(control.FollowResult)},
-        ),
+        "tripedal.control.FollowResult": _rebuilt(control.FollowResult, follow),
         "tripedal.control.FollowResult.nominal": _m(follow, "nominal"),
         "tripedal.control.FollowResult.write_csv": _m(follow, "write_csv", file="f.csv"),
         "tripedal.control.FollowResult.plot": _m(follow, "plot"),
@@ -515,6 +584,10 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         # selection
         "tripedal.selection.select_amplitudes": _v(selection.select_amplitudes, theta_deg=30.0),
         "tripedal.selection.select_gait": _v(selection.select_gait, theta_deg=30.0),
+        "tripedal.selection.predicted_turn_deg": _lazy(selection.predicted_turn_deg, theta_deg=lambda: 30.0, gait_map=command_map),
+        "tripedal.selection.open_loop_commands": _lazy(
+            selection.open_loop_commands, theta_deg=lambda: 30.0, n_commands=lambda: 2, gait_map=command_map
+        ),
         "tripedal.selection.AccuracyReport": _v(selection.AccuracyReport, *([np.zeros(1)] * 5), 0.0, 0.0),
         "tripedal.selection.AdaptiveFrictionSelector": _v(selection.AdaptiveFrictionSelector),
         "tripedal.selection.AdaptiveFrictionSelector.clear": _m(selection.AdaptiveFrictionSelector, "clear"),
@@ -527,9 +600,12 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
             selection.omnidirectional_accuracy, thetas_deg=(10.0,), n_cycles=2, transient_cycles=1, progress=False, options=BOUNDED
         ),
         # gait maps
-        "tripedal.gait_map.maps.GaitMap": lambda: (maps.GaitMap, {f.name: getattr(gm(), f.name) for f in dataclasses.fields(maps.GaitMap)}),
+        "tripedal.gait_map.maps.GaitMap": _rebuilt(maps.GaitMap, gm),
         "tripedal.gait_map.maps.GaitMap.alpha_for": _m(gm, "alpha_for", theta_deg=20.0),
         "tripedal.gait_map.maps.GaitMap.theta_for": _m(gm, "theta_for", alpha_deg=10.0),
+        "tripedal.gait_map.maps.GaitMap.step_for": _m(gm, "step_for", alpha_deg=10.0),
+        "tripedal.gait_map.maps.GaitMap.turn_for": _m(command_map, "turn_for", alpha_deg=10.0),
+        "tripedal.gait_map.maps.GaitMap.to_pandas": _m(gm, "to_pandas"),
         "tripedal.gait_map.maps.GaitMap.for_mu": _m(gm, "for_mu", mu_index=0),
         "tripedal.gait_map.maps.GaitMap.equals": _m(gm, "equals", other=gm()),
         "tripedal.gait_map.maps.GaitMap.save": _m(gm, "save", path="m.npz"),
@@ -538,16 +614,15 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.gait_map.maps.build_gait_map": _v(maps.build_gait_map, mus=(0.5,), **SMALL_BUILD),
         "tripedal.gait_map.maps.default_gait_map": _v(maps.default_gait_map),
         "tripedal.gait_map.maps.default_map_path": _v(maps.default_map_path),
+        "tripedal.gait_map.maps.command_map_path": _v(maps.command_map_path, cycles=2),
+        "tripedal.gait_map.maps.default_command_map": _v(maps.default_command_map, cycles=1),
         "tripedal.gait_map.monte_carlo.Normal": _v(monte_carlo.Normal, mean=0.85, std=0.04),
         "tripedal.gait_map.monte_carlo.Normal.sample": _m(lambda: monte_carlo.Normal(0.85, 0.04), "sample", rng=rng(), size=3),
         "tripedal.gait_map.monte_carlo.Uniform": _v(monte_carlo.Uniform, low=0.5, high=0.9),
         "tripedal.gait_map.monte_carlo.Uniform.sample": _m(lambda: monte_carlo.Uniform(0.5, 0.9), "sample", rng=rng(), size=3),
         "tripedal.gait_map.monte_carlo.Uncertainty": _v(monte_carlo.Uncertainty),
         "tripedal.gait_map.monte_carlo.Uncertainty.describe": _m(monte_carlo.Uncertainty, "describe"),
-        "tripedal.gait_map.monte_carlo.MonteCarloGaitMap": lambda: (
-            monte_carlo.MonteCarloGaitMap,
-            {f.name: getattr(mc(), f.name) for f in dataclasses.fields(monte_carlo.MonteCarloGaitMap)},
-        ),
+        "tripedal.gait_map.monte_carlo.MonteCarloGaitMap": _rebuilt(monte_carlo.MonteCarloGaitMap, mc),
         "tripedal.gait_map.monte_carlo.MonteCarloGaitMap.band": _m(mc, "band", low=2.5, high=97.5),
         "tripedal.gait_map.monte_carlo.MonteCarloGaitMap.equals": _m(mc, "equals", other=mc()),
         "tripedal.gait_map.monte_carlo.MonteCarloGaitMap.save": _m(mc, "save", path="mc2.npz"),
@@ -588,6 +663,7 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         # experiments
         "tripedal.experiments.ReproduceSettings": _v(tp.ReproduceSettings),
         "tripedal.experiments.ReproduceSettings.as_dict": _m(tp.ReproduceSettings, "as_dict"),
+        "tripedal.experiments.ReproduceSettings.selection_map": _m(lambda: tp.ReproduceSettings(gait_map="command"), "selection_map"),
         "tripedal.experiments.reproduce": _v(
             tp.reproduce, settings=tp.ReproduceSettings(seeds=1, max_commands=1, workers=1, controllers=("basic",), wind="uniform")
         ),
@@ -606,6 +682,7 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
             status=lambda: "completed",
             n_commands=lambda: 1,
             samples=lambda: np.zeros((1, 4)),
+            command_xy=lambda: np.zeros((2, 2)),
         ),
         "tripedal.experiments.RunSummary.of": _lazy(
             experiments.RunSummary.of, condition=lambda: "no_flow", controller=lambda: "basic", seed=lambda: 0, r=follow
@@ -620,6 +697,8 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.experiments.Reproduction.summary": _m(reproduction, "summary", condition="no_flow", controller="basic"),
         "tripedal.experiments.Reproduction.table": _m(reproduction, "table"),
         "tripedal.experiments.Reproduction.to_json": _m(reproduction, "to_json"),
+        "tripedal.experiments.Reproduction.notes": _m(reproduction, "notes"),
+        "tripedal.experiments.Reproduction.to_pandas": _m(reproduction, "to_pandas"),
         "tripedal.experiments.Reproduction.write_json": _m(reproduction, "write_json", file="r.json"),
         # mixed tables
         "tripedal.mixed_table.MixedTableSettings": _v(mixed_table.MixedTableSettings),
@@ -652,6 +731,8 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.mixed_table.BoundarySweep.plot": _m(sweep, "plot"),
         # export
         "tripedal.export.follow_frame": _lazy(export.follow_frame, result=follow),
+        "tripedal.export.gait_map_frame": _lazy(export.gait_map_frame, gm=gm),
+        "tripedal.export.reproduction_frame": _lazy(export.reproduction_frame, rep=reproduction),
         "tripedal.export.load_trajectory": _v(export.load_trajectory, path="traj.npz"),
         "tripedal.export.save_trajectory": _lazy(export.save_trajectory, traj=traj, path=lambda: "t2.npz"),
         "tripedal.export.trajectory_frame": _lazy(export.trajectory_frame, traj=traj),
@@ -667,7 +748,7 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.figures.plot_trajectory": _lazy(figures.plot_trajectory, traj=traj),
         # drawing
         "tripedal.drawing.AnimationStats": _v(drawing.AnimationStats, Path("x.gif"), 1, 1.0, 10),
-        "tripedal.drawing.Kinematics": lambda: (drawing.Kinematics, {f.name: getattr(kin(), f.name) for f in dataclasses.fields(drawing.Kinematics)}),
+        "tripedal.drawing.Kinematics": _rebuilt(drawing.Kinematics, kin),
         "tripedal.drawing.RobotArtist": _lazy(drawing.RobotArtist, ax=axes, kin=kin),
         "tripedal.drawing.RobotArtist.artists": _m(lambda: drawing.RobotArtist(axes(), kin()), "artists"),
         "tripedal.drawing.RobotArtist.update": _m(lambda: drawing.RobotArtist(axes(), kin()), "update", k=1),
@@ -752,15 +833,17 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         ),
         "tripedal.hardware.transport.LineReader.write": _m(loop_reader, "write", data=b"\n"),
         "tripedal.hardware.runlog.default_log_name": _v(runlog.default_log_name),
+        "tripedal.hardware.rescue.check_output": _v(rescue.check_output, path=Path("out.csv"), overwrite=False, what="run log"),
+        "tripedal.hardware.rescue.check_space": _v(rescue.check_space, path=Path("out.csv"), directory=Path(".")),
+        "tripedal.hardware.rescue.rescue_dirs": _v(rescue.rescue_dirs, path=Path("out.csv")),
+        "tripedal.hardware.rescue.save_elsewhere": _v(rescue.save_elsewhere, write=_write_x, path=Path("out.csv"), dirs=[Path(".")]),
         "tripedal.hardware.runlog.RunLog": _v(runlog.RunLog, path="log.csv", overwrite=True),
-        "tripedal.hardware.runlog.RunLog.check": _m(lambda: runlog.RunLog("log.csv", overwrite=True, defer=True), "check"),
-        "tripedal.hardware.runlog.RunLog.open": _m(lambda: runlog.RunLog("log.csv", overwrite=True, defer=True), "open"),
-        "tripedal.hardware.runlog.RunLog.close": _m(lambda: runlog.RunLog("log.csv", overwrite=True), "close"),
-        "tripedal.hardware.runlog.RunLog.write": _m(lambda: runlog.RunLog("log.csv", overwrite=True), "write", kind="event", t_s=0.0, message="x"),
-        "tripedal.hardware.runlog.RunLog.write_control": _m(
-            lambda: runlog.RunLog("log.csv", overwrite=True), "write_control", record=follow().commands[0]
-        ),
-        "tripedal.hardware.runlog.RunLog.write_targets": _m(lambda: runlog.RunLog("log.csv", overwrite=True), "write_targets", targets=[(0.1, 0.0)]),
+        "tripedal.hardware.runlog.RunLog.check": _m(lambda: run_log(defer=True), "check"),
+        "tripedal.hardware.runlog.RunLog.open": _m(lambda: run_log(defer=True), "open"),
+        "tripedal.hardware.runlog.RunLog.close": _m(run_log, "close"),
+        "tripedal.hardware.runlog.RunLog.write": _m(run_log, "write", kind="event", t_s=0.0, message="x"),
+        "tripedal.hardware.runlog.RunLog.write_control": _m(run_log, "write_control", record=follow().commands[0]),
+        "tripedal.hardware.runlog.RunLog.write_targets": _m(run_log, "write_targets", targets=[(0.1, 0.0)]),
         "tripedal.hardware.runlog.RunRecord": _lazy(
             runlog.RunRecord, **{f.name: (lambda n=f.name: getattr(runlog.read_run_log("run.csv"), n)) for f in dataclasses.fields(runlog.RunRecord)}
         ),
@@ -774,10 +857,8 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.hardware.plant.HardwarePlant.execute": _m(hardware_plant, "execute", amplitudes_deg=(0.0, 30.0, -30.0)),
         "tripedal.hardware.plant.HardwarePlant.close": _m(hardware_plant, "close"),
         "tripedal.hardware.calibrate.CalibrationSettings": _v(hcal.CalibrationSettings),
-        "tripedal.hardware.calibrate.Calibration": lambda: (
-            hcal.Calibration,
-            {f.name: getattr(calibration(), f.name) for f in dataclasses.fields(hcal.Calibration)},
-        ),
+        "tripedal.hardware.calibrate.reference_map": _v(hcal.reference_map, cycles=2),
+        "tripedal.hardware.calibrate.Calibration": _rebuilt(hcal.Calibration, calibration),
         "tripedal.hardware.calibrate.calibrate": _lazy(
             hcal.calibrate,
             plant=hardware_plant,
@@ -868,6 +949,10 @@ ALSO: dict[str, tuple[type[BaseException], ...]] = {
     "tripedal.model.Trajectory.draw": FILE,
     "tripedal.model.Trajectory.animate": FILE,
     "tripedal.model.Trajectory.raise_for_status": (IntegrationError,),
+    "tripedal.model.Robot.save_json": FILE,
+    "tripedal.model.Robot.load_json": FILE,
+    "tripedal.hardware.rescue.check_output": FILE,
+    "tripedal.hardware.rescue.check_space": FILE,
     "tripedal.surface.Surface.from_csv": FILE,
     "tripedal.surface.Surface.from_image": FILE,
     "tripedal.surface.parse_surface": FILE,
@@ -1054,6 +1139,8 @@ def _in_workdir() -> Iterator[None]:
         while _CLEANUP:
             with contextlib.suppress(Exception):
                 _CLEANUP.pop()()
+        while _RUN_LOGS:
+            _RUN_LOGS.pop().close()
 
 
 def test_every_public_callable_is_covered() -> None:
