@@ -350,6 +350,26 @@ def test_a_log_removed_while_written_is_saved_whole_elsewhere(tmp_path: Path, mo
     assert read_run_log(log.rescued_to).samples[:, 3].tolist() == list(range(20))
 
 
+def test_a_log_named_relative_to_a_folder_left_meanwhile_stays_where_it_was_taken(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # the working directory changes during the run: the log is still whole, none is rescued
+    (tmp_path / "run").mkdir()
+    (tmp_path / "elsewhere").mkdir()
+    monkeypatch.chdir(tmp_path / "run")
+    log = RunLog("run.csv")
+    _write_samples(log, 5)
+    monkeypatch.chdir(tmp_path / "elsewhere")
+    _write_samples(log, 5, start=5)
+    log.close()
+    assert log.write_error is None and log.rescued_to is None
+    assert read_run_log(tmp_path / "run" / "run.csv").samples[:, 3].tolist() == list(range(10))
+    assert list((tmp_path / "elsewhere").iterdir()) == []
+    monkeypatch.chdir(tmp_path / "run")
+    unused = RunLog("new.csv", defer=True)
+    monkeypatch.chdir(tmp_path / "elsewhere")
+    unused.close()  # created, never opened: removed where it was made
+    assert not (tmp_path / "run" / "new.csv").exists()
+
+
 def test_a_fifo_or_device_is_never_taken_for_a_log(tmp_path: Path) -> None:
     fifo = tmp_path / "fifo.csv"
     os.mkfifo(fifo)

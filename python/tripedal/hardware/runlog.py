@@ -115,6 +115,7 @@ class RunLog:
         #: Where the whole log was saved when it could not be kept whole at ``path``.
         self.rescued_to: Optional[Path] = None
         self._file: Optional[io.FileIO] = None
+        self._absolute: Optional[Path] = None  # the file where it was taken, whatever the working directory is later
         self._created = False  # this log created the file (and removes it if never opened)
         self._opened = False  # the header is written
         self._unwritten = bytearray()  # rows the OS refused so far (disk full), oldest first
@@ -180,7 +181,7 @@ class RunLog:
                     _remove(path)
                 file.close()
                 raise
-            self._file, self._created, self.path = file, created, path
+            self._file, self._created, self.path, self._absolute = file, created, path, Path(os.path.abspath(path))
             return
         raise DataFileError(self._requested or default_log_name(attempt), "could not be taken: it kept being replaced")
 
@@ -279,13 +280,14 @@ class RunLog:
             return
         try:
             if not self._opened:
-                if self._created and self.path is not None and _same_file(file.fileno(), self.path) and os.fstat(file.fileno()).st_size == 0:
-                    _remove(self.path)  # still locked and empty: no other run is using it
+                where = self._absolute
+                if self._created and where is not None and _same_file(file.fileno(), where) and os.fstat(file.fileno()).st_size == 0:
+                    _remove(where)  # still locked and empty: no other run is using it
                 return
             self._emit()
             if self._unwritten:
                 self._rescue(f"{len(self._unwritten)} bytes of it could not be written ({self.write_error})")
-            elif self.path is not None and not _same_file(file.fileno(), self.path):
+            elif self._absolute is not None and not _same_file(file.fileno(), self._absolute):
                 self._rescue("it was removed or replaced while the run wrote it")
             else:
                 self.write_error = None
@@ -294,7 +296,7 @@ class RunLog:
             file.close()  # releases the lock
 
     def _rescue(self, problem: str) -> None:
-        assert self._file is not None and self.path is not None
+        assert self._file is not None and self.path is not None and self._absolute is not None
         fd = self._file.fileno()
         size = os.fstat(fd).st_size
         chunks, offset = [], 0
@@ -305,7 +307,7 @@ class RunLog:
             chunks.append(chunk)
             offset += len(chunk)
         data = b"".join(chunks) + bytes(self._unwritten)
-        saved, errors = save_elsewhere(lambda p: p.write_bytes(data), self.path)
+        saved, errors = save_elsewhere(lambda p: p.write_bytes(data), self._absolute)
         self.rescued_to = saved
         if saved is not None:
             self.write_error = f"run log {self.path}: {problem}; the whole log ({len(data)} bytes) is saved as {saved}"
