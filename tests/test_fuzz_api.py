@@ -23,6 +23,7 @@ import itertools
 import math
 import os
 import pkgutil
+import shutil
 import signal
 import warnings
 from collections.abc import Iterator
@@ -171,6 +172,7 @@ def workdir() -> Path:
     import tempfile
 
     d = Path(tempfile.mkdtemp(prefix="tripedal-fuzz-"))
+    _CLEANUP.append(lambda: shutil.rmtree(d, ignore_errors=True))  # registered first, so removed last
     gm().save(d / "map.npz")
     mc().save(d / "mc.npz")
     traj().save(d / "traj.npz")
@@ -1135,12 +1137,12 @@ def _in_workdir() -> Iterator[None]:
     finally:
         if limit is not None:
             resource.setrlimit(resource.RLIMIT_AS, limit)
+        while _RUN_LOGS:
+            _RUN_LOGS.pop().close()
         os.chdir(old)
         while _CLEANUP:
             with contextlib.suppress(Exception):
                 _CLEANUP.pop()()
-        while _RUN_LOGS:
-            _RUN_LOGS.pop().close()
 
 
 def test_every_public_callable_is_covered() -> None:
