@@ -20,10 +20,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import tripedal as tp
-from tripedal import cli
+from tripedal import cli, command, export
 from tripedal.control import Controller, follow_path
 from tripedal.exceptions import DataFileError, GaitMapBuildError, InvalidParameterError, PlantError
 from tripedal.gait_map import Normal, Uncertainty, Uniform, build_gait_map, build_monte_carlo_map, default_gait_map, estimate_mu, process_pool
+from tripedal.hardware import calibrate, rescue
 from tripedal.paths import WaypointPath, load_csv, path_from_spec, polyline, rectangle, sine, text
 from tripedal.plant import CameraSample, Imperfections, SimulatedPlant
 from tripedal.selection import map_selector, omnidirectional_accuracy, select_amplitudes, select_gait
@@ -475,6 +476,13 @@ def test_cli_names_the_flag_of_a_value_refused_after_parsing(capsys: pytest.Capt
         (lambda: tp.gait_map.circular_mean_deg("abc"), "theta_deg"),
         (lambda: tp.AdaptiveFrictionSelector().observe((10.0, 30.0, -30.0), None, None), "start"),
         (lambda: Controller.basic().step(CameraSample(0.0, 0.0, 0.0, 0.0), None, (0.1, 0.0), 0, 2.0), "line_start"),
+        (lambda: command.still_gait(None), "gait"),
+        (lambda: export.gait_map_frame("map.npz"), "gm"),
+        (lambda: calibrate.reference_map([2]), "cycles"),  # was "unhashable type"
+        (lambda: rescue.save_elsewhere(lambda p: None, "run.csv", dirs="abc"), "dirs"),  # each letter was a folder
+        # one command of the plant: a batch's state rows or winds ran them all and returned the first
+        (lambda: SimulatedPlant(camera_rate=5.0).simulate_command((0.0, 30.0, -30.0), np.zeros((2, 6)), duration=0.05), "state0"),
+        (lambda: SimulatedPlant(camera_rate=5.0).simulate_command((0.0, 30.0, -30.0), np.zeros(6), wind=[None, None], duration=0.05), "wind"),
     ],
 )
 def test_inputs_that_gave_a_wrong_answer_or_a_traceback_are_refused(call: Callable[[], Any], name: str) -> None:
@@ -580,3 +588,14 @@ def test_the_cli_shows_a_unit_warning_as_one_line(capsys: pytest.CaptureFixture[
     warned = [line for line in err if "radians" in line]
     assert warned == [line for line in err if line.strip()], err  # nothing else: no source line, no traceback
     assert len(warned) == 1 and warned[0].startswith("tripedal: warning: amplitudes_deg = (0, 0.52, -0.52)")
+
+
+def test_a_batch_input_of_the_wrong_length_is_told_what_is_allowed() -> None:
+    # a list of one is not broadcast: the message says so instead of "1 is not allowed: 1 or 2"
+    g = tp.Gait((0.0, 30.0, -30.0))
+    with pytest.raises(
+        InvalidParameterError, match=r"robots = a sequence of 1 is not allowed: one value for all runs \(not in a list\) or a sequence of 2"
+    ):
+        tp.simulate_batch([tp.Robot()], [g, g], 0.05)
+    with pytest.raises(InvalidParameterError, match=r"state0 = shape \(1, 6\) is not allowed: shape \(6,\) for all runs or \(2, 6\)"):
+        tp.simulate_batch(tp.Robot(), [g, g], 0.05, state0=np.zeros((1, 6)))

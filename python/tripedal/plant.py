@@ -312,13 +312,17 @@ class SimulatedPlant:
         then the limbs still for ``gap_s`` [s] (default the plant's); outputs at ``t_eval`` [s]
         from the command's start. :meth:`execute` runs every command through it, and so does the
         virtual robot (:class:`tripedal.virtual_robot.SimulatorPhysics`)."""
+        # one command: a batch's forms (rows of states, a list of winds) are refused, not run and dropped
+        state = np.array(check.vector("state0", state0, 6, what="x, y, vx, vy, xi, omega [SI]"))
+        if wind is not None:
+            check.instance("wind", wind, Wind, "a tripedal.Wind or None")
         return simulate_commands(
             self.robot,
             self.gait(amplitudes_deg),
             self.command_period if duration is None else duration,
             self.gap_s if gap_s is None else gap_s,
             t_eval=t_eval,
-            state0=state0,
+            state0=state,
             wind=wind,
             options=self.options,
             surface=self.surface,
