@@ -804,7 +804,9 @@ def _broadcast(name: str, entries: Optional[list[Any]], value: Any, n: int) -> l
     if entries is None:
         return [value] * n
     if len(entries) != n:
-        raise InvalidParameterError.of(name, f"{len(entries)} entries", f"1 or {n} entries")
+        raise InvalidParameterError.of(
+            name, f"a sequence of {len(entries)}", f"one value for all runs (not in a list) or a sequence of {n}, one per run"
+        )
     return entries
 
 
@@ -861,10 +863,11 @@ def simulate_batch(
     surfaces_l = _broadcast("surface", surfaces_p, surface, n)
     t_eval_l = list(t_eval) if per_run_t_eval else [t_eval] * n
     if len(t_eval_l) != n:
-        raise InvalidParameterError.of("t_eval", f"{len(t_eval_l)} arrays", f"1 or {n} arrays")
+        raise InvalidParameterError.of("t_eval", f"a list of {len(t_eval_l)} arrays", f"one array for all runs or {n} arrays, one per run")
     s0_l: list[Any] = [None] * n if s0 is None else (list(s0) if s0.ndim == 2 else [s0] * n)
     if len(s0_l) != n:
-        raise InvalidParameterError.of("state0", f"{len(s0_l)} rows", f"1 or {n} rows")
+        assert s0 is not None  # only rows of states can number other than n
+        raise InvalidParameterError.of("state0", f"shape {s0.shape}", f"shape (6,) for all runs or ({n}, 6), one row per run")
     rows = sum(check.size_of(tv) for tv in t_eval_l if tv is not None)
     check.size_budget("t_eval", rows * _ROW_VALUES, what="output values (runs x output times x 16)")
     event_dicts = _events(events)
