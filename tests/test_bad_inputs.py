@@ -476,6 +476,7 @@ def test_cli_names_the_flag_of_a_value_refused_after_parsing(capsys: pytest.Capt
         (lambda: tp.gait_map.circular_mean_deg("abc"), "theta_deg"),
         (lambda: tp.AdaptiveFrictionSelector().observe((10.0, 30.0, -30.0), None, None), "start"),
         (lambda: Controller.basic().step(CameraSample(0.0, 0.0, 0.0, 0.0), None, (0.1, 0.0), 0, 2.0), "line_start"),
+        (lambda: tp.Robot().save_json("robot.npz"), "path"),  # was named "file", which save_json has not
         (lambda: command.still_gait(None), "gait"),
         (lambda: export.gait_map_frame("map.npz"), "gm"),
         (lambda: calibrate.reference_map([2]), "cycles"),  # was "unhashable type"

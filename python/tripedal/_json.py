@@ -16,11 +16,11 @@ from .exceptions import DataFileError
 __all__ = ["jsonable", "write_json"]
 
 
-def write_json(file: Union[str, Path], document: Any) -> Path:
+def write_json(file: Union[str, Path], document: Any, name: str = "file") -> Path:
     """Writes ``document`` (already :func:`jsonable`) to ``file`` (.json, indented, a final
-    newline); a name that is not allowed raises InvalidParameterError, a file that cannot be
-    written DataFileError. Returns the path."""
-    path = check.output_path("file", file, (".json",))
+    newline); a name that is not allowed raises InvalidParameterError naming the parameter
+    ``name``, a file that cannot be written DataFileError. Returns the path."""
+    path = check.output_path(name, file, (".json",))
     try:
         path.write_text(json.dumps(document, indent=2) + "\n")
     except OSError as e:

@@ -80,7 +80,7 @@ def save_robot(robot: Robot, path: Union[str, Path]) -> Path:
 
     if not isinstance(robot, Robot):
         raise InvalidParameterError.of("robot", robot, "a tripedal.Robot")
-    return write_json(path, robot_to_dict(robot))
+    return write_json(path, robot_to_dict(robot), name="path")
 
 
 def load_robot(path: Union[str, Path]) -> Robot:
