@@ -30,5 +30,9 @@ def test_follow_runs_the_stopping_plant_through_the_named_map(tmp_path: Path, ca
     assert "command map, stop-start plant (65 ms gap)" in capsys.readouterr().out
     assert cli.main([*argv, "--continuous"]) in (0, 1)
     assert "steady map, continuous plant" in capsys.readouterr().out
+    assert cli.main([*argv, "--continuous", "--gap", "0.2"]) == 2  # the continuous plant has no gap: refused, not ignored
+    assert "--gap = 0.2 is not allowed: 0 or left out with --continuous" in capsys.readouterr().err
+    assert cli.main([*argv, "--gap", "0.2"]) in (0, 1)
+    assert "stop-start plant (200 ms gap)" in capsys.readouterr().out
     assert cli.main([*argv, "--map", str(tmp_path / "missing.npz")]) == 2
     assert "does not exist" in capsys.readouterr().err

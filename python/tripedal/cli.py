@@ -447,7 +447,7 @@ def add_plant_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--gap",
         type=non_negative_float,
-        default=HOST_GAP_S,
+        default=None,  # given or not: follow refuses a gap with --continuous
         help=f"the stopping plant's gap after each command's cycles, limbs still [s] (default {HOST_GAP_S:g}, the hardware host's)",
     )
 
@@ -919,6 +919,8 @@ def cmd_follow(a: argparse.Namespace) -> int:
         )
     imperfections = Imperfections.none() if a.perfect else Imperfections(command_latency=a.latency)
     robot = robot_from_args(a)
+    if a.continuous and a.gap:
+        raise InvalidParameterError.of("--gap", a.gap, "0 or left out with --continuous (its commands run back to back)")
     plant = SimulatedPlant(
         robot,
         wind,
@@ -929,7 +931,7 @@ def cmd_follow(a: argparse.Namespace) -> int:
         options=options_from_args(a),
         surface=a.surface,
         continuous=a.continuous,
-        gap_s=None if a.continuous else a.gap,
+        gap_s=a.gap,  # None: the plant's default, HOST_GAP_S (0 with continuous)
     )
     controller: Controller
     _check_pi_only(a)
@@ -993,6 +995,7 @@ def cmd_follow(a: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(a: argparse.Namespace) -> int:
+    from .command import HOST_GAP_S
     from .experiments import ReproduceSettings, reproduce
     from .plant import Imperfections
 
@@ -1007,7 +1010,7 @@ def cmd_reproduce(a: argparse.Namespace) -> int:
         max_commands=a.max_commands,
         cycles_per_command=a.cycles_per_command,
         continuous=a.continuous,
-        gap_s=a.gap,
+        gap_s=HOST_GAP_S if a.gap is None else a.gap,
         gait_map=a.map,
         imperfections=imperfections,
         options=None if options == SolverOptions() else options,
