@@ -202,7 +202,7 @@ def test_a_full_disk_is_one_line_naming_the_file_and_exit_1(argv: list[str], opt
     target = Path(args[args.index(option) + 1])
     target.write_bytes(b"earlier")
     before = sorted(p.name for p in tmp_path.iterdir())
-    env = {**os.environ, "MPLBACKEND": "Agg"}
+    env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONDONTWRITEBYTECODE": "1"}  # a bytecode cache written under the limit is cut short
     child = subprocess.run(
         [sys.executable, "-m", "tripedal", *args], capture_output=True, text=True, timeout=300, preexec_fn=lambda: limited(limit), env=env
     )

@@ -337,6 +337,26 @@ def test_a_log_the_disk_keeps_refusing_is_saved_whole_elsewhere(tmp_path: Path) 
     assert read_run_log(log.rescued_to).samples[:, 3].tolist() == list(range(50))
 
 
+def test_a_follow_log_the_disk_refuses_is_an_error_and_leaves_no_copy(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    # written from memory: the caller still has the run, so it is told, not left a rescued copy
+    import tripedal as tp
+    from tripedal.hardware import runlog
+
+    result = tp.follow_path(tp.SimulatedPlant(camera_rate=10.0), tp.paths.rectangle(0.02, 0.02), tp.Controller.basic(), max_commands=2)
+    monkeypatch.chdir(tmp_path)
+
+    class RoomFor1000Bytes(FullDiskLog):
+        room = 1000
+
+    monkeypatch.setattr(runlog, "RunLog", RoomFor1000Bytes)
+    with pytest.raises(DataFileError, match=r"run\.csv: cannot be written \(No space left on device\)"):
+        result.write_csv(tmp_path / "run.csv")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv"]  # the 1000 bytes the disk took, nothing elsewhere
+    assert not [r for r in caplog.records if r.levelname == "WARNING"]  # no "rows are kept" promise
+
+
 def test_a_log_removed_while_written_is_saved_whole_elsewhere(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(tmp_path)
     folder = tmp_path / "out"

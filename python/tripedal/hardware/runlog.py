@@ -114,6 +114,8 @@ class RunLog:
         self.write_error: Optional[str] = None
         #: Where the whole log was saved when it could not be kept whole at ``path``.
         self.rescued_to: Optional[Path] = None
+        self._os_error: Optional[str] = None  # the OS's first refusal, e.g. "No space left on device"
+        self._live = True  # a live run's log: refused rows kept, warned of and saved elsewhere at close
         self._file: Optional[io.FileIO] = None
         self._absolute: Optional[Path] = None  # the file where it was taken, whatever the working directory is later
         self._created = False  # this log created the file (and removes it if never opened)
@@ -260,8 +262,10 @@ class RunLog:
                 del self._unwritten[:n]
         except OSError as e:
             if self.write_error is None:
-                self.write_error = f"{self.path}: cannot be written ({e.strerror or e})"
-                logger.warning("%s; the rows are kept and written once they can be (or saved elsewhere at the end)", self.write_error)
+                self._os_error = str(e.strerror or e)
+                self.write_error = f"{self.path}: cannot be written ({self._os_error})"
+                if self._live:
+                    logger.warning("%s; the rows are kept and written once they can be (or saved elsewhere at the end)", self.write_error)
 
     def _write_some(self, data: bytearray) -> int:
         """One write of the OS: how many bytes of ``data`` it took (raises OSError when it took none)."""
@@ -296,6 +300,9 @@ class RunLog:
             file.close()  # releases the lock
 
     def _rescue(self, problem: str) -> None:
+        if not self._live:  # an export: its caller still holds the data and is told
+            self.write_error = f"run log {self.path}: {problem}"
+            return
         assert self._file is not None and self.path is not None and self._absolute is not None
         fd = self._file.fileno()
         size = os.fstat(fd).st_size
@@ -481,13 +488,16 @@ def write_follow_log(result: Any, path: Union[str, Path], overwrite: bool = True
     """Writes a :class:`~tripedal.control.FollowResult` (simulated or not) in the run-log layout
     of ``tripedal run``, so that :func:`read_run_log` and ``tripedal plot-run`` read both: a
     ``target`` row per waypoint, a ``sample`` row per camera sample, a ``command`` and a
-    ``control`` row per command, and a closing ``event`` with the status. Returns the path."""
+    ``control`` row per command, and a closing ``event`` with the status. Returns the path; a
+    file that cannot be written whole (a full disk) raises DataFileError, with no copy saved
+    elsewhere (the result is still in memory)."""
     import math
 
     from ..control import FollowResult
 
     check.instance("result", result, FollowResult, "a tripedal.FollowResult")
-    log = RunLog(path, overwrite=overwrite)
+    log = RunLog(path, overwrite=overwrite, defer=True)
+    log._live = False  # written from memory: a failed write is an error, not a log to rescue
     try:
         log.write_targets(result.path.targets)
         for t, x, y, xi in result.samples:
@@ -501,4 +511,6 @@ def write_follow_log(result: Any, path: Union[str, Path], overwrite: bool = True
     finally:
         log.close()
     assert log.path is not None
+    if log.write_error is not None:
+        raise DataFileError(log.path, f"cannot be written ({log._os_error or log.write_error})")
     return log.path
