@@ -72,5 +72,6 @@ def test_no_script_defaults_to_a_committed_folder(name: str, monkeypatch: pytest
         runpy.run_path(str(SCRIPTS / name), run_name="__main__")
     defaults = [a.default for a in parsers[0]._actions] + [a.const for a in parsers[0]._actions]
     paths = [Path(d) for d in defaults if isinstance(d, (str, Path)) and ("/" in str(d) or "." in str(d))]
-    assert paths, "the script has no output default to check"
+    required = [a.dest for a in parsers[0]._actions if a.required]  # an output with no default cannot default to docs/
+    assert paths or required, "the script has no output default to check and no required output"
     assert not [p for p in paths if p.is_absolute() or "docs" in p.parts or "data" in p.parts], paths
