@@ -337,6 +337,26 @@ def test_a_log_the_disk_keeps_refusing_is_saved_whole_elsewhere(tmp_path: Path) 
     assert read_run_log(log.rescued_to).samples[:, 3].tolist() == list(range(50))
 
 
+def test_a_follow_log_the_disk_refuses_is_an_error_and_leaves_no_copy(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    # written from memory: the caller still has the run, so it is told, not left a rescued copy
+    import tripedal as tp
+    from tripedal.hardware import runlog
+
+    result = tp.follow_path(tp.SimulatedPlant(camera_rate=10.0), tp.paths.rectangle(0.02, 0.02), tp.Controller.basic(), max_commands=2)
+    monkeypatch.chdir(tmp_path)
+
+    class RoomFor1000Bytes(FullDiskLog):
+        room = 1000
+
+    monkeypatch.setattr(runlog, "RunLog", RoomFor1000Bytes)
+    with pytest.raises(DataFileError, match=r"run\.csv: cannot be written \(No space left on device\)"):
+        result.write_csv(tmp_path / "run.csv")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv"]  # the 1000 bytes the disk took, nothing elsewhere
+    assert not [r for r in caplog.records if r.levelname == "WARNING"]  # no "rows are kept" promise
+
+
 def test_a_log_removed_while_written_is_saved_whole_elsewhere(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(tmp_path)
     folder = tmp_path / "out"
@@ -348,6 +368,26 @@ def test_a_log_removed_while_written_is_saved_whole_elsewhere(tmp_path: Path, mo
     log.close()
     assert log.rescued_to is not None and log.rescued_to.parent == tmp_path and "removed" in str(log.write_error)
     assert read_run_log(log.rescued_to).samples[:, 3].tolist() == list(range(20))
+
+
+def test_a_log_named_relative_to_a_folder_left_meanwhile_stays_where_it_was_taken(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # the working directory changes during the run: the log is still whole, none is rescued
+    (tmp_path / "run").mkdir()
+    (tmp_path / "elsewhere").mkdir()
+    monkeypatch.chdir(tmp_path / "run")
+    log = RunLog("run.csv")
+    _write_samples(log, 5)
+    monkeypatch.chdir(tmp_path / "elsewhere")
+    _write_samples(log, 5, start=5)
+    log.close()
+    assert log.write_error is None and log.rescued_to is None
+    assert read_run_log(tmp_path / "run" / "run.csv").samples[:, 3].tolist() == list(range(10))
+    assert list((tmp_path / "elsewhere").iterdir()) == []
+    monkeypatch.chdir(tmp_path / "run")
+    unused = RunLog("new.csv", defer=True)
+    monkeypatch.chdir(tmp_path / "elsewhere")
+    unused.close()  # created, never opened: removed where it was made
+    assert not (tmp_path / "run" / "new.csv").exists()
 
 
 def test_a_fifo_or_device_is_never_taken_for_a_log(tmp_path: Path) -> None:

@@ -117,7 +117,9 @@ class RunLog:
         self.write_error: Optional[str] = None
         #: Where the whole log was saved when it could not be kept whole at ``path``.
         self.rescued_to: Optional[Path] = None
+        self._os_error: Optional[str] = None  # the OS's first refusal, e.g. "No space left on device"
         self._file: Optional[io.FileIO] = None
+        self._absolute: Optional[Path] = None  # the file where it was taken, whatever the working directory is later
         self._created = False  # this log created the file (and removes it if never opened)
         self._opened = False  # the header is written
         self._unwritten = bytearray()  # rows the OS refused so far (disk full), oldest first
@@ -183,7 +185,7 @@ class RunLog:
                     _remove(path)
                 file.close()
                 raise
-            self._file, self._created, self.path = file, created, path
+            self._file, self._created, self.path, self._absolute = file, created, path, Path(os.path.abspath(path))
             return
         raise DataFileError(self._requested or default_log_name(attempt), "could not be taken: it kept being replaced")
 
@@ -265,7 +267,8 @@ class RunLog:
                 self.write_error = f"{self.path}: cannot be written ({e.strerror or e})"
                 raise DataFileError(self.path, f"cannot be written ({e.strerror or e})") from None
             if self.write_error is None:
-                self.write_error = f"{self.path}: cannot be written ({e.strerror or e})"
+                self._os_error = str(e.strerror or e)
+                self.write_error = f"{self.path}: cannot be written ({self._os_error})"
                 logger.warning("%s; the rows are kept and written once they can be (or saved elsewhere at the end)", self.write_error)
 
     def _write_some(self, data: bytearray) -> int:
@@ -285,15 +288,16 @@ class RunLog:
             return
         try:
             if not self._opened:
-                if self._created and self.path is not None and _same_file(file.fileno(), self.path) and os.fstat(file.fileno()).st_size == 0:
-                    _remove(self.path)  # still locked and empty: no other run is using it
+                where = self._absolute
+                if self._created and where is not None and _same_file(file.fileno(), where) and os.fstat(file.fileno()).st_size == 0:
+                    _remove(where)  # still locked and empty: no other run is using it
                 return
             if not self._live and self.write_error is not None:
                 return  # refused at the failed row; the caller has the data
             self._emit()
             if self._unwritten:
                 self._rescue(f"{len(self._unwritten)} bytes of it could not be written ({self.write_error})")
-            elif self.path is not None and not _same_file(file.fileno(), self.path):
+            elif self._absolute is not None and not _same_file(file.fileno(), self._absolute):
                 self._rescue("it was removed or replaced while the run wrote it")
             else:
                 self.write_error = None
@@ -302,7 +306,10 @@ class RunLog:
             file.close()  # releases the lock
 
     def _rescue(self, problem: str) -> None:
-        assert self._file is not None and self.path is not None
+        if not self._live:  # an export: its caller still holds the data and is told
+            self.write_error = f"run log {self.path}: {problem}"
+            return
+        assert self._file is not None and self.path is not None and self._absolute is not None
         fd = self._file.fileno()
         size = os.fstat(fd).st_size
         chunks, offset = [], 0
@@ -313,7 +320,7 @@ class RunLog:
             chunks.append(chunk)
             offset += len(chunk)
         data = b"".join(chunks) + bytes(self._unwritten)
-        saved, errors = save_elsewhere(lambda p: p.write_bytes(data), self.path)
+        saved, errors = save_elsewhere(lambda p: p.write_bytes(data), self._absolute)
         self.rescued_to = saved
         if saved is not None:
             self.write_error = f"run log {self.path}: {problem}; the whole log ({len(data)} bytes) is saved as {saved}"
@@ -488,7 +495,8 @@ def write_follow_log(result: Any, path: Union[str, Path], overwrite: bool = True
     of ``tripedal run``, so that :func:`read_run_log` and ``tripedal plot-run`` read both: a
     ``target`` row per waypoint, a ``sample`` row per camera sample, a ``command`` and a
     ``control`` row per command, and a closing ``event`` with the status. Returns the path; a
-    file that cannot be written raises DataFileError."""
+    file that cannot be written whole (a full disk) raises DataFileError, with no copy saved
+    elsewhere (the result is still in memory)."""
     import math
 
     from ..control import FollowResult
@@ -508,4 +516,6 @@ def write_follow_log(result: Any, path: Union[str, Path], overwrite: bool = True
     finally:
         log.close()
     assert log.path is not None
+    if log.write_error is not None:
+        raise DataFileError(log.path, f"cannot be written ({log._os_error or log.write_error})")
     return log.path
