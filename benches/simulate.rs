@@ -2,8 +2,8 @@
 //! Jacobian, without and with a surface (friction by position), 10-cycle runs with each method
 //! (eps 1e-4 and 1e-6), a batch of 100 runs.
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use tripedal::dynamics::Dynamics;
 use tripedal::fixtures;
-use tripedal::model::Dynamics;
 use tripedal::simulate::{simulate, simulate_batch};
 use tripedal::solver::{Method, SolverOptions};
 use tripedal::surface::{Surface, SurfaceKind};

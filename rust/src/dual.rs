@@ -1,6 +1,6 @@
 //! Forward-mode automatic differentiation for the exact Jacobian of the model.
 //!
-//! The right-hand side in [`crate::model`] is written once over a [`Scalar`]: with `f64` it is
+//! The right-hand side in [`crate::dynamics`] is written once over a [`Scalar`]: with `f64` it is
 //! the plain (fast) evaluation, with [`Dual<D>`] it carries `D` directional derivatives along,
 //! so one evaluation with `Dual<7>` seeded on the six states and on `t` yields `f`, the 6x6
 //! Jacobian `df/dz` and `df/dt` exactly (to rounding), with no finite-difference step to tune.

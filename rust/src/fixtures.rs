@@ -1,6 +1,6 @@
 //! The paper's reference problems, shared by the tests and the benchmarks.
 
-use crate::model::{Gait, Robot};
+use crate::params::{Gait, Robot};
 use crate::simulate::Problem;
 
 /// Degrees to radians for three amplitudes or phases.

@@ -1,12 +1,18 @@
 //! tripedal: the friction-driven tripedal robot of Hermes, McLaughlin, Luhar and Nguyen,
 //! "Locomotion and Control of a Friction-Driven Tripedal Robot".
 //!
-//! - [`model`]: limb kinematics, regularised Coulomb friction, the 3x3 normal-force solve,
-//!   wind drag and the equations of motion (SI units).
+//! The model (SI units), in layers that each use only those above them:
+//! - [`params`]: the robot, its gait (limb angles over time) and their validation;
+//! - [`wind`]: the wind field and its drag; [`surface`]: friction coefficients that vary
+//!   with the contact's world position;
+//! - [`kinematics`]: contact points and velocities, the 3x3 normal-force solve;
+//! - [`dynamics`]: regularised Coulomb friction, the equations of motion and their exact
+//!   Jacobian.
+//!
+//! On top of the model:
 //! - [`solver`]: one adaptive driver loop and its methods: Dormand–Prince 5(4) (the paper's
 //!   `ode45`), Rodas5P and variable-order BDF for the stiff (small friction `eps`) regime, with
 //!   the exact Jacobian from [`dual`] numbers.
-//! - [`surface`]: friction coefficients that vary with the contact's world position.
 //! - [`simulate`]: single and parallel batch runs with output times, failure statuses and
 //!   cancellation.
 //!
@@ -18,19 +24,24 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod dual;
+pub mod dynamics;
 pub mod error;
 #[cfg(any(test, feature = "fixtures"))]
 pub mod fixtures;
-pub mod model;
+pub mod kinematics;
+pub mod params;
 pub mod simulate;
 pub mod solver;
 pub mod surface;
+pub mod wind;
 
 #[cfg(feature = "python")]
 mod py;
 
+pub use dynamics::Dynamics;
 pub use error::InvalidParameter;
-pub use model::{Gait, Robot, Wind};
+pub use params::{Gait, Harmonic, Robot};
 pub use simulate::{simulate, simulate_batch, Problem, Status, Trajectory};
 pub use solver::{Method, SolverOptions, Stats};
 pub use surface::{Surface, SurfaceKind};
+pub use wind::Wind;

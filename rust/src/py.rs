@@ -3,11 +3,13 @@
 //! Inputs arrive as plain dicts built by the typed facade in `python/tripedal`; every error of
 //! the crate is mapped here, once, to a Python exception.
 
+use crate::dynamics::Dynamics;
 use crate::error::InvalidParameter;
-use crate::model::{Dynamics, Gait, Robot, Wind, STATE_DIM};
+use crate::params::{Gait, Robot, STATE_DIM};
 use crate::simulate::{simulate_batch, Event, Problem, Trajectory};
 use crate::solver::{Method, SolverOptions};
 use crate::surface::{Surface, SurfaceKind};
+use crate::wind::Wind;
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::IntoPyArray;
 use pyo3::prelude::*;

@@ -1,12 +1,15 @@
 //! Runs of the model: one problem, or a batch in parallel (rayon).
 
+use crate::dynamics::Dynamics;
 use crate::error::{require_finite, require_positive, InvalidParameter};
-use crate::model::{contact_determinant, Dynamics, Gait, Robot, State, Wind, N_LIMBS, STATE_DIM};
+use crate::kinematics::{contact_determinant, normal_forces};
+use crate::params::{Gait, Robot, State, N_LIMBS, STATE_DIM};
 use crate::solver::{
     drive, Control, DenseStep, Method, SolverOptions, Stats, StiffnessTest, Termination, Tolerance,
     AUTO_STIFF_METHOD, DEFAULT_MIN_STEP,
 };
 use crate::surface::Surface;
+use crate::wind::Wind;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -677,7 +680,7 @@ impl Recorder<'_> {
                 ),
             ));
         }
-        let normal = crate::model::normal_forces(self.dynamics.robot, &geometry.offset);
+        let normal = normal_forces(self.dynamics.robot, &geometry.offset);
         let weight = self.dynamics.robot.mass * self.dynamics.robot.gravity;
         for (i, &n) in normal.iter().enumerate() {
             if n < -TIP_TOLERANCE * weight {
@@ -1241,7 +1244,7 @@ mod run_tests {
         p.robot.com_offset = [0.004, -0.002];
         p.robot.mu = [0.3, 0.85, 0.6];
         p.gait.offsets = [0.05, -0.03, 0.0];
-        p.gait.harmonics = vec![crate::model::Harmonic {
+        p.gait.harmonics = vec![crate::params::Harmonic {
             limb: 1,
             order: 3,
             amplitude: 0.1,
@@ -1355,7 +1358,7 @@ mod run_tests {
     fn the_output_holds_the_gaits_own_limb_angles_and_rates() {
         let mut p = fixtures::rotation(1);
         p.gait.offsets = [0.02, 0.0, -0.04];
-        p.gait.harmonics = vec![crate::model::Harmonic {
+        p.gait.harmonics = vec![crate::params::Harmonic {
             limb: 2,
             order: 2,
             amplitude: 0.1,

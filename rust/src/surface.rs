@@ -8,7 +8,7 @@
 
 use crate::dual::Scalar;
 use crate::error::{require_finite, require_non_negative, require_positive, InvalidParameter};
-use crate::model::N_LIMBS;
+use crate::params::N_LIMBS;
 
 /// How the friction coefficient [-] depends on the world position `(x, y)` [m].
 #[derive(Clone, Debug, PartialEq)]

@@ -1,0 +1,404 @@
+//! The equations of motion: regularised Coulomb friction
+//! `F_i = -mu_i N_i v_i / sqrt(|v_i|^2 + eps^2)` at each contact, wind drag, and
+//! `M xdd = sum F_i + F_wind`, `J xidd = sum (r_i - x) x F_i`; their exact dual-number Jacobian
+//! and the [`crate::solver`] traits the integrators call.
+
+use crate::dual::{Dual, Scalar};
+use crate::kinematics::{contacts_in, limb_frame_of, normal_forces_of, Contacts, LimbFrame};
+use crate::params::{Gait, Robot, State, N_LIMBS, STATE_DIM};
+use crate::surface::Surface;
+use crate::wind::Wind;
+use std::cell::Cell;
+
+/// The 6x6 Jacobian `df/dz` of the equations of motion, row-major: `[i][k] = d f_i / d z_k`.
+pub type Jacobian = [[f64; STATE_DIM]; STATE_DIM];
+
+/// Everything the equations of motion need about one run: robot, gait, optional wind and
+/// optional surface.
+#[derive(Clone, Debug)]
+pub struct Dynamics<'a> {
+    pub robot: &'a Robot,
+    pub gait: &'a Gait,
+    pub wind: Option<&'a Wind>,
+    /// Friction coefficients by position; `None`: contact `i` has `robot.mu[i]`.
+    pub surface: Option<&'a Surface>,
+    /// The last time the limb frame was evaluated at (NaN: none yet) and that frame.
+    frame_time: Cell<f64>,
+    frame: Cell<LimbFrame>,
+}
+
+impl<'a> Dynamics<'a> {
+    pub fn new(robot: &'a Robot, gait: &'a Gait, wind: Option<&'a Wind>) -> Self {
+        let none = LimbFrame {
+            direction: [[0.0; 2]; N_LIMBS],
+            rate: [0.0; N_LIMBS],
+        };
+        Self {
+            robot,
+            gait,
+            wind,
+            surface: None,
+            frame_time: Cell::new(f64::NAN),
+            frame: Cell::new(none),
+        }
+    }
+
+    /// The same dynamics on `surface` (`None`: the robot's own `mu`).
+    pub fn with_surface(mut self, surface: Option<&'a Surface>) -> Self {
+        self.surface = surface;
+        self
+    }
+}
+
+impl Dynamics<'_> {
+    /// The limb frame at `t` [s], from the cache when `t` is the last time asked for.
+    #[inline]
+    fn frame_at(&self, t: f64) -> LimbFrame {
+        if self.frame_time.get() == t {
+            return self.frame.get();
+        }
+        let frame = limb_frame_of(self.gait, t);
+        self.frame_time.set(t);
+        self.frame.set(frame);
+        frame
+    }
+
+    /// Contact geometry at time `t` [s] in state `z`.
+    #[inline]
+    pub fn contacts(&self, t: f64, z: &State) -> Contacts {
+        contacts_in(self.robot, &self.frame_at(t), z[4], z[5])
+    }
+
+    /// Friction forces `F_i` [N], shape (3, 2), and normal forces `N_i` [N], shape (3,), at
+    /// time `t` [s] in state `z`, with the contact geometry they were computed from.
+    #[inline]
+    pub fn contact_forces(
+        &self,
+        t: f64,
+        z: &State,
+    ) -> ([[f64; 2]; N_LIMBS], [f64; N_LIMBS], Contacts) {
+        self.forces_in(&self.frame_at(t), z)
+    }
+
+    /// [`Dynamics::contact_forces`] from a limb frame, over any [`Scalar`].
+    #[inline(always)]
+    fn forces_in<S: Scalar>(
+        &self,
+        frame: &LimbFrame<S>,
+        z: &[S; STATE_DIM],
+    ) -> ([[S; 2]; N_LIMBS], [S; N_LIMBS], Contacts<S>) {
+        let geometry = contacts_in(self.robot, frame, z[4], z[5]);
+        let normal = normal_forces_of(self.robot, &geometry.offset);
+        let eps2 = self.robot.friction_eps * self.robot.friction_eps;
+        let mut friction = [[S::cst(0.0); 2]; N_LIMBS];
+        for i in 0..N_LIMBS {
+            let rv = geometry.relative_velocity[i];
+            let v = [z[2] + rv[0], z[3] + rv[1]];
+            let load = match self.surface {
+                Some(surface) => {
+                    let d = geometry.offset[i];
+                    normal[i] * surface.coefficient_of(i, [z[0] + d[0], z[1] + d[1]])
+                }
+                None => normal[i] * self.robot.mu[i],
+            };
+            let k = -load / (v[0] * v[0] + v[1] * v[1] + eps2).sqrt();
+            friction[i] = [k * v[0], k * v[1]];
+        }
+        (friction, normal, geometry)
+    }
+
+    /// Time derivative of the state, `dz/dt`, at time `t` [s].
+    #[inline]
+    pub fn derivative(&self, t: f64, z: &State) -> State {
+        self.derivative_in(&self.frame_at(t), t, z)
+    }
+
+    /// [`Dynamics::derivative`] over any [`Scalar`].
+    #[inline(always)]
+    pub fn derivative_of<S: Scalar>(&self, t: S, z: &[S; STATE_DIM]) -> [S; STATE_DIM] {
+        self.derivative_in(&limb_frame_of(self.gait, t), t, z)
+    }
+
+    #[inline(always)]
+    fn derivative_in<S: Scalar>(
+        &self,
+        frame: &LimbFrame<S>,
+        t: S,
+        z: &[S; STATE_DIM],
+    ) -> [S; STATE_DIM] {
+        let (friction, _, geometry) = self.forces_in(frame, z);
+        let mut force = [S::cst(0.0); 2];
+        let mut torque = S::cst(0.0);
+        for i in 0..N_LIMBS {
+            let (d, f) = (geometry.offset[i], friction[i]);
+            force[0] = force[0] + f[0];
+            force[1] = force[1] + f[1];
+            torque = torque + (d[0] * f[1] - d[1] * f[0]);
+        }
+        if let Some(wind) = self.wind {
+            let drag = wind.force_of(t, [z[0], z[1]], [z[2], z[3]]);
+            force[0] = force[0] + drag[0];
+            force[1] = force[1] + drag[1];
+        }
+        [
+            z[2],
+            z[3],
+            force[0] / self.robot.mass,
+            force[1] / self.robot.mass,
+            z[5],
+            torque / self.robot.inertia,
+        ]
+    }
+
+    /// `dz/dt`, its exact Jacobian `df/dz` (row-major) and `df/dt` (the gait makes the system
+    /// non-autonomous) at time `t` [s], from one forward-mode dual-number evaluation.
+    pub fn jacobian(&self, t: f64, z: &State) -> (State, Jacobian, State) {
+        // Positions enter only through a wind gradient or a varying surface; without either,
+        // 5 directions suffice.
+        if self.wind.is_some_and(|w| w.gradient != [0.0, 0.0])
+            || self.surface.is_some_and(Surface::varies)
+        {
+            self.jacobian_seeded::<7>(
+                t,
+                z,
+                [
+                    Some(0),
+                    Some(1),
+                    Some(2),
+                    Some(3),
+                    Some(4),
+                    Some(5),
+                    Some(6),
+                ],
+            )
+        } else {
+            self.jacobian_seeded::<5>(
+                t,
+                z,
+                [None, None, Some(0), Some(1), Some(2), Some(3), Some(4)],
+            )
+        }
+    }
+
+    /// `seed[k]`: the dual direction of state `k` (`k = 6`: of `t`), `None` for a constant.
+    fn jacobian_seeded<const D: usize>(
+        &self,
+        t: f64,
+        z: &State,
+        seed: [Option<usize>; STATE_DIM + 1],
+    ) -> (State, Jacobian, State) {
+        let var = |v: f64, k: usize| seed[k].map_or(Dual::cst(v), |d| Dual::<D>::variable(v, d));
+        let zd: [Dual<D>; STATE_DIM] = std::array::from_fn(|k| var(z[k], k));
+        let f = self.derivative_of(var(t, STATE_DIM), &zd);
+        let mut value = [0.0; STATE_DIM];
+        let mut jac = [[0.0; STATE_DIM]; STATE_DIM];
+        let mut dfdt = [0.0; STATE_DIM];
+        for i in 0..STATE_DIM {
+            value[i] = f[i].v;
+            for k in 0..STATE_DIM {
+                if let Some(d) = seed[k] {
+                    jac[i][k] = f[i].d[d];
+                }
+            }
+            dfdt[i] = seed[STATE_DIM].map_or(0.0, |d| f[i].d[d]);
+        }
+        (value, jac, dfdt)
+    }
+}
+
+/// Error scale of the velocity components as a fraction of `friction_eps` [-]. A foot's friction
+/// force turns over slip speeds of about `eps`, so a velocity known only to `rtol |v| >> eps`
+/// leaves the force of a sticking foot undetermined: at rtol 1e-6 and eps 1e-10 the error
+/// control accepted steps whose forces exceeded Coulomb's bound and sped the robot up to
+/// 3.5 m/s. 0.03 is measured (0.1 and 0.3 still left errors of 1e-4 over three cycles below
+/// eps 1e-7); it binds at the default eps only above 0.03 m/s and costs about 1 % more steps
+/// there, while at eps 1e-9 and below it makes the implicit methods faster (their predictor
+/// then starts Newton close enough to the friction law's narrow turn).
+pub const SLIP_ERROR_FRACTION: f64 = 0.03;
+
+impl crate::solver::OdeSystem<STATE_DIM> for Dynamics<'_> {
+    #[inline]
+    fn rhs(&self, t: f64, y: &State) -> State {
+        self.derivative(t, y)
+    }
+
+    /// `vx`, `vy` [m/s] to [`SLIP_ERROR_FRACTION`] `eps`, `omega` [rad/s] to that over
+    /// [`Robot::reach`] (a contact's slip speed moves by `|omega| |r_i - x|`); positions and
+    /// the heading unbounded.
+    fn error_scale_bound(&self) -> State {
+        let v = SLIP_ERROR_FRACTION * self.robot.friction_eps;
+        let inf = f64::INFINITY;
+        [inf, inf, v, v, inf, v / self.robot.reach()]
+    }
+}
+
+impl crate::solver::JacobianSystem<STATE_DIM> for Dynamics<'_> {
+    #[inline]
+    fn jacobian(&self, t: f64, y: &State) -> (State, Jacobian, State) {
+        Dynamics::jacobian(self, t, y)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::Harmonic;
+    use std::f64::consts::PI;
+
+    fn check_against_differences(d: &Dynamics, t: f64, z: &State) {
+        let (f, jac, dfdt) = d.jacobian(t, z);
+        assert_eq!(f, d.derivative(t, z), "value part equals the f64 path");
+        let scale = f.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        for k in 0..=STATE_DIM {
+            // Central differences with a step relative to the variable's size.
+            let base = if k < STATE_DIM { z[k] } else { t };
+            let h = 1e-7 * (1.0 + base.abs());
+            let eval = |delta: f64| {
+                let mut zz = *z;
+                let mut tt = t;
+                if k < STATE_DIM {
+                    zz[k] += delta;
+                } else {
+                    tt += delta;
+                }
+                d.derivative(tt, &zz)
+            };
+            let (fp, fm) = (eval(h), eval(-h));
+            for i in 0..STATE_DIM {
+                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                let exact = if k < STATE_DIM { jac[i][k] } else { dfdt[i] };
+                let tol = 1e-6 * (scale + exact.abs() + fd.abs());
+                assert!(
+                    (exact - fd).abs() < tol,
+                    "d f{i} / d var{k}: dual {exact} vs difference {fd}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn jacobian_matches_central_differences_while_slipping() {
+        let robot = Robot {
+            friction_eps: 1e-2,
+            com_offset: [0.004, -0.003],
+            ..Robot::default()
+        };
+        let mut gait = Gait::new([0.2, 0.5, -0.5], 1.0);
+        gait.phases = [0.0, 0.4, 1.1];
+        let mut wind = Wind::uniform(3.0, 0.7);
+        wind.gradient = [0.5, -0.2];
+        wind.gust_times = vec![0.0, 1.0];
+        wind.gust_velocity = vec![[0.0, 0.0], [1.0, -2.0]];
+        let d = Dynamics::new(&robot, &gait, Some(&wind));
+        check_against_differences(&d, 0.37, &[0.01, -0.02, 0.03, 0.01, 0.3, 0.5]);
+    }
+
+    #[test]
+    fn harmonics_add_to_the_angles_with_their_exact_rates() {
+        let mut gait = Gait::new([0.3, 0.4, -0.2], 1.3);
+        gait.harmonics = vec![
+            Harmonic {
+                limb: 1,
+                order: 3,
+                amplitude: 0.1,
+                phase: 0.7,
+            },
+            Harmonic {
+                limb: 1,
+                order: 2,
+                amplitude: -0.05,
+                phase: 0.0,
+            },
+        ];
+        gait.validate().unwrap();
+        let w = 2.0 * PI * 1.3;
+        let t = 0.41;
+        let (phi, rate) = gait.angles(t);
+        let expected =
+            0.4 * (w * t).sin() + 0.1 * (3.0 * w * t + 0.7).sin() - 0.05 * (2.0 * w * t).sin();
+        assert!((phi[1] - expected).abs() < 1e-15, "{} {expected}", phi[1]);
+        assert_eq!(phi[0], 0.3 * (w * t).sin());
+        let h = 1e-6;
+        let numeric = (gait.angles(t + h).0[1] - gait.angles(t - h).0[1]) / (2.0 * h);
+        assert!((rate[1] - numeric).abs() < 1e-7, "{} {numeric}", rate[1]);
+        // The model's exact Jacobian (df/dt included) follows the harmonics too.
+        let robot = Robot::default();
+        let d = Dynamics::new(&robot, &gait, None);
+        check_against_differences(&d, 0.37, &[0.01, -0.02, 0.003, 0.001, 0.3, 0.05]);
+        // The servo's reach counts the harmonics.
+        gait.harmonics[0].amplitude = 1.3;
+        assert_eq!(gait.validate().unwrap_err().name, "amplitudes_deg[1]");
+        gait.harmonics[0].amplitude = 0.1;
+        gait.harmonics[0].limb = 3;
+        assert_eq!(gait.validate().unwrap_err().name, "harmonics[0].limb");
+    }
+
+    #[test]
+    fn jacobian_includes_the_slope_of_friction_across_a_boundary() {
+        use crate::surface::{Surface, SurfaceKind};
+        let robot = Robot {
+            friction_eps: 1e-2,
+            ..Robot::default()
+        };
+        let mut gait = Gait::new([0.2, 0.5, -0.5], 1.0);
+        gait.phases = [0.0, 0.4, 1.1];
+        // The boundary runs through the contact triangle, a few widths from the feet.
+        let mut surface = Surface::new(SurfaceKind::Boundary {
+            point: [0.02, 0.0],
+            normal: [0.8, 0.6],
+            mu_before: 0.33,
+            mu_after: 0.88,
+            width: 0.05,
+        });
+        surface.material = [1.0, 0.9, 1.1];
+        let d = Dynamics::new(&robot, &gait, None).with_surface(Some(&surface));
+        check_against_differences(&d, 0.37, &[0.01, -0.02, 0.03, 0.01, 0.3, 0.5]);
+        let grid = Surface::new(SurfaceKind::Grid {
+            mu: vec![0.3, 0.9, 0.5, 0.6, 0.2, 0.8],
+            nx: 3,
+            ny: 2,
+            extent: [-0.2, 0.2, -0.2, 0.2],
+        });
+        let d = Dynamics::new(&robot, &gait, None).with_surface(Some(&grid));
+        check_against_differences(&d, 0.37, &[0.01, -0.02, 0.03, 0.01, 0.3, 0.5]);
+    }
+
+    #[test]
+    fn uniform_surface_gives_the_robots_forces_bit_for_bit() {
+        use crate::surface::{Surface, SurfaceKind};
+        let robot = Robot::default();
+        let gait = Gait::new([0.17, 0.52, -0.52], 1.0);
+        let surface = Surface::new(SurfaceKind::Uniform { mu: robot.mu[0] });
+        let plain = Dynamics::new(&robot, &gait, None);
+        let on = Dynamics::new(&robot, &gait, None).with_surface(Some(&surface));
+        let z = [0.01, -0.02, 0.03, 0.01, 0.3, 0.5];
+        assert_eq!(plain.derivative(0.37, &z), on.derivative(0.37, &z));
+        assert_eq!(plain.jacobian(0.37, &z), on.jacobian(0.37, &z));
+    }
+
+    #[test]
+    fn jacobian_matches_central_differences_near_sticking() {
+        // Small slip speeds against eps: the steep part of the friction law.
+        let robot = Robot {
+            friction_eps: 1e-3,
+            ..Robot::default()
+        };
+        let gait = Gait::new([0.17, 0.52, -0.52], 1.0);
+        let d = Dynamics::new(&robot, &gait, None);
+        check_against_differences(&d, 0.0, &[0.0, 0.0, 1e-4, -2e-4, 0.1, 1e-3]);
+    }
+
+    #[test]
+    fn friction_opposes_slip_with_magnitude_mu_n() {
+        let robot = Robot::default();
+        let gait = Gait::new([0.0; 3], 1.0);
+        let d = Dynamics::new(&robot, &gait, None);
+        let z = [0.0, 0.0, 0.3, -0.4, 0.0, 0.0];
+        let (f, n, _) = d.contact_forces(0.0, &z);
+        for i in 0..N_LIMBS {
+            let mag = f[i][0].hypot(f[i][1]);
+            assert!((mag - robot.mu[i] * n[i]).abs() < 1e-6 * mag);
+            assert!(f[i][0] * z[2] + f[i][1] * z[3] < 0.0);
+        }
+    }
+}
