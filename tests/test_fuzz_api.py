@@ -247,6 +247,13 @@ def sweep() -> Any:
 
 
 @functools.cache
+def robot_kinematics() -> Any:
+    from tripedal.kinematics import kinematics_at
+
+    return kinematics_at(tp.Robot(), gait(), [0.0, 0.1], np.zeros((2, 6)))
+
+
+@functools.cache
 def kin() -> Any:
     from tripedal.drawing import kinematics
 
@@ -372,7 +379,7 @@ def _lazy(fn: Callable[..., Any], **kwargs: Callable[[], Any]) -> Callable[[], t
 
 
 def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]]]:
-    from tripedal import control, drawing, experiments, export, figures, gaits, mixed_table, paths, plant, plotting, selection, surface
+    from tripedal import control, drawing, experiments, export, figures, gaits, kinematics, mixed_table, paths, plant, plotting, selection, surface
     from tripedal import virtual_robot as vrm
     from tripedal.gait_map import friction, io, limit, maps, monte_carlo, runner
     from tripedal.hardware import calibrate as hcal
@@ -413,6 +420,31 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.model.Trajectory.to_pandas": _m(traj, "to_pandas"),
         "tripedal.model.Trajectory.save": _m(traj, "save", path="t.npz"),
         "tripedal.model.Trajectory.load": _v(tp.Trajectory.load, path="traj.npz"),
+        # kinematics
+        "tripedal.kinematics.RobotKinematics": lambda: (
+            kinematics.RobotKinematics,
+            {f.name: getattr(robot_kinematics(), f.name) for f in dataclasses.fields(kinematics.RobotKinematics)},
+        ),
+        "tripedal.kinematics.kinematics_at": _v(
+            kinematics.kinematics_at, robot=robot, gait=gait(), t=[0.0, 0.1], states=np.zeros((2, 6)), wind=tp.Wind(speed=1.0), surface=None
+        ),
+        "tripedal.kinematics.kinematics_of_limbs": _v(
+            kinematics.kinematics_of_limbs,
+            robot=robot,
+            t=[0.0, 0.1],
+            states=np.zeros((2, 6)),
+            limb_angles=np.zeros((2, 3)),
+            limb_rates=np.ones((2, 3)),
+            wind=None,
+            surface=surface.Surface.uniform(0.5),
+        ),
+        "tripedal.kinematics.limbs_from_contacts": _lazy(
+            kinematics.limbs_from_contacts,
+            robot=tp.Robot,
+            states=lambda: np.zeros((2, 6)),
+            contacts=lambda: robot_kinematics().contacts,
+            contact_velocities=lambda: robot_kinematics().contact_velocities,
+        ),
         # gaits
         "tripedal.gaits.wrap_deg": _v(gaits.wrap_deg, angle_deg=370.0),
         "tripedal.gaits.alpha_limb_for": _v(gaits.alpha_limb_for, theta_deg=30.0),

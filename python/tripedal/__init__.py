@@ -24,6 +24,7 @@ from .gait_map import (
 )
 from .gaits import amplitudes_for, omnidirectional, rotation, translation, zone_for
 from .hardware import HardwarePlant, HardwareSettings
+from .kinematics import RobotKinematics, kinematics_at
 from .model import (
     STATE_COLUMNS,
     AtTime,
@@ -75,6 +76,7 @@ __all__ = [
     "ReachPoint",
     "ReproduceSettings",
     "Robot",
+    "RobotKinematics",
     "SimulatedPlant",
     "SolverOptions",
     "SteadyState",
@@ -94,6 +96,7 @@ __all__ = [
     "default_gait_map",
     "estimate_mu",
     "follow_path",
+    "kinematics_at",
     "omnidirectional",
     "omnidirectional_accuracy",
     "reproduce",

@@ -17,6 +17,8 @@ __all__ = [
     "check_surface",
     "check_wind",
     "derivative",
+    "kinematics",
+    "limbs_from_contacts",
     "simulate_many",
     "surface_mu",
 ]
@@ -130,6 +132,18 @@ class TrajectoryDict(TypedDict):
     t_event: Optional[float]
     state_event: Optional[list[float]]
 
+class RobotKinematicsDict(TypedDict):
+    t: npt.NDArray[np.float64]  # [s], (n,)
+    contacts: npt.NDArray[np.float64]  # [m], (n, 3, 2), world frame
+    contact_velocities: npt.NDArray[np.float64]  # [m/s], (n, 3, 2)
+    hinges: npt.NDArray[np.float64]  # [m], (n, 3, 2)
+    limb_angles: npt.NDArray[np.float64]  # [rad], (n, 3)
+    limb_rates: npt.NDArray[np.float64]  # [rad/s], (n, 3)
+    normal_forces: npt.NDArray[np.float64]  # [N], (n, 3)
+    friction: npt.NDArray[np.float64]  # [N], (n, 3, 2)
+    wind_force: npt.NDArray[np.float64]  # [N], (n, 2)
+    wind_velocity: npt.NDArray[np.float64]  # [m/s], (n, 2), at the centre of mass
+
 def check_robot(robot: RobotDict) -> None: ...
 def check_gait(gait: GaitDict) -> None: ...
 def check_wind(wind: WindDict) -> None: ...
@@ -140,6 +154,25 @@ def surface_mu(surface: SurfaceDict, points: Sequence[Sequence[float]]) -> list[
 def check_options(options: OptionsDict) -> None: ...
 def derivative(problem: ProblemDict, t: float, z: Sequence[float]) -> tuple[list[float], list[float]]:
     """dz/dt, shape (6,), and normal forces [N], shape (3,)."""
+
+def kinematics(
+    robot: RobotDict,
+    gait: Optional[GaitDict],
+    wind: Optional[WindDict],
+    surface: Optional[SurfaceDict],
+    t: npt.NDArray[np.float64],
+    states: npt.NDArray[np.float64],
+    limb_angles: Optional[npt.NDArray[np.float64]] = None,
+    limb_rates: Optional[npt.NDArray[np.float64]] = None,
+) -> RobotKinematicsDict:
+    """The robot at times t [s] (n,) in states (n, 6), its limbs following gait or (gait None)
+    limb_angles [rad] at limb_rates [rad/s], each (n, 3); every input checked first."""
+
+def limbs_from_contacts(
+    robot: RobotDict, states: npt.NDArray[np.float64], contacts: npt.NDArray[np.float64], contact_velocities: npt.NDArray[np.float64]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """Limb angles [rad] and rates [rad/s], each (n, 3), of feet at contacts [m] moving at
+    contact_velocities [m/s] (each (n, 3, 2)) in states (n, 6)."""
 
 def simulate_many(problems: Sequence[ProblemDict], options: OptionsDict) -> list[TrajectoryDict]:
     """Runs every problem in parallel with the GIL released."""

@@ -4,7 +4,9 @@
 //! and the [`crate::solver`] traits the integrators call.
 
 use crate::dual::{Dual, Scalar};
-use crate::kinematics::{contacts_in, limb_frame_of, normal_forces_of, Contacts, LimbFrame};
+use crate::kinematics::{
+    contacts_in, hinge_offsets, limb_frame_of, normal_forces_of, Contacts, LimbFrame,
+};
 use crate::params::{Gait, Robot, State, N_LIMBS, STATE_DIM};
 use crate::surface::Surface;
 use crate::wind::Wind;
@@ -88,23 +90,25 @@ impl Dynamics<'_> {
         z: &[S; STATE_DIM],
     ) -> ([[S; 2]; N_LIMBS], [S; N_LIMBS], Contacts<S>) {
         let geometry = contacts_in(self.robot, frame, z[4], z[5]);
-        let normal = normal_forces_of(self.robot, &geometry.offset);
-        let eps2 = self.robot.friction_eps * self.robot.friction_eps;
-        let mut friction = [[S::cst(0.0); 2]; N_LIMBS];
-        for i in 0..N_LIMBS {
-            let rv = geometry.relative_velocity[i];
-            let v = [z[2] + rv[0], z[3] + rv[1]];
-            let load = match self.surface {
-                Some(surface) => {
-                    let d = geometry.offset[i];
-                    normal[i] * surface.coefficient_of(i, [z[0] + d[0], z[1] + d[1]])
-                }
-                None => normal[i] * self.robot.mu[i],
-            };
-            let k = -load / (v[0] * v[0] + v[1] * v[1] + eps2).sqrt();
-            friction[i] = [k * v[0], k * v[1]];
-        }
+        let (friction, normal) = forces_on(self.robot, self.surface, &geometry, z);
         (friction, normal, geometry)
+    }
+
+    /// Everything the model computes at time `t` [s] in state `z`, by the functions
+    /// [`Dynamics::derivative`] uses.
+    pub fn snapshot(&self, t: f64, z: &State) -> Snapshot {
+        let (friction, normal, geometry) = self.contact_forces(t, z);
+        let (angles, rates) = self.gait.angles(t);
+        let forces = (friction, normal);
+        Snapshot::assemble(
+            self.robot,
+            self.wind,
+            t,
+            z,
+            &geometry,
+            (angles, rates),
+            forces,
+        )
     }
 
     /// Time derivative of the state, `dz/dt`, at time `t` [s].
@@ -206,6 +210,113 @@ impl Dynamics<'_> {
     }
 }
 
+/// Friction forces `F_i` [N], shape (3, 2), and normal forces `N_i` [N], shape (3,), on feet
+/// with `geometry` in state `z`: each foot's coefficient is `surface`'s at its world position,
+/// or `robot.mu[i]` without a surface.
+#[inline(always)]
+pub fn forces_on<S: Scalar>(
+    robot: &Robot,
+    surface: Option<&Surface>,
+    geometry: &Contacts<S>,
+    z: &[S; STATE_DIM],
+) -> ([[S; 2]; N_LIMBS], [S; N_LIMBS]) {
+    let normal = normal_forces_of(robot, &geometry.offset);
+    let eps2 = robot.friction_eps * robot.friction_eps;
+    let mut friction = [[S::cst(0.0); 2]; N_LIMBS];
+    for i in 0..N_LIMBS {
+        let rv = geometry.relative_velocity[i];
+        let v = [z[2] + rv[0], z[3] + rv[1]];
+        let load = match surface {
+            Some(surface) => {
+                let d = geometry.offset[i];
+                normal[i] * surface.coefficient_of(i, [z[0] + d[0], z[1] + d[1]])
+            }
+            None => normal[i] * robot.mu[i],
+        };
+        let k = -load / (v[0] * v[0] + v[1] * v[1] + eps2).sqrt();
+        friction[i] = [k * v[0], k * v[1]];
+    }
+    (friction, normal)
+}
+
+#[inline(always)]
+fn shifted(origin: [f64; 2], d: [f64; 2]) -> [f64; 2] {
+    [origin[0] + d[0], origin[1] + d[1]]
+}
+
+/// The contact points of `geometry` in the world frame [m], shape (3, 2), in state `z`.
+#[inline]
+pub fn world_contacts(z: &State, geometry: &Contacts) -> [[f64; 2]; N_LIMBS] {
+    geometry.offset.map(|d| shifted([z[0], z[1]], d))
+}
+
+/// The robot at one instant, world frame (SI units): what the equations of motion see.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Snapshot {
+    /// Contact points `r_i` [m], shape (3, 2).
+    pub contacts: [[f64; 2]; N_LIMBS],
+    /// Contact-point velocities `dr_i/dt` (each foot's slip) [m/s], shape (3, 2).
+    pub contact_velocities: [[f64; 2]; N_LIMBS],
+    /// Hinge positions [m], shape (3, 2).
+    pub hinges: [[f64; 2]; N_LIMBS],
+    /// Limb angles `phi_i` [rad], shape (3,).
+    pub limb_angles: [f64; N_LIMBS],
+    /// Limb rates `dphi_i/dt` [rad/s], shape (3,).
+    pub limb_rates: [f64; N_LIMBS],
+    /// Normal forces `N_i` [N], shape (3,).
+    pub normal_forces: [f64; N_LIMBS],
+    /// Friction forces `F_i` [N], shape (3, 2).
+    pub friction: [[f64; 2]; N_LIMBS],
+    /// Drag on the body [N], shape (2,); zero without wind.
+    pub wind_force: [f64; 2],
+    /// Wind velocity at the centre of mass [m/s], shape (2,); zero without wind.
+    pub wind_velocity: [f64; 2],
+}
+
+impl Snapshot {
+    /// The snapshot of limbs at angles `phi` [rad] with rates `rate` [rad/s] (each shape (3,);
+    /// measured or commanded rather than a gait's) at time `t` [s] in state `z`.
+    pub fn of_limbs(
+        robot: &Robot,
+        wind: Option<&Wind>,
+        surface: Option<&Surface>,
+        t: f64,
+        z: &State,
+        (phi, rate): ([f64; N_LIMBS], [f64; N_LIMBS]),
+    ) -> Self {
+        let geometry = contacts_in(robot, &LimbFrame::new(phi, rate), z[4], z[5]);
+        let forces = forces_on(robot, surface, &geometry, z);
+        Self::assemble(robot, wind, t, z, &geometry, (phi, rate), forces)
+    }
+
+    fn assemble(
+        robot: &Robot,
+        wind: Option<&Wind>,
+        t: f64,
+        z: &State,
+        geometry: &Contacts,
+        (limb_angles, limb_rates): ([f64; N_LIMBS], [f64; N_LIMBS]),
+        (friction, normal_forces): ([[f64; 2]; N_LIMBS], [f64; N_LIMBS]),
+    ) -> Self {
+        let (p, v) = ([z[0], z[1]], [z[2], z[3]]);
+        let hinges = hinge_offsets(robot, z[4]).map(|h| shifted(p, h));
+        let (wind_force, wind_velocity) = wind.map_or(([0.0; 2], [0.0; 2]), |w| {
+            (w.force_of(t, p, v), w.velocity_at(t, p))
+        });
+        Self {
+            contacts: world_contacts(z, geometry),
+            contact_velocities: geometry.relative_velocity.map(|d| shifted(v, d)),
+            hinges,
+            limb_angles,
+            limb_rates,
+            normal_forces,
+            friction,
+            wind_force,
+            wind_velocity,
+        }
+    }
+}
+
 /// Error scale of the velocity components as a fraction of `friction_eps` [-]. A foot's friction
 /// force turns over slip speeds of about `eps`, so a velocity known only to `rtol |v| >> eps`
 /// leaves the force of a sticking foot undetermined: at rtol 1e-6 and eps 1e-10 the error
@@ -276,8 +387,9 @@ mod tests {
         }
     }
 
-    #[test]
-    fn jacobian_matches_central_differences_while_slipping() {
+    /// An off-centre robot with a gentle friction law, a gait of three phases and a wind with a
+    /// gradient and gusts: every term of the equations in play.
+    fn everything() -> (Robot, Gait, Wind) {
         let robot = Robot {
             friction_eps: 1e-2,
             com_offset: [0.004, -0.003],
@@ -289,6 +401,12 @@ mod tests {
         wind.gradient = [0.5, -0.2];
         wind.gust_times = vec![0.0, 1.0];
         wind.gust_velocity = vec![[0.0, 0.0], [1.0, -2.0]];
+        (robot, gait, wind)
+    }
+
+    #[test]
+    fn jacobian_matches_central_differences_while_slipping() {
+        let (robot, gait, wind) = everything();
         let d = Dynamics::new(&robot, &gait, Some(&wind));
         check_against_differences(&d, 0.37, &[0.01, -0.02, 0.03, 0.01, 0.3, 0.5]);
     }
@@ -400,5 +518,32 @@ mod tests {
             assert!((mag - robot.mu[i] * n[i]).abs() < 1e-6 * mag);
             assert!(f[i][0] * z[2] + f[i][1] * z[3] < 0.0);
         }
+    }
+
+    #[test]
+    fn a_snapshot_holds_the_forces_of_the_equations_of_motion() {
+        let (robot, gait, wind) = everything();
+        let d = Dynamics::new(&robot, &gait, Some(&wind));
+        let (t, z) = (0.37, [0.01, -0.02, 0.03, 0.01, 0.3, 0.5]);
+        let s = d.snapshot(t, &z);
+        let (friction, normal, _) = d.contact_forces(t, &z);
+        assert_eq!((s.friction, s.normal_forces), (friction, normal));
+        // Newton's second law with the snapshot's forces gives the derivative.
+        let f = d.derivative(t, &z);
+        let mut force = s.wind_force;
+        let mut torque = 0.0;
+        for i in 0..N_LIMBS {
+            let r = [s.contacts[i][0] - z[0], s.contacts[i][1] - z[1]];
+            force[0] += s.friction[i][0];
+            force[1] += s.friction[i][1];
+            torque += r[0] * s.friction[i][1] - r[1] * s.friction[i][0];
+        }
+        assert!((force[0] / robot.mass - f[2]).abs() < 1e-12);
+        assert!((force[1] / robot.mass - f[3]).abs() < 1e-12);
+        assert!((torque / robot.inertia - f[5]).abs() < 1e-9);
+        assert_eq!(s.wind_velocity, wind.velocity_at(t, [z[0], z[1]]));
+        // The same limb angles given directly give the same snapshot.
+        let given = Snapshot::of_limbs(&robot, Some(&wind), None, t, &z, gait.angles(t));
+        assert_eq!(given, s);
     }
 }

@@ -8,6 +8,7 @@
 
 use crate::dual::Scalar;
 use crate::params::{Gait, Robot, HINGE_ANGLES, N_LIMBS};
+use std::f64::consts::PI;
 
 /// Contact geometry at one instant (over `f64` unless differentiated).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -40,15 +41,36 @@ pub struct LimbFrame<S = f64> {
     pub rate: [S; N_LIMBS],
 }
 
+impl<S: Scalar> LimbFrame<S> {
+    /// The frame of limb angles `phi` [rad] and rates `rate` [rad/s], each shape (3,).
+    #[inline(always)]
+    pub fn new(phi: [S; N_LIMBS], rate: [S; N_LIMBS]) -> Self {
+        let direction = std::array::from_fn(|i| {
+            let (s, c) = (phi[i] + HINGE_ANGLES[i]).sin_cos();
+            [c, s]
+        });
+        LimbFrame { direction, rate }
+    }
+}
+
 /// The [`LimbFrame`] of `gait` at time `t` [s].
 #[inline(always)]
 pub fn limb_frame_of<S: Scalar>(gait: &Gait, t: S) -> LimbFrame<S> {
     let (phi, rate) = gait.angles_of(t);
-    let direction = std::array::from_fn(|i| {
-        let (s, c) = (phi[i] + HINGE_ANGLES[i]).sin_cos();
-        [c, s]
-    });
-    LimbFrame { direction, rate }
+    LimbFrame::new(phi, rate)
+}
+
+/// The body-frame vector `v` rotated into the world frame by a heading of sine `s`, cosine `c`.
+#[inline(always)]
+fn rotated<S: Scalar>(s: S, c: S, v: [f64; 2]) -> [S; 2] {
+    [c * v[0] - s * v[1], s * v[0] + c * v[1]]
+}
+
+/// Hinges relative to the centre of mass in the world frame, `Rot(xi) h_i` [m], shape (3, 2),
+/// at heading `xi` [rad]: the hinges [`contacts_in`] places the limbs at.
+pub fn hinge_offsets(robot: &Robot, xi: f64) -> [[f64; 2]; N_LIMBS] {
+    let (s, c) = Scalar::sin_cos(xi);
+    robot.hinges_body().map(|h| rotated(s, c, h))
 }
 
 /// Contact kinematics from the limb frame, heading `xi` [rad] and yaw rate `omega` [rad/s].
@@ -61,10 +83,7 @@ pub fn contacts_in<S: Scalar>(robot: &Robot, frame: &LimbFrame<S>, xi: S, omega:
     let mut offset = [[zero; 2]; N_LIMBS];
     let mut relative_velocity = [[zero; 2]; N_LIMBS];
     for i in 0..N_LIMBS {
-        let h = [
-            c * hinges[i][0] - s * hinges[i][1],
-            s * hinges[i][0] + c * hinges[i][1],
-        ];
+        let h = rotated(s, c, hinges[i]);
         let u = frame.direction[i];
         let limb = [(c * u[0] - s * u[1]) * l, (s * u[0] + c * u[1]) * l];
         offset[i] = [h[0] + limb[0], h[1] + limb[1]];
@@ -78,6 +97,32 @@ pub fn contacts_in<S: Scalar>(robot: &Robot, frame: &LimbFrame<S>, xi: S, omega:
         offset,
         relative_velocity,
     }
+}
+
+/// The limb angles `phi_i` [rad], in [-pi, pi), and rates `dphi_i/dt` [rad/s], each shape (3,),
+/// that put the feet at `geometry` for heading `xi` [rad] and yaw rate `omega` [rad/s]: the
+/// inverse of [`contacts_in`], for measured feet. A foot off its limb's circle gives the
+/// direction from its hinge and the rate of its velocity across that direction.
+pub fn limbs_from_contacts(
+    robot: &Robot,
+    xi: f64,
+    omega: f64,
+    geometry: &Contacts,
+) -> ([f64; N_LIMBS], [f64; N_LIMBS]) {
+    let hinges = hinge_offsets(robot, xi);
+    let mut phi = [0.0; N_LIMBS];
+    let mut rate = [0.0; N_LIMBS];
+    for i in 0..N_LIMBS {
+        let (h, d, v) = (hinges[i], geometry.offset[i], geometry.relative_velocity[i]);
+        let limb = [d[0] - h[0], d[1] - h[1]];
+        let angle = limb[1].atan2(limb[0]) - xi - HINGE_ANGLES[i];
+        phi[i] = (angle + PI).rem_euclid(2.0 * PI) - PI;
+        // The foot's velocity less the body's rotation at the hinge is the limb's swing,
+        // (omega + dphi/dt) times the limb turned by 90 deg.
+        let swing = [v[0] + omega * h[1], v[1] - omega * h[0]];
+        rate[i] = cross(limb, swing) / (limb[0] * limb[0] + limb[1] * limb[1]) - omega;
+    }
+    (phi, rate)
 }
 
 #[inline(always)]
@@ -132,14 +177,20 @@ mod tests {
         [n[0], n[1], n[2]]
     }
 
-    #[test]
-    fn closed_form_normal_forces_match_lu_solve_and_balance() {
+    /// A robot with its centre of mass off the centre and a gait of three amplitudes and phases.
+    fn off_centre() -> (Robot, Gait) {
         let robot = Robot {
             com_offset: [0.01, -0.007],
             ..Robot::default()
         };
         let mut gait = Gait::new([0.3, -0.5, 0.9], 1.0);
         gait.phases = [0.0, 1.0, 2.0];
+        (robot, gait)
+    }
+
+    #[test]
+    fn closed_form_normal_forces_match_lu_solve_and_balance() {
+        let (robot, gait) = off_centre();
         for k in 0..100 {
             let t = k as f64 * 0.0137;
             let xi = k as f64 * 0.31;
@@ -186,6 +237,31 @@ mod tests {
                     (fd - c.relative_velocity[i][j]).abs() < 1e-7,
                     "limb {i} axis {j}"
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn limbs_from_contacts_inverts_the_contact_kinematics() {
+        let (robot, gait) = off_centre();
+        for k in 0..50 {
+            let (t, xi, omega) = (
+                k as f64 * 0.037,
+                k as f64 * 0.9 - 20.0,
+                2.0 - k as f64 * 0.1,
+            );
+            let c = contacts(&robot, &gait, t, xi, omega);
+            let (phi, rate) = limbs_from_contacts(&robot, xi, omega, &c);
+            let (phi_gait, rate_gait) = gait.angles(t);
+            for i in 0..N_LIMBS {
+                assert!((phi[i] - phi_gait[i]).abs() < 1e-12, "t {t} limb {i}");
+                assert!((rate[i] - rate_gait[i]).abs() < 1e-10, "t {t} limb {i}");
+            }
+            // The hinges are where the limbs start: a limb length from each foot.
+            let hinges = hinge_offsets(&robot, xi);
+            for i in 0..N_LIMBS {
+                let d = [c.offset[i][0] - hinges[i][0], c.offset[i][1] - hinges[i][1]];
+                assert!((d[0].hypot(d[1]) - robot.limb_length).abs() < 1e-15);
             }
         }
     }

@@ -1,6 +1,6 @@
 //! Runs of the model: one problem, or a batch in parallel (rayon).
 
-use crate::dynamics::Dynamics;
+use crate::dynamics::{world_contacts, Dynamics};
 use crate::error::{require_finite, require_positive, InvalidParameter};
 use crate::kinematics::{contact_determinant, normal_forces};
 use crate::params::{Gait, Robot, State, N_LIMBS, STATE_DIM};
@@ -577,17 +577,14 @@ impl Recorder<'_> {
             );
             return false;
         }
+        // What Dynamics::snapshot holds at (t, z), without its parts a row does not keep.
         let (_, normal, geometry) = self.dynamics.contact_forces(t, &z);
-        let mut contacts = [[0.0; 2]; N_LIMBS];
-        for i in 0..N_LIMBS {
-            contacts[i] = [z[0] + geometry.offset[i][0], z[1] + geometry.offset[i][1]];
-        }
         let (angles, rates) = self.dynamics.gait.angles(t);
         let traj = &mut self.traj;
         traj.t.push(t);
         traj.state.push(z);
         traj.normal_forces.push(normal);
-        traj.contacts.push(contacts);
+        traj.contacts.push(world_contacts(&z, &geometry));
         traj.limb_angles.push(angles);
         traj.limb_rates.push(rates);
         true
@@ -1370,6 +1367,39 @@ mod run_tests {
         for (k, &t) in traj.t.iter().enumerate() {
             let (phi, rate) = p.gait.angles(t);
             assert_eq!((traj.limb_angles[k], traj.limb_rates[k]), (phi, rate));
+        }
+    }
+
+    #[test]
+    fn uniform_surface_reproduces_the_robots_trajectory_bit_for_bit() {
+        use crate::surface::SurfaceKind;
+        let plain = fixtures::omnidirectional(10.0, 2);
+        let mut on = plain.clone();
+        on.surface = Some(Surface::new(SurfaceKind::Uniform {
+            mu: plain.robot.mu[0],
+        }));
+        let options = SolverOptions::default();
+        let (a, b) = (
+            simulate(&plain, &options).unwrap(),
+            simulate(&on, &options).unwrap(),
+        );
+        assert_eq!(a.t, b.t);
+        assert_eq!(a.state, b.state);
+    }
+
+    #[test]
+    fn every_output_row_is_the_models_snapshot_at_its_time_and_state() {
+        let mut p = fixtures::omnidirectional(12.0, 1);
+        p.robot.com_offset = [0.003, -0.002];
+        p.wind = Some(Wind::uniform(2.0, 0.4));
+        p.t_eval = Some((0..=10).map(|k| k as f64 * 0.1).collect());
+        let traj = simulate(&p, &SolverOptions::default()).unwrap();
+        let d = Dynamics::new(&p.robot, &p.gait, p.wind.as_ref());
+        for (k, (&t, z)) in traj.t.iter().zip(&traj.state).enumerate() {
+            let s = d.snapshot(t, z);
+            assert_eq!(traj.contacts[k], s.contacts);
+            assert_eq!(traj.normal_forces[k], s.normal_forces);
+            assert_eq!((traj.limb_angles[k], traj.limb_rates[k]), p.gait.angles(t));
         }
     }
 

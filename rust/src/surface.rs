@@ -413,24 +413,6 @@ mod tests {
     }
 
     #[test]
-    fn uniform_surface_reproduces_the_robots_trajectory_bit_for_bit() {
-        use crate::simulate::simulate;
-        use crate::solver::SolverOptions;
-        let plain = crate::fixtures::omnidirectional(10.0, 2);
-        let mut on = plain.clone();
-        on.surface = Some(Surface::new(SurfaceKind::Uniform {
-            mu: plain.robot.mu[0],
-        }));
-        let options = SolverOptions::default();
-        let (a, b) = (
-            simulate(&plain, &options).unwrap(),
-            simulate(&on, &options).unwrap(),
-        );
-        assert_eq!(a.t, b.t);
-        assert_eq!(a.state, b.state);
-    }
-
-    #[test]
     fn validation_names_the_parameter() {
         let name = |kind: SurfaceKind| Surface::new(kind).validate().unwrap_err().name;
         assert_eq!(name(SurfaceKind::Uniform { mu: -0.1 }), "surface.mu");

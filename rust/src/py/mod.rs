@@ -1,4 +1,5 @@
-//! Python bindings (`tripedal._core`), the only module that knows about Python.
+//! Python bindings (`tripedal._core`), the only module that knows about Python; the bindings
+//! of the model at given states are in [`kinematics`].
 //!
 //! Inputs arrive as plain dicts built by the typed facade in `python/tripedal`; every error of
 //! the crate is mapped here, once, to a Python exception.
@@ -21,6 +22,8 @@ use std::time::Duration;
 // The exception is the Python class `tripedal.exceptions.InvalidParameterError`, so it pickles
 // (and comes back from process pools and dask workers) with its `name`, `value`, `allowed`.
 pyo3::import_exception!(tripedal.exceptions, InvalidParameterError);
+
+mod kinematics;
 
 fn invalid(e: InvalidParameter) -> PyErr {
     let message = e.to_string();
@@ -218,60 +221,70 @@ fn trajectory_to_dict<'py>(py: Python<'py>, traj: Trajectory) -> PyResult<Bound<
     Ok(out)
 }
 
+/// The dict `obj` (the argument `name`, a dict of `allowed`) extracted and checked by `validate`.
+fn checked<'py, T>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+    allowed: &str,
+    validate: impl Fn(&T) -> Result<(), InvalidParameter>,
+) -> PyResult<T>
+where
+    for<'a> T: FromPyObject<'a, 'py, Error = PyErr>,
+{
+    let value: T = extract(obj, name, allowed)?;
+    validate(&value).map_err(invalid)?;
+    Ok(value)
+}
+
+fn robot_from(robot: &Bound<'_, PyAny>) -> PyResult<Robot> {
+    let allowed = "a dict with the fields of RobotDict (tripedal/_core.pyi)";
+    checked(robot, "robot", allowed, Robot::validate)
+}
+
+fn gait_from(gait: &Bound<'_, PyAny>) -> PyResult<Gait> {
+    let allowed = "a dict with the fields of GaitDict (tripedal/_core.pyi)";
+    checked(gait, "gait", allowed, Gait::validate)
+}
+
+fn wind_from(wind: &Bound<'_, PyAny>) -> PyResult<Wind> {
+    let allowed = "a dict with the fields of WindDict (tripedal/_core.pyi)";
+    checked(wind, "wind", allowed, Wind::validate)
+}
+
+fn surface_from(surface: &Bound<'_, PyAny>) -> PyResult<Surface> {
+    let allowed = "a dict with the fields of SurfaceDict (tripedal/_core.pyi)";
+    checked(surface, "surface", allowed, Surface::validate)
+}
+
 /// Raises `InvalidParameterError` if the robot dict is out of range.
 #[pyfunction]
 fn check_robot(robot: &Bound<'_, PyAny>) -> PyResult<()> {
-    let robot: Robot = extract(
-        robot,
-        "robot",
-        "a dict with the fields of RobotDict (tripedal/_core.pyi)",
-    )?;
-    robot.validate().map_err(invalid)
+    robot_from(robot).map(|_| ())
 }
 
 /// Raises `InvalidParameterError` if the gait dict is out of range.
 #[pyfunction]
 fn check_gait(gait: &Bound<'_, PyAny>) -> PyResult<()> {
-    let gait: Gait = extract(
-        gait,
-        "gait",
-        "a dict with the fields of GaitDict (tripedal/_core.pyi)",
-    )?;
-    gait.validate().map_err(invalid)
+    gait_from(gait).map(|_| ())
 }
 
 /// Raises `InvalidParameterError` if the wind dict is out of range.
 #[pyfunction]
 fn check_wind(wind: &Bound<'_, PyAny>) -> PyResult<()> {
-    let wind: Wind = extract(
-        wind,
-        "wind",
-        "a dict with the fields of WindDict (tripedal/_core.pyi)",
-    )?;
-    wind.validate().map_err(invalid)
+    wind_from(wind).map(|_| ())
 }
 
 /// Raises `InvalidParameterError` if the surface dict is out of range.
 #[pyfunction]
 fn check_surface(surface: &Bound<'_, PyAny>) -> PyResult<()> {
-    let surface: Surface = extract(
-        surface,
-        "surface",
-        "a dict with the fields of SurfaceDict (tripedal/_core.pyi)",
-    )?;
-    surface.validate().map_err(invalid)
+    surface_from(surface).map(|_| ())
 }
 
 /// The coefficient [-] of `surface` at each of `points` [m], shape (n, 2): shape (n,), without
 /// the per-limb material factor.
 #[pyfunction]
 fn surface_mu(surface: &Bound<'_, PyAny>, points: Vec<[f64; 2]>) -> PyResult<Vec<f64>> {
-    let surface: Surface = extract(
-        surface,
-        "surface",
-        "a dict with the fields of SurfaceDict (tripedal/_core.pyi)",
-    )?;
-    surface.validate().map_err(invalid)?;
+    let surface = surface_from(surface)?;
     Ok(points.iter().map(|&p| surface.mu_at(p)).collect())
 }
 
@@ -379,6 +392,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(surface_mu, m)?)?;
     m.add_function(wrap_pyfunction!(check_options, m)?)?;
     m.add_function(wrap_pyfunction!(derivative, m)?)?;
+    m.add_function(wrap_pyfunction!(kinematics::kinematics, m)?)?;
+    m.add_function(wrap_pyfunction!(kinematics::limbs_from_contacts, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_many, m)?)?;
     Ok(())
 }
