@@ -3,6 +3,8 @@ GIF's frames show the robot moving the way the simulation moved."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -22,8 +24,9 @@ def traj() -> tp.Trajectory:
 
 def test_kinematics_reproduce_the_cores_contacts_normal_forces_and_accelerations(traj) -> None:
     kin = drawing.kinematics(traj, ROBOT, GAIT)
-    np.testing.assert_allclose(kin.contacts, traj.contacts, atol=1e-12)
-    np.testing.assert_allclose(kin.normal_forces, traj.normal_forces, atol=1e-10)
+    # The drawing runs the integrator's own functions on the trajectory's own rows.
+    np.testing.assert_array_equal(kin.contacts, traj.contacts)
+    np.testing.assert_array_equal(kin.normal_forces, traj.normal_forces)
     problem = _problem(ROBOT, GAIT, 2.0, None, None, None)
     for k in range(0, len(traj.t), 13):
         dz, _ = _core.derivative(problem, traj.t[k], traj.state[k])
@@ -42,17 +45,50 @@ def test_sticking_feet_have_slip_speed_below_the_threshold(traj) -> None:
     assert np.all(speed[~kin.sticking] >= 3 * ROBOT.friction_eps)
 
 
+def _without_problem(traj: tp.Trajectory) -> tp.Trajectory:
+    return dataclasses.replace(traj, source=None)
+
+
 def test_without_the_gait_limb_angles_come_from_the_contacts(traj) -> None:
     exact = drawing.kinematics(traj, ROBOT, GAIT)
-    approx = drawing.kinematics(traj, ROBOT)
+    approx = drawing.kinematics(_without_problem(traj), ROBOT)
     np.testing.assert_allclose(approx.limb_angles, exact.limb_angles, atol=1e-9)
     np.testing.assert_allclose(approx.contacts, exact.contacts, atol=1e-12)
+    # Contact velocities from finite differences of the samples: the forces roughly the model's.
+    np.testing.assert_allclose(approx.normal_forces, exact.normal_forces, rtol=1e-9)
+    sliding = np.linalg.norm(exact.slip_velocity, axis=-1) > 0.01  # well above the differences' error
+    assert sliding.any()
+    np.testing.assert_allclose(approx.friction[sliding], exact.friction[sliding], atol=0.05 * ROBOT.mass * ROBOT.gravity)
 
 
-def test_between_samples_the_geometry_is_exact_at_the_interpolated_state(traj) -> None:
-    kin = drawing.kinematics(traj, ROBOT, GAIT, times=[0.505])
+def test_between_samples_a_run_that_knows_its_problem_is_drawn_from_its_continuous_extension(traj) -> None:
+    times = [0.505, 1.0, 1.2345]
+    kin = drawing.kinematics(traj, times=times)
+    states = traj.sol(times)
+    np.testing.assert_array_equal(kin.com, states[:, 0:2])
+    np.testing.assert_array_equal(kin.heading, states[:, 4])
+    exact = tp.kinematics_at(ROBOT, GAIT, times, states)
+    np.testing.assert_array_equal(kin.contacts, exact.contacts)
+    np.testing.assert_array_equal(kin.friction, exact.friction)
     limb = kin.contacts[0] - kin.hinges[0]
     np.testing.assert_allclose(np.linalg.norm(limb, axis=1), ROBOT.limb_length, rtol=1e-12)
+
+
+def test_between_samples_a_run_without_its_problem_is_interpolated_linearly(traj) -> None:
+    kin = drawing.kinematics(_without_problem(traj), ROBOT, GAIT, times=[0.505])
+    np.testing.assert_allclose(kin.com[0], 0.5 * (traj.state[50, :2] + traj.state[51, :2]), rtol=1e-12)
+    limb = kin.contacts[0] - kin.hinges[0]
+    np.testing.assert_allclose(np.linalg.norm(limb, axis=1), ROBOT.limb_length, rtol=1e-12)
+
+
+def test_a_run_on_a_surface_is_drawn_with_the_surfaces_friction() -> None:
+    surface = tp.Surface.boundary(point=(0.005, 0.0), normal_deg=0.0, mu_before=0.3, mu_after=0.9, width=0.002)
+    run = tp.simulate(tp.Robot(), GAIT, 1.0, t_eval=np.linspace(0, 1, 21), surface=surface)
+    kin = drawing.kinematics(run)
+    mu = surface.mu_at(kin.contacts.reshape(-1, 2)).reshape(kin.normal_forces.shape)
+    sliding = np.linalg.norm(kin.slip_velocity, axis=-1) > 1e-3  # where |F| = mu N to 1e-6
+    assert sliding.any()
+    np.testing.assert_allclose(np.linalg.norm(kin.friction, axis=-1)[sliding], (mu * kin.normal_forces)[sliding], rtol=1e-6)
 
 
 def test_times_outside_the_run_are_refused(traj) -> None:

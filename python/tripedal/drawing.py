@@ -5,10 +5,12 @@ length ``l`` at their angles ``phi_i``, the contact points coloured by whether t
 or slips (slip speed against ``Robot.friction_eps``), the friction forces as arrows, the normal
 forces as marker area, the heading (limb 1) and the wind. Positions are drawn in centimetres.
 
-Everything is recomputed from the state, the robot and the gait with the model's own
-kinematics (the same formulas as the Rust core), so a frame between two output samples is
-exact geometry at an interpolated state. Without the gait, limb angles come from the stored
-contact points and contact velocities from finite differences of them (approximate).
+Geometry and forces come from the Rust core (:mod:`tripedal.kinematics`: the functions the
+integrator itself runs), at the trajectory's states: at its output times its stored rows, in
+between the run's continuous extension (:meth:`Trajectory.sol`) when the trajectory knows its
+problem (``traj.source``), else states interpolated linearly. Without the gait, limb angles
+come from the stored contact points and contact velocities from finite differences of them
+(approximate).
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import numpy as np
 
 from . import _validation as check
 from .exceptions import DataFileError, InvalidParameterError
+from .kinematics import kinematics_at, kinematics_of_limbs, limbs_from_contacts
 from .model import Gait, Robot, Trajectory, Wind
 from .plotting import CM, PathLike, axes_for, finish, tidy
 
@@ -34,6 +37,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from .control import FollowResult
+    from .surface import Surface
 
 __all__ = [
     "ANIMATION_SUFFIXES",
@@ -57,8 +61,6 @@ __all__ = [
     "snapshot",
 ]
 
-#: Hinge body angles beta_i [rad], shape (3,): limb 1 at 0, limbs 2 and 3 CCW.
-HINGE_ANGLES = np.array([0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0])
 #: Fill of the body; the animation test finds the body in a frame by this colour.
 BODY_COLOR = "#3559c0"
 #: Fill of a foot that sticks (slip speed below ``stick_factor`` x ``friction_eps``).
@@ -99,62 +101,6 @@ class Kinematics:
         return len(self.t)
 
 
-def _rot(xi: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotates body-frame vectors ``v`` (..., 2) by ``xi`` (n,): shape (n, ..., 2)."""
-    c, s = np.cos(xi), np.sin(xi)
-    c = c.reshape((-1,) + (1,) * (v.ndim - 1))
-    s = s.reshape((-1,) + (1,) * (v.ndim - 1))
-    out: np.ndarray = np.stack([c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1]], axis=-1)
-    return out
-
-
-def _hinges_body(robot: Robot) -> np.ndarray:
-    """Hinges relative to the centre of mass in the body frame [m], shape (3, 2)."""
-    h: np.ndarray = robot.hinge_radius * np.stack([np.cos(HINGE_ANGLES), np.sin(HINGE_ANGLES)], axis=1)
-    out: np.ndarray = h - np.asarray(robot.com_offset, dtype=float)
-    return out
-
-
-def _gait_angles(gait: Gait, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """phi [rad] and dphi/dt [rad/s], each (n, 3)."""
-    w = 2.0 * math.pi * gait.frequency
-    a = np.radians(gait.amplitudes_deg)
-    ph = np.radians(gait.phases_deg)
-    off = np.radians(gait.offsets_deg)
-    arg = w * t[:, None] + ph[None, :]
-    phi, rate = off + a * np.sin(arg), a * w * np.cos(arg)
-    for limb, k, amp_deg, phase_deg in gait.harmonics:
-        amp, arg_k = math.radians(amp_deg), k * w * t + math.radians(phase_deg)
-        phi[:, limb - 1] += amp * np.sin(arg_k)
-        rate[:, limb - 1] += amp * k * w * np.cos(arg_k)
-    return phi, rate
-
-
-def _normal_forces(robot: Robot, offset: np.ndarray) -> np.ndarray:
-    """The paper's normal-force balance (barycentric form) [N], (n, 3), from contact offsets
-    relative to the centre of mass [m], (n, 3, 2)."""
-
-    def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return np.asarray(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
-
-    d0, d1, d2 = offset[:, 0], offset[:, 1], offset[:, 2]
-    det = cross(d0, d1) + cross(d1, d2) + cross(d2, d0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        n: np.ndarray = robot.mass * robot.gravity * np.stack([cross(d1, d2), cross(d2, d0), cross(d0, d1)], axis=1) / det[:, None]
-    return n
-
-
-def _wind_velocity(wind: Optional[Wind], t: np.ndarray, position: np.ndarray) -> Optional[np.ndarray]:
-    """The core's wind model ``(velocity + gust(t)) max(0, 1 + gradient . p)`` [m/s], (n, 2)."""
-    if wind is None:
-        return None
-    v = np.tile(np.asarray(wind.velocity, dtype=float), (len(t), 1))
-    if len(wind.gust_times):
-        v = v + np.stack([np.interp(t, wind.gust_times, wind.gust_velocity[:, k]) for k in (0, 1)], axis=1)
-    scale = np.maximum(0.0, 1.0 + position @ np.asarray(wind.gradient, dtype=float))
-    return np.asarray(v * scale[:, None])
-
-
 def _interp_rows(t: np.ndarray, tp: np.ndarray, values: np.ndarray) -> np.ndarray:
     """Linear interpolation of ``values`` (m, ...) sampled at ``tp`` (m,) to ``t`` (n,)."""
     flat = values.reshape(len(tp), -1)
@@ -172,18 +118,41 @@ def _frame_times(traj: Trajectory, times: Any) -> np.ndarray:
         raise InvalidParameterError(
             f"times span {shown}: allowed is within the trajectory, [{lo:g}, {hi:g}] s", "times", shown, f"times in [{lo:g}, {hi:g}] s"
         )
-    return t
+    out: np.ndarray = np.clip(t, lo, hi)
+    return out
+
+
+def _source(traj: Trajectory) -> dict[str, Any]:
+    """The problem ``traj`` solved (``traj.source``), or an empty dict."""
+    return traj.source if isinstance(traj, Trajectory) and isinstance(traj.source, dict) else {}
 
 
 def _own_problem(traj: Trajectory, robot: Optional[Robot], gait: Optional[Gait], wind: Optional[Wind]) -> tuple[Any, Any, Any]:
     """``robot``, ``gait`` and ``wind``, each defaulting to the one the trajectory was simulated
     with (``traj.source``: kept by ``simulate`` and by a trajectory file) when not given."""
-    source = traj.source if isinstance(traj, Trajectory) and isinstance(traj.source, dict) else {}
+    source = _source(traj)
     return (
         robot if robot is not None else source.get("robot"),
         gait if gait is not None else source.get("gait"),
         wind if wind is not None else source.get("wind"),
     )
+
+
+def _states_at(traj: Trajectory, t: np.ndarray) -> np.ndarray:
+    """The states (n, 6) at ``t`` [s] (n,): the stored rows at output times; in between, the
+    run's continuous extension when ``traj`` knows its problem, else linear interpolation."""
+    tp = np.asarray(traj.t, dtype=float)
+    if len(tp) == 1:
+        return np.repeat(traj.state[:1], len(t), axis=0)
+    if _source(traj).get("gait") is None:
+        return _interp_rows(t, tp, traj.state)
+    k = np.minimum(np.searchsorted(tp, t), len(tp) - 1)
+    stored = tp[k] == t
+    states = np.empty((len(t), 6))
+    states[stored] = traj.state[k[stored]]
+    if not stored.all():
+        states[~stored] = traj.sol(t[~stored])
+    return states
 
 
 def kinematics(
@@ -194,10 +163,12 @@ def kinematics(
     times: Any = None,
     *,
     stick_factor: float = 3.0,
+    surface: Optional[Surface] = None,
 ) -> Kinematics:
     """The robot's geometry and forces along ``traj`` at ``times`` [s], shape (n,) (default:
-    the trajectory's own times), for the ``robot`` and ``gait`` that produced it (default: those
-    of ``traj.source``, which ``simulate`` and a trajectory file keep; else the paper's robot).
+    the trajectory's own times), for the ``robot``, ``gait``, ``wind`` and ``surface`` that
+    produced it (each defaulting to that of ``traj.source``, which ``simulate`` and a
+    trajectory file keep; else the paper's robot, still air and the robot's own mu).
 
     A foot counts as sticking while its slip speed is below ``stick_factor * friction_eps``
     [m/s] (at 3, the regularised friction is below 95 % of ``mu N``). Without ``gait``, limb
@@ -205,54 +176,37 @@ def kinematics(
     """
     check.instance("traj", traj, Trajectory, "a tripedal.Trajectory")
     robot, gait, wind = _own_problem(traj, robot, gait, wind)
-    robot = check.instance("robot", robot if robot is not None else Robot(), Robot, "a tripedal.Robot or None")
-    if gait is not None:
-        check.instance("gait", gait, Gait, "a tripedal.Gait or None")
-    if wind is not None:
-        check.instance("wind", wind, Wind, "a tripedal.Wind or None")
+    robot = robot if robot is not None else Robot()
+    surface = surface if surface is not None else _source(traj).get("surface")
     check.positive("stick_factor", stick_factor)
     if len(traj.t) < 1:
         raise InvalidParameterError.of("traj", "an empty trajectory", "a trajectory with at least one sample")
     t = _frame_times(traj, times)
-    tp = np.asarray(traj.t, dtype=float)
-    state = _interp_rows(t, tp, traj.state) if len(tp) > 1 else np.repeat(traj.state[:1], len(t), axis=0)
-    com, v, xi, omega = state[:, 0:2], state[:, 2:4], state[:, 4], state[:, 5]
-    h_world = _rot(xi, _hinges_body(robot))  # (n, 3, 2), relative to the centre of mass
-    hinges = com[:, None, :] + h_world
-    centre = hinges.mean(axis=1)
+    state = _states_at(traj, t)
     if gait is not None:
-        phi, phidot = _gait_angles(gait, t)
-        ang = xi[:, None] + HINGE_ANGLES[None, :] + phi
-        limb = robot.limb_length * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
-        contacts = hinges + limb
-        perp = np.array([-1.0, 1.0])
-        # d/dt of Rot(xi) h and of l e(xi + beta + phi): rotations at omega and omega + dphi/dt.
-        vel = v[:, None, :] + omega[:, None, None] * (h_world[..., ::-1] * perp) + (omega[:, None] + phidot)[..., None] * (limb[..., ::-1] * perp)
+        kin = kinematics_at(robot, gait, t, state, wind, surface)
     else:
+        tp = np.asarray(traj.t, dtype=float)
         contacts = _interp_rows(t, tp, traj.contacts) if len(tp) > 1 else np.repeat(traj.contacts[:1], len(t), axis=0)
-        d = contacts - hinges
-        phi = np.arctan2(d[..., 1], d[..., 0]) - xi[:, None] - HINGE_ANGLES[None, :]
-        phi = (phi + math.pi) % (2.0 * math.pi) - math.pi
         grad = np.gradient(traj.contacts, tp, axis=0) if len(tp) > 2 else np.zeros_like(traj.contacts)
         vel = _interp_rows(t, tp, grad) if len(tp) > 1 else grad[:1].repeat(len(t), axis=0)
-    normal = _normal_forces(robot, contacts - com[:, None, :])
-    mu = np.asarray(robot.mu_per_limb, dtype=float)
-    speed = np.sqrt((vel**2).sum(axis=-1))
-    friction = -(mu * normal / np.sqrt(speed**2 + robot.friction_eps**2))[..., None] * vel
+        angles, rates = limbs_from_contacts(robot, state, contacts, vel)
+        kin = kinematics_of_limbs(robot, t, state, angles, rates, wind, surface)
+    speed = np.linalg.norm(kin.contact_velocities, axis=-1)
     stick_speed = float(stick_factor) * robot.friction_eps
     return Kinematics(
         t=t,
-        centre=centre,
-        com=com,
-        heading=xi,
-        hinges=hinges,
-        contacts=contacts,
-        limb_angles=phi,
-        slip_velocity=vel,
-        normal_forces=normal,
-        friction=friction,
+        centre=kin.hinges.mean(axis=1),
+        com=state[:, 0:2],
+        heading=state[:, 4],
+        hinges=kin.hinges,
+        contacts=kin.contacts,
+        limb_angles=kin.limb_angles,
+        slip_velocity=kin.contact_velocities,
+        normal_forces=kin.normal_forces,
+        friction=kin.friction,
         sticking=speed < stick_speed,
-        wind=_wind_velocity(wind, t, com),
+        wind=None if wind is None else kin.wind_velocity,
         stick_speed=stick_speed,
         weight=robot.mass * robot.gravity,
     )
@@ -287,27 +241,32 @@ def pose_kinematics(
     t = tp.copy() if times is None else check.array_1d("times", times, "s", min_size=1)
     xy = _interp_rows(t, tp, samples[:, 1:3]) if len(tp) > 1 else np.repeat(samples[:1, 1:3], len(t), axis=0)
     xi = np.interp(t, tp, np.unwrap(samples[:, 3])) if len(tp) > 1 else np.repeat(samples[:1, 3], len(t))
-    phi = np.zeros((len(t), 3))
+    n_limbs = commands.shape[1] - 1
+    phi = np.zeros((len(t), n_limbs))
+    rate = np.zeros((len(t), n_limbs))
     if len(commands):
         k = np.searchsorted(commands[:, 0], t, side="right") - 1
         active = k >= 0
         start = commands[np.maximum(k, 0), 0]
-        amp = np.radians(commands[np.maximum(k, 0), 1:4])
-        phi = np.where(active[:, None], amp * np.sin(2.0 * math.pi * frequency * (t - start))[:, None], 0.0)
-    radial = robot.hinge_radius * np.stack([np.cos(HINGE_ANGLES), np.sin(HINGE_ANGLES)], axis=1)
-    hinges = xy[:, None, :] + _rot(xi, radial)
-    ang = xi[:, None] + HINGE_ANGLES[None, :] + phi
-    contacts = hinges + robot.limb_length * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+        amp = np.radians(commands[np.maximum(k, 0), 1:])
+        w = 2.0 * math.pi * frequency
+        phi = np.where(active[:, None], amp * np.sin(w * (t - start))[:, None], 0.0)
+        rate = np.where(active[:, None], amp * w * np.cos(w * (t - start))[:, None], 0.0)
     wind = None if wind_velocity is None else np.tile(np.array(check.pair("wind_velocity", wind_velocity, "m/s")).reshape(1, 2), (len(t), 1))
-    return Kinematics(t, xy, xy, xi, hinges, contacts, phi, None, None, None, None, wind, 0.0, robot.mass * robot.gravity)
+    # The samples are of the geometric centre: the core's hinges about it, of a robot whose
+    # centre of mass is there; no velocities are measured, so no forces are drawn.
+    zero = np.zeros(len(t))
+    states = np.column_stack([xy, zero, zero, xi, zero])
+    kin = kinematics_of_limbs(robot.replace(com_offset=(0.0, 0.0)), t, states, phi, rate)
+    return Kinematics(t, xy, xy, xi, kin.hinges, kin.contacts, phi, None, None, None, None, wind, 0.0, robot.mass * robot.gravity)
 
 
 class RobotArtist:
     """The matplotlib artists of one robot drawing on ``ax`` (positions in cm); :meth:`update`
     moves them to instant ``k`` of ``kin``, so an animation redraws nothing else.
 
-    ``forces``: friction arrows (scaled so that ``mu M g / 3`` is 0.6 limb lengths) and normal
-    forces as marker area (``M g / 3`` is ``marker_area`` [pt^2]). ``trace``: the centre of
+    ``forces``: friction arrows (scaled so that ``mu M g / N`` is 0.6 limb lengths, ``N`` the
+    number of limbs) and normal forces as marker area (``M g / N`` is ``marker_area`` [pt^2]). ``trace``: the centre of
     mass's path up to the instant. ``timestamp``: ``t = ... s`` in the corner.
     """
 
@@ -336,12 +295,13 @@ class RobotArtist:
         self.limb_cm = CM * robot.limb_length
         self.mu_max = max(robot.mu_per_limb)
         self.marker_area = marker_area
+        n = kin.hinges.shape[1]
         self.forces = forces and kin.friction is not None
         # The path is drawn over the body: it is shorter than the robot is wide.
         self.trace_line = ax.plot([], [], color="0.1", lw=1.2, zorder=zorder + 0.5, alpha=alpha)[0] if trace else None
-        self.body = Polygon(np.zeros((3, 2)), closed=True, facecolor=BODY_COLOR, edgecolor="black", lw=0.8, alpha=alpha, zorder=zorder)
+        self.body = Polygon(np.zeros((n, 2)), closed=True, facecolor=BODY_COLOR, edgecolor="black", lw=0.8, alpha=alpha, zorder=zorder)
         ax.add_patch(self.body)
-        self.limbs = [ax.plot([], [], color="0.15", lw=2.2, solid_capstyle="round", alpha=alpha, zorder=zorder + 0.1)[0] for _ in range(3)]
+        self.limbs = [ax.plot([], [], color="0.15", lw=2.2, solid_capstyle="round", alpha=alpha, zorder=zorder + 0.1)[0] for _ in range(n)]
         self.heading = ax.annotate(
             "",
             xy=(0, 0),
@@ -350,15 +310,15 @@ class RobotArtist:
             zorder=zorder + 0.2,
         )
         self.feet = ax.scatter(
-            np.zeros(3), np.zeros(3), s=marker_area, c=["0.5"] * 3, edgecolors="black", linewidths=0.6, alpha=alpha, zorder=zorder + 0.3
+            np.zeros(n), np.zeros(n), s=marker_area, c=["0.5"] * n, edgecolors="black", linewidths=0.6, alpha=alpha, zorder=zorder + 0.3
         )
         self.quiver = None
         if self.forces:
             self.quiver = ax.quiver(
-                np.zeros(3),
-                np.zeros(3),
-                np.zeros(3),
-                np.zeros(3),
+                np.zeros(n),
+                np.zeros(n),
+                np.zeros(n),
+                np.zeros(n),
                 angles="xy",
                 scale_units="xy",
                 scale=1.0,
@@ -400,12 +360,12 @@ class RobotArtist:
         self.heading.set_position((centre[0] - 0.35 * r * math.cos(xi), centre[1] - 0.35 * r * math.sin(xi)))
         self.feet.set_offsets(contacts)
         if kin.normal_forces is not None:
-            share = np.clip(kin.normal_forces[k] / (kin.weight / 3.0), 0.05, 3.0)
+            share = np.clip(kin.normal_forces[k] / (kin.weight / len(contacts)), 0.05, 3.0)
             self.feet.set_sizes(self.marker_area * share)
         if kin.sticking is not None:
             self.feet.set_facecolor([STICK_COLOR if s else SLIP_COLOR for s in kin.sticking[k]])
         if self.quiver is not None and kin.friction is not None:
-            f = kin.friction[k] * (0.6 * self.limb_cm / (self.mu_max * kin.weight / 3.0))
+            f = kin.friction[k] * (0.6 * self.limb_cm / (self.mu_max * kin.weight / len(contacts)))
             self.quiver.set_offsets(contacts)
             self.quiver.set_UVC(f[:, 0], f[:, 1])
         if self.trace_line is not None:
