@@ -1,12 +1,15 @@
 //! Runs of the model: one problem, or a batch in parallel (rayon).
 
+use crate::dynamics::{world_contacts, Dynamics};
 use crate::error::{require_finite, require_positive, InvalidParameter};
-use crate::model::{contact_determinant, Dynamics, Gait, Robot, State, Wind, N_LIMBS, STATE_DIM};
+use crate::kinematics::{contact_determinant, normal_forces};
+use crate::params::{Gait, Robot, State, N_LIMBS, STATE_DIM};
 use crate::solver::{
     drive, Control, DenseStep, Method, SolverOptions, Stats, StiffnessTest, Termination, Tolerance,
     AUTO_STIFF_METHOD, DEFAULT_MIN_STEP,
 };
 use crate::surface::Surface;
+use crate::wind::Wind;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -574,17 +577,14 @@ impl Recorder<'_> {
             );
             return false;
         }
+        // What Dynamics::snapshot holds at (t, z), without its parts a row does not keep.
         let (_, normal, geometry) = self.dynamics.contact_forces(t, &z);
-        let mut contacts = [[0.0; 2]; N_LIMBS];
-        for i in 0..N_LIMBS {
-            contacts[i] = [z[0] + geometry.offset[i][0], z[1] + geometry.offset[i][1]];
-        }
         let (angles, rates) = self.dynamics.gait.angles(t);
         let traj = &mut self.traj;
         traj.t.push(t);
         traj.state.push(z);
         traj.normal_forces.push(normal);
-        traj.contacts.push(contacts);
+        traj.contacts.push(world_contacts(&z, &geometry));
         traj.limb_angles.push(angles);
         traj.limb_rates.push(rates);
         true
@@ -677,7 +677,7 @@ impl Recorder<'_> {
                 ),
             ));
         }
-        let normal = crate::model::normal_forces(self.dynamics.robot, &geometry.offset);
+        let normal = normal_forces(self.dynamics.robot, &geometry.offset);
         let weight = self.dynamics.robot.mass * self.dynamics.robot.gravity;
         for (i, &n) in normal.iter().enumerate() {
             if n < -TIP_TOLERANCE * weight {
@@ -1241,7 +1241,7 @@ mod run_tests {
         p.robot.com_offset = [0.004, -0.002];
         p.robot.mu = [0.3, 0.85, 0.6];
         p.gait.offsets = [0.05, -0.03, 0.0];
-        p.gait.harmonics = vec![crate::model::Harmonic {
+        p.gait.harmonics = vec![crate::params::Harmonic {
             limb: 1,
             order: 3,
             amplitude: 0.1,
@@ -1355,7 +1355,7 @@ mod run_tests {
     fn the_output_holds_the_gaits_own_limb_angles_and_rates() {
         let mut p = fixtures::rotation(1);
         p.gait.offsets = [0.02, 0.0, -0.04];
-        p.gait.harmonics = vec![crate::model::Harmonic {
+        p.gait.harmonics = vec![crate::params::Harmonic {
             limb: 2,
             order: 2,
             amplitude: 0.1,
@@ -1367,6 +1367,39 @@ mod run_tests {
         for (k, &t) in traj.t.iter().enumerate() {
             let (phi, rate) = p.gait.angles(t);
             assert_eq!((traj.limb_angles[k], traj.limb_rates[k]), (phi, rate));
+        }
+    }
+
+    #[test]
+    fn uniform_surface_reproduces_the_robots_trajectory_bit_for_bit() {
+        use crate::surface::SurfaceKind;
+        let plain = fixtures::omnidirectional(10.0, 2);
+        let mut on = plain.clone();
+        on.surface = Some(Surface::new(SurfaceKind::Uniform {
+            mu: plain.robot.mu[0],
+        }));
+        let options = SolverOptions::default();
+        let (a, b) = (
+            simulate(&plain, &options).unwrap(),
+            simulate(&on, &options).unwrap(),
+        );
+        assert_eq!(a.t, b.t);
+        assert_eq!(a.state, b.state);
+    }
+
+    #[test]
+    fn every_output_row_is_the_models_snapshot_at_its_time_and_state() {
+        let mut p = fixtures::omnidirectional(12.0, 1);
+        p.robot.com_offset = [0.003, -0.002];
+        p.wind = Some(Wind::uniform(2.0, 0.4));
+        p.t_eval = Some((0..=10).map(|k| k as f64 * 0.1).collect());
+        let traj = simulate(&p, &SolverOptions::default()).unwrap();
+        let d = Dynamics::new(&p.robot, &p.gait, p.wind.as_ref());
+        for (k, (&t, z)) in traj.t.iter().zip(&traj.state).enumerate() {
+            let s = d.snapshot(t, z);
+            assert_eq!(traj.contacts[k], s.contacts);
+            assert_eq!(traj.normal_forces[k], s.normal_forces);
+            assert_eq!((traj.limb_angles[k], traj.limb_rates[k]), p.gait.angles(t));
         }
     }
 

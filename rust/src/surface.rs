@@ -8,7 +8,7 @@
 
 use crate::dual::Scalar;
 use crate::error::{require_finite, require_non_negative, require_positive, InvalidParameter};
-use crate::model::N_LIMBS;
+use crate::params::N_LIMBS;
 
 /// How the friction coefficient [-] depends on the world position `(x, y)` [m].
 #[derive(Clone, Debug, PartialEq)]
@@ -410,24 +410,6 @@ mod tests {
             assert!((poly.mu_at([1.0, 0.5]) - 0.5).abs() < 1e-15);
             assert!((poly.mu_at([0.5, -1.0]) - 0.8).abs() < 1e-12);
         }
-    }
-
-    #[test]
-    fn uniform_surface_reproduces_the_robots_trajectory_bit_for_bit() {
-        use crate::simulate::simulate;
-        use crate::solver::SolverOptions;
-        let plain = crate::fixtures::omnidirectional(10.0, 2);
-        let mut on = plain.clone();
-        on.surface = Some(Surface::new(SurfaceKind::Uniform {
-            mu: plain.robot.mu[0],
-        }));
-        let options = SolverOptions::default();
-        let (a, b) = (
-            simulate(&plain, &options).unwrap(),
-            simulate(&on, &options).unwrap(),
-        );
-        assert_eq!(a.t, b.t);
-        assert_eq!(a.state, b.state);
     }
 
     #[test]
