@@ -419,7 +419,22 @@ def _lazy(fn: Callable[..., Any], **kwargs: Callable[[], Any]) -> Callable[[], t
 
 
 def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]]]:
-    from tripedal import command, control, drawing, experiments, export, figures, gaits, kinematics, mixed_table, paths, plant, plotting, selection, surface
+    from tripedal import (
+        command,
+        control,
+        drawing,
+        experiments,
+        export,
+        figures,
+        gaits,
+        kinematics,
+        mixed_table,
+        paths,
+        plant,
+        plotting,
+        selection,
+        surface,
+    )
     from tripedal import virtual_robot as vrm
     from tripedal.gait_map import friction, io, limit, maps, monte_carlo, runner
     from tripedal.hardware import calibrate as hcal
