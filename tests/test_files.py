@@ -150,6 +150,7 @@ def test_every_truncation_loads_or_is_refused(kind: str, valid: dict[str, bytes]
 
 
 @pytest.mark.parametrize("kind", sorted(LOADERS))
+@pytest.mark.filterwarnings("ignore::tripedal.TripedalWarning")  # a flipped digit may make a valid but implausible path
 def test_every_bit_flip_loads_or_is_refused(kind: str, valid: dict[str, bytes], tmp_path: Path) -> None:
     data = bytearray(valid[kind])
     rng = np.random.default_rng(18)
