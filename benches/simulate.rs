@@ -1,6 +1,6 @@
 //! Criterion benches: one right-hand side (at a repeated and at a new time) and its dual-number
 //! Jacobian, without and with a surface (friction by position), 10-cycle runs with each method
-//! (eps 1e-4 and 1e-6), a batch of 100 runs.
+//! (eps 1e-4 and 1e-6), a batch of 100 rk45 runs (eps 1e-4).
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use tripedal::dynamics::Dynamics;
 use tripedal::fixtures;
@@ -89,7 +89,8 @@ fn ten_cycles(c: &mut Criterion) {
 fn batch(c: &mut Criterion) {
     let problems: Vec<_> = (0..100)
         .map(|k| {
-            let mut p = fixtures::omnidirectional((k % 31) as f64, 2);
+            // eps 1e-4: at the default 1e-6 an explicit method needs minutes per batch
+            let mut p = fixtures::omnidirectional_eps((k % 31) as f64, 1e-4, 2);
             p.t_eval = Some(fixtures::cycle_times(2, 1.0));
             p
         })
@@ -100,7 +101,7 @@ fn batch(c: &mut Criterion) {
     };
     let mut g = c.benchmark_group("batch");
     g.sample_size(10);
-    g.bench_function("rk45_batch_100x2_cycles", |b| {
+    g.bench_function("rk45_batch_100x2_cycles_eps_1e-4", |b| {
         b.iter(|| simulate_batch(black_box(&problems), &opts, None).unwrap())
     });
     g.finish();
