@@ -1,9 +1,10 @@
 //! Criterion benches: one right-hand side (at a repeated and at a new time) and its dual-number
-//! Jacobian, without and with a surface (friction by position), 10-cycle runs with each method
-//! (eps 1e-4 and 1e-6), a batch of 100 rk45 runs (eps 1e-4).
+//! Jacobian, without and with a surface (friction by position), and for 3 to 12 limbs; 10-cycle
+//! runs with each method (eps 1e-4 and 1e-6), a batch of 100 rk45 runs (eps 1e-4).
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use tripedal::dynamics::Dynamics;
 use tripedal::fixtures;
+use tripedal::params::{Gait, Limbs, Robot};
 use tripedal::simulate::{simulate, simulate_batch};
 use tripedal::solver::{Method, SolverOptions};
 use tripedal::surface::{Surface, SurfaceKind};
@@ -55,6 +56,21 @@ fn rhs(c: &mut Criterion) {
         ny: 64,
         extent: [-0.5, 0.5, -0.5, 0.5],
     });
+    // The cost per limb: symmetric robots of n limbs, a gait of n uneven amplitudes.
+    for n in [3, 4, 5, 6, 8, 12] {
+        let robot = Robot::symmetric(n);
+        let gait = Gait::new(
+            Limbs::from_fn(n, |i| (30.0 - 11.0 * i as f64).to_radians()),
+            1.0,
+        );
+        let d = Dynamics::new(&robot, &gait, None);
+        c.bench_function(&format!("limbs_{n}_rhs_same_time"), |b| {
+            b.iter(|| d.derivative(black_box(0.37), black_box(&z)))
+        });
+        c.bench_function(&format!("limbs_{n}_jacobian"), |b| {
+            b.iter(|| d.jacobian(black_box(0.37), black_box(&z)))
+        });
+    }
     for (name, surface) in [("boundary", &boundary), ("grid", &grid)] {
         let d = Dynamics::new(&p.robot, &p.gait, None).with_surface(Some(surface));
         c.bench_function(&format!("rhs_same_time_{name}"), |b| {

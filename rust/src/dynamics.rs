@@ -5,18 +5,29 @@
 
 use crate::dual::{Dual, Scalar};
 use crate::kinematics::{
-    contacts_in, hinge_offsets, limb_frame_of, normal_forces_of, Contacts, LimbFrame,
+    contacts_in, hinge_offsets, limb_frame_of, support_of, Body, Contacts, ContactsOf, LimbFrame,
+    Support,
 };
-use crate::params::{Gait, Robot, State, N_LIMBS, STATE_DIM};
+use crate::params::{Gait, Limbs, Robot, State, STATE_DIM};
 use crate::surface::Surface;
 use crate::wind::Wind;
-use std::cell::Cell;
+use crate::with_limb_count;
+use std::cell::RefCell;
 
 /// The 6x6 Jacobian `df/dz` of the equations of motion, row-major: `[i][k] = d f_i / d z_k`.
 pub type Jacobian = [[f64; STATE_DIM]; STATE_DIM];
 
+/// The limb frame at the last time asked for (NaN: none yet).
+#[derive(Clone, Debug)]
+struct FrameCache {
+    time: f64,
+    direction: Limbs<[f64; 2]>,
+    rate: Limbs<f64>,
+}
+
 /// Everything the equations of motion need about one run: robot, gait, optional wind and
-/// optional surface.
+/// optional surface. The robot and the gait must have the same number of limbs (as
+/// [`crate::simulate::Problem::validate`] checks).
 #[derive(Clone, Debug)]
 pub struct Dynamics<'a> {
     pub robot: &'a Robot,
@@ -24,24 +35,49 @@ pub struct Dynamics<'a> {
     pub wind: Option<&'a Wind>,
     /// Friction coefficients by position; `None`: contact `i` has `robot.mu[i]`.
     pub surface: Option<&'a Surface>,
-    /// The last time the limb frame was evaluated at (NaN: none yet) and that frame.
-    frame_time: Cell<f64>,
-    frame: Cell<LimbFrame>,
+    /// The robot's fixed limb geometry.
+    body: Body,
+    frame: RefCell<FrameCache>,
+}
+
+/// The normal forces at one instant, from [`Dynamics::support_at`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SupportState {
+    /// Normal forces `N_i` [N], shape (N,).
+    pub normal: Limbs<f64>,
+    /// Which feet are on the ground, shape (N,).
+    pub on_ground: Limbs<bool>,
+    /// Whether the robot tips (see [`Support::tipped`]).
+    pub tipped: bool,
+    /// Zero when the feet on the ground are collinear [m^2] (see [`Support::determinant`]).
+    pub determinant: f64,
+}
+
+impl<const N: usize> From<Support<f64, N>> for SupportState {
+    fn from(s: Support<f64, N>) -> Self {
+        Self {
+            normal: Limbs::from(s.normal),
+            on_ground: Limbs::from(s.on_ground),
+            tipped: s.tipped,
+            determinant: s.determinant,
+        }
+    }
 }
 
 impl<'a> Dynamics<'a> {
     pub fn new(robot: &'a Robot, gait: &'a Gait, wind: Option<&'a Wind>) -> Self {
-        let none = LimbFrame {
-            direction: [[0.0; 2]; N_LIMBS],
-            rate: [0.0; N_LIMBS],
-        };
+        let n = robot.n_limbs();
         Self {
             robot,
             gait,
             wind,
             surface: None,
-            frame_time: Cell::new(f64::NAN),
-            frame: Cell::new(none),
+            body: Body::of(robot),
+            frame: RefCell::new(FrameCache {
+                time: f64::NAN,
+                direction: Limbs::filled(n, [0.0; 2]),
+                rate: Limbs::filled(n, 0.0),
+            }),
         }
     }
 
@@ -53,45 +89,64 @@ impl<'a> Dynamics<'a> {
 }
 
 impl Dynamics<'_> {
+    /// The robot's fixed limb geometry.
+    pub fn body(&self) -> &Body {
+        &self.body
+    }
+
     /// The limb frame at `t` [s], from the cache when `t` is the last time asked for.
-    #[inline]
-    fn frame_at(&self, t: f64) -> LimbFrame {
-        if self.frame_time.get() == t {
-            return self.frame.get();
+    #[inline(always)]
+    fn frame_at<const N: usize>(&self, t: f64) -> LimbFrame<f64, N> {
+        let mut cache = self.frame.borrow_mut();
+        if cache.time == t {
+            return LimbFrame {
+                direction: *cache.direction.array::<N>(),
+                rate: *cache.rate.array::<N>(),
+            };
         }
-        let frame = limb_frame_of(self.gait, t);
-        self.frame_time.set(t);
-        self.frame.set(frame);
+        let frame = limb_frame_of::<f64, N>(&self.body, self.gait, t);
+        cache.time = t;
+        cache.direction = Limbs::from(frame.direction);
+        cache.rate = Limbs::from(frame.rate);
         frame
     }
 
     /// Contact geometry at time `t` [s] in state `z`.
-    #[inline]
     pub fn contacts(&self, t: f64, z: &State) -> Contacts {
-        contacts_in(self.robot, &self.frame_at(t), z[4], z[5])
+        with_limb_count!(self.body.n_limbs(), N => {
+            contacts_in(&self.body, &self.frame_at::<N>(t), z[4], z[5]).into()
+        })
     }
 
-    /// Friction forces `F_i` [N], shape (3, 2), and normal forces `N_i` [N], shape (3,), at
+    /// Friction forces `F_i` [N], shape (N, 2), and normal forces `N_i` [N], shape (N,), at
     /// time `t` [s] in state `z`, with the contact geometry they were computed from.
-    #[inline]
-    pub fn contact_forces(
-        &self,
-        t: f64,
-        z: &State,
-    ) -> ([[f64; 2]; N_LIMBS], [f64; N_LIMBS], Contacts) {
-        self.forces_in(&self.frame_at(t), z)
+    pub fn contact_forces(&self, t: f64, z: &State) -> (Limbs<[f64; 2]>, Limbs<f64>, Contacts) {
+        with_limb_count!(self.body.n_limbs(), N => {
+            let (friction, support, geometry) = self.forces_in(&self.frame_at::<N>(t), z);
+            (Limbs::from(friction), Limbs::from(support.normal), geometry.into())
+        })
+    }
+
+    /// The normal forces at time `t` [s] in state `z`, with the feet on the ground and the
+    /// tipping test.
+    pub fn support_at(&self, t: f64, z: &State) -> SupportState {
+        with_limb_count!(self.body.n_limbs(), N => {
+            let geometry = contacts_in(&self.body, &self.frame_at::<N>(t), z[4], z[5]);
+            let k = self.body.stiffness.array::<N>();
+            support_of(self.body.weight, k, &geometry.offset).into()
+        })
     }
 
     /// [`Dynamics::contact_forces`] from a limb frame, over any [`Scalar`].
     #[inline(always)]
-    fn forces_in<S: Scalar>(
+    fn forces_in<S: Scalar, const N: usize>(
         &self,
-        frame: &LimbFrame<S>,
+        frame: &LimbFrame<S, N>,
         z: &[S; STATE_DIM],
-    ) -> ([[S; 2]; N_LIMBS], [S; N_LIMBS], Contacts<S>) {
-        let geometry = contacts_in(self.robot, frame, z[4], z[5]);
-        let (friction, normal) = forces_on(self.robot, self.surface, &geometry, z);
-        (friction, normal, geometry)
+    ) -> ([[S; 2]; N], Support<S, N>, ContactsOf<S, N>) {
+        let geometry = contacts_in(&self.body, frame, z[4], z[5]);
+        let (friction, support) = forces_on(self.robot, &self.body, self.surface, &geometry, z);
+        (friction, support, geometry)
     }
 
     /// Everything the model computes at time `t` [s] in state `z`, by the functions
@@ -101,7 +156,7 @@ impl Dynamics<'_> {
         let (angles, rates) = self.gait.angles(t);
         let forces = (friction, normal);
         Snapshot::assemble(
-            self.robot,
+            &self.body,
             self.wind,
             t,
             z,
@@ -114,26 +169,30 @@ impl Dynamics<'_> {
     /// Time derivative of the state, `dz/dt`, at time `t` [s].
     #[inline]
     pub fn derivative(&self, t: f64, z: &State) -> State {
-        self.derivative_in(&self.frame_at(t), t, z)
+        with_limb_count!(self.body.n_limbs(), N => {
+            self.derivative_in(&self.frame_at::<N>(t), t, z)
+        })
     }
 
     /// [`Dynamics::derivative`] over any [`Scalar`].
     #[inline(always)]
     pub fn derivative_of<S: Scalar>(&self, t: S, z: &[S; STATE_DIM]) -> [S; STATE_DIM] {
-        self.derivative_in(&limb_frame_of(self.gait, t), t, z)
+        with_limb_count!(self.body.n_limbs(), N => {
+            self.derivative_in(&limb_frame_of::<S, N>(&self.body, self.gait, t), t, z)
+        })
     }
 
     #[inline(always)]
-    fn derivative_in<S: Scalar>(
+    fn derivative_in<S: Scalar, const N: usize>(
         &self,
-        frame: &LimbFrame<S>,
+        frame: &LimbFrame<S, N>,
         t: S,
         z: &[S; STATE_DIM],
     ) -> [S; STATE_DIM] {
         let (friction, _, geometry) = self.forces_in(frame, z);
         let mut force = [S::cst(0.0); 2];
         let mut torque = S::cst(0.0);
-        for i in 0..N_LIMBS {
+        for i in 0..N {
             let (d, f) = (geometry.offset[i], friction[i]);
             force[0] = force[0] + f[0];
             force[1] = force[1] + f[1];
@@ -210,20 +269,23 @@ impl Dynamics<'_> {
     }
 }
 
-/// Friction forces `F_i` [N], shape (3, 2), and normal forces `N_i` [N], shape (3,), on feet
+/// Friction forces `F_i` [N], shape (N, 2), and the normal forces ([`support_of`]) on feet
 /// with `geometry` in state `z`: each foot's coefficient is `surface`'s at its world position,
-/// or `robot.mu[i]` without a surface.
+/// or `robot.mu[i]` without a surface. A lifted foot carries no friction.
 #[inline(always)]
-pub fn forces_on<S: Scalar>(
+pub fn forces_on<S: Scalar, const N: usize>(
     robot: &Robot,
+    body: &Body,
     surface: Option<&Surface>,
-    geometry: &Contacts<S>,
+    geometry: &ContactsOf<S, N>,
     z: &[S; STATE_DIM],
-) -> ([[S; 2]; N_LIMBS], [S; N_LIMBS]) {
-    let normal = normal_forces_of(robot, &geometry.offset);
+) -> ([[S; 2]; N], Support<S, N>) {
+    let support = support_of(body.weight, body.stiffness.array::<N>(), &geometry.offset);
+    let normal = support.normal;
+    let mu = robot.mu.array::<N>();
     let eps2 = robot.friction_eps * robot.friction_eps;
-    let mut friction = [[S::cst(0.0); 2]; N_LIMBS];
-    for i in 0..N_LIMBS {
+    let mut friction = [[S::cst(0.0); 2]; N];
+    for i in 0..N {
         let rv = geometry.relative_velocity[i];
         let v = [z[2] + rv[0], z[3] + rv[1]];
         let load = match surface {
@@ -231,12 +293,12 @@ pub fn forces_on<S: Scalar>(
                 let d = geometry.offset[i];
                 normal[i] * surface.coefficient_of(i, [z[0] + d[0], z[1] + d[1]])
             }
-            None => normal[i] * robot.mu[i],
+            None => normal[i] * mu[i],
         };
         let k = -load / (v[0] * v[0] + v[1] * v[1] + eps2).sqrt();
         friction[i] = [k * v[0], k * v[1]];
     }
-    (friction, normal)
+    (friction, support)
 }
 
 #[inline(always)]
@@ -244,29 +306,29 @@ fn shifted(origin: [f64; 2], d: [f64; 2]) -> [f64; 2] {
     [origin[0] + d[0], origin[1] + d[1]]
 }
 
-/// The contact points of `geometry` in the world frame [m], shape (3, 2), in state `z`.
+/// The contact points of `geometry` in the world frame [m], shape (N, 2), in state `z`.
 #[inline]
-pub fn world_contacts(z: &State, geometry: &Contacts) -> [[f64; 2]; N_LIMBS] {
+pub fn world_contacts(z: &State, geometry: &Contacts) -> Limbs<[f64; 2]> {
     geometry.offset.map(|d| shifted([z[0], z[1]], d))
 }
 
 /// The robot at one instant, world frame (SI units): what the equations of motion see.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Snapshot {
-    /// Contact points `r_i` [m], shape (3, 2).
-    pub contacts: [[f64; 2]; N_LIMBS],
-    /// Contact-point velocities `dr_i/dt` (each foot's slip) [m/s], shape (3, 2).
-    pub contact_velocities: [[f64; 2]; N_LIMBS],
-    /// Hinge positions [m], shape (3, 2).
-    pub hinges: [[f64; 2]; N_LIMBS],
-    /// Limb angles `phi_i` [rad], shape (3,).
-    pub limb_angles: [f64; N_LIMBS],
-    /// Limb rates `dphi_i/dt` [rad/s], shape (3,).
-    pub limb_rates: [f64; N_LIMBS],
-    /// Normal forces `N_i` [N], shape (3,).
-    pub normal_forces: [f64; N_LIMBS],
-    /// Friction forces `F_i` [N], shape (3, 2).
-    pub friction: [[f64; 2]; N_LIMBS],
+    /// Contact points `r_i` [m], shape (N, 2).
+    pub contacts: Limbs<[f64; 2]>,
+    /// Contact-point velocities `dr_i/dt` (each foot's slip) [m/s], shape (N, 2).
+    pub contact_velocities: Limbs<[f64; 2]>,
+    /// Hinge positions [m], shape (N, 2).
+    pub hinges: Limbs<[f64; 2]>,
+    /// Limb angles `phi_i` [rad], shape (N,).
+    pub limb_angles: Limbs<f64>,
+    /// Limb rates `dphi_i/dt` [rad/s], shape (N,).
+    pub limb_rates: Limbs<f64>,
+    /// Normal forces `N_i` [N], shape (N,).
+    pub normal_forces: Limbs<f64>,
+    /// Friction forces `F_i` [N], shape (N, 2).
+    pub friction: Limbs<[f64; 2]>,
     /// Drag on the body [N], shape (2,); zero without wind.
     pub wind_force: [f64; 2],
     /// Wind velocity at the centre of mass [m/s], shape (2,); zero without wind.
@@ -274,7 +336,7 @@ pub struct Snapshot {
 }
 
 impl Snapshot {
-    /// The snapshot of limbs at angles `phi` [rad] with rates `rate` [rad/s] (each shape (3,);
+    /// The snapshot of limbs at angles `phi` [rad] with rates `rate` [rad/s] (each shape (N,);
     /// measured or commanded rather than a gait's) at time `t` [s] in state `z`.
     pub fn of_limbs(
         robot: &Robot,
@@ -282,24 +344,29 @@ impl Snapshot {
         surface: Option<&Surface>,
         t: f64,
         z: &State,
-        (phi, rate): ([f64; N_LIMBS], [f64; N_LIMBS]),
+        (phi, rate): (Limbs<f64>, Limbs<f64>),
     ) -> Self {
-        let geometry = contacts_in(robot, &LimbFrame::new(phi, rate), z[4], z[5]);
-        let forces = forces_on(robot, surface, &geometry, z);
-        Self::assemble(robot, wind, t, z, &geometry, (phi, rate), forces)
+        let body = Body::of(robot);
+        let (geometry, forces) = with_limb_count!(body.n_limbs(), N => {
+            let frame = LimbFrame::new(&body, *phi.array::<N>(), *rate.array::<N>());
+            let geometry = contacts_in(&body, &frame, z[4], z[5]);
+            let (friction, support) = forces_on(robot, &body, surface, &geometry, z);
+            (Contacts::from(geometry), (Limbs::from(friction), Limbs::from(support.normal)))
+        });
+        Self::assemble(&body, wind, t, z, &geometry, (phi, rate), forces)
     }
 
     fn assemble(
-        robot: &Robot,
+        body: &Body,
         wind: Option<&Wind>,
         t: f64,
         z: &State,
         geometry: &Contacts,
-        (limb_angles, limb_rates): ([f64; N_LIMBS], [f64; N_LIMBS]),
-        (friction, normal_forces): ([[f64; 2]; N_LIMBS], [f64; N_LIMBS]),
+        (limb_angles, limb_rates): (Limbs<f64>, Limbs<f64>),
+        (friction, normal_forces): (Limbs<[f64; 2]>, Limbs<f64>),
     ) -> Self {
         let (p, v) = ([z[0], z[1]], [z[2], z[3]]);
-        let hinges = hinge_offsets(robot, z[4]).map(|h| shifted(p, h));
+        let hinges = hinge_offsets(body, z[4]).map(|h| shifted(p, h));
         let (wind_force, wind_velocity) = wind.map_or(([0.0; 2], [0.0; 2]), |w| {
             (w.force_of(t, p, v), w.velocity_at(t, p))
         });
@@ -353,7 +420,7 @@ impl crate::solver::JacobianSystem<STATE_DIM> for Dynamics<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::Harmonic;
+    use crate::params::{Harmonic, Limbs};
     use std::f64::consts::PI;
 
     fn check_against_differences(d: &Dynamics, t: f64, z: &State) {
@@ -396,7 +463,7 @@ mod tests {
             ..Robot::default()
         };
         let mut gait = Gait::new([0.2, 0.5, -0.5], 1.0);
-        gait.phases = [0.0, 0.4, 1.1];
+        gait.phases = [0.0, 0.4, 1.1].into();
         let mut wind = Wind::uniform(3.0, 0.7);
         wind.gradient = [0.5, -0.2];
         wind.gust_times = vec![0.0, 1.0];
@@ -409,6 +476,37 @@ mod tests {
         let (robot, gait, wind) = everything();
         let d = Dynamics::new(&robot, &gait, Some(&wind));
         check_against_differences(&d, 0.37, &[0.01, -0.02, 0.03, 0.01, 0.3, 0.5]);
+    }
+
+    #[test]
+    fn jacobian_matches_central_differences_for_five_limbs_and_with_lifted_feet() {
+        let (_, _, wind) = everything();
+        let mut robot = Robot {
+            friction_eps: 1e-2,
+            ..Robot::symmetric(5)
+        };
+        let mut gait = Gait::new([0.2, 0.5, -0.5, 0.3, -0.1], 1.0);
+        gait.phases = [0.0, 0.4, 1.1, 2.0, 2.5].into();
+        let z = [0.01, -0.02, 0.03, 0.01, 0.3, 0.5];
+        let d = Dynamics::new(&robot, &gait, Some(&wind));
+        assert!(d.support_at(0.37, &z).on_ground.iter().all(|&on| on));
+        check_against_differences(&d, 0.37, &z);
+        // Short limbs and the centre of mass towards limb 1: the far feet are off the ground
+        // (the differences stay inside one active set); four feet and three feet left.
+        robot.limb_lengths = Limbs::filled(5, 0.01);
+        robot.support_stiffness = [1.0, 0.7, 1.3, 1.0, 0.9].into();
+        let mut seen = [false; 6];
+        for k in 0..20 {
+            robot.com_offset = [0.03 + 0.001 * k as f64, 0.002];
+            let d = Dynamics::new(&robot, &gait, Some(&wind));
+            let support = d.support_at(0.37, &z);
+            if support.tipped {
+                continue;
+            }
+            seen[support.on_ground.iter().filter(|&&on| on).count()] = true;
+            check_against_differences(&d, 0.37, &z);
+        }
+        assert!(seen[3] && seen[4], "{seen:?}");
     }
 
     #[test]
@@ -459,7 +557,7 @@ mod tests {
             ..Robot::default()
         };
         let mut gait = Gait::new([0.2, 0.5, -0.5], 1.0);
-        gait.phases = [0.0, 0.4, 1.1];
+        gait.phases = [0.0, 0.4, 1.1].into();
         // The boundary runs through the contact triangle, a few widths from the feet.
         let mut surface = Surface::new(SurfaceKind::Boundary {
             point: [0.02, 0.0],
@@ -468,7 +566,7 @@ mod tests {
             mu_after: 0.88,
             width: 0.05,
         });
-        surface.material = [1.0, 0.9, 1.1];
+        surface.material = vec![1.0, 0.9, 1.1];
         let d = Dynamics::new(&robot, &gait, None).with_surface(Some(&surface));
         check_against_differences(&d, 0.37, &[0.01, -0.02, 0.03, 0.01, 0.3, 0.5]);
         let grid = Surface::new(SurfaceKind::Grid {
@@ -513,7 +611,7 @@ mod tests {
         let d = Dynamics::new(&robot, &gait, None);
         let z = [0.0, 0.0, 0.3, -0.4, 0.0, 0.0];
         let (f, n, _) = d.contact_forces(0.0, &z);
-        for i in 0..N_LIMBS {
+        for i in 0..3 {
             let mag = f[i][0].hypot(f[i][1]);
             assert!((mag - robot.mu[i] * n[i]).abs() < 1e-6 * mag);
             assert!(f[i][0] * z[2] + f[i][1] * z[3] < 0.0);
@@ -532,7 +630,7 @@ mod tests {
         let f = d.derivative(t, &z);
         let mut force = s.wind_force;
         let mut torque = 0.0;
-        for i in 0..N_LIMBS {
+        for i in 0..3 {
             let r = [s.contacts[i][0] - z[0], s.contacts[i][1] - z[1]];
             force[0] += s.friction[i][0];
             force[1] += s.friction[i][1];

@@ -20,7 +20,7 @@ pub fn translation(cycles: usize) -> Problem {
 /// Rotation gait `(30, 30, 30)` deg with phases `(0, 120, 240)` deg at 1 Hz, for `cycles` s.
 pub fn rotation(cycles: usize) -> Problem {
     let mut gait = Gait::new(deg3([30.0, 30.0, 30.0]), 1.0);
-    gait.phases = deg3([0.0, 120.0, 240.0]);
+    gait.phases = deg3([0.0, 120.0, 240.0]).into();
     Problem::new(Robot::default(), gait, cycles as f64)
 }
 

@@ -5,7 +5,9 @@
 //! - [`params`]: the robot, its gait (limb angles over time) and their validation;
 //! - [`wind`]: the wind field and its drag; [`surface`]: friction coefficients that vary
 //!   with the contact's world position;
-//! - [`kinematics`]: contact points and velocities, the 3x3 normal-force solve;
+//! - [`limbs`]: one value per limb for robots of 3 to 12 limbs;
+//! - [`kinematics`]: contact points and velocities, the normal-force solve (the paper's 3x3
+//!   system for three feet, minimum norm with lift-off for more);
 //! - [`dynamics`]: regularised Coulomb friction, the equations of motion and their exact
 //!   Jacobian.
 //!
@@ -29,6 +31,7 @@ pub mod error;
 #[cfg(any(test, feature = "fixtures"))]
 pub mod fixtures;
 pub mod kinematics;
+pub mod limbs;
 pub mod params;
 pub mod simulate;
 pub mod solver;

@@ -2,8 +2,7 @@
 
 use crate::dynamics::{world_contacts, Dynamics};
 use crate::error::{require_finite, require_positive, InvalidParameter};
-use crate::kinematics::{contact_determinant, normal_forces};
-use crate::params::{Gait, Robot, State, N_LIMBS, STATE_DIM};
+use crate::params::{Gait, Limbs, Robot, State, STATE_DIM};
 use crate::solver::{
     drive, Control, DenseStep, Method, SolverOptions, Stats, StiffnessTest, Termination, Tolerance,
     AUTO_STIFF_METHOD, DEFAULT_MIN_STEP,
@@ -281,6 +280,23 @@ impl Problem {
     pub fn validate(&self) -> Result<(), InvalidParameter> {
         self.robot.validate()?;
         self.gait.validate()?;
+        let n = self.robot.n_limbs();
+        if self.gait.n_limbs() != n {
+            return Err(InvalidParameter::new(
+                "amplitudes_deg",
+                format!("{} values", self.gait.n_limbs()),
+                format!("one per limb of the robot ({n})"),
+            ));
+        }
+        if let Some(s) = &self.surface {
+            if !(s.material.is_empty() || s.material.len() == n) {
+                return Err(InvalidParameter::new(
+                    "surface.material",
+                    format!("{} values", s.material.len()),
+                    format!("one per limb of the robot ({n}), or none"),
+                ));
+            }
+        }
         if let Some(w) = &self.wind {
             w.validate()?;
         }
@@ -377,14 +393,14 @@ pub struct Trajectory {
     pub t: Vec<f64>,
     /// States `[x, y, vx, vy, xi, omega]`, shape (n, 6).
     pub state: Vec<State>,
-    /// Normal forces `N_i` [N], shape (n, 3).
-    pub normal_forces: Vec<[f64; N_LIMBS]>,
-    /// Contact points `r_i` in the world frame [m], shape (n, 3, 2).
-    pub contacts: Vec<[[f64; 2]; N_LIMBS]>,
-    /// Limb angles `phi_i` of the gait (harmonics and offsets included) [rad], shape (n, 3).
-    pub limb_angles: Vec<[f64; N_LIMBS]>,
-    /// Limb rates `dphi_i/dt` [rad/s], shape (n, 3).
-    pub limb_rates: Vec<[f64; N_LIMBS]>,
+    /// Normal forces `N_i` [N], shape (n, N) for a robot of `N` limbs (zero on a lifted foot).
+    pub normal_forces: Vec<Limbs<f64>>,
+    /// Contact points `r_i` in the world frame [m], shape (n, N, 2).
+    pub contacts: Vec<Limbs<[f64; 2]>>,
+    /// Limb angles `phi_i` of the gait (harmonics and offsets included) [rad], shape (n, N).
+    pub limb_angles: Vec<Limbs<f64>>,
+    /// Limb rates `dphi_i/dt` [rad/s], shape (n, N).
+    pub limb_rates: Vec<Limbs<f64>>,
     /// Work counters.
     pub stats: Stats,
     pub status: Status,
@@ -468,11 +484,17 @@ impl EnergyBound {
     fn new(problem: &Problem, tol: Tolerance<STATE_DIM>) -> Self {
         let (robot, gait) = (&problem.robot, &problem.gait);
         let w = 2.0 * std::f64::consts::PI * gait.frequency;
-        let mut rate: [f64; N_LIMBS] = std::array::from_fn(|i| gait.amplitudes[i].abs() * w);
+        let n = robot.n_limbs();
+        let mut rate = Limbs::from_fn(n, |i| gait.amplitudes[i].abs() * w);
         for h in &gait.harmonics {
             rate[h.limb] += h.amplitude.abs() * w * h.order as f64;
         }
-        let worst = (0..N_LIMBS).fold(0.0f64, |m, i| m.max(max_mu(problem, i) * rate[i]));
+        // Each limb's share scaled by its length relative to the longest (1 on a robot of
+        // equal limbs).
+        let longest = robot.limb_lengths.iter().fold(0.0f64, |m, &l| m.max(l));
+        let worst = (0..n).fold(0.0f64, |m, i| {
+            m.max(max_mu(problem, i) * rate[i] * (robot.limb_lengths[i] / longest))
+        });
         let wind = problem.wind.as_ref().map(|w| {
             let speed = |g: [f64; 2]| (w.velocity[0] + g[0]).hypot(w.velocity[1] + g[1]);
             let fastest = w
@@ -489,7 +511,7 @@ impl EnergyBound {
         Self {
             mass: robot.mass,
             inertia: robot.inertia,
-            limb_power: robot.mass * robot.gravity * robot.limb_length * worst,
+            limb_power: robot.mass * robot.gravity * longest * worst,
             wind,
             tol,
             last: (
@@ -667,9 +689,8 @@ impl Recorder<'_> {
                 format!("the state became non-finite between t = {t_old:.6} s and t = {t:.6} s"),
             ));
         }
-        let geometry = self.dynamics.contacts(t, z);
-        let det = contact_determinant(&geometry.offset);
-        if det.abs() < 1e-12 {
+        let support = self.dynamics.support_at(t, z);
+        if support.determinant.abs() < 1e-12 {
             return Some((
                 Status::SingularNormalForces,
                 format!(
@@ -677,20 +698,31 @@ impl Recorder<'_> {
                 ),
             ));
         }
-        let normal = normal_forces(self.dynamics.robot, &geometry.offset);
-        let weight = self.dynamics.robot.mass * self.dynamics.robot.gravity;
-        for (i, &n) in normal.iter().enumerate() {
-            if n < -TIP_TOLERANCE * weight {
-                return Some((
-                    Status::Tipped,
-                    format!(
-                        "limb {} normal force became negative ({n:.4} N) between t = {t_old:.6} s and t = {t:.6} s: the robot would tip",
-                        i + 1
-                    ),
-                ));
-            }
+        if !support.tipped {
+            return None;
         }
-        None
+        let weight = self.dynamics.robot.mass * self.dynamics.robot.gravity;
+        let (i, n) = support
+            .normal
+            .iter()
+            .copied()
+            .enumerate()
+            .fold((0, 0.0), |low, (i, n)| if n < low.1 { (i, n) } else { low });
+        (n < -TIP_TOLERANCE * weight).then(|| {
+            let feet = support.on_ground.iter().filter(|&&on| on).count();
+            let lifted = if feet < support.on_ground.len() {
+                format!(" (the other {} feet lifted off)", support.on_ground.len() - feet)
+            } else {
+                String::new()
+            };
+            (
+                Status::Tipped,
+                format!(
+                    "limb {} normal force became negative ({n:.4} N) between t = {t_old:.6} s and t = {t:.6} s with three feet on the ground{lifted}: the centre of mass left their support triangle, the robot would tip",
+                    i + 1
+                ),
+            )
+        })
     }
 }
 
@@ -736,7 +768,7 @@ fn max_mu(problem: &Problem, limb: usize) -> f64 {
 
 /// Decay rate of a sticking contact's slip under the friction law, `max mu g / eps` [1/s].
 fn friction_rate(problem: &Problem) -> f64 {
-    let mu = (0..N_LIMBS).fold(0.0f64, |m, i| m.max(max_mu(problem, i)));
+    let mu = (0..problem.robot.n_limbs()).fold(0.0f64, |m, i| m.max(max_mu(problem, i)));
     mu * problem.robot.gravity / problem.robot.friction_eps
 }
 
@@ -1239,8 +1271,8 @@ mod run_tests {
         let mut problems = vec![fixtures::translation(1), fixtures::rotation(1)];
         let mut p = fixtures::omnidirectional(10.0, 1);
         p.robot.com_offset = [0.004, -0.002];
-        p.robot.mu = [0.3, 0.85, 0.6];
-        p.gait.offsets = [0.05, -0.03, 0.0];
+        p.robot.mu = [0.3, 0.85, 0.6].into();
+        p.gait.offsets = [0.05, -0.03, 0.0].into();
         p.gait.harmonics = vec![crate::params::Harmonic {
             limb: 1,
             order: 3,
@@ -1263,7 +1295,7 @@ mod run_tests {
             mu_after: 0.88,
             width: 0.005,
         }));
-        p.robot.mu = [0.85; 3];
+        p.robot.mu = [0.85; 3].into();
         problems.push(p);
         // States well beyond any gait's: every kind of slip, fast spins, headings all round.
         let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
@@ -1354,7 +1386,7 @@ mod run_tests {
     #[test]
     fn the_output_holds_the_gaits_own_limb_angles_and_rates() {
         let mut p = fixtures::rotation(1);
-        p.gait.offsets = [0.02, 0.0, -0.04];
+        p.gait.offsets = [0.02, 0.0, -0.04].into();
         p.gait.harmonics = vec![crate::params::Harmonic {
             limb: 2,
             order: 2,
@@ -1419,5 +1451,732 @@ mod run_tests {
         problems[1].t_end = -1.0;
         let (k, e) = simulate_batch(&problems, &SolverOptions::default(), None).unwrap_err();
         assert_eq!((k, e.name.as_str()), (1, "t_end"));
+    }
+}
+
+/// The main branch's three-limb trajectories before the model took any number of limbs (x, y
+/// [m], heading [rad] and the normal forces [N] at nine output times of each problem of
+/// [`reference_problems`], with the default options and with rk45 at eps 1e-3).
+#[cfg(test)]
+mod three_limb_reference {
+    use super::*;
+    use crate::fixtures;
+
+    /// The translation gait (3 cycles), the rotation gait (2 cycles), and an omnidirectional
+    /// gait with three phases on an off-centre robot with uneven mu in wind (2 cycles).
+    fn reference_problems() -> Vec<Problem> {
+        let mut problems = vec![fixtures::translation(3), fixtures::rotation(2)];
+        let mut p = fixtures::omnidirectional(10.0, 2);
+        p.robot.com_offset = [0.004, -0.002];
+        p.robot.mu = [0.3, 0.85, 0.6].into();
+        p.gait.phases = [0.0, 0.4, 1.1].into();
+        p.wind = Some(Wind::uniform(2.0, 0.4));
+        problems.push(p);
+        for p in &mut problems {
+            p.t_eval = Some((0..=8).map(|j| j as f64 * p.t_end / 8.0).collect());
+        }
+        problems
+    }
+
+    /// `(x, y, xi)` rows, then normal-force rows, per (problem, method).
+    type Reference = (usize, &'static str, [[f64; 3]; 9], [[f64; 3]; 9]);
+
+    const REFERENCE: [Reference; 6] = [
+        (
+            0,
+            "auto",
+            [
+                [0e0, 0e0, 0e0],
+                [
+                    6.038136700207951e-3,
+                    3.0964973485929996e-13,
+                    -1.2339826302989611e-11,
+                ],
+                [
+                    -2.69911576312653e-2,
+                    1.599219027101037e-9,
+                    -2.1862654831545996e-8,
+                ],
+                [
+                    1.9308297076390705e-2,
+                    5.868202081527453e-10,
+                    -2.1858100008924103e-8,
+                ],
+                [
+                    1.716836080492439e-2,
+                    6.330807454415895e-10,
+                    -2.1848517945484388e-8,
+                ],
+                [
+                    -1.884828680945095e-3,
+                    1.0438303006483909e-9,
+                    -2.1762890923271024e-8,
+                ],
+                [
+                    3.4143198207672865e-2,
+                    2.594608028099242e-10,
+                    -2.1757652807827746e-8,
+                ],
+                [
+                    1.2488454462594657e-2,
+                    9.986863212179911e-10,
+                    -1.658834098555947e-8,
+                ],
+                [
+                    3.433864058460352e-2,
+                    8.585064109847979e-10,
+                    -1.6754988609028282e-8,
+                ],
+            ],
+            [
+                [2.9037600000000006e0, 2.90376e0, 2.903760000000001e0],
+                [
+                    3.4877174013038332e0,
+                    2.611781299348083e0,
+                    2.611781299348084e0,
+                ],
+                [1.4518800000000005e0, 3.6297000000000006e0, 3.6297e0],
+                [
+                    3.4877174013038332e0,
+                    2.611781299348083e0,
+                    2.6117812993480842e0,
+                ],
+                [2.9037600000000006e0, 2.90376e0, 2.9037600000000006e0],
+                [
+                    1.9670015834257253e0,
+                    3.3721392082871375e0,
+                    3.3721392082871375e0,
+                ],
+                [
+                    3.6454491176816948e0,
+                    2.5329154411591523e0,
+                    2.5329154411591537e0,
+                ],
+                [
+                    1.9670015834257262e0,
+                    3.3721392082871366e0,
+                    3.372139208287137e0,
+                ],
+                [
+                    2.9037599999999997e0,
+                    2.9037599999999992e0,
+                    2.9037600000000006e0,
+                ],
+            ],
+        ),
+        (
+            0,
+            "rk45",
+            [
+                [0e0, 0e0, 0e0],
+                [
+                    6.048311318001004e-3,
+                    -8.429759175833649e-16,
+                    -5.6382635933035025e-14,
+                ],
+                [
+                    -2.7385649914487976e-2,
+                    7.011357762440254e-14,
+                    -2.959317135949837e-13,
+                ],
+                [
+                    1.8894716922123224e-2,
+                    1.7029111846737753e-13,
+                    -1.4621122177669982e-12,
+                ],
+                [
+                    1.6348191928717722e-2,
+                    2.368022415403085e-13,
+                    -2.0056476813133776e-12,
+                ],
+                [
+                    -2.7841435132137005e-3,
+                    3.424248635359426e-13,
+                    -2.3201669683281252e-12,
+                ],
+                [
+                    3.333228551999747e-2,
+                    4.439118048953783e-13,
+                    -3.4532791771407716e-12,
+                ],
+                [
+                    1.1123099517550817e-2,
+                    5.499979962173162e-13,
+                    -4.28248941509096e-12,
+                ],
+                [
+                    3.295316488769348e-2,
+                    5.445790997616954e-13,
+                    -5.243772970478463e-12,
+                ],
+            ],
+            [
+                [2.9037600000000006e0, 2.90376e0, 2.903760000000001e0],
+                [
+                    3.4877174013038332e0,
+                    2.611781299348083e0,
+                    2.611781299348084e0,
+                ],
+                [1.4518800000000005e0, 3.6297e0, 3.6297e0],
+                [
+                    3.4877174013038337e0,
+                    2.611781299348083e0,
+                    2.611781299348084e0,
+                ],
+                [2.9037600000000006e0, 2.9037599999999992e0, 2.90376e0],
+                [
+                    1.9670015834257253e0,
+                    3.372139208287137e0,
+                    3.372139208287138e0,
+                ],
+                [
+                    3.6454491176816948e0,
+                    2.5329154411591523e0,
+                    2.532915441159154e0,
+                ],
+                [
+                    1.9670015834257262e0,
+                    3.3721392082871375e0,
+                    3.3721392082871375e0,
+                ],
+                [2.90376e0, 2.9037599999999997e0, 2.903760000000001e0],
+            ],
+        ),
+        (
+            1,
+            "auto",
+            [
+                [0e0, 0e0, 0e0],
+                [
+                    3.3791464925834536e-3,
+                    -9.218861082952392e-3,
+                    -1.880797822409435e-1,
+                ],
+                [
+                    -2.045468664551784e-2,
+                    9.980279370605935e-3,
+                    -3.691199803495486e-1,
+                ],
+                [
+                    9.63575546110902e-3,
+                    8.081553772815303e-3,
+                    -5.538940043380606e-1,
+                ],
+                [
+                    -5.660554821843883e-4,
+                    1.862395299517737e-3,
+                    -7.695339411191304e-1,
+                ],
+                [
+                    -7.404684665340632e-3,
+                    -1.0139641864813803e-2,
+                    -9.769776737929912e-1,
+                ],
+                [
+                    -1.057540373209314e-2,
+                    2.0300527410157792e-2,
+                    -1.1580180381467964e0,
+                ],
+                [
+                    9.27986753986142e-3,
+                    -2.3888605401937704e-3,
+                    -1.342792031596737e0,
+                ],
+                [
+                    -2.321561695363084e-3,
+                    4.6790846033694663e-4,
+                    -1.5584318942653328e0,
+                ],
+            ],
+            [
+                [3.578875953477562e0, 2.566202023261219e0, 2.56620202326122e0],
+                [
+                    3.182945856623669e0,
+                    1.9483574138031434e0,
+                    3.579976729573188e0,
+                ],
+                [
+                    1.6976766947281026e0,
+                    3.5068016526359482e0,
+                    3.5068016526359487e0,
+                ],
+                [
+                    3.1829458566236686e0,
+                    3.579976729573188e0,
+                    1.9483574138031452e0,
+                ],
+                [
+                    3.578875953477562e0,
+                    2.5662020232612193e0,
+                    2.566202023261219e0,
+                ],
+                [
+                    3.182945856623669e0,
+                    1.948357413803144e0,
+                    3.5799767295731875e0,
+                ],
+                [
+                    1.6976766947281028e0,
+                    3.5068016526359487e0,
+                    3.5068016526359482e0,
+                ],
+                [
+                    3.182945856623668e0,
+                    3.5799767295731875e0,
+                    1.948357413803145e0,
+                ],
+                [
+                    3.578875953477562e0,
+                    2.5662020232612197e0,
+                    2.566202023261219e0,
+                ],
+            ],
+        ),
+        (
+            1,
+            "rk45",
+            [
+                [0e0, 0e0, 0e0],
+                [
+                    3.4374028218626456e-3,
+                    -9.215114377919503e-3,
+                    -1.8773521734084153e-1,
+                ],
+                [
+                    -2.033187923969763e-2,
+                    9.951151592485656e-3,
+                    -3.683459065537084e-1,
+                ],
+                [
+                    9.652565809562134e-3,
+                    8.003977676970994e-3,
+                    -5.525108308442653e-1,
+                ],
+                [
+                    -5.262570883711748e-4,
+                    1.8828775556269082e-3,
+                    -7.67648007995832e-1,
+                ],
+                [
+                    -7.297086389275389e-3,
+                    -1.0156157996963127e-2,
+                    -9.746661394276315e-1,
+                ],
+                [
+                    -1.0505371895781932e-2,
+                    2.0208812365203634e-2,
+                    -1.1552768286416926e0,
+                ],
+                [
+                    9.285341116797366e-3,
+                    -2.4006128731343707e-3,
+                    -1.339441752918913e0,
+                ],
+                [
+                    -2.2360335882441584e-3,
+                    4.8629328999929937e-4,
+                    -1.5545789300879682e0,
+                ],
+            ],
+            [
+                [3.578875953477562e0, 2.566202023261219e0, 2.56620202326122e0],
+                [
+                    3.182945856623668e0,
+                    1.9483574138031434e0,
+                    3.5799767295731884e0,
+                ],
+                [
+                    1.6976766947281021e0,
+                    3.5068016526359487e0,
+                    3.5068016526359487e0,
+                ],
+                [
+                    3.182945856623668e0,
+                    3.579976729573188e0,
+                    1.9483574138031452e0,
+                ],
+                [
+                    3.5788759534775623e0,
+                    2.5662020232612197e0,
+                    2.5662020232612184e0,
+                ],
+                [
+                    3.1829458566236686e0,
+                    1.9483574138031434e0,
+                    3.579976729573188e0,
+                ],
+                [
+                    1.6976766947281023e0,
+                    3.506801652635949e0,
+                    3.5068016526359482e0,
+                ],
+                [
+                    3.1829458566236686e0,
+                    3.5799767295731875e0,
+                    1.9483574138031443e0,
+                ],
+                [
+                    3.5788759534775614e0,
+                    2.56620202326122e0,
+                    2.5662020232612184e0,
+                ],
+            ],
+        ),
+        (
+            2,
+            "auto",
+            [
+                [0e0, 0e0, 0e0],
+                [
+                    1.2637337385680066e-3,
+                    1.2067318060822434e-3,
+                    -1.1486812770638322e-1,
+                ],
+                [
+                    -2.212568260892075e-2,
+                    -1.5894224168106978e-2,
+                    4.970192294529533e-2,
+                ],
+                [
+                    -2.4685239073281025e-2,
+                    -1.3418860048321806e-2,
+                    2.03483679751532e-1,
+                ],
+                [
+                    9.806075513031969e-3,
+                    5.37781390060668e-3,
+                    1.1559126801382955e-1,
+                ],
+                [
+                    1.1354361939351673e-2,
+                    1.1721820096197186e-2,
+                    -2.537583170630157e-2,
+                ],
+                [
+                    -1.0399737874432378e-2,
+                    -7.443200921864076e-3,
+                    1.393778220646196e-1,
+                ],
+                [
+                    -1.3170967334837254e-2,
+                    -5.20716932194258e-3,
+                    2.931569386757239e-1,
+                ],
+                [
+                    1.951345260297518e-2,
+                    1.6572880299687322e-2,
+                    2.0532587501195104e-1,
+                ],
+            ],
+            [
+                [
+                    3.620459514396082e0,
+                    2.2445273555235423e0,
+                    2.846293130080377e0,
+                ],
+                [
+                    3.643411866342944e0,
+                    2.3737233402053626e0,
+                    2.694144793451693e0,
+                ],
+                [
+                    2.2781108828847607e0,
+                    3.1925602836841214e0,
+                    3.2406088334311187e0,
+                ],
+                [
+                    2.224760492924765e0,
+                    3.251278952569686e0,
+                    3.235240554505551e0,
+                ],
+                [
+                    3.620459514396082e0,
+                    2.244527355523542e0,
+                    2.846293130080376e0,
+                ],
+                [
+                    3.6434118663429444e0,
+                    2.3737233402053626e0,
+                    2.694144793451693e0,
+                ],
+                [
+                    2.2781108828847603e0,
+                    3.1925602836841214e0,
+                    3.240608833431119e0,
+                ],
+                [
+                    2.224760492924765e0,
+                    3.2512789525696855e0,
+                    3.2352405545055505e0,
+                ],
+                [
+                    3.620459514396081e0,
+                    2.244527355523542e0,
+                    2.846293130080377e0,
+                ],
+            ],
+        ),
+        (
+            2,
+            "rk45",
+            [
+                [0e0, 0e0, 0e0],
+                [
+                    1.244640037959105e-3,
+                    1.1497390969557244e-3,
+                    -1.1441790579069917e-1,
+                ],
+                [
+                    -2.2201948882353037e-2,
+                    -1.5840401457883763e-2,
+                    4.929567636521713e-2,
+                ],
+                [
+                    -2.474055275535951e-2,
+                    -1.3395827187315294e-2,
+                    2.035217667810281e-1,
+                ],
+                [
+                    1.0119484833339222e-2,
+                    4.6970356409955895e-3,
+                    1.1821791345189436e-1,
+                ],
+                [
+                    1.1867132156614706e-2,
+                    1.0779489585471282e-2,
+                    -2.0286177112718937e-2,
+                ],
+                [
+                    -9.864816770163452e-3,
+                    -8.38240018402421e-3,
+                    1.4361143287073155e-1,
+                ],
+                [
+                    -1.2622297360076843e-2,
+                    -6.188769178233003e-3,
+                    2.978354698522572e-1,
+                ],
+                [
+                    2.0395240041698327e-2,
+                    1.5073135225774841e-2,
+                    2.1260106271112858e-1,
+                ],
+            ],
+            [
+                [
+                    3.620459514396082e0,
+                    2.2445273555235423e0,
+                    2.846293130080377e0,
+                ],
+                [
+                    3.643411866342945e0,
+                    2.3737233402053626e0,
+                    2.694144793451693e0,
+                ],
+                [
+                    2.2781108828847607e0,
+                    3.1925602836841214e0,
+                    3.240608833431119e0,
+                ],
+                [
+                    2.2247604929247644e0,
+                    3.2512789525696855e0,
+                    3.2352405545055505e0,
+                ],
+                [
+                    3.620459514396082e0,
+                    2.2445273555235423e0,
+                    2.846293130080377e0,
+                ],
+                [
+                    3.643411866342945e0,
+                    2.373723340205362e0,
+                    2.694144793451693e0,
+                ],
+                [2.27811088288476e0, 3.192560283684121e0, 3.240608833431119e0],
+                [
+                    2.224760492924764e0,
+                    3.2512789525696855e0,
+                    3.2352405545055496e0,
+                ],
+                [
+                    3.620459514396082e0,
+                    2.244527355523542e0,
+                    2.846293130080377e0,
+                ],
+            ],
+        ),
+    ];
+
+    #[test]
+    fn three_limbs_reproduce_the_main_branch_trajectories_to_1e_12_m() {
+        let problems = reference_problems();
+        for (k, method, rows, forces) in REFERENCE {
+            let mut p = problems[k].clone();
+            let method = Method::from_name(method).unwrap();
+            if method == Method::Rk45 {
+                p.robot.friction_eps = 1e-3;
+            }
+            let options = SolverOptions {
+                method,
+                ..Default::default()
+            };
+            let traj = simulate(&p, &options).unwrap();
+            assert_eq!(traj.status, Status::Success, "{}", traj.message);
+            assert_eq!(traj.state.len(), 9);
+            for j in 0..9 {
+                let z = traj.state[j];
+                let gap = (z[0] - rows[j][0]).hypot(z[1] - rows[j][1]);
+                assert!(gap <= 1e-12, "problem {k} {method:?} row {j}: {gap:e} m");
+                assert!(
+                    (z[4] - rows[j][2]).abs() <= 1e-12,
+                    "problem {k} row {j} heading"
+                );
+                for i in 0..3 {
+                    let n = traj.normal_forces[j][i];
+                    assert!((n - forces[j][i]).abs() <= 1e-12 * forces[j][i].abs());
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod n_limb_tests {
+    use super::*;
+    use crate::params::MAX_LIMBS;
+    use std::f64::consts::PI;
+
+    fn tight() -> SolverOptions {
+        SolverOptions {
+            rtol: 1e-10,
+            atol: 1e-13,
+            ..Default::default()
+        }
+    }
+
+    /// A gait of `n` limbs with uneven amplitudes and phases [rad].
+    fn uneven_gait(n: usize) -> Gait {
+        let mut gait = Gait::new(
+            Limbs::from_fn(n, |i| (30.0 - 11.0 * i as f64).to_radians()),
+            1.0,
+        );
+        gait.phases = Limbs::from_fn(n, |i| 0.7 * i as f64);
+        gait
+    }
+
+    /// The gait with every limb's actuation moved to the next limb (limb i + 1 does what limb
+    /// i did).
+    fn rotated_by_one_limb(gait: &Gait) -> Gait {
+        let n = gait.n_limbs();
+        let shift = |v: &Limbs<f64>| Limbs::from_fn(n, |i| v[(i + n - 1) % n]);
+        Gait {
+            amplitudes: shift(&gait.amplitudes),
+            phases: shift(&gait.phases),
+            offsets: shift(&gait.offsets),
+            ..gait.clone()
+        }
+    }
+
+    #[test]
+    fn rotating_the_gait_by_one_limb_rotates_the_motion_by_360_over_n() {
+        for n in [4, 5, 6] {
+            let mut robot = Robot::symmetric(n);
+            robot.friction_eps = 1e-3;
+            let mut p = Problem::new(robot, uneven_gait(n), 2.0);
+            p.t_eval = Some((0..=8).map(|k| k as f64 * 0.25).collect());
+            let mut q = p.clone();
+            q.gait = rotated_by_one_limb(&p.gait);
+            let (a, b) = (
+                simulate(&p, &tight()).unwrap(),
+                simulate(&q, &tight()).unwrap(),
+            );
+            assert_eq!((a.status, b.status), (Status::Success, Status::Success));
+            let (s, c) = (2.0 * PI / n as f64).sin_cos();
+            let mut moved: f64 = 0.0;
+            for k in 0..a.t.len() {
+                let (za, zb) = (a.state[k], b.state[k]);
+                let turned = [c * za[0] - s * za[1], s * za[0] + c * za[1]];
+                let gap = (zb[0] - turned[0]).hypot(zb[1] - turned[1]);
+                assert!(gap < 1e-9, "n {n} t {}: {gap:e} m", a.t[k]);
+                assert!((zb[4] - za[4]).abs() < 1e-9, "n {n} heading");
+                for i in 0..n {
+                    let f = a.normal_forces[k][i] - b.normal_forces[k][(i + 1) % n];
+                    assert!(f.abs() < 1e-6, "n {n} foot {i}: {f}");
+                }
+                moved = moved.max(za[0].hypot(za[1]));
+            }
+            // The gait moves the robot: the symmetry is not that of a robot at rest.
+            assert!(moved > 5e-3, "n {n}: {moved}");
+        }
+    }
+
+    #[test]
+    fn the_forces_balance_the_weight_at_every_output_time_and_feet_lift_off() {
+        // Four short limbs (feet 6 cm out) with the centre of mass 3.3 cm towards limb 1: the
+        // foot across from it lifts for part of each cycle.
+        let mut robot = Robot::symmetric(4);
+        robot.limb_lengths = Limbs::filled(4, 0.01);
+        robot.com_offset = [0.033, 0.0];
+        robot.friction_eps = 1e-3;
+        let mut gait = Gait::new(
+            Limbs::from_fn(4, |i| [0.0, 30.0, 0.0, -30.0][i] * PI / 180.0),
+            1.0,
+        );
+        gait.phases = [0.0, 0.0, 0.0, 0.0].into();
+        let mut p = Problem::new(robot, gait, 2.0);
+        p.t_eval = Some((0..=400).map(|k| k as f64 * 0.005).collect());
+        let traj = simulate(&p, &tight()).unwrap();
+        assert_eq!(traj.status, Status::Success, "{}", traj.message);
+        let weight = p.robot.mass * p.robot.gravity;
+        let mut lifted = 0;
+        for (k, z) in traj.state.iter().enumerate() {
+            let (n, r) = (&traj.normal_forces[k], &traj.contacts[k]);
+            let mut sums = [-weight, 0.0, 0.0];
+            for i in 0..4 {
+                assert!(n[i] >= 0.0, "row {k}: {n:?}");
+                sums[0] += n[i];
+                sums[1] += n[i] * (r[i][0] - z[0]);
+                sums[2] += n[i] * (r[i][1] - z[1]);
+            }
+            assert!(
+                sums.iter().all(|s| s.abs() < 1e-12 * weight),
+                "row {k}: {sums:?}"
+            );
+            lifted += n.iter().filter(|&&f| f == 0.0).count();
+        }
+        assert!(lifted > 20, "{lifted}");
+    }
+
+    #[test]
+    fn a_robot_whose_centre_of_mass_leaves_its_feet_stops_tipped_naming_the_time() {
+        // Four limbs at 0, 110, 200 and 270 deg; limbs 1 and 2 swing apart by 80 deg each until
+        // the gap between their feet, seen from the centre of mass, opens past 180 deg.
+        let mut robot = Robot::symmetric(4);
+        robot.hinge_angles = Limbs::from_fn(4, |i| [0.0f64, 110.0, 200.0, 270.0][i].to_radians());
+        robot.friction_eps = 1e-3;
+        let gait = Gait::new(
+            Limbs::from_fn(4, |i| [-80.0f64, 80.0, 0.0, 0.0][i].to_radians()),
+            1.0,
+        );
+        let p = Problem::new(robot, gait, 1.0);
+        let traj = simulate(&p, &SolverOptions::default()).unwrap();
+        assert_eq!(traj.status, Status::Tipped, "{}", traj.message);
+        assert!(traj.message.contains("between t = "), "{}", traj.message);
+        assert!(traj.message.contains("would tip"), "{}", traj.message);
+        let t = traj.t_final;
+        assert!(t > 0.02 && t < 0.25, "{t}: {}", traj.message);
+    }
+
+    #[test]
+    fn the_limb_count_must_match_and_lie_in_range() {
+        let mut p = Problem::new(Robot::symmetric(5), Gait::new([0.1, 0.2, 0.3], 1.0), 1.0);
+        assert_eq!(simulate(&p, &tight()).unwrap_err().name, "amplitudes_deg");
+        p.gait = Gait::new([0.1; 5], 1.0);
+        p.robot.mu = [0.8; 4].into();
+        assert_eq!(simulate(&p, &tight()).unwrap_err().name, "mu");
+        let mut robot = Robot::symmetric(MAX_LIMBS);
+        robot.hinge_angles = [0.0, 1.0].into();
+        assert_eq!(robot.validate().unwrap_err().name, "n_limbs");
     }
 }

@@ -8,7 +8,6 @@
 
 use crate::dual::Scalar;
 use crate::error::{require_finite, require_non_negative, require_positive, InvalidParameter};
-use crate::params::N_LIMBS;
 
 /// How the friction coefficient [-] depends on the world position `(x, y)` [m].
 #[derive(Clone, Debug, PartialEq)]
@@ -60,9 +59,9 @@ pub enum SurfaceKind {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Surface {
     pub kind: SurfaceKind,
-    /// Per-limb factor on the surface's coefficient (the foot's material) [-], shape (3,).
-    /// Default 1 each.
-    pub material: [f64; N_LIMBS],
+    /// Per-limb factor on the surface's coefficient (the foot's material) [-], shape (N,) for
+    /// a robot of `N` limbs, or empty: 1 on every limb. Default empty.
+    pub material: Vec<f64>,
 }
 
 /// `a + (b - a) (1 + tanh(s / w)) / 2`: `a` well before the edge (`s << -w`), `b` well past.
@@ -76,7 +75,7 @@ impl Surface {
     pub fn new(kind: SurfaceKind) -> Self {
         Self {
             kind,
-            material: [1.0; N_LIMBS],
+            material: Vec::new(),
         }
     }
 
@@ -107,7 +106,13 @@ impl Surface {
             // Bilinear interpolation stays within its samples.
             SurfaceKind::Grid { mu, .. } => mu.iter().fold(0.0f64, |m, &v| m.max(v)),
         };
-        mu * self.material[limb]
+        mu * self.material_of(limb)
+    }
+
+    /// The material factor of contact `limb` [-].
+    #[inline(always)]
+    pub fn material_of(&self, limb: usize) -> f64 {
+        self.material.get(limb).copied().unwrap_or(1.0)
     }
 
     /// The surface's coefficient [-] at world position `p` [m], shape (2,).
@@ -119,7 +124,7 @@ impl Surface {
     /// The coefficient [-] of contact `limb` at world position `p` [m], shape (2,).
     #[inline(always)]
     pub fn coefficient_of<S: Scalar>(&self, limb: usize, p: [S; 2]) -> S {
-        self.mu_of(p) * self.material[limb]
+        self.mu_of(p) * self.material_of(limb)
     }
 
     /// [`Surface::mu_at`] over any [`Scalar`].
@@ -451,7 +456,7 @@ mod tests {
         };
         assert_eq!(name(kind), "surface.vertices", "not convex");
         let mut s = Surface::new(SurfaceKind::Uniform { mu: 0.5 });
-        s.material[2] = -1.0;
+        s.material = vec![1.0, 1.0, -1.0];
         assert_eq!(s.validate().unwrap_err().name, "surface.material[2]");
     }
 }

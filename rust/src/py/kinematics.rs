@@ -5,7 +5,7 @@ use super::{gait_from, invalid, robot_from, surface_from, wind_from};
 use crate::dynamics::{Dynamics, Snapshot};
 use crate::error::InvalidParameter;
 use crate::kinematics::{limbs_from_contacts as limbs_of, Contacts};
-use crate::params::{State, N_LIMBS, STATE_DIM};
+use crate::params::{Limbs, State, STATE_DIM};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
@@ -80,18 +80,15 @@ fn state_row(states: &[f64], k: usize) -> State {
     std::array::from_fn(|j| states[k * STATE_DIM + j])
 }
 
-/// Row `k` of a (n, 3) limb array.
-fn limb_row(values: &[f64], k: usize) -> [f64; N_LIMBS] {
-    std::array::from_fn(|i| values[k * N_LIMBS + i])
+/// Row `k` of a (n, N) limb array.
+fn limb_row(values: &[f64], limbs: usize, k: usize) -> Limbs<f64> {
+    Limbs::from_fn(limbs, |i| values[k * limbs + i])
 }
 
-/// Row `k` of a (n, 3, 2) array of planar vectors.
-fn vector_row(values: &[f64], k: usize) -> [[f64; 2]; N_LIMBS] {
-    std::array::from_fn(|i| {
-        [
-            values[(k * N_LIMBS + i) * 2],
-            values[(k * N_LIMBS + i) * 2 + 1],
-        ]
+/// Row `k` of a (n, N, 2) array of planar vectors.
+fn vector_row(values: &[f64], limbs: usize, k: usize) -> Limbs<[f64; 2]> {
+    Limbs::from_fn(limbs, |i| {
+        [values[(k * limbs + i) * 2], values[(k * limbs + i) * 2 + 1]]
     })
 }
 
@@ -108,16 +105,17 @@ fn snapshots_to_dict<'py>(
     py: Python<'py>,
     t: Vec<f64>,
     rows: &[Snapshot],
+    limb_count: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let n = rows.len();
     let out = PyDict::new(py);
-    let vectors = |get: fn(&Snapshot) -> [[f64; 2]; N_LIMBS]| {
+    let vectors = |get: fn(&Snapshot) -> Limbs<[f64; 2]>| {
         let flat: Vec<f64> = rows.iter().flat_map(|s| get(s).concat()).collect();
-        Array3::from_shape_vec((n, N_LIMBS, 2), flat).expect("rows of 3 x 2")
+        Array3::from_shape_vec((n, limb_count, 2), flat).expect("rows of N x 2")
     };
-    let limbs = |get: fn(&Snapshot) -> [f64; N_LIMBS]| {
-        let flat: Vec<f64> = rows.iter().flat_map(get).collect();
-        Array2::from_shape_vec((n, N_LIMBS), flat).expect("rows of 3")
+    let limbs = |get: fn(&Snapshot) -> Limbs<f64>| {
+        let flat: Vec<f64> = rows.iter().flat_map(|s| get(s).to_vec()).collect();
+        Array2::from_shape_vec((n, limb_count), flat).expect("rows of N")
     };
     let pairs = |get: fn(&Snapshot) -> [f64; 2]| {
         let flat: Vec<f64> = rows.iter().flat_map(get).collect();
@@ -163,12 +161,13 @@ pub(super) fn kinematics<'py>(
     let surface = surface.map(surface_from).transpose()?;
     let times = finite_array(t, "t", &[None], "s")?;
     let n = times.len();
+    let m = robot.n_limbs();
     let states = finite_array(states, "states", &[Some(n), Some(STATE_DIM)], "SI")?;
     let limbs = match (&gait, limb_angles, limb_rates) {
         (Some(_), None, None) => None,
         (None, Some(angles), Some(rates)) => Some((
-            finite_array(angles, "limb_angles", &[Some(n), Some(N_LIMBS)], "rad")?,
-            finite_array(rates, "limb_rates", &[Some(n), Some(N_LIMBS)], "rad/s")?,
+            finite_array(angles, "limb_angles", &[Some(n), Some(m)], "rad")?,
+            finite_array(rates, "limb_rates", &[Some(n), Some(m)], "rad/s")?,
         )),
         (Some(_), angles, _) => {
             let name = if angles.is_some() {
@@ -185,7 +184,7 @@ pub(super) fn kinematics<'py>(
             } else {
                 "limb_rates"
             };
-            let allowed = "an array of shape (n, 3) when gait is None";
+            let allowed = "an array of shape (n, N) when gait is None";
             return Err(invalid(InvalidParameter::new(name, "None", allowed)));
         }
     };
@@ -198,14 +197,14 @@ pub(super) fn kinematics<'py>(
         }
         (None, Some((angles, rates))) => (0..n)
             .map(|k| {
-                let limbs = (limb_row(angles, k), limb_row(rates, k));
+                let limbs = (limb_row(angles, m, k), limb_row(rates, m, k));
                 let z = state_row(&states, k);
                 Snapshot::of_limbs(&robot, wind.as_ref(), surface.as_ref(), times[k], &z, limbs)
             })
             .collect(),
         (None, None) => unreachable!("checked above"),
     });
-    snapshots_to_dict(py, times, &rows)
+    snapshots_to_dict(py, times, &rows, m)
 }
 
 /// The limb angles [rad] and rates [rad/s], each shape (n, 3), that put `robot`'s feet at
@@ -222,26 +221,27 @@ pub(super) fn limbs_from_contacts<'py>(
     let robot = robot_from(robot)?;
     let states = finite_array(states, "states", &[None, Some(STATE_DIM)], "SI")?;
     let n = states.len() / STATE_DIM;
-    let feet = [Some(n), Some(N_LIMBS), Some(2)];
+    let m = robot.n_limbs();
+    let feet = [Some(n), Some(m), Some(2)];
     let contacts = finite_array(contacts, "contacts", &feet, "m")?;
     let velocities = finite_array(contact_velocities, "contact_velocities", &feet, "m/s")?;
     let (angles, rates): (Vec<_>, Vec<_>) = run_sized(py, n, || {
         (0..n)
             .map(|k| {
                 let z = state_row(&states, k);
-                let relative = |rows: [[f64; 2]; N_LIMBS], o: [f64; 2]| {
-                    rows.map(|r| [r[0] - o[0], r[1] - o[1]])
-                };
+                let relative =
+                    |rows: Limbs<[f64; 2]>, o: [f64; 2]| rows.map(|r| [r[0] - o[0], r[1] - o[1]]);
                 let geometry = Contacts {
-                    offset: relative(vector_row(&contacts, k), [z[0], z[1]]),
-                    relative_velocity: relative(vector_row(&velocities, k), [z[2], z[3]]),
+                    offset: relative(vector_row(&contacts, m, k), [z[0], z[1]]),
+                    relative_velocity: relative(vector_row(&velocities, m, k), [z[2], z[3]]),
                 };
                 limbs_of(&robot, z[4], z[5], &geometry)
             })
             .unzip()
     });
-    let to_array = |rows: Vec<[f64; N_LIMBS]>| {
-        Array2::from_shape_vec((n, N_LIMBS), rows.into_flattened()).expect("rows of 3")
+    let to_array = |rows: Vec<Limbs<f64>>| {
+        let flat: Vec<f64> = rows.iter().flat_map(|r| r.to_vec()).collect();
+        Array2::from_shape_vec((n, m), flat).expect("rows of N")
     };
     Ok((
         to_array(angles).into_pyarray(py).into_any(),

@@ -6,7 +6,7 @@
 
 use crate::dynamics::Dynamics;
 use crate::error::InvalidParameter;
-use crate::params::{Gait, Robot, STATE_DIM};
+use crate::params::{symmetric_hinge_angle, Gait, Limbs, Robot, MAX_LIMBS, STATE_DIM};
 use crate::simulate::{simulate_batch, Event, Problem, Trajectory};
 use crate::solver::{Method, SolverOptions};
 use crate::surface::{Surface, SurfaceKind};
@@ -35,6 +35,53 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Method {
     fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
         let name: String = obj.extract()?;
         Method::from_name(&name).map_err(invalid)
+    }
+}
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Limbs<f64> {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let values: Vec<f64> = obj.extract()?;
+        Limbs::from_slice(&values).ok_or_else(|| {
+            invalid(InvalidParameter::new(
+                "limbs",
+                format!("{} values", values.len()),
+                format!("one value per limb, 3..={MAX_LIMBS}"),
+            ))
+        })
+    }
+}
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Robot {
+    type Error = PyErr;
+    /// The number of limbs is that of `mu`; `hinge_angles` [rad], `limb_lengths` [m] and
+    /// `support_stiffness` [-] are optional (equally spaced, `limb_length` each, 1 each).
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let item = |key: &str| obj.get_item(key);
+        let optional = |key: &str| -> PyResult<Option<Limbs<f64>>> {
+            match obj.get_item(key) {
+                Ok(v) if !v.is_none() => Ok(Some(v.extract()?)),
+                _ => Ok(None),
+            }
+        };
+        let mu: Limbs<f64> = item("mu")?.extract()?;
+        let n = mu.len();
+        let limb_length: f64 = item("limb_length")?.extract()?;
+        Ok(Robot {
+            mass: item("mass")?.extract()?,
+            inertia: item("inertia")?.extract()?,
+            hinge_radius: item("hinge_radius")?.extract()?,
+            hinge_angles: optional("hinge_angles")?
+                .unwrap_or_else(|| Limbs::from_fn(n, |i| symmetric_hinge_angle(i, n))),
+            limb_lengths: optional("limb_lengths")?
+                .unwrap_or_else(|| Limbs::filled(n, limb_length)),
+            mu,
+            support_stiffness: optional("support_stiffness")?
+                .unwrap_or_else(|| Limbs::filled(n, 1.0)),
+            friction_eps: item("friction_eps")?.extract()?,
+            gravity: item("gravity")?.extract()?,
+            com_offset: item("com_offset")?.extract()?,
+        })
     }
 }
 
@@ -176,9 +223,18 @@ fn trajectory_to_dict<'py>(py: Python<'py>, traj: Trajectory) -> PyResult<Bound<
     let rows = |values: Vec<f64>, width: usize| {
         Array2::from_shape_vec((n, width), values).expect("rows of the stated width")
     };
-    let contacts =
-        Array3::from_shape_vec((n, 3, 2), traj.contacts.into_flattened().into_flattened())
-            .expect("rows of 3 x 2");
+    let limbs = traj.normal_forces.first().map_or(0, |r| r.len());
+    let flat = |rows: Vec<Limbs<f64>>| -> Vec<f64> {
+        rows.iter().flat_map(|r| r.iter().copied()).collect()
+    };
+    let contacts = Array3::from_shape_vec(
+        (n, limbs, 2),
+        traj.contacts
+            .iter()
+            .flat_map(|r| r.iter().flatten().copied())
+            .collect(),
+    )
+    .expect("rows of N x 2");
     out.set_item("t", Array1::from_vec(traj.t).into_pyarray(py))?;
     out.set_item(
         "state",
@@ -186,16 +242,16 @@ fn trajectory_to_dict<'py>(py: Python<'py>, traj: Trajectory) -> PyResult<Bound<
     )?;
     out.set_item(
         "normal_forces",
-        rows(traj.normal_forces.into_flattened(), 3).into_pyarray(py),
+        rows(flat(traj.normal_forces), limbs).into_pyarray(py),
     )?;
     out.set_item("contacts", contacts.into_pyarray(py))?;
     out.set_item(
         "limb_angles",
-        rows(traj.limb_angles.into_flattened(), 3).into_pyarray(py),
+        rows(flat(traj.limb_angles), limbs).into_pyarray(py),
     )?;
     out.set_item(
         "limb_rates",
-        rows(traj.limb_rates.into_flattened(), 3).into_pyarray(py),
+        rows(flat(traj.limb_rates), limbs).into_pyarray(py),
     )?;
     out.set_item("nfev", traj.stats.nfev)?;
     out.set_item("njev", traj.stats.njev)?;
@@ -294,18 +350,18 @@ fn check_options(options: &Bound<'_, PyAny>) -> PyResult<()> {
     options_from(options).map(|_| ())
 }
 
-/// `dz/dt` (shape (6,)) and normal forces [N] (shape (3,)) of `problem` at time `t` [s], state `z`.
+/// `dz/dt` (shape (6,)) and normal forces [N] (shape (N,)) of `problem` at time `t` [s], state `z`.
 #[pyfunction]
 fn derivative(
     problem: &Bound<'_, PyAny>,
     t: f64,
     z: [f64; STATE_DIM],
-) -> PyResult<([f64; STATE_DIM], [f64; 3])> {
+) -> PyResult<([f64; STATE_DIM], Vec<f64>)> {
     let p = problem_from(problem)?;
     p.validate().map_err(invalid)?;
     let d = Dynamics::new(&p.robot, &p.gait, p.wind.as_ref()).with_surface(p.surface.as_ref());
     let (_, normal, _) = d.contact_forces(t, &z);
-    Ok((d.derivative(t, &z), normal))
+    Ok((d.derivative(t, &z), normal.to_vec()))
 }
 
 /// How often the calling thread looks for Ctrl-C while the work runs.

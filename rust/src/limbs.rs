@@ -1,0 +1,159 @@
+//! [`Limbs`]: one value per limb for a robot of 3 to [`MAX_LIMBS`] limbs, stored inline (no
+//! heap allocation) with its length, so that the model's public types have one layout for every
+//! number of limbs. The equations of motion run on plain arrays `[S; N]` of the exact length
+//! ([`Limbs::array`], [`with_limb_count!`](crate::with_limb_count)).
+
+use std::fmt;
+use std::ops::{Deref, DerefMut};
+
+/// Fewest limbs a robot may have: three feet hold a rigid body up.
+pub const MIN_LIMBS: usize = 3;
+/// Most limbs a robot may have.
+pub const MAX_LIMBS: usize = 12;
+
+/// One value per limb, shape (n,) with `n <= MAX_LIMBS`; reads as a slice of length `n`.
+#[derive(Clone, Copy)]
+pub struct Limbs<T> {
+    len: usize,
+    data: [T; MAX_LIMBS],
+}
+
+impl<T: Copy> Limbs<T> {
+    /// `n` copies of `value`. Panics if `n > MAX_LIMBS`.
+    #[inline]
+    pub fn filled(n: usize, value: T) -> Self {
+        assert!(n <= MAX_LIMBS, "{n} limbs: at most {MAX_LIMBS}");
+        Self {
+            len: n,
+            data: [value; MAX_LIMBS],
+        }
+    }
+
+    /// `f(0), ..., f(n - 1)`. Panics unless `1 <= n <= MAX_LIMBS`.
+    #[inline]
+    pub fn from_fn(n: usize, mut f: impl FnMut(usize) -> T) -> Self {
+        assert!(n >= 1, "a Limbs holds at least one value");
+        let mut out = Self::filled(n, f(0));
+        for i in 1..n {
+            out.data[i] = f(i);
+        }
+        out
+    }
+
+    /// The values of `values`, or `None` if there are more than [`MAX_LIMBS`].
+    pub fn from_slice(values: &[T]) -> Option<Self> {
+        (values.len() <= MAX_LIMBS && !values.is_empty())
+            .then(|| Self::from_fn(values.len(), |i| values[i]))
+    }
+
+    /// The values as an array of the exact length `N`. Panics unless `N == self.len()`.
+    #[inline(always)]
+    pub fn array<const N: usize>(&self) -> &[T; N] {
+        assert!(N == self.len, "{N} limbs asked of {}", self.len);
+        self.data.first_chunk::<N>().expect("N <= MAX_LIMBS")
+    }
+
+    /// `f` applied to every value.
+    #[inline]
+    pub fn map<U: Copy>(&self, mut f: impl FnMut(T) -> U) -> Limbs<U> {
+        Limbs::from_fn(self.len, |i| f(self.data[i]))
+    }
+}
+
+impl<T: Copy, const K: usize> From<[T; K]> for Limbs<T> {
+    /// Panics if `K` is 0 or more than [`MAX_LIMBS`].
+    fn from(values: [T; K]) -> Self {
+        Self::from_slice(&values).expect("1..=MAX_LIMBS values")
+    }
+}
+
+impl<T: Copy, const K: usize> From<&[T; K]> for Limbs<T> {
+    fn from(values: &[T; K]) -> Self {
+        Self::from(*values)
+    }
+}
+
+impl<T> Deref for Limbs<T> {
+    type Target = [T];
+    #[inline(always)]
+    fn deref(&self) -> &[T] {
+        &self.data[..self.len]
+    }
+}
+
+impl<T> DerefMut for Limbs<T> {
+    #[inline(always)]
+    fn deref_mut(&mut self) -> &mut [T] {
+        &mut self.data[..self.len]
+    }
+}
+
+impl<T: PartialEq> PartialEq for Limbs<T> {
+    fn eq(&self, other: &Self) -> bool {
+        **self == **other
+    }
+}
+
+impl<T: PartialEq, const K: usize> PartialEq<[T; K]> for Limbs<T> {
+    fn eq(&self, other: &[T; K]) -> bool {
+        **self == other[..]
+    }
+}
+
+impl<T: fmt::Debug> fmt::Debug for Limbs<T> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        (**self).fmt(f)
+    }
+}
+
+/// Runs `$body` with the const `$n: usize` equal to the runtime limb count `$count`
+/// (`MIN_LIMBS..=MAX_LIMBS`), so that the model's kernels run on arrays of the exact length:
+/// one generic code path, compiled once per count.
+#[macro_export]
+macro_rules! with_limb_count {
+    ($count:expr, $n:ident => $body:expr) => {
+        match $count {
+            3 => {
+                const $n: usize = 3;
+                $body
+            }
+            4 => {
+                const $n: usize = 4;
+                $body
+            }
+            5 => {
+                const $n: usize = 5;
+                $body
+            }
+            6 => {
+                const $n: usize = 6;
+                $body
+            }
+            7 => {
+                const $n: usize = 7;
+                $body
+            }
+            8 => {
+                const $n: usize = 8;
+                $body
+            }
+            9 => {
+                const $n: usize = 9;
+                $body
+            }
+            10 => {
+                const $n: usize = 10;
+                $body
+            }
+            11 => {
+                const $n: usize = 11;
+                $body
+            }
+            12 => {
+                const $n: usize = 12;
+                $body
+            }
+            other => unreachable!("{other} limbs: validation allows 3..=12"),
+        }
+    };
+}
