@@ -8,22 +8,14 @@ use crate::kinematics::{
     contacts_in, hinge_offsets, limb_frame_of, support_of, Body, Contacts, ContactsOf, LimbFrame,
     Support,
 };
-use crate::params::{Gait, Limbs, Robot, State, STATE_DIM};
+use crate::params::{Gait, Limbs, Robot, State, MAX_LIMBS, STATE_DIM};
 use crate::surface::Surface;
 use crate::wind::Wind;
 use crate::with_limb_count;
-use std::cell::RefCell;
+use std::cell::Cell;
 
 /// The 6x6 Jacobian `df/dz` of the equations of motion, row-major: `[i][k] = d f_i / d z_k`.
 pub type Jacobian = [[f64; STATE_DIM]; STATE_DIM];
-
-/// The limb frame at the last time asked for (NaN: none yet).
-#[derive(Clone, Debug)]
-struct FrameCache {
-    time: f64,
-    direction: Limbs<[f64; 2]>,
-    rate: Limbs<f64>,
-}
 
 /// Everything the equations of motion need about one run: robot, gait, optional wind and
 /// optional surface. The robot and the gait must have the same number of limbs (as
@@ -37,7 +29,10 @@ pub struct Dynamics<'a> {
     pub surface: Option<&'a Surface>,
     /// The robot's fixed limb geometry.
     body: Body,
-    frame: RefCell<FrameCache>,
+    /// The last time the limb frame was evaluated at (NaN: none yet) and that frame, three
+    /// values per limb: its direction (x, y) and its rate.
+    frame_time: Cell<f64>,
+    frame: Cell<[f64; 3 * MAX_LIMBS]>,
 }
 
 /// The normal forces at one instant, from [`Dynamics::support_at`].
@@ -65,19 +60,30 @@ impl<const N: usize> From<Support<f64, N>> for SupportState {
 }
 
 impl<'a> Dynamics<'a> {
+    /// Panics unless the robot's per-limb fields and the gait have one count (as
+    /// [`crate::simulate::Problem::validate`] checks with a named error).
     pub fn new(robot: &'a Robot, gait: &'a Gait, wind: Option<&'a Wind>) -> Self {
         let n = robot.n_limbs();
+        let counts = [
+            robot.limb_lengths.len(),
+            robot.mu.len(),
+            robot.support_stiffness.len(),
+            gait.n_limbs(),
+            gait.phases.len(),
+            gait.offsets.len(),
+        ];
+        assert!(
+            (crate::params::MIN_LIMBS..=MAX_LIMBS).contains(&n) && counts.iter().all(|&c| c == n),
+            "a robot of {n} limbs with per-limb counts {counts:?}: validate the problem first"
+        );
         Self {
             robot,
             gait,
             wind,
             surface: None,
             body: Body::of(robot),
-            frame: RefCell::new(FrameCache {
-                time: f64::NAN,
-                direction: Limbs::filled(n, [0.0; 2]),
-                rate: Limbs::filled(n, 0.0),
-            }),
+            frame_time: Cell::new(f64::NAN),
+            frame: Cell::new([0.0; 3 * MAX_LIMBS]),
         }
     }
 
@@ -97,17 +103,20 @@ impl Dynamics<'_> {
     /// The limb frame at `t` [s], from the cache when `t` is the last time asked for.
     #[inline(always)]
     fn frame_at<const N: usize>(&self, t: f64) -> LimbFrame<f64, N> {
-        let mut cache = self.frame.borrow_mut();
-        if cache.time == t {
+        let cells = Cell::as_slice_of_cells(&self.frame as &Cell<[f64]>);
+        if self.frame_time.get() == t {
             return LimbFrame {
-                direction: *cache.direction.array::<N>(),
-                rate: *cache.rate.array::<N>(),
+                direction: std::array::from_fn(|i| [cells[3 * i].get(), cells[3 * i + 1].get()]),
+                rate: std::array::from_fn(|i| cells[3 * i + 2].get()),
             };
         }
         let frame = limb_frame_of::<f64, N>(&self.body, self.gait, t);
-        cache.time = t;
-        cache.direction = Limbs::from(frame.direction);
-        cache.rate = Limbs::from(frame.rate);
+        for i in 0..N {
+            cells[3 * i].set(frame.direction[i][0]);
+            cells[3 * i + 1].set(frame.direction[i][1]);
+            cells[3 * i + 2].set(frame.rate[i]);
+        }
+        self.frame_time.set(t);
         frame
     }
 
@@ -169,9 +178,23 @@ impl Dynamics<'_> {
     /// Time derivative of the state, `dz/dt`, at time `t` [s].
     #[inline]
     pub fn derivative(&self, t: f64, z: &State) -> State {
-        with_limb_count!(self.body.n_limbs(), N => {
-            self.derivative_in(&self.frame_at::<N>(t), t, z)
-        })
+        // The paper's count inlined into the caller (as the model was before it took any
+        // count), the others through one dispatch.
+        match self.body.n_limbs() {
+            3 => self.derivative_n::<3>(t, z),
+            n => self.derivative_dispatched(n, t, z),
+        }
+    }
+
+    #[inline(never)]
+    fn derivative_dispatched(&self, n: usize, t: f64, z: &State) -> State {
+        with_limb_count!(n, N => self.derivative_n::<N>(t, z))
+    }
+
+    /// [`Dynamics::derivative`] for `N` limbs.
+    #[inline(always)]
+    fn derivative_n<const N: usize>(&self, t: f64, z: &State) -> State {
+        self.derivative_in(&self.frame_at::<N>(t), t, z)
     }
 
     /// [`Dynamics::derivative`] over any [`Scalar`].
@@ -216,12 +239,17 @@ impl Dynamics<'_> {
     /// `dz/dt`, its exact Jacobian `df/dz` (row-major) and `df/dt` (the gait makes the system
     /// non-autonomous) at time `t` [s], from one forward-mode dual-number evaluation.
     pub fn jacobian(&self, t: f64, z: &State) -> (State, Jacobian, State) {
+        with_limb_count!(self.body.n_limbs(), N => self.jacobian_n::<N>(t, z))
+    }
+
+    /// [`Dynamics::jacobian`] for `N` limbs.
+    fn jacobian_n<const N: usize>(&self, t: f64, z: &State) -> (State, Jacobian, State) {
         // Positions enter only through a wind gradient or a varying surface; without either,
         // 5 directions suffice.
         if self.wind.is_some_and(|w| w.gradient != [0.0, 0.0])
             || self.surface.is_some_and(Surface::varies)
         {
-            self.jacobian_seeded::<7>(
+            self.jacobian_seeded::<7, N>(
                 t,
                 z,
                 [
@@ -235,7 +263,7 @@ impl Dynamics<'_> {
                 ],
             )
         } else {
-            self.jacobian_seeded::<5>(
+            self.jacobian_seeded::<5, N>(
                 t,
                 z,
                 [None, None, Some(0), Some(1), Some(2), Some(3), Some(4)],
@@ -244,7 +272,8 @@ impl Dynamics<'_> {
     }
 
     /// `seed[k]`: the dual direction of state `k` (`k = 6`: of `t`), `None` for a constant.
-    fn jacobian_seeded<const D: usize>(
+    #[inline(always)]
+    fn jacobian_seeded<const D: usize, const N: usize>(
         &self,
         t: f64,
         z: &State,
@@ -252,7 +281,8 @@ impl Dynamics<'_> {
     ) -> (State, Jacobian, State) {
         let var = |v: f64, k: usize| seed[k].map_or(Dual::cst(v), |d| Dual::<D>::variable(v, d));
         let zd: [Dual<D>; STATE_DIM] = std::array::from_fn(|k| var(z[k], k));
-        let f = self.derivative_of(var(t, STATE_DIM), &zd);
+        let td = var(t, STATE_DIM);
+        let f = self.derivative_in(&limb_frame_of::<_, N>(&self.body, self.gait, td), td, &zd);
         let mut value = [0.0; STATE_DIM];
         let mut jac = [[0.0; STATE_DIM]; STATE_DIM];
         let mut dfdt = [0.0; STATE_DIM];

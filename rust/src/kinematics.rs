@@ -82,6 +82,11 @@ impl<const N: usize> From<ContactsOf<f64, N>> for Contacts {
 /// Contact kinematics for heading `xi` [rad], yaw rate `omega` [rad/s] at time `t` [s].
 pub fn contacts(robot: &Robot, gait: &Gait, t: f64, xi: f64, omega: f64) -> Contacts {
     let body = Body::of(robot);
+    assert_eq!(
+        gait.n_limbs(),
+        body.n_limbs(),
+        "one gait limb per robot limb"
+    );
     crate::with_limb_count!(body.n_limbs(), N => {
         contacts_in::<f64, N>(&body, &limb_frame_of(&body, gait, t), xi, omega).into()
     })
@@ -212,6 +217,11 @@ pub struct Support<S, const N: usize> {
     pub determinant: f64,
 }
 
+/// How far past zero [N per N of weight] a foot's force (or a lifted foot's depth below the
+/// support plane) goes before the foot lifts (or lands): a foot exactly at the switch, whose
+/// force rounds to either side of zero, keeps its state instead of alternating.
+const SWITCH_TOLERANCE: f64 = 1e-12;
+
 /// Most active-set changes one solve makes before it gives up and keeps the last set (each
 /// change moves one foot; a regular case needs at most a few).
 const MAX_SUPPORT_CHANGES: usize = 64;
@@ -233,13 +243,24 @@ pub fn support_of<S: Scalar, const N: usize>(
     stiffness: &[f64; N],
     d: &[[S; 2]; N],
 ) -> Support<S, N> {
+    if N == MIN_LIMBS {
+        // Three feet: the square system, whose only alternative to all feet down is tipping.
+        let (normal, determinant) = cramer(weight, d, [0, 1, 2]);
+        let tipped = normal.iter().any(|n| n.value() < 0.0);
+        return Support {
+            normal,
+            on_ground: [true; N],
+            tipped,
+            determinant,
+        };
+    }
     let mut on_ground = [true; N];
     let mut count = N;
     let mut changes = 0;
     loop {
         let (normal, determinant, plane) = solve_on(weight, stiffness, d, &on_ground, count);
         let mut pulling = None;
-        let mut lowest = 0.0;
+        let mut lowest = -SWITCH_TOLERANCE * weight;
         for i in 0..N {
             let n = normal[i].value();
             if on_ground[i] && n < lowest {
@@ -259,7 +280,7 @@ pub fn support_of<S: Scalar, const N: usize>(
             change = Some((i, false));
         } else if count < N {
             let plane = plane.unwrap_or_else(|| cramer_plane(stiffness, d, &on_ground, &normal));
-            let mut deepest = 0.0;
+            let mut deepest = SWITCH_TOLERANCE * weight;
             for j in 0..N {
                 let p = [d[j][0].value(), d[j][1].value()];
                 let depth = plane[0] + plane[1] * p[0] + plane[2] * p[1];
@@ -298,7 +319,6 @@ fn solve_on<S: Scalar, const N: usize>(
     count: usize,
 ) -> ([S; N], f64, Option<[f64; 3]>) {
     let zero = S::cst(0.0);
-    let mut normal = [zero; N];
     if count == 3 {
         let mut k = [0; 3];
         let mut m = 0;
@@ -308,14 +328,10 @@ fn solve_on<S: Scalar, const N: usize>(
                 m += 1;
             }
         }
-        let (a, b, c) = (d[k[0]], d[k[1]], d[k[2]]);
-        let det = cross(a, b) + cross(b, c) + cross(c, a);
-        let weight_over_det = S::cst(weight) / det;
-        normal[k[0]] = weight_over_det * cross(b, c);
-        normal[k[1]] = weight_over_det * cross(c, a);
-        normal[k[2]] = weight_over_det * cross(a, b);
-        return (normal, det.value(), None);
+        let (normal, det) = cramer(weight, d, k);
+        return (normal, det, None);
     }
+    let mut normal = [zero; N];
     let mut total = 0.0;
     let mut centroid = [zero; 2];
     for i in 0..N {
@@ -352,6 +368,21 @@ fn solve_on<S: Scalar, const N: usize>(
     let plane = [share + uv[0] * cv[0] + uv[1] * cv[1], -uv[0], -uv[1]];
     let determinant = 2.0 * det.value().max(0.0).sqrt() / total;
     (normal, determinant, Some(plane))
+}
+
+/// The paper's solve on the three feet `k` (the others carry nothing): Cramer's rule,
+/// `N_a = M g (d_b x d_c) / det` with `det = d_a x d_b + d_b x d_c + d_c x d_a` [m^2], `(a, b, c)`
+/// cyclic; the forces [N], shape (N,), and `det`.
+#[inline(always)]
+fn cramer<S: Scalar, const N: usize>(weight: f64, d: &[[S; 2]; N], k: [usize; 3]) -> ([S; N], f64) {
+    let (a, b, c) = (d[k[0]], d[k[1]], d[k[2]]);
+    let det = cross(a, b) + cross(b, c) + cross(c, a);
+    let weight_over_det = S::cst(weight) / det;
+    let mut normal = [S::cst(0.0); N];
+    normal[k[0]] = weight_over_det * cross(b, c);
+    normal[k[1]] = weight_over_det * cross(c, a);
+    normal[k[2]] = weight_over_det * cross(a, b);
+    (normal, det.value())
 }
 
 /// The support plane (as [`solve_on`]'s) through the three feet `on` pressed `N_a / k_a`.
@@ -394,6 +425,7 @@ pub fn normal_forces(robot: &Robot, offset: &Limbs<[f64; 2]>) -> Limbs<f64> {
 /// [`support_of`] for any number of limbs: the forces [N], shape (N,), whether the robot
 /// tipped, and the determinant [m^2].
 pub fn support(body: &Body, offset: &Limbs<[f64; 2]>) -> (Limbs<f64>, bool, f64) {
+    assert_eq!(offset.len(), body.n_limbs(), "one contact per limb");
     crate::with_limb_count!(body.n_limbs(), N => {
         let s = support_of::<f64, N>(body.weight, body.stiffness.array::<N>(), offset.array::<N>());
         (Limbs::from(s.normal), s.tipped, s.determinant)
@@ -575,9 +607,9 @@ mod tests {
                                 "n {n} trial {trial} foot {i}: {normal:?} vs {reference:?}"
                             );
                         }
-                        assert!(normal.iter().all(|&f| f >= 0.0));
+                        assert!(normal.iter().all(|&f| f >= -1e-12 * weight));
                         assert!(balance_error(weight, &normal, &d) < 1e-12);
-                        if normal.iter().any(|&f| f == 0.0) {
+                        if normal.contains(&0.0) {
                             lifted_cases += 1;
                         }
                     }

@@ -46,10 +46,14 @@ impl<T: Copy> Limbs<T> {
             .then(|| Self::from_fn(values.len(), |i| values[i]))
     }
 
-    /// The values as an array of the exact length `N`. Panics unless `N == self.len()`.
+    /// The values as an array of the exact length `N`, which must be `self.len()`: checked in
+    /// debug builds only, as the model's kernels ask it on every evaluation of the right-hand
+    /// side, of counts checked once when the run is set up ([`crate::dynamics::Dynamics::new`]).
+    /// In release builds a longer `N` reads the fill values beyond the length (no undefined
+    /// behaviour). `N > MAX_LIMBS` does not compile into a result: it panics.
     #[inline(always)]
     pub fn array<const N: usize>(&self) -> &[T; N] {
-        assert!(N == self.len, "{N} limbs asked of {}", self.len);
+        debug_assert!(N == self.len, "{N} limbs asked of {}", self.len);
         self.data.first_chunk::<N>().expect("N <= MAX_LIMBS")
     }
 

@@ -2,7 +2,7 @@
 
 use crate::dynamics::{world_contacts, Dynamics};
 use crate::error::{require_finite, require_positive, InvalidParameter};
-use crate::params::{Gait, Limbs, Robot, State, STATE_DIM};
+use crate::params::{Gait, Limbs, Robot, State, MIN_LIMBS, STATE_DIM};
 use crate::solver::{
     drive, Control, DenseStep, Method, SolverOptions, Stats, StiffnessTest, Termination, Tolerance,
     AUTO_STIFF_METHOD, DEFAULT_MIN_STEP,
@@ -569,7 +569,42 @@ struct Recorder<'a> {
     energy: EnergyBound,
     /// The row budget of every-step output (`t_eval` `None`).
     rows: Option<RowBudget<'a>>,
+    /// The feet on the ground at the last accepted point, watched for lift-off and
+    /// touch-down on robots of more than three limbs (`None` on three, whose feet never lift
+    /// without tipping).
+    feet: Option<Limbs<bool>>,
+    /// Where the run is to restart after a step was cut at a located switch of the feet.
+    restart: Option<(f64, State)>,
+    /// Switches of the feet located so far.
+    switches: u64,
     traj: Trajectory,
+}
+
+/// An accepted step cut short at `t_new` [s] (a located switch of the feet on the ground):
+/// the method's continuous extension up to there.
+struct Truncated<'s> {
+    step: &'s dyn DenseStep<STATE_DIM>,
+    t_new: f64,
+    y_new: State,
+}
+
+impl DenseStep<STATE_DIM> for Truncated<'_> {
+    fn t_old(&self) -> f64 {
+        self.step.t_old()
+    }
+    fn t_new(&self) -> f64 {
+        self.t_new
+    }
+    fn y_new(&self) -> &State {
+        &self.y_new
+    }
+    fn interpolate(&self, t: f64) -> State {
+        if t == self.t_new {
+            self.y_new
+        } else {
+            self.step.interpolate(t)
+        }
+    }
 }
 
 impl Recorder<'_> {
@@ -618,13 +653,85 @@ impl Recorder<'_> {
     }
 
     /// Records output points of the step; returns a stop status if the step ended badly.
+    /// Sees an accepted step. A step across a lift-off or touch-down is cut at the located
+    /// switch, and the run restarts there (the right-hand side's Jacobian jumps at a switch,
+    /// so no step of the methods spans one once it is known).
     fn observe(&mut self, step: &dyn DenseStep<STATE_DIM>) -> Control {
+        match self.locate_switch(step) {
+            None => self.observe_step(step),
+            Some((t, z)) => {
+                let cut = Truncated {
+                    step,
+                    t_new: t,
+                    y_new: z,
+                };
+                let control = self.observe_step(&cut);
+                if control == Control::Continue {
+                    self.restart = Some((t, z));
+                }
+                Control::Stop
+            }
+        }
+    }
+
+    /// The number of checks inside a step from `t_old` to `t_new` [s] (plus its end).
+    fn checks_in(&self, t_old: f64, t_new: f64) -> usize {
+        ((t_new - t_old) * self.dynamics.gait.frequency * CHECKS_PER_CYCLE)
+            .ceil()
+            .clamp(1.0, MAX_CHECKS_PER_STEP) as usize
+    }
+
+    /// The first switch of the feet on the ground inside the step (before its end), located
+    /// by bisection on the continuous extension to [`EVENT_TIME_TOL`]: its time [s] and state
+    /// just past it (the new set of feet).
+    fn locate_switch(&mut self, step: &dyn DenseStep<STATE_DIM>) -> Option<(f64, State)> {
+        let last = self.feet?;
+        let (t_old, t_new) = (step.t_old(), step.t_new());
+        let at = |t: f64| {
+            if t == t_new {
+                *step.y_new()
+            } else {
+                step.interpolate(t)
+            }
+        };
+        let feet = |t: f64, z: &State| self.dynamics.support_at(t, z).on_ground;
+        let checks = self.checks_in(t_old, t_new);
+        let (mut lo, mut hi) = (t_old, None);
+        for j in 1..=checks {
+            let t = if j == checks {
+                t_new
+            } else {
+                t_old + (t_new - t_old) * j as f64 / checks as f64
+            };
+            if feet(t, &at(t)) != last {
+                hi = Some(t);
+                break;
+            }
+            lo = t;
+        }
+        let mut hi = hi?;
+        for _ in 0..200 {
+            if hi - lo <= EVENT_TIME_TOL {
+                break;
+            }
+            let mid = 0.5 * (lo + hi);
+            if feet(mid, &at(mid)) == last {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let z = at(hi);
+        self.feet = Some(feet(hi, &z));
+        self.switches += 1;
+        (hi < t_new).then_some((hi, z))
+    }
+
+    fn observe_step(&mut self, step: &dyn DenseStep<STATE_DIM>) -> Control {
         let (t_old, t_new, z) = (step.t_old(), step.t_new(), *step.y_new());
         // The contact geometry moves with the gait: a long step is also checked inside, at
         // least every 1/CHECKS_PER_CYCLE of a cycle, so a brief lift-off is not stepped over.
-        let interior = ((t_new - t_old) * self.dynamics.gait.frequency * CHECKS_PER_CYCLE)
-            .ceil()
-            .min(MAX_CHECKS_PER_STEP) as usize;
+        let interior = self.checks_in(t_old, t_new);
         let failure = (1..interior)
             .map(|j| t_old + (t_new - t_old) * j as f64 / interior as f64)
             .find_map(|t| self.check(t, &step.interpolate(t), t_old))
@@ -723,6 +830,17 @@ impl Recorder<'_> {
                 ),
             )
         })
+    }
+}
+
+/// The work counters of two stretches of one run together.
+fn add_stats(a: Stats, b: Stats) -> Stats {
+    Stats {
+        nfev: a.nfev + b.nfev,
+        njev: a.njev + b.njev,
+        nlu: a.nlu + b.nlu,
+        naccept: a.naccept + b.naccept,
+        nreject: a.nreject + b.nreject,
     }
 }
 
@@ -830,6 +948,10 @@ fn run(
             used: rows,
             claimed: 0,
         }),
+        feet: (problem.robot.n_limbs() > MIN_LIMBS)
+            .then(|| dynamics.support_at(problem.t0, &problem.state0).on_ground),
+        restart: None,
+        switches: 0,
         traj: Trajectory {
             t: with_room(capacity),
             state: with_room(capacity),
@@ -885,17 +1007,38 @@ fn run(
             return rec.traj;
         }
     }
-    let outcome = drive(
-        &dynamics,
-        t0,
-        problem.state0,
-        problem.t_end,
-        &options,
-        cancel,
-        |s| rec.observe(s),
-    );
+    // One drive per stretch between located switches of the feet, sharing one step budget.
+    let (mut start, mut stats, mut switched_at) = ((t0, problem.state0), Stats::default(), None);
+    let outcome = loop {
+        let stretch = SolverOptions {
+            method: if switched_at.is_some() {
+                AUTO_STIFF_METHOD
+            } else {
+                options.method
+            },
+            max_steps: options.max_steps.saturating_sub(stats.attempts()),
+            ..options.clone()
+        };
+        let outcome = drive(
+            &dynamics,
+            start.0,
+            start.1,
+            problem.t_end,
+            &stretch,
+            cancel,
+            |s| rec.observe(s),
+        );
+        stats = add_stats(stats, outcome.stats);
+        switched_at = switched_at.or(outcome.switched_at);
+        match rec.restart.take() {
+            Some(restart) if matches!(outcome.termination, Termination::Stopped { .. }) => {
+                start = restart;
+            }
+            _ => break outcome,
+        }
+    };
     let mut traj = rec.traj;
-    traj.stats = outcome.stats;
+    traj.stats = stats;
     traj.t_final = outcome.t;
     match outcome.termination {
         Termination::Finished => {
@@ -937,7 +1080,13 @@ fn run(
             AUTO_STIFF_METHOD.name()
         );
     }
-    if let Some(t) = outcome.switched_at {
+    if rec.switches > 0 {
+        traj.message += &format!(
+            " ({} lift-off and touch-down switches located)",
+            rec.switches
+        );
+    }
+    if let Some(t) = switched_at {
         traj.message += &format!(
             " (auto: stiff, switched from rk45 to {} at t = {t:.6} s)",
             AUTO_STIFF_METHOD.name()
@@ -2134,7 +2283,7 @@ mod n_limb_tests {
             let (n, r) = (&traj.normal_forces[k], &traj.contacts[k]);
             let mut sums = [-weight, 0.0, 0.0];
             for i in 0..4 {
-                assert!(n[i] >= 0.0, "row {k}: {n:?}");
+                assert!(n[i] >= -1e-12 * weight, "row {k}: {n:?}");
                 sums[0] += n[i];
                 sums[1] += n[i] * (r[i][0] - z[0]);
                 sums[2] += n[i] * (r[i][1] - z[1]);
@@ -2146,6 +2295,51 @@ mod n_limb_tests {
             lifted += n.iter().filter(|&&f| f == 0.0).count();
         }
         assert!(lifted > 20, "{lifted}");
+    }
+
+    #[test]
+    fn lift_off_and_touch_down_are_located_and_the_run_restarts_there() {
+        // Feet 8 cm out, the centre of mass 4.5 cm towards limb 1 (past the 4 cm where the foot
+        // across lifts at rest); the side limbs swinging towards and away from it land and
+        // lift it again each cycle.
+        let mut robot = Robot::symmetric(4);
+        robot.limb_lengths = Limbs::filled(4, 0.03);
+        robot.com_offset = [0.045, 0.0];
+        robot.friction_eps = 1e-3;
+        let gait = Gait::new(
+            Limbs::from_fn(4, |i| [0.0f64, 60.0, 0.0, -60.0][i].to_radians()),
+            1.0,
+        );
+        let p = Problem::new(robot, gait, 2.0);
+        let traj = simulate(&p, &tight()).unwrap();
+        assert_eq!(traj.status, Status::Success, "{}", traj.message);
+        assert!(
+            traj.message.contains("switches located"),
+            "{}",
+            traj.message
+        );
+        let d = Dynamics::new(&p.robot, &p.gait, None);
+        let weight = p.robot.mass * p.robot.gravity;
+        let lifted =
+            |k: usize| -> Vec<bool> { traj.normal_forces[k].iter().map(|&f| f == 0.0).collect() };
+        let mut switches = 0;
+        for k in 1..traj.t.len() {
+            let (before, after) = (lifted(k - 1), lifted(k));
+            if before == after {
+                continue;
+            }
+            switches += 1;
+            // The row is at the switch: just before and after it (same state) the foot that
+            // changed carries next to nothing.
+            let (t, z) = (traj.t[k], traj.state[k]);
+            for i in (0..4).filter(|&i| before[i] != after[i]) {
+                for dt in [-1e-7, 1e-7] {
+                    let n = d.support_at(t + dt, &z).normal[i];
+                    assert!(n.abs() < 1e-4 * weight, "t {t} foot {i}: {n} N");
+                }
+            }
+        }
+        assert!(switches >= 2, "{switches}: {}", traj.message);
     }
 
     #[test]

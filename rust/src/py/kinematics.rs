@@ -140,7 +140,7 @@ fn snapshots_to_dict<'py>(
 /// The robot at each of the times `t` [s], shape (n,), in `states`, shape (n, 6): the dict of
 /// `RobotKinematicsDict` (tripedal/_core.pyi), computed by the integrator's own functions. The
 /// limbs follow `gait`, or (`gait` None) the angles `limb_angles` [rad] at the rates
-/// `limb_rates` [rad/s], each shape (n, 3). Every input is checked first.
+/// `limb_rates` [rad/s], each shape (n, N) for a robot of N limbs. Every input is checked first.
 #[pyfunction]
 #[pyo3(signature = (robot, gait, wind, surface, t, states, limb_angles=None, limb_rates=None))]
 #[allow(clippy::too_many_arguments)]
@@ -207,8 +207,8 @@ pub(super) fn kinematics<'py>(
     snapshots_to_dict(py, times, &rows, m)
 }
 
-/// The limb angles [rad] and rates [rad/s], each shape (n, 3), that put `robot`'s feet at
-/// `contacts` [m] moving at `contact_velocities` [m/s] (each shape (n, 3, 2), world frame) in
+/// The limb angles [rad] and rates [rad/s], each shape (n, N), that put `robot`'s feet at
+/// `contacts` [m] moving at `contact_velocities` [m/s] (each shape (n, N, 2), world frame) in
 /// `states`, shape (n, 6). Every input is checked first.
 #[pyfunction]
 pub(super) fn limbs_from_contacts<'py>(
