@@ -2261,6 +2261,38 @@ mod n_limb_tests {
     }
 
     #[test]
+    fn the_mirror_gait_mirrors_the_motion() {
+        // Mirroring about the x axis takes limb i (at beta_i) to limb (n - i) mod n (at
+        // -beta_i) and turns every angle the other way: the motion mirrors, (x, y, xi) to
+        // (x, -y, -xi).
+        for n in [4, 5] {
+            let mut robot = Robot::symmetric(n);
+            robot.friction_eps = 1e-3;
+            let mut p = Problem::new(robot, uneven_gait(n), 2.0);
+            p.t_eval = Some((0..=8).map(|k| k as f64 * 0.25).collect());
+            let mut q = p.clone();
+            let mirror = |v: &Limbs<f64>, sign: f64| Limbs::from_fn(n, |i| sign * v[(n - i) % n]);
+            q.gait.amplitudes = mirror(&p.gait.amplitudes, -1.0);
+            q.gait.phases = mirror(&p.gait.phases, 1.0);
+            let (a, b) = (
+                simulate(&p, &tight()).unwrap(),
+                simulate(&q, &tight()).unwrap(),
+            );
+            assert_eq!((a.status, b.status), (Status::Success, Status::Success));
+            let mut turned: f64 = 0.0;
+            for k in 0..a.t.len() {
+                let (za, zb) = (a.state[k], b.state[k]);
+                let gap = (zb[0] - za[0]).hypot(zb[1] + za[1]);
+                assert!(gap < 1e-9, "n {n} t {}: {gap:e} m", a.t[k]);
+                assert!((zb[4] + za[4]).abs() < 1e-9, "n {n} heading");
+                turned = turned.max(za[4].abs()).max(za[1].abs() * 100.0);
+            }
+            // Not a motion that is its own mirror image.
+            assert!(turned > 1e-3, "n {n}: {turned}");
+        }
+    }
+
+    #[test]
     fn the_forces_balance_the_weight_at_every_output_time_and_feet_lift_off() {
         // Four short limbs (feet 6 cm out) with the centre of mass 3.3 cm towards limb 1: the
         // foot across from it lifts for part of each cycle.
