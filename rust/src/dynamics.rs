@@ -301,7 +301,8 @@ impl Dynamics<'_> {
 
 /// Friction forces `F_i` [N], shape (N, 2), and the normal forces ([`support_of`]) on feet
 /// with `geometry` in state `z`: each foot's coefficient is `surface`'s at its world position,
-/// or `robot.mu[i]` without a surface. A lifted foot carries no friction.
+/// or `robot.mu[i]` without a surface. A lifted foot carries no friction. `robot` and `body`
+/// must have `N` limbs (checked in debug builds; [`Dynamics::new`] checks its own once).
 #[inline(always)]
 pub fn forces_on<S: Scalar, const N: usize>(
     robot: &Robot,
@@ -377,6 +378,10 @@ impl Snapshot {
         (phi, rate): (Limbs<f64>, Limbs<f64>),
     ) -> Self {
         let body = Body::of(robot);
+        assert!(
+            phi.len() == body.n_limbs() && rate.len() == body.n_limbs(),
+            "one limb angle and rate per limb"
+        );
         let (geometry, forces) = with_limb_count!(body.n_limbs(), N => {
             let frame = LimbFrame::new(&body, *phi.array::<N>(), *rate.array::<N>());
             let geometry = contacts_in(&body, &frame, z[4], z[5]);
