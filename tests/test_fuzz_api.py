@@ -419,7 +419,22 @@ def _lazy(fn: Callable[..., Any], **kwargs: Callable[[], Any]) -> Callable[[], t
 
 
 def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]]]:
-    from tripedal import command, control, drawing, experiments, export, figures, gaits, kinematics, mixed_table, paths, plant, plotting, selection, surface
+    from tripedal import (
+        command,
+        control,
+        drawing,
+        experiments,
+        export,
+        figures,
+        gaits,
+        kinematics,
+        mixed_table,
+        paths,
+        plant,
+        plotting,
+        selection,
+        surface,
+    )
     from tripedal import virtual_robot as vrm
     from tripedal.gait_map import friction, io, limit, maps, monte_carlo, runner
     from tripedal.hardware import calibrate as hcal
@@ -434,21 +449,21 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
     line = lambda: transport.Line(0.0, "0", b"0")  # noqa: E731
     V: dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]]] = {
         # model
-        "tripedal.model.Robot": _v(tp.Robot),
-        "tripedal.model.Robot.replace": _m(tp.Robot, "replace", mass=1.0),
-        "tripedal.model.Robot.to_dict": _m(tp.Robot, "to_dict"),
-        "tripedal.model.Robot.from_dict": _v(tp.Robot.from_dict, d={"format": "tripedal.Robot/1", "mass": 0.9}),
-        "tripedal.model.Robot.save_json": _m(tp.Robot, "save_json", path="r.json"),
-        "tripedal.model.Robot.load_json": _v(tp.Robot.load_json, path="robot.json"),
-        "tripedal.model.Gait": _v(tp.Gait, amplitudes_deg=(0.0, 30.0, -30.0)),
-        "tripedal.model.Gait.replace": _m(gait, "replace", frequency=2.0),
-        "tripedal.model.Wind": _v(tp.Wind),
-        "tripedal.model.SolverOptions": _v(tp.SolverOptions),
-        "tripedal.model.SolverOptions.replace": _m(tp.SolverOptions, "replace", rtol=1e-5),
-        "tripedal.model.SteadyState": _v(tp.SteadyState),
-        "tripedal.model.ReachPoint": _v(tp.ReachPoint, point=(0.1, 0.0), radius=0.01),
-        "tripedal.model.HeadingCrossing": _v(tp.HeadingCrossing, heading_deg=10.0),
-        "tripedal.model.AtTime": _v(tp.AtTime, time=0.1),
+        "tripedal.params.Robot": _v(tp.Robot),
+        "tripedal.params.Robot.replace": _m(tp.Robot, "replace", mass=1.0),
+        "tripedal.params.Robot.to_dict": _m(tp.Robot, "to_dict"),
+        "tripedal.params.Robot.from_dict": _v(tp.Robot.from_dict, d={"format": "tripedal.Robot/1", "mass": 0.9}),
+        "tripedal.params.Robot.save_json": _m(tp.Robot, "save_json", path="r.json"),
+        "tripedal.params.Robot.load_json": _v(tp.Robot.load_json, path="robot.json"),
+        "tripedal.params.Gait": _v(tp.Gait, amplitudes_deg=(0.0, 30.0, -30.0)),
+        "tripedal.params.Gait.replace": _m(gait, "replace", frequency=2.0),
+        "tripedal.params.Wind": _v(tp.Wind),
+        "tripedal.params.SolverOptions": _v(tp.SolverOptions),
+        "tripedal.params.SolverOptions.replace": _m(tp.SolverOptions, "replace", rtol=1e-5),
+        "tripedal.params.SteadyState": _v(tp.SteadyState),
+        "tripedal.params.ReachPoint": _v(tp.ReachPoint, point=(0.1, 0.0), radius=0.01),
+        "tripedal.params.HeadingCrossing": _v(tp.HeadingCrossing, heading_deg=10.0),
+        "tripedal.params.AtTime": _v(tp.AtTime, time=0.1),
         "tripedal.model.simulate": _v(
             tp.simulate, robot=robot, gait=gait(), t_end=0.05, t_eval=[0.0, 0.05], options=tp.SolverOptions(max_steps=5000)
         ),
@@ -781,7 +796,7 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.figures.plot_reproduction": _lazy(figures.plot_reproduction, rep=reproduction),
         "tripedal.figures.plot_trajectory": _lazy(figures.plot_trajectory, traj=traj),
         # drawing
-        "tripedal.drawing.AnimationStats": _v(drawing.AnimationStats, Path("x.gif"), 1, 1.0, 10),
+        "tripedal.model.AnimationStats": _v(drawing.AnimationStats, Path("x.gif"), 1, 1.0, 10),
         "tripedal.drawing.Kinematics": _rebuilt(drawing.Kinematics, kin),
         "tripedal.drawing.RobotArtist": _lazy(drawing.RobotArtist, ax=axes, kin=kin),
         "tripedal.drawing.RobotArtist.artists": _m(lambda: drawing.RobotArtist(axes(), kin()), "artists"),
@@ -983,8 +998,8 @@ ALSO: dict[str, tuple[type[BaseException], ...]] = {
     "tripedal.model.Trajectory.draw": FILE,
     "tripedal.model.Trajectory.animate": FILE,
     "tripedal.model.Trajectory.raise_for_status": (IntegrationError,),
-    "tripedal.model.Robot.save_json": FILE,
-    "tripedal.model.Robot.load_json": FILE,
+    "tripedal.params.Robot.save_json": FILE,
+    "tripedal.params.Robot.load_json": FILE,
     "tripedal.hardware.rescue.check_output": FILE,
     "tripedal.hardware.rescue.check_space": FILE,
     "tripedal.surface.Surface.from_csv": FILE,

@@ -31,7 +31,7 @@ import zipfile
 import zlib
 from collections.abc import Iterator
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Union
 
 import numpy as np
 
@@ -43,6 +43,7 @@ __all__ = [
     "JSON_DEPTH",
     "NPZ_MEMBERS",
     "TEXT_BUDGET",
+    "PathLike",
     "loads_json",
     "open_regular",
     "read_bytes",
@@ -51,6 +52,9 @@ __all__ = [
     "replacing",
     "writable_target",
 ]
+
+#: A file name: a string or a :class:`pathlib.Path`.
+PathLike = Union[str, Path]
 
 #: Most bytes a binary data file (.npz, image) may hold, and most bytes the arrays of one
 #: ``.npz`` may decompress to (1 GiB): more than anything the package writes (a trajectory at

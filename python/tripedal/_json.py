@@ -5,15 +5,16 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Union
 
 import numpy as np
 
 from . import _validation as check
-from .exceptions import DataFileError
+from .exceptions import DataFileError, InvalidParameterError
 
-__all__ = ["jsonable", "write_json"]
+__all__ = ["fields_of", "jsonable", "tuples", "write_json"]
 
 
 def write_json(file: Union[str, Path], document: Any, name: str = "file") -> Path:
@@ -53,3 +54,24 @@ def jsonable(value: Any, strict: bool = True) -> Any:
         v = float(value)
         return None if strict and not math.isfinite(v) else v
     return value
+
+
+def tuples(value: Any) -> Any:
+    """Lists (from JSON) as tuples, nested: the form the frozen settings classes hold."""
+    if isinstance(value, (list, tuple)):
+        return tuple(tuples(v) for v in value)
+    return value
+
+
+def fields_of(cls: type, d: Any, where: str) -> dict[str, Any]:
+    """The keyword arguments of dataclass ``cls`` in the dict ``d`` (lists as tuples); an
+    unknown key is refused by name (``where`` names the dict in the message)."""
+    names = [f.name for f in dataclasses.fields(cls)]
+    if not isinstance(d, Mapping):
+        raise InvalidParameterError.of(where, d, f"a dict of {cls.__name__} fields ({', '.join(names)})")
+    unknown = [k for k in d if k not in names]
+    if unknown:
+        allowed = ", ".join(names)
+        key = unknown[0]
+        raise InvalidParameterError(f"{where} has unknown key {key!r}: allowed keys are {allowed}", f"{where}.{key}", repr(key), allowed)
+    return {k: tuples(v) for k, v in d.items()}

@@ -26,11 +26,13 @@ from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
 
+from . import _extensions
 from . import _validation as check
+from ._files import PathLike
 from .exceptions import DataFileError, InvalidParameterError
 from .kinematics import kinematics_at, kinematics_of_limbs, limbs_from_contacts
-from .model import Gait, Robot, Trajectory, Wind
-from .plotting import CM, PathLike, axes_for, finish, tidy
+from .model import AnimationStats, Gait, Robot, Trajectory, Wind
+from .plotting import CM, axes_for, finish, tidy
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -443,21 +445,6 @@ def draw_robot(
     return ax
 
 
-@dataclass(frozen=True)
-class AnimationStats:
-    """What writing an animation took: ``frames``, ``seconds`` [s] of wall time and the
-    writing rate ``fps_written`` [frames/s]; ``path`` and its ``size_bytes``."""
-
-    path: Path
-    frames: int
-    seconds: float
-    size_bytes: int
-
-    @property
-    def fps_written(self) -> float:
-        return self.frames / self.seconds if self.seconds > 0 else math.inf
-
-
 #: File endings an animation can be written to (.mp4 needs ffmpeg).
 ANIMATION_SUFFIXES = (".gif", ".mp4")
 
@@ -738,3 +725,24 @@ def snapshot(
         artist.update(0)
         out.append(artist)
     return out
+
+
+# --- the methods of the lower layers this module implements (see tripedal._extensions) ----------
+
+
+def _trajectory_draw(
+    traj: Trajectory, t: float, robot: Optional[Robot], gait: Optional[Gait], wind: Optional[Wind], ax: Optional[Axes], **kwargs: Any
+) -> Axes:
+    check.keywords("Trajectory.draw", kwargs, check.keyword_only(draw_robot))
+    return draw_robot(traj, t, robot, gait, wind, ax, **kwargs)
+
+
+def _trajectory_animate(
+    traj: Trajectory, path: PathLike, robot: Optional[Robot], gait: Optional[Gait], wind: Optional[Wind], **kwargs: Any
+) -> AnimationStats:
+    check.keywords("Trajectory.animate", kwargs, check.keyword_only(animate))
+    return animate(traj, path, robot, gait, wind, **kwargs)
+
+
+_extensions.register("Trajectory.draw", _trajectory_draw)
+_extensions.register("Trajectory.animate", _trajectory_animate)

@@ -22,11 +22,11 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Optional, Union
+from typing import TYPE_CHECKING, Any, Callable, Optional, Union, cast
 
 import numpy as np
 
-from . import _futures
+from . import _extensions, _futures
 from . import _validation as check
 from ._json import jsonable, write_json
 from .command import HOST_GAP_S, CommandSpec
@@ -412,9 +412,7 @@ class Reproduction:
         """A pandas DataFrame, one row per run (condition, controller, seed, Delta, T_c,
         completed, ...): see :func:`tripedal.export.reproduction_frame` (ImportError if pandas
         is not installed)."""
-        from .export import reproduction_frame
-
-        return reproduction_frame(self)
+        return cast("pd.DataFrame", _extensions.call("Reproduction.to_pandas", self))
 
     def table(self) -> str:
         """Table III as the simulation finds it (mean +- sd over seeds) beside the paper's."""
@@ -476,9 +474,7 @@ class Reproduction:
     def figure(self, path: Union[str, Path, None] = None, highlight_seed: Optional[int] = None, fig: Optional[Figure] = None) -> Figure:
         """Fig. 5 on ``fig`` (default a new figure), written to ``path`` if given: see
         :func:`tripedal.figures.plot_reproduction`. Returns the matplotlib Figure."""
-        from .figures import plot_reproduction
-
-        return plot_reproduction(self, fig, path=path, highlight_seed=highlight_seed)
+        return cast("Figure", _extensions.call("Reproduction.figure", self, fig, path=path, highlight_seed=highlight_seed))
 
 
 def reproduce(

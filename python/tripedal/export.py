@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any, Union
 
 import numpy as np
 
+from . import _extensions
 from . import _validation as check
 from ._files import loads_json, read_npz
 from .exceptions import DataFileError, InvalidParameterError
@@ -276,3 +277,11 @@ def _scalar(v: np.ndarray) -> Any:
     if v.dtype.kind == "f":
         return float(v)
     return str(v)
+
+
+# --- the methods of the lower layers this module implements (see tripedal._extensions) ----------
+_extensions.register("Trajectory.to_pandas", trajectory_frame)
+_extensions.register("Trajectory.save", save_trajectory)
+_extensions.register("Trajectory.load", load_trajectory)
+_extensions.register("GaitMap.to_pandas", gait_map_frame)
+_extensions.register("Reproduction.to_pandas", reproduction_frame)

@@ -15,10 +15,12 @@ from typing import TYPE_CHECKING, Any, Optional, Union
 
 import numpy as np
 
+from . import _extensions
 from . import _validation as check
+from ._files import PathLike
 from .exceptions import InvalidParameterError
 from .model import Gait, Robot, SolverOptions, Trajectory, simulate
-from .plotting import CM, PathLike, axes_for, figure_path, finish, legend_outside, new_figure, tidy, wind_arrow
+from .plotting import CM, axes_for, figure_path, finish, legend_outside, new_figure, tidy, wind_arrow
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -481,3 +483,12 @@ def fig3(
     fig.suptitle(f"Fig. 3, simulated: μ = {robot.mu}, f = 1 Hz, {cycles} cycles (dotted lines: the snapshots)")
     finish(fig, path)
     return fig
+
+
+# --- the methods of the lower layers this module implements (see tripedal._extensions) ----------
+_extensions.register("Trajectory.plot", plot_trajectory)
+_extensions.register("GaitMap.plot", plot_gait_map)
+_extensions.register("MonteCarloGaitMap.plot", plot_monte_carlo_map)
+_extensions.register("Reproduction.figure", plot_reproduction)
+_extensions.register("MixedTable.figure", plot_mixed_table)
+_extensions.register("BoundarySweep.plot", plot_boundary_sweep)

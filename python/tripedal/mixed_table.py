@@ -17,11 +17,11 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Optional, Union
+from typing import TYPE_CHECKING, Any, Optional, Union, cast
 
 import numpy as np
 
-from . import _futures
+from . import _extensions, _futures
 from . import _validation as check
 from ._json import jsonable, write_json
 from .control import Controller, follow_path
@@ -203,9 +203,7 @@ class MixedTable:
 
     def figure(self, path: Union[str, Path, None] = None, fig: Optional[Figure] = None) -> Figure:
         """Paths on the boundary tables and Delta per table (:func:`tripedal.figures.plot_mixed_table`)."""
-        from .figures import plot_mixed_table
-
-        return plot_mixed_table(self, fig, path=path)
+        return cast("Figure", _extensions.call("MixedTable.figure", self, fig, path=path))
 
 
 def mixed_table(settings: Optional[MixedTableSettings] = None) -> MixedTable:
@@ -250,9 +248,7 @@ class BoundarySweep:
 
     def plot(self, ax: Optional[Axes] = None, *, path: Union[str, Path, None] = None) -> Axes:
         """:func:`tripedal.figures.plot_boundary_sweep` of this sweep."""
-        from .figures import plot_boundary_sweep
-
-        return plot_boundary_sweep(self, ax, path=path)
+        return cast("Axes", _extensions.call("BoundarySweep.plot", self, ax, path=path))
 
 
 def boundary_sweep(

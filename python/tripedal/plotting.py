@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any, Optional, Union
 import numpy as np
 
 from . import _validation as check
+from ._files import PathLike as PathLike  # re-exported: the figure modules name file arguments by it
 from .exceptions import DataFileError, InvalidParameterError
 
 if TYPE_CHECKING:
@@ -22,8 +23,6 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from .model import Trajectory
-
-PathLike = Union[str, Path]
 
 #: Centimetres per metre: positions are plotted in cm, the scale of the robot's motion.
 CM = 100.0

@@ -20,7 +20,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -31,7 +31,6 @@ from .exceptions import DataFileError, InvalidParameterError
 
 if TYPE_CHECKING:
     from ._core import SurfaceDict
-    from .model import Robot
 
 __all__ = ["Surface", "parse_surface"]
 
@@ -296,17 +295,26 @@ def _readable(path: Any) -> Path:
     return Path(path)
 
 
-def check_robot_on(robot: Robot, surface: Any) -> Surface:
-    """``surface`` checked to be a :class:`Surface` for ``robot``, whose ``mu`` must then be the
-    default (a surface gives every contact its coefficient)."""
-    from .model import Robot
+class _Robot(Protocol):
+    """What :func:`check_robot_on` reads of a :class:`~tripedal.Robot` (whose module is a layer above this one)."""
 
+    @property
+    def mu(self) -> Any: ...
+
+    @property
+    def mu_per_limb(self) -> tuple[float, float, float]: ...
+
+
+def check_robot_on(robot: _Robot, surface: Any) -> Surface:
+    """``surface`` checked to be a :class:`Surface` for ``robot`` (a :class:`~tripedal.Robot`),
+    whose ``mu`` must then be the default (a surface gives every contact its coefficient)."""
     checked = check.instance("surface", surface, Surface, "a tripedal.Surface or None")
-    if robot.mu_per_limb != Robot().mu_per_limb:
+    default = type(robot)()  # the robot's class is above this module: its defaults, unnamed
+    if robot.mu_per_limb != default.mu_per_limb:
         raise InvalidParameterError.of(
             "mu",
             robot.mu,
-            f"the default {Robot().mu} with a surface, which then gives every contact its coefficient (per-limb factors: Surface material)",
+            f"the default {default.mu} with a surface, which then gives every contact its coefficient (per-limb factors: Surface material)",
         )
     return checked
 

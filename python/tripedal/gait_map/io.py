@@ -18,24 +18,22 @@ import json
 import math
 import warnings
 from pathlib import Path
-from typing import Any, Optional, Union
+from typing import Any, Optional
 
 import numpy as np
 
 from .. import _validation as check
-from .._files import TEXT_BUDGET, loads_json, read_npz, read_text
+from .._files import TEXT_BUDGET, PathLike, loads_json, read_npz, read_text
 from .._json import jsonable
+from .._version import __version__
 from ..command import CommandSpec
 from ..exceptions import DataFileError, InvalidParameterError
 from ..model import METHODS, Robot, SolverOptions
 
-__all__ = ["FORMATS", "PathLike", "load_fields", "maps_equal", "options_dict", "read_points", "save_map"]
+__all__ = ["FORMATS", "load_fields", "maps_equal", "options_dict", "read_points", "save_map"]
 
 #: Format tag of each map class, stored in the file's metadata.
 FORMATS = {"GaitMap": "tripedal.GaitMap/1", "MonteCarloGaitMap": "tripedal.MonteCarloGaitMap/1"}
-
-#: A file name: a string or a :class:`pathlib.Path`.
-PathLike = Union[str, Path]
 
 # Per array field: dtype kind ("f" float64, "i" int64), the symbolic shape and whether every
 # value must be finite (a Monte-Carlo map holds NaN where a run failed). "n_per_run" is the
@@ -93,8 +91,6 @@ def _robot_from(d: Any) -> Robot:
 
 def save_map(obj: Any, path: PathLike) -> Path:
     """Writes the map dataclass ``obj`` to ``path`` (.npz); the directory must exist."""
-    from .. import __version__
-
     if not dataclasses.is_dataclass(obj) or type(obj).__name__ not in FORMATS:
         raise InvalidParameterError.of("obj", obj, "a tripedal.GaitMap or MonteCarloGaitMap")
     file = check.output_path("path", path, (".npz",))

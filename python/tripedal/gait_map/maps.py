@@ -26,17 +26,19 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Optional, Union, overload
+from typing import TYPE_CHECKING, Any, Optional, Union, cast, overload
 
 import numpy as np
 
+from .. import _extensions
 from .. import _validation as check
+from .._files import PathLike
 from ..command import CommandSpec
 from ..exceptions import GaitMapBuildError, InvalidParameterError, _short
 from ..gaits import omnidirectional
 from ..model import Robot, SolverOptions, SteadyState
 from ..surface import Surface, check_robot_on
-from .io import PathLike, load_fields, maps_equal, options_dict, save_map
+from .io import load_fields, maps_equal, options_dict, save_map
 from .runner import DEFAULT_ALPHAS_DEG, check_alphas, check_cycles, check_mus, circular_mean_deg, cycle_measures, run_cycles
 
 if TYPE_CHECKING:
@@ -236,17 +238,13 @@ class GaitMap:
     def to_pandas(self) -> pd.DataFrame:
         """A pandas DataFrame, one row per mu and alpha plus the M_avg rows: see
         :func:`tripedal.export.gait_map_frame` (ImportError if pandas is not installed)."""
-        from ..export import gait_map_frame
-
-        return gait_map_frame(self)
+        return cast("pd.DataFrame", _extensions.call("GaitMap.to_pandas", self))
 
     def plot(self, ax: Optional[Axes] = None, measured: Optional[PathLike] = None, *, path: Optional[PathLike] = None) -> Axes:
         """Draws Fig. 4 on ``ax`` (default a new figure), written to ``path`` if given: see
         :func:`tripedal.figures.plot_gait_map` (``measured``: a CSV of ``alpha_deg,theta_deg``
         points, or an (n, 2) array [deg]). Returns the Axes."""
-        from ..figures import plot_gait_map
-
-        return plot_gait_map(self, ax, path=path, measured=measured)
+        return cast("Axes", _extensions.call("GaitMap.plot", self, ax, path=path, measured=measured))
 
 
 def _like(given: object, values: Any) -> Union[float, np.ndarray]:

@@ -11,17 +11,19 @@ from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Optional, Protocol
+from typing import TYPE_CHECKING, Any, Optional, Protocol, cast
 
 import numpy as np
 
+from .. import _extensions
 from .. import _validation as check
+from .._files import PathLike
 from .._json import jsonable
 from ..command import CommandSpec
 from ..exceptions import InvalidParameterError, _short
 from ..gaits import omnidirectional
 from ..model import Gait, Robot, SolverOptions, SteadyState
-from .io import PathLike, load_fields, maps_equal, options_dict, save_map
+from .io import load_fields, maps_equal, options_dict, save_map
 from .maps import cycles_of
 from .runner import DEFAULT_ALPHAS_DEG, check_alphas, circular_mean_deg, cycle_measures, run_cycles
 
@@ -208,9 +210,7 @@ class MonteCarloGaitMap:
         """Draws the mean map and the band between the outermost percentiles, θ [deg] against
         α [deg], on ``ax`` (default a new figure), written to ``path`` if given: see
         :func:`tripedal.figures.plot_monte_carlo_map`. Returns the Axes."""
-        from ..figures import plot_monte_carlo_map
-
-        return plot_monte_carlo_map(self, ax, path=path, color=color, label=label)
+        return cast("Axes", _extensions.call("MonteCarloGaitMap.plot", self, ax, path=path, color=color, label=label))
 
 
 def build_monte_carlo_map(
