@@ -14,6 +14,7 @@ from .exceptions import DataFileError, GaitMapBuildError, HardwareError, Integra
 from .experiments import ReproduceSettings, reproduce
 from .gait_map import (
     GaitMap,
+    MapSweep,
     MonteCarloGaitMap,
     Normal,
     Uncertainty,
@@ -66,6 +67,7 @@ __all__ = [
     "Imperfections",
     "IntegrationError",
     "InvalidParameterError",
+    "MapSweep",
     "MonteCarloGaitMap",
     "Normal",
     "Plant",

@@ -8,6 +8,7 @@ by a constant factor per decade of eps (about 6 on the robot, roughly eps^0.8). 
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 from dataclasses import dataclass
 from typing import Any
@@ -17,7 +18,7 @@ import numpy as np
 from .. import _validation as check
 from ..exceptions import InvalidParameterError
 from ..model import Robot
-from .maps import GaitMap, build_gait_map
+from .maps import GaitMap, MapSweep, build_gait_map
 
 __all__ = ["CoulombLimit", "coulomb_limit_map"]
 
@@ -47,7 +48,7 @@ class CoulombLimit:
 def coulomb_limit_map(robot: Robot = Robot(), coarsest_eps: float = 1e-6, **build: Any) -> CoulombLimit:
     """Builds maps at ``coarsest_eps``, ``/10`` and ``/100`` [m/s] (``robot``'s own
     ``friction_eps`` is replaced) and extrapolates them to eps -> 0. ``build``: any other
-    argument of :func:`build_gait_map` (mus, alphas_deg, n_cycles, options, ...). Three times
+    argument of :func:`build_gait_map` (mus, sweep, or a :class:`MapSweep` field: alphas_deg, n_cycles, options, ...). Three times
     the cost of one map; with the implicit methods a smaller eps costs little more.
     Raises InvalidParameterError when the three maps do not converge geometrically (the
     differences between them do not shrink), which happens when the solver's tolerance is too
@@ -55,7 +56,8 @@ def coulomb_limit_map(robot: Robot = Robot(), coarsest_eps: float = 1e-6, **buil
     """
     check.instance("robot", robot, Robot)
     eps0 = check.positive("coarsest_eps", coarsest_eps, "m/s")
-    check.keywords("coulomb_limit_map", build, [p for p in inspect.signature(build_gait_map).parameters if p != "robot"])
+    own = [p for p in inspect.signature(build_gait_map).parameters if p not in ("robot", "settings")]
+    check.keywords("coulomb_limit_map", build, own + [f.name for f in dataclasses.fields(MapSweep)])
     eps = (eps0, eps0 / 10.0, eps0 / 100.0)
     maps = tuple(build_gait_map(robot.replace(friction_eps=e), **build) for e in eps)
     a, b, c = (m.theta_deg for m in maps)

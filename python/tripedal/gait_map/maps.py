@@ -36,7 +36,7 @@ from .._files import PathLike
 from ..command import CommandSpec
 from ..exceptions import GaitMapBuildError, InvalidParameterError, _short
 from ..gaits import omnidirectional
-from ..model import Robot, SolverOptions, SteadyState
+from ..model import Gait, Robot, SolverOptions, SteadyState
 from ..surface import Surface, check_robot_on
 from .io import load_fields, maps_equal, options_dict, save_map
 from .runner import DEFAULT_ALPHAS_DEG, check_alphas, check_cycles, check_mus, circular_mean_deg, cycle_measures, run_cycles
@@ -49,6 +49,7 @@ __all__ = [
     "COMMAND_MAP_FILES",
     "DEFAULT_MAP_FILE",
     "GaitMap",
+    "MapSweep",
     "build_gait_map",
     "command_map_path",
     "default_command_map",
@@ -258,21 +259,115 @@ def _like(given: object, values: Any) -> Union[float, np.ndarray]:
 DEFAULT_MUS = (0.33, 0.59, 0.87)
 
 
+@dataclass(frozen=True)
+class MapSweep:
+    """How a map builder (:func:`build_gait_map`, :func:`~tripedal.gait_map.build_monte_carlo_map`)
+    sweeps and runs its simulations; each builder also takes these fields as keywords.
+
+    ``alphas_deg`` [deg] (n_alpha,): the amplitudes alpha of ``[alpha, a, -a]``, strictly
+    increasing (a map is inverted by interpolation), within +-90 deg; default
+    :data:`~tripedal.gait_map.runner.DEFAULT_ALPHAS_DEG` (0, 1, ..., 30), stored as a tuple.
+    ``n_cycles``: cycles per run (None: 10), the first ``transient_cycles`` (None: 2) left out of
+    the average; both None with ``per_command``, a :class:`~tripedal.command.CommandSpec` that
+    builds the command map instead (one command from rest per run, its cycles the spec's).
+    ``amplitude_deg`` [deg]: ``a``, the two anti-phase limbs' amplitude, default 30;
+    ``frequency`` [Hz], default 1. ``options``: the solver's settings (None:
+    ``SolverOptions()``); ``steady_state``: each run stops once its cycles repeat to these
+    tolerances (default ``SteadyState()``; None runs every cycle; not used with ``per_command``).
+    How the runs are run (the result is the same bit for bit whatever they are): ``progress``
+    None shows a tqdm bar if the build lasts over 2 s, True always, False never; ``executor``
+    any ``concurrent.futures.Executor`` (e.g. a dask ``Client.get_executor()``), None the
+    package's own threads; ``chunk_size`` runs per Rust batch (None: chosen to keep every core
+    busy and the bar moving).
+    """
+
+    alphas_deg: Any = DEFAULT_ALPHAS_DEG
+    n_cycles: Optional[int] = None
+    transient_cycles: Optional[int] = None
+    amplitude_deg: float = 30.0
+    frequency: float = 1.0
+    options: Optional[SolverOptions] = None
+    steady_state: Optional[SteadyState] = SteadyState()
+    per_command: Optional[CommandSpec] = None
+    progress: Optional[bool] = None
+    executor: Optional[Executor] = None
+    chunk_size: Optional[int] = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "alphas_deg", tuple(float(a) for a in check_alphas("alphas_deg", self.alphas_deg, increasing=True)))
+        cycles_of(self.n_cycles, self.transient_cycles, self.per_command)
+        omnidirectional(0.0, amplitude_deg=self.amplitude_deg, frequency=self.frequency)  # checks both
+        if self.options is not None:
+            check.instance("options", self.options, SolverOptions, "a tripedal.SolverOptions or None")
+        if self.steady_state is not None:
+            check.instance("steady_state", self.steady_state, SteadyState, "a tripedal.SteadyState or None")
+        if self.progress is not None and not isinstance(self.progress, bool):
+            raise InvalidParameterError.of("progress", self.progress, "True, False or None")
+        if self.executor is not None and not callable(getattr(self.executor, "submit", None)):
+            raise InvalidParameterError.of("executor", self.executor, "a concurrent.futures.Executor or None")
+        if self.chunk_size is not None:
+            check.integer("chunk_size", self.chunk_size, minimum=1)
+
+    def replace(self, **changes: Any) -> MapSweep:
+        """A copy with some fields changed (validated)."""
+        check.keywords("MapSweep.replace", changes, [f.name for f in dataclasses.fields(self)])
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def _of(cls, function: str, sweep: Optional[MapSweep], settings: dict[str, Any]) -> MapSweep:
+        """The sweep of a builder named ``function``: ``sweep`` (None: the defaults) with the
+        fields given as keywords (``settings``) replaced; an unknown keyword is refused by name."""
+        check.keywords(function, settings, [f.name for f in dataclasses.fields(cls)])
+        if sweep is None:
+            return cls(**settings)
+        check.instance("sweep", sweep, cls, "a tripedal.gait_map.MapSweep or None")
+        return sweep.replace(**settings) if settings else sweep
+
+    def cycles(self) -> tuple[int, int]:
+        """``(n_cycles, transient_cycles)`` of the build: as given (default 10 and 2), or for a
+        command map the spec's cycles and 0."""
+        return cycles_of(self.n_cycles, self.transient_cycles, self.per_command)
+
+    def _run(self, robots: list[Robot], gaits: list[Gait], desc: str, surfaces: Optional[list[Surface]] = None) -> tuple[np.ndarray, ...]:
+        """:func:`~tripedal.gait_map.runner.run_cycles` of the (robot, gait) pairs with this
+        sweep's cycles, solver, steady state, command and execution settings."""
+        return run_cycles(
+            robots,
+            gaits,
+            self.cycles()[0],
+            self.options,
+            self.progress,
+            self.executor,
+            self.chunk_size,
+            desc,
+            self.steady_state,
+            surfaces,
+            self.per_command,
+        )
+
+    def _recorded(self) -> dict[str, Any]:
+        """The settings a map keeps of its sweep (``n_cycles``, ``transient_cycles``,
+        ``amplitude_deg``, ``frequency``, ``options`` as a dict, ``steady_state`` as a dict or
+        None, ``per_command`` as a dict or None)."""
+        n_cycles, transient_cycles = self.cycles()
+        return {
+            "n_cycles": n_cycles,
+            "transient_cycles": transient_cycles,
+            "amplitude_deg": float(self.amplitude_deg),
+            "frequency": float(self.frequency),
+            "options": options_dict(self.options),
+            "steady_state": None if self.steady_state is None or self.per_command is not None else dataclasses.asdict(self.steady_state),
+            "per_command": None if self.per_command is None else self.per_command.as_dict(),
+        }
+
+
 def build_gait_map(
     robot: Robot = Robot(),
     mus: Optional[Sequence[float]] = None,
-    alphas_deg: Any = DEFAULT_ALPHAS_DEG,
-    n_cycles: Optional[int] = None,
-    transient_cycles: Optional[int] = None,
-    options: Optional[SolverOptions] = None,
-    progress: Optional[bool] = None,
-    executor: Optional[Executor] = None,
-    amplitude_deg: float = 30.0,
-    frequency: float = 1.0,
-    chunk_size: Optional[int] = None,
-    steady_state: Optional[SteadyState] = SteadyState(),
+    *,
+    sweep: Optional[MapSweep] = None,
     surface: Optional[Surface] = None,
-    per_command: Optional[CommandSpec] = None,
+    **settings: Any,
 ) -> GaitMap:
     """Builds the gait map M (and M_avg) by simulating ``[alpha, a, -a]`` from rest.
 
@@ -280,22 +375,16 @@ def build_gait_map(
     ``surface``: the table the map is for (a :class:`~tripedal.Surface`, exclusive with
     ``mus``): one row per material of :meth:`Surface.materials`, each simulated on that material
     alone under the surface's per-limb ``material`` factors, so M_avg averages the table's own
-    materials (a robot straddling two of them follows neither row: see ``docs/surface.md``);
-    ``alphas_deg`` [deg] (n_alpha,),
-    increasing for inversion; ``n_cycles`` cycles per run (default 10), the first
-    ``transient_cycles`` (default 2) left out of the average; ``per_command``: a
-    :class:`~tripedal.command.CommandSpec` builds the command map instead (one command from rest
-    per mu and alpha, see the module's description; ``n_cycles`` and ``transient_cycles`` are
-    then the spec's and may not be given, ``steady_state`` is not used);
-    ``options``: solver settings passed through (None: ``SolverOptions()``,
-    rtol 1e-6, atol 1e-9). ``progress``: None shows a tqdm bar if the build lasts over 2 s,
-    True always, False never. ``executor``: any ``concurrent.futures.Executor`` (e.g. a dask
-    ``Client.get_executor()``) to run the chunks of ``chunk_size`` runs, each one Rust batch;
-    the result is the same bit for bit with or without it. ``steady_state``: each run stops once
-    its cycles repeat to these tolerances (default 1e-6 m and 1e-3 deg between consecutive
-    cycles, at least 3 cycles) and its later cycles are taken as repeats of the last; None runs
-    every cycle. Raises GaitMapBuildError if a run fails.
+    materials (a robot straddling two of them follows neither row: see ``docs/surface.md``).
+    ``sweep``: the alphas, cycles, gait, solver and execution settings (a :class:`MapSweep`,
+    None: its defaults), whose fields may also be given as keywords (``alphas_deg``,
+    ``n_cycles``, ``transient_cycles``, ``amplitude_deg``, ``frequency``, ``options``,
+    ``steady_state``, ``per_command``, ``progress``, ``executor``, ``chunk_size``), replacing
+    those of ``sweep``. ``per_command`` builds the command map (one command from rest per mu and
+    alpha, see the module's description). The result is the same bit for bit with or without an
+    executor. Raises GaitMapBuildError if a run fails.
     """
+    sweep = MapSweep._of("build_gait_map", sweep, settings)
     check.instance("robot", robot, Robot)
     tables: Optional[list[Surface]] = None
     if surface is not None:
@@ -304,24 +393,21 @@ def build_gait_map(
             raise InvalidParameterError.of("mus", mus, "None with a surface (the map's mus are the surface's materials)")
         mus = surface.materials()
     mus_a = check_mus(DEFAULT_MUS if mus is None else mus)
-    alphas = check_alphas("alphas_deg", alphas_deg, increasing=True)
-    n_cycles, transient_cycles = cycles_of(n_cycles, transient_cycles, per_command)
+    alphas = np.array(sweep.alphas_deg)
+    n_cycles, transient_cycles = sweep.cycles()
     if surface is None:
         robots = [robot.replace(mu=float(m)) for m in mus_a for _ in alphas]
     else:
         robots = [robot for _ in mus_a for _ in alphas]
         tables = [Surface.uniform(float(m), material=surface.material) for m in mus_a for _ in alphas]
-    gaits = [omnidirectional(float(a), amplitude_deg=amplitude_deg, frequency=frequency) for _ in mus_a for a in alphas]
-    desc = "gait map" if per_command is None else "command map"
-    states, status, nfev, cycles = run_cycles(
-        robots, gaits, n_cycles, options, progress, executor, chunk_size, desc, steady_state, tables, per_command
-    )
+    gaits = [omnidirectional(float(a), amplitude_deg=sweep.amplitude_deg, frequency=sweep.frequency) for _ in mus_a for a in alphas]
+    states, status, nfev, cycles = sweep._run(robots, gaits, "gait map" if sweep.per_command is None else "command map", tables)
     shape = (len(mus_a), len(alphas))
     if np.any(status != 0):
         bad = [(float(mus_a[i // len(alphas)]), float(alphas[i % len(alphas)]), int(status[i])) for i in np.flatnonzero(status)]
         raise GaitMapBuildError(f"{len(bad)} runs failed, (mu, alpha_deg, status): {bad[:5]}", status.reshape(shape))
     theta, step, turn = (m.reshape((*shape, states.shape[1] - 1)) for m in cycle_measures(states))
-    if per_command is None:
+    if sweep.per_command is None:
         theta_mu = circular_mean_deg(theta[..., transient_cycles:])
     else:
         theta_mu, step, turn = theta[..., 0], step / n_cycles, turn / n_cycles
@@ -336,13 +422,7 @@ def build_gait_map(
         nfev=nfev.reshape(shape),
         cycles_simulated=cycles.reshape(shape),
         robot=robot,
-        n_cycles=n_cycles,
-        transient_cycles=transient_cycles,
-        amplitude_deg=float(amplitude_deg),
-        frequency=float(frequency),
-        options=options_dict(options),
-        steady_state=None if steady_state is None or per_command is not None else dataclasses.asdict(steady_state),
-        per_command=None if per_command is None else per_command.as_dict(),
+        **sweep._recorded(),
     )
 
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Optional, Protocol, cast
@@ -19,13 +18,12 @@ from .. import _extensions
 from .. import _validation as check
 from .._files import PathLike
 from .._json import jsonable
-from ..command import CommandSpec
 from ..exceptions import InvalidParameterError, _short
 from ..gaits import omnidirectional
-from ..model import Gait, Robot, SolverOptions, SteadyState
-from .io import load_fields, maps_equal, options_dict, save_map
-from .maps import cycles_of
-from .runner import DEFAULT_ALPHAS_DEG, check_alphas, circular_mean_deg, cycle_measures, run_cycles
+from ..model import Gait, Robot
+from .io import load_fields, maps_equal, save_map
+from .maps import MapSweep
+from .runner import circular_mean_deg, cycle_measures
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -218,18 +216,10 @@ def build_monte_carlo_map(
     seed: Any,
     uncertainty: Uncertainty = Uncertainty(),
     robot: Robot = Robot(),
-    alphas_deg: Any = DEFAULT_ALPHAS_DEG,
-    n_cycles: Optional[int] = None,
-    transient_cycles: Optional[int] = None,
+    *,
     percentiles: Sequence[float] = (2.5, 50.0, 97.5),
-    options: Optional[SolverOptions] = None,
-    progress: Optional[bool] = None,
-    executor: Optional[Executor] = None,
-    amplitude_deg: float = 30.0,
-    frequency: float = 1.0,
-    chunk_size: Optional[int] = None,
-    steady_state: Optional[SteadyState] = SteadyState(),
-    per_command: Optional[CommandSpec] = None,
+    sweep: Optional[MapSweep] = None,
+    **settings: Any,
 ) -> MonteCarloGaitMap:
     """Builds ``n_samples`` gait maps for robots drawn from ``uncertainty`` around ``robot``.
 
@@ -238,14 +228,16 @@ def build_monte_carlo_map(
     ``executor``, ``chunk_size`` or the number of workers. Every sample runs every alpha
     (n_samples x n_alpha simulations). Invalid drawn parameters (e.g. a negative mu) raise
     before any run. Failed runs give NaN and a non-zero ``status``; statistics skip them.
-    ``per_command`` builds a Monte-Carlo command map (see :func:`build_gait_map`). Other
-    arguments as in :func:`build_gait_map`.
+    ``percentiles`` [%]: increasing, in [0, 100], of the band. ``sweep`` and its fields as
+    keywords as in :func:`~tripedal.gait_map.build_gait_map` (a :class:`MapSweep`;
+    ``per_command`` builds a Monte-Carlo command map).
     """
+    sweep = MapSweep._of("build_monte_carlo_map", sweep, settings)
     n_samples = check.integer("n_samples", n_samples, minimum=1)
     check.instance("robot", robot, Robot)
     check.instance("uncertainty", uncertainty, Uncertainty)
-    alphas = check_alphas("alphas_deg", alphas_deg, increasing=True)
-    n_cycles, transient_cycles = cycles_of(n_cycles, transient_cycles, per_command)
+    alphas = np.array(sweep.alphas_deg)
+    n_cycles, transient_cycles = sweep.cycles()
     pct = check.array_1d("percentiles", percentiles, "%", min_size=1)
     if np.any(pct < 0) or np.any(pct > 100) or np.any(np.diff(pct) <= 0):
         raise InvalidParameterError.of("percentiles", percentiles, "increasing values in [0, 100] [%]")
@@ -269,20 +261,18 @@ def build_monte_carlo_map(
     gaits = []
     for i in range(int(n_samples)):
         for a in alphas:
-            base = omnidirectional(float(a), amplitude_deg=amplitude_deg, frequency=frequency).amplitudes_deg
+            base = omnidirectional(float(a), amplitude_deg=sweep.amplitude_deg, frequency=sweep.frequency).amplitudes_deg
             amps = tuple(float(b + e) for b, e in zip(base, errors[i]))
             try:
-                gaits.append(Gait(amps, frequency=frequency))  # type: ignore[arg-type]
+                gaits.append(Gait(amps, frequency=sweep.frequency))  # type: ignore[arg-type]
             except InvalidParameterError as e:
                 raise InvalidParameterError(f"Monte-Carlo sample {i}, alpha {a} deg: {e}", "uncertainty", _short(e.value), e.allowed) from None
     run_robots = [r for r in robots for _ in alphas]
-    states, status, _, cycles = run_cycles(
-        run_robots, gaits, n_cycles, options, progress, executor, chunk_size, "Monte-Carlo map", steady_state, per_command=per_command
-    )
+    states, status, _, cycles = sweep._run(run_robots, gaits, "Monte-Carlo map")
     shape = (int(n_samples), len(alphas))
     theta, step, _ = (m.reshape((*shape, states.shape[1] - 1)) for m in cycle_measures(states))
     status = status.reshape(shape)
-    if per_command is None:
+    if sweep.per_command is None:
         samples = circular_mean_deg(theta[..., transient_cycles:])
         steps = np.mean(step[..., transient_cycles:], axis=-1)
     else:
@@ -310,11 +300,5 @@ def build_monte_carlo_map(
         robot=robot,
         seed=jsonable(seed, strict=False),
         uncertainty=uncertainty.describe(),
-        n_cycles=n_cycles,
-        transient_cycles=transient_cycles,
-        amplitude_deg=float(amplitude_deg),
-        frequency=float(frequency),
-        options=options_dict(options),
-        steady_state=None if steady_state is None or per_command is not None else dataclasses.asdict(steady_state),
-        per_command=None if per_command is None else per_command.as_dict(),
+        **sweep._recorded(),
     )
