@@ -4,8 +4,7 @@ The model is that of Hermes, McLaughlin, Luhar and Nguyen, "Locomotion and Contr
 Friction-Driven Tripedal Robot". Physics and integration run in Rust (``tripedal._core``).
 """
 
-from importlib import metadata as _metadata
-
+from ._version import __version__
 from .command import CommandSpec
 from .control import Controller, FollowResult, follow_path
 from .exceptions import DataFileError, GaitMapBuildError, HardwareError, IntegrationError, InvalidParameterError, PlantError, TripedalWarning
@@ -44,11 +43,6 @@ from .plant import CameraSample, Imperfections, Plant, SimulatedPlant
 from .selection import AdaptiveFrictionSelector, omnidirectional_accuracy, select_amplitudes, select_gait
 from .surface import Surface
 from .turbulence import WindField
-
-try:
-    __version__ = _metadata.version("tripedal")
-except _metadata.PackageNotFoundError:  # imported from a source tree that was never installed
-    __version__ = "0+unknown"
 
 __all__ = [
     "STATE_COLUMNS",

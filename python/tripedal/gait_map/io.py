@@ -25,6 +25,7 @@ import numpy as np
 from .. import _validation as check
 from .._files import TEXT_BUDGET, loads_json, read_npz, read_text
 from .._json import jsonable
+from .._version import __version__
 from ..command import CommandSpec
 from ..exceptions import DataFileError, InvalidParameterError
 from ..model import METHODS, Robot, SolverOptions
@@ -93,8 +94,6 @@ def _robot_from(d: Any) -> Robot:
 
 def save_map(obj: Any, path: PathLike) -> Path:
     """Writes the map dataclass ``obj`` to ``path`` (.npz); the directory must exist."""
-    from .. import __version__
-
     if not dataclasses.is_dataclass(obj) or type(obj).__name__ not in FORMATS:
         raise InvalidParameterError.of("obj", obj, "a tripedal.GaitMap or MonteCarloGaitMap")
     file = check.output_path("path", path, (".npz",))
