@@ -26,6 +26,7 @@ import numpy as np
 
 from tripedal import Robot
 from tripedal._json import write_json
+from tripedal.angles import signed_deg
 from tripedal.gait_map import GaitMap, default_command_map, default_gait_map
 from tripedal.gaits import alpha_limb_for
 from tripedal.plant import Imperfections, SimulatedPlant
@@ -116,7 +117,7 @@ def main() -> None:
                     "predicted_end_m": guess[-1].tolist(),
                     "end_miss_m": miss,
                     "direction_deg": went,
-                    "direction_error_deg": (went - a.theta + 180.0) % 360.0 - 180.0,
+                    "direction_error_deg": signed_deg(went - a.theta),
                 }
             )
             print(f"{title}, {name}: went {went:.1f} deg (asked {a.theta:g}), {100 * np.hypot(*d):.1f} cm; {100 * miss:.2f} cm from its prediction")

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import tripedal as tp
+from tripedal.angles import signed_deg
 from tripedal.command import HOST_GAP_S, CommandSpec
 from tripedal.gait_map import (
     COMMAND_MAP_FILES,
@@ -172,7 +173,7 @@ def test_selecting_through_the_command_map_sends_the_stopping_plant_where_it_is_
         plant = SimulatedPlant(tp.Robot(mu=0.59), imperfections=Imperfections.none(), cycles_per_command=cycles, camera_rate=5.0)
         start, end = plant.observe(), plant.execute(select_amplitudes(theta, gm))[-1]
         went = math.degrees(math.atan2(end.y - start.y, end.x - start.x))
-        return abs((went - theta + 180.0) % 360.0 - 180.0)
+        return abs(signed_deg(went - theta))
 
     thetas = (20.0, 95.0, 170.0, 250.0, 340.0)  # in five of the six zones
     assert max(error(command_map, th) for th in thetas) < 0.1

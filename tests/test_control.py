@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from tripedal import InvalidParameterError
+from tripedal.angles import signed_deg
 from tripedal.control import CommandRecord, Controller, follow_path, line_error, path_distance
 from tripedal.gait_map import default_gait_map
 from tripedal.paths import WaypointPath, rectangle
@@ -206,7 +207,7 @@ def test_selection_and_map_move_the_perfect_robot_within_a_few_degrees_of_the_co
         s = tr.state
         d = s[3, :2] - s[2, :2]  # the third cycle, past the start-up transient
         moved = math.degrees(math.atan2(d[1], d[0]) - s[2, 4])
-        assert abs((moved - theta + 180.0) % 360.0 - 180.0) < 3.0, (theta, moved)
+        assert abs(signed_deg(moved - theta)) < 3.0, (theta, moved)
 
 
 def test_the_basic_loop_reaches_every_target_with_a_perfect_robot_and_no_wind() -> None:

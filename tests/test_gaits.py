@@ -10,7 +10,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import tripedal as tp
-from tripedal.gait_map import circular_mean_deg, cycle_measures, default_gait_map
+from tripedal.angles import circular_mean_deg, signed_deg
+from tripedal.gait_map import cycle_measures, default_gait_map
 from tripedal.gaits import (
     alpha_limb_for,
     amplitudes_for,
@@ -111,7 +112,7 @@ def body_directions(gaits: list[tp.Gait], robot: tp.Robot, n_cycles: int = 4, tr
 
 
 def angle_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.abs((np.asarray(a) - np.asarray(b) + 180.0) % 360.0 - 180.0)
+    return np.abs(signed_deg(np.asarray(a) - np.asarray(b)))
 
 
 def test_translation_goes_towards_the_still_limb_and_rotation_senses() -> None:

@@ -7,6 +7,7 @@ import math
 
 import pytest
 
+from tripedal.angles import signed_deg
 from tripedal.control import _HALF_RHO_CD_A, Controller, ModelPredictiveController, follow_path
 from tripedal.exceptions import InvalidParameterError
 from tripedal.paths import WaypointPath
@@ -28,7 +29,7 @@ def test_target_straight_ahead_in_each_zone_moves_the_robot_at_it(bearing_deg: f
     target = (0.2 * math.cos(math.radians(bearing_deg)), 0.2 * math.sin(math.radians(bearing_deg)))
     step = ctl.step(start, (start.x, start.y), target, 0, plant.command_period)
     end = plant.execute(step.amplitudes_deg)[-1]
-    assert abs((_bearing_deg(start, end) - bearing_deg + 180.0) % 360.0 - 180.0) < 20.0
+    assert abs(signed_deg(_bearing_deg(start, end) - bearing_deg)) < 20.0
     assert math.hypot(target[0] - end.x, target[1] - end.y) < 0.2 - 0.01
     assert abs(step.theta_d_deg - bearing_deg) < 1e-9  # heading 0: body frame = world frame
 

@@ -13,11 +13,12 @@ reproduces the table exactly.
 from __future__ import annotations
 
 import math
-from typing import Callable, Literal
+from typing import Callable
 
 import numpy as np
 
 from . import _validation as check
+from .angles import wrap_deg
 from .exceptions import InvalidParameterError
 from .model import Gait
 
@@ -36,17 +37,6 @@ Triple = tuple[float, float, float]
 
 #: Body-frame direction of each limb [deg], shape (3,).
 LIMB_ANGLES_DEG: Triple = (0.0, 120.0, 240.0)
-
-
-def wrap_deg(angle_deg: float, interval: Literal["[0, 360)", "(0, 360]"] = "[0, 360)", name: str = "theta_deg") -> float:
-    """``angle_deg`` [deg] wrapped into ``interval``: ``"[0, 360)"`` (0 stays 0) or
-    ``"(0, 360]"`` (0 and every multiple of 360 map to 360, as Table II's half-open zones
-    need). A non-finite angle raises InvalidParameterError naming ``name``."""
-    check.choice("interval", interval, ("[0, 360)", "(0, 360]"))
-    wrapped = check.finite(check.text("name", name), angle_deg, "deg") % 360.0
-    if interval == "(0, 360]":
-        return 360.0 if wrapped == 0.0 else wrapped
-    return wrapped
 
 
 def alpha_limb_for(theta_deg: float) -> tuple[int, float]:

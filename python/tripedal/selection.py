@@ -19,9 +19,10 @@ from typing import TYPE_CHECKING, Any, Optional
 import numpy as np
 
 from . import _validation as check
+from .angles import circular_mean_deg, signed_deg
 from .exceptions import GaitMapBuildError, InvalidParameterError, _short
 from .gait_map import GaitMap, default_gait_map, estimate_mu
-from .gait_map.runner import check_cycles, circular_mean_deg, cycle_measures, run_cycles
+from .gait_map.runner import check_cycles, cycle_measures, run_cycles
 from .gaits import Triple, alpha_limb_for, amplitudes_for
 from .model import Gait, Robot, SolverOptions, SteadyState
 from .surface import Surface, check_robot_on
@@ -177,7 +178,7 @@ def omnidirectional_accuracy(
         raise GaitMapBuildError(f"runs failed at theta_deg = {_short(cmd[status != 0].tolist())}", status)
     theta, step, _ = cycle_measures(states)
     achieved = circular_mean_deg(theta[:, transient_cycles:])
-    err = (achieved - cmd + 180.0) % 360.0 - 180.0
+    err = signed_deg(achieved - cmd)
     return AccuracyReport(
         theta_command_deg=cmd,
         theta_achieved_deg=achieved,
@@ -198,7 +199,7 @@ def _map_frame(amplitudes_deg: Sequence[float], theta_body_deg: float, amplitude
     a = [float(v) for v in amplitudes_deg]
     for k in range(3):
         if a[(k + 1) % 3] == amplitude_deg and a[(k + 2) % 3] == -amplitude_deg:
-            offset = (theta_body_deg - 120.0 * k + 180.0) % 360.0 - 180.0
+            offset = signed_deg(theta_body_deg - 120.0 * k)
             # A negative alpha mirrors the gait, and its direction, about the alpha-limb.
             return abs(a[k]), (offset if a[k] > 0.0 else -offset)
     return None

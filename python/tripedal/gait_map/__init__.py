@@ -18,6 +18,7 @@ Gait selection through a map (``select_amplitudes``, ``omnidirectional_accuracy`
 :mod:`tripedal.selection`, which imports this package (never the other way round).
 """
 
+from ..angles import circular_mean_deg
 from ..exceptions import GaitMapBuildError
 from .friction import FrictionEstimate, estimate_mu
 from .limit import CoulombLimit, coulomb_limit_map
@@ -32,7 +33,7 @@ from .maps import (
     default_map_path,
 )
 from .monte_carlo import UNCERTAIN_FIELDS, Distribution, MonteCarloGaitMap, Normal, Uncertainty, Uniform, build_monte_carlo_map
-from .runner import circular_mean_deg, cycle_measures, process_pool
+from .runner import cycle_measures, process_pool
 
 __all__ = [
     "COMMAND_MAP_FILES",

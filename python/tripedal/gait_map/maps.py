@@ -31,13 +31,14 @@ from typing import TYPE_CHECKING, Any, Optional, Union, overload
 import numpy as np
 
 from .. import _validation as check
+from ..angles import circular_mean_deg
 from ..command import CommandSpec
 from ..exceptions import GaitMapBuildError, InvalidParameterError, _short
 from ..gaits import omnidirectional
 from ..model import Robot, SolverOptions, SteadyState
 from ..surface import Surface, check_robot_on
 from .io import PathLike, load_fields, maps_equal, options_dict, save_map
-from .runner import DEFAULT_ALPHAS_DEG, check_alphas, check_cycles, check_mus, circular_mean_deg, cycle_measures, run_cycles
+from .runner import DEFAULT_ALPHAS_DEG, check_alphas, check_cycles, check_mus, cycle_measures, run_cycles
 
 if TYPE_CHECKING:
     import pandas as pd

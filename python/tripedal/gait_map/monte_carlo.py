@@ -17,13 +17,14 @@ import numpy as np
 
 from .. import _validation as check
 from .._json import jsonable
+from ..angles import circular_mean_deg
 from ..command import CommandSpec
 from ..exceptions import InvalidParameterError, _short
 from ..gaits import omnidirectional
 from ..model import Gait, Robot, SolverOptions, SteadyState
 from .io import PathLike, load_fields, maps_equal, options_dict, save_map
 from .maps import cycles_of
-from .runner import DEFAULT_ALPHAS_DEG, check_alphas, circular_mean_deg, cycle_measures, run_cycles
+from .runner import DEFAULT_ALPHAS_DEG, check_alphas, cycle_measures, run_cycles
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

@@ -13,7 +13,6 @@ import multiprocessing
 import os
 import sys
 import time
-import warnings
 from collections.abc import Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any, Optional, Union
@@ -35,7 +34,6 @@ __all__ = [
     "check_alphas",
     "check_cycles",
     "check_mus",
-    "circular_mean_deg",
     "continue_periodically",
     "cycle_measures",
     "process_pool",
@@ -288,27 +286,6 @@ def cycle_measures(states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     step = np.hypot(d[..., 0], d[..., 1])
     turn = np.degrees(states[..., 1:, 4] - xi0)
     return theta, step, turn
-
-
-def circular_mean_deg(theta_deg: np.ndarray, axis: int = -1, ignore_nan: bool = False) -> np.ndarray:
-    """Circular mean [deg] of angles ``theta_deg`` [deg] along ``axis``, in (-180, 180];
-    ``ignore_nan`` leaves NaN entries (missing measurements) out (NaN where every entry is)."""
-    allowed = "an array of angles [deg], at least one along axis"
-    theta = check.float_array("theta_deg", theta_deg, allowed)
-    if theta.ndim == 0:
-        raise InvalidParameterError.of("theta_deg", theta_deg, allowed)
-    axis = check.integer("axis", axis, minimum=-theta.ndim, maximum=theta.ndim - 1)
-    if theta.shape[axis] == 0:
-        raise InvalidParameterError.of("theta_deg", theta_deg, allowed)
-    ignore_nan = check.flag("ignore_nan", ignore_nan)
-    rad = np.radians(theta)
-    if not ignore_nan:
-        out: np.ndarray = np.degrees(np.arctan2(np.mean(np.sin(rad), axis=axis), np.mean(np.cos(rad), axis=axis)))
-        return out
-    with warnings.catch_warnings():  # all NaN along the axis: NaN, as documented, without a warning
-        warnings.simplefilter("ignore", RuntimeWarning)
-        out = np.degrees(np.arctan2(np.nanmean(np.sin(rad), axis=axis), np.nanmean(np.cos(rad), axis=axis)))
-    return out
 
 
 def _one_rayon_thread() -> None:

@@ -23,10 +23,10 @@ from typing import Callable, Optional
 import numpy as np
 
 from .. import _validation as check
+from ..angles import circular_mean_deg, signed_deg
 from ..command import HOST_GAP_S, CommandSpec
 from ..exceptions import InvalidParameterError, PlantError
 from ..gait_map import COMMAND_MAP_FILES, FrictionEstimate, GaitMap, build_gait_map, default_command_map, default_gait_map, estimate_mu
-from ..gait_map.runner import circular_mean_deg
 from ..model import Robot
 from ..selection import select_amplitudes
 from .plant import HardwarePlant
@@ -96,10 +96,6 @@ class Calibration:
     def spread_deg(self) -> np.ndarray:
         """Standard deviation of the measured directions per alpha [deg], shape (n,)."""
         return np.asarray(np.nanstd(self.theta_deg, axis=1))
-
-
-def _wrap180(deg: float) -> float:
-    return (deg + 180.0) % 360.0 - 180.0
 
 
 def _command(alpha_deg: float, limb: int, amplitude_deg: float) -> tuple[float, float, float]:
@@ -208,8 +204,8 @@ def calibrate(
                 dx, dy = pose[0] - before[0], pose[1] - before[1]
                 limbs[i, j] = limb
                 step[i, j] = math.hypot(dx, dy)
-                theta[i, j] = _wrap180(math.degrees(math.atan2(dy, dx) - before[2]) - 120.0 * (limb - 1))
-                turn[i, j] = _wrap180(math.degrees(pose[2] - before[2]))
+                theta[i, j] = signed_deg(math.degrees(math.atan2(dy, dx) - before[2]) - 120.0 * (limb - 1))
+                turn[i, j] = signed_deg(math.degrees(pose[2] - before[2]))
             say(
                 f"alpha {alpha:g} deg: theta {float(circular_mean_deg(theta[i], ignore_nan=True)):.1f} deg "
                 f"(spread {float(np.nanstd(theta[i])):.1f} deg), step {100 * float(np.nanmean(step[i])):.2f} cm per command"
