@@ -8,11 +8,13 @@ from typing import Optional
 
 from .. import _validation as check
 from ..exceptions import InvalidParameterError
+from ..pixy import FRAME_PX, METRES_PER_PX, Y_FLIP_PX
 
 __all__ = ["DEFAULT_METRES_PER_PX", "HardwareSettings"]
 
-#: Pixels per metre of the authors' set-up: 263 px between calibration blocks 32 in apart.
-DEFAULT_METRES_PER_PX = 1.0 / (263.0 / 32.0 * 39.37)
+#: Metres per pixel [m/px] of the authors' set-up (263 px between calibration blocks 32 in
+#: apart): :data:`tripedal.pixy.METRES_PER_PX`.
+DEFAULT_METRES_PER_PX = METRES_PER_PX
 
 
 @dataclass(frozen=True)
@@ -69,10 +71,10 @@ class HardwareSettings:
     frame_timeout: float = 0.5
     sample_interval: float = 0.1
     pose_timeout: float = 2.0
-    frame_width_px: int = 316
-    frame_height_px: int = 208
-    y_flip_px: float = 160.0
-    metres_per_px: float = DEFAULT_METRES_PER_PX
+    frame_width_px: int = FRAME_PX[0]
+    frame_height_px: int = FRAME_PX[1]
+    y_flip_px: float = Y_FLIP_PX
+    metres_per_px: float = METRES_PER_PX
     lead_signature: int = 2
     marker_signature: Optional[int] = None
     marker_side: float = 0.05 * math.sqrt(3.0)
