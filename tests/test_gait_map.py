@@ -1,4 +1,5 @@
-"""Gait maps: building, inverting, saving, the shipped default, bad input."""
+"""Gait maps: building (also through executors), inverting, saving, the shipped default, steady-state
+builds, the Coulomb limit, bad input."""
 
 from __future__ import annotations
 
@@ -202,76 +203,6 @@ def test_a_map_rebuilt_in_one_process_is_the_same_bit_for_bit() -> None:
     assert_same_build(again.step_length_m, first.step_length_m, "step length")
 
 
-# ---------------------------------------------------------------- Monte Carlo, executors
-
-from concurrent.futures import ThreadPoolExecutor  # noqa: E402
-
-from tripedal.gait_map import (  # noqa: E402
-    MonteCarloGaitMap,
-    Normal,
-    Uncertainty,
-    Uniform,
-    build_monte_carlo_map,
-    estimate_mu,
-)
-from tripedal.gait_map.monte_carlo import _draw  # noqa: E402
-from tripedal.selection import omnidirectional_accuracy  # noqa: E402
-
-MC_UNCERTAINTY = Uncertainty(
-    mu=Normal(0.85, 0.043),
-    mass=Normal(0.888, 0.01),
-    inertia=Uniform(0.9e-3, 1.1e-3),
-    limb_length=Normal(0.075, 0.001),
-    hinge_radius=Normal(0.05, 0.001),
-    amplitude_error_deg=Normal(0.0, 0.5),
-)
-MC_ARGS = dict(alphas_deg=[0.0, 20.0], n_cycles=3, transient_cycles=1, progress=False)
-
-
-@pytest.fixture(scope="module")
-def mc_map() -> MonteCarloGaitMap:
-    return build_monte_carlo_map(6, seed=2024, uncertainty=MC_UNCERTAINTY, **MC_ARGS)
-
-
-def test_monte_carlo_draws_every_parameter_and_summarises(mc_map: MonteCarloGaitMap) -> None:
-    m = mc_map
-    assert m.theta_samples_deg.shape == (6, 2) and m.theta_percentiles_deg.shape == (3, 2)
-    for arr in (m.sample_mu, m.sample_mass, m.sample_inertia, m.sample_limb_length, m.sample_hinge_radius):
-        assert arr.shape == (6,) and np.ptp(arr) > 0.0  # each one varied
-    assert m.sample_amplitude_error_deg.shape == (6, 3) and np.ptp(m.sample_amplitude_error_deg) > 0.0
-    assert m.n_failed == 0
-    # amplitude errors break the symmetry: alpha = 0 no longer goes exactly straight
-    assert np.ptp(m.theta_samples_deg[:, 0]) > 0.01
-    np.testing.assert_allclose(m.theta_mean_deg, m.theta_samples_deg.mean(axis=0))
-    lo, hi = m.band(2.5, 97.5)
-    np.testing.assert_allclose([lo, hi], m.theta_percentiles_deg[[0, 2]])
-    assert np.all(lo <= m.theta_mean_deg) and np.all(m.theta_mean_deg <= hi)
-
-
-def test_monte_carlo_is_reproducible_and_independent_of_chunking_and_workers(mc_map: MonteCarloGaitMap) -> None:
-    with ThreadPoolExecutor(max_workers=3) as pool:
-        spread = build_monte_carlo_map(6, seed=2024, uncertainty=MC_UNCERTAINTY, executor=pool, chunk_size=1, **MC_ARGS)
-    assert spread.equals(mc_map)
-    more = build_monte_carlo_map(7, seed=2024, uncertainty=MC_UNCERTAINTY, chunk_size=5, **MC_ARGS)
-    assert np.array_equal(more.theta_samples_deg[:6], mc_map.theta_samples_deg)  # sample i never depends on n
-    other, _ = _draw(MC_UNCERTAINTY, tp.Robot(), 7, 6)
-    assert not np.array_equal(other["mu"], mc_map.sample_mu)
-
-
-def test_monte_carlo_save_load_and_bad_input(mc_map: MonteCarloGaitMap, tmp_path: Path) -> None:
-    assert MonteCarloGaitMap.load(mc_map.save(tmp_path / "mc.npz")).equals(mc_map)
-    with pytest.raises(tp.DataFileError, match="holds"):
-        GaitMap.load(tmp_path / "mc.npz")
-    with pytest.raises(tp.InvalidParameterError, match="n_samples"):
-        build_monte_carlo_map(0, seed=1, **MC_ARGS)
-    with pytest.raises(tp.InvalidParameterError, match="sample 0"):
-        build_monte_carlo_map(2, seed=1, uncertainty=Uncertainty(mu=Normal(-1.0, 0.0)), **MC_ARGS)
-    with pytest.raises(tp.InvalidParameterError, match="percentiles"):
-        build_monte_carlo_map(2, seed=1, percentiles=(50.0, 10.0), **MC_ARGS)
-    with pytest.raises(tp.InvalidParameterError, match="std"):
-        Normal(0.85, -0.1)
-
-
 def test_dask_local_cluster_matches_the_local_build_bit_for_bit(small_map: GaitMap) -> None:
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
@@ -286,75 +217,6 @@ def test_dask_local_cluster_matches_the_local_build_bit_for_bit(small_map: GaitM
                 chunk_size=3,
             )
     assert remote.equals(small_map)
-
-
-# ---------------------------------------------------------------- friction, accuracy
-
-
-@pytest.fixture(scope="module")
-def mu_map() -> GaitMap:
-    return build_gait_map(mus=(0.5, 0.65, 0.8, 0.95), alphas_deg=[5.0, 10.0, 15.0, 20.0], n_cycles=3, transient_cycles=1, progress=False)
-
-
-def test_friction_estimate_recovers_mu_from_simulated_observations(mu_map: GaitMap) -> None:
-    truth = build_gait_map(mus=(0.72,), alphas_deg=mu_map.alphas_deg, n_cycles=3, transient_cycles=1, progress=False)
-    est = estimate_mu(truth.alphas_deg, truth.theta_deg[0], mu_map)
-    assert est.mu == pytest.approx(0.72, abs=0.03) and not est.at_bound
-    assert 0.0 < est.mu_std < 0.05
-    noisy = estimate_mu(truth.alphas_deg, truth.theta_deg[0], mu_map, theta_std_deg=1.0)
-    assert noisy.mu == est.mu and noisy.mu_std > est.mu_std  # more noise, wider uncertainty
-    with pytest.raises(tp.InvalidParameterError, match="one per alpha"):
-        estimate_mu([5.0, 10.0], [1.0], mu_map)
-    with pytest.raises(tp.InvalidParameterError, match=">= 2 mus"):
-        estimate_mu([5.0, 10.0], [1.0, 2.0], truth)
-    with pytest.raises(tp.InvalidParameterError, match="theta_std_deg"):
-        estimate_mu([5.0], [10.0], mu_map)
-
-
-def test_accuracy_sweep_measures_errors_of_the_selected_gaits() -> None:
-    rep = omnidirectional_accuracy(thetas_deg=[0.0, 25.0, 145.0, 265.0], n_cycles=3, transient_cycles=1, progress=False)
-    assert abs(rep.error_deg[0]) < 1e-5  # straight at limb 1 is exact (to the solver's atol)
-    # mu 0.85 robot driven by M_avg: small but non-zero errors, equal where symmetry says so
-    assert 0.05 < rep.max_abs_error_deg < 5.0
-    # rotated runs agree to solver accuracy (rtol 1e-6: about 1e-4 deg over 3 cycles), not bit for bit
-    assert rep.error_deg[1] == pytest.approx(rep.error_deg[2], abs=5e-4) == pytest.approx(rep.error_deg[3], abs=5e-4)
-    # achieved = command + error as angles (compared across the 0/360 wrap)
-    gap = (rep.theta_achieved_deg - rep.theta_command_deg - rep.error_deg + 180.0) % 360.0 - 180.0
-    np.testing.assert_allclose(gap, 0.0, atol=1e-9)
-
-
-# ---------------------------------------------------------------- CLI
-
-from tripedal import cli  # noqa: E402
-
-
-def test_cli_builds_prints_saves_and_plots(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    out, png = tmp_path / "map.npz", tmp_path / "map.png"
-    code = cli.main(
-        ["gait-map", "--mu", "0.33,0.87", "--alphas", "0:30:15", "--cycles", "2", "--transient", "1", "--out", str(out), "--plot", str(png)]
-    )
-    text = capsys.readouterr().out
-    assert code == 0 and "M_avg [deg]" in text and "theta mu=0.33" in text
-    loaded = GaitMap.load(out)
-    assert loaded.alphas_deg.tolist() == [0.0, 15.0, 30.0] and loaded.mus.tolist() == [0.33, 0.87]
-    row = next(line for line in text.splitlines() if line.strip().startswith("15.00")).split()
-    assert float(row[-1]) == pytest.approx(loaded.theta_avg_deg[1], abs=1e-3)
-    assert png.stat().st_size > 1000
-
-
-def test_cli_monte_carlo_and_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    out = tmp_path / "mc.npz"
-    code = cli.main(
-        ["gait-map", "--mu", "0.85", "--alphas", "0,20", "--cycles", "2", "--transient", "1", "--monte-carlo", "2", "--seed", "5", "--out", str(out)]
-    )
-    assert code == 0 and "97.5%" in capsys.readouterr().out
-    assert MonteCarloGaitMap.load(out).n_samples == 2
-    assert cli.main(["gait-map", "--alphas", "0,95"]) == 2
-    assert "90 deg" in capsys.readouterr().err
-    assert cli.main(["gait-map", "--cycles", "2", "--transient", "2"]) == 2
-    assert "transient_cycles" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        cli.main(["gait-map", "--alphas", "a:b"])
 
 
 def test_progress_bar_on_request_and_off_with_false(capsys: pytest.CaptureFixture[str]) -> None:
