@@ -30,7 +30,7 @@ from . import _validation as check
 from .exceptions import DataFileError, InvalidParameterError
 from .kinematics import kinematics_at, kinematics_of_limbs, limbs_from_contacts
 from .model import Gait, Robot, Trajectory, Wind
-from .plotting import CM, PathLike, axes_for, finish, tidy
+from .plotting import CM, PathLike, axes_for, finish_axes, tidy
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -439,7 +439,7 @@ def draw_robot(
     _style(ax)
     if legend and kin.sticking is not None:
         ax.legend(handles=legend_handles(), loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=3, fontsize="small", frameon=False)
-    finish(ax.figure, path)  # type: ignore[arg-type]
+    finish_axes(ax, path)
     return ax
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from . import _validation as check
 from .exceptions import InvalidParameterError
 from .model import Gait, Robot, SolverOptions, Trajectory, simulate
-from .plotting import CM, PathLike, axes_for, figure_path, finish, legend_outside, new_figure, tidy, wind_arrow
+from .plotting import CM, PathLike, axes_for, figure_path, finish, finish_axes, legend_outside, new_figure, tidy, wind_arrow
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -150,7 +150,7 @@ def plot_follow(
     tidy(ax)
     legend_outside(ax, ncol=3)
     ax.set_title(title or f"{result.path.name}: Δ = {result.delta_m:.2f} m, {result.n_commands} commands, {result.status}", fontsize="medium")
-    finish(ax.figure, path)  # type: ignore[arg-type]
+    finish_axes(ax, path)
     return ax
 
 
@@ -170,7 +170,7 @@ def plot_follow_errors(result: FollowResult, ax: Optional[Axes] = None, *, path:
     ax.set_ylabel("distance from path |e| [cm]")
     tidy(ax)
     legend_outside(ax, ncol=3)
-    finish(ax.figure, path)  # type: ignore[arg-type]
+    finish_axes(ax, path)
     return ax
 
 
@@ -210,7 +210,7 @@ def plot_gait_map(
     tidy(ax)
     legend_outside(ax, ncol=3)
     ax.set_title(f"gait map [α, {gm.amplitude_deg:g}, −{gm.amplitude_deg:g}] deg, {gm.frequency:g} Hz", fontsize="medium")
-    finish(ax.figure, path)  # type: ignore[arg-type]
+    finish_axes(ax, path)
     return ax
 
 
@@ -232,7 +232,7 @@ def plot_monte_carlo_map(
     ax.set_ylabel("direction of travel θ [deg]")
     tidy(ax)
     legend_outside(ax, ncol=1)
-    finish(ax.figure, path)  # type: ignore[arg-type]
+    finish_axes(ax, path)
     return ax
 
 
@@ -384,7 +384,7 @@ def plot_boundary_sweep(sweep: BoundarySweep, ax: Optional[Axes] = None, *, path
     ax.set_title("Open loop from rest towards a boundary 10 cm ahead", fontsize="medium")
     tidy(ax)
     legend_outside(ax, ncol=3)
-    finish(ax.figure, path)  # type: ignore[arg-type]
+    finish_axes(ax, path)
     return ax
 
 

@@ -108,6 +108,13 @@ def finish(fig: Figure, path: Optional[PathLike], *, dpi: int = 150) -> None:
         _write(fig, path, dpi)
 
 
+def finish_axes(ax: Axes, path: Optional[PathLike], *, dpi: int = 150) -> None:
+    """Writes the figure ``ax`` is drawn on to ``path`` when one is given, as :func:`finish`
+    (the whole figure, also when ``ax`` sits in a subfigure)."""
+    ax = check.axes("ax", ax, optional=False)
+    finish(ax.figure.figure, path, dpi=dpi)  # a Figure's .figure is itself, a SubFigure's the Figure it is on
+
+
 def axes_for(ax: Optional[Axes], path: Optional[PathLike], figsize: tuple[float, float]) -> Axes:
     """``ax`` itself, or a new axes: bare when the figure is only written to ``path`` (checked
     here, before anything is drawn)."""
@@ -188,5 +195,5 @@ def plot_path(
     ax.set_aspect("equal", adjustable="datalim")
     tidy(ax)
     legend_outside(ax, ncol=3)
-    finish(ax.figure, path)  # type: ignore[arg-type]
+    finish_axes(ax, path)
     return ax
