@@ -12,23 +12,25 @@ command map and of the steady map (|calibrated - shipped| over the alphas). Run:
 
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from tripedal import Robot, default_gait_map
+from tripedal.angles import signed_deg
 from tripedal.gait_map import default_command_map
 from tripedal.hardware import HardwarePlant, HardwareSettings
 from tripedal.hardware.calibrate import CalibrationSettings, calibrate
+from tripedal.hardware.emulator import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
 from tripedal.plant import Imperfections
-from tripedal.virtual_robot import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+from true_directions import direction_error_deg, map_theta_deg
 
 SPEED = 25.0
 HOST = HardwareSettings(speed=SPEED, frame_gap=0.02, boot_timeout=2.0, ready_margin=5.0, pose_timeout=5.0)
-
-
-def wrap(deg: float) -> float:
-    return (deg + 180.0) % 360.0 - 180.0
 
 
 def one(perfect: bool, commands_per_alpha: int) -> str:
@@ -42,14 +44,14 @@ def one(perfect: bool, commands_per_alpha: int) -> str:
     if not cal.completed or cal.gait_map is None or cal.friction is None:
         return f"calibration did not complete: {cal.message}"
     worst = max(
-        abs(wrap(float(cal.gait_map.theta_avg_deg[i]) - physics.map_theta_deg(alpha, cal.limbs[i]))) for i, alpha in enumerate(cal.alphas_deg)
+        abs(signed_deg(float(cal.gait_map.theta_avg_deg[i]) - map_theta_deg(physics, alpha, cal.limbs[i]))) for i, alpha in enumerate(cal.alphas_deg)
     )
     command, steady = default_command_map(2), default_gait_map()
     correction = [float(np.mean(np.abs(cal.gait_map.theta_avg_deg - m.theta_for(cal.alphas_deg)))) for m in (command, steady)]
     return (
         f"calibrated - true map, worst alpha {worst:.2f} deg; fitted mu {cal.friction.mu:.2f}; sweep error "
-        f"{physics.direction_error_deg(cal.gait_map):.1f} deg calibrated, {physics.direction_error_deg(command):.1f} deg shipped command map, "
-        f"{physics.direction_error_deg(steady):.1f} deg shipped steady map; mean correction {correction[0]:.1f} deg of the command map, "
+        f"{direction_error_deg(physics, cal.gait_map):.1f} deg calibrated, {direction_error_deg(physics, command):.1f} deg shipped command map, "
+        f"{direction_error_deg(physics, steady):.1f} deg shipped steady map; mean correction {correction[0]:.1f} deg of the command map, "
         f"{correction[1]:.1f} deg of the steady map ({cal.commands} commands, {time.perf_counter() - started:.0f} s at speed {SPEED:g})"
     )
 

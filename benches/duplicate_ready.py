@@ -34,8 +34,8 @@ from pathlib import Path
 import numpy as np
 
 from tripedal.hardware import HardwareError, HardwarePlant, HardwareSettings, RunLog
+from tripedal.hardware.emulator import SimulatorPhysics, VirtualFaults, VirtualRobot, VirtualRobotSettings
 from tripedal.plant import Imperfections
-from tripedal.virtual_robot import SimulatorPhysics, VirtualFaults, VirtualRobot, VirtualRobotSettings
 
 GAIT = (0.0, 30.0, -30.0)
 

@@ -32,7 +32,7 @@ import serial
 
 from tripedal import cli
 from tripedal.hardware import Block, HardwareSettings, estimate_pose
-from tripedal.virtual_robot import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
+from tripedal.hardware.emulator import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from reference_pose import exhaustive_residual

@@ -14,7 +14,7 @@ from pathlib import Path
 from tripedal.control import Controller, follow_path
 from tripedal.hardware import HardwarePlant, HardwareSettings, RunLog, plot_run
 from tripedal.paths import rectangle
-from tripedal.virtual_robot import VirtualRobot, VirtualRobotSettings
+from tripedal.hardware.emulator import VirtualRobot, VirtualRobotSettings
 
 parser = argparse.ArgumentParser()
 parser.add_argument("--out", type=Path, default=Path("."), help="folder for the files (default .)")

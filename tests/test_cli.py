@@ -13,7 +13,7 @@ import tripedal.control
 import tripedal.experiments
 import tripedal.gait_map
 from tripedal import InvalidParameterError, SolverOptions, cli
-from tripedal.virtual_robot import VirtualFaults
+from tripedal.hardware.emulator import VirtualFaults
 
 SIMULATING = ("simulate", "gait-map", "follow", "reproduce")
 

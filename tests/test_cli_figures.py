@@ -75,8 +75,8 @@ def test_plot_run_writes_log_png_beside_the_log_and_keeps_the_follow_plot(tmp_pa
 def test_plot_run_animate_draws_a_run_log(tmp_path: Path) -> None:
     from tripedal.control import Controller, follow_path
     from tripedal.hardware import HardwarePlant, HardwareSettings, RunLog, read_run_log
+    from tripedal.hardware.emulator import VirtualRobot, VirtualRobotSettings
     from tripedal.paths import rectangle
-    from tripedal.virtual_robot import VirtualRobot, VirtualRobotSettings
 
     log = tmp_path / "run.csv"
     with VirtualRobot(VirtualRobotSettings(speed=25, seed=3)) as vr, RunLog(log) as run_log:

@@ -220,7 +220,7 @@ def run(argv: list[str]) -> tuple[int, str, list[str]]:
 def contained(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
     """No virtual robot serves for ever (it stops as at Ctrl-C once built), and SIGTERM keeps
     this process's handler."""
-    from tripedal.virtual_robot import VirtualRobot
+    from tripedal.hardware.emulator import VirtualRobot
 
     def stop_at_once(self: VirtualRobot) -> None:
         self.stop()

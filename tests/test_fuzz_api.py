@@ -104,13 +104,13 @@ SKIPPED = {
     "tripedal.hardware.clock.Clock": "a Protocol: fuzzed through WallClock",
     "tripedal.hardware.clock.Clock.now": "a Protocol method",
     "tripedal.hardware.clock.Clock.sleep": "a Protocol method",
-    "tripedal.virtual_robot.Physics": "a Protocol: fuzzed through SimulatorPhysics",
-    "tripedal.virtual_robot.Physics.command": "a Protocol method",
-    "tripedal.virtual_robot.Physics.centre": "a Protocol method",
-    "tripedal.virtual_robot.Physics.state_at_centre": "a Protocol method",
+    "tripedal.hardware.emulator_physics.Physics": "a Protocol: fuzzed through SimulatorPhysics",
+    "tripedal.hardware.emulator_physics.Physics.command": "a Protocol method",
+    "tripedal.hardware.emulator_physics.Physics.centre": "a Protocol method",
+    "tripedal.hardware.emulator_physics.Physics.state_at_centre": "a Protocol method",
     "tripedal.gait_map.monte_carlo.Distribution": "a Protocol: fuzzed through Normal and Uniform",
     "tripedal.gait_map.monte_carlo.Distribution.sample": "a Protocol method",
-    "tripedal.virtual_robot.VirtualRobot.serve_forever": "blocks until Ctrl-C by contract (and takes no argument)",
+    "tripedal.hardware.emulator.VirtualRobot.serve_forever": "blocks until Ctrl-C by contract (and takes no argument)",
     "tripedal.hardware.clock.WallClock.sleep": "sleeps as long as asked (1e300 s is a valid request); its checks are fuzzed through Deadline",
 }
 
@@ -302,7 +302,7 @@ def blocks() -> list[Any]:
 @functools.cache
 def virtual_robot() -> Any:
     """One virtual robot (both boards) 20 times faster than real time, for the hardware plant's methods."""
-    from tripedal.virtual_robot import VirtualRobot, VirtualRobotSettings
+    from tripedal.hardware.emulator import VirtualRobot, VirtualRobotSettings
 
     vr = VirtualRobot(VirtualRobotSettings(speed=20.0, boot_delay=0.0, seed=0)).start()
     _CLEANUP.append(vr.stop)
@@ -310,7 +310,7 @@ def virtual_robot() -> Any:
 
 
 def _new_virtual_robot() -> Any:
-    from tripedal.virtual_robot import VirtualRobot, VirtualRobotSettings
+    from tripedal.hardware.emulator import VirtualRobot, VirtualRobotSettings
 
     return VirtualRobot(VirtualRobotSettings(speed=20.0, boot_delay=0.0, seed=0)).start()
 
@@ -419,11 +419,27 @@ def _lazy(fn: Callable[..., Any], **kwargs: Callable[[], Any]) -> Callable[[], t
 
 
 def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]]]:
-    from tripedal import command, control, drawing, experiments, export, figures, gaits, kinematics, mixed_table, paths, plant, plotting, selection, surface
-    from tripedal import virtual_robot as vrm
+    from tripedal import (
+        angles,
+        command,
+        control,
+        drawing,
+        experiments,
+        export,
+        figures,
+        gaits,
+        kinematics,
+        mixed_table,
+        paths,
+        plant,
+        plotting,
+        selection,
+        surface,
+    )
     from tripedal.gait_map import friction, io, limit, maps, monte_carlo, runner
     from tripedal.hardware import calibrate as hcal
     from tripedal.hardware import camera, clock, live, motor, pose, rescue, runlog, transport
+    from tripedal.hardware import emulator as vrm
     from tripedal.hardware import plant as hplant
     from tripedal.hardware import plot as hplot
 
@@ -509,7 +525,9 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
             contact_velocities=lambda: robot_kinematics().contact_velocities,
         ),
         # gaits
-        "tripedal.gaits.wrap_deg": _v(gaits.wrap_deg, angle_deg=370.0),
+        "tripedal.angles.wrap_deg": _v(angles.wrap_deg, angle_deg=370.0),
+        "tripedal.angles.signed_deg": _v(angles.signed_deg, angle_deg=370.0),
+        "tripedal.angles.circular_mean_deg": _v(angles.circular_mean_deg, theta_deg=np.array([10.0, 20.0])),
         "tripedal.gaits.alpha_limb_for": _v(gaits.alpha_limb_for, theta_deg=30.0),
         "tripedal.gaits.zone_for": _v(gaits.zone_for, theta_deg=30.0),
         "tripedal.gaits.amplitudes_for": _v(gaits.amplitudes_for, theta_deg=30.0, alpha_of=lambda offset: offset / 3.0),
@@ -674,7 +692,6 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.gait_map.runner.check_alphas": _v(runner.check_alphas, name="alphas_deg", values=(0.0, 10.0)),
         "tripedal.gait_map.runner.check_cycles": _v(runner.check_cycles, n_cycles=3, transient_cycles=1),
         "tripedal.gait_map.runner.check_mus": _v(runner.check_mus, values=(0.5,)),
-        "tripedal.gait_map.runner.circular_mean_deg": _v(runner.circular_mean_deg, theta_deg=np.array([10.0, 20.0])),
         "tripedal.gait_map.runner.continue_periodically": _v(runner.continue_periodically, boundaries=np.zeros((3, 6)), n_cycles=4),
         "tripedal.gait_map.runner.cycle_measures": _v(runner.cycle_measures, states=np.zeros((2, 3, 6))),
         "tripedal.gait_map.runner.process_pool": _v(runner.process_pool, workers=1),
@@ -806,6 +823,7 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.plotting.is_pyplot_figure": _v(plotting.is_pyplot_figure, fig=None),
         "tripedal.plotting.save": _lazy(plotting.save, target=axes, path=lambda: "p.png"),
         "tripedal.plotting.finish": _lazy(plotting.finish, fig=plt.figure, path=lambda: None),
+        "tripedal.plotting.finish_axes": _lazy(plotting.finish_axes, ax=axes, path=lambda: None),
         "tripedal.plotting.axes_for": _v(plotting.axes_for, ax=None, path=None, figsize=(4.0, 4.0)),
         "tripedal.plotting.tidy": _lazy(plotting.tidy, ax=axes),
         "tripedal.plotting.legend_outside": _lazy(plotting.legend_outside, ax=axes),
@@ -904,23 +922,18 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.hardware.live.LiveView.command": _m(live_view, "command", index=1, amplitudes_deg=(0.0, 30.0, -30.0), rejected=0),
         "tripedal.hardware.live.LiveView.close": _m(lambda: _FakeLiveViewClose(), "close"),
         # the virtual robot
-        "tripedal.virtual_robot.VirtualFaults": _v(vrm.VirtualFaults),
-        "tripedal.virtual_robot.VirtualRobotSettings": _v(vrm.VirtualRobotSettings),
-        "tripedal.virtual_robot.SimulatorPhysics": _v(vrm.SimulatorPhysics),
-        "tripedal.virtual_robot.SimulatorPhysics.centre": _m(vrm.SimulatorPhysics, "centre", state=np.zeros(6)),
-        "tripedal.virtual_robot.SimulatorPhysics.command": _m(
+        "tripedal.hardware.emulator.VirtualFaults": _v(vrm.VirtualFaults),
+        "tripedal.hardware.emulator.VirtualRobotSettings": _v(vrm.VirtualRobotSettings),
+        "tripedal.hardware.emulator_physics.SimulatorPhysics": _v(vrm.SimulatorPhysics),
+        "tripedal.hardware.emulator_physics.SimulatorPhysics.centre": _m(vrm.SimulatorPhysics, "centre", state=np.zeros(6)),
+        "tripedal.hardware.emulator_physics.SimulatorPhysics.command": _m(
             vrm.SimulatorPhysics, "command", state=np.zeros(6), amplitudes_deg=(0, 30, -30), duration=0.2
         ),
-        "tripedal.virtual_robot.SimulatorPhysics.direction_deg": _m(vrm.SimulatorPhysics, "direction_deg", amplitudes_deg=(0, 30, -30), duration=1.0),
-        "tripedal.virtual_robot.SimulatorPhysics.direction_error_deg": _lazy(
-            lambda gait_map, thetas_deg: vrm.SimulatorPhysics().direction_error_deg(gait_map, thetas_deg), gait_map=gm, thetas_deg=lambda: (30.0,)
-        ),
-        "tripedal.virtual_robot.SimulatorPhysics.map_theta_deg": _m(vrm.SimulatorPhysics, "map_theta_deg", alpha_deg=10.0, limbs=(1,)),
-        "tripedal.virtual_robot.SimulatorPhysics.state_at_centre": _m(vrm.SimulatorPhysics, "state_at_centre", x=0.0, y=0.0, xi=0.0),
-        "tripedal.virtual_robot.VirtualRobot": _v(vrm.VirtualRobot, settings=vrm.VirtualRobotSettings(boot_delay=0.0)),
-        "tripedal.virtual_robot.VirtualRobot.pose": _m(virtual_robot, "pose"),
-        "tripedal.virtual_robot.VirtualRobot.start": _m(lambda: _closing(vrm.VirtualRobot(vrm.VirtualRobotSettings(boot_delay=0.0))), "start"),
-        "tripedal.virtual_robot.VirtualRobot.stop": _m(lambda: vrm.VirtualRobot(vrm.VirtualRobotSettings(boot_delay=0.0)), "stop"),
+        "tripedal.hardware.emulator_physics.SimulatorPhysics.state_at_centre": _m(vrm.SimulatorPhysics, "state_at_centre", x=0.0, y=0.0, xi=0.0),
+        "tripedal.hardware.emulator.VirtualRobot": _v(vrm.VirtualRobot, settings=vrm.VirtualRobotSettings(boot_delay=0.0)),
+        "tripedal.hardware.emulator.VirtualRobot.pose": _m(virtual_robot, "pose"),
+        "tripedal.hardware.emulator.VirtualRobot.start": _m(lambda: _closing(vrm.VirtualRobot(vrm.VirtualRobotSettings(boot_delay=0.0))), "start"),
+        "tripedal.hardware.emulator.VirtualRobot.stop": _m(lambda: vrm.VirtualRobot(vrm.VirtualRobotSettings(boot_delay=0.0)), "stop"),
     }
     return V
 
@@ -1044,10 +1057,7 @@ ALSO: dict[str, tuple[type[BaseException], ...]] = {
     "tripedal.hardware.plant.HardwarePlant.execute": HARDWARE,
     "tripedal.hardware.plant.HardwarePlant.observe": HARDWARE,
     "tripedal.hardware.calibrate.calibrate": HARDWARE,
-    "tripedal.virtual_robot.SimulatorPhysics.command": (IntegrationError,),
-    "tripedal.virtual_robot.SimulatorPhysics.direction_deg": (IntegrationError,),
-    "tripedal.virtual_robot.SimulatorPhysics.map_theta_deg": (IntegrationError,),
-    "tripedal.virtual_robot.SimulatorPhysics.direction_error_deg": (IntegrationError,),
+    "tripedal.hardware.emulator_physics.SimulatorPhysics.command": (IntegrationError,),
 }
 for _name in ("fig3", "plot_boundary_sweep", "plot_follow", "plot_follow_errors", "plot_gait_map", "plot_mixed_table", "plot_monte_carlo_map"):
     ALSO[f"tripedal.figures.{_name}"] = FILE
@@ -1092,7 +1102,7 @@ def alarm(seconds: float) -> Iterator[None]:
 
 def _close(result: Any) -> None:
     """Releases what a successful call opened (threads, ports, processes, files)."""
-    from tripedal.virtual_robot import VirtualRobot
+    from tripedal.hardware.emulator import VirtualRobot
 
     if isinstance(result, VirtualRobot):
         result.stop()

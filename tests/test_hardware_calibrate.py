@@ -17,7 +17,8 @@ from tripedal import Robot, cli, default_gait_map
 from tripedal.gait_map import GaitMap, default_command_map
 from tripedal.hardware import HardwarePlant, HardwareSettings, read_run_log
 from tripedal.hardware.calibrate import CalibrationSettings, calibrate
-from tripedal.virtual_robot import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
+from tripedal.hardware.emulator import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
+from true_directions import direction_error_deg, map_theta_deg
 from virtual_boards import board_args
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")
@@ -45,13 +46,13 @@ def test_calibrated_map_matches_the_true_map_and_steers_better_than_the_default(
     # the true map of this robot: each limb's direction from rest, averaged over the limbs the
     # calibration used (every limb equally often)
     for i, alpha in enumerate(cal.alphas_deg):
-        true_mean = physics.map_theta_deg(alpha, cal.limbs[i])
+        true_mean = map_theta_deg(physics, alpha, cal.limbs[i])
         assert abs(cal.gait_map.theta_avg_deg[i] - true_mean) < 1.5, (alpha, cal.theta_deg[i], true_mean)
     assert sorted(np.bincount(cal.limbs.ravel())[1:].tolist()) == [14, 14, 14]
     # the fit against the simulated model robot lands near the true mu despite the imperfections
     assert abs(cal.friction.mu - 0.45) < 0.1, cal.friction
 
-    calibrated, default = physics.direction_error_deg(cal.gait_map), physics.direction_error_deg(default_gait_map())
+    calibrated, default = direction_error_deg(physics, cal.gait_map), direction_error_deg(physics, default_gait_map())
     assert calibrated < default - 1.0, (calibrated, default)
     # the map a calibration starts from is the command map of the board's 2 cycles: the robot
     # runs its commands from rest, so the measured map corrects it by little, the steady map by much

@@ -14,8 +14,9 @@ from tripedal import Robot, cli, control
 from tripedal.gait_map import GaitMap, default_command_map, default_gait_map
 from tripedal.hardware import HardwareSettings
 from tripedal.hardware.calibrate import reference_map
+from tripedal.hardware.emulator import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
 from tripedal.plant import Imperfections
-from tripedal.virtual_robot import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
+from true_directions import direction_error_deg
 from virtual_boards import board_args
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")
@@ -49,5 +50,5 @@ def test_the_virtual_robot_goes_where_the_command_map_says_and_not_where_the_ste
     physics = SimulatorPhysics(Robot(mu=0.59), imperfections=Imperfections.none())
     command, steady = default_command_map(2).for_mu(1), default_gait_map().for_mu(1)
     thetas = tuple(range(10, 360, 40))
-    on_command, on_steady = physics.direction_error_deg(command, thetas), physics.direction_error_deg(steady, thetas)
+    on_command, on_steady = direction_error_deg(physics, command, thetas), direction_error_deg(physics, steady, thetas)
     assert on_command < 1.0 and on_steady > 3.0, (on_command, on_steady)

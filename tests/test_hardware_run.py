@@ -17,7 +17,7 @@ import serial
 from read_only import read_only_dir
 from tripedal import Surface, cli
 from tripedal.hardware import read_run_log
-from tripedal.virtual_robot import SimulatorPhysics, VirtualFaults, VirtualRobot, VirtualRobotSettings
+from tripedal.hardware.emulator import SimulatorPhysics, VirtualFaults, VirtualRobot, VirtualRobotSettings
 from virtual_boards import board_args
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")

@@ -214,7 +214,7 @@ def test_a_process_pool_left_by_ctrl_c_stops_its_workers_without_finishing_their
 
 @pytest.mark.parametrize("delay", [0.0, 0.05, 0.1])
 def test_ctrl_c_right_after_a_runs_start_line_is_one_line_and_130(delay: float, tmp_path) -> None:
-    from tripedal.virtual_robot import VirtualRobot, VirtualRobotSettings
+    from tripedal.hardware.emulator import VirtualRobot, VirtualRobotSettings
     from virtual_boards import board_args
 
     with VirtualRobot(VirtualRobotSettings(speed=25, seed=6)) as vr:
@@ -233,7 +233,7 @@ def test_ctrl_c_right_after_a_runs_start_line_is_one_line_and_130(delay: float, 
 
 
 def test_ctrl_c_during_a_calibration_is_one_line_and_130(tmp_path) -> None:
-    from tripedal.virtual_robot import VirtualRobot, VirtualRobotSettings
+    from tripedal.hardware.emulator import VirtualRobot, VirtualRobotSettings
     from virtual_boards import board_args
 
     with VirtualRobot(VirtualRobotSettings(speed=25, seed=6)) as vr:

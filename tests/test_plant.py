@@ -13,10 +13,10 @@ from determinism import assert_same_build
 from tripedal import Gait, InvalidParameterError, Robot, simulate
 from tripedal.command import HOST_GAP_S
 from tripedal.control import Controller, follow_path
+from tripedal.hardware.emulator import SimulatorPhysics
 from tripedal.paths import WaypointPath
 from tripedal.plant import PIXY_M_PER_PX, Imperfections, PlantError, SimulatedPlant
 from tripedal.turbulence import FAN_EDGE_SPEED, FAR_EDGE_SPEED, WindField
-from tripedal.virtual_robot import SimulatorPhysics
 
 A = (10.0, 30.0, -30.0)
 

@@ -155,7 +155,7 @@ def test_cli_follow_walks_on_a_boundary(capsys):
 
 
 def test_virtual_robot_physics_walks_on_its_surface():
-    from tripedal.virtual_robot import SimulatorPhysics
+    from tripedal.hardware.emulator import SimulatorPhysics
 
     surface = Surface.boundary(**BOUNDARY)
     on = SimulatorPhysics(surface=surface, seed=2)

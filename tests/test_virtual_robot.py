@@ -27,8 +27,8 @@ from tripedal.hardware import (
     ReadyTimeout,
     RunLog,
 )
+from tripedal.hardware.emulator import SimulatorPhysics, VirtualFaults, VirtualRobot, VirtualRobotSettings
 from tripedal.plant import Imperfections
-from tripedal.virtual_robot import SimulatorPhysics, VirtualFaults, VirtualRobot, VirtualRobotSettings
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")
 

@@ -1,9 +1,9 @@
 """The options that connect a `tripedal` hardware subcommand (`run`, `calibrate`) to a
-:class:`~tripedal.virtual_robot.VirtualRobot` running ``speed`` times faster than real time."""
+:class:`~tripedal.hardware.emulator.VirtualRobot` running ``speed`` times faster than real time."""
 
 from __future__ import annotations
 
-from tripedal.virtual_robot import VirtualRobot
+from tripedal.hardware.emulator import VirtualRobot
 
 
 def board_args(vr: VirtualRobot, speed: float) -> list[str]:

@@ -21,6 +21,7 @@ from . import _validation as check
 from .command import HOST_GAP_S, CommandRun, simulate_commands
 from .exceptions import InvalidParameterError, PlantError
 from .model import Gait, Robot, SolverOptions, Wind
+from .pixy import FRAME_PX, METRES_PER_PX
 from .surface import Surface, check_robot_on
 from .turbulence import WindField
 
@@ -59,10 +60,10 @@ class Plant(Protocol):
         ...
 
 
-#: Pixy2 colour-connected-components frame [px] (width, height).
-PIXY_FRAME_PX = (316, 208)
-#: The authors' camera scale [m per px]: 1 / (263/32 px per inch x 39.37 inch per m).
-PIXY_M_PER_PX = 1.0 / (263.0 / 32.0 * 39.37)
+#: Pixy2 frame [px] (width, height): :data:`tripedal.pixy.FRAME_PX`.
+PIXY_FRAME_PX = FRAME_PX
+#: The authors' camera scale [m per px]: :data:`tripedal.pixy.METRES_PER_PX`.
+PIXY_M_PER_PX = METRES_PER_PX
 
 
 @dataclass(frozen=True)
@@ -311,7 +312,7 @@ class SimulatedPlant:
         shape (3,)) from ``state0`` (6,), for ``duration`` [s] (default the command period),
         then the limbs still for ``gap_s`` [s] (default the plant's); outputs at ``t_eval`` [s]
         from the command's start. :meth:`execute` runs every command through it, and so does the
-        virtual robot (:class:`tripedal.virtual_robot.SimulatorPhysics`)."""
+        virtual robot (:class:`tripedal.hardware.emulator.SimulatorPhysics`)."""
         # one command: a batch's forms (rows of states, a list of winds) are refused, not run and dropped
         state = np.array(check.vector("state0", state0, 6, what="x, y, vx, vy, xi, omega [SI]"))
         if wind is not None:

@@ -15,7 +15,8 @@ deadline helper), :mod:`.transport` (ports and the reader threads), :mod:`.motor
 :mod:`.camera` (the two protocols), :mod:`.pose` (the marker pose estimator), :mod:`.runlog`
 (the CSV log, locked against other runs), :mod:`.rescue` (outputs checked before a port is
 opened; measured data saved elsewhere when a late write fails), :mod:`.plot` (its figure),
-:mod:`.plant` (:class:`HardwarePlant`). Importing this
+:mod:`.plant` (:class:`HardwarePlant`), :mod:`.emulator` (the virtual robot: both boards
+byte for byte over pseudo-terminals, moved by :mod:`.emulator_physics`). Importing this
 package does not import pyserial; opening a port does. Every wait has a deadline; every serial
 error becomes a :class:`HardwareError` subclass naming the port and what to check. Robot
 durations are ``speed`` times shorter on the host's clock, so the same code drives the virtual
