@@ -46,7 +46,7 @@ def test_animate_refuses_a_bad_file_before_simulating(tmp_path: Path, capsys: py
 def test_mp4_without_ffmpeg_is_one_clear_line(tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
     from tripedal import drawing
 
-    monkeypatch.setattr(drawing, "ffmpeg_executable", lambda: None)
+    monkeypatch.setattr(drawing.animation, "ffmpeg_executable", lambda: None)
     assert cli.main(["simulate", "--cycles", "1", "--animate", str(tmp_path / "walk.mp4")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "needs ffmpeg" in err[0]

@@ -127,7 +127,7 @@ def test_gif_frames_show_the_body_moving_with_the_simulation(tmp_path, direction
 def test_animation_refuses_unknown_endings_and_explains_missing_ffmpeg(traj, tmp_path, monkeypatch) -> None:
     with pytest.raises(tp.InvalidParameterError, match=r"\.gif or \.mp4"):
         traj.animate(tmp_path / "run.avi", ROBOT, GAIT)
-    monkeypatch.setattr(drawing, "ffmpeg_executable", lambda: None)
+    monkeypatch.setattr(drawing.animation, "ffmpeg_executable", lambda: None)
     with pytest.raises(RuntimeError, match="needs ffmpeg"):
         traj.animate(tmp_path / "run.mp4", ROBOT, GAIT)
     assert not (tmp_path / "run.mp4").exists()

@@ -798,24 +798,26 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.figures.plot_reproduction": _lazy(figures.plot_reproduction, rep=reproduction),
         "tripedal.figures.plot_trajectory": _lazy(figures.plot_trajectory, traj=traj),
         # drawing
-        "tripedal.drawing.AnimationStats": _v(drawing.AnimationStats, Path("x.gif"), 1, 1.0, 10),
-        "tripedal.drawing.Kinematics": _rebuilt(drawing.Kinematics, kin),
-        "tripedal.drawing.RobotArtist": _lazy(drawing.RobotArtist, ax=axes, kin=kin),
-        "tripedal.drawing.RobotArtist.artists": _m(lambda: drawing.RobotArtist(axes(), kin()), "artists"),
-        "tripedal.drawing.RobotArtist.update": _m(lambda: drawing.RobotArtist(axes(), kin()), "update", k=1),
-        "tripedal.drawing.animate": _lazy(drawing.animate, traj=traj, path=lambda: "a.gif", **_tiny_gif()),
-        "tripedal.drawing.animate_follow": _lazy(drawing.animate_follow, result=follow, path=lambda: "a.gif", **_tiny_gif()),
-        "tripedal.drawing.animate_kinematics": _lazy(drawing.animate_kinematics, kin=kin, path=lambda: "a.gif", **_tiny_gif(speed=False)),
-        "tripedal.drawing.animate_poses": _lazy(
+        "tripedal.drawing.animation.AnimationStats": _v(drawing.AnimationStats, Path("x.gif"), 1, 1.0, 10),
+        "tripedal.drawing.robot.Kinematics": _rebuilt(drawing.Kinematics, kin),
+        "tripedal.drawing.robot.RobotArtist": _lazy(drawing.RobotArtist, ax=axes, kin=kin),
+        "tripedal.drawing.robot.RobotArtist.artists": _m(lambda: drawing.RobotArtist(axes(), kin()), "artists"),
+        "tripedal.drawing.robot.RobotArtist.update": _m(lambda: drawing.RobotArtist(axes(), kin()), "update", k=1),
+        "tripedal.drawing.animation.animate": _lazy(drawing.animate, traj=traj, path=lambda: "a.gif", **_tiny_gif()),
+        "tripedal.drawing.animation.animate_follow": _lazy(drawing.animate_follow, result=follow, path=lambda: "a.gif", **_tiny_gif()),
+        "tripedal.drawing.animation.animate_kinematics": _lazy(drawing.animate_kinematics, kin=kin, path=lambda: "a.gif", **_tiny_gif(speed=False)),
+        "tripedal.drawing.animation.animate_poses": _lazy(
             drawing.animate_poses, samples=lambda: follow().samples, commands=lambda: _commands_array(), path=lambda: "a.gif", **_tiny_gif()
         ),
-        "tripedal.drawing.check_animation_path": _v(drawing.check_animation_path, path="a.gif"),
-        "tripedal.drawing.draw_robot": _lazy(drawing.draw_robot, traj=traj, t=lambda: 0.1),
-        "tripedal.drawing.ffmpeg_executable": _v(drawing.ffmpeg_executable),
-        "tripedal.drawing.kinematics": _lazy(drawing.kinematics, traj=traj),
-        "tripedal.drawing.legend_handles": _v(drawing.legend_handles),
-        "tripedal.drawing.pose_kinematics": _lazy(drawing.pose_kinematics, samples=lambda: follow().samples, commands=lambda: _commands_array()),
-        "tripedal.drawing.snapshot": _lazy(drawing.snapshot, ax=axes, traj=traj, times=lambda: [0.1]),
+        "tripedal.drawing.animation.check_animation_path": _v(drawing.check_animation_path, path="a.gif"),
+        "tripedal.drawing.robot.draw_robot": _lazy(drawing.draw_robot, traj=traj, t=lambda: 0.1),
+        "tripedal.drawing.animation.ffmpeg_executable": _v(drawing.ffmpeg_executable),
+        "tripedal.drawing.robot.kinematics": _lazy(drawing.kinematics, traj=traj),
+        "tripedal.drawing.robot.legend_handles": _v(drawing.legend_handles),
+        "tripedal.drawing.robot.pose_kinematics": _lazy(
+            drawing.pose_kinematics, samples=lambda: follow().samples, commands=lambda: _commands_array()
+        ),
+        "tripedal.drawing.robot.snapshot": _lazy(drawing.snapshot, ax=axes, traj=traj, times=lambda: [0.1]),
         # plotting
         "tripedal.plotting.figure_path": _v(plotting.figure_path, name="path", path="p.png"),
         "tripedal.plotting.new_figure": _v(plotting.new_figure),
@@ -1063,9 +1065,16 @@ for _name in ("fig3", "plot_boundary_sweep", "plot_follow", "plot_follow_errors"
     ALSO[f"tripedal.figures.{_name}"] = FILE
 for _name in ("plot_reproduction", "plot_trajectory"):
     ALSO[f"tripedal.figures.{_name}"] = FILE
-for _name in ("animate", "animate_follow", "animate_kinematics", "animate_poses", "check_animation_path", "draw_robot"):
+for _name in (
+    "animation.animate",
+    "animation.animate_follow",
+    "animation.animate_kinematics",
+    "animation.animate_poses",
+    "animation.check_animation_path",
+    "robot.draw_robot",
+):
     ALSO[f"tripedal.drawing.{_name}"] = FILE
-for _name in ("figure_path", "save", "finish", "axes_for", "plot_path"):
+for _name in ("figure_path", "save", "finish", "finish_axes", "axes_for", "plot_path"):
     ALSO[f"tripedal.plotting.{_name}"] = FILE
 
 
