@@ -70,7 +70,7 @@ def numbalsoda_solver(eps: float) -> Optional[Callable[[float, float], np.ndarra
     w, mass, inertia, hr, ll, mu = 2.0 * math.pi, 0.888, 1.0e-3, 0.05, 0.075, 0.85
     weight, b1, b2 = mass * 9.81, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0
 
-    @nb.njit(inline="always")
+    @nb.njit(inline="always")  # type: ignore[untyped-decorator]
     def limb(a: float, b: float, s: float, c: float, xi: float, om: float, vx: float, vy: float) -> tuple[float, float, float, float]:
         phi, rate = a * s, om + a * w * c
         hx, hy = hr * math.cos(xi + b), hr * math.sin(xi + b)
@@ -78,7 +78,7 @@ def numbalsoda_solver(eps: float) -> Optional[Callable[[float, float], np.ndarra
         return hx + lx, hy + ly, vx - om * hy - rate * ly, vy + om * hx + rate * lx
 
     @nb.cfunc(lsoda_sig)
-    def rhs(t, z, dz, p):  # type: ignore[no-untyped-def]
+    def rhs(t, z, dz, p):
         vx, vy, xi, om = z[2], z[3], z[4], z[5]
         s, c = math.sin(w * t), math.cos(w * t)
         d0x, d0y, u0x, u0y = limb(a0, 0.0, s, c, xi, om, vx, vy)
@@ -135,7 +135,7 @@ def main() -> None:
             counts[f"tripedal {m}"] = (traj.nfev, traj.njev, traj.naccept + traj.nreject)
         nb = numbalsoda_solver(eps)
         if nb is not None:
-            solvers["numbalsoda LSODA"] = lambda nb=nb: nb(RTOL, ATOL)
+            solvers["numbalsoda LSODA"] = lambda nb=nb: nb(RTOL, ATOL)  # type: ignore[misc]
         results = interleaved(solvers, a.repeats)
         base = results.get("numbalsoda LSODA", (math.nan, None))[0]
         print(f"{'integrator':<20} {'wall [ms]':>10} {'nfev':>9} {'njev':>6} {'steps':>7} {'|err| [m]':>10} {'numbalsoda / this':>18}")
@@ -156,7 +156,7 @@ def main() -> None:
         for rtol in (1e-5, 1e-6, 1e-7, 1e-8, 1e-9):
             solvers = {m: tripedal_solver(m, eps, rtol, rtol / 100)[0] for m in ("bdf", "rodas5p")}
             if nb is not None:
-                solvers["numbalsoda"] = lambda nb=nb, rtol=rtol: nb(rtol, rtol / 100)
+                solvers["numbalsoda"] = lambda nb=nb, rtol=rtol: nb(rtol, rtol / 100)  # type: ignore[misc]
             res = interleaved(solvers, max(3, a.repeats // 3))
             cells = [f"{np.hypot(*(res[m][1] - ref)):9.1e} {1e3 * res[m][0]:8.2f}" for m in ("bdf",)]
             cells += [f"{np.hypot(*(res['rodas5p'][1] - ref)):12.1e} {1e3 * res['rodas5p'][0]:11.2f}"]

@@ -105,7 +105,8 @@ def front(
             ]
             for cell in cells
         }
-        return [FrontPoint(k, w, c, tuple(f.result() for f in futures[(k, w, c)])) for k, w, c in cells]
+        # the keys mix None and float widths
+        return [FrontPoint(k, w, c, tuple(f.result() for f in futures[(k, w, c)])) for k, w, c in cells]  # type: ignore[index]
 
 
 def table(points: Sequence[FrontPoint]) -> str:

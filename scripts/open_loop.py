@@ -99,7 +99,7 @@ def main() -> None:
         plans["the same, corrected for its known turn"] = (command_map, corrected, aims)
         for colour, (name, (gm, commands, unit_aims)) in zip(("C0", "C3", "C2"), plans.items()):
             frames, ends = run(continuous, cycles, commands)
-            guess = predicted(gm, unit_aims, ROBOT.mu)
+            guess = predicted(gm, unit_aims, ROBOT.mu)  # type: ignore[arg-type]  # the default robot's mu is one number
             ax.plot(100 * frames[:, 0], 100 * frames[:, 1], "-", color=colour, lw=0.5, alpha=0.5)
             ax.plot(100 * ends[:, 0], 100 * ends[:, 1], "o-", color=colour, ms=3, lw=1.4, label=name)
             ax.plot(100 * guess[:, 0], 100 * guess[:, 1], "--", color=colour, lw=1.2, label="its prediction")

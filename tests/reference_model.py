@@ -28,11 +28,11 @@ class ReferenceModel:
     mu: float = 0.85
     eps: float = 1e-6
     gravity: float = 9.81
-    amplitudes_deg: tuple = (0.0, 30.0, -30.0)
-    phases_deg: tuple = (0.0, 0.0, 0.0)
+    amplitudes_deg: tuple[float, float, float] = (0.0, 30.0, -30.0)
+    phases_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
     frequency: float = 1.0
     #: Fourier terms (limb 1..3, k, amplitude_deg, phase_deg) added to the sinusoids.
-    harmonics: tuple = ()
+    harmonics: tuple[tuple[int, int, float, float], ...] = ()
     wind_velocity: Optional[complex] = None  # None: no aerodynamic drag at all
     wind_factor: float = 0.5 * 1.204 * 1.0 * 0.02  # 1/2 rho C_d A_d
     mu_at: Optional[Callable[[float, float], float]] = None  # None: mu everywhere
@@ -49,8 +49,8 @@ class ReferenceModel:
             psi = math.radians(self.phases_deg[i])
             phi = a * math.sin(w * t + psi)
             phidot = a * w * math.cos(w * t + psi)
-            for limb, k, amp_deg, phase_deg in self.harmonics:
-                if limb == i + 1:
+            for on_limb, k, amp_deg, phase_deg in self.harmonics:
+                if on_limb == i + 1:
                     amp, phase = math.radians(amp_deg), math.radians(phase_deg)
                     phi += amp * math.sin(k * w * t + phase)
                     phidot += amp * k * w * math.cos(k * w * t + phase)

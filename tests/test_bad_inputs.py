@@ -1,3 +1,5 @@
+# Wrong types are what these tests pass, on purpose.
+# mypy: disable-error-code="arg-type, list-item"
 """Random wrong types and values, one parameter at a time, to every public constructor, builder
 and CLI subcommand: the only error ever seen is InvalidParameterError (DataFileError for a file
 name that names no readable or writable file; GaitMapBuildError when a value that is allowed
@@ -337,7 +339,7 @@ def test_paths(value: Any, box: tuple[str, Any], wave: tuple[str, Any], letters:
 def test_process_pool_refuses_bad_worker_counts() -> None:
     for bad in (0, -1, 1.5, "2", None, True):
         with pytest.raises(InvalidParameterError, match="workers"):
-            process_pool(bad)  # type: ignore[arg-type]
+            process_pool(bad)
 
 
 # ---------------------------------------------------------------- the command line

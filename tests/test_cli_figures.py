@@ -33,7 +33,7 @@ def test_simulate_animate_writes_one_frame_per_step(tmp_path: Path, capsys: pyte
     gif = tmp_path / "walk.gif"
     assert cli.main(["simulate", "--cycles", "2", "--animate", str(gif), "--fps", "5"]) == 0
     with Image.open(gif) as im:
-        assert im.n_frames == 11  # 2 s at 5 frames/s, both ends
+        assert im.n_frames == 11  # type: ignore[attr-defined, unused-ignore]  # 2 s at 5 frames/s, both ends
     assert f"wrote {gif}: 11 frames" in capsys.readouterr().out
 
 
@@ -58,7 +58,7 @@ def test_follow_plot_and_animate(tmp_path: Path) -> None:
     cli.main(args)
     assert (tmp_path / "f.png").stat().st_size > 10_000
     with Image.open(tmp_path / "f.gif") as im:
-        assert im.n_frames >= 2
+        assert im.n_frames >= 2  # type: ignore[attr-defined, unused-ignore]  # a GIF's frame count (typed in newer Pillow)
 
 
 def test_plot_run_writes_log_png_beside_the_log_and_keeps_the_follow_plot(tmp_path: Path) -> None:
@@ -91,4 +91,4 @@ def test_plot_run_animate_draws_a_run_log(tmp_path: Path) -> None:
     run = read_run_log(log)
     span = run.samples[-1, 0] - run.samples[0, 0]
     with Image.open(gif) as im:
-        assert im.n_frames == int(span + 1e-9) + 1  # one frame per second of robot time at 4 frames/s, 4x
+        assert im.n_frames == int(span + 1e-9) + 1  # type: ignore[attr-defined, unused-ignore]  # one frame per second of robot time at 4 frames/s, 4x

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -90,7 +91,7 @@ def test_shipped_command_maps_equal_a_fresh_build_of_some_of_their_entries(cycle
     picks = [3, 17, 30]
     fresh = build_gait_map(
         shipped.robot,
-        mus=shipped.mus[1:2],
+        mus=shipped.mus[1:2],  # type: ignore[arg-type]  # an array of mus is accepted where the annotation says a sequence
         alphas_deg=shipped.alphas_deg[picks],
         per_command=shipped.command,
         options=tp.SolverOptions(**shipped.options),
@@ -141,7 +142,7 @@ def test_a_command_map_saves_its_spec_and_an_old_file_loads_as_a_steady_map(two_
         (dict(per_command=2), "per_command"),
     ],
 )
-def test_bad_command_map_builds_are_refused(kwargs: dict, match: str) -> None:
+def test_bad_command_map_builds_are_refused(kwargs: dict[str, Any], match: str) -> None:
     with pytest.raises(tp.InvalidParameterError, match=match):
         build_gait_map(**kwargs)
 

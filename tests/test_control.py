@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pytest
@@ -15,9 +16,10 @@ import pytest
 from tripedal import InvalidParameterError
 from tripedal.angles import signed_deg
 from tripedal.control import CommandRecord, Controller, follow_path, line_error, path_distance
+from tripedal.exceptions import PlantError
 from tripedal.gait_map import default_gait_map
 from tripedal.paths import WaypointPath, rectangle
-from tripedal.plant import CameraSample, Imperfections, PlantError, SimulatedPlant
+from tripedal.plant import CameraSample, Imperfections, SimulatedPlant
 from tripedal.selection import map_selector
 
 
@@ -120,7 +122,7 @@ def test_anti_windup_and_correction_bounds() -> None:
         ({"integral_at_switch": "halve"}, "integral_at_switch"),
     ],
 )
-def test_bad_controller_settings(kwargs: dict, words: str) -> None:
+def test_bad_controller_settings(kwargs: dict[str, Any], words: str) -> None:
     with pytest.raises(InvalidParameterError, match=words):
         Controller(select=encode, **kwargs)
 
@@ -165,7 +167,7 @@ def test_the_command_limit_and_a_failing_plant_end_the_run_keeping_the_samples()
 @pytest.mark.parametrize(
     "kwargs, words", [({"reach_radius": -0.01}, "reach_radius"), ({"reach_radius": 0.0}, "reach_radius"), ({"max_commands": 0}, "max_commands")]
 )
-def test_bad_loop_settings(kwargs: dict, words: str) -> None:
+def test_bad_loop_settings(kwargs: dict[str, Any], words: str) -> None:
     with pytest.raises(InvalidParameterError, match=words):
         follow_path(CrawlPlant(), rectangle(), Controller.basic(select=encode), **kwargs)
 

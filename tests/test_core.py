@@ -4,6 +4,7 @@ agreement with an independent SciPy implementation, reference figures, and bad i
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -17,7 +18,7 @@ from reference_model import ReferenceModel
 from tripedal import Gait, Robot, SolverOptions, Wind, _core, simulate, simulate_batch
 from tripedal.model import METHODS
 
-TIGHT = dict(rtol=1e-8, atol=1e-10)
+TIGHT: dict[str, Any] = dict(rtol=1e-8, atol=1e-10)
 
 
 def cycles(traj: tripedal.Trajectory) -> np.ndarray:
@@ -27,7 +28,8 @@ def cycles(traj: tripedal.Trajectory) -> np.ndarray:
 
 def rotate(xy: np.ndarray, angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
-    return xy @ np.array([[c, s], [-s, c]])
+    out: np.ndarray = xy @ np.array([[c, s], [-s, c]])
+    return out
 
 
 def test_translation_gait_moves_toward_idle_limb_without_rotation():
@@ -106,7 +108,7 @@ def test_scipy_rk45_reference_at_large_eps_agrees_and_nfev_is_close():
     assert traj.nfev == pytest.approx(sol.nfev, rel=0.15)
 
 
-def rotate_roles(a: tuple, k: int) -> tuple:
+def rotate_roles(a: tuple[Any, ...], k: int) -> tuple[Any, ...]:
     """Limb i takes limb i-k's value."""
     return tuple(a[(i - k) % 3] for i in range(3))
 
@@ -287,6 +289,7 @@ def test_terminal_events_end_the_run_where_they_happen() -> None:
     reach = tripedal.ReachPoint((0.05, 0.0), 0.002)
     traj = simulate(Robot(), Gait((0, 30, -30)), 10.0, t_eval=t_eval, events=[tripedal.AtTime(8.0), reach], **TIGHT)
     assert traj.event_index == 1 and traj.status == 1 and traj.success and "reach" in traj.message
+    assert traj.state_event is not None and traj.t_event is not None
     assert traj.t[-1] == traj.t_event and np.all(traj.t <= traj.t_event)
     assert np.hypot(traj.state_event[0] - 0.05, traj.state_event[1]) == pytest.approx(0.002, abs=1e-9)
     assert_same_build(traj.state[-1], traj.state_event, "last row against the event state")
@@ -294,7 +297,7 @@ def test_terminal_events_end_the_run_where_they_happen() -> None:
     at = simulate(Robot(), Gait((0, 30, -30)), float(traj.t_event), t_eval=[traj.t_event], **TIGHT)
     np.testing.assert_allclose(at.state[-1, :2], traj.state_event[:2], atol=1e-8)
     turn = simulate(Robot(), Gait((30, 30, 30), phases_deg=(0, 120, 240)), 10.0, t_eval=[10.0], events=tripedal.HeadingCrossing(-100.0))
-    assert math.degrees(turn.state_event[4]) == pytest.approx(-100.0, abs=1e-9)
+    assert turn.state_event is not None and math.degrees(turn.state_event[4]) == pytest.approx(-100.0, abs=1e-9)
     timed = simulate(Robot(), Gait((0, 30, -30)), 10.0, t_eval=[10.0], events=tripedal.AtTime(2.5))
     assert timed.t_event == pytest.approx(2.5, abs=1e-11)
     assert simulate(Robot(), Gait((0, 30, -30)), 1.0, t_eval=[1.0]).event_index is None
@@ -319,14 +322,14 @@ def test_a_first_harmonic_in_phase_is_a_larger_amplitude() -> None:
     # Fourier terms go through the same exact kinematics: k = 1 in phase adds to the amplitude.
     t_eval = np.linspace(0.0, 3.0, 31)
     options = SolverOptions(rtol=1e-10, atol=1e-13)
-    with_harmonic = simulate(Robot(), Gait((10, 30, -30), harmonics=[(1, 1, 5.0, 0.0)]), 3.0, t_eval=t_eval, options=options)
+    with_harmonic = simulate(Robot(), Gait((10, 30, -30), harmonics=((1, 1, 5.0, 0.0),)), 3.0, t_eval=t_eval, options=options)
     larger = simulate(Robot(), Gait((15, 30, -30)), 3.0, t_eval=t_eval, options=options)
     np.testing.assert_allclose(with_harmonic.state, larger.state, atol=1e-8)
 
 
 def test_harmonics_match_the_independent_reference() -> None:
     # A third harmonic on limb 2, against the tests' SciPy model with the same waveform.
-    gait = Gait((10, 30, -30), harmonics=[(2, 3, 8.0, 30.0)])
+    gait = Gait((10, 30, -30), harmonics=((2, 3, 8.0, 30.0),))
     ref = ReferenceModel(amplitudes_deg=(10.0, 30.0, -30.0), harmonics=((2, 3, 8.0, 30.0),))
     t_eval = np.linspace(0.0, 2.0, 21)
     sol = solve_ivp(ref.rhs, (0.0, 2.0), np.zeros(6), method="LSODA", t_eval=t_eval, rtol=1e-11, atol=1e-13)

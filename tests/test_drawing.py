@@ -1,3 +1,6 @@
+# Kinematics' optional arrays (forces, slip, wind) are set in every drawing these tests make,
+# and each artist they read is drawn.
+# mypy: disable-error-code="index, union-attr, operator, arg-type, list-item"
 """The robot drawing and the animation: the drawn geometry and forces are the model's, and the
 GIF's frames show the robot moving the way the simulation moved."""
 
@@ -112,10 +115,10 @@ def test_gif_frames_show_the_body_moving_with_the_simulation(tmp_path, direction
     stats = traj.animate(tmp_path / "run.gif", gait=tp.Gait((0, 30, -30)), fps=5, dpi=50)
     assert stats.frames == 21  # one every 0.2 s from 0 to 4 s
     with Image.open(stats.path) as gif:
-        assert gif.n_frames == 21
+        assert gif.n_frames == 21  # type: ignore[attr-defined, unused-ignore]  # a GIF's frame count (typed in newer Pillow)
         gif.seek(0)
         first = _body_centroid(gif)
-        gif.seek(gif.n_frames - 1)
+        gif.seek(gif.n_frames - 1)  # type: ignore[attr-defined, unused-ignore]  # a GIF's frame count (typed in newer Pillow)
         last = _body_centroid(gif)
     moved_px = (last - first) * np.array([1.0, -1.0])  # image rows grow downwards
     moved_m = traj.position[-1] - traj.position[0]
@@ -156,7 +159,7 @@ def test_follow_animation_has_one_frame_per_step_of_robot_time(tmp_path) -> None
     span = result.samples[-1, 0] - result.samples[0, 0]
     assert stats.frames == int(np.floor(span / 0.5 + 1e-9)) + 1
     with Image.open(stats.path) as gif:
-        assert gif.n_frames == stats.frames
+        assert gif.n_frames == stats.frames  # type: ignore[attr-defined, unused-ignore]  # a GIF's frame count (typed in newer Pillow)
 
 
 def test_draw_robot_returns_axes_with_the_robot(traj) -> None:
@@ -178,7 +181,7 @@ def test_feet_area_follows_the_normal_forces_and_arrows_the_friction(traj) -> No
     u, v = artist.quiver.U, artist.quiver.V
     f = kin.friction[k]
     np.testing.assert_allclose(np.arctan2(v, u), np.arctan2(f[:, 1], f[:, 0]))
-    colours = [tuple(c) for c in artist.feet.get_facecolors()]
+    colours = [tuple(c) for c in artist.feet.get_facecolors()]  # type: ignore[attr-defined]  # a PathCollection's
     from matplotlib.colors import to_rgba
 
     assert colours == [to_rgba(drawing.STICK_COLOR if s else drawing.SLIP_COLOR) for s in kin.sticking[k]]

@@ -98,8 +98,9 @@ def test_tick_labels_do_not_overlap(traj, follow, tmp_path) -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     for fig in (traj.plot(path=tmp_path / "a.png"), follow.plot(path=tmp_path / "b.png").figure, figures.fig3(tmp_path / "c.png", cycles=2)):
-        FigureCanvasAgg(fig).draw()
-        renderer = fig.canvas.get_renderer()
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        renderer = canvas.get_renderer()
         for ax in fig.axes:
             for axis in (ax.xaxis, ax.yaxis):
                 boxes = [t.get_window_extent(renderer) for t in axis.get_ticklabels() if t.get_visible() and t.get_text()]

@@ -343,7 +343,7 @@ def test_wrong_members_are_refused(kind: str, valid: dict[str, bytes], tmp_path:
 
 
 def test_the_npz_reader_reads_what_numpy_writes(tmp_path: Path) -> None:
-    arrays = {
+    arrays: dict[str, Any] = {
         "f": np.arange(12.0).reshape(3, 4),
         "fortran": np.asfortranarray(np.arange(6.0).reshape(2, 3)),
         "big_endian": np.arange(5, dtype=">i4"),
@@ -591,7 +591,7 @@ def test_a_loaded_trajectory_solves_and_draws_with_its_own_problem(tmp_path: Pat
     )
     back = tp.Trajectory.load(traj.save(tmp_path / "t.npz"))
     assert back.source is not None
-    assert back.source["robot"] == robot and back.source["gait"] == gait and back.source["wind"].speed == 1.5  # type: ignore[index]
+    assert back.source["robot"] == robot and back.source["gait"] == gait and back.source["wind"].speed == 1.5
     assert back.source["surface"].kind == "disc" and back.source["events"] == [tp.AtTime(0.4)]
     np.testing.assert_array_equal(back.sol([0.1, 0.3]), traj.sol([0.1, 0.3]))  # the same integration runs again
     own, given = kinematics(back), kinematics(traj, robot, gait, wind)

@@ -826,6 +826,7 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.plotting.save": _lazy(plotting.save, target=axes, path=lambda: "p.png"),
         "tripedal.plotting.finish": _lazy(plotting.finish, fig=plt.figure, path=lambda: None),
         "tripedal.plotting.finish_axes": _lazy(plotting.finish_axes, ax=axes, path=lambda: None),
+        "tripedal.plotting.root_figure": _lazy(plotting.root_figure, ax=axes),
         "tripedal.plotting.axes_for": _v(plotting.axes_for, ax=None, path=None, figsize=(4.0, 4.0)),
         "tripedal.plotting.tidy": _lazy(plotting.tidy, ax=axes),
         "tripedal.plotting.legend_outside": _lazy(plotting.legend_outside, ax=axes),
@@ -972,7 +973,7 @@ TINY_GIF: dict[str, Any] = {"fps": 1, "speed": 1.0, "dpi": 20, "figsize": (2.0, 
 
 
 def _tiny_gif(speed: bool = True) -> dict[str, Callable[[], Any]]:
-    return {k: (lambda v=v: v) for k, v in TINY_GIF.items() if speed or k != "speed"}
+    return {k: (lambda v=v: v) for k, v in TINY_GIF.items() if speed or k != "speed"}  # type: ignore[misc]
 
 
 def _commands_array() -> np.ndarray:

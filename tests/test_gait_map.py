@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -136,7 +137,7 @@ def test_load_checks_the_contents_and_names_the_file(small_map: GaitMap, tmp_pat
         (dict(transient_cycles=-1), "transient_cycles"),
     ],
 )
-def test_bad_input_is_rejected_before_any_run(kwargs: dict, match: str) -> None:
+def test_bad_input_is_rejected_before_any_run(kwargs: dict[str, Any], match: str) -> None:
     with pytest.raises(tp.InvalidParameterError, match=match):
         build_gait_map(**kwargs)
 
@@ -150,7 +151,7 @@ def test_shipped_map_matches_a_fresh_build_of_some_of_its_runs_across_machines()
     picks = [0, 17]  # alpha 0 and 17 deg at mu 0.59: 2 runs of the shipped 10 cycles
     fresh = build_gait_map(
         shipped.robot,
-        mus=shipped.mus[1:2],
+        mus=shipped.mus[1:2],  # type: ignore[arg-type]  # an array of mus is accepted where the annotation says a sequence
         alphas_deg=shipped.alphas_deg[picks],
         n_cycles=shipped.n_cycles,
         transient_cycles=shipped.transient_cycles,
@@ -196,9 +197,9 @@ def test_shipped_map_matches_a_fresh_build_with_another_cpus_kernels() -> None:
 
 def test_a_map_rebuilt_in_one_process_is_the_same_bit_for_bit() -> None:
     # One machine, one build: the same map again, also in another chunking.
-    args = dict(mus=(0.59,), alphas_deg=[3.0, 17.0, 29.0], n_cycles=4, transient_cycles=1, progress=False)
-    first = build_gait_map(**args)  # type: ignore[arg-type]
-    again = build_gait_map(**args, chunk_size=1)  # type: ignore[arg-type]
+    args: dict[str, Any] = dict(mus=(0.59,), alphas_deg=[3.0, 17.0, 29.0], n_cycles=4, transient_cycles=1, progress=False)
+    first = build_gait_map(**args)
+    again = build_gait_map(**args, chunk_size=1)
     assert_same_build(again.cycle_theta_deg, first.cycle_theta_deg, "per-cycle theta")
     assert_same_build(again.step_length_m, first.step_length_m, "step length")
 
@@ -220,7 +221,7 @@ def test_dask_local_cluster_matches_the_local_build_bit_for_bit(small_map: GaitM
 
 
 def test_progress_bar_on_request_and_off_with_false(capsys: pytest.CaptureFixture[str]) -> None:
-    args = dict(mus=(0.85,), alphas_deg=[10.0], n_cycles=2, transient_cycles=1)
+    args: dict[str, Any] = dict(mus=(0.85,), alphas_deg=[10.0], n_cycles=2, transient_cycles=1)
     build_gait_map(progress=True, **args)
     assert "gait map" in capsys.readouterr().err
     build_gait_map(progress=False, **args)
@@ -232,7 +233,7 @@ def test_progress_bar_on_request_and_off_with_false(capsys: pytest.CaptureFixtur
 
 
 def test_steady_state_map_equals_the_full_average_and_runs_fewer_cycles() -> None:
-    kw = dict(mus=(0.33, 0.87), alphas_deg=[0.0, 7.0, 19.0, 30.0], n_cycles=10, transient_cycles=2, progress=False)
+    kw: dict[str, Any] = dict(mus=(0.33, 0.87), alphas_deg=[0.0, 7.0, 19.0, 30.0], n_cycles=10, transient_cycles=2, progress=False)
     full = build_gait_map(steady_state=None, **kw)
     short = build_gait_map(**kw)
     assert np.all(full.cycles_simulated == 10)
@@ -245,7 +246,7 @@ def test_steady_state_map_equals_the_full_average_and_runs_fewer_cycles() -> Non
 
 
 def test_a_tolerance_below_the_solver_noise_falls_back_to_the_full_run() -> None:
-    kw = dict(mus=(0.87,), alphas_deg=[10.0], n_cycles=5, transient_cycles=2, progress=False)
+    kw: dict[str, Any] = dict(mus=(0.87,), alphas_deg=[10.0], n_cycles=5, transient_cycles=2, progress=False)
     strict = build_gait_map(steady_state=tp.SteadyState(distance_tol_m=1e-14, angle_tol_deg=1e-12), **kw)
     full = build_gait_map(steady_state=None, **kw)
     assert strict.cycles_simulated[0, 0] == 5
@@ -266,7 +267,7 @@ def test_periodic_continuation_repeats_the_last_cycles_measures() -> None:
 def test_coulomb_limit_map_extrapolates_towards_vanishing_eps() -> None:
     from tripedal.gait_map import coulomb_limit_map
 
-    kw = dict(mus=(0.87,), alphas_deg=[5.0, 15.0], n_cycles=4, transient_cycles=2, progress=False)
+    kw: dict[str, Any] = dict(mus=(0.87,), alphas_deg=[5.0, 15.0], n_cycles=4, transient_cycles=2, progress=False)
     options = tp.SolverOptions(method="bdf", rtol=1e-9, atol=1e-12)
     lim = coulomb_limit_map(coarsest_eps=1e-5, options=options, **kw)
     near = build_gait_map(tp.Robot(friction_eps=1e-9), options=options, **kw).theta_deg
@@ -289,7 +290,7 @@ def test_a_map_measured_per_command_loads_although_its_last_axis_is_not_n_cycles
 def test_a_long_build_says_how_long_before_it_starts(capsys: pytest.CaptureFixture[str]) -> None:
     from tripedal.gait_map import runner
 
-    kw = dict(mus=(0.5, 0.7, 0.9), alphas_deg=np.arange(0.0, 30.5, 0.5), n_cycles=3, transient_cycles=1)
+    kw: dict[str, Any] = dict(mus=(0.5, 0.7, 0.9), alphas_deg=np.arange(0.0, 30.5, 0.5), n_cycles=3, transient_cycles=1)
     n = 3 * 61
     assert n < runner.PILOT_MIN_RUNS  # so the bar's own build below is not announced
     quiet = build_gait_map(progress=False, **kw)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -111,8 +112,9 @@ def body_directions(gaits: list[tp.Gait], robot: tp.Robot, n_cycles: int = 4, tr
     return circular_mean_deg(theta[:, transient:])
 
 
-def angle_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.abs(signed_deg(np.asarray(a) - np.asarray(b)))
+def angle_error(a: Any, b: Any) -> np.ndarray:
+    out: np.ndarray = np.abs(signed_deg(np.asarray(a) - np.asarray(b)))
+    return out
 
 
 def test_translation_goes_towards_the_still_limb_and_rotation_senses() -> None:

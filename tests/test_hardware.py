@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -78,7 +79,7 @@ def test_bad_amplitudes_raise_before_sending(bad: object) -> None:
         {"speed": "fast"},
     ],
 )
-def test_settings_reject_values_that_break_the_protocol(change: dict[str, object]) -> None:
+def test_settings_reject_values_that_break_the_protocol(change: dict[str, Any]) -> None:
     with pytest.raises(InvalidParameterError, match=next(iter(change))):
         HardwareSettings(**change)
 
@@ -88,7 +89,7 @@ def test_line_reader_skips_and_counts_cr_blank_and_partial_lines() -> None:
     reader = LineReader("test", "loop://", port, (OSError,), WallClock())
     try:
         port.write(b"12\r\n\r\n ab\rc \n\r\r\n7\r\n34")
-        lines = []
+        lines: list[Any] = []
         deadline = Deadline(WallClock(), 5.0)
         while len(lines) < 3 and not deadline.expired():
             line = reader.wait_for(lambda line: True, Deadline(WallClock(), 0.1))
@@ -403,7 +404,7 @@ def test_default_log_names_never_collide(tmp_path: Path, monkeypatch: pytest.Mon
     names = {log.path for log in logs}
     for log in logs:
         log.close()
-    assert len(names) == 3 and all(Path(tmp_path, n).exists() for n in names)
+    assert len(names) == 3 and all(n is not None and Path(tmp_path, n).exists() for n in names)
 
 
 def test_importing_tripedal_reading_logs_and_estimating_poses_need_no_pyserial(tmp_path: Path) -> None:

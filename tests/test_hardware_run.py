@@ -166,7 +166,7 @@ def test_bad_arguments_exit_2_before_a_port_is_opened(bad: list[str], tmp_path: 
         try:
             rc = cli.main(run_args(vr, tmp_path / "run.csv", *bad))
         except SystemExit as e:  # refused by the option's argparse type
-            rc = e.code
+            rc = e.code  # type: ignore[assignment]  # argparse exits with an int
         time.sleep(0.02)  # a board sees an open within milliseconds
         assert vr.boots == 0 and vr.frames == 0  # no board was reset
     assert rc == 2

@@ -10,6 +10,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from typing import Any
 
 import pytest
 
@@ -98,7 +99,7 @@ def test_the_cli_stops_on_ctrl_c_with_one_line_and_exit_130(argv: list[str], tmp
     assert not [p.name for p in tmp_path.iterdir() if "never" in p.name or ".partial" in p.name]  # no output, no partial file
 
 
-def long_log(path) -> None:  # type: ignore[no-untyped-def]
+def long_log(path) -> None:
     """A run log of 500 s of samples (2500 animation frames at 5 per second)."""
     from tripedal.hardware import RunLog
 
@@ -132,7 +133,7 @@ def test_a_loop_interrupted_before_its_first_sample_raises_keyboard_interrupt() 
     from tripedal.plant import SimulatedPlant
 
     class InterruptedAtOnce(SimulatedPlant):
-        def observe(self):  # type: ignore[no-untyped-def]
+        def observe(self):
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
@@ -171,7 +172,11 @@ def test_ctrl_c_during_the_import_is_one_line_and_130() -> None:
 def test_the_console_script_is_the_entry_module() -> None:
     from importlib.metadata import entry_points
 
-    (script,) = [e for e in entry_points(group="console_scripts") if e.name == "tripedal"]
+    if sys.version_info >= (3, 10):
+        scripts = list(entry_points(group="console_scripts"))
+    else:  # a dict of groups before 3.10
+        scripts = list(entry_points().get("console_scripts", ()))
+    (script,) = [e for e in scripts if e.name == "tripedal"]
     assert script.value == "_tripedal_entry:main"
 
 
@@ -181,7 +186,9 @@ def test_ctrl_c_during_a_follow_keeps_what_was_measured() -> None:
     from tripedal.plant import SimulatedPlant
 
     class Interrupted(SimulatedPlant):
-        def execute(self, amplitudes_deg):  # type: ignore[no-untyped-def]
+        history: list[Any]
+
+        def execute(self, amplitudes_deg):
             if len(self.history) >= 3:
                 raise KeyboardInterrupt
             out = super().execute(amplitudes_deg)

@@ -32,6 +32,7 @@ def _states(n: int, seed: int = 0) -> np.ndarray:
 def test_a_trajectorys_rows_are_the_kinematics_at_its_times_and_states_bit_for_bit(robot, wind, surface, method) -> None:
     traj = tp.simulate(robot, GAIT, 1.0, t_eval=np.linspace(0, 1, 41), wind=wind, surface=surface, method=method)
     kin = kinematics_at(robot, GAIT, traj.t, traj.state, wind, surface)
+    assert traj.limb_angles is not None and traj.limb_rates is not None
     np.testing.assert_array_equal(kin.contacts, traj.contacts)
     np.testing.assert_array_equal(kin.normal_forces, traj.normal_forces)
     np.testing.assert_array_equal(kin.limb_angles, traj.limb_angles)
@@ -150,7 +151,7 @@ def test_the_core_checks_what_it_is_given() -> None:
         _core.kinematics(robot, None, None, None, t, states, np.zeros((2, 3)), np.zeros((1, 3)))
     assert info.value.name == "limb_rates"
     with pytest.raises(tp.InvalidParameterError) as info:
-        _core.kinematics(robot, GAIT._as_core(), None, None, [0.0, 1.0], states)
+        _core.kinematics(robot, GAIT._as_core(), None, None, [0.0, 1.0], states)  # type: ignore[arg-type]
     assert info.value.name == "t"
     with pytest.raises(tp.InvalidParameterError) as info:
         limbs_from_contacts(ROBOT, states, np.zeros((2, 3, 2)), np.zeros((2, 2, 2)))

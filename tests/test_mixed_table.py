@@ -114,7 +114,7 @@ def test_the_mpc_predicts_on_the_table_it_is_given():
 
     pose = CameraSample(0.0, 0.0, 0.0, 0.0)
     plain = Controller.mpc(estimate_wind=False)
-    same = Controller.mpc(estimate_wind=False, surface=Surface.uniform(Robot().mu))
+    same = Controller.mpc(estimate_wind=False, surface=Surface.uniform(Robot().mu))  # type: ignore[arg-type]  # the default robot's mu is one number
     for c in (plain, same):
         c.reset()
     # A uniform table of the robot's own mu is the robot without a table, decision for decision.

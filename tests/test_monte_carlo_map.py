@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -21,7 +22,7 @@ MC_UNCERTAINTY = Uncertainty(
     hinge_radius=Normal(0.05, 0.001),
     amplitude_error_deg=Normal(0.0, 0.5),
 )
-MC_ARGS = dict(alphas_deg=[0.0, 20.0], n_cycles=3, transient_cycles=1, progress=False)
+MC_ARGS: dict[str, Any] = dict(alphas_deg=[0.0, 20.0], n_cycles=3, transient_cycles=1, progress=False)
 
 
 @pytest.fixture(scope="module")

@@ -4,6 +4,7 @@ target, and its recursive least-squares wind estimate converges to a constant wi
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import pytest
 
@@ -77,7 +78,7 @@ def test_follows_a_path_and_records_each_decision_time() -> None:
     # time [s] is kept per command.
     plant = SimulatedPlant(seed=1)
     ctl = Controller.mpc()
-    r = follow_path(plant, WaypointPath([(0.04, 0.0), (0.04, 0.03)]), ctl, max_commands=20)
+    r = follow_path(plant, WaypointPath([(0.04, 0.0), (0.04, 0.03)]), ctl, max_commands=20)  # type: ignore[arg-type]  # a list of points is accepted where the annotation says array
     assert r.completed
     assert len(ctl.decision_times_s) == r.n_commands
     assert all(t > 0.0 for t in ctl.decision_times_s)
@@ -92,7 +93,7 @@ def test_a_two_command_horizon_still_heads_for_the_target_and_follows_a_path() -
     step = ctl.step(start, (start.x, start.y), (0.0, 0.2), 0, plant.command_period)
     end = plant.execute(step.amplitudes_deg)[-1]
     assert abs(_bearing_deg(start, end) - 90.0) < 20.0
-    r = follow_path(SimulatedPlant(seed=2), WaypointPath([(0.04, 0.0), (0.04, 0.03)]), Controller.mpc(horizon=2), max_commands=20)
+    r = follow_path(SimulatedPlant(seed=2), WaypointPath([(0.04, 0.0), (0.04, 0.03)]), Controller.mpc(horizon=2), max_commands=20)  # type: ignore[arg-type]  # a list of points is accepted where the annotation says array
     assert r.completed
 
 
@@ -111,7 +112,7 @@ def test_a_two_command_horizon_still_heads_for_the_target_and_follows_a_path() -
         ("horizon_candidates", 0),
     ],
 )
-def test_bad_settings_are_refused_by_name(name: str, value: object) -> None:
+def test_bad_settings_are_refused_by_name(name: str, value: Any) -> None:
     with pytest.raises(InvalidParameterError) as info:
         Controller.mpc(**{name: value})
     assert info.value.name == name
@@ -131,7 +132,7 @@ def test_gain_estimate_converges_to_the_plants_limb_gains() -> None:
     imperfections = Imperfections(0.15, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0)
     plant = SimulatedPlant(imperfections=imperfections, seed=0)
     ctl = Controller.mpc(estimate_wind=False, estimate_gains=True)
-    path = WaypointPath([(0.08, 0.0), (0.08, 0.05), (0.0, 0.05), (0.0, 0.0), (0.08, 0.05)])
+    path = WaypointPath([(0.08, 0.0), (0.08, 0.05), (0.0, 0.05), (0.0, 0.0), (0.08, 0.05)])  # type: ignore[arg-type]  # a list of points is accepted where the annotation says array
     r = follow_path(plant, path, ctl, max_commands=60)
     assert r.completed
     true = [g - 1.0 for g in plant.drawn.gains]

@@ -13,9 +13,10 @@ from determinism import assert_same_build
 from tripedal import Gait, InvalidParameterError, Robot, simulate
 from tripedal.command import HOST_GAP_S
 from tripedal.control import Controller, follow_path
+from tripedal.exceptions import PlantError
 from tripedal.hardware.emulator import SimulatorPhysics
 from tripedal.paths import WaypointPath
-from tripedal.plant import PIXY_M_PER_PX, Imperfections, PlantError, SimulatedPlant
+from tripedal.plant import PIXY_M_PER_PX, Imperfections, SimulatedPlant
 from tripedal.turbulence import FAN_EDGE_SPEED, FAR_EDGE_SPEED, WindField
 
 A = (10.0, 30.0, -30.0)
@@ -36,7 +37,10 @@ def _command_by_hand(robot: Robot, gait: Gait, state0: np.ndarray, duration: flo
     offsets from the end state for ``gap``; the end state (6,)."""
     moving = simulate(robot, gait, duration, t_eval=[duration], state0=state0).raise_for_status()
     still = Gait((0.0, 0.0, 0.0), offsets_deg=gait.offsets_deg)
-    return simulate(robot, still, duration + gap, t_eval=[duration + gap], t0=duration, state0=moving.state[-1]).raise_for_status().state[-1]
+    end: np.ndarray = (
+        simulate(robot, still, duration + gap, t_eval=[duration + gap], t0=duration, state0=moving.state[-1]).raise_for_status().state[-1]
+    )
+    return end
 
 
 @pytest.mark.parametrize("mu", [0.33, 0.87])
@@ -147,7 +151,7 @@ def test_leaving_the_camera_view_is_a_plant_error_and_the_loop_keeps_the_samples
         (lambda: SimulatedPlant(camera_rate=0.0), "camera_rate"),
         (lambda: SimulatedPlant(gap_s=-0.1), "gap_s"),
         (lambda: SimulatedPlant(continuous=True, gap_s=0.065), "gap_s"),
-        (lambda: SimulatedPlant(continuous=1), "continuous"),
+        (lambda: SimulatedPlant(continuous=1), "continuous"),  # type: ignore[arg-type]
         (lambda: SimulatedPlant(start_pose=(0.0, math.nan, 0.0)), "start_pose"),
         (lambda: SimulatedPlant().execute((1.0, 2.0)), "amplitudes_deg"),
         (lambda: WindField(speed=-1.0), "speed"),

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -125,7 +126,7 @@ def test_figure_is_written(result: Reproduction, tmp_path: Path) -> None:
         ({"rectangle_m": (0.0, 0.05)}, "width"),
     ],
 )
-def test_bad_settings(kwargs: dict, words: str) -> None:
+def test_bad_settings(kwargs: dict[str, Any], words: str) -> None:
     with pytest.raises(InvalidParameterError, match=words):
         ReproduceSettings(**kwargs)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -17,7 +18,7 @@ from tripedal.cli import main
 sys.path.insert(0, str(Path(__file__).parent))
 from reference_model import make_rhs
 
-TIGHT = dict(rtol=1e-8, atol=1e-10)
+TIGHT: dict[str, Any] = dict(rtol=1e-8, atol=1e-10)
 
 
 def run(method: str, eps: float = 1e-4, cycles: int = 2, amplitudes=(10.0, 30.0, -30.0), **kw) -> tp.Trajectory:
@@ -44,7 +45,8 @@ def scipy_reference() -> np.ndarray:
 
     sol = solve_ivp(make_rhs((10.0, 30.0, -30.0), eps=1e-4), (0.0, 2.0), np.zeros(6), method="LSODA", rtol=1e-11, atol=1e-13, t_eval=[0.0, 1.0, 2.0])
     assert sol.success, sol.message
-    return sol.y.T
+    states: np.ndarray = sol.y.T
+    return states
 
 
 def test_rodas5p_and_rk45_agree_with_each_other_and_scipy(scipy_reference: np.ndarray) -> None:

@@ -4,6 +4,7 @@ uniform surface against no surface, and the refusals of bad surfaces."""
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -15,7 +16,7 @@ from reference_model import ReferenceModel
 from tripedal import Gait, InvalidParameterError, Robot, SimulatedPlant, SolverOptions, Surface, _core, simulate, simulate_batch
 
 # The paper's two materials: polymer before the line x = 0.01 m, sandpaper past it.
-BOUNDARY = dict(point=(0.01, 0.0), normal_deg=0.0, mu_before=0.33, mu_after=0.88, width=0.01)
+BOUNDARY: dict[str, Any] = dict(point=(0.01, 0.0), normal_deg=0.0, mu_before=0.33, mu_after=0.88, width=0.01)
 
 
 def boundary_mu(x: float, y: float) -> float:
@@ -108,7 +109,7 @@ def test_grid_and_csv_and_image_load_the_same_table(tmp_path):
         (lambda: Surface.grid([[0.3, 0.3], [0.3, 0.3]], (0.0, 1.0, 1.0, 0.0)), "extent"),
         (lambda: Surface.uniform(0.5, material=(1.0, -1.0, 1.0)), "material[1]"),
         (lambda: simulate(Robot(mu=0.5), Gait((10.0, 30.0, -30.0)), 1.0, surface=Surface.uniform(0.5)), "mu"),
-        (lambda: simulate(Robot(), Gait((10.0, 30.0, -30.0)), 1.0, surface="boundary"), "surface"),
+        (lambda: simulate(Robot(), Gait((10.0, 30.0, -30.0)), 1.0, surface="boundary"), "surface"),  # type: ignore[arg-type]
     ],
 )
 def test_bad_surfaces_are_refused_naming_the_parameter(build, name):
@@ -242,6 +243,7 @@ def test_adaptive_pi_estimates_the_table_from_its_own_commands(continuous: bool)
         controller = Controller.pi(adaptive_friction=True, gait_map=default_gait_map() if continuous else default_command_map(1))
         plant = SimulatedPlant(Robot(), imperfections=Imperfections.none(), surface=Surface.uniform(mu), continuous=continuous)
         follow_path(plant, path_from_spec("rectangle:0.08,0.05"), controller, max_commands=14)
+        assert controller.friction_selector is not None
         history = np.array(controller.friction_selector.mu_history)
         assert np.isnan(history[:4]).all(), "M_avg until the window holds 3 commands after the first"
         estimates[mu] = float(np.nanmedian(history))

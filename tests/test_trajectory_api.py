@@ -139,6 +139,7 @@ def test_limb_angles_are_saved_loaded_and_tabled(tmp_path) -> None:
     traj = tp.simulate(tp.Robot(), HARMONIC_GAIT, 1.0, t_eval=np.linspace(0, 1, 11))
     back = tp.Trajectory.load(traj.save(tmp_path / "run.npz"))
     assert back.limb_angles is not None and back.limb_rates is not None
+    assert traj.limb_angles is not None and traj.limb_rates is not None
     np.testing.assert_array_equal(back.limb_angles, traj.limb_angles)
     np.testing.assert_array_equal(back.limb_rates, traj.limb_rates)
     # A file written before limb angles were recorded loads with them None.
@@ -150,6 +151,7 @@ def test_limb_angles_are_saved_loaded_and_tabled(tmp_path) -> None:
     np.testing.assert_array_equal(before.state, traj.state)
     pd = pytest.importorskip("pandas")
     df = traj.to_pandas()
+    assert traj.limb_angles is not None and traj.limb_rates is not None
     np.testing.assert_array_equal(df["phi2_rad"].to_numpy(), traj.limb_angles[:, 1])
     np.testing.assert_array_equal(df["phidot3_rad_s"].to_numpy(), traj.limb_rates[:, 2])
     assert isinstance(before.to_pandas(), pd.DataFrame) and "phi1_rad" not in before.to_pandas()

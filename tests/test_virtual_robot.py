@@ -12,7 +12,7 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import pytest
 import serial
@@ -92,7 +92,8 @@ def test_plant_measures_the_true_motion_and_logs_every_sample(tmp_path: Path) ->
 @pytest.mark.parametrize("board", ["motor", "camera"])
 def test_board_not_answering_after_open(board: str, tmp_path: Path) -> None:
     host = dataclasses.replace(HOST, boot_timeout=0.5)
-    with virtual(VirtualFaults(**{f"{board}_silent": True})) as vr, RunLog(tmp_path / "run.csv") as log:
+    silent: dict[str, Any] = {f"{board}_silent": True}
+    with virtual(VirtualFaults(**silent)) as vr, RunLog(tmp_path / "run.csv") as log:
         t = time.monotonic()
         with pytest.raises(BoardNotAnswering, match=f"{board} board on .* no boot line .* within 0.5 s"):
             HardwarePlant(vr.motor_port, vr.camera_port, host, log=log)

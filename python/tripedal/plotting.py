@@ -108,11 +108,17 @@ def finish(fig: Figure, path: Optional[PathLike], *, dpi: int = 150) -> None:
         _write(fig, path, dpi)
 
 
+def root_figure(ax: Axes) -> Figure:
+    """The Figure ``ax`` is drawn on (for an axes in a subfigure, the Figure the subfigure is on)."""
+    fig = check.axes("ax", ax, optional=False).figure
+    root: Figure = check.figure("ax", None if fig is None else fig.figure, optional=False)  # a Figure's .figure is itself
+    return root
+
+
 def finish_axes(ax: Axes, path: Optional[PathLike], *, dpi: int = 150) -> None:
-    """Writes the figure ``ax`` is drawn on to ``path`` when one is given, as :func:`finish`
-    (the whole figure, also when ``ax`` sits in a subfigure)."""
-    ax = check.axes("ax", ax, optional=False)
-    finish(ax.figure.figure, path, dpi=dpi)  # a Figure's .figure is itself, a SubFigure's the Figure it is on
+    """Writes the figure ``ax`` is drawn on (:func:`root_figure`) to ``path`` when one is given,
+    as :func:`finish`."""
+    finish(root_figure(ax), path, dpi=dpi)
 
 
 def axes_for(ax: Optional[Axes], path: Optional[PathLike], figsize: tuple[float, float]) -> Axes:

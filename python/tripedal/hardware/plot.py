@@ -20,14 +20,14 @@ def plot_run(log_path: Union[str, Path], out: Union[str, Path]) -> Path:
     scores them (a completed run up to the sample that reached the last target). Returns the
     PNG's path."""
     from ..control import path_distance
-    from ..plotting import figure_path, new_axes, save
+    from ..plotting import figure_path, new_axes, root_figure, save
 
     figure_path("out", out)  # before reading the log
     run = read_run_log(log_path)
     if len(run.samples) == 0:
         raise DataFileError(log_path, "has no camera samples to plot")
     ax = new_axes(figsize=(11.0, 4.8))
-    fig = ax.figure
+    fig = root_figure(ax)
     grid = fig.add_gridspec(1, 2, width_ratios=(1.0, 1.2))
     ax.set_subplotspec(grid[0])
     ax_err = fig.add_subplot(grid[1])
