@@ -7,11 +7,13 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
 import tripedal as tp
+from tripedal.angles import signed_deg
 from tripedal.command import HOST_GAP_S, CommandSpec
 from tripedal.gait_map import (
     COMMAND_MAP_FILES,
@@ -89,7 +91,7 @@ def test_shipped_command_maps_equal_a_fresh_build_of_some_of_their_entries(cycle
     picks = [3, 17, 30]
     fresh = build_gait_map(
         shipped.robot,
-        mus=shipped.mus[1:2],
+        mus=shipped.mus[1:2],  # type: ignore[arg-type]  # an array of mus is accepted where the annotation says a sequence
         alphas_deg=shipped.alphas_deg[picks],
         per_command=shipped.command,
         options=tp.SolverOptions(**shipped.options),
@@ -140,7 +142,7 @@ def test_a_command_map_saves_its_spec_and_an_old_file_loads_as_a_steady_map(two_
         (dict(per_command=2), "per_command"),
     ],
 )
-def test_bad_command_map_builds_are_refused(kwargs: dict, match: str) -> None:
+def test_bad_command_map_builds_are_refused(kwargs: dict[str, Any], match: str) -> None:
     with pytest.raises(tp.InvalidParameterError, match=match):
         build_gait_map(**kwargs)
 
@@ -172,7 +174,7 @@ def test_selecting_through_the_command_map_sends_the_stopping_plant_where_it_is_
         plant = SimulatedPlant(tp.Robot(mu=0.59), imperfections=Imperfections.none(), cycles_per_command=cycles, camera_rate=5.0)
         start, end = plant.observe(), plant.execute(select_amplitudes(theta, gm))[-1]
         went = math.degrees(math.atan2(end.y - start.y, end.x - start.x))
-        return abs((went - theta + 180.0) % 360.0 - 180.0)
+        return abs(signed_deg(went - theta))
 
     thetas = (20.0, 95.0, 170.0, 250.0, 340.0)  # in five of the six zones
     assert max(error(command_map, th) for th in thetas) < 0.1

@@ -104,13 +104,13 @@ SKIPPED = {
     "tripedal.hardware.clock.Clock": "a Protocol: fuzzed through WallClock",
     "tripedal.hardware.clock.Clock.now": "a Protocol method",
     "tripedal.hardware.clock.Clock.sleep": "a Protocol method",
-    "tripedal.virtual_robot.Physics": "a Protocol: fuzzed through SimulatorPhysics",
-    "tripedal.virtual_robot.Physics.command": "a Protocol method",
-    "tripedal.virtual_robot.Physics.centre": "a Protocol method",
-    "tripedal.virtual_robot.Physics.state_at_centre": "a Protocol method",
+    "tripedal.hardware.emulator_physics.Physics": "a Protocol: fuzzed through SimulatorPhysics",
+    "tripedal.hardware.emulator_physics.Physics.command": "a Protocol method",
+    "tripedal.hardware.emulator_physics.Physics.centre": "a Protocol method",
+    "tripedal.hardware.emulator_physics.Physics.state_at_centre": "a Protocol method",
     "tripedal.gait_map.monte_carlo.Distribution": "a Protocol: fuzzed through Normal and Uniform",
     "tripedal.gait_map.monte_carlo.Distribution.sample": "a Protocol method",
-    "tripedal.virtual_robot.VirtualRobot.serve_forever": "blocks until Ctrl-C by contract (and takes no argument)",
+    "tripedal.hardware.emulator.VirtualRobot.serve_forever": "blocks until Ctrl-C by contract (and takes no argument)",
     "tripedal.hardware.clock.WallClock.sleep": "sleeps as long as asked (1e300 s is a valid request); its checks are fuzzed through Deadline",
 }
 
@@ -302,7 +302,7 @@ def blocks() -> list[Any]:
 @functools.cache
 def virtual_robot() -> Any:
     """One virtual robot (both boards) 20 times faster than real time, for the hardware plant's methods."""
-    from tripedal.virtual_robot import VirtualRobot, VirtualRobotSettings
+    from tripedal.hardware.emulator import VirtualRobot, VirtualRobotSettings
 
     vr = VirtualRobot(VirtualRobotSettings(speed=20.0, boot_delay=0.0, seed=0)).start()
     _CLEANUP.append(vr.stop)
@@ -310,7 +310,7 @@ def virtual_robot() -> Any:
 
 
 def _new_virtual_robot() -> Any:
-    from tripedal.virtual_robot import VirtualRobot, VirtualRobotSettings
+    from tripedal.hardware.emulator import VirtualRobot, VirtualRobotSettings
 
     return VirtualRobot(VirtualRobotSettings(speed=20.0, boot_delay=0.0, seed=0)).start()
 
@@ -420,6 +420,7 @@ def _lazy(fn: Callable[..., Any], **kwargs: Callable[[], Any]) -> Callable[[], t
 
 def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]]]:
     from tripedal import (
+        angles,
         command,
         control,
         drawing,
@@ -435,10 +436,10 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         selection,
         surface,
     )
-    from tripedal import virtual_robot as vrm
     from tripedal.gait_map import friction, io, limit, maps, monte_carlo, runner
     from tripedal.hardware import calibrate as hcal
     from tripedal.hardware import camera, clock, live, motor, pose, rescue, runlog, transport
+    from tripedal.hardware import emulator as vrm
     from tripedal.hardware import plant as hplant
     from tripedal.hardware import plot as hplot
 
@@ -524,7 +525,9 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
             contact_velocities=lambda: robot_kinematics().contact_velocities,
         ),
         # gaits
-        "tripedal.gaits.wrap_deg": _v(gaits.wrap_deg, angle_deg=370.0),
+        "tripedal.angles.wrap_deg": _v(angles.wrap_deg, angle_deg=370.0),
+        "tripedal.angles.signed_deg": _v(angles.signed_deg, angle_deg=370.0),
+        "tripedal.angles.circular_mean_deg": _v(angles.circular_mean_deg, theta_deg=np.array([10.0, 20.0])),
         "tripedal.gaits.alpha_limb_for": _v(gaits.alpha_limb_for, theta_deg=30.0),
         "tripedal.gaits.zone_for": _v(gaits.zone_for, theta_deg=30.0),
         "tripedal.gaits.amplitudes_for": _v(gaits.amplitudes_for, theta_deg=30.0, alpha_of=lambda offset: offset / 3.0),
@@ -692,7 +695,6 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.gait_map.runner.check_alphas": _v(runner.check_alphas, name="alphas_deg", values=(0.0, 10.0)),
         "tripedal.gait_map.runner.check_cycles": _v(runner.check_cycles, n_cycles=3, transient_cycles=1),
         "tripedal.gait_map.runner.check_mus": _v(runner.check_mus, values=(0.5,)),
-        "tripedal.gait_map.runner.circular_mean_deg": _v(runner.circular_mean_deg, theta_deg=np.array([10.0, 20.0])),
         "tripedal.gait_map.runner.continue_periodically": _v(runner.continue_periodically, boundaries=np.zeros((3, 6)), n_cycles=4),
         "tripedal.gait_map.runner.cycle_measures": _v(runner.cycle_measures, states=np.zeros((2, 3, 6))),
         "tripedal.gait_map.runner.process_pool": _v(runner.process_pool, workers=1),
@@ -800,23 +802,25 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.figures.plot_trajectory": _lazy(figures.plot_trajectory, traj=traj),
         # drawing
         "tripedal.model.AnimationStats": _v(drawing.AnimationStats, Path("x.gif"), 1, 1.0, 10),
-        "tripedal.drawing.Kinematics": _rebuilt(drawing.Kinematics, kin),
-        "tripedal.drawing.RobotArtist": _lazy(drawing.RobotArtist, ax=axes, kin=kin),
-        "tripedal.drawing.RobotArtist.artists": _m(lambda: drawing.RobotArtist(axes(), kin()), "artists"),
-        "tripedal.drawing.RobotArtist.update": _m(lambda: drawing.RobotArtist(axes(), kin()), "update", k=1),
-        "tripedal.drawing.animate": _lazy(drawing.animate, traj=traj, path=lambda: "a.gif", **_tiny_gif()),
-        "tripedal.drawing.animate_follow": _lazy(drawing.animate_follow, result=follow, path=lambda: "a.gif", **_tiny_gif()),
-        "tripedal.drawing.animate_kinematics": _lazy(drawing.animate_kinematics, kin=kin, path=lambda: "a.gif", **_tiny_gif(speed=False)),
-        "tripedal.drawing.animate_poses": _lazy(
+        "tripedal.drawing.robot.Kinematics": _rebuilt(drawing.Kinematics, kin),
+        "tripedal.drawing.robot.RobotArtist": _lazy(drawing.RobotArtist, ax=axes, kin=kin),
+        "tripedal.drawing.robot.RobotArtist.artists": _m(lambda: drawing.RobotArtist(axes(), kin()), "artists"),
+        "tripedal.drawing.robot.RobotArtist.update": _m(lambda: drawing.RobotArtist(axes(), kin()), "update", k=1),
+        "tripedal.drawing.animation.animate": _lazy(drawing.animate, traj=traj, path=lambda: "a.gif", **_tiny_gif()),
+        "tripedal.drawing.animation.animate_follow": _lazy(drawing.animate_follow, result=follow, path=lambda: "a.gif", **_tiny_gif()),
+        "tripedal.drawing.animation.animate_kinematics": _lazy(drawing.animate_kinematics, kin=kin, path=lambda: "a.gif", **_tiny_gif(speed=False)),
+        "tripedal.drawing.animation.animate_poses": _lazy(
             drawing.animate_poses, samples=lambda: follow().samples, commands=lambda: _commands_array(), path=lambda: "a.gif", **_tiny_gif()
         ),
-        "tripedal.drawing.check_animation_path": _v(drawing.check_animation_path, path="a.gif"),
-        "tripedal.drawing.draw_robot": _lazy(drawing.draw_robot, traj=traj, t=lambda: 0.1),
-        "tripedal.drawing.ffmpeg_executable": _v(drawing.ffmpeg_executable),
-        "tripedal.drawing.kinematics": _lazy(drawing.kinematics, traj=traj),
-        "tripedal.drawing.legend_handles": _v(drawing.legend_handles),
-        "tripedal.drawing.pose_kinematics": _lazy(drawing.pose_kinematics, samples=lambda: follow().samples, commands=lambda: _commands_array()),
-        "tripedal.drawing.snapshot": _lazy(drawing.snapshot, ax=axes, traj=traj, times=lambda: [0.1]),
+        "tripedal.drawing.animation.check_animation_path": _v(drawing.check_animation_path, path="a.gif"),
+        "tripedal.drawing.robot.draw_robot": _lazy(drawing.draw_robot, traj=traj, t=lambda: 0.1),
+        "tripedal.drawing.animation.ffmpeg_executable": _v(drawing.ffmpeg_executable),
+        "tripedal.drawing.robot.kinematics": _lazy(drawing.kinematics, traj=traj),
+        "tripedal.drawing.robot.legend_handles": _v(drawing.legend_handles),
+        "tripedal.drawing.robot.pose_kinematics": _lazy(
+            drawing.pose_kinematics, samples=lambda: follow().samples, commands=lambda: _commands_array()
+        ),
+        "tripedal.drawing.robot.snapshot": _lazy(drawing.snapshot, ax=axes, traj=traj, times=lambda: [0.1]),
         # plotting
         "tripedal.plotting.figure_path": _v(plotting.figure_path, name="path", path="p.png"),
         "tripedal.plotting.new_figure": _v(plotting.new_figure),
@@ -824,6 +828,8 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.plotting.is_pyplot_figure": _v(plotting.is_pyplot_figure, fig=None),
         "tripedal.plotting.save": _lazy(plotting.save, target=axes, path=lambda: "p.png"),
         "tripedal.plotting.finish": _lazy(plotting.finish, fig=plt.figure, path=lambda: None),
+        "tripedal.plotting.finish_axes": _lazy(plotting.finish_axes, ax=axes, path=lambda: None),
+        "tripedal.plotting.root_figure": _lazy(plotting.root_figure, ax=axes),
         "tripedal.plotting.axes_for": _v(plotting.axes_for, ax=None, path=None, figsize=(4.0, 4.0)),
         "tripedal.plotting.tidy": _lazy(plotting.tidy, ax=axes),
         "tripedal.plotting.legend_outside": _lazy(plotting.legend_outside, ax=axes),
@@ -922,23 +928,18 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.hardware.live.LiveView.command": _m(live_view, "command", index=1, amplitudes_deg=(0.0, 30.0, -30.0), rejected=0),
         "tripedal.hardware.live.LiveView.close": _m(lambda: _FakeLiveViewClose(), "close"),
         # the virtual robot
-        "tripedal.virtual_robot.VirtualFaults": _v(vrm.VirtualFaults),
-        "tripedal.virtual_robot.VirtualRobotSettings": _v(vrm.VirtualRobotSettings),
-        "tripedal.virtual_robot.SimulatorPhysics": _v(vrm.SimulatorPhysics),
-        "tripedal.virtual_robot.SimulatorPhysics.centre": _m(vrm.SimulatorPhysics, "centre", state=np.zeros(6)),
-        "tripedal.virtual_robot.SimulatorPhysics.command": _m(
+        "tripedal.hardware.emulator.VirtualFaults": _v(vrm.VirtualFaults),
+        "tripedal.hardware.emulator.VirtualRobotSettings": _v(vrm.VirtualRobotSettings),
+        "tripedal.hardware.emulator_physics.SimulatorPhysics": _v(vrm.SimulatorPhysics),
+        "tripedal.hardware.emulator_physics.SimulatorPhysics.centre": _m(vrm.SimulatorPhysics, "centre", state=np.zeros(6)),
+        "tripedal.hardware.emulator_physics.SimulatorPhysics.command": _m(
             vrm.SimulatorPhysics, "command", state=np.zeros(6), amplitudes_deg=(0, 30, -30), duration=0.2
         ),
-        "tripedal.virtual_robot.SimulatorPhysics.direction_deg": _m(vrm.SimulatorPhysics, "direction_deg", amplitudes_deg=(0, 30, -30), duration=1.0),
-        "tripedal.virtual_robot.SimulatorPhysics.direction_error_deg": _lazy(
-            lambda gait_map, thetas_deg: vrm.SimulatorPhysics().direction_error_deg(gait_map, thetas_deg), gait_map=gm, thetas_deg=lambda: (30.0,)
-        ),
-        "tripedal.virtual_robot.SimulatorPhysics.map_theta_deg": _m(vrm.SimulatorPhysics, "map_theta_deg", alpha_deg=10.0, limbs=(1,)),
-        "tripedal.virtual_robot.SimulatorPhysics.state_at_centre": _m(vrm.SimulatorPhysics, "state_at_centre", x=0.0, y=0.0, xi=0.0),
-        "tripedal.virtual_robot.VirtualRobot": _v(vrm.VirtualRobot, settings=vrm.VirtualRobotSettings(boot_delay=0.0)),
-        "tripedal.virtual_robot.VirtualRobot.pose": _m(virtual_robot, "pose"),
-        "tripedal.virtual_robot.VirtualRobot.start": _m(lambda: _closing(vrm.VirtualRobot(vrm.VirtualRobotSettings(boot_delay=0.0))), "start"),
-        "tripedal.virtual_robot.VirtualRobot.stop": _m(lambda: vrm.VirtualRobot(vrm.VirtualRobotSettings(boot_delay=0.0)), "stop"),
+        "tripedal.hardware.emulator_physics.SimulatorPhysics.state_at_centre": _m(vrm.SimulatorPhysics, "state_at_centre", x=0.0, y=0.0, xi=0.0),
+        "tripedal.hardware.emulator.VirtualRobot": _v(vrm.VirtualRobot, settings=vrm.VirtualRobotSettings(boot_delay=0.0)),
+        "tripedal.hardware.emulator.VirtualRobot.pose": _m(virtual_robot, "pose"),
+        "tripedal.hardware.emulator.VirtualRobot.start": _m(lambda: _closing(vrm.VirtualRobot(vrm.VirtualRobotSettings(boot_delay=0.0))), "start"),
+        "tripedal.hardware.emulator.VirtualRobot.stop": _m(lambda: vrm.VirtualRobot(vrm.VirtualRobotSettings(boot_delay=0.0)), "stop"),
     }
     return V
 
@@ -975,7 +976,7 @@ TINY_GIF: dict[str, Any] = {"fps": 1, "speed": 1.0, "dpi": 20, "figsize": (2.0, 
 
 
 def _tiny_gif(speed: bool = True) -> dict[str, Callable[[], Any]]:
-    return {k: (lambda v=v: v) for k, v in TINY_GIF.items() if speed or k != "speed"}
+    return {k: (lambda v=v: v) for k, v in TINY_GIF.items() if speed or k != "speed"}  # type: ignore[misc]
 
 
 def _commands_array() -> np.ndarray:
@@ -1062,18 +1063,22 @@ ALSO: dict[str, tuple[type[BaseException], ...]] = {
     "tripedal.hardware.plant.HardwarePlant.execute": HARDWARE,
     "tripedal.hardware.plant.HardwarePlant.observe": HARDWARE,
     "tripedal.hardware.calibrate.calibrate": HARDWARE,
-    "tripedal.virtual_robot.SimulatorPhysics.command": (IntegrationError,),
-    "tripedal.virtual_robot.SimulatorPhysics.direction_deg": (IntegrationError,),
-    "tripedal.virtual_robot.SimulatorPhysics.map_theta_deg": (IntegrationError,),
-    "tripedal.virtual_robot.SimulatorPhysics.direction_error_deg": (IntegrationError,),
+    "tripedal.hardware.emulator_physics.SimulatorPhysics.command": (IntegrationError,),
 }
 for _name in ("fig3", "plot_boundary_sweep", "plot_follow", "plot_follow_errors", "plot_gait_map", "plot_mixed_table", "plot_monte_carlo_map"):
     ALSO[f"tripedal.figures.{_name}"] = FILE
 for _name in ("plot_reproduction", "plot_trajectory"):
     ALSO[f"tripedal.figures.{_name}"] = FILE
-for _name in ("animate", "animate_follow", "animate_kinematics", "animate_poses", "check_animation_path", "draw_robot"):
+for _name in (
+    "animation.animate",
+    "animation.animate_follow",
+    "animation.animate_kinematics",
+    "animation.animate_poses",
+    "animation.check_animation_path",
+    "robot.draw_robot",
+):
     ALSO[f"tripedal.drawing.{_name}"] = FILE
-for _name in ("figure_path", "save", "finish", "axes_for", "plot_path"):
+for _name in ("figure_path", "save", "finish", "finish_axes", "axes_for", "plot_path"):
     ALSO[f"tripedal.plotting.{_name}"] = FILE
 
 
@@ -1110,7 +1115,7 @@ def alarm(seconds: float) -> Iterator[None]:
 
 def _close(result: Any) -> None:
     """Releases what a successful call opened (threads, ports, processes, files)."""
-    from tripedal.virtual_robot import VirtualRobot
+    from tripedal.hardware.emulator import VirtualRobot
 
     if isinstance(result, VirtualRobot):
         result.stop()

@@ -17,7 +17,7 @@ import serial
 from read_only import read_only_dir
 from tripedal import Surface, cli
 from tripedal.hardware import read_run_log
-from tripedal.virtual_robot import SimulatorPhysics, VirtualFaults, VirtualRobot, VirtualRobotSettings
+from tripedal.hardware.emulator import SimulatorPhysics, VirtualFaults, VirtualRobot, VirtualRobotSettings
 from virtual_boards import board_args
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="the virtual robot needs POSIX ptys")
@@ -166,7 +166,7 @@ def test_bad_arguments_exit_2_before_a_port_is_opened(bad: list[str], tmp_path: 
         try:
             rc = cli.main(run_args(vr, tmp_path / "run.csv", *bad))
         except SystemExit as e:  # refused by the option's argparse type
-            rc = e.code
+            rc = e.code  # type: ignore[assignment]  # argparse exits with an int
         time.sleep(0.02)  # a board sees an open within milliseconds
         assert vr.boots == 0 and vr.frames == 0  # no board was reset
     assert rc == 2

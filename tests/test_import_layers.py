@@ -30,7 +30,7 @@ model                  ``model`` (simulation and ``Trajectory``)
 params                 ``params`` (robot, gait, wind, steady state, events, solver options)
 surface | paths        ``surface`` | ``paths``
 foundation             ``_extensions``, ``_json``, ``_validation``, ``_files``, ``_futures``,
-                       ``_version``, ``exceptions``, ``angles``
+                       ``_version``, ``exceptions``, ``angles``, ``pixy`` (the camera's constants)
 core                   ``_core`` (the Rust extension)
 =====================  ==========================================================================
 
@@ -89,6 +89,7 @@ LAYERS: list[tuple[str, list[Group]]] = [
                 "tripedal._version",
                 "tripedal.exceptions",
                 "tripedal.angles",
+                "tripedal.pixy",
             )
         ],
     ),

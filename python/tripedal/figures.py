@@ -20,7 +20,7 @@ from . import _validation as check
 from ._files import PathLike
 from .exceptions import InvalidParameterError
 from .model import Gait, Robot, SolverOptions, Trajectory, simulate
-from .plotting import CM, axes_for, figure_path, finish, legend_outside, new_figure, tidy, wind_arrow
+from .plotting import CM, axes_for, figure_path, finish, finish_axes, legend_outside, new_figure, tidy, wind_arrow
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -152,7 +152,7 @@ def plot_follow(
     tidy(ax)
     legend_outside(ax, ncol=3)
     ax.set_title(title or f"{result.path.name}: Δ = {result.delta_m:.2f} m, {result.n_commands} commands, {result.status}", fontsize="medium")
-    finish(ax.figure, path)  # type: ignore[arg-type]
+    finish_axes(ax, path)
     return ax
 
 
@@ -172,7 +172,7 @@ def plot_follow_errors(result: FollowResult, ax: Optional[Axes] = None, *, path:
     ax.set_ylabel("distance from path |e| [cm]")
     tidy(ax)
     legend_outside(ax, ncol=3)
-    finish(ax.figure, path)  # type: ignore[arg-type]
+    finish_axes(ax, path)
     return ax
 
 
@@ -212,7 +212,7 @@ def plot_gait_map(
     tidy(ax)
     legend_outside(ax, ncol=3)
     ax.set_title(f"gait map [α, {gm.amplitude_deg:g}, −{gm.amplitude_deg:g}] deg, {gm.frequency:g} Hz", fontsize="medium")
-    finish(ax.figure, path)  # type: ignore[arg-type]
+    finish_axes(ax, path)
     return ax
 
 
@@ -234,7 +234,7 @@ def plot_monte_carlo_map(
     ax.set_ylabel("direction of travel θ [deg]")
     tidy(ax)
     legend_outside(ax, ncol=1)
-    finish(ax.figure, path)  # type: ignore[arg-type]
+    finish_axes(ax, path)
     return ax
 
 
@@ -386,7 +386,7 @@ def plot_boundary_sweep(sweep: BoundarySweep, ax: Optional[Axes] = None, *, path
     ax.set_title("Open loop from rest towards a boundary 10 cm ahead", fontsize="medium")
     tidy(ax)
     legend_outside(ax, ncol=3)
-    finish(ax.figure, path)  # type: ignore[arg-type]
+    finish_axes(ax, path)
     return ax
 
 

@@ -33,13 +33,14 @@ import numpy as np
 from .. import _extensions
 from .. import _validation as check
 from .._files import PathLike
+from ..angles import circular_mean_deg
 from ..command import CommandSpec
 from ..exceptions import GaitMapBuildError, InvalidParameterError, _short
 from ..gaits import omnidirectional
 from ..model import Gait, Robot, SolverOptions, SteadyState
 from ..surface import Surface, check_robot_on
 from .io import load_fields, maps_equal, options_dict, save_map
-from .runner import DEFAULT_ALPHAS_DEG, check_alphas, check_cycles, check_mus, circular_mean_deg, cycle_measures, run_cycles
+from .runner import DEFAULT_ALPHAS_DEG, check_alphas, check_cycles, check_mus, cycle_measures, run_cycles
 
 if TYPE_CHECKING:
     import pandas as pd

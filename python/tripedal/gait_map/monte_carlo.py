@@ -18,12 +18,13 @@ from .. import _extensions
 from .. import _validation as check
 from .._files import PathLike
 from .._json import jsonable
+from ..angles import circular_mean_deg
 from ..exceptions import InvalidParameterError, _short
 from ..gaits import omnidirectional
 from ..model import Gait, Robot
 from .io import load_fields, maps_equal, save_map
 from .maps import MapSweep
-from .runner import circular_mean_deg, cycle_measures
+from .runner import cycle_measures
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
