@@ -6,6 +6,7 @@ commanded direction), so they test the loop and the control law, not the robot's
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 
@@ -13,9 +14,18 @@ import numpy as np
 import pytest
 
 from tripedal import InvalidParameterError
-from tripedal.control import CommandRecord, Controller, follow_path, line_error, path_distance
+from tripedal.control import (
+    BasicSettings,
+    CommandRecord,
+    Controller,
+    ControlStep,
+    MPCSettings,
+    PIController,
+    PISettings,
+    follow_path,
+)
 from tripedal.gait_map import default_gait_map
-from tripedal.paths import WaypointPath, rectangle
+from tripedal.paths import WaypointPath, line_error, path_distance, rectangle
 from tripedal.plant import CameraSample, Imperfections, PlantError, SimulatedPlant
 from tripedal.selection import map_selector
 
@@ -102,7 +112,7 @@ def test_anti_windup_and_correction_bounds() -> None:
         c = Controller.pi(select=encode, integral_limit_deg=5.0, max_correction_deg=max_correction_deg)
         for _ in range(50):
             s = c.step(pose(0.05, -0.03), (0.0, 0.0), (0.10, 0.0), 0, 1.0)  # e = +3 cm for 50 s
-        assert c.ki_deg_per_cm * c.integral_m_s * 100 == pytest.approx(5.0)  # |Ki I| held at 5 deg
+        assert c.settings.ki_deg_per_cm * c.integral_m_s * 100 == pytest.approx(5.0)  # |Ki I| held at 5 deg
         return s.correction_deg
 
     assert run(90.0) == pytest.approx(15.0 * 3 + 5.0)
@@ -121,7 +131,54 @@ def test_anti_windup_and_correction_bounds() -> None:
 )
 def test_bad_controller_settings(kwargs: dict, words: str) -> None:
     with pytest.raises(InvalidParameterError, match=words):
-        Controller(select=encode, **kwargs)
+        Controller.pi(select=encode, **kwargs)
+
+
+def test_the_controllers_are_siblings_each_with_only_its_own_settings() -> None:
+    pi, mpc = {f.name for f in dataclasses.fields(PISettings)}, {f.name for f in dataclasses.fields(MPCSettings)}
+    assert pi & mpc == {"select"} and {f.name for f in dataclasses.fields(BasicSettings)} == {"select"}
+    assert not isinstance(Controller.mpc(), PIController) and not isinstance(Controller.basic(), PIController)
+    for name, value in (("kp_deg_per_cm", 15.0), ("adaptive_friction", False), ("escape_stalls", True)):
+        with pytest.raises(InvalidParameterError, match=rf"{name}.*not a setting of Controller\.mpc"):
+            Controller.mpc(**{name: value})
+    with pytest.raises(InvalidParameterError, match=r"not a setting of Controller\.pi"):
+        Controller.pi(time_weight=1.0)
+    with pytest.raises(TypeError):
+        Controller()  # type: ignore[abstract]
+
+
+def test_a_controller_built_from_its_settings_decides_as_its_constructor_does() -> None:
+    by_constructor = Controller.pi(4.0, 0.5, select=encode, max_correction_deg=20.0)
+    by_settings = PIController(PISettings(kp_deg_per_cm=4.0, ki_deg_per_cm=0.5, select=encode, max_correction_deg=20.0))
+    basic, no_gains = Controller.basic(select=encode), Controller.pi(0.0, 0.0, select=encode)
+    for k in range(4):
+        here = pose(0.01 * k, 0.02 - 0.01 * k)
+        assert by_constructor.step(here, (0.0, 0.0), (0.1, 0.0), 0, 1.0) == by_settings.step(here, (0.0, 0.0), (0.1, 0.0), 0, 1.0)
+        assert basic.step(here, (0.0, 0.0), (0.1, 0.0), 0, 1.0) == no_gains.step(here, (0.0, 0.0), (0.1, 0.0), 0, 1.0)
+
+
+def test_a_controller_of_ones_own_observes_each_outcome_and_decides_the_next_command() -> None:
+    class Straight(Controller):
+        """Always the first amplitude for 0 deg; records what the loop reports."""
+
+        def reset(self) -> None:
+            self.seen: list[CameraSample] = []
+
+        def _observe(self, pose: CameraSample) -> None:
+            self.seen.append(pose)
+
+        def _decide(
+            self, pose: CameraSample, line_start: tuple[float, float], target: tuple[float, float], segment: int, period: float
+        ) -> ControlStep:
+            return ControlStep(0.0, 0.0, 0.0, 0.0, 0.0, encode(0.0))
+
+    ctl = Straight()
+    r = follow_path(CrawlPlant(), WaypointPath(np.array([[0.05, 0.0]])), ctl, max_commands=10)
+    assert r.completed and len(ctl.seen) == r.n_commands > 1
+    # It saw the pose each command was decided from: the first sample, then each command's last.
+    assert [(s.t, s.x) for s in ctl.seen] == [(c.t, c.x) for c in r.commands]
+    with pytest.raises(InvalidParameterError, match="segment"):
+        ctl.decide(pose(0.0, 0.0), (0.0, 0.0), (0.1, 0.0), -1, 1.0)
 
 
 def test_follow_reaches_every_target_and_reports_callbacks() -> None:

@@ -98,6 +98,8 @@ SKIPPED_MODULES = {
 #: Callables enumerated but not called, and why.
 SKIPPED = {
     "tripedal.plant.Plant": "a Protocol: fuzzed through SimulatedPlant and HardwarePlant",
+    "tripedal.control.base.Controller": "an abstract base: fuzzed through PIController, BasicController and ModelPredictiveController",
+    "tripedal.control.base.Controller.reset": "an abstract method: fuzzed through each controller's own",
     "tripedal.plant.Plant.observe": "a Protocol method",
     "tripedal.plant.Plant.execute": "a Protocol method",
     "tripedal.plant.Plant.close": "a Protocol method",
@@ -419,7 +421,22 @@ def _lazy(fn: Callable[..., Any], **kwargs: Callable[[], Any]) -> Callable[[], t
 
 
 def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]]]:
-    from tripedal import command, control, drawing, experiments, export, figures, gaits, kinematics, mixed_table, paths, plant, plotting, selection, surface
+    from tripedal import (
+        command,
+        control,
+        drawing,
+        experiments,
+        export,
+        figures,
+        gaits,
+        kinematics,
+        mixed_table,
+        paths,
+        plant,
+        plotting,
+        selection,
+        surface,
+    )
     from tripedal import virtual_robot as vrm
     from tripedal.gait_map import friction, io, limit, maps, monte_carlo, runner
     from tripedal.hardware import calibrate as hcal
@@ -579,40 +596,40 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
             wind=None,
         ),
         # control
-        "tripedal.control.default_selector": _v(control.default_selector),
-        "tripedal.control.line_error": _v(control.line_error, position=(0.0, 0.01), line_start=(0.0, 0.0), line_end=(0.1, 0.0)),
-        "tripedal.control.path_distance": _v(control.path_distance, points=np.zeros((2, 2)), polyline=np.array([[0.0, 0.0], [0.1, 0.0]])),
+        "tripedal.control.base.default_selector": _v(control.default_selector),
+        "tripedal.paths.line_error": _v(paths.line_error, position=(0.0, 0.01), line_start=(0.0, 0.0), line_end=(0.1, 0.0)),
+        "tripedal.paths.path_distance": _v(paths.path_distance, points=np.zeros((2, 2)), polyline=np.array([[0.0, 0.0], [0.1, 0.0]])),
         "tripedal.selection.map_selector": _v(selection.map_selector),
-        "tripedal.control.ControlStep": _v(control.ControlStep, 0.0, 0.0, 0.0, 0.0, 0.0, (0.0, 30.0, -30.0)),
-        "tripedal.control.CommandRecord": _v(control.CommandRecord, 1, 0.0, 0.0, 0.0, 0.0, 0, (0.1, 0.0), None),
-        "tripedal.control.Controller": _v(tp.Controller),
-        "tripedal.control.Controller.basic": _v(tp.Controller.basic),
-        "tripedal.control.Controller.pi": _v(tp.Controller.pi),
-        "tripedal.control.Controller.mpc": _v(tp.Controller.mpc),
-        "tripedal.control.Controller.amplitudes": _m(tp.Controller.pi, "amplitudes", theta_deg=30.0),
-        "tripedal.control.Controller.check_directions": _m(tp.Controller.pi, "check_directions", step_deg=30.0),
-        "tripedal.control.Controller.reset": _m(tp.Controller.pi, "reset"),
-        "tripedal.control.Controller.step": _m(
+        "tripedal.control.base.ControlStep": _v(control.ControlStep, 0.0, 0.0, 0.0, 0.0, 0.0, (0.0, 30.0, -30.0)),
+        "tripedal.control.loop.CommandRecord": _v(control.CommandRecord, 1, 0.0, 0.0, 0.0, 0.0, 0, (0.1, 0.0), None),
+        "tripedal.control.base.Controller.basic": _v(tp.Controller.basic),
+        "tripedal.control.base.Controller.pi": _v(tp.Controller.pi),
+        "tripedal.control.base.Controller.mpc": _v(tp.Controller.mpc),
+        "tripedal.control.base._Selecting.amplitudes": _m(tp.Controller.pi, "amplitudes", theta_deg=30.0),
+        "tripedal.control.base.Controller.check_directions": _m(tp.Controller.pi, "check_directions", step_deg=30.0),
+        "tripedal.control.base.Controller.decide": _m(
+            tp.Controller.pi, "decide", pose=sample, line_start=(0.0, 0.0), target=(0.1, 0.0), segment=0, period=2.0
+        ),
+        "tripedal.control.base.Controller.observe": _m(tp.Controller.pi, "observe", pose=sample),
+        "tripedal.control.base.Controller.step": _m(
             tp.Controller.pi, "step", pose=sample, line_start=(0.0, 0.0), target=(0.1, 0.0), segment=0, period=2.0
         ),
-        "tripedal.control.ModelPredictiveController": _v(control.ModelPredictiveController, samples_per_command=1),
-        "tripedal.control.ModelPredictiveController.reset": _m(tp.Controller.mpc, "reset"),
-        "tripedal.control.ModelPredictiveController.step": _m(
-            lambda: tp.Controller.mpc(options=tp.SolverOptions(max_steps=20000)),
-            "step",
-            pose=sample,
-            line_start=(0.0, 0.0),
-            target=(0.1, 0.0),
-            segment=0,
-            period=0.1,
-        ),
-        "tripedal.control.FollowResult": _rebuilt(control.FollowResult, follow),
-        "tripedal.control.FollowResult.nominal": _m(follow, "nominal"),
-        "tripedal.control.FollowResult.write_csv": _m(follow, "write_csv", file="f.csv"),
-        "tripedal.control.FollowResult.plot": _m(follow, "plot"),
-        "tripedal.control.FollowResult.animate": _m(follow, "animate", path="f.gif", **TINY_GIF),
-        "tripedal.control.FollowResult.to_pandas": _m(follow, "to_pandas"),
-        "tripedal.control.follow_path": _lazy(
+        "tripedal.control.pi.PISettings": _rebuilt(control.PISettings, control.PISettings),
+        "tripedal.control.pi.PIController": _v(control.PIController, settings=control.PISettings()),
+        "tripedal.control.pi.PIController.reset": _m(tp.Controller.pi, "reset"),
+        "tripedal.control.pi.BasicSettings": _rebuilt(control.BasicSettings, control.BasicSettings),
+        "tripedal.control.pi.BasicController": _v(control.BasicController, settings=control.BasicSettings()),
+        "tripedal.control.pi.BasicController.reset": _m(tp.Controller.basic, "reset"),
+        "tripedal.control.mpc.MPCSettings": _v(control.MPCSettings, samples_per_command=1),
+        "tripedal.control.mpc.ModelPredictiveController": _v(control.ModelPredictiveController, settings=control.MPCSettings()),
+        "tripedal.control.mpc.ModelPredictiveController.reset": _m(tp.Controller.mpc, "reset"),
+        "tripedal.control.loop.FollowResult": _rebuilt(control.FollowResult, follow),
+        "tripedal.control.loop.FollowResult.nominal": _m(follow, "nominal"),
+        "tripedal.control.loop.FollowResult.write_csv": _m(follow, "write_csv", file="f.csv"),
+        "tripedal.control.loop.FollowResult.plot": _m(follow, "plot"),
+        "tripedal.control.loop.FollowResult.animate": _m(follow, "animate", path="f.gif", **TINY_GIF),
+        "tripedal.control.loop.FollowResult.to_pandas": _m(follow, "to_pandas"),
+        "tripedal.control.loop.follow_path": _lazy(
             tp.follow_path, plant=sim_plant, path=lambda: paths.rectangle(0.02, 0.02), controller=tp.Controller.basic, max_commands=lambda: 1
         ),
         # selection
@@ -994,11 +1011,10 @@ ALSO: dict[str, tuple[type[BaseException], ...]] = {
     "tripedal.paths.path_from_spec": FILE,
     "tripedal.plant.SimulatedPlant.execute": PLANT,
     "tripedal.plant.SimulatedPlant.observe": PLANT,
-    "tripedal.control.follow_path": PLANT,
-    "tripedal.control.ModelPredictiveController.step": PLANT,
-    "tripedal.control.FollowResult.write_csv": FILE,
-    "tripedal.control.FollowResult.plot": FILE,
-    "tripedal.control.FollowResult.animate": FILE,
+    "tripedal.control.loop.follow_path": PLANT,
+    "tripedal.control.loop.FollowResult.write_csv": FILE,
+    "tripedal.control.loop.FollowResult.plot": FILE,
+    "tripedal.control.loop.FollowResult.animate": FILE,
     "tripedal.selection.omnidirectional_accuracy": BUILD,
     "tripedal.gait_map.maps.GaitMap.save": FILE,
     "tripedal.gait_map.maps.GaitMap.load": FILE,

@@ -110,7 +110,7 @@ def test_mixed_table_experiment_on_a_small_setting(tmp_path):
 
 
 def test_the_mpc_predicts_on_the_table_it_is_given():
-    from tripedal.control import ModelPredictiveController
+    from tripedal.control import MPCSettings
 
     pose = CameraSample(0.0, 0.0, 0.0, 0.0)
     plain = Controller.mpc(estimate_wind=False)
@@ -126,4 +126,4 @@ def test_the_mpc_predicts_on_the_table_it_is_given():
     with pytest.raises(InvalidParameterError, match="mu"):
         Controller.mpc(robot=Robot(mu=0.5), surface=Surface.uniform(0.5))
     with pytest.raises(InvalidParameterError, match="surface"):
-        ModelPredictiveController(surface="sandpaper")  # type: ignore[arg-type]
+        MPCSettings(surface="sandpaper")  # type: ignore[arg-type]

@@ -7,7 +7,8 @@ import math
 
 import pytest
 
-from tripedal.control import _HALF_RHO_CD_A, Controller, ModelPredictiveController, follow_path
+from tripedal.control import Controller, ModelPredictiveController, follow_path
+from tripedal.control.estimator import _HALF_RHO_CD_A
 from tripedal.exceptions import InvalidParameterError
 from tripedal.paths import WaypointPath
 from tripedal.plant import CameraSample, Imperfections, SimulatedPlant

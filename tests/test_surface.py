@@ -261,8 +261,9 @@ def test_adaptive_friction_settings_are_checked():
         Controller.pi(adaptive_friction="yes")
     with pytest.raises(InvalidParameterError, match="gait_map"):
         Controller.pi(adaptive_friction=True, gait_map=default_gait_map().for_mu(0))
-    with pytest.raises(InvalidParameterError, match="adaptive_friction"):
-        tripedal.control.ModelPredictiveController(adaptive_friction=True)
+    # The model-predictive follower has no such setting: it chooses among simulated candidates.
+    with pytest.raises(InvalidParameterError, match=r"not a setting of Controller\.mpc"):
+        Controller.mpc(adaptive_friction=True)
     assert Controller.pi().friction_selector is None
 
 

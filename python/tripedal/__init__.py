@@ -6,6 +6,9 @@ Friction-Driven Tripedal Robot". Physics and integration run in Rust (``tripedal
 
 from importlib import metadata as _metadata
 
+# The figures, drawing and export layers register the results' convenience methods
+# (FollowResult.plot and the like, tripedal._extensions) when imported.
+from . import drawing, export, figures  # noqa: F401
 from .command import CommandSpec
 from .control import Controller, FollowResult, follow_path
 from .exceptions import DataFileError, GaitMapBuildError, HardwareError, IntegrationError, InvalidParameterError, PlantError, TripedalWarning

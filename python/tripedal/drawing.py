@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
 
+from . import _extensions
 from . import _validation as check
 from .exceptions import DataFileError, InvalidParameterError
 from .kinematics import kinematics_at, kinematics_of_limbs, limbs_from_contacts
@@ -738,3 +739,7 @@ def snapshot(
         artist.update(0)
         out.append(artist)
     return out
+
+
+# FollowResult's convenience methods (tripedal.control.loop) forward here through tripedal._extensions.
+_extensions.register("FollowResult.animate", animate_follow)

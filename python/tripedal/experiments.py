@@ -30,7 +30,7 @@ from . import _futures
 from . import _validation as check
 from ._json import jsonable, write_json
 from .command import HOST_GAP_S, CommandSpec
-from .control import Controller, FollowResult, Selector, follow_path, map_selector
+from .control import Controller, FollowResult, PISettings, Selector, follow_path, map_selector
 from .exceptions import InvalidParameterError
 from .gait_map import COMMAND_MAP_FILES, GaitMap, build_gait_map, default_command_map, default_gait_map
 from .model import Robot, SolverOptions
@@ -100,11 +100,11 @@ class ReproduceSettings:
     1 and 2, built for others) ["steady"];
     ``camera_rate_hz`` [60]; ``kp_deg_per_cm`` [15], ``ki_deg_per_cm`` [1],
     ``integral_limit_deg`` [30], ``max_correction_deg`` [60] and ``integral_at_switch``
-    ["reset"] of the PI runs (see :class:`~tripedal.control.Controller`);
+    ["reset"] of the PI runs (see :class:`~tripedal.control.PISettings`);
     ``imperfections`` [:class:`Imperfections` defaults]; ``robot`` [the paper's]; ``options``
     the solver's [None: the simulator's defaults]; ``controllers``: which of :data:`CONTROLLERS`
     run [all three]; ``mpc_time_weight`` [-] the MPC's ``time_weight`` [2.0] (see
-    :class:`~tripedal.control.ModelPredictiveController`; the MPC predicts on the nominal
+    :class:`~tripedal.control.MPCSettings`; the MPC predicts on the nominal
     ``robot`` with its own solver settings, and with the plant's gap).
     """
 
@@ -163,9 +163,7 @@ class ReproduceSettings:
         check.instance("robot", self.robot, Robot, "a tripedal.Robot")
         if self.options is not None:
             check.instance("options", self.options, SolverOptions, "a tripedal.SolverOptions or None")
-        Controller(
-            self.kp_deg_per_cm, self.ki_deg_per_cm, self.integral_limit_deg, self.max_correction_deg, self.integral_at_switch, select=_no_selection
-        )
+        PISettings(self.kp_deg_per_cm, self.ki_deg_per_cm, self.integral_limit_deg, self.max_correction_deg, self.integral_at_switch)
 
     @property
     def plant_gap_s(self) -> float:
@@ -193,10 +191,6 @@ class ReproduceSettings:
             c: None if wf is None else dataclasses.asdict(wf) for c, wf in ((c, wind_for(c, self.wind, self.drag_area_m2)) for c in CONDITIONS)
         }
         return jsonable(d)  # type: ignore[no-any-return]
-
-
-def _no_selection(theta_deg: float) -> tuple[float, float, float]:
-    return (0.0, 0.0, 0.0)
 
 
 def wind_for(condition: str, kind: str = "measured", drag_area_m2: Optional[float] = None) -> Optional[WindField]:

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any, Union
 
 import numpy as np
 
+from . import _extensions
 from . import _validation as check
 from ._files import loads_json, read_npz
 from .exceptions import DataFileError, InvalidParameterError
@@ -276,3 +277,7 @@ def _scalar(v: np.ndarray) -> Any:
     if v.dtype.kind == "f":
         return float(v)
     return str(v)
+
+
+# FollowResult's convenience methods (tripedal.control.loop) forward here through tripedal._extensions.
+_extensions.register("FollowResult.to_pandas", follow_frame)

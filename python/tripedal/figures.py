@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any, Optional, Union
 
 import numpy as np
 
+from . import _extensions
 from . import _validation as check
 from .exceptions import InvalidParameterError
 from .model import Gait, Robot, SolverOptions, Trajectory, simulate
@@ -481,3 +482,7 @@ def fig3(
     fig.suptitle(f"Fig. 3, simulated: μ = {robot.mu}, f = 1 Hz, {cycles} cycles (dotted lines: the snapshots)")
     finish(fig, path)
     return fig
+
+
+# FollowResult's convenience methods (tripedal.control.loop) forward here through tripedal._extensions.
+_extensions.register("FollowResult.plot", plot_follow)

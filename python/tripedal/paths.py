@@ -1,9 +1,10 @@
-"""Paths to follow: target points in the camera's world frame [m].
+"""Paths to follow: target points in the camera's world frame [m], and their geometry.
 
 A path is a sequence of targets; the robot starts wherever it stands, heads for the first target,
 and switches to the next target once it is within the reach radius. The first segment is the
 line from the start position to the first target, so every builder here places its path
-relative to a start at the origin.
+relative to a start at the origin. :func:`line_error` is the controllers' signed cross-track
+error, :func:`path_distance` the distance to a polyline by which runs are scored.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import pathlib
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Union
+from typing import Any, Union
 
 import numpy as np
 
@@ -28,7 +29,7 @@ MAX_PATH_FILE_BYTES = 16 << 20
 #: distances overflow.
 MAX_COORDINATE_M = 1e4
 
-__all__ = ["LETTERS", "WaypointPath", "load_csv", "path_from_spec", "polyline", "rectangle", "sine", "text"]
+__all__ = ["LETTERS", "WaypointPath", "line_error", "load_csv", "path_distance", "path_from_spec", "polyline", "rectangle", "sine", "text"]
 
 
 #: A path whose targets span more than this [m] in x or y cannot stay in the camera's view
@@ -100,6 +101,46 @@ class WaypointPath:
     def translated(self, offset: Sequence[float]) -> WaypointPath:
         """The same path shifted by ``offset`` [m], shape (2,)."""
         return WaypointPath(self.targets + np.array(check.pair("offset", offset, "m")).reshape(1, 2), self.name)
+
+
+def line_error(position: Sequence[float], line_start: Sequence[float], line_end: Sequence[float]) -> float:
+    """Signed perpendicular distance [m] from ``position`` to the line from ``line_start`` to
+    ``line_end`` (all [m], shape (2,)): positive to the right of the direction of travel."""
+    return _line_error(check.pair("position", position, "m"), check.pair("line_start", line_start, "m"), check.pair("line_end", line_end, "m"))
+
+
+def _line_error(position: Sequence[float], line_start: Sequence[float], line_end: Sequence[float]) -> float:
+    # Unchecked: the loop calls it at every camera sample with points it built itself.
+    px, py = float(position[0]) - float(line_start[0]), float(position[1]) - float(line_start[1])
+    dx, dy = float(line_end[0]) - float(line_start[0]), float(line_end[1]) - float(line_start[1])
+    norm = math.hypot(dx, dy)
+    if norm == 0.0:
+        return 0.0
+    return (px * dy - py * dx) / norm
+
+
+def _points(name: str, value: Any, minimum: int) -> np.ndarray:
+    """``value`` as points [m], shape (n, 2), n >= ``minimum``."""
+    allowed = f"an array of finite points, shape (n, 2) with n >= {minimum} [m]"
+    arr = check.float_array(name, value, allowed, values_per_entry=2)
+    if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < minimum or not np.all(np.isfinite(arr)):
+        raise InvalidParameterError.of(name, value, allowed)
+    return arr
+
+
+def path_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """Distance [m] from each of ``points`` [m], shape (n, 2), to the nearest point of the
+    polyline through ``polyline`` [m], shape (m, 2), m >= 2; shape (n,)."""
+    p = _points("points", points, 1).reshape(-1, 1, 2)
+    line = _points("polyline", polyline, 2)
+    check.size_budget("points x polyline", check.product(len(p), len(line), 2))
+    a, b = line[:-1].reshape(1, -1, 2), line[1:].reshape(1, -1, 2)
+    ab = b - a
+    denom = np.maximum((ab**2).sum(axis=2), 1e-300)
+    u = np.clip(((p - a) * ab).sum(axis=2) / denom, 0.0, 1.0)
+    d = p - (a + u[..., None] * ab)
+    out: np.ndarray = np.sqrt((d**2).sum(axis=2)).min(axis=1)
+    return out
 
 
 def rectangle(width: float = 0.08, height: float = 0.05) -> WaypointPath:

@@ -8,6 +8,7 @@ from typing import Union
 import numpy as np
 
 from ..exceptions import DataFileError
+from ..paths import path_distance
 from .runlog import read_run_log
 
 __all__ = ["plot_run"]
@@ -19,7 +20,6 @@ def plot_run(log_path: Union[str, Path], out: Union[str, Path]) -> Path:
     polyline from the first sample through every target), with its mean and maximum as the loop
     scores them (a completed run up to the sample that reached the last target). Returns the
     PNG's path."""
-    from ..control import path_distance
     from ..plotting import figure_path, new_axes, save
 
     figure_path("out", out)  # before reading the log

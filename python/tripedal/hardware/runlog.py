@@ -19,6 +19,7 @@ from typing import Any, Optional, Union
 
 import numpy as np
 
+from .. import _extensions
 from .. import _validation as check
 from ..exceptions import DataFileError
 from .rescue import check_space, save_elsewhere
@@ -519,3 +520,12 @@ def write_follow_log(result: Any, path: Union[str, Path], overwrite: bool = True
     if log.write_error is not None:
         raise DataFileError(log.path, f"cannot be written ({log._os_error or log.write_error})")
     return log.path
+
+
+# FollowResult's convenience methods (tripedal.control.loop) forward here through tripedal._extensions.
+def _write_follow_csv(result: Any, file: Union[str, Path]) -> Path:
+    """``FollowResult.write_csv``: :func:`write_follow_log` to ``file``, checked as a .csv path."""
+    return write_follow_log(result, check.output_path("file", file, (".csv",)))
+
+
+_extensions.register("FollowResult.write_csv", _write_follow_csv)
