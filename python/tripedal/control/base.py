@@ -84,13 +84,16 @@ def _signed_deg(angle_deg: float) -> float:
     return (angle_deg + 180.0) % 360.0 - 180.0
 
 
-def _checked_decision(pose: Any, line_start: Any, target: Any, segment: Any, period: Any) -> tuple[Any, ...]:
-    """The arguments of :meth:`Controller.decide`, checked."""
-    check.instance("pose", pose, CameraSample, "a tripedal.CameraSample")
-    target = check.pair("target", target, "m")
-    line_start = check.pair("line_start", line_start, "m")
-    segment = check.integer("segment", segment, minimum=0)
-    return pose, line_start, target, segment, check.positive("period", period, "s")
+def _checked_decision(
+    pose: Any, line_start: Any, target: Any, segment: Any, period: Any
+) -> tuple[CameraSample, tuple[float, float], tuple[float, float], int, float]:
+    """The arguments of :meth:`Controller.decide`, checked (in this order, as the loop's
+    controller always checked them)."""
+    checked_pose = check.instance("pose", pose, CameraSample, "a tripedal.CameraSample")
+    checked_target = check.pair("target", target, "m")
+    checked_start = check.pair("line_start", line_start, "m")
+    checked_segment = check.integer("segment", segment, minimum=0)
+    return checked_pose, checked_start, checked_target, checked_segment, check.positive("period", period, "s")
 
 
 class Controller(abc.ABC):
