@@ -26,12 +26,11 @@ from ..paths import WaypointPath, _line_error, path_distance
 from ..plant import CameraSample, Plant
 from .base import Controller, ControlStep
 
-if TYPE_CHECKING:  # pandas is optional
+if TYPE_CHECKING:  # pandas is optional; the type of what the drawing layer returns
     import pandas as pd
     from matplotlib.axes import Axes
 
     from ..drawing import AnimationStats
-    from ..plotting import PathLike
 
 __all__ = ["CommandRecord", "FollowResult", "follow_path"]
 
@@ -113,13 +112,15 @@ class FollowResult:
         DataFileError. Returns the path written."""
         return cast(Path, _extensions.call("FollowResult.write_csv", self, file))
 
-    def plot(self, ax: Optional[Axes] = None, *, path: Optional[PathLike] = None, wind: Optional[Any] = None, title: Optional[str] = None) -> Axes:
+    def plot(
+        self, ax: Optional[Axes] = None, *, path: Optional[Union[str, Path]] = None, wind: Optional[Any] = None, title: Optional[str] = None
+    ) -> Axes:
         """The measured path [cm] against the nominal one, the pose at each command emphasised,
         start, targets and (given ``wind``, e.g. a WindField) a wind arrow: see
         :func:`tripedal.figures.plot_follow`. Written to ``path`` if given. Returns the Axes."""
         return cast("Axes", _extensions.call("FollowResult.plot", self, ax, path=path, wind=wind, title=title))
 
-    def animate(self, path: PathLike, *, wind: Optional[Any] = None, **kwargs: Any) -> AnimationStats:
+    def animate(self, path: Union[str, Path], *, wind: Optional[Any] = None, **kwargs: Any) -> AnimationStats:
         """Writes an animation (.gif, or .mp4 with ffmpeg) of the measured poses over the
         nominal path and targets: see :func:`tripedal.drawing.animate_follow`. Returns
         AnimationStats."""
