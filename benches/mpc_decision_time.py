@@ -62,7 +62,7 @@ def inside_reproduce() -> tuple[list[float], Any]:
             times.append(self.decision_times_s[-1])
         return out
 
-    ModelPredictiveController.step = timed_step  # type: ignore[method-assign]
+    ModelPredictiveController.step = timed_step  # type: ignore[method-assign, assignment]
     try:
         result = reproduce(ReproduceSettings())
     finally:

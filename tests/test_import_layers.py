@@ -5,7 +5,10 @@ Every ``import`` statement of every module is read (with :mod:`ast`, so without 
 anything): at module level, under ``if TYPE_CHECKING:`` and inside functions and methods, in the
 forms ``import tripedal.x``, ``from tripedal.x import y``, ``from . import x`` and ``from ..x
 import y``. A name imported from a package that is one of its modules counts as an import of that
-module, any other as an import of the package's ``__init__``.
+module, any other as an import of the package's ``__init__``. Imports for annotations only (under
+``if TYPE_CHECKING:``) obey the layers as well; they may close a circle only between modules of one
+package, where nothing is imported at run time (``control.base``'s ``Controller.pi()`` is typed as
+the ``PIController`` of ``control.pi``, which builds on it).
 
 The layers, from the top; a module may import only modules of the layers below its own, or
 modules of its own group (a layer's groups, separated by ``|``, do not import each other). A
@@ -49,7 +52,6 @@ import ast
 import re
 from collections import defaultdict
 from pathlib import Path
-from typing import Union
 
 import pytest
 
@@ -96,22 +98,6 @@ LAYERS: list[tuple[str, list[Group]]] = [
     ("core", [("tripedal._core",)]),
 ]
 
-#: Edges (importer prefix, imported prefix) that the packages other branches are rewriting still
-#: make: ``control`` (its package, FollowResult's methods as forwards through _extensions, path
-#: geometry in ``paths``) and ``cli`` (its package). Each entry must still excuse an edge (a stale
-#: one fails), and the set is emptied when those branches are merged.
-KNOWN_UNTIL_MERGE: set[tuple[str, str]] = {
-    # FollowResult.plot/animate/to_pandas/write_csv import figures, drawing, export and the run
-    # log inside the methods, and control names drawing.AnimationStats (now model.AnimationStats).
-    ("tripedal.control", "tripedal.figures"),
-    ("tripedal.control", "tripedal.drawing"),
-    ("tripedal.control", "tripedal.export"),
-    ("tripedal.control", "tripedal.hardware"),
-    # The hardware's run plot takes path_distance from control (it moves to paths), and the run
-    # log writes control's CommandRecord and FollowResult (their writing belongs above both).
-    ("tripedal.hardware", "tripedal.control"),
-}
-
 
 def _module_name(path: Path) -> str:
     parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
@@ -144,15 +130,31 @@ def _target(name: str) -> str:
 Edge = tuple[str, str, int]  # importer, imported, line
 
 
-def _imports(name: str) -> list[Edge]:
-    """Every import of the package's modules in module ``name``, wherever it is written."""
+def _walk(tree: ast.AST, type_only: bool) -> list[ast.AST]:
+    """The nodes of ``tree`` outside ``if TYPE_CHECKING:`` blocks, or (``type_only``) inside them."""
+    out: list[ast.AST] = []
+
+    def visit(node: ast.AST, inside: bool) -> None:
+        if inside == type_only:
+            out.append(node)
+        for child in ast.iter_child_nodes(node):
+            guarded = isinstance(node, ast.If) and isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING" and child in node.body
+            visit(child, inside or guarded)
+
+    visit(tree, False)
+    return out
+
+
+def _imports(name: str, type_only: bool = False) -> list[Edge]:
+    """Every import of the package's modules in module ``name``, wherever it is written (with
+    ``type_only``: those under ``if TYPE_CHECKING:``, else all the others)."""
     path = MODULES[name]
     if path.suffix != ".py":
         return []
     tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
     base = name.split(".") if _is_package(name) else name.split(".")[:-1]
     out: list[Edge] = []
-    for node in ast.walk(tree):
+    for node in _walk(tree, type_only):
         if isinstance(node, ast.Import):
             out += [(name, _target(a.name), node.lineno) for a in node.names if a.name.split(".")[0] == "tripedal"]
         elif isinstance(node, ast.ImportFrom):
@@ -187,14 +189,15 @@ def _layer_name(name: str) -> str:
     return LAYERS[_place(name)[0]][0]
 
 
-def _known(edge: Edge) -> Union[tuple[str, str], None]:
-    for src, dst in KNOWN_UNTIL_MERGE:
-        if (edge[0] == src or edge[0].startswith(src + ".")) and (edge[1] == dst or edge[1].startswith(dst + ".")):
-            return (src, dst)
-    return None
-
-
 EDGES = [e for m in sorted(MODULES) for e in _imports(m)]
+#: Imports for annotations only (``if TYPE_CHECKING:``): they obey the layers like any other, and
+#: may only close a circle inside one package (a protocol whose factories name the classes that
+#: implement it, in the modules built on it), where nothing is imported at run time.
+TYPE_EDGES = [e for m in sorted(MODULES) for e in _imports(m, type_only=True)]
+
+
+def _same_package(edge: Edge) -> bool:
+    return edge[0].rsplit(".", 1)[0] == edge[1].rsplit(".", 1)[0] and edge[0].count(".") >= 2
 
 
 def _where(edge: Edge) -> str:
@@ -219,24 +222,20 @@ def test_the_reader_sees_the_imports_it_must() -> None:
     assert ("tripedal.plotting", "tripedal.model") in pairs  # inside plot_path, and under TYPE_CHECKING
     assert ("tripedal.selection", "tripedal.gait_map") in pairs  # from .gait_map import ... (the package)
     assert ("tripedal.__main__", "tripedal.cli") in pairs
+    types = {(a, b) for a, b, _ in TYPE_EDGES}
+    assert ("tripedal.control.base", "tripedal.control.pi") in types  # the factories' return types
+    assert ("tripedal.control.base", "tripedal.control.pi") not in pairs
 
 
 def test_imports_go_down_the_layers() -> None:
     violations = []
-    used: set[tuple[str, str]] = set()
-    for edge in EDGES:
+    for edge in EDGES + TYPE_EDGES:
         (li, gi), (lj, gj) = _place(edge[0]), _place(edge[1])
         if li < lj or (li == lj and gi == gj):
-            continue
-        known = _known(edge)
-        if known is not None:
-            used.add(known)
             continue
         how = "the same layer's other group" if li == lj else f"the layer above ({_layer_name(edge[1])!r} over {_layer_name(edge[0])!r})"
         violations.append(f"{_where(edge)}: imports {how}")
     assert not violations, "layer violations:\n" + "\n".join(violations)
-    stale = KNOWN_UNTIL_MERGE - used
-    assert not stale, f"KNOWN_UNTIL_MERGE entries that excuse no import any more (delete them): {sorted(stale)}"
 
 
 def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
@@ -277,10 +276,9 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 def test_no_import_circles() -> None:
     graph: dict[str, set[str]] = defaultdict(set)
     lines: dict[tuple[str, str], Edge] = {}
-    for edge in EDGES:
-        if _known(edge) is None:
-            graph[edge[0]].add(edge[1])
-            lines.setdefault((edge[0], edge[1]), edge)
+    for edge in EDGES + [e for e in TYPE_EDGES if not _same_package(e)]:
+        graph[edge[0]].add(edge[1])
+        lines.setdefault((edge[0], edge[1]), edge)
     circles = _cycles(graph)
     described = [" ; ".join(_where(lines[(a, b)]) for a in component for b in sorted(graph[a]) if b in component) for component in circles]
     assert not circles, "import circles (module level or inside functions):\n" + "\n".join(described)

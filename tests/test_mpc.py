@@ -9,7 +9,8 @@ from typing import Any
 import pytest
 
 from tripedal.angles import signed_deg
-from tripedal.control import _HALF_RHO_CD_A, Controller, ModelPredictiveController, follow_path
+from tripedal.control import Controller, ModelPredictiveController, follow_path
+from tripedal.control.estimator import _HALF_RHO_CD_A
 from tripedal.exceptions import InvalidParameterError
 from tripedal.paths import WaypointPath
 from tripedal.plant import CameraSample, Imperfections, SimulatedPlant

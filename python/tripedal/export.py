@@ -285,3 +285,6 @@ _extensions.register("Trajectory.save", save_trajectory)
 _extensions.register("Trajectory.load", load_trajectory)
 _extensions.register("GaitMap.to_pandas", gait_map_frame)
 _extensions.register("Reproduction.to_pandas", reproduction_frame)
+
+# FollowResult's convenience methods (tripedal.control.loop) forward here through tripedal._extensions.
+_extensions.register("FollowResult.to_pandas", follow_frame)

@@ -492,3 +492,6 @@ _extensions.register("MonteCarloGaitMap.plot", plot_monte_carlo_map)
 _extensions.register("Reproduction.figure", plot_reproduction)
 _extensions.register("MixedTable.figure", plot_mixed_table)
 _extensions.register("BoundarySweep.plot", plot_boundary_sweep)
+
+# FollowResult's convenience methods (tripedal.control.loop) forward here through tripedal._extensions.
+_extensions.register("FollowResult.plot", plot_follow)

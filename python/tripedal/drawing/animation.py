@@ -304,3 +304,6 @@ def _trajectory_animate(
 
 
 _extensions.register("Trajectory.animate", _trajectory_animate)
+
+# FollowResult's convenience methods (tripedal.control.loop) forward here through tripedal._extensions.
+_extensions.register("FollowResult.animate", animate_follow)
