@@ -12,6 +12,7 @@ import math
 import multiprocessing
 import os
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
@@ -301,11 +302,16 @@ class _WorkerPool(ProcessPoolExecutor):
         if exc_type is None:
             return super().__exit__(exc_type, exc, tb)
         workers = list((self._processes or {}).values())
+        manager: Optional[threading.Thread] = getattr(self, "_executor_manager_thread", None)  # typeshed mistypes it
         self.shutdown(wait=False, cancel_futures=True)
         for process in workers:
             process.terminate()
         for process in workers:
             process.join(timeout=5.0)
+        # The pool's manager thread closes its wake-up pipe as it ends; left running, it races the
+        # interpreter's exit handler, which writes to that pipe (EBADF in CPython before 3.12).
+        if manager is not None:
+            manager.join(timeout=5.0)
         return None
 
 
