@@ -94,7 +94,7 @@ def main() -> None:
     if a.commands:
         for n in names:
             stem, _, flags = VARIANTS[n]
-            figure = f" --figure {out / 'fig5.png'}" if n == "default" else ""
+            figure = f" --plot {out / 'fig5.png'}" if n == "default" else ""
             print(f"tripedal reproduce {flags} --json {out / (stem + '.json')}{figure}".replace("  ", " "))
         return
     if not out.is_dir():

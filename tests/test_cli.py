@@ -1,10 +1,12 @@
-"""The command line's shared pieces: one set of integrator flags with SolverOptions' defaults, the
-renamed ``run --max-commands``, typed ``--fault`` values, output paths checked before the work
-starts, and sizes refused before anything is built."""
+"""The command line's shared pieces: one set of integrator flags with SolverOptions' defaults, one
+meaning and one default per option name (renamed options keep their old names as hidden aliases
+that warn), exit codes as an IntEnum, typed ``--fault`` values, output paths checked before the
+work starts, and sizes refused before anything is built."""
 
 from __future__ import annotations
 
 import argparse
+import inspect
 from pathlib import Path
 
 import pytest
@@ -13,9 +15,13 @@ import tripedal.control
 import tripedal.experiments
 import tripedal.gait_map
 from tripedal import InvalidParameterError, SolverOptions, cli
+from tripedal.cli.exits import ExitCode
+from tripedal.cli.options import options_from_args
+from tripedal.cli.virtual import fault_values
 from tripedal.virtual_robot import VirtualFaults
 
 SIMULATING = ("simulate", "gait-map", "follow", "reproduce")
+FOLLOW_PATH_MAX_COMMANDS = inspect.signature(tripedal.control.follow_path).parameters["max_commands"].default
 
 
 def parse(*argv: str) -> argparse.Namespace:
@@ -25,18 +31,60 @@ def parse(*argv: str) -> argparse.Namespace:
 @pytest.mark.parametrize("command", SIMULATING)
 def test_every_simulating_subcommand_has_the_solver_options_defaults(command: str) -> None:
     a = parse(command)
-    assert cli.options_from_args(a) == SolverOptions()
+    assert options_from_args(a) == SolverOptions()
 
 
-def test_run_counts_commands_and_keeps_the_old_flag_as_a_hidden_alias(capsys: pytest.CaptureFixture[str]) -> None:
+def test_run_counts_commands_and_keeps_the_old_flag_as_a_hidden_alias_that_warns(capsys: pytest.CaptureFixture[str]) -> None:
     ports = ("run", "--motor-port", "a", "--camera-port", "b")
-    assert parse(*ports).max_commands == 100
+    assert parse(*ports).max_commands == parse("follow").max_commands == FOLLOW_PATH_MAX_COMMANDS
     assert parse(*ports, "--max-commands", "7").max_commands == 7
+    capsys.readouterr()
     assert parse(*ports, "--max-cycles", "3").max_commands == 3
+    assert capsys.readouterr().err == "tripedal run: warning: --max-cycles is deprecated (it counts commands): use --max-commands\n"
     with pytest.raises(SystemExit):
         parse("run", "--help")
     text = capsys.readouterr().out
     assert "--max-commands" in text and "--max-cycles" not in text
+
+
+@pytest.mark.parametrize(
+    "command, old, new, value, dest",
+    [
+        ("reproduce", "--workers", "--threads", "3", "threads"),
+        ("follow", "--time-weight", "--mpc-time-weight", "0.5", "mpc_time_weight"),
+    ],
+)
+def test_renamed_options_keep_their_old_names_with_a_one_line_warning(
+    command: str, old: str, new: str, value: str, dest: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert getattr(parse(command, old, value), dest) == getattr(parse(command, new, value), dest) != getattr(parse(command), dest)
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"tripedal {command}: warning: {old} is deprecated") and err.endswith(f"use {new}\n")
+
+
+def test_an_option_name_has_one_meaning_and_one_default_across_subcommands() -> None:
+    """``--mpc-time-weight`` and ``--reach-radius`` are the same in every subcommand that has
+    them, ``--workers`` counts processes wherever it is shown (reproduce's threads are
+    ``--threads``), and ``--max-commands`` is each subcommand's library default: follow_path's
+    for follow and run, the experiment's for reproduce."""
+    assert parse("follow").mpc_time_weight == parse("reproduce").mpc_time_weight == tripedal.experiments.ReproduceSettings().mpc_time_weight
+    assert parse("follow").reach_radius == parse("run", "--motor-port", "a", "--camera-port", "b").reach_radius
+    assert parse("reproduce").max_commands == tripedal.experiments.ReproduceSettings().max_commands
+    assert parse("reproduce").threads == tripedal.experiments.ReproduceSettings().workers
+    shown = [
+        (name, action)
+        for name, sub in next(a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction)).choices.items()
+        for action in sub._actions
+        if "--workers" in action.option_strings and action.help != argparse.SUPPRESS
+    ]
+    assert [name for name, _ in shown] == ["gait-map"] and "processes" in str(shown[0][1].help)
+
+
+def test_the_exit_codes_are_one_int_enum_with_the_shell_values() -> None:
+    assert [(c.name, int(c)) for c in ExitCode] == [("OK", 0), ("FAILED", 1), ("USAGE", 2), ("INTERRUPTED", 130)]
+    with pytest.raises(SystemExit) as refused:
+        cli.main(["follow", "--max-commands", "0"])
+    assert refused.value.code == ExitCode.USAGE
 
 
 def test_virtual_robot_seed_defaults_to_0_as_its_help_says(capsys: pytest.CaptureFixture[str]) -> None:
@@ -48,12 +96,12 @@ def test_virtual_robot_seed_defaults_to_0_as_its_help_says(capsys: pytest.Captur
 
 def test_fault_values_follow_the_field_types() -> None:
     pairs = [("reboot_at", "3"), ("motor_silent", "yes"), ("camera_silent", "0"), ("empty_rate", "0.5"), ("vanish_port", "camera")]
-    values = cli.fault_values(VirtualFaults, pairs)
+    values = fault_values(VirtualFaults, pairs)
     assert values == {"reboot_at": 3, "motor_silent": True, "camera_silent": False, "empty_rate": 0.5, "vanish_port": "camera"}
     assert type(values["reboot_at"]) is int and type(values["empty_rate"]) is float
     for bad in [("reboot_at", "3.5"), ("motor_silent", "maybe"), ("gremlins", "1")]:
         with pytest.raises(InvalidParameterError, match="--fault"):
-            cli.fault_values(VirtualFaults, [bad])
+            fault_values(VirtualFaults, [bad])
 
 
 @pytest.mark.parametrize(
@@ -71,7 +119,7 @@ def test_a_missing_output_directory_is_refused_before_the_work(
 ) -> None:
     ran: list[str] = []
     for module, name in [
-        (cli, "simulate"),
+        (cli.simulation, "simulate"),
         (tripedal.gait_map, "build_gait_map"),
         (tripedal.control, "follow_path"),
         (tripedal.experiments, "reproduce"),

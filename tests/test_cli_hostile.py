@@ -13,6 +13,7 @@ import argparse
 import contextlib
 import io
 import os
+import re
 import signal
 import threading
 import warnings
@@ -23,6 +24,7 @@ import numpy as np
 import pytest
 
 from tripedal import cli
+from tripedal.cli.exits import one_line
 from tripedal.hardware import RunLog
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="FIFOs, /dev files and SIGALRM are POSIX")
@@ -32,7 +34,7 @@ BASE: dict[str, list[str]] = {
     "simulate": ["simulate", "--cycles", "1", "--samples-per-cycle", "2", "--max-steps", "20000"],
     "gait-map": ["gait-map", "--mu", "0.5", "--alphas", "10", "--cycles", "2", "--transient", "1", "--max-steps", "20000"],
     "follow": ["follow", "--path", "rectangle:0.02,0.02", "--max-commands", "1", "--camera-rate", "5", "--max-steps", "20000"],
-    "reproduce": ["reproduce", "--seeds", "1", "--max-commands", "1", "--workers", "1", "--controllers", "basic", "--max-steps", "20000"],
+    "reproduce": ["reproduce", "--seeds", "1", "--max-commands", "1", "--threads", "1", "--controllers", "basic", "--max-steps", "20000"],
     "run": ["run", "--motor-port", "{tmp}/no-motor", "--camera-port", "{tmp}/no-camera", "--log", "{tmp}/run-log.csv"],
     "calibrate": ["calibrate", "--motor-port", "{tmp}/no-motor", "--camera-port", "{tmp}/no-camera", "--out", "{tmp}/cal.npz"],
     "virtual-robot": ["virtual-robot"],
@@ -139,6 +141,8 @@ FILES = [
     "{tmp}/deep.json",
 ]
 VALUES = NUMBERS + LISTS + SPECS + FILES
+#: A warning line: "tripedal: warning: ..." (a likely unit slip), "tripedal run: warning: ..." (an old option name).
+WARNING = re.compile(r"tripedal( [a-z-]+)?: warning: ")
 
 
 class Blocked(BaseException):
@@ -265,8 +269,9 @@ def test_every_option_answers_every_hostile_value_in_one_line(
         except BaseException as e:  # a traceback in a terminal
             problems.append(f"{option} {raw!r}: {type(e).__name__}: {str(e)[:200]}")
             continue
-        # terminal lines: a message holds no newline, whatever the value; a likely unit slip adds its own one-line warning
-        lines = [line for line in err.strip().split("\n") if not line.startswith("tripedal: warning: ")] or [""]
+        # terminal lines: a message holds no newline, whatever the value; a likely unit slip and a
+        # renamed option's old name each add their own one-line warning
+        lines = [line for line in err.strip().split("\n") if not WARNING.match(line)] or [""]
         if code not in (0, 1, 2):
             problems.append(f"{option} {raw!r}: exit status {code}")
         elif "Traceback" in err:
@@ -284,7 +289,7 @@ def test_every_option_answers_every_hostile_value_in_one_line(
 
 def shown(value: str) -> list[str]:
     """How an error line may show ``value``: as given, as a path, escaped to stay one line."""
-    return [v[:40] for v in (value, str(Path(value)), cli._one_line(value), cli._one_line(str(Path(value))))]
+    return [v[:40] for v in (value, str(Path(value)), one_line(value), one_line(str(Path(value))))]
 
 
 def test_the_watchdog_catches_a_blocking_read(folder: Path) -> None:

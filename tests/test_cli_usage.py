@@ -21,6 +21,7 @@ import pytest
 
 import tripedal as tp
 from tripedal import cli
+from tripedal.cli.options import robot_from_args
 
 try:
     import resource
@@ -102,11 +103,11 @@ def robot_file(tmp_path: Path) -> tuple[Path, tp.Robot]:
 
 def test_the_robot_file_and_the_options_that_override_it(robot_file: tuple[Path, tp.Robot]) -> None:
     path, robot = robot_file
-    assert cli.robot_from_args(parse("simulate", "--robot", str(path))) == robot
-    assert cli.robot_from_args(parse("follow", "--robot", str(path), "--mass", "2", "--mu", "0.5")) == robot.replace(mass=2.0, mu=0.5)
-    assert cli.robot_from_args(parse("simulate")) == tp.Robot()  # no file: the paper's robot
-    assert cli.robot_from_args(parse("gait-map", "--robot", str(path), "--eps", "1e-4"), ("eps",)) == robot.replace(friction_eps=1e-4)
-    assert cli.robot_from_args(parse("virtual-robot", "--robot", str(path), "--mu", "0.4"), ("mu", "eps")) == robot.replace(mu=0.4)
+    assert robot_from_args(parse("simulate", "--robot", str(path))) == robot
+    assert robot_from_args(parse("follow", "--robot", str(path), "--mass", "2", "--mu", "0.5")) == robot.replace(mass=2.0, mu=0.5)
+    assert robot_from_args(parse("simulate")) == tp.Robot()  # no file: the paper's robot
+    assert robot_from_args(parse("gait-map", "--robot", str(path), "--eps", "1e-4"), ("eps",)) == robot.replace(friction_eps=1e-4)
+    assert robot_from_args(parse("virtual-robot", "--robot", str(path), "--mu", "0.4"), ("mu", "eps")) == robot.replace(mu=0.4)
     ports = ["--motor-port", "m", "--camera-port", "c"]
     assert parse("calibrate", *ports, "--robot", str(path)).robot == robot
     assert parse("run", *ports, "--controller", "mpc", "--robot", str(path)).robot == robot

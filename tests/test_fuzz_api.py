@@ -91,8 +91,9 @@ SKIPPED_MODULES = {
     # Runs the command line on import.
     "tripedal.__main__": "runs the command line when imported",
     # The command line's entry is argv: every subcommand and option is fuzzed at that level by
-    # tests/test_bad_inputs.py; its functions take parsed argparse namespaces.
-    "tripedal.cli": "the command line, fuzzed through argv in test_bad_inputs.py",
+    # tests/test_bad_inputs.py and tests/test_cli_hostile.py; its functions take parsed argparse
+    # namespaces or option text. The package's modules are skipped with it.
+    "tripedal.cli": "the command line, fuzzed through argv in test_bad_inputs.py and test_cli_hostile.py",
 }
 
 #: Callables enumerated but not called, and why.
@@ -120,7 +121,7 @@ def _public_modules() -> list[str]:
     for info in pkgutil.walk_packages(tp.__path__, "tripedal."):
         if not any(part.startswith("_") for part in info.name.split(".")[1:]) or info.name == "tripedal.__main__":
             names.append(info.name)
-    return sorted(n for n in names if n not in SKIPPED_MODULES)
+    return sorted(n for n in names if n not in SKIPPED_MODULES and not n.startswith(tuple(m + "." for m in SKIPPED_MODULES)))
 
 
 def _is_api_callable(obj: Any) -> bool:
@@ -419,7 +420,22 @@ def _lazy(fn: Callable[..., Any], **kwargs: Callable[[], Any]) -> Callable[[], t
 
 
 def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]]]:
-    from tripedal import command, control, drawing, experiments, export, figures, gaits, kinematics, mixed_table, paths, plant, plotting, selection, surface
+    from tripedal import (
+        command,
+        control,
+        drawing,
+        experiments,
+        export,
+        figures,
+        gaits,
+        kinematics,
+        mixed_table,
+        paths,
+        plant,
+        plotting,
+        selection,
+        surface,
+    )
     from tripedal import virtual_robot as vrm
     from tripedal.gait_map import friction, io, limit, maps, monte_carlo, runner
     from tripedal.hardware import calibrate as hcal

@@ -84,7 +84,7 @@ def test_calibrate_command_writes_a_map_that_run_drives_with(tmp_path: Path, cap
         # an existing --out is refused before any port is opened
         boots = vr.boots
         assert cli.main(["calibrate", *common, "--out", str(out)]) == 2 and vr.boots == boots
-        rc = cli.main(["run", *common, "--map", str(out), "--waypoints", "0.48,0.2", "--log", str(tmp_path / "run.csv"), "--max-cycles", "10"])
+        rc = cli.main(["run", *common, "--map", str(out), "--waypoints", "0.48,0.2", "--log", str(tmp_path / "run.csv"), "--max-commands", "10"])
     assert rc == 0, capsys.readouterr().err
 
 

@@ -11,6 +11,7 @@ import pytest
 
 import tripedal as tp
 from tripedal import _core, cli
+from tripedal.cli.options import options_from_args
 from tripedal.model import EVERY_STEP_CYCLES
 
 GAIT = tp.Gait((0, 30, -30))
@@ -73,7 +74,7 @@ def test_failures_stay_negative_and_raise() -> None:
 def test_method_names_are_accepted_in_any_case_and_stored_in_lower_case(given: str, stored: str) -> None:
     assert tp.SolverOptions(method=given).method == stored
     assert tp.SolverOptions(method=given) == tp.SolverOptions(method=stored)
-    assert cli.options_from_args(cli.build_parser().parse_args(["simulate", "--method", given])).method == stored
+    assert options_from_args(cli.build_parser().parse_args(["simulate", "--method", given])).method == stored
 
 
 @pytest.mark.parametrize("bad", ["LSODA", "", "bdf ", 5, None])

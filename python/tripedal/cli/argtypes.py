@@ -1,4 +1,4 @@
-"""argparse value types of the ``tripedal`` command line: numbers checked by the shared input
+"""The option value types of the ``tripedal`` command line: numbers checked by the shared input
 checks (:mod:`tripedal._validation`), comma-separated lists, and ``--alphas`` ranges counted before
 they are built. Each raises ``argparse.ArgumentTypeError``, so a bad value exits with status 2 and
 argparse's message naming the flag."""
@@ -11,10 +11,11 @@ from typing import Any, Callable, Optional
 
 import numpy as np
 
-from . import _validation as check
-from .exceptions import DataFileError, InvalidParameterError
+from .. import _validation as check
+from ..exceptions import DataFileError, InvalidParameterError
 
 __all__ = [
+    "CONTROLLERS",
     "MAX_ALPHAS",
     "controller_name",
     "controller_names",
@@ -25,6 +26,7 @@ __all__ = [
     "non_negative_int",
     "parse_alphas",
     "parse_floats",
+    "parse_waypoints",
     "positive_float",
     "positive_floats",
     "positive_int",
@@ -68,7 +70,7 @@ def int_in(low: int, high: int) -> Callable[[str], int]:
 def drag_area(text: str) -> float:
     """An argparse type: a drag area C_d A_d [m^2] > 0, or ``paper`` (0.02, C_d = 1, A_d = 0.02
     m^2) or ``fitted`` (the area fitted to the paper's runs in flow)."""
-    from .turbulence import FITTED_DRAG_AREA_M2, PAPER_DRAG_AREA_M2
+    from ..turbulence import FITTED_DRAG_AREA_M2, PAPER_DRAG_AREA_M2
 
     named = {"paper": PAPER_DRAG_AREA_M2, "fitted": FITTED_DRAG_AREA_M2}
     if text.strip().lower() in named:
@@ -114,7 +116,7 @@ def controller_names(text: str) -> tuple[str, ...]:
 def robot_file(text: str) -> Any:
     """An argparse type: the :class:`tripedal.Robot` of a JSON file (``Robot.save_json``), read
     here, so that a bad file stops the command before any work."""
-    from .model import Robot
+    from ..model import Robot
 
     try:
         return Robot.load_json(text)
@@ -146,7 +148,20 @@ def positive_floats(text: str) -> list[float]:
 
 
 def triple(text: str) -> list[float]:
+    """An argparse type: ``"a,b,c"``, exactly three finite numbers."""
     return parse_floats(text, 3)
+
+
+def parse_waypoints(text: str) -> list[tuple[float, float]]:
+    """An argparse type: ``"x,y;x,y;..."`` [m], at least one point."""
+    points = []
+    for part in text.split(";"):
+        if part.strip():
+            x, y = parse_floats(part, 2)
+            points.append((x, y))
+    if not points:
+        raise argparse.ArgumentTypeError(f"{text!r} has no waypoints: allowed is 'x,y;x,y;...' [m]")
+    return points
 
 
 #: Most amplitudes ``--alphas`` may list (each is one simulation per mu).
@@ -176,7 +191,7 @@ def parse_alphas(text: str) -> list[float]:
 def surface_spec(text: str) -> Any:
     """A :class:`tripedal.Surface` from ``--surface`` text (see ``tripedal.surface.SPEC_HELP``),
     its file read here, so that a bad surface stops the command before any work."""
-    from .surface import parse_surface
+    from ..surface import parse_surface
 
     try:
         return parse_surface(text)

@@ -1,0 +1,7 @@
+"""``python -m tripedal.cli``: the ``tripedal`` command."""
+
+import sys
+
+from . import main
+
+sys.exit(main())
