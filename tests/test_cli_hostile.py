@@ -214,7 +214,7 @@ def run(argv: list[str]) -> tuple[int, str, list[str]]:
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), watchdog(60.0), warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always")
         try:
-            code = cli.main(argv)
+            code: int = cli.main(argv)
         except SystemExit as e:  # argparse's refusal
             code = int(e.code) if isinstance(e.code, int) else 2
     return code, err.getvalue(), [f"{w.filename}:{w.lineno}: {w.message}" for w in seen if issubclass(w.category, RuntimeWarning)]

@@ -37,7 +37,7 @@ def main(argv: list[str]) -> tuple[int, str, str]:
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         try:
-            code = cli.main(argv)
+            code: int = cli.main(argv)
         except SystemExit as e:
             code = int(e.code) if isinstance(e.code, int) else 2
     return code, out.getvalue(), err.getvalue()
