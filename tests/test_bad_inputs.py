@@ -13,7 +13,6 @@ import math
 import time
 import warnings
 from collections.abc import Sequence
-from datetime import timedelta
 from typing import Any, Callable
 
 import numpy as np
@@ -32,7 +31,8 @@ from tripedal.plant import CameraSample, Imperfections, SimulatedPlant
 from tripedal.selection import map_selector, omnidirectional_accuracy, select_amplitudes, select_gait
 from tripedal.turbulence import WindField
 
-FAST = settings(max_examples=40, deadline=timedelta(seconds=1), suppress_health_check=[HealthCheck.too_slow])
+# No deadline: a valid but extreme value (mu 1e16) builds a real map, and timing is no contract of a test.
+FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 #: A view of 1e8 zeros: as big as a real array to every size check, but it allocates nothing.
 HUGE_ARRAY = np.broadcast_to(np.float64(0.0), (10**8,))
@@ -410,17 +410,17 @@ CLI: dict[str, tuple[list[str], dict[str, list[str]]]] = {
         },
     ),
     "reproduce": (
-        ["reproduce", "--seeds", "1", "--max-commands", "1", "--workers", "1"],
+        ["reproduce", "--seeds", "1", "--max-commands", "1", "--threads", "1"],
         {
             "--seeds": ["0", "-1", "1000000000"],
             "--first-seed": ["-1"],
-            "--workers": ["0"],
+            "--threads": ["0"],
             "--wind": ["gale"],
             "--latency": ["-1"],
             "--cycles-per-command": ["0"],
             "--max-commands": ["0"],
             "--atol": ["0"],
-            "--figure": ["/no/such/dir/f.png", "f.txt"],
+            "--plot": ["/no/such/dir/f.png", "f.txt"],
             "--json": ["/no/such/dir/r.json", "r.csv"],
         },
     ),

@@ -18,12 +18,12 @@ package's entry covers its modules.
 layer                  modules
 =====================  ==========================================================================
 entry                  ``__main__`` (``python -m tripedal``)
-cli                    ``cli``, ``_argtypes`` (the command line and its argument types)
+cli                    ``cli`` (the command line, its option groups, value types and exit codes)
 facade                 ``tripedal`` itself (``__init__``: the public names of everything below)
 presentation           ``figures``, ``drawing``, ``export``: they register the figure, drawing
                        and export methods of the layers below in ``_extensions``
 experiments            ``mixed_table``, ``experiments`` (the paper's reproductions)
-control | hardware     ``control`` | ``hardware``, ``virtual_robot`` (the hardware's emulator)
+control | hardware     ``control`` | ``hardware`` (with its emulator, the virtual robot)
 selection              ``selection`` (gait selection, the adaptive friction estimate)
 plant                  ``plant`` (the simulated robot and camera the loop drives)
 gait_map               ``gait_map`` (maps, Monte Carlo maps, friction estimates, the runner)
@@ -64,11 +64,11 @@ Group = tuple[str, ...]
 #: name covers its modules).
 LAYERS: list[tuple[str, list[Group]]] = [
     ("entry", [("tripedal.__main__",)]),
-    ("cli", [("tripedal.cli", "tripedal._argtypes")]),
+    ("cli", [("tripedal.cli",)]),
     ("facade", [("tripedal",)]),
     ("presentation", [("tripedal.figures", "tripedal.drawing", "tripedal.export")]),
     ("experiments", [("tripedal.mixed_table", "tripedal.experiments")]),
-    ("control | hardware", [("tripedal.control",), ("tripedal.hardware", "tripedal.virtual_robot")]),
+    ("control | hardware", [("tripedal.control",), ("tripedal.hardware",)]),
     ("selection", [("tripedal.selection",)]),
     ("plant", [("tripedal.plant",)]),
     ("gait_map", [("tripedal.gait_map",)]),
