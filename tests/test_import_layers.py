@@ -41,7 +41,7 @@ A module that is in no layer fails the test (place it in the table, here and in 
 does a layer violation or a circle, each named by its edges and the lines that make them.
 
 The Rust crate is held to the same: its modules (``rust/src``, every ``use crate::...`` and
-``crate::...`` path) form no circle. The ``#[cfg(test)]`` modules inside them are left out: they
+``crate::...`` path) form no circle. The ``#[cfg(test)]`` modules inside them (or in files of their own) are left out: they
 may use ``fixtures``, the reference problems shared by the tests and the benchmarks, which are
 built on ``simulate`` (code compiled only for tests, not a dependency of the library).
 """
@@ -300,6 +300,18 @@ def _crate_module(path: Path) -> str:
 
 _CRATE_PATH = re.compile(r"\bcrate::(\{[^}]*\}|[a-z_][a-z0-9_]*)")
 _TEST_MODULE = re.compile(r"#\[cfg\(test\)\]\s*(?:pub\s+)?mod\s+\w+\s*\{")
+_TEST_MODULE_FILE = re.compile(r"#\[cfg\(test\)\]\s*(?:pub\s+)?mod\s+(\w+)\s*;")
+
+
+def _test_files() -> set[Path]:
+    """The files of ``#[cfg(test)] mod x;`` declarations (``x.rs`` or ``x/mod.rs`` beside the
+    declaring module's own folder)."""
+    out: set[Path] = set()
+    for path in CRATE.rglob("*.rs"):
+        folder = path.parent if path.name in ("mod.rs", "lib.rs") else path.with_suffix("")
+        for name in _TEST_MODULE_FILE.findall(path.read_text(encoding="utf-8")):
+            out |= {folder / f"{name}.rs", folder / name / "mod.rs"}
+    return out
 
 
 def _without_tests(text: str) -> str:
@@ -318,7 +330,10 @@ def _without_tests(text: str) -> str:
 
 def _crate_graph() -> dict[str, set[str]]:
     graph: dict[str, set[str]] = defaultdict(set)
+    tests = _test_files()
     for path in sorted(CRATE.rglob("*.rs")):
+        if path in tests:
+            continue
         source = _crate_module(path)
         text = _without_tests(path.read_text(encoding="utf-8"))
         for match in _CRATE_PATH.finditer(text):

@@ -5,12 +5,8 @@ length ``l`` at their angles ``phi_i``, the contact points coloured by whether t
 or slips (slip speed against ``Robot.friction_eps``), the friction forces as arrows, the normal
 forces as marker area, the heading (limb 1) and the wind. Positions are drawn in centimetres.
 
-Geometry and forces come from the Rust core (:mod:`tripedal.kinematics`: the functions the
-integrator itself runs), at the trajectory's states: at its output times its stored rows, in
-between the run's continuous extension (:meth:`Trajectory.sol`) when the trajectory knows its
-problem (``traj.source``), else states interpolated linearly. Without the gait, limb angles
-come from the stored contact points and contact velocities from finite differences of them
-(approximate).
+Geometry and forces come from the Rust core (:mod:`tripedal.kinematics`), at the trajectory's
+states (see :mod:`.robot` for how instants between its rows are drawn).
 
 Two modules: :mod:`.robot` (the robot at given instants, its artist and figures) and
 :mod:`.animation` (animations of whole runs); every name is importable from here.

@@ -1,0 +1,306 @@
+//! What watches a run's accepted steps: the contact checks, the output-row budget, the energy
+//! bound and the recorder of the output rows.
+
+use super::events::{EventWatch, SteadyTracker};
+use super::{max_mu, Problem, Status, Trajectory, OUTPUT_ROW_BUDGET};
+use crate::dynamics::{world_contacts, Dynamics};
+use crate::kinematics::{contact_determinant, normal_forces};
+use crate::params::{State, N_LIMBS, STATE_DIM};
+use crate::solver::{Control, DenseStep, Tolerance};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// Normal-force level below which a contact counts as lifted [N per N of weight].
+pub(super) const TIP_TOLERANCE: f64 = 1e-9;
+/// Fewest normal-force checks per actuation cycle within long steps.
+pub(super) const CHECKS_PER_CYCLE: f64 = 64.0;
+/// Most interior checks in one step, so that an absurd frequency cannot stall a step.
+pub(super) const MAX_CHECKS_PER_STEP: f64 = 4096.0;
+
+/// Rows a run claims from the shared [`OUTPUT_ROW_BUDGET`] at a time (so that runs in parallel
+/// rarely touch the shared counter); what a run leaves unused goes back when it ends.
+pub(super) const ROW_BLOCK: usize = 1024;
+
+/// The every-step rows of one call's runs, counted against [`OUTPUT_ROW_BUDGET`].
+pub(super) struct RowBudget<'a> {
+    pub(super) used: &'a AtomicUsize,
+    /// Rows claimed from `used` and not output yet.
+    pub(super) claimed: usize,
+}
+
+impl RowBudget<'_> {
+    /// Takes one row; false when the call's runs have output the budget between them.
+    pub(super) fn take(&mut self) -> bool {
+        if self.claimed == 0 {
+            let claim = |used: usize| ROW_BLOCK.min(OUTPUT_ROW_BUDGET.saturating_sub(used));
+            let got = self
+                .used
+                .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |used| {
+                    (claim(used) > 0).then(|| used + claim(used))
+                });
+            match got {
+                Ok(before) => self.claimed = claim(before),
+                Err(_) => return false,
+            }
+        }
+        self.claimed -= 1;
+        true
+    }
+}
+
+impl Drop for RowBudget<'_> {
+    fn drop(&mut self) {
+        self.used.fetch_sub(self.claimed, Ordering::Relaxed);
+    }
+}
+
+/// What friction and wind can do to the body's kinetic energy `E = M |v|^2 / 2 + J omega^2 / 2`.
+/// Friction opposes each contact's slip `v_i = p_i + w_i` (`p_i` the body's velocity at the
+/// contact, `w_i` the limb's own motion), so its power into `E`, `F_i . p_i = F_i . v_i - F_i .
+/// w_i`, is at most `mu_i N_i |w_i|` (`F_i . v_i <= 0`); summed with `sum N_i = M g`, at most
+/// `M g l max_i(mu_i max|dphi_i/dt|)`. The wind's power `k |u| u . v` (`u = v_wind - v`) is at
+/// most `4/27 k |v_wind|^3`. A step that gains more is not a solution of the model.
+pub(super) struct EnergyBound {
+    pub(super) mass: f64,
+    pub(super) inertia: f64,
+    /// Bound on the limbs' power [W].
+    pub(super) limb_power: f64,
+    /// `1/2 rho C_d A` [kg/m], the largest wind speed at the origin [m/s] and the gradient
+    /// [1/m] of the wind, if any.
+    pub(super) wind: Option<(f64, f64, [f64; 2])>,
+    pub(super) tol: Tolerance<STATE_DIM>,
+    /// The last accepted point: time [s], state and its energy [J].
+    pub(super) last: (f64, State, f64),
+}
+
+/// Margin on the numerical error of the energy at the two ends of a step, in error scales.
+pub(super) const ENERGY_SLACK: f64 = 10.0;
+
+impl EnergyBound {
+    pub(super) fn new(problem: &Problem, tol: Tolerance<STATE_DIM>) -> Self {
+        let (robot, gait) = (&problem.robot, &problem.gait);
+        let w = 2.0 * std::f64::consts::PI * gait.frequency;
+        let mut rate: [f64; N_LIMBS] = std::array::from_fn(|i| gait.amplitudes[i].abs() * w);
+        for h in &gait.harmonics {
+            rate[h.limb] += h.amplitude.abs() * w * h.order as f64;
+        }
+        let worst = (0..N_LIMBS).fold(0.0f64, |m, i| m.max(max_mu(problem, i) * rate[i]));
+        let wind = problem.wind.as_ref().map(|w| {
+            let speed = |g: [f64; 2]| (w.velocity[0] + g[0]).hypot(w.velocity[1] + g[1]);
+            let fastest = w
+                .gust_velocity
+                .iter()
+                .fold(speed([0.0, 0.0]), |m, &g| m.max(speed(g)));
+            (
+                0.5 * w.density * w.drag_coefficient * w.area,
+                fastest,
+                w.gradient,
+            )
+        });
+        let z = problem.state0;
+        Self {
+            mass: robot.mass,
+            inertia: robot.inertia,
+            limb_power: robot.mass * robot.gravity * robot.limb_length * worst,
+            wind,
+            tol,
+            last: (
+                problem.t0,
+                z,
+                Self::energy_of(robot.mass, robot.inertia, &z),
+            ),
+        }
+    }
+
+    pub(super) fn energy_of(mass: f64, inertia: f64, z: &State) -> f64 {
+        0.5 * mass * (z[2] * z[2] + z[3] * z[3]) + 0.5 * inertia * z[5] * z[5]
+    }
+
+    /// How far the energy could be off at `z` from the integration error [J].
+    pub(super) fn slack(&self, z: &State) -> f64 {
+        let s = |i: usize| z[i].abs() * self.tol.scale(i, z[i].abs());
+        ENERGY_SLACK * (self.mass * (s(2) + s(3)) + self.inertia * s(5))
+    }
+
+    /// The most power [W] limbs and wind can put into the energy while the body moves from `a`
+    /// to `b` (the wind's gradient scales it by position: its larger value at the two ends).
+    pub(super) fn power_bound(&self, a: &State, b: &State) -> f64 {
+        let wind_power = self.wind.map_or(0.0, |(k, speed, g)| {
+            let scale = |p: &State| (1.0 + g[0] * p[0] + g[1] * p[1]).max(0.0);
+            let v = speed * scale(a).max(scale(b));
+            4.0 / 27.0 * k * v * v * v
+        });
+        self.limb_power + wind_power
+    }
+
+    /// Moves to the accepted point `(t, z)`; `Some((gain, bound))` [J] when the energy grew by
+    /// more than the limbs and the wind can supply since the last one.
+    pub(super) fn step(&mut self, t: f64, z: &State) -> Option<(f64, f64)> {
+        let (t_old, z_old, e_old) = self.last;
+        let e = Self::energy_of(self.mass, self.inertia, z);
+        self.last = (t, *z, e);
+        let gain = e - e_old;
+        // Most steps gain less than the limbs alone could supply: no need for the rest.
+        if gain <= self.limb_power * (t - t_old) {
+            return None;
+        }
+        let bound = self.power_bound(&z_old, z) * (t - t_old) + self.slack(&z_old) + self.slack(z);
+        (gain > bound).then_some((gain, bound))
+    }
+}
+
+pub(super) struct Recorder<'a> {
+    /// Shared with the integrator, so the check at a step's end reuses its limb frame.
+    pub(super) dynamics: &'a Dynamics<'a>,
+    pub(super) t_eval: Option<&'a [f64]>,
+    pub(super) next: usize,
+    pub(super) steady: Option<SteadyTracker>,
+    pub(super) events: Option<EventWatch>,
+    pub(super) energy: EnergyBound,
+    /// The row budget of every-step output (`t_eval` `None`).
+    pub(super) rows: Option<RowBudget<'a>>,
+    pub(super) traj: Trajectory,
+}
+
+impl Recorder<'_> {
+    /// Records the point; false (and the run's status set) when its row cannot be stored.
+    pub(super) fn push(&mut self, t: f64, z: State) -> bool {
+        if !self.rows.as_mut().is_none_or(RowBudget::take) {
+            self.fail(
+                Status::OutputTooLarge,
+                format!(
+                    "the output at every step (t_eval = None) reached {OUTPUT_ROW_BUDGET} rows, the most that the runs of one call may output, at t = {t:.6} s: give t_eval"
+                ),
+            );
+            return false;
+        }
+        let traj = &mut self.traj;
+        let room = traj.t.try_reserve(1).is_ok()
+            && traj.state.try_reserve(1).is_ok()
+            && traj.normal_forces.try_reserve(1).is_ok()
+            && traj.contacts.try_reserve(1).is_ok()
+            && traj.limb_angles.try_reserve(1).is_ok()
+            && traj.limb_rates.try_reserve(1).is_ok();
+        if !room {
+            let n = self.traj.t.len();
+            self.fail(
+                Status::OutputTooLarge,
+                format!("the memory for output row {n} (t = {t:.6} s) could not be allocated"),
+            );
+            return false;
+        }
+        // What Dynamics::snapshot holds at (t, z), without its parts a row does not keep.
+        let (_, normal, geometry) = self.dynamics.contact_forces(t, &z);
+        let (angles, rates) = self.dynamics.gait.angles(t);
+        let traj = &mut self.traj;
+        traj.t.push(t);
+        traj.state.push(z);
+        traj.normal_forces.push(normal);
+        traj.contacts.push(world_contacts(&z, &geometry));
+        traj.limb_angles.push(angles);
+        traj.limb_rates.push(rates);
+        true
+    }
+
+    pub(super) fn fail(&mut self, status: Status, message: String) {
+        self.traj.status = status;
+        self.traj.message = message;
+    }
+
+    /// Records output points of the step; returns a stop status if the step ended badly.
+    pub(super) fn observe(&mut self, step: &dyn DenseStep<STATE_DIM>) -> Control {
+        let (t_old, t_new, z) = (step.t_old(), step.t_new(), *step.y_new());
+        // The contact geometry moves with the gait: a long step is also checked inside, at
+        // least every 1/CHECKS_PER_CYCLE of a cycle, so a brief lift-off is not stepped over.
+        let interior = ((t_new - t_old) * self.dynamics.gait.frequency * CHECKS_PER_CYCLE)
+            .ceil()
+            .min(MAX_CHECKS_PER_STEP) as usize;
+        let failure = (1..interior)
+            .map(|j| t_old + (t_new - t_old) * j as f64 / interior as f64)
+            .find_map(|t| self.check(t, &step.interpolate(t), t_old))
+            .or_else(|| self.check(t_new, &z, t_old));
+        if let Some((status, message)) = failure {
+            self.fail(status, message);
+            return Control::Stop;
+        }
+        if let Some((gain, bound)) = self.energy.step(t_new, &z) {
+            self.fail(
+                Status::EnergyGain,
+                format!(
+                    "between t = {t_old:.6} s and t = {t_new:.6} s the body gained {gain:.3e} J of kinetic energy, more than its limbs and the wind can supply ({bound:.3e} J): the integrator did not resolve the friction law; tighten rtol or use method \"bdf\""
+                ),
+            );
+            return Control::Stop;
+        }
+        let hit = self.events.as_mut().and_then(|e| e.check(step));
+        let until = hit.as_ref().map_or(t_new, |h| h.t);
+        if let Some(te) = self.t_eval {
+            while self.next < te.len() && te[self.next] <= until {
+                let t = te[self.next];
+                let y = if t == t_new { z } else { step.interpolate(t) };
+                if !self.push(t, y) {
+                    return Control::Stop;
+                }
+                self.next += 1;
+            }
+        } else if hit.is_none() && !self.push(t_new, z) {
+            return Control::Stop;
+        }
+        if let Some(hit) = hit {
+            if self.traj.t.last() != Some(&hit.t) && !self.push(hit.t, hit.state) {
+                return Control::Stop;
+            }
+            let kind = self
+                .events
+                .as_ref()
+                .map_or("", |e| e.events[hit.index].kind());
+            self.traj.status = Status::Event;
+            self.traj.message = format!("event {} ({kind}) at t = {:.9} s", hit.index, hit.t);
+            self.traj.event = Some(hit);
+            return Control::Stop;
+        }
+        if let Some(k) = self.steady.as_mut().and_then(|s| s.update(step)) {
+            self.traj.steady_cycles = Some(k);
+            self.traj.message = format!(
+                "steady state after {k} cycles (t = {:.6} s): later cycles repeat the last one",
+                self.steady
+                    .as_ref()
+                    .map_or(0.0, |s| s.t0 + k as f64 * s.period)
+            );
+            return Control::Stop;
+        }
+        Control::Continue
+    }
+
+    pub(super) fn check(&self, t: f64, z: &State, t_old: f64) -> Option<(Status, String)> {
+        if z.iter().any(|v| !v.is_finite()) {
+            return Some((
+                Status::NonFinite,
+                format!("the state became non-finite between t = {t_old:.6} s and t = {t:.6} s"),
+            ));
+        }
+        let geometry = self.dynamics.contacts(t, z);
+        let det = contact_determinant(&geometry.offset);
+        if det.abs() < 1e-12 {
+            return Some((
+                Status::SingularNormalForces,
+                format!(
+                    "the contacts became collinear (singular normal-force system) at t = {t:.6} s"
+                ),
+            ));
+        }
+        let normal = normal_forces(self.dynamics.robot, &geometry.offset);
+        let weight = self.dynamics.robot.mass * self.dynamics.robot.gravity;
+        for (i, &n) in normal.iter().enumerate() {
+            if n < -TIP_TOLERANCE * weight {
+                return Some((
+                    Status::Tipped,
+                    format!(
+                        "limb {} normal force became negative ({n:.4} N) between t = {t_old:.6} s and t = {t:.6} s: the robot would tip",
+                        i + 1
+                    ),
+                ));
+            }
+        }
+        None
+    }
+}
