@@ -358,7 +358,7 @@ CLI: dict[str, tuple[list[str], dict[str, list[str]]]] = {
             "--samples-per-cycle": ["0", "1.5", "10000000000"],
             "--wind-speed": ["-1"],
             "--wind-dir": [],
-            "--method": ["lsoda", "RK45"],
+            "--method": ["lsoda", "RK23"],  # RK45 in any case is rk45
             "--rtol": ["-1", "0"],
             "--atol": ["-1", "0"],
             "--max-steps": ["0", "2.5"],
