@@ -258,7 +258,10 @@ class SimulatedPlant:
 
     def gait(self, amplitudes_deg: Sequence[float]) -> Gait:
         """The gait the servos actually run for commanded ``amplitudes_deg`` [deg], shape (3,)."""
-        commanded = check.triple("amplitudes_deg", amplitudes_deg, "deg")
+        return self._gait(check.triple("amplitudes_deg", amplitudes_deg, "deg"))
+
+    def _gait(self, commanded: tuple[float, float, float]) -> Gait:
+        # commanded: three amplitudes [deg] already checked
         w = 2.0 * math.pi * self.frequency
         d = self.drawn
         amps = tuple(float(a) * g / math.sqrt(1.0 + (w * tau) ** 2) for a, g, tau in zip(commanded, d.gains, d.lag_s))
@@ -317,9 +320,21 @@ class SimulatedPlant:
         state = np.array(check.vector("state0", state0, 6, what="x, y, vx, vy, xi, omega [SI]"))
         if wind is not None:
             check.instance("wind", wind, Wind, "a tripedal.Wind or None")
+        return self._simulate_command(check.triple("amplitudes_deg", amplitudes_deg, "deg"), state, t_eval, duration, gap_s, wind)
+
+    def _simulate_command(
+        self,
+        commanded: tuple[float, float, float],
+        state: np.ndarray,
+        t_eval: Any,
+        duration: Optional[float],
+        gap_s: Optional[float],
+        wind: Optional[Wind],
+    ) -> CommandRun:
+        # simulate_command's body, for arguments already checked (or built by the plant itself)
         return simulate_commands(
             self.robot,
-            self.gait(amplitudes_deg),
+            self._gait(commanded),
             self.command_period if duration is None else duration,
             self.gap_s if gap_s is None else gap_s,
             t_eval=t_eval,
@@ -339,7 +354,7 @@ class SimulatedPlant:
         t_local = self.frame_times()
         span = self.command_period + self.gap_s
         wind = self._wind.wind(self._t, span) if self._wind is not None else None
-        run = self.simulate_command(running, self._state, t_local, wind=wind)
+        run = self._simulate_command(running, self._state, t_local, None, None, wind)
         if not run.success:
             raise PlantError(f"simulation of the command at t = {self._t:.3f} s failed (status {run.status}): {run.message}")
         self.executed.append(running)
