@@ -67,7 +67,11 @@ def select_amplitudes(theta_deg: float, gait_map: Optional[GaitMap] = None) -> T
     >>> [round(a, 2) for a in tp.select_amplitudes(100.0)]  # zone 2 through the shipped M_avg
     [-30.0, -9.74, 30.0]
     """
-    gm = _map_or_default(gait_map)
+    return _select(theta_deg, _map_or_default(gait_map))
+
+
+def _select(theta_deg: float, gm: GaitMap) -> Triple:
+    # select_amplitudes through a map already checked (theta_deg is checked here)
     return amplitudes_for(theta_deg, lambda offset: float(gm.alpha_for(offset, clip=True)), gm.amplitude_deg)
 
 
@@ -95,7 +99,7 @@ def open_loop_commands(theta_deg: float, n_commands: int, gait_map: Optional[Gai
     out, heading = [], 0.0
     for _ in range(n):
         aim = theta - heading
-        out.append(select_amplitudes(aim, gm))
+        out.append(_select(aim, gm))
         heading += predicted_turn_deg(aim, gm)
     return out
 
@@ -103,7 +107,7 @@ def open_loop_commands(theta_deg: float, n_commands: int, gait_map: Optional[Gai
 def select_gait(theta_deg: float, gait_map: Optional[GaitMap] = None) -> Gait:
     """The omnidirectional :class:`Gait` for direction ``theta_deg`` [deg], at the map's frequency [Hz]."""
     gm = _map_or_default(gait_map)
-    return Gait(select_amplitudes(theta_deg, gm), frequency=gm.frequency)
+    return Gait(_select(theta_deg, gm), frequency=gm.frequency)
 
 
 def map_selector(gait_map: Optional[GaitMap] = None, tolerance_deg: float = 1.0) -> Selector:
@@ -124,7 +128,7 @@ def map_selector(gait_map: Optional[GaitMap] = None, tolerance_deg: float = 1.0)
             f"M_avg from {float(th[0]):.2f} to {top:.2f} deg",
             f"M_avg rising from 0 to 60 deg within {tolerance} deg",
         )
-    return lambda theta_deg: select_amplitudes(theta_deg, gm)
+    return lambda theta_deg: _select(theta_deg, gm)
 
 
 @dataclass(frozen=True)
@@ -168,7 +172,7 @@ def omnidirectional_accuracy(
     check.instance("robot", robot, Robot)
     cmd = check.array_1d("thetas_deg", thetas_deg, "deg", min_size=1)
     n_cycles, transient_cycles = check_cycles(n_cycles, transient_cycles)
-    amps = np.array([select_amplitudes(float(c), gm) for c in cmd])
+    amps = np.array([_select(float(c), gm) for c in cmd])
     gaits = [Gait((float(row[0]), float(row[1]), float(row[2])), frequency=gm.frequency) for row in amps]
     if surface is not None:
         check_robot_on(robot, surface)
@@ -297,4 +301,4 @@ class AdaptiveFrictionSelector:
     def __call__(self, theta_deg: float) -> Triple:
         mu = self.estimate()
         self.mu_history.append(math.nan if mu is None else mu)
-        return select_amplitudes(theta_deg, self.gait_map if mu is None else self.map_at(mu))
+        return _select(theta_deg, self.gait_map if mu is None else self.map_at(mu))
