@@ -87,7 +87,9 @@ class Robot:
     com_offset: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
-        _core.check_robot(self._as_core())
+        core = self._checked_core()
+        _core.check_robot(core)
+        object.__setattr__(self, "_core_form", core)
         _warn_unit_slips(self)
 
     @property
@@ -145,6 +147,11 @@ class Robot:
             raise DataFileError(path, str(e)) from None
 
     def _as_core(self) -> RobotDict:
+        # The fields as checked at construction (frozen: they stay as they were).
+        core: Optional[RobotDict] = self.__dict__.get("_core_form")
+        return self._checked_core() if core is None else core.copy()
+
+    def _checked_core(self) -> RobotDict:
         return {
             "mass": check.real("mass", self.mass, "kg"),
             "inertia": check.real("inertia", self.inertia, "kg m^2"),
@@ -452,13 +459,20 @@ class SolverOptions:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "method", _method(self.method))
-        _core.check_options(self._as_core())
+        core = self._checked_core()
+        _core.check_options(core)
+        object.__setattr__(self, "_core_form", core)
 
     def replace(self, **changes: Any) -> SolverOptions:
         """A copy with some fields changed (validated)."""
         return _replace(self, changes)
 
     def _as_core(self) -> OptionsDict:
+        # The fields as checked at construction (frozen: they stay as they were).
+        core: Optional[OptionsDict] = self.__dict__.get("_core_form")
+        return self._checked_core() if core is None else core.copy()
+
+    def _checked_core(self) -> OptionsDict:
         return {
             "method": check.choice("method", self.method, METHODS),
             "rtol": check.real("rtol", self.rtol),
