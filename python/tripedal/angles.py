@@ -24,7 +24,12 @@ def wrap_deg(angle_deg: float, interval: Literal["[0, 360)", "(0, 360]"] = "[0, 
     ``"(0, 360]"`` (0 and every multiple of 360 map to 360, as Table II's half-open zones
     need). A non-finite angle raises InvalidParameterError naming ``name``."""
     check.choice("interval", interval, ("[0, 360)", "(0, 360]"))
-    wrapped = check.finite(check.text("name", name), angle_deg, "deg") % 360.0
+    return _wrap_deg(angle_deg, interval, check.text("name", name))
+
+
+def _wrap_deg(angle_deg: float, interval: Literal["[0, 360)", "(0, 360]"] = "[0, 360)", name: str = "theta_deg") -> float:
+    # wrap_deg for the package's own interval and name (only the angle is checked)
+    wrapped = check.finite(name, angle_deg, "deg") % 360.0
     if interval == "(0, 360]":
         return 360.0 if wrapped == 0.0 else wrapped
     return wrapped

@@ -18,7 +18,7 @@ from typing import Callable
 import numpy as np
 
 from . import _validation as check
-from .angles import wrap_deg
+from .angles import _wrap_deg, wrap_deg
 from .exceptions import InvalidParameterError
 from .model import Gait
 
@@ -45,7 +45,7 @@ def alpha_limb_for(theta_deg: float) -> tuple[int, float]:
     The alpha-limb is the nearest limb; the offset lies in (-60, 60] deg, so every limb owns
     the half-open sector ``(limb - 60, limb + 60]``, matching Table II's ``(a, b]`` intervals.
     """
-    theta = wrap_deg(theta_deg, "(0, 360]")
+    theta = _wrap_deg(theta_deg, "(0, 360]")
     k = math.ceil((theta - 60.0) / 120.0)  # 0, 1, 2, or 3 for (300, 360]
     return k % 3 + 1, theta - 120.0 * k
 

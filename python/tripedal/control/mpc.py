@@ -13,7 +13,7 @@ from typing import Any, Optional
 import numpy as np
 
 from .. import _validation as check
-from ..angles import signed_deg, wrap_deg
+from ..angles import _wrap_deg, signed_deg
 from ..command import HOST_GAP_S, CommandRun, simulate_commands
 from ..exceptions import InvalidParameterError, PlantError
 from ..gaits import Triple
@@ -197,7 +197,7 @@ class ModelPredictiveController(_Selecting):
         started = time.perf_counter()
         s = self.settings
         tx, ty = target
-        theta_d = wrap_deg(math.degrees(math.atan2(ty - pose.y, tx - pose.x)) - math.degrees(pose.xi))
+        theta_d = _wrap_deg(math.degrees(math.atan2(ty - pose.y, tx - pose.x)) - math.degrees(pose.xi))
         e = _line_error((pose.x, pose.y), line_start, target)
         thetas, amplitudes, gaits = self._candidates(math.hypot(tx - pose.x, ty - pose.y) < s.short_step_within_m)
         n = s.samples_per_command

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 from .. import _validation as check
-from ..angles import signed_deg, wrap_deg
+from ..angles import _wrap_deg, signed_deg
 from ..exceptions import InvalidParameterError
 from ..gait_map import GaitMap
 from ..gaits import Triple, translation
@@ -175,7 +175,7 @@ class PIController(_Selecting):
     def _decide(self, pose: CameraSample, line_start: tuple[float, float], target: tuple[float, float], segment: int, period: float) -> ControlStep:
         s = self.settings
         bearing = math.degrees(math.atan2(target[1] - pose.y, target[0] - pose.x))
-        theta_d = wrap_deg(bearing - math.degrees(pose.xi))
+        theta_d = _wrap_deg(bearing - math.degrees(pose.xi))
         e = _line_error((pose.x, pose.y), line_start, target)
         if self._segment is not None and segment != self._segment and s.integral_at_switch == "reset":
             self._integral = 0.0
@@ -186,7 +186,7 @@ class PIController(_Selecting):
             self._integral = min(max(self._integral, -bound), bound)
         correction = (s.kp_deg_per_cm * e + s.ki_deg_per_cm * self._integral) / _M_PER_CM
         correction = min(max(correction, -s.max_correction_deg), s.max_correction_deg)
-        theta_pi = wrap_deg(theta_d + correction)
+        theta_pi = _wrap_deg(theta_d + correction)
         escape = self._escape_gait(pose, target, segment, theta_d)
         if escape is None:
             amplitudes = self._amplitudes(theta_pi)
