@@ -301,9 +301,13 @@ def _every_step_cycles(runs: list[tuple[Any, Gait]], t0: float) -> None:
     )
 
 
+#: The options of a run given none (frozen: one instance serves every run).
+_DEFAULT_OPTIONS = SolverOptions()
+
+
 def _options(options: Optional[SolverOptions], rtol: Optional[float], atol: Optional[float], method: Optional[str] = None) -> SolverOptions:
     if options is None:
-        options = SolverOptions() if method is None else SolverOptions(method=method)
+        options = _DEFAULT_OPTIONS if method is None else SolverOptions(method=method)
     check.instance("options", options, SolverOptions, "a tripedal.SolverOptions or None")
     if method is not None and _method(method) != options.method:
         raise InvalidParameterError(
