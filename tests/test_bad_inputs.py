@@ -602,3 +602,13 @@ def test_a_batch_input_of_the_wrong_length_is_told_what_is_allowed() -> None:
         tp.simulate_batch([tp.Robot()], [g, g], 0.05)
     with pytest.raises(InvalidParameterError, match=r"state0 = shape \(1, 6\) is not allowed: shape \(6,\) for all runs or \(2, 6\)"):
         tp.simulate_batch(tp.Robot(), [g, g], 0.05, state0=np.zeros((1, 6)))
+
+
+def test_a_robot_list_changed_in_place_is_checked_at_the_next_run() -> None:
+    """Robot keeps its fields checked from construction; a list (mu, com_offset) can still change
+    in place, so a run re-checks it and refuses what is no longer allowed."""
+    mu = [0.5, 0.6, 0.7]
+    robot = tp.Robot(mu=mu)
+    mu[0] = float("nan")
+    with pytest.raises(InvalidParameterError, match=r"mu\[0\]"):
+        tp.simulate(robot, tp.Gait((10.0, 30.0, -30.0)), 0.5)

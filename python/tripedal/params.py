@@ -147,9 +147,11 @@ class Robot:
             raise DataFileError(path, str(e)) from None
 
     def _as_core(self) -> RobotDict:
-        # The fields as checked at construction (frozen: they stay as they were).
+        # The fields as checked at construction (frozen: they stay as they were), unless mu or
+        # com_offset was given as a list or array, which can still change in place.
         core: Optional[RobotDict] = self.__dict__.get("_core_form")
-        return self._checked_core() if core is None else core.copy()
+        mutable = not isinstance(self.mu, (int, float, tuple)) or not isinstance(self.com_offset, tuple)
+        return self._checked_core() if core is None or mutable else core.copy()
 
     def _checked_core(self) -> RobotDict:
         return {
