@@ -146,3 +146,42 @@ def test_sizes_are_refused_up_front(argv: list[str], words: str, capsys: pytest.
         code = e.code  # type: ignore[assignment]
     assert code == 2
     assert words in capsys.readouterr().err
+
+
+def test_ctrl_c_that_surfaces_as_another_exception_still_exits_130(capsys: pytest.CaptureFixture[str]) -> None:
+    """Ctrl-C landing inside C code may come out as another exception (matplotlib's Agg renderer
+    turns it into "ValueError: Invalid bounding box"); the command still ends as interrupted, with
+    one line and no traceback, and puts Python's own Ctrl-C handler back."""
+    import os
+    import signal
+
+    from tripedal.cli.exits import run
+
+    def handler(args: argparse.Namespace) -> ExitCode:
+        try:
+            os.kill(os.getpid(), signal.SIGINT)  # the handler runs as the call returns
+        except KeyboardInterrupt:
+            raise ValueError("Invalid bounding box") from None
+        return ExitCode.OK
+
+    def parser() -> argparse.ArgumentParser:
+        p = argparse.ArgumentParser(prog="tripedal")
+        sub = p.add_subparsers(dest="command")
+        sub.add_parser("draw").set_defaults(func=handler)
+        return p
+
+    assert run(parser, ["draw"]) == ExitCode.INTERRUPTED
+    assert capsys.readouterr().err.strip() == "tripedal draw: interrupted"
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+    # Without Ctrl-C the same exception is not hidden.
+    def failing(args: argparse.Namespace) -> ExitCode:
+        raise ValueError("a bug")
+
+    def parser2() -> argparse.ArgumentParser:
+        p = argparse.ArgumentParser(prog="tripedal")
+        p.add_subparsers(dest="command").add_parser("draw").set_defaults(func=failing)
+        return p
+
+    with pytest.raises(ValueError, match="a bug"):
+        run(parser2, ["draw"])

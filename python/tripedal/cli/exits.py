@@ -8,7 +8,9 @@ import argparse
 import enum
 import os
 import re
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 from typing import Any, Callable, NoReturn, Optional
 
@@ -118,14 +120,52 @@ def run(build_parser: Callable[[], argparse.ArgumentParser], argv: Optional[Sequ
     (its ``func`` default); each exception of the package becomes one line on stderr and its
     exit code: a refused input :attr:`ExitCode.USAGE`, a failure of the work or the machine
     :attr:`ExitCode.FAILED`, Ctrl-C :attr:`ExitCode.INTERRUPTED`."""
+    check.one_line_warnings()  # a TripedalWarning (a likely unit slip) is one line on stderr
+    command = ["tripedal"]
+    with _remembering_ctrl_c() as interrupted:
+        try:
+            return _run(build_parser, argv, command)
+        except Exception:
+            # Ctrl-C that lands inside C code can surface as another exception (matplotlib's Agg
+            # renderer reports it as "Invalid bounding box"): the user still pressed Ctrl-C.
+            if interrupted.is_set():
+                fail(f"{command[-1]}: interrupted")
+                return ExitCode.INTERRUPTED
+            raise
+
+
+class _remembering_ctrl_c:
+    """While active (in the main thread, over Python's default handler), SIGINT sets an event
+    before raising KeyboardInterrupt as usual."""
+
+    def __enter__(self) -> threading.Event:
+        self.event = threading.Event()
+        self.previous: Any = None
+        if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            event = self.event
+
+            def handler(signum: int, frame: Any) -> None:
+                event.set()
+                signal.default_int_handler(signum, frame)
+
+            self.previous = signal.signal(signal.SIGINT, handler)
+        return self.event
+
+    def __exit__(self, *exc: Any) -> None:
+        if self.previous is not None:
+            signal.signal(signal.SIGINT, self.previous)
+
+
+def _run(build_parser: Callable[[], argparse.ArgumentParser], argv: Optional[Sequence[str]], named: list[str]) -> ExitCode:
+    """:func:`run` without its Ctrl-C guard; appends the command's name to ``named`` once parsed."""
     command = "tripedal"
     parser: Optional[argparse.ArgumentParser] = None
     args: Optional[argparse.Namespace] = None
-    check.one_line_warnings()  # a TripedalWarning (a likely unit slip) is one line on stderr
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
         command = f"tripedal {args.command}"
+        named.append(command)
         func: Callable[[argparse.Namespace], ExitCode] = args.func
         return func(args)
     except InvalidParameterError as e:
