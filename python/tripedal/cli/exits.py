@@ -122,7 +122,7 @@ def run(build_parser: Callable[[], argparse.ArgumentParser], argv: Optional[Sequ
     :attr:`ExitCode.FAILED`, Ctrl-C :attr:`ExitCode.INTERRUPTED`."""
     check.one_line_warnings()  # a TripedalWarning (a likely unit slip) is one line on stderr
     command = ["tripedal"]
-    with _remembering_ctrl_c() as interrupted:
+    with _RememberCtrlC() as interrupted:
         try:
             return _run(build_parser, argv, command)
         except Exception:
@@ -134,7 +134,7 @@ def run(build_parser: Callable[[], argparse.ArgumentParser], argv: Optional[Sequ
             raise
 
 
-class _remembering_ctrl_c:
+class _RememberCtrlC:
     """While active (in the main thread, over Python's default handler), SIGINT sets an event
     before raising KeyboardInterrupt as usual."""
 
