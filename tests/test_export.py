@@ -42,7 +42,9 @@ def test_save_refuses_other_endings(traj, tmp_path) -> None:
         traj.save(tmp_path / "run.csv")
 
 
-def test_missing_pandas_names_the_install_command(traj, monkeypatch) -> None:
+@pytest.fixture
+def without_pandas(monkeypatch) -> None:
+    """An import of pandas fails as it does where pandas is not installed."""
     real = builtins.__import__
 
     def no_pandas(name, *args, **kwargs):
@@ -51,6 +53,9 @@ def test_missing_pandas_names_the_install_command(traj, monkeypatch) -> None:
         return real(name, *args, **kwargs)
 
     monkeypatch.setattr(builtins, "__import__", no_pandas)
+
+
+def test_missing_pandas_names_the_install_command(traj, without_pandas) -> None:
     with pytest.raises(ImportError, match="pip install pandas"):
         traj.to_pandas()
 
@@ -97,17 +102,9 @@ def test_gait_map_to_pandas_has_a_row_per_mu_and_alpha_then_m_avg() -> None:
 
 
 @pytest.mark.parametrize("what", ["gait map", "reproduction"])
-def test_missing_pandas_names_the_install_command_for_maps_and_reproductions(what: str, monkeypatch) -> None:
+def test_missing_pandas_names_the_install_command_for_maps_and_reproductions(what: str, without_pandas) -> None:
     from tripedal.experiments import ReproduceSettings, Reproduction
 
     obj = tp.default_gait_map() if what == "gait map" else Reproduction(ReproduceSettings(seeds=1), [], 0.0)
-    real = builtins.__import__
-
-    def no_pandas(name, *args, **kwargs):
-        if name == "pandas":
-            raise ImportError("No module named 'pandas'")
-        return real(name, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", no_pandas)
     with pytest.raises(ImportError, match="pip install pandas"):
         obj.to_pandas()
