@@ -84,7 +84,7 @@ def main() -> None:
     parser.add_argument("--out", required=True, help="JSON of every grid point and the fit")
     parser.add_argument("--plot", help="PNG of the misfit against the drag area")
     parser.add_argument("--seeds", type=int, default=10)
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--threads", type=int, default=2, help="threads (default 2); gait-map's --workers counts processes")
     parser.add_argument("--cycles-per-command", type=int, default=1)
     parser.add_argument("--map", choices=("steady", "command"), default="steady")
     parser.add_argument("--continuous", action="store_true", help="fit the continuous plant instead of the stopping one")
@@ -96,7 +96,7 @@ def main() -> None:
     for area in areas:
         settings = ReproduceSettings(
             seeds=a.seeds,
-            workers=a.workers,
+            workers=a.threads,
             controllers=CONTROLLERS,
             wind="measured",
             drag_area_m2=area,

@@ -105,7 +105,8 @@ def front(
             ]
             for cell in cells
         }
-        return [FrontPoint(k, w, c, tuple(f.result() for f in futures[(k, w, c)])) for k, w, c in cells]
+        # the keys mix None and float widths
+        return [FrontPoint(k, w, c, tuple(f.result() for f in futures[(k, w, c)])) for k, w, c in cells]  # type: ignore[index]
 
 
 def table(points: Sequence[FrontPoint]) -> str:
@@ -163,7 +164,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--weights", default=",".join(f"{w:g}" for w in WEIGHTS), help="comma-separated MPC time weights [-]")
     p.add_argument("--seeds", type=int, default=5, help="plant seeds 0 .. seeds - 1 (default 5)")
-    p.add_argument("--workers", type=int, default=2, help="threads (default 2)")
+    p.add_argument("--threads", type=int, default=2, help="threads (default 2); gait-map's --workers counts processes")
     p.add_argument("--continuous", action="store_true", help="the continuous plant (commands back to back) instead of the stopping one")
     p.add_argument("--out", type=Path, default=Path("mpc_front.png"), help="figure to write (default mpc_front.png here)")
     a = p.parse_args()
@@ -172,7 +173,7 @@ def main() -> None:
     except ValueError:
         raise SystemExit(f"--weights: {a.weights!r} is not a comma-separated list of numbers") from None
     t0 = time.perf_counter()
-    points = front(weights, a.seeds, settings=ReproduceSettings(workers=a.workers, continuous=a.continuous))
+    points = front(weights, a.seeds, settings=ReproduceSettings(workers=a.threads, continuous=a.continuous))
     print(table(points))
     print(f"wrote {plot(points, a.out)} ({sum(len(p.runs) for p in points)} runs in {time.perf_counter() - t0:.0f} s)")
 

@@ -26,6 +26,7 @@ import numpy as np
 
 from tripedal import Robot
 from tripedal._json import write_json
+from tripedal.angles import signed_deg
 from tripedal.gait_map import GaitMap, default_command_map, default_gait_map
 from tripedal.gaits import alpha_limb_for
 from tripedal.plant import Imperfections, SimulatedPlant
@@ -98,7 +99,7 @@ def main() -> None:
         plans["the same, corrected for its known turn"] = (command_map, corrected, aims)
         for colour, (name, (gm, commands, unit_aims)) in zip(("C0", "C3", "C2"), plans.items()):
             frames, ends = run(continuous, cycles, commands)
-            guess = predicted(gm, unit_aims, ROBOT.mu)
+            guess = predicted(gm, unit_aims, ROBOT.mu)  # type: ignore[arg-type]  # the default robot's mu is one number
             ax.plot(100 * frames[:, 0], 100 * frames[:, 1], "-", color=colour, lw=0.5, alpha=0.5)
             ax.plot(100 * ends[:, 0], 100 * ends[:, 1], "o-", color=colour, ms=3, lw=1.4, label=name)
             ax.plot(100 * guess[:, 0], 100 * guess[:, 1], "--", color=colour, lw=1.2, label="its prediction")
@@ -116,7 +117,7 @@ def main() -> None:
                     "predicted_end_m": guess[-1].tolist(),
                     "end_miss_m": miss,
                     "direction_deg": went,
-                    "direction_error_deg": (went - a.theta + 180.0) % 360.0 - 180.0,
+                    "direction_error_deg": signed_deg(went - a.theta),
                 }
             )
             print(f"{title}, {name}: went {went:.1f} deg (asked {a.theta:g}), {100 * np.hypot(*d):.1f} cm; {100 * miss:.2f} cm from its prediction")

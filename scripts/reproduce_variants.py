@@ -83,7 +83,7 @@ def main() -> None:
     parser.add_argument("--out-dir", required=True, help="directory of the JSONs and Fig. 5 (must exist)")
     parser.add_argument("--only", help="comma-separated variants (default all): " + ", ".join(VARIANTS))
     parser.add_argument("--seeds", type=int, default=10)
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--threads", type=int, default=2, help="threads (default 2); gait-map's --workers counts processes")
     parser.add_argument("--commands", action="store_true", help="print each variant's `tripedal reproduce` command and stop")
     a = parser.parse_args()
     out = Path(a.out_dir)
@@ -94,7 +94,7 @@ def main() -> None:
     if a.commands:
         for n in names:
             stem, _, flags = VARIANTS[n]
-            figure = f" --figure {out / 'fig5.png'}" if n == "default" else ""
+            figure = f" --plot {out / 'fig5.png'}" if n == "default" else ""
             print(f"tripedal reproduce {flags} --json {out / (stem + '.json')}{figure}".replace("  ", " "))
         return
     if not out.is_dir():
@@ -103,7 +103,7 @@ def main() -> None:
     t0 = time.perf_counter()
     for n in names:
         stem, changes, flags = VARIANTS[n]
-        rep = reproduce(ReproduceSettings(seeds=a.seeds, workers=a.workers, **changes))
+        rep = reproduce(ReproduceSettings(seeds=a.seeds, workers=a.threads, **changes))
         rep.write_json(out / f"{stem}.json")
         if n == "default":
             rep.figure(out / "fig5.png")

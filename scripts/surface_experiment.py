@@ -26,7 +26,7 @@ from tripedal.mixed_table import DEFAULT_MIXED_CONTROLLERS, MixedTableSettings, 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10, help="plant seeds (default 10)")
-    parser.add_argument("--workers", type=int, default=2, help="threads (default 2)")
+    parser.add_argument("--threads", type=int, default=2, help="threads (default 2); gait-map's --workers counts processes")
     parser.add_argument("--out", type=Path, default=Path("."), help="folder for the JSON and the figures (default the current folder)")
     parser.add_argument(
         "--with-mpc",
@@ -36,7 +36,7 @@ def main() -> None:
     parser.add_argument("--continuous", action="store_true", help="the continuous plant (commands back to back) instead of the stopping one")
     a = parser.parse_args()
     controllers = DEFAULT_MIXED_CONTROLLERS + (("mpc", "mpc_table", "mpc_table_h2") if a.with_mpc else ())
-    result = mixed_table(MixedTableSettings(seeds=a.seeds, workers=a.workers, controllers=controllers, continuous=a.continuous))
+    result = mixed_table(MixedTableSettings(seeds=a.seeds, workers=a.threads, controllers=controllers, continuous=a.continuous))
     print(result.table())
     print(f"{len(result.runs)} runs in {result.elapsed_s:.1f} s")
     result.write_json(a.out / "surface_experiment.json")

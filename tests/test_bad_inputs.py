@@ -1,3 +1,5 @@
+# Wrong types are what these tests pass, on purpose.
+# mypy: disable-error-code="arg-type, list-item"
 """Random wrong types and values, one parameter at a time, to every public constructor, builder
 and CLI subcommand: the only error ever seen is InvalidParameterError (DataFileError for a file
 name that names no readable or writable file; GaitMapBuildError when a value that is allowed
@@ -11,7 +13,6 @@ import math
 import time
 import warnings
 from collections.abc import Sequence
-from datetime import timedelta
 from typing import Any, Callable
 
 import numpy as np
@@ -30,7 +31,8 @@ from tripedal.plant import CameraSample, Imperfections, SimulatedPlant
 from tripedal.selection import map_selector, omnidirectional_accuracy, select_amplitudes, select_gait
 from tripedal.turbulence import WindField
 
-FAST = settings(max_examples=40, deadline=timedelta(seconds=1), suppress_health_check=[HealthCheck.too_slow])
+# No deadline: a valid but extreme value (mu 1e16) builds a real map, and timing is no contract of a test.
+FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 #: A view of 1e8 zeros: as big as a real array to every size check, but it allocates nothing.
 HUGE_ARRAY = np.broadcast_to(np.float64(0.0), (10**8,))
@@ -337,7 +339,7 @@ def test_paths(value: Any, box: tuple[str, Any], wave: tuple[str, Any], letters:
 def test_process_pool_refuses_bad_worker_counts() -> None:
     for bad in (0, -1, 1.5, "2", None, True):
         with pytest.raises(InvalidParameterError, match="workers"):
-            process_pool(bad)  # type: ignore[arg-type]
+            process_pool(bad)
 
 
 # ---------------------------------------------------------------- the command line
@@ -356,7 +358,7 @@ CLI: dict[str, tuple[list[str], dict[str, list[str]]]] = {
             "--samples-per-cycle": ["0", "1.5", "10000000000"],
             "--wind-speed": ["-1"],
             "--wind-dir": [],
-            "--method": ["lsoda", "RK45"],
+            "--method": ["lsoda", "RK23"],  # RK45 in any case is rk45
             "--rtol": ["-1", "0"],
             "--atol": ["-1", "0"],
             "--max-steps": ["0", "2.5"],
@@ -408,17 +410,17 @@ CLI: dict[str, tuple[list[str], dict[str, list[str]]]] = {
         },
     ),
     "reproduce": (
-        ["reproduce", "--seeds", "1", "--max-commands", "1", "--workers", "1"],
+        ["reproduce", "--seeds", "1", "--max-commands", "1", "--threads", "1"],
         {
             "--seeds": ["0", "-1", "1000000000"],
             "--first-seed": ["-1"],
-            "--workers": ["0"],
+            "--threads": ["0"],
             "--wind": ["gale"],
             "--latency": ["-1"],
             "--cycles-per-command": ["0"],
             "--max-commands": ["0"],
             "--atol": ["0"],
-            "--figure": ["/no/such/dir/f.png", "f.txt"],
+            "--plot": ["/no/such/dir/f.png", "f.txt"],
             "--json": ["/no/such/dir/r.json", "r.csv"],
         },
     ),
@@ -600,3 +602,13 @@ def test_a_batch_input_of_the_wrong_length_is_told_what_is_allowed() -> None:
         tp.simulate_batch([tp.Robot()], [g, g], 0.05)
     with pytest.raises(InvalidParameterError, match=r"state0 = shape \(1, 6\) is not allowed: shape \(6,\) for all runs or \(2, 6\)"):
         tp.simulate_batch(tp.Robot(), [g, g], 0.05, state0=np.zeros((1, 6)))
+
+
+def test_a_robot_list_changed_in_place_is_checked_at_the_next_run() -> None:
+    """Robot keeps its fields checked from construction; a list (mu, com_offset) can still change
+    in place, so a run re-checks it and refuses what is no longer allowed."""
+    mu = [0.5, 0.6, 0.7]
+    robot = tp.Robot(mu=mu)
+    mu[0] = float("nan")
+    with pytest.raises(InvalidParameterError, match=r"mu\[0\]"):
+        tp.simulate(robot, tp.Gait((10.0, 30.0, -30.0)), 0.5)

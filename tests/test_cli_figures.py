@@ -33,7 +33,7 @@ def test_simulate_animate_writes_one_frame_per_step(tmp_path: Path, capsys: pyte
     gif = tmp_path / "walk.gif"
     assert cli.main(["simulate", "--cycles", "2", "--animate", str(gif), "--fps", "5"]) == 0
     with Image.open(gif) as im:
-        assert im.n_frames == 11  # 2 s at 5 frames/s, both ends
+        assert im.n_frames == 11  # type: ignore[attr-defined, unused-ignore]  # 2 s at 5 frames/s, both ends
     assert f"wrote {gif}: 11 frames" in capsys.readouterr().out
 
 
@@ -46,7 +46,7 @@ def test_animate_refuses_a_bad_file_before_simulating(tmp_path: Path, capsys: py
 def test_mp4_without_ffmpeg_is_one_clear_line(tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
     from tripedal import drawing
 
-    monkeypatch.setattr(drawing, "ffmpeg_executable", lambda: None)
+    monkeypatch.setattr(drawing.animation, "ffmpeg_executable", lambda: None)
     assert cli.main(["simulate", "--cycles", "1", "--animate", str(tmp_path / "walk.mp4")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "needs ffmpeg" in err[0]
@@ -58,7 +58,7 @@ def test_follow_plot_and_animate(tmp_path: Path) -> None:
     cli.main(args)
     assert (tmp_path / "f.png").stat().st_size > 10_000
     with Image.open(tmp_path / "f.gif") as im:
-        assert im.n_frames >= 2
+        assert im.n_frames >= 2  # type: ignore[attr-defined, unused-ignore]  # a GIF's frame count (typed in newer Pillow)
 
 
 def test_plot_run_writes_log_png_beside_the_log_and_keeps_the_follow_plot(tmp_path: Path) -> None:
@@ -75,8 +75,8 @@ def test_plot_run_writes_log_png_beside_the_log_and_keeps_the_follow_plot(tmp_pa
 def test_plot_run_animate_draws_a_run_log(tmp_path: Path) -> None:
     from tripedal.control import Controller, follow_path
     from tripedal.hardware import HardwarePlant, HardwareSettings, RunLog, read_run_log
+    from tripedal.hardware.emulator import VirtualRobot, VirtualRobotSettings
     from tripedal.paths import rectangle
-    from tripedal.virtual_robot import VirtualRobot, VirtualRobotSettings
 
     log = tmp_path / "run.csv"
     with VirtualRobot(VirtualRobotSettings(speed=25, seed=3)) as vr, RunLog(log) as run_log:
@@ -91,4 +91,4 @@ def test_plot_run_animate_draws_a_run_log(tmp_path: Path) -> None:
     run = read_run_log(log)
     span = run.samples[-1, 0] - run.samples[0, 0]
     with Image.open(gif) as im:
-        assert im.n_frames == int(span + 1e-9) + 1  # one frame per second of robot time at 4 frames/s, 4x
+        assert im.n_frames == int(span + 1e-9) + 1  # type: ignore[attr-defined, unused-ignore]  # one frame per second of robot time at 4 frames/s, 4x

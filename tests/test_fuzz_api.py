@@ -91,26 +91,29 @@ SKIPPED_MODULES = {
     # Runs the command line on import.
     "tripedal.__main__": "runs the command line when imported",
     # The command line's entry is argv: every subcommand and option is fuzzed at that level by
-    # tests/test_bad_inputs.py; its functions take parsed argparse namespaces.
-    "tripedal.cli": "the command line, fuzzed through argv in test_bad_inputs.py",
+    # tests/test_bad_inputs.py and tests/test_cli_hostile.py; its functions take parsed argparse
+    # namespaces or option text. The package's modules are skipped with it.
+    "tripedal.cli": "the command line, fuzzed through argv in test_bad_inputs.py and test_cli_hostile.py",
 }
 
 #: Callables enumerated but not called, and why.
 SKIPPED = {
     "tripedal.plant.Plant": "a Protocol: fuzzed through SimulatedPlant and HardwarePlant",
+    "tripedal.control.base.Controller": "an abstract base: fuzzed through PIController, BasicController and ModelPredictiveController",
+    "tripedal.control.base.Controller.reset": "an abstract method: fuzzed through each controller's own",
     "tripedal.plant.Plant.observe": "a Protocol method",
     "tripedal.plant.Plant.execute": "a Protocol method",
     "tripedal.plant.Plant.close": "a Protocol method",
     "tripedal.hardware.clock.Clock": "a Protocol: fuzzed through WallClock",
     "tripedal.hardware.clock.Clock.now": "a Protocol method",
     "tripedal.hardware.clock.Clock.sleep": "a Protocol method",
-    "tripedal.virtual_robot.Physics": "a Protocol: fuzzed through SimulatorPhysics",
-    "tripedal.virtual_robot.Physics.command": "a Protocol method",
-    "tripedal.virtual_robot.Physics.centre": "a Protocol method",
-    "tripedal.virtual_robot.Physics.state_at_centre": "a Protocol method",
+    "tripedal.hardware.emulator_physics.Physics": "a Protocol: fuzzed through SimulatorPhysics",
+    "tripedal.hardware.emulator_physics.Physics.command": "a Protocol method",
+    "tripedal.hardware.emulator_physics.Physics.centre": "a Protocol method",
+    "tripedal.hardware.emulator_physics.Physics.state_at_centre": "a Protocol method",
     "tripedal.gait_map.monte_carlo.Distribution": "a Protocol: fuzzed through Normal and Uniform",
     "tripedal.gait_map.monte_carlo.Distribution.sample": "a Protocol method",
-    "tripedal.virtual_robot.VirtualRobot.serve_forever": "blocks until Ctrl-C by contract (and takes no argument)",
+    "tripedal.hardware.emulator.VirtualRobot.serve_forever": "blocks until Ctrl-C by contract (and takes no argument)",
     "tripedal.hardware.clock.WallClock.sleep": "sleeps as long as asked (1e300 s is a valid request); its checks are fuzzed through Deadline",
 }
 
@@ -120,7 +123,7 @@ def _public_modules() -> list[str]:
     for info in pkgutil.walk_packages(tp.__path__, "tripedal."):
         if not any(part.startswith("_") for part in info.name.split(".")[1:]) or info.name == "tripedal.__main__":
             names.append(info.name)
-    return sorted(n for n in names if n not in SKIPPED_MODULES)
+    return sorted(n for n in names if n not in SKIPPED_MODULES and not n.startswith(tuple(m + "." for m in SKIPPED_MODULES)))
 
 
 def _is_api_callable(obj: Any) -> bool:
@@ -302,7 +305,7 @@ def blocks() -> list[Any]:
 @functools.cache
 def virtual_robot() -> Any:
     """One virtual robot (both boards) 20 times faster than real time, for the hardware plant's methods."""
-    from tripedal.virtual_robot import VirtualRobot, VirtualRobotSettings
+    from tripedal.hardware.emulator import VirtualRobot, VirtualRobotSettings
 
     vr = VirtualRobot(VirtualRobotSettings(speed=20.0, boot_delay=0.0, seed=0)).start()
     _CLEANUP.append(vr.stop)
@@ -310,7 +313,7 @@ def virtual_robot() -> Any:
 
 
 def _new_virtual_robot() -> Any:
-    from tripedal.virtual_robot import VirtualRobot, VirtualRobotSettings
+    from tripedal.hardware.emulator import VirtualRobot, VirtualRobotSettings
 
     return VirtualRobot(VirtualRobotSettings(speed=20.0, boot_delay=0.0, seed=0)).start()
 
@@ -420,6 +423,7 @@ def _lazy(fn: Callable[..., Any], **kwargs: Callable[[], Any]) -> Callable[[], t
 
 def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]]]:
     from tripedal import (
+        angles,
         command,
         control,
         drawing,
@@ -435,10 +439,10 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         selection,
         surface,
     )
-    from tripedal import virtual_robot as vrm
     from tripedal.gait_map import friction, io, limit, maps, monte_carlo, runner
     from tripedal.hardware import calibrate as hcal
     from tripedal.hardware import camera, clock, live, motor, pose, rescue, runlog, transport
+    from tripedal.hardware import emulator as vrm
     from tripedal.hardware import plant as hplant
     from tripedal.hardware import plot as hplot
 
@@ -449,21 +453,21 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
     line = lambda: transport.Line(0.0, "0", b"0")  # noqa: E731
     V: dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]]] = {
         # model
-        "tripedal.model.Robot": _v(tp.Robot),
-        "tripedal.model.Robot.replace": _m(tp.Robot, "replace", mass=1.0),
-        "tripedal.model.Robot.to_dict": _m(tp.Robot, "to_dict"),
-        "tripedal.model.Robot.from_dict": _v(tp.Robot.from_dict, d={"format": "tripedal.Robot/1", "mass": 0.9}),
-        "tripedal.model.Robot.save_json": _m(tp.Robot, "save_json", path="r.json"),
-        "tripedal.model.Robot.load_json": _v(tp.Robot.load_json, path="robot.json"),
-        "tripedal.model.Gait": _v(tp.Gait, amplitudes_deg=(0.0, 30.0, -30.0)),
-        "tripedal.model.Gait.replace": _m(gait, "replace", frequency=2.0),
-        "tripedal.model.Wind": _v(tp.Wind),
-        "tripedal.model.SolverOptions": _v(tp.SolverOptions),
-        "tripedal.model.SolverOptions.replace": _m(tp.SolverOptions, "replace", rtol=1e-5),
-        "tripedal.model.SteadyState": _v(tp.SteadyState),
-        "tripedal.model.ReachPoint": _v(tp.ReachPoint, point=(0.1, 0.0), radius=0.01),
-        "tripedal.model.HeadingCrossing": _v(tp.HeadingCrossing, heading_deg=10.0),
-        "tripedal.model.AtTime": _v(tp.AtTime, time=0.1),
+        "tripedal.params.Robot": _v(tp.Robot),
+        "tripedal.params.Robot.replace": _m(tp.Robot, "replace", mass=1.0),
+        "tripedal.params.Robot.to_dict": _m(tp.Robot, "to_dict"),
+        "tripedal.params.Robot.from_dict": _v(tp.Robot.from_dict, d={"format": "tripedal.Robot/1", "mass": 0.9}),
+        "tripedal.params.Robot.save_json": _m(tp.Robot, "save_json", path="r.json"),
+        "tripedal.params.Robot.load_json": _v(tp.Robot.load_json, path="robot.json"),
+        "tripedal.params.Gait": _v(tp.Gait, amplitudes_deg=(0.0, 30.0, -30.0)),
+        "tripedal.params.Gait.replace": _m(gait, "replace", frequency=2.0),
+        "tripedal.params.Wind": _v(tp.Wind),
+        "tripedal.params.SolverOptions": _v(tp.SolverOptions),
+        "tripedal.params.SolverOptions.replace": _m(tp.SolverOptions, "replace", rtol=1e-5),
+        "tripedal.params.SteadyState": _v(tp.SteadyState),
+        "tripedal.params.ReachPoint": _v(tp.ReachPoint, point=(0.1, 0.0), radius=0.01),
+        "tripedal.params.HeadingCrossing": _v(tp.HeadingCrossing, heading_deg=10.0),
+        "tripedal.params.AtTime": _v(tp.AtTime, time=0.1),
         "tripedal.model.simulate": _v(
             tp.simulate, robot=robot, gait=gait(), t_end=0.05, t_eval=[0.0, 0.05], options=tp.SolverOptions(max_steps=5000)
         ),
@@ -524,7 +528,9 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
             contact_velocities=lambda: robot_kinematics().contact_velocities,
         ),
         # gaits
-        "tripedal.gaits.wrap_deg": _v(gaits.wrap_deg, angle_deg=370.0),
+        "tripedal.angles.wrap_deg": _v(angles.wrap_deg, angle_deg=370.0),
+        "tripedal.angles.signed_deg": _v(angles.signed_deg, angle_deg=370.0),
+        "tripedal.angles.circular_mean_deg": _v(angles.circular_mean_deg, theta_deg=np.array([10.0, 20.0])),
         "tripedal.gaits.alpha_limb_for": _v(gaits.alpha_limb_for, theta_deg=30.0),
         "tripedal.gaits.zone_for": _v(gaits.zone_for, theta_deg=30.0),
         "tripedal.gaits.amplitudes_for": _v(gaits.amplitudes_for, theta_deg=30.0, alpha_of=lambda offset: offset / 3.0),
@@ -594,40 +600,40 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
             wind=None,
         ),
         # control
-        "tripedal.control.default_selector": _v(control.default_selector),
-        "tripedal.control.line_error": _v(control.line_error, position=(0.0, 0.01), line_start=(0.0, 0.0), line_end=(0.1, 0.0)),
-        "tripedal.control.path_distance": _v(control.path_distance, points=np.zeros((2, 2)), polyline=np.array([[0.0, 0.0], [0.1, 0.0]])),
+        "tripedal.control.base.default_selector": _v(control.default_selector),
+        "tripedal.paths.line_error": _v(paths.line_error, position=(0.0, 0.01), line_start=(0.0, 0.0), line_end=(0.1, 0.0)),
+        "tripedal.paths.path_distance": _v(paths.path_distance, points=np.zeros((2, 2)), polyline=np.array([[0.0, 0.0], [0.1, 0.0]])),
         "tripedal.selection.map_selector": _v(selection.map_selector),
-        "tripedal.control.ControlStep": _v(control.ControlStep, 0.0, 0.0, 0.0, 0.0, 0.0, (0.0, 30.0, -30.0)),
-        "tripedal.control.CommandRecord": _v(control.CommandRecord, 1, 0.0, 0.0, 0.0, 0.0, 0, (0.1, 0.0), None),
-        "tripedal.control.Controller": _v(tp.Controller),
-        "tripedal.control.Controller.basic": _v(tp.Controller.basic),
-        "tripedal.control.Controller.pi": _v(tp.Controller.pi),
-        "tripedal.control.Controller.mpc": _v(tp.Controller.mpc),
-        "tripedal.control.Controller.amplitudes": _m(tp.Controller.pi, "amplitudes", theta_deg=30.0),
-        "tripedal.control.Controller.check_directions": _m(tp.Controller.pi, "check_directions", step_deg=30.0),
-        "tripedal.control.Controller.reset": _m(tp.Controller.pi, "reset"),
-        "tripedal.control.Controller.step": _m(
+        "tripedal.control.base.ControlStep": _v(control.ControlStep, 0.0, 0.0, 0.0, 0.0, 0.0, (0.0, 30.0, -30.0)),
+        "tripedal.control.loop.CommandRecord": _v(control.CommandRecord, 1, 0.0, 0.0, 0.0, 0.0, 0, (0.1, 0.0), None),
+        "tripedal.control.base.Controller.basic": _v(tp.Controller.basic),
+        "tripedal.control.base.Controller.pi": _v(tp.Controller.pi),
+        "tripedal.control.base.Controller.mpc": _v(tp.Controller.mpc),
+        "tripedal.control.base._Selecting.amplitudes": _m(tp.Controller.pi, "amplitudes", theta_deg=30.0),
+        "tripedal.control.base.Controller.check_directions": _m(tp.Controller.pi, "check_directions", step_deg=30.0),
+        "tripedal.control.base.Controller.decide": _m(
+            tp.Controller.pi, "decide", pose=sample, line_start=(0.0, 0.0), target=(0.1, 0.0), segment=0, period=2.0
+        ),
+        "tripedal.control.base.Controller.observe": _m(tp.Controller.pi, "observe", pose=sample),
+        "tripedal.control.base.Controller.step": _m(
             tp.Controller.pi, "step", pose=sample, line_start=(0.0, 0.0), target=(0.1, 0.0), segment=0, period=2.0
         ),
-        "tripedal.control.ModelPredictiveController": _v(control.ModelPredictiveController, samples_per_command=1),
-        "tripedal.control.ModelPredictiveController.reset": _m(tp.Controller.mpc, "reset"),
-        "tripedal.control.ModelPredictiveController.step": _m(
-            lambda: tp.Controller.mpc(options=tp.SolverOptions(max_steps=20000)),
-            "step",
-            pose=sample,
-            line_start=(0.0, 0.0),
-            target=(0.1, 0.0),
-            segment=0,
-            period=0.1,
-        ),
-        "tripedal.control.FollowResult": _rebuilt(control.FollowResult, follow),
-        "tripedal.control.FollowResult.nominal": _m(follow, "nominal"),
-        "tripedal.control.FollowResult.write_csv": _m(follow, "write_csv", file="f.csv"),
-        "tripedal.control.FollowResult.plot": _m(follow, "plot"),
-        "tripedal.control.FollowResult.animate": _m(follow, "animate", path="f.gif", **TINY_GIF),
-        "tripedal.control.FollowResult.to_pandas": _m(follow, "to_pandas"),
-        "tripedal.control.follow_path": _lazy(
+        "tripedal.control.pi.PISettings": _rebuilt(control.PISettings, control.PISettings),
+        "tripedal.control.pi.PIController": _v(control.PIController, settings=control.PISettings()),
+        "tripedal.control.pi.PIController.reset": _m(tp.Controller.pi, "reset"),
+        "tripedal.control.pi.BasicSettings": _rebuilt(control.BasicSettings, control.BasicSettings),
+        "tripedal.control.pi.BasicController": _v(control.BasicController, settings=control.BasicSettings()),
+        "tripedal.control.pi.BasicController.reset": _m(tp.Controller.basic, "reset"),
+        "tripedal.control.mpc.MPCSettings": _v(control.MPCSettings, samples_per_command=1),
+        "tripedal.control.mpc.ModelPredictiveController": _v(control.ModelPredictiveController, settings=control.MPCSettings()),
+        "tripedal.control.mpc.ModelPredictiveController.reset": _m(tp.Controller.mpc, "reset"),
+        "tripedal.control.loop.FollowResult": _rebuilt(control.FollowResult, follow),
+        "tripedal.control.loop.FollowResult.nominal": _m(follow, "nominal"),
+        "tripedal.control.loop.FollowResult.write_csv": _m(follow, "write_csv", file="f.csv"),
+        "tripedal.control.loop.FollowResult.plot": _m(follow, "plot"),
+        "tripedal.control.loop.FollowResult.animate": _m(follow, "animate", path="f.gif", **TINY_GIF),
+        "tripedal.control.loop.FollowResult.to_pandas": _m(follow, "to_pandas"),
+        "tripedal.control.loop.follow_path": _lazy(
             tp.follow_path, plant=sim_plant, path=lambda: paths.rectangle(0.02, 0.02), controller=tp.Controller.basic, max_commands=lambda: 1
         ),
         # selection
@@ -661,6 +667,9 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.gait_map.maps.GaitMap.load": _v(maps.GaitMap.load, path="map.npz"),
         "tripedal.gait_map.maps.GaitMap.plot": _m(gm, "plot"),
         "tripedal.gait_map.maps.build_gait_map": _v(maps.build_gait_map, mus=(0.5,), **SMALL_BUILD),
+        "tripedal.gait_map.maps.MapSweep": _v(maps.MapSweep, alphas_deg=(0.0, 10.0), n_cycles=3, transient_cycles=1),
+        "tripedal.gait_map.maps.MapSweep.replace": _m(maps.MapSweep, "replace", n_cycles=3),
+        "tripedal.gait_map.maps.MapSweep.cycles": _m(maps.MapSweep, "cycles"),
         "tripedal.gait_map.maps.default_gait_map": _v(maps.default_gait_map),
         "tripedal.gait_map.maps.default_map_path": _v(maps.default_map_path),
         "tripedal.gait_map.maps.command_map_path": _v(maps.command_map_path, cycles=2),
@@ -689,7 +698,6 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.gait_map.runner.check_alphas": _v(runner.check_alphas, name="alphas_deg", values=(0.0, 10.0)),
         "tripedal.gait_map.runner.check_cycles": _v(runner.check_cycles, n_cycles=3, transient_cycles=1),
         "tripedal.gait_map.runner.check_mus": _v(runner.check_mus, values=(0.5,)),
-        "tripedal.gait_map.runner.circular_mean_deg": _v(runner.circular_mean_deg, theta_deg=np.array([10.0, 20.0])),
         "tripedal.gait_map.runner.continue_periodically": _v(runner.continue_periodically, boundaries=np.zeros((3, 6)), n_cycles=4),
         "tripedal.gait_map.runner.cycle_measures": _v(runner.cycle_measures, states=np.zeros((2, 3, 6))),
         "tripedal.gait_map.runner.process_pool": _v(runner.process_pool, workers=1),
@@ -796,24 +804,26 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.figures.plot_reproduction": _lazy(figures.plot_reproduction, rep=reproduction),
         "tripedal.figures.plot_trajectory": _lazy(figures.plot_trajectory, traj=traj),
         # drawing
-        "tripedal.drawing.AnimationStats": _v(drawing.AnimationStats, Path("x.gif"), 1, 1.0, 10),
-        "tripedal.drawing.Kinematics": _rebuilt(drawing.Kinematics, kin),
-        "tripedal.drawing.RobotArtist": _lazy(drawing.RobotArtist, ax=axes, kin=kin),
-        "tripedal.drawing.RobotArtist.artists": _m(lambda: drawing.RobotArtist(axes(), kin()), "artists"),
-        "tripedal.drawing.RobotArtist.update": _m(lambda: drawing.RobotArtist(axes(), kin()), "update", k=1),
-        "tripedal.drawing.animate": _lazy(drawing.animate, traj=traj, path=lambda: "a.gif", **_tiny_gif()),
-        "tripedal.drawing.animate_follow": _lazy(drawing.animate_follow, result=follow, path=lambda: "a.gif", **_tiny_gif()),
-        "tripedal.drawing.animate_kinematics": _lazy(drawing.animate_kinematics, kin=kin, path=lambda: "a.gif", **_tiny_gif(speed=False)),
-        "tripedal.drawing.animate_poses": _lazy(
+        "tripedal.model.AnimationStats": _v(drawing.AnimationStats, Path("x.gif"), 1, 1.0, 10),
+        "tripedal.drawing.robot.Kinematics": _rebuilt(drawing.Kinematics, kin),
+        "tripedal.drawing.robot.RobotArtist": _lazy(drawing.RobotArtist, ax=axes, kin=kin),
+        "tripedal.drawing.robot.RobotArtist.artists": _m(lambda: drawing.RobotArtist(axes(), kin()), "artists"),
+        "tripedal.drawing.robot.RobotArtist.update": _m(lambda: drawing.RobotArtist(axes(), kin()), "update", k=1),
+        "tripedal.drawing.animation.animate": _lazy(drawing.animate, traj=traj, path=lambda: "a.gif", **_tiny_gif()),
+        "tripedal.drawing.animation.animate_follow": _lazy(drawing.animate_follow, result=follow, path=lambda: "a.gif", **_tiny_gif()),
+        "tripedal.drawing.animation.animate_kinematics": _lazy(drawing.animate_kinematics, kin=kin, path=lambda: "a.gif", **_tiny_gif(speed=False)),
+        "tripedal.drawing.animation.animate_poses": _lazy(
             drawing.animate_poses, samples=lambda: follow().samples, commands=lambda: _commands_array(), path=lambda: "a.gif", **_tiny_gif()
         ),
-        "tripedal.drawing.check_animation_path": _v(drawing.check_animation_path, path="a.gif"),
-        "tripedal.drawing.draw_robot": _lazy(drawing.draw_robot, traj=traj, t=lambda: 0.1),
-        "tripedal.drawing.ffmpeg_executable": _v(drawing.ffmpeg_executable),
-        "tripedal.drawing.kinematics": _lazy(drawing.kinematics, traj=traj),
-        "tripedal.drawing.legend_handles": _v(drawing.legend_handles),
-        "tripedal.drawing.pose_kinematics": _lazy(drawing.pose_kinematics, samples=lambda: follow().samples, commands=lambda: _commands_array()),
-        "tripedal.drawing.snapshot": _lazy(drawing.snapshot, ax=axes, traj=traj, times=lambda: [0.1]),
+        "tripedal.drawing.animation.check_animation_path": _v(drawing.check_animation_path, path="a.gif"),
+        "tripedal.drawing.robot.draw_robot": _lazy(drawing.draw_robot, traj=traj, t=lambda: 0.1),
+        "tripedal.drawing.animation.ffmpeg_executable": _v(drawing.ffmpeg_executable),
+        "tripedal.drawing.robot.kinematics": _lazy(drawing.kinematics, traj=traj),
+        "tripedal.drawing.robot.legend_handles": _v(drawing.legend_handles),
+        "tripedal.drawing.robot.pose_kinematics": _lazy(
+            drawing.pose_kinematics, samples=lambda: follow().samples, commands=lambda: _commands_array()
+        ),
+        "tripedal.drawing.robot.snapshot": _lazy(drawing.snapshot, ax=axes, traj=traj, times=lambda: [0.1]),
         # plotting
         "tripedal.plotting.figure_path": _v(plotting.figure_path, name="path", path="p.png"),
         "tripedal.plotting.new_figure": _v(plotting.new_figure),
@@ -821,6 +831,8 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.plotting.is_pyplot_figure": _v(plotting.is_pyplot_figure, fig=None),
         "tripedal.plotting.save": _lazy(plotting.save, target=axes, path=lambda: "p.png"),
         "tripedal.plotting.finish": _lazy(plotting.finish, fig=plt.figure, path=lambda: None),
+        "tripedal.plotting.finish_axes": _lazy(plotting.finish_axes, ax=axes, path=lambda: None),
+        "tripedal.plotting.root_figure": _lazy(plotting.root_figure, ax=axes),
         "tripedal.plotting.axes_for": _v(plotting.axes_for, ax=None, path=None, figsize=(4.0, 4.0)),
         "tripedal.plotting.tidy": _lazy(plotting.tidy, ax=axes),
         "tripedal.plotting.legend_outside": _lazy(plotting.legend_outside, ax=axes),
@@ -919,23 +931,18 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.hardware.live.LiveView.command": _m(live_view, "command", index=1, amplitudes_deg=(0.0, 30.0, -30.0), rejected=0),
         "tripedal.hardware.live.LiveView.close": _m(lambda: _FakeLiveViewClose(), "close"),
         # the virtual robot
-        "tripedal.virtual_robot.VirtualFaults": _v(vrm.VirtualFaults),
-        "tripedal.virtual_robot.VirtualRobotSettings": _v(vrm.VirtualRobotSettings),
-        "tripedal.virtual_robot.SimulatorPhysics": _v(vrm.SimulatorPhysics),
-        "tripedal.virtual_robot.SimulatorPhysics.centre": _m(vrm.SimulatorPhysics, "centre", state=np.zeros(6)),
-        "tripedal.virtual_robot.SimulatorPhysics.command": _m(
+        "tripedal.hardware.emulator.VirtualFaults": _v(vrm.VirtualFaults),
+        "tripedal.hardware.emulator.VirtualRobotSettings": _v(vrm.VirtualRobotSettings),
+        "tripedal.hardware.emulator_physics.SimulatorPhysics": _v(vrm.SimulatorPhysics),
+        "tripedal.hardware.emulator_physics.SimulatorPhysics.centre": _m(vrm.SimulatorPhysics, "centre", state=np.zeros(6)),
+        "tripedal.hardware.emulator_physics.SimulatorPhysics.command": _m(
             vrm.SimulatorPhysics, "command", state=np.zeros(6), amplitudes_deg=(0, 30, -30), duration=0.2
         ),
-        "tripedal.virtual_robot.SimulatorPhysics.direction_deg": _m(vrm.SimulatorPhysics, "direction_deg", amplitudes_deg=(0, 30, -30), duration=1.0),
-        "tripedal.virtual_robot.SimulatorPhysics.direction_error_deg": _lazy(
-            lambda gait_map, thetas_deg: vrm.SimulatorPhysics().direction_error_deg(gait_map, thetas_deg), gait_map=gm, thetas_deg=lambda: (30.0,)
-        ),
-        "tripedal.virtual_robot.SimulatorPhysics.map_theta_deg": _m(vrm.SimulatorPhysics, "map_theta_deg", alpha_deg=10.0, limbs=(1,)),
-        "tripedal.virtual_robot.SimulatorPhysics.state_at_centre": _m(vrm.SimulatorPhysics, "state_at_centre", x=0.0, y=0.0, xi=0.0),
-        "tripedal.virtual_robot.VirtualRobot": _v(vrm.VirtualRobot, settings=vrm.VirtualRobotSettings(boot_delay=0.0)),
-        "tripedal.virtual_robot.VirtualRobot.pose": _m(virtual_robot, "pose"),
-        "tripedal.virtual_robot.VirtualRobot.start": _m(lambda: _closing(vrm.VirtualRobot(vrm.VirtualRobotSettings(boot_delay=0.0))), "start"),
-        "tripedal.virtual_robot.VirtualRobot.stop": _m(lambda: vrm.VirtualRobot(vrm.VirtualRobotSettings(boot_delay=0.0)), "stop"),
+        "tripedal.hardware.emulator_physics.SimulatorPhysics.state_at_centre": _m(vrm.SimulatorPhysics, "state_at_centre", x=0.0, y=0.0, xi=0.0),
+        "tripedal.hardware.emulator.VirtualRobot": _v(vrm.VirtualRobot, settings=vrm.VirtualRobotSettings(boot_delay=0.0)),
+        "tripedal.hardware.emulator.VirtualRobot.pose": _m(virtual_robot, "pose"),
+        "tripedal.hardware.emulator.VirtualRobot.start": _m(lambda: _closing(vrm.VirtualRobot(vrm.VirtualRobotSettings(boot_delay=0.0))), "start"),
+        "tripedal.hardware.emulator.VirtualRobot.stop": _m(lambda: vrm.VirtualRobot(vrm.VirtualRobotSettings(boot_delay=0.0)), "stop"),
     }
     return V
 
@@ -972,7 +979,7 @@ TINY_GIF: dict[str, Any] = {"fps": 1, "speed": 1.0, "dpi": 20, "figsize": (2.0, 
 
 
 def _tiny_gif(speed: bool = True) -> dict[str, Callable[[], Any]]:
-    return {k: (lambda v=v: v) for k, v in TINY_GIF.items() if speed or k != "speed"}
+    return {k: (lambda v=v: v) for k, v in TINY_GIF.items() if speed or k != "speed"}  # type: ignore[misc]
 
 
 def _commands_array() -> np.ndarray:
@@ -998,8 +1005,8 @@ ALSO: dict[str, tuple[type[BaseException], ...]] = {
     "tripedal.model.Trajectory.draw": FILE,
     "tripedal.model.Trajectory.animate": FILE,
     "tripedal.model.Trajectory.raise_for_status": (IntegrationError,),
-    "tripedal.model.Robot.save_json": FILE,
-    "tripedal.model.Robot.load_json": FILE,
+    "tripedal.params.Robot.save_json": FILE,
+    "tripedal.params.Robot.load_json": FILE,
     "tripedal.hardware.rescue.check_output": FILE,
     "tripedal.hardware.rescue.check_space": FILE,
     "tripedal.surface.Surface.from_csv": FILE,
@@ -1009,11 +1016,10 @@ ALSO: dict[str, tuple[type[BaseException], ...]] = {
     "tripedal.paths.path_from_spec": FILE,
     "tripedal.plant.SimulatedPlant.execute": PLANT,
     "tripedal.plant.SimulatedPlant.observe": PLANT,
-    "tripedal.control.follow_path": PLANT,
-    "tripedal.control.ModelPredictiveController.step": PLANT,
-    "tripedal.control.FollowResult.write_csv": FILE,
-    "tripedal.control.FollowResult.plot": FILE,
-    "tripedal.control.FollowResult.animate": FILE,
+    "tripedal.control.loop.follow_path": PLANT,
+    "tripedal.control.loop.FollowResult.write_csv": FILE,
+    "tripedal.control.loop.FollowResult.plot": FILE,
+    "tripedal.control.loop.FollowResult.animate": FILE,
     "tripedal.selection.omnidirectional_accuracy": BUILD,
     "tripedal.gait_map.maps.GaitMap.save": FILE,
     "tripedal.gait_map.maps.GaitMap.load": FILE,
@@ -1059,18 +1065,22 @@ ALSO: dict[str, tuple[type[BaseException], ...]] = {
     "tripedal.hardware.plant.HardwarePlant.execute": HARDWARE,
     "tripedal.hardware.plant.HardwarePlant.observe": HARDWARE,
     "tripedal.hardware.calibrate.calibrate": HARDWARE,
-    "tripedal.virtual_robot.SimulatorPhysics.command": (IntegrationError,),
-    "tripedal.virtual_robot.SimulatorPhysics.direction_deg": (IntegrationError,),
-    "tripedal.virtual_robot.SimulatorPhysics.map_theta_deg": (IntegrationError,),
-    "tripedal.virtual_robot.SimulatorPhysics.direction_error_deg": (IntegrationError,),
+    "tripedal.hardware.emulator_physics.SimulatorPhysics.command": (IntegrationError,),
 }
 for _name in ("fig3", "plot_boundary_sweep", "plot_follow", "plot_follow_errors", "plot_gait_map", "plot_mixed_table", "plot_monte_carlo_map"):
     ALSO[f"tripedal.figures.{_name}"] = FILE
 for _name in ("plot_reproduction", "plot_trajectory"):
     ALSO[f"tripedal.figures.{_name}"] = FILE
-for _name in ("animate", "animate_follow", "animate_kinematics", "animate_poses", "check_animation_path", "draw_robot"):
+for _name in (
+    "animation.animate",
+    "animation.animate_follow",
+    "animation.animate_kinematics",
+    "animation.animate_poses",
+    "animation.check_animation_path",
+    "robot.draw_robot",
+):
     ALSO[f"tripedal.drawing.{_name}"] = FILE
-for _name in ("figure_path", "save", "finish", "axes_for", "plot_path"):
+for _name in ("figure_path", "save", "finish", "finish_axes", "axes_for", "plot_path"):
     ALSO[f"tripedal.plotting.{_name}"] = FILE
 
 
@@ -1107,7 +1117,7 @@ def alarm(seconds: float) -> Iterator[None]:
 
 def _close(result: Any) -> None:
     """Releases what a successful call opened (threads, ports, processes, files)."""
-    from tripedal.virtual_robot import VirtualRobot
+    from tripedal.hardware.emulator import VirtualRobot
 
     if isinstance(result, VirtualRobot):
         result.stop()

@@ -110,11 +110,11 @@ def test_mixed_table_experiment_on_a_small_setting(tmp_path):
 
 
 def test_the_mpc_predicts_on_the_table_it_is_given():
-    from tripedal.control import ModelPredictiveController
+    from tripedal.control import MPCSettings
 
     pose = CameraSample(0.0, 0.0, 0.0, 0.0)
     plain = Controller.mpc(estimate_wind=False)
-    same = Controller.mpc(estimate_wind=False, surface=Surface.uniform(Robot().mu))
+    same = Controller.mpc(estimate_wind=False, surface=Surface.uniform(Robot().mu))  # type: ignore[arg-type]  # the default robot's mu is one number
     for c in (plain, same):
         c.reset()
     # A uniform table of the robot's own mu is the robot without a table, decision for decision.
@@ -126,4 +126,4 @@ def test_the_mpc_predicts_on_the_table_it_is_given():
     with pytest.raises(InvalidParameterError, match="mu"):
         Controller.mpc(robot=Robot(mu=0.5), surface=Surface.uniform(0.5))
     with pytest.raises(InvalidParameterError, match="surface"):
-        ModelPredictiveController(surface="sandpaper")  # type: ignore[arg-type]
+        MPCSettings(surface="sandpaper")  # type: ignore[arg-type]

@@ -11,6 +11,7 @@ import pytest
 
 import tripedal as tp
 from tripedal import _core, cli
+from tripedal.cli.options import options_from_args
 from tripedal.model import EVERY_STEP_CYCLES
 
 GAIT = tp.Gait((0, 30, -30))
@@ -73,7 +74,7 @@ def test_failures_stay_negative_and_raise() -> None:
 def test_method_names_are_accepted_in_any_case_and_stored_in_lower_case(given: str, stored: str) -> None:
     assert tp.SolverOptions(method=given).method == stored
     assert tp.SolverOptions(method=given) == tp.SolverOptions(method=stored)
-    assert cli.options_from_args(cli.build_parser().parse_args(["simulate", "--method", given])).method == stored
+    assert options_from_args(cli.build_parser().parse_args(["simulate", "--method", given])).method == stored
 
 
 @pytest.mark.parametrize("bad", ["LSODA", "", "bdf ", 5, None])
@@ -139,6 +140,7 @@ def test_limb_angles_are_saved_loaded_and_tabled(tmp_path) -> None:
     traj = tp.simulate(tp.Robot(), HARMONIC_GAIT, 1.0, t_eval=np.linspace(0, 1, 11))
     back = tp.Trajectory.load(traj.save(tmp_path / "run.npz"))
     assert back.limb_angles is not None and back.limb_rates is not None
+    assert traj.limb_angles is not None and traj.limb_rates is not None
     np.testing.assert_array_equal(back.limb_angles, traj.limb_angles)
     np.testing.assert_array_equal(back.limb_rates, traj.limb_rates)
     # A file written before limb angles were recorded loads with them None.
@@ -150,6 +152,7 @@ def test_limb_angles_are_saved_loaded_and_tabled(tmp_path) -> None:
     np.testing.assert_array_equal(before.state, traj.state)
     pd = pytest.importorskip("pandas")
     df = traj.to_pandas()
+    assert traj.limb_angles is not None and traj.limb_rates is not None
     np.testing.assert_array_equal(df["phi2_rad"].to_numpy(), traj.limb_angles[:, 1])
     np.testing.assert_array_equal(df["phidot3_rad_s"].to_numpy(), traj.limb_rates[:, 2])
     assert isinstance(before.to_pandas(), pd.DataFrame) and "phi1_rad" not in before.to_pandas()

@@ -4,14 +4,17 @@ The model is that of Hermes, McLaughlin, Luhar and Nguyen, "Locomotion and Contr
 Friction-Driven Tripedal Robot". Physics and integration run in Rust (``tripedal._core``).
 """
 
-from importlib import metadata as _metadata
-
+# The figures, drawing and export layers register the convenience methods of the lower layers
+# (Trajectory.plot, GaitMap.to_pandas, ...) in tripedal._extensions when imported.
+from . import drawing, export, figures  # noqa: F401
+from ._version import __version__
 from .command import CommandSpec
 from .control import Controller, FollowResult, follow_path
 from .exceptions import DataFileError, GaitMapBuildError, HardwareError, IntegrationError, InvalidParameterError, PlantError, TripedalWarning
 from .experiments import ReproduceSettings, reproduce
 from .gait_map import (
     GaitMap,
+    MapSweep,
     MonteCarloGaitMap,
     Normal,
     Uncertainty,
@@ -45,11 +48,6 @@ from .selection import AdaptiveFrictionSelector, omnidirectional_accuracy, selec
 from .surface import Surface
 from .turbulence import WindField
 
-try:
-    __version__ = _metadata.version("tripedal")
-except _metadata.PackageNotFoundError:  # imported from a source tree that was never installed
-    __version__ = "0+unknown"
-
 __all__ = [
     "STATE_COLUMNS",
     "AdaptiveFrictionSelector",
@@ -69,6 +67,7 @@ __all__ = [
     "Imperfections",
     "IntegrationError",
     "InvalidParameterError",
+    "MapSweep",
     "MonteCarloGaitMap",
     "Normal",
     "Plant",

@@ -22,15 +22,15 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Optional, Union
+from typing import TYPE_CHECKING, Any, Callable, Optional, Union, cast
 
 import numpy as np
 
-from . import _futures
+from . import _extensions, _futures
 from . import _validation as check
 from ._json import jsonable, write_json
 from .command import HOST_GAP_S, CommandSpec
-from .control import Controller, FollowResult, Selector, follow_path, map_selector
+from .control import Controller, FollowResult, PISettings, Selector, follow_path, map_selector
 from .exceptions import InvalidParameterError
 from .gait_map import COMMAND_MAP_FILES, GaitMap, build_gait_map, default_command_map, default_gait_map
 from .model import Robot, SolverOptions
@@ -100,11 +100,11 @@ class ReproduceSettings:
     1 and 2, built for others) ["steady"];
     ``camera_rate_hz`` [60]; ``kp_deg_per_cm`` [15], ``ki_deg_per_cm`` [1],
     ``integral_limit_deg`` [30], ``max_correction_deg`` [60] and ``integral_at_switch``
-    ["reset"] of the PI runs (see :class:`~tripedal.control.Controller`);
+    ["reset"] of the PI runs (see :class:`~tripedal.control.PISettings`);
     ``imperfections`` [:class:`Imperfections` defaults]; ``robot`` [the paper's]; ``options``
     the solver's [None: the simulator's defaults]; ``controllers``: which of :data:`CONTROLLERS`
     run [all three]; ``mpc_time_weight`` [-] the MPC's ``time_weight`` [2.0] (see
-    :class:`~tripedal.control.ModelPredictiveController`; the MPC predicts on the nominal
+    :class:`~tripedal.control.MPCSettings`; the MPC predicts on the nominal
     ``robot`` with its own solver settings, and with the plant's gap).
     """
 
@@ -163,9 +163,7 @@ class ReproduceSettings:
         check.instance("robot", self.robot, Robot, "a tripedal.Robot")
         if self.options is not None:
             check.instance("options", self.options, SolverOptions, "a tripedal.SolverOptions or None")
-        Controller(
-            self.kp_deg_per_cm, self.ki_deg_per_cm, self.integral_limit_deg, self.max_correction_deg, self.integral_at_switch, select=_no_selection
-        )
+        PISettings(self.kp_deg_per_cm, self.ki_deg_per_cm, self.integral_limit_deg, self.max_correction_deg, self.integral_at_switch)
 
     @property
     def plant_gap_s(self) -> float:
@@ -193,10 +191,6 @@ class ReproduceSettings:
             c: None if wf is None else dataclasses.asdict(wf) for c, wf in ((c, wind_for(c, self.wind, self.drag_area_m2)) for c in CONDITIONS)
         }
         return jsonable(d)  # type: ignore[no-any-return]
-
-
-def _no_selection(theta_deg: float) -> tuple[float, float, float]:
-    return (0.0, 0.0, 0.0)
 
 
 def wind_for(condition: str, kind: str = "measured", drag_area_m2: Optional[float] = None) -> Optional[WindField]:
@@ -412,9 +406,7 @@ class Reproduction:
         """A pandas DataFrame, one row per run (condition, controller, seed, Delta, T_c,
         completed, ...): see :func:`tripedal.export.reproduction_frame` (ImportError if pandas
         is not installed)."""
-        from .export import reproduction_frame
-
-        return reproduction_frame(self)
+        return cast("pd.DataFrame", _extensions.call("Reproduction.to_pandas", self))
 
     def table(self) -> str:
         """Table III as the simulation finds it (mean +- sd over seeds) beside the paper's."""
@@ -476,9 +468,7 @@ class Reproduction:
     def figure(self, path: Union[str, Path, None] = None, highlight_seed: Optional[int] = None, fig: Optional[Figure] = None) -> Figure:
         """Fig. 5 on ``fig`` (default a new figure), written to ``path`` if given: see
         :func:`tripedal.figures.plot_reproduction`. Returns the matplotlib Figure."""
-        from .figures import plot_reproduction
-
-        return plot_reproduction(self, fig, path=path, highlight_seed=highlight_seed)
+        return cast("Figure", _extensions.call("Reproduction.figure", self, fig, path=path, highlight_seed=highlight_seed))
 
 
 def reproduce(

@@ -13,11 +13,12 @@ reproduces the table exactly.
 from __future__ import annotations
 
 import math
-from typing import Callable, Literal
+from typing import Callable
 
 import numpy as np
 
 from . import _validation as check
+from .angles import _wrap_deg, wrap_deg
 from .exceptions import InvalidParameterError
 from .model import Gait
 
@@ -38,24 +39,13 @@ Triple = tuple[float, float, float]
 LIMB_ANGLES_DEG: Triple = (0.0, 120.0, 240.0)
 
 
-def wrap_deg(angle_deg: float, interval: Literal["[0, 360)", "(0, 360]"] = "[0, 360)", name: str = "theta_deg") -> float:
-    """``angle_deg`` [deg] wrapped into ``interval``: ``"[0, 360)"`` (0 stays 0) or
-    ``"(0, 360]"`` (0 and every multiple of 360 map to 360, as Table II's half-open zones
-    need). A non-finite angle raises InvalidParameterError naming ``name``."""
-    check.choice("interval", interval, ("[0, 360)", "(0, 360]"))
-    wrapped = check.finite(check.text("name", name), angle_deg, "deg") % 360.0
-    if interval == "(0, 360]":
-        return 360.0 if wrapped == 0.0 else wrapped
-    return wrapped
-
-
 def alpha_limb_for(theta_deg: float) -> tuple[int, float]:
     """The alpha-limb (1..3) for direction ``theta_deg`` [deg] and the signed offset [deg] from it.
 
     The alpha-limb is the nearest limb; the offset lies in (-60, 60] deg, so every limb owns
     the half-open sector ``(limb - 60, limb + 60]``, matching Table II's ``(a, b]`` intervals.
     """
-    theta = wrap_deg(theta_deg, "(0, 360]")
+    theta = _wrap_deg(theta_deg, "(0, 360]")
     k = math.ceil((theta - 60.0) / 120.0)  # 0, 1, 2, or 3 for (300, 360]
     return k % 3 + 1, theta - 120.0 * k
 

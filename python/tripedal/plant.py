@@ -21,6 +21,7 @@ from . import _validation as check
 from .command import HOST_GAP_S, CommandRun, simulate_commands
 from .exceptions import InvalidParameterError, PlantError
 from .model import Gait, Robot, SolverOptions, Wind
+from .pixy import FRAME_PX, METRES_PER_PX
 from .surface import Surface, check_robot_on
 from .turbulence import WindField
 
@@ -59,10 +60,10 @@ class Plant(Protocol):
         ...
 
 
-#: Pixy2 colour-connected-components frame [px] (width, height).
-PIXY_FRAME_PX = (316, 208)
-#: The authors' camera scale [m per px]: 1 / (263/32 px per inch x 39.37 inch per m).
-PIXY_M_PER_PX = 1.0 / (263.0 / 32.0 * 39.37)
+#: Pixy2 frame [px] (width, height): :data:`tripedal.pixy.FRAME_PX`.
+PIXY_FRAME_PX = FRAME_PX
+#: The authors' camera scale [m per px]: :data:`tripedal.pixy.METRES_PER_PX`.
+PIXY_M_PER_PX = METRES_PER_PX
 
 
 @dataclass(frozen=True)
@@ -257,7 +258,10 @@ class SimulatedPlant:
 
     def gait(self, amplitudes_deg: Sequence[float]) -> Gait:
         """The gait the servos actually run for commanded ``amplitudes_deg`` [deg], shape (3,)."""
-        commanded = check.triple("amplitudes_deg", amplitudes_deg, "deg")
+        return self._gait(check.triple("amplitudes_deg", amplitudes_deg, "deg"))
+
+    def _gait(self, commanded: tuple[float, float, float]) -> Gait:
+        # commanded: three amplitudes [deg] already checked
         w = 2.0 * math.pi * self.frequency
         d = self.drawn
         amps = tuple(float(a) * g / math.sqrt(1.0 + (w * tau) ** 2) for a, g, tau in zip(commanded, d.gains, d.lag_s))
@@ -311,14 +315,26 @@ class SimulatedPlant:
         shape (3,)) from ``state0`` (6,), for ``duration`` [s] (default the command period),
         then the limbs still for ``gap_s`` [s] (default the plant's); outputs at ``t_eval`` [s]
         from the command's start. :meth:`execute` runs every command through it, and so does the
-        virtual robot (:class:`tripedal.virtual_robot.SimulatorPhysics`)."""
+        virtual robot (:class:`tripedal.hardware.emulator.SimulatorPhysics`)."""
         # one command: a batch's forms (rows of states, a list of winds) are refused, not run and dropped
         state = np.array(check.vector("state0", state0, 6, what="x, y, vx, vy, xi, omega [SI]"))
         if wind is not None:
             check.instance("wind", wind, Wind, "a tripedal.Wind or None")
+        return self._simulate_command(check.triple("amplitudes_deg", amplitudes_deg, "deg"), state, t_eval, duration, gap_s, wind)
+
+    def _simulate_command(
+        self,
+        commanded: tuple[float, float, float],
+        state: np.ndarray,
+        t_eval: Any,
+        duration: Optional[float],
+        gap_s: Optional[float],
+        wind: Optional[Wind],
+    ) -> CommandRun:
+        # simulate_command's body, for arguments already checked (or built by the plant itself)
         return simulate_commands(
             self.robot,
-            self.gait(amplitudes_deg),
+            self._gait(commanded),
             self.command_period if duration is None else duration,
             self.gap_s if gap_s is None else gap_s,
             t_eval=t_eval,
@@ -338,7 +354,7 @@ class SimulatedPlant:
         t_local = self.frame_times()
         span = self.command_period + self.gap_s
         wind = self._wind.wind(self._t, span) if self._wind is not None else None
-        run = self.simulate_command(running, self._state, t_local, wind=wind)
+        run = self._simulate_command(running, self._state, t_local, None, None, wind)
         if not run.success:
             raise PlantError(f"simulation of the command at t = {self._t:.3f} s failed (status {run.status}): {run.message}")
         self.executed.append(running)

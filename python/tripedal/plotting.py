@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any, Optional, Union
 import numpy as np
 
 from . import _validation as check
+from ._files import PathLike as PathLike  # re-exported: the figure modules name file arguments by it
 from .exceptions import DataFileError, InvalidParameterError
 
 if TYPE_CHECKING:
@@ -22,8 +23,6 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from .model import Trajectory
-
-PathLike = Union[str, Path]
 
 #: Centimetres per metre: positions are plotted in cm, the scale of the robot's motion.
 CM = 100.0
@@ -108,6 +107,19 @@ def finish(fig: Figure, path: Optional[PathLike], *, dpi: int = 150) -> None:
         _write(fig, path, dpi)
 
 
+def root_figure(ax: Axes) -> Figure:
+    """The Figure ``ax`` is drawn on (for an axes in a subfigure, the Figure the subfigure is on)."""
+    fig = check.axes("ax", ax, optional=False).figure
+    root: Figure = check.figure("ax", None if fig is None else fig.figure, optional=False)  # a Figure's .figure is itself
+    return root
+
+
+def finish_axes(ax: Axes, path: Optional[PathLike], *, dpi: int = 150) -> None:
+    """Writes the figure ``ax`` is drawn on (:func:`root_figure`) to ``path`` when one is given,
+    as :func:`finish`."""
+    finish(root_figure(ax), path, dpi=dpi)
+
+
 def axes_for(ax: Optional[Axes], path: Optional[PathLike], figsize: tuple[float, float]) -> Axes:
     """``ax`` itself, or a new axes: bare when the figure is only written to ``path`` (checked
     here, before anything is drawn)."""
@@ -188,5 +200,5 @@ def plot_path(
     ax.set_aspect("equal", adjustable="datalim")
     tidy(ax)
     legend_outside(ax, ncol=3)
-    finish(ax.figure, path)  # type: ignore[arg-type]
+    finish_axes(ax, path)
     return ax

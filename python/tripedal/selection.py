@@ -19,9 +19,10 @@ from typing import TYPE_CHECKING, Any, Optional
 import numpy as np
 
 from . import _validation as check
+from .angles import circular_mean_deg, signed_deg
 from .exceptions import GaitMapBuildError, InvalidParameterError, _short
 from .gait_map import GaitMap, default_gait_map, estimate_mu
-from .gait_map.runner import check_cycles, circular_mean_deg, cycle_measures, run_cycles
+from .gait_map.runner import check_cycles, cycle_measures, run_cycles
 from .gaits import Triple, alpha_limb_for, amplitudes_for
 from .model import Gait, Robot, SolverOptions, SteadyState
 from .surface import Surface, check_robot_on
@@ -66,7 +67,11 @@ def select_amplitudes(theta_deg: float, gait_map: Optional[GaitMap] = None) -> T
     >>> [round(a, 2) for a in tp.select_amplitudes(100.0)]  # zone 2 through the shipped M_avg
     [-30.0, -9.74, 30.0]
     """
-    gm = _map_or_default(gait_map)
+    return _select(theta_deg, _map_or_default(gait_map))
+
+
+def _select(theta_deg: float, gm: GaitMap) -> Triple:
+    # select_amplitudes through a map already checked (theta_deg is checked here)
     return amplitudes_for(theta_deg, lambda offset: float(gm.alpha_for(offset, clip=True)), gm.amplitude_deg)
 
 
@@ -94,7 +99,7 @@ def open_loop_commands(theta_deg: float, n_commands: int, gait_map: Optional[Gai
     out, heading = [], 0.0
     for _ in range(n):
         aim = theta - heading
-        out.append(select_amplitudes(aim, gm))
+        out.append(_select(aim, gm))
         heading += predicted_turn_deg(aim, gm)
     return out
 
@@ -102,7 +107,7 @@ def open_loop_commands(theta_deg: float, n_commands: int, gait_map: Optional[Gai
 def select_gait(theta_deg: float, gait_map: Optional[GaitMap] = None) -> Gait:
     """The omnidirectional :class:`Gait` for direction ``theta_deg`` [deg], at the map's frequency [Hz]."""
     gm = _map_or_default(gait_map)
-    return Gait(select_amplitudes(theta_deg, gm), frequency=gm.frequency)
+    return Gait(_select(theta_deg, gm), frequency=gm.frequency)
 
 
 def map_selector(gait_map: Optional[GaitMap] = None, tolerance_deg: float = 1.0) -> Selector:
@@ -123,7 +128,7 @@ def map_selector(gait_map: Optional[GaitMap] = None, tolerance_deg: float = 1.0)
             f"M_avg from {float(th[0]):.2f} to {top:.2f} deg",
             f"M_avg rising from 0 to 60 deg within {tolerance} deg",
         )
-    return lambda theta_deg: select_amplitudes(theta_deg, gm)
+    return lambda theta_deg: _select(theta_deg, gm)
 
 
 @dataclass(frozen=True)
@@ -167,7 +172,7 @@ def omnidirectional_accuracy(
     check.instance("robot", robot, Robot)
     cmd = check.array_1d("thetas_deg", thetas_deg, "deg", min_size=1)
     n_cycles, transient_cycles = check_cycles(n_cycles, transient_cycles)
-    amps = np.array([select_amplitudes(float(c), gm) for c in cmd])
+    amps = np.array([_select(float(c), gm) for c in cmd])
     gaits = [Gait((float(row[0]), float(row[1]), float(row[2])), frequency=gm.frequency) for row in amps]
     if surface is not None:
         check_robot_on(robot, surface)
@@ -177,7 +182,7 @@ def omnidirectional_accuracy(
         raise GaitMapBuildError(f"runs failed at theta_deg = {_short(cmd[status != 0].tolist())}", status)
     theta, step, _ = cycle_measures(states)
     achieved = circular_mean_deg(theta[:, transient_cycles:])
-    err = (achieved - cmd + 180.0) % 360.0 - 180.0
+    err = signed_deg(achieved - cmd)
     return AccuracyReport(
         theta_command_deg=cmd,
         theta_achieved_deg=achieved,
@@ -198,7 +203,7 @@ def _map_frame(amplitudes_deg: Sequence[float], theta_body_deg: float, amplitude
     a = [float(v) for v in amplitudes_deg]
     for k in range(3):
         if a[(k + 1) % 3] == amplitude_deg and a[(k + 2) % 3] == -amplitude_deg:
-            offset = (theta_body_deg - 120.0 * k + 180.0) % 360.0 - 180.0
+            offset = signed_deg(theta_body_deg - 120.0 * k)
             # A negative alpha mirrors the gait, and its direction, about the alpha-limb.
             return abs(a[k]), (offset if a[k] > 0.0 else -offset)
     return None
@@ -296,4 +301,4 @@ class AdaptiveFrictionSelector:
     def __call__(self, theta_deg: float) -> Triple:
         mu = self.estimate()
         self.mu_history.append(math.nan if mu is None else mu)
-        return select_amplitudes(theta_deg, self.gait_map if mu is None else self.map_at(mu))
+        return _select(theta_deg, self.gait_map if mu is None else self.map_at(mu))

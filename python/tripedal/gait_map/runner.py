@@ -12,8 +12,8 @@ import math
 import multiprocessing
 import os
 import sys
+import threading
 import time
-import warnings
 from collections.abc import Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any, Optional, Union
@@ -35,7 +35,6 @@ __all__ = [
     "check_alphas",
     "check_cycles",
     "check_mus",
-    "circular_mean_deg",
     "continue_periodically",
     "cycle_measures",
     "process_pool",
@@ -290,27 +289,6 @@ def cycle_measures(states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return theta, step, turn
 
 
-def circular_mean_deg(theta_deg: np.ndarray, axis: int = -1, ignore_nan: bool = False) -> np.ndarray:
-    """Circular mean [deg] of angles ``theta_deg`` [deg] along ``axis``, in (-180, 180];
-    ``ignore_nan`` leaves NaN entries (missing measurements) out (NaN where every entry is)."""
-    allowed = "an array of angles [deg], at least one along axis"
-    theta = check.float_array("theta_deg", theta_deg, allowed)
-    if theta.ndim == 0:
-        raise InvalidParameterError.of("theta_deg", theta_deg, allowed)
-    axis = check.integer("axis", axis, minimum=-theta.ndim, maximum=theta.ndim - 1)
-    if theta.shape[axis] == 0:
-        raise InvalidParameterError.of("theta_deg", theta_deg, allowed)
-    ignore_nan = check.flag("ignore_nan", ignore_nan)
-    rad = np.radians(theta)
-    if not ignore_nan:
-        out: np.ndarray = np.degrees(np.arctan2(np.mean(np.sin(rad), axis=axis), np.mean(np.cos(rad), axis=axis)))
-        return out
-    with warnings.catch_warnings():  # all NaN along the axis: NaN, as documented, without a warning
-        warnings.simplefilter("ignore", RuntimeWarning)
-        out = np.degrees(np.arctan2(np.nanmean(np.sin(rad), axis=axis), np.nanmean(np.cos(rad), axis=axis)))
-    return out
-
-
 def _one_rayon_thread() -> None:
     os.environ["RAYON_NUM_THREADS"] = "1"  # read when the worker's first batch builds its pool
 
@@ -324,11 +302,16 @@ class _WorkerPool(ProcessPoolExecutor):
         if exc_type is None:
             return super().__exit__(exc_type, exc, tb)
         workers = list((self._processes or {}).values())
+        manager: Optional[threading.Thread] = getattr(self, "_executor_manager_thread", None)  # typeshed mistypes it
         self.shutdown(wait=False, cancel_futures=True)
         for process in workers:
             process.terminate()
         for process in workers:
             process.join(timeout=5.0)
+        # The pool's manager thread closes its wake-up pipe as it ends; left running, it races the
+        # interpreter's exit handler, which writes to that pipe (EBADF in CPython before 3.12).
+        if manager is not None:
+            manager.join(timeout=5.0)
         return None
 
 

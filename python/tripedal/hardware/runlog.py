@@ -15,12 +15,13 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Optional, Union
+from typing import Any, Optional, Protocol, Union, runtime_checkable
 
 import numpy as np
 
+from .. import _extensions
 from .. import _validation as check
-from ..exceptions import DataFileError
+from ..exceptions import DataFileError, InvalidParameterError
 from .rescue import check_space, save_elsewhere
 
 try:
@@ -29,6 +30,33 @@ except ImportError:  # pragma: no cover - Windows: the log is not locked
     fcntl = None  # type: ignore[assignment]
 
 __all__ = ["LOG_COLUMNS", "LOG_KINDS", "RunLog", "RunRecord", "default_log_name", "read_run_log", "write_follow_log"]
+
+
+@runtime_checkable
+class _ControlRecord(Protocol):
+    """What a ``control`` row is written from: a :class:`tripedal.control.CommandRecord`, named by
+    its attributes so that the run log (beside the controllers, not above them) need not import them."""
+
+    t: float
+    index: int
+    x: float
+    y: float
+    xi: float
+    target_index: int
+    target: Any
+    step: Any
+
+
+@runtime_checkable
+class _FollowRecord(Protocol):
+    """What :func:`write_follow_log` writes: a :class:`tripedal.FollowResult`, by its attributes."""
+
+    path: Any
+    samples: Any
+    commands: Any
+    status: Any
+    message: Any
+
 
 #: Columns of the run log. ``kind`` is one of: ``target`` (a waypoint: index, target_x/y),
 #: ``sample`` (a valid pose: t, x, y, xi, blocks, residual), ``rejected`` (a frame without a
@@ -217,9 +245,8 @@ class RunLog:
     def write_control(self, record: Any) -> None:
         """The ``control`` row of a :class:`~tripedal.control.CommandRecord`: the pose it used,
         its target, the signed line error and the unrounded amplitudes."""
-        from ..control import CommandRecord
-
-        check.instance("record", record, CommandRecord, "a tripedal.control.CommandRecord")
+        if not isinstance(record, _ControlRecord):
+            raise InvalidParameterError.of("record", record, "a tripedal.control.CommandRecord")
         s = record.step
         self.write(
             "control",
@@ -499,9 +526,8 @@ def write_follow_log(result: Any, path: Union[str, Path], overwrite: bool = True
     elsewhere (the result is still in memory)."""
     import math
 
-    from ..control import FollowResult
-
-    check.instance("result", result, FollowResult, "a tripedal.FollowResult")
+    if not isinstance(result, _FollowRecord):
+        raise InvalidParameterError.of("result", result, "a tripedal.FollowResult")
     log = RunLog(path, overwrite=overwrite, live=False)
     try:
         log.write_targets(result.path.targets)
@@ -519,3 +545,12 @@ def write_follow_log(result: Any, path: Union[str, Path], overwrite: bool = True
     if log.write_error is not None:
         raise DataFileError(log.path, f"cannot be written ({log._os_error or log.write_error})")
     return log.path
+
+
+# FollowResult's convenience methods (tripedal.control.loop) forward here through tripedal._extensions.
+def _write_follow_csv(result: Any, file: Union[str, Path]) -> Path:
+    """``FollowResult.write_csv``: :func:`write_follow_log` to ``file``, checked as a .csv path."""
+    return write_follow_log(result, check.output_path("file", file, (".csv",)))
+
+
+_extensions.register("FollowResult.write_csv", _write_follow_csv)

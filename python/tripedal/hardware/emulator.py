@@ -1,4 +1,4 @@
-"""A virtual robot: two pseudo-terminals that speak the authors' motor-board and camera-board
+"""The emulated robot (the virtual robot): two pseudo-terminals that speak the authors' motor-board and camera-board
 protocols byte for byte, backed by the simulator.
 
 Open the two slave paths with any serial program (or ``tripedal run``) as if they were the two
@@ -22,24 +22,16 @@ import math
 import os
 import select
 import threading
-from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Optional, Protocol
+from typing import Callable, Optional
 
 import numpy as np
 
-from . import _validation as check
-from .command import HOST_GAP_S, still_gait
-from .exceptions import IntegrationError
-from .gait_map import GaitMap
-from .gait_map.runner import circular_mean_deg
-from .hardware.clock import Clock, WallClock
-from .hardware.motor import quantise_amplitudes
-from .hardware.settings import DEFAULT_METRES_PER_PX
-from .model import InvalidParameterError, Robot, SolverOptions, simulate
-from .plant import Imperfections, SimulatedPlant
-from .selection import select_amplitudes
-from .surface import Surface
+from .. import _validation as check
+from ..exceptions import InvalidParameterError
+from ..pixy import CALIBRATION_PX, FRAME_PX, METRES_PER_PX, Y_FLIP_PX
+from .clock import Clock, WallClock
+from .emulator_physics import Physics, SimulatorPhysics
 
 __all__ = ["Physics", "SimulatorPhysics", "VirtualFaults", "VirtualRobot", "VirtualRobotSettings"]
 
@@ -116,9 +108,9 @@ class VirtualRobotSettings:
     noise_px: float = 0.5
     missing_rate: float = 0.02
     extra_rate: float = 0.02
-    calibration_px: int = 263
-    metres_per_px: float = DEFAULT_METRES_PER_PX
-    y_flip_px: float = 160.0
+    calibration_px: int = CALIBRATION_PX
+    metres_per_px: float = METRES_PER_PX
+    y_flip_px: float = Y_FLIP_PX
     hinge_radius: float = 0.05
     seed: Optional[int] = None
     faults: VirtualFaults = field(default_factory=VirtualFaults)
@@ -139,160 +131,12 @@ class VirtualRobotSettings:
         check.triple(name("start"), self.start, what="x [m], y [m], xi [rad]")
         if self.seed is not None:
             check.integer(name("seed"), self.seed, minimum=0)
-        check.instance(name("faults"), self.faults, VirtualFaults, "a tripedal.virtual_robot.VirtualFaults")
+        check.instance(name("faults"), self.faults, VirtualFaults, "a tripedal.hardware.emulator.VirtualFaults")
 
     @property
     def command_duration(self) -> float:
         """One command [s, robot time]."""
         return self.cycles_per_command / self.frequency
-
-
-#: Longest the virtual robot's body coasts beyond its ``settle`` time [s].
-_MAX_EXTRA_COAST_S = 1.0
-
-
-def _at_rest(state: np.ndarray) -> bool:
-    """Body speed below 1e-6 m/s and spin below 1e-5 rad/s (state (6,), SI)."""
-    return bool(math.hypot(state[2], state[3]) < 1e-6 and abs(state[5]) < 1e-5)
-
-
-class Physics(Protocol):
-    """What moves the virtual robot. States are the centre of mass (x, y, vx, vy, xi, omega; SI)."""
-
-    def command(self, state: np.ndarray, amplitudes_deg: tuple[int, int, int], duration: float) -> tuple[np.ndarray, np.ndarray]:
-        """One command from ``state`` (6,): times [s] from 0, shape (n,), and states, shape
-        (n, 6); the table may run past ``duration`` (coasting)."""
-        ...
-
-    def centre(self, state: np.ndarray) -> tuple[float, float]:
-        """The geometric centre (where the markers' centroid is) [m] of a state (6,)."""
-        ...
-
-    def state_at_centre(self, x: float, y: float, xi: float) -> np.ndarray:
-        """The state (6,) at rest with geometric centre (x, y) [m] and heading xi [rad]."""
-        ...
-
-
-class SimulatorPhysics:
-    """The simulator with the closed loop's plant imperfections
-    (:class:`tripedal.plant.Imperfections`, drawn once from ``seed`` by a
-    :class:`tripedal.plant.SimulatedPlant`: per-limb servo gain, zero offset and lag, per-limb
-    friction, centre-of-mass offset). The camera-side imperfections and the command latency of
-    that class are not used: the virtual camera makes its own pixel noise, and latency is real.
-
-    Each command is the simulated plant's own (:meth:`tripedal.plant.SimulatedPlant.simulate_command`,
-    the firmware's model in :mod:`tripedal.command`): the servos' actual gait for ``duration``,
-    then the limbs still at their offsets for ``settle`` [s] (default
-    :data:`~tripedal.command.HOST_GAP_S`, the host's 65 ms gap, the simulated plant's default)
-    while the body coasts to rest (18 ms and 1.3 to 1.6 mm at mu 0.85, 53 ms at mu 0.33); a body
-    still moving then coasts on, ``settle`` at a time, until it rests (at most 1 s more), so
-    that a slower host finds it at rest too. ``robot`` defaults to the paper's robot at the
-    converged default ``friction_eps`` (one 2-cycle command simulates in 3 to 4 ms, so any
-    ``--speed`` up to a few hundred keeps real time). ``samples_per_second`` (100): resolution of
-    the pose table the camera interpolates. ``surface``: friction by position in the camera frame
-    (see :class:`tripedal.plant.SimulatedPlant`).
-    """
-
-    def __init__(
-        self,
-        robot: Optional[Robot] = None,
-        imperfections: Optional[Imperfections] = None,
-        seed: int = 0,
-        *,
-        frequency: float = 1.0,
-        settle: float = HOST_GAP_S,
-        samples_per_second: int = 100,
-        options: Optional[SolverOptions] = None,
-        surface: Optional[Surface] = None,
-    ) -> None:
-        self.settle = check.non_negative("settle", settle, "s")
-        self.samples_per_second = check.integer("samples_per_second", samples_per_second, minimum=1, maximum=100_000)
-        if options is not None:
-            check.instance("options", options, SolverOptions, "a tripedal.SolverOptions or None")
-        self.plant = SimulatedPlant(
-            robot if robot is not None else Robot(),
-            imperfections=imperfections,
-            seed=seed,
-            frequency=frequency,
-            options=options,
-            surface=surface,
-            gap_s=settle,
-        )
-        self.robot = self.plant.robot
-        self.settle = self.plant.gap_s
-        self.options = options
-
-    def command(self, state: np.ndarray, amplitudes_deg: tuple[int, int, int], duration: float) -> tuple[np.ndarray, np.ndarray]:
-        """One command (see :class:`Physics`); a simulation that fails raises IntegrationError."""
-        state = np.array(check.vector("state", state, 6, what="x, y, vx, vy, xi, omega [SI]"))
-        amplitudes_deg = check.triple("amplitudes_deg", amplitudes_deg, "deg")  # type: ignore[assignment]
-        duration = check.positive("duration", duration, "s")
-        check.size_budget("duration", check.product(duration, self.samples_per_second), budget=check.ELEMENT_BUDGET / 16, what="pose samples")
-        n = max(2, round(duration * self.samples_per_second) + 1)
-        m = max(2, round(self.settle * self.samples_per_second) + 1)
-        t_eval = np.concatenate([np.linspace(0.0, duration, n), duration + np.linspace(0.0, self.settle, m)[1:]])
-        run = self.plant.simulate_command(amplitudes_deg, state, t_eval, duration=duration)
-        if not run.success:
-            raise IntegrationError(run)
-        t, states = run.t, run.state
-        still = still_gait(self.plant.gait(amplitudes_deg))
-        while not _at_rest(states[-1]) and t[-1] < duration + self.settle + _MAX_EXTRA_COAST_S:
-            more = simulate(
-                self.robot,
-                still,
-                t[-1] + self.settle,
-                t_eval=t[-1] + np.linspace(0.0, self.settle, m)[1:],
-                t0=t[-1],
-                state0=states[-1],
-                options=self.options,
-                surface=self.plant.surface,
-            ).raise_for_status()
-            t, states = np.concatenate([t, more.t]), np.concatenate([states, more.state])
-        return t, states
-
-    def _offset(self, xi: float) -> tuple[float, float]:
-        ox, oy = self.robot.com_offset
-        c, s = math.cos(xi), math.sin(xi)
-        return c * ox - s * oy, s * ox + c * oy
-
-    def centre(self, state: np.ndarray) -> tuple[float, float]:
-        state = np.array(check.vector("state", state, 6, what="x, y, vx, vy, xi, omega [SI]"))
-        dx, dy = self._offset(float(state[4]))
-        return float(state[0]) - dx, float(state[1]) - dy
-
-    def state_at_centre(self, x: float, y: float, xi: float) -> np.ndarray:
-        x, y, xi = check.finite("x", x, "m"), check.finite("y", y, "m"), check.finite("xi", xi, "rad")
-        dx, dy = self._offset(xi)
-        return np.array([x + dx, y + dy, 0.0, 0.0, xi, 0.0])
-
-    def direction_deg(self, amplitudes_deg: tuple[int, int, int], duration: float = 2.0) -> float:
-        """The direction [deg, from +x] one command of ``amplitudes_deg`` [deg], shape (3,), for
-        ``duration`` [s] moves the geometric centre, from rest at heading 0 (then coasting to
-        rest): this robot's true map, as a calibration measures it."""
-        start = self.state_at_centre(0.4, 0.2, 0.0)
-        _, states = self.command(start, amplitudes_deg, duration)
-        (x0, y0), (x1, y1) = self.centre(start), self.centre(states[-1])
-        return math.degrees(math.atan2(y1 - y0, x1 - x0))
-
-    def map_theta_deg(self, alpha_deg: float, limbs: Sequence[int]) -> float:
-        """This robot's true gait map at ``alpha_deg`` [deg]: the direction [deg] of
-        ``[alpha, 30, -30]`` with alpha on each of ``limbs`` (1..3) in turn, as the boards run it
-        (whole degrees), relative to that limb, averaged over them on the circle."""
-        alpha_deg = check.finite("alpha_deg", alpha_deg, "deg")
-        allowed = "a non-empty sequence of limbs 1..3"
-        if not isinstance(limbs, (list, tuple, np.ndarray)) or check.ndim_of(limbs) != 1 or not 1 <= check.size_of(limbs) <= 1000:
-            raise InvalidParameterError.of("limbs", limbs, allowed)
-        limbs = [check.integer("limbs", limb, minimum=1, maximum=3) for limb in limbs]
-        each = [self.direction_deg(quantise_amplitudes(np.roll([alpha_deg, 30.0, -30.0], limb - 1).tolist())) - 120.0 * (limb - 1) for limb in limbs]
-        return float(circular_mean_deg(np.array(each)))
-
-    def direction_error_deg(self, gait_map: GaitMap, thetas_deg: Sequence[float] = tuple(range(0, 360, 15))) -> float:
-        """Mean absolute error [deg] between each of ``thetas_deg`` [deg] and the direction this
-        robot goes when ``gait_map`` selects the command for it (one command from rest)."""
-        check.instance("gait_map", gait_map, GaitMap, "a tripedal.GaitMap")
-        thetas_deg = check.array_1d("thetas_deg", thetas_deg, "deg", min_size=1, budget=10_000).tolist()
-        errors = [abs((self.direction_deg(quantise_amplitudes(select_amplitudes(th, gait_map))) - th + 180.0) % 360.0 - 180.0) for th in thetas_deg]
-        return float(np.mean(errors))
 
 
 def _open_pty() -> tuple[int, str]:
@@ -375,7 +219,7 @@ class VirtualRobot:
     ) -> None:
         if os.name != "posix":
             raise OSError(f"the virtual robot needs POSIX pseudo-terminals (Linux, macOS); this platform ({os.name}) has none")
-        self.settings = check.instance("settings", settings, VirtualRobotSettings, "a tripedal.virtual_robot.VirtualRobotSettings")
+        self.settings = check.instance("settings", settings, VirtualRobotSettings, "a tripedal.hardware.emulator.VirtualRobotSettings")
         if physics is not None:
             check.protocol("physics", physics, ("command", "centre", "state_at_centre"), "a Physics (command, centre, state_at_centre) or None")
         if clock is not None:
@@ -565,13 +409,13 @@ class VirtualRobot:
                 blocks[i] = (sig, bx + r * math.cos(a), by + r * math.sin(a))
             if rng.random() < s.extra_rate:
                 for _ in range(int(rng.integers(1, 3))):
-                    blocks.append((int(rng.integers(1, 4)), rng.uniform(0, 315), rng.uniform(0, 207)))
+                    blocks.append((int(rng.integers(1, 4)), rng.uniform(0, FRAME_PX[0] - 1), rng.uniform(0, FRAME_PX[1] - 1)))
         rng.shuffle(blocks)
         lines: list[bytes] = []
         for sig, bx, by in blocks:
             px = round(bx + rng.normal(0.0, s.noise_px))
             py = round(by + rng.normal(0.0, s.noise_px))
-            if 0 <= px <= 315 and 0 <= py <= 207:  # outside the sensor: not seen
+            if 0 <= px < FRAME_PX[0] and 0 <= py < FRAME_PX[1]:  # outside the sensor: not seen
                 lines += [b"%d\r\n" % sig, b"%d\r\n" % px, b"%d\r\n" % py]
         if rng.random() < f.garbage_rate:
             junk = [b"Error: no blocks\r\n", b"\r\n", b"1x7\r\n", b"\r\r\n"]
