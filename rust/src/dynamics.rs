@@ -105,10 +105,16 @@ impl Dynamics<'_> {
     fn frame_at<const N: usize>(&self, t: f64) -> LimbFrame<f64, N> {
         let cells = Cell::as_slice_of_cells(&self.frame as &Cell<[f64]>);
         if self.frame_time.get() == t {
-            return LimbFrame {
-                direction: std::array::from_fn(|i| [cells[3 * i].get(), cells[3 * i + 1].get()]),
-                rate: std::array::from_fn(|i| cells[3 * i + 2].get()),
+            // Loops rather than `array::from_fn`, whose closures stay out of line here.
+            let mut frame = LimbFrame {
+                direction: [[0.0; 2]; N],
+                rate: [0.0; N],
             };
+            for i in 0..N {
+                frame.direction[i] = [cells[3 * i].get(), cells[3 * i + 1].get()];
+                frame.rate[i] = cells[3 * i + 2].get();
+            }
+            return frame;
         }
         let frame = limb_frame_of::<f64, N>(&self.body, self.gait, t);
         for i in 0..N {
@@ -133,6 +139,26 @@ impl Dynamics<'_> {
         with_limb_count!(self.body.n_limbs(), N => {
             let (friction, support, geometry) = self.forces_in(&self.frame_at::<N>(t), z);
             (Limbs::from(friction), Limbs::from(support.normal), geometry.into())
+        })
+    }
+
+    /// What a run's output row keeps at time `t` [s] in state `z`, handed to `keep` as slices
+    /// of one value per limb: normal forces [N], contact points in the world frame [m], limb
+    /// angles [rad] and rates [rad/s] (no per-limb value of the full capacity is built, as
+    /// this runs at every output row).
+    #[inline]
+    pub fn output_row<R>(
+        &self,
+        t: f64,
+        z: &State,
+        keep: impl FnOnce(&[f64], &[[f64; 2]], &[f64], &[f64]) -> R,
+    ) -> R {
+        with_limb_count!(self.body.n_limbs(), N => {
+            let (_, support, geometry) = self.forces_in(&self.frame_at::<N>(t), z);
+            let contacts: [[f64; 2]; N] =
+                std::array::from_fn(|i| shifted([z[0], z[1]], geometry.offset[i]));
+            let (angles, rates) = self.gait.angles_of::<f64, N>(t);
+            keep(&support.normal, &contacts, &angles, &rates)
         })
     }
 

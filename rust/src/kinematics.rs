@@ -107,10 +107,12 @@ impl<S: Scalar, const N: usize> LimbFrame<S, N> {
     #[inline(always)]
     pub fn new(body: &Body, phi: [S; N], rate: [S; N]) -> Self {
         let beta = body.hinge_angles.array::<N>();
-        let direction = std::array::from_fn(|i| {
+        // A loop rather than `array::from_fn`, whose closure stays out of line here.
+        let mut direction = [[S::cst(0.0); 2]; N];
+        for i in 0..N {
             let (s, c) = (phi[i] + beta[i]).sin_cos();
-            [c, s]
-        });
+            direction[i] = [c, s];
+        }
         LimbFrame { direction, rate }
     }
 }

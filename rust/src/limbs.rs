@@ -110,6 +110,77 @@ impl<T: fmt::Debug> fmt::Debug for Limbs<T> {
     }
 }
 
+/// A run's output of one value per limb at every row, stored flat (row `k` is
+/// `n_limbs` values from `k * n_limbs`): the bytes of a row are those of its limbs, whatever
+/// [`MAX_LIMBS`] is, and the whole moves into an array of shape (rows, n_limbs) without a copy.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LimbRows<T> {
+    n_limbs: usize,
+    data: Vec<T>,
+}
+
+impl<T: Copy> LimbRows<T> {
+    /// No rows yet, of `n_limbs` values each.
+    pub fn new(n_limbs: usize) -> Self {
+        Self {
+            n_limbs,
+            data: Vec::new(),
+        }
+    }
+
+    /// Values per row.
+    pub fn n_limbs(&self) -> usize {
+        self.n_limbs
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.data.len().checked_div(self.n_limbs).unwrap_or(0)
+    }
+
+    /// True when there is no row.
+    pub fn is_empty(&self) -> bool {
+        self.data.is_empty()
+    }
+
+    /// Room for `rows` more rows, or the allocation's error.
+    pub fn try_reserve(&mut self, rows: usize) -> Result<(), std::collections::TryReserveError> {
+        self.data.try_reserve(rows.saturating_mul(self.n_limbs))
+    }
+
+    /// Room for exactly `rows` more rows if the allocator grants it (else none reserved).
+    pub fn reserve_if_possible(&mut self, rows: usize) {
+        let _ = self
+            .data
+            .try_reserve_exact(rows.saturating_mul(self.n_limbs));
+    }
+
+    /// Appends one row. Panics unless it has `n_limbs` values.
+    #[inline]
+    pub fn push(&mut self, row: &[T]) {
+        assert_eq!(row.len(), self.n_limbs, "a row of {} values", self.n_limbs);
+        self.data.extend_from_slice(row);
+    }
+
+    /// The rows in order, each `n_limbs` values.
+    pub fn iter(&self) -> std::slice::ChunksExact<'_, T> {
+        self.data.chunks_exact(self.n_limbs.max(1))
+    }
+
+    /// All values, row after row: shape (rows * n_limbs,).
+    pub fn into_flat(self) -> Vec<T> {
+        self.data
+    }
+}
+
+impl<T> std::ops::Index<usize> for LimbRows<T> {
+    type Output = [T];
+    /// Row `k`. Panics if there is no such row.
+    fn index(&self, k: usize) -> &[T] {
+        &self.data[k * self.n_limbs..(k + 1) * self.n_limbs]
+    }
+}
+
 /// Runs `$body` with the const `$n: usize` equal to the runtime limb count `$count`
 /// (`MIN_LIMBS..=MAX_LIMBS`), so that the model's kernels run on arrays of the exact length:
 /// one generic code path, compiled once per count.

@@ -8,7 +8,7 @@
 
 use crate::dual::Scalar;
 use crate::error::{require_finite, require_non_negative, require_positive, InvalidParameter};
-pub use crate::limbs::{Limbs, MAX_LIMBS, MIN_LIMBS};
+pub use crate::limbs::{LimbRows, Limbs, MAX_LIMBS, MIN_LIMBS};
 use std::f64::consts::{FRAC_PI_2, PI};
 
 /// Number of limbs of the paper's robot.

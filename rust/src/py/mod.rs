@@ -223,18 +223,10 @@ fn trajectory_to_dict<'py>(py: Python<'py>, traj: Trajectory) -> PyResult<Bound<
     let rows = |values: Vec<f64>, width: usize| {
         Array2::from_shape_vec((n, width), values).expect("rows of the stated width")
     };
-    let limbs = traj.normal_forces.first().map_or(0, |r| r.len());
-    let flat = |rows: Vec<Limbs<f64>>| -> Vec<f64> {
-        rows.iter().flat_map(|r| r.iter().copied()).collect()
-    };
-    let contacts = Array3::from_shape_vec(
-        (n, limbs, 2),
-        traj.contacts
-            .iter()
-            .flat_map(|r| r.iter().flatten().copied())
-            .collect(),
-    )
-    .expect("rows of N x 2");
+    let limbs = traj.normal_forces.n_limbs();
+    let contacts =
+        Array3::from_shape_vec((n, limbs, 2), traj.contacts.into_flat().into_flattened())
+            .expect("rows of N x 2");
     out.set_item("t", Array1::from_vec(traj.t).into_pyarray(py))?;
     out.set_item(
         "state",
@@ -242,16 +234,16 @@ fn trajectory_to_dict<'py>(py: Python<'py>, traj: Trajectory) -> PyResult<Bound<
     )?;
     out.set_item(
         "normal_forces",
-        rows(flat(traj.normal_forces), limbs).into_pyarray(py),
+        rows(traj.normal_forces.into_flat(), limbs).into_pyarray(py),
     )?;
     out.set_item("contacts", contacts.into_pyarray(py))?;
     out.set_item(
         "limb_angles",
-        rows(flat(traj.limb_angles), limbs).into_pyarray(py),
+        rows(traj.limb_angles.into_flat(), limbs).into_pyarray(py),
     )?;
     out.set_item(
         "limb_rates",
-        rows(flat(traj.limb_rates), limbs).into_pyarray(py),
+        rows(traj.limb_rates.into_flat(), limbs).into_pyarray(py),
     )?;
     out.set_item("nfev", traj.stats.nfev)?;
     out.set_item("njev", traj.stats.njev)?;

@@ -5,7 +5,7 @@
 
 use crate::dynamics::Dynamics;
 use crate::error::{require_finite, InvalidParameter};
-use crate::params::{Gait, Limbs, Robot, State, MIN_LIMBS, STATE_DIM};
+use crate::params::{Gait, LimbRows, Robot, State, MIN_LIMBS, STATE_DIM};
 use crate::solver::{
     drive, Method, SolverOptions, Stats, StiffnessTest, Termination, Tolerance, AUTO_STIFF_METHOD,
     DEFAULT_MIN_STEP,
@@ -190,13 +190,13 @@ pub struct Trajectory {
     /// States `[x, y, vx, vy, xi, omega]`, shape (n, 6).
     pub state: Vec<State>,
     /// Normal forces `N_i` [N], shape (n, N) for a robot of `N` limbs (zero on a lifted foot).
-    pub normal_forces: Vec<Limbs<f64>>,
+    pub normal_forces: LimbRows<f64>,
     /// Contact points `r_i` in the world frame [m], shape (n, N, 2).
-    pub contacts: Vec<Limbs<[f64; 2]>>,
+    pub contacts: LimbRows<[f64; 2]>,
     /// Limb angles `phi_i` of the gait (harmonics and offsets included) [rad], shape (n, N).
-    pub limb_angles: Vec<Limbs<f64>>,
+    pub limb_angles: LimbRows<f64>,
     /// Limb rates `dphi_i/dt` [rad/s], shape (n, N).
-    pub limb_rates: Vec<Limbs<f64>>,
+    pub limb_rates: LimbRows<f64>,
     /// Work counters.
     pub stats: Stats,
     pub status: Status,
@@ -271,6 +271,13 @@ fn with_room<T>(n: usize) -> Vec<T> {
     v
 }
 
+/// Rows of `n_limbs` values with room for `rows` if the allocator grants it.
+fn limb_rows_with_room<T: Copy>(n_limbs: usize, rows: usize) -> LimbRows<T> {
+    let mut v = LimbRows::new(n_limbs);
+    v.reserve_if_possible(rows);
+    v
+}
+
 /// The work counters of two stretches of one run together.
 fn add_stats(a: Stats, b: Stats) -> Stats {
     Stats {
@@ -306,6 +313,7 @@ fn run(
         ..options.clone()
     };
     let capacity = problem.t_eval.as_ref().map_or(0, Vec::len);
+    let n_limbs = problem.robot.n_limbs();
     let mut rec = Recorder {
         dynamics: &dynamics,
         t_eval: problem.t_eval.as_deref(),
@@ -332,10 +340,10 @@ fn run(
         traj: Trajectory {
             t: with_room(capacity),
             state: with_room(capacity),
-            normal_forces: with_room(capacity),
-            contacts: with_room(capacity),
-            limb_angles: with_room(capacity),
-            limb_rates: with_room(capacity),
+            normal_forces: limb_rows_with_room(n_limbs, capacity),
+            contacts: limb_rows_with_room(n_limbs, capacity),
+            limb_angles: limb_rows_with_room(n_limbs, capacity),
+            limb_rates: limb_rows_with_room(n_limbs, capacity),
             stats: Stats::default(),
             status: Status::Success,
             message: String::new(),

@@ -1,7 +1,7 @@
 //! Robots of more than three limbs: symmetry, force balance, located lift-off and tipping.
 
 use super::*;
-use crate::params::MAX_LIMBS;
+use crate::params::{Limbs, MAX_LIMBS};
 use std::f64::consts::PI;
 
 fn tight() -> SolverOptions {

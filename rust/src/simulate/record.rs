@@ -3,7 +3,7 @@
 
 use super::events::{EventWatch, SteadyTracker, EVENT_TIME_TOL};
 use super::{max_mu, Problem, Status, Trajectory, OUTPUT_ROW_BUDGET};
-use crate::dynamics::{world_contacts, Dynamics};
+use crate::dynamics::Dynamics;
 use crate::params::{Limbs, State, STATE_DIM};
 use crate::solver::{Control, DenseStep, Tolerance};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -228,15 +228,16 @@ impl Recorder<'_> {
             return false;
         }
         // What Dynamics::snapshot holds at (t, z), without its parts a row does not keep.
-        let (_, normal, geometry) = self.dynamics.contact_forces(t, &z);
-        let (angles, rates) = self.dynamics.gait.angles(t);
         let traj = &mut self.traj;
         traj.t.push(t);
         traj.state.push(z);
-        traj.normal_forces.push(normal);
-        traj.contacts.push(world_contacts(&z, &geometry));
-        traj.limb_angles.push(angles);
-        traj.limb_rates.push(rates);
+        self.dynamics
+            .output_row(t, &z, |normal, contacts, angles, rates| {
+                traj.normal_forces.push(normal);
+                traj.contacts.push(contacts);
+                traj.limb_angles.push(angles);
+                traj.limb_rates.push(rates);
+            });
         true
     }
 

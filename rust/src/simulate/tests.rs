@@ -435,7 +435,7 @@ fn the_output_holds_the_gaits_own_limb_angles_and_rates() {
     assert_eq!(traj.limb_angles.len(), 21);
     for (k, &t) in traj.t.iter().enumerate() {
         let (phi, rate) = p.gait.angles(t);
-        assert_eq!((traj.limb_angles[k], traj.limb_rates[k]), (phi, rate));
+        assert_eq!((&traj.limb_angles[k], &traj.limb_rates[k]), (&*phi, &*rate));
     }
 }
 
@@ -466,9 +466,10 @@ fn every_output_row_is_the_models_snapshot_at_its_time_and_state() {
     let d = Dynamics::new(&p.robot, &p.gait, p.wind.as_ref());
     for (k, (&t, z)) in traj.t.iter().zip(&traj.state).enumerate() {
         let s = d.snapshot(t, z);
-        assert_eq!(traj.contacts[k], s.contacts);
-        assert_eq!(traj.normal_forces[k], s.normal_forces);
-        assert_eq!((traj.limb_angles[k], traj.limb_rates[k]), p.gait.angles(t));
+        assert_eq!(traj.contacts[k], *s.contacts);
+        assert_eq!(traj.normal_forces[k], *s.normal_forces);
+        let (phi, rate) = p.gait.angles(t);
+        assert_eq!((&traj.limb_angles[k], &traj.limb_rates[k]), (&*phi, &*rate));
     }
 }
 
