@@ -570,6 +570,96 @@ mod tests {
         assert!(seen[3] && seen[4], "{seen:?}");
     }
 
+    /// The Jacobian at `(t, z)` against second-order one-sided differences taken towards
+    /// `side` (+1 or -1) with steps up to `2 h`, which stay on one side of a nearby switch.
+    fn check_one_sided(d: &Dynamics, t: f64, z: &State, side: f64, h: f64) -> Jacobian {
+        let (f, jac, dfdt) = d.jacobian(t, z);
+        let scale = f.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        for k in 0..=STATE_DIM {
+            let eval = |delta: f64| {
+                let (mut zz, mut tt) = (*z, t);
+                if k < STATE_DIM {
+                    zz[k] += delta;
+                } else {
+                    tt += delta;
+                }
+                d.derivative(tt, &zz)
+            };
+            let (f1, f2) = (eval(side * h), eval(2.0 * side * h));
+            for i in 0..STATE_DIM {
+                let fd = side * (-3.0 * f[i] + 4.0 * f1[i] - f2[i]) / (2.0 * h);
+                let exact = if k < STATE_DIM { jac[i][k] } else { dfdt[i] };
+                let tol = 1e-5 * (scale + exact.abs() + fd.abs());
+                assert!(
+                    (exact - fd).abs() < tol,
+                    "side {side}: d f{i} / d var{k}: dual {exact} vs difference {fd}"
+                );
+            }
+        }
+        jac
+    }
+
+    #[test]
+    fn jacobian_either_side_of_a_lift_off_is_that_sides_smooth_branch() {
+        // Five short limbs, the centre of mass towards limb 1: as the gait turns the limbs, a
+        // far foot lifts off or lands at some time; bisect for it.
+        let robot = Robot {
+            friction_eps: 1e-2,
+            limb_lengths: Limbs::filled(5, 0.02),
+            com_offset: [0.04, 0.002],
+            ..Robot::symmetric(5)
+        };
+        let mut gait = Gait::new([0.5, 0.5, -0.5, 0.4, -0.3], 1.0);
+        gait.phases = [0.0, 0.4, 1.1, 2.0, 2.5].into();
+        let z = [0.01, -0.02, 0.03, 0.01, 0.3, 0.5];
+        let d = Dynamics::new(&robot, &gait, None);
+        let feet = |t: f64| d.support_at(t, &z).on_ground;
+        let (mut lo, mut hi) = (0.0, None);
+        for j in 1..=200 {
+            let t = j as f64 * 0.005;
+            assert!(!d.support_at(t, &z).tipped, "tipped at t = {t}");
+            if feet(t) != feet(0.0) {
+                hi = Some(t);
+                break;
+            }
+            lo = t;
+        }
+        let mut hi = hi.expect("a switch of the feet within one cycle");
+        while hi - lo > 1e-13 {
+            let mid = 0.5 * (lo + hi);
+            if feet(mid) == feet(lo) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        // Either side, 1e-4 s from the switch, one-sided differences of at most 2e-5 s (and the
+        // same size in the state) stay inside that side's active set.
+        let (before, after) = (lo - 1e-4, hi + 1e-4);
+        assert_eq!(feet(before), feet(lo));
+        assert_eq!(feet(after), feet(hi));
+        let jac_before = check_one_sided(&d, before, &z, -1.0, 1e-5);
+        let jac_after = check_one_sided(&d, after, &z, 1.0, 1e-5);
+        // The forces are continuous across the switch (the switching foot carries nothing
+        // there) while the Jacobian jumps: the two branches differ.
+        let (fl, fh) = (d.derivative(lo, &z), d.derivative(hi, &z));
+        for i in 0..STATE_DIM {
+            assert!(
+                (fl[i] - fh[i]).abs() < 1e-6 * (1.0 + fl[i].abs()),
+                "f{i}: {fl:?} {fh:?}"
+            );
+        }
+        let jump = (0..STATE_DIM)
+            .flat_map(|i| (0..STATE_DIM).map(move |k| (i, k)))
+            .fold(0.0f64, |m, (i, k)| {
+                m.max((jac_before[i][k] - jac_after[i][k]).abs())
+            });
+        assert!(
+            jump > 1e-3,
+            "the Jacobian does not change across the switch ({jump})"
+        );
+    }
+
     #[test]
     fn harmonics_add_to_the_angles_with_their_exact_rates() {
         let mut gait = Gait::new([0.3, 0.4, -0.2], 1.3);

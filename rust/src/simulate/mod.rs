@@ -393,7 +393,9 @@ fn run(
         }
     }
     // One drive per stretch between located switches of the feet, sharing one step budget.
+    // A restart tries first the step that was cut (the step size control knew the scale).
     let (mut start, mut stats, mut switched_at) = ((t0, problem.state0), Stats::default(), None);
+    let mut first_step = options.first_step;
     let outcome = loop {
         let stretch = SolverOptions {
             method: if switched_at.is_some() {
@@ -402,6 +404,7 @@ fn run(
                 options.method
             },
             max_steps: options.max_steps.saturating_sub(stats.attempts()),
+            first_step,
             ..options.clone()
         };
         let outcome = drive(
@@ -416,8 +419,9 @@ fn run(
         stats = add_stats(stats, outcome.stats);
         switched_at = switched_at.or(outcome.switched_at);
         match rec.restart.take() {
-            Some(restart) if matches!(outcome.termination, Termination::Stopped { .. }) => {
-                start = restart;
+            Some((t, z, step)) if matches!(outcome.termination, Termination::Stopped { .. }) => {
+                start = (t, z);
+                first_step = Some(step);
             }
             _ => break outcome,
         }

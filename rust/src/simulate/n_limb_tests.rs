@@ -183,6 +183,44 @@ fn lift_off_and_touch_down_are_located_and_the_run_restarts_there() {
 }
 
 #[test]
+fn a_run_that_starts_exactly_at_a_switch_of_the_feet_runs() {
+    // The robot above; the run starts at rest at the instant, bisected to 1e-13 s, where a
+    // foot lifts or lands (the far foot's force is zero there, to rounding).
+    let mut robot = Robot::symmetric(4);
+    robot.limb_lengths = Limbs::filled(4, 0.03);
+    robot.com_offset = [0.045, 0.0];
+    robot.friction_eps = 1e-3;
+    let gait = Gait::new(
+        Limbs::from_fn(4, |i| [0.0f64, 60.0, 0.0, -60.0][i].to_radians()),
+        1.0,
+    );
+    let d = Dynamics::new(&robot, &gait, None);
+    let rest = [0.0; STATE_DIM];
+    let feet = |t: f64| d.support_at(t, &rest).on_ground;
+    let first = feet(0.0);
+    let mut hi = (1..=400)
+        .map(|j| j as f64 * 0.0025)
+        .find(|&t| feet(t) != first)
+        .expect("a switch within one cycle");
+    let mut lo = hi - 0.0025;
+    while hi - lo > 1e-13 {
+        let mid = 0.5 * (lo + hi);
+        if feet(mid) == first {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    for t0 in [lo, hi] {
+        let mut p = Problem::new(robot.clone(), gait.clone(), t0 + 1.0);
+        p.t0 = t0;
+        let traj = simulate(&p, &SolverOptions::default()).unwrap();
+        assert_eq!(traj.status, Status::Success, "t0 {t0}: {}", traj.message);
+        assert!((traj.t_final - (t0 + 1.0)).abs() < 1e-12);
+    }
+}
+
+#[test]
 fn a_robot_whose_centre_of_mass_leaves_its_feet_stops_tipped_naming_the_time() {
     // Four limbs at 0, 110, 200 and 270 deg; limbs 1 and 2 swing apart by 80 deg each until
     // the gap between their feet, seen from the centre of mass, opens past 180 deg.

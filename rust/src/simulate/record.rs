@@ -167,8 +167,11 @@ pub(super) struct Recorder<'a> {
     /// touch-down on robots of more than three limbs (`None` on three, whose feet never lift
     /// without tipping).
     pub(super) feet: Option<Limbs<bool>>,
-    /// Where the run is to restart after a step was cut at a located switch of the feet.
-    pub(super) restart: Option<(f64, State)>,
+    /// Where the run is to restart after a step was cut at a located switch of the feet:
+    /// time [s], state, and the length [s] of the step that was cut (the first step tried
+    /// after the switch; Hairer's automatic guess from a state just past a start at rest can
+    /// fall below `min_step`).
+    pub(super) restart: Option<(f64, State, f64)>,
     /// Switches of the feet located so far.
     pub(super) switches: u64,
     pub(super) traj: Trajectory,
@@ -260,7 +263,7 @@ impl Recorder<'_> {
                 };
                 let control = self.observe_step(&cut);
                 if control == Control::Continue {
-                    self.restart = Some((t, z));
+                    self.restart = Some((t, z, step.t_new() - step.t_old()));
                 }
                 Control::Stop
             }
