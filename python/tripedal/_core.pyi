@@ -27,12 +27,17 @@ __all__ = [
 #: between them; a run that would pass it stops with status -8.
 OUTPUT_ROW_BUDGET: int
 
-class RobotDict(TypedDict):
+class _RobotOptional(TypedDict, total=False):
+    hinge_angles: tuple[float, ...]  # [rad], per limb; default 2 pi i / N
+    limb_lengths: tuple[float, ...]  # [m], per limb; default limb_length each
+    support_stiffness: tuple[float, ...]  # [-], per limb, > 0; default 1 each
+
+class RobotDict(_RobotOptional):
     mass: float  # [kg]
     inertia: float  # [kg m^2]
     hinge_radius: float  # [m]
     limb_length: float  # [m]
-    mu: tuple[float, float, float]  # [-], per limb
+    mu: tuple[float, ...]  # [-], per limb: its length N (3..12) is the number of limbs
     friction_eps: float  # [m/s]
     gravity: float  # [m/s^2]
     com_offset: tuple[float, float]  # [m], body frame
@@ -47,10 +52,10 @@ class _GaitOptional(TypedDict, total=False):
     harmonics: list[HarmonicDict]
 
 class GaitDict(_GaitOptional):
-    amplitudes: tuple[float, float, float]  # [rad]
+    amplitudes: tuple[float, ...]  # [rad], per limb
     frequency: float  # [Hz]
-    phases: tuple[float, float, float]  # [rad]
-    offsets: tuple[float, float, float]  # [rad]
+    phases: tuple[float, ...]  # [rad], per limb
+    offsets: tuple[float, ...]  # [rad], per limb
 
 class WindDict(TypedDict):
     velocity: tuple[float, float]  # [m/s]
@@ -75,7 +80,7 @@ class EventDict(TypedDict, total=False):
 
 class SurfaceDict(TypedDict, total=False):
     kind: str  # "uniform", "boundary", "disc", "polygon" or "grid"
-    material: tuple[float, float, float]  # [-], per limb
+    material: tuple[float, ...]  # [-], per limb (or empty: 1 each)
     mu: object  # [-]: a number (uniform) or rows of numbers, shape (ny, nx) (grid)
     point: tuple[float, float]  # [m], boundary
     normal: tuple[float, float]  # [-], unit vector, boundary
@@ -115,10 +120,10 @@ class OptionsDict(TypedDict):
 class TrajectoryDict(TypedDict):
     t: npt.NDArray[np.float64]  # (n,)
     state: npt.NDArray[np.float64]  # (n, 6)
-    normal_forces: npt.NDArray[np.float64]  # (n, 3)
-    contacts: npt.NDArray[np.float64]  # (n, 3, 2)
-    limb_angles: npt.NDArray[np.float64]  # [rad], (n, 3)
-    limb_rates: npt.NDArray[np.float64]  # [rad/s], (n, 3)
+    normal_forces: npt.NDArray[np.float64]  # (n, N)
+    contacts: npt.NDArray[np.float64]  # (n, N, 2)
+    limb_angles: npt.NDArray[np.float64]  # [rad], (n, N)
+    limb_rates: npt.NDArray[np.float64]  # [rad/s], (n, N)
     nfev: int
     njev: int
     nlu: int
@@ -134,13 +139,13 @@ class TrajectoryDict(TypedDict):
 
 class RobotKinematicsDict(TypedDict):
     t: npt.NDArray[np.float64]  # [s], (n,)
-    contacts: npt.NDArray[np.float64]  # [m], (n, 3, 2), world frame
-    contact_velocities: npt.NDArray[np.float64]  # [m/s], (n, 3, 2)
-    hinges: npt.NDArray[np.float64]  # [m], (n, 3, 2)
-    limb_angles: npt.NDArray[np.float64]  # [rad], (n, 3)
-    limb_rates: npt.NDArray[np.float64]  # [rad/s], (n, 3)
-    normal_forces: npt.NDArray[np.float64]  # [N], (n, 3)
-    friction: npt.NDArray[np.float64]  # [N], (n, 3, 2)
+    contacts: npt.NDArray[np.float64]  # [m], (n, N, 2), world frame
+    contact_velocities: npt.NDArray[np.float64]  # [m/s], (n, N, 2)
+    hinges: npt.NDArray[np.float64]  # [m], (n, N, 2)
+    limb_angles: npt.NDArray[np.float64]  # [rad], (n, N)
+    limb_rates: npt.NDArray[np.float64]  # [rad/s], (n, N)
+    normal_forces: npt.NDArray[np.float64]  # [N], (n, N)
+    friction: npt.NDArray[np.float64]  # [N], (n, N, 2)
     wind_force: npt.NDArray[np.float64]  # [N], (n, 2)
     wind_velocity: npt.NDArray[np.float64]  # [m/s], (n, 2), at the centre of mass
 
@@ -166,13 +171,13 @@ def kinematics(
     limb_rates: Optional[npt.NDArray[np.float64]] = None,
 ) -> RobotKinematicsDict:
     """The robot at times t [s] (n,) in states (n, 6), its limbs following gait or (gait None)
-    limb_angles [rad] at limb_rates [rad/s], each (n, 3); every input checked first."""
+    limb_angles [rad] at limb_rates [rad/s], each (n, N); every input checked first."""
 
 def limbs_from_contacts(
     robot: RobotDict, states: npt.NDArray[np.float64], contacts: npt.NDArray[np.float64], contact_velocities: npt.NDArray[np.float64]
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """Limb angles [rad] and rates [rad/s], each (n, 3), of feet at contacts [m] moving at
-    contact_velocities [m/s] (each (n, 3, 2)) in states (n, 6)."""
+    """Limb angles [rad] and rates [rad/s], each (n, N), of feet at contacts [m] moving at
+    contact_velocities [m/s] (each (n, N, 2)) in states (n, 6)."""
 
 def simulate_many(problems: Sequence[ProblemDict], options: OptionsDict) -> list[TrajectoryDict]:
     """Runs every problem in parallel with the GIL released."""
