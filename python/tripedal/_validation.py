@@ -28,6 +28,8 @@ __all__ = [
     "DPI_RANGE",
     "ELEMENT_BUDGET",
     "MAX_FIGURE_INCHES",
+    "MAX_LIMBS",
+    "MIN_LIMBS",
     "array_1d",
     "axes",
     "callback",
@@ -45,12 +47,15 @@ __all__ = [
     "integer",
     "keyword_only",
     "keywords",
+    "limb_count",
+    "limb_values",
     "ndim_of",
     "non_negative",
     "one_line_warnings",
     "optional_text",
     "output_path",
     "pair",
+    "per_limb",
     "points",
     "positive",
     "product",
@@ -205,6 +210,34 @@ def triple(name: str, value: Any, unit: str = "", what: str = "one per limb", ch
     """Exactly three numbers, e.g. one per limb."""
     a, b, c = vector(name, value, 3, unit, what, check_finite)
     return a, b, c
+
+
+#: The limb counts a robot may have (the crate's ``MIN_LIMBS``, ``MAX_LIMBS``).
+MIN_LIMBS = 3
+MAX_LIMBS = 12
+
+
+def limb_count(name: str, value: Any) -> int:
+    """A number of limbs, an integer from ``MIN_LIMBS`` to ``MAX_LIMBS``."""
+    return integer(name, value, minimum=MIN_LIMBS, maximum=MAX_LIMBS)
+
+
+def per_limb(name: str, value: Any, n: int, unit: str = "", check_finite: bool = True) -> tuple[float, ...]:
+    """Exactly ``n`` numbers, one per limb of an ``n``-limb robot (or gait)."""
+    return vector(name, value, n, unit, f"one per limb of {n}", check_finite)
+
+
+def limb_values(name: str, value: Any, unit: str = "") -> tuple[float, ...]:
+    """``MIN_LIMBS`` to ``MAX_LIMBS`` finite numbers, one per limb (their count is the number of
+    limbs), e.g. a gait's amplitudes."""
+    allowed = f"{MIN_LIMBS} to {MAX_LIMBS} finite numbers, one per limb{_unit(unit)}"
+    n = size_of(value) if not _unordered(value) and not isinstance(value, (str, bytes)) else 0
+    if not MIN_LIMBS <= n <= MAX_LIMBS:
+        raise _invalid(name, value, allowed)
+    try:
+        return vector(name, value, n, unit, "one per limb")
+    except InvalidParameterError:
+        raise _invalid(name, value, allowed) from None
 
 
 def pair(name: str, value: Any, unit: str = "", what: str = "x, y", check_finite: bool = True) -> tuple[float, float]:

@@ -41,22 +41,24 @@ def _pandas() -> Any:
 def trajectory_frame(traj: Trajectory) -> pd.DataFrame:
     """A pandas DataFrame with one row per time, indexed by ``t_s`` [s]: columns ``x_m``,
     ``y_m``, ``vx_m_s``, ``vy_m_s``, ``xi_rad``, ``omega_rad_s``, normal forces ``N1_N`` ..
-    ``N3_N`` [N], contact points ``r1x_m``, ``r1y_m`` .. ``r3y_m`` [m], and the gait's limb
-    angles ``phi1_rad`` .. ``phi3_rad`` [rad] and rates ``phidot1_rad_s`` .. ``phidot3_rad_s``
-    [rad/s] when the trajectory has them. Needs pandas."""
+    ``NN_N`` [N] (N the robot's limbs, e.g. ``N5_N`` for five), contact points ``r1x_m``,
+    ``r1y_m`` .. ``rNy_m`` [m], and the gait's limb angles ``phi1_rad`` .. ``phiN_rad`` [rad]
+    and rates ``phidot1_rad_s`` .. ``phidotN_rad_s`` [rad/s] when the trajectory has them.
+    Needs pandas."""
     check.instance("traj", traj, Trajectory, "a tripedal.Trajectory")
     pandas = _pandas()
     columns: dict[str, np.ndarray] = {}
     for k, name in enumerate(("x_m", "y_m", "vx_m_s", "vy_m_s", "xi_rad", "omega_rad_s")):
         columns[name] = traj.state[:, k]
-    for i in range(3):
+    n = traj.n_limbs
+    for i in range(n):
         columns[f"N{i + 1}_N"] = traj.normal_forces[:, i]
-    for i in range(3):
+    for i in range(n):
         columns[f"r{i + 1}x_m"] = traj.contacts[:, i, 0]
         columns[f"r{i + 1}y_m"] = traj.contacts[:, i, 1]
     for prefix, unit, values in (("phi", "rad", traj.limb_angles), ("phidot", "rad_s", traj.limb_rates)):
         if values is not None:
-            for i in range(3):
+            for i in range(n):
                 columns[f"{prefix}{i + 1}_{unit}"] = values[:, i]
     frame: pd.DataFrame = pandas.DataFrame(columns, index=pandas.Index(traj.t, name="t_s"))
     return frame
@@ -159,13 +161,16 @@ def reproduction_frame(rep: Reproduction) -> pd.DataFrame:
 
 
 #: Checks of each field a trajectory file may hold: dtype kind ("f" float64, "i" integer, "U"
-#: text) and shape, "rows" being the number of output times (the length of ``t``); a scalar
-#: has shape (). ``Trajectory`` fields not listed are loaded as they are.
+#: text) and shape, "rows" being the number of output times (the length of ``t``) and "limbs"
+#: the robot's (3..12, the columns of ``normal_forces``); a scalar has shape ().
+#: ``Trajectory`` fields not listed are loaded as they are.
 _FIELDS: dict[str, tuple[str, tuple[Union[int, str], ...]]] = {
     "t": ("f", ("rows",)),
     "state": ("f", ("rows", 6)),
-    "normal_forces": ("f", ("rows", 3)),
-    "contacts": ("f", ("rows", 3, 2)),
+    "normal_forces": ("f", ("rows", "limbs")),
+    "contacts": ("f", ("rows", "limbs", 2)),
+    "limb_angles": ("f", ("rows", "limbs")),
+    "limb_rates": ("f", ("rows", "limbs")),
     "nfev": ("i", ()),
     "njev": ("i", ()),
     "nlu": ("i", ()),
@@ -234,19 +239,22 @@ def load_trajectory(path: Union[str, Path]) -> Trajectory:
         raise DataFileError(path, f"is corrupt: fields {missing} are missing")
     values: dict[str, Any] = {}
     rows = data["t"].shape[0] if data["t"].ndim == 1 else -1
+    forces = data["normal_forces"]
+    limbs = forces.shape[1] if forces.ndim == 2 and check.MIN_LIMBS <= forces.shape[1] <= check.MAX_LIMBS else check.MIN_LIMBS
+    sizes: dict[str, int] = {"rows": rows, "limbs": limbs}
     for name, value in data.items():
         if name not in fields or name == "source":
             continue
         if name in _FIELDS:
             kind, shape = _FIELDS[name]
-            expected = tuple(rows if n == "rows" else n for n in shape)
+            expected = tuple(sizes[n] if isinstance(n, str) else n for n in shape)
             kind_ok = value.dtype.kind == kind or (kind == "i" and value.dtype.kind == "u")
             if not kind_ok or (kind == "f" and value.dtype.itemsize != 8):
                 wanted = {"f": "float64", "i": "an integer", "U": "text"}[kind]
                 raise DataFileError(path, f"{name} has dtype {value.dtype}: allowed is {wanted}")
             if value.shape != expected:
                 shown = "(" + ", ".join(str(n) for n in shape) + ("," if len(shape) == 1 else "") + ")"
-                raise DataFileError(path, f"{name} has shape {value.shape}: allowed is {shown} with rows = len(t) = {rows}")
+                raise DataFileError(path, f"{name} has shape {value.shape}: allowed is {shown} with rows = len(t) = {rows}, limbs = {limbs}")
         values[name] = _scalar(value) if value.ndim == 0 else value
     t = values["t"]
     if not (np.all(np.isfinite(t)) and np.all(np.diff(t) >= 0.0)):

@@ -21,6 +21,7 @@ import numpy as np
 from . import _core
 from . import _validation as check
 from .model import Gait, Robot, Wind
+from .params import check_gait_fits
 from .surface import Surface, check_robot_on
 
 __all__ = ["RobotKinematics", "kinematics_at", "kinematics_of_limbs", "limbs_from_contacts"]
@@ -53,12 +54,15 @@ class RobotKinematics:
         return len(self.t)
 
 
-#: Floats of a :class:`RobotKinematics` per instant: four (n, 3, 2) arrays, three (n, 3), two (n, 2).
-_ROW_VALUES = 4 * 6 + 3 * 3 + 2 * 2
+def _row_values(n_limbs: int) -> int:
+    """Floats of a :class:`RobotKinematics` per instant: four (n, N, 2) arrays, three (n, N), two (n, 2)."""
+    return 4 * 2 * n_limbs + 3 * n_limbs + 2 * 2
+
+
 _UNITS = {"t": "s", "states": "SI", "limb_angles": "rad", "limb_rates": "rad/s", "contacts": "m", "contact_velocities": "m/s"}
 
 
-def _arrays(**values: Any) -> dict[str, np.ndarray]:
+def _arrays(n_limbs: int, **values: Any) -> dict[str, np.ndarray]:
     """Each value as a float64 array of its own shape (``t`` no longer than the result's memory
     budget allows); the core checks shapes and finiteness."""
     return {
@@ -66,7 +70,7 @@ def _arrays(**values: Any) -> dict[str, np.ndarray]:
             name,
             value,
             f"an array of finite numbers [{_UNITS[name]}]",
-            budget=check.ELEMENT_BUDGET / (_ROW_VALUES if name == "t" else 1),
+            budget=check.ELEMENT_BUDGET / (_row_values(n_limbs) if name == "t" else 1),
         )
         for name, value in values.items()
     }
@@ -90,8 +94,8 @@ def kinematics_at(robot: Robot, gait: Gait, t: Any, states: Any, wind: Optional[
     ((1, 3, 2), 8.71128)
     """
     robot, wind_core, surface_core = _environment(robot, wind, surface)
-    gait = check.instance("gait", gait, Gait, "a tripedal.Gait")
-    a = _arrays(t=t, states=states)
+    gait = check_gait_fits(robot, check.instance("gait", gait, Gait, "a tripedal.Gait"))
+    a = _arrays(robot.n_limbs, t=t, states=states)
     return RobotKinematics(**_core.kinematics(robot._as_core(), gait._as_core(), wind_core, surface_core, a["t"], a["states"]))
 
 
@@ -108,7 +112,7 @@ def kinematics_of_limbs(
     ``limb_rates`` [rad/s], each shape (n, N), at times ``t`` [s] (n,) in ``states`` (n, 6)
     (measured or commanded angles rather than a gait's)."""
     robot, wind_core, surface_core = _environment(robot, wind, surface)
-    a = _arrays(t=t, states=states, limb_angles=limb_angles, limb_rates=limb_rates)
+    a = _arrays(robot.n_limbs, t=t, states=states, limb_angles=limb_angles, limb_rates=limb_rates)
     raw = _core.kinematics(robot._as_core(), None, wind_core, surface_core, a["t"], a["states"], a["limb_angles"], a["limb_rates"])
     return RobotKinematics(**raw)
 
@@ -120,6 +124,6 @@ def limbs_from_contacts(robot: Robot, states: Any, contacts: Any, contact_veloci
     foot off its limb's circle (a measurement error) gives the angle of its direction from the
     hinge and the rate of the velocity's component across the limb."""
     robot = check.instance("robot", robot, Robot, "a tripedal.Robot")
-    a = _arrays(states=states, contacts=contacts, contact_velocities=contact_velocities)
+    a = _arrays(robot.n_limbs, states=states, contacts=contacts, contact_velocities=contact_velocities)
     angles, rates = _core.limbs_from_contacts(robot._as_core(), a["states"], a["contacts"], a["contact_velocities"])
     return angles, rates

@@ -32,6 +32,7 @@ from .params import (
     Wind,
     _events,
     _method,
+    check_gait_fits,
 )
 from .surface import Surface, check_robot_on
 
@@ -70,9 +71,12 @@ STATE_COLUMNS = ("x", "y", "vx", "vy", "xi", "omega")
 #: so more needs ``t_eval``. (The rows themselves are bounded too: a run that would output more
 #: than ``tripedal._core.OUTPUT_ROW_BUDGET`` between them stops with status -8.)
 EVERY_STEP_CYCLES = 1000
-#: Floats per output row: t, the state (6), normal forces (3), contact points (3 x 2), limb
-#: angles (3) and rates (3).
-_ROW_VALUES = 22
+
+
+def _row_values(n_limbs: int) -> int:
+    """Floats per output row of an ``n_limbs``-limb run: t, the state (6), and per limb its
+    normal force, contact point (2), angle and rate."""
+    return 7 + 5 * n_limbs
 
 
 @dataclass(frozen=True)
@@ -94,14 +98,16 @@ class AnimationStats:
 class Trajectory:
     """A simulated run. Row ``k`` of every array belongs to ``t[k]``.
 
-    t [s] (n,); state (n, 6) columns x, y, vx, vy, xi, omega (SI); normal_forces [N] (n, 3);
-    contacts [m] (n, 3, 2), world-frame contact points; limb_angles [rad] (n, 3), the gait's
-    phi_i (offsets and harmonics included), and limb_rates [rad/s] (n, 3), its dphi_i/dt, as
-    the crate's own gait gives them (None in a file saved before they were recorded).
+    t [s] (n,); state (n, 6) columns x, y, vx, vy, xi, omega (SI); normal_forces [N] (n, N)
+    for a robot of N limbs (0 for a lifted foot); contacts [m] (n, N, 2), world-frame contact
+    points; limb_angles [rad] (n, N), the gait's phi_i (offsets and harmonics included), and
+    limb_rates [rad/s] (n, N), its dphi_i/dt, as the crate's own gait gives them (None in a
+    file saved before they were recorded).
     Counters: nfev (right-hand sides), njev (Jacobians), nlu (LU decompositions), naccept,
     nreject. status, numbered as solve_ivp's: 0 reached t_end (or a steady state ended it),
     1 a terminal event ended it (``success`` is True for both), -1 step too small, -2
-    max_steps, -3 tipped (a normal force < 0), -4 singular normal-force system, -5 non-finite
+    max_steps, -3 tipped (fewer than three feet left on the ground, or a support polygon
+    that no longer holds the centre of mass: the message names the time), -4 singular normal-force system, -5 non-finite
     state, -6 interrupted (Ctrl-C), -7 the body gained more kinetic energy over a step than
     its limbs and the wind can supply (the integrator did not resolve the friction law), -8
     the output at every step (t_eval None) outgrew its budget. message says how it ended;
@@ -137,6 +143,11 @@ class Trajectory:
         """True when the run reached t_end, its steady state or a terminal event (status 0 or
         1, as solve_ivp's ``success`` is ``status >= 0``)."""
         return self.status >= 0
+
+    @property
+    def n_limbs(self) -> int:
+        """The robot's number of limbs N (the columns of ``normal_forces``)."""
+        return int(self.normal_forces.shape[1]) if self.normal_forces.ndim == 2 else 3
 
     @property
     def position(self) -> np.ndarray:
@@ -242,7 +253,7 @@ def _state0(state0: Any) -> tuple[float, float, float, float, float, float]:
 def _t_eval(t_eval: Any) -> Optional[np.ndarray]:
     if t_eval is None:
         return None
-    arr = check.array_1d("t_eval", t_eval, "s", check_finite=False, budget=check.ELEMENT_BUDGET / _ROW_VALUES)
+    arr = check.array_1d("t_eval", t_eval, "s", check_finite=False, budget=check.ELEMENT_BUDGET / _row_values(3))
     if check.ndim_of(t_eval) != 1:
         raise InvalidParameterError.of("t_eval", t_eval, "a 1-D array of times [s], or None")
     return np.ascontiguousarray(arr)
@@ -262,6 +273,7 @@ def _problem(
 ) -> ProblemDict:
     check.instance("robot", robot, Robot, "a tripedal.Robot")
     check.instance("gait", gait, Gait, "a tripedal.Gait")
+    check_gait_fits(robot, gait)
     if wind is not None:
         check.instance("wind", wind, Wind, "a tripedal.Wind or None")
     t_end_s = check.real("t_end", t_end, "s")
@@ -469,8 +481,8 @@ def simulate_batch(
     if len(s0_l) != n:
         assert s0 is not None  # only rows of states can number other than n
         raise InvalidParameterError.of("state0", f"shape {s0.shape}", f"shape (6,) for all runs or ({n}, 6), one row per run")
-    rows = sum(check.size_of(tv) for tv in t_eval_l if tv is not None)
-    check.size_budget("t_eval", rows * _ROW_VALUES, what="output values (runs x output times x 16)")
+    rows = sum(check.size_of(tv) * _row_values(r.n_limbs if isinstance(r, Robot) else 3) for tv, r in zip(t_eval_l, robots_l) if tv is not None)
+    check.size_budget("t_eval", rows, what="output values (runs x output times x values per row)")
     event_dicts = _events(events)
     t0_s = check.finite("t0", t0, "s")
     for g in gaits_l:

@@ -44,8 +44,6 @@ __all__ = [
 #: The integrators of :class:`SolverOptions` ``method``.
 METHODS = ("auto", "rk45", "rodas5p", "bdf")
 
-Triple = tuple[float, float, float]
-
 
 #: The format tag of a robot dict and file (:meth:`Robot.to_dict`, :meth:`Robot.save_json`); the
 #: number counts incompatible changes.
@@ -64,11 +62,19 @@ def _replace(obj: _D, changes: dict[str, Any]) -> _D:
 
 @dataclass(frozen=True)
 class Robot:
-    """Physical parameters (SI). Defaults are the paper's robot.
+    """Physical parameters (SI). Defaults are the paper's robot, whatever the number of limbs.
 
+    ``n_limbs`` (3..12, default 3): limb i (1..N) hinges at body angle ``360 (i - 1) / N`` deg
+    at ``hinge_radius`` [m], limb 1 on the body's +x axis, the others following CCW.
+    ``hinge_angles_deg`` [deg], shape (N,), overrides those angles for a robot that is not
+    perfectly symmetric, as ``limb_lengths`` [m], shape (N,), overrides ``limb_length`` [m] (the
+    length of every limb when not given). ``support_stiffness`` [-], shape (N,), each > 0
+    (default 1 each): the relative vertical stiffness of each foot, which shares the weight
+    among more than three feet (the weighted minimum-norm normal forces; three feet carry the
+    weight whatever their stiffnesses).
     ``inertia`` defaults to 1.0e-3 kg m^2: the 0.8 kg central structure as a uniform disc of
     radius ``hinge_radius`` (the 88 g of limbs are neglected, as in the paper).
-    ``mu`` is one friction coefficient for all three contacts, or three (one per limb).
+    ``mu`` is one friction coefficient for all contacts, or N (one per limb).
     ``friction_eps`` [m/s] regularises Coulomb's law, ``F = -mu N v / sqrt(|v|^2 + eps^2)``:
     smaller is closer to Coulomb (gait angles converge about 6x per decade of eps) but stiffer
     (an explicit solver's step is then limited to about ``eps`` times a mass-to-friction time).
@@ -81,24 +87,51 @@ class Robot:
     inertia: float = 1.0e-3
     hinge_radius: float = 0.05
     limb_length: float = 0.075
-    mu: Union[float, Triple] = 0.85
+    mu: Union[float, tuple[float, ...]] = 0.85
     friction_eps: float = 1e-6
     gravity: float = 9.81
     com_offset: tuple[float, float] = (0.0, 0.0)
+    n_limbs: int = 3
+    hinge_angles_deg: Optional[tuple[float, ...]] = None
+    limb_lengths: Optional[tuple[float, ...]] = None
+    support_stiffness: Optional[tuple[float, ...]] = None
 
     def __post_init__(self) -> None:
+        n = check.limb_count("n_limbs", self.n_limbs)
+        object.__setattr__(self, "n_limbs", n)
+        for name, unit in (("hinge_angles_deg", "deg"), ("limb_lengths", "m"), ("support_stiffness", "-")):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, check.per_limb(name, value, n, unit))
+        if self.support_stiffness is not None:
+            for i, k in enumerate(self.support_stiffness):
+                check.positive(f"support_stiffness[{i}]", k, "-")
         core = self._checked_core()
         _core.check_robot(core)
         object.__setattr__(self, "_core_form", core)
         _warn_unit_slips(self)
 
     @property
-    def mu_per_limb(self) -> Triple:
-        """Friction coefficient of each contact [-], shape (3,)."""
+    def mu_per_limb(self) -> tuple[float, ...]:
+        """Friction coefficient of each contact [-], shape (N,)."""
+        n = self.n_limbs
         if isinstance(self.mu, (str, bytes, dict)) or not hasattr(self.mu, "__iter__"):
-            m = check.real("mu", self.mu, "-", "a finite number > 0 or three, one per limb [-]")
-            return (m, m, m)
-        return check.triple("mu", self.mu, "-", check_finite=False)
+            m = check.real("mu", self.mu, "-", f"a finite number > 0 or {n}, one per limb [-]")
+            return (m,) * n
+        return check.per_limb("mu", self.mu, n, "-", check_finite=False)
+
+    @property
+    def hinge_angles_per_limb_deg(self) -> tuple[float, ...]:
+        """Body angle of each limb's hinge [deg], shape (N,): ``hinge_angles_deg``, or
+        ``360 (i - 1) / N`` for limb i."""
+        if self.hinge_angles_deg is not None:
+            return self.hinge_angles_deg
+        return tuple(360.0 * i / self.n_limbs for i in range(self.n_limbs))
+
+    @property
+    def limb_lengths_per_limb(self) -> tuple[float, ...]:
+        """Length of each limb [m], shape (N,): ``limb_lengths``, or ``limb_length`` each."""
+        return self.limb_lengths if self.limb_lengths is not None else (float(self.limb_length),) * self.n_limbs
 
     def replace(self, **changes: Any) -> Robot:
         """A copy with some fields changed (validated)."""
@@ -106,7 +139,8 @@ class Robot:
 
     def to_dict(self) -> dict[str, Any]:
         """Every field as JSON-ready values (SI units, as the field names say; ``mu`` a number or
-        a list of three, ``com_offset`` a list of two) plus ``"format": "tripedal.Robot/1"``."""
+        a list of N, ``com_offset`` a list of two, the per-limb fields lists of N or None) plus
+        ``"format": "tripedal.Robot/1"``."""
         d: dict[str, Any] = {"format": ROBOT_FORMAT}
         d.update(jsonable(self, strict=False))
         return d
@@ -114,8 +148,9 @@ class Robot:
     @classmethod
     def from_dict(cls, d: Any) -> Robot:
         """The robot of a dict as :meth:`to_dict` writes it; keys left out take the paper's
-        values, ``"format"`` (optional) must be ``"tripedal.Robot/1"``, and an unknown key or a
-        bad value raises InvalidParameterError naming it."""
+        values (a file written before robots had other limb counts is a three-limb robot),
+        ``"format"`` (optional) must be ``"tripedal.Robot/1"``, and an unknown key or a bad
+        value raises InvalidParameterError naming it."""
         if not isinstance(d, Mapping):
             raise InvalidParameterError.of("robot", d, "a dict of Robot fields")
         d = dict(d)
@@ -154,7 +189,7 @@ class Robot:
         return self._checked_core() if core is None or mutable else core.copy()
 
     def _checked_core(self) -> RobotDict:
-        return {
+        core: RobotDict = {
             "mass": check.real("mass", self.mass, "kg"),
             "inertia": check.real("inertia", self.inertia, "kg m^2"),
             "hinge_radius": check.real("hinge_radius", self.hinge_radius, "m"),
@@ -164,34 +199,53 @@ class Robot:
             "gravity": check.real("gravity", self.gravity, "m/s^2"),
             "com_offset": check.pair("com_offset", self.com_offset, "m", check_finite=False),
         }
+        # Left out when not given: the crate's defaults (exact hinge directions at 360 i / N deg).
+        if self.hinge_angles_deg is not None:
+            core["hinge_angles"] = tuple(math.radians(a) for a in self.hinge_angles_deg)
+        if self.limb_lengths is not None:
+            core["limb_lengths"] = self.limb_lengths
+        if self.support_stiffness is not None:
+            core["support_stiffness"] = self.support_stiffness
+        return core
 
 
 @dataclass(frozen=True)
 class Gait:
     """Periodic actuation ``phi_i(t) = offset_i + a_i sin(2 pi f t + psi_i)`` plus harmonics.
 
-    ``amplitudes_deg`` [deg], shape (3,), limb 1 first (the lead limb at body angle 0, limbs 2
-    and 3 follow CCW). ``frequency`` [Hz]; ``phases_deg`` and ``offsets_deg`` [deg], shape (3,).
-    ``harmonics``: further Fourier terms, each ``(limb, k, amplitude_deg, phase_deg)`` adding
-    ``amplitude sin(2 pi k f t + phase)`` to limb 1..3 (k = 1..64), so that any smooth periodic
-    waveform can be given; the crate differentiates them exactly. Per limb
-    ``|offset| + |a| + sum |harmonic amplitudes| <= 90`` deg, the servo's reach.
+    ``amplitudes_deg`` [deg], shape (N,), one per limb of an N-limb robot (N = 3..12: their
+    count is the gait's ``n_limbs``), limb 1 first (the lead limb at body angle 0, the others
+    following CCW). ``frequency`` [Hz]; ``phases_deg`` and ``offsets_deg`` [deg], shape (N,)
+    (left out: 0 for every limb). ``harmonics``: further Fourier terms, each ``(limb, k,
+    amplitude_deg, phase_deg)`` adding ``amplitude sin(2 pi k f t + phase)`` to limb 1..N
+    (k = 1..64), so that any smooth periodic waveform can be given; the crate differentiates
+    them exactly. Per limb ``|offset| + |a| + sum |harmonic amplitudes| <= 90`` deg, the servo's
+    reach.
     """
 
-    amplitudes_deg: Triple
+    amplitudes_deg: tuple[float, ...]
     frequency: float = 1.0
-    phases_deg: Triple = (0.0, 0.0, 0.0)
-    offsets_deg: Triple = (0.0, 0.0, 0.0)
+    phases_deg: tuple[float, ...] = ()
+    offsets_deg: tuple[float, ...] = ()
     harmonics: tuple[tuple[int, int, float, float], ...] = ()
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "amplitudes_deg", check.triple("amplitudes_deg", self.amplitudes_deg, "deg"))
-        object.__setattr__(self, "phases_deg", check.triple("phases_deg", self.phases_deg, "deg"))
-        object.__setattr__(self, "offsets_deg", check.triple("offsets_deg", self.offsets_deg, "deg"))
+        amplitudes = check.limb_values("amplitudes_deg", self.amplitudes_deg, "deg")
+        n = len(amplitudes)
+        object.__setattr__(self, "amplitudes_deg", amplitudes)
+        for name in ("phases_deg", "offsets_deg"):
+            value = getattr(self, name)
+            given = not (isinstance(value, tuple) and value == ())
+            object.__setattr__(self, name, check.per_limb(name, value, n, "deg") if given else (0.0,) * n)
         object.__setattr__(self, "frequency", check.positive("frequency", self.frequency, "Hz"))
-        object.__setattr__(self, "harmonics", _harmonics(self.harmonics))
+        object.__setattr__(self, "harmonics", _harmonics(self.harmonics, n))
         _core.check_gait(self._as_core())
         _warn_radians(self)
+
+    @property
+    def n_limbs(self) -> int:
+        """The number of limbs the gait drives, N = ``len(amplitudes_deg)``."""
+        return len(self.amplitudes_deg)
 
     @property
     def period(self) -> float:
@@ -214,6 +268,19 @@ class Gait:
         }
 
 
+def check_gait_fits(robot: Robot, gait: Gait, name: str = "gait") -> Gait:
+    """``gait`` checked to drive as many limbs as ``robot`` has (InvalidParameterError naming
+    ``name``'s amplitudes otherwise)."""
+    if gait.n_limbs != robot.n_limbs:
+        raise InvalidParameterError(
+            f"{name}.amplitudes_deg has {gait.n_limbs} values for a robot of {robot.n_limbs} limbs: allowed are {robot.n_limbs}, one per limb",
+            f"{name}.amplitudes_deg",
+            str(gait.n_limbs),
+            f"{robot.n_limbs} values, one per limb",
+        )
+    return gait
+
+
 #: Beyond this a robot's hinge radius or limb length [m] is implausible for this robot (the
 #: paper's: R 0.05 m, l 0.075 m) and most likely centimetres or millimetres given as metres; such
 #: a value is allowed, with a TripedalWarning.
@@ -227,8 +294,9 @@ RADIAN_LIKE_DEG = 1.6
 
 
 def _warn_unit_slips(robot: Robot) -> None:
-    for name, paper in (("hinge_radius", 0.05), ("limb_length", 0.075)):
-        value = float(getattr(robot, name))
+    lengths = [("hinge_radius", float(robot.hinge_radius), 0.05), ("limb_length", float(robot.limb_length), 0.075)]
+    lengths += [(f"limb_lengths[{i}]", v, 0.075) for i, v in enumerate(robot.limb_lengths or ())]
+    for name, value, paper in lengths:
         if value > PLAUSIBLE_LENGTH_M:
             check.unit_slip(
                 f"{name} = {value:g} m is implausible for this robot (the paper's: {paper:g} m): centimetres given as metres? "
@@ -254,23 +322,23 @@ def _warn_radians(gait: Gait) -> None:
         )
 
 
-def _harmonics(value: Any) -> tuple[tuple[int, int, float, float], ...]:
+def _harmonics(value: Any, n_limbs: int) -> tuple[tuple[int, int, float, float], ...]:
+    term = f"(limb 1..{n_limbs}, k >= 1, amplitude_deg, phase_deg)"
     if not isinstance(value, (list, tuple)):
-        raise InvalidParameterError.of("harmonics", value, "a sequence of (limb 1..3, k >= 1, amplitude_deg, phase_deg)")
-    check.size_budget("harmonics", len(value), budget=3 * 64, what="harmonics")
+        raise InvalidParameterError.of("harmonics", value, f"a sequence of {term}")
+    check.size_budget("harmonics", len(value), budget=n_limbs * 64, what="harmonics")
     out = []
     for j, h in enumerate(value):
         if not isinstance(h, (list, tuple)) or len(h) != 4:
-            raise InvalidParameterError.of(f"harmonics[{j}]", h, "(limb 1..3, k >= 1, amplitude_deg, phase_deg)")
-        limb = check.integer(f"harmonics[{j}] limb", h[0], minimum=1, maximum=3)
+            raise InvalidParameterError.of(f"harmonics[{j}]", h, term)
+        limb = check.integer(f"harmonics[{j}] limb", h[0], minimum=1, maximum=n_limbs)
         k = check.integer(f"harmonics[{j}] k", h[1], minimum=1, maximum=64)
         out.append((limb, k, check.finite(f"harmonics[{j}] amplitude_deg", h[2], "deg"), check.finite(f"harmonics[{j}] phase_deg", h[3], "deg")))
     return tuple(out)
 
 
-def _radians(values_deg: Triple) -> Triple:
-    a, b, c = values_deg
-    return math.radians(a), math.radians(b), math.radians(c)
+def _radians(values_deg: tuple[float, ...]) -> tuple[float, ...]:
+    return tuple(math.radians(v) for v in values_deg)
 
 
 @dataclass(frozen=True)

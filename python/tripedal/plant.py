@@ -266,7 +266,7 @@ class SimulatedPlant:
         d = self.drawn
         amps = tuple(float(a) * g / math.sqrt(1.0 + (w * tau) ** 2) for a, g, tau in zip(commanded, d.gains, d.lag_s))
         phases = tuple(-math.degrees(math.atan(w * tau)) for tau in d.lag_s)
-        return Gait(amplitudes_deg=amps, frequency=self.frequency, phases_deg=phases, offsets_deg=d.offsets_deg)  # type: ignore[arg-type]
+        return Gait(amplitudes_deg=amps, frequency=self.frequency, phases_deg=phases, offsets_deg=d.offsets_deg)
 
     def _camera(self, t: np.ndarray, states: np.ndarray) -> list[CameraSample]:
         imp = self.imperfections

@@ -3,7 +3,7 @@
 A :class:`Surface` gives the friction coefficient [-] at every world position ``(x, y)`` [m];
 the Rust core evaluates it for each contact at every right-hand side (so two feet on different
 materials feel different coefficients), and the stiff methods' exact Jacobian includes
-``d mu / d r``. Contact ``i`` has ``material[i] * mu(r_i)``; ``material`` [-], shape (3,), is a
+``d mu / d r``. Contact ``i`` has ``material[i] * mu(r_i)``; ``material`` [-], shape (N,) (1 each by default, for any N), is a
 per-limb factor for the feet (default 1 each). With a surface, ``Robot.mu`` is not used, and
 giving a non-default ``Robot.mu`` as well is an error.
 
@@ -47,9 +47,9 @@ def _extent(extent: Any) -> tuple[float, float, float, float]:
     return x0, x1, y0, y1
 
 
-def _material(material: Any) -> tuple[float, float, float]:
-    """Per-limb factors [-], shape (3,), each finite and >= 0."""
-    out = check.triple("material", material, "-")
+def _material(material: Any) -> tuple[float, ...]:
+    """Per-limb factors [-], shape (N,) with N = 3..12, each finite and >= 0."""
+    out = check.limb_values("material", material, "-")
     for i, m in enumerate(out):
         check.non_negative(f"material[{i}]", m, "-")
     return out
@@ -70,12 +70,12 @@ class Surface:
     :meth:`from_csv` or :meth:`from_image`.
 
     ``kind`` is the constructor's name; ``parameters`` its SI values as the core takes them;
-    ``material`` [-], shape (3,), the per-limb factor on the coefficient.
+    ``material`` [-], shape (N,), the per-limb factor on the coefficient (default 1 each, for any N).
     """
 
     kind: str
     parameters: dict[str, Any] = field(repr=False)
-    material: tuple[float, float, float] = _ONES
+    material: tuple[float, ...] = _ONES
 
     def __post_init__(self) -> None:
         check.text("kind", self.kind)
@@ -281,11 +281,13 @@ class Surface:
         return tuple(sorted({float(v) for v in values}))
 
     def with_material(self, material: Sequence[float]) -> Surface:
-        """The same surface under feet of per-limb factor ``material`` [-], shape (3,)."""
+        """The same surface under feet of per-limb factor ``material`` [-], shape (N,)."""
         return Surface(self.kind, self.parameters, _material(material))
 
     def _as_core(self) -> SurfaceDict:
-        return {"kind": self.kind, "material": self.material, **self.parameters}  # type: ignore[typeddict-item]
+        # Factors of 1 are sent as none (1 on every limb, whatever the robot's count).
+        material = () if all(m == 1.0 for m in self.material) else self.material
+        return {"kind": self.kind, "material": material, **self.parameters}  # type: ignore[typeddict-item]
 
 
 def _readable(path: Any) -> Path:
@@ -302,7 +304,10 @@ class _Robot(Protocol):
     def mu(self) -> Any: ...
 
     @property
-    def mu_per_limb(self) -> tuple[float, float, float]: ...
+    def mu_per_limb(self) -> tuple[float, ...]: ...
+
+    @property
+    def n_limbs(self) -> int: ...
 
 
 def check_robot_on(robot: _Robot, surface: Any) -> Surface:
@@ -310,11 +315,19 @@ def check_robot_on(robot: _Robot, surface: Any) -> Surface:
     whose ``mu`` must then be the default (a surface gives every contact its coefficient)."""
     checked = check.instance("surface", surface, Surface, "a tripedal.Surface or None")
     default = type(robot)()  # the robot's class is above this module: its defaults, unnamed
-    if robot.mu_per_limb != default.mu_per_limb:
+    if any(m != default.mu for m in robot.mu_per_limb):
         raise InvalidParameterError.of(
             "mu",
             robot.mu,
             f"the default {default.mu} with a surface, which then gives every contact its coefficient (per-limb factors: Surface material)",
+        )
+    n = len(checked.material)
+    if n != robot.n_limbs and any(m != 1.0 for m in checked.material):
+        raise InvalidParameterError(
+            f"surface.material has {n} factors for a robot of {robot.n_limbs} limbs: allowed are {robot.n_limbs}, one per limb (or 1 each)",
+            "surface.material",
+            str(checked.material),
+            f"{robot.n_limbs} factors, one per limb, or 1 each",
         )
     return checked
 

@@ -170,7 +170,8 @@ class PIController(_Selecting):
                 self._escape_limb = min(range(3), key=lambda k: abs(signed_deg(theta_d - 120.0 * k)))
         if self._escaping == 0:
             return None
-        return 120.0 * self._escape_limb, translation(self._escape_limb + 1).amplitudes_deg
+        a1, a2, a3 = translation(self._escape_limb + 1).amplitudes_deg
+        return 120.0 * self._escape_limb, (a1, a2, a3)
 
     def _decide(self, pose: CameraSample, line_start: tuple[float, float], target: tuple[float, float], segment: int, period: float) -> ControlStep:
         s = self.settings

@@ -265,7 +265,7 @@ def build_monte_carlo_map(
             base = omnidirectional(float(a), amplitude_deg=sweep.amplitude_deg, frequency=sweep.frequency).amplitudes_deg
             amps = tuple(float(b + e) for b, e in zip(base, errors[i]))
             try:
-                gaits.append(Gait(amps, frequency=sweep.frequency))  # type: ignore[arg-type]
+                gaits.append(Gait(amps, frequency=sweep.frequency))
             except InvalidParameterError as e:
                 raise InvalidParameterError(f"Monte-Carlo sample {i}, alpha {a} deg: {e}", "uncertainty", _short(e.value), e.allowed) from None
     run_robots = [r for r in robots for _ in alphas]
