@@ -53,6 +53,7 @@ class ReferenceModel:
     limb_lengths: Optional[Sequence[float]] = None
     support_stiffness: Optional[Sequence[float]] = None
     offsets_deg: tuple[float, ...] = ()  # empty: 0 on every limb
+    com_offset: complex = 0j  # [m], the centre of mass from the geometric centre, body frame
 
     @property
     def n(self) -> int:
@@ -70,6 +71,7 @@ class ReferenceModel:
         offsets_deg = self._per_limb(self.offsets_deg, 0.0)
         lengths = self._per_limb(self.limb_lengths, self.limb_length)
         angles = [360.0 * i / self.n for i in range(self.n)] if self.hinge_angles_deg is None else list(self.hinge_angles_deg)
+        com = self.com_offset * cmath.exp(1j * xi)
         feet, velocities = [], []
         for i in range(self.n):
             beta = math.radians(angles[i])
@@ -84,8 +86,8 @@ class ReferenceModel:
                     phidot += amp * k * w * math.cos(k * w * t + phase)
             hinge = self.hinge_radius * cmath.exp(1j * (xi + beta))
             limb = lengths[i] * cmath.exp(1j * (xi + beta + phi))
-            feet.append(hinge + limb)
-            velocities.append(v + 1j * (omega * hinge + (omega + phidot) * limb))
+            feet.append(hinge + limb - com)
+            velocities.append(v + 1j * (omega * (hinge - com) + (omega + phidot) * limb))
         return feet, velocities
 
     def support(self, feet: Sequence[complex]) -> np.ndarray:
