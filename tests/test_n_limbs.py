@@ -213,3 +213,29 @@ def test_an_n_limb_trajectory_saves_loads_and_tabulates_with_n_columns(tmp_path:
     assert [c for c in frame.columns if c.startswith("N")] == [f"N{i}_N" for i in range(1, 6)]
     assert "r5y_m" in frame.columns and "phi5_rad" in frame.columns and "phidot5_rad_s" in frame.columns
     np.testing.assert_array_equal(frame["N5_N"].to_numpy(), traj.normal_forces[:, 4])
+
+
+# --- drawing --------------------------------------------------------------------------------
+
+
+def test_an_n_limb_robot_is_drawn_with_n_limbs_from_its_own_run(tmp_path: Path) -> None:
+    from matplotlib.figure import Figure
+
+    from tripedal import drawing
+
+    robot, gait = tp.Robot(n_limbs=5), tp.Gait((0, 40, 40, -40, -40))
+    traj = tp.simulate(robot, gait, 1.0, t_eval=np.linspace(0.0, 1.0, 21))
+    kin = drawing.kinematics(traj)  # the run's own robot and gait
+    assert kin.hinges.shape == (21, 5, 2) and kin.contacts.shape == (21, 5, 2)
+    artist = drawing.RobotArtist(Figure().add_subplot(), kin)
+    artist.update(10)
+    assert len(artist.limbs) == 5 and artist.body.get_xy().shape[0] in (5, 6)  # a closed polygon may repeat its first vertex
+    for i, line in enumerate(artist.limbs):  # each limb from its hinge to its foot [cm]
+        np.testing.assert_allclose(np.column_stack(line.get_data()), 100 * np.array([kin.hinges[10, i], kin.contacts[10, i]]))
+    np.testing.assert_allclose(artist.feet.get_sizes(), artist.marker_area * np.clip(kin.normal_forces[10] / (kin.weight / 5), 0.05, 3.0))
+    # Measured poses of a five-limb run: the robot of as many limbs as the commands have amplitudes.
+    samples = np.column_stack([traj.t, traj.state[:, 0], traj.state[:, 1], traj.state[:, 4]])
+    poses = drawing.pose_kinematics(samples, np.array([[0.0, 0, 40, 40, -40, -40]]))
+    assert poses.contacts.shape == (21, 5, 2)
+    stats = traj.animate(tmp_path / "five.gif", fps=5, dpi=40)
+    assert stats.frames == 6 and stats.size_bytes > 0

@@ -59,9 +59,10 @@ class Kinematics:
 
     ``t`` [s] (n,); ``centre`` [m] (n, 2): the geometric centre (the hinges' centroid);
     ``com`` [m] (n, 2): the centre of mass; ``heading`` [rad] (n,); ``hinges`` and
-    ``contacts`` [m] (n, 3, 2), world frame; ``limb_angles`` [rad] (n, 3): ``phi_i``;
-    ``slip_velocity`` [m/s] (n, 3, 2): the contact points' velocities; ``normal_forces`` [N]
-    (n, 3); ``friction`` [N] (n, 3, 2); ``sticking`` (n, 3) bool: slip speed below
+    ``contacts`` [m] (n, N, 2) for a robot of N limbs, world frame; ``limb_angles`` [rad]
+    (n, N): ``phi_i``; ``slip_velocity`` [m/s] (n, N, 2): the contact points' velocities;
+    ``normal_forces`` [N] (n, N) (0: a lifted foot); ``friction`` [N] (n, N, 2); ``sticking``
+    (n, N) bool: slip speed below
     ``stick_speed`` [m/s]; ``wind`` [m/s] (n, 2): wind velocity at the centre of mass.
     The force and velocity fields are None when the drawing is of measured poses only.
     """
@@ -160,7 +161,7 @@ def kinematics(
     """
     check.instance("traj", traj, Trajectory, "a tripedal.Trajectory")
     robot, gait, wind = _own_problem(traj, robot, gait, wind)
-    robot = robot if robot is not None else Robot()
+    robot = robot if robot is not None else Robot(n_limbs=traj.n_limbs)
     surface = surface if surface is not None else _source(traj).get("surface")
     check.positive("stick_factor", stick_factor)
     if len(traj.t) < 1:
@@ -212,15 +213,20 @@ def pose_kinematics(
 ) -> Kinematics:
     """The robot drawn from measured poses (a path-following run or a hardware log).
 
-    ``samples`` (n, 4): t [s], centre x, y [m], heading xi [rad]; ``commands`` (k, 4): the time
-    each command started [s] and its amplitudes a1..a3 [deg]: limb ``i`` is drawn at
+    ``samples`` (n, 4): t [s], centre x, y [m], heading xi [rad]; ``commands`` (k, 1 + N): the
+    time each command started [s] and its amplitudes a1..aN [deg] for the robot's N limbs
+    (``robot`` None: the paper's robot with as many limbs): limb ``i`` is drawn at
     ``a_i sin(2 pi f (t - t_command))`` with ``frequency`` f [Hz]. ``times`` [s] (default the
     samples' own); ``wind_velocity`` [m/s], shape (2,), is drawn as the wind. No forces.
     """
-    robot = check.instance("robot", robot if robot is not None else Robot(), Robot, "a tripedal.Robot or None")
+    if robot is None:  # the robot of as many limbs as the commands have amplitudes
+        given = check.float_array("commands", commands, "an array of numbers, shape (k, 1 + N) [s, deg]")
+        width = given.shape[1] if given.ndim == 2 else 0
+        robot = Robot(n_limbs=width - 1 if check.MIN_LIMBS < width <= check.MAX_LIMBS + 1 else 3)
+    robot = check.instance("robot", robot, Robot, "a tripedal.Robot or None")
     frequency = check.positive("frequency", frequency, "Hz")
     samples = _samples(samples)
-    commands = check.points("commands", commands, "s, deg", columns=4)
+    commands = check.points("commands", commands, "s, deg", columns=1 + robot.n_limbs)
     tp = samples[:, 0]
     t = tp.copy() if times is None else check.array_1d("times", times, "s", min_size=1)
     xy = _interp_rows(t, tp, samples[:, 1:3]) if len(tp) > 1 else np.repeat(samples[:1, 1:3], len(t), axis=0)
@@ -271,12 +277,12 @@ class RobotArtist:
 
         self.ax = check.axes("ax", ax, optional=False)
         self.kin = check.instance("kin", kin, Kinematics, "a tripedal.drawing.Kinematics")
-        robot = check.instance("robot", robot if robot is not None else Robot(), Robot, "a tripedal.Robot or None")
+        robot = check.instance("robot", robot if robot is not None else Robot(n_limbs=kin.hinges.shape[1]), Robot, "a tripedal.Robot or None")
         forces, trace, timestamp = (check.flag(n, v) for n, v in (("forces", forces), ("trace", trace), ("timestamp", timestamp)))
         alpha = check.in_range("alpha", alpha, 0.0, 1.0)
         marker_area = check.positive("marker_area", marker_area, "pt^2")
         zorder = check.finite("zorder", zorder)
-        self.limb_cm = CM * robot.limb_length
+        self.limb_cm = CM * float(np.mean(robot.limb_lengths_per_limb))
         self.mu_max = max(robot.mu_per_limb)
         self.marker_area = marker_area
         n = kin.hinges.shape[1]
