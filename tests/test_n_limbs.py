@@ -232,6 +232,7 @@ def test_an_n_limb_robot_is_drawn_with_n_limbs_from_its_own_run(tmp_path: Path) 
     assert len(artist.limbs) == 5 and artist.body.get_xy().shape[0] in (5, 6)  # a closed polygon may repeat its first vertex
     for i, line in enumerate(artist.limbs):  # each limb from its hinge to its foot [cm]
         np.testing.assert_allclose(np.column_stack(line.get_data()), 100 * np.array([kin.hinges[10, i], kin.contacts[10, i]]))
+    assert kin.normal_forces is not None
     np.testing.assert_allclose(artist.feet.get_sizes(), artist.marker_area * np.clip(kin.normal_forces[10] / (kin.weight / 5), 0.05, 3.0))
     # Measured poses of a five-limb run: the robot of as many limbs as the commands have amplitudes.
     samples = np.column_stack([traj.t, traj.state[:, 0], traj.state[:, 1], traj.state[:, 4]])
