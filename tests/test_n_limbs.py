@@ -240,3 +240,74 @@ def test_an_n_limb_robot_is_drawn_with_n_limbs_from_its_own_run(tmp_path: Path) 
     assert poses.contacts.shape == (21, 5, 2)
     stats = traj.animate(tmp_path / "five.gif", fps=5, dpi=40)
     assert stats.frames == 6 and stats.size_bytes > 0
+
+
+# --- command line -----------------------------------------------------------------------------
+
+
+def _main(argv: list[str]) -> tuple[int, str, str]:
+    import contextlib
+    import io
+
+    from tripedal import cli
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code: int = cli.main(argv)
+        except SystemExit as e:
+            code = int(e.code) if isinstance(e.code, int) else 2
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_simulate_runs_n_limbs_and_writes_n_columns_of_forces_contacts_and_limb_angles(tmp_path: Path) -> None:
+    out = tmp_path / "five.csv"
+    code, text, err = _main(
+        [
+            "simulate",
+            "--limbs",
+            "5",
+            "--amplitudes",
+            "0,30,15,-15,-30",
+            "--phases",
+            "0,10,20,30,40",
+            "--cycles",
+            "1",
+            "--samples-per-cycle",
+            "4",
+            "--out",
+            str(out),
+        ]
+    )
+    assert code == 0, err
+    assert "5 limbs, gait a = [0.0, 30.0, 15.0, -15.0, -30.0]" in text
+    header = out.read_text().splitlines()[0].split(",")
+    assert header[7:12] == [f"N{i}_N" for i in range(1, 6)] and header[12:22] == [f"r{i}{c}_m" for i in range(1, 6) for c in "xy"]
+    assert header[22:] == [f"phi{i}_rad" for i in range(1, 6)]
+    table = np.loadtxt(out, delimiter=",", skiprows=1)
+    traj = tp.simulate(tp.Robot(n_limbs=5), tp.Gait((0, 30, 15, -15, -30), phases_deg=(0, 10, 20, 30, 40)), 1.0, t_eval=np.linspace(0.0, 1.0, 5))
+    assert traj.limb_angles is not None
+    np.testing.assert_allclose(table[:, 7:12], traj.normal_forces, rtol=1e-9)
+    np.testing.assert_allclose(table[:, 22:], traj.limb_angles, rtol=1e-9, atol=1e-12)
+    # Three limbs keep their columns, now followed by the limb angles.
+    code, _, err = _main(["simulate", "--cycles", "1", "--samples-per-cycle", "2", "--out", str(tmp_path / "three.csv")])
+    assert code == 0, err
+    assert (tmp_path / "three.csv").read_text().splitlines()[0].endswith("N3_N,r1x_m,r1y_m,r2x_m,r2y_m,r3x_m,r3y_m,phi1_rad,phi2_rad,phi3_rad")
+
+
+def test_simulate_takes_the_limb_count_of_the_robot_file_or_the_amplitudes_and_refuses_counts_that_differ(tmp_path: Path) -> None:
+    six = tp.Robot(n_limbs=6).save_json(tmp_path / "six.json")
+    code, text, err = _main(["simulate", "--robot", str(six), "--cycles", "1", "--samples-per-cycle", "2"])
+    assert code == 0 and "6 limbs, gait a = [0.0, 30.0, 30.0, 0.0, -30.0, -30.0]" in text, err  # the mirror gait by default
+    code, text, err = _main(["simulate", "--amplitudes", "0,30,0,-30", "--cycles", "1", "--samples-per-cycle", "2"])
+    assert code == 0 and "4 limbs" in text, err
+    for argv, words in (
+        (["--limbs", "4", "--amplitudes", "0,30,-30"], "--amplitudes has 3 values for a robot of 4 limbs"),
+        (["--amplitudes", "0,30,0,-30", "--phases", "0,0,0"], "--phases has 3 values for a robot of 4 limbs"),
+        (["--robot", str(six), "--limbs", "5"], "--limbs 5 differs from --robot's robot of 6 limbs"),
+        (["--robot", str(six), "--amplitudes", "0,30,-30"], "--amplitudes has 3 values for a robot of 6 limbs"),
+        (["--amplitudes", "0,30"], "allowed are 3 to 12"),
+        (["--limbs", "13"], "13"),
+    ):
+        code, _, err = _main(["simulate", *argv])
+        assert code == 2 and words in err, (argv, err)

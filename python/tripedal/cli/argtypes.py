@@ -22,6 +22,7 @@ __all__ = [
     "drag_area",
     "finite_float",
     "int_in",
+    "limb_floats",
     "non_negative_float",
     "non_negative_int",
     "parse_alphas",
@@ -144,6 +145,14 @@ def positive_floats(text: str) -> list[float]:
     values = parse_floats(text)
     if not all(v > 0.0 for v in values):
         raise argparse.ArgumentTypeError(f"{text!r} is not allowed: numbers > 0")
+    return values
+
+
+def limb_floats(text: str) -> list[float]:
+    """An argparse type: ``"a1,...,aN"``, one finite number per limb of a robot of 3 to 12 limbs."""
+    values = parse_floats(text)
+    if not check.MIN_LIMBS <= len(values) <= check.MAX_LIMBS:
+        raise argparse.ArgumentTypeError(f"{text!r} has {len(values)} numbers: allowed are {check.MIN_LIMBS} to {check.MAX_LIMBS}, one per limb")
     return values
 
 

@@ -4,6 +4,7 @@ plain or Monte-Carlo)."""
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Any, Optional
@@ -11,9 +12,10 @@ from typing import Any, Optional
 import numpy as np
 
 from .. import _validation as check
-from ..model import Gait, Trajectory, Wind, simulate
+from ..exceptions import InvalidParameterError
+from ..model import Gait, Robot, Trajectory, Wind, simulate
 from ..plotting import FIGURE_SUFFIXES
-from .argtypes import int_in, non_negative_float, non_negative_int, parse_alphas, positive_float, positive_floats, positive_int, triple
+from .argtypes import int_in, limb_floats, non_negative_float, non_negative_int, parse_alphas, positive_float, positive_floats, positive_int
 from .exits import ExitCode, fail
 from .options import (
     MAX_WORKERS,
@@ -36,8 +38,19 @@ __all__ = ["cmd_gait_map", "cmd_simulate", "cycle_table", "register_gait_map", "
 def register_simulate(sub: Any) -> None:
     """Adds ``simulate`` to the subcommands ``sub``."""
     p = sub.add_parser("simulate", help="simulate one gait and print a per-cycle summary")
-    p.add_argument("--amplitudes", type=triple, default=[0.0, 30.0, -30.0], help="limb amplitudes a1,a2,a3 [deg] (default 0,30,-30)")
-    p.add_argument("--phases", type=triple, default=[0.0, 0.0, 0.0], help="limb phases [deg] (default 0,0,0)")
+    p.add_argument(
+        "--limbs",
+        type=int_in(check.MIN_LIMBS, check.MAX_LIMBS),
+        metavar="N",
+        help="number of limbs N, 3 to 12, hinged every 360/N deg (default: --robot's, else the count of --amplitudes, else 3)",
+    )
+    p.add_argument(
+        "--amplitudes",
+        type=limb_floats,
+        help="limb amplitudes a1,...,aN [deg] (default 0,30,-30 for three limbs; for N: limb 1 idle, the limbs left of its axis +30, "
+        "those right of it -30, one opposite it idle)",
+    )
+    p.add_argument("--phases", type=limb_floats, help="limb phases psi1,...,psiN [deg] (default 0 each)")
     p.add_argument("--frequency", type=positive_float, default=1.0, help="actuation frequency [Hz] (default 1)")
     p.add_argument("--cycles", type=positive_int, default=6, help="number of actuation cycles (default 6)")
     p.add_argument("--samples-per-cycle", type=positive_int, default=100, help="output samples per cycle (default 100)")
@@ -70,8 +83,55 @@ def cycle_table(traj: Trajectory, period: float, n_cycles: Optional[int] = None)
     return rows
 
 
+def mirror_amplitudes(n_limbs: int, amplitude_deg: float = 30.0) -> list[float]:
+    """The straight gait ``simulate`` runs by default on ``n_limbs`` evenly hinged limbs [deg]:
+    limb 1 idle, each limb left of its axis (hinge angle in (0, 180) deg) ``+amplitude_deg``,
+    each right of it ``-amplitude_deg``, a limb opposite it idle; mirror-symmetric about limb
+    1's axis, so the robot walks along it without turning. Three limbs: ``(0, 30, -30)``, the
+    paper's translation gait."""
+    out = []
+    for i in range(n_limbs):
+        side = 2 * i - n_limbs  # the sign of sin(360 i / N deg), exactly
+        out.append(0.0 if i == 0 or side == 0 else math.copysign(amplitude_deg, -side))
+    return out
+
+
+def gait_of_args(a: argparse.Namespace, n_limbs: int) -> Gait:
+    """The gait of ``--amplitudes``, ``--phases`` and ``--frequency`` for a robot of ``n_limbs``
+    limbs; a count that differs from it is refused naming the option."""
+    amplitudes = a.amplitudes if a.amplitudes is not None else mirror_amplitudes(n_limbs)
+    phases = a.phases if a.phases is not None else [0.0] * n_limbs
+    for flag, values in (("--amplitudes", amplitudes), ("--phases", phases)):
+        if len(values) != n_limbs:
+            raise InvalidParameterError(
+                f"{flag} has {len(values)} values for a robot of {n_limbs} limbs: allowed are {n_limbs}, one per limb",
+                flag,
+                ",".join(f"{v:g}" for v in values),
+                f"{n_limbs} values, one per limb",
+            )
+    return Gait(amplitudes_deg=tuple(amplitudes), frequency=a.frequency, phases_deg=tuple(phases))
+
+
+def robot_of_args(a: argparse.Namespace) -> Robot:
+    """The robot of ``--robot``, ``--limbs`` and the robot options: ``--limbs`` must agree with
+    ``--robot``'s count when both are given; without either, the count of ``--amplitudes``
+    (else 3)."""
+    robot = robot_from_args(a)
+    given = getattr(a, "robot", None)
+    if a.limbs is not None and given is not None and a.limbs != given.n_limbs:
+        raise InvalidParameterError(
+            f"--limbs {a.limbs} differs from --robot's robot of {given.n_limbs} limbs: give one of them, or the same count",
+            "--limbs",
+            str(a.limbs),
+            f"{given.n_limbs} (--robot's count), or leave it out",
+        )
+    n = a.limbs if a.limbs is not None else (given.n_limbs if given is not None else len(a.amplitudes) if a.amplitudes is not None else 3)
+    return robot if robot.n_limbs == n else robot.replace(n_limbs=n)
+
+
 def write_trajectory(traj: Trajectory, path: Path) -> None:
-    """Writes a trajectory as .csv (one row per time) or .npz (:meth:`Trajectory.save`, which
+    """Writes a trajectory as .csv (one row per time: t, the state, then per limb its normal
+    force, contact point x, y and the gait's limb angle) or .npz (:meth:`Trajectory.save`, which
     :meth:`Trajectory.load` reads back with its robot and gait); a file that cannot be written
     raises DataFileError."""
     from ..exceptions import DataFileError
@@ -80,10 +140,16 @@ def write_trajectory(traj: Trajectory, path: Path) -> None:
     if path.suffix.lower() == ".npz":
         traj.save(path)
         return
+    n = traj.n_limbs
+    limbs = range(1, n + 1)
+    header = ["t_s", "x_m", "y_m", "vx_m_s", "vy_m_s", "xi_rad", "omega_rad_s", *(f"N{i}_N" for i in limbs)]
+    header += [f"r{i}{c}_m" for i in limbs for c in "xy"]
+    columns = [traj.t, traj.state, traj.normal_forces, traj.contacts.reshape(len(traj.t), 2 * n)]
+    if traj.limb_angles is not None:
+        header += [f"phi{i}_rad" for i in limbs]
+        columns.append(traj.limb_angles)
     try:
-        header = "t_s,x_m,y_m,vx_m_s,vy_m_s,xi_rad,omega_rad_s,N1_N,N2_N,N3_N," + ",".join(f"r{i}{c}_m" for i in (1, 2, 3) for c in "xy")
-        table = np.column_stack([traj.t, traj.state, traj.normal_forces, traj.contacts.reshape(len(traj.t), 6)])
-        np.savetxt(path, table, delimiter=",", header=header, comments="", fmt="%.10g")
+        np.savetxt(path, np.column_stack(columns), delimiter=",", header=",".join(header), comments="", fmt="%.10g")
     except OSError as e:
         raise DataFileError(path, f"cannot be written ({e.strerror or e})") from None
 
@@ -91,16 +157,17 @@ def write_trajectory(traj: Trajectory, path: Path) -> None:
 def cmd_simulate(a: argparse.Namespace) -> ExitCode:
     """Runs ``tripedal simulate``."""
     out, plot, animation = output_path(a, "out", (".csv", ".npz")), output_path(a, "plot", FIGURE_SUFFIXES), animation_path(a)
-    robot = robot_from_args(a)
-    gait = Gait(amplitudes_deg=a.amplitudes, frequency=a.frequency, phases_deg=a.phases)
+    robot = robot_of_args(a)
+    gait = gait_of_args(a, robot.n_limbs)
     wind = Wind(speed=a.wind_speed, direction_deg=a.wind_dir) if a.wind_speed else None
     options = options_from_args(a)
     t_end = a.cycles * gait.period
-    check.size_budget("--cycles x --samples-per-cycle", a.cycles * a.samples_per_cycle * 16, what="output values (16 per sample)")
+    per_sample = 7 + 5 * robot.n_limbs
+    check.size_budget("--cycles x --samples-per-cycle", a.cycles * a.samples_per_cycle * per_sample, what=f"output values ({per_sample} per sample)")
     t_eval = np.linspace(0.0, t_end, a.cycles * a.samples_per_cycle + 1)
     traj = simulate(robot, gait, t_end, t_eval=t_eval, wind=wind, options=options)
     print(
-        f"gait a = {list(gait.amplitudes_deg)} deg, phases = {list(gait.phases_deg)} deg, f = {gait.frequency} Hz, "
+        f"{robot.n_limbs} limbs, gait a = {list(gait.amplitudes_deg)} deg, phases = {list(gait.phases_deg)} deg, f = {gait.frequency} Hz, "
         f"mu = {robot.mu}, eps = {robot.friction_eps} m/s"
     )
     print(f"method {options.method}, status {traj.status}: {traj.message}")
