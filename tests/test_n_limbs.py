@@ -311,3 +311,34 @@ def test_simulate_takes_the_limb_count_of_the_robot_file_or_the_amplitudes_and_r
     ):
         code, _, err = _main(["simulate", *argv])
         assert code == 2 and words in err, (argv, err)
+
+
+# --- the hardware stays three-limbed --------------------------------------------------------------
+
+
+def test_the_hardware_path_refuses_a_robot_of_another_limb_count_by_name(tmp_path: Path) -> None:
+    from tripedal.hardware import HardwareSettings
+    from tripedal.hardware.calibrate import calibrate
+    from tripedal.hardware.emulator import SimulatorPhysics
+
+    five = tp.Robot(n_limbs=5)
+    with pytest.raises(tp.InvalidParameterError, match=r"robot of 5 limbs: the hardware .* drives 3 limbs only") as e:
+        SimulatorPhysics(five)
+    assert e.value.name == "robot"
+
+    class Untouched:  # a plant that fails the test if the calibration reaches it
+        settings = HardwareSettings()
+
+        def now(self) -> float:
+            raise AssertionError("the plant was used")
+
+        observe = execute = now
+
+    with pytest.raises(tp.InvalidParameterError, match="5 limbs") as e:
+        calibrate(Untouched(), robot=five)  # type: ignore[arg-type]  # a stand-in for a HardwarePlant
+    assert e.value.name == "robot"
+    path = str(five.save_json(tmp_path / "five.json"))
+    ports = ["--motor-port", str(tmp_path / "no-motor"), "--camera-port", str(tmp_path / "no-camera")]
+    for argv in (["run", *ports, "--controller", "mpc", "--robot", path], ["calibrate", *ports, "--robot", path], ["virtual-robot", "--robot", path]):
+        code, _, err = _main(argv)
+        assert code == 2 and "--robot is a robot of 5 limbs" in err and "drives 3 limbs only" in err, (argv, err)

@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import _validation as check
 from ..exceptions import DataFileError, InvalidParameterError
-from ..hardware.settings import HardwareSettings
+from ..hardware.settings import HardwareSettings, three_limbed
 from ..model import Robot
 from ..plotting import FIGURE_SUFFIXES
 from .argtypes import parse_alphas, parse_waypoints
@@ -198,6 +198,7 @@ def cmd_run(a: argparse.Namespace) -> ExitCode:
     from ..hardware import RunLog
     from ..paths import polyline
 
+    three_limbed("--robot", a.robot)
     settings = settings_from_args(a)
     if not (math.isfinite(a.map_tolerance_deg) and 0 < a.map_tolerance_deg < 60):
         raise InvalidParameterError.of("--map-tolerance-deg", a.map_tolerance_deg, "a finite number in (0, 60) [deg]")
@@ -362,6 +363,7 @@ def cmd_calibrate(a: argparse.Namespace) -> ExitCode:
     from ..hardware.rescue import check_output
     from ..plotting import figure_path
 
+    three_limbed("--robot", a.robot)
     settings = settings_from_args(a, ("boot_timeout", "frame_gap", "speed", "ready_tolerance"))
     if not a.alphas or not all(math.isfinite(v) and 0 <= v <= settings.limit_deg for v in a.alphas):
         raise InvalidParameterError.of("--alphas", a.alphas, f"angles in [0, {settings.limit_deg:g}] deg")

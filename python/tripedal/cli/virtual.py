@@ -93,6 +93,7 @@ def cmd_virtual_robot(a: argparse.Namespace) -> ExitCode:
     import signal
 
     from ..hardware.emulator import SimulatorPhysics, VirtualFaults, VirtualRobot, VirtualRobotSettings
+    from ..hardware.settings import three_limbed
     from ..plant import Imperfections
 
     faults = fault_values(VirtualFaults, a.fault)
@@ -112,7 +113,7 @@ def cmd_virtual_robot(a: argparse.Namespace) -> ExitCode:
         faults=virtual_faults,
     )
     physics = SimulatorPhysics(
-        robot_from_args(a, ("mu", "eps")),
+        three_limbed("--robot", robot_from_args(a, ("mu", "eps"))),
         imperfections=Imperfections.none() if a.perfect else None,
         seed=a.seed,
         surface=a.surface,

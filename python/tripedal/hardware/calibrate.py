@@ -30,7 +30,7 @@ from ..gait_map import COMMAND_MAP_FILES, FrictionEstimate, GaitMap, build_gait_
 from ..model import Robot
 from ..selection import select_amplitudes
 from .plant import HardwarePlant
-from .settings import HardwareSettings
+from .settings import HardwareSettings, three_limbed
 
 __all__ = ["Calibration", "CalibrationSettings", "calibrate", "plot_calibration", "reference_map"]
 
@@ -132,7 +132,7 @@ def calibrate(
     cs = CalibrationSettings() if settings is None else check.instance("settings", settings, CalibrationSettings, "a CalibrationSettings or None")
     check.callback("on_event", on_event)
     if robot is not None:
-        check.instance("robot", robot, Robot, "a tripedal.Robot or None")
+        three_limbed("robot", check.instance("robot", robot, Robot, "a tripedal.Robot or None"))
     hs = plant.settings
     say = on_event if on_event is not None else (lambda message: None)
     mpp = hs.metres_per_px

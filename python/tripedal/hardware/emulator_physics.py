@@ -14,6 +14,7 @@ from ..exceptions import IntegrationError
 from ..model import Robot, SolverOptions, simulate
 from ..plant import Imperfections, SimulatedPlant
 from ..surface import Surface
+from .settings import three_limbed
 
 __all__ = ["Physics", "SimulatorPhysics"]
 
@@ -80,6 +81,8 @@ class SimulatorPhysics:
         self.samples_per_second = check.integer("samples_per_second", samples_per_second, minimum=1, maximum=100_000)
         if options is not None:
             check.instance("options", options, SolverOptions, "a tripedal.SolverOptions or None")
+        if robot is not None:
+            three_limbed("robot", check.instance("robot", robot, Robot, "a tripedal.Robot or None"))
         self.plant = SimulatedPlant(
             robot if robot is not None else Robot(),
             imperfections=imperfections,

@@ -4,17 +4,37 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Optional
+from typing import Any, Optional
 
 from .. import _validation as check
 from ..exceptions import InvalidParameterError
 from ..pixy import FRAME_PX, METRES_PER_PX, Y_FLIP_PX
 
-__all__ = ["DEFAULT_METRES_PER_PX", "HardwareSettings"]
+__all__ = ["DEFAULT_METRES_PER_PX", "HARDWARE_LIMBS", "HardwareSettings", "three_limbed"]
+
+#: The limbs the hardware drives: the authors' motor board takes three amplitudes, the camera
+#: tracks three markers, and the calibration fits the three-limb maps.
+HARDWARE_LIMBS = 3
 
 #: Metres per pixel [m/px] of the authors' set-up (263 px between calibration blocks 32 in
 #: apart): :data:`tripedal.pixy.METRES_PER_PX`.
 DEFAULT_METRES_PER_PX = METRES_PER_PX
+
+
+def three_limbed(name: str, robot: Any) -> Any:
+    """``robot`` (a :class:`~tripedal.Robot`, or None) if it has three limbs, as the hardware
+    path (``run``, ``calibrate``, the virtual robot) drives; another count is refused naming
+    ``name``."""
+    n = getattr(robot, "n_limbs", HARDWARE_LIMBS)
+    if n != HARDWARE_LIMBS:
+        raise InvalidParameterError(
+            f"{name} is a robot of {n} limbs: the hardware (the authors' firmware, motor board, camera markers and calibration) "
+            f"drives {HARDWARE_LIMBS} limbs only; simulate other robots with tripedal.simulate or the simulated plant",
+            name,
+            f"a robot of {n} limbs",
+            f"a robot of {HARDWARE_LIMBS} limbs",
+        )
+    return robot
 
 
 @dataclass(frozen=True)
