@@ -297,8 +297,8 @@ def test_simulate_runs_n_limbs_and_writes_n_columns_of_forces_contacts_and_limb_
 
 def test_simulate_takes_the_limb_count_of_the_robot_file_or_the_amplitudes_and_refuses_counts_that_differ(tmp_path: Path) -> None:
     six = tp.Robot(n_limbs=6).save_json(tmp_path / "six.json")
-    code, text, err = _main(["simulate", "--robot", str(six), "--cycles", "1", "--samples-per-cycle", "2"])
-    assert code == 0 and "6 limbs, gait a = [0.0, 30.0, 30.0, 0.0, -30.0, -30.0]" in text, err  # the mirror gait by default
+    code, text, err = _main(["simulate", "--robot", str(six), "--amplitudes", "0,30,30,0,-30,-30", "--cycles", "1", "--samples-per-cycle", "2"])
+    assert code == 0 and "6 limbs, gait a = [0.0, 30.0, 30.0, 0.0, -30.0, -30.0]" in text, err
     code, text, err = _main(["simulate", "--amplitudes", "0,30,0,-30", "--cycles", "1", "--samples-per-cycle", "2"])
     assert code == 0 and "4 limbs" in text, err
     for argv, words in (
@@ -307,6 +307,8 @@ def test_simulate_takes_the_limb_count_of_the_robot_file_or_the_amplitudes_and_r
         (["--robot", str(six), "--limbs", "5"], "--limbs 5 differs from --robot's robot of 6 limbs"),
         (["--robot", str(six), "--amplitudes", "0,30,-30"], "--amplitudes has 3 values for a robot of 6 limbs"),
         (["--amplitudes", "0,30"], "allowed are 3 to 12"),
+        (["--robot", str(six)], "--amplitudes is needed for a robot of 6 limbs"),
+        (["--limbs", "5"], "--amplitudes is needed for a robot of 5 limbs"),
         (["--limbs", "13"], "13"),
     ):
         code, _, err = _main(["simulate", *argv])

@@ -4,7 +4,6 @@ plain or Monte-Carlo)."""
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 from typing import Any, Optional
@@ -47,8 +46,7 @@ def register_simulate(sub: Any) -> None:
     p.add_argument(
         "--amplitudes",
         type=limb_floats,
-        help="limb amplitudes a1,...,aN [deg] (default 0,30,-30 for three limbs; for N: limb 1 idle, the limbs left of its axis +30, "
-        "those right of it -30, one opposite it idle)",
+        help="limb amplitudes a1,...,aN [deg], one per limb (default 0,30,-30, the translation gait, for three limbs; needed for others)",
     )
     p.add_argument("--phases", type=limb_floats, help="limb phases psi1,...,psiN [deg] (default 0 each)")
     p.add_argument("--frequency", type=positive_float, default=1.0, help="actuation frequency [Hz] (default 1)")
@@ -83,23 +81,18 @@ def cycle_table(traj: Trajectory, period: float, n_cycles: Optional[int] = None)
     return rows
 
 
-def mirror_amplitudes(n_limbs: int, amplitude_deg: float = 30.0) -> list[float]:
-    """The straight gait ``simulate`` runs by default on ``n_limbs`` evenly hinged limbs [deg]:
-    limb 1 idle, each limb left of its axis (hinge angle in (0, 180) deg) ``+amplitude_deg``,
-    each right of it ``-amplitude_deg``, a limb opposite it idle; mirror-symmetric about limb
-    1's axis, so the robot walks along it without turning. Three limbs: ``(0, 30, -30)``, the
-    paper's translation gait."""
-    out = []
-    for i in range(n_limbs):
-        side = 2 * i - n_limbs  # the sign of sin(360 i / N deg), exactly
-        out.append(0.0 if i == 0 or side == 0 else math.copysign(amplitude_deg, -side))
-    return out
-
-
 def gait_of_args(a: argparse.Namespace, n_limbs: int) -> Gait:
     """The gait of ``--amplitudes``, ``--phases`` and ``--frequency`` for a robot of ``n_limbs``
-    limbs; a count that differs from it is refused naming the option."""
-    amplitudes = a.amplitudes if a.amplitudes is not None else mirror_amplitudes(n_limbs)
+    limbs (``--amplitudes`` defaults to the paper's translation gait, 0,30,-30, for three limbs
+    only); a count that differs from it is refused naming the option."""
+    if a.amplitudes is None and n_limbs != 3:
+        raise InvalidParameterError(
+            f"--amplitudes is needed for a robot of {n_limbs} limbs (the default 0,30,-30 is the three-limb translation gait)",
+            "--amplitudes",
+            "not given",
+            f"{n_limbs} values, one per limb",
+        )
+    amplitudes = a.amplitudes if a.amplitudes is not None else [0.0, 30.0, -30.0]
     phases = a.phases if a.phases is not None else [0.0] * n_limbs
     for flag, values in (("--amplitudes", amplitudes), ("--phases", phases)):
         if len(values) != n_limbs:
