@@ -3,10 +3,10 @@
 The robot is the paper's (mass, inertia, hinge radius, limb length, mu) with five limbs hinged
 every 72 deg; the gait keeps limb 1 idle and swings the two limbs on each side of it together,
 mirror-symmetric about limb 1's axis: ``(0, 40, 40, -40, -40)`` deg at 1 Hz, which walks
-towards the idle limb (+x) without turning. (Such a gait walks for an odd number of limbs only:
-with an even number, every limb has a mirror image across the robot's y axis too, and a gait
-mirror-symmetric about limb 1's axis with equal phases is then its own front-back mirror half a
-cycle later, so it cannot make headway.) Prints the step per cycle beside the three-limb robot's
+towards the idle limb (+x) without turning. (This kind of gait, one amplitude on every limb
+of a side, walks for an odd number of limbs only: with an even number, each limb also has a
+mirror image across the robot's y axis, and the gait is then its own front-back mirror half a
+cycle later, so it makes no headway: 0.000 cm per cycle for four and six limbs.) Prints the step per cycle beside the three-limb robot's
 mirror gait of the same amplitude, ``(0, 40, -40)``. The README's copy is rebuilt from the
 repository root with ``python scripts/pentaradial.py --gif docs/pentaradial.gif``.
 """
