@@ -6,9 +6,10 @@ mirror-symmetric about limb 1's axis: ``(0, 40, 40, -40, -40)`` deg at 1 Hz, whi
 towards the idle limb (+x) without turning. (This kind of gait, one amplitude on every limb
 of a side, walks for an odd number of limbs only: with an even number, each limb also has a
 mirror image across the robot's y axis, and the gait is then its own front-back mirror half a
-cycle later, so it makes no headway: 0.000 cm per cycle for four and six limbs.) Prints the step per cycle beside the three-limb robot's
-mirror gait of the same amplitude, ``(0, 40, -40)``. The README's copy is rebuilt from the
-repository root with ``python scripts/pentaradial.py --gif docs/pentaradial.gif``.
+cycle later, so it makes no headway: 0.000 cm per cycle for four and six limbs.) Prints the
+step per cycle beside the three-limb robot's mirror gait of the same amplitude,
+``(0, 40, -40)``. The README's copy is rebuilt from the repository root with
+``python scripts/pentaradial.py --gif docs/pentaradial.gif``.
 """
 
 from __future__ import annotations
