@@ -46,7 +46,8 @@ def register_simulate(sub: Any) -> None:
     p.add_argument(
         "--amplitudes",
         type=limb_floats,
-        help="limb amplitudes a1,...,aN [deg], one per limb (default 0,30,-30, the translation gait, for three limbs; needed for others)",
+        help="limb amplitudes a1,...,aN [deg], one per limb; three limbs take the translation gait when left out, others need them "
+        "(default 0,30,-30)",
     )
     p.add_argument("--phases", type=limb_floats, help="limb phases psi1,...,psiN [deg] (default 0 each)")
     p.add_argument("--frequency", type=positive_float, default=1.0, help="actuation frequency [Hz] (default 1)")
