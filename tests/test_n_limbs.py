@@ -131,9 +131,28 @@ def test_a_gait_or_surface_of_another_limb_count_than_the_robots_is_refused_befo
     with pytest.raises(tp.InvalidParameterError, match="3 factors for a robot of 5 limbs") as e:
         tp.simulate(five, tp.Gait((0, 30, -30, 30, -30)), 1.0, surface=surface)
     assert e.value.name == "surface.material"
-    # Factors of 1 (the default) fit any robot.
-    ok = tp.simulate(five, tp.Gait((0, 30, -30, 30, -30)), 0.5, t_eval=[0.5], surface=tp.Surface.uniform(0.85))
-    assert ok.status == 0
+    # Factors of 1 (the default) fit any robot; N factors weigh each foot's coefficient.
+    gait5 = tp.Gait((0, 30, -30, 30, -30), phases_deg=(0, 20, 40, 60, 80))
+    t_eval = np.linspace(0.0, 0.5, 6)
+    plain, ones, halved = tp.simulate_batch(
+        five, gait5, 0.5, t_eval=t_eval, surface=[None, tp.Surface.uniform(0.85), tp.Surface.uniform(0.85, material=(1, 0.5, 1, 1, 1))]
+    )
+    np.testing.assert_array_equal(ones.state, plain.state)
+    assert halved.status == 0 and np.max(np.abs(halved.state[:, :2] - plain.state[:, :2])) > 1e-5
+    kin = tp.kinematics_at(five, gait5, halved.t, halved.state, surface=tp.Surface.uniform(0.85, material=(1, 0.5, 1, 1, 1)))
+    slipping = np.linalg.norm(kin.contact_velocities, axis=-1) > 1e-3
+    ratio = np.linalg.norm(kin.friction, axis=-1)[slipping] / kin.normal_forces[slipping]
+    np.testing.assert_allclose(ratio, np.broadcast_to([0.85, 0.425, 0.85, 0.85, 0.85], slipping.shape)[slipping], rtol=1e-3)
+
+
+def test_a_batch_mixes_robots_of_different_limb_counts_each_with_its_own_columns() -> None:
+    robots = [tp.Robot(), tp.Robot(n_limbs=5), tp.Robot(n_limbs=12)]
+    gaits = [tp.Gait((0, 30, -30)), tp.Gait((0, 40, 40, -40, -40)), tp.Gait(tuple(10.0 * np.sin(np.arange(12.0))))]
+    runs = tp.simulate_batch(robots, gaits, 1.0, t_eval=np.linspace(0.0, 1.0, 11))
+    assert [r.normal_forces.shape for r in runs] == [(11, 3), (11, 5), (11, 12)]
+    for robot, gait, run in zip(robots, gaits, runs):
+        alone = tp.simulate(robot, gait, 1.0, t_eval=np.linspace(0.0, 1.0, 11))
+        np.testing.assert_array_equal(run.state, alone.state)  # a batch is its runs, bit for bit
 
 
 def test_an_n_limb_run_has_n_columns_and_carries_its_weight() -> None:
