@@ -445,6 +445,7 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
     from tripedal.hardware import emulator as vrm
     from tripedal.hardware import plant as hplant
     from tripedal.hardware import plot as hplot
+    from tripedal.hardware import settings as hsettings
 
     robot = tp.Robot()
     sample = tp.CameraSample(0.0, 0.0, 0.0, 0.0)
@@ -840,6 +841,7 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.plotting.plot_path": _lazy(plotting.plot_path, traj=traj),
         # hardware
         "tripedal.hardware.settings.HardwareSettings": _v(tp.HardwareSettings),
+        "tripedal.hardware.settings.three_limbed": _v(hsettings.three_limbed, name="robot", robot=tp.Robot()),
         "tripedal.hardware.motor.quantise_amplitudes": _v(motor.quantise_amplitudes, amplitudes_deg=(0.0, 30.0, -30.0)),
         "tripedal.hardware.motor.encode_command": _v(motor.encode_command, amplitudes_deg=(0.0, 30.0, -30.0)),
         "tripedal.hardware.motor.is_ready_line": _lazy(motor.is_ready_line, line=line),
