@@ -87,7 +87,7 @@ class CommandRun:
 def still_gait(gait: Gait) -> Gait:
     """The limbs of ``gait`` held still at their zero: each at its ``offsets_deg`` [deg]."""
     check.instance("gait", gait, Gait, "a tripedal.Gait")
-    return Gait((0.0, 0.0, 0.0), frequency=gait.frequency, offsets_deg=gait.offsets_deg)
+    return Gait((0.0,) * gait.n_limbs, frequency=gait.frequency, offsets_deg=gait.offsets_deg)
 
 
 def _each(value: Any, n: int) -> list[Any]:
@@ -138,7 +138,7 @@ def simulate_commands(
     if follow:
         each_robot, each_gait = _each(robots, n), _each(gaits, n)
         each_wind, each_surface = _each(wind, n), _each(surface, n)
-        stills: dict[tuple[float, tuple[float, float, float]], Gait] = {}  # most commands share their limbs' zero
+        stills: dict[tuple[float, tuple[float, ...]], Gait] = {}  # most commands share their limbs' zero
         for k in follow:
             g = each_gait[k]
             stills.setdefault((g.frequency, g.offsets_deg), still_gait(g))

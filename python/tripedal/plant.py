@@ -1,7 +1,7 @@
 """The plant interface: what a controller may ask of a robot, simulated or real, and the
 simulated robot :class:`SimulatedPlant` with its :class:`Imperfections`.
 
-A plant executes one command (three limb amplitudes, run for the plant's command period) and
+A plant executes one command (one amplitude per limb, run for the plant's command period) and
 reports what its camera saw meanwhile. The controller sees nothing else, so the same controller
 code runs against the simulated robot and the hardware. The simulated robot runs a command as
 the firmware does (:mod:`tripedal.command`): its cycles, then the limbs still while the body
@@ -50,7 +50,7 @@ class Plant(Protocol):
         ...
 
     def execute(self, amplitudes_deg: Sequence[float]) -> list[CameraSample]:
-        """Runs one command with limb amplitudes ``amplitudes_deg`` [deg], shape (3,), and
+        """Runs one command with limb amplitudes ``amplitudes_deg`` [deg], shape (N,), and
         returns the camera samples taken while it ran, oldest first; the last one is the pose
         at the end of the command."""
         ...
@@ -123,12 +123,13 @@ class Imperfections:
 @dataclass(frozen=True)
 class DrawnImperfections:
     """One plant's drawn imperfections: per-limb ``gains`` [-], ``offsets_deg`` [deg],
-    ``lag_s`` [s] and ``mu`` [-], shape (3,) each, and ``com_offset`` [m], shape (2,)."""
+    ``lag_s`` [s] and ``mu`` [-], shape (N,) each (N the robot's limbs), and ``com_offset``
+    [m], shape (2,)."""
 
-    gains: tuple[float, float, float]
-    offsets_deg: tuple[float, float, float]
-    lag_s: tuple[float, float, float]
-    mu: tuple[float, float, float]
+    gains: tuple[float, ...]
+    offsets_deg: tuple[float, ...]
+    lag_s: tuple[float, ...]
+    mu: tuple[float, ...]
     com_offset: tuple[float, float]
 
 
@@ -150,7 +151,8 @@ class SimulatedPlant:
     the world position of pixel (0, 0); the frame spans 316 x 208 px of ``PIXY_M_PER_PX``;
     leaving it raises PlantError.
 
-    ``robot`` is the nominal robot (default the paper's); ``wind`` a :class:`WindField` or None;
+    ``robot`` is the nominal robot (default the paper's; any number of limbs N, each command
+    then one amplitude per limb); ``wind`` a :class:`WindField` or None;
     ``imperfections`` default :class:`Imperfections` (``Imperfections.none()`` for a perfect
     plant); ``seed`` seeds the robot's imperfections, the turbulence and the camera noise with
     independent streams (the same seed gives the same robot under every controller and wind);
@@ -230,24 +232,31 @@ class SimulatedPlant:
         cx, cy = self._com_from_centre(x0, y0, xi0)
         self._state = np.array([cx, cy, 0.0, 0.0, xi0, 0.0])
         self._t = 0.0
-        self._queue: list[tuple[float, float, float]] = [(0.0, 0.0, 0.0)] * self.imperfections.command_latency
+        self._queue: list[tuple[float, ...]] = [(0.0,) * self.n_limbs] * self.imperfections.command_latency
         self._truth_t: list[np.ndarray] = [np.zeros(1)]
         self._truth_state: list[np.ndarray] = [self._state.reshape(1, 6).copy()]
-        self.executed: list[tuple[float, float, float]] = []
+        self.executed: list[tuple[float, ...]] = []
+
+    @property
+    def n_limbs(self) -> int:
+        """The robot's number of limbs N: each command has N amplitudes."""
+        return int(self.robot_nominal.n_limbs)
 
     def _draw(self, rng: np.random.Generator) -> DrawnImperfections:
         imp = self.imperfections
-        z_gain, z_off, z_lag, z_mu = (rng.standard_normal(3) for _ in range(4))
+        n = self.n_limbs
+        # One stream in a fixed order, N values per per-limb draw: three limbs draw what they always did.
+        z_gain, z_off, z_lag, z_mu = (rng.standard_normal(n) for _ in range(4))
         z_com = rng.standard_normal(2)
         mu0 = np.asarray(self.robot_nominal.mu_per_limb)
         mu = np.maximum(mu0 * (1.0 + imp.mu_spread * z_mu), 0.05 * mu0)
         lag = np.maximum(imp.servo_lag_s * (1.0 + 0.3 * z_lag), 0.0)
         com = np.asarray(self.robot_nominal.com_offset) + imp.com_offset_sd_m * z_com
         return DrawnImperfections(
-            gains=check.triple("gains", 1.0 + imp.amplitude_gain_sd * z_gain),
-            offsets_deg=check.triple("offsets_deg", imp.amplitude_offset_sd_deg * z_off),
-            lag_s=check.triple("lag_s", lag),
-            mu=check.triple("mu", mu),
+            gains=check.per_limb("gains", 1.0 + imp.amplitude_gain_sd * z_gain, n),
+            offsets_deg=check.per_limb("offsets_deg", imp.amplitude_offset_sd_deg * z_off, n, "deg"),
+            lag_s=check.per_limb("lag_s", lag, n, "s"),
+            mu=check.per_limb("mu", mu, n),
             com_offset=(float(com[0]), float(com[1])),
         )
 
@@ -257,16 +266,20 @@ class SimulatedPlant:
         return x + c * ox - s * oy, y + s * ox + c * oy
 
     def gait(self, amplitudes_deg: Sequence[float]) -> Gait:
-        """The gait the servos actually run for commanded ``amplitudes_deg`` [deg], shape (3,)."""
-        return self._gait(check.triple("amplitudes_deg", amplitudes_deg, "deg"))
+        """The gait the servos actually run for commanded ``amplitudes_deg`` [deg], shape (N,)."""
+        return self._gait(self._commanded(amplitudes_deg))
 
-    def _gait(self, commanded: tuple[float, float, float]) -> Gait:
-        # commanded: three amplitudes [deg] already checked
+    def _commanded(self, amplitudes_deg: Sequence[float]) -> tuple[float, ...]:
+        """``amplitudes_deg`` checked: one finite amplitude [deg] per limb of the robot."""
+        return check.per_limb("amplitudes_deg", amplitudes_deg, self.n_limbs, "deg")
+
+    def _gait(self, commanded: tuple[float, ...]) -> Gait:
+        # commanded: one amplitude per limb [deg], already checked
         w = 2.0 * math.pi * self.frequency
         d = self.drawn
         amps = tuple(float(a) * g / math.sqrt(1.0 + (w * tau) ** 2) for a, g, tau in zip(commanded, d.gains, d.lag_s))
         phases = tuple(-math.degrees(math.atan(w * tau)) for tau in d.lag_s)
-        return Gait(amplitudes_deg=amps, frequency=self.frequency, phases_deg=phases, offsets_deg=d.offsets_deg)  # type: ignore[arg-type]
+        return Gait(amplitudes_deg=amps, frequency=self.frequency, phases_deg=phases, offsets_deg=d.offsets_deg)
 
     def _camera(self, t: np.ndarray, states: np.ndarray) -> list[CameraSample]:
         imp = self.imperfections
@@ -312,7 +325,7 @@ class SimulatedPlant:
         wind: Optional[Wind] = None,
     ) -> CommandRun:
         """One command of this robot (its servos' :meth:`gait` for ``amplitudes_deg`` [deg],
-        shape (3,)) from ``state0`` (6,), for ``duration`` [s] (default the command period),
+        shape (N,)) from ``state0`` (6,), for ``duration`` [s] (default the command period),
         then the limbs still for ``gap_s`` [s] (default the plant's); outputs at ``t_eval`` [s]
         from the command's start. :meth:`execute` runs every command through it, and so does the
         virtual robot (:class:`tripedal.hardware.emulator.SimulatorPhysics`)."""
@@ -320,11 +333,11 @@ class SimulatedPlant:
         state = np.array(check.vector("state0", state0, 6, what="x, y, vx, vy, xi, omega [SI]"))
         if wind is not None:
             check.instance("wind", wind, Wind, "a tripedal.Wind or None")
-        return self._simulate_command(check.triple("amplitudes_deg", amplitudes_deg, "deg"), state, t_eval, duration, gap_s, wind)
+        return self._simulate_command(self._commanded(amplitudes_deg), state, t_eval, duration, gap_s, wind)
 
     def _simulate_command(
         self,
-        commanded: tuple[float, float, float],
+        commanded: tuple[float, ...],
         state: np.ndarray,
         t_eval: Any,
         duration: Optional[float],
@@ -348,7 +361,7 @@ class SimulatedPlant:
         """Runs one command (its cycles and the gap after them). With a command latency the
         amplitudes run that many commands later, and the queued older command runs now (zeros
         at first: the robot idles)."""
-        commanded = check.triple("amplitudes_deg", amplitudes_deg, "deg")
+        commanded = self._commanded(amplitudes_deg)
         self._queue.append(commanded)
         running = self._queue.pop(0)
         t_local = self.frame_times()

@@ -1,8 +1,10 @@
-"""Gait selection through a gait map: a desired direction [deg, body frame] to three limb
-amplitudes [deg], and how accurately the selected gaits go where they are sent.
+"""Gait selection through a gait map: a desired direction [deg, body frame] to one amplitude
+per limb [deg], and how accurately the selected gaits go where they are sent.
 
 Zone selection (Table II, :mod:`tripedal.gaits`) picks the alpha-limb and the sign; the inverse
-of the map's M_avg (:class:`tripedal.gait_map.GaitMap`) picks alpha. Imports run one way:
+of the map's M_avg (:class:`tripedal.gait_map.GaitMap`) picks alpha. A map of a robot of N
+limbs selects among that robot's 2N zones and the family of
+:func:`tripedal.gaits.family_amplitudes`. Imports run one way:
 ``gaits`` -> ``gait_map`` -> ``selection`` -> ``control``.
 """
 
@@ -23,7 +25,7 @@ from .angles import circular_mean_deg, signed_deg
 from .exceptions import GaitMapBuildError, InvalidParameterError, _short
 from .gait_map import GaitMap, default_gait_map, estimate_mu
 from .gait_map.runner import check_cycles, cycle_measures, run_cycles
-from .gaits import Triple, alpha_limb_for, amplitudes_for
+from .gaits import Amplitudes, alpha_limb_for, amplitudes_for, family_amplitudes, limb_angles_deg, mirror_amplitudes, rotate_amplitudes
 from .model import Gait, Robot, SolverOptions, SteadyState
 from .surface import Surface, check_robot_on
 
@@ -46,8 +48,8 @@ __all__ = [
 #: The directions :func:`omnidirectional_accuracy` commands by default [deg]: every 5 deg.
 DEFAULT_THETAS_DEG = tuple(5.0 * k for k in range(72))
 
-#: Gait selection: desired direction [deg, body frame] -> limb amplitudes [deg], shape (3,).
-Selector = Callable[[float], tuple[float, float, float]]
+#: Gait selection: desired direction [deg, body frame] -> limb amplitudes [deg], shape (N,).
+Selector = Callable[[float], tuple[float, ...]]
 
 
 def _map_or_default(gait_map: Optional[GaitMap]) -> GaitMap:
@@ -56,11 +58,12 @@ def _map_or_default(gait_map: Optional[GaitMap]) -> GaitMap:
     return check.instance("gait_map", gait_map, GaitMap, "a tripedal.GaitMap or None (the shipped map)")
 
 
-def select_amplitudes(theta_deg: float, gait_map: Optional[GaitMap] = None) -> Triple:
-    """Limb amplitudes [deg], shape (3,), for direction ``theta_deg`` [deg, body frame].
+def select_amplitudes(theta_deg: float, gait_map: Optional[GaitMap] = None) -> Amplitudes:
+    """Limb amplitudes [deg], shape (N,), for direction ``theta_deg`` [deg, body frame], N the
+    map's robot's limbs (3 for the shipped map).
 
-    Zone selection (Table II) plus inversion of the map's M_avg (``gait_map``, default the
-    shipped map). Offsets beyond the map's largest angle (M_avg(30) = 59.6 deg, not 60, in the
+    Zone selection (Table II; 2N zones of 180/N deg) plus inversion of the map's M_avg
+    (``gait_map``, default the shipped map). Offsets beyond the map's largest angle (M_avg(30) = 59.6 deg, not 60, in the
     shipped map) saturate at the map's largest alpha.
 
     >>> import tripedal as tp
@@ -70,9 +73,9 @@ def select_amplitudes(theta_deg: float, gait_map: Optional[GaitMap] = None) -> T
     return _select(theta_deg, _map_or_default(gait_map))
 
 
-def _select(theta_deg: float, gm: GaitMap) -> Triple:
+def _select(theta_deg: float, gm: GaitMap) -> Amplitudes:
     # select_amplitudes through a map already checked (theta_deg is checked here)
-    return amplitudes_for(theta_deg, lambda offset: float(gm.alpha_for(offset, clip=True)), gm.amplitude_deg)
+    return amplitudes_for(theta_deg, lambda offset: float(gm.alpha_for(offset, clip=True)), gm.amplitude_deg, gm.n_limbs)
 
 
 def predicted_turn_deg(theta_deg: float, gait_map: Optional[GaitMap] = None) -> float:
@@ -81,12 +84,12 @@ def predicted_turn_deg(theta_deg: float, gait_map: Optional[GaitMap] = None) -> 
     command's for a command map, one cycle's for a steady map (mirrored in the zones of negative
     alpha)."""
     gm = _map_or_default(gait_map)
-    _, offset = alpha_limb_for(theta_deg)
+    _, offset = alpha_limb_for(theta_deg, gm.n_limbs)
     turn = float(gm.turn_for(float(gm.alpha_for(abs(offset), clip=True))))
     return turn if offset > 0.0 else -turn
 
 
-def open_loop_commands(theta_deg: float, n_commands: int, gait_map: Optional[GaitMap] = None) -> list[Triple]:
+def open_loop_commands(theta_deg: float, n_commands: int, gait_map: Optional[GaitMap] = None) -> list[Amplitudes]:
     """Amplitudes [deg] of ``n_commands`` commands, run without feedback, that walk towards
     ``theta_deg`` [deg, in the body frame at the first command's start] through ``gait_map``
     (default the shipped steady map): each aims at ``theta_deg`` minus the heading that the map's
@@ -112,21 +115,25 @@ def select_gait(theta_deg: float, gait_map: Optional[GaitMap] = None) -> Gait:
 
 def map_selector(gait_map: Optional[GaitMap] = None, tolerance_deg: float = 1.0) -> Selector:
     """Gait selection :func:`select_amplitudes` with ``gait_map`` (default the shipped map),
-    checked first: the map's M_avg must rise monotonically from 0 to within ``tolerance_deg``
-    [deg] of 60 deg, the edge of a zone, else no gait reaches the directions in between and
-    InvalidParameterError says which."""
+    checked first: the map's M_avg must rise monotonically from 0 (or below) to within
+    ``tolerance_deg`` [deg] of 180/N deg (60 for three limbs), the edge of a zone, else no gait
+    reaches the directions in between and InvalidParameterError says which."""
     gm = _map_or_default(gait_map)
     tolerance = check.non_negative("tolerance_deg", tolerance_deg, "deg")
     th = np.asarray(gm.theta_avg_deg, dtype=float)
     rising = np.diff(th) > 0.0
     top = float(th[len(th) - 1 if rising.all() else int(np.argmin(rising))])
-    if abs(float(th[0])) > tolerance or top < 60.0 - tolerance:
+    edge = gm.zone_half_width_deg
+    # Three limbs need the map to start at the alpha-limb; a family that starts below it (six
+    # limbs: M_avg(0) < 0) covers the zone as well.
+    start_ok = abs(float(th[0])) <= tolerance if gm.n_limbs == 3 else float(th[0]) <= tolerance
+    if not start_ok or top < edge - tolerance:
         raise InvalidParameterError(
             f"gait map reaches directions {float(th[0]):.2f} to {top:.2f} deg from the alpha-limb: a commanded direction "
-            f"needs 0 to 60 deg (within {tolerance} deg), so gaits between {top:.2f} and 60 deg in every zone cannot be selected",
+            f"needs 0 to {edge:g} deg (within {tolerance} deg), so gaits between {top:.2f} and {edge:g} deg in every zone cannot be selected",
             "gait_map",
             f"M_avg from {float(th[0]):.2f} to {top:.2f} deg",
-            f"M_avg rising from 0 to 60 deg within {tolerance} deg",
+            f"M_avg rising from 0 to {edge:g} deg within {tolerance} deg",
         )
     return lambda theta_deg: _select(theta_deg, gm)
 
@@ -137,7 +144,7 @@ class AccuracyReport:
 
     ``theta_command_deg``, ``theta_achieved_deg``, ``error_deg`` (achieved - command, wrapped
     into (-180, 180]) [deg], ``step_length_m`` [m] (mean step after the transient), each (n,);
-    ``amplitudes_deg`` (n, 3) [deg], the selected gaits; ``mean_abs_error_deg`` and
+    ``amplitudes_deg`` (n, N) [deg], the selected gaits; ``mean_abs_error_deg`` and
     ``max_abs_error_deg`` [deg].
     """
 
@@ -173,7 +180,7 @@ def omnidirectional_accuracy(
     cmd = check.array_1d("thetas_deg", thetas_deg, "deg", min_size=1)
     n_cycles, transient_cycles = check_cycles(n_cycles, transient_cycles)
     amps = np.array([_select(float(c), gm) for c in cmd])
-    gaits = [Gait((float(row[0]), float(row[1]), float(row[2])), frequency=gm.frequency) for row in amps]
+    gaits = [Gait(tuple(float(v) for v in row), frequency=gm.frequency) for row in amps]
     if surface is not None:
         check_robot_on(robot, surface)
     steady = None if surface is not None and surface.kind != "uniform" else SteadyState()
@@ -199,13 +206,19 @@ def omnidirectional_accuracy(
 
 def _map_frame(amplitudes_deg: Sequence[float], theta_body_deg: float, amplitude_deg: float) -> Optional[tuple[float, float]]:
     """The map's (alpha [deg], theta [deg]) of an omnidirectional command ``amplitudes_deg``
-    [deg], shape (3,), that went ``theta_body_deg`` [deg, body frame]; None for another gait."""
-    a = [float(v) for v in amplitudes_deg]
-    for k in range(3):
-        if a[(k + 1) % 3] == amplitude_deg and a[(k + 2) % 3] == -amplitude_deg:
-            offset = signed_deg(theta_body_deg - 120.0 * k)
-            # A negative alpha mirrors the gait, and its direction, about the alpha-limb.
-            return abs(a[k]), (offset if a[k] > 0.0 else -offset)
+    [deg], shape (N,), that went ``theta_body_deg`` [deg, body frame]; None for another gait."""
+    a = tuple(float(v) for v in amplitudes_deg)
+    n = len(a)
+    limbs = limb_angles_deg(n)
+    for k in range(n):
+        lead = rotate_amplitudes(a, n - k + 1 if k else 1)  # the command with limb k + 1 turned to limb 1
+        # A zero or negative offset selects the mirror image: its direction is mirrored about the alpha-limb.
+        for mirrored in (False, True):
+            base = mirror_amplitudes(lead) if mirrored else lead
+            alpha = base[0] if n % 2 else amplitude_deg - base[1]
+            if (alpha > 0.0 or (mirrored and alpha == 0.0)) and np.allclose(family_amplitudes(alpha, n, amplitude_deg), base, rtol=0.0, atol=1e-9):
+                offset = signed_deg(theta_body_deg - limbs[k])
+                return alpha, (-offset if mirrored else offset)
     return None
 
 
@@ -250,14 +263,14 @@ class AdaptiveFrictionSelector:
         self.mu_history = []
 
     def observe(self, amplitudes_deg: Sequence[float], start: CameraSample, end: CameraSample, duration_s: Optional[float] = None) -> None:
-        """Records one executed command ``amplitudes_deg`` [deg], shape (3,), from the camera
+        """Records one executed command ``amplitudes_deg`` [deg], shape (N,), from the camera
         poses at its ``start`` and ``end``; ``duration_s`` [s] is how long the limbs moved (None:
         the time between the two poses, which on the hardware also holds the host's and the
         boards' idle time); other gaits than the map's, still commands, the first command from
         rest and steps over 1 m per cycle (a camera's jumped pose) are left out."""
         from .plant import CameraSample
 
-        amplitudes_deg = check.triple("amplitudes_deg", amplitudes_deg, "deg")
+        amplitudes_deg = check.per_limb("amplitudes_deg", amplitudes_deg, self.gait_map.n_limbs, "deg")
         check.instance("start", start, CameraSample, "a tripedal.CameraSample")
         check.instance("end", end, CameraSample, "a tripedal.CameraSample")
         if duration_s is not None:
@@ -298,7 +311,7 @@ class AdaptiveFrictionSelector:
         curve = np.array([np.interp(m, gm.mus[order], gm.theta_deg[order, j]) for j in range(len(gm.alphas_deg))])
         return dataclasses.replace(gm.for_mu(0), mus=np.array([m]), theta_deg=curve[None, :], theta_avg_deg=curve)
 
-    def __call__(self, theta_deg: float) -> Triple:
+    def __call__(self, theta_deg: float) -> Amplitudes:
         mu = self.estimate()
         self.mu_history.append(math.nan if mu is None else mu)
         return _select(theta_deg, self.gait_map if mu is None else self.map_at(mu))

@@ -23,7 +23,7 @@ import numpy as np
 
 from .. import _validation as check
 from ..exceptions import InvalidParameterError, _short
-from ..gaits import Triple
+from ..gaits import Amplitudes
 from ..plant import CameraSample
 from ..selection import Selector, map_selector
 
@@ -46,14 +46,14 @@ class ControlStep:
     the model-predictive follower, which has none); ``correction_deg`` the clamped ``Kp e + Ki
     I`` [deg] (the model-predictive follower's: its chosen direction minus ``theta_D``);
     ``theta_pi_deg`` = ``theta_D + correction`` wrapped to [0, 360) [deg], the commanded
-    direction; ``amplitudes_deg`` [deg], shape (3,)."""
+    direction; ``amplitudes_deg`` [deg], shape (N,), one per limb."""
 
     theta_d_deg: float
     error_m: float
     integral_m_s: float
     correction_deg: float
     theta_pi_deg: float
-    amplitudes_deg: tuple[float, float, float]
+    amplitudes_deg: tuple[float, ...]
 
 
 #: The built-in controllers by their constructor's name ("pi", "basic", "mpc"): the class, built
@@ -80,7 +80,7 @@ def _build(kind: str, given: dict[str, Any], named: dict[str, Any]) -> Controlle
 def _check_select(select: Any) -> None:
     """Refuses a gait selection ``select`` that is neither a function nor None."""
     if select is not None and not callable(select):
-        raise InvalidParameterError.of("select", select, "a function theta_deg -> three amplitudes [deg], or None (the shipped map)")
+        raise InvalidParameterError.of("select", select, "a function theta_deg -> one amplitude per limb [deg], or None (the shipped map)")
 
 
 def _checked_decision(
@@ -181,7 +181,7 @@ class Controller(abc.ABC):
 
 class _Selecting(Controller):
     """A controller that commands directions through gait selection ``select`` (a function
-    ``theta_deg -> (a1, a2, a3)`` [deg]); what it returns is checked."""
+    ``theta_deg -> (a1, ..., aN)`` [deg], one per limb); what it returns is checked."""
 
     def __init__(self, select: Selector) -> None:
         self._select = select
@@ -189,12 +189,12 @@ class _Selecting(Controller):
     def __repr__(self) -> str:
         return f"{type(self).__name__}({getattr(self, 'settings', '')!r})"
 
-    def amplitudes(self, theta_deg: float) -> Triple:
-        """Gait selection for ``theta_deg`` [deg, body frame], checked: three finite amplitudes
+    def amplitudes(self, theta_deg: float) -> Amplitudes:
+        """Gait selection for ``theta_deg`` [deg, body frame], checked: 3 to 12 finite amplitudes (one per limb)
         within the servo's +-90 deg, else InvalidParameterError naming the direction."""
         return self._amplitudes(check.finite("theta_deg", theta_deg, "deg"))
 
-    def _amplitudes(self, theta_deg: float) -> Triple:
+    def _amplitudes(self, theta_deg: float) -> Amplitudes:
         # The selection is the user's function: its answer is checked at every call.
         try:
             raw = self._select(theta_deg)
@@ -203,16 +203,16 @@ class _Selecting(Controller):
                 f"gait selection cannot reach commanded direction {theta_deg:.2f} deg: {e}", e.name or "select", e.value, e.allowed
             ) from None
         try:
-            a = check.triple("amplitudes_deg", raw, "deg")
+            a = check.limb_values("amplitudes_deg", raw, "deg")
         except InvalidParameterError:
-            a = (math.nan, math.nan, math.nan)
+            a = (math.nan,)
         if not all(abs(v) <= 90.0 for v in a):
             raise InvalidParameterError(
                 f"gait selection for commanded direction {theta_deg:.2f} deg returned {_short(raw)}: "
-                "allowed are three finite amplitudes within +-90 deg",
+                "allowed are finite amplitudes within +-90 deg, one per limb (3 to 12)",
                 "select",
                 _short(raw),
-                "three finite amplitudes within +-90 deg",
+                "finite amplitudes within +-90 deg, one per limb (3 to 12)",
             )
         return a
 

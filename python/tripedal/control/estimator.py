@@ -45,12 +45,21 @@ def _wind_for_force(force_n: np.ndarray) -> Optional[Wind]:
 
 
 class _WindGainEstimate:
-    """The estimate: ``force`` [N], shape (2,), world frame, and ``gains`` [-], shape (3,) (the
-    servos run ``(1 + g) a`` for a commanded ``a``); each estimated only if asked, else zeros."""
+    """The estimate: ``force`` [N], shape (2,), world frame, and ``gains`` [-], shape (N,), one
+    per limb of ``n_limbs`` (the servos run ``(1 + g) a`` for a commanded ``a``); each estimated
+    only if asked, else zeros."""
 
     def __init__(
-        self, estimate_wind: bool, estimate_gains: bool, gain_prior_sd: float, forgetting: float, residual_sd_m: float, max_force_n: float
+        self,
+        estimate_wind: bool,
+        estimate_gains: bool,
+        gain_prior_sd: float,
+        forgetting: float,
+        residual_sd_m: float,
+        max_force_n: float,
+        n_limbs: int = 3,
     ) -> None:
+        self.n_limbs = n_limbs
         self.estimate_wind, self.estimate_gains = estimate_wind, estimate_gains
         self.gain_prior_sd, self.forgetting = gain_prior_sd, forgetting
         self.residual_sd_m, self.max_force_n = residual_sd_m, max_force_n
@@ -59,8 +68,9 @@ class _WindGainEstimate:
     def reset(self) -> None:
         """Back to the prior: no force, no gain errors, nothing expected."""
         self.force = np.zeros(2)
-        self.gains = np.zeros(3)
-        self.cov = np.diag([0.5**2] * (2 if self.estimate_wind else 0) + [self.gain_prior_sd**2] * (3 if self.estimate_gains else 0))
+        self.gains = np.zeros(self.n_limbs)
+        n_gains = self.n_limbs if self.estimate_gains else 0
+        self.cov = np.diag([0.5**2] * (2 if self.estimate_wind else 0) + [self.gain_prior_sd**2] * n_gains)
         self._pending: Optional[tuple[np.ndarray, np.ndarray]] = None
 
     def expect(self, predicted: np.ndarray, jacobian: np.ndarray) -> None:
@@ -86,4 +96,4 @@ class _WindGainEstimate:
             if norm > self.max_force_n:
                 self.force *= self.max_force_n / norm
         if self.estimate_gains:
-            self.gains = np.clip(self.gains + step[-3:], -_MAX_GAIN_ERROR, _MAX_GAIN_ERROR)
+            self.gains = np.clip(self.gains + step[-self.n_limbs :], -_MAX_GAIN_ERROR, _MAX_GAIN_ERROR)

@@ -16,7 +16,7 @@ from .. import _validation as check
 from ..angles import _wrap_deg, signed_deg
 from ..command import HOST_GAP_S, CommandRun, simulate_commands
 from ..exceptions import InvalidParameterError, PlantError
-from ..gaits import Triple
+from ..gaits import Amplitudes
 from ..model import Gait, Robot, SolverOptions, Wind
 from ..paths import _line_error
 from ..plant import CameraSample
@@ -28,7 +28,7 @@ from .estimator import _GAIN_STEP, _MAX_GAIN_ERROR, _wind_for_force, _WindGainEs
 __all__ = ["MPCSettings", "ModelPredictiveController"]
 
 #: The candidates of one decision: directions [deg], commanded amplitudes [deg], the gaits to predict.
-_Candidates = tuple[list[float], list[Triple], list[Gait]]
+_Candidates = tuple[list[float], list[Amplitudes], list[Gait]]
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,7 @@ class MPCSettings:
     (default 1).
 
     Gain estimate (``estimate_gains``, default False): each limb's amplitude gain error ``g``
-    [-], shape (3,) (the servos run ``(1 + g) a`` for a commanded ``a``), joins the same
+    [-], shape (N,) (the servos run ``(1 + g) a`` for a commanded ``a``), joins the same
     least-squares estimate, with prior sd ``gain_prior_sd`` [-] (default 0.1), each bounded to
     +-0.5; three more runs of the chosen command, each with one gain error raised by 0.02, give
     its columns of ``J`` [m]. Every prediction then runs the corrected amplitudes; the command
@@ -160,7 +160,9 @@ class ModelPredictiveController(_Selecting):
         self.settings = MPCSettings() if settings is None else check.instance("settings", settings, MPCSettings, "an MPCSettings or None")
         s = self.settings
         super().__init__(default_selector() if s.select is None else s.select)
-        self._estimate = _WindGainEstimate(s.estimate_wind, s.estimate_gains, s.gain_prior_sd, s.forgetting, s.residual_sd_m, s.max_force_n)
+        self._estimate = _WindGainEstimate(
+            s.estimate_wind, s.estimate_gains, s.gain_prior_sd, s.forgetting, s.residual_sd_m, s.max_force_n, s.robot.n_limbs
+        )
         self.reset()
 
     @property
@@ -170,11 +172,11 @@ class ModelPredictiveController(_Selecting):
         return float(force[0]), float(force[1])
 
     @property
-    def gain_errors(self) -> tuple[float, float, float]:
-        """The current estimate of each limb's amplitude gain error ``g`` [-], shape (3,): the
-        servos run ``(1 + g) a`` for a commanded ``a`` (zeros unless ``estimate_gains``)."""
-        gains = self._estimate.gains
-        return float(gains[0]), float(gains[1]), float(gains[2])
+    def gain_errors(self) -> tuple[float, ...]:
+        """The current estimate of each limb's amplitude gain error ``g`` [-], shape (N,), N the
+        robot's limbs: the servos run ``(1 + g) a`` for a commanded ``a`` (zeros unless
+        ``estimate_gains``)."""
+        return tuple(float(g) for g in self._estimate.gains)
 
     def reset(self) -> None:
         """Forgets the estimates, the carried velocities and the decision times."""
@@ -186,12 +188,11 @@ class ModelPredictiveController(_Selecting):
     def _observe(self, pose: CameraSample) -> None:
         self._estimate.observe(np.array([pose.x, pose.y]))
 
-    def _gait(self, amplitudes_deg: Triple, gains: Optional[np.ndarray] = None) -> Gait:
+    def _gait(self, amplitudes_deg: Amplitudes, gains: Optional[np.ndarray] = None) -> Gait:
         """The gait the servos are predicted to run for commanded ``amplitudes_deg`` [deg] with
-        gain errors ``gains`` [-], shape (3,) (default the current estimate)."""
+        gain errors ``gains`` [-], shape (N,) (default the current estimate)."""
         g = self._estimate.gains if gains is None else gains
-        a = amplitudes_deg
-        return Gait((a[0] * (1.0 + g[0]), a[1] * (1.0 + g[1]), a[2] * (1.0 + g[2])), frequency=self.settings.frequency)
+        return Gait(tuple(a * (1.0 + gk) for a, gk in zip(amplitudes_deg, g)), frequency=self.settings.frequency)
 
     def _decide(self, pose: CameraSample, line_start: tuple[float, float], target: tuple[float, float], segment: int, period: float) -> ControlStep:
         started = time.perf_counter()
@@ -302,8 +303,8 @@ class ModelPredictiveController(_Selecting):
         out[extend] = track[extend] + second_costs.min(axis=1)
         return out
 
-    def _jacobian(self, amplitudes_deg: Triple, period: float, state0: np.ndarray, end: np.ndarray) -> np.ndarray:
-        """d(end position)/d(parameters), shape (2, 2 + 3) or fewer: [m/N] for the force and
+    def _jacobian(self, amplitudes_deg: Amplitudes, period: float, state0: np.ndarray, end: np.ndarray) -> np.ndarray:
+        """d(end position)/d(parameters), shape (2, 2 + N) or fewer: [m/N] for the force and
         [m] for the gain errors, by forward differences, for commanded ``amplitudes_deg``."""
         s, force = self.settings, self._estimate.force
         gait, wind = self._gait(amplitudes_deg), _wind_for_force(force)
@@ -316,8 +317,9 @@ class ModelPredictiveController(_Selecting):
                 winds.append(_wind_for_force(force + s.force_step_n * np.array(d)))
                 steps.append(s.force_step_n)
         if s.estimate_gains:
-            for limb in range(3):
-                gaits.append(self._gait(amplitudes_deg, self._estimate.gains + _GAIN_STEP * np.eye(3)[limb]))
+            n = len(self._estimate.gains)
+            for limb in range(n):
+                gaits.append(self._gait(amplitudes_deg, self._estimate.gains + _GAIN_STEP * np.eye(n)[limb]))
                 winds.append(wind)
                 steps.append(_GAIN_STEP)
         runs = self._predict(gaits, period, None, state0, winds)

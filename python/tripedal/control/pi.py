@@ -41,7 +41,7 @@ from .. import _validation as check
 from ..angles import _wrap_deg, signed_deg
 from ..exceptions import InvalidParameterError
 from ..gait_map import GaitMap
-from ..gaits import Triple, translation
+from ..gaits import Amplitudes, limb_angles_deg, translation
 from ..paths import _line_error
 from ..plant import CameraSample
 from ..selection import AdaptiveFrictionSelector, Selector
@@ -140,7 +140,7 @@ class PIController(_Selecting):
         before a new run)."""
         self._integral = 0.0
         self._segment: Optional[int] = None
-        self._last_command: Optional[tuple[CameraSample, Triple, float]] = None
+        self._last_command: Optional[tuple[CameraSample, Amplitudes, float]] = None
         self._progress: deque[tuple[int, float]] = deque(maxlen=self.settings.stall_window + 1)
         self._escaping = 0
         if self._friction is not None:
@@ -152,7 +152,7 @@ class PIController(_Selecting):
             start, amplitudes, period = self._last_command
             self._friction.observe(amplitudes, start, pose, duration_s=period)
 
-    def _escape_gait(self, pose: CameraSample, target: Sequence[float], segment: int, theta_d: float) -> Optional[tuple[float, Triple]]:
+    def _escape_gait(self, pose: CameraSample, target: Sequence[float], segment: int, theta_d: float) -> Optional[tuple[float, Amplitudes]]:
         """(direction [deg], amplitudes [deg]) of the translation gait that replaces the
         selection while escaping a stall, else None."""
         s = self.settings
@@ -167,10 +167,16 @@ class PIController(_Selecting):
                 self._progress.clear()
                 # One limb for the whole escape: re-choosing it each command zig-zags between
                 # two limbs 60 deg either side of a target behind the robot.
-                self._escape_limb = min(range(3), key=lambda k: abs(signed_deg(theta_d - 120.0 * k)))
+                limbs = limb_angles_deg(self._n_limbs())
+                self._escape_limb = min(range(len(limbs)), key=lambda k: abs(signed_deg(theta_d - limbs[k])))
         if self._escaping == 0:
             return None
-        return 120.0 * self._escape_limb, translation(self._escape_limb + 1).amplitudes_deg
+        n = self._n_limbs()
+        return limb_angles_deg(n)[self._escape_limb], translation(self._escape_limb + 1, n_limbs=n).amplitudes_deg
+
+    def _n_limbs(self) -> int:
+        """The robot's limbs, as many as the commands the selection gives (3 before the first)."""
+        return 3 if self._last_command is None else len(self._last_command[1])
 
     def _decide(self, pose: CameraSample, line_start: tuple[float, float], target: tuple[float, float], segment: int, period: float) -> ControlStep:
         s = self.settings

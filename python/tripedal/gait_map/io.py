@@ -2,7 +2,10 @@
 JSON string with the settings, the format tag (``tripedal.GaitMap/1`` or
 ``tripedal.MonteCarloGaitMap/1``) and the package version. A command map's settings hold its
 ``per_command`` spec (cycles and gap); files written before command maps existed have none and
-load as steady maps.
+load as steady maps. The settings' robot carries the number of limbs N (``n_limbs``; a robot
+written without it, as every file from before robots of other limb counts, has three), which
+fixes the family the map was built with and the shape (n_samples, N) of a Monte-Carlo map's
+amplitude errors.
 
 Loading checks the size first (see :mod:`tripedal._files`), then the contents as well as the
 format (dtypes, shapes against each other, finite values where a build always gives them,
@@ -65,7 +68,7 @@ _ARRAYS: dict[str, dict[str, tuple[str, tuple[str, ...], bool]]] = {
         "sample_inertia": ("f", ("n_samples",), True),
         "sample_limb_length": ("f", ("n_samples",), True),
         "sample_hinge_radius": ("f", ("n_samples",), True),
-        "sample_amplitude_error_deg": ("f", ("n_samples", "3"), True),
+        "sample_amplitude_error_deg": ("f", ("n_samples", "n_limbs"), True),
     },
 }
 
@@ -84,8 +87,9 @@ def _robot_from(d: Any) -> Robot:
     d = dict(d)
     if isinstance(d.get("mu"), list):
         d["mu"] = tuple(d["mu"])
-    if isinstance(d.get("com_offset"), list):
-        d["com_offset"] = tuple(d["com_offset"])
+    for name in ("com_offset", "hinge_angles_deg", "limb_lengths", "support_stiffness"):
+        if isinstance(d.get(name), list):
+            d[name] = tuple(d[name])
     return Robot(**d)
 
 
@@ -105,8 +109,8 @@ def save_map(obj: Any, path: PathLike) -> Path:
     return file
 
 
-def _check_arrays(path: Path, kind: str, arrays: dict[str, np.ndarray]) -> None:
-    sizes: dict[str, int] = {"3": 3}
+def _check_arrays(path: Path, kind: str, arrays: dict[str, np.ndarray], n_limbs: int) -> None:
+    sizes: dict[str, int] = {"n_limbs": n_limbs}
     alphas = arrays["alphas_deg"]
     if alphas.ndim == 1 and alphas.size == 0:
         raise DataFileError(path, "alphas_deg is empty")
@@ -213,7 +217,7 @@ def load_fields(cls: type, path: PathLike) -> dict[str, Any]:
         wrong = sorted((set(values) ^ names) | (set(arrays) ^ set(_ARRAYS[kind])))
         raise DataFileError(file, f"is corrupt: fields {wrong} are missing, unexpected or of the wrong kind")
     _check_meta(file, values)
-    _check_arrays(file, kind, arrays)
+    _check_arrays(file, kind, arrays, values["robot"].n_limbs)
     return values
 
 

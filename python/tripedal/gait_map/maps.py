@@ -1,7 +1,8 @@
 """Gait maps M: the direction of travel theta [deg] of ``[alpha, 30, -30]`` as a function of alpha.
 
 The map definition (paper, "Gait Map"): for each mu and alpha, run ``[alpha, 30, -30]`` from
-rest; for each cycle take the angle of that cycle's displacement relative to the heading at the
+rest (on a robot of N limbs the family of :func:`tripedal.gaits.family_amplitudes`, lead limb
+1; the map's ``robot`` carries N as its ``n_limbs``); for each cycle take the angle of that cycle's displacement relative to the heading at the
 cycle's start; average (circular mean) the cycles after ``transient_cycles``. M_avg is the
 mean over the mus: the steady map, the direction of a gait that runs on and on.
 
@@ -69,7 +70,9 @@ COMMAND_MAP_FILES = {1: "command_map_1cycle.npz", 2: "command_map_2cycles.npz"}
 
 @dataclass(frozen=True, eq=False)
 class GaitMap:
-    """A gait map M: direction of travel theta [deg] of ``[alpha, a, -a]`` versus alpha [deg].
+    """A gait map M: direction of travel theta [deg] of ``[alpha, a, -a]`` versus alpha [deg]
+    (for a robot of N limbs, :attr:`n_limbs`, the family of
+    :func:`tripedal.gaits.family_amplitudes` with amplitude ``a``, lead limb 1).
 
     Arrays: ``alphas_deg`` (n_alpha,) [deg]; ``mus`` (n_mu,) [-]; ``theta_deg`` (n_mu, n_alpha)
     [deg], M for each mu; ``theta_avg_deg`` (n_alpha,) [deg], M_avg (mean over mus);
@@ -105,6 +108,17 @@ class GaitMap:
     options: dict[str, Any] = field(default_factory=dict)
     steady_state: Optional[dict[str, Any]] = None
     per_command: Optional[dict[str, Any]] = None
+
+    @property
+    def n_limbs(self) -> int:
+        """The number of limbs N of the map's robot (3 for the paper's)."""
+        return int(self.robot.n_limbs)
+
+    @property
+    def zone_half_width_deg(self) -> float:
+        """Half the angle between neighbouring limbs [deg], ``180 / N``: the largest offset from
+        the nearest limb a direction has (60 deg for three limbs)."""
+        return 180.0 / self.n_limbs
 
     @property
     def command(self) -> Optional[CommandSpec]:
@@ -172,7 +186,8 @@ class GaitMap:
 
         Requires M_avg to be strictly increasing from the map's first alpha up to the asked
         angle (raises otherwise). Angles outside the map's range raise, unless ``clip``, which
-        saturates them at the first/last alpha (for angles in [0, 60] deg, the zone's range).
+        saturates them at the first/last alpha (for angles in [0, 180/N] deg, the zone's range:
+        [0, 60] for three limbs).
 
         >>> import tripedal
         >>> gm = tripedal.default_gait_map()
@@ -189,8 +204,9 @@ class GaitMap:
         n_mono = len(th) if rising.all() else int(np.argmin(rising)) + 1  # strictly increasing prefix
         lo, hi = float(th[0]), float(th[n_mono - 1])
         if check.flag("clip", clip):
-            if np.any(t < min(lo, 0.0)) or np.any(t > max(hi, 60.0)):
-                raise InvalidParameterError.of("theta_deg", theta_deg, "angles in [0, 60] deg when clipping")
+            edge = self.zone_half_width_deg
+            if np.any(t < min(lo, 0.0)) or np.any(t > max(hi, edge)):
+                raise InvalidParameterError.of("theta_deg", theta_deg, f"angles in [0, {edge:g}] deg when clipping")
             if n_mono < len(th) and np.any(t > hi):
                 raise self._not_monotone(t, n_mono)
             t = np.clip(t, lo, hi)
@@ -370,9 +386,10 @@ def build_gait_map(
     surface: Optional[Surface] = None,
     **settings: Any,
 ) -> GaitMap:
-    """Builds the gait map M (and M_avg) by simulating ``[alpha, a, -a]`` from rest.
+    """Builds the gait map M (and M_avg) by simulating ``[alpha, a, -a]`` from rest (on a robot
+    of N limbs the family :func:`tripedal.gaits.family_amplitudes`, lead limb 1).
 
-    ``robot``: every field but mu is used; ``mus`` [-] (n_mu,), default :data:`DEFAULT_MUS`;
+    ``robot``: every field but mu is used (its ``n_limbs`` chooses the family); ``mus`` [-] (n_mu,), default :data:`DEFAULT_MUS`;
     ``surface``: the table the map is for (a :class:`~tripedal.Surface`, exclusive with
     ``mus``): one row per material of :meth:`Surface.materials`, each simulated on that material
     alone under the surface's per-limb ``material`` factors, so M_avg averages the table's own
@@ -401,7 +418,8 @@ def build_gait_map(
     else:
         robots = [robot for _ in mus_a for _ in alphas]
         tables = [Surface.uniform(float(m), material=surface.material) for m in mus_a for _ in alphas]
-    gaits = [omnidirectional(float(a), amplitude_deg=sweep.amplitude_deg, frequency=sweep.frequency) for _ in mus_a for a in alphas]
+    n_limbs = robot.n_limbs
+    gaits = [omnidirectional(float(a), amplitude_deg=sweep.amplitude_deg, frequency=sweep.frequency, n_limbs=n_limbs) for _ in mus_a for a in alphas]
     states, status, nfev, cycles = sweep._run(robots, gaits, "gait map" if sweep.per_command is None else "command map", tables)
     shape = (len(mus_a), len(alphas))
     if np.any(status != 0):

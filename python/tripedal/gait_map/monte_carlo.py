@@ -85,7 +85,7 @@ UNCERTAIN_FIELDS = ("mu", "mass", "inertia", "limb_length", "hinge_radius")
 class Uncertainty:
     """Distributions of uncertain parameters; None keeps the nominal robot's value.
 
-    ``mu`` [-] (one value for all three contacts), ``mass`` [kg], ``inertia`` [kg m^2],
+    ``mu`` [-] (one value for all contacts), ``mass`` [kg], ``inertia`` [kg m^2],
     ``limb_length`` [m], ``hinge_radius`` [m]; ``amplitude_error_deg`` [deg]: an additive
     error drawn independently for each limb and added to its commanded amplitude. The default
     is the paper's sandpaper friction, mu = 0.85 +- 0.043 (taken as one standard deviation).
@@ -117,11 +117,13 @@ class Uncertainty:
 def _draw(uncertainty: Uncertainty, robot: Robot, seed: Any, n_samples: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Parameters of every sample, each from its own child of ``SeedSequence(seed)``, so sample
     ``i`` is the same whatever the chunking or worker count. Returns {field: (n,)} and the
-    amplitude errors (n, 3) [deg]."""
+    amplitude errors (n, N) [deg], N the robot's limbs (drawn after the fields, so a three-limb
+    robot's draws are those of every earlier version)."""
     children = np.random.SeedSequence(seed).spawn(n_samples)
     values = {name: np.full(n_samples, getattr(robot, name), dtype=float) for name in UNCERTAIN_FIELDS if name != "mu"}
     values["mu"] = np.array([np.mean(robot.mu_per_limb)] * n_samples)
-    errors = np.zeros((n_samples, 3))
+    n_limbs = robot.n_limbs
+    errors = np.zeros((n_samples, n_limbs))
     for i, child in enumerate(children):
         rng = np.random.default_rng(child)
         for name in UNCERTAIN_FIELDS:
@@ -129,7 +131,7 @@ def _draw(uncertainty: Uncertainty, robot: Robot, seed: Any, n_samples: int) -> 
             if dist is not None:
                 values[name][i] = float(dist.sample(rng, 1)[0])
         if uncertainty.amplitude_error_deg is not None:
-            errors[i] = uncertainty.amplitude_error_deg.sample(rng, 3)
+            errors[i] = uncertainty.amplitude_error_deg.sample(rng, n_limbs)
     return values, errors
 
 
@@ -144,7 +146,7 @@ class MonteCarloGaitMap:
     mean step per cycle after the transient (a command map's: its command's step over its
     cycles); the drawn parameters ``sample_mu``, ``sample_mass``
     [kg], ``sample_inertia`` [kg m^2], ``sample_limb_length`` [m], ``sample_hinge_radius`` [m],
-    each (n_samples,), and ``sample_amplitude_error_deg`` (n_samples, 3) [deg]. Settings:
+    each (n_samples,), and ``sample_amplitude_error_deg`` (n_samples, N) [deg], N the robot's limbs. Settings:
     nominal ``robot``, ``seed``, ``uncertainty`` (described), cycles, amplitude, frequency, options,
     the ``steady_state`` test (None: off), ``cycles_simulated`` (n_samples, n_alpha) per run, and
     ``per_command``: None, or the :class:`~tripedal.command.CommandSpec` (as a dict) of a
@@ -262,10 +264,10 @@ def build_monte_carlo_map(
     gaits = []
     for i in range(int(n_samples)):
         for a in alphas:
-            base = omnidirectional(float(a), amplitude_deg=sweep.amplitude_deg, frequency=sweep.frequency).amplitudes_deg
+            base = omnidirectional(float(a), amplitude_deg=sweep.amplitude_deg, frequency=sweep.frequency, n_limbs=robot.n_limbs).amplitudes_deg
             amps = tuple(float(b + e) for b, e in zip(base, errors[i]))
             try:
-                gaits.append(Gait(amps, frequency=sweep.frequency))  # type: ignore[arg-type]
+                gaits.append(Gait(amps, frequency=sweep.frequency))
             except InvalidParameterError as e:
                 raise InvalidParameterError(f"Monte-Carlo sample {i}, alpha {a} deg: {e}", "uncertainty", _short(e.value), e.allowed) from None
     run_robots = [r for r in robots for _ in alphas]
