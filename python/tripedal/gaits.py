@@ -63,12 +63,9 @@ Amplitudes = tuple[float, ...]
 #: Body-frame direction of each limb of the paper's robot [deg], shape (3,).
 LIMB_ANGLES_DEG: Triple = (0.0, 120.0, 240.0)
 
-#: The limb counts the gaits are defined for (a robot's ``n_limbs``).
-LIMB_COUNTS = range(3, 13)
-
 
 def _limbs(n_limbs: int) -> int:
-    return check.integer("n_limbs", n_limbs, minimum=LIMB_COUNTS[0], maximum=LIMB_COUNTS[-1])
+    return check.limb_count("n_limbs", n_limbs)
 
 
 def limb_angles_deg(n_limbs: int = 3) -> Amplitudes:
@@ -190,7 +187,7 @@ def omnidirectional(alpha_deg: float, alpha_limb: int = 1, amplitude_deg: float 
     """
     n = _limbs(n_limbs)
     limb = check.integer("alpha_limb", alpha_limb, minimum=1, maximum=n)
-    return Gait(rotate_amplitudes(family_amplitudes(alpha_deg, n, amplitude_deg), limb), frequency=frequency)  # type: ignore[arg-type]
+    return Gait(rotate_amplitudes(family_amplitudes(alpha_deg, n, amplitude_deg), limb), frequency=frequency)
 
 
 def translation(toward_limb: int, amplitude_deg: float = 30.0, frequency: float = 1.0, n_limbs: int = 3) -> Gait:
@@ -216,4 +213,4 @@ def rotation(clockwise: bool = True, amplitude_deg: float = 30.0, frequency: flo
     cw = limb_angles_deg(n)
     # The mirror image: limb i runs limb N + 2 - i's phase, reversed (half a cycle on).
     phases = cw if clockwise else tuple((cw[(n - i) % n] + 180.0) % 360.0 for i in range(n))
-    return Gait((a,) * n, frequency=frequency, phases_deg=phases)  # type: ignore[arg-type]
+    return Gait((a,) * n, frequency=frequency, phases_deg=phases)
