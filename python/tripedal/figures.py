@@ -19,6 +19,7 @@ from . import _extensions
 from . import _validation as check
 from ._files import PathLike
 from .exceptions import InvalidParameterError
+from .gaits import family_text
 from .model import Gait, Robot, SolverOptions, Trajectory, simulate
 from .plotting import CM, axes_for, figure_path, finish, finish_axes, legend_outside, new_figure, tidy, wind_arrow
 
@@ -211,7 +212,9 @@ def plot_gait_map(
     ax.set_ylabel("direction of travel θ [deg]")
     tidy(ax)
     legend_outside(ax, ncol=3)
-    ax.set_title(f"gait map [α, {gm.amplitude_deg:g}, −{gm.amplitude_deg:g}] deg, {gm.frequency:g} Hz", fontsize="medium")
+    family = family_text(gm.n_limbs, gm.amplitude_deg).replace("alpha", "α").replace("-", "−")
+    limbs = "" if gm.n_limbs == 3 else f"{gm.n_limbs} limbs, "
+    ax.set_title(f"gait map {family} deg, {limbs}{gm.frequency:g} Hz", fontsize="medium")
     finish_axes(ax, path)
     return ax
 

@@ -46,6 +46,7 @@ __all__ = [
     "alpha_limb_for",
     "amplitudes_for",
     "family_amplitudes",
+    "family_text",
     "limb_angles_deg",
     "mirror_amplitudes",
     "omnidirectional",
@@ -126,6 +127,22 @@ def family_amplitudes(alpha_deg: float, n_limbs: int = 3, amplitude_deg: float =
         return (alpha + 0.0, *([a] * half), *([-a] * half))
     half = n // 2 - 1
     return (0.0, a - alpha + 0.0, *([-a] * half), *([a] * half))
+
+
+def family_text(n_limbs: int = 3, amplitude_deg: float = 30.0) -> str:
+    """The family of :func:`family_amplitudes` written out, e.g. ``"[alpha, 30, -30]"`` for three
+    limbs and ``"[0, 30 - alpha, -30, 30]"`` for four (for titles and printouts).
+
+    >>> from tripedal.gaits import family_text
+    >>> family_text(5)
+    '[alpha, 30, 30, -30, -30]'
+    """
+    n = _limbs(n_limbs)
+    a = f"{check.finite('amplitude_deg', amplitude_deg, 'deg'):g}"
+    values = family_amplitudes(0.0, n, 1.0)
+    words = [f"{a}" if v > 0 else f"-{a}" if v < 0 else "0" for v in values]
+    words[0 if n % 2 else 1] = "alpha" if n % 2 else f"{a} - alpha"
+    return "[" + ", ".join(words) + "]"
 
 
 def _per_limb(name: str, amplitudes: Sequence[float]) -> Amplitudes:

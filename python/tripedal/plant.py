@@ -224,7 +224,9 @@ class SimulatedPlant:
         else:
             self.robot = self.robot_nominal.replace(com_offset=self.drawn.com_offset)
             spread = np.asarray(self.drawn.mu) / np.asarray(self.robot_nominal.mu_per_limb)
-            surface = surface.with_material(np.asarray(surface.material) * spread)
+            # A surface's factors of 1 (its default) stand for 1 on every limb, whatever their count.
+            material = np.asarray(surface.material) if len(surface.material) == self.n_limbs else np.ones(self.n_limbs)
+            surface = surface.with_material(material * spread)
         self.surface = surface
         self.wind_field = wind
         self._wind = wind.process(wind_rng) if wind is not None else None

@@ -17,6 +17,7 @@ from .options import (
     add_animation_arguments,
     add_controller_argument,
     add_deprecated_alias,
+    add_limbs_argument,
     add_limit_arguments,
     add_mpc_time_weight_argument,
     add_perfect_argument,
@@ -66,6 +67,7 @@ def register_follow(sub: Any) -> None:
     add_animation_arguments(p, speed=4.0)
     add_solver_arguments(p)
     add_robot_arguments(p)
+    add_limbs_argument(p)
     p.set_defaults(func=cmd_follow)
 
 
@@ -91,6 +93,8 @@ def cmd_follow(a: argparse.Namespace) -> ExitCode:
         )
     imperfections = imperfections_from_args(a)
     robot = robot_from_args(a)
+    if robot.n_limbs != 3 and out is not None:
+        raise InvalidParameterError.of("--out", str(out), f"left out with --limbs {robot.n_limbs} (the run log is the hardware's, of three limbs)")
     if a.continuous and a.gap:
         raise InvalidParameterError.of("--gap", a.gap, "0 or left out with --continuous (its commands run back to back)")
     plant = SimulatedPlant(
@@ -109,10 +113,14 @@ def cmd_follow(a: argparse.Namespace) -> ExitCode:
     check_pi_only(a)
     if a.mpc_knows_surface and (a.controller != "mpc" or a.surface is None):
         raise InvalidParameterError.of("--mpc-knows-surface", True, "only with --controller mpc and a --surface")
-    if a.map == "command" and a.cycles_per_command not in COMMAND_MAP_FILES:
+    if a.map in MAP_KEYWORDS and robot.n_limbs != 3:
+        # The shipped maps are the paper's robot's: another robot's is built for it (about a second).
+        spec = CommandSpec(a.cycles_per_command, plant.gap_s) if a.map == "command" else None
+        gait_map = build_gait_map(robot, per_command=spec, progress=False)
+    elif a.map == "command" and a.cycles_per_command not in COMMAND_MAP_FILES:
         gait_map = build_gait_map(per_command=CommandSpec(a.cycles_per_command, plant.gap_s), progress=False)
     else:
-        gait_map = named_map(a, a.cycles_per_command)
+        gait_map = named_map(a, a.cycles_per_command, robot.n_limbs)
         if gait_map is None:
             return ExitCode.USAGE
     select = map_selector(gait_map, tolerance_deg=10.0)
@@ -127,6 +135,7 @@ def cmd_follow(a: argparse.Namespace) -> ExitCode:
         controller = Controller.pi(a.kp, a.ki, select=select, escape_stalls=a.escape_stalls)
     print(
         f"following {path.name} ({len(path)} targets) with the {a.controller} controller, seed {a.seed}, "
+        + (f"{robot.n_limbs} limbs, " if robot.n_limbs != 3 else "")
         + (f"{a.map} map, " if a.map in MAP_KEYWORDS else "")
         + ("continuous plant" if a.continuous else f"stop-start plant ({1000 * plant.gap_s:g} ms gap)")
         + (f", wind {a.wind_speed} m/s towards {a.wind_dir} deg" if wind else ", no wind")

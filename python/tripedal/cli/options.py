@@ -17,6 +17,7 @@ from typing import Any, Callable, Optional
 
 from .. import _validation as check
 from .._files import replacing
+from .._validation import MAX_LIMBS, MIN_LIMBS
 from ..exceptions import DataFileError, InvalidParameterError
 from ..model import METHODS, Robot, SolverOptions
 from ..surface import SPEC_HELP
@@ -161,10 +162,23 @@ def add_robot_arguments(p: argparse.ArgumentParser) -> None:
 
 def robot_from_args(a: argparse.Namespace, options: Sequence[str] = tuple(ROBOT_OPTIONS)) -> Robot:
     """The robot of ``--robot FILE`` (default the paper's) with each robot option of ``options``
-    (dests) that was given in its place."""
+    (dests) that was given in its place, and ``--limbs`` (where the command has it)."""
     base: Robot = getattr(a, "robot", None) or Robot()
     changes = {ROBOT_OPTIONS[dest]: getattr(a, dest) for dest in options if getattr(a, dest, None) is not None}
+    if getattr(a, "limbs", None) is not None:
+        changes["n_limbs"] = a.limbs
     return base.replace(**changes) if changes else base
+
+
+def add_limbs_argument(p: Any) -> None:
+    """``--limbs N``: a radially symmetric robot of N limbs (3..12), otherwise the paper's (or
+    ``--robot``'s) robot; it overrides ``--robot``'s count when given."""
+    p.add_argument(
+        "--limbs",
+        type=int_in(MIN_LIMBS, MAX_LIMBS),
+        metavar="N",
+        help=f"number of limbs N ({MIN_LIMBS} to {MAX_LIMBS}) of a radially symmetric robot, limb i at 360 (i - 1) / N deg (default 3, or --robot's)",
+    )
 
 
 # ---------------------------------------------------------------- integrator
@@ -313,11 +327,12 @@ def path_of(spec: str) -> Any:
         raise InvalidParameterError(f"--path {spec}: {e}", "--path", spec, e.allowed) from None
 
 
-def named_map(a: argparse.Namespace, cycles: int) -> Any:
+def named_map(a: argparse.Namespace, cycles: int, n_limbs: int = 3) -> Any:
     """The map ``--map`` names (``command``: the shipped command map of ``cycles`` cycles per
-    command; ``steady``: the shipped steady map; else a .npz file), or None after saying why a
-    file could not be read. A map file made for other commands than those that run (``cycles``
-    per command) is used, with a note on stderr."""
+    command; ``steady``: the shipped steady map; else a .npz file, which must be the map of a
+    robot of ``n_limbs`` limbs), or None after saying why a file could not be read or does not
+    fit. A map file made for other commands than those that run (``cycles`` per command) is
+    used, with a note on stderr."""
     from ..gait_map import GaitMap, default_command_map, default_gait_map
 
     if a.map == "steady":
@@ -328,6 +343,10 @@ def named_map(a: argparse.Namespace, cycles: int) -> Any:
         gait_map = GaitMap.load(a.map)
     except DataFileError as e:
         fail(f"tripedal {a.command}: error: --map {e}")
+        return None
+    if gait_map.n_limbs != n_limbs:
+        made = f"the map of a {gait_map.n_limbs}-limb robot"
+        fail(f"tripedal {a.command}: error: --map {a.map} is {made}: allowed is a map of {n_limbs} limbs, the robot's")
         return None
     spec = gait_map.command
     if spec is None or spec.cycles != cycles:

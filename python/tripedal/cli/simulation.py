@@ -11,14 +11,17 @@ from typing import Any, Optional
 import numpy as np
 
 from .. import _validation as check
+from ..exceptions import InvalidParameterError
+from ..gaits import family_amplitudes, family_text
 from ..model import Gait, Trajectory, Wind, simulate
 from ..plotting import FIGURE_SUFFIXES
-from .argtypes import int_in, non_negative_float, non_negative_int, parse_alphas, positive_float, positive_floats, positive_int, triple
+from .argtypes import int_in, non_negative_float, non_negative_int, parse_alphas, parse_floats, positive_float, positive_floats, positive_int
 from .exits import ExitCode, fail
 from .options import (
     MAX_WORKERS,
     Outputs,
     add_animation_arguments,
+    add_limbs_argument,
     add_robot_arguments,
     add_robot_file_argument,
     add_robot_option,
@@ -36,8 +39,13 @@ __all__ = ["cmd_gait_map", "cmd_simulate", "cycle_table", "register_gait_map", "
 def register_simulate(sub: Any) -> None:
     """Adds ``simulate`` to the subcommands ``sub``."""
     p = sub.add_parser("simulate", help="simulate one gait and print a per-cycle summary")
-    p.add_argument("--amplitudes", type=triple, default=[0.0, 30.0, -30.0], help="limb amplitudes a1,a2,a3 [deg] (default 0,30,-30)")
-    p.add_argument("--phases", type=triple, default=[0.0, 0.0, 0.0], help="limb phases [deg] (default 0,0,0)")
+    p.add_argument(
+        "--amplitudes",
+        type=parse_floats,
+        help="limb amplitudes a1,...,aN [deg], one per limb (default 0,30,-30; for N limbs the translation towards limb 1, "
+        "tripedal.gaits.translation)",
+    )
+    p.add_argument("--phases", type=parse_floats, help="limb phases [deg], one per limb (default 0 each)")
     p.add_argument("--frequency", type=positive_float, default=1.0, help="actuation frequency [Hz] (default 1)")
     p.add_argument("--cycles", type=positive_int, default=6, help="number of actuation cycles (default 6)")
     p.add_argument("--samples-per-cycle", type=positive_int, default=100, help="output samples per cycle (default 100)")
@@ -47,6 +55,7 @@ def register_simulate(sub: Any) -> None:
     add_animation_arguments(p, speed=1.0)
     add_solver_arguments(p)
     add_robot_arguments(p)
+    add_limbs_argument(p)
     p.set_defaults(func=cmd_simulate)
 
 
@@ -92,7 +101,13 @@ def cmd_simulate(a: argparse.Namespace) -> ExitCode:
     """Runs ``tripedal simulate``."""
     out, plot, animation = output_path(a, "out", (".csv", ".npz")), output_path(a, "plot", FIGURE_SUFFIXES), animation_path(a)
     robot = robot_from_args(a)
-    gait = Gait(amplitudes_deg=a.amplitudes, frequency=a.frequency, phases_deg=a.phases)
+    n = robot.n_limbs
+    for flag, values in (("--amplitudes", a.amplitudes), ("--phases", a.phases)):
+        if values is not None and len(values) != n:
+            given = ",".join(f"{v:g}" for v in values)
+            raise InvalidParameterError.of(flag, given, f"{n} values, one per limb of the {n}-limb robot")
+    amplitudes = family_amplitudes(0.0, n) if a.amplitudes is None else a.amplitudes
+    gait = Gait(amplitudes_deg=amplitudes, frequency=a.frequency, phases_deg=(0.0,) * n if a.phases is None else a.phases)
     wind = Wind(speed=a.wind_speed, direction_deg=a.wind_dir) if a.wind_speed else None
     options = options_from_args(a)
     t_end = a.cycles * gait.period
@@ -149,6 +164,7 @@ def register_gait_map(sub: Any) -> None:
         help=f"spread chunks over this many single-threaded processes, at most {MAX_WORKERS} (default 0: all cores in-process)",
     )
     add_robot_option(p, "eps")
+    add_limbs_argument(p)
     add_robot_file_argument(p)
     p.add_argument("--out", help="write the map to this .npz file")
     p.add_argument("--plot", help="write Fig. 4 (or the Monte-Carlo band) to this PNG")
@@ -192,7 +208,8 @@ def cmd_gait_map(a: argparse.Namespace) -> ExitCode:
             )
     outputs = Outputs(a.command)
     if a.monte_carlo:
-        print(f"Monte-Carlo gait map: {a.monte_carlo} samples per mu, seed {a.seed}, mu std {a.mu_std}, amplitude std {a.amplitude_std} deg")
+        limbs = "" if robot.n_limbs == 3 else f", {robot.n_limbs} limbs {family_text(robot.n_limbs, maps[0].amplitude_deg)}"
+        print(f"Monte-Carlo gait map: {a.monte_carlo} samples per mu, seed {a.seed}, mu std {a.mu_std}, amplitude std {a.amplitude_std} deg{limbs}")
         lo, hi = maps[0].percentiles[0], maps[0].percentiles[-1]
         print(
             f"{'alpha [deg]':>11}"
@@ -221,7 +238,9 @@ def cmd_gait_map(a: argparse.Namespace) -> ExitCode:
                 m.plot(ax, color=f"C{i}", label=f"μ {a.mu[i]:g} ± {a.mu_std:g}")
             outputs.write("--plot", plot, lambda p: save(ax, p))
         return outputs.exit_code()
-    print(f"gait map [alpha, 30, -30] deg, {a.cycles} cycles ({a.transient} transient), rtol {a.rtol}, atol {a.atol}, eps {robot.friction_eps} m/s")
+    family = family_text(robot.n_limbs, gm.amplitude_deg)
+    limbs = "" if robot.n_limbs == 3 else f"{robot.n_limbs} limbs, "
+    print(f"gait map {family} deg, {limbs}{a.cycles} cycles ({a.transient} transient), rtol {a.rtol}, atol {a.atol}, eps {robot.friction_eps} m/s")
     print(f"{'alpha [deg]':>11}" + "".join(f" {'theta mu=' + format(m, 'g'):>14}" for m in gm.mus) + f" {'M_avg [deg]':>12}")
     for j, alpha in enumerate(gm.alphas_deg):
         print(f"{alpha:>11.2f}" + "".join(f" {gm.theta_deg[i, j]:>14.3f}" for i in range(len(gm.mus))) + f" {gm.theta_avg_deg[j]:>12.3f}")

@@ -236,7 +236,7 @@ class ModelPredictiveController(_Selecting):
                 a = self._amplitudes(float(theta))
                 for with_short, scales in ((False, (1.0,)), (True, (1.0, *s.step_scales))):
                     for k in scales:
-                        scaled = (k * a[0], k * a[1], k * a[2])
+                        scaled = tuple(k * v for v in a)
                         lists[with_short][0].append(float(theta))
                         lists[with_short][1].append(scaled)
                         lists[with_short][2].append(Gait(scaled, frequency=s.frequency))
