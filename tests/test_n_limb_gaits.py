@@ -15,7 +15,7 @@ import tripedal as tp
 from tripedal import cli
 from tripedal.angles import circular_mean_deg, signed_deg
 from tripedal.control import Controller, follow_path
-from tripedal.gait_map import GaitMap, MonteCarloGaitMap, Normal, Uncertainty, build_gait_map, build_monte_carlo_map, cycle_measures
+from tripedal.gait_map import GaitMap, MapSweep, MonteCarloGaitMap, Normal, Uncertainty, build_gait_map, build_monte_carlo_map, cycle_measures
 from tripedal.gait_map.maps import default_map_path
 from tripedal.gaits import (
     alpha_limb_for,
@@ -34,7 +34,7 @@ from tripedal.plant import SimulatedPlant
 from tripedal.selection import _map_frame, map_selector, select_amplitudes
 
 #: A small map: enough alphas for linear interpolation to be within a fraction of a degree.
-SMALL = {"alphas_deg": (0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0), "n_cycles": 4, "transient_cycles": 1}
+SMALL = MapSweep(alphas_deg=(0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0), n_cycles=4, transient_cycles=1, progress=False)
 MU = 0.59
 
 
@@ -69,7 +69,8 @@ def test_family_and_its_images_per_limb_count(n: int) -> None:
     assert limb_angles_deg(n)[1] == pytest.approx(360.0 / n)
     # 2N zones of 180/N deg: each limb owns the sector within half a spacing of it.
     spacing = 360.0 / n
-    assert alpha_limb_for(spacing / 2.0, n) == (1, pytest.approx(spacing / 2.0))
+    limb, offset = alpha_limb_for(spacing / 2.0, n)
+    assert limb == 1 and offset == pytest.approx(spacing / 2.0)
     assert alpha_limb_for(spacing / 2.0 + 1.0, n)[0] == 2
     assert sorted({zone_for(t, n) for t in np.arange(1.0, 360.0, spacing / 4.0)}) == list(range(1, 2 * n + 1))
     # Rotation in place (clockwise): its mirror image turns the other way by the same angle.
@@ -93,7 +94,7 @@ def test_n_limb_map_reaches_every_direction(n: int) -> None:
     """The family's map covers its zone (0 to 180/N deg) and the selected gaits go where they are
     sent on the robot the map was built for: every 20 deg, within 2 deg."""
     robot = tp.Robot(n_limbs=n, mu=MU)
-    gm = build_gait_map(tp.Robot(n_limbs=n), mus=[MU], progress=False, **SMALL)
+    gm = build_gait_map(tp.Robot(n_limbs=n), mus=[MU], sweep=SMALL)
     assert gm.n_limbs == n and gm.zone_half_width_deg == pytest.approx(180.0 / n)
     assert gm.theta_avg_deg[0] <= 0.5 and gm.theta_avg_deg[-1] >= 180.0 / n - 0.5
     assert np.all(np.diff(gm.theta_avg_deg) > 0.0)
@@ -110,7 +111,7 @@ def test_n_limb_map_reaches_every_direction(n: int) -> None:
 
 
 def test_five_limb_map_saved_loaded_and_selected(tmp_path: Path) -> None:
-    gm = build_gait_map(tp.Robot(n_limbs=5), mus=[0.33, 0.87], progress=False, **SMALL)
+    gm = build_gait_map(tp.Robot(n_limbs=5), mus=[0.33, 0.87], sweep=SMALL)
     path = gm.save(tmp_path / "five.npz")
     with zipfile.ZipFile(path) as z:
         meta = json.loads(np.load(z.open("__meta__.npy")).item())
@@ -125,7 +126,8 @@ def test_five_limb_map_saved_loaded_and_selected(tmp_path: Path) -> None:
     alpha, theta = _map_frame(a, 100.0, loaded.amplitude_deg)  # type: ignore[misc]
     assert alpha == pytest.approx(float(loaded.alpha_for(28.0))) and theta == pytest.approx(28.0)
     mirrored = select_amplitudes(60.0, loaded)
-    assert _map_frame(mirrored, 60.0, loaded.amplitude_deg) == (pytest.approx(float(loaded.alpha_for(12.0))), pytest.approx(12.0))
+    alpha, theta = _map_frame(mirrored, 60.0, loaded.amplitude_deg)  # type: ignore[misc]
+    assert alpha == pytest.approx(float(loaded.alpha_for(12.0))) and theta == pytest.approx(12.0)
 
 
 def test_three_limb_map_files_still_load() -> None:
@@ -169,7 +171,7 @@ def test_plant_draws_per_limb_and_keeps_the_three_limb_draws() -> None:
 
 def test_five_limb_robot_follows_the_rectangle_with_pi_and_mpc() -> None:
     robot = tp.Robot(n_limbs=5)
-    select = map_selector(build_gait_map(robot, progress=False, **SMALL), tolerance_deg=1.0)
+    select = map_selector(build_gait_map(robot, sweep=SMALL), tolerance_deg=1.0)
     for controller in (Controller.pi(select=select), Controller.mpc(select, robot=robot, direction_step_deg=20.0)):
         result = follow_path(SimulatedPlant(robot, seed=1), rectangle(), controller)
         assert result.completed, result.message
