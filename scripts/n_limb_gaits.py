@@ -10,9 +10,12 @@ family, the alternatives measured before choosing it, all in phase at 30 deg tow
 (alpha = 0): the three-limb pattern carried over (the limbs CCW of the lead at +30, CW at -30,
 an opposite limb still) and a first-harmonic pattern (limb i at ``30 sin(beta_i) / max``).
 
-    nice -n 10 python scripts/n_limb_gaits.py --json docs/n_limbs.json --plot docs/map_5_limbs.png
+    nice -n 10 python scripts/n_limb_gaits.py --json docs/n_limbs.json --plot docs/map_5_limbs.png --follow
 
-Prints the tables of ``docs/n_limbs.md``; about 30 s on two cores.
+Prints the tables of ``docs/n_limbs.md``; ``--follow`` adds the paper's rectangle followed by the
+three- and five-limb robots (PI and MPC, plant seeds 0-4, no wind; seeds 0-2 in the paper's
+5.5 m/s flow towards 25 deg), each selecting through the steady map of its own robot. About
+10 s without ``--follow``, two minutes with it, on two cores.
 """
 
 from __future__ import annotations
@@ -25,11 +28,15 @@ import numpy as np
 from tripedal import Gait, Robot
 from tripedal._json import write_json
 from tripedal.angles import circular_mean_deg, signed_deg
+from tripedal.control import Controller, follow_path
 from tripedal.gait_map import GaitMap, build_gait_map
 from tripedal.gait_map.runner import cycle_measures
 from tripedal.gaits import limb_angles_deg
 from tripedal.model import simulate_batch
+from tripedal.paths import rectangle
+from tripedal.plant import SimulatedPlant
 from tripedal.selection import map_selector
+from tripedal.turbulence import FITTED_DRAG_AREA_M2, WindField
 
 LIMB_COUNTS = (3, 4, 5, 6)
 #: The robot the sweep runs on [-]: the paper's sandpaper.
@@ -118,6 +125,43 @@ def measure(n: int, step_deg: float) -> tuple[dict[str, Any], GaitMap, np.ndarra
     return row, gm, commands, step
 
 
+def follow_runs(maps: dict[int, GaitMap]) -> list[dict[str, Any]]:
+    """The rectangle followed by the three- and five-limb robots, PI and MPC, per plant seed."""
+    rows = []
+    conditions = [
+        ("no wind", None, range(5)),
+        ("5.5 m/s towards 25 deg", WindField(speed=5.5, direction_deg=25.0, drag_area_m2=FITTED_DRAG_AREA_M2), range(3)),
+    ]
+    for condition, wind, seeds in conditions:
+        for n in (3, 5):
+            robot = Robot(n_limbs=n)
+            select = map_selector(maps[n], tolerance_deg=10.0)
+            for name in ("pi", "mpc"):
+                for seed in seeds:
+                    plant = SimulatedPlant(robot, wind, seed=seed)
+                    controller = Controller.pi(select=select) if name == "pi" else Controller.mpc(select, robot=robot, gap_s=plant.gap_s)
+                    r = follow_path(plant, rectangle(), controller)
+                    rows.append(
+                        {
+                            "condition": condition,
+                            "n_limbs": n,
+                            "controller": name,
+                            "seed": seed,
+                            "status": r.status,
+                            "completed": r.completed,
+                            "commands": r.n_commands,
+                            "delta_m": r.delta_m,
+                            "completion_s": r.completion_s,
+                        }
+                    )
+                    print(
+                        f"  {condition}, {n} limbs, {name}, seed {seed}: {r.status}, {r.n_commands} commands, "
+                        f"Delta {r.delta_m:.2f} m, T_c {r.completion_s:.1f} s",
+                        flush=True,
+                    )
+    return rows
+
+
 def plot(maps: dict[int, GaitMap], sweeps: dict[int, tuple[np.ndarray, np.ndarray]], path: str) -> None:
     import matplotlib
 
@@ -151,6 +195,7 @@ def main() -> None:
     parser.add_argument("--step", type=float, default=2.0, help="spacing of the commanded directions [deg] (default 2)")
     parser.add_argument("--json", help="write every number to this JSON file")
     parser.add_argument("--plot", help="write the five-limb map and the speeds per direction to this PNG")
+    parser.add_argument("--follow", action="store_true", help="also follow the rectangle with three and five limbs (PI, MPC)")
     a = parser.parse_args()
     rows, maps, sweeps = [], {}, {}
     for n in LIMB_COUNTS:
@@ -185,8 +230,14 @@ def main() -> None:
         print(
             f"  N = {r['n_limbs']}: " + "; ".join(f"{k}: {v['direction_deg']:.1f}, {v['step_mm']:.2f}, {v['turn_deg']:.2f}" for k, v in alt.items())
         )
+    follow = []
+    if a.follow:
+        print()
+        print("the rectangle followed (steady map of each robot, stop-start plant, default imperfections):")
+        follow = follow_runs(maps)
     if a.json:
-        write_json(a.json, {"mu_sweep": SWEEP_MU, "cycles": CYCLES, "transient": TRANSIENT, "step_deg": a.step, "rows": rows}, name="--json")
+        document = {"mu_sweep": SWEEP_MU, "cycles": CYCLES, "transient": TRANSIENT, "step_deg": a.step, "rows": rows, "follow": follow}
+        write_json(a.json, document, name="--json")
     if a.plot:
         plot(maps, sweeps, a.plot)
 
