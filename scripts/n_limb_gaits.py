@@ -12,10 +12,11 @@ an opposite limb still) and a first-harmonic pattern (limb i at ``30 sin(beta_i)
 
     nice -n 10 python scripts/n_limb_gaits.py --json docs/n_limbs.json --plot docs/map_5_limbs.png --follow
 
-Prints the tables of ``docs/n_limbs.md``; ``--follow`` adds the paper's rectangle followed by the
-three- and five-limb robots (PI and MPC, plant seeds 0-4, no wind; seeds 0-2 in the paper's
-5.5 m/s flow towards 25 deg), each selecting through the steady map of its own robot. About
-10 s without ``--follow``, two minutes with it, on two cores.
+Prints the tables of ``docs/n-limbs.md`` and writes its files (by default into the current
+folder); ``--follow`` adds the paper's rectangle followed by the three- and five-limb robots (PI
+and MPC, plant seeds 0-4, no wind; seeds 0-2 in the paper's 5.5 m/s flow towards 25 deg), each
+selecting through the steady map of its own robot. About 10 s without ``--follow``, two minutes
+with it, on two cores.
 """
 
 from __future__ import annotations
@@ -193,8 +194,10 @@ def plot(maps: dict[int, GaitMap], sweeps: dict[int, tuple[np.ndarray, np.ndarra
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--step", type=float, default=2.0, help="spacing of the commanded directions [deg] (default 2)")
-    parser.add_argument("--json", help="write every number to this JSON file")
-    parser.add_argument("--plot", help="write the five-limb map and the speeds per direction to this PNG")
+    parser.add_argument("--json", default="n_limbs.json", help="write every number to this JSON file (default n_limbs.json, here)")
+    parser.add_argument(
+        "--plot", default="map_5_limbs.png", help="write the five-limb map and the speeds per direction to this PNG (default map_5_limbs.png, here)"
+    )
     parser.add_argument("--follow", action="store_true", help="also follow the rectangle with three and five limbs (PI, MPC)")
     a = parser.parse_args()
     rows, maps, sweeps = [], {}, {}

@@ -537,6 +537,11 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.gaits.omnidirectional": _v(gaits.omnidirectional, alpha_deg=10.0),
         "tripedal.gaits.translation": _v(gaits.translation, toward_limb=1),
         "tripedal.gaits.rotation": _v(gaits.rotation),
+        "tripedal.gaits.family_amplitudes": _v(gaits.family_amplitudes, alpha_deg=10.0, n_limbs=5),
+        "tripedal.gaits.family_text": _v(gaits.family_text, n_limbs=4),
+        "tripedal.gaits.limb_angles_deg": _v(gaits.limb_angles_deg, n_limbs=5),
+        "tripedal.gaits.mirror_amplitudes": _v(gaits.mirror_amplitudes, amplitudes_deg=(10.0, 30.0, 30.0, -30.0, -30.0)),
+        "tripedal.gaits.rotate_amplitudes": _v(gaits.rotate_amplitudes, amplitudes_deg=(10.0, 30.0, -30.0), limb=2),
         # surface
         "tripedal.surface.Surface": _v(surface.Surface, kind="uniform", parameters={"mu": 0.5}),
         "tripedal.surface.Surface.uniform": _v(surface.Surface.uniform, mu=0.5),

@@ -145,18 +145,10 @@ def family_text(n_limbs: int = 3, amplitude_deg: float = 30.0) -> str:
     return "[" + ", ".join(words) + "]"
 
 
-def _per_limb(name: str, amplitudes: Sequence[float]) -> Amplitudes:
-    if isinstance(amplitudes, (str, bytes)) or not isinstance(amplitudes, (Sequence, np.ndarray)):
-        raise InvalidParameterError.of(name, amplitudes, "one amplitude per limb [deg], 3 to 12 of them")
-    values = tuple(check.finite(f"{name}[{i}]", v, "deg") for i, v in enumerate(amplitudes))
-    _limbs(len(values))
-    return values
-
-
 def rotate_amplitudes(amplitudes_deg: Sequence[float], limb: int) -> Amplitudes:
     """Amplitudes [deg] (N,) for limb 1 as lead limb moved to lead limb ``limb`` (1..N): limb
     ``i`` gets what limb ``i - limb + 1`` had, so the motion turns by ``360 (limb - 1) / N`` deg."""
-    values = _per_limb("amplitudes_deg", amplitudes_deg)
+    values = check.limb_values("amplitudes_deg", amplitudes_deg, "deg")
     n = len(values)
     k = check.integer("limb", limb, minimum=1, maximum=n) - 1
     return tuple(values[(i - k) % n] for i in range(n))
@@ -166,7 +158,7 @@ def mirror_amplitudes(amplitudes_deg: Sequence[float]) -> Amplitudes:
     """The mirror image [deg] (N,) about limb 1's axis: limb ``i`` (1-based) takes the negated
     amplitude of limb ``N + 2 - i`` (limb 1 its own), so the motion is mirrored, ``(x, y, xi)``
     to ``(x, -y, -xi)``. ``[alpha, 30, -30]`` becomes ``[-alpha, 30, -30]``."""
-    values = _per_limb("amplitudes_deg", amplitudes_deg)
+    values = check.limb_values("amplitudes_deg", amplitudes_deg, "deg")
     n = len(values)
     return tuple(-values[(n - i) % n] + 0.0 for i in range(n))  # + 0.0 turns -0.0 into 0.0
 

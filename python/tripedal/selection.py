@@ -160,7 +160,7 @@ class AccuracyReport:
 def omnidirectional_accuracy(
     gait_map: Optional[GaitMap] = None,
     thetas_deg: Any = DEFAULT_THETAS_DEG,
-    robot: Robot = Robot(),
+    robot: Optional[Robot] = None,
     n_cycles: int = 10,
     transient_cycles: int = 2,
     options: Optional[SolverOptions] = None,
@@ -169,14 +169,15 @@ def omnidirectional_accuracy(
     surface: Optional[Surface] = None,
 ) -> AccuracyReport:
     """Commands each ``thetas_deg`` [deg] through zone selection and M_avg of ``gait_map``
-    (default: the shipped map), simulates ``robot`` from rest at the origin, heading 0, and
+    (default: the shipped map), simulates ``robot`` (None: the paper's robot with the map's
+    number of limbs) from rest at the origin, heading 0, and
     measures the achieved direction exactly as the map defines it (cycles after
     ``transient_cycles``). ``surface``: friction by position (``robot.mu`` must then be the
     default), e.g. a boundary through the origin for the sweep across it; on a surface whose
     ``mu`` varies every cycle is simulated (a cycle that repeats its predecessor near a
     boundary need not repeat later)."""
     gm = _map_or_default(gait_map)
-    check.instance("robot", robot, Robot)
+    robot = Robot(n_limbs=gm.n_limbs) if robot is None else check.instance("robot", robot, Robot)
     cmd = check.array_1d("thetas_deg", thetas_deg, "deg", min_size=1)
     n_cycles, transient_cycles = check_cycles(n_cycles, transient_cycles)
     amps = np.array([_select(float(c), gm) for c in cmd])

@@ -42,8 +42,8 @@ def register_simulate(sub: Any) -> None:
     p.add_argument(
         "--amplitudes",
         type=parse_floats,
-        help="limb amplitudes a1,...,aN [deg], one per limb (default 0,30,-30; for N limbs the translation towards limb 1, "
-        "tripedal.gaits.translation)",
+        help="limb amplitudes a1,...,aN [deg], one per limb (default 0,30,-30), with --limbs N the translation towards limb 1 "
+        "(tripedal.gaits.translation)",
     )
     p.add_argument("--phases", type=parse_floats, help="limb phases [deg], one per limb (default 0 each)")
     p.add_argument("--frequency", type=positive_float, default=1.0, help="actuation frequency [Hz] (default 1)")
