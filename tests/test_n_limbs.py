@@ -131,9 +131,28 @@ def test_a_gait_or_surface_of_another_limb_count_than_the_robots_is_refused_befo
     with pytest.raises(tp.InvalidParameterError, match="3 factors for a robot of 5 limbs") as e:
         tp.simulate(five, tp.Gait((0, 30, -30, 30, -30)), 1.0, surface=surface)
     assert e.value.name == "surface.material"
-    # Factors of 1 (the default) fit any robot.
-    ok = tp.simulate(five, tp.Gait((0, 30, -30, 30, -30)), 0.5, t_eval=[0.5], surface=tp.Surface.uniform(0.85))
-    assert ok.status == 0
+    # Factors of 1 (the default) fit any robot; N factors weigh each foot's coefficient.
+    gait5 = tp.Gait((0, 30, -30, 30, -30), phases_deg=(0, 20, 40, 60, 80))
+    t_eval = np.linspace(0.0, 0.5, 6)
+    plain, ones, halved = tp.simulate_batch(
+        five, gait5, 0.5, t_eval=t_eval, surface=[None, tp.Surface.uniform(0.85), tp.Surface.uniform(0.85, material=(1, 0.5, 1, 1, 1))]
+    )
+    np.testing.assert_array_equal(ones.state, plain.state)
+    assert halved.status == 0 and np.max(np.abs(halved.state[:, :2] - plain.state[:, :2])) > 1e-5
+    kin = tp.kinematics_at(five, gait5, halved.t, halved.state, surface=tp.Surface.uniform(0.85, material=(1, 0.5, 1, 1, 1)))
+    slipping = np.linalg.norm(kin.contact_velocities, axis=-1) > 1e-3
+    ratio = np.linalg.norm(kin.friction, axis=-1)[slipping] / kin.normal_forces[slipping]
+    np.testing.assert_allclose(ratio, np.broadcast_to([0.85, 0.425, 0.85, 0.85, 0.85], slipping.shape)[slipping], rtol=1e-3)
+
+
+def test_a_batch_mixes_robots_of_different_limb_counts_each_with_its_own_columns() -> None:
+    robots = [tp.Robot(), tp.Robot(n_limbs=5), tp.Robot(n_limbs=12)]
+    gaits = [tp.Gait((0, 30, -30)), tp.Gait((0, 40, 40, -40, -40)), tp.Gait(tuple(10.0 * np.sin(np.arange(12.0))))]
+    runs = tp.simulate_batch(robots, gaits, 1.0, t_eval=np.linspace(0.0, 1.0, 11))
+    assert [r.normal_forces.shape for r in runs] == [(11, 3), (11, 5), (11, 12)]
+    for robot, gait, run in zip(robots, gaits, runs):
+        alone = tp.simulate(robot, gait, 1.0, t_eval=np.linspace(0.0, 1.0, 11))
+        np.testing.assert_array_equal(run.state, alone.state)  # a batch is its runs, bit for bit
 
 
 def test_an_n_limb_run_has_n_columns_and_carries_its_weight() -> None:
@@ -213,3 +232,134 @@ def test_an_n_limb_trajectory_saves_loads_and_tabulates_with_n_columns(tmp_path:
     assert [c for c in frame.columns if c.startswith("N")] == [f"N{i}_N" for i in range(1, 6)]
     assert "r5y_m" in frame.columns and "phi5_rad" in frame.columns and "phidot5_rad_s" in frame.columns
     np.testing.assert_array_equal(frame["N5_N"].to_numpy(), traj.normal_forces[:, 4])
+
+
+# --- drawing --------------------------------------------------------------------------------
+
+
+def test_an_n_limb_robot_is_drawn_with_n_limbs_from_its_own_run(tmp_path: Path) -> None:
+    from matplotlib.figure import Figure
+
+    from tripedal import drawing
+
+    robot, gait = tp.Robot(n_limbs=5), tp.Gait((0, 40, 40, -40, -40))
+    traj = tp.simulate(robot, gait, 1.0, t_eval=np.linspace(0.0, 1.0, 21))
+    kin = drawing.kinematics(traj)  # the run's own robot and gait
+    assert kin.hinges.shape == (21, 5, 2) and kin.contacts.shape == (21, 5, 2)
+    artist = drawing.RobotArtist(Figure().add_subplot(), kin)
+    artist.update(10)
+    assert len(artist.limbs) == 5 and artist.body.get_xy().shape[0] in (5, 6)  # a closed polygon may repeat its first vertex
+    for i, line in enumerate(artist.limbs):  # each limb from its hinge to its foot [cm]
+        np.testing.assert_allclose(np.column_stack(line.get_data()), 100 * np.array([kin.hinges[10, i], kin.contacts[10, i]]))
+    assert kin.normal_forces is not None
+    np.testing.assert_allclose(artist.feet.get_sizes(), artist.marker_area * np.clip(kin.normal_forces[10] / (kin.weight / 5), 0.05, 3.0))
+    # Measured poses of a five-limb run: the robot of as many limbs as the commands have amplitudes.
+    samples = np.column_stack([traj.t, traj.state[:, 0], traj.state[:, 1], traj.state[:, 4]])
+    poses = drawing.pose_kinematics(samples, np.array([[0.0, 0, 40, 40, -40, -40]]))
+    assert poses.contacts.shape == (21, 5, 2)
+    stats = traj.animate(tmp_path / "five.gif", fps=5, dpi=40)
+    assert stats.frames == 6 and stats.size_bytes > 0
+
+
+# --- command line -----------------------------------------------------------------------------
+
+
+def _main(argv: list[str]) -> tuple[int, str, str]:
+    import contextlib
+    import io
+
+    from tripedal import cli
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code: int = cli.main(argv)
+        except SystemExit as e:
+            code = int(e.code) if isinstance(e.code, int) else 2
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_simulate_runs_n_limbs_and_writes_n_columns_of_forces_contacts_and_limb_angles(tmp_path: Path) -> None:
+    out = tmp_path / "five.csv"
+    code, text, err = _main(
+        [
+            "simulate",
+            "--limbs",
+            "5",
+            "--amplitudes",
+            "0,30,15,-15,-30",
+            "--phases",
+            "0,10,20,30,40",
+            "--cycles",
+            "1",
+            "--samples-per-cycle",
+            "4",
+            "--out",
+            str(out),
+        ]
+    )
+    assert code == 0, err
+    assert "5 limbs, gait a = [0.0, 30.0, 15.0, -15.0, -30.0]" in text
+    header = out.read_text().splitlines()[0].split(",")
+    assert header[7:12] == [f"N{i}_N" for i in range(1, 6)] and header[12:22] == [f"r{i}{c}_m" for i in range(1, 6) for c in "xy"]
+    assert header[22:] == [f"phi{i}_rad" for i in range(1, 6)]
+    table = np.loadtxt(out, delimiter=",", skiprows=1)
+    traj = tp.simulate(tp.Robot(n_limbs=5), tp.Gait((0, 30, 15, -15, -30), phases_deg=(0, 10, 20, 30, 40)), 1.0, t_eval=np.linspace(0.0, 1.0, 5))
+    assert traj.limb_angles is not None
+    np.testing.assert_allclose(table[:, 7:12], traj.normal_forces, rtol=1e-9)
+    np.testing.assert_allclose(table[:, 22:], traj.limb_angles, rtol=1e-9, atol=1e-12)
+    # Three limbs keep their columns, now followed by the limb angles.
+    code, _, err = _main(["simulate", "--cycles", "1", "--samples-per-cycle", "2", "--out", str(tmp_path / "three.csv")])
+    assert code == 0, err
+    assert (tmp_path / "three.csv").read_text().splitlines()[0].endswith("N3_N,r1x_m,r1y_m,r2x_m,r2y_m,r3x_m,r3y_m,phi1_rad,phi2_rad,phi3_rad")
+
+
+def test_simulate_takes_the_limb_count_of_the_robot_file_or_the_amplitudes_and_refuses_counts_that_differ(tmp_path: Path) -> None:
+    six = tp.Robot(n_limbs=6).save_json(tmp_path / "six.json")
+    code, text, err = _main(["simulate", "--robot", str(six), "--amplitudes", "0,30,30,0,-30,-30", "--cycles", "1", "--samples-per-cycle", "2"])
+    assert code == 0 and "6 limbs, gait a = [0.0, 30.0, 30.0, 0.0, -30.0, -30.0]" in text, err
+    code, text, err = _main(["simulate", "--amplitudes", "0,30,0,-30", "--cycles", "1", "--samples-per-cycle", "2"])
+    assert code == 0 and "4 limbs" in text, err
+    for argv, words in (
+        (["--limbs", "4", "--amplitudes", "0,30,-30"], "--amplitudes has 3 values for a robot of 4 limbs"),
+        (["--amplitudes", "0,30,0,-30", "--phases", "0,0,0"], "--phases has 3 values for a robot of 4 limbs"),
+        (["--robot", str(six), "--limbs", "5"], "--limbs 5 differs from --robot's robot of 6 limbs"),
+        (["--robot", str(six), "--amplitudes", "0,30,-30"], "--amplitudes has 3 values for a robot of 6 limbs"),
+        (["--amplitudes", "0,30"], "allowed are 3 to 12"),
+        (["--robot", str(six)], "--amplitudes is needed for a robot of 6 limbs"),
+        (["--limbs", "5"], "--amplitudes is needed for a robot of 5 limbs"),
+        (["--limbs", "13"], "13"),
+    ):
+        code, _, err = _main(["simulate", *argv])
+        assert code == 2 and words in err, (argv, err)
+
+
+# --- the hardware stays three-limbed --------------------------------------------------------------
+
+
+def test_the_hardware_path_refuses_a_robot_of_another_limb_count_by_name(tmp_path: Path) -> None:
+    from tripedal.hardware import HardwareSettings
+    from tripedal.hardware.calibrate import calibrate
+    from tripedal.hardware.emulator import SimulatorPhysics
+
+    five = tp.Robot(n_limbs=5)
+    with pytest.raises(tp.InvalidParameterError, match=r"robot of 5 limbs: the hardware .* drives 3 limbs only") as e:
+        SimulatorPhysics(five)
+    assert e.value.name == "robot"
+
+    class Untouched:  # a plant that fails the test if the calibration reaches it
+        settings = HardwareSettings()
+
+        def now(self) -> float:
+            raise AssertionError("the plant was used")
+
+        observe = execute = now
+
+    with pytest.raises(tp.InvalidParameterError, match="5 limbs") as e:
+        calibrate(Untouched(), robot=five)  # type: ignore[arg-type]  # a stand-in for a HardwarePlant
+    assert e.value.name == "robot"
+    path = str(five.save_json(tmp_path / "five.json"))
+    ports = ["--motor-port", str(tmp_path / "no-motor"), "--camera-port", str(tmp_path / "no-camera")]
+    for argv in (["run", *ports, "--controller", "mpc", "--robot", path], ["calibrate", *ports, "--robot", path], ["virtual-robot", "--robot", path]):
+        code, _, err = _main(argv)
+        assert code == 2 and "--robot is a robot of 5 limbs" in err and "drives 3 limbs only" in err, (argv, err)
