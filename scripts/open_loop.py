@@ -59,7 +59,7 @@ def predicted(gm: GaitMap, aims_deg: list[float], mu: float) -> np.ndarray:
     return out
 
 
-def run(continuous: bool, cycles: int, commands: list[tuple[float, float, float]]) -> tuple[np.ndarray, np.ndarray]:
+def run(continuous: bool, cycles: int, commands: list[tuple[float, ...]]) -> tuple[np.ndarray, np.ndarray]:
     """Every camera frame's position [m] (n, 2) and the positions at each command's end (len(commands) + 1, 2)."""
     plant = SimulatedPlant(ROBOT, imperfections=Imperfections.none(), cycles_per_command=cycles, continuous=continuous, camera_rate=60.0)
     start = plant.observe()
@@ -87,7 +87,7 @@ def main() -> None:
     for ax, (title, continuous, cycles) in zip(axes, PLANTS):
         command_map = default_command_map(cycles)
         # name -> (map, the commands, the aim of each of the map's units)
-        plans: dict[str, tuple[GaitMap, list[tuple[float, float, float]], list[float]]] = {
+        plans: dict[str, tuple[GaitMap, list[tuple[float, ...]], list[float]]] = {
             "steady map": (steady, [select_amplitudes(a.theta, steady)] * a.commands, [a.theta] * (a.commands * cycles)),
             "command map of the plant's cycles": (command_map, [select_amplitudes(a.theta, command_map)] * a.commands, [a.theta] * a.commands),
         }

@@ -187,7 +187,7 @@ def test_open_loop_commands_corrected_for_the_known_turn_walk_straight() -> None
     # each aims at the direction minus the turns before it and the track stays on the line
     gm = default_command_map(2).for_mu(1)
 
-    def chord_deg(commands: list[tuple[float, float, float]]) -> float:
+    def chord_deg(commands: list[tuple[float, ...]]) -> float:
         plant = SimulatedPlant(tp.Robot(mu=0.59), imperfections=Imperfections.none(), cycles_per_command=2, camera_rate=5.0)
         start = plant.observe()
         for a in commands:
