@@ -10,18 +10,20 @@ family, the alternatives measured before choosing it, all in phase at 30 deg tow
 (alpha = 0): the three-limb pattern carried over (the limbs CCW of the lead at +30, CW at -30,
 an opposite limb still) and a first-harmonic pattern (limb i at ``30 sin(beta_i) / max``).
 
-    nice -n 10 python scripts/n_limb_gaits.py --json docs/n_limbs.json --plot docs/map_5_limbs.png --follow
+    nice -n 10 python scripts/n_limb_gaits.py --json docs/n_limbs.json --plot docs/map_5_limbs.png --follow --search
 
 Prints the tables of ``docs/n-limbs.md`` and writes its files (by default into the current
 folder); ``--follow`` adds the paper's rectangle followed by the three- and five-limb robots (PI
 and MPC, plant seeds 0-4, no wind; seeds 0-2 in the paper's 5.5 m/s flow towards 25 deg), each
-selecting through the steady map of its own robot. About 10 s without ``--follow``, two minutes
-with it, on two cores.
+selecting through the steady map of its own robot; ``--search`` the search of in-phase patterns
+the family was chosen from. About 10 s without either, two minutes with ``--follow``, half a
+minute more with ``--search``, on two cores.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 from typing import Any
 
 import numpy as np
@@ -126,6 +128,33 @@ def measure(n: int, step_deg: float) -> tuple[dict[str, Any], GaitMap, np.ndarra
     return row, gm, commands, step
 
 
+def search(n: int) -> None:
+    """Prints the fastest straight gait (|turn| < 0.5 deg per cycle) of every in-phase pattern with
+    amplitudes in {-30, 0, 30} per quarter of the zone (offset from the nearest limb); for six
+    limbs also the fastest straight mirror-symmetric gait toward a limb on a 10 deg grid."""
+    patterns = [tuple(30.0 * v for v in p) for p in itertools.product((-1, 0, 1), repeat=n) if any(p)]
+    theta, step, turn = run_from_rest(Robot(n_limbs=n, mu=SWEEP_MU), patterns)
+    spacing = 360.0 / n
+    offset = np.abs(signed_deg(theta - spacing * np.round(theta / spacing)))
+    straight = (np.abs(turn) < 0.5) & (step > 1e-5)
+    edges = np.linspace(0.0, spacing / 2.0, 5)
+    cells = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        inside = np.flatnonzero(straight & (offset >= lo) & (offset <= hi))
+        best = inside[np.argmax(step[inside])] if inside.size else None
+        cells.append(f"[{lo:.0f}, {hi:.0f}] " + ("none" if best is None else f"{1000 * step[best]:.1f} mm {patterns[best]}"))
+    print(f"  N = {n}, {len(patterns)} patterns: " + "; ".join(cells))
+    if n == 6:
+        v = [float(x) for x in np.arange(-30.0, 31.0, 10.0)]
+        odd: list[tuple[float, ...]] = [(0.0, x, y, 0.0, -y, -x) for x in v for y in v]
+        even: list[tuple[float, ...]] = [(w, x, y, z, y, x) for w in v for x in v for y in v for z in v]
+        theta, step, turn = run_from_rest(Robot(n_limbs=n, mu=SWEEP_MU), odd + even)
+        along = (np.abs(turn) < 0.5) & (np.abs(signed_deg(theta - 180.0 * np.round(theta / 180.0))) < 3.0)
+        print(
+            f"  N = 6, {len(odd) + len(even)} mirror-symmetric gaits about limb 1's axis: fastest straight along it {1000 * step[along].max():.2f} mm"
+        )
+
+
 def follow_runs(maps: dict[int, GaitMap]) -> list[dict[str, Any]]:
     """The rectangle followed by the three- and five-limb robots, PI and MPC, per plant seed."""
     rows = []
@@ -199,6 +228,7 @@ def main() -> None:
         "--plot", default="map_5_limbs.png", help="write the five-limb map and the speeds per direction to this PNG (default map_5_limbs.png, here)"
     )
     parser.add_argument("--follow", action="store_true", help="also follow the rectangle with three and five limbs (PI, MPC)")
+    parser.add_argument("--search", action="store_true", help="also search the in-phase patterns of amplitudes -30, 0, 30 for N = 4, 5, 6")
     a = parser.parse_args()
     rows, maps, sweeps = [], {}, {}
     for n in LIMB_COUNTS:
@@ -233,6 +263,11 @@ def main() -> None:
         print(
             f"  N = {r['n_limbs']}: " + "; ".join(f"{k}: {v['direction_deg']:.1f}, {v['step_mm']:.2f}, {v['turn_deg']:.2f}" for k, v in alt.items())
         )
+    if a.search:
+        print()
+        print("fastest straight in-phase patterns [mm per cycle] by offset from the nearest limb [deg]:")
+        for n in (4, 5, 6):
+            search(n)
     follow = []
     if a.follow:
         print()
