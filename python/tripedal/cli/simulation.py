@@ -12,6 +12,7 @@ import numpy as np
 
 from .. import _validation as check
 from ..exceptions import InvalidParameterError
+from ..gaits import family_text
 from ..model import Gait, Robot, Trajectory, Wind, simulate
 from ..plotting import FIGURE_SUFFIXES
 from .argtypes import int_in, limb_floats, non_negative_float, non_negative_int, parse_alphas, positive_float, positive_floats, positive_int
@@ -20,6 +21,7 @@ from .options import (
     MAX_WORKERS,
     Outputs,
     add_animation_arguments,
+    add_limbs_argument,
     add_robot_arguments,
     add_robot_file_argument,
     add_robot_option,
@@ -210,6 +212,7 @@ def register_gait_map(sub: Any) -> None:
         help=f"spread chunks over this many single-threaded processes, at most {MAX_WORKERS} (default 0: all cores in-process)",
     )
     add_robot_option(p, "eps")
+    add_limbs_argument(p)
     add_robot_file_argument(p)
     p.add_argument("--out", help="write the map to this .npz file")
     p.add_argument("--plot", help="write Fig. 4 (or the Monte-Carlo band) to this PNG")
@@ -253,7 +256,8 @@ def cmd_gait_map(a: argparse.Namespace) -> ExitCode:
             )
     outputs = Outputs(a.command)
     if a.monte_carlo:
-        print(f"Monte-Carlo gait map: {a.monte_carlo} samples per mu, seed {a.seed}, mu std {a.mu_std}, amplitude std {a.amplitude_std} deg")
+        limbs = "" if robot.n_limbs == 3 else f", {robot.n_limbs} limbs {family_text(robot.n_limbs, maps[0].amplitude_deg)}"
+        print(f"Monte-Carlo gait map: {a.monte_carlo} samples per mu, seed {a.seed}, mu std {a.mu_std}, amplitude std {a.amplitude_std} deg{limbs}")
         lo, hi = maps[0].percentiles[0], maps[0].percentiles[-1]
         print(
             f"{'alpha [deg]':>11}"
@@ -282,7 +286,9 @@ def cmd_gait_map(a: argparse.Namespace) -> ExitCode:
                 m.plot(ax, color=f"C{i}", label=f"μ {a.mu[i]:g} ± {a.mu_std:g}")
             outputs.write("--plot", plot, lambda p: save(ax, p))
         return outputs.exit_code()
-    print(f"gait map [alpha, 30, -30] deg, {a.cycles} cycles ({a.transient} transient), rtol {a.rtol}, atol {a.atol}, eps {robot.friction_eps} m/s")
+    family = family_text(robot.n_limbs, gm.amplitude_deg)
+    limbs = "" if robot.n_limbs == 3 else f"{robot.n_limbs} limbs, "
+    print(f"gait map {family} deg, {limbs}{a.cycles} cycles ({a.transient} transient), rtol {a.rtol}, atol {a.atol}, eps {robot.friction_eps} m/s")
     print(f"{'alpha [deg]':>11}" + "".join(f" {'theta mu=' + format(m, 'g'):>14}" for m in gm.mus) + f" {'M_avg [deg]':>12}")
     for j, alpha in enumerate(gm.alphas_deg):
         print(f"{alpha:>11.2f}" + "".join(f" {gm.theta_deg[i, j]:>14.3f}" for i in range(len(gm.mus))) + f" {gm.theta_avg_deg[j]:>12.3f}")
