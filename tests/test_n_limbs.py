@@ -259,6 +259,13 @@ def test_an_n_limb_robot_is_drawn_with_n_limbs_from_its_own_run(tmp_path: Path) 
     assert poses.contacts.shape == (21, 5, 2)
     stats = traj.animate(tmp_path / "five.gif", fps=5, dpi=40)
     assert stats.frames == 6 and stats.size_bytes > 0
+    # Limbs numbered out of angular order: the body's outline still goes round the hinges.
+    odd = tp.Robot(n_limbs=4, hinge_angles_deg=(0, 200, 90, 290))
+    run = tp.simulate(odd, tp.Gait((0, 0, 0, 0)), 0.1, t_eval=[0.0])
+    outline = drawing.RobotArtist(Figure().add_subplot(), drawing.kinematics(run))
+    outline.update(0)
+    corners = outline.body.get_xy()[:4]
+    np.testing.assert_allclose(np.degrees(np.arctan2(corners[:, 1], corners[:, 0])) % 360, [0, 90, 200, 290], atol=1e-9)
 
 
 # --- command line -----------------------------------------------------------------------------

@@ -286,6 +286,9 @@ class RobotArtist:
         self.mu_max = max(robot.mu_per_limb)
         self.marker_area = marker_area
         n = kin.hinges.shape[1]
+        # The body's outline through the hinges in the order of their angles (limbs may be numbered otherwise).
+        arms = kin.hinges[0] - kin.centre[0] if len(kin) else np.zeros((n, 2))
+        self.outline = np.argsort(np.mod(np.arctan2(arms[:, 1], arms[:, 0]) - (kin.heading[0] if len(kin) else 0.0), 2.0 * math.pi), kind="stable")
         self.forces = forces and kin.friction is not None
         # The path is drawn over the body: it is shorter than the robot is wide.
         self.trace_line = ax.plot([], [], color="0.1", lw=1.2, zorder=zorder + 0.5, alpha=alpha)[0] if trace else None
@@ -341,7 +344,7 @@ class RobotArtist:
         k = check.integer("k", k, minimum=-len(kin), maximum=len(kin) - 1)
         hinges, contacts = CM * kin.hinges[k], CM * kin.contacts[k]
         centre = CM * kin.centre[k]
-        self.body.set_xy(hinges)
+        self.body.set_xy(hinges[self.outline])
         for i, line in enumerate(self.limbs):
             line.set_data([hinges[i, 0], contacts[i, 0]], [hinges[i, 1], contacts[i, 1]])
         xi = float(kin.heading[k])
