@@ -1,8 +1,8 @@
 """The crate's robots of 4, 5 and 6 limbs against the tests' independent reference model
 (``reference_model.ReferenceModel``: weighted minimum-norm normal forces, the feet on the
 ground found by enumerating active sets), the force balance at every output time of a run,
-and the symmetry of a radially symmetric robot: its gait rotated by one limb rotates the motion
-by 360/N deg."""
+and the symmetries of a radially symmetric robot: its gait rotated by one limb rotates the
+motion by 360/N deg, and the gait's mirror image mirrors it."""
 
 from __future__ import annotations
 
@@ -148,3 +148,23 @@ def test_a_gait_rotated_by_one_limb_rotates_the_motion_by_360_over_n_deg(n: int)
     np.testing.assert_allclose(b.state[:, 1], pa.imag, atol=1e-9)
     np.testing.assert_allclose(b.state[:, 4], a.state[:, 4], atol=1e-9)
     np.testing.assert_allclose(b.normal_forces, np.roll(a.normal_forces, 1, axis=1), atol=1e-8)
+
+
+@pytest.mark.parametrize("n", [4, 5])
+def test_the_mirror_image_of_a_gait_mirrors_the_motion(n: int) -> None:
+    # Mirroring across the body's x axis takes limb i (at 360 i / N deg, 0-based) to limb -i
+    # and its angle phi to -phi; the motion then goes (x, y, xi) -> (x, -y, -xi).
+    rng = np.random.default_rng(50 + n)
+    robot = tp.Robot(n_limbs=n, friction_eps=1e-3)
+    amplitudes, phases = rng.uniform(-35.0, 35.0, n), rng.uniform(0.0, 360.0, n)
+    image = [(-i) % n for i in range(n)]
+    gait = tp.Gait(tuple(float(v) for v in amplitudes), phases_deg=tuple(float(v) for v in phases))
+    mirrored = tp.Gait(tuple(float(-amplitudes[j]) for j in image), phases_deg=tuple(float(phases[j]) for j in image))
+    options = tp.SolverOptions(rtol=1e-10, atol=1e-13)
+    a, b = tp.simulate_batch(robot, [gait, mirrored], 2.0, t_eval=np.linspace(0.0, 2.0, 9), options=options)
+    assert a.status == 0 and b.status == 0, (a.message, b.message)
+    assert np.max(np.abs(a.state[:, 1])) > 1e-3  # the gait moves the robot off the mirror line
+    np.testing.assert_allclose(b.state[:, 0], a.state[:, 0], atol=1e-9)
+    np.testing.assert_allclose(b.state[:, 1], -a.state[:, 1], atol=1e-9)
+    np.testing.assert_allclose(b.state[:, 4], -a.state[:, 4], atol=1e-9)
+    np.testing.assert_allclose(b.normal_forces, a.normal_forces[:, image], atol=1e-8)
