@@ -43,7 +43,7 @@ class RobotDict(_RobotOptional):
     com_offset: tuple[float, float]  # [m], body frame
 
 class HarmonicDict(TypedDict):
-    limb: int  # 0..2
+    limb: int  # 0..N-1
     order: int  # k >= 1
     amplitude: float  # [rad]
     phase: float  # [rad]
@@ -158,7 +158,7 @@ def surface_mu(surface: SurfaceDict, points: Sequence[Sequence[float]]) -> list[
 
 def check_options(options: OptionsDict) -> None: ...
 def derivative(problem: ProblemDict, t: float, z: Sequence[float]) -> tuple[list[float], list[float]]:
-    """dz/dt, shape (6,), and normal forces [N], shape (3,)."""
+    """dz/dt, shape (6,), and normal forces [N], shape (N,)."""
 
 def kinematics(
     robot: RobotDict,
