@@ -668,6 +668,8 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.gait_map.maps.GaitMap.turn_for": _m(command_map, "turn_for", alpha_deg=10.0),
         "tripedal.gait_map.maps.GaitMap.to_pandas": _m(gm, "to_pandas"),
         "tripedal.gait_map.maps.GaitMap.for_mu": _m(gm, "for_mu", mu_index=0),
+        "tripedal.gait_map.maps.GaitMap.for_zone": _m(gm, "for_zone", zone=3),
+        "tripedal.gait_map.maps.GaitMap.zone_alpha_for": _m(gm, "zone_alpha_for", zone=3, offset_deg=20.0),
         "tripedal.gait_map.maps.GaitMap.equals": _m(gm, "equals", other=gm()),
         "tripedal.gait_map.maps.GaitMap.save": _m(gm, "save", path="m.npz"),
         "tripedal.gait_map.maps.GaitMap.load": _v(maps.GaitMap.load, path="map.npz"),

@@ -11,6 +11,7 @@ import numpy as np
 
 from tripedal.angles import circular_mean_deg, signed_deg
 from tripedal.gait_map import GaitMap
+from tripedal.gaits import family_amplitudes, mirror_amplitudes, rotate_amplitudes
 from tripedal.hardware.emulator import SimulatorPhysics
 from tripedal.hardware.motor import quantise_amplitudes
 from tripedal.selection import select_amplitudes
@@ -34,6 +35,17 @@ def map_theta_deg(physics: SimulatorPhysics, alpha_deg: float, limbs: Sequence[i
     (whole degrees), relative to that limb, averaged over them on the circle."""
     each = [direction_deg(physics, quantise_amplitudes(np.roll([alpha_deg, 30.0, -30.0], limb - 1).tolist())) - 120.0 * (limb - 1) for limb in limbs]
     return float(circular_mean_deg(np.array(each)))
+
+
+def zone_theta_deg(physics: SimulatorPhysics, alpha_deg: float, zone: int) -> float:
+    """The robot's true map of Table II's ``zone`` (1..6) at ``alpha_deg`` [deg]: the direction
+    [deg] of ``[alpha, 30, -30]`` rotated to the zone's lead limb (mirrored in the even zones),
+    as the boards run it, relative to that limb, negated in the even zones."""
+    limb, mirrored = zone // 2 % 3 + 1, zone % 2 == 0
+    lead = family_amplitudes(alpha_deg)
+    command = rotate_amplitudes(mirror_amplitudes(lead) if mirrored else lead, limb)
+    offset = signed_deg(direction_deg(physics, quantise_amplitudes(command)) - 120.0 * (limb - 1))
+    return -offset if mirrored else offset
 
 
 def direction_error_deg(physics: SimulatorPhysics, gait_map: GaitMap, thetas_deg: Sequence[float] = EVERY_15_DEG) -> float:

@@ -25,7 +25,7 @@ from .angles import circular_mean_deg, signed_deg
 from .exceptions import GaitMapBuildError, InvalidParameterError, _short
 from .gait_map import GaitMap, default_gait_map, estimate_mu
 from .gait_map.runner import check_cycles, cycle_measures, run_cycles
-from .gaits import Amplitudes, alpha_limb_for, amplitudes_for, family_amplitudes, limb_angles_deg, mirror_amplitudes, rotate_amplitudes
+from .gaits import Amplitudes, alpha_limb_for, amplitudes_for, family_amplitudes, limb_angles_deg, mirror_amplitudes, rotate_amplitudes, zone_for
 from .model import Gait, Robot, SolverOptions, SteadyState
 from .surface import Surface, check_robot_on
 
@@ -64,7 +64,9 @@ def select_amplitudes(theta_deg: float, gait_map: Optional[GaitMap] = None) -> A
 
     Zone selection (Table II; 2N zones of 180/N deg) plus inversion of the map's M_avg
     (``gait_map``, default the shipped map). Offsets beyond the map's largest angle (M_avg(30) = 59.6 deg, not 60, in the
-    shipped map) saturate at the map's largest alpha.
+    shipped map) saturate at the map's largest alpha. A map with a per-zone table
+    (:attr:`~tripedal.gait_map.GaitMap.zone_theta_deg`, from ``tripedal calibrate --zones
+    all``) inverts the zone's own curve instead (:meth:`~tripedal.gait_map.GaitMap.zone_alpha_for`).
 
     >>> import tripedal as tp
     >>> [round(a, 2) for a in tp.select_amplitudes(100.0)]  # zone 2 through the shipped M_avg
@@ -75,7 +77,10 @@ def select_amplitudes(theta_deg: float, gait_map: Optional[GaitMap] = None) -> A
 
 def _select(theta_deg: float, gm: GaitMap) -> Amplitudes:
     # select_amplitudes through a map already checked (theta_deg is checked here)
-    return amplitudes_for(theta_deg, lambda offset: float(gm.alpha_for(offset, clip=True)), gm.amplitude_deg, gm.n_limbs)
+    if gm.zone_theta_deg is None:
+        return amplitudes_for(theta_deg, lambda offset: float(gm.alpha_for(offset, clip=True)), gm.amplitude_deg, gm.n_limbs)
+    zone = zone_for(theta_deg, gm.n_limbs)  # a map measured per zone: the zone's own curve
+    return amplitudes_for(theta_deg, lambda offset: gm.zone_alpha_for(zone, offset), gm.amplitude_deg, gm.n_limbs)
 
 
 def predicted_turn_deg(theta_deg: float, gait_map: Optional[GaitMap] = None) -> float:

@@ -338,7 +338,14 @@ def register_calibrate(sub: Any) -> None:
     p.add_argument(
         "--alphas", type=parse_alphas, default=parse_alphas("0:30:5"), help="alphas to measure [deg]: start:stop[:step] or a,b,c (default 0:30:5)"
     )
-    p.add_argument("--commands-per-alpha", type=int, default=3, help="measurements per alpha, spread over the three limbs (default 3)")
+    p.add_argument(
+        "--commands-per-alpha", type=int, default=3, help="measurements per alpha of each map, spread over the three limbs or per zone (default 3)"
+    )
+    p.add_argument(
+        "--zones",
+        default="shared",
+        help="shared: one map for every zone (default); all: a map per zone, alpha on each limb with either sign (six times the commands)",
+    )
     p.add_argument("--out", help="the measured map (.npz, default tripedal-map-DATE-TIME.npz); never overwritten without --overwrite")
     p.add_argument("--plot", help="PNG of the measured directions against the shipped map")
     p.add_argument(
@@ -368,7 +375,7 @@ def cmd_calibrate(a: argparse.Namespace) -> ExitCode:
     if not a.alphas or not all(math.isfinite(v) and 0 <= v <= settings.limit_deg for v in a.alphas):
         raise InvalidParameterError.of("--alphas", a.alphas, f"angles in [0, {settings.limit_deg:g}] deg")
     try:
-        cal_settings = CalibrationSettings(alphas_deg=tuple(a.alphas), commands_per_alpha=a.commands_per_alpha)
+        cal_settings = CalibrationSettings(alphas_deg=tuple(a.alphas), commands_per_alpha=a.commands_per_alpha, zones=a.zones)
     except InvalidParameterError as e:
         raise InvalidParameterError.of("--" + e.name.replace("_deg", "").replace("_", "-"), e.value, e.allowed) from None
     # every output is checked (and the log taken) before a port is opened: a calibration that
@@ -420,6 +427,11 @@ def cmd_calibrate(a: argparse.Namespace) -> ExitCode:
     print(f"{'alpha [deg]':>11} {'theta [deg]':>11} {'spread':>7} {'step [cm]':>9}")
     for i, alpha in enumerate(cal.alphas_deg):
         print(f"{alpha:11.1f} {cal.gait_map.theta_avg_deg[i]:11.2f} {cal.spread_deg[i]:7.2f} {100 * np.nanmean(cal.step_m[i]):9.2f}")
+    if cal.gait_map.zone_theta_deg is not None:
+        print("theta per zone [deg]:")
+        print(f"{'alpha [deg]':>11} " + " ".join(f"{'zone ' + str(z):>7}" for z in range(1, 7)))
+        for i, alpha in enumerate(cal.alphas_deg):
+            print(f"{alpha:11.1f} " + " ".join(f"{v:7.2f}" for v in cal.gait_map.zone_theta_deg[:, i]))
     if cal.friction is not None:
         f = cal.friction
         bound = " (at the edge of the simulated mus)" if f.at_bound else ""

@@ -5,7 +5,9 @@ JSON string with the settings, the format tag (``tripedal.GaitMap/1`` or
 load as steady maps. The settings' robot carries the number of limbs N (``n_limbs``; a robot
 written without it, as every file from before robots of other limb counts, has three), which
 fixes the family the map was built with and the shape (n_samples, N) of a Monte-Carlo map's
-amplitude errors.
+amplitude errors. A map measured zone by zone also holds its per-zone table ``zone_theta_deg``
+(2N, n_alpha); a map without one writes none, and a file without one (every file from before
+there were any) loads with None: the same map in every zone.
 
 Loading checks the size first (see :mod:`tripedal._files`), then the contents as well as the
 format (dtypes, shapes against each other, finite values where a build always gives them,
@@ -73,6 +75,13 @@ _ARRAYS: dict[str, dict[str, tuple[str, tuple[str, ...], bool]]] = {
 }
 
 
+# Arrays a map may carry or not (None, left out of the file): a measured map's per-zone table.
+_OPTIONAL: dict[str, dict[str, tuple[str, tuple[str, ...], bool]]] = {
+    "GaitMap": {"zone_theta_deg": ("f", ("n_zones", "n_alpha"), True)},
+    "MonteCarloGaitMap": {},
+}
+
+
 def options_dict(options: Optional[SolverOptions]) -> dict[str, Any]:
     """The solver settings of a build as stored in its map (None: ``SolverOptions()``)."""
     if options is not None:
@@ -99,7 +108,8 @@ def save_map(obj: Any, path: PathLike) -> Path:
         raise InvalidParameterError.of("obj", obj, "a tripedal.GaitMap or MonteCarloGaitMap")
     file = check.output_path("path", path, (".npz",))
     arrays = {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj) if isinstance(getattr(obj, f.name), np.ndarray)}
-    meta = {f.name: jsonable(getattr(obj, f.name), strict=False) for f in dataclasses.fields(obj) if f.name not in arrays}
+    optional = _OPTIONAL[type(obj).__name__]
+    meta = {f.name: jsonable(getattr(obj, f.name), strict=False) for f in dataclasses.fields(obj) if f.name not in arrays and f.name not in optional}
     meta["format"] = FORMATS[type(obj).__name__]
     meta["tripedal_version"] = __version__
     try:
@@ -110,11 +120,12 @@ def save_map(obj: Any, path: PathLike) -> Path:
 
 
 def _check_arrays(path: Path, kind: str, arrays: dict[str, np.ndarray], n_limbs: int) -> None:
-    sizes: dict[str, int] = {"n_limbs": n_limbs}
+    sizes: dict[str, int] = {"n_limbs": n_limbs, "n_zones": 2 * n_limbs}
     alphas = arrays["alphas_deg"]
     if alphas.ndim == 1 and alphas.size == 0:
         raise DataFileError(path, "alphas_deg is empty")
-    for name, (dtype, shape, must_be_finite) in _ARRAYS[kind].items():
+    present = {name: spec for name, spec in _OPTIONAL[kind].items() if name in arrays}
+    for name, (dtype, shape, must_be_finite) in {**_ARRAYS[kind], **present}.items():
         arr = arrays[name]
         if arr.dtype.kind != dtype or arr.dtype.itemsize != 8:
             raise DataFileError(path, f"{name} has dtype {arr.dtype}: allowed is {'float64' if dtype == 'f' else 'int64'}")
@@ -211,10 +222,16 @@ def load_fields(cls: type, path: PathLike) -> dict[str, Any]:
         meta["steady_state"] = None
     # Files written before command maps existed are steady maps.
     meta.setdefault("per_command", None)
+    # Files without a per-zone table (every file from before there were any) mean the same map in every zone.
+    optional = _OPTIONAL[kind]
+    for name in optional:
+        if name not in arrays and name not in meta:
+            meta[name] = None
     names = {f.name for f in dataclasses.fields(cls)}
     values = {**meta, **arrays}
-    if set(values) != names or set(arrays) != set(_ARRAYS[kind]):
-        wrong = sorted((set(values) ^ names) | (set(arrays) ^ set(_ARRAYS[kind])))
+    expected_arrays = set(_ARRAYS[kind]) | (set(optional) & set(arrays))
+    if set(values) != names or set(arrays) != expected_arrays or any(meta.get(name, None) is not None for name in optional):
+        wrong = sorted((set(values) ^ names) | (set(arrays) ^ expected_arrays) | {name for name in optional if meta.get(name) is not None})
         raise DataFileError(file, f"is corrupt: fields {wrong} are missing, unexpected or of the wrong kind")
     _check_meta(file, values)
     _check_arrays(file, kind, arrays, values["robot"].n_limbs)

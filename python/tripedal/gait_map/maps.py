@@ -89,6 +89,12 @@ class GaitMap:
     and mu, or per measurement for a map measured on the robot), ``n_cycles`` is the command's
     cycles and ``transient_cycles`` 0; ``step_length_m`` and ``heading_change_deg`` are then the
     command's step and turn divided by its cycles (per cycle, as in a steady map).
+
+    ``zone_theta_deg`` (2N, n_alpha) [deg] or None: each zone's own M_avg (row ``z - 1`` for
+    Table II's zone z, :func:`tripedal.gaits.zone_for`), the direction's offset from the zone's
+    alpha-limb, mirrored in the zones of negative offset so that every row reads like M_avg;
+    a robot whose limbs differ has one per zone (``tripedal calibrate --zones all``). None: the
+    same map, M_avg, in every zone (every simulated map and files without the table).
     """
 
     alphas_deg: np.ndarray
@@ -108,6 +114,7 @@ class GaitMap:
     options: dict[str, Any] = field(default_factory=dict)
     steady_state: Optional[dict[str, Any]] = None
     per_command: Optional[dict[str, Any]] = None
+    zone_theta_deg: Optional[np.ndarray] = None
 
     @property
     def n_limbs(self) -> int:
@@ -239,6 +246,38 @@ class GaitMap:
             heading_change_deg=self.heading_change_deg[i : i + 1],
             nfev=self.nfev[i : i + 1],
         )
+
+    def _zone_row(self, zone: int) -> np.ndarray:
+        z = check.integer("zone", zone, minimum=1, maximum=2 * self.n_limbs)
+        return self.theta_avg_deg if self.zone_theta_deg is None else np.asarray(self.zone_theta_deg[z - 1])
+
+    def for_zone(self, zone: int) -> GaitMap:
+        """The map of Table II's ``zone`` (1..2N): M_avg replaced by the zone's own
+        (:attr:`zone_theta_deg`), every mu's curve shifted by the same difference, and no zone
+        table; the map itself if it has none."""
+        if self.zone_theta_deg is None:
+            self._zone_row(zone)  # checks zone
+            return self
+        row = self._zone_row(zone).copy()
+        return dataclasses.replace(self, theta_deg=self.theta_deg + (row - self.theta_avg_deg), theta_avg_deg=row, zone_theta_deg=None)
+
+    def zone_alpha_for(self, zone: int, offset_deg: float) -> float:
+        """The alpha [deg] whose direction in ``zone`` (1..2N) is ``offset_deg`` [deg] from the
+        zone's alpha-limb (unsigned, mirrored as :attr:`zone_theta_deg`): the first crossing of
+        the zone's curve, linear between the map's alphas; where the curve never reaches it (a
+        zone that falls short of its edge, or starts beyond it) the alpha whose direction comes
+        nearest. A rising curve gives what :meth:`alpha_for` with ``clip`` gives."""
+        th = self._zone_row(zone)
+        t = check.finite("offset_deg", offset_deg, "deg")
+        a = self.alphas_deg
+        left, right = th[:-1], th[1:]
+        hit = np.flatnonzero((np.minimum(left, right) <= t) & (t <= np.maximum(left, right)))
+        if hit.size == 0:
+            return float(a[int(np.argmin(np.abs(th - t)))])
+        i = int(hit[0])
+        if right[i] == left[i]:
+            return float(a[i])
+        return float(a[i] + (t - left[i]) / (right[i] - left[i]) * (a[i + 1] - a[i]))
 
     def save(self, path: PathLike) -> Path:
         """Writes the map to ``path`` (.npz: arrays plus JSON metadata with the package version)."""

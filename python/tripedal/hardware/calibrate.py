@@ -11,6 +11,12 @@ field's centre goes next, and the robot is driven back towards the centre whenev
 beyond ``return_radius_m``. Predictions and returns use the shipped command map of the board's
 cycles per command (what the robot does, command by command), and the measured map is itself a
 command map (:attr:`~tripedal.gait_map.GaitMap.command`).
+
+With ``zones="all"`` every alpha is measured in each of Table II's six zones, on its lead limb
+and with its sign (the family rotated to the limb, or its mirror image): a robot whose limbs
+differ (servo gains and offsets, friction, centre of mass) goes elsewhere in each, so the map
+then carries each zone's own curve (:attr:`~tripedal.gait_map.GaitMap.zone_theta_deg`), which
+selection uses; its M_avg is the mean over the six zones.
 """
 
 from __future__ import annotations
@@ -27,12 +33,16 @@ from ..angles import circular_mean_deg, signed_deg
 from ..command import HOST_GAP_S, CommandSpec
 from ..exceptions import InvalidParameterError, PlantError
 from ..gait_map import COMMAND_MAP_FILES, FrictionEstimate, GaitMap, build_gait_map, default_command_map, default_gait_map, estimate_mu
+from ..gaits import Amplitudes, family_amplitudes, mirror_amplitudes, rotate_amplitudes
 from ..model import Robot
 from ..selection import select_amplitudes
 from .plant import HardwarePlant
 from .settings import HardwareSettings, three_limbed
 
-__all__ = ["Calibration", "CalibrationSettings", "calibrate", "plot_calibration", "reference_map"]
+__all__ = ["ZONES", "Calibration", "CalibrationSettings", "calibrate", "plot_calibration", "reference_map"]
+
+#: What a calibration measures (:attr:`CalibrationSettings.zones`): one map for every zone, or a map per zone.
+ZONES = ("shared", "all")
 
 
 @dataclass(frozen=True)
@@ -43,7 +53,10 @@ class CalibrationSettings:
     inside the camera's field, or the calibration stops; ``return_radius_m`` [m] (0.08): beyond
     this from the field's centre the robot is driven back first, with at most
     ``max_return_commands`` (20) commands each time; ``mus`` [-]: the simulated maps that
-    :func:`tripedal.gait_map.estimate_mu` fits the measured directions against."""
+    :func:`tripedal.gait_map.estimate_mu` fits the measured directions against. ``zones``:
+    ``"shared"`` (default) measures one map, alpha on each limb with a positive sign (zones 1,
+    3 and 5), used in every zone; ``"all"`` measures ``commands_per_alpha`` per alpha in each
+    of the six zones (six times the commands) and gives every zone its own map."""
 
     alphas_deg: tuple[float, ...] = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0)
     commands_per_alpha: int = 3
@@ -53,8 +66,11 @@ class CalibrationSettings:
     return_radius_m: float = 0.08
     max_return_commands: int = 20
     mus: tuple[float, ...] = (0.2, 0.35, 0.5, 0.65, 0.8, 1.0, 1.2)
+    zones: str = "shared"
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.zones, str) and self.zones in ZONES):
+            raise InvalidParameterError.of("zones", self.zones, "'shared' (one map for every zone) or 'all' (a map per zone)")
         allowed = "at least two increasing angles in [0, 59] [deg]"
         a = check.float_array("alphas_deg", self.alphas_deg, allowed)
         if a.ndim != 1 or a.size < 2 or not np.all(np.isfinite(a)) or np.any(np.diff(a) <= 0) or a[0] < 0 or a[-1] > 59:
@@ -72,10 +88,12 @@ class CalibrationSettings:
 @dataclass(frozen=True)
 class Calibration:
     """What :func:`calibrate` measured. ``alphas_deg`` (n,) [deg]; per alpha and command, shape
-    (n, k): ``theta_deg`` [deg] (direction relative to the carrying limb at the start),
+    (n, k): ``theta_deg`` [deg] (direction relative to the carrying limb at the start, negated
+    in the zones of negative offset, so every entry reads like the map's theta),
     ``step_m`` [m] (displacement of the centre per command), ``turn_deg`` [deg] (heading
-    change per command) and ``limbs`` (1..3, the limb that carried alpha); NaN where not
-    measured. ``gait_map``: the measured map (None if the calibration stopped early);
+    change per command, negated as ``theta_deg``) and ``limbs`` (1..3, the limb that carried
+    alpha); NaN where not measured; ``zones`` (n, k): Table II's zone (1..6) of each
+    measurement, 0 where not measured (None: zones 1, 3 and 5 of ``limbs``). ``gait_map``: the measured map (None if the calibration stopped early);
     ``friction``: the fit of ``mu`` (None if it could not be made); ``completed``,
     ``message``; ``commands``: all commands sent (returns included); ``duration_s`` [s]
     plant time."""
@@ -91,6 +109,7 @@ class Calibration:
     message: str
     commands: int
     duration_s: float
+    zones: Optional[np.ndarray] = None
 
     @property
     def spread_deg(self) -> np.ndarray:
@@ -98,12 +117,15 @@ class Calibration:
         return np.asarray(np.nanstd(self.theta_deg, axis=1))
 
 
-def _command(alpha_deg: float, limb: int, amplitude_deg: float) -> tuple[float, float, float]:
-    """``alpha_deg`` on ``limb`` (1..3), ``+amplitude_deg`` on the next CCW, ``-amplitude_deg`` on the one after [deg]."""
-    a = [0.0, 0.0, 0.0]
-    k = limb - 1
-    a[k], a[(k + 1) % 3], a[(k + 2) % 3] = alpha_deg, amplitude_deg, -amplitude_deg
-    return a[0], a[1], a[2]
+def _command(alpha_deg: float, limb: int, mirrored: bool, amplitude_deg: float) -> Amplitudes:
+    """``[alpha, a, -a]`` [deg] rotated to lead limb ``limb`` (1..3), or its mirror image."""
+    lead = family_amplitudes(alpha_deg, 3, amplitude_deg)
+    return rotate_amplitudes(mirror_amplitudes(lead) if mirrored else lead, limb)
+
+
+def _zone(limb: int, mirrored: bool) -> int:
+    """Table II's zone (1..6) of lead limb ``limb`` (1..3) with a negative (``mirrored``) or positive offset."""
+    return 2 * (limb - 1) + (0 if mirrored else 1) or 6
 
 
 def reference_map(cycles: int) -> GaitMap:
@@ -143,9 +165,11 @@ def calibrate(
     spec = CommandSpec(cycles=cycles, gap_s=HOST_GAP_S)
     guess = reference_map(cycles)
     alphas = np.asarray(cs.alphas_deg, dtype=float)
-    n, k = alphas.size, cs.commands_per_alpha
+    # (lead limb, mirrored) of each zone measured: the positive ones, or all six
+    leads = [(limb, mirrored) for limb in (1, 2, 3) for mirrored in ((False, True) if cs.zones == "all" else (False,))]
+    n, k = alphas.size, cs.commands_per_alpha * (6 if cs.zones == "all" else 1)
     theta, step, turn = (np.full((n, k), np.nan) for _ in range(3))
-    limbs = np.zeros((n, k), dtype=int)
+    limbs, zones = np.zeros((n, k), dtype=int), np.zeros((n, k), dtype=int)
     t_start = plant.now()
     commands = 0
 
@@ -184,28 +208,29 @@ def calibrate(
                 returns += 1
             if returns:
                 say(f"drove back towards the field's centre in {returns} commands")
-            used = [0, 0, 0]
+            used = [0] * len(leads)
             for j in range(k):
-                # the least-used limbs first; of those, the one whose step ends nearest the centre
+                # the least-used zones first; of those, the one whose step ends nearest the centre
                 expected = math.radians(float(guess.theta_for(min(alpha, float(guess.alphas_deg[-1])))))
                 best = None
-                for limb in (1, 2, 3):
-                    if used[limb - 1] != min(used):
+                for c, (limb, mirrored) in enumerate(leads):
+                    if used[c] != min(used):
                         continue
-                    d = pose[2] + math.radians(120.0 * (limb - 1)) + expected
+                    d = pose[2] + math.radians(120.0 * (limb - 1)) + (-expected if mirrored else expected)
                     gap = math.hypot(pose[0] + 0.02 * math.cos(d) - centre[0], pose[1] + 0.02 * math.sin(d) - centre[1])
                     if best is None or gap < best[0]:
-                        best = (gap, limb)
+                        best = (gap, c)
                 assert best is not None
-                limb = best[1]
-                used[limb - 1] += 1
+                limb, mirrored = leads[best[1]]
+                used[best[1]] += 1
                 before = pose
-                pose = run(_command(float(alpha), limb, cs.amplitude_deg))
+                pose = run(_command(float(alpha), limb, mirrored, cs.amplitude_deg))
                 dx, dy = pose[0] - before[0], pose[1] - before[1]
-                limbs[i, j] = limb
+                sign = -1.0 if mirrored else 1.0
+                limbs[i, j], zones[i, j] = limb, _zone(limb, mirrored)
                 step[i, j] = math.hypot(dx, dy)
-                theta[i, j] = signed_deg(math.degrees(math.atan2(dy, dx) - before[2]) - 120.0 * (limb - 1))
-                turn[i, j] = signed_deg(math.degrees(pose[2] - before[2]))
+                theta[i, j] = sign * signed_deg(math.degrees(math.atan2(dy, dx) - before[2]) - 120.0 * (limb - 1))
+                turn[i, j] = sign * signed_deg(math.degrees(pose[2] - before[2]))
             say(
                 f"alpha {alpha:g} deg: theta {float(circular_mean_deg(theta[i], ignore_nan=True)):.1f} deg "
                 f"(spread {float(np.nanstd(theta[i])):.1f} deg), step {100 * float(np.nanmean(step[i])):.2f} cm per command"
@@ -217,8 +242,11 @@ def calibrate(
         message = "stopped: interrupted by the user"
     duration = plant.now() - t_start
     if not completed:
-        return Calibration(alphas, theta, step, turn, limbs, None, None, False, message, commands, duration)
+        return Calibration(alphas, theta, step, turn, limbs, None, None, False, message, commands, duration, zones)
     theta_mean = circular_mean_deg(theta, axis=1, ignore_nan=True)
+    per_zone = None
+    if cs.zones == "all":
+        per_zone = np.array([circular_mean_deg(np.where(zones == z, theta, np.nan), axis=1, ignore_nan=True) for z in range(1, 7)])
     base = robot if robot is not None else Robot()
     friction: Optional[FrictionEstimate] = None
     try:
@@ -245,8 +273,9 @@ def calibrate(
         amplitude_deg=float(cs.amplitude_deg),
         frequency=float(hs.frequency),
         per_command=spec.as_dict(),
+        zone_theta_deg=per_zone,
     )
-    return Calibration(alphas, theta, step, turn, limbs, gm, friction, True, message, commands, duration)
+    return Calibration(alphas, theta, step, turn, limbs, gm, friction, True, message, commands, duration, zones)
 
 
 def plot_calibration(cal: Calibration, out: str, reference: Optional[GaitMap] = None) -> str:
@@ -260,10 +289,14 @@ def plot_calibration(cal: Calibration, out: str, reference: Optional[GaitMap] = 
     cycles = int(cal.gait_map.n_cycles) if cal.gait_map is not None else 2
     ref = reference_map(cycles) if reference is None else check.instance("reference", reference, GaitMap, "a tripedal.GaitMap or None")
     ax = new_axes(figsize=(6.0, 4.5))
-    for limb in (1, 2, 3):
-        mask = cal.limbs == limb
+    zones = cal.zones if cal.zones is not None else np.where(cal.limbs > 0, 2 * cal.limbs - 1, 0)
+    for zone in (1, 2, 3, 4, 5, 6):
+        mask = zones == zone
+        if not mask.any():
+            continue
+        limb, sign = zone // 2 % 3 + 1, "-" if zone % 2 == 0 else "+"
         xs = np.broadcast_to(cal.alphas_deg[:, None], cal.limbs.shape)[mask]
-        ax.plot(xs + 0.3 * (limb - 2), cal.theta_deg[mask], ".", ms=5, alpha=0.6, label=f"measured, alpha on limb {limb}")
+        ax.plot(xs + 0.15 * (zone - 3.5), cal.theta_deg[mask], ".", ms=5, alpha=0.6, label=f"measured, alpha on limb {limb} ({sign}, zone {zone})")
     mean = circular_mean_deg(cal.theta_deg, axis=1, ignore_nan=True)
     ax.errorbar(cal.alphas_deg, mean, yerr=cal.spread_deg, fmt="o-", color="C3", lw=1.8, capsize=3, label="calibrated map (mean, spread)")
     kind = "steady map" if ref.command is None else f"command map, {ref.n_cycles} cycle(s)"
