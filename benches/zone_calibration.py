@@ -11,7 +11,7 @@ per limb), with per-zone maps (``calibrate --zones all``, 1 and 3 commands per a
 and with the true per-zone map (the zones' noise-free directions: what per-zone selection can
 reach at best). Calibrations run over real pyserial at ``--speed``; the robot time is the
 commands' own (2 cycles at 1 Hz, the host's gap and 8 rest frames 0.1 s apart each). Run:
-``python benches/zone_calibration.py [--seeds 0 1 2 3 4 5] [--speed 25]``.
+``python benches/zone_calibration.py [--seeds 0 1 2 3 4 5] [--speed 25] [--mu MU]``.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tripedal import Robot
 from tripedal.angles import signed_deg
 from tripedal.command import HOST_GAP_S
 from tripedal.gait_map import GaitMap, default_command_map
@@ -57,6 +58,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4, 5])
     parser.add_argument("--speed", type=float, default=25.0)
+    parser.add_argument("--mu", type=float, default=None, help="the robot's friction coefficient (default the paper's robot's, 0.85)")
     a = parser.parse_args()
     host = HardwareSettings(speed=a.speed, frame_gap=0.02, boot_timeout=2.0, ready_margin=5.0, pose_timeout=5.0)
     per_command_s = host.cycles_per_command / host.frequency + HOST_GAP_S + CalibrationSettings().rest_frames * host.sample_interval
@@ -66,7 +68,7 @@ def main() -> None:
     spreads, limb_spreads = [], []
     started = time.perf_counter()
     for seed in a.seeds:
-        physics = SimulatorPhysics(seed=seed)
+        physics = SimulatorPhysics(None if a.mu is None else Robot(mu=a.mu), seed=seed)
         table = true_zone_table(physics)
         spread, limbs = np.ptp(table, axis=0), np.ptp(table[0::2], axis=0)
         spreads.append(float(spread.max()))
