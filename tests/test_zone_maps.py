@@ -106,6 +106,18 @@ def test_a_malformed_zone_table_is_refused_by_name(table: np.ndarray, words: str
         GaitMap.load(path)
 
 
+def test_a_zone_table_written_as_a_setting_is_refused_by_name(tmp_path: Path) -> None:
+    gm = default_gait_map()
+    arrays = {f.name: getattr(gm, f.name) for f in dataclasses.fields(gm) if isinstance(getattr(gm, f.name), np.ndarray)}
+    with np.load(gm.save(tmp_path / "good.npz")) as npz:
+        meta = json.loads(str(npz["__meta__"]))
+    meta["zone_theta_deg"] = np.tile(gm.theta_avg_deg, (6, 1)).tolist()
+    path = tmp_path / "bad.npz"
+    np.savez(path, __meta__=np.array(json.dumps(meta)), **arrays)
+    with pytest.raises(DataFileError, match="zone_theta_deg is a setting"):
+        GaitMap.load(path)
+
+
 def test_calibration_settings_refuse_unknown_zones_by_name() -> None:
     for bad in ("some", "", 6, None):
         with pytest.raises(InvalidParameterError) as e:

@@ -222,16 +222,18 @@ def load_fields(cls: type, path: PathLike) -> dict[str, Any]:
         meta["steady_state"] = None
     # Files written before command maps existed are steady maps.
     meta.setdefault("per_command", None)
-    # Files without a per-zone table (every file from before there were any) mean the same map in every zone.
+    # An optional array is there or not: files without a per-zone table (every file from before
+    # there were any) mean the same map in every zone.
     optional = _OPTIONAL[kind]
     for name in optional:
-        if name not in arrays and name not in meta:
-            meta[name] = None
+        if meta.get(name) is not None:
+            raise DataFileError(file, f"is corrupt: {name} is a setting: allowed is an array or nothing")
+        meta[name] = None
     names = {f.name for f in dataclasses.fields(cls)}
     values = {**meta, **arrays}
     expected_arrays = set(_ARRAYS[kind]) | (set(optional) & set(arrays))
-    if set(values) != names or set(arrays) != expected_arrays or any(meta.get(name, None) is not None for name in optional):
-        wrong = sorted((set(values) ^ names) | (set(arrays) ^ expected_arrays) | {name for name in optional if meta.get(name) is not None})
+    if set(values) != names or set(arrays) != expected_arrays:
+        wrong = sorted((set(values) ^ names) | (set(arrays) ^ expected_arrays))
         raise DataFileError(file, f"is corrupt: fields {wrong} are missing, unexpected or of the wrong kind")
     _check_meta(file, values)
     _check_arrays(file, kind, arrays, values["robot"].n_limbs)
