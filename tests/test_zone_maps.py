@@ -21,6 +21,7 @@ from tripedal.gaits import alpha_limb_for, zone_for
 from tripedal.hardware import HardwarePlant, HardwareSettings
 from tripedal.hardware.calibrate import CalibrationSettings, calibrate
 from tripedal.hardware.emulator import SimulatorPhysics, VirtualRobot, VirtualRobotSettings
+from tripedal.selection import map_selector
 from true_directions import zone_theta_deg
 from virtual_boards import board_args
 
@@ -73,6 +74,9 @@ def test_selection_inverts_each_zones_own_curve() -> None:
         assert gm.theta_for(alpha) == pytest.approx(abs(offset) - shifts[zone - 1], abs=1e-9)
         chosen.setdefault(round(alpha, 6), set()).add(zone)
     assert len(chosen) == 6  # six zones, six different alphas for the same offset
+    # the controllers' selector (run --map) selects through the zones too
+    select = map_selector(zm, tolerance_deg=10.0)
+    assert all(select(theta) == tp.select_amplitudes(theta, zm) for theta in EVERY_DEGREE)
 
 
 def test_a_zone_that_falls_short_of_its_edge_or_starts_beyond_it_saturates_at_its_nearest_direction() -> None:
