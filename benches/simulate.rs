@@ -1,10 +1,12 @@
 //! Criterion benches: one right-hand side (at a repeated and at a new time) and its dual-number
 //! Jacobian, without and with a surface (friction by position), and for 3 to 12 limbs; 10-cycle
-//! runs with each method (eps 1e-4 and 1e-6), a batch of 100 rk45 runs (eps 1e-4).
+//! runs with each method (eps 1e-4 and 1e-6), a batch of 100 rk45 runs (eps 1e-4); a BDF run
+//! with 0 to 18 forward sensitivities.
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use tripedal::dynamics::Dynamics;
 use tripedal::fixtures;
 use tripedal::params::{Gait, Limbs, Robot};
+use tripedal::sensitivity::Parameter;
 use tripedal::simulate::{simulate, simulate_batch};
 use tripedal::solver::{Method, SolverOptions};
 use tripedal::surface::{Surface, SurfaceKind};
@@ -123,5 +125,30 @@ fn batch(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, rhs, ten_cycles, batch);
+/// A 10-cycle BDF run (eps 1e-6, default tolerances) plain and with k sensitivities: the cost
+/// of k sensitivities against k + 1 plain runs.
+fn sensitivities(c: &mut Criterion) {
+    let mut p = fixtures::omnidirectional_eps(10.0, 1e-6, 10);
+    p.t_eval = Some(fixtures::cycle_times(10, 1.0));
+    p.robot.com_offset = [0.002, -0.001];
+    let options = SolverOptions {
+        method: Method::Bdf,
+        ..Default::default()
+    };
+    let mut g = c.benchmark_group("sensitivities");
+    g.sample_size(10);
+    for k in [0, 1, 3, 9, 18] {
+        let mut q = p.clone();
+        q.sensitivities.parameters = fixtures::THREE_LIMB_PARAMETERS[..k]
+            .iter()
+            .map(|n| Parameter::from_name(n).unwrap())
+            .collect();
+        g.bench_function(format!("bdf_10_cycles_k_{k}"), |b| {
+            b.iter(|| simulate(black_box(&q), &options).unwrap())
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, rhs, ten_cycles, batch, sensitivities);
 criterion_main!(benches);

@@ -94,11 +94,20 @@ class SurfaceDict(TypedDict, total=False):
     width: float  # [m], boundary, disc and polygon
     extent: tuple[float, float, float, float]  # [m], grid
 
+class SensitivitiesDict(TypedDict):
+    # names: mu, mu_<i>, friction_eps, mass, inertia, com_offset_x, com_offset_y, gain_<i>,
+    # offset_<i>, force_x, force_y, cd_area_m2 (i the limb, from 0); an unknown name raises
+    # InvalidParameterError listing them
+    parameters: list[str]
+    error_control: bool  # the sensitivities in the BDF's error test (default off)
+
 class _ProblemOptional(TypedDict, total=False):
     t0: float  # [s], default 0
     steady_state: Optional[SteadyStateDict]
     events: list[EventDict]
     surface: Optional[SurfaceDict]
+    external_force: tuple[float, float]  # [N], world frame, default (0, 0)
+    sensitivities: SensitivitiesDict  # default none
 
 class ProblemDict(_ProblemOptional):
     robot: RobotDict
@@ -124,6 +133,8 @@ class TrajectoryDict(TypedDict):
     contacts: npt.NDArray[np.float64]  # (n, N, 2)
     limb_angles: npt.NDArray[np.float64]  # [rad], (n, N)
     limb_rates: npt.NDArray[np.float64]  # [rad/s], (n, N)
+    sensitivities: Optional[npt.NDArray[np.float64]]  # d state / d parameter, (n, 6, k); None: none asked
+    sensitivity_names: tuple[str, ...]  # (k,), the parameters of the last axis
     nfev: int
     njev: int
     nlu: int

@@ -33,7 +33,7 @@ def source_to_dict(source: Mapping[str, Any]) -> dict[str, Any]:
         events = [events]
     surface = source.get("surface")
     state0 = source.get("state0")
-    return {
+    out = {
         "robot": source["robot"].to_dict(),
         "gait": jsonable(source["gait"], strict=False),
         "t_end": float(source["t_end"]),
@@ -47,6 +47,9 @@ def source_to_dict(source: Mapping[str, Any]) -> dict[str, Any]:
         if surface is None
         else {"kind": surface.kind, "parameters": jsonable(surface.parameters, strict=False), "material": list(surface.material)},
     }
+    if source.get("external_force_N") is not None:
+        out["external_force_N"] = [float(v) for v in source["external_force_N"]]
+    return out
 
 
 def _optional(cls: type, d: Any, where: str) -> Any:
@@ -63,7 +66,8 @@ def source_from_dict(d: Any) -> dict[str, Any]:
     """The ``Trajectory.source`` of a dict written by :func:`source_to_dict`, every object
     rebuilt and checked; anything malformed raises InvalidParameterError naming it."""
     keys = ("robot", "gait", "t_end", "state0", "wind", "options", "steady_state", "events", "t0", "surface")
-    if not isinstance(d, Mapping) or set(d) != set(keys):
+    # external_force_N is written only when a run had one.
+    if not isinstance(d, Mapping) or set(d) - {"external_force_N"} != set(keys):
         raise InvalidParameterError.of("source", type(d).__name__ if not isinstance(d, Mapping) else sorted(d), "a dict of " + ", ".join(keys))
     events = d["events"]
     if not isinstance(events, list):
@@ -84,7 +88,7 @@ def source_from_dict(d: Any) -> dict[str, Any]:
         if not isinstance(surface, Mapping) or set(surface) != {"kind", "parameters", "material"} or not isinstance(surface["parameters"], Mapping):
             raise InvalidParameterError.of("surface", surface, "a dict of kind, parameters and material")
         surface = Surface(surface["kind"], {k: tuples(v) for k, v in surface["parameters"].items()}, tuples(surface["material"]))
-    return {
+    out = {
         "robot": Robot.from_dict(d["robot"]),
         "gait": Gait(**fields_of(Gait, d["gait"], "gait")),
         "t_end": _number("t_end", d["t_end"]),
@@ -96,3 +100,9 @@ def source_from_dict(d: Any) -> dict[str, Any]:
         "t0": _number("t0", d["t0"]),
         "surface": surface,
     }
+    force = d.get("external_force_N")
+    if force is not None:
+        if not (isinstance(force, list) and len(force) == 2):
+            raise InvalidParameterError.of("external_force_N", force, "two numbers [N]")
+        out["external_force_N"] = (_number("external_force_N", force[0]), _number("external_force_N", force[1]))
+    return out

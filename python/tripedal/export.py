@@ -193,7 +193,7 @@ def save_trajectory(traj: Trajectory, path: Union[str, Path]) -> Path:
     file = check.output_path("path", path, (".npz",))
     payload: dict[str, Any] = {"__format__": np.array(_FORMAT), "__version__": np.array(_FORMAT_VERSION)}
     for f in dataclasses.fields(traj):
-        if f.name == "source":
+        if f.name == "source" or (f.name == "sensitivity_names" and not traj.sensitivity_names):
             continue
         value = np.asarray(getattr(traj, f.name))
         if value.dtype.kind not in "biufUS":
@@ -248,6 +248,8 @@ def load_trajectory(path: Union[str, Path]) -> Trajectory:
                 shown = "(" + ", ".join(str(n) for n in shape) + ("," if len(shape) == 1 else "") + ")"
                 raise DataFileError(path, f"{name} has shape {value.shape}: allowed is {shown} with rows = len(t) = {rows}")
         values[name] = _scalar(value) if value.ndim == 0 else value
+    if "sensitivity_names" in values:
+        values["sensitivity_names"] = tuple(str(v) for v in np.asarray(values["sensitivity_names"]).reshape(-1))
     t = values["t"]
     if not (np.all(np.isfinite(t)) and np.all(np.diff(t) >= 0.0)):
         raise DataFileError(path, "t holds times that are not finite or not non-decreasing")

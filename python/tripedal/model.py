@@ -40,7 +40,7 @@ if TYPE_CHECKING:  # the TypedDicts exist only in the stub _core.pyi; pandas is 
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from ._core import EventDict, ProblemDict
+    from ._core import EventDict, ProblemDict, SensitivitiesDict
 
 __all__ = [
     "METHODS",
@@ -107,6 +107,10 @@ class Trajectory:
     the output at every step (t_eval None) outgrew its budget. message says how it ended;
     t_final [s] is where integration stopped. steady_cycles: the cycles simulated when a
     steady-state test ended the run early (every later cycle repeats the last one), else None.
+    sensitivities (n, 6, k): d state / d parameter along the run [state units per parameter
+    unit] for the k parameters ``sensitivity_names`` asked of :func:`simulate` (None when
+    none were asked; at an event they are those at the event's time, its own dependence on
+    the parameters not included).
     """
 
     t: np.ndarray
@@ -127,6 +131,8 @@ class Trajectory:
     state_event: Optional[np.ndarray] = None
     limb_angles: Optional[np.ndarray] = None
     limb_rates: Optional[np.ndarray] = None
+    sensitivities: Optional[np.ndarray] = None
+    sensitivity_names: tuple[str, ...] = ()
     #: The problem this run solved (robot, gait, wind, state0, t0, options, steady state,
     #: events, surface), kept for :meth:`sol`, :meth:`draw` and :meth:`animate` and saved with
     #: the trajectory; None for a trajectory built otherwise (or loaded from an older file).
@@ -174,6 +180,7 @@ class Trajectory:
             events=src["events"],
             t0=src["t0"],
             surface=src["surface"],
+            external_force_N=src.get("external_force_N"),
         )[0]
         out = np.empty((flat.size, 6))
         out[order] = again.state[: flat.size]
@@ -259,6 +266,8 @@ def _problem(
     events: Optional[list[EventDict]] = None,
     t0: float = 0.0,
     surface: Optional[Surface] = None,
+    external_force: tuple[float, float] = (0.0, 0.0),
+    sensitivities: Optional[SensitivitiesDict] = None,
 ) -> ProblemDict:
     check.instance("robot", robot, Robot, "a tripedal.Robot")
     check.instance("gait", gait, Gait, "a tripedal.Gait")
@@ -277,7 +286,28 @@ def _problem(
         "steady_state": None if steady_state is None else check.instance("steady_state", steady_state, SteadyState)._as_core(),
         "events": events or [],
         "surface": None if surface is None else check_robot_on(robot, surface)._as_core(),
+        "external_force": external_force,
+        "sensitivities": sensitivities or {"parameters": [], "error_control": False},
     }
+
+
+def _external_force(force: Any) -> tuple[float, float]:
+    if force is None:
+        return (0.0, 0.0)
+    return check.pair("external_force_N", force, "N", what="fx, fy, world frame")
+
+
+def _sensitivities(names: Any, error_control: Any) -> Optional[SensitivitiesDict]:
+    """The request of ``sensitivities`` (names; the core checks each and lists the allowed
+    ones) and ``sensitivity_error_control``."""
+    if not isinstance(error_control, (bool, np.bool_)):
+        raise InvalidParameterError.of("sensitivity_error_control", error_control, "True or False")
+    flag = bool(error_control)
+    if names is None:
+        return None
+    if isinstance(names, str) or not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names):
+        raise InvalidParameterError.of("sensitivities", names, "a list of parameter names such as ['mu', 'gain_0', 'force_x']")
+    return {"parameters": list(names), "error_control": flag}
 
 
 def _every_step_cycles(runs: list[tuple[Any, Gait]], t0: float) -> None:
@@ -334,6 +364,9 @@ def simulate(
     t0: float = 0.0,
     surface: Optional[Surface] = None,
     method: Optional[str] = None,
+    external_force_N: Any = None,
+    sensitivities: Optional[Sequence[str]] = None,
+    sensitivity_error_control: bool = False,
 ) -> Trajectory:
     """Simulates one run from ``t = 0`` to ``t_end`` [s].
 
@@ -350,6 +383,17 @@ def simulate(
     ``SolverOptions.method``, any case), short for ``options=SolverOptions(method=...)``; with
     ``options`` too, it must agree with ``options.method``. A failed run returns its partial
     trajectory with a negative ``status``; call ``raise_for_status()`` to turn it into an error.
+
+    ``external_force_N``: a constant world-frame force (fx, fy) [N] on the body (a tether, a
+    fan), default none. ``sensitivities``: names of parameters whose forward sensitivities
+    the run carries, returned as ``Trajectory.sensitivities`` (n, 6, k) in that order: ``mu``
+    (every limb's together), ``mu_<i>``, ``friction_eps`` [m/s], ``mass`` [kg], ``inertia``
+    [kg m^2], ``com_offset_x``/``_y`` [m], ``gain_<i>`` (limb i's swing about its offset
+    times 1 + g, at g = 0), ``offset_<i>`` [rad], ``force_x``/``_y`` [N] (the external force)
+    and ``cd_area_m2`` [m^2] (the wind's C_d A_d); limbs count from 0. They are integrated
+    with the state by the BDF (``method`` "bdf", or "auto", which then runs the BDF
+    throughout; "rk45" and "rodas5p" are refused), and leave its steps unchanged unless
+    ``sensitivity_error_control`` makes them part of the error test.
 
     >>> import numpy as np, tripedal as tp
     >>> traj = tp.simulate(tp.Robot(), tp.Gait((0, 30, -30)), 2.0, t_eval=np.linspace(0.0, 2.0, 201))
@@ -379,6 +423,9 @@ def simulate(
         surface=surface,
         t0=t0,
         method=method,
+        external_force_N=external_force_N,
+        sensitivities=sensitivities,
+        sensitivity_error_control=sensitivity_error_control,
     )[0]
 
 
@@ -426,6 +473,9 @@ def simulate_batch(
     t0: float = 0.0,
     surface: Union[Surface, Sequence[Optional[Surface]], None] = None,
     method: Optional[str] = None,
+    external_force_N: Any = None,
+    sensitivities: Optional[Sequence[str]] = None,
+    sensitivity_error_control: bool = False,
 ) -> list[Trajectory]:
     """Simulates many runs in parallel in Rust (all cores, GIL released).
 
@@ -436,7 +486,8 @@ def simulate_batch(
     ``steady_state`` (one for all runs) ends each run once its cycles repeat (see SteadyState);
     ``events`` (one list for all runs) end each run at the first that happens (see simulate).
     ``surface`` (one, or one per run; None: the robot's own mu) gives friction by position.
-    ``method`` as in :func:`simulate`. The runs with ``t_eval=None`` span at most
+    ``method``, ``external_force_N``, ``sensitivities`` and ``sensitivity_error_control`` as
+    in :func:`simulate` (one for all runs). The runs with ``t_eval=None`` span at most
     ``EVERY_STEP_CYCLES`` cycles between them.
     """
     opts = _options(options, rtol, atol, method)
@@ -472,12 +523,14 @@ def simulate_batch(
     rows = sum(check.size_of(tv) for tv in t_eval_l if tv is not None)
     check.size_budget("t_eval", rows * _ROW_VALUES, what="output values (runs x output times x 16)")
     event_dicts = _events(events)
+    force = _external_force(external_force_N)
+    request = _sensitivities(sensitivities, sensitivity_error_control)
     t0_s = check.finite("t0", t0, "s")
     for g in gaits_l:
         check.instance("gait", g, Gait, "a tripedal.Gait")
     _every_step_cycles([(te, g) for te, g, tv in zip(t_end_l, gaits_l, t_eval_l) if tv is None], t0_s)
     problems = [
-        _problem(r, g, te, tv, s, w, steady_state, event_dicts, t0=t0_s, surface=su)
+        _problem(r, g, te, tv, s, w, steady_state, event_dicts, t0=t0_s, surface=su, external_force=force, sensitivities=request)
         for r, g, te, tv, s, w, su in zip(robots_l, gaits_l, t_end_l, t_eval_l, s0_l, winds_l, surfaces_l)
     ]
     out = []
@@ -497,5 +550,8 @@ def simulate_batch(
             t0=t0_s,
             surface=surfaces_l[k],
         )
+        if force != (0.0, 0.0):
+            source["external_force_N"] = force
+        fields["sensitivity_names"] = tuple(fields["sensitivity_names"])
         out.append(Trajectory(**fields, source=source))
     return out

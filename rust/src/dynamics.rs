@@ -5,10 +5,11 @@
 
 use crate::dual::{Dual, Scalar};
 use crate::kinematics::{
-    contacts_in, hinge_offsets, limb_frame_of, support_of, Body, Contacts, ContactsOf, LimbFrame,
-    Support,
+    contacts_in, contacts_with, hinge_offsets, limb_frame_of, support_of, Body, Contacts,
+    ContactsOf, LimbFrame, Support,
 };
 use crate::params::{Gait, Limbs, Robot, State, MAX_LIMBS, STATE_DIM};
+use crate::sensitivity::{Parameter, Perturb, Plain, Seeded, Sensitivities};
 use crate::surface::Surface;
 use crate::wind::Wind;
 use crate::with_limb_count;
@@ -27,6 +28,12 @@ pub struct Dynamics<'a> {
     pub wind: Option<&'a Wind>,
     /// Friction coefficients by position; `None`: contact `i` has `robot.mu[i]`.
     pub surface: Option<&'a Surface>,
+    /// A constant force on the body in the world frame [N], shape (2,). Default (0, 0).
+    pub external_force: [f64; 2],
+    /// The parameters whose sensitivities the integrator carries (empty: none).
+    pub sensitivities: &'a [Parameter],
+    /// Whether those sensitivities enter the integrator's error test.
+    pub sensitivity_error_control: bool,
     /// The robot's fixed limb geometry.
     body: Body,
     /// The last time the limb frame was evaluated at (NaN: none yet) and that frame, three
@@ -81,6 +88,9 @@ impl<'a> Dynamics<'a> {
             gait,
             wind,
             surface: None,
+            external_force: [0.0, 0.0],
+            sensitivities: &[],
+            sensitivity_error_control: false,
             body: Body::of(robot),
             frame_time: Cell::new(f64::NAN),
             frame: Cell::new([0.0; 3 * MAX_LIMBS]),
@@ -90,6 +100,21 @@ impl<'a> Dynamics<'a> {
     /// The same dynamics on `surface` (`None`: the robot's own `mu`).
     pub fn with_surface(mut self, surface: Option<&'a Surface>) -> Self {
         self.surface = surface;
+        self
+    }
+
+    /// The same dynamics with a constant world-frame force [N], shape (2,), on the body.
+    pub fn with_external_force(mut self, force: [f64; 2]) -> Self {
+        self.external_force = force;
+        self
+    }
+
+    /// The same dynamics, integrated with the sensitivities of `request` (their limbs within
+    /// the robot's; a surface only without `mu` among them, as
+    /// [`crate::simulate::Problem::validate`] checks).
+    pub fn with_sensitivities(mut self, request: &'a Sensitivities) -> Self {
+        self.sensitivities = &request.parameters;
+        self.sensitivity_error_control = request.error_control;
         self
     }
 }
@@ -131,7 +156,7 @@ impl Dynamics<'_> {
     /// time `t` [s] in state `z`, with the contact geometry they were computed from.
     pub fn contact_forces(&self, t: f64, z: &State) -> (Limbs<[f64; 2]>, Limbs<f64>, Contacts) {
         with_limb_count!(self.body.n_limbs(), N => {
-            let (friction, support, geometry) = self.forces_in(&self.frame_at::<N>(t), z);
+            let (friction, support, geometry) = self.forces_in(&self.frame_at::<N>(t), z, &Plain);
             (Limbs::from(friction), Limbs::from(support.normal), geometry.into())
         })
     }
@@ -148,13 +173,15 @@ impl Dynamics<'_> {
 
     /// [`Dynamics::contact_forces`] from a limb frame, over any [`Scalar`].
     #[inline(always)]
-    fn forces_in<S: Scalar, const N: usize>(
+    fn forces_in<S: Scalar, const N: usize, P: Perturb<S>>(
         &self,
         frame: &LimbFrame<S, N>,
         z: &[S; STATE_DIM],
+        params: &P,
     ) -> ([[S; 2]; N], Support<S, N>, ContactsOf<S, N>) {
-        let geometry = contacts_in(&self.body, frame, z[4], z[5]);
-        let (friction, support) = forces_on(self.robot, &self.body, self.surface, &geometry, z);
+        let geometry = contacts_with(&self.body, frame, z[4], z[5], params);
+        let (friction, support) =
+            forces_with(self.robot, &self.body, self.surface, &geometry, z, params);
         (friction, support, geometry)
     }
 
@@ -194,25 +221,26 @@ impl Dynamics<'_> {
     /// [`Dynamics::derivative`] for `N` limbs.
     #[inline(always)]
     fn derivative_n<const N: usize>(&self, t: f64, z: &State) -> State {
-        self.derivative_in(&self.frame_at::<N>(t), t, z)
+        self.derivative_in(&self.frame_at::<N>(t), t, z, &Plain)
     }
 
     /// [`Dynamics::derivative`] over any [`Scalar`].
     #[inline(always)]
     pub fn derivative_of<S: Scalar>(&self, t: S, z: &[S; STATE_DIM]) -> [S; STATE_DIM] {
         with_limb_count!(self.body.n_limbs(), N => {
-            self.derivative_in(&limb_frame_of::<S, N>(&self.body, self.gait, t), t, z)
+            self.derivative_in(&limb_frame_of::<S, N>(&self.body, self.gait, t), t, z, &Plain)
         })
     }
 
     #[inline(always)]
-    fn derivative_in<S: Scalar, const N: usize>(
+    fn derivative_in<S: Scalar, const N: usize, P: Perturb<S>>(
         &self,
         frame: &LimbFrame<S, N>,
         t: S,
         z: &[S; STATE_DIM],
+        params: &P,
     ) -> [S; STATE_DIM] {
-        let (friction, _, geometry) = self.forces_in(frame, z);
+        let (friction, _, geometry) = self.forces_in(frame, z, params);
         let mut force = [S::cst(0.0); 2];
         let mut torque = S::cst(0.0);
         for i in 0..N {
@@ -222,18 +250,18 @@ impl Dynamics<'_> {
             torque = torque + (d[0] * f[1] - d[1] * f[0]);
         }
         if let Some(wind) = self.wind {
-            let drag = wind.force_of(t, [z[0], z[1]], [z[2], z[3]]);
+            let drag = params.drag(wind, t, [z[0], z[1]], [z[2], z[3]]);
             force[0] = force[0] + drag[0];
             force[1] = force[1] + drag[1];
         }
-        [
-            z[2],
-            z[3],
-            force[0] / self.robot.mass,
-            force[1] / self.robot.mass,
-            z[5],
-            torque / self.robot.inertia,
-        ]
+        if self.external_force != [0.0, 0.0] {
+            force[0] = force[0] + self.external_force[0];
+            force[1] = force[1] + self.external_force[1];
+        }
+        let force = params.force(force);
+        let [ax, ay, alpha] =
+            params.accelerations(force, torque, self.robot.mass, self.robot.inertia);
+        [z[2], z[3], ax, ay, z[5], alpha]
     }
 
     /// `dz/dt`, its exact Jacobian `df/dz` (row-major) and `df/dt` (the gait makes the system
@@ -271,6 +299,70 @@ impl Dynamics<'_> {
         }
     }
 
+    /// `df/dp` [state rate units per parameter unit] at time `t` [s] in state `z` for each of
+    /// `parameters` into `out` (one row of shape (6,) per parameter): the right-hand side over
+    /// dual numbers seeded on the parameters, [`PARAMETER_CHUNK`] at a time.
+    pub fn parameter_derivatives(
+        &self,
+        t: f64,
+        z: &State,
+        parameters: &[Parameter],
+        out: &mut [State],
+    ) {
+        assert_eq!(parameters.len(), out.len(), "one row per parameter");
+        with_limb_count!(self.body.n_limbs(), N => {
+            for (chunk, rows) in parameters.chunks(PARAMETER_CHUNK).zip(out.chunks_mut(PARAMETER_CHUNK)) {
+                self.parameter_chunk::<N>(t, z, chunk, rows);
+            }
+        })
+    }
+
+    /// [`Dynamics::parameter_derivatives`] of at most [`PARAMETER_CHUNK`] parameters.
+    fn parameter_chunk<const N: usize>(
+        &self,
+        t: f64,
+        z: &State,
+        chunk: &[Parameter],
+        rows: &mut [State],
+    ) {
+        const D: usize = PARAMETER_CHUNK;
+        let robot = self.robot;
+        let mut seeded = Seeded::<D>::new(&robot.mu, robot.friction_eps, robot.mass, robot.inertia);
+        // The gains and offsets act on the limb angles: phi_i = offset_i + (1 + g_i) (the
+        // gait's swing of limb i), and its rate (1 + g_i) phidot_i.
+        let (phi, rate) = self.gait.angles_of::<f64, N>(t);
+        let offsets = self.gait.offsets.array::<N>();
+        let mut phi_d = phi.map(Dual::<D>::cst);
+        let mut rate_d = rate.map(Dual::<D>::cst);
+        for (k, p) in chunk.iter().enumerate() {
+            match *p {
+                Parameter::Mu => (0..N).for_each(|i| seeded.mu[i].d[k] = 1.0),
+                Parameter::MuLimb(i) => seeded.mu[i].d[k] = 1.0,
+                Parameter::FrictionEps => seeded.eps2.d[k] = 2.0 * robot.friction_eps,
+                Parameter::Mass => {
+                    seeded.weight.d[k] = 1.0 / robot.mass;
+                    seeded.mass.d[k] = 1.0;
+                }
+                Parameter::Inertia => seeded.inertia.d[k] = 1.0,
+                Parameter::ComOffsetX => seeded.com[0].d[k] = 1.0,
+                Parameter::ComOffsetY => seeded.com[1].d[k] = 1.0,
+                Parameter::Gain(i) => {
+                    phi_d[i].d[k] = phi[i] - offsets[i];
+                    rate_d[i].d[k] = rate[i];
+                }
+                Parameter::Offset(i) => phi_d[i].d[k] = 1.0,
+                Parameter::ForceX => seeded.force[0].d[k] = 1.0,
+                Parameter::ForceY => seeded.force[1].d[k] = 1.0,
+                Parameter::CdArea => seeded.cd_area.d[k] = 1.0,
+            }
+        }
+        let frame = LimbFrame::new(&self.body, phi_d, rate_d);
+        let f = self.derivative_in(&frame, Dual::cst(t), &z.map(Dual::cst), &seeded);
+        for (k, row) in rows.iter_mut().enumerate() {
+            *row = std::array::from_fn(|i| f[i].d[k]);
+        }
+    }
+
     /// `seed[k]`: the dual direction of state `k` (`k = 6`: of `t`), `None` for a constant.
     #[inline(always)]
     fn jacobian_seeded<const D: usize, const N: usize>(
@@ -282,7 +374,8 @@ impl Dynamics<'_> {
         let var = |v: f64, k: usize| seed[k].map_or(Dual::cst(v), |d| Dual::<D>::variable(v, d));
         let zd: [Dual<D>; STATE_DIM] = std::array::from_fn(|k| var(z[k], k));
         let td = var(t, STATE_DIM);
-        let f = self.derivative_in(&limb_frame_of::<_, N>(&self.body, self.gait, td), td, &zd);
+        let frame = limb_frame_of::<_, N>(&self.body, self.gait, td);
+        let f = self.derivative_in(&frame, td, &zd, &Plain);
         let mut value = [0.0; STATE_DIM];
         let mut jac = [[0.0; STATE_DIM]; STATE_DIM];
         let mut dfdt = [0.0; STATE_DIM];
@@ -311,6 +404,19 @@ pub fn forces_on<S: Scalar, const N: usize>(
     geometry: &ContactsOf<S, N>,
     z: &[S; STATE_DIM],
 ) -> ([[S; 2]; N], Support<S, N>) {
+    forces_with(robot, body, surface, geometry, z, &Plain)
+}
+
+/// [`forces_on`] with the friction parameters (and the weight) as `params` applies them.
+#[inline(always)]
+fn forces_with<S: Scalar, const N: usize, P: Perturb<S>>(
+    robot: &Robot,
+    body: &Body,
+    surface: Option<&Surface>,
+    geometry: &ContactsOf<S, N>,
+    z: &[S; STATE_DIM],
+    params: &P,
+) -> ([[S; 2]; N], Support<S, N>) {
     let support = support_of(body.weight, body.stiffness.array::<N>(), &geometry.offset);
     let normal = support.normal;
     let mu = robot.mu.array::<N>();
@@ -322,11 +428,12 @@ pub fn forces_on<S: Scalar, const N: usize>(
         let load = match surface {
             Some(surface) => {
                 let d = geometry.offset[i];
-                normal[i] * surface.coefficient_of(i, [z[0] + d[0], z[1] + d[1]])
+                params
+                    .surface_load(normal[i] * surface.coefficient_of(i, [z[0] + d[0], z[1] + d[1]]))
             }
-            None => normal[i] * mu[i],
+            None => params.load(i, normal[i], mu[i]),
         };
-        let k = -load / (v[0] * v[0] + v[1] * v[1] + eps2).sqrt();
+        let k = -load / params.slip_norm2(v[0] * v[0] + v[1] * v[1], eps2).sqrt();
         friction[i] = [k * v[0], k * v[1]];
     }
     (friction, support)
@@ -419,6 +526,9 @@ impl Snapshot {
     }
 }
 
+/// Parameters differentiated per dual-number evaluation of [`Dynamics::parameter_derivatives`].
+pub const PARAMETER_CHUNK: usize = 4;
+
 /// Error scale of the velocity components as a fraction of `friction_eps` [-]. A foot's friction
 /// force turns over slip speeds of about `eps`, so a velocity known only to `rtol |v| >> eps`
 /// leaves the force of a sticking foot undetermined: at rtol 1e-6 and eps 1e-10 the error
@@ -449,6 +559,19 @@ impl crate::solver::JacobianSystem<STATE_DIM> for Dynamics<'_> {
     #[inline]
     fn jacobian(&self, t: f64, y: &State) -> (State, Jacobian, State) {
         Dynamics::jacobian(self, t, y)
+    }
+
+    fn parameter_count(&self) -> usize {
+        self.sensitivities.len()
+    }
+
+    fn sensitivity_terms(&self, t: f64, y: &State, dfdp: &mut [State]) -> Jacobian {
+        self.parameter_derivatives(t, y, self.sensitivities, dfdp);
+        Dynamics::jacobian(self, t, y).1
+    }
+
+    fn sensitivity_error_control(&self) -> bool {
+        self.sensitivity_error_control
     }
 }
 

@@ -44,3 +44,27 @@ pub fn omnidirectional_eps(alpha_deg: f64, eps: f64, cycles: usize) -> Problem {
 pub fn cycle_times(cycles: usize, frequency: f64) -> Vec<f64> {
     (0..=cycles).map(|k| k as f64 / frequency).collect()
 }
+
+/// Every parameter a three-limb run can be differentiated by
+/// ([`crate::sensitivity::Parameter::from_name`]), those a fit of a robot's imperfections
+/// needs first: one mu, the servo gains and offsets, the external force.
+pub const THREE_LIMB_PARAMETERS: [&str; 18] = [
+    "mu",
+    "gain_0",
+    "gain_1",
+    "gain_2",
+    "offset_0",
+    "offset_1",
+    "offset_2",
+    "force_x",
+    "force_y",
+    "mu_0",
+    "mu_1",
+    "mu_2",
+    "friction_eps",
+    "mass",
+    "inertia",
+    "com_offset_x",
+    "com_offset_y",
+    "cd_area_m2",
+];

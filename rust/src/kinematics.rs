@@ -17,6 +17,7 @@
 
 use crate::dual::Scalar;
 use crate::params::{Gait, Limbs, Robot, MIN_LIMBS};
+use crate::sensitivity::{Perturb, Plain};
 use std::f64::consts::PI;
 
 /// The parts of the limbs that do not move: fixed for a robot, computed once per run.
@@ -143,6 +144,18 @@ pub fn contacts_in<S: Scalar, const N: usize>(
     xi: S,
     omega: S,
 ) -> ContactsOf<S, N> {
+    contacts_with(body, frame, xi, omega, &Plain)
+}
+
+/// [`contacts_in`] with the centre of mass as `params` places it.
+#[inline(always)]
+pub fn contacts_with<S: Scalar, const N: usize, P: Perturb<S>>(
+    body: &Body,
+    frame: &LimbFrame<S, N>,
+    xi: S,
+    omega: S,
+    params: &P,
+) -> ContactsOf<S, N> {
     let hinges = body.hinges.array::<N>();
     let lengths = body.limb_lengths.array::<N>();
     let (s, c) = xi.sin_cos();
@@ -151,7 +164,7 @@ pub fn contacts_in<S: Scalar, const N: usize>(
     let mut relative_velocity = [[zero; 2]; N];
     for i in 0..N {
         let l = lengths[i];
-        let h = rotated(s, c, hinges[i]);
+        let h = params.hinge(rotated(s, c, hinges[i]), s, c);
         let u = frame.direction[i];
         let limb = [(c * u[0] - s * u[1]) * l, (s * u[0] + c * u[1]) * l];
         offset[i] = [h[0] + limb[0], h[1] + limb[1]];

@@ -16,7 +16,8 @@
 //!   `ode45`), Rodas5P and variable-order BDF for the stiff (small friction `eps`) regime, with
 //!   the exact Jacobian from [`dual`] numbers.
 //! - [`simulate`]: single and parallel batch runs with output times, failure statuses and
-//!   cancellation.
+//!   cancellation; [`sensitivity`]: the parameters a run can be differentiated by, its
+//!   forward sensitivities integrated with the state.
 //!
 //! The crate has no Python types; the bindings live in `py.rs` behind the `python` feature.
 
@@ -33,6 +34,7 @@ pub mod fixtures;
 pub mod kinematics;
 pub mod limbs;
 pub mod params;
+pub mod sensitivity;
 pub mod simulate;
 pub mod solver;
 pub mod surface;

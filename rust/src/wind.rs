@@ -131,6 +131,16 @@ impl Wind {
         let k = u[0].hypot(u[1]) * (0.5 * self.density * self.drag_coefficient * self.area);
         [k * u[0], k * u[1]]
     }
+
+    /// [`Wind::force_of`] per unit of `C_d A_d`, `1/2 rho |u| u` [N/m^2], shape (2,): its
+    /// derivative along the drag coefficient-area.
+    #[inline]
+    pub fn drag_per_cd_area_of<S: Scalar>(&self, t: S, p: [S; 2], v_body: [S; 2]) -> [S; 2] {
+        let w = self.velocity_of(t, p);
+        let u = [w[0] - v_body[0], w[1] - v_body[1]];
+        let k = u[0].hypot(u[1]) * (0.5 * self.density);
+        [k * u[0], k * u[1]]
+    }
 }
 
 #[cfg(test)]

@@ -7,6 +7,7 @@
 use crate::dynamics::Dynamics;
 use crate::error::InvalidParameter;
 use crate::params::{symmetric_hinge_angle, Gait, Limbs, Robot, MAX_LIMBS, STATE_DIM};
+use crate::sensitivity::{Parameter, Sensitivities};
 use crate::simulate::{simulate_batch, Event, Problem, Trajectory};
 use crate::solver::{Method, SolverOptions};
 use crate::surface::{Surface, SurfaceKind};
@@ -81,6 +82,25 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Robot {
             friction_eps: item("friction_eps")?.extract()?,
             gravity: item("gravity")?.extract()?,
             com_offset: item("com_offset")?.extract()?,
+        })
+    }
+}
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Parameter {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let name: String = obj.extract()?;
+        Parameter::from_name(&name).map_err(invalid)
+    }
+}
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Sensitivities {
+    type Error = PyErr;
+    /// A dict `{"parameters": [names], "error_control": bool}`.
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        Ok(Sensitivities {
+            parameters: obj.get_item("parameters")?.extract()?,
+            error_control: obj.get_item("error_control")?.extract()?,
         })
     }
 }
@@ -202,7 +222,7 @@ where
 }
 
 const PROBLEM_KEYS: &str =
-    "a dict with keys robot, gait, wind, state0, t_end, t_eval, surface (see tripedal/_core.pyi)";
+    "a dict with keys robot, gait, wind, state0, t_end, t_eval, surface, external_force, sensitivities (see tripedal/_core.pyi)";
 const OPTIONS_KEYS: &str = "a dict with keys method, rtol, atol, first_step, max_step, min_step, max_steps (see tripedal/_core.pyi)";
 
 fn options_from(d: &Bound<'_, PyAny>) -> PyResult<SolverOptions> {
@@ -215,7 +235,13 @@ fn problem_from(d: &Bound<'_, PyAny>) -> PyResult<Problem> {
     extract(d, "problem", PROBLEM_KEYS)
 }
 
-fn trajectory_to_dict<'py>(py: Python<'py>, traj: Trajectory) -> PyResult<Bound<'py, PyDict>> {
+/// The trajectory as the dict `TrajectoryDict` of `_core.pyi`; `parameters` those of its
+/// problem's sensitivities.
+fn trajectory_to_dict<'py>(
+    py: Python<'py>,
+    traj: Trajectory,
+    parameters: &[Parameter],
+) -> PyResult<Bound<'py, PyDict>> {
     let n = traj.t.len();
     let out = PyDict::new(py);
     // The rows move into NumPy without a copy (a copy of a long every-step output could be
@@ -253,6 +279,16 @@ fn trajectory_to_dict<'py>(py: Python<'py>, traj: Trajectory) -> PyResult<Bound<
         "limb_rates",
         rows(flat(traj.limb_rates), limbs).into_pyarray(py),
     )?;
+    if parameters.is_empty() {
+        out.set_item("sensitivities", py.None())?;
+    } else {
+        let k = parameters.len();
+        let s = Array3::from_shape_vec((n, STATE_DIM, k), traj.sensitivities)
+            .expect("rows of 6 x k sensitivities");
+        out.set_item("sensitivities", s.into_pyarray(py))?;
+    }
+    let names: Vec<String> = parameters.iter().map(|p| p.name()).collect();
+    out.set_item("sensitivity_names", pyo3::types::PyTuple::new(py, names)?)?;
     out.set_item("nfev", traj.stats.nfev)?;
     out.set_item("njev", traj.stats.njev)?;
     out.set_item("nlu", traj.stats.nlu)?;
@@ -359,7 +395,9 @@ fn derivative(
 ) -> PyResult<([f64; STATE_DIM], Vec<f64>)> {
     let p = problem_from(problem)?;
     p.validate().map_err(invalid)?;
-    let d = Dynamics::new(&p.robot, &p.gait, p.wind.as_ref()).with_surface(p.surface.as_ref());
+    let d = Dynamics::new(&p.robot, &p.gait, p.wind.as_ref())
+        .with_surface(p.surface.as_ref())
+        .with_external_force(p.external_force);
     let (_, normal, _) = d.contact_forces(t, &z);
     Ok((d.derivative(t, &z), normal.to_vec()))
 }
@@ -434,7 +472,8 @@ fn simulate_many<'py>(
     })?;
     trajectories
         .into_iter()
-        .map(|t| trajectory_to_dict(py, t))
+        .zip(&parsed)
+        .map(|(t, p)| trajectory_to_dict(py, t, &p.sensitivities.parameters))
         .collect()
 }
 

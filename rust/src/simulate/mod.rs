@@ -6,9 +6,10 @@
 use crate::dynamics::Dynamics;
 use crate::error::{require_finite, InvalidParameter};
 use crate::params::{Gait, Limbs, Robot, State, MIN_LIMBS, STATE_DIM};
+use crate::sensitivity::{Sensitivities, PARAMETER_NAMES};
 use crate::solver::{
-    drive, Method, SolverOptions, Stats, StiffnessTest, Termination, Tolerance, AUTO_STIFF_METHOD,
-    DEFAULT_MIN_STEP,
+    drive_with, Method, SolverOptions, Stats, StiffnessTest, Termination, Tolerance,
+    AUTO_STIFF_METHOD, DEFAULT_MIN_STEP,
 };
 use crate::surface::Surface;
 use crate::wind::Wind;
@@ -19,6 +20,8 @@ mod events;
 #[cfg(test)]
 mod n_limb_tests;
 mod record;
+#[cfg(test)]
+mod sensitivity_tests;
 #[cfg(test)]
 mod tests;
 #[cfg(test)]
@@ -53,6 +56,14 @@ pub struct Problem {
     /// Friction by position; when set, `robot.mu` is not used. Default `None`.
     #[cfg_attr(feature = "python", pyo3(default))]
     pub surface: Option<Surface>,
+    /// A constant force on the body in the world frame [N], shape (2,) (a tether, a fan, a
+    /// slope). Default (0, 0).
+    #[cfg_attr(feature = "python", pyo3(default))]
+    pub external_force: [f64; 2],
+    /// The parameters whose forward sensitivities the run carries (none: a plain run, whose
+    /// results do not depend on this field). Default none.
+    #[cfg_attr(feature = "python", pyo3(default))]
+    pub sensitivities: Sensitivities,
 }
 
 impl Problem {
@@ -69,7 +80,24 @@ impl Problem {
             steady_state: None,
             events: Vec::new(),
             surface: None,
+            external_force: [0.0, 0.0],
+            sensitivities: Sensitivities::default(),
         }
+    }
+
+    /// Checks that `options` can carry this problem's sensitivities: only the BDF integrates
+    /// them (`auto` runs the BDF throughout when sensitivities are asked for).
+    pub fn check_method(&self, options: &SolverOptions) -> Result<(), InvalidParameter> {
+        if self.sensitivities.parameters.is_empty()
+            || matches!(options.method, Method::Bdf | Method::Auto)
+        {
+            return Ok(());
+        }
+        Err(InvalidParameter::new(
+            "method",
+            format!("{:?}", options.method.name()),
+            "\"bdf\" or \"auto\" when sensitivities are asked for (the BDF integrates them with the state)",
+        ))
     }
 
     /// Checks every input; the error names the first one out of range.
@@ -101,6 +129,28 @@ impl Problem {
         }
         for (i, &z) in self.state0.iter().enumerate() {
             require_finite(&format!("state0[{i}]"), z, "SI")?;
+        }
+        require_finite("external_force[0]", self.external_force[0], "N")?;
+        require_finite("external_force[1]", self.external_force[1], "N")?;
+        let parameters = &self.sensitivities.parameters;
+        for (k, p) in parameters.iter().enumerate() {
+            let invalid = |allowed: String| {
+                InvalidParameter::new("sensitivities", format!("{:?}", p.name()), allowed)
+            };
+            if p.limb().is_some_and(|i| i >= n) {
+                return Err(invalid(format!(
+                    "{PARAMETER_NAMES}; this robot's limbs are 0..={}",
+                    n - 1
+                )));
+            }
+            if parameters[..k].contains(p) {
+                return Err(invalid("each parameter once".into()));
+            }
+            if p.is_mu() && self.surface.is_some() {
+                return Err(invalid(
+                    "a parameter other than mu, mu_<i>: with a surface, friction comes from the surface, not from the robot's mu".into(),
+                ));
+            }
         }
         require_finite("t0", self.t0, "s")?;
         require_finite("t_end", self.t_end, "s")?;
@@ -197,6 +247,12 @@ pub struct Trajectory {
     pub limb_angles: Vec<Limbs<f64>>,
     /// Limb rates `dphi_i/dt` [rad/s], shape (n, N).
     pub limb_rates: Vec<Limbs<f64>>,
+    /// Sensitivities `dz/dp` of the state to the problem's parameters
+    /// ([`Problem::sensitivities`]) [state units per parameter unit], flat in the order of
+    /// shape (n, 6, k) (`[row][state][parameter]`); empty without parameters. At an event or a
+    /// steady-state end they are those at that time (the end time's own dependence on the
+    /// parameters is not included).
+    pub sensitivities: Vec<f64>,
     /// Work counters.
     pub stats: Stats,
     pub status: Status,
@@ -218,6 +274,7 @@ pub fn simulate(
 ) -> Result<Trajectory, InvalidParameter> {
     problem.validate()?;
     options.validate()?;
+    problem.check_method(options)?;
     Ok(run(problem, options, None, &AtomicUsize::new(0)))
 }
 
@@ -234,6 +291,7 @@ pub fn simulate_batch(
     options.validate().map_err(|e| (0, e))?;
     for (k, p) in problems.iter().enumerate() {
         p.validate().map_err(|e| (k, e))?;
+        p.check_method(options).map_err(|e| (k, e))?;
     }
     let rows = AtomicUsize::new(0);
     Ok(problems
@@ -278,6 +336,7 @@ fn add_stats(a: Stats, b: Stats) -> Stats {
         njev: a.njev + b.njev,
         nlu: a.nlu + b.nlu,
         naccept: a.naccept + b.naccept,
+        nsens: a.nsens + b.nsens,
         nreject: a.nreject + b.nreject,
     }
 }
@@ -289,8 +348,12 @@ fn run(
     rows: &AtomicUsize,
 ) -> Trajectory {
     let dynamics = Dynamics::new(&problem.robot, &problem.gait, problem.wind.as_ref())
-        .with_surface(problem.surface.as_ref());
-    let stiff_from_start = options.method == Method::Auto && friction_is_stiff(problem);
+        .with_surface(problem.surface.as_ref())
+        .with_external_force(problem.external_force)
+        .with_sensitivities(&problem.sensitivities);
+    let k = problem.sensitivities.parameters.len();
+    // Only the BDF carries sensitivities: `auto` runs it throughout then.
+    let stiff_from_start = options.method == Method::Auto && (k > 0 || friction_is_stiff(problem));
     let rate = friction_rate(problem);
     let options = SolverOptions {
         method: if stiff_from_start {
@@ -328,6 +391,7 @@ fn run(
         feet: (problem.robot.n_limbs() > MIN_LIMBS)
             .then(|| dynamics.support_at(problem.t0, &problem.state0).on_ground),
         restart: None,
+        sensitivities: vec![[0.0; STATE_DIM]; k],
         switches: 0,
         traj: Trajectory {
             t: with_room(capacity),
@@ -336,6 +400,7 @@ fn run(
             contacts: with_room(capacity),
             limb_angles: with_room(capacity),
             limb_rates: with_room(capacity),
+            sensitivities: with_room(capacity * STATE_DIM * k),
             stats: Stats::default(),
             status: Status::Success,
             message: String::new(),
@@ -386,6 +451,7 @@ fn run(
     }
     // One drive per stretch between located switches of the feet, sharing one step budget.
     let (mut start, mut stats, mut switched_at) = ((t0, problem.state0), Stats::default(), None);
+    let mut start_sensitivities = Vec::new();
     let outcome = loop {
         let stretch = SolverOptions {
             method: if switched_at.is_some() {
@@ -396,10 +462,10 @@ fn run(
             max_steps: options.max_steps.saturating_sub(stats.attempts()),
             ..options.clone()
         };
-        let outcome = drive(
+        let outcome = drive_with(
             &dynamics,
             start.0,
-            start.1,
+            (start.1, &start_sensitivities),
             problem.t_end,
             &stretch,
             cancel,
@@ -410,6 +476,10 @@ fn run(
         match rec.restart.take() {
             Some(restart) if matches!(outcome.termination, Termination::Stopped { .. }) => {
                 start = restart;
+                // The state is continuous at a switch, and so is the right-hand side (the
+                // lifting foot's force passes through zero): the sensitivities carry over
+                // unchanged.
+                start_sensitivities.clone_from(&rec.sensitivities);
             }
             _ => break outcome,
         }
@@ -451,9 +521,14 @@ fn run(
             traj.message = format!("interrupted at t = {t:.6} s");
         }
     }
-    if stiff_from_start {
+    if stiff_from_start && friction_is_stiff(problem) {
         traj.message += &format!(
             " (auto: {} throughout, the friction law is stiff: mu g / eps > {AUTO_STIFF_RATE:e} f)",
+            AUTO_STIFF_METHOD.name()
+        );
+    } else if stiff_from_start {
+        traj.message += &format!(
+            " (auto: {} throughout, which integrates the sensitivities)",
             AUTO_STIFF_METHOD.name()
         );
     }

@@ -137,20 +137,25 @@ fn the_forces_balance_the_weight_at_every_output_time_and_feet_lift_off() {
     assert!(lifted > 20, "{lifted}");
 }
 
-#[test]
-fn lift_off_and_touch_down_are_located_and_the_run_restarts_there() {
-    // Feet 8 cm out, the centre of mass 4.5 cm towards limb 1 (past the 4 cm where the foot
-    // across lifts at rest); the side limbs swinging towards and away from it land and
-    // lift it again each cycle.
+/// Two cycles of a four-limb robot whose far foot lifts and lands: feet 8 cm out, the centre
+/// of mass 4.5 cm towards limb 1 and `lateral` [m] aside (past the 4 cm where the foot across
+/// lifts at rest); the side limbs swinging towards and away from it land and lift it again
+/// each cycle.
+pub(super) fn switching_four_limbs(lateral: f64) -> Problem {
     let mut robot = Robot::symmetric(4);
     robot.limb_lengths = Limbs::filled(4, 0.03);
-    robot.com_offset = [0.045, 0.0];
+    robot.com_offset = [0.045, lateral];
     robot.friction_eps = 1e-3;
     let gait = Gait::new(
         Limbs::from_fn(4, |i| [0.0f64, 60.0, 0.0, -60.0][i].to_radians()),
         1.0,
     );
-    let p = Problem::new(robot, gait, 2.0);
+    Problem::new(robot, gait, 2.0)
+}
+
+#[test]
+fn lift_off_and_touch_down_are_located_and_the_run_restarts_there() {
+    let p = switching_four_limbs(0.0);
     let traj = simulate(&p, &tight()).unwrap();
     assert_eq!(traj.status, Status::Success, "{}", traj.message);
     assert!(

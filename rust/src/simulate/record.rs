@@ -66,6 +66,8 @@ pub(super) struct EnergyBound {
     /// `1/2 rho C_d A` [kg/m], the largest wind speed at the origin [m/s] and the gradient
     /// [1/m] of the wind, if any.
     pub(super) wind: Option<(f64, f64, [f64; 2])>,
+    /// The magnitude of the constant external force [N].
+    pub(super) external_force: f64,
     pub(super) tol: Tolerance<STATE_DIM>,
     /// The last accepted point: time [s], state and its energy [J].
     pub(super) last: (f64, State, f64),
@@ -107,6 +109,7 @@ impl EnergyBound {
             inertia: robot.inertia,
             limb_power: robot.mass * robot.gravity * longest * worst,
             wind,
+            external_force: problem.external_force[0].hypot(problem.external_force[1]),
             tol,
             last: (
                 problem.t0,
@@ -126,15 +129,19 @@ impl EnergyBound {
         ENERGY_SLACK * (self.mass * (s(2) + s(3)) + self.inertia * s(5))
     }
 
-    /// The most power [W] limbs and wind can put into the energy while the body moves from `a`
-    /// to `b` (the wind's gradient scales it by position: its larger value at the two ends).
+    /// The most power [W] limbs, wind and the external force `F` can put into the energy while
+    /// the body moves from `a` to `b` (the wind's gradient scales it by position: its larger
+    /// value at the two ends; `F . v` is taken as at most `|F| (|v_a| + |v_b|)`, which covers
+    /// a speed inside the step up to the sum of those at its ends).
     pub(super) fn power_bound(&self, a: &State, b: &State) -> f64 {
         let wind_power = self.wind.map_or(0.0, |(k, speed, g)| {
             let scale = |p: &State| (1.0 + g[0] * p[0] + g[1] * p[1]).max(0.0);
             let v = speed * scale(a).max(scale(b));
             4.0 / 27.0 * k * v * v * v
         });
-        self.limb_power + wind_power
+        let speed = |z: &State| z[2].hypot(z[3]);
+        let force_power = self.external_force * (speed(a) + speed(b));
+        self.limb_power + wind_power + force_power
     }
 
     /// Moves to the accepted point `(t, z)`; `Some((gain, bound))` [J] when the energy grew by
@@ -169,6 +176,9 @@ pub(super) struct Recorder<'a> {
     pub(super) feet: Option<Limbs<bool>>,
     /// Where the run is to restart after a step was cut at a located switch of the feet.
     pub(super) restart: Option<(f64, State)>,
+    /// The sensitivities (shape (k, 6)) of the row being pushed, and after a cut those at the
+    /// restart.
+    pub(super) sensitivities: Vec<State>,
     /// Switches of the feet located so far.
     pub(super) switches: u64,
     pub(super) traj: Trajectory,
@@ -198,6 +208,9 @@ impl DenseStep<STATE_DIM> for Truncated<'_> {
             self.step.interpolate(t)
         }
     }
+    fn interpolate_sensitivities(&self, t: f64, out: &mut [State]) {
+        self.step.interpolate_sensitivities(t, out);
+    }
 }
 
 impl Recorder<'_> {
@@ -218,7 +231,11 @@ impl Recorder<'_> {
             && traj.normal_forces.try_reserve(1).is_ok()
             && traj.contacts.try_reserve(1).is_ok()
             && traj.limb_angles.try_reserve(1).is_ok()
-            && traj.limb_rates.try_reserve(1).is_ok();
+            && traj.limb_rates.try_reserve(1).is_ok()
+            && traj
+                .sensitivities
+                .try_reserve(STATE_DIM * self.sensitivities.len())
+                .is_ok();
         if !room {
             let n = self.traj.t.len();
             self.fail(
@@ -237,7 +254,19 @@ impl Recorder<'_> {
         traj.contacts.push(world_contacts(&z, &geometry));
         traj.limb_angles.push(angles);
         traj.limb_rates.push(rates);
+        for i in 0..STATE_DIM {
+            traj.sensitivities
+                .extend(self.sensitivities.iter().map(|s| s[i]));
+        }
         true
+    }
+
+    /// [`Recorder::push`] of the point `(t, z)` of `step`, with its sensitivities.
+    fn push_from(&mut self, step: &dyn DenseStep<STATE_DIM>, t: f64, z: State) -> bool {
+        if !self.sensitivities.is_empty() {
+            step.interpolate_sensitivities(t, &mut self.sensitivities);
+        }
+        self.push(t, z)
     }
 
     pub(super) fn fail(&mut self, status: Status, message: String) {
@@ -260,6 +289,7 @@ impl Recorder<'_> {
                 let control = self.observe_step(&cut);
                 if control == Control::Continue {
                     self.restart = Some((t, z));
+                    cut.interpolate_sensitivities(t, &mut self.sensitivities);
                 }
                 Control::Stop
             }
@@ -348,16 +378,16 @@ impl Recorder<'_> {
             while self.next < te.len() && te[self.next] <= until {
                 let t = te[self.next];
                 let y = if t == t_new { z } else { step.interpolate(t) };
-                if !self.push(t, y) {
+                if !self.push_from(step, t, y) {
                     return Control::Stop;
                 }
                 self.next += 1;
             }
-        } else if hit.is_none() && !self.push(t_new, z) {
+        } else if hit.is_none() && !self.push_from(step, t_new, z) {
             return Control::Stop;
         }
         if let Some(hit) = hit {
-            if self.traj.t.last() != Some(&hit.t) && !self.push(hit.t, hit.state) {
+            if self.traj.t.last() != Some(&hit.t) && !self.push_from(step, hit.t, hit.state) {
                 return Control::Stop;
             }
             let kind = self

@@ -12,6 +12,16 @@
 //! at most one towards the largest admissible next step. Dense output is the interpolating
 //! polynomial itself.
 //!
+//! Forward sensitivities (when the system has parameters, [`Bdf::with_sensitivities`]) follow
+//! the staggered direct method of CVODES: once the state's Newton iteration has converged at
+//! `y_new`, each sensitivity's corrector `s - c (J s + df/dp) + psi_s = 0` of the same formula,
+//! which is linear in `s`, is solved exactly with `I - c J(t_new, y_new)` (a fresh exact
+//! Jacobian and LU, not the state's possibly stale iteration matrix, so no iteration is
+//! needed). The sensitivities keep their own differences, rescaled with the state's at every
+//! change of step size; they enter the error test only when asked
+//! ([`JacobianSystem::sensitivity_error_control`]), otherwise the steps are those of the state
+//! alone.
+//!
 //! Why it suits the robot: with regularised Coulomb friction the model is stiff while a foot
 //! sticks, but smooth most of the time; a multistep method spends about 1.5 right-hand sides
 //! per step where Rodas5P spends 7 plus a Jacobian and an LU.
@@ -118,6 +128,174 @@ fn rms_scaled<const N: usize>(v: &[f64; N], scale: &[f64; N]) -> f64 {
     (s / N as f64).sqrt()
 }
 
+/// The predictor `sum D[0..=order]` and `psi = sum_{j=1..=order} gamma_j D[j] / alpha_order`
+/// of the corrector from the differences `d`.
+#[inline]
+fn predict<const N: usize>(
+    d: &Differences<N>,
+    order: usize,
+    co: &Coefficients,
+) -> ([f64; N], [f64; N]) {
+    let mut y_pred = [0.0; N];
+    for row in &d[..=order] {
+        for i in 0..N {
+            y_pred[i] += row[i];
+        }
+    }
+    let mut psi = [0.0; N];
+    for j in 1..=order {
+        for i in 0..N {
+            psi[i] += d[j][i] * co.gamma[j];
+        }
+    }
+    for p in psi.iter_mut() {
+        *p /= co.alpha[order];
+    }
+    (y_pred, psi)
+}
+
+/// The differences of the polynomial through the new point into `d_new`:
+/// `D^{j+1} y_n = D^j y_n - D^j y_{n-1}`, with the correction `= D^{order+1} y_n`.
+#[inline]
+fn differences_through<const N: usize>(
+    d: &Differences<N>,
+    d_new: &mut Differences<N>,
+    correction: &[f64; N],
+    order: usize,
+) {
+    for i in 0..N {
+        d_new[order + 2][i] = correction[i] - d[order + 1][i];
+        d_new[order + 1][i] = correction[i];
+    }
+    for j in (0..=order).rev() {
+        for i in 0..N {
+            d_new[j][i] = d[j][i] + d_new[j + 1][i];
+        }
+    }
+    if order + 3 < d.len() {
+        d_new[order + 3..].copy_from_slice(&d[order + 3..]);
+    }
+}
+
+/// The interpolating polynomial of the differences `d` of a step of size `h` [s] ending at
+/// `t_new` [s] at time `t`:
+/// `y(t) = D0 + sum_j D_j prod_{m<j} (t - t_new + m h) / ((m + 1) h)`.
+#[inline]
+fn polynomial_at<const N: usize>(
+    d: &Differences<N>,
+    t: f64,
+    t_new: f64,
+    h: f64,
+    order: usize,
+) -> [f64; N] {
+    let mut y = d[0];
+    let mut p = 1.0;
+    for (j, dj) in d.iter().enumerate().take(order + 1).skip(1) {
+        let m = (j - 1) as f64;
+        p *= (t - (t_new - m * h)) / ((m + 1.0) * h);
+        for (yi, di) in y.iter_mut().zip(dj) {
+            *yi += di * p;
+        }
+    }
+    y
+}
+
+/// The sensitivities the stepper carries: one set of differences per parameter.
+struct SensitivityHistory<const N: usize> {
+    /// Differences of each parameter's sensitivity, shape (k, MAX_ORDER + 3, N).
+    d: Vec<Differences<N>>,
+    /// The same through the candidate point.
+    d_new: Vec<Differences<N>>,
+    /// `df/dp` at the last evaluation, shape (k, N).
+    dfdp: Vec<[f64; N]>,
+    /// Whether the sensitivities enter the error test.
+    error_control: bool,
+    /// Their error scale `atol + rtol |s|` (no bound).
+    tol: Tolerance<N>,
+}
+
+impl<const N: usize> SensitivityHistory<N> {
+    /// The histories of sensitivities `s0` (shape (k, N); missing rows zero) at `(t0, y0)`,
+    /// starting at order 1 with a first step `h` [s].
+    fn new<S: JacobianSystem<N>>(
+        system: &S,
+        (t0, y0): (f64, &[f64; N]),
+        s0: &[[f64; N]],
+        h: f64,
+        tol: Tolerance<N>,
+        stats: &mut Stats,
+    ) -> Self {
+        let k = system.parameter_count();
+        let mut dfdp = vec![[0.0; N]; k];
+        let jac = system.sensitivity_terms(t0, y0, &mut dfdp);
+        stats.nsens += 1;
+        let d: Vec<Differences<N>> = (0..k)
+            .map(|p| {
+                let s = s0.get(p).copied().unwrap_or([0.0; N]);
+                let mut d = [[0.0; N]; MAX_ORDER + 3];
+                d[0] = s;
+                let js = mat_vec(&jac, &s);
+                for i in 0..N {
+                    d[1][i] = (js[i] + dfdp[p][i]) * h;
+                }
+                d
+            })
+            .collect();
+        Self {
+            d_new: d.clone(),
+            d,
+            dfdp,
+            error_control: system.sensitivity_error_control(),
+            tol: Tolerance {
+                bound: [f64::INFINITY; N],
+                ..tol
+            },
+        }
+    }
+
+    /// Solves every sensitivity's corrector at the state's converged `y_new` (`c` that of
+    /// `I - c J`) into the candidate differences; returns the largest error norm of the
+    /// sensitivities (0 without error control), `None` when `I - c J` is singular.
+    #[allow(clippy::too_many_arguments)]
+    fn correct<S: JacobianSystem<N>>(
+        &mut self,
+        system: &S,
+        t_new: f64,
+        y_new: &[f64; N],
+        c: f64,
+        order: usize,
+        co: &Coefficients,
+        stats: &mut Stats,
+    ) -> Option<f64> {
+        let jac = system.sensitivity_terms(t_new, y_new, &mut self.dfdp);
+        stats.nsens += 1;
+        let lu = SmallLu::new(std::array::from_fn(|i| {
+            std::array::from_fn(|k| f64::from(u8::from(i == k)) - c * jac[i][k])
+        }))?;
+        let mut worst: f64 = 0.0;
+        for ((d, d_new), dfdp) in self.d.iter().zip(self.d_new.iter_mut()).zip(&self.dfdp) {
+            let (s_pred, psi) = predict(d, order, co);
+            let js = mat_vec(&jac, &s_pred);
+            let rhs: [f64; N] = std::array::from_fn(|i| c * (js[i] + dfdp[i]) - psi[i]);
+            let correction = lu.solve(&rhs);
+            if self.error_control {
+                let s_new: [f64; N] = std::array::from_fn(|i| s_pred[i] + correction[i]);
+                let error: [f64; N] =
+                    std::array::from_fn(|i| co.error_const[order] * correction[i]);
+                worst = worst.max(super::error_norm(&error, &d[0], &s_new, &self.tol));
+            }
+            differences_through(d, d_new, &correction, order);
+        }
+        Some(worst)
+    }
+}
+
+/// `a v` for a row-major square matrix.
+#[inline]
+fn mat_vec<const N: usize>(a: &[[f64; N]; N], v: &[f64; N]) -> [f64; N] {
+    std::array::from_fn(|i| (0..N).fold(0.0, |acc, k| acc + a[i][k] * v[k]))
+}
+
 /// The last attempt's candidate (its polynomial is the stepper's second difference buffer).
 #[derive(Clone, Copy)]
 struct Candidate<const N: usize> {
@@ -160,6 +338,8 @@ pub struct Bdf<const N: usize> {
     d_new: Differences<N>,
     /// `U` of [`change_step`] for each order (it depends on the order only).
     u: [Square; MAX_ORDER + 1],
+    /// The sensitivities, when the system has parameters.
+    sens: Option<Box<SensitivityHistory<N>>>,
 }
 
 impl<const N: usize> Bdf<N> {
@@ -208,7 +388,29 @@ impl<const N: usize> Bdf<N> {
             },
             d_new: d,
             u: std::array::from_fn(|order| r_matrix(order, 1.0)),
+            sens: None,
         }
+    }
+
+    /// [`Bdf::new`] carrying the sensitivities of the system's parameters from `s0` (shape
+    /// (k, N); empty or missing rows: zero) at `t0`: one evaluation of the sensitivity terms
+    /// more.
+    #[allow(clippy::too_many_arguments)]
+    pub fn with_sensitivities<S: JacobianSystem<N>>(
+        system: &S,
+        t0: f64,
+        y0: [f64; N],
+        s0: &[[f64; N]],
+        t_end: f64,
+        options: &SolverOptions,
+        stats: &mut Stats,
+    ) -> Self {
+        let mut bdf = Self::new(system, t0, y0, t_end, options, stats);
+        if system.parameter_count() > 0 {
+            let history = SensitivityHistory::new(system, (t0, &y0), s0, bdf.h, bdf.tol, stats);
+            bdf.sens = Some(Box::new(history));
+        }
+        bdf
     }
 
     /// The current order (1..=5).
@@ -286,21 +488,20 @@ impl<const N: usize> DenseStep<N> for Bdf<N> {
         &self.candidate.y_new
     }
     fn interpolate(&self, t: f64) -> [f64; N] {
-        // y(t) = D0 + sum_j D_j prod_{m<j} (t - t_new + m h) / ((m + 1) h).
         let Candidate {
             t_new, h, order, ..
         } = self.candidate;
-        let d = &self.d_new;
-        let mut y = d[0];
-        let mut p = 1.0;
-        for (j, dj) in d.iter().enumerate().take(order + 1).skip(1) {
-            let m = (j - 1) as f64;
-            p *= (t - (t_new - m * h)) / ((m + 1.0) * h);
-            for (yi, di) in y.iter_mut().zip(dj) {
-                *yi += di * p;
+        polynomial_at(&self.d_new, t, t_new, h, order)
+    }
+    fn interpolate_sensitivities(&self, t: f64, out: &mut [[f64; N]]) {
+        let Candidate {
+            t_new, h, order, ..
+        } = self.candidate;
+        if let Some(sens) = &self.sens {
+            for (row, d) in out.iter_mut().zip(&sens.d_new) {
+                *row = polynomial_at(d, t, t_new, h, order);
             }
         }
-        y
     }
 }
 
@@ -324,30 +525,19 @@ impl<const N: usize> Stepper<N> for Bdf<N> {
     ) -> f64 {
         if h != self.h {
             change_step(&mut self.d, self.order, h / self.h, &self.u[self.order]);
+            if let Some(sens) = self.sens.as_deref_mut() {
+                for d in &mut sens.d {
+                    change_step(d, self.order, h / self.h, &self.u[self.order]);
+                }
+            }
             self.h = h;
             self.equal_steps = 0;
         }
         self.newton_failed = false;
         let order = self.order;
-        let (alpha, gamma) = (self.coefficients.alpha, self.coefficients.gamma);
-
-        let mut y_pred = [0.0; N];
-        for row in &self.d[..=order] {
-            for i in 0..N {
-                y_pred[i] += row[i];
-            }
-        }
+        let (y_pred, psi) = predict(&self.d, order, &self.coefficients);
         let scale = self.tol.scales(&y_pred);
-        let mut psi = [0.0; N];
-        for j in 1..=order {
-            for i in 0..N {
-                psi[i] += self.d[j][i] * gamma[j];
-            }
-        }
-        for p in psi.iter_mut() {
-            *p /= alpha[order];
-        }
-        let c = h / alpha[order];
+        let c = h / self.coefficients.alpha[order];
         if c != self.lu_c {
             if self.keep_lu {
                 // Reused for the smaller step and the equal steps after it, as in ode15s.
@@ -383,25 +573,20 @@ impl<const N: usize> Stepper<N> for Bdf<N> {
             0.9 * (2 * NEWTON_MAX_ITER + 1) as f64 / (2 * NEWTON_MAX_ITER + iterations) as f64;
         let error_const = self.coefficients.error_const[order];
         let error: [f64; N] = std::array::from_fn(|i| error_const * correction[i]);
-        let err = super::error_norm(&error, &self.y, &y_new, &self.tol);
+        let mut err = super::error_norm(&error, &self.y, &y_new, &self.tol);
+        if let Some(sens) = self.sens.as_deref_mut() {
+            if err <= 1.0 || (sens.error_control && !err.is_nan()) {
+                let co = &self.coefficients;
+                match sens.correct(system, t_new, &y_new, c, order, co, stats) {
+                    Some(e) => err = err.max(e),
+                    None => return f64::INFINITY,
+                }
+            }
+        }
         if !(err <= 1.0) {
             return if err.is_nan() { f64::INFINITY } else { err };
         }
-        // The differences of the polynomial through the new point:
-        // D^{j+1} y_n = D^j y_n - D^j y_{n-1}, with the correction = D^{order+1} y_n.
-        let (d, d_new) = (&self.d, &mut self.d_new);
-        for i in 0..N {
-            d_new[order + 2][i] = correction[i] - d[order + 1][i];
-            d_new[order + 1][i] = correction[i];
-        }
-        for j in (0..=order).rev() {
-            for i in 0..N {
-                d_new[j][i] = d[j][i] + d_new[j + 1][i];
-            }
-        }
-        if order + 3 < d.len() {
-            d_new[order + 3..].copy_from_slice(&d[order + 3..]);
-        }
+        differences_through(&self.d, &mut self.d_new, &correction, order);
         self.candidate = Candidate {
             t_old: self.t,
             t_new,
@@ -420,6 +605,9 @@ impl<const N: usize> Stepper<N> for Bdf<N> {
         self.t = self.candidate.t_new;
         self.y = self.candidate.y_new;
         std::mem::swap(&mut self.d, &mut self.d_new);
+        if let Some(sens) = self.sens.as_deref_mut() {
+            std::mem::swap(&mut sens.d, &mut sens.d_new);
+        }
         self.jac_fresh = false;
         self.equal_steps += 1;
         self.h_proposed = self.h;

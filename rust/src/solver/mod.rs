@@ -44,6 +44,25 @@ pub trait OdeSystem<const N: usize> {
 pub trait JacobianSystem<const N: usize>: OdeSystem<N> {
     /// `(f(t, y), df/dy, df/dt)`; the Jacobian is row-major, `[i][k] = d f_i / d y_k`.
     fn jacobian(&self, t: f64, y: &[f64; N]) -> ([f64; N], [[f64; N]; N], [f64; N]);
+
+    /// The number `k` of parameters whose sensitivities `s_p = dy/dp` are integrated with
+    /// the state (by [`bdf`] only). Default 0.
+    fn parameter_count(&self) -> usize {
+        0
+    }
+
+    /// The terms of the variational equation `s_p' = J s_p + df/dp` at `(t, y)`: `df/dp`
+    /// into `dfdp` (shape (k, N)), and `J = df/dy` returned. Called only when
+    /// [`JacobianSystem::parameter_count`] is not zero.
+    fn sensitivity_terms(&self, t: f64, y: &[f64; N], dfdp: &mut [[f64; N]]) -> [[f64; N]; N] {
+        let _ = (t, y, dfdp);
+        unreachable!("a system without parameters has no sensitivity terms")
+    }
+
+    /// Whether the sensitivities enter the local error test (CVODES' `errconS`). Default false.
+    fn sensitivity_error_control(&self) -> bool {
+        false
+    }
 }
 
 /// Which integrator a run uses.
@@ -183,6 +202,9 @@ pub struct Stats {
     pub nlu: u64,
     /// Accepted steps.
     pub naccept: u64,
+    /// Evaluations of the sensitivity terms (a Jacobian and `df/dp` each), one per accepted
+    /// step and per start when sensitivities are asked for.
+    pub nsens: u64,
     /// Rejected steps (error too large, or Newton did not converge).
     pub nreject: u64,
 }
@@ -219,6 +241,12 @@ pub trait DenseStep<const N: usize> {
     fn y_new(&self) -> &[f64; N];
     /// State at `t` in `[t_old, t_new]` from the method's continuous extension.
     fn interpolate(&self, t: f64) -> [f64; N];
+    /// The sensitivities `dy/dp` at `t` in `[t_old, t_new]` into `out` (shape (k, N), `k` the
+    /// system's [`JacobianSystem::parameter_count`]) from the continuous extension of the
+    /// variational equation's solution. Default: nothing (no sensitivities).
+    fn interpolate_sensitivities(&self, t: f64, out: &mut [[f64; N]]) {
+        let _ = (t, out);
+    }
 }
 
 /// What the observer wants after an accepted step.
@@ -625,6 +653,27 @@ pub fn drive<const N: usize, S, F>(
     t_end: f64,
     options: &SolverOptions,
     cancel: Option<&AtomicBool>,
+    observer: F,
+) -> Outcome<N>
+where
+    S: JacobianSystem<N>,
+    F: FnMut(&dyn DenseStep<N>) -> Control,
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    drive_with(system, t0, (y0, &[]), t_end, options, cancel, observer)
+}
+
+/// [`drive`] from the initial sensitivities `start.1` (shape (k, N), `k` the system's
+/// [`JacobianSystem::parameter_count`]; empty: zero) as well as the initial state. With
+/// sensitivities the method must be [`Method::Bdf`] (panics otherwise; the callers refuse
+/// other methods with a named error).
+pub fn drive_with<const N: usize, S, F>(
+    system: &S,
+    t0: f64,
+    start: ([f64; N], &[[f64; N]]),
+    t_end: f64,
+    options: &SolverOptions,
+    cancel: Option<&AtomicBool>,
     mut observer: F,
 ) -> Outcome<N>
 where
@@ -632,8 +681,20 @@ where
     F: FnMut(&dyn DenseStep<N>) -> Control,
     Const<N>: DimMin<Const<N>, Output = Const<N>>,
 {
+    let (y0, s0) = start;
     let mut stats = Stats::default();
-    let mut stepper = Active::start(options.method, system, t0, y0, t_end, options, &mut stats);
+    let mut stepper = if system.parameter_count() > 0 {
+        assert_eq!(
+            options.method,
+            Method::Bdf,
+            "sensitivities are integrated by the BDF only"
+        );
+        Active::Bdf(Box::new(bdf::Bdf::with_sensitivities(
+            system, t0, y0, s0, t_end, options, &mut stats,
+        )))
+    } else {
+        Active::start(options.method, system, t0, y0, t_end, options, &mut stats)
+    };
     let mut stiffness = (options.method == Method::Auto).then(StiffnessTest::default);
     let mut switched_at = None;
     let mut attempts: u64 = 0;

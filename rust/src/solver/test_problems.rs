@@ -99,3 +99,31 @@ impl JacobianSystem<1> for Blowup {
         (self.rhs(t, y), [[2.0 * y[0]]], [0.0])
     }
 }
+
+/// `y1' = -p y1`, `y2' = y1` from `(1, 0)`: `y1 = e^{-pt}`, `y2 = (1 - e^{-pt}) / p`, with
+/// the sensitivities `dy1/dp = -t e^{-pt}`, `dy2/dp = t e^{-pt} / p - (1 - e^{-pt}) / p^2`
+/// (stiff for large `p`).
+pub struct LinearDecay(pub f64);
+impl LinearDecay {
+    pub fn exact_sensitivity(&self, t: f64) -> [f64; 2] {
+        let (p, e) = (self.0, (-self.0 * t).exp());
+        [-t * e, t * e / p - (1.0 - e) / (p * p)]
+    }
+}
+impl OdeSystem<2> for LinearDecay {
+    fn rhs(&self, _t: f64, y: &[f64; 2]) -> [f64; 2] {
+        [-self.0 * y[0], y[0]]
+    }
+}
+impl JacobianSystem<2> for LinearDecay {
+    fn jacobian(&self, t: f64, y: &[f64; 2]) -> ([f64; 2], [[f64; 2]; 2], [f64; 2]) {
+        (self.rhs(t, y), [[-self.0, 0.0], [1.0, 0.0]], [0.0; 2])
+    }
+    fn parameter_count(&self) -> usize {
+        1
+    }
+    fn sensitivity_terms(&self, t: f64, y: &[f64; 2], dfdp: &mut [[f64; 2]]) -> [[f64; 2]; 2] {
+        dfdp[0] = [-y[0], 0.0];
+        self.jacobian(t, y).1
+    }
+}

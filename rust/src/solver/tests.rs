@@ -349,3 +349,65 @@ fn method_names_round_trip_and_bad_names_are_rejected() {
     assert_eq!(e.name, "method");
     assert!(e.allowed.contains("rodas5p") && e.allowed.contains("bdf"));
 }
+
+#[test]
+fn bdf_sensitivities_follow_the_exact_sensitivity_of_a_linear_decay() {
+    // Non-stiff (p = 2) and stiff (p = 1e4) decay; the sensitivities at 40 points of the
+    // continuous extension against the closed form, to a few times the tolerance.
+    for (p, t_end) in [(2.0, 3.0), (1.0e4, 0.01)] {
+        let system = LinearDecay(p);
+        let options = opts(Method::Bdf, 1e-8, 1e-12);
+        let mut worst: f64 = 0.0;
+        let mut scale: f64 = 0.0;
+        let outcome = drive(&system, 0.0, [1.0, 0.0], t_end, &options, None, |step| {
+            let mut s = [[0.0; 2]; 1];
+            for j in 0..=4 {
+                let t = step.t_old() + (step.t_new() - step.t_old()) * j as f64 / 4.0;
+                step.interpolate_sensitivities(t, &mut s);
+                let exact = system.exact_sensitivity(t);
+                for i in 0..2 {
+                    worst = worst.max((s[0][i] - exact[i]).abs());
+                    scale = scale.max(exact[i].abs());
+                }
+            }
+            Control::Continue
+        });
+        assert_eq!(outcome.termination, Termination::Finished);
+        assert!(outcome.stats.nsens >= outcome.stats.naccept);
+        assert!(worst < 1e-5 * scale, "p = {p}: {worst:e} of {scale:e}");
+    }
+}
+
+#[test]
+fn sensitivities_leave_the_state_steps_as_they_were() {
+    // The same system without parameters takes bit for bit the same steps.
+    struct Plain(LinearDecay);
+    impl OdeSystem<2> for Plain {
+        fn rhs(&self, t: f64, y: &[f64; 2]) -> [f64; 2] {
+            self.0.rhs(t, y)
+        }
+    }
+    impl JacobianSystem<2> for Plain {
+        fn jacobian(&self, t: f64, y: &[f64; 2]) -> ([f64; 2], [[f64; 2]; 2], [f64; 2]) {
+            self.0.jacobian(t, y)
+        }
+    }
+    let options = opts(Method::Bdf, 1e-6, 1e-9);
+    fn steps<S: JacobianSystem<2>>(system: &S, options: &SolverOptions) -> (Vec<f64>, Stats) {
+        let mut v = Vec::new();
+        let outcome = drive(system, 0.0, [1.0, 0.0], 2.0, options, None, |s| {
+            v.extend([s.t_new(), s.y_new()[0], s.y_new()[1]]);
+            Control::Continue
+        });
+        (
+            v,
+            Stats {
+                nsens: 0,
+                ..outcome.stats
+            },
+        )
+    }
+    let with = steps(&LinearDecay(3.0), &options);
+    let without = steps(&Plain(LinearDecay(3.0)), &options);
+    assert_eq!(with, without);
+}
