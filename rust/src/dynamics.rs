@@ -274,9 +274,7 @@ impl Dynamics<'_> {
     fn jacobian_n<const N: usize>(&self, t: f64, z: &State) -> (State, Jacobian, State) {
         // Positions enter only through a wind gradient or a varying surface; without either,
         // 5 directions suffice.
-        if self.wind.is_some_and(|w| w.gradient != [0.0, 0.0])
-            || self.surface.is_some_and(Surface::varies)
-        {
+        if self.positions_matter() {
             self.jacobian_seeded::<7, N>(
                 t,
                 z,
@@ -312,20 +310,61 @@ impl Dynamics<'_> {
         assert_eq!(parameters.len(), out.len(), "one row per parameter");
         with_limb_count!(self.body.n_limbs(), N => {
             for (chunk, rows) in parameters.chunks(PARAMETER_CHUNK).zip(out.chunks_mut(PARAMETER_CHUNK)) {
-                self.parameter_chunk::<N>(t, z, chunk, rows);
+                self.seeded_pass::<PARAMETER_CHUNK, N>(t, z, &[], chunk, rows);
             }
         })
     }
 
-    /// [`Dynamics::parameter_derivatives`] of at most [`PARAMETER_CHUNK`] parameters.
-    fn parameter_chunk<const N: usize>(
+    /// The variational equation's terms at time `t` [s] in state `z`: `df/dp` of `parameters`
+    /// into `out` (as [`Dynamics::parameter_derivatives`]) and the Jacobian `df/dz` returned,
+    /// the Jacobian from the same dual-number evaluation as the first [`PARAMETER_CHUNK`]
+    /// parameters.
+    pub fn sensitivity_terms_of(
         &self,
         t: f64,
         z: &State,
+        parameters: &[Parameter],
+        out: &mut [State],
+    ) -> Jacobian {
+        assert_eq!(parameters.len(), out.len(), "one row per parameter");
+        let first = parameters.len().min(PARAMETER_CHUNK);
+        let (head, tail) = out.split_at_mut(first);
+        with_limb_count!(self.body.n_limbs(), N => {
+            // Positions enter only through a wind gradient or a varying surface.
+            let jac = if self.positions_matter() {
+                self.seeded_pass::<{ STATE_DIM + PARAMETER_CHUNK }, N>(t, z, &[0, 1, 2, 3, 4, 5], &parameters[..first], head)
+            } else {
+                self.seeded_pass::<{ 4 + PARAMETER_CHUNK }, N>(t, z, &[2, 3, 4, 5], &parameters[..first], head)
+            };
+            for (chunk, rows) in parameters[first..].chunks(PARAMETER_CHUNK).zip(tail.chunks_mut(PARAMETER_CHUNK)) {
+                self.seeded_pass::<PARAMETER_CHUNK, N>(t, z, &[], chunk, rows);
+            }
+            jac
+        })
+    }
+
+    /// Whether the right-hand side depends on the position (a wind gradient or a surface
+    /// whose friction varies).
+    fn positions_matter(&self) -> bool {
+        self.wind.is_some_and(|w| w.gradient != [0.0, 0.0])
+            || self.surface.is_some_and(Surface::varies)
+    }
+
+    /// [`Dynamics::parameter_derivatives`] of at most [`PARAMETER_CHUNK`] parameters.
+    /// One dual-number evaluation of the right-hand side seeded on the state components
+    /// `states` (directions `0..states.len()`) and on the parameters of `chunk` (the
+    /// directions after them): `df/dp` into `rows`, and the Jacobian returned (columns of the
+    /// states not seeded zero).
+    fn seeded_pass<const D: usize, const N: usize>(
+        &self,
+        t: f64,
+        z: &State,
+        states: &[usize],
         chunk: &[Parameter],
         rows: &mut [State],
-    ) {
-        const D: usize = PARAMETER_CHUNK;
+    ) -> Jacobian {
+        let ns = states.len();
+        debug_assert!(ns + chunk.len() <= D);
         let robot = self.robot;
         let mut seeded = Seeded::<D>::new(&robot.mu, robot.friction_eps, robot.mass, robot.inertia);
         // The gains and offsets act on the limb angles: phi_i = offset_i + (1 + g_i) (the
@@ -334,7 +373,8 @@ impl Dynamics<'_> {
         let offsets = self.gait.offsets.array::<N>();
         let mut phi_d = phi.map(Dual::<D>::cst);
         let mut rate_d = rate.map(Dual::<D>::cst);
-        for (k, p) in chunk.iter().enumerate() {
+        for (j, p) in chunk.iter().enumerate() {
+            let k = ns + j;
             match *p {
                 Parameter::Mu => (0..N).for_each(|i| seeded.mu[i].d[k] = 1.0),
                 Parameter::MuLimb(i) => seeded.mu[i].d[k] = 1.0,
@@ -357,10 +397,21 @@ impl Dynamics<'_> {
             }
         }
         let frame = LimbFrame::new(&self.body, phi_d, rate_d);
-        let f = self.derivative_in(&frame, Dual::cst(t), &z.map(Dual::cst), &seeded);
-        for (k, row) in rows.iter_mut().enumerate() {
-            *row = std::array::from_fn(|i| f[i].d[k]);
+        let mut zd = z.map(Dual::cst);
+        for (d, &k) in states.iter().enumerate() {
+            zd[k] = Dual::variable(z[k], d);
         }
+        let f = self.derivative_in(&frame, Dual::cst(t), &zd, &seeded);
+        for (j, row) in rows.iter_mut().enumerate() {
+            *row = std::array::from_fn(|i| f[i].d[ns + j]);
+        }
+        let mut jac = [[0.0; STATE_DIM]; STATE_DIM];
+        for (d, &k) in states.iter().enumerate() {
+            for i in 0..STATE_DIM {
+                jac[i][k] = f[i].d[d];
+            }
+        }
+        jac
     }
 
     /// `seed[k]`: the dual direction of state `k` (`k = 6`: of `t`), `None` for a constant.
@@ -566,8 +617,7 @@ impl crate::solver::JacobianSystem<STATE_DIM> for Dynamics<'_> {
     }
 
     fn sensitivity_terms(&self, t: f64, y: &State, dfdp: &mut [State]) -> Jacobian {
-        self.parameter_derivatives(t, y, self.sensitivities, dfdp);
-        Dynamics::jacobian(self, t, y).1
+        self.sensitivity_terms_of(t, y, self.sensitivities, dfdp)
     }
 
     fn sensitivity_error_control(&self) -> bool {
@@ -665,6 +715,36 @@ mod tests {
             check_against_differences(&d, 0.37, &z);
         }
         assert!(seen[3] && seen[4], "{seen:?}");
+    }
+
+    #[test]
+    fn the_sensitivity_pass_gives_the_jacobian_and_the_parameter_derivatives() {
+        let (robot, gait, wind) = everything();
+        let params = [
+            Parameter::Mu,
+            Parameter::Gain(1),
+            Parameter::ForceX,
+            Parameter::ComOffsetY,
+            Parameter::CdArea,
+            Parameter::Mass,
+        ];
+        let z = [0.01, -0.02, 0.03, 0.01, 0.3, 0.5];
+        // With a wind gradient (positions seeded too) and without wind.
+        for wind in [Some(&wind), None] {
+            let d = Dynamics::new(&robot, &gait, wind);
+            let mut rows = [[0.0; STATE_DIM]; 6];
+            let jac = d.sensitivity_terms_of(0.37, &z, &params, &mut rows);
+            let exact = d.jacobian(0.37, &z).1;
+            for i in 0..STATE_DIM {
+                for k in 0..STATE_DIM {
+                    let tol = 1e-12 * (1.0 + exact[i][k].abs());
+                    assert!((jac[i][k] - exact[i][k]).abs() <= tol, "{i} {k}");
+                }
+            }
+            let mut alone = [[0.0; STATE_DIM]; 6];
+            d.parameter_derivatives(0.37, &z, &params, &mut alone);
+            assert_eq!(rows, alone);
+        }
     }
 
     #[test]
