@@ -28,7 +28,7 @@ selection              ``selection`` (gait selection, the adaptive friction esti
 plant                  ``plant`` (the simulated robot and camera the loop drives)
 gait_map               ``gait_map`` (maps, Monte Carlo maps, friction estimates, the runner)
 on the model           ``gaits`` | ``command`` | ``turbulence`` | ``kinematics`` | ``plotting``
-                       | ``_schema``
+                       | ``_schema`` | ``identify``
 model                  ``model`` (simulation and ``Trajectory``)
 params                 ``params`` (robot, gait, wind, steady state, events, solver options)
 surface | paths        ``surface`` | ``paths``
@@ -74,7 +74,18 @@ LAYERS: list[tuple[str, list[Group]]] = [
     ("gait_map", [("tripedal.gait_map",)]),
     (
         "on the model",
-        [(m,) for m in ("tripedal.gaits", "tripedal.command", "tripedal.turbulence", "tripedal.kinematics", "tripedal.plotting", "tripedal._schema")],
+        [
+            (m,)
+            for m in (
+                "tripedal.gaits",
+                "tripedal.command",
+                "tripedal.turbulence",
+                "tripedal.kinematics",
+                "tripedal.plotting",
+                "tripedal._schema",
+                "tripedal.identify",
+            )
+        ],
     ),
     ("model", [("tripedal.model",)]),
     ("params", [("tripedal.params",)]),
