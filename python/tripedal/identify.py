@@ -28,6 +28,8 @@ from .exceptions import InvalidParameterError
 from .model import simulate_batch
 from .params import Gait, Robot, SolverOptions
 
+__all__ = ["BOUNDS", "CORRELATION_WARNING", "FAILED_RESIDUAL_M", "GROUPS", "CommandRecord", "Identification", "fit_commands"]
+
 #: The groups of parameters :func:`fit_commands` can fit, and the names of their entries.
 GROUPS = ("mu", "gains", "offsets", "force")
 
