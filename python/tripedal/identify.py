@@ -60,7 +60,7 @@ class Identification:
     ``gain_<i>``, ``offset_<i>`` [rad], ``force_x``/``force_y`` [N]; limbs from 0); ``values``
     and ``sigma`` (their 1-sigma intervals from the Jacobian at the solution and the residual's
     scatter), shape (k,); ``correlation`` (k, k); ``warnings``: the pairs not separable from
-    these data (|correlation| > ``CORRELATION_WARNING``). ``rms_before_m`` and ``rms_after_m``
+    these data (absolute correlation above ``CORRELATION_WARNING``). ``rms_before_m`` and ``rms_after_m``
     [m]: the RMS residual of the nominal and the fitted model. ``robot`` carries the fitted
     mu; ``gains``, ``offsets_rad`` (shape (3,)) and ``external_force_N`` the rest (the nominal
     values where not fitted). ``status`` and ``message`` are SciPy's."""
