@@ -99,6 +99,7 @@ SKIPPED_MODULES = {
 #: Callables enumerated but not called, and why.
 SKIPPED = {
     "tripedal.plant.Plant": "a Protocol: fuzzed through SimulatedPlant and HardwarePlant",
+    "tripedal.identify.Identification": "a result of fit_commands, built only there",
     "tripedal.control.base.Controller": "an abstract base: fuzzed through PIController, BasicController and ModelPredictiveController",
     "tripedal.control.base.Controller.reset": "an abstract method: fuzzed through each controller's own",
     "tripedal.plant.Plant.observe": "a Protocol method",
@@ -421,6 +422,13 @@ def _lazy(fn: Callable[..., Any], **kwargs: Callable[[], Any]) -> Callable[[], t
     return lambda: (fn, {k: v() for k, v in kwargs.items()})
 
 
+def _command() -> Any:
+    """One short command for the fits of ``tripedal.identify``."""
+    from tripedal import identify
+
+    return identify.CommandRecord((0.0, 0.0, 0.0), tp.Gait((0, 30, -30)), 0.5, (0.004, 0.0, 0.0))
+
+
 def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]]]:
     from tripedal import (
         angles,
@@ -431,6 +439,7 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         export,
         figures,
         gaits,
+        identify,
         kinematics,
         mixed_table,
         paths,
@@ -562,6 +571,12 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.paths.rectangle": _v(paths.rectangle),
         "tripedal.paths.sine": _v(paths.sine),
         "tripedal.paths.text": _v(paths.text),
+        # identify
+        "tripedal.identify.CommandRecord": _v(
+            identify.CommandRecord, start_pose=(0.0, 0.0, 0.0), gait=tp.Gait((0, 30, -30)), duration_s=0.5, end_pose=(0.0, 0.0, 0.0)
+        ),
+        "tripedal.identify.fit_commands": _v(identify.fit_commands, commands=[_command()], fit=["force"]),
+        "tripedal.identify.Identification.table": _m(lambda: identify.fit_commands([_command()], fit=["force"]), "table"),
         # turbulence
         "tripedal.turbulence.WindField": _v(tp.WindField),
         "tripedal.turbulence.WindField.measured": _v(tp.WindField.measured, direction_deg=25.0),

@@ -53,6 +53,14 @@ class CommandRecord:
     duration_s: float
     end_pose: tuple[float, float, float]
 
+    def __post_init__(self) -> None:
+        for name in ("start_pose", "end_pose"):
+            object.__setattr__(self, name, check.vector(name, getattr(self, name), 3, what="x [m], y [m], heading [rad]"))
+        check.instance("gait", self.gait, Gait, "a tripedal.Gait")
+        duration = check.real("duration_s", self.duration_s, "s")
+        if not (duration > 0 and math.isfinite(duration)):
+            raise InvalidParameterError.of("duration_s", self.duration_s, "a finite time > 0 [s]")
+
 
 @dataclass(frozen=True)
 class Identification:
@@ -134,10 +142,11 @@ def fit_commands(
     if not isinstance(commands, (list, tuple)) or not commands or not all(isinstance(c, CommandRecord) for c in commands):
         raise InvalidParameterError.of("commands", type(commands).__name__, "a non-empty list of CommandRecord")
     scale = check.real("loss_scale_m", loss_scale_m, "m")
-    if not (scale > 0 and math.isfinite(scale)):
-        raise InvalidParameterError.of("loss_scale_m", loss_scale_m, "a finite length > 0 [m]")
+    if not (1e-6 <= scale <= 1.0):
+        raise InvalidParameterError.of("loss_scale_m", loss_scale_m, "a length within [1e-6, 1] m (about the camera's error)")
     opts = SolverOptions(method="bdf", rtol=1e-8, atol=1e-11) if options is None else options
-    names = _names(list(fit), 3)
+    check.instance("options", opts, SolverOptions, "a tripedal.SolverOptions or None")
+    names = _names(fit, 3)
     k = len(names)
     reach = robot.hinge_radius + robot.limb_length
     mu0 = float(np.mean(np.atleast_1d(np.asarray(robot.mu, dtype=float))))
