@@ -28,8 +28,9 @@ pub struct Dynamics<'a> {
     pub wind: Option<&'a Wind>,
     /// Friction coefficients by position; `None`: contact `i` has `robot.mu[i]`.
     pub surface: Option<&'a Surface>,
-    /// A constant force on the body in the world frame [N], shape (2,). Default (0, 0).
-    pub external_force: [f64; 2],
+    /// A constant force on the body in the world frame [N], shape (2,); `None` (the default)
+    /// for none, so that the right-hand side does not test for it at every evaluation.
+    pub external_force: Option<[f64; 2]>,
     /// The parameters whose sensitivities the integrator carries (empty: none).
     pub sensitivities: &'a [Parameter],
     /// Whether those sensitivities enter the integrator's error test.
@@ -88,7 +89,7 @@ impl<'a> Dynamics<'a> {
             gait,
             wind,
             surface: None,
-            external_force: [0.0, 0.0],
+            external_force: None,
             sensitivities: &[],
             sensitivity_error_control: false,
             body: Body::of(robot),
@@ -105,7 +106,7 @@ impl<'a> Dynamics<'a> {
 
     /// The same dynamics with a constant world-frame force [N], shape (2,), on the body.
     pub fn with_external_force(mut self, force: [f64; 2]) -> Self {
-        self.external_force = force;
+        self.external_force = (force != [0.0, 0.0]).then_some(force);
         self
     }
 
@@ -280,9 +281,9 @@ impl Dynamics<'_> {
             force[0] = force[0] + drag[0];
             force[1] = force[1] + drag[1];
         }
-        if self.external_force != [0.0, 0.0] {
-            force[0] = force[0] + self.external_force[0];
-            force[1] = force[1] + self.external_force[1];
+        if let Some(external) = self.external_force {
+            force[0] = force[0] + external[0];
+            force[1] = force[1] + external[1];
         }
         let force = params.force(force);
         let [ax, ay, alpha] =
