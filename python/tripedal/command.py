@@ -17,7 +17,7 @@ the next command starts where the last cycle left the body, velocities and all.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Optional, Union
 
@@ -28,7 +28,10 @@ from .exceptions import InvalidParameterError
 from .model import Gait, Robot, SolverOptions, Wind, simulate_batch
 from .surface import Surface
 
-__all__ = ["HOST_GAP_S", "CommandRun", "CommandSpec", "simulate_commands", "still_gait"]
+__all__ = ["HOST_GAP_S", "SERVO_REACH_DEG", "CommandRun", "CommandSpec", "check_stuck_limbs", "simulate_commands", "still_gait", "stuck_gait"]
+
+#: The servo's reach [deg]: a limb's angle stays within +-90 deg of its radial direction.
+SERVO_REACH_DEG = 90.0
 
 #: The host's gap on the hardware path [s]: the board's ready line to the next command sent
 #: (median 65 ms, of which two camera ``frame_gap``\ s of 0.05 s dominate; README, "Measured").
@@ -88,6 +91,41 @@ def still_gait(gait: Gait) -> Gait:
     """The limbs of ``gait`` held still at their zero: each at its ``offsets_deg`` [deg]."""
     check.instance("gait", gait, Gait, "a tripedal.Gait")
     return Gait((0.0, 0.0, 0.0), frequency=gait.frequency, offsets_deg=gait.offsets_deg)
+
+
+def check_stuck_limbs(name: str, stuck_limbs: Any, n_limbs: Optional[int] = None) -> dict[int, float]:
+    """Stuck limbs as ``{limb: angle_deg}``: limb numbers from 1 (up to ``n_limbs`` if given),
+    each holding a finite angle [deg] within the servo's reach (+-90 deg); sorted by limb.
+    Anything else raises InvalidParameterError naming ``name``."""
+    allowed = "a dict {limb number from 1: the angle it holds [deg], finite, within +-90 deg}"
+    if not isinstance(stuck_limbs, Mapping):
+        raise InvalidParameterError.of(name, stuck_limbs, allowed)
+    check.size_budget(name, len(stuck_limbs), budget=1000, what="stuck limbs")
+    out: dict[int, float] = {}
+    for limb, angle in stuck_limbs.items():
+        k = check.integer(f"{name} limb", limb, minimum=1, maximum=n_limbs, unit="limb number")
+        out[k] = check.in_range(f"{name}[{k}]", angle, -SERVO_REACH_DEG, SERVO_REACH_DEG, "deg")
+    return dict(sorted(out.items()))
+
+
+def stuck_gait(gait: Gait, stuck_limbs: Mapping[int, float]) -> Gait:
+    """``gait`` with each limb of ``stuck_limbs`` (``{limb from 1: angle [deg]}``) held at its
+    angle whatever it is commanded: amplitude 0, phase 0, offset the angle, no harmonics; the
+    other limbs as they were. Without stuck limbs, ``gait`` itself."""
+    check.instance("gait", gait, Gait, "a tripedal.Gait")
+    stuck = check_stuck_limbs("stuck_limbs", stuck_limbs, len(gait.amplitudes_deg))
+    if not stuck:
+        return gait
+
+    def held(values: Sequence[float], stuck_value: Callable[[int], float]) -> tuple[float, ...]:
+        return tuple(stuck_value(i + 1) if i + 1 in stuck else float(v) for i, v in enumerate(values))
+
+    return gait.replace(
+        amplitudes_deg=held(gait.amplitudes_deg, lambda _: 0.0),
+        phases_deg=held(gait.phases_deg, lambda _: 0.0),
+        offsets_deg=held(gait.offsets_deg, lambda limb: stuck[limb]),
+        harmonics=tuple(h for h in gait.harmonics if h[0] not in stuck),
+    )
 
 
 def _each(value: Any, n: int) -> list[Any]:

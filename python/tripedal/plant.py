@@ -11,14 +11,14 @@ coasts to rest and the host decides; ``continuous=True`` runs the commands back 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Any, Optional, Protocol
 
 import numpy as np
 
 from . import _validation as check
-from .command import HOST_GAP_S, CommandRun, simulate_commands
+from .command import HOST_GAP_S, CommandRun, check_stuck_limbs, simulate_commands, stuck_gait
 from .exceptions import InvalidParameterError, PlantError
 from .model import Gait, Robot, SolverOptions, Wind
 from .pixy import FRAME_PX, METRES_PER_PX
@@ -87,7 +87,10 @@ class Imperfections:
     (default 0.3); ``quantise_pixels``: round the markers to the Pixy2 pixel grid (default True);
     ``command_latency``: periods between a command and its execution (default 0; 1 models the
     firmware finishing its current command first, and the robot then idles for the first
-    period; with it, the paper's PI gains go unstable in 5.5 m/s wind in this model).
+    period; with it, the paper's PI gains go unstable in 5.5 m/s wind in this model);
+    ``stuck_limbs``: failed servos, ``{limb number from 1: angle [deg]}`` (default none): each
+    such limb holds its angle whatever it is commanded (amplitude 0, offset that angle, within
+    the servo's +-90 deg), its own drawn gain, offset and lag unused (the draws stay the same).
     """
 
     amplitude_gain_sd: float = 0.05
@@ -98,6 +101,7 @@ class Imperfections:
     camera_noise_px: float = 0.3
     quantise_pixels: bool = True
     command_latency: int = 0
+    stuck_limbs: Mapping[int, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         units = {
@@ -113,6 +117,7 @@ class Imperfections:
         if not isinstance(self.quantise_pixels, (bool, np.bool_)):
             raise InvalidParameterError.of("quantise_pixels", self.quantise_pixels, "True or False")
         check.integer("command_latency", self.command_latency, minimum=0, unit="periods")
+        object.__setattr__(self, "stuck_limbs", check_stuck_limbs("stuck_limbs", self.stuck_limbs))
 
     @classmethod
     def none(cls) -> Imperfections:
@@ -185,6 +190,8 @@ class SimulatedPlant:
             if imperfections is None
             else check.instance("imperfections", imperfections, Imperfections, "a tripedal.Imperfections or None")
         )
+        # limb numbers within this robot's limbs
+        check_stuck_limbs("imperfections.stuck_limbs", self.imperfections.stuck_limbs, len(self.robot_nominal.mu_per_limb))
         if wind is not None:
             check.instance("wind", wind, WindField, "a tripedal.WindField or None")
         if options is not None:
@@ -257,7 +264,8 @@ class SimulatedPlant:
         return x + c * ox - s * oy, y + s * ox + c * oy
 
     def gait(self, amplitudes_deg: Sequence[float]) -> Gait:
-        """The gait the servos actually run for commanded ``amplitudes_deg`` [deg], shape (3,)."""
+        """The gait the servos actually run for commanded ``amplitudes_deg`` [deg], shape (3,)
+        (a stuck limb holds its angle)."""
         return self._gait(check.triple("amplitudes_deg", amplitudes_deg, "deg"))
 
     def _gait(self, commanded: tuple[float, float, float]) -> Gait:
@@ -266,7 +274,8 @@ class SimulatedPlant:
         d = self.drawn
         amps = tuple(float(a) * g / math.sqrt(1.0 + (w * tau) ** 2) for a, g, tau in zip(commanded, d.gains, d.lag_s))
         phases = tuple(-math.degrees(math.atan(w * tau)) for tau in d.lag_s)
-        return Gait(amplitudes_deg=amps, frequency=self.frequency, phases_deg=phases, offsets_deg=d.offsets_deg)  # type: ignore[arg-type]
+        gait = Gait(amplitudes_deg=amps, frequency=self.frequency, phases_deg=phases, offsets_deg=d.offsets_deg)  # type: ignore[arg-type]
+        return stuck_gait(gait, self.imperfections.stuck_limbs)
 
     def _camera(self, t: np.ndarray, states: np.ndarray) -> list[CameraSample]:
         imp = self.imperfections

@@ -21,7 +21,7 @@ import numpy as np
 from . import _validation as check
 from .angles import circular_mean_deg, signed_deg
 from .exceptions import GaitMapBuildError, InvalidParameterError, _short
-from .gait_map import GaitMap, default_gait_map, estimate_mu
+from .gait_map import GaitMap, ImpairedMap, default_gait_map, estimate_mu
 from .gait_map.runner import check_cycles, cycle_measures, run_cycles
 from .gaits import Triple, alpha_limb_for, amplitudes_for
 from .model import Gait, Robot, SolverOptions, SteadyState
@@ -34,6 +34,8 @@ __all__ = [
     "DEFAULT_THETAS_DEG",
     "AccuracyReport",
     "AdaptiveFrictionSelector",
+    "ImpairedSelector",
+    "Mixture",
     "Selector",
     "map_selector",
     "omnidirectional_accuracy",
@@ -302,3 +304,135 @@ class AdaptiveFrictionSelector:
         mu = self.estimate()
         self.mu_history.append(math.nan if mu is None else mu)
         return _select(theta_deg, self.gait_map if mu is None else self.map_at(mu))
+
+
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Mixture:
+    """Two commands of an impaired map whose mean displacement points in a direction: run
+    ``first`` a fraction ``1 - fraction`` of the time and ``second`` the rest (indices into the
+    map's commands; equal for one command alone); ``speed_m`` [m per command] is the mean
+    displacement's length along the direction."""
+
+    first: int
+    second: int
+    fraction: float
+    speed_m: float
+
+
+class ImpairedSelector:
+    """Gait selection for a robot with stuck limbs, through its
+    :class:`~tripedal.gait_map.ImpairedMap` (what each command it can still send does), learning
+    the commands' real motion as it walks.
+
+    A direction in the gap the commands leave cannot be reached by any one command, but the
+    covered arc is wider than 180 deg, so every direction is a positive combination of two
+    commands. :meth:`plan` finds, for a direction, the two commands (or one) whose mix moves
+    fastest along it: the point of the convex hull of the commands' displacements (body frame,
+    one command each) on the ray in that direction. Each call then runs whichever of the two
+    keeps the sum of the planned displacements' sideways components (across the direction,
+    carried from call to call) nearest zero, so the commands alternate in the ratio whose mean
+    points at the target; within the covered arc the two are neighbours a few degrees apart.
+
+    A robot with a stuck limb is far more sensitive to its own imperfections than a healthy one
+    (a centre of mass 5 mm off turns some commands' directions by 90 deg), so the displacements
+    are the map's plus a correction learnt from every command observed (:meth:`observe`): Gaussian-process
+    regression of the measured minus the mapped displacement over the commands' amplitudes
+    (squared-exponential kernel of ``length_deg`` [deg], prior sd ``prior_sd_m`` [m] per
+    component, measurement sd ``noise_sd_m`` [m]), so one command's outcome also corrects its
+    neighbours'. ``learn=False`` plans with the map alone. ``history``: the (direction [deg],
+    mixture, index run) of every call since :meth:`clear`.
+    """
+
+    def __init__(
+        self,
+        impaired_map: ImpairedMap,
+        *,
+        learn: bool = True,
+        length_deg: float = 10.0,
+        prior_sd_m: float = 0.004,
+        noise_sd_m: float = 0.0015,
+        window: int = 200,
+    ) -> None:
+        self.impaired_map = check.instance("impaired_map", impaired_map, ImpairedMap, "a tripedal.gait_map.ImpairedMap")
+        self.learn = check.flag("learn", learn)
+        self.length_deg = check.positive("length_deg", length_deg, "deg")
+        self.prior_sd_m = check.positive("prior_sd_m", prior_sd_m, "m")
+        self.noise_sd_m = check.positive("noise_sd_m", noise_sd_m, "m")
+        self.window = check.integer("window", window, minimum=1, maximum=10_000, unit="commands")
+        self._mapped = impaired_map.displacements_m()
+        self._amps = np.asarray(impaired_map.amplitudes_deg, dtype=float)
+        n = len(self._mapped)
+        self._pairs = np.triu_indices(n, k=0)
+        self.clear()
+
+    def clear(self) -> None:
+        """Forgets the carried sideways sum, what was learnt and the history (a new run)."""
+        self._sideways = 0.0
+        self._seen: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=self.window)
+        self._d = self._mapped.copy()
+        self.history: list[tuple[float, Mixture, int]] = []
+
+    def _kernel(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        d2 = np.sum((a[:, None, :] - b[None, :, :]) ** 2, axis=-1)
+        out: np.ndarray = self.prior_sd_m**2 * np.exp(-0.5 * d2 / self.length_deg**2)
+        return out
+
+    def displacements_m(self) -> np.ndarray:
+        """The body-frame displacement [m] of one command the planner expects of each of the
+        map's commands, shape (n_cmd, 2): the map's plus what it has learnt."""
+        return self._d.copy()
+
+    def observe(self, amplitudes_deg: Sequence[float], start: CameraSample, end: CameraSample) -> None:
+        """Learns from one executed command ``amplitudes_deg`` [deg] (one of the map's; others
+        are left out) measured from the camera pose at its ``start`` to that at its ``end``."""
+        from .plant import CameraSample
+
+        amps = np.array(check.vector("amplitudes_deg", amplitudes_deg, self._amps.shape[1], "deg"))
+        check.instance("start", start, CameraSample, "a tripedal.CameraSample")
+        check.instance("end", end, CameraSample, "a tripedal.CameraSample")
+        if not self.learn:
+            return
+        match = np.flatnonzero(np.all(self._amps == amps, axis=1))
+        if match.size == 0:
+            return
+        c, s = math.cos(start.xi), math.sin(start.xi)
+        dx, dy = end.x - start.x, end.y - start.y
+        seen = np.array([c * dx + s * dy, -s * dx + c * dy])
+        self._seen.append((self._amps[match[0]], seen - self._mapped[match[0]]))
+        at = np.array([a for a, _ in self._seen])
+        residual = np.array([r for _, r in self._seen])
+        gram = self._kernel(at, at) + self.noise_sd_m**2 * np.eye(len(at))
+        weights = np.linalg.solve(gram, residual)
+        self._d = self._mapped + self._kernel(self._amps, at) @ weights
+
+    def plan(self, theta_deg: float) -> Mixture:
+        """The fastest mix of at most two commands along ``theta_deg`` [deg, body frame]."""
+        theta = math.radians(check.finite("theta_deg", theta_deg, "deg"))
+        u = np.array([math.cos(theta), math.sin(theta)])
+        d = self._d
+        across = d[:, 0] * u[1] - d[:, 1] * u[0]  # each displacement's side of the ray
+        i, j = self._pairs
+        ci, cj = across[i], across[j]
+        denom = ci - cj
+        straddle = (ci * cj <= 0.0) & (denom != 0.0)
+        t = np.where(straddle, ci / np.where(denom == 0.0, 1.0, denom), 0.0)
+        p = d[i] + t[:, None] * (d[j] - d[i])
+        speed = np.where(straddle, p @ u, -np.inf)
+        k = int(np.argmax(speed))
+        if not np.isfinite(speed[k]) or speed[k] <= 0.0:
+            raise InvalidParameterError.of("theta_deg", theta_deg, "a direction some mix of the map's commands moves along")
+        return Mixture(int(i[k]), int(j[k]), float(t[k]), float(speed[k]))
+
+    def __call__(self, theta_deg: float) -> Triple:
+        mix = self.plan(theta_deg)
+        theta = math.radians(theta_deg)
+        u = (math.cos(theta), math.sin(theta))
+        side = {k: float(self._d[k, 1] * u[0] - self._d[k, 0] * u[1]) for k in (mix.first, mix.second)}
+        k = min(side, key=lambda c: abs(self._sideways + side[c]))
+        self._sideways += side[k]
+        self.history.append((float(theta_deg), mix, k))
+        a = self._amps[k]
+        return float(a[0]), float(a[1]), float(a[2])

@@ -31,6 +31,7 @@ __all__ = [
     "positive_floats",
     "positive_int",
     "robot_file",
+    "stuck_limb",
     "surface_spec",
     "triple",
 ]
@@ -65,6 +66,24 @@ non_negative_int = _number_type(lambda name, v: check.integer(name, v, minimum=0
 def int_in(low: int, high: int) -> Callable[[str], int]:
     """An argparse type: an integer from ``low`` to ``high``."""
     return _number_type(lambda name, v: check.integer(name, v, minimum=low, maximum=high), "integer")
+
+
+def stuck_limb(text: str) -> tuple[int, float]:
+    """An argparse type: ``LIMB`` or ``LIMB=ANGLE_DEG`` (limb from 1, default angle 0 deg), the
+    angle finite and within the servo's +-90 deg; the limb's upper bound is the robot's, checked
+    where the robot is known."""
+    from ..command import check_stuck_limbs
+
+    limb_text, _, angle_text = text.partition("=")
+    try:
+        limb, angle = int(limb_text), float(angle_text) if angle_text.strip() else 0.0
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not LIMB or LIMB=ANGLE_DEG (a limb number from 1, an angle [deg])") from None
+    try:
+        ((k, a),) = check_stuck_limbs("--stuck-limb", {limb: angle}).items()
+    except InvalidParameterError as e:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: {e.allowed}") from None
+    return k, a
 
 
 def drag_area(text: str) -> float:

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from typing import Any
 
 from ..exceptions import InvalidParameterError
 from ..plotting import FIGURE_SUFFIXES
-from .argtypes import non_negative_float, non_negative_int, positive_float, surface_spec
+from .argtypes import non_negative_float, non_negative_int, positive_float, stuck_limb, surface_spec
 from .exits import ExitCode, fail
 from .options import (
     MAP_KEYWORDS,
@@ -48,6 +49,20 @@ def register_follow(sub: Any) -> None:
     p.add_argument("--kp", type=non_negative_float, default=15.0, help="proportional gain [deg/cm] (default 15)")
     p.add_argument("--ki", type=non_negative_float, default=1.0, help="integral gain [deg/(cm s)] (default 1)")
     add_pi_arguments(p)
+    p.add_argument(
+        "--stuck-limb",
+        type=stuck_limb,
+        action="append",
+        metavar="LIMB[=ANGLE_DEG]",
+        help="a failed servo: the plant's limb LIMB (from 1) holds ANGLE_DEG (default 0) whatever it is commanded, and the pi "
+        "controller, told of it, plans with the map of the commands left (repeat for more limbs)",
+    )
+    p.add_argument(
+        "--diagnose",
+        action="store_true",
+        help="pi only: the controller is not told of --stuck-limb; it watches the motion against the model, and once it finds a "
+        "limb stuck it plans around it",
+    )
     add_wind_arguments(p, field=True)
     p.add_argument("--seed", type=non_negative_int, default=0, help="plant seed: imperfections, turbulence, camera noise (default 0)")
     add_perfect_argument(p)
@@ -72,7 +87,7 @@ def register_follow(sub: Any) -> None:
 def cmd_follow(a: argparse.Namespace) -> ExitCode:
     """Runs ``tripedal follow``."""
     from ..command import CommandSpec
-    from ..control import Controller, follow_path, map_selector
+    from ..control import Controller, FaultSettings, follow_path, map_selector
     from ..gait_map import COMMAND_MAP_FILES, build_gait_map
     from ..plant import SimulatedPlant
     from ..turbulence import WindField
@@ -90,6 +105,13 @@ def cmd_follow(a: argparse.Namespace) -> ExitCode:
             drag_area_m2=a.drag_area,
         )
     imperfections = imperfections_from_args(a)
+    stuck = {}
+    for limb, angle in a.stuck_limb or ():
+        if limb in stuck:
+            raise InvalidParameterError.of("--stuck-limb", f"{limb} twice", "each limb at most once")
+        stuck[limb] = angle
+    if stuck:
+        imperfections = dataclasses.replace(imperfections, stuck_limbs=stuck)
     robot = robot_from_args(a)
     if a.continuous and a.gap:
         raise InvalidParameterError.of("--gap", a.gap, "0 or left out with --continuous (its commands run back to back)")
@@ -107,6 +129,9 @@ def cmd_follow(a: argparse.Namespace) -> ExitCode:
     )
     controller: Controller
     check_pi_only(a)
+    if (stuck or a.diagnose) and a.controller != "pi":
+        raise InvalidParameterError.of("--stuck-limb" if stuck else "--diagnose", True, "only with --controller pi (it plans around the fault)")
+    fault = FaultSettings(robot=robot, per_command=CommandSpec(a.cycles_per_command, plant.gap_s), options=options_from_args(a))
     if a.mpc_knows_surface and (a.controller != "mpc" or a.surface is None):
         raise InvalidParameterError.of("--mpc-knows-surface", True, "only with --controller mpc and a --surface")
     if a.map == "command" and a.cycles_per_command not in COMMAND_MAP_FILES:
@@ -121,6 +146,10 @@ def cmd_follow(a: argparse.Namespace) -> ExitCode:
         controller = Controller.mpc(select, time_weight=a.mpc_time_weight, robot=robot, surface=known, gap_s=plant.gap_s)
     elif a.controller == "basic":
         controller = Controller.basic(select)
+    elif a.diagnose:
+        controller = Controller.pi(a.kp, a.ki, diagnose=True, fault=fault)
+    elif stuck:
+        controller = Controller.pi(a.kp, a.ki, stuck_limbs=stuck, fault=fault)
     elif a.adaptive_friction:
         controller = Controller.pi(a.kp, a.ki, adaptive_friction=True, gait_map=gait_map, escape_stalls=a.escape_stalls)
     else:
@@ -133,11 +162,16 @@ def cmd_follow(a: argparse.Namespace) -> ExitCode:
         + (f", on a {a.surface.kind} surface" if a.surface is not None else "")
         + (", adaptive friction" if a.adaptive_friction else "")
         + (", stall escape" if a.escape_stalls else "")
+        + ("".join(f", limb {k} stuck at {v:g} deg" for k, v in stuck.items()))
+        + (", diagnosing faults" if a.diagnose else (", the controller told of it" if stuck else ""))
         + (", predicting on the surface" if a.mpc_knows_surface else ""),
         flush=True,
     )
     result = follow_path(plant, path, controller, max_commands=a.max_commands, reach_radius=a.reach_radius)
     print(f"status {result.status}: {result.message}; {result.n_commands} commands")
+    if a.diagnose:
+        found = getattr(controller, "diagnosis", None)
+        print("no fault noticed" if found is None else f"noticed limb {found.limb} stuck at {found.angle_deg:g} deg after {found.command} commands")
     print(
         f"Delta = {result.delta_m:.3f} m over {len(result.samples)} camera samples at {a.camera_rate:g} Hz; "
         f"mean |e| = {1000 * result.mean_error_m:.2f} mm, max |e| = {1000 * result.max_error_m:.2f} mm; T_c = {result.completion_s:.2f} s",

@@ -9,6 +9,8 @@ model-predictive follower, and the loop that drives a plant.
 * :mod:`.mpc`: the model-predictive, time-aware follower (:class:`ModelPredictiveController`,
   :class:`MPCSettings`), which learns a wind force and the limbs' gain errors by least squares
   in :mod:`.estimator`.
+* :mod:`.diagnosis`: :class:`FaultDetector`, which notices a stuck limb from the motion, and
+  :class:`FaultSettings`, what the PI controller knows to plan around one or notice it.
 * :mod:`.loop`: :func:`follow_path`, :class:`FollowResult` and :class:`CommandRecord`.
 
 The controllers are siblings, each with only its own settings. The path geometry they use
@@ -19,6 +21,7 @@ The controllers are siblings, each with only its own settings. The path geometry
 from ..paths import line_error, path_distance
 from ..selection import Selector, map_selector
 from .base import Controller, ControlStep, default_selector
+from .diagnosis import Diagnosis, FaultDetector, FaultSettings
 from .loop import CommandRecord, FollowResult, follow_path
 from .mpc import ModelPredictiveController, MPCSettings
 from .pi import BasicController, BasicSettings, PIController, PISettings
@@ -29,6 +32,9 @@ __all__ = [
     "CommandRecord",
     "ControlStep",
     "Controller",
+    "Diagnosis",
+    "FaultDetector",
+    "FaultSettings",
     "FollowResult",
     "MPCSettings",
     "ModelPredictiveController",

@@ -115,7 +115,9 @@ class Controller(abc.ABC):
         :class:`~tripedal.control.pi.PIController`; ``settings`` are the other fields of
         :class:`~tripedal.control.pi.PISettings` (``integral_limit_deg``,
         ``max_correction_deg``, ``integral_at_switch``, ``adaptive_friction``, ``gait_map``,
-        ``escape_stalls``, ``stall_window``, ``stall_progress_m``)."""
+        ``escape_stalls``, ``stall_window``, ``stall_progress_m``, ``stuck_limbs``,
+        ``impaired_map``, ``diagnose``, ``fault``): ``stuck_limbs={2: 0.0}`` plans around a
+        failed servo, ``diagnose=True`` watches for one."""
         return cast("PIController", _build("pi", settings, {"kp_deg_per_cm": kp_deg_per_cm, "ki_deg_per_cm": ki_deg_per_cm, "select": select}))
 
     @staticmethod

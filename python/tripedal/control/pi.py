@@ -33,19 +33,21 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Optional
 
 from .. import _validation as check
 from ..angles import _wrap_deg, signed_deg
+from ..command import check_stuck_limbs
 from ..exceptions import InvalidParameterError
-from ..gait_map import GaitMap
+from ..gait_map import GaitMap, ImpairedMap, build_impaired_map
 from ..gaits import Triple, translation
 from ..paths import _line_error
 from ..plant import CameraSample
-from ..selection import AdaptiveFrictionSelector, Selector
+from ..selection import AdaptiveFrictionSelector, ImpairedSelector, Selector
 from .base import ControlStep, _check_select, _register, _Selecting, default_selector
+from .diagnosis import Diagnosis, FaultDetector, FaultSettings
 
 __all__ = ["BasicController", "BasicSettings", "PIController", "PISettings"]
 
@@ -74,6 +76,17 @@ class PISettings:
     gait towards the limb nearest the desired direction then (alpha = 0, limbs at +-30 deg), the
     only gaits that carry the robot across a boundary between two materials as different as
     0.33 and 0.88 (omnidirectional gaits stall a few cm before it); then gait selection resumes.
+    ``stuck_limbs`` (default None): the robot's failed servos, ``{limb from 1: angle [deg]}``:
+    the controller builds the map of the commands left (:func:`~tripedal.gait_map.build_impaired_map`
+    on ``fault``'s robot, command and amplitude grid) and plans with it
+    (:class:`~tripedal.selection.ImpairedSelector`: two commands alternated across the gap the
+    stuck limb leaves); or ``impaired_map``, such a map already built (its stuck limbs).
+    ``diagnose`` (default False): a controller not told of a fault watches for one
+    (:class:`~tripedal.control.diagnosis.FaultDetector` with ``fault``'s settings) and, once it
+    finds a limb stuck, plans around it as above (``diagnosis`` says what it found and when).
+    ``fault``: what the controller knows of the robot for both
+    (:class:`~tripedal.control.diagnosis.FaultSettings`). All three are exclusive with
+    ``select``, ``adaptive_friction`` and ``escape_stalls`` (whose gaits need every limb).
     """
 
     kp_deg_per_cm: float = 15.0
@@ -87,6 +100,10 @@ class PISettings:
     escape_stalls: bool = False
     stall_window: int = 3
     stall_progress_m: float = 0.004
+    stuck_limbs: Optional[Mapping[int, float]] = None
+    impaired_map: Optional[ImpairedMap] = field(default=None, repr=False)
+    diagnose: bool = False
+    fault: FaultSettings = field(default_factory=FaultSettings)
 
     def __post_init__(self) -> None:
         def store(name: str, value: object) -> None:
@@ -110,6 +127,22 @@ class PISettings:
         if not self.adaptive_friction and self.gait_map is not None:
             raise InvalidParameterError.of("gait_map", "a GaitMap", "None unless adaptive_friction=True (give select=map_selector(gait_map))")
         _check_select(self.select)
+        store("diagnose", check.flag("diagnose", self.diagnose))
+        check.instance("fault", self.fault, FaultSettings, "a tripedal.control.FaultSettings")
+        if self.impaired_map is not None:
+            check.instance("impaired_map", self.impaired_map, ImpairedMap, "a tripedal.gait_map.ImpairedMap or None")
+        if self.stuck_limbs is not None:
+            store("stuck_limbs", check_stuck_limbs("stuck_limbs", self.stuck_limbs, self.fault.n_limbs))
+            if self.impaired_map is not None and self.impaired_map.stuck_limbs != self.stuck_limbs:
+                raise InvalidParameterError.of("impaired_map", f"a map of stuck limbs {self.impaired_map.stuck_limbs}", f"one of {self.stuck_limbs}")
+        told = self.stuck_limbs is not None or self.impaired_map is not None
+        if told or self.diagnose:
+            what = "stuck_limbs or impaired_map" if told else "diagnose=True"
+            for name in ("select", "adaptive_friction", "escape_stalls"):
+                if getattr(self, name) not in (None, False):
+                    raise InvalidParameterError.of(name, getattr(self, name), f"None or False with {what} (it plans with the impaired map)")
+        if told and self.diagnose:
+            raise InvalidParameterError.of("diagnose", True, "False with stuck_limbs or impaired_map (the fault is known)")
 
 
 class PIController(_Selecting):
@@ -120,7 +153,12 @@ class PIController(_Selecting):
         self.settings = PISettings() if settings is None else check.instance("settings", settings, PISettings, "a PISettings or None")
         s = self.settings
         self._friction = AdaptiveFrictionSelector(s.gait_map) if s.adaptive_friction else None
-        super().__init__(self._friction if self._friction is not None else default_selector() if s.select is None else s.select)
+        self._impaired: Optional[ImpairedSelector] = None
+        if s.impaired_map is not None or s.stuck_limbs is not None:
+            self._impaired = ImpairedSelector(s.impaired_map if s.impaired_map is not None else _impaired_map(s.fault, s.stuck_limbs or {}))
+        self._detector = FaultDetector(s.fault) if s.diagnose else None
+        self._healthy_select = self._friction if self._friction is not None else default_selector() if s.select is None else s.select
+        super().__init__(self._impaired if self._impaired is not None else self._healthy_select)
         self._escape_limb = 0
         self.reset()
 
@@ -128,6 +166,17 @@ class PIController(_Selecting):
     def integral_m_s(self) -> float:
         """The current integral ``Ts sum e`` [m s]."""
         return self._integral
+
+    @property
+    def impaired_selector(self) -> Optional[ImpairedSelector]:
+        """The planner around stuck limbs, when told of them or once a fault was diagnosed, else None."""
+        return self._impaired
+
+    @property
+    def diagnosis(self) -> Optional[Diagnosis]:
+        """With ``diagnose=True``: the fault found in this run (limb, angle, after how many
+        commands), None while none is; None without ``diagnose``."""
+        return None if self._detector is None else self._detector.diagnosis
 
     @property
     def friction_selector(self) -> Optional[AdaptiveFrictionSelector]:
@@ -145,12 +194,28 @@ class PIController(_Selecting):
         self._escaping = 0
         if self._friction is not None:
             self._friction.clear()
+        if self._detector is not None:
+            # a new run: healthy until shown otherwise
+            self._detector.clear()
+            self._impaired = None
+            self._select = self._healthy_select
+        if self._impaired is not None:
+            self._impaired.clear()
 
     def _observe(self, pose: CameraSample) -> None:
         # Adaptive friction learns from the last command: from the pose it was decided on to this one.
         if self._friction is not None and self._last_command is not None:
             start, amplitudes, period = self._last_command
             self._friction.observe(amplitudes, start, pose, duration_s=period)
+        if self._impaired is not None and self._last_command is not None:
+            start, amplitudes, _ = self._last_command
+            self._impaired.observe(amplitudes, start, pose)
+        if self._detector is not None and self._impaired is None and self._last_command is not None:
+            start, amplitudes, _ = self._last_command
+            found = self._detector.observe(amplitudes, start, pose)
+            if found is not None:
+                self._impaired = ImpairedSelector(_impaired_map(self.settings.fault, {found.limb: found.angle_deg}))
+                self._select = self._impaired
 
     def _escape_gait(self, pose: CameraSample, target: Sequence[float], segment: int, theta_d: float) -> Optional[tuple[float, Triple]]:
         """(direction [deg], amplitudes [deg]) of the translation gait that replaces the
@@ -223,6 +288,19 @@ class BasicController(_Selecting):
 
     def _decide(self, pose: CameraSample, line_start: tuple[float, float], target: tuple[float, float], segment: int, period: float) -> ControlStep:
         return self._pi._decide(pose, line_start, target, segment, period)
+
+
+def _impaired_map(fault: FaultSettings, stuck_limbs: Mapping[int, float]) -> ImpairedMap:
+    """The map of the commands left to ``fault``'s robot with ``stuck_limbs``."""
+    return build_impaired_map(
+        fault.robot,
+        stuck_limbs,
+        amplitudes_deg=fault.amplitudes_deg,
+        per_command=fault.per_command,
+        frequency=fault.frequency,
+        options=fault.options,
+        progress=False,
+    )
 
 
 _register("pi", PIController, PISettings)

@@ -6,6 +6,9 @@ One job per module:
   :func:`build_gait_map` (steady maps, and command maps with ``per_command``), the shipped
   steady :func:`default_gait_map` and the shipped :func:`default_command_map` for 1 and 2
   cycles per command;
+- :mod:`~tripedal.gait_map.impaired`: :class:`ImpairedMap`, :func:`build_impaired_map`,
+  what each command does on a robot with stuck limbs (direction, step, turn) and the
+  directions it covers;
 - :mod:`~tripedal.gait_map.limit`: :func:`coulomb_limit_map`, a map extrapolated to
   Coulomb friction (eps -> 0);
 - :mod:`~tripedal.gait_map.monte_carlo`: maps for robots drawn from an :class:`Uncertainty`;
@@ -21,6 +24,7 @@ Gait selection through a map (``select_amplitudes``, ``omnidirectional_accuracy`
 from ..angles import circular_mean_deg
 from ..exceptions import GaitMapBuildError
 from .friction import FrictionEstimate, estimate_mu
+from .impaired import Coverage, ImpairedMap, build_impaired_map
 from .limit import CoulombLimit, coulomb_limit_map
 from .maps import (
     COMMAND_MAP_FILES,
@@ -41,16 +45,19 @@ __all__ = [
     "DEFAULT_MAP_FILE",
     "UNCERTAIN_FIELDS",
     "CoulombLimit",
+    "Coverage",
     "Distribution",
     "FrictionEstimate",
     "GaitMap",
     "GaitMapBuildError",
+    "ImpairedMap",
     "MapSweep",
     "MonteCarloGaitMap",
     "Normal",
     "Uncertainty",
     "Uniform",
     "build_gait_map",
+    "build_impaired_map",
     "build_monte_carlo_map",
     "circular_mean_deg",
     "command_map_path",

@@ -1,6 +1,7 @@
 """The map file format: one ``.npz`` holding every array of a map by name plus ``__meta__``, a
-JSON string with the settings, the format tag (``tripedal.GaitMap/1`` or
-``tripedal.MonteCarloGaitMap/1``) and the package version. A command map's settings hold its
+JSON string with the settings, the format tag (``tripedal.GaitMap/1``,
+``tripedal.MonteCarloGaitMap/1`` or ``tripedal.ImpairedMap/1``, whose settings carry the stuck
+limbs and their angles) and the package version. A command map's settings hold its
 ``per_command`` spec (cycles and gap); files written before command maps existed have none and
 load as steady maps.
 
@@ -26,14 +27,14 @@ from .. import _validation as check
 from .._files import TEXT_BUDGET, PathLike, loads_json, read_npz, read_text
 from .._json import jsonable
 from .._version import __version__
-from ..command import CommandSpec
+from ..command import CommandSpec, check_stuck_limbs
 from ..exceptions import DataFileError, InvalidParameterError
 from ..model import METHODS, Robot, SolverOptions
 
 __all__ = ["FORMATS", "load_fields", "maps_equal", "options_dict", "read_points", "save_map"]
 
 #: Format tag of each map class, stored in the file's metadata.
-FORMATS = {"GaitMap": "tripedal.GaitMap/1", "MonteCarloGaitMap": "tripedal.MonteCarloGaitMap/1"}
+FORMATS = {"GaitMap": "tripedal.GaitMap/1", "MonteCarloGaitMap": "tripedal.MonteCarloGaitMap/1", "ImpairedMap": "tripedal.ImpairedMap/1"}
 
 # Per array field: dtype kind ("f" float64, "i" int64), the symbolic shape and whether every
 # value must be finite (a Monte-Carlo map holds NaN where a run failed). "n_per_run" is the
@@ -67,6 +68,14 @@ _ARRAYS: dict[str, dict[str, tuple[str, tuple[str, ...], bool]]] = {
         "sample_hinge_radius": ("f", ("n_samples",), True),
         "sample_amplitude_error_deg": ("f", ("n_samples", "3"), True),
     },
+    "ImpairedMap": {
+        "amplitudes_deg": ("f", ("n_cmd", "n_limbs"), True),
+        "mus": ("f", ("n_mu",), True),
+        "theta_deg": ("f", ("n_mu", "n_cmd"), True),
+        "step_length_m": ("f", ("n_mu", "n_cmd"), True),
+        "heading_change_deg": ("f", ("n_mu", "n_cmd"), True),
+        "nfev": ("i", ("n_mu", "n_cmd"), True),
+    },
 }
 
 
@@ -92,7 +101,7 @@ def _robot_from(d: Any) -> Robot:
 def save_map(obj: Any, path: PathLike) -> Path:
     """Writes the map dataclass ``obj`` to ``path`` (.npz); the directory must exist."""
     if not dataclasses.is_dataclass(obj) or type(obj).__name__ not in FORMATS:
-        raise InvalidParameterError.of("obj", obj, "a tripedal.GaitMap or MonteCarloGaitMap")
+        raise InvalidParameterError.of("obj", obj, "a tripedal.GaitMap, MonteCarloGaitMap or ImpairedMap")
     file = check.output_path("path", path, (".npz",))
     arrays = {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj) if isinstance(getattr(obj, f.name), np.ndarray)}
     meta = {f.name: jsonable(getattr(obj, f.name), strict=False) for f in dataclasses.fields(obj) if f.name not in arrays}
@@ -107,9 +116,9 @@ def save_map(obj: Any, path: PathLike) -> Path:
 
 def _check_arrays(path: Path, kind: str, arrays: dict[str, np.ndarray]) -> None:
     sizes: dict[str, int] = {"3": 3}
-    alphas = arrays["alphas_deg"]
-    if alphas.ndim == 1 and alphas.size == 0:
-        raise DataFileError(path, "alphas_deg is empty")
+    first = arrays["amplitudes_deg" if kind == "ImpairedMap" else "alphas_deg"]
+    if first.size == 0:
+        raise DataFileError(path, f"{'amplitudes_deg' if kind == 'ImpairedMap' else 'alphas_deg'} is empty")
     for name, (dtype, shape, must_be_finite) in _ARRAYS[kind].items():
         arr = arrays[name]
         if arr.dtype.kind != dtype or arr.dtype.itemsize != 8:
@@ -121,6 +130,13 @@ def _check_arrays(path: Path, kind: str, arrays: dict[str, np.ndarray]) -> None:
                 raise DataFileError(path, f"{name} has shape {arr.shape}: allowed is ({', '.join(shape)}) with {symbol} = {sizes[symbol]}")
         if must_be_finite and dtype == "f" and not np.all(np.isfinite(arr)):
             raise DataFileError(path, f"{name} holds NaN or infinite values")
+    if kind == "ImpairedMap":
+        if np.any(np.abs(first) > 90.0):
+            raise DataFileError(path, "amplitudes_deg holds amplitudes beyond the servo's reach: allowed is |a| <= 90 deg")
+        if np.any(arrays["mus"] <= 0.0):
+            raise DataFileError(path, "mus must hold friction coefficients > 0")
+        return
+    alphas = first
     if np.any(np.diff(alphas) <= 0.0):
         raise DataFileError(path, "alphas_deg is not strictly increasing")
     if np.any(np.abs(alphas) > 90.0):
@@ -135,7 +151,29 @@ def _check_arrays(path: Path, kind: str, arrays: dict[str, np.ndarray]) -> None:
         raise DataFileError(path, "mus must hold at least one friction coefficient > 0")
 
 
-def _check_meta(path: Path, values: dict[str, Any]) -> None:
+def _check_impaired_meta(values: dict[str, Any]) -> None:
+    values["robot"] = _robot_from(values["robot"])
+    stuck = values["stuck_limbs"]
+    if not isinstance(stuck, dict) or not all(isinstance(k, str) and k.isdigit() for k in stuck):
+        raise ValueError("stuck_limbs is not a dict of limb numbers")
+    values["stuck_limbs"] = check_stuck_limbs("stuck_limbs", {int(k): v for k, v in stuck.items()}, len(values["robot"].mu_per_limb))
+    v = values["frequency"]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0.0):
+        raise ValueError(f"frequency = {v!r} is not a finite number > 0 [Hz]")
+    values["frequency"] = float(v)
+    if not isinstance(values["options"], dict):
+        raise ValueError("options is not a dict")
+    _check_options(values["options"])
+    values["per_command"] = CommandSpec.from_dict(values["per_command"]).as_dict()
+
+
+def _check_meta(path: Path, values: dict[str, Any], kind: str = "GaitMap") -> None:
+    if kind == "ImpairedMap":
+        try:
+            _check_impaired_meta(values)
+        except (InvalidParameterError, TypeError, ValueError) as e:
+            raise DataFileError(path, f"malformed settings: {e}") from None
+        return
     try:
         values["robot"] = _robot_from(values["robot"])
         values["n_cycles"], values["transient_cycles"] = _cycle_counts(values["n_cycles"], values["transient_cycles"])
@@ -184,7 +222,7 @@ def load_fields(cls: type, path: PathLike) -> dict[str, Any]:
     :func:`tripedal._files.read_npz` (sizes and headers checked before anything is
     decompressed), its metadata parsed once its JSON depth is known to be small."""
     if not (isinstance(cls, type) and cls.__name__ in FORMATS and dataclasses.is_dataclass(cls)):
-        raise InvalidParameterError.of("cls", cls, "tripedal.GaitMap or tripedal.MonteCarloGaitMap")
+        raise InvalidParameterError.of("cls", cls, "tripedal.GaitMap, tripedal.MonteCarloGaitMap or tripedal.ImpairedMap")
     if not isinstance(path, (str, Path)):
         raise InvalidParameterError.of("path", path, "a file name (str or pathlib.Path) of a .npz map")
     file = Path(path)
@@ -212,7 +250,7 @@ def load_fields(cls: type, path: PathLike) -> dict[str, Any]:
     if set(values) != names or set(arrays) != set(_ARRAYS[kind]):
         wrong = sorted((set(values) ^ names) | (set(arrays) ^ set(_ARRAYS[kind])))
         raise DataFileError(file, f"is corrupt: fields {wrong} are missing, unexpected or of the wrong kind")
-    _check_meta(file, values)
+    _check_meta(file, values, kind)
     _check_arrays(file, kind, arrays)
     return values
 
@@ -222,7 +260,7 @@ def maps_equal(a: Any, b: Any) -> bool:
     if type(a) is not type(b):
         return False
     if not dataclasses.is_dataclass(a) or isinstance(a, type) or type(a).__name__ not in FORMATS:
-        raise InvalidParameterError.of("a", a, "a tripedal.GaitMap or MonteCarloGaitMap")
+        raise InvalidParameterError.of("a", a, "a tripedal.GaitMap, MonteCarloGaitMap or ImpairedMap")
     for f in dataclasses.fields(a):
         x, y = getattr(a, f.name), getattr(b, f.name)
         if isinstance(x, np.ndarray):
