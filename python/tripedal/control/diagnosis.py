@@ -8,7 +8,8 @@ was decided on to the next one, in the body frame at its start) with the predict
 healthy robot and of every hypothesis "limb k stuck at angle a" on a grid.
 
 The test, over the last ``window`` commands, with residuals ``r`` normalised by the healthy
-robot's measured spread (``sigma^2 = sigma0^2 + (c |d|)^2``, ``d`` the predicted step):
+robot's measured spread ``sigma`` per component (the simulated plant's default imperfections
+against the nominal model: 4-5 mm rms whatever the step, up to 7.4 mm on one seed of 20):
 
 * ``S_0 = sum |r_healthy|^2 / sigma^2`` is chi-square with ``2 window`` degrees of freedom if
   the robot is healthy (two components per command); the healthy robot is rejected when
@@ -65,12 +66,12 @@ class FaultSettings:
     impaired map is built on (default -30, -25, ..., 30); ``options``: the solver's (None:
     ``SolverOptions()``).
 
-    Detection: ``window`` commands (default 3) per test; ``alpha`` [-], the chi-square test's
+    Detection: ``window`` commands (default 4) per test; ``alpha`` [-], the chi-square test's
     false-alarm probability per test (default 1e-4); ``min_log_ratio`` [-], the least
-    likelihood ratio ``S_0 - min_h S_h`` of a stuck limb over the healthy robot (default 25);
-    ``sigma0_m`` [m] and ``sigma_fraction`` [-]: the healthy robot's residual per displacement
-    component, ``sqrt(sigma0^2 + (fraction |d|)^2)`` (defaults 0.003 m and 0.25, measured on the
-    simulated plant's default imperfections); ``angles_deg`` [deg]: the stuck angles tried
+    likelihood ratio ``S_0 - min_h S_h`` of a stuck limb over the healthy robot (default 30);
+    ``sigma_m`` [m]: the healthy robot's residual per displacement component against the
+    nominal model (default 0.005, measured on the simulated plant's default imperfections:
+    4-5 mm rms over 20 seeds); ``angles_deg`` [deg]: the stuck angles tried
     (default -30, -20, ..., 30), refined by ``refine_deg`` [deg] steps (default 2.5) either side
     of the best once the alarm is raised.
     """
@@ -80,11 +81,10 @@ class FaultSettings:
     frequency: float = 1.0
     amplitudes_deg: tuple[float, ...] = tuple(float(a) for a in range(-30, 31, 5))
     options: Optional[SolverOptions] = None
-    window: int = 3
+    window: int = 4
     alpha: float = 1e-4
-    min_log_ratio: float = 25.0
-    sigma0_m: float = 0.003
-    sigma_fraction: float = 0.25
+    min_log_ratio: float = 30.0
+    sigma_m: float = 0.005
     angles_deg: tuple[float, ...] = tuple(float(a) for a in range(-30, 31, 10))
     refine_deg: float = 2.5
 
@@ -101,8 +101,7 @@ class FaultSettings:
         object.__setattr__(self, "window", check.integer("window", self.window, minimum=1, maximum=100, unit="commands"))
         object.__setattr__(self, "alpha", check.in_range("alpha", self.alpha, 1e-12, 0.5, "-"))
         object.__setattr__(self, "min_log_ratio", check.non_negative("min_log_ratio", self.min_log_ratio, "-"))
-        object.__setattr__(self, "sigma0_m", check.positive("sigma0_m", self.sigma0_m, "m"))
-        object.__setattr__(self, "sigma_fraction", check.non_negative("sigma_fraction", self.sigma_fraction, "-"))
+        object.__setattr__(self, "sigma_m", check.positive("sigma_m", self.sigma_m, "m"))
         angles = check.array_1d("angles_deg", self.angles_deg, "deg", min_size=1)
         if np.any(np.abs(angles) > 90.0):
             raise InvalidParameterError.of("angles_deg", self.angles_deg, "angles within the servo's +-90 deg")
@@ -182,10 +181,7 @@ class FaultDetector:
     def _score(self, seen: np.ndarray, predicted: np.ndarray) -> np.ndarray:
         """Each hypothesis's |r|^2 / sigma^2 for one command (healthy first); NaN predictions
         (a hypothesis the model cannot run) score infinity."""
-        s = self.settings
-        step = float(np.hypot(*predicted[0]))
-        sigma2 = s.sigma0_m**2 + (s.sigma_fraction * step) ** 2
-        r2 = np.sum((seen[None, :] - predicted) ** 2, axis=1) / sigma2
+        r2 = np.sum((seen[None, :] - predicted) ** 2, axis=1) / self.settings.sigma_m**2
         return np.where(np.isfinite(r2), r2, np.inf)
 
     def _test(self) -> Optional[Diagnosis]:
