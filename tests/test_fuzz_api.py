@@ -178,6 +178,7 @@ def workdir() -> Path:
     _CLEANUP.append(lambda: shutil.rmtree(d, ignore_errors=True))  # registered first, so removed last
     gm().save(d / "map.npz")
     mc().save(d / "mc.npz")
+    im().save(d / "im.npz")
     traj().save(d / "traj.npz")
     (d / "points.csv").write_text("alpha_deg,theta_deg\n0,0\n10,20\n")
     (d / "path.csv").write_text("x_m,y_m\n0.02,0\n0.02,0.02\n")
@@ -223,6 +224,11 @@ def gm() -> tp.GaitMap:
 #: value under test (a valid run of two cycles takes about 2000).
 BOUNDED = tp.SolverOptions(max_steps=200_000)
 SMALL_BUILD: dict[str, Any] = {"alphas_deg": (0.0, 10.0), "n_cycles": 2, "transient_cycles": 1, "progress": False, "options": BOUNDED}
+
+
+@functools.cache
+def im() -> tp.ImpairedMap:
+    return tp.build_impaired_map(stuck_limbs={2: 0.0}, amplitudes_deg=(0.0, 30.0), progress=False, options=BOUNDED)
 
 
 @functools.cache
@@ -439,7 +445,7 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         selection,
         surface,
     )
-    from tripedal.gait_map import friction, io, limit, maps, monte_carlo, runner
+    from tripedal.gait_map import friction, impaired, io, limit, maps, monte_carlo, runner
     from tripedal.hardware import calibrate as hcal
     from tripedal.hardware import camera, clock, live, motor, pose, rescue, runlog, transport
     from tripedal.hardware import emulator as vrm
@@ -502,6 +508,8 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
             surface=None,
         ),
         "tripedal.command.still_gait": _v(command.still_gait, gait=gait()),
+        "tripedal.command.stuck_gait": _v(command.stuck_gait, gait=gait(), stuck_limbs={2: 0.0}),
+        "tripedal.command.check_stuck_limbs": _v(command.check_stuck_limbs, name="stuck_limbs", stuck_limbs={2: 0.0}, n_limbs=3),
         # kinematics
         "tripedal.kinematics.RobotKinematics": lambda: (
             kinematics.RobotKinematics,
@@ -624,6 +632,13 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.control.pi.BasicSettings": _rebuilt(control.BasicSettings, control.BasicSettings),
         "tripedal.control.pi.BasicController": _v(control.BasicController, settings=control.BasicSettings()),
         "tripedal.control.pi.BasicController.reset": _m(tp.Controller.basic, "reset"),
+        "tripedal.control.diagnosis.FaultSettings": _v(control.FaultSettings, window=1),
+        "tripedal.control.diagnosis.Diagnosis": _v(control.Diagnosis, 2, 0.0, 4, 40.0, 30.0, 35.0),
+        "tripedal.control.diagnosis.FaultDetector": _v(control.FaultDetector, settings=control.FaultSettings(window=1)),
+        "tripedal.control.diagnosis.FaultDetector.clear": _m(control.FaultDetector, "clear"),
+        "tripedal.control.diagnosis.FaultDetector.observe": _m(
+            control.FaultDetector, "observe", amplitudes_deg=(10.0, 30.0, -30.0), start=sample, end=sample2
+        ),
         "tripedal.control.mpc.MPCSettings": _v(control.MPCSettings, samples_per_command=1),
         "tripedal.control.mpc.ModelPredictiveController": _v(control.ModelPredictiveController, settings=control.MPCSettings()),
         "tripedal.control.mpc.ModelPredictiveController.reset": _m(tp.Controller.mpc, "reset"),
@@ -650,6 +665,14 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.selection.AdaptiveFrictionSelector.map_at": _m(selection.AdaptiveFrictionSelector, "map_at", mu=0.5),
         "tripedal.selection.AdaptiveFrictionSelector.observe": _m(
             selection.AdaptiveFrictionSelector, "observe", amplitudes_deg=(10.0, 30.0, -30.0), start=sample, end=sample2
+        ),
+        "tripedal.selection.Mixture": _v(selection.Mixture, 0, 1, 0.5, 0.01),
+        "tripedal.selection.ImpairedSelector": _lazy(selection.ImpairedSelector, impaired_map=im),
+        "tripedal.selection.ImpairedSelector.clear": _m(lambda: selection.ImpairedSelector(im()), "clear"),
+        "tripedal.selection.ImpairedSelector.displacements_m": _m(lambda: selection.ImpairedSelector(im()), "displacements_m"),
+        "tripedal.selection.ImpairedSelector.plan": _m(lambda: selection.ImpairedSelector(im()), "plan", theta_deg=30.0),
+        "tripedal.selection.ImpairedSelector.observe": _m(
+            lambda: selection.ImpairedSelector(im()), "observe", amplitudes_deg=(30.0, 0.0, 30.0), start=sample, end=sample2
         ),
         "tripedal.selection.omnidirectional_accuracy": _v(
             selection.omnidirectional_accuracy, thetas_deg=(10.0,), n_cycles=2, transient_cycles=1, progress=False, options=BOUNDED
@@ -687,6 +710,18 @@ def _valid() -> dict[str, Callable[[], tuple[Callable[..., Any], dict[str, Any]]
         "tripedal.gait_map.monte_carlo.MonteCarloGaitMap.load": _v(monte_carlo.MonteCarloGaitMap.load, path="mc.npz"),
         "tripedal.gait_map.monte_carlo.MonteCarloGaitMap.plot": _m(mc, "plot"),
         "tripedal.gait_map.monte_carlo.build_monte_carlo_map": _v(monte_carlo.build_monte_carlo_map, n_samples=1, seed=0, **SMALL_BUILD),
+        "tripedal.gait_map.impaired.build_impaired_map": _v(
+            impaired.build_impaired_map, stuck_limbs={2: 0.0}, amplitudes_deg=(0.0, 30.0), progress=False, options=BOUNDED
+        ),
+        "tripedal.gait_map.impaired.ImpairedMap": _rebuilt(impaired.ImpairedMap, im),
+        "tripedal.gait_map.impaired.ImpairedMap.coverage": _m(im, "coverage", min_step_fraction=0.2),
+        "tripedal.gait_map.impaired.ImpairedMap.directions_deg": _m(im, "directions_deg"),
+        "tripedal.gait_map.impaired.ImpairedMap.displacements_m": _m(im, "displacements_m"),
+        "tripedal.gait_map.impaired.ImpairedMap.turns_deg": _m(im, "turns_deg"),
+        "tripedal.gait_map.impaired.ImpairedMap.equals": _m(im, "equals", other=im()),
+        "tripedal.gait_map.impaired.ImpairedMap.save": _m(im, "save", path="im2.npz"),
+        "tripedal.gait_map.impaired.ImpairedMap.load": _v(impaired.ImpairedMap.load, path="im.npz"),
+        "tripedal.gait_map.impaired.Coverage": _v(impaired.Coverage, np.zeros(1), 0.0, 10.0, 0.0, 10.0, 1.0),
         "tripedal.gait_map.friction.FrictionEstimate": _v(
             friction.FrictionEstimate, 0.5, 0.1, 5.0, 1.0, 2, False, np.zeros(2), np.zeros(2), np.zeros(2)
         ),
@@ -1030,6 +1065,9 @@ ALSO: dict[str, tuple[type[BaseException], ...]] = {
     "tripedal.gait_map.monte_carlo.MonteCarloGaitMap.plot": FILE,
     "tripedal.gait_map.monte_carlo.build_monte_carlo_map": BUILD,
     "tripedal.gait_map.limit.coulomb_limit_map": BUILD,
+    "tripedal.gait_map.impaired.build_impaired_map": BUILD,
+    "tripedal.gait_map.impaired.ImpairedMap.save": FILE,
+    "tripedal.gait_map.impaired.ImpairedMap.load": FILE,
     "tripedal.gait_map.runner.run_cycles": BUILD,
     "tripedal.gait_map.io.load_fields": FILE,
     "tripedal.gait_map.io.read_points": FILE,

@@ -98,6 +98,9 @@ def check_stuck_limbs(name: str, stuck_limbs: Any, n_limbs: Optional[int] = None
     each holding a finite angle [deg] within the servo's reach (+-90 deg); sorted by limb.
     Anything else raises InvalidParameterError naming ``name``."""
     allowed = "a dict {limb number from 1: the angle it holds [deg], finite, within +-90 deg}"
+    check.text("name", name)
+    if n_limbs is not None:
+        n_limbs = check.integer("n_limbs", n_limbs, minimum=1, maximum=1000)
     if not isinstance(stuck_limbs, Mapping):
         raise InvalidParameterError.of(name, stuck_limbs, allowed)
     check.size_budget(name, len(stuck_limbs), budget=1000, what="stuck limbs")

@@ -22,6 +22,7 @@ from . import _validation as check
 from .angles import circular_mean_deg, signed_deg
 from .exceptions import GaitMapBuildError, InvalidParameterError, _short
 from .gait_map import GaitMap, ImpairedMap, default_gait_map, estimate_mu
+from .gait_map.impaired import MAX_COMMANDS
 from .gait_map.runner import check_cycles, cycle_measures, run_cycles
 from .gaits import Triple, alpha_limb_for, amplitudes_for
 from .model import Gait, Robot, SolverOptions, SteadyState
@@ -362,9 +363,10 @@ class ImpairedSelector:
         self.prior_sd_m = check.positive("prior_sd_m", prior_sd_m, "m")
         self.noise_sd_m = check.positive("noise_sd_m", noise_sd_m, "m")
         self.window = check.integer("window", window, minimum=1, maximum=10_000, unit="commands")
+        n = impaired_map.n_commands
+        check.size_budget("impaired_map", n, budget=MAX_COMMANDS, what="commands (the planner weighs every pair)")
         self._mapped = impaired_map.displacements_m()
         self._amps = np.asarray(impaired_map.amplitudes_deg, dtype=float)
-        n = len(self._mapped)
         self._pairs = np.triu_indices(n, k=0)
         self.clear()
 

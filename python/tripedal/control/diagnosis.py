@@ -62,7 +62,7 @@ class FaultSettings:
 
     ``robot``: the nominal robot (default the paper's); ``per_command``: the command the plant
     runs (default one cycle, then the host's 65 ms gap: the simulated plant's); ``frequency``
-    [Hz] (default 1); ``amplitudes_deg`` [deg]: the grid of each free limb's amplitude an
+    [Hz] (default 1; 1e-3 to 1e3); ``amplitudes_deg`` [deg]: the grid of each free limb's amplitude an
     impaired map is built on (default -30, -25, ..., 30); ``options``: the solver's (None:
     ``SolverOptions()``).
 
@@ -91,7 +91,7 @@ class FaultSettings:
     def __post_init__(self) -> None:
         check.instance("robot", self.robot, Robot)
         check.instance("per_command", self.per_command, CommandSpec, "a tripedal.command.CommandSpec")
-        object.__setattr__(self, "frequency", check.positive("frequency", self.frequency, "Hz"))
+        object.__setattr__(self, "frequency", check.in_range("frequency", self.frequency, 1e-3, 1e3, "Hz"))
         grid = check.array_1d("amplitudes_deg", self.amplitudes_deg, "deg", min_size=2)
         if np.any(np.abs(grid) > 90.0) or np.any(np.diff(grid) <= 0.0):
             raise InvalidParameterError.of("amplitudes_deg", self.amplitudes_deg, "strictly increasing amplitudes within +-90 deg")

@@ -39,6 +39,9 @@ __all__ = ["DEFAULT_COMMAND_AMPLITUDES_DEG", "Coverage", "ImpairedMap", "build_i
 #: The amplitudes each free limb is swept over by default [deg]: -30, -25, ..., 30.
 DEFAULT_COMMAND_AMPLITUDES_DEG = tuple(float(a) for a in range(-30, 31, 5))
 
+#: Most commands an impaired map holds (its planner weighs every pair of them).
+MAX_COMMANDS = 2000
+
 #: A command whose step is below this fraction of the map's longest step does not count as
 #: reaching its direction in :meth:`ImpairedMap.coverage` (it barely moves).
 MIN_STEP_FRACTION = 0.2
@@ -52,7 +55,7 @@ class Coverage:
     least ``min_step_m`` [m per command], sorted; ``gap_deg`` [deg]: the largest angle between
     two neighbours on the circle, from ``gap_from_deg`` to ``gap_to_deg`` [deg] (CCW), so the
     covered arc runs from ``gap_to_deg`` CCW to ``gap_from_deg``; ``max_turn_deg`` [deg per
-    cycle]: the largest |turn| of any command (mean over the map's mus)."""
+    cycle]: the largest absolute turn of any command (mean over the map's mus)."""
 
     directions_deg: np.ndarray
     min_step_m: float
@@ -162,6 +165,7 @@ def command_grid(amplitudes_deg: Any, stuck_limbs: Mapping[int, float], n_limbs:
     shape (n_cmd, n_limbs), without the command that moves no limb."""
     grid = check_alphas("amplitudes_deg", amplitudes_deg, increasing=True)
     free = [i for i in range(n_limbs) if i + 1 not in stuck_limbs]
+    check.size_budget("amplitudes_deg", float(len(grid)) ** len(free), budget=MAX_COMMANDS, what="commands (amplitudes per limb ^ free limbs)")
     rows = []
     for combo in itertools.product(grid, repeat=len(free)):
         if any(a != 0.0 for a in combo):
@@ -191,7 +195,7 @@ def build_impaired_map(
 
     Commands: every combination of ``amplitudes_deg`` [deg] (strictly increasing, within +-90;
     default -30, -25, ..., 30) on the free limbs, at ``frequency`` [Hz], phases 0 (what the
-    firmware sends); each runs once from rest as ``per_command`` says (default one cycle and
+    firmware sends; 1e-3 to 1e3 Hz); each runs once from rest as ``per_command`` says (default one cycle and
     the host's 65 ms gap, the simulated plant's command) through the command maps' runner.
     ``mus`` [-]: one row per friction coefficient (the robot's mu replaced); None: one row, the
     robot's own mu. ``options``, ``progress``, ``executor``, ``chunk_size`` as for
@@ -202,6 +206,7 @@ def build_impaired_map(
     n_limbs = len(robot.mu_per_limb)
     stuck = check_stuck_limbs("stuck_limbs", {2: 0.0} if stuck_limbs is None else stuck_limbs, n_limbs)
     spec = CommandSpec(cycles=1) if per_command is None else check.instance("per_command", per_command, CommandSpec, "a CommandSpec or None")
+    check.in_range("frequency", frequency, 1e-3, 1e3, "Hz")  # a command from rest of a few cycles, a gap of milliseconds
     sweep = MapSweep(per_command=spec, frequency=frequency, options=options, progress=progress, executor=executor, chunk_size=chunk_size)
     commands = command_grid(amplitudes_deg, stuck, n_limbs)
     if mus is None:
