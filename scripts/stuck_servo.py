@@ -56,7 +56,7 @@ def steady_coverage(robot: Robot) -> dict[str, float]:
     maps' runner: the largest gap of the directions with a step of at least a fifth of the
     longest, and the largest turn per cycle."""
     commands = command_grid(np.arange(-30.0, 31.0, 5.0), STUCK, 3)
-    gaits = [stuck_gait(Gait(tuple(row)), STUCK) for row in commands]  # type: ignore[arg-type]
+    gaits = [stuck_gait(Gait(tuple(row)), STUCK) for row in commands]
     states, status, _, _ = MapSweep(progress=False)._run([robot] * len(gaits), gaits, "steady gaits")
     assert np.all(status == 0)
     theta, step, turn = cycle_measures(states)
