@@ -14,7 +14,7 @@ imperfections, no wind, the paper's PI gains; limb 2 stuck at 0 deg unless said 
 * false alarms of the diagnosing controller on healthy robots (whole rectangle);
 * the stuck angles swept for each limb, the controller told: completed runs of the seeds.
 
-    python scripts/stuck_servo.py --out docs            # docs/stuck_servo.json and docs/stuck_servo.png (about 5 min)
+    python scripts/stuck_servo.py --out docs            # docs/stuck_servo.json and docs/stuck_servo.png (about 20 min on 2 cores)
     python scripts/stuck_servo.py --quick               # 3 seeds, a coarse sweep
 """
 
@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any, Optional
 
@@ -119,26 +120,32 @@ def false_alarms(seeds: int) -> list[dict[str, Any]]:
     return out
 
 
-def angle_sweep(angles: list[float], seeds: int) -> list[dict[str, Any]]:
-    out = []
-    for limb in (1, 2, 3):
-        for angle in angles:
-            stuck = {limb: angle}
-            runs = [follow(seed, stuck, Controller.pi(stuck_limbs=stuck)) for seed in range(seeds)]
-            done = [r for r in runs if r.completed]
-            row = {
-                "limb": limb,
-                "angle_deg": angle,
-                "completed": len(done),
-                "of": seeds,
-                "delta_m": float(np.mean([r.delta_m for r in done])) if done else math.nan,
-                "completion_s": float(np.mean([r.completion_s for r in done])) if done else math.nan,
-            }
-            out.append(row)
-            print(
-                f"limb {limb} at {angle:g} deg: {len(done)}/{seeds} completed, Delta {row['delta_m']:.1f} m, T_c {row['completion_s']:.1f} s",
-                flush=True,
-            )
+def sweep_cell(limb: int, angle: float, seeds: int) -> dict[str, Any]:
+    """The told controller on ``seeds`` plants with ``limb`` stuck at ``angle`` [deg]."""
+    stuck = {limb: angle}
+    runs = [follow(seed, stuck, Controller.pi(stuck_limbs=stuck)) for seed in range(seeds)]
+    done = [r for r in runs if r.completed]
+    return {
+        "limb": limb,
+        "angle_deg": angle,
+        "completed": len(done),
+        "of": seeds,
+        "statuses": [r.status for r in runs],
+        "delta_m": float(np.mean([r.delta_m for r in done])) if done else math.nan,
+        "completion_s": float(np.mean([r.completion_s for r in done])) if done else math.nan,
+    }
+
+
+def angle_sweep(angles: list[float], seeds: int, workers: int) -> list[dict[str, Any]]:
+    cells = [(limb, angle) for limb in (1, 2, 3) for angle in angles]
+    with ProcessPoolExecutor(workers) as pool:
+        out = list(pool.map(sweep_cell, *zip(*cells), [seeds] * len(cells)))
+    for row in out:
+        print(
+            f"limb {row['limb']} at {row['angle_deg']:g} deg: {row['completed']}/{seeds} completed, "
+            f"Delta {row['delta_m']:.1f} m, T_c {row['completion_s']:.1f} s",
+            flush=True,
+        )
     return out
 
 
@@ -193,7 +200,8 @@ def main() -> None:
     parser.add_argument("--out", default=".", help="folder for stuck_servo.json and stuck_servo.png (default here)")
     parser.add_argument("--seeds", type=int, default=10, help="plant seeds per row (default 10)")
     parser.add_argument("--false-alarm-seeds", type=int, default=30, help="healthy plants for the false-alarm count (default 30)")
-    parser.add_argument("--angles", default="-60,-50,-40,-30,-20,-10,0,10,20,30,40,50,60", help="stuck angles swept per limb [deg]")
+    parser.add_argument("--angles", default="-60,-45,-30,-15,0,15,30,45,60", help="stuck angles swept per limb [deg]")
+    parser.add_argument("--workers", type=int, default=2, help="processes for the angle sweep (default 2)")
     parser.add_argument("--quick", action="store_true", help="3 seeds, 5 false-alarm seeds, angles -30,0,30")
     a = parser.parse_args()
     if a.quick:
@@ -215,7 +223,7 @@ def main() -> None:
     print(f"coverage: {coverage}", flush=True)
     rows, shown = seeds_table(a.seeds)
     alarms = false_alarms(a.false_alarm_seeds)
-    sweep = angle_sweep([float(v) for v in a.angles.split(",")], a.seeds)
+    sweep = angle_sweep([float(v) for v in a.angles.split(",")], a.seeds, a.workers)
     write_json(out / "stuck_servo.json", {"coverage": coverage, "seeds": rows, "false_alarms": alarms, "angle_sweep": sweep})
     figure(out / "stuck_servo.png", impaired, shown, sweep)
     print(f"wrote {out / 'stuck_servo.json'} and {out / 'stuck_servo.png'} in {time.perf_counter() - t0:.0f} s")

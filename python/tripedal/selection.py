@@ -411,7 +411,9 @@ class ImpairedSelector:
         self._d = self._mapped + self._kernel(self._amps, at) @ weights
 
     def plan(self, theta_deg: float) -> Mixture:
-        """The fastest mix of at most two commands along ``theta_deg`` [deg, body frame]."""
+        """The fastest mix of at most two commands along ``theta_deg`` [deg, body frame]; where
+        no mix moves along it (the commands' displacements, as learnt, leave a gap wider than
+        180 deg), the one command that moves furthest along it (its ``speed_m`` may be <= 0)."""
         theta = math.radians(check.finite("theta_deg", theta_deg, "deg"))
         u = np.array([math.cos(theta), math.sin(theta)])
         d = self._d
@@ -424,8 +426,9 @@ class ImpairedSelector:
         p = d[i] + t[:, None] * (d[j] - d[i])
         speed = np.where(straddle, p @ u, -np.inf)
         k = int(np.argmax(speed))
-        if not np.isfinite(speed[k]) or speed[k] <= 0.0:
-            raise InvalidParameterError.of("theta_deg", theta_deg, "a direction some mix of the map's commands moves along")
+        if not speed[k] > 0.0:
+            best = int(np.argmax(d @ u))
+            return Mixture(best, best, 0.0, float(d[best] @ u))
         return Mixture(int(i[k]), int(j[k]), float(t[k]), float(speed[k]))
 
     def __call__(self, theta_deg: float) -> Triple:
