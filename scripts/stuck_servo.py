@@ -21,6 +21,7 @@ imperfections, no wind, the paper's PI gains; limb 2 stuck at 0 deg unless said 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -84,7 +85,8 @@ def seeds_table(seeds: int) -> tuple[list[dict[str, Any]], dict[str, FollowResul
         not_told = follow(seed, STUCK, Controller.pi())
         diagnosing = Controller.pi(diagnose=True)
         diagnosed = follow(seed, STUCK, diagnosing)
-        found = diagnosing.diagnosis
+        found = diagnosing.diagnoses[0] if diagnosing.diagnoses else None
+        final = diagnosing.diagnosis
         row = {
             "seed": seed,
             "healthy": summary(healthy),
@@ -95,6 +97,9 @@ def seeds_table(seeds: int) -> tuple[list[dict[str, Any]], dict[str, FollowResul
                 "noticed_after_commands": None if found is None else found.command,
                 "limb": None if found is None else found.limb,
                 "angle_deg": None if found is None else found.angle_deg,
+                "final_limb": None if final is None else final.limb,
+                "final_angle_deg": None if final is None else final.angle_deg,
+                "revisions": max(len(diagnosing.diagnoses) - 1, 0),
             },
         }
         rows.append(row)
@@ -114,7 +119,7 @@ def false_alarms(seeds: int) -> list[dict[str, Any]]:
     for seed in range(seeds):
         c = Controller.pi(diagnose=True)
         r = follow(seed, None, c)
-        found = c.diagnosis
+        found = c.diagnoses[0] if c.diagnoses else None
         out.append({**summary(r), "seed": seed, "alarm_after_commands": None if found is None else found.command})
     print(f"false alarms on healthy robots: {sum(row['alarm_after_commands'] is not None for row in out)} of {seeds}", flush=True)
     return out
@@ -202,6 +207,7 @@ def main() -> None:
     parser.add_argument("--false-alarm-seeds", type=int, default=30, help="healthy plants for the false-alarm count (default 30)")
     parser.add_argument("--angles", default="-60,-45,-30,-15,0,15,30,45,60", help="stuck angles swept per limb [deg]")
     parser.add_argument("--workers", type=int, default=2, help="processes for the angle sweep (default 2)")
+    parser.add_argument("--reuse-sweep", action="store_true", help="take the angle sweep from the existing stuck_servo.json in --out")
     parser.add_argument("--quick", action="store_true", help="3 seeds, 5 false-alarm seeds, angles -30,0,30")
     a = parser.parse_args()
     if a.quick:
@@ -223,7 +229,10 @@ def main() -> None:
     print(f"coverage: {coverage}", flush=True)
     rows, shown = seeds_table(a.seeds)
     alarms = false_alarms(a.false_alarm_seeds)
-    sweep = angle_sweep([float(v) for v in a.angles.split(",")], a.seeds, a.workers)
+    if a.reuse_sweep:
+        sweep = json.loads((out / "stuck_servo.json").read_text())["angle_sweep"]
+    else:
+        sweep = angle_sweep([float(v) for v in a.angles.split(",")], a.seeds, a.workers)
     write_json(out / "stuck_servo.json", {"coverage": coverage, "seeds": rows, "false_alarms": alarms, "angle_sweep": sweep})
     figure(out / "stuck_servo.png", impaired, shown, sweep)
     print(f"wrote {out / 'stuck_servo.json'} and {out / 'stuck_servo.png'} in {time.perf_counter() - t0:.0f} s")

@@ -192,3 +192,23 @@ def test_the_pi_settings_refuse_what_needs_every_limb() -> None:
     with pytest.raises(InvalidParameterError) as e:
         Controller.pi(stuck_limbs={2: 0.0}, impaired_map=build_impaired_map(Robot(), {1: 0.0}, amplitudes_deg=COARSE, progress=False))
     assert e.value.name == "impaired_map"
+
+
+def test_the_detector_revises_a_diagnosis_the_motion_no_longer_fits() -> None:
+    commands = [(30.0, 30.0, -30.0), (-30.0, 30.0, 30.0), (30.0, -30.0, 30.0), (0.0, 30.0, -30.0)]
+    detector = FaultDetector()
+
+    def walk(plant: SimulatedPlant, n: int) -> None:
+        pose = plant.observe()
+        for k in range(n):
+            end = plant.execute(commands[k % len(commands)])[-1]
+            detector.observe(commands[k % len(commands)], pose, end)
+            pose = end
+
+    walk(SimulatedPlant(imperfections=dataclasses.replace(Imperfections.none(), stuck_limbs={1: 20.0})), 4)
+    first = detector.diagnosis
+    assert first is not None and first.limb == 1
+    # the same detector on a robot whose limb 2 is stuck instead: the diagnosis follows the motion
+    walk(SimulatedPlant(imperfections=dataclasses.replace(Imperfections.none(), stuck_limbs={2: -20.0})), FaultSettings().identify_window)
+    assert detector.diagnosis is not None and detector.diagnosis.limb == 2 and abs(detector.diagnosis.angle_deg + 20.0) <= 5.0
+    assert detector.diagnoses[0] is first and len(detector.diagnoses) >= 2

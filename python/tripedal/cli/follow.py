@@ -170,8 +170,10 @@ def cmd_follow(a: argparse.Namespace) -> ExitCode:
     result = follow_path(plant, path, controller, max_commands=a.max_commands, reach_radius=a.reach_radius)
     print(f"status {result.status}: {result.message}; {result.n_commands} commands")
     if a.diagnose:
-        found = getattr(controller, "diagnosis", None)
-        print("no fault noticed" if found is None else f"noticed limb {found.limb} stuck at {found.angle_deg:g} deg after {found.command} commands")
+        for k, found in enumerate(getattr(controller, "diagnoses", [])):
+            print(f"{'revised to' if k else 'noticed'} limb {found.limb} stuck at {found.angle_deg:g} deg after {found.command} commands")
+        if not getattr(controller, "diagnoses", []):
+            print("no fault noticed")
     print(
         f"Delta = {result.delta_m:.3f} m over {len(result.samples)} camera samples at {a.camera_rate:g} Hz; "
         f"mean |e| = {1000 * result.mean_error_m:.2f} mm, max |e| = {1000 * result.max_error_m:.2f} mm; T_c = {result.completion_s:.2f} s",

@@ -73,7 +73,9 @@ class FaultSettings:
     nominal model (default 0.005, measured on the simulated plant's default imperfections:
     4-5 mm rms over 20 seeds); ``angles_deg`` [deg]: the stuck angles tried
     (default -30, -20, ..., 30), refined by ``refine_deg`` [deg] steps (default 2.5) either side
-    of the best once the alarm is raised.
+    of the best once the alarm is raised; ``identify_window`` commands (default 12) over which a
+    diagnosis is revised after the alarm, when another hypothesis beats it by
+    ``revise_log_ratio`` [-] (default 10: a fault is known by then, this only tells faults apart).
     """
 
     robot: Robot = field(default_factory=Robot)
@@ -87,6 +89,8 @@ class FaultSettings:
     sigma_m: float = 0.005
     angles_deg: tuple[float, ...] = tuple(float(a) for a in range(-30, 31, 10))
     refine_deg: float = 2.5
+    identify_window: int = 12
+    revise_log_ratio: float = 10.0
 
     def __post_init__(self) -> None:
         check.instance("robot", self.robot, Robot)
@@ -107,6 +111,8 @@ class FaultSettings:
             raise InvalidParameterError.of("angles_deg", self.angles_deg, "angles within the servo's +-90 deg")
         object.__setattr__(self, "angles_deg", tuple(float(a) for a in angles))
         object.__setattr__(self, "refine_deg", check.non_negative("refine_deg", self.refine_deg, "deg"))
+        object.__setattr__(self, "revise_log_ratio", check.non_negative("revise_log_ratio", self.revise_log_ratio, "-"))
+        object.__setattr__(self, "identify_window", check.integer("identify_window", self.identify_window, minimum=1, maximum=1000, unit="commands"))
 
     @property
     def n_limbs(self) -> int:
@@ -133,8 +139,12 @@ class FaultDetector:
     """Tests, after every command, whether the robot still moves as the healthy model says, or
     as one with a limb stuck (see the module's description); ``settings`` a
     :class:`FaultSettings`. :meth:`observe` each executed command; :attr:`diagnosis` is None
-    until the alarm, then the fault found (the detector stops testing). ``statistics``: the
-    (S_0, log ratio) of every test."""
+    until the alarm, then the fault found. After the alarm it keeps weighing the hypotheses over
+    the last ``identify_window`` commands, and revises the diagnosis when another limb or angle
+    explains them better by ``revise_log_ratio`` (two stuck limbs can move a robot alike over a
+    few commands; the planner's commands, which lean on the limbs believed free, soon tell
+    them apart). ``diagnoses``: every diagnosis in order; ``statistics``: the (S_0, log ratio)
+    of every test before the alarm."""
 
     def __init__(self, settings: Optional[FaultSettings] = None) -> None:
         self.settings = FaultSettings() if settings is None else check.instance("settings", settings, FaultSettings, "a FaultSettings or None")
@@ -145,11 +155,14 @@ class FaultDetector:
 
     def clear(self) -> None:
         """Forgets the observations and any diagnosis (a new run)."""
-        self._window: deque[tuple[tuple[float, ...], np.ndarray]] = deque(maxlen=self.settings.window)
-        self._scores: deque[np.ndarray] = deque(maxlen=self.settings.window)
+        n = max(self.settings.window, self.settings.identify_window)
+        self._window: deque[tuple[tuple[float, ...], np.ndarray]] = deque(maxlen=n)
+        self._scores: deque[np.ndarray] = deque(maxlen=n)
         self.diagnosis: Optional[Diagnosis] = None
+        self.diagnoses: list[Diagnosis] = []
         self.statistics: list[tuple[float, float]] = []
         self._count = 0
+        self._believed = -1  # index of the diagnosed hypothesis on the grid
 
     def _predict(self, amplitudes_deg: Sequence[float], hypotheses: Sequence[Optional[tuple[int, float]]]) -> np.ndarray:
         """Body-frame displacements [m], shape (n_hypotheses, 2), of one command from rest on
@@ -167,8 +180,6 @@ class FaultDetector:
         amplitudes = check.vector("amplitudes_deg", amplitudes_deg, self.settings.n_limbs, "deg")
         check.instance("start", start, CameraSample, "a tripedal.CameraSample")
         check.instance("end", end, CameraSample, "a tripedal.CameraSample")
-        if self.diagnosis is not None:
-            return self.diagnosis
         self._count += 1
         c, s_ = math.cos(start.xi), math.sin(start.xi)
         dx, dy = end.x - start.x, end.y - start.y
@@ -176,7 +187,7 @@ class FaultDetector:
         predicted = self._predict(amplitudes, [None, *self._hypotheses])
         self._window.append((amplitudes, seen))
         self._scores.append(self._score(seen, predicted))
-        return self._test()
+        return self._test() if self.diagnosis is None else self._revise()
 
     def _score(self, seen: np.ndarray, predicted: np.ndarray) -> np.ndarray:
         """Each hypothesis's |r|^2 / sigma^2 for one command (healthy first); NaN predictions
@@ -188,25 +199,40 @@ class FaultDetector:
         s = self.settings
         if len(self._scores) < s.window:
             return None
-        total = np.sum(np.array(self._scores), axis=0)
+        total = np.sum(np.array(self._scores)[-s.window :], axis=0)
         s0 = float(total[0])
         best = int(np.argmin(total[1:]))
         ratio = s0 - float(total[1 + best])
         self.statistics.append((s0, ratio))
         if s0 > self.threshold and ratio > s.min_log_ratio:
-            limb, angle = self._hypotheses[best]
-            self.diagnosis = Diagnosis(limb, self._refine(limb, angle), self._count, s0, self.threshold, ratio)
+            self._diagnose(best, s0, ratio, s.window)
         return self.diagnosis
 
-    def _refine(self, limb: int, angle: float) -> float:
-        """The stuck angle [deg] nearest the window's motion among ``angle`` and its neighbours
-        ``refine_deg`` and twice that either side (within the servo's reach)."""
+    def _revise(self) -> Optional[Diagnosis]:
+        s = self.settings
+        n = min(len(self._scores), s.identify_window)
+        total = np.sum(np.array(self._scores)[-n:], axis=0)
+        best = int(np.argmin(total[1:]))
+        ratio = float(total[1 + self._believed] - total[1 + best])
+        if best != self._believed and ratio > s.revise_log_ratio:
+            self._diagnose(best, float(total[0]), ratio, n)
+        return self.diagnosis
+
+    def _diagnose(self, best: int, s0: float, ratio: float, n: int) -> None:
+        limb, angle = self._hypotheses[best]
+        self._believed = best
+        self.diagnosis = Diagnosis(limb, self._refine(limb, angle, n), self._count, s0, self.threshold, ratio)
+        self.diagnoses.append(self.diagnosis)
+
+    def _refine(self, limb: int, angle: float, n: int) -> float:
+        """The stuck angle [deg] nearest the last ``n`` commands' motion among ``angle`` and its
+        neighbours ``refine_deg`` and twice that either side (within the servo's reach)."""
         s = self.settings
         if s.refine_deg == 0.0:
             return angle
         candidates = [a for a in (angle + k * s.refine_deg for k in (-2, -1, 0, 1, 2)) if abs(a) <= 90.0]
         totals = np.zeros(len(candidates))
-        for amplitudes, seen in self._window:
+        for amplitudes, seen in list(self._window)[-n:]:
             predicted = self._predict(amplitudes, [None] + [(limb, a) for a in candidates])
             totals += self._score(seen, predicted)[1:]
         return float(candidates[int(np.argmin(totals))])

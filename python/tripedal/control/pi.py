@@ -174,9 +174,15 @@ class PIController(_Selecting):
 
     @property
     def diagnosis(self) -> Optional[Diagnosis]:
-        """With ``diagnose=True``: the fault found in this run (limb, angle, after how many
+        """With ``diagnose=True``: the fault believed in this run (limb, angle, after how many
         commands), None while none is; None without ``diagnose``."""
         return None if self._detector is None else self._detector.diagnosis
+
+    @property
+    def diagnoses(self) -> list[Diagnosis]:
+        """With ``diagnose=True``: every diagnosis of this run in order, the first when the
+        fault was noticed, the later ones revisions; empty without ``diagnose``."""
+        return [] if self._detector is None else list(self._detector.diagnoses)
 
     @property
     def friction_selector(self) -> Optional[AdaptiveFrictionSelector]:
@@ -210,10 +216,11 @@ class PIController(_Selecting):
         if self._impaired is not None and self._last_command is not None:
             start, amplitudes, _ = self._last_command
             self._impaired.observe(amplitudes, start, pose)
-        if self._detector is not None and self._impaired is None and self._last_command is not None:
+        if self._detector is not None and self._last_command is not None:
             start, amplitudes, _ = self._last_command
+            before = self._detector.diagnosis
             found = self._detector.observe(amplitudes, start, pose)
-            if found is not None:
+            if found is not None and found is not before:  # a first or a revised diagnosis
                 self._impaired = ImpairedSelector(_impaired_map(self.settings.fault, {found.limb: found.angle_deg}))
                 self._select = self._impaired
 
