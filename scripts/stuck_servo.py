@@ -24,7 +24,6 @@ import argparse
 import json
 import math
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any, Optional
 
@@ -35,7 +34,7 @@ from tripedal._json import write_json
 from tripedal.angles import circular_mean_deg
 from tripedal.command import stuck_gait
 from tripedal.control import Controller, FollowResult, follow_path
-from tripedal.gait_map import ImpairedMap, build_impaired_map
+from tripedal.gait_map import ImpairedMap, build_impaired_map, process_pool
 from tripedal.gait_map.impaired import MIN_STEP_FRACTION, command_grid
 from tripedal.gait_map.maps import MapSweep
 from tripedal.gait_map.runner import cycle_measures
@@ -143,7 +142,7 @@ def sweep_cell(limb: int, angle: float, seeds: int) -> dict[str, Any]:
 
 def angle_sweep(angles: list[float], seeds: int, workers: int) -> list[dict[str, Any]]:
     cells = [(limb, angle) for limb in (1, 2, 3) for angle in angles]
-    with ProcessPoolExecutor(workers) as pool:
+    with process_pool(workers) as pool:  # spawned: a forked child of a process with Rust threads can hang
         out = list(pool.map(sweep_cell, *zip(*cells), [seeds] * len(cells)))
     for row in out:
         print(
