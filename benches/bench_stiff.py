@@ -70,7 +70,7 @@ def numbalsoda_solver(eps: float) -> Optional[Callable[[float, float], np.ndarra
     w, mass, inertia, hr, ll, mu = 2.0 * math.pi, 0.888, 1.0e-3, 0.05, 0.075, 0.85
     weight, b1, b2 = mass * 9.81, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0
 
-    @nb.njit(inline="always")  # type: ignore[untyped-decorator]
+    @nb.njit(inline="always")  # type: ignore[untyped-decorator,unused-ignore]
     def limb(a: float, b: float, s: float, c: float, xi: float, om: float, vx: float, vy: float) -> tuple[float, float, float, float]:
         phi, rate = a * s, om + a * w * c
         hx, hy = hr * math.cos(xi + b), hr * math.sin(xi + b)
