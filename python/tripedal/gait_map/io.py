@@ -131,9 +131,10 @@ def save_map(obj: Any, path: PathLike) -> Path:
 
 def _check_arrays(path: Path, kind: str, arrays: dict[str, np.ndarray], n_limbs: int) -> None:
     sizes: dict[str, int] = {"n_limbs": n_limbs, "n_zones": 2 * n_limbs}
-    first = "amplitudes_deg" if kind == "ImpairedMap" else "alphas_deg"
-    if arrays[first].size == 0:
-        raise DataFileError(path, f"{first} is empty")
+    first_name = "amplitudes_deg" if kind == "ImpairedMap" else "alphas_deg"
+    first = arrays[first_name]
+    if first.size == 0:
+        raise DataFileError(path, f"{first_name} is empty")
     present = {name: spec for name, spec in _OPTIONAL[kind].items() if name in arrays}
     for name, (dtype, shape, must_be_finite) in {**_ARRAYS[kind], **present}.items():
         arr = arrays[name]
