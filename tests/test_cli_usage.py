@@ -7,9 +7,7 @@ intact and no partial file left."""
 from __future__ import annotations
 
 import argparse
-import contextlib
 import errno
-import io
 import os
 import shutil
 import subprocess
@@ -20,6 +18,7 @@ import numpy as np
 import pytest
 
 import tripedal as tp
+from cli_run import run_cli
 from tripedal import cli
 from tripedal.cli.options import robot_from_args
 
@@ -34,13 +33,7 @@ def parse(*argv: str) -> argparse.Namespace:
 
 
 def main(argv: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code: int = cli.main(argv)
-        except SystemExit as e:
-            code = int(e.code) if isinstance(e.code, int) else 2
-    return code, out.getvalue(), err.getvalue()
+    return run_cli(argv)
 
 
 # ----------------------------------------------------------------------------- values with a minus sign

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 import tripedal as tp
+from cli_run import run_cli
 
 T_EVAL = np.array([0.25, 0.5, 1.0, 1.5, 2.0])
 
@@ -272,18 +273,7 @@ def test_an_n_limb_robot_is_drawn_with_n_limbs_from_its_own_run(tmp_path: Path) 
 
 
 def _main(argv: list[str]) -> tuple[int, str, str]:
-    import contextlib
-    import io
-
-    from tripedal import cli
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code: int = cli.main(argv)
-        except SystemExit as e:
-            code = int(e.code) if isinstance(e.code, int) else 2
-    return code, out.getvalue(), err.getvalue()
+    return run_cli(argv)
 
 
 def test_simulate_runs_n_limbs_and_writes_n_columns_of_forces_contacts_and_limb_angles(tmp_path: Path) -> None:
