@@ -212,3 +212,14 @@ def test_the_detector_revises_a_diagnosis_the_motion_no_longer_fits() -> None:
     walk(SimulatedPlant(imperfections=dataclasses.replace(Imperfections.none(), stuck_limbs={2: -20.0})), FaultSettings().identify_window)
     assert detector.diagnosis is not None and detector.diagnosis.limb == 2 and abs(detector.diagnosis.angle_deg + 20.0) <= 5.0
     assert detector.diagnoses[0] is first and len(detector.diagnoses) >= 2
+
+
+def test_a_five_limb_robot_with_a_stuck_limb_completes_the_rectangle() -> None:
+    five = Robot(n_limbs=5)
+    fault = FaultSettings(robot=five)
+    assert fault.command_grid_deg == (-30.0, -15.0, 0.0, 15.0, 30.0)  # 5^4 commands of the four free limbs
+    plant = SimulatedPlant(five, imperfections=Imperfections(stuck_limbs={2: 0.0}), seed=3)
+    controller = Controller.pi(stuck_limbs={2: 0.0}, fault=fault)
+    run = follow_path(plant, rectangle(), controller, max_commands=200)
+    assert run.status == "completed", run.message
+    assert controller.impaired_selector is not None and controller.impaired_selector.impaired_map.robot.n_limbs == 5

@@ -63,8 +63,10 @@ class FaultSettings:
     ``robot``: the nominal robot (default the paper's); ``per_command``: the command the plant
     runs (default one cycle, then the host's 65 ms gap: the simulated plant's); ``frequency``
     [Hz] (default 1; 1e-3 to 1e3); ``amplitudes_deg`` [deg]: the grid of each free limb's amplitude an
-    impaired map is built on (default -30, -25, ..., 30); ``options``: the solver's (None:
-    ``SolverOptions()``).
+    impaired map is built on (None, the default: -30, -25, ..., 30 for a three-limb robot, 169
+    commands with one limb stuck; -30, -15, ..., 30 for more limbs, 5^(N-1) commands, 625 for
+    five limbs, as a finer grid grows as its size to the power N - 1; the grid in use is
+    :attr:`command_grid_deg`); ``options``: the solver's (None: ``SolverOptions()``).
 
     Detection: ``window`` commands (default 4) per test; ``alpha`` [-], the chi-square test's
     false-alarm probability per test (default 1e-4); ``min_log_ratio`` [-], the least
@@ -81,7 +83,7 @@ class FaultSettings:
     robot: Robot = field(default_factory=Robot)
     per_command: CommandSpec = field(default_factory=lambda: CommandSpec(cycles=1))
     frequency: float = 1.0
-    amplitudes_deg: tuple[float, ...] = tuple(float(a) for a in range(-30, 31, 5))
+    amplitudes_deg: Optional[tuple[float, ...]] = None
     options: Optional[SolverOptions] = None
     window: int = 4
     alpha: float = 1e-4
@@ -96,10 +98,11 @@ class FaultSettings:
         check.instance("robot", self.robot, Robot)
         check.instance("per_command", self.per_command, CommandSpec, "a tripedal.command.CommandSpec")
         object.__setattr__(self, "frequency", check.in_range("frequency", self.frequency, 1e-3, 1e3, "Hz"))
-        grid = check.array_1d("amplitudes_deg", self.amplitudes_deg, "deg", min_size=2)
-        if np.any(np.abs(grid) > 90.0) or np.any(np.diff(grid) <= 0.0):
-            raise InvalidParameterError.of("amplitudes_deg", self.amplitudes_deg, "strictly increasing amplitudes within +-90 deg")
-        object.__setattr__(self, "amplitudes_deg", tuple(float(a) for a in grid))
+        if self.amplitudes_deg is not None:
+            grid = check.array_1d("amplitudes_deg", self.amplitudes_deg, "deg", min_size=2)
+            if np.any(np.abs(grid) > 90.0) or np.any(np.diff(grid) <= 0.0):
+                raise InvalidParameterError.of("amplitudes_deg", self.amplitudes_deg, "strictly increasing amplitudes within +-90 deg, or None")
+            object.__setattr__(self, "amplitudes_deg", tuple(float(a) for a in grid))
         if self.options is not None:
             check.instance("options", self.options, SolverOptions, "a tripedal.SolverOptions or None")
         object.__setattr__(self, "window", check.integer("window", self.window, minimum=1, maximum=100, unit="commands"))
@@ -113,6 +116,15 @@ class FaultSettings:
         object.__setattr__(self, "refine_deg", check.non_negative("refine_deg", self.refine_deg, "deg"))
         object.__setattr__(self, "revise_log_ratio", check.non_negative("revise_log_ratio", self.revise_log_ratio, "-"))
         object.__setattr__(self, "identify_window", check.integer("identify_window", self.identify_window, minimum=1, maximum=1000, unit="commands"))
+
+    @property
+    def command_grid_deg(self) -> tuple[float, ...]:
+        """The amplitudes [deg] of each free limb an impaired map is built on: ``amplitudes_deg``,
+        or its default for the robot's limb count."""
+        if self.amplitudes_deg is not None:
+            return self.amplitudes_deg
+        step = 5 if self.robot.n_limbs == 3 else 15
+        return tuple(float(a) for a in range(-30, 31, step))
 
     @property
     def n_limbs(self) -> int:

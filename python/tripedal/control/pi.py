@@ -308,7 +308,7 @@ def _impaired_map(fault: FaultSettings, stuck_limbs: Mapping[int, float]) -> Imp
     return build_impaired_map(
         fault.robot,
         stuck_limbs,
-        amplitudes_deg=fault.amplitudes_deg,
+        amplitudes_deg=fault.command_grid_deg,
         per_command=fault.per_command,
         frequency=fault.frequency,
         options=fault.options,
