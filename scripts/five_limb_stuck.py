@@ -13,7 +13,7 @@ import statistics
 from pathlib import Path
 
 import tripedal as tp
-from tripedal.control import Controller, FaultSettings, follow_path
+from tripedal.control import Controller, follow_path
 from tripedal.paths import rectangle
 from tripedal.selection import map_selector
 
@@ -28,8 +28,7 @@ def main() -> int:
     five = tp.Robot(n_limbs=5)
     stuck = {args.limb: args.angle}
     healthy_select = map_selector(tp.build_gait_map(robot=five, progress=False))
-    fault = FaultSettings(robot=five)
-    impaired = tp.build_impaired_map(five, stuck, amplitudes_deg=fault.command_grid_deg, progress=False)
+    impaired = tp.build_impaired_map(five, stuck, progress=False)  # the four free limbs on a 15 deg grid
     cover = impaired.coverage()
     gap = f"gap {cover.gap_deg:.1f} deg ({cover.gap_from_deg:.1f} to {cover.gap_to_deg:.1f} deg, body frame)"
     print(f"impaired map: {len(impaired.amplitudes_deg)} commands, {gap}")

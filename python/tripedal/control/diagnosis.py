@@ -35,6 +35,7 @@ import numpy as np
 from .. import _validation as check
 from ..command import CommandSpec, simulate_commands, stuck_gait
 from ..exceptions import InvalidParameterError
+from ..gait_map.impaired import _default_command_amplitudes_deg
 from ..model import Gait, Robot, SolverOptions
 from ..plant import CameraSample
 
@@ -63,10 +64,9 @@ class FaultSettings:
     ``robot``: the nominal robot (default the paper's); ``per_command``: the command the plant
     runs (default one cycle, then the host's 65 ms gap: the simulated plant's); ``frequency``
     [Hz] (default 1; 1e-3 to 1e3); ``amplitudes_deg`` [deg]: the grid of each free limb's amplitude an
-    impaired map is built on (None, the default: -30, -25, ..., 30 for a three-limb robot, 169
-    commands with one limb stuck; -30, -15, ..., 30 for more limbs, 5^(N-1) commands, 625 for
-    five limbs, as a finer grid grows as its size to the power N - 1; the grid in use is
-    :attr:`command_grid_deg`); ``options``: the solver's (None: ``SolverOptions()``).
+    impaired map is built on (None, the default: :func:`~tripedal.gait_map.build_impaired_map`'s
+    for the robot's limb count, -30, -25, ..., 30 for three limbs and -30, -15, ..., 30 for more;
+    the grid in use is :attr:`command_grid_deg`); ``options``: the solver's (None: ``SolverOptions()``).
 
     Detection: ``window`` commands (default 4) per test; ``alpha`` [-], the chi-square test's
     false-alarm probability per test (default 1e-4); ``min_log_ratio`` [-], the least
@@ -123,8 +123,7 @@ class FaultSettings:
         or its default for the robot's limb count."""
         if self.amplitudes_deg is not None:
             return self.amplitudes_deg
-        step = 5 if self.robot.n_limbs == 3 else 15
-        return tuple(float(a) for a in range(-30, 31, step))
+        return _default_command_amplitudes_deg(self.robot.n_limbs)
 
     @property
     def n_limbs(self) -> int:

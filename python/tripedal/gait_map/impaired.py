@@ -36,8 +36,20 @@ from .runner import check_alphas, check_mus, cycle_measures
 
 __all__ = ["DEFAULT_COMMAND_AMPLITUDES_DEG", "Coverage", "ImpairedMap", "build_impaired_map"]
 
-#: The amplitudes each free limb is swept over by default [deg]: -30, -25, ..., 30.
+#: The amplitudes each free limb of a three-limb robot is swept over by default [deg]: -30, -25,
+#: ..., 30.
 DEFAULT_COMMAND_AMPLITUDES_DEG = tuple(float(a) for a in range(-30, 31, 5))
+
+
+def _default_command_amplitudes_deg(n_limbs: int) -> tuple[float, ...]:
+    """The amplitudes [deg] each free limb of a robot of ``n_limbs`` limbs is swept over by
+    default: :data:`DEFAULT_COMMAND_AMPLITUDES_DEG` for three limbs (169 commands with one limb
+    stuck), -30, -15, ..., 30 for more (5^(N-1) commands, 625 for five limbs: a finer grid grows
+    as its size to the power N - 1)."""
+    if n_limbs == 3:
+        return DEFAULT_COMMAND_AMPLITUDES_DEG
+    return tuple(float(a) for a in range(-30, 31, 15))
+
 
 #: Most commands an impaired map holds (its planner weighs every pair of them).
 MAX_COMMANDS = 2000
@@ -182,7 +194,7 @@ def build_impaired_map(
     stuck_limbs: Optional[Mapping[int, float]] = None,
     mus: Optional[Sequence[float]] = None,
     *,
-    amplitudes_deg: Any = DEFAULT_COMMAND_AMPLITUDES_DEG,
+    amplitudes_deg: Any = None,
     per_command: Optional[CommandSpec] = None,
     frequency: float = 1.0,
     options: Optional[SolverOptions] = None,
@@ -194,7 +206,8 @@ def build_impaired_map(
     default ``{2: 0.0}``; ``{}`` builds the healthy robot's command map of the same commands).
 
     Commands: every combination of ``amplitudes_deg`` [deg] (strictly increasing, within +-90;
-    default -30, -25, ..., 30) on the free limbs, at ``frequency`` [Hz], phases 0 (what the
+    None, the default: -30, -25, ..., 30 for three limbs, -30, -15, ..., 30 for more, as a
+    finer grid grows as its size to the power N - 1) on the free limbs, at ``frequency`` [Hz], phases 0 (what the
     firmware sends; 1e-3 to 1e3 Hz); each runs once from rest as ``per_command`` says (default one cycle and
     the host's 65 ms gap, the simulated plant's command) through the command maps' runner.
     ``mus`` [-]: one row per friction coefficient (the robot's mu replaced); None: one row, the
@@ -208,7 +221,8 @@ def build_impaired_map(
     spec = CommandSpec(cycles=1) if per_command is None else check.instance("per_command", per_command, CommandSpec, "a CommandSpec or None")
     check.in_range("frequency", frequency, 1e-3, 1e3, "Hz")  # a command from rest of a few cycles, a gap of milliseconds
     sweep = MapSweep(per_command=spec, frequency=frequency, options=options, progress=progress, executor=executor, chunk_size=chunk_size)
-    commands = command_grid(amplitudes_deg, stuck, n_limbs)
+    grid = _default_command_amplitudes_deg(n_limbs) if amplitudes_deg is None else amplitudes_deg
+    commands = command_grid(grid, stuck, n_limbs)
     if mus is None:
         mus_a = np.array([float(np.mean(robot.mu_per_limb))])
         robots = [robot]
